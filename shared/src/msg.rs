@@ -1,0 +1,131 @@
+//! The zero-copy messages exchanged over iceoryx2.
+//!
+//! Every type is `#[repr(C)]`, holds only fixed-size fields, and carries a fixed
+//! `#[type_name]` that includes the contract version, so a peer built against
+//! another version (or another layout) is refused when it opens the service.
+//! Sizes and offsets are asserted in tests and documented in `docs/CONTRACT.md`.
+//! (First cut; the runtime work owns and refines this file.)
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Version of the contract; part of every type name.
+pub const CONTRACT_VERSION: u32 = 1;
+
+/// Plant (or hardware) state at the start of one tick. Published by `plant_sim`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("fnnpid.PlantState.v1")]
+pub struct PlantState {
+    /// Tick number (0 at t = 0), +1 per control period.
+    pub tick: u64,
+    /// CLOCK_MONOTONIC when the sample was taken (ns).
+    pub stamp_ns: u64,
+    /// Sample time in the plant's time base (s): tick · period in simulation.
+    pub t: f64,
+    /// Joint angles (rad): θ1 from +x, θ2 relative to link 1.
+    pub q: [f64; 2],
+    /// Joint velocities (rad/s).
+    pub dq: [f64; 2],
+    /// End-effector position (m), world frame.
+    pub ee: [f64; 2],
+    /// End-effector velocity (m/s), world frame.
+    pub ee_vel: [f64; 2],
+    /// Measured contact force on the end-effector (N), world frame.
+    pub force: [f64; 2],
+    /// Measured normal contact force (N).
+    pub f_n: f64,
+    /// True penetration (m); NaN-free, 0 where unknown (hardware).
+    pub penetration: f64,
+    /// Bit flags, see `state_flags`.
+    pub flags: u32,
+    /// Padding, always 0.
+    pub reserved: u32,
+}
+
+/// Joint torque command answering one state. Published by `controller`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("fnnpid.JointCommand.v1")]
+pub struct JointCommand {
+    /// Tick of the state this command answers.
+    pub tick: u64,
+    /// CLOCK_MONOTONIC when the command was published (ns).
+    pub stamp_ns: u64,
+    /// Joint torques (N·m).
+    pub tau: [f64; 2],
+    /// Bit flags, see `command_flags`.
+    pub flags: u32,
+    /// Padding, always 0.
+    pub reserved: u32,
+}
+
+/// Per-tick controller telemetry. Published by `controller`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("fnnpid.Telemetry.v1")]
+pub struct Telemetry {
+    /// Controller tick number.
+    pub tick: u64,
+    /// Tick of the state used this tick.
+    pub state_tick: u64,
+    /// Sample time of that state (s).
+    pub t: f64,
+    /// Nominal end-effector reference (m).
+    pub x_ref: [f64; 2],
+    /// Force-adjusted reference tracked (m).
+    pub x_cmd: [f64; 2],
+    /// Force set-point (N).
+    pub f_ref: f64,
+    /// Position-channel gains [kp, ki, kd].
+    pub gains_position: [f64; 3],
+    /// Force-channel gains [kp, ki, kd].
+    pub gains_force: [f64; 3],
+    /// Release lateness (ns): actual wake-up minus planned release.
+    pub lateness_ns: i64,
+    /// Compute time of the control step (ns).
+    pub compute_ns: u64,
+    /// Time since the previous release (ns).
+    pub cycle_ns: u64,
+    /// Sample timestamp to command publish (ns).
+    pub state_age_ns: u64,
+    /// Running total of deadline misses.
+    pub misses: u64,
+    /// Running total of stale ticks (no new state).
+    pub stale: u64,
+    /// Running total of rejected samples.
+    pub rejected: u64,
+    /// Current run of consecutive misses.
+    pub consecutive_misses: u32,
+    /// Bit flags, see `telemetry_flags`.
+    pub flags: u32,
+}
+
+/// Bits of [`PlantState::flags`].
+pub mod state_flags {
+    /// The force reading was clipped to the sensor range.
+    pub const FORCE_CLIPPED: u32 = 1 << 0;
+    /// The plant is applying its safe behaviour (command timed out).
+    pub const SAFE_MODE: u32 = 1 << 1;
+}
+
+/// Bits of [`JointCommand::flags`].
+pub mod command_flags {
+    /// Safe stop: the controller gave up; torque is the safe command.
+    pub const SAFE_STOP: u32 = 1 << 0;
+    /// Torque was saturated.
+    pub const SATURATED: u32 = 1 << 1;
+}
+
+/// Bits of [`Telemetry::flags`].
+pub mod telemetry_flags {
+    /// This tick missed its deadline.
+    pub const MISS: u32 = 1 << 0;
+    /// No new state arrived for this tick.
+    pub const STALE: u32 = 1 << 1;
+    /// The state of this tick was rejected.
+    pub const REJECTED: u32 = 1 << 2;
+    /// The controller is in safe stop.
+    pub const SAFE_STOP: u32 = 1 << 3;
+    /// Torque was saturated.
+    pub const SATURATED: u32 = 1 << 4;
+}

@@ -1,0 +1,1 @@
+//! Service names and settings (filled in by the runtime work).

@@ -1,0 +1,11 @@
+//! Everything of the test bench that is not a control process: the in-process
+//! simulation, the run folder, metrics, plots, the launcher and the benchmarks.
+//! The `fnnpid` binary (`src/main.rs`) and the `logger` process
+//! (`src/bin/logger.rs`) are thin wrappers around these modules.
+
+pub mod launch;
+pub mod metrics;
+pub mod record;
+pub mod report;
+pub mod runfolder;
+pub mod sim;

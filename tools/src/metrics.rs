@@ -1,0 +1,1 @@
+//! Run metrics (stub; the controller work owns this file).

@@ -1,0 +1,1 @@
+//! Plots (stub; the tools work owns this file).
