@@ -7,8 +7,17 @@
 //! which is what makes a lockstep run equal the in-process run bit for bit.
 #![deny(missing_docs)]
 
+pub mod contact;
+pub mod disturbance;
+pub mod integrator;
+pub mod model;
+pub mod sensor;
+
 use nalgebra::Vector2;
 use shared::Scenario;
+
+pub use integrator::{Dynamics, State};
+use sensor::Sensor;
 
 /// One measurement of the plant, taken at the start of a control tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -37,24 +46,142 @@ pub struct PlantSample {
 }
 
 /// The simulated arm, surface, sensor and disturbances of one scenario.
+#[derive(Debug, Clone)]
 pub struct Plant {
-    _private: (),
+    dynamics: Dynamics,
+    sensor: Sensor,
+    state: State,
+    tick: u64,
+    period: f64,
+    substeps: u32,
+    dt: f64,
+    sample: PlantSample,
 }
 
 impl Plant {
     /// Builds the plant in the scenario's initial state (tick 0).
-    pub fn new(_scenario: &Scenario) -> Self {
-        todo!("plant work")
+    pub fn new(scenario: &Scenario) -> Self {
+        let dynamics = Dynamics {
+            arm: model::Arm::new(&scenario.arm),
+            surface: contact::Surface::new(&scenario.surface),
+            disturbances: disturbance::Schedule::new(&scenario.disturbances),
+        };
+        let state = State {
+            q: Vector2::from(scenario.initial.q),
+            dq: Vector2::from(scenario.initial.dq),
+        };
+        let period = scenario.timing.period_s;
+        let substeps = scenario.timing.substeps.max(1);
+        let mut plant = Plant {
+            dynamics,
+            sensor: Sensor::new(&scenario.sensor),
+            state,
+            tick: 0,
+            period,
+            substeps,
+            dt: period / f64::from(substeps),
+            sample: PlantSample {
+                tick: 0,
+                t: 0.0,
+                q: state.q,
+                dq: state.dq,
+                ee: Vector2::zeros(),
+                ee_vel: Vector2::zeros(),
+                force: Vector2::zeros(),
+                f_n: 0.0,
+                penetration: 0.0,
+                force_clipped: false,
+            },
+        };
+        plant.sample = plant.measure();
+        plant
     }
 
     /// The measurement at the current tick (the same value until the next `step`).
     pub fn sample(&self) -> PlantSample {
-        todo!("plant work")
+        self.sample
     }
 
     /// Integrates one control period with joint torques `tau` held constant,
     /// then takes the next measurement. Allocates nothing.
-    pub fn step(&mut self, _tau: Vector2<f64>) {
-        todo!("plant work")
+    pub fn step(&mut self, tau: Vector2<f64>) {
+        let t0 = self.time();
+        let mut x = self.state;
+        for i in 0..self.substeps {
+            let t = t0 + f64::from(i) * self.dt;
+            x = self.dynamics.rk4_step(t, self.dt, &x, &tau);
+        }
+        self.state = x;
+        self.tick += 1;
+        self.sample = self.measure();
+    }
+
+    /// The current control tick (0 before the first `step`).
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// Simulated time of the current tick, `tick · period` (s).
+    pub fn time(&self) -> f64 {
+        self.tick as f64 * self.period
+    }
+
+    /// The true joint state.
+    pub fn state(&self) -> State {
+        self.state
+    }
+
+    /// Replaces the joint state at the current tick and re-measures (the new
+    /// sample draws sensor noise like any other).
+    pub fn set_state(&mut self, state: State) {
+        self.state = state;
+        self.sample = self.measure();
+    }
+
+    /// The model the plant integrates.
+    pub fn dynamics(&self) -> &Dynamics {
+        &self.dynamics
+    }
+
+    /// Integration step (s): period / substeps.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Total mechanical energy: kinetic + gravitational + contact spring (J).
+    /// Constant in a passive run without damping or friction.
+    pub fn energy(&self) -> f64 {
+        let arm = &self.dynamics.arm;
+        let (q, dq) = (&self.state.q, &self.state.dq);
+        arm.kinetic_energy(q, dq)
+            + arm.potential_energy(q)
+            + self.dynamics.surface.spring_energy(&arm.fk(q))
+    }
+
+    /// Whether the state is still finite (a NaN torque or a diverging run makes
+    /// it not; the plant never panics on either).
+    pub fn is_finite(&self) -> bool {
+        self.state.is_finite()
+    }
+
+    fn measure(&mut self) -> PlantSample {
+        let arm = &self.dynamics.arm;
+        let State { q, dq } = self.state;
+        let ee = arm.fk(&q);
+        let ee_vel = arm.ee_velocity(&q, &dq);
+        let contact = self.dynamics.surface.force(&ee, &ee_vel);
+        let reading = self.sensor.measure(&contact.force);
+        PlantSample {
+            tick: self.tick,
+            t: self.time(),
+            q,
+            dq,
+            ee,
+            ee_vel,
+            force: reading.force,
+            f_n: reading.force.dot(&self.dynamics.surface.normal),
+            penetration: self.dynamics.surface.penetration(&ee),
+            force_clipped: reading.clipped,
+        }
     }
 }

@@ -1,0 +1,163 @@
+//! The rigid two-link planar arm: kinematics and Lagrangian dynamics.
+//!
+//! Convention (docs/MODEL.md §1): θ1 measured from the +x axis, θ2 relative to
+//! link 1, gravity along −y, joint 1 at the origin. With it the Jacobian is the
+//! paper's eq. (15) as printed, and
+//!
+//! ```text
+//! M(q) q̈ + C(q, q̇) + G(q) = τ − Jᵀ(q) h_e + τ_dist − B q̇
+//! ```
+//!
+//! Every function here is pure, allocation-free and uses fixed-size nalgebra
+//! types, so the integrator can call it at every RK4 stage.
+
+use nalgebra::{Matrix2, Vector2};
+use shared::scenario::ArmParams;
+
+/// The arm's parameters in the form the equations use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Arm {
+    /// Link masses (kg).
+    pub m1: f64,
+    /// Mass of link 2 (kg).
+    pub m2: f64,
+    /// Link lengths (m).
+    pub l1: f64,
+    /// Length of link 2 (m).
+    pub l2: f64,
+    /// Joint-to-centre-of-mass distances (m).
+    pub p1: f64,
+    /// Joint 2 to the centre of mass of link 2 (m).
+    pub p2: f64,
+    /// Centroid inertias (kg·m²).
+    pub i1: f64,
+    /// Centroid inertia of link 2 (kg·m²).
+    pub i2: f64,
+    /// Gravity (m/s²), along −y.
+    pub g: f64,
+    /// Viscous joint damping B = diag(b1, b2) (N·m·s/rad).
+    pub joint_damping: Vector2<f64>,
+    // Constant groups of the inertia matrix (eq. (9), (11), (13) corrected):
+    // M11 = a + b + 2c·cos θ2, M12 = b + c·cos θ2, M22 = b.
+    a: f64,
+    b: f64,
+    c: f64,
+    // Gravity groups: G1 = ga·cos θ1 + gb·cos(θ1+θ2), G2 = gb·cos(θ1+θ2).
+    ga: f64,
+    gb: f64,
+}
+
+impl Arm {
+    /// Builds the arm from scenario parameters (Table 1 by default).
+    pub fn new(p: &ArmParams) -> Arm {
+        Arm {
+            m1: p.m1,
+            m2: p.m2,
+            l1: p.l1,
+            l2: p.l2,
+            p1: p.p1,
+            p2: p.p2,
+            i1: p.i1,
+            i2: p.i2,
+            g: p.g,
+            joint_damping: Vector2::new(p.joint_damping[0], p.joint_damping[1]),
+            a: p.i1 + p.m1 * p.p1 * p.p1 + p.m2 * p.l1 * p.l1,
+            b: p.i2 + p.m2 * p.p2 * p.p2,
+            c: p.m2 * p.l1 * p.p2,
+            ga: (p.m1 * p.p1 + p.m2 * p.l1) * p.g,
+            gb: p.m2 * p.p2 * p.g,
+        }
+    }
+
+    /// End-effector position (x, y) (m).
+    pub fn fk(&self, q: &Vector2<f64>) -> Vector2<f64> {
+        let (s1, c1) = q.x.sin_cos();
+        let (s12, c12) = (q.x + q.y).sin_cos();
+        Vector2::new(self.l1 * c1 + self.l2 * c12, self.l1 * s1 + self.l2 * s12)
+    }
+
+    /// Position Jacobian ∂(x, y)/∂q, eq. (15).
+    pub fn jacobian(&self, q: &Vector2<f64>) -> Matrix2<f64> {
+        let (s1, c1) = q.x.sin_cos();
+        let (s12, c12) = (q.x + q.y).sin_cos();
+        Matrix2::new(
+            -self.l1 * s1 - self.l2 * s12,
+            -self.l2 * s12,
+            self.l1 * c1 + self.l2 * c12,
+            self.l2 * c12,
+        )
+    }
+
+    /// J̇(q, q̇)·q̇: the end-effector acceleration at q̈ = 0.
+    pub fn jdot_qdot(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Vector2<f64> {
+        let (s1, c1) = q.x.sin_cos();
+        let (s12, c12) = (q.x + q.y).sin_cos();
+        let w1 = dq.x * dq.x;
+        let w12 = (dq.x + dq.y) * (dq.x + dq.y);
+        Vector2::new(
+            -self.l1 * c1 * w1 - self.l2 * c12 * w12,
+            -self.l1 * s1 * w1 - self.l2 * s12 * w12,
+        )
+    }
+
+    /// End-effector velocity J(q)·q̇ (m/s).
+    pub fn ee_velocity(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Vector2<f64> {
+        self.jacobian(q) * dq
+    }
+
+    /// Inertia matrix M(q), centroid inertias of eq. (13) included; symmetric.
+    pub fn mass(&self, q: &Vector2<f64>) -> Matrix2<f64> {
+        let cc = self.c * q.y.cos();
+        let m12 = self.b + cc;
+        Matrix2::new(self.a + self.b + 2.0 * cc, m12, m12, self.b)
+    }
+
+    /// Coriolis and centripetal torques C(q, q̇) (a vector, eq. (12) corrected):
+    /// C1 = −c·sin θ2·(2θ̇1θ̇2 + θ̇2²), C2 = c·sin θ2·θ̇1², c = m2·l1·p2.
+    pub fn coriolis(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Vector2<f64> {
+        let h = self.c * q.y.sin();
+        Vector2::new(-h * (2.0 * dq.x * dq.y + dq.y * dq.y), h * dq.x * dq.x)
+    }
+
+    /// Gravity torques G(q) = ∂Ep/∂q.
+    pub fn gravity(&self, q: &Vector2<f64>) -> Vector2<f64> {
+        let c1 = q.x.cos();
+        let c12 = (q.x + q.y).cos();
+        Vector2::new(self.ga * c1 + self.gb * c12, self.gb * c12)
+    }
+
+    /// Joint viscous damping torques B·q̇ (the dynamics subtract them).
+    pub fn damping(&self, dq: &Vector2<f64>) -> Vector2<f64> {
+        self.joint_damping.component_mul(dq)
+    }
+
+    /// Kinetic energy ½ q̇ᵀ M(q) q̇ (J).
+    pub fn kinetic_energy(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> f64 {
+        0.5 * dq.dot(&(self.mass(q) * dq))
+    }
+
+    /// Potential energy m1·g·y_c1 + m2·g·y_c2 (J), zero at y = 0.
+    pub fn potential_energy(&self, q: &Vector2<f64>) -> f64 {
+        self.ga * q.x.sin() + self.gb * (q.x + q.y).sin()
+    }
+
+    /// Joint accelerations q̈ = M⁻¹(q)·(τ_total − C − G − B q̇), where `tau_total`
+    /// already holds every generalised force (motor, contact, disturbance).
+    ///
+    /// Solved in closed form for the 2×2 case; M is positive definite for every
+    /// scenario that passed validation (`det M = a·b − c²·cos²θ2 > 0`).
+    pub fn forward_dynamics(
+        &self,
+        q: &Vector2<f64>,
+        dq: &Vector2<f64>,
+        tau_total: &Vector2<f64>,
+    ) -> Vector2<f64> {
+        let m = self.mass(q);
+        let r = tau_total - self.coriolis(q, dq) - self.gravity(q) - self.damping(dq);
+        let det = m.m11 * m.m22 - m.m12 * m.m21;
+        Vector2::new(
+            (m.m22 * r.x - m.m12 * r.y) / det,
+            (m.m11 * r.y - m.m21 * r.x) / det,
+        )
+    }
+}
