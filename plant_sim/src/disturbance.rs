@@ -1,10 +1,11 @@
 //! The disturbance schedule: steps of force on the end-effector or torque on the
 //! joints, each active on `[start_s, end_s)`.
 //!
-//! Evaluated at every RK4 stage time, so a step that starts inside a control
-//! period acts from the first stage at or after its start.
+//! The integrator samples the schedule once per RK4 substep, at its midpoint
+//! (see [`crate::integrator::Dynamics::rk4_step`]): an edge snaps to the nearest
+//! substep boundary, and one lying on a boundary is exact.
 
-use nalgebra::{Matrix2, Vector2};
+use nalgebra::Vector2;
 use shared::scenario::{Disturbance, DisturbanceKind};
 
 /// One step, in the form the integrator evaluates.
@@ -27,7 +28,7 @@ pub struct Schedule {
 }
 
 /// The disturbances acting at one instant.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Active {
     /// Sum of end-effector forces (N, world frame).
     pub ee_force: Vector2<f64>,
@@ -58,10 +59,7 @@ impl Schedule {
 
     /// The disturbances active at time `t`.
     pub fn at(&self, t: f64) -> Active {
-        let mut a = Active {
-            ee_force: Vector2::zeros(),
-            joint_torque: Vector2::zeros(),
-        };
+        let mut a = Active::default();
         for s in self.steps.iter().filter(|s| t >= s.start_s && t < s.end_s) {
             match s.kind {
                 DisturbanceKind::EeForce => a.ee_force += s.value,
@@ -69,15 +67,5 @@ impl Schedule {
             }
         }
         a
-    }
-
-    /// Generalised joint torque of the disturbances at `t` for Jacobian `j`:
-    /// `τ_dist = Jᵀ·F_ee + τ_joint`.
-    pub fn torque(&self, t: f64, j: &Matrix2<f64>) -> Vector2<f64> {
-        if self.steps.is_empty() {
-            return Vector2::zeros();
-        }
-        let a = self.at(t);
-        j.transpose() * a.ee_force + a.joint_torque
     }
 }

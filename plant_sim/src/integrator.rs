@@ -3,16 +3,17 @@
 //! The state is x = (q, q̇). Its derivative at time t under held motor torque τ:
 //!
 //! ```text
-//! q̈ = M⁻¹(q)·(τ + Jᵀ(q)·F_c(p, v) + τ_dist(t) − C(q, q̇) − G(q) − B·q̇)
+//! q̈ = M⁻¹(q)·(τ + Jᵀ(q)·(F_c(p, v) + F_d(t)) + τ_d(t) − C(q, q̇) − G(q) − B·q̇)
 //! ```
 //!
-//! with F_c = −h_e the surface force on the end-effector (see [`crate::contact`]).
+//! with F_c = −h_e the surface force on the end-effector (see [`crate::contact`]),
+//! F_d and τ_d the scheduled end-effector force and joint torque disturbances.
 //! One substep costs four derivative evaluations and allocates nothing.
 
 use nalgebra::Vector2;
 
 use crate::contact::{ContactForce, Surface};
-use crate::disturbance::Schedule;
+use crate::disturbance::{Active, Schedule};
 use crate::model::Arm;
 
 /// Joint state (q, q̇).
@@ -43,31 +44,40 @@ impl Dynamics {
         self.surface.force(&p, &v)
     }
 
-    /// Joint accelerations at time `t`, state `x`, motor torque `tau`.
-    pub fn acceleration(&self, t: f64, x: &State, tau: &Vector2<f64>) -> Vector2<f64> {
+    /// Joint accelerations in state `x` under motor torque `tau` and the
+    /// disturbances `dist`.
+    pub fn acceleration(&self, x: &State, tau: &Vector2<f64>, dist: &Active) -> Vector2<f64> {
         let j = self.arm.jacobian(&x.q);
         let p = self.arm.fk(&x.q);
         let v = j * x.dq;
-        let f_c = self.surface.force(&p, &v).force;
-        let total = tau + j.transpose() * f_c + self.disturbances.torque(t, &j);
+        let f_ee = self.surface.force(&p, &v).force + dist.ee_force;
+        let total = tau + j.transpose() * f_ee + dist.joint_torque;
         self.arm.forward_dynamics(&x.q, &x.dq, &total)
     }
 
     /// The state derivative (q̇, q̈).
-    pub fn derivative(&self, t: f64, x: &State, tau: &Vector2<f64>) -> State {
+    pub fn derivative(&self, x: &State, tau: &Vector2<f64>, dist: &Active) -> State {
         State {
             q: x.dq,
-            dq: self.acceleration(t, x, tau),
+            dq: self.acceleration(x, tau, dist),
         }
     }
 
     /// One RK4 step of length `dt` from `(t, x)` with `tau` held.
+    ///
+    /// The disturbance schedule is sampled once, at the substep's midpoint
+    /// `t + dt/2`, and held over the four stages: a step edge therefore snaps to
+    /// the nearest substep boundary (exact when it lies on one) instead of
+    /// falling inside an RK4 step, where the discontinuity would cost RK4 its
+    /// order. State-dependent terms (Jᵀ of an end-effector force, contact) are
+    /// evaluated at every stage.
     pub fn rk4_step(&self, t: f64, dt: f64, x: &State, tau: &Vector2<f64>) -> State {
+        let d = self.disturbances.at(t + 0.5 * dt);
         let h2 = 0.5 * dt;
-        let k1 = self.derivative(t, x, tau);
-        let k2 = self.derivative(t + h2, &x.add_scaled(&k1, h2), tau);
-        let k3 = self.derivative(t + h2, &x.add_scaled(&k2, h2), tau);
-        let k4 = self.derivative(t + dt, &x.add_scaled(&k3, dt), tau);
+        let k1 = self.derivative(x, tau, &d);
+        let k2 = self.derivative(&x.add_scaled(&k1, h2), tau, &d);
+        let k3 = self.derivative(&x.add_scaled(&k2, h2), tau, &d);
+        let k4 = self.derivative(&x.add_scaled(&k3, dt), tau, &d);
         let w = dt / 6.0;
         State {
             q: x.q + (k1.q + (k2.q + k3.q) * 2.0 + k4.q) * w,

@@ -65,15 +65,14 @@ fn gravity_compensation_holds_every_configuration_still() {
 fn static_contact_force_and_penetration() {
     let k = 1e4;
     let f = Vector2::new(0.0, -10.0);
-    // Tip at (0.6, −0.5): elbow-down IK.
-    let (x, y, l1, l2) = (0.6_f64, -0.5_f64, 0.8_f64, 0.4_f64);
-    let c2 = (x * x + y * y - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
-    let q2 = c2.acos();
-    let q1 = y.atan2(x) - (l2 * q2.sin()).atan2(l1 + l2 * c2);
     let surface = format!(
         "normal = [0.0, 1.0]\noffset = -0.5\nstiffness = {k}\ndamping = 50.0\nfriction_viscous = 20.0"
     );
-    let s = scenario([q1, q2], &surface, "[arm]\njoint_damping = [0.05, 0.05]");
+    let s = scenario(
+        common::on_surface(),
+        &surface,
+        "[arm]\njoint_damping = [0.05, 0.05]",
+    );
     let mut plant = Plant::new(&s);
     assert!(plant.sample().penetration.abs() < 1e-12);
     let arm = plant.dynamics().arm;
@@ -120,40 +119,96 @@ fn samples_are_taken_at_tick_times() {
 
 #[test]
 fn ee_force_disturbance_acts_from_its_start_to_its_end() {
-    // Gravity-compensated arm, a 2 N push along +x on the tip from 0.1 s to 0.2 s.
+    // Gravity-compensated arm, a 2 N push along +x on the tip on [0.1 s, 0.2 s).
     let extra =
         "[[disturbance]]\nkind = \"ee-force\"\nvalue = [2.0, 0.0]\nstart_s = 0.1\nend_s = 0.2";
     let s = scenario([0.3, 0.5], NO_SURFACE, extra);
     let mut plant = Plant::new(&s);
     let arm = plant.dynamics().arm;
-    let q0 = plant.state().q;
+    let hold = |p: &mut Plant| {
+        let g = arm.gravity(&p.state().q);
+        p.step(g);
+    };
+    let x0 = plant.state();
     for _ in 0..100 {
-        let g = arm.gravity(&plant.state().q);
-        plant.step(g);
+        hold(&mut plant);
     }
+    assert_eq!(plant.state(), x0, "moved before the start");
+    let ee0 = plant.sample().ee;
+    for _ in 0..20 {
+        hold(&mut plant);
+    }
+    // After 20 ms the tip moved as a free mass with the arm's end-effector mobility
+    // J M⁻¹ Jᵀ under the push: d ≈ ½·J M⁻¹ Jᵀ F·t² (to first order in motion).
+    let d = plant.sample().ee - ee0;
+    let (j, m) = (arm.jacobian(&x0.q), arm.mass(&x0.q));
+    let mobility = j * m.try_inverse().unwrap_or_default() * j.transpose();
+    let expected = mobility * Vector2::new(2.0, 0.0) * (0.5 * 0.02 * 0.02);
     assert!(
-        (plant.state().q - q0).abs().max() < 1e-12,
-        "moved before start"
+        (d - expected).norm() < 0.01 * expected.norm(),
+        "tip moved by {d:?}, expected {expected:?}"
     );
-    plant.step(arm.gravity(&plant.state().q));
-    // One period under the push: the tip accelerates along the push.
-    let v = plant.sample().ee_vel;
-    assert!(
-        v.x > 0.0 && v.x.abs() > 10.0 * v.y.abs().min(v.x.abs() / 20.0),
-        "ee velocity {v:?}"
-    );
-    for _ in 0..99 {
-        let g = arm.gravity(&plant.state().q);
-        plant.step(g);
+    for _ in 20..100 {
+        hold(&mut plant);
     }
-    let moving = plant.state().dq;
-    for _ in 0..10 {
-        let g = arm.gravity(&plant.state().q);
-        plant.step(g);
+    // From t = 0.2 s on the push is gone: the arm evolves exactly like an
+    // undisturbed plant started from the same state.
+    let mut free = Plant::new(&scenario([0.3, 0.5], NO_SURFACE, ""));
+    free.set_state(plant.state());
+    for _ in 0..100 {
+        hold(&mut plant);
+        hold(&mut free);
     }
-    // After the end only gravity compensation acts on a moving arm: the
-    // velocity changes only through Coriolis terms, no more push.
-    assert!(plant.state().dq.abs().max() > 0.0 && moving.abs().max() > 0.0);
+    assert_eq!(plant.state(), free.state());
+}
+
+#[test]
+fn disturbance_edge_inside_a_substep_snaps_to_the_nearest_substep_boundary() {
+    // RK4 step 0.1 ms. A start at 0.10007 s lies in the substep [0.1000, 0.1001)
+    // past its midpoint, so the step acts from 0.1001 s: exactly like a start at
+    // 0.1001 s, and not at all during the period that ends at 0.1 s.
+    let run = |start: Option<f64>| {
+        let extra = start.map_or(String::new(), |t| {
+            format!("[[disturbance]]\nkind = \"joint-torque\"\nvalue = [0.5, 0.0]\nstart_s = {t}")
+        });
+        let mut plant = Plant::new(&scenario([0.3, 0.5], NO_SURFACE, &extra));
+        let arm = plant.dynamics().arm;
+        let mut states = Vec::new();
+        for _ in 0..101 {
+            let g = arm.gravity(&plant.state().q);
+            plant.step(g);
+            states.push(plant.state());
+        }
+        states
+    };
+    let (a, b, none) = (run(Some(0.10007)), run(Some(0.1001)), run(None));
+    assert_eq!(a, b);
+    assert_eq!(a[99], none[99]);
+    assert_ne!(a[100], none[100]);
+}
+
+#[test]
+fn schedule_is_active_on_half_open_interval() {
+    use plant_sim::disturbance::Schedule;
+    use shared::scenario::{Disturbance, DisturbanceKind};
+    let d = |kind, value, start_s, end_s| Disturbance {
+        kind,
+        value,
+        start_s,
+        end_s,
+    };
+    let sch = Schedule::new(&[
+        d(DisturbanceKind::EeForce, [1.0, 2.0], 1.0, Some(2.0)),
+        d(DisturbanceKind::EeForce, [0.5, 0.0], 1.5, None),
+        d(DisturbanceKind::JointTorque, [3.0, 4.0], 0.0, Some(1.0)),
+    ]);
+    assert_eq!(sch.at(0.999).ee_force, Vector2::zeros());
+    assert_eq!(sch.at(0.999).joint_torque, Vector2::new(3.0, 4.0));
+    assert_eq!(sch.at(1.0).ee_force, Vector2::new(1.0, 2.0));
+    assert_eq!(sch.at(1.0).joint_torque, Vector2::zeros());
+    assert_eq!(sch.at(1.7).ee_force, Vector2::new(1.5, 2.0));
+    assert_eq!(sch.at(2.0).ee_force, Vector2::new(0.5, 0.0));
+    assert_eq!(sch.at(1e9).ee_force, Vector2::new(0.5, 0.0));
 }
 
 #[test]

@@ -50,3 +50,18 @@ torque_limit = 10.0
 
 /// A disabled surface.
 pub const NO_SURFACE: &str = "enabled = false\nnormal = [0.0, 1.0]\noffset = -0.5\nstiffness = 1e4";
+
+/// Joint angles (elbow-down solution) that put the tip of the Table 1 arm at
+/// `(x, y)`.
+pub fn ik(x: f64, y: f64) -> [f64; 2] {
+    let (l1, l2) = (0.8_f64, 0.4_f64);
+    let c2 = (x * x + y * y - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+    let q2 = c2.acos();
+    let q1 = y.atan2(x) - (l2 * q2.sin()).atan2(l1 + l2 * c2);
+    [q1, q2]
+}
+
+/// On the surface y = −0.5 used by the contact tests (tip at (0.6, −0.5)).
+pub fn on_surface() -> [f64; 2] {
+    ik(0.6, -0.5)
+}
