@@ -47,12 +47,10 @@ impl Dynamics {
     /// Joint accelerations in state `x` under motor torque `tau` and the
     /// disturbances `dist`.
     pub fn acceleration(&self, x: &State, tau: &Vector2<f64>, dist: &Active) -> Vector2<f64> {
-        let j = self.arm.jacobian(&x.q);
-        let p = self.arm.fk(&x.q);
-        let v = j * x.dq;
-        let f_ee = self.surface.force(&p, &v).force + dist.ee_force;
-        let total = tau + j.transpose() * f_ee + dist.joint_torque;
-        self.arm.forward_dynamics(&x.q, &x.dq, &total)
+        let k = self.arm.terms(&x.q, &x.dq);
+        let f_ee = self.surface.force(&k.ee, &k.ee_vel).force + dist.ee_force;
+        let total = tau + k.jacobian.transpose() * f_ee + dist.joint_torque;
+        k.acceleration(&total)
     }
 
     /// The state derivative (q̇, q̈).

@@ -71,32 +71,22 @@ impl Arm {
 
     /// End-effector position (x, y) (m).
     pub fn fk(&self, q: &Vector2<f64>) -> Vector2<f64> {
-        let (s1, c1) = q.x.sin_cos();
-        let (s12, c12) = (q.x + q.y).sin_cos();
-        Vector2::new(self.l1 * c1 + self.l2 * c12, self.l1 * s1 + self.l2 * s12)
+        self.fk_t(&Trig::new(q))
     }
 
     /// Position Jacobian ∂(x, y)/∂q, eq. (15).
     pub fn jacobian(&self, q: &Vector2<f64>) -> Matrix2<f64> {
-        let (s1, c1) = q.x.sin_cos();
-        let (s12, c12) = (q.x + q.y).sin_cos();
-        Matrix2::new(
-            -self.l1 * s1 - self.l2 * s12,
-            -self.l2 * s12,
-            self.l1 * c1 + self.l2 * c12,
-            self.l2 * c12,
-        )
+        self.jacobian_t(&Trig::new(q))
     }
 
     /// J̇(q, q̇)·q̇: the end-effector acceleration at q̈ = 0.
     pub fn jdot_qdot(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Vector2<f64> {
-        let (s1, c1) = q.x.sin_cos();
-        let (s12, c12) = (q.x + q.y).sin_cos();
+        let t = Trig::new(q);
         let w1 = dq.x * dq.x;
         let w12 = (dq.x + dq.y) * (dq.x + dq.y);
         Vector2::new(
-            -self.l1 * c1 * w1 - self.l2 * c12 * w12,
-            -self.l1 * s1 * w1 - self.l2 * s12 * w12,
+            -self.l1 * t.c1 * w1 - self.l2 * t.c12 * w12,
+            -self.l1 * t.s1 * w1 - self.l2 * t.s12 * w12,
         )
     }
 
@@ -107,28 +97,69 @@ impl Arm {
 
     /// Inertia matrix M(q), centroid inertias of eq. (13) included; symmetric.
     pub fn mass(&self, q: &Vector2<f64>) -> Matrix2<f64> {
-        let cc = self.c * q.y.cos();
-        let m12 = self.b + cc;
-        Matrix2::new(self.a + self.b + 2.0 * cc, m12, m12, self.b)
+        self.mass_t(&Trig::new(q))
     }
 
     /// Coriolis and centripetal torques C(q, q̇) (a vector, eq. (12) corrected):
     /// C1 = −c·sin θ2·(2θ̇1θ̇2 + θ̇2²), C2 = c·sin θ2·θ̇1², c = m2·l1·p2.
     pub fn coriolis(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Vector2<f64> {
-        let h = self.c * q.y.sin();
-        Vector2::new(-h * (2.0 * dq.x * dq.y + dq.y * dq.y), h * dq.x * dq.x)
+        self.coriolis_t(&Trig::new(q), dq)
     }
 
-    /// Gravity torques G(q) = ∂Ep/∂q.
+    /// Gravity torques G(q) = ∂Ep/∂q:
+    /// G1 = (m1·p1 + m2·l1)·g·cos θ1 + m2·p2·g·cos(θ1+θ2), G2 = m2·p2·g·cos(θ1+θ2).
     pub fn gravity(&self, q: &Vector2<f64>) -> Vector2<f64> {
-        let c1 = q.x.cos();
-        let c12 = (q.x + q.y).cos();
-        Vector2::new(self.ga * c1 + self.gb * c12, self.gb * c12)
+        self.gravity_t(&Trig::new(q))
     }
 
     /// Joint viscous damping torques B·q̇ (the dynamics subtract them).
     pub fn damping(&self, dq: &Vector2<f64>) -> Vector2<f64> {
         self.joint_damping.component_mul(dq)
+    }
+
+    /// Everything the dynamics need at one state, with each sine and cosine
+    /// computed once (the integrator's path; 3 `sin_cos` per evaluation).
+    pub fn terms(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Terms {
+        let t = Trig::new(q);
+        let jacobian = self.jacobian_t(&t);
+        Terms {
+            ee: self.fk_t(&t),
+            ee_vel: jacobian * dq,
+            jacobian,
+            mass: self.mass_t(&t),
+            bias: self.coriolis_t(&t, dq) + self.gravity_t(&t) + self.damping(dq),
+        }
+    }
+
+    fn fk_t(&self, t: &Trig) -> Vector2<f64> {
+        Vector2::new(
+            self.l1 * t.c1 + self.l2 * t.c12,
+            self.l1 * t.s1 + self.l2 * t.s12,
+        )
+    }
+
+    fn jacobian_t(&self, t: &Trig) -> Matrix2<f64> {
+        Matrix2::new(
+            -self.l1 * t.s1 - self.l2 * t.s12,
+            -self.l2 * t.s12,
+            self.l1 * t.c1 + self.l2 * t.c12,
+            self.l2 * t.c12,
+        )
+    }
+
+    fn mass_t(&self, t: &Trig) -> Matrix2<f64> {
+        let cc = self.c * t.c2;
+        let m12 = self.b + cc;
+        Matrix2::new(self.a + self.b + 2.0 * cc, m12, m12, self.b)
+    }
+
+    fn coriolis_t(&self, t: &Trig, dq: &Vector2<f64>) -> Vector2<f64> {
+        let h = self.c * t.s2;
+        Vector2::new(-h * (2.0 * dq.x * dq.y + dq.y * dq.y), h * dq.x * dq.x)
+    }
+
+    fn gravity_t(&self, t: &Trig) -> Vector2<f64> {
+        Vector2::new(self.ga * t.c1 + self.gb * t.c12, self.gb * t.c12)
     }
 
     /// Kinetic energy ½ q̇ᵀ M(q) q̇ (J).
@@ -143,17 +174,65 @@ impl Arm {
 
     /// Joint accelerations q̈ = M⁻¹(q)·(τ_total − C − G − B q̇), where `tau_total`
     /// already holds every generalised force (motor, contact, disturbance).
-    ///
-    /// Solved in closed form for the 2×2 case; M is positive definite for every
-    /// scenario that passed validation (`det M = a·b − c²·cos²θ2 > 0`).
     pub fn forward_dynamics(
         &self,
         q: &Vector2<f64>,
         dq: &Vector2<f64>,
         tau_total: &Vector2<f64>,
     ) -> Vector2<f64> {
-        let m = self.mass(q);
-        let r = tau_total - self.coriolis(q, dq) - self.gravity(q) - self.damping(dq);
+        self.terms(q, dq).acceleration(tau_total)
+    }
+}
+
+/// The sines and cosines one configuration needs.
+#[derive(Debug, Clone, Copy)]
+struct Trig {
+    s1: f64,
+    c1: f64,
+    s2: f64,
+    c2: f64,
+    s12: f64,
+    c12: f64,
+}
+
+impl Trig {
+    fn new(q: &Vector2<f64>) -> Trig {
+        let (s1, c1) = q.x.sin_cos();
+        let (s2, c2) = q.y.sin_cos();
+        let (s12, c12) = (q.x + q.y).sin_cos();
+        Trig {
+            s1,
+            c1,
+            s2,
+            c2,
+            s12,
+            c12,
+        }
+    }
+}
+
+/// Kinematic and dynamic terms at one state (q, q̇); see [`Arm::terms`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Terms {
+    /// End-effector position (m).
+    pub ee: Vector2<f64>,
+    /// End-effector velocity (m/s).
+    pub ee_vel: Vector2<f64>,
+    /// Jacobian J(q).
+    pub jacobian: Matrix2<f64>,
+    /// Inertia matrix M(q).
+    pub mass: Matrix2<f64>,
+    /// C(q, q̇) + G(q) + B·q̇.
+    pub bias: Vector2<f64>,
+}
+
+impl Terms {
+    /// q̈ = M⁻¹·(τ_total − bias), solved in closed form for the 2×2 case. M is
+    /// positive definite for every scenario that passed validation
+    /// (det M = a·b − c²·cos²θ2 > 0, see docs/MODEL.md).
+    pub fn acceleration(&self, tau_total: &Vector2<f64>) -> Vector2<f64> {
+        let m = &self.mass;
+        let r = tau_total - self.bias;
         let det = m.m11 * m.m22 - m.m12 * m.m21;
         Vector2::new(
             (m.m22 * r.x - m.m12 * r.y) / det,

@@ -1,11 +1,13 @@
 //! `Plant::step` and `Plant::sample` allocate nothing: a counting global
 //! allocator watches a run with contact, friction, noise and disturbances.
 //!
-//! One test only in this binary, so no other test thread allocates meanwhile.
+//! Only allocations made by the thread under test while it is being watched
+//! are counted, so the test harness's own threads cannot disturb the count.
 
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nalgebra::Vector2;
@@ -15,9 +17,20 @@ struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // Const-initialised: reading it never allocates.
+    static WATCHED: Cell<bool> = const { Cell::new(false) };
+}
+
+fn count() {
+    if WATCHED.with(Cell::get) {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+    }
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         // SAFETY: forwarded unchanged to the system allocator.
         unsafe { System.alloc(layout) }
     }
@@ -26,7 +39,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         // SAFETY: forwarded unchanged to the system allocator.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -42,7 +55,14 @@ fn step_and_sample_allocate_nothing() {
     let s = common::scenario(common::on_surface(), surface, extra);
     let mut plant = Plant::new(&s);
     let arm = plant.dynamics().arm;
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    // Sanity: the counter does see an allocation on this thread.
+    WATCHED.with(|w| w.set(true));
+    let probe = std::hint::black_box(vec![1u8; 16]);
+    WATCHED.with(|w| w.set(false));
+    drop(probe);
+    assert_eq!(ALLOCATIONS.swap(0, Ordering::SeqCst), 1);
+
+    WATCHED.with(|w| w.set(true));
     let mut contact_ticks = 0u32;
     for _ in 0..1000 {
         let smp = plant.sample();
@@ -50,7 +70,8 @@ fn step_and_sample_allocate_nothing() {
         let q = smp.q;
         plant.step(arm.gravity(&q) + arm.jacobian(&q).transpose() * Vector2::new(0.5, -8.0));
     }
-    let during = ALLOCATIONS.load(Ordering::SeqCst) - before;
+    WATCHED.with(|w| w.set(false));
+    let during = ALLOCATIONS.load(Ordering::SeqCst);
     assert_eq!(during, 0, "{during} allocations in 1000 steps");
     assert!(contact_ticks > 900);
 }
