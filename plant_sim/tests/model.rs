@@ -207,9 +207,10 @@ fn coriolis_satisfies_lagrange_equations() {
 
 #[test]
 fn forward_dynamics_inverts_inverse_dynamics() {
-    let mut p = ArmParams::default();
-    p.joint_damping = [0.05, 0.02];
-    let a = Arm::new(&p);
+    let a = Arm::new(&ArmParams {
+        joint_damping: [0.05, 0.02],
+        ..ArmParams::default()
+    });
     let dq = Vector2::new(0.3, -2.0);
     let ddq = Vector2::new(1.5, -0.5);
     for q in grid() {

@@ -115,6 +115,7 @@ impl ScenarioSpec {
         self.timing.validate(&mut v);
         self.sensor.validate(&mut v);
         self.surface.validate(&mut v, &self.arm, &self.initial);
+        plant::validate_step_size(&mut v, &self.arm, &self.surface, &self.timing);
         for (i, d) in self.disturbances.iter().enumerate() {
             d.validate(&mut v, i, &self.timing);
         }

@@ -63,22 +63,113 @@ impl ArmParams {
         ((self.l1 - self.l2).abs(), self.l1 + self.l2)
     }
 
+    /// Constant groups of the inertia matrix (docs/MODEL.md §2):
+    /// M11 = a + b + 2c·cos θ2, M12 = b + c·cos θ2, M22 = b.
+    pub fn inertia_groups(&self) -> (f64, f64, f64) {
+        (
+            self.i1 + self.m1 * self.p1 * self.p1 + self.m2 * self.l1 * self.l1,
+            self.i2 + self.m2 * self.p2 * self.p2,
+            self.m2 * self.l1 * self.p2,
+        )
+    }
+
+    /// Whether the inertia matrix M(q) is positive definite for every q:
+    /// b > 0 and det M = a·b − c²·cos²θ2 > 0, i.e. a·b > c².
+    pub fn inertia_positive_definite(&self) -> bool {
+        let (a, b, c) = self.inertia_groups();
+        b > 0.0 && a * b > c * c && a.is_finite() && b.is_finite()
+    }
+
+    /// Over all configurations, the smallest eigenvalue of M(q) (kg·m²) and the
+    /// smallest effective mass of the end-effector, 1/λ_max(J M⁻¹ Jᵀ) (kg).
+    /// Both depend on θ2 only; evaluated on a grid of 3600 values of θ2.
+    /// Meaningful only when [`Self::inertia_positive_definite`] holds.
+    pub fn extreme_inertias(&self) -> (f64, f64) {
+        let (a, b, c) = self.inertia_groups();
+        let (mut joint, mut tip) = (f64::INFINITY, f64::INFINITY);
+        for i in 0..3600 {
+            let q2 = std::f64::consts::PI * (f64::from(i) / 1800.0 - 1.0);
+            let (s2, c2) = q2.sin_cos();
+            let (m11, m12, m22) = (a + b + 2.0 * c * c2, b + c * c2, b);
+            let det = m11 * m22 - m12 * m12;
+            let (tr, half) = (
+                m11 + m22,
+                ((m11 - m22) * (m11 - m22) / 4.0 + m12 * m12).sqrt(),
+            );
+            joint = joint.min(tr / 2.0 - half);
+            // θ1 = 0 (the eigenvalues are invariant under rotation about joint 1).
+            let j = [
+                [-self.l2 * s2, -self.l2 * s2],
+                [self.l1 + self.l2 * c2, self.l2 * c2],
+            ];
+            let inv = [[m22 / det, -m12 / det], [-m12 / det, m11 / det]];
+            let mut l = [[0.0; 2]; 2];
+            for (r, row) in l.iter_mut().enumerate() {
+                for (k, cell) in row.iter_mut().enumerate() {
+                    for u in 0..2 {
+                        for w in 0..2 {
+                            *cell += j[r][u] * inv[u][w] * j[k][w];
+                        }
+                    }
+                }
+            }
+            let (ltr, ldet) = (l[0][0] + l[1][1], l[0][0] * l[1][1] - l[0][1] * l[1][0]);
+            let lmax = ltr / 2.0 + (ltr * ltr / 4.0 - ldet).max(0.0).sqrt();
+            tip = tip.min(1.0 / lmax);
+        }
+        (joint, tip)
+    }
+
     pub(super) fn validate(&self, v: &mut Validator) {
         v.positive("arm.m1", self.m1, "kg");
         v.positive("arm.m2", self.m2, "kg");
         v.positive("arm.l1", self.l1, "m");
         v.positive("arm.l2", self.l2, "m");
         if v.non_negative("arm.p1", self.p1, "m") {
-            v.check(self.p1 <= self.l1, "arm.p1", self.p1, "must be <= arm.l1 (the centre of mass lies on the link)");
+            v.check(
+                self.p1 <= self.l1,
+                "arm.p1",
+                self.p1,
+                "must be <= arm.l1 (the centre of mass lies on the link)",
+            );
         }
         if v.non_negative("arm.p2", self.p2, "m") {
-            v.check(self.p2 <= self.l2, "arm.p2", self.p2, "must be <= arm.l2 (the centre of mass lies on the link)");
+            v.check(
+                self.p2 <= self.l2,
+                "arm.p2",
+                self.p2,
+                "must be <= arm.l2 (the centre of mass lies on the link)",
+            );
         }
         v.non_negative("arm.i1", self.i1, "kg·m²");
         v.non_negative("arm.i2", self.i2, "kg·m²");
         v.in_range("arm.g", self.g, 0.0, 100.0, "m/s²");
         v.non_negative("arm.joint_damping[0]", self.joint_damping[0], "N·m·s/rad");
         v.non_negative("arm.joint_damping[1]", self.joint_damping[1], "N·m·s/rad");
+        let all = [
+            self.m1, self.m2, self.l1, self.l2, self.p1, self.p2, self.i1, self.i2,
+        ];
+        if all.iter().all(|x| x.is_finite() && *x >= 0.0) {
+            let (a, b, c) = self.inertia_groups();
+            if v.check(
+                b > 0.0,
+                "arm.i2",
+                self.i2,
+                "link 2 needs inertia about joint 2: arm.i2 + arm.m2·arm.p2² must be > 0",
+            ) {
+                v.check(
+                    a * b > c * c,
+                    "arm.i1",
+                    self.i1,
+                    &format!(
+                        "the inertia matrix must be positive definite: \
+                         (i1 + m1·p1² + m2·l1²)·(i2 + m2·p2²) = {:.6e} must be > (m2·l1·p2)² = {:.6e}",
+                        a * b,
+                        c * c
+                    ),
+                );
+            }
+        }
     }
 }
 
@@ -95,13 +186,17 @@ pub struct InitialState {
 
 impl InitialState {
     pub(super) fn validate(&self, v: &mut Validator) {
-        v.finite_all("initial.q", &self.q);
-        v.finite_all("initial.dq", &self.dq);
         for (i, q) in self.q.iter().enumerate() {
-            v.check(q.abs() <= 100.0, &format!("initial.q[{i}]"), q, "must be within ±100 rad");
+            let key = format!("initial.q[{i}]");
+            if v.finite(&key, *q) {
+                v.check(q.abs() <= 100.0, &key, q, "must be within ±100 rad");
+            }
         }
         for (i, w) in self.dq.iter().enumerate() {
-            v.check(w.abs() <= 1000.0, &format!("initial.dq[{i}]"), w, "must be within ±1000 rad/s");
+            let key = format!("initial.dq[{i}]");
+            if v.finite(&key, *w) {
+                v.check(w.abs() <= 1000.0, &key, w, "must be within ±1000 rad/s");
+            }
         }
     }
 }
@@ -130,7 +225,9 @@ pub struct SurfaceParams {
     /// Viscous tangential friction (N·s/m), acting only in contact.
     #[serde(default)]
     pub friction_viscous: f64,
-    /// Sliding speed (m/s) over which Coulomb friction is smoothed (tanh); > 0.
+    /// Sliding speed v_s (m/s) over which Coulomb friction is smoothed, tanh(v/v_s);
+    /// must be positive. Default 0.01 m/s: a smaller v_s makes the friction law
+    /// stiffer (slope μ·f_n/v_s), which RK4 resolves only with more substeps.
     #[serde(default = "default_friction_smoothing")]
     pub friction_smoothing: f64,
     /// Deepest penetration (m) the initial state may have.
@@ -142,7 +239,7 @@ fn yes() -> bool {
     true
 }
 fn default_friction_smoothing() -> f64 {
-    1e-3
+    1e-2
 }
 fn default_max_initial_penetration() -> f64 {
     0.005
@@ -164,27 +261,61 @@ impl SurfaceParams {
     pub(super) fn validate(&self, v: &mut Validator, arm: &ArmParams, init: &InitialState) {
         let nn = self.normal[0].hypot(self.normal[1]);
         let normal_ok = v.finite_all("surface.normal", &self.normal)
-            && v.check(nn > 1e-9, "surface.normal", format!("{:?}", self.normal), "must be a non-zero vector");
+            && v.check(
+                nn > 1e-9,
+                "surface.normal",
+                format!("{:?}", self.normal),
+                "must be a non-zero vector",
+            );
         let offset_ok = v.finite("surface.offset", self.offset);
         v.in_range("surface.stiffness", self.stiffness, 1.0, 1e6, "N/m");
         v.in_range("surface.damping", self.damping, 0.0, 1e4, "N·s/m");
-        v.in_range("surface.friction_coulomb", self.friction_coulomb, 0.0, 2.0, "");
-        v.in_range("surface.friction_viscous", self.friction_viscous, 0.0, 1e4, "N·s/m");
-        v.in_range("surface.friction_smoothing", self.friction_smoothing, 1e-9, 1.0, "m/s");
-        v.in_range("surface.max_initial_penetration", self.max_initial_penetration, 0.0, 0.1, "m");
+        v.in_range(
+            "surface.friction_coulomb",
+            self.friction_coulomb,
+            0.0,
+            2.0,
+            "",
+        );
+        v.in_range(
+            "surface.friction_viscous",
+            self.friction_viscous,
+            0.0,
+            1e4,
+            "N·s/m",
+        );
+        v.in_range(
+            "surface.friction_smoothing",
+            self.friction_smoothing,
+            1e-9,
+            1.0,
+            "m/s",
+        );
+        v.in_range(
+            "surface.max_initial_penetration",
+            self.max_initial_penetration,
+            0.0,
+            0.1,
+            "m",
+        );
         if !(self.enabled && normal_ok && offset_ok) {
             return;
         }
-        let (r_in, r_out) = arm.reach();
-        // Distance from the base (joint 1, at the origin) to the line.
-        let dist = self.offset.abs();
+        // Distance from the base (joint 1, at the origin) to the line. Any line
+        // closer than the outer radius crosses the reachable annulus; one at or
+        // beyond it is out of reach (offset > 0: the whole workspace would lie
+        // inside the material, offset < 0: the arm could never touch it).
+        let (_, r_out) = arm.reach();
+        // Shown rounded (0.8 + 0.4 prints as 1.2000000000000002 otherwise).
+        let shown = (r_out * 1e9).round() / 1e9;
         v.check(
-            dist < r_out,
+            self.offset.abs() < r_out,
             "surface.offset",
             self.offset,
-            &format!("the surface must be reachable: |offset| must be < l1 + l2 = {r_out} m"),
+            &format!(
+                "the arm cannot reach this surface: its distance from joint 1, |offset|, must be < arm.l1 + arm.l2 = {shown} m"
+            ),
         );
-        let _ = r_in;
         if init.q.iter().all(|q| q.is_finite()) {
             let pen = self.penetration(arm.tip(init.q));
             v.check(
@@ -265,7 +396,12 @@ impl Disturbance {
         let k = |f: &str| format!("disturbance[{i}].{f}");
         v.finite_all(&k("value"), &self.value);
         for (j, x) in self.value.iter().enumerate() {
-            v.check(x.abs() <= 1e4, &format!("{}[{j}]", k("value")), x, "must be within ±1e4 N or N·m");
+            v.check(
+                x.abs() <= 1e4,
+                &format!("{}[{j}]", k("value")),
+                x,
+                "must be within ±1e4 N or N·m",
+            );
         }
         if v.non_negative(&k("start_s"), self.start_s, "s") {
             v.check(
@@ -326,5 +462,76 @@ impl Timing {
     /// Integration step (s).
     pub fn dt(&self) -> f64 {
         self.period_s / f64::from(self.substeps)
+    }
+}
+
+/// Largest |λ|·dt accepted for the stiffest mode of the model. Classical RK4
+/// is stable on the imaginary axis up to 2√2 ≈ 2.83 and on the negative real
+/// axis up to ≈ 2.79; the left half-disc of radius 2.6 lies inside its
+/// stability region, so 2.5 leaves a margin (docs/MODEL.md §6).
+pub const RK4_STABILITY_LIMIT: f64 = 2.5;
+
+/// The stiffest rate (1/s) of the linearised model: the contact's normal mode
+/// (mass m on spring k with damper d), viscous tangential friction, and joint
+/// damping, with m the arm's smallest end-effector mass. Coulomb friction is
+/// left out: bounded by μ·f_n, it can chatter but not diverge.
+pub fn stiffest_rate(arm: &ArmParams, surface: &SurfaceParams) -> f64 {
+    let (joint, tip) = arm.extreme_inertias();
+    let joint_rate = arm.joint_damping[0].max(arm.joint_damping[1]) / joint;
+    if !surface.enabled {
+        return joint_rate;
+    }
+    let (k, d, m) = (surface.stiffness, surface.damping, tip);
+    let disc = d * d - 4.0 * m * k;
+    let normal = if disc < 0.0 {
+        (k / m).sqrt()
+    } else {
+        (d + disc.sqrt()) / (2.0 * m)
+    };
+    let tangential = surface.friction_viscous / m;
+    normal.max(tangential) + joint_rate
+}
+
+/// Checks that the RK4 step `timing.period_s / timing.substeps` resolves the
+/// stiffest mode of the arm in contact. Runs only when the values it reads
+/// passed their own checks.
+pub(super) fn validate_step_size(
+    v: &mut Validator,
+    arm: &ArmParams,
+    surface: &SurfaceParams,
+    timing: &Timing,
+) {
+    let arm_ok = [
+        arm.m1, arm.m2, arm.l1, arm.l2, arm.p1, arm.p2, arm.i1, arm.i2,
+    ]
+    .iter()
+    .chain(arm.joint_damping.iter())
+    .all(|x| x.is_finite() && *x >= 0.0)
+        && arm.m1 > 0.0
+        && arm.m2 > 0.0
+        && arm.l1 > 0.0
+        && arm.l2 > 0.0
+        && arm.inertia_positive_definite();
+    let surface_ok = [surface.stiffness, surface.damping, surface.friction_viscous]
+        .iter()
+        .all(|x| x.is_finite() && *x >= 0.0);
+    let timing_ok = timing.period_s.is_finite() && timing.period_s > 0.0 && timing.substeps >= 1;
+    if !(arm_ok && surface_ok && timing_ok) {
+        return;
+    }
+    let rate = stiffest_rate(arm, surface);
+    let dt = timing.dt();
+    if rate * dt > RK4_STABILITY_LIMIT {
+        let needed = (timing.period_s * rate / RK4_STABILITY_LIMIT).ceil();
+        v.fail(
+            "timing.substeps",
+            timing.substeps,
+            &format!(
+                "the RK4 step timing.period_s / timing.substeps = {dt:.3e} s is too long for the stiffest mode \
+                 of this arm and surface (rate {rate:.4e} 1/s from surface.stiffness, surface.damping, \
+                 surface.friction_viscous and arm.joint_damping); stability needs rate·step <= {RK4_STABILITY_LIMIT}: \
+                 use timing.substeps >= {needed}"
+            ),
+        );
     }
 }
