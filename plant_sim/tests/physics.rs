@@ -32,6 +32,10 @@ fn passive_swing_conserves_energy_over_10_s() {
     // It really swings (a stuck plant would conserve energy trivially).
     assert!(max_speed > 3.0, "max joint speed {max_speed}");
     let rel = worst / e0.abs();
+    println!(
+        "passive swing: |E0| = {:.6} J, max |E - E0| = {worst:.3e} J = {rel:.3e} relative, max speed {max_speed:.2} rad/s",
+        e0.abs()
+    );
     assert!(
         rel < 1e-8,
         "energy drift {worst:e} J = {rel:e} relative to |E0| = {e0}"
@@ -230,4 +234,55 @@ fn nan_torque_does_not_panic_and_is_reported() {
     assert!(plant.is_finite());
     plant.step(Vector2::new(f64::NAN, 0.0));
     assert!(!plant.is_finite());
+}
+
+/// Stability of the default step on stiff contact: without gravity and without
+/// any damping the arm is thrown at an undamped surface and bounces; the total
+/// energy (kinetic + spring) stays bounded through every impact, at the design
+/// point 1e5 N/m and up to 1e6 N/m (the largest stiffness a scenario may ask
+/// for). The energy error comes from the kink of the force at δ = 0, which an
+/// RK4 step straddling it resolves to low order only; it shrinks with the step.
+#[test]
+fn undamped_bounces_stay_stable_at_default_substeps() {
+    let run = |k: f64, substeps: u32| {
+        let q = common::ik(0.6, -0.45);
+        let surface = format!("normal = [0.0, 1.0]\noffset = -0.5\nstiffness = {k}");
+        let mut s = scenario(q, &surface, "[arm]\ng = 0.0").spec().clone();
+        // Tip velocity (0.2, −0.5) m/s: dq = J⁻¹·v.
+        let arm = plant_sim::model::Arm::new(&s.arm);
+        let j = arm.jacobian(&Vector2::from(q));
+        let dq = j.try_inverse().unwrap_or_default() * Vector2::new(0.2, -0.5);
+        s.initial.dq = [dq.x, dq.y];
+        s.timing.substeps = substeps;
+        let s = match shared::Scenario::from_spec(s, "<bounce>") {
+            Ok(s) => s,
+            Err(e) => panic!("{e}"),
+        };
+        let mut plant = Plant::new(&s);
+        let e0 = plant.energy();
+        let (mut worst, mut contact_ticks, mut impacts, mut was_in) = (0.0_f64, 0, 0, false);
+        for _ in 0..5000 {
+            plant.step(Vector2::zeros());
+            let inside = plant.sample().penetration > 0.0;
+            contact_ticks += u32::from(inside);
+            impacts += u32::from(inside && !was_in);
+            was_in = inside;
+            worst = worst.max((plant.energy() - e0).abs());
+        }
+        let rel = worst / e0;
+        println!("k = {k:e} N/m, {substeps} substeps: {impacts} impacts, {contact_ticks} ticks in contact, energy error {rel:.3e} relative");
+        assert!(impacts >= 1 && contact_ticks > 0, "k = {k}: never touched");
+        rel
+    };
+    for k in [1e4, 1e5, 1e6] {
+        let (coarse, fine) = (run(k, 10), run(k, 40));
+        assert!(
+            coarse < 1e-2,
+            "k = {k}: energy error {coarse:e} relative at the default step"
+        );
+        assert!(
+            fine < coarse / 4.0,
+            "k = {k}: error {fine:e} at 4x substeps vs {coarse:e}"
+        );
+    }
 }
