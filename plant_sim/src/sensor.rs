@@ -4,7 +4,7 @@
 //! The noise comes from a ChaCha8 generator seeded with `sensor.seed` and is
 //! drawn exactly once per sample (two standard-normal numbers, x then y; none
 //! when `noise_std` is 0), so the same scenario gives the same readings bit for
-//! bit on every machine.
+//! bit, run after run.
 
 use nalgebra::Vector2;
 use rand::SeedableRng;

@@ -432,7 +432,10 @@ pub struct Timing {
     pub duration_s: f64,
 }
 
-/// Default RK4 substeps per control period; see docs/MODEL.md for why.
+/// Default RK4 substeps per control period. At 1 kHz this is a 0.1 ms step:
+/// ω·dt ≈ 0.1 for the stiffest contact mode at 1e5 N/m with the Table 1 arm
+/// (smallest tip mass 0.1025 kg), 28× inside RK4's stability limit; see
+/// docs/MODEL.md §7.
 pub const DEFAULT_SUBSTEPS: u32 = 10;
 
 fn default_substeps() -> u32 {
