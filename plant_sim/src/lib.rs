@@ -5,6 +5,11 @@
 //! command. No IPC and no clock here: the `plant_sim` process (`src/main.rs`)
 //! and the in-process simulation (`fnnpid sim`) both drive this same `Plant`,
 //! which is what makes a lockstep run equal the in-process run bit for bit.
+//!
+//! Convention: θ1 from +x, θ2 relative to link 1, gravity along −y, joint 1 at
+//! the origin; `M q̈ + C + G = τ − Jᵀ h_e + τ_dist − B q̇`, h_e the force the
+//! end-effector exerts on the surface. Every equation, the errata of the paper
+//! and the integrator's step choice are in docs/MODEL.md.
 #![deny(missing_docs)]
 
 pub mod contact;
@@ -39,7 +44,9 @@ pub struct PlantSample {
     pub force: Vector2<f64>,
     /// Measured normal contact force (N, >= 0 when pressing): `force · n`.
     pub f_n: f64,
-    /// True penetration depth (m, > 0 in contact). Not measured on hardware.
+    /// True penetration depth (m, > 0 in contact; on the free side, minus the
+    /// distance to the surface; 0 when the surface is disabled). Not measured
+    /// on hardware.
     pub penetration: f64,
     /// The sensor reading was clipped to its range.
     pub force_clipped: bool,
