@@ -6,6 +6,8 @@
 //! The `controller` process (`src/main.rs`) only moves messages and keeps time.
 #![deny(missing_docs)]
 
+pub mod law;
+
 use nalgebra::Vector2;
 use shared::scenario::ControllerKind;
 use shared::Scenario;

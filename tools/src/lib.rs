@@ -7,5 +7,6 @@ pub mod launch;
 pub mod metrics;
 pub mod record;
 pub mod report;
+pub mod results;
 pub mod runfolder;
 pub mod sim;

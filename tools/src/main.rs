@@ -1,1 +1,384 @@
-fn main() {}
+//! `fnnpid`: the command line of the FNN-PID constant-force test bench.
+//!
+//! Each subcommand is one function below that parses nothing itself (clap did),
+//! calls the library (`tools::{sim, runfolder, report, results, launch}`) and
+//! prints a short summary. Exit codes: 0 success, 1 failure while running,
+//! 2 bad command line or bad input (scenario, run folder, output directory).
+//! A new subcommand is one variant of [`Command`] and one arm in [`dispatch`].
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use shared::scenario::ControllerKind;
+use shared::{Scenario, ScenarioError};
+use tools::metrics::Metrics;
+use tools::report::table::{fmt_num, fmt_value, Table, METRICS};
+use tools::report::ReportError;
+use tools::results::{kind_name, ResultsError};
+use tools::runfolder::{RunFolder, RunFolderError, Summary};
+
+const ABOUT: &str =
+    "FNN-PID constant-force test bench: simulate, run, plot and check the controllers";
+
+const LONG_ABOUT: &str = "\
+FNN-PID constant-force test bench.
+
+A two-link planar arm presses on a surface with a constant force while its
+end-effector follows a trajectory along it. Three controllers (fixed-gain PID,
+fuzzy PID, and the fuzzy-neural-network FNN-PID of the paper) can hold it.
+A scenario file (TOML, see scenarios/paper.toml) describes one run completely.
+
+Every run writes a run folder: scenario.toml (the scenario as run), ticks.csv
+(one row per control tick) and summary.json (metrics, and timing for process
+runs). `report` turns run folders into plots and a Markdown table.";
+
+const EXAMPLES: &str = "\
+Examples:
+  fnnpid sim --scenario scenarios/paper.toml --controller pid --out runs/pid
+  fnnpid sim --scenario scenarios/paper.toml --controller fnn-pid --out runs/fnn
+  fnnpid report runs/pid runs/fnn --out runs/report
+  fnnpid surface --out runs/surface
+  fnnpid results                      # regenerate docs/RESULTS.md
+
+Exit status: 0 success, 1 failure while running, 2 bad command line or input.
+More: docs/CLI.md";
+
+#[derive(Debug, Parser)]
+#[command(name = "fnnpid", version, about = ABOUT, long_about = LONG_ABOUT, after_help = EXAMPLES)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run a scenario in this process (no IPC, simulated time) and write a run folder.
+    Sim(SimArgs),
+    /// Run plant, controller and logger as three processes over iceoryx2.
+    Run(tools::launch::RunArgs),
+    /// Plot run folders (paper Figures 7-12, lateness) and tabulate their metrics.
+    Report(ReportArgs),
+    /// Plot the fuzzy gain-correction surfaces ΔKp, ΔKi, ΔKd (paper Figure 6).
+    Surface(SurfaceArgs),
+    /// Check the paper's targets and the robustness sweep; write docs/RESULTS.md.
+    Results(ResultsArgs),
+}
+
+/// The controller to run, overriding the scenario's `controller.kind`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum ControllerArg {
+    /// Fixed-gain PID on both channels.
+    Pid,
+    /// PID with gains corrected by the fuzzy rules (paper Table 2).
+    FuzzyPid,
+    /// Fuzzy PID refined online by the RBF network (the paper's controller).
+    FnnPid,
+    /// Zero torque (passive run).
+    None,
+}
+
+impl From<ControllerArg> for ControllerKind {
+    fn from(c: ControllerArg) -> Self {
+        match c {
+            ControllerArg::Pid => ControllerKind::Pid,
+            ControllerArg::FuzzyPid => ControllerKind::FuzzyPid,
+            ControllerArg::FnnPid => ControllerKind::FnnPid,
+            ControllerArg::None => ControllerKind::None,
+        }
+    }
+}
+
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Example:\n  fnnpid sim --scenario scenarios/paper.toml --controller fnn-pid --out runs/fnn\n\n\
+Writes DIR/scenario.toml, DIR/ticks.csv and DIR/summary.json (existing files are replaced).\n\
+An invalid scenario is reported with the key at fault, and nothing is written."
+)]
+struct SimArgs {
+    /// Scenario file (TOML), e.g. scenarios/paper.toml.
+    #[arg(long, value_name = "FILE")]
+    scenario: PathBuf,
+    /// Controller to run instead of the scenario's `controller.kind`.
+    #[arg(long, value_enum, value_name = "KIND")]
+    controller: Option<ControllerArg>,
+    /// Run folder to write (created if missing).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+}
+
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Example:\n  fnnpid report runs/pid runs/fnn runs/fnn-dist --out runs/report\n\n\
+Runs without a disturbance go into Figures 7-10, runs with one into Figures 11-12;\n\
+runs with timing data (process runs) into lateness_percentiles.png."
+)]
+struct ReportArgs {
+    /// Run folders to plot together (written by `sim` or `run`).
+    #[arg(value_name = "RUN_DIR", required = true)]
+    runs: Vec<PathBuf>,
+    /// Directory for the PNG figures and report.md.
+    #[arg(long, value_name = "DIR", default_value = "report")]
+    out: PathBuf,
+}
+
+#[derive(Debug, Args)]
+#[command(after_help = "Example:\n  fnnpid surface --out runs/surface\n\n\
+Writes DIR/surface.csv (columns e,ec,dkp,dki,dkd), DIR/fig06_surfaces.png (heat maps)\n\
+and DIR/fig06_{dkp,dki,dkd}_3d.png (wire frames).")]
+struct SurfaceArgs {
+    /// Directory for surface.csv and the PNG figures.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Grid points per axis over [-3, 3] (61 gives a step of 0.1).
+    #[arg(long, value_name = "N", default_value_t = 61, value_parser = clap::value_parser!(u16).range(2..=1001))]
+    points: u16,
+}
+
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Example:\n  cargo run --release -p tools --bin fnnpid -- results\n\n\
+Runs PID, fuzzy PID and FNN-PID on both default scenarios plus a 3x3x2 sweep\n\
+(stiffness x set-point x sensor noise) and writes one Markdown page."
+)]
+struct ResultsArgs {
+    /// Markdown page to write.
+    #[arg(long, value_name = "FILE", default_value = "docs/RESULTS.md")]
+    out: PathBuf,
+    /// Default scenario.
+    #[arg(long, value_name = "FILE", default_value = "scenarios/paper.toml")]
+    paper: PathBuf,
+    /// Scenario with the step disturbance.
+    #[arg(
+        long,
+        value_name = "FILE",
+        default_value = "scenarios/paper-disturbance.toml"
+    )]
+    disturbance: PathBuf,
+    /// Worker threads for the runs.
+    #[arg(long, value_name = "N", default_value_t = 2, value_parser = clap::value_parser!(u16).range(1..=64))]
+    threads: u16,
+    /// Exit with status 1 when a target is missed or a sweep run fails.
+    #[arg(long)]
+    check: bool,
+}
+
+/// A problem with what the user gave, reported with exit status 2.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct InputError(String);
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            // Help and version go to stdout with status 0; usage errors to
+            // stderr with status 2 (clap's convention).
+            let _ = e.print();
+            return ExitCode::from(u8::try_from(e.exit_code()).unwrap_or(2));
+        }
+    };
+    match dispatch(cli.command) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e}");
+            for cause in e.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            ExitCode::from(exit_status(&e))
+        }
+    }
+}
+
+fn dispatch(command: Command) -> Result<ExitCode> {
+    match command {
+        Command::Sim(a) => sim(&a),
+        Command::Run(a) => tools::launch::run(&a),
+        Command::Report(a) => report(&a),
+        Command::Surface(a) => surface(&a),
+        Command::Results(a) => results(&a),
+    }
+}
+
+/// 2 when the error is about the user's input, 1 otherwise.
+fn exit_status(e: &anyhow::Error) -> u8 {
+    for c in e.chain() {
+        if c.is::<InputError>() || c.is::<ScenarioError>() {
+            return 2;
+        }
+        if let Some(r) = c.downcast_ref::<RunFolderError>() {
+            return if r.is_input() { 2 } else { 1 };
+        }
+        if let Some(r) = c.downcast_ref::<ReportError>() {
+            return if r.is_input() { 2 } else { 1 };
+        }
+        if let Some(ResultsError::Scenario(_)) = c.downcast_ref::<ResultsError>() {
+            return 2;
+        }
+    }
+    1
+}
+
+/// Loads a scenario and applies the controller override (re-validated).
+fn load_scenario(path: &Path, controller: Option<ControllerArg>) -> Result<Scenario> {
+    let scenario = Scenario::load(path)?;
+    let Some(c) = controller else {
+        return Ok(scenario);
+    };
+    let mut spec = scenario.spec().clone();
+    spec.controller.kind = c.into();
+    Ok(Scenario::from_spec(spec, &path.display().to_string())?)
+}
+
+fn sim(a: &SimArgs) -> Result<ExitCode> {
+    let scenario = load_scenario(&a.scenario, a.controller)?;
+    let kind = scenario.controller.kind;
+    // Build the controller once before touching the disk, so a scenario the
+    // law cannot run with leaves nothing behind.
+    controller::Controller::new(&scenario, kind)
+        .map_err(|e| InputError(format!("scenario `{}`: {e}", a.scenario.display())))?;
+    let folder = RunFolder::create(&a.out)?;
+    folder.write_scenario(&scenario)?;
+    let mut writer = folder.ticks_writer()?;
+    let mut ticks = Vec::with_capacity(usize::try_from(scenario.ticks()).unwrap_or(0));
+    let mut write_error = None;
+    let start = Instant::now();
+    tools::sim::run(&scenario, kind, |r| {
+        ticks.push(*r);
+        if write_error.is_none() {
+            write_error = writer.push(r).err();
+        }
+    })
+    .context("the simulation stopped")?;
+    let elapsed = start.elapsed().as_secs_f64();
+    if let Some(e) = write_error {
+        return Err(e.into());
+    }
+    let rows = writer.finish()?;
+    let metrics = Metrics::compute(&ticks, &scenario);
+    let name = if scenario.name.is_empty() {
+        a.scenario
+            .file_stem()
+            .map_or_else(String::new, |s| s.to_string_lossy().into_owned())
+    } else {
+        scenario.name.clone()
+    };
+    let summary = Summary {
+        scenario: name,
+        controller: kind_name(kind).to_string(),
+        mode: "sim".to_string(),
+        ticks: rows,
+        metrics,
+        timing: None,
+        rt: None,
+        log: None,
+        degraded: Vec::new(),
+    };
+    folder.write_summary(&summary)?;
+    print_sim_summary(&summary, &a.out, elapsed, scenario.timing.duration_s);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_sim_summary(s: &Summary, out: &Path, elapsed_s: f64, simulated_s: f64) {
+    let metrics = serde_json::to_value(&s.metrics).unwrap_or(serde_json::Value::Null);
+    let mut t = Table::new(["", ""]);
+    t.row(["scenario".to_string(), s.scenario.clone()]);
+    t.row(["controller".to_string(), s.controller.clone()]);
+    t.row(["ticks".to_string(), s.ticks.to_string()]);
+    let rate = if elapsed_s > 0.0 {
+        s.ticks as f64 / elapsed_s
+    } else {
+        f64::INFINITY
+    };
+    t.row([
+        "wall time".to_string(),
+        format!(
+            "{} s ({} ticks/s, {}× real time)",
+            fmt_num(elapsed_s),
+            fmt_num(rate),
+            fmt_num(simulated_s / elapsed_s.max(1e-12))
+        ),
+    ]);
+    for (k, h) in METRICS {
+        t.row([h.to_string(), fmt_value(metrics.get(k))]);
+    }
+    print!(
+        "{}",
+        t.to_text()
+            .lines()
+            .skip(2)
+            .map(|l| format!("{l}\n"))
+            .collect::<String>()
+    );
+    println!("run folder: {}", out.display());
+}
+
+fn report(a: &ReportArgs) -> Result<ExitCode> {
+    let runs = tools::report::load_runs(&a.runs)?;
+    std::fs::create_dir_all(&a.out).map_err(|e| {
+        InputError(format!(
+            "cannot create report directory `{}`: {e}",
+            a.out.display()
+        ))
+    })?;
+    let done = tools::report::render(&runs, &a.out)?;
+    print!("{}", tools::report::metrics_table(&runs).to_text());
+    for f in &done.figures {
+        println!("wrote {}", f.display());
+    }
+    println!("wrote {}", done.markdown.display());
+    for s in &done.skipped {
+        println!("skipped {s}");
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn surface(a: &SurfaceArgs) -> Result<ExitCode> {
+    std::fs::create_dir_all(&a.out).map_err(|e| {
+        InputError(format!(
+            "cannot create output directory `{}`: {e}",
+            a.out.display()
+        ))
+    })?;
+    let tuner = controller::law::fuzzy::FuzzyTuner::paper();
+    let grid =
+        tools::report::surface::Grid::sample(usize::from(a.points), |e, ec| tuner.infer(e, ec));
+    for p in tools::report::surface::write_all(&grid, &a.out)? {
+        println!("wrote {}", p.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn results(a: &ResultsArgs) -> Result<ExitCode> {
+    for p in [&a.paper, &a.disturbance] {
+        if !p.is_file() {
+            return Err(InputError(format!(
+                "scenario `{}` not found (run from the workspace root, or pass --paper / --disturbance)",
+                p.display()
+            ))
+            .into());
+        }
+    }
+    let start = Instant::now();
+    let page = tools::results::generate(&tools::results::Inputs {
+        paper: a.paper.clone(),
+        disturbance: a.disturbance.clone(),
+        threads: usize::from(a.threads),
+    })?;
+    tools::results::write(&page, &a.out)?;
+    println!(
+        "targets met: {} of {}; sweep runs passing: {} of {}; {} s",
+        page.targets - page.missed,
+        page.targets,
+        page.sweep_runs - page.sweep_failed,
+        page.sweep_runs,
+        fmt_num(start.elapsed().as_secs_f64())
+    );
+    println!("wrote {}", a.out.display());
+    if a.check && (page.missed > 0 || page.sweep_failed > 0) {
+        return Ok(ExitCode::FAILURE);
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,1 +1,351 @@
-//! Plots (stub; the tools work owns this file).
+//! Plots and summaries of run folders: the paper's Figures 6-12 as PNG files
+//! (plotters), the lateness percentile distribution of process runs, and a
+//! Markdown table of every run's metrics (`report.md`).
+//!
+//! * [`load_run`] reads a run folder (any mode: `sim`, `lockstep`, `realtime`);
+//! * [`render`] writes every figure the given runs support, and `report.md`;
+//! * [`surface`] renders the fuzzy gain-correction surfaces (Figure 6);
+//! * [`plot_percentiles`] is the HdrHistogram-style plot, reusable by any
+//!   producer of (percentile, latency) points.
+
+pub mod chart;
+pub mod figures;
+pub mod percentiles;
+pub mod surface;
+pub mod table;
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use shared::Scenario;
+
+use crate::record::TickRecord;
+use crate::runfolder::{self, RunFolderError, SummaryValue};
+
+pub use percentiles::plot_percentiles;
+
+/// Why a report could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// A run folder could not be read.
+    #[error(transparent)]
+    RunFolder(#[from] RunFolderError),
+    /// The scenario of a run folder is missing or invalid.
+    #[error("run folder `{dir}`: {source}")]
+    Scenario {
+        /// The run folder.
+        dir: PathBuf,
+        /// Why the scenario did not load.
+        source: shared::ScenarioError,
+    },
+    /// A run folder has no ticks.
+    #[error("run folder `{dir}` has no ticks in ticks.csv")]
+    Empty {
+        /// The run folder.
+        dir: PathBuf,
+    },
+    /// A figure could not be drawn (font, backend, file).
+    #[error("cannot draw `{path}`: {message}")]
+    Plot {
+        /// The PNG being drawn.
+        path: PathBuf,
+        /// The backend's message.
+        message: String,
+    },
+    /// A report file could not be written.
+    #[error("cannot write `{path}`: {source}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+}
+
+impl ReportError {
+    /// True when the error is about what the user gave (a folder that is not a
+    /// readable run folder) rather than a failure while drawing or writing.
+    pub fn is_input(&self) -> bool {
+        match self {
+            ReportError::RunFolder(e) => e.is_input(),
+            ReportError::Scenario { .. } | ReportError::Empty { .. } => true,
+            ReportError::Plot { .. } | ReportError::Write { .. } => false,
+        }
+    }
+}
+
+/// One run folder, read back.
+#[derive(Debug, Clone)]
+pub struct LoadedRun {
+    /// The folder.
+    pub dir: PathBuf,
+    /// Legend label: the controller, plus the folder name when two runs share it.
+    pub label: String,
+    /// `summary.json`, metrics kept as JSON.
+    pub summary: SummaryValue,
+    /// `scenario.toml`.
+    pub scenario: Scenario,
+    /// `ticks.csv`.
+    pub ticks: Vec<TickRecord>,
+    /// Lateness percentiles (percent, ns), from `lateness.hgrm` or `timing`.
+    pub lateness: Option<Vec<(f64, f64)>>,
+}
+
+impl LoadedRun {
+    /// The controller name of the run.
+    pub fn controller(&self) -> &str {
+        &self.summary.controller
+    }
+
+    /// Start of the earliest disturbance (s), if the scenario has one.
+    pub fn disturbance_start(&self) -> Option<f64> {
+        self.scenario
+            .disturbances
+            .iter()
+            .map(|d| d.start_s)
+            .min_by(f64::total_cmp)
+    }
+}
+
+/// Reads a run folder: `summary.json`, `scenario.toml`, `ticks.csv` and, if
+/// present, `lateness.hgrm`.
+pub fn load_run(dir: &Path) -> Result<LoadedRun, ReportError> {
+    let summary = runfolder::read_summary(&dir.join(runfolder::SUMMARY_FILE))?;
+    let scenario = Scenario::load(dir.join(runfolder::SCENARIO_FILE)).map_err(|source| {
+        ReportError::Scenario {
+            dir: dir.to_path_buf(),
+            source,
+        }
+    })?;
+    let ticks = runfolder::read_ticks(&dir.join(runfolder::TICKS_FILE))?;
+    if ticks.is_empty() {
+        return Err(ReportError::Empty {
+            dir: dir.to_path_buf(),
+        });
+    }
+    let hgrm = std::fs::read_to_string(dir.join(runfolder::LATENESS_FILE))
+        .ok()
+        .and_then(|t| percentiles::parse_hgrm(&t));
+    let lateness = hgrm.or_else(|| {
+        summary
+            .timing
+            .as_ref()
+            .and_then(|t| t.get("lateness_ns"))
+            .and_then(percentiles::from_timing)
+    });
+    Ok(LoadedRun {
+        dir: dir.to_path_buf(),
+        label: summary.controller.clone(),
+        summary,
+        scenario,
+        ticks,
+        lateness,
+    })
+}
+
+/// Reads several run folders and gives each a distinct legend label.
+pub fn load_runs(dirs: &[PathBuf]) -> Result<Vec<LoadedRun>, ReportError> {
+    let mut runs = dirs
+        .iter()
+        .map(|d| load_run(d))
+        .collect::<Result<Vec<_>, _>>()?;
+    let labels: Vec<String> = runs.iter().map(|r| r.label.clone()).collect();
+    for (i, r) in runs.iter_mut().enumerate() {
+        if labels.iter().filter(|l| **l == labels[i]).count() > 1 {
+            let name = r.dir.file_name().map_or_else(
+                || r.dir.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            );
+            r.label = format!("{} ({name})", r.label);
+        }
+    }
+    Ok(runs)
+}
+
+/// What [`render`] wrote.
+#[derive(Debug, Clone, Default)]
+pub struct Rendered {
+    /// The PNG files, in figure order.
+    pub figures: Vec<PathBuf>,
+    /// `report.md`.
+    pub markdown: PathBuf,
+    /// Figures that were skipped, and why.
+    pub skipped: Vec<String>,
+}
+
+/// Writes every figure the runs support into `out`, and `report.md`.
+///
+/// Figures 7-10 use the runs without a disturbance (all runs if every run has
+/// one); Figures 11-12 use the runs with a disturbance; the lateness plot uses
+/// the runs with timing data.
+pub fn render(runs: &[LoadedRun], out: &Path) -> Result<Rendered, ReportError> {
+    let mut done = Rendered::default();
+    let calm: Vec<&LoadedRun> = runs
+        .iter()
+        .filter(|r| r.disturbance_start().is_none())
+        .collect();
+    let disturbed: Vec<&LoadedRun> = runs
+        .iter()
+        .filter(|r| r.disturbance_start().is_some())
+        .collect();
+    let steady = if calm.is_empty() {
+        disturbed.clone()
+    } else {
+        calm
+    };
+    figures::steady_figures(&steady, out, &mut done.figures)?;
+    if disturbed.is_empty() {
+        done.skipped.push(
+            "Figures 11-12 (disturbance response): no run folder with a disturbance".to_string(),
+        );
+    } else {
+        figures::disturbance_figures(&disturbed, out, &mut done.figures)?;
+    }
+    let timed: Vec<(&str, &[(f64, f64)])> = runs
+        .iter()
+        .filter_map(|r| r.lateness.as_deref().map(|l| (r.label.as_str(), l)))
+        .collect();
+    if timed.is_empty() {
+        done.skipped.push(
+            "lateness percentiles: no run folder with timing data (sim runs have none)".to_string(),
+        );
+    } else {
+        let path = out.join("lateness_percentiles.png");
+        plot_percentiles(&timed, &path)?;
+        done.figures.push(path);
+    }
+    done.markdown = out.join("report.md");
+    let md = markdown(runs, &done, out);
+    std::fs::write(&done.markdown, md).map_err(|source| ReportError::Write {
+        path: done.markdown.clone(),
+        source,
+    })?;
+    Ok(done)
+}
+
+/// The metrics table of the runs (one row per run).
+pub fn metrics_table(runs: &[LoadedRun]) -> table::Table {
+    let mut header = vec!["run", "controller", "mode", "ticks"];
+    header.extend(table::METRICS.iter().map(|(_, h)| *h));
+    let mut t = table::Table::new(header);
+    for r in runs {
+        let mut cells = vec![
+            r.dir.display().to_string(),
+            r.summary.controller.clone(),
+            r.summary.mode.clone(),
+            r.summary.ticks.to_string(),
+        ];
+        cells.extend(
+            table::METRICS
+                .iter()
+                .map(|(k, _)| table::fmt_value(r.summary.metrics.get(*k))),
+        );
+        t.row(cells);
+    }
+    t
+}
+
+fn timing_table(runs: &[LoadedRun]) -> Option<table::Table> {
+    let mut t = table::Table::new([
+        "run",
+        "histogram",
+        "p50 (ns)",
+        "p90",
+        "p99",
+        "p99.9",
+        "p99.99",
+        "max",
+    ]);
+    for r in runs {
+        let Some(timing) = &r.summary.timing else {
+            continue;
+        };
+        for h in ["lateness_ns", "compute_ns", "cycle_ns", "state_age_ns"] {
+            let Some(v) = timing.get(h) else { continue };
+            let mut cells = vec![r.label.clone(), h.to_string()];
+            cells.extend(
+                ["p50", "p90", "p99", "p999", "p9999", "max"]
+                    .iter()
+                    .map(|k| table::fmt_value(v.get(*k))),
+            );
+            t.row(cells);
+        }
+    }
+    (!t.is_empty()).then_some(t)
+}
+
+fn timing_markdown(runs: &[LoadedRun]) -> Option<String> {
+    let lat = timing_table(runs)?;
+    let mut misses = table::Table::new([
+        "run",
+        "ticks",
+        "misses",
+        "max consecutive",
+        "stale",
+        "rejected",
+        "logged",
+        "lost",
+    ]);
+    for r in runs {
+        let Some(timing) = &r.summary.timing else {
+            continue;
+        };
+        let log = r.summary.log.as_ref();
+        misses.row([
+            r.label.clone(),
+            table::fmt_value(timing.get("ticks")),
+            table::fmt_value(timing.get("misses")),
+            table::fmt_value(timing.get("max_consecutive_misses")),
+            table::fmt_value(timing.get("stale")),
+            table::fmt_value(timing.get("rejected")),
+            table::fmt_value(log.and_then(|l| l.get("ticks_logged"))),
+            table::fmt_value(log.and_then(|l| l.get("ticks_lost"))),
+        ]);
+    }
+    Some(format!("{}\n{}", lat.to_markdown(), misses.to_markdown()))
+}
+
+fn markdown(runs: &[LoadedRun], done: &Rendered, out: &Path) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "# Run report\n");
+    let _ = writeln!(
+        md,
+        "Generated by `fnnpid report` from {} run folder(s). Metrics are defined in \
+         `docs/MODEL.md`; \"—\" means not applicable (no disturbance).\n",
+        runs.len()
+    );
+    let _ = writeln!(md, "## Metrics\n");
+    md.push_str(&metrics_table(runs).to_markdown());
+    md.push('\n');
+    if let Some(t) = timing_markdown(runs) {
+        let _ = writeln!(md, "## Loop timing\n");
+        md.push_str(&t);
+        md.push('\n');
+    }
+    let degraded: Vec<String> = runs
+        .iter()
+        .flat_map(|r| {
+            r.summary
+                .degraded
+                .iter()
+                .map(move |d| format!("- {}: degraded: {d}", r.label))
+        })
+        .collect();
+    if !degraded.is_empty() {
+        let _ = writeln!(
+            md,
+            "## Real-time settings refused\n\n{}\n",
+            degraded.join("\n")
+        );
+    }
+    let _ = writeln!(md, "## Figures\n");
+    for f in &done.figures {
+        let rel = f.strip_prefix(out).unwrap_or(f);
+        let name = rel.display().to_string();
+        let _ = writeln!(md, "![{name}]({name})\n");
+    }
+    for s in &done.skipped {
+        let _ = writeln!(md, "- skipped: {s}");
+    }
+    md
+}

@@ -1,1 +1,450 @@
-//! The run folder: scenario.toml, ticks.csv, summary.json (stub; the tools work owns this file).
+//! The run folder: what one run leaves on disk, the same layout whether it was
+//! written by the in-process `fnnpid sim` or by the logger of a process run.
+//!
+//! | file | content |
+//! | --- | --- |
+//! | `scenario.toml` | the scenario exactly as run ([`Scenario::to_toml`]) |
+//! | `ticks.csv` | one [`TickRecord`] per tick, header [`TickRecord::header`] |
+//! | `summary.json` | a [`Summary`]: run identity, `metrics`, `timing`, `rt`, `log` |
+//! | `lateness.hgrm` | optional: lateness percentile distribution (HdrHistogram text) |
+//!
+//! Every f64 in `ticks.csv` is written with Rust's shortest round-trip format, so
+//! [`read_ticks`] gives back the same bits; that is what lets two runs be compared
+//! value by value.
+
+use std::fs::File;
+use std::io::{BufRead, BufReader, BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use shared::Scenario;
+
+use crate::metrics::Metrics;
+use crate::record::{TickRecord, COLUMNS};
+
+/// File name of the scenario as run.
+pub const SCENARIO_FILE: &str = "scenario.toml";
+/// File name of the per-tick records.
+pub const TICKS_FILE: &str = "ticks.csv";
+/// File name of the run summary.
+pub const SUMMARY_FILE: &str = "summary.json";
+/// File name of the optional lateness percentile distribution.
+pub const LATENESS_FILE: &str = "lateness.hgrm";
+
+/// Why a run folder could not be written or read.
+#[derive(Debug, thiserror::Error)]
+pub enum RunFolderError {
+    /// The directory could not be created.
+    #[error("cannot create run folder `{path}`: {source}")]
+    Create {
+        /// The directory.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The directory exists but files cannot be written into it.
+    #[error("run folder `{path}` is not writable: {source}")]
+    NotWritable {
+        /// The directory.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// Writing a file failed.
+    #[error("cannot write `{path}`: {source}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// Reading a file failed (missing, unreadable).
+    #[error("cannot read `{path}`: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// `ticks.csv` is not what [`TickRecord::header`] describes.
+    #[error("`{path}` line {line}: {message}")]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// `summary.json` could not be encoded or decoded.
+    #[error("`{path}` is not a valid run summary: {source}")]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: serde_json::Error,
+    },
+}
+
+impl RunFolderError {
+    /// True when the error is about what the user gave (a missing or malformed
+    /// file, a directory that cannot be created) rather than a failure mid-run.
+    pub fn is_input(&self) -> bool {
+        !matches!(self, RunFolderError::Write { .. })
+    }
+}
+
+/// What `summary.json` holds. `M` is the metrics type: [`Metrics`] when a run
+/// writes it, `serde_json::Value` when a reader (report, scripts) reads it back
+/// without depending on every field.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary<M = Metrics> {
+    /// Scenario name.
+    pub scenario: String,
+    /// Controller kind as on the command line (`pid`, `fuzzy-pid`, `fnn-pid`, `none`).
+    pub controller: String,
+    /// `sim`, `lockstep` or `realtime`.
+    pub mode: String,
+    /// Ticks run.
+    pub ticks: u64,
+    /// The run's metrics (see docs/MODEL.md).
+    pub metrics: M,
+    /// Loop timing (process runs): lateness, compute, cycle, state age, misses.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timing: Option<serde_json::Value>,
+    /// Real-time settings asked and granted (process runs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rt: Option<serde_json::Value>,
+    /// Logger accounting: `ticks_logged`, `ticks_lost` (process runs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub log: Option<serde_json::Value>,
+    /// Real-time settings that were refused ("degraded: …"), empty when none.
+    #[serde(default)]
+    pub degraded: Vec<String>,
+}
+
+/// A summary read back with its metrics kept generic.
+pub type SummaryValue = Summary<serde_json::Value>;
+
+/// A run folder being written.
+#[derive(Debug, Clone)]
+pub struct RunFolder {
+    dir: PathBuf,
+}
+
+impl RunFolder {
+    /// Creates `dir` (and its parents) and checks that files can be written in it.
+    pub fn create(dir: &Path) -> Result<RunFolder, RunFolderError> {
+        std::fs::create_dir_all(dir).map_err(|source| RunFolderError::Create {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        let probe = dir.join(".fnnpid-write-test");
+        File::create(&probe)
+            .and_then(|_| std::fs::remove_file(&probe))
+            .map_err(|source| RunFolderError::NotWritable {
+                path: dir.to_path_buf(),
+                source,
+            })?;
+        Ok(RunFolder {
+            dir: dir.to_path_buf(),
+        })
+    }
+
+    /// The directory.
+    pub fn path(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Writes `scenario.toml`: the scenario as run, every default filled in.
+    pub fn write_scenario(&self, scenario: &Scenario) -> Result<(), RunFolderError> {
+        write_file(&self.dir.join(SCENARIO_FILE), scenario.to_toml().as_bytes())
+    }
+
+    /// Opens `ticks.csv` for writing and writes its header.
+    pub fn ticks_writer(&self) -> Result<TicksWriter, RunFolderError> {
+        TicksWriter::create(&self.dir.join(TICKS_FILE))
+    }
+
+    /// Writes `summary.json` (pretty-printed, via a temporary file and a rename so
+    /// a reader never sees half a summary).
+    pub fn write_summary<M: Serialize>(&self, summary: &Summary<M>) -> Result<(), RunFolderError> {
+        let path = self.dir.join(SUMMARY_FILE);
+        let mut text =
+            serde_json::to_string_pretty(summary).map_err(|source| RunFolderError::Json {
+                path: path.clone(),
+                source,
+            })?;
+        text.push('\n');
+        let tmp = self.dir.join(".summary.json.tmp");
+        write_file(&tmp, text.as_bytes())?;
+        std::fs::rename(&tmp, &path).map_err(|source| RunFolderError::Write { path, source })
+    }
+}
+
+fn write_file(path: &Path, bytes: &[u8]) -> Result<(), RunFolderError> {
+    std::fs::write(path, bytes).map_err(|source| RunFolderError::Write {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Buffered writer of `ticks.csv`. After the first row it allocates nothing
+/// per row (one reused line buffer), so a logger can call it at loop rate.
+#[derive(Debug)]
+pub struct TicksWriter {
+    path: PathBuf,
+    out: BufWriter<File>,
+    line: String,
+    rows: u64,
+}
+
+impl TicksWriter {
+    fn create(path: &Path) -> Result<TicksWriter, RunFolderError> {
+        let werr = |source| RunFolderError::Write {
+            path: path.to_path_buf(),
+            source,
+        };
+        let file = File::create(path).map_err(werr)?;
+        let mut out = BufWriter::with_capacity(1 << 16, file);
+        out.write_all(TickRecord::header().as_bytes())
+            .and_then(|()| out.write_all(b"\n"))
+            .map_err(werr)?;
+        Ok(TicksWriter {
+            path: path.to_path_buf(),
+            out,
+            line: String::with_capacity(512),
+            rows: 0,
+        })
+    }
+
+    /// Appends one row.
+    pub fn push(&mut self, rec: &TickRecord) -> Result<(), RunFolderError> {
+        self.line.clear();
+        rec.write_csv(&mut self.line);
+        self.out
+            .write_all(self.line.as_bytes())
+            .map_err(|source| RunFolderError::Write {
+                path: self.path.clone(),
+                source,
+            })?;
+        self.rows += 1;
+        Ok(())
+    }
+
+    /// Rows written so far.
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// Flushes to disk and returns the number of rows written.
+    pub fn finish(mut self) -> Result<u64, RunFolderError> {
+        let werr = |source| RunFolderError::Write {
+            path: self.path.clone(),
+            source,
+        };
+        self.out.flush().map_err(werr)?;
+        self.out.get_ref().sync_all().map_err(werr)?;
+        Ok(self.rows)
+    }
+}
+
+/// Parses a `ticks.csv` back into records. Columns are found by name, so a file
+/// with extra columns still reads; a missing column or a value that is not a
+/// number is an error naming the line.
+pub fn read_ticks(path: &Path) -> Result<Vec<TickRecord>, RunFolderError> {
+    let file = File::open(path).map_err(|source| RunFolderError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let csv_err = |line: usize, message: String| RunFolderError::Csv {
+        path: path.to_path_buf(),
+        line,
+        message,
+    };
+    let mut lines = BufReader::new(file).lines();
+    let header = match lines.next() {
+        Some(h) => h.map_err(|source| RunFolderError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?,
+        None => return Err(csv_err(1, "empty file (a header row is expected)".into())),
+    };
+    let names: Vec<&str> = header.trim_end().split(',').collect();
+    let mut index = [0usize; COLUMNS.len()];
+    for (slot, want) in index.iter_mut().zip(COLUMNS) {
+        *slot = names
+            .iter()
+            .position(|n| n == want)
+            .ok_or_else(|| csv_err(1, format!("missing column `{want}`")))?;
+    }
+    let mut out = Vec::new();
+    let mut vals = [0f64; COLUMNS.len()];
+    for (i, line) in lines.enumerate() {
+        let lineno = i + 2;
+        let line = line.map_err(|source| RunFolderError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let line = line.trim_end();
+        if line.is_empty() {
+            continue;
+        }
+        let cells: Vec<&str> = line.split(',').collect();
+        if cells.len() != names.len() {
+            return Err(csv_err(
+                lineno,
+                format!("{} fields, the header has {}", cells.len(), names.len()),
+            ));
+        }
+        let tick_cell = cells[index[0]];
+        let tick: u64 = tick_cell.parse().map_err(|_| {
+            csv_err(
+                lineno,
+                format!("`tick` is not a tick number: `{tick_cell}`"),
+            )
+        })?;
+        for (k, (v, &col)) in vals.iter_mut().zip(&index).enumerate().skip(1) {
+            let cell = cells[col];
+            *v = cell.parse().map_err(|_| {
+                csv_err(
+                    lineno,
+                    format!("`{}` is not a number: `{cell}`", COLUMNS[k]),
+                )
+            })?;
+        }
+        out.push(record_from(tick, &vals));
+    }
+    Ok(out)
+}
+
+/// Builds a record from the values of one row, in [`COLUMNS`] order.
+fn record_from(tick: u64, v: &[f64; COLUMNS.len()]) -> TickRecord {
+    TickRecord {
+        tick,
+        t: v[1],
+        q: [v[2], v[3]],
+        dq: [v[4], v[5]],
+        x: [v[6], v[7]],
+        x_ref: [v[8], v[9]],
+        x_cmd: [v[10], v[11]],
+        f_n: v[12],
+        f_ref: v[13],
+        tau: [v[14], v[15]],
+        gains_position: [v[16], v[17], v[18]],
+        gains_force: [v[19], v[20], v[21]],
+        penetration: v[22],
+    }
+}
+
+/// Reads `summary.json` with its metrics kept as JSON.
+pub fn read_summary(path: &Path) -> Result<SummaryValue, RunFolderError> {
+    let text = std::fs::read_to_string(path).map_err(|source| RunFolderError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|source| RunFolderError::Json {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The column order `record_from` assumes is the one `record.rs` writes.
+    #[test]
+    fn column_order_matches_record() {
+        let want = [
+            "tick",
+            "t",
+            "q1",
+            "q2",
+            "dq1",
+            "dq2",
+            "x",
+            "y",
+            "x_ref",
+            "y_ref",
+            "x_cmd",
+            "y_cmd",
+            "f_n",
+            "f_ref",
+            "tau1",
+            "tau2",
+            "kp",
+            "ki",
+            "kd",
+            "kp_f",
+            "ki_f",
+            "kd_f",
+            "penetration",
+        ];
+        assert_eq!(COLUMNS, &want);
+    }
+
+    #[test]
+    fn ticks_round_trip_bit_for_bit() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("run");
+        let rf = RunFolder::create(&dir).unwrap();
+        let mut recs = Vec::new();
+        let mut x = 0.1f64;
+        for tick in 0..200u64 {
+            x = (x * 3.999_999_7 * (1.0 - x)).abs();
+            let v = |k: f64| (x * k).sin() * 10f64.powi((tick % 17) as i32 - 8);
+            recs.push(TickRecord {
+                tick,
+                t: tick as f64 * 1e-3,
+                q: [v(1.0), v(2.0)],
+                dq: [v(3.0), -v(4.0)],
+                x: [v(5.0), v(6.0)],
+                x_ref: [v(7.0), v(8.0)],
+                x_cmd: [v(9.0), v(10.0)],
+                f_n: v(11.0),
+                f_ref: 10.0,
+                tau: [f64::MIN_POSITIVE, -0.0],
+                gains_position: [v(12.0), 1e-300, 5e-324],
+                gains_force: [f64::MAX, v(13.0), 1.0 / 3.0],
+                penetration: v(14.0),
+            });
+        }
+        let mut w = rf.ticks_writer().unwrap();
+        for r in &recs {
+            w.push(r).unwrap();
+        }
+        assert_eq!(w.finish().unwrap(), 200);
+        let back = read_ticks(&dir.join(TICKS_FILE)).unwrap();
+        assert_eq!(back.len(), recs.len());
+        for (a, b) in recs.iter().zip(&back) {
+            assert_eq!(a.tick, b.tick);
+            let bits = |r: &TickRecord| {
+                let mut s = String::new();
+                r.write_csv(&mut s);
+                s
+            };
+            assert_eq!(bits(a), bits(b));
+            assert_eq!(a.tau[1].to_bits(), b.tau[1].to_bits());
+            assert_eq!(a.gains_position[2].to_bits(), b.gains_position[2].to_bits());
+        }
+    }
+
+    #[test]
+    fn bad_csv_names_the_line() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path();
+        let p = dir.join(TICKS_FILE);
+        std::fs::write(&p, "tick,t\n0,0\n").unwrap();
+        let e = read_ticks(&p).unwrap_err().to_string();
+        assert!(e.contains("missing column `q1`"), "{e}");
+        let mut text = TickRecord::header();
+        text.push('\n');
+        TickRecord::default().write_csv(&mut text);
+        text.push_str(&text.clone().lines().nth(1).unwrap().replace("0.0", "x"));
+        text.push('\n');
+        std::fs::write(&p, text).unwrap();
+        let e = read_ticks(&p).unwrap_err().to_string();
+        assert!(e.contains("line 3"), "{e}");
+    }
+}

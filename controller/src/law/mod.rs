@@ -1,0 +1,4 @@
+//! The control laws (INTERFACE STUB from the `tools` branch; the controller work
+//! owns and replaces this module).
+
+pub mod fuzzy;

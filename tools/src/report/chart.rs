@@ -1,0 +1,230 @@
+//! A small line-chart layer over plotters: one PNG of one or more stacked
+//! panels, each with titled axes (units in the label), a legend, optional
+//! horizontal guide lines (set-point, tolerance band) and vertical markers
+//! (disturbance onset). The figures of the paper are all built from it.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use super::ReportError;
+
+/// How a line is drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Stroke {
+    /// Solid, 2 px.
+    Solid,
+    /// Dashed, 1 px (references, guides).
+    Dashed,
+}
+
+/// One plotted series.
+#[derive(Debug, Clone)]
+pub struct Line {
+    /// Legend entry.
+    pub label: String,
+    /// (x, y) points; non-finite points are dropped.
+    pub points: Vec<(f64, f64)>,
+    /// Colour.
+    pub color: RGBColor,
+    /// Solid or dashed.
+    pub stroke: Stroke,
+}
+
+/// A horizontal guide line across a panel.
+#[derive(Debug, Clone)]
+pub struct Guide {
+    /// Legend entry.
+    pub label: String,
+    /// y value.
+    pub y: f64,
+}
+
+/// One chart: axes, lines, guides and markers.
+#[derive(Debug, Clone, Default)]
+pub struct Panel {
+    /// Caption above the panel.
+    pub title: String,
+    /// x-axis label with unit.
+    pub x_label: String,
+    /// y-axis label with unit.
+    pub y_label: String,
+    /// The series.
+    pub lines: Vec<Line>,
+    /// Horizontal guides (drawn grey, dashed).
+    pub guides: Vec<Guide>,
+    /// Vertical markers at these x values, with their legend entry.
+    pub markers: Vec<(f64, String)>,
+}
+
+/// Colour of a controller, the same in every figure.
+pub fn controller_color(controller: &str, fallback_index: usize) -> RGBColor {
+    match controller {
+        "pid" => RGBColor(31, 119, 180),
+        "fuzzy-pid" => RGBColor(255, 127, 14),
+        "fnn-pid" => RGBColor(44, 160, 44),
+        "none" => RGBColor(127, 127, 127),
+        _ => {
+            const MORE: [RGBColor; 5] = [
+                RGBColor(214, 39, 40),
+                RGBColor(148, 103, 189),
+                RGBColor(140, 86, 75),
+                RGBColor(227, 119, 194),
+                RGBColor(23, 190, 207),
+            ];
+            MORE[fallback_index % MORE.len()]
+        }
+    }
+}
+
+/// Colour of references and guides.
+pub const REFERENCE: RGBColor = RGBColor(0, 0, 0);
+const GUIDE: RGBColor = RGBColor(150, 150, 150);
+const MARKER: RGBColor = RGBColor(200, 40, 40);
+
+/// Pixel size of one panel.
+const PANEL_W: u32 = 1000;
+const PANEL_H: u32 = 420;
+
+/// Draws `panels` stacked vertically into the PNG `path`, under `title`.
+pub fn draw(path: &Path, title: &str, panels: &[Panel]) -> Result<(), ReportError> {
+    draw_inner(path, title, panels).map_err(|e| ReportError::Plot {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })
+}
+
+type PlotResult = Result<(), Box<dyn std::error::Error + Send + Sync>>;
+
+fn draw_inner(path: &Path, title: &str, panels: &[Panel]) -> PlotResult {
+    let rows = panels.len().max(1);
+    let height = PANEL_H * rows as u32 + 50;
+    let root = BitMapBackend::new(path, (PANEL_W, height)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = root.titled(title, ("sans-serif", 26))?;
+    for (area, panel) in root.split_evenly((rows, 1)).iter().zip(panels) {
+        draw_panel(area, panel)?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// The finite range of all values, padded by 5 % (and widened when flat).
+pub fn padded_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let span = hi - lo;
+    let pad = if span > 0.0 {
+        0.05 * span
+    } else {
+        (0.05 * lo.abs()).max(1e-9)
+    };
+    (lo - pad, hi + pad)
+}
+
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    p: &Panel,
+) -> PlotResult
+where
+    DB::ErrorType: 'static,
+{
+    let finite = |l: &Line| {
+        l.points
+            .iter()
+            .copied()
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
+            .collect::<Vec<_>>()
+    };
+    let lines: Vec<(&Line, Vec<(f64, f64)>)> = p.lines.iter().map(|l| (l, finite(l))).collect();
+    let (x0, x1) = padded_range(lines.iter().flat_map(|(_, pts)| pts.iter().map(|q| q.0)));
+    let (x0, x1) = if lines.iter().all(|(_, pts)| pts.is_empty()) {
+        (0.0, 1.0)
+    } else {
+        // Time axes start where the data starts; no padding on x.
+        let lo = lines
+            .iter()
+            .flat_map(|(_, v)| v.iter().map(|q| q.0))
+            .fold(f64::INFINITY, f64::min);
+        let hi = lines
+            .iter()
+            .flat_map(|(_, v)| v.iter().map(|q| q.0))
+            .fold(f64::NEG_INFINITY, f64::max);
+        if hi > lo {
+            (lo, hi)
+        } else {
+            (x0, x1)
+        }
+    };
+    let (y0, y1) = padded_range(
+        lines
+            .iter()
+            .flat_map(|(_, pts)| pts.iter().map(|q| q.1))
+            .chain(p.guides.iter().map(|g| g.y)),
+    );
+    let mut chart = ChartBuilder::on(area)
+        .caption(&p.title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    chart
+        .configure_mesh()
+        .x_desc(&p.x_label)
+        .y_desc(&p.y_label)
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 17))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()?;
+
+    for g in &p.guides {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(x0, g.y), (x1, g.y)],
+                6,
+                4,
+                GUIDE.stroke_width(1),
+            ))?
+            .label(&g.label)
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], GUIDE.stroke_width(1)));
+    }
+    for (m, label) in &p.markers {
+        chart
+            .draw_series(LineSeries::new(
+                [(*m, y0), (*m, y1)],
+                MARKER.stroke_width(1),
+            ))?
+            .label(label)
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], MARKER.stroke_width(1)));
+    }
+    for (line, pts) in &lines {
+        let color = line.color;
+        let anno = match line.stroke {
+            Stroke::Solid => {
+                chart.draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))?
+            }
+            Stroke::Dashed => chart.draw_series(DashedLineSeries::new(
+                pts.iter().copied(),
+                8,
+                5,
+                color.stroke_width(1),
+            ))?,
+        };
+        anno.label(&line.label)
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .draw()?;
+    Ok(())
+}

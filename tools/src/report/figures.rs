@@ -1,0 +1,294 @@
+//! The paper's Figures 7-12 from run folders: one PNG each, runs overlaid.
+//!
+//! | file | paper | content |
+//! | --- | --- | --- |
+//! | `fig07_force.png` | Fig. 7 | measured normal force f_n(t) and set-point, ±5 % band |
+//! | `fig08_force_error.png` | Fig. 8 | f_n − f_ref over the steady interval t ≥ 1.5 s |
+//! | `fig09_tracking.png` | Fig. 9 | x(t), y(t) of the end-effector and the nominal reference |
+//! | `fig10_tracking_error.png` | Fig. 10 | tangential and normal tracking error (mm), t ≥ 0.8 s |
+//! | `fig11_disturbance_xy.png` | Fig. 11 | x and y error (mm) around the disturbance step |
+//! | `fig12_disturbance_force.png` | Fig. 12 | force around the disturbance step |
+//!
+//! Tangential error is `(p − p_ref)·t̂` against the nominal reference, normal
+//! error `(p − p_cmd)·n̂` against the force-adjusted reference, with n̂ the
+//! surface's unit normal and t̂ = (−n̂_y, n̂_x); the same split as the metrics.
+
+use std::path::{Path, PathBuf};
+
+use super::chart::{self, controller_color, Guide, Line, Panel, Stroke, REFERENCE};
+use super::{LoadedRun, ReportError};
+use crate::record::TickRecord;
+
+/// Start of the steady interval of Figure 8 (s), as in the paper.
+pub const STEADY_FROM_S: f64 = 1.5;
+/// Start of the tracking-error window of Figure 10 (s), as in the paper.
+pub const TRACK_FROM_S: f64 = 0.8;
+/// The paper's max steady force error (N), drawn as a guide.
+pub const PAPER_FORCE_ERR_N: f64 = 0.22;
+/// The paper's max tracking error (mm), drawn as a guide.
+pub const PAPER_TRACK_ERR_MM: f64 = 0.03;
+/// Seconds shown before and after the disturbance onset in Figures 11-12.
+pub const DISTURBANCE_WINDOW_S: (f64, f64) = (1.0, 3.0);
+
+fn series(
+    runs: &[&LoadedRun],
+    keep: impl Fn(&LoadedRun, &TickRecord) -> bool,
+    y: impl Fn(&LoadedRun, &TickRecord) -> f64,
+) -> Vec<Line> {
+    runs.iter()
+        .enumerate()
+        .map(|(i, r)| Line {
+            label: r.label.clone(),
+            points: r
+                .ticks
+                .iter()
+                .filter(|k| keep(r, k))
+                .map(|k| (k.t, y(r, k)))
+                .collect(),
+            color: controller_color(r.controller(), i),
+            stroke: Stroke::Solid,
+        })
+        .collect()
+}
+
+fn reference(
+    run: &LoadedRun,
+    label: &str,
+    keep: impl Fn(&TickRecord) -> bool,
+    y: impl Fn(&TickRecord) -> f64,
+) -> Line {
+    Line {
+        label: label.to_string(),
+        points: run
+            .ticks
+            .iter()
+            .filter(|k| keep(k))
+            .map(|k| (k.t, y(k)))
+            .collect(),
+        color: REFERENCE,
+        stroke: Stroke::Dashed,
+    }
+}
+
+/// Surface frame of a run: (unit normal, unit tangent).
+fn frame(run: &LoadedRun) -> ([f64; 2], [f64; 2]) {
+    let n = run.scenario.surface.unit_normal();
+    (n, [-n[1], n[0]])
+}
+
+/// Tangential error (mm) against the nominal reference.
+pub fn tangential_err_mm(k: &TickRecord, t_hat: [f64; 2]) -> f64 {
+    1e3 * ((k.x[0] - k.x_ref[0]) * t_hat[0] + (k.x[1] - k.x_ref[1]) * t_hat[1])
+}
+
+/// Normal error (mm) against the force-adjusted reference.
+pub fn normal_err_mm(k: &TickRecord, n_hat: [f64; 2]) -> f64 {
+    1e3 * ((k.x[0] - k.x_cmd[0]) * n_hat[0] + (k.x[1] - k.x_cmd[1]) * n_hat[1])
+}
+
+fn setpoint(run: &LoadedRun) -> f64 {
+    run.ticks.last().map_or(0.0, |k| k.f_ref)
+}
+
+/// Figures 7-10 into `out`; appends the written paths to `written`.
+pub fn steady_figures(
+    runs: &[&LoadedRun],
+    out: &Path,
+    written: &mut Vec<PathBuf>,
+) -> Result<(), ReportError> {
+    let Some(first) = runs.first() else {
+        return Ok(());
+    };
+    let all = |_: &LoadedRun, _: &TickRecord| true;
+    let f_set = setpoint(first);
+
+    let mut force = series(runs, all, |_, k| k.f_n);
+    force.push(reference(first, "set-point f_ref", |_| true, |k| k.f_ref));
+    let path = out.join("fig07_force.png");
+    chart::draw(
+        &path,
+        "Figure 7 — contact force response",
+        &[Panel {
+            title: "measured normal force".into(),
+            x_label: "time t (s)".into(),
+            y_label: "normal force f_n (N)".into(),
+            lines: force,
+            guides: vec![
+                Guide {
+                    label: "set-point +5 %".into(),
+                    y: 1.05 * f_set,
+                },
+                Guide {
+                    label: "set-point −5 %".into(),
+                    y: 0.95 * f_set,
+                },
+            ],
+            markers: vec![],
+        }],
+    )?;
+    written.push(path);
+
+    let steady = |_: &LoadedRun, k: &TickRecord| k.t >= STEADY_FROM_S;
+    let path = out.join("fig08_force_error.png");
+    chart::draw(
+        &path,
+        "Figure 8 — steady-state force error",
+        &[Panel {
+            title: format!("f_n − f_ref for t ≥ {STEADY_FROM_S} s"),
+            x_label: "time t (s)".into(),
+            y_label: "force error (N)".into(),
+            lines: series(runs, steady, |_, k| k.f_n - k.f_ref),
+            guides: vec![
+                Guide {
+                    label: format!("paper max +{PAPER_FORCE_ERR_N} N"),
+                    y: PAPER_FORCE_ERR_N,
+                },
+                Guide {
+                    label: format!("paper max −{PAPER_FORCE_ERR_N} N"),
+                    y: -PAPER_FORCE_ERR_N,
+                },
+            ],
+            markers: vec![],
+        }],
+    )?;
+    written.push(path);
+
+    let mut xs = series(runs, all, |_, k| k.x[0]);
+    xs.push(reference(
+        first,
+        "reference x_ref",
+        |_| true,
+        |k| k.x_ref[0],
+    ));
+    let mut ys = series(runs, all, |_, k| k.x[1]);
+    ys.push(reference(
+        first,
+        "reference y_ref",
+        |_| true,
+        |k| k.x_ref[1],
+    ));
+    let path = out.join("fig09_tracking.png");
+    chart::draw(
+        &path,
+        "Figure 9 — end-effector trajectory tracking",
+        &[
+            Panel {
+                title: "x position".into(),
+                x_label: "time t (s)".into(),
+                y_label: "x (m)".into(),
+                lines: xs,
+                ..Panel::default()
+            },
+            Panel {
+                title: "y position".into(),
+                x_label: "time t (s)".into(),
+                y_label: "y (m)".into(),
+                lines: ys,
+                ..Panel::default()
+            },
+        ],
+    )?;
+    written.push(path);
+
+    let after = |_: &LoadedRun, k: &TickRecord| k.t >= TRACK_FROM_S;
+    let band = || {
+        vec![
+            Guide {
+                label: format!("paper max +{PAPER_TRACK_ERR_MM} mm"),
+                y: PAPER_TRACK_ERR_MM,
+            },
+            Guide {
+                label: format!("paper max −{PAPER_TRACK_ERR_MM} mm"),
+                y: -PAPER_TRACK_ERR_MM,
+            },
+        ]
+    };
+    let path = out.join("fig10_tracking_error.png");
+    chart::draw(
+        &path,
+        "Figure 10 — tracking error",
+        &[
+            Panel {
+                title: format!("tangential error (along the surface, vs. nominal reference), t ≥ {TRACK_FROM_S} s"),
+                x_label: "time t (s)".into(),
+                y_label: "tangential error (mm)".into(),
+                lines: series(runs, after, |r, k| tangential_err_mm(k, frame(r).1)),
+                guides: band(),
+                markers: vec![],
+            },
+            Panel {
+                title: format!("normal error (vs. force-adjusted reference), t ≥ {TRACK_FROM_S} s"),
+                x_label: "time t (s)".into(),
+                y_label: "normal error (mm)".into(),
+                lines: series(runs, after, |r, k| normal_err_mm(k, frame(r).0)),
+                guides: band(),
+                markers: vec![],
+            },
+        ],
+    )?;
+    written.push(path);
+    Ok(())
+}
+
+/// Figures 11-12 (runs with a disturbance) into `out`.
+pub fn disturbance_figures(
+    runs: &[&LoadedRun],
+    out: &Path,
+    written: &mut Vec<PathBuf>,
+) -> Result<(), ReportError> {
+    let Some(first) = runs.first() else {
+        return Ok(());
+    };
+    let t_d = first.disturbance_start().unwrap_or(0.0);
+    let (before, after) = DISTURBANCE_WINDOW_S;
+    let window = move |_: &LoadedRun, k: &TickRecord| k.t >= t_d - before && k.t <= t_d + after;
+    let marker = vec![(t_d, format!("disturbance at {t_d} s"))];
+
+    let path = out.join("fig11_disturbance_xy.png");
+    chart::draw(
+        &path,
+        "Figure 11 — position response to the step disturbance",
+        &[
+            Panel {
+                title: "x error (x − x_cmd)".into(),
+                x_label: "time t (s)".into(),
+                y_label: "x error (mm)".into(),
+                lines: series(runs, window, |_, k| 1e3 * (k.x[0] - k.x_cmd[0])),
+                guides: vec![],
+                markers: marker.clone(),
+            },
+            Panel {
+                title: "y error (y − y_cmd)".into(),
+                x_label: "time t (s)".into(),
+                y_label: "y error (mm)".into(),
+                lines: series(runs, window, |_, k| 1e3 * (k.x[1] - k.x_cmd[1])),
+                guides: vec![],
+                markers: marker.clone(),
+            },
+        ],
+    )?;
+    written.push(path);
+
+    let mut force = series(runs, window, |_, k| k.f_n);
+    force.push(reference(
+        first,
+        "set-point f_ref",
+        |k| window(first, k),
+        |k| k.f_ref,
+    ));
+    let path = out.join("fig12_disturbance_force.png");
+    chart::draw(
+        &path,
+        "Figure 12 — force response to the step disturbance",
+        &[Panel {
+            title: "measured normal force".into(),
+            x_label: "time t (s)".into(),
+            y_label: "normal force f_n (N)".into(),
+            lines: force,
+            guides: vec![],
+            markers: marker,
+        }],
+    )?;
+    written.push(path);
+    Ok(())
+}

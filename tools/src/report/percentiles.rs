@@ -1,0 +1,195 @@
+//! Latency percentile distributions in the HdrHistogram style: latency against
+//! percentile on a log-scaled "1/(1 − percentile)" axis, so 90 %, 99 %, 99.9 %,
+//! 99.99 % sit one decade apart and the tail is as visible as the median.
+//!
+//! [`plot_percentiles`] takes plain (percentile, nanoseconds) points, so any
+//! producer can use it: the run report (from `lateness.hgrm` or the `timing`
+//! section of `summary.json`) and a benchmark comparing the controller with
+//! cyclictest. Percentiles are in percent, `0 ≤ p ≤ 100`.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use super::chart::{controller_color, padded_range};
+use super::ReportError;
+
+/// The percentile keys of a `timing` histogram in `summary.json`, in percent.
+pub const TIMING_KEYS: [(&str, f64); 5] = [
+    ("p50", 50.0),
+    ("p90", 90.0),
+    ("p99", 99.0),
+    ("p999", 99.9),
+    ("p9999", 99.99),
+];
+
+/// Draws one line per series of (percentile %, latency ns) points into `path`.
+/// The y axis is in microseconds. A point at 100 % (the maximum) is drawn at
+/// the right edge of the axis.
+pub fn plot_percentiles(series: &[(&str, &[(f64, f64)])], path: &Path) -> Result<(), ReportError> {
+    plot_inner(series, path, "Latency by percentile").map_err(|e| ReportError::Plot {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })
+}
+
+/// x coordinate of a percentile: 1 / (1 − p/100), capped at `cap`.
+fn x_of(p: f64, cap: f64) -> f64 {
+    let rest = 1.0 - p / 100.0;
+    if rest <= 1.0 / cap {
+        cap
+    } else {
+        1.0 / rest
+    }
+}
+
+/// Label of an x coordinate: the percentile it stands for.
+fn label_of(x: f64) -> String {
+    let p = 100.0 * (1.0 - 1.0 / x);
+    if p <= 0.0 {
+        "0%".to_string()
+    } else {
+        // Enough decimals to tell 99.9 from 99.99.
+        let decimals = (-(100.0 - p).log10()).ceil().clamp(0.0, 6.0) as usize + 1;
+        let s = format!("{p:.decimals$}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        format!("{s}%")
+    }
+}
+
+fn plot_inner(
+    series: &[(&str, &[(f64, f64)])],
+    path: &Path,
+    title: &str,
+) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    // The axis reaches one decade past the highest finite percentile given.
+    let top = series
+        .iter()
+        .flat_map(|(_, pts)| pts.iter())
+        .filter(|(p, v)| p.is_finite() && v.is_finite() && *p < 100.0)
+        .map(|(p, _)| x_of(*p, 1e9))
+        .fold(10.0f64, f64::max);
+    let cap = 10f64.powf(top.log10().ceil() + 1.0).min(1e9);
+    let (_, y1) = padded_range(
+        series
+            .iter()
+            .flat_map(|(_, pts)| pts.iter().map(|q| q.1 / 1e3))
+            .chain(std::iter::once(0.0)),
+    );
+    let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 24))
+        .margin(15)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d((1.0..cap).log_scale(), 0.0..y1)?;
+    chart
+        .configure_mesh()
+        .x_desc("percentile (log scale of 1/(1 − p))")
+        .y_desc("latency (µs)")
+        .x_label_formatter(&|x| label_of(*x))
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 17))
+        .draw()?;
+    for (i, (name, pts)) in series.iter().enumerate() {
+        let color = controller_color(name, i);
+        let mut line: Vec<(f64, f64)> = pts
+            .iter()
+            .filter(|(p, v)| p.is_finite() && v.is_finite())
+            .map(|(p, v)| (x_of(*p, cap), v / 1e3))
+            .collect();
+        line.sort_by(|a, b| a.0.total_cmp(&b.0));
+        chart
+            .draw_series(LineSeries::new(line.iter().copied(), color.stroke_width(2)))?
+            .label(*name)
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
+        chart.draw_series(
+            line.iter()
+                .map(|&(x, y)| Circle::new((x, y), 3, color.filled())),
+        )?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 15))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+/// Parses an HdrHistogram percentile distribution (`.hgrm`, the text that
+/// `outputPercentileDistribution` prints: `Value Percentile TotalCount
+/// 1/(1-Percentile)` rows, percentile as a fraction). Values are taken as
+/// nanoseconds. Returns (percent, ns) points; `None` if no row parses.
+pub fn parse_hgrm(text: &str) -> Option<Vec<(f64, f64)>> {
+    let mut out = Vec::new();
+    for line in text.lines() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let mut cols = line.split_whitespace();
+        let (Some(v), Some(p)) = (cols.next(), cols.next()) else {
+            continue;
+        };
+        if let (Ok(v), Ok(p)) = (v.parse::<f64>(), p.parse::<f64>()) {
+            if v.is_finite() && (0.0..=1.0).contains(&p) {
+                out.push((p * 100.0, v));
+            }
+        }
+    }
+    (!out.is_empty()).then_some(out)
+}
+
+/// Points of one histogram of a `timing` section (`{p50, p90, p99, p999,
+/// p9999, max}` in ns). The maximum is placed at 100 % (right edge).
+pub fn from_timing(hist: &serde_json::Value) -> Option<Vec<(f64, f64)>> {
+    let mut out: Vec<(f64, f64)> = TIMING_KEYS
+        .iter()
+        .filter_map(|(k, p)| {
+            hist.get(k)
+                .and_then(serde_json::Value::as_f64)
+                .map(|v| (*p, v))
+        })
+        .collect();
+    if let Some(max) = hist.get("max").and_then(serde_json::Value::as_f64) {
+        out.push((100.0, max));
+    }
+    (!out.is_empty()).then_some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn labels_name_the_percentile() {
+        assert_eq!(label_of(1.0), "0%");
+        assert_eq!(label_of(10.0), "90%");
+        assert_eq!(label_of(100.0), "99%");
+        assert_eq!(label_of(1000.0), "99.9%");
+        assert_eq!(label_of(1e4), "99.99%");
+    }
+
+    #[test]
+    fn hgrm_rows_parse() {
+        let text = "       Value     Percentile TotalCount 1/(1-Percentile)\n\n\
+                    1000.000 0.000000000000          1           1.00\n\
+                    2000.000 0.900000000000         90          10.00\n\
+                    #[Mean    =     1500.000, StdDeviation   =      500.000]\n";
+        let pts = parse_hgrm(text).unwrap();
+        assert_eq!(pts, vec![(0.0, 1000.0), (90.0, 2000.0)]);
+        assert!(parse_hgrm("nothing here").is_none());
+    }
+
+    #[test]
+    fn timing_section_gives_six_points() {
+        let v = serde_json::json!({"p50": 1.0, "p90": 2.0, "p99": 3.0, "p999": 4.0, "p9999": 5.0, "max": 6.0});
+        let pts = from_timing(&v).unwrap();
+        assert_eq!(pts.len(), 6);
+        assert_eq!(pts[5], (100.0, 6.0));
+    }
+}

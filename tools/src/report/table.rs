@@ -1,0 +1,151 @@
+//! Markdown tables and number formatting shared by `report.md`, the terminal
+//! summary of `fnnpid sim` and `docs/RESULTS.md`.
+
+use std::fmt::Write as _;
+
+/// The metric keys of `summary.json` → `metrics`, in display order, with a
+/// column title that carries the unit.
+pub const METRICS: [(&str, &str); 9] = [
+    ("force_settling_s", "force settling (s)"),
+    ("force_max_err_n", "max force err (N)"),
+    ("track_tan_max_err_mm", "max tan. err (mm)"),
+    ("track_norm_max_err_mm", "max norm. err (mm)"),
+    ("reconv_x_s", "reconv. x (s)"),
+    ("reconv_y_s", "reconv. y (s)"),
+    ("reconv_force_s", "reconv. force (s)"),
+    ("force_iae", "force IAE (N·s)"),
+    ("track_iae", "track IAE"),
+];
+
+/// A number with four significant digits, without exponent noise for
+/// ordinary magnitudes.
+pub fn fmt_num(v: f64) -> String {
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    if v == 0.0 {
+        return "0".to_string();
+    }
+    let mag = v.abs().log10().floor() as i32;
+    if !(-4..6).contains(&mag) {
+        return format!("{v:.3e}");
+    }
+    let decimals = (3 - mag).max(0) as usize;
+    format!("{v:.decimals$}")
+}
+
+/// A JSON value as a table cell: numbers via [`fmt_num`], null as "—".
+pub fn fmt_value(v: Option<&serde_json::Value>) -> String {
+    match v {
+        None | Some(serde_json::Value::Null) => "—".to_string(),
+        Some(serde_json::Value::Number(n)) => n.as_f64().map_or_else(|| n.to_string(), fmt_num),
+        Some(serde_json::Value::String(s)) => s.clone(),
+        Some(other) => other.to_string(),
+    }
+}
+
+/// A Markdown table built row by row.
+#[derive(Debug, Clone, Default)]
+pub struct Table {
+    header: Vec<String>,
+    rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    /// A table with these column titles.
+    pub fn new<S: Into<String>>(header: impl IntoIterator<Item = S>) -> Self {
+        Self {
+            header: header.into_iter().map(Into::into).collect(),
+            rows: Vec::new(),
+        }
+    }
+
+    /// Appends a row (missing cells are left empty, extra cells dropped).
+    pub fn row<S: Into<String>>(&mut self, cells: impl IntoIterator<Item = S>) {
+        let mut r: Vec<String> = cells.into_iter().map(Into::into).collect();
+        r.resize(self.header.len(), String::new());
+        self.rows.push(r);
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// True when there is no row.
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+
+    /// The table as GitHub-flavoured Markdown (pipes in cells escaped).
+    pub fn to_markdown(&self) -> String {
+        let esc = |s: &str| s.replace('|', "\\|");
+        let mut out = String::new();
+        let line = |out: &mut String, cells: &[String]| {
+            out.push('|');
+            for c in cells {
+                let _ = write!(out, " {} |", esc(c));
+            }
+            out.push('\n');
+        };
+        line(&mut out, &self.header);
+        line(&mut out, &vec!["---".to_string(); self.header.len()]);
+        for r in &self.rows {
+            line(&mut out, r);
+        }
+        out
+    }
+
+    /// The table aligned in columns for a terminal.
+    pub fn to_text(&self) -> String {
+        let mut widths: Vec<usize> = self.header.iter().map(|h| h.chars().count()).collect();
+        for r in &self.rows {
+            for (w, c) in widths.iter_mut().zip(r) {
+                *w = (*w).max(c.chars().count());
+            }
+        }
+        let mut out = String::new();
+        let line = |out: &mut String, cells: &[String]| {
+            for (i, (c, w)) in cells.iter().zip(&widths).enumerate() {
+                if i > 0 {
+                    out.push_str("  ");
+                }
+                let pad = w - c.chars().count();
+                out.push_str(c);
+                out.extend(std::iter::repeat_n(' ', pad));
+            }
+            let trimmed = out.trim_end().len();
+            out.truncate(trimmed);
+            out.push('\n');
+        };
+        line(&mut out, &self.header);
+        let rule: Vec<String> = widths.iter().map(|w| "-".repeat(*w)).collect();
+        line(&mut out, &rule);
+        for r in &self.rows {
+            line(&mut out, r);
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_have_four_significant_digits() {
+        assert_eq!(fmt_num(1.23456), "1.235");
+        assert_eq!(fmt_num(0.0123456), "0.01235");
+        assert_eq!(fmt_num(1234.5), "1234");
+        assert_eq!(fmt_num(0.0), "0");
+        assert_eq!(fmt_num(1e-7), "1.000e-7");
+    }
+
+    #[test]
+    fn markdown_has_header_rule_and_rows() {
+        let mut t = Table::new(["a", "b"]);
+        t.row(["1", "x|y"]);
+        assert_eq!(t.to_markdown(), "| a | b |\n| --- | --- |\n| 1 | x\\|y |\n");
+        assert!(t.to_text().starts_with("a  b"));
+    }
+}
