@@ -34,7 +34,7 @@ pub struct Line {
 /// A horizontal guide line across a panel.
 #[derive(Debug, Clone)]
 pub struct Guide {
-    /// Legend entry.
+    /// Legend entry (empty: none, for the second line of a band).
     pub label: String,
     /// y value.
     pub y: f64,
@@ -184,15 +184,17 @@ where
         .draw()?;
 
     for g in &p.guides {
-        chart
-            .draw_series(DashedLineSeries::new(
-                [(x0, g.y), (x1, g.y)],
-                6,
-                4,
-                GUIDE.stroke_width(1),
-            ))?
-            .label(&g.label)
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], GUIDE.stroke_width(1)));
+        let anno = chart.draw_series(DashedLineSeries::new(
+            [(x0, g.y), (x1, g.y)],
+            6,
+            4,
+            GUIDE.stroke_width(1),
+        ))?;
+        // Guides of one band share a legend entry: only labelled ones get one.
+        if !g.label.is_empty() {
+            anno.label(&g.label)
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], GUIDE.stroke_width(1)));
+        }
     }
     for (m, label) in &p.markers {
         chart

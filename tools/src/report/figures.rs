@@ -115,11 +115,11 @@ pub fn steady_figures(
             lines: force,
             guides: vec![
                 Guide {
-                    label: "set-point +5 %".into(),
+                    label: "set-point ±5 %".into(),
                     y: 1.05 * f_set,
                 },
                 Guide {
-                    label: "set-point −5 %".into(),
+                    label: String::new(),
                     y: 0.95 * f_set,
                 },
             ],
@@ -140,11 +140,11 @@ pub fn steady_figures(
             lines: series(runs, steady, |_, k| k.f_n - k.f_ref),
             guides: vec![
                 Guide {
-                    label: format!("paper max +{PAPER_FORCE_ERR_N} N"),
+                    label: format!("paper max ±{PAPER_FORCE_ERR_N} N"),
                     y: PAPER_FORCE_ERR_N,
                 },
                 Guide {
-                    label: format!("paper max −{PAPER_FORCE_ERR_N} N"),
+                    label: String::new(),
                     y: -PAPER_FORCE_ERR_N,
                 },
             ],
@@ -194,11 +194,11 @@ pub fn steady_figures(
     let band = || {
         vec![
             Guide {
-                label: format!("paper max +{PAPER_TRACK_ERR_MM} mm"),
+                label: format!("paper max ±{PAPER_TRACK_ERR_MM} mm"),
                 y: PAPER_TRACK_ERR_MM,
             },
             Guide {
-                label: format!("paper max −{PAPER_TRACK_ERR_MM} mm"),
+                label: String::new(),
                 y: -PAPER_TRACK_ERR_MM,
             },
         ]

@@ -25,7 +25,7 @@ pub const TIMING_KEYS: [(&str, f64); 5] = [
 
 /// Draws one line per series of (percentile %, latency ns) points into `path`.
 /// The y axis is in microseconds. A point at 100 % (the maximum) is drawn at
-/// the right edge of the axis.
+/// the right edge of the axis, one decade past the highest other percentile.
 pub fn plot_percentiles(series: &[(&str, &[(f64, f64)])], path: &Path) -> Result<(), ReportError> {
     plot_inner(series, path, "Latency by percentile").map_err(|e| ReportError::Plot {
         path: path.to_path_buf(),
@@ -81,6 +81,7 @@ fn plot_inner(
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 24))
         .margin(15)
+        .margin_right(45)
         .x_label_area_size(50)
         .y_label_area_size(80)
         .build_cartesian_2d((1.0..cap).log_scale(), 0.0..y1)?;

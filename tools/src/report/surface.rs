@@ -214,7 +214,7 @@ fn wireframe(grid: &Grid, k: usize, title: &str, path: &Path) -> PlotResult {
     chart.with_projection(|mut p| {
         p.pitch = 0.45;
         p.yaw = 0.7;
-        p.scale = 0.85;
+        p.scale = 0.8;
         p.into_matrix()
     });
     chart
@@ -249,7 +249,7 @@ fn wireframe(grid: &Grid, k: usize, title: &str, path: &Path) -> PlotResult {
     )?;
     root.draw(&Text::new(
         "x: error e   y: correction   z: error rate ec (universe units)",
-        (20, 720),
+        (20, 45),
         ("sans-serif", 15),
     ))?;
     root.present()?;
