@@ -6,6 +6,9 @@
 //! The `controller` process (`src/main.rs`) only moves messages and keeps time.
 #![deny(missing_docs)]
 
+pub mod law;
+pub mod trajectory;
+
 use nalgebra::Vector2;
 use shared::scenario::ControllerKind;
 use shared::Scenario;

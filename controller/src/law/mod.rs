@@ -1,0 +1,14 @@
+//! The control laws, pure and unit-tested, with no I/O and no clock:
+//!
+//! * [`pid`]: the positional PID with conditional integration (anti-windup)
+//!   and a filtered derivative;
+//! * [`fuzzy`]: the Table 2 fuzzy tuner (Mamdani, exact centre of gravity);
+//! * [`rbf`]: the RBF identifier network of eqs. (17)-(22);
+//! * [`fnn_pid`]: how each channel's gains are set — fixed, fuzzy, or fuzzy
+//!   refined online by the network — the only place where the three
+//!   controllers differ.
+
+pub mod fnn_pid;
+pub mod fuzzy;
+pub mod pid;
+pub mod rbf;
