@@ -7,6 +7,7 @@
 #![deny(missing_docs)]
 
 pub mod law;
+pub mod trajectory;
 
 use nalgebra::Vector2;
 use shared::scenario::ControllerKind;
