@@ -1,0 +1,381 @@
+//! The `fnnpid` command line, driven as a user drives it: the built binary,
+//! real files in a temporary directory, exit codes and the files left behind.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use tools::record::{TickRecord, COLUMNS};
+use tools::runfolder::{self, read_ticks, RunFolder, Summary, SummaryValue};
+
+fn fnnpid(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fnnpid"))
+        .args(args)
+        .output()
+        .expect("the fnnpid binary runs")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tools/ has a parent")
+        .to_path_buf()
+}
+
+fn paper() -> String {
+    workspace().join("scenarios/paper.toml").display().to_string()
+}
+
+fn assert_ok(out: &Output, what: &str) {
+    assert!(
+        out.status.success(),
+        "{what} failed ({:?})\nstdout:\n{}\nstderr:\n{}",
+        out.status.code(),
+        text(&out.stdout),
+        text(&out.stderr)
+    );
+}
+
+fn is_png(p: &Path) -> bool {
+    std::fs::read(p).is_ok_and(|b| b.starts_with(b"\x89PNG\r\n\x1a\n") && b.len() > 1000)
+}
+
+/// Runs `fnnpid sim` on the paper scenario into `dir`.
+fn sim(dir: &Path, controller: &str) {
+    let out = fnnpid(&[
+        "sim",
+        "--scenario",
+        &paper(),
+        "--controller",
+        controller,
+        "--out",
+        &dir.display().to_string(),
+    ]);
+    assert_ok(&out, "fnnpid sim");
+}
+
+#[test]
+fn help_explains_every_command() {
+    let out = fnnpid(&["--help"]);
+    assert_ok(&out, "--help");
+    let help = text(&out.stdout);
+    for cmd in ["sim", "run", "report", "surface", "results"] {
+        assert!(help.contains(&format!("  {cmd} ")), "--help lists `{cmd}`:\n{help}");
+    }
+    assert!(help.contains("Exit status"), "{help}");
+    for cmd in ["sim", "run", "report", "surface", "results"] {
+        let out = fnnpid(&[cmd, "--help"]);
+        assert_ok(&out, &format!("{cmd} --help"));
+        assert!(text(&out.stdout).contains("Usage: fnnpid"), "{cmd} --help");
+    }
+    let out = fnnpid(&["sim", "--help"]);
+    let help = text(&out.stdout);
+    for v in ["pid", "fuzzy-pid", "fnn-pid", "none"] {
+        assert!(help.contains(v), "sim --help names controller `{v}`:\n{help}");
+    }
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    for args in [
+        &["--no-such-flag"][..],
+        &["sim", "--bogus"],
+        &["sim", "--scenario", "x.toml"],
+        &["sim", "--scenario", "x.toml", "--out", "o", "--controller", "lqr"],
+        &["no-such-command"],
+        &["report"],
+        &[],
+    ] {
+        let out = fnnpid(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", text(&out.stderr));
+        assert!(!text(&out.stderr).is_empty(), "{args:?} says why");
+    }
+}
+
+#[test]
+fn bad_scenario_exits_2_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(paper()).unwrap();
+    let cases = [
+        ("not-toml.toml", "this is [not toml".to_string()),
+        ("unknown-key.toml", format!("{good}\nno_such_key = 1\n")),
+        (
+            "invalid-value.toml",
+            toml_with(&good, |v| v["surface"]["stiffness"] = toml::Value::Float(-5.0)),
+        ),
+    ];
+    for (name, body) in cases {
+        let file = tmp.path().join(name);
+        std::fs::write(&file, body).unwrap();
+        let out_dir = tmp.path().join(format!("out-{name}"));
+        let out = fnnpid(&[
+            "sim",
+            "--scenario",
+            &file.display().to_string(),
+            "--out",
+            &out_dir.display().to_string(),
+        ]);
+        assert_eq!(out.status.code(), Some(2), "{name}: {}", text(&out.stderr));
+        let err = text(&out.stderr);
+        assert!(err.starts_with("error: "), "{name}: {err}");
+        if name == "invalid-value.toml" {
+            assert!(err.contains("surface.stiffness"), "names the key: {err}");
+        }
+        assert!(!out_dir.exists(), "{name}: nothing written");
+    }
+    let missing = tmp.path().join("missing.toml");
+    let out_dir = tmp.path().join("out-missing");
+    let out = fnnpid(&[
+        "sim",
+        "--scenario",
+        &missing.display().to_string(),
+        "--out",
+        &out_dir.display().to_string(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("missing.toml"));
+    assert!(!out_dir.exists());
+}
+
+fn toml_with(text: &str, edit: impl FnOnce(&mut toml::Value)) -> String {
+    let mut v: toml::Value = toml::from_str(text).unwrap();
+    edit(&mut v);
+    toml::to_string(&v).unwrap()
+}
+
+#[test]
+fn sim_writes_the_run_folder() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("run");
+    sim(&dir, "pid");
+
+    // scenario.toml: the scenario as run, with the override applied.
+    let as_run = shared::Scenario::load(dir.join(runfolder::SCENARIO_FILE)).unwrap();
+    assert_eq!(as_run.controller.kind, shared::scenario::ControllerKind::Pid);
+    let original = shared::Scenario::load(paper()).unwrap();
+    let mut expect = original.spec().clone();
+    expect.controller.kind = shared::scenario::ControllerKind::Pid;
+    assert_eq!(as_run.spec(), &expect);
+
+    // ticks.csv: the required columns and one row per tick.
+    let csv = std::fs::read_to_string(dir.join(runfolder::TICKS_FILE)).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for col in [
+        "t", "q1", "q2", "dq1", "dq2", "x", "y", "x_ref", "y_ref", "f_n", "f_ref", "tau1", "tau2",
+        "kp", "ki", "kd", "kp_f", "ki_f", "kd_f",
+    ] {
+        assert!(header.contains(&col), "ticks.csv has `{col}`: {header:?}");
+    }
+    let ticks = read_ticks(&dir.join(runfolder::TICKS_FILE)).unwrap();
+    assert_eq!(ticks.len() as u64, original.ticks());
+    for (i, k) in ticks.iter().enumerate() {
+        assert_eq!(k.tick, i as u64);
+    }
+
+    // summary.json: identity and the metric keys scripts read.
+    let summary = runfolder::read_summary(&dir.join(runfolder::SUMMARY_FILE)).unwrap();
+    assert_eq!(summary.controller, "pid");
+    assert_eq!(summary.mode, "sim");
+    assert_eq!(summary.ticks, original.ticks());
+    for key in [
+        "force_settling_s",
+        "force_max_err_n",
+        "track_tan_max_err_mm",
+        "track_norm_max_err_mm",
+        "reconv_x_s",
+        "reconv_y_s",
+        "reconv_force_s",
+        "force_iae",
+        "track_iae",
+    ] {
+        assert!(summary.metrics.get(key).is_some(), "metrics.{key} in summary.json");
+    }
+    assert!(summary.metrics["reconv_x_s"].is_null(), "no disturbance: null");
+}
+
+#[test]
+fn sim_is_deterministic_and_ticks_round_trip_bit_for_bit() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    sim(&a, "fnn-pid");
+    sim(&b, "fnn-pid");
+    let csv_a = std::fs::read(a.join(runfolder::TICKS_FILE)).unwrap();
+    let csv_b = std::fs::read(b.join(runfolder::TICKS_FILE)).unwrap();
+    assert!(csv_a == csv_b, "two runs of the same scenario give the same ticks.csv");
+
+    // Parse, write again: the same bytes, so every f64 came back with its bits.
+    let ticks = read_ticks(&a.join(runfolder::TICKS_FILE)).unwrap();
+    let again = RunFolder::create(&tmp.path().join("c")).unwrap();
+    let mut w = again.ticks_writer().unwrap();
+    for t in &ticks {
+        w.push(t).unwrap();
+    }
+    assert_eq!(w.finish().unwrap(), ticks.len() as u64);
+    let csv_c = std::fs::read(tmp.path().join("c").join(runfolder::TICKS_FILE)).unwrap();
+    assert!(csv_a == csv_c, "read_ticks → TicksWriter reproduces ticks.csv byte for byte");
+    let back = read_ticks(&tmp.path().join("c").join(runfolder::TICKS_FILE)).unwrap();
+    let bits = |r: &TickRecord| {
+        let mut s = String::new();
+        r.write_csv(&mut s);
+        s
+    };
+    assert!(ticks.iter().zip(&back).all(|(x, y)| x == y || bits(x) == bits(y)));
+}
+
+#[test]
+fn surface_writes_csv_and_png() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("surface");
+    let out = fnnpid(&["surface", "--out", &dir.display().to_string(), "--points", "21"]);
+    assert_ok(&out, "fnnpid surface");
+    let csv = std::fs::read_to_string(dir.join("surface.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("e,ec,dkp,dki,dkd"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 21 * 21);
+    for r in &rows {
+        assert_eq!(r.len(), 5);
+        assert!((-3.0..=3.0).contains(&r[0]) && (-3.0..=3.0).contains(&r[1]));
+        assert!(r[2].abs() <= 0.3 + 1e-12 && r[3].abs() <= 0.06 + 1e-12 && r[4].abs() <= 3.0 + 1e-12);
+    }
+    assert_eq!((rows[0][0], rows[0][1]), (-3.0, -3.0));
+    assert_eq!((rows[440][0], rows[440][1]), (3.0, 3.0));
+    for png in ["fig06_surfaces.png", "fig06_dkp_3d.png", "fig06_dki_3d.png", "fig06_dkd_3d.png"] {
+        assert!(is_png(&dir.join(png)), "{png} is a PNG");
+    }
+}
+
+#[test]
+fn report_on_sim_folders_writes_figures_and_table() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (pid, fnn) = (tmp.path().join("pid"), tmp.path().join("fnn"));
+    sim(&pid, "pid");
+    sim(&fnn, "fnn-pid");
+    let rep = tmp.path().join("report");
+    let out = fnnpid(&[
+        "report",
+        &pid.display().to_string(),
+        &fnn.display().to_string(),
+        "--out",
+        &rep.display().to_string(),
+    ]);
+    assert_ok(&out, "fnnpid report");
+    for png in [
+        "fig07_force.png",
+        "fig08_force_error.png",
+        "fig09_tracking.png",
+        "fig10_tracking_error.png",
+    ] {
+        assert!(is_png(&rep.join(png)), "{png} is a PNG");
+    }
+    // No disturbance and no timing in sim runs: those figures are skipped, and said so.
+    assert!(!rep.join("fig11_disturbance_xy.png").exists());
+    let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
+    assert!(md.contains("| run | controller | mode | ticks |"), "{md}");
+    assert!(md.contains("| pid |") && md.contains("| fnn-pid |"), "{md}");
+    assert!(md.contains("![fig07_force.png](fig07_force.png)"), "{md}");
+    assert!(md.contains("skipped"), "{md}");
+}
+
+/// A run folder as a process run leaves it: a disturbance in the scenario and
+/// a `timing` section in the summary. Synthetic ticks; the report must draw
+/// Figures 11-12 and the lateness percentiles.
+#[test]
+fn report_draws_disturbance_and_lateness_when_present() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("rt");
+    let rf = RunFolder::create(&dir).unwrap();
+    let base = shared::Scenario::load(paper()).unwrap();
+    let mut spec = base.spec().clone();
+    spec.disturbances = vec![shared::scenario::Disturbance {
+        kind: shared::scenario::DisturbanceKind::EeForce,
+        value: [1.0, -1.0],
+        start_s: 0.5,
+        end_s: None,
+    }];
+    spec.timing.duration_s = 1.0;
+    let sc = shared::Scenario::from_spec(spec, "test").unwrap();
+    rf.write_scenario(&sc).unwrap();
+    let mut w = rf.ticks_writer().unwrap();
+    for i in 0..1000u64 {
+        let t = i as f64 * 1e-3;
+        w.push(&TickRecord {
+            tick: i,
+            t,
+            x: [0.5 + 1e-4 * t, 0.4],
+            x_ref: [0.5, 0.4],
+            x_cmd: [0.5, 0.4 - 1e-4],
+            f_n: 10.0 * (1.0 - (-t / 0.1).exp()),
+            f_ref: 10.0,
+            ..TickRecord::default()
+        })
+        .unwrap();
+    }
+    w.finish().unwrap();
+    let pct = serde_json::json!({"p50": 2000, "p90": 3000, "p99": 8000, "p999": 20000, "p9999": 40000, "max": 50000});
+    let summary: SummaryValue = Summary {
+        scenario: "test".into(),
+        controller: "fnn-pid".into(),
+        mode: "realtime".into(),
+        ticks: 1000,
+        metrics: serde_json::json!({"force_settling_s": 0.3, "reconv_x_s": 0.1}),
+        timing: Some(serde_json::json!({
+            "ticks": 1000, "misses": 0, "max_consecutive_misses": 0, "stale": 0, "rejected": 0,
+            "lateness_ns": pct, "compute_ns": pct, "cycle_ns": pct, "state_age_ns": pct,
+        })),
+        rt: None,
+        log: Some(serde_json::json!({"ticks_logged": 1000, "ticks_lost": 0})),
+        degraded: vec!["SCHED_FIFO refused (EPERM)".into()],
+    };
+    rf.write_summary(&summary).unwrap();
+    assert_eq!(COLUMNS[0], "tick");
+
+    let rep = tmp.path().join("report");
+    let out = fnnpid(&["report", &dir.display().to_string(), "--out", &rep.display().to_string()]);
+    assert_ok(&out, "fnnpid report");
+    for png in [
+        "fig07_force.png",
+        "fig11_disturbance_xy.png",
+        "fig12_disturbance_force.png",
+        "lateness_percentiles.png",
+    ] {
+        assert!(is_png(&rep.join(png)), "{png} is a PNG");
+    }
+    let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
+    assert!(md.contains("## Loop timing"), "{md}");
+    assert!(md.contains("degraded: SCHED_FIFO refused"), "{md}");
+}
+
+#[test]
+fn report_on_a_folder_that_is_not_a_run_exits_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = fnnpid(&[
+        "report",
+        &tmp.path().join("nothing-here").display().to_string(),
+        "--out",
+        &tmp.path().join("rep").display().to_string(),
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("summary.json"), "{}", text(&out.stderr));
+}
+
+#[test]
+fn sim_into_an_unwritable_place_exits_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let out = fnnpid(&[
+        "sim",
+        "--scenario",
+        &paper(),
+        "--out",
+        &file.join("run").display().to_string(),
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("cannot create run folder"), "{}", text(&out.stderr));
+}
