@@ -4,14 +4,31 @@
 //! [`Controller`] is the pure part: one [`Controller::step`] per tick turns an
 //! [`Observation`] into joint torques, allocates nothing and is deterministic.
 //! The `controller` process (`src/main.rs`) only moves messages and keeps time.
+//!
+//! Control structure (the same for every law; `docs/CONTROL.md`), with n the
+//! surface's unit outward normal and t its tangent:
+//!
+//! * force channel (outer): `e_f = f_ref − f_n`, a PID gives the normal shift
+//!   `δ = clamp(Kp_f·e_f + Ki_f·∫e_f + Kd_f·ė_f, ±force_bound)` and the
+//!   force-adjusted reference `x_cmd = x_ref − n·δ` (δ > 0 presses deeper);
+//! * trajectory channel (inner): `e = x_cmd − x`, `ė = ẋ_ref − ẋ`, a PID per
+//!   surface axis (tangential, normal) with the same gains gives a Cartesian
+//!   force `F = t·PID(e_t) + n·PID(e_n)`;
+//! * joint torques `τ = Jᵀ(q)·F + G(q) − Jᵀ(q)·(f_n·n)` (gravity and measured
+//!   contact force compensated, the latter optional), each joint clamped to
+//!   ±torque_limit; while clamped, no integrator moves (anti-windup).
 #![deny(missing_docs)]
 
 pub mod law;
 pub mod trajectory;
 
+use law::fnn_pid::{ChannelSignals, GainTuner};
+use law::pid::{self, Derivative, Pid};
 use nalgebra::Vector2;
+use plant_sim::model::Arm;
 use shared::scenario::ControllerKind;
 use shared::Scenario;
+use trajectory::Trajectory;
 
 /// What the controller sees at one tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -63,23 +80,197 @@ pub enum ControllerError {
 }
 
 /// A control law with its trajectory, ready to step.
+#[derive(Debug, Clone)]
 pub struct Controller {
-    _private: (),
+    kind: ControllerKind,
+    arm: Arm,
+    normal: Vector2<f64>,
+    tangent: Vector2<f64>,
+    force_active: bool,
+    traj: Trajectory,
+    f_ref: f64,
+    bound: f64,
+    tau_limit: f64,
+    anti_windup: bool,
+    contact_ff: bool,
+    dt: f64,
+    force_filter_s: f64,
+    pos_tuner: GainTuner,
+    force_tuner: GainTuner,
+    pid_t: Pid,
+    pid_n: Pid,
+    pid_f: Pid,
+    d_force: Derivative,
+    delta: f64,
+    u_t_prev: f64,
+    last: ControlOutput,
 }
 
 impl Controller {
     /// Builds the law `kind` (overriding the scenario's) for a scenario.
-    pub fn new(_scenario: &Scenario, _kind: ControllerKind) -> Result<Self, ControllerError> {
-        todo!("controller work")
+    pub fn new(scenario: &Scenario, kind: ControllerKind) -> Result<Self, ControllerError> {
+        let c = &scenario.controller;
+        let arm = Arm::new(&scenario.arm);
+        let n = scenario.surface.unit_normal();
+        let normal = Vector2::new(n[0], n[1]);
+        if !normal.iter().all(|v| v.is_finite()) || (normal.norm() - 1.0).abs() > 1e-9 {
+            return Err(ControllerError::Config(format!(
+                "surface.normal {:?} cannot be normalised",
+                scenario.surface.normal
+            )));
+        }
+        let tangent = Vector2::new(-normal.y, normal.x);
+        let q0 = Vector2::new(scenario.initial.q[0], scenario.initial.q[1]);
+        let traj = Trajectory::new(&scenario.trajectory, arm.fk(&q0));
+        let force_active = scenario.surface.enabled;
+        let x0 = traj.sample(0.0).p;
+        let last = ControlOutput {
+            tau: Vector2::zeros(),
+            x_ref: x0,
+            x_cmd: x0,
+            f_ref: if force_active { c.force_setpoint } else { 0.0 },
+            gains: Gains::default(),
+            saturated: false,
+        };
+        Ok(Self {
+            kind,
+            arm,
+            normal,
+            tangent,
+            force_active,
+            traj,
+            f_ref: c.force_setpoint,
+            bound: c.force_bound,
+            tau_limit: c.torque_limit,
+            anti_windup: c.anti_windup,
+            contact_ff: c.contact_feedforward,
+            dt: scenario.timing.period_s,
+            force_filter_s: c.force.derivative_filter_s,
+            pos_tuner: GainTuner::new(kind, &c.position, &c.rbf),
+            force_tuner: GainTuner::new(kind, &c.force, &c.rbf),
+            pid_t: Pid::default(),
+            pid_n: Pid::default(),
+            pid_f: Pid::default(),
+            d_force: Derivative::default(),
+            delta: 0.0,
+            u_t_prev: 0.0,
+            last,
+        })
     }
 
-    /// One control tick. Allocates nothing, locks nothing.
-    pub fn step(&mut self, _obs: &Observation) -> ControlOutput {
-        todo!("controller work")
+    /// The law this controller runs.
+    pub fn kind(&self) -> ControllerKind {
+        self.kind
     }
 
-    /// The command to send when the loop must stop safely (zero torque).
+    /// The reference trajectory.
+    pub fn trajectory(&self) -> &Trajectory {
+        &self.traj
+    }
+
+    /// The gain tuners of the (position, force) channels.
+    pub fn tuners(&self) -> (&GainTuner, &GainTuner) {
+        (&self.pos_tuner, &self.force_tuner)
+    }
+
+    /// The current normal shift δ of the position reference (m).
+    pub fn force_shift(&self) -> f64 {
+        self.delta
+    }
+
+    /// One control tick. Allocates nothing, locks nothing. A non-finite
+    /// observation gives the safe output (zero torque) and leaves the state as it was.
+    pub fn step(&mut self, obs: &Observation) -> ControlOutput {
+        let r = self.traj.sample(obs.t);
+        let finite = obs.t.is_finite()
+            && obs.q.iter().all(|v| v.is_finite())
+            && obs.dq.iter().all(|v| v.is_finite())
+            && obs.f_n.is_finite();
+        if self.kind == ControllerKind::None || !finite {
+            self.last = ControlOutput {
+                tau: Vector2::zeros(),
+                x_ref: r.p,
+                x_cmd: r.p,
+                f_ref: self.last.f_ref,
+                gains: Gains::default(),
+                saturated: false,
+            };
+            return self.last;
+        }
+        let dt = self.dt;
+
+        // Force channel: normal shift δ of the reference, bounded.
+        let (delta, delta_i, g_f, force_clamped) = if self.force_active {
+            let e = self.f_ref - obs.f_n;
+            let de = self.d_force.update(e, dt, self.force_filter_s);
+            let sig = ChannelSignals { e, ec: de, integral: self.pid_f.integral, u_prev: self.delta, y: obs.f_n };
+            let g = self.force_tuner.gains(&sig, dt);
+            let i = self.pid_f.candidate(e, dt);
+            let raw = pid::output(&g, e, i, de);
+            let d = raw.clamp(-self.bound, self.bound);
+            // Clamped and the error pushes further out: hold the integral.
+            let clamped = d != raw && e * raw > 0.0;
+            (d, i, g, clamped)
+        } else {
+            (0.0, 0.0, [0.0; 3], false)
+        };
+
+        // Trajectory channel on the force-adjusted reference.
+        let p = self.arm.fk(&obs.q);
+        let jac = self.arm.jacobian(&obs.q);
+        let v = jac * obs.dq;
+        let x_cmd = r.p - self.normal * delta;
+        let e = x_cmd - p;
+        let de = r.v - v;
+        let (e_t, e_n) = (self.tangent.dot(&e), self.normal.dot(&e));
+        let (de_t, de_n) = (self.tangent.dot(&de), self.normal.dot(&de));
+        let sig = ChannelSignals {
+            e: e_t,
+            ec: de_t,
+            integral: self.pid_t.integral,
+            u_prev: self.u_t_prev,
+            y: self.tangent.dot(&p),
+        };
+        let g_p = self.pos_tuner.gains(&sig, dt);
+        let (i_t, i_n) = (self.pid_t.candidate(e_t, dt), self.pid_n.candidate(e_n, dt));
+        let f_t = pid::output(&g_p, e_t, i_t, de_t);
+        let f_n = pid::output(&g_p, e_n, i_n, de_n);
+        let mut force = self.tangent * f_t + self.normal * f_n;
+        if self.contact_ff && self.force_active {
+            force -= self.normal * obs.f_n;
+        }
+        let raw = jac.transpose() * force + self.arm.gravity(&obs.q);
+        let lim = self.tau_limit;
+        let tau = raw.map(|x| x.clamp(-lim, lim));
+        let saturated = tau != raw;
+
+        if !(self.anti_windup && saturated) {
+            self.pid_t.commit(i_t);
+            self.pid_n.commit(i_n);
+            if !(self.anti_windup && force_clamped) {
+                self.pid_f.commit(delta_i);
+            }
+        }
+        self.delta = delta;
+        self.u_t_prev = f_t;
+        self.last = ControlOutput {
+            tau,
+            x_ref: r.p,
+            x_cmd,
+            f_ref: if self.force_active { self.f_ref } else { 0.0 },
+            gains: Gains { position: g_p, force: g_f },
+            saturated,
+        };
+        self.last
+    }
+
+    /// The command to send when the loop must stop safely: zero torque, with
+    /// the last references and gains for the record.
     pub fn safe_output(&self) -> ControlOutput {
-        todo!("controller work")
+        ControlOutput {
+            tau: Vector2::zeros(),
+            saturated: false,
+            ..self.last
+        }
     }
 }

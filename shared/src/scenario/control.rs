@@ -288,6 +288,7 @@ pub struct ControllerSpec {
     pub force_setpoint: f64,
     /// Largest shift (m) the force loop may give the position reference along
     /// the surface normal: |δ| <= force_bound.
+    #[serde(default = "default_force_bound")]
     pub force_bound: f64,
     /// Stop integrating while the torque (or δ) is saturated.
     #[serde(default = "yes")]
@@ -297,8 +298,10 @@ pub struct ControllerSpec {
     #[serde(default = "yes")]
     pub contact_feedforward: bool,
     /// Trajectory (position) channel, applied to the tangential and normal axes.
+    #[serde(default = "ChannelSpec::default_position")]
     pub position: ChannelSpec,
     /// Constant-force channel.
+    #[serde(default = "ChannelSpec::default_force")]
     pub force: ChannelSpec,
     /// The RBF network (FNN-PID only).
     #[serde(default)]
@@ -307,6 +310,49 @@ pub struct ControllerSpec {
 
 fn yes() -> bool {
     true
+}
+
+/// Default force-loop bound (m): room for 20 N on a 2e3 N/m surface (10 mm).
+pub const DEFAULT_FORCE_BOUND: f64 = 0.015;
+
+fn default_force_bound() -> f64 {
+    DEFAULT_FORCE_BOUND
+}
+
+impl ChannelSpec {
+    /// The tuned trajectory channel of `scenarios/paper.toml` (docs/CONTROL.md).
+    pub fn default_position() -> Self {
+        Self {
+            kp: 1.0e4,
+            ki: 1.0e5,
+            kd: 150.0,
+            e_scale: 3.0 / 1.0e-4,
+            ec_scale: 3.0 / 2.0e-3,
+            fuzzy_scale: [1.0e4, 1.0e6, 20.0],
+            nn_rate: [1.0, 1.0, 1.0],
+            nn_scale: [1.0, 0.05],
+            gain_min: [5.0e3, 5.0e4, 75.0],
+            gain_max: [2.0e4, 2.0e5, 300.0],
+            derivative_filter_s: 0.0,
+        }
+    }
+
+    /// The tuned force channel of `scenarios/paper.toml` (docs/CONTROL.md).
+    pub fn default_force() -> Self {
+        Self {
+            kp: 1.0e-4,
+            ki: 1.5e-3,
+            kd: 2.0e-6,
+            e_scale: 3.0 / 10.0,
+            ec_scale: 3.0 / 100.0,
+            fuzzy_scale: [2.0e-4, 1.0e-2, 1.0e-6],
+            nn_rate: [1.0, 1.0, 1.0],
+            nn_scale: [1.0e-3, 10.0],
+            gain_min: [0.0, 5.0e-4, 0.0],
+            gain_max: [3.0e-4, 4.5e-3, 1.0e-5],
+            derivative_filter_s: 0.01,
+        }
+    }
 }
 
 impl ControllerSpec {
