@@ -162,14 +162,33 @@ where
             (x0, x1)
         }
     };
+    // Guides far outside the data (a tolerance the runs are orders of magnitude
+    // inside) would flatten the curves: they are left out and named in the
+    // caption instead.
+    let (d0, d1) = padded_range(lines.iter().flat_map(|(_, pts)| pts.iter().map(|q| q.1)));
+    let span = d1 - d0;
+    let (shown, off): (Vec<&Guide>, Vec<&Guide>) = p
+        .guides
+        .iter()
+        .partition(|g| g.y >= d0 - 3.0 * span && g.y <= d1 + 3.0 * span);
     let (y0, y1) = padded_range(
         lines
             .iter()
             .flat_map(|(_, pts)| pts.iter().map(|q| q.1))
-            .chain(p.guides.iter().map(|g| g.y)),
+            .chain(shown.iter().map(|g| g.y)),
     );
+    let off_labels: Vec<&str> = off
+        .iter()
+        .map(|g| g.label.as_str())
+        .filter(|l| !l.is_empty())
+        .collect();
+    let caption = if off_labels.is_empty() {
+        p.title.clone()
+    } else {
+        format!("{} — off scale: {}", p.title, off_labels.join(", "))
+    };
     let mut chart = ChartBuilder::on(area)
-        .caption(&p.title, ("sans-serif", 20))
+        .caption(&caption, ("sans-serif", 20))
         .margin(12)
         .x_label_area_size(45)
         .y_label_area_size(80)
@@ -183,7 +202,7 @@ where
         .light_line_style(WHITE.mix(0.0))
         .draw()?;
 
-    for g in &p.guides {
+    for g in shown {
         let anno = chart.draw_series(DashedLineSeries::new(
             [(x0, g.y), (x1, g.y)],
             6,

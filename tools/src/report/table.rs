@@ -14,7 +14,7 @@ pub const METRICS: [(&str, &str); 9] = [
     ("reconv_y_s", "reconv. y (s)"),
     ("reconv_force_s", "reconv. force (s)"),
     ("force_iae", "force IAE (N·s)"),
-    ("track_iae", "track IAE"),
+    ("track_iae", "track IAE (m·s)"),
 ];
 
 /// A number with four significant digits, without exponent noise for
