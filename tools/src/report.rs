@@ -10,6 +10,7 @@
 
 pub mod chart;
 pub mod figures;
+pub mod hlog;
 pub mod percentiles;
 pub mod surface;
 pub mod table;
@@ -87,8 +88,11 @@ pub struct LoadedRun {
     pub scenario: Scenario,
     /// `ticks.csv`.
     pub ticks: Vec<TickRecord>,
-    /// Lateness percentiles (percent, ns), from `lateness.hgrm` or `timing`.
+    /// Lateness percentiles (percent, ns): from `timing.hlog`, `lateness.hgrm`
+    /// or `timing.lateness_ns`, whichever is richest.
     pub lateness: Option<Vec<(f64, f64)>>,
+    /// Files that were present but could not be read (the report goes on).
+    pub notes: Vec<String>,
 }
 
 impl LoadedRun {
@@ -108,7 +112,7 @@ impl LoadedRun {
 }
 
 /// Reads a run folder: `summary.json`, `scenario.toml`, `ticks.csv` and, if
-/// present, `lateness.hgrm`.
+/// present, the lateness distribution (see [`LoadedRun::lateness`]).
 pub fn load_run(dir: &Path) -> Result<LoadedRun, ReportError> {
     let summary = runfolder::read_summary(&dir.join(runfolder::SUMMARY_FILE))?;
     let scenario = Scenario::load(dir.join(runfolder::SCENARIO_FILE)).map_err(|source| {
@@ -123,16 +127,8 @@ pub fn load_run(dir: &Path) -> Result<LoadedRun, ReportError> {
             dir: dir.to_path_buf(),
         });
     }
-    let hgrm = std::fs::read_to_string(dir.join(runfolder::LATENESS_FILE))
-        .ok()
-        .and_then(|t| percentiles::parse_hgrm(&t));
-    let lateness = hgrm.or_else(|| {
-        summary
-            .timing
-            .as_ref()
-            .and_then(|t| t.get("lateness_ns"))
-            .and_then(percentiles::from_timing)
-    });
+    let mut notes = Vec::new();
+    let lateness = lateness_of(dir, &summary, &mut notes);
     Ok(LoadedRun {
         dir: dir.to_path_buf(),
         label: summary.controller.clone(),
@@ -140,7 +136,49 @@ pub fn load_run(dir: &Path) -> Result<LoadedRun, ReportError> {
         scenario,
         ticks,
         lateness,
+        notes,
     })
+}
+
+/// Lateness percentiles of a run, from the richest source present: an
+/// HdrHistogram interval log (`timing.hlog`, tag `lateness`; or
+/// `lateness.hlog`), a percentile distribution (`lateness.hgrm`), or the
+/// percentiles of `timing.lateness_ns` in `summary.json`.
+fn lateness_of(
+    dir: &Path,
+    summary: &SummaryValue,
+    notes: &mut Vec<String>,
+) -> Option<Vec<(f64, f64)>> {
+    for (file, tags) in [
+        (runfolder::TIMING_HLOG_FILE, &[Some("lateness")][..]),
+        ("lateness.hlog", &[Some("lateness"), None][..]),
+    ] {
+        let path = dir.join(file);
+        if !path.is_file() {
+            continue;
+        }
+        for tag in tags {
+            match hlog::read(&path, *tag) {
+                Ok(Some(h)) => return Some(hlog::percentile_points(&h)),
+                Ok(None) => {}
+                Err(e) => {
+                    notes.push(e);
+                    break;
+                }
+            }
+        }
+    }
+    if let Some(p) = std::fs::read_to_string(dir.join(runfolder::LATENESS_FILE))
+        .ok()
+        .and_then(|t| percentiles::parse_hgrm(&t))
+    {
+        return Some(p);
+    }
+    summary
+        .timing
+        .as_ref()
+        .and_then(|t| t.get("lateness_ns"))
+        .and_then(percentiles::from_timing)
 }
 
 /// Reads several run folders and gives each a distinct legend label.
@@ -211,8 +249,16 @@ pub fn render(runs: &[LoadedRun], out: &Path) -> Result<Rendered, ReportError> {
         );
     } else {
         let path = out.join("lateness_percentiles.png");
-        plot_percentiles(&timed, &path)?;
+        percentiles::plot_percentiles_titled(
+            &timed,
+            "Release lateness of the control loop, by percentile",
+            &path,
+        )?;
         done.figures.push(path);
+    }
+    for r in runs {
+        done.skipped
+            .extend(r.notes.iter().map(|n| format!("{}: {n}", r.dir.display())));
     }
     done.markdown = out.join("report.md");
     let md = markdown(runs, &done, out);

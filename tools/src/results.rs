@@ -266,17 +266,26 @@ pub fn generate(inputs: &Inputs) -> Result<Page, ResultsError> {
 /// A target check: paper figure, target text, measured text, pass.
 struct Target {
     metric: String,
+    scenario: &'static str,
     paper: String,
     target: String,
     measured: String,
     pass: bool,
 }
 
-fn le(metric: &str, paper: f64, unit: &str, measured: Option<f64>, limit: f64) -> Target {
+fn le(
+    metric: &str,
+    scenario: &'static str,
+    paper: f64,
+    unit: &str,
+    measured: Option<f64>,
+    limit: f64,
+) -> Target {
     Target {
         metric: metric.to_string(),
-        paper: format!("{} {unit}", fmt_num(paper)),
-        target: format!("≤ {} {unit}", fmt_num(limit)),
+        scenario,
+        paper: format!("{paper} {unit}"),
+        target: format!("≤ {limit} {unit}"),
         measured: measured
             .map_or_else(|| "never".to_string(), |v| format!("{} {unit}", fmt_num(v))),
         pass: measured.is_some_and(|v| v <= limit),
@@ -309,6 +318,7 @@ fn page(
     let mut targets = vec![
         le(
             "force settling (±5 %)",
+            "paper",
             1.5,
             "s",
             p_fnn.get("force_settling_s"),
@@ -316,6 +326,7 @@ fn page(
         ),
         le(
             "max force error, steady interval",
+            "paper",
             0.22,
             "N",
             p_fnn.get("force_max_err_n"),
@@ -323,6 +334,7 @@ fn page(
         ),
         le(
             "max tangential tracking error after 0.8 s",
+            "paper",
             0.03,
             "mm",
             p_fnn.get("track_tan_max_err_mm"),
@@ -330,6 +342,7 @@ fn page(
         ),
         le(
             "max normal tracking error after 0.8 s",
+            "paper",
             0.03,
             "mm",
             p_fnn.get("track_norm_max_err_mm"),
@@ -337,6 +350,7 @@ fn page(
         ),
         le(
             "re-convergence in x after the step",
+            "disturbance",
             0.85,
             "s",
             d_fnn.get("reconv_x_s"),
@@ -344,6 +358,7 @@ fn page(
         ),
         le(
             "re-convergence in y after the step",
+            "disturbance",
             0.25,
             "s",
             d_fnn.get("reconv_y_s"),
@@ -353,6 +368,7 @@ fn page(
     let rf = d_fnn.get("reconv_force_s");
     targets.push(Target {
         metric: "force re-converges after the step".into(),
+        scenario: "disturbance",
         paper: "yes".into(),
         target: "finite".into(),
         measured: rf.map_or_else(|| "never".into(), |v| format!("{} s", fmt_num(v))),
@@ -362,6 +378,7 @@ fn page(
         let (a, b) = (p_fnn.get(key), p_pid.get(key));
         targets.push(Target {
             metric: format!("{what}: FNN-PID vs fixed-gain PID"),
+            scenario: "paper",
             paper: "\"better\"".into(),
             target: "FNN-PID < PID".into(),
             measured: format!(
@@ -398,10 +415,13 @@ fn page(
         targets.len() - missed,
         targets.len()
     );
-    let mut t = Table::new(["metric", "paper", "target", "measured", "result"]);
+    let mut t = Table::new([
+        "metric", "scenario", "paper", "target", "measured", "result",
+    ]);
     for x in &targets {
         t.row([
             x.metric.clone(),
+            x.scenario.to_string(),
             x.paper.clone(),
             x.target.clone(),
             x.measured.clone(),
@@ -451,7 +471,11 @@ fn page(
     let mut failed = 0;
     let mut fnn_failed = 0;
     for (i, (p, _)) in points.iter().enumerate() {
-        let mut row = vec![fmt_num(p.stiffness), fmt_num(p.setpoint), fmt_num(p.noise)];
+        let mut row = vec![
+            p.stiffness.to_string(),
+            p.setpoint.to_string(),
+            p.noise.to_string(),
+        ];
         let mut row_fail = Vec::new();
         for (c, kind) in CONTROLLERS.iter().enumerate() {
             let o = &sweep_res[i * n + c];

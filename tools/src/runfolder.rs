@@ -6,6 +6,7 @@
 //! | `scenario.toml` | the scenario exactly as run ([`Scenario::to_toml`]) |
 //! | `ticks.csv` | one [`TickRecord`] per tick, header [`TickRecord::header`] |
 //! | `summary.json` | a [`Summary`]: run identity, `metrics`, `timing`, `rt`, `log` |
+//! | `timing.hlog` | optional (process runs): HdrHistogram interval log, one interval a second |
 //! | `lateness.hgrm` | optional: lateness percentile distribution (HdrHistogram text) |
 //!
 //! Every f64 in `ticks.csv` is written with Rust's shortest round-trip format, so
@@ -30,6 +31,9 @@ pub const TICKS_FILE: &str = "ticks.csv";
 pub const SUMMARY_FILE: &str = "summary.json";
 /// File name of the optional lateness percentile distribution.
 pub const LATENESS_FILE: &str = "lateness.hgrm";
+/// File name of the controller's HdrHistogram interval log (process runs; tags
+/// `lateness`, `compute`, `cycle`, `state_age`, values in ns).
+pub const TIMING_HLOG_FILE: &str = "timing.hlog";
 
 /// Why a run folder could not be written or read.
 #[derive(Debug, thiserror::Error)]

@@ -26,7 +26,10 @@ fn workspace() -> PathBuf {
 }
 
 fn paper() -> String {
-    workspace().join("scenarios/paper.toml").display().to_string()
+    workspace()
+        .join("scenarios/paper.toml")
+        .display()
+        .to_string()
 }
 
 fn assert_ok(out: &Output, what: &str) {
@@ -63,7 +66,10 @@ fn help_explains_every_command() {
     assert_ok(&out, "--help");
     let help = text(&out.stdout);
     for cmd in ["sim", "run", "report", "surface", "results"] {
-        assert!(help.contains(&format!("  {cmd} ")), "--help lists `{cmd}`:\n{help}");
+        assert!(
+            help.contains(&format!("  {cmd} ")),
+            "--help lists `{cmd}`:\n{help}"
+        );
     }
     assert!(help.contains("Exit status"), "{help}");
     for cmd in ["sim", "run", "report", "surface", "results"] {
@@ -74,7 +80,10 @@ fn help_explains_every_command() {
     let out = fnnpid(&["sim", "--help"]);
     let help = text(&out.stdout);
     for v in ["pid", "fuzzy-pid", "fnn-pid", "none"] {
-        assert!(help.contains(v), "sim --help names controller `{v}`:\n{help}");
+        assert!(
+            help.contains(v),
+            "sim --help names controller `{v}`:\n{help}"
+        );
     }
 }
 
@@ -84,13 +93,26 @@ fn usage_errors_exit_2() {
         &["--no-such-flag"][..],
         &["sim", "--bogus"],
         &["sim", "--scenario", "x.toml"],
-        &["sim", "--scenario", "x.toml", "--out", "o", "--controller", "lqr"],
+        &[
+            "sim",
+            "--scenario",
+            "x.toml",
+            "--out",
+            "o",
+            "--controller",
+            "lqr",
+        ],
         &["no-such-command"],
         &["report"],
         &[],
     ] {
         let out = fnnpid(args);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", text(&out.stderr));
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
         assert!(!text(&out.stderr).is_empty(), "{args:?} says why");
     }
 }
@@ -104,7 +126,9 @@ fn bad_scenario_exits_2_and_writes_nothing() {
         ("unknown-key.toml", format!("{good}\nno_such_key = 1\n")),
         (
             "invalid-value.toml",
-            toml_with(&good, |v| v["surface"]["stiffness"] = toml::Value::Float(-5.0)),
+            toml_with(&good, |v| {
+                v["surface"]["stiffness"] = toml::Value::Float(-5.0)
+            }),
         ),
     ];
     for (name, body) in cases {
@@ -154,7 +178,10 @@ fn sim_writes_the_run_folder() {
 
     // scenario.toml: the scenario as run, with the override applied.
     let as_run = shared::Scenario::load(dir.join(runfolder::SCENARIO_FILE)).unwrap();
-    assert_eq!(as_run.controller.kind, shared::scenario::ControllerKind::Pid);
+    assert_eq!(
+        as_run.controller.kind,
+        shared::scenario::ControllerKind::Pid
+    );
     let original = shared::Scenario::load(paper()).unwrap();
     let mut expect = original.spec().clone();
     expect.controller.kind = shared::scenario::ControllerKind::Pid;
@@ -191,9 +218,15 @@ fn sim_writes_the_run_folder() {
         "force_iae",
         "track_iae",
     ] {
-        assert!(summary.metrics.get(key).is_some(), "metrics.{key} in summary.json");
+        assert!(
+            summary.metrics.get(key).is_some(),
+            "metrics.{key} in summary.json"
+        );
     }
-    assert!(summary.metrics["reconv_x_s"].is_null(), "no disturbance: null");
+    assert!(
+        summary.metrics["reconv_x_s"].is_null(),
+        "no disturbance: null"
+    );
 }
 
 #[test]
@@ -204,7 +237,10 @@ fn sim_is_deterministic_and_ticks_round_trip_bit_for_bit() {
     sim(&b, "fnn-pid");
     let csv_a = std::fs::read(a.join(runfolder::TICKS_FILE)).unwrap();
     let csv_b = std::fs::read(b.join(runfolder::TICKS_FILE)).unwrap();
-    assert!(csv_a == csv_b, "two runs of the same scenario give the same ticks.csv");
+    assert!(
+        csv_a == csv_b,
+        "two runs of the same scenario give the same ticks.csv"
+    );
 
     // Parse, write again: the same bytes, so every f64 came back with its bits.
     let ticks = read_ticks(&a.join(runfolder::TICKS_FILE)).unwrap();
@@ -215,21 +251,33 @@ fn sim_is_deterministic_and_ticks_round_trip_bit_for_bit() {
     }
     assert_eq!(w.finish().unwrap(), ticks.len() as u64);
     let csv_c = std::fs::read(tmp.path().join("c").join(runfolder::TICKS_FILE)).unwrap();
-    assert!(csv_a == csv_c, "read_ticks → TicksWriter reproduces ticks.csv byte for byte");
+    assert!(
+        csv_a == csv_c,
+        "read_ticks → TicksWriter reproduces ticks.csv byte for byte"
+    );
     let back = read_ticks(&tmp.path().join("c").join(runfolder::TICKS_FILE)).unwrap();
     let bits = |r: &TickRecord| {
         let mut s = String::new();
         r.write_csv(&mut s);
         s
     };
-    assert!(ticks.iter().zip(&back).all(|(x, y)| x == y || bits(x) == bits(y)));
+    assert!(ticks
+        .iter()
+        .zip(&back)
+        .all(|(x, y)| x == y || bits(x) == bits(y)));
 }
 
 #[test]
 fn surface_writes_csv_and_png() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("surface");
-    let out = fnnpid(&["surface", "--out", &dir.display().to_string(), "--points", "21"]);
+    let out = fnnpid(&[
+        "surface",
+        "--out",
+        &dir.display().to_string(),
+        "--points",
+        "21",
+    ]);
     assert_ok(&out, "fnnpid surface");
     let csv = std::fs::read_to_string(dir.join("surface.csv")).unwrap();
     let mut lines = csv.lines();
@@ -241,11 +289,18 @@ fn surface_writes_csv_and_png() {
     for r in &rows {
         assert_eq!(r.len(), 5);
         assert!((-3.0..=3.0).contains(&r[0]) && (-3.0..=3.0).contains(&r[1]));
-        assert!(r[2].abs() <= 0.3 + 1e-12 && r[3].abs() <= 0.06 + 1e-12 && r[4].abs() <= 3.0 + 1e-12);
+        assert!(
+            r[2].abs() <= 0.3 + 1e-12 && r[3].abs() <= 0.06 + 1e-12 && r[4].abs() <= 3.0 + 1e-12
+        );
     }
     assert_eq!((rows[0][0], rows[0][1]), (-3.0, -3.0));
     assert_eq!((rows[440][0], rows[440][1]), (3.0, 3.0));
-    for png in ["fig06_surfaces.png", "fig06_dkp_3d.png", "fig06_dki_3d.png", "fig06_dkd_3d.png"] {
+    for png in [
+        "fig06_surfaces.png",
+        "fig06_dkp_3d.png",
+        "fig06_dki_3d.png",
+        "fig06_dkd_3d.png",
+    ] {
         assert!(is_png(&dir.join(png)), "{png} is a PNG");
     }
 }
@@ -334,9 +389,15 @@ fn report_draws_disturbance_and_lateness_when_present() {
     };
     rf.write_summary(&summary).unwrap();
     assert_eq!(COLUMNS[0], "tick");
+    write_timing_hlog(&dir.join(runfolder::TIMING_HLOG_FILE));
 
     let rep = tmp.path().join("report");
-    let out = fnnpid(&["report", &dir.display().to_string(), "--out", &rep.display().to_string()]);
+    let out = fnnpid(&[
+        "report",
+        &dir.display().to_string(),
+        "--out",
+        &rep.display().to_string(),
+    ]);
     assert_ok(&out, "fnnpid report");
     for png in [
         "fig07_force.png",
@@ -348,6 +409,10 @@ fn report_draws_disturbance_and_lateness_when_present() {
     }
     let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
     assert!(md.contains("## Loop timing"), "{md}");
+    assert!(
+        !md.contains("timing.hlog"),
+        "the interval log read cleanly: {md}"
+    );
     assert!(md.contains("degraded: SCHED_FIFO refused"), "{md}");
 }
 
@@ -361,7 +426,11 @@ fn report_on_a_folder_that_is_not_a_run_exits_2() {
         &tmp.path().join("rep").display().to_string(),
     ]);
     assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
-    assert!(text(&out.stderr).contains("summary.json"), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("summary.json"),
+        "{}",
+        text(&out.stderr)
+    );
 }
 
 #[test]
@@ -377,5 +446,37 @@ fn sim_into_an_unwritable_place_exits_2() {
         &file.join("run").display().to_string(),
     ]);
     assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
-    assert!(text(&out.stderr).contains("cannot create run folder"), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("cannot create run folder"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+/// An HdrHistogram interval log as the controller writes it: one interval a
+/// second, tags `lateness` and `compute`, values in ns.
+fn write_timing_hlog(path: &Path) {
+    use hdrhistogram::serialization::interval_log::{IntervalLogWriterBuilder, Tag};
+    use hdrhistogram::serialization::V2DeflateSerializer;
+    use hdrhistogram::Histogram;
+    let mut buf = Vec::new();
+    let mut ser = V2DeflateSerializer::new();
+    {
+        let mut log = IntervalLogWriterBuilder::new()
+            .with_start_time(std::time::SystemTime::UNIX_EPOCH)
+            .begin_log_with(&mut buf, &mut ser)
+            .unwrap();
+        for s in 0..3u64 {
+            for tag in ["lateness", "compute"] {
+                let mut h = Histogram::<u64>::new(3).unwrap();
+                for i in 1..=1000u64 {
+                    h.record(1000 + i * i / 50 + s * 100).unwrap();
+                }
+                let t = std::time::Duration::from_secs(s);
+                log.write_histogram(&h, t, std::time::Duration::from_secs(1), Tag::new(tag))
+                    .unwrap();
+            }
+        }
+    }
+    std::fs::write(path, buf).unwrap();
 }

@@ -27,7 +27,16 @@ pub const TIMING_KEYS: [(&str, f64); 5] = [
 /// The y axis is in microseconds. A point at 100 % (the maximum) is drawn at
 /// the right edge of the axis, one decade past the highest other percentile.
 pub fn plot_percentiles(series: &[(&str, &[(f64, f64)])], path: &Path) -> Result<(), ReportError> {
-    plot_inner(series, path, "Latency by percentile").map_err(|e| ReportError::Plot {
+    plot_percentiles_titled(series, "Latency by percentile", path)
+}
+
+/// [`plot_percentiles`] with a caption of the caller's choosing.
+pub fn plot_percentiles_titled(
+    series: &[(&str, &[(f64, f64)])],
+    title: &str,
+    path: &Path,
+) -> Result<(), ReportError> {
+    plot_inner(series, path, title).map_err(|e| ReportError::Plot {
         path: path.to_path_buf(),
         message: e.to_string(),
     })
