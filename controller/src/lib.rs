@@ -9,11 +9,13 @@
 //! surface's unit outward normal and t its tangent:
 //!
 //! * force channel (outer): `e_f = f_ref − f_n`, a PID gives the normal shift
-//!   `δ = clamp(Kp_f·e_f + Ki_f·∫e_f + Kd_f·ė_f, ±force_bound)` and the
+//!   `δ = clamp(Kp_f·e_f + ∫Ki_f·e_f + Kd_f·ė_f, ±force_bound)` and the
 //!   force-adjusted reference `x_cmd = x_ref − n·δ` (δ > 0 presses deeper);
-//! * trajectory channel (inner): `e = x_cmd − x`, `ė = ẋ_ref − ẋ`, a PID per
-//!   surface axis (tangential, normal) with the same gains gives a Cartesian
-//!   force `F = t·PID(e_t) + n·PID(e_n)`;
+//! * trajectory channel (inner): `e = x_cmd − x`, `ė = ẋ_ref − n·Ki_f·e_f − ẋ`
+//!   (the rate of δ's integral part fed forward), a PID per
+//!   surface axis (tangential, normal) with the same base gains, each axis's
+//!   gains tuned from its own error, gives a Cartesian force
+//!   `F = t·PID_t(e_t) + n·PID_n(e_n)`;
 //! * joint torques `τ = Jᵀ(q)·F + G(q) − Jᵀ(q)·(f_n·n)` (gravity and measured
 //!   contact force compensated, the latter optional), each joint clamped to
 //!   ±torque_limit; while clamped, no integrator moves (anti-windup).
@@ -23,7 +25,7 @@ pub mod law;
 pub mod trajectory;
 
 use law::fnn_pid::{ChannelSignals, GainTuner};
-use law::pid::{self, Derivative, Pid};
+use law::pid::{self, Candidate, Derivative, Pid};
 use nalgebra::Vector2;
 use plant_sim::model::Arm;
 use shared::scenario::ControllerKind;
@@ -48,8 +50,11 @@ pub struct Observation {
 /// The gains in use at one tick, per channel: `[kp, ki, kd]`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Gains {
-    /// Trajectory (position) channel.
+    /// Trajectory (position) channel, tangential axis.
     pub position: [f64; 3],
+    /// Trajectory (position) channel, normal axis (same base gains, tuned
+    /// from the normal error).
+    pub position_normal: [f64; 3],
     /// Constant-force channel.
     pub force: [f64; 3],
 }
@@ -96,6 +101,7 @@ pub struct Controller {
     dt: f64,
     force_filter_s: f64,
     pos_tuner: GainTuner,
+    normal_tuner: GainTuner,
     force_tuner: GainTuner,
     pid_t: Pid,
     pid_n: Pid,
@@ -103,6 +109,7 @@ pub struct Controller {
     d_force: Derivative,
     delta: f64,
     u_t_prev: f64,
+    u_n_prev: f64,
     last: ControlOutput,
 }
 
@@ -147,6 +154,7 @@ impl Controller {
             dt: scenario.timing.period_s,
             force_filter_s: c.force.derivative_filter_s,
             pos_tuner: GainTuner::new(kind, &c.position, &c.rbf),
+            normal_tuner: GainTuner::new(kind, &c.position, &c.rbf),
             force_tuner: GainTuner::new(kind, &c.force, &c.rbf),
             pid_t: Pid::default(),
             pid_n: Pid::default(),
@@ -154,6 +162,7 @@ impl Controller {
             d_force: Derivative::default(),
             delta: 0.0,
             u_t_prev: 0.0,
+            u_n_prev: 0.0,
             last,
         })
     }
@@ -168,9 +177,9 @@ impl Controller {
         &self.traj
     }
 
-    /// The gain tuners of the (position, force) channels.
-    pub fn tuners(&self) -> (&GainTuner, &GainTuner) {
-        (&self.pos_tuner, &self.force_tuner)
+    /// The gain tuners of the (tangential, normal, force) axes.
+    pub fn tuners(&self) -> [&GainTuner; 3] {
+        [&self.pos_tuner, &self.normal_tuner, &self.force_tuner]
     }
 
     /// The current normal shift δ of the position reference (m).
@@ -200,19 +209,21 @@ impl Controller {
         let dt = self.dt;
 
         // Force channel: normal shift δ of the reference, bounded.
-        let (delta, delta_i, g_f, force_clamped) = if self.force_active {
+        let (delta, delta_i, g_f, force_clamped, delta_rate) = if self.force_active {
             let e = self.f_ref - obs.f_n;
             let de = self.d_force.update(e, dt, self.force_filter_s);
-            let sig = ChannelSignals { e, ec: de, integral: self.pid_f.integral, u_prev: self.delta, y: obs.f_n };
+            let sig = ChannelSignals { e, ec: de, integral: self.pid_f.raw, u_prev: self.delta, y: obs.f_n };
             let g = self.force_tuner.gains(&sig, dt);
-            let i = self.pid_f.candidate(e, dt);
-            let raw = pid::output(&g, e, i, de);
+            let i = self.pid_f.candidate(g[1], e, dt);
+            let raw = pid::output(&g, e, i.integral, de);
             let d = raw.clamp(-self.bound, self.bound);
             // Clamped and the error pushes further out: hold the integral.
             let clamped = d != raw && e * raw > 0.0;
-            (d, i, g, clamped)
+            // Rate of the integral part of δ, fed forward to the normal axis.
+            let rate = if d == raw { g[1] * e } else { 0.0 };
+            (d, i, g, clamped, rate)
         } else {
-            (0.0, 0.0, [0.0; 3], false)
+            (0.0, Candidate::default(), [0.0; 3], false, 0.0)
         };
 
         // Trajectory channel on the force-adjusted reference.
@@ -221,20 +232,28 @@ impl Controller {
         let v = jac * obs.dq;
         let x_cmd = r.p - self.normal * delta;
         let e = x_cmd - p;
-        let de = r.v - v;
+        let de = r.v - self.normal * delta_rate - v;
         let (e_t, e_n) = (self.tangent.dot(&e), self.normal.dot(&e));
         let (de_t, de_n) = (self.tangent.dot(&de), self.normal.dot(&de));
         let sig = ChannelSignals {
             e: e_t,
             ec: de_t,
-            integral: self.pid_t.integral,
+            integral: self.pid_t.raw,
             u_prev: self.u_t_prev,
             y: self.tangent.dot(&p),
         };
         let g_p = self.pos_tuner.gains(&sig, dt);
-        let (i_t, i_n) = (self.pid_t.candidate(e_t, dt), self.pid_n.candidate(e_n, dt));
-        let f_t = pid::output(&g_p, e_t, i_t, de_t);
-        let f_n = pid::output(&g_p, e_n, i_n, de_n);
+        let sig_n = ChannelSignals {
+            e: e_n,
+            ec: de_n,
+            integral: self.pid_n.raw,
+            u_prev: self.u_n_prev,
+            y: self.normal.dot(&p),
+        };
+        let g_n = self.normal_tuner.gains(&sig_n, dt);
+        let (i_t, i_n) = (self.pid_t.candidate(g_p[1], e_t, dt), self.pid_n.candidate(g_n[1], e_n, dt));
+        let f_t = pid::output(&g_p, e_t, i_t.integral, de_t);
+        let f_n = pid::output(&g_n, e_n, i_n.integral, de_n);
         let mut force = self.tangent * f_t + self.normal * f_n;
         if self.contact_ff && self.force_active {
             force -= self.normal * obs.f_n;
@@ -253,12 +272,13 @@ impl Controller {
         }
         self.delta = delta;
         self.u_t_prev = f_t;
+        self.u_n_prev = f_n;
         self.last = ControlOutput {
             tau,
             x_ref: r.p,
             x_cmd,
             f_ref: if self.force_active { self.f_ref } else { 0.0 },
-            gains: Gains { position: g_p, force: g_f },
+            gains: Gains { position: g_p, position_normal: g_n, force: g_f },
             saturated,
         };
         self.last

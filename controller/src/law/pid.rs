@@ -1,31 +1,48 @@
-//! Positional PID, `u = Kp·e + Ki·∫e dt + Kd·de/dt`, with the integral kept
-//! outside the gain so that gains may change every tick without a bump in the
-//! integral term's state, and conditional integration for anti-windup: the
-//! caller computes the output with the candidate integral and commits it only
-//! if nothing saturated.
+//! Positional PID, `u = Kp·e + ∫Ki·e dt + Kd·de/dt`. The integral term
+//! integrates the gained error (not `Ki·∫e`), so a gain that changes every tick
+//! (fuzzy, FNN) never makes the integral term jump — without this a gain
+//! flipping at the sampling rate bumps `Ki·∫e` and sustains a limit cycle.
+//! Anti-windup is conditional integration: the caller computes the output
+//! with the candidate integral and commits it only if nothing saturated.
 
-/// The state of one PID axis: its integral of the error.
+/// The state of one PID axis.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Pid {
-    /// ∫e dt so far.
+    /// The integral term ∫Ki·e dt so far (output units).
     pub integral: f64,
+    /// ∫e dt so far (error units·s), for the gain tuners.
+    pub raw: f64,
+}
+
+/// A tentative integration step, applied by [`Pid::commit`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Candidate {
+    /// The integral term after the step.
+    pub integral: f64,
+    /// ∫e dt after the step.
+    pub raw: f64,
 }
 
 impl Pid {
-    /// The integral if this tick's error were integrated (rectangle rule).
-    pub fn candidate(&self, e: f64, dt: f64) -> f64 {
-        self.integral + e * dt
+    /// The integrals if this tick's error were integrated with gain `ki`
+    /// (rectangle rule).
+    pub fn candidate(&self, ki: f64, e: f64, dt: f64) -> Candidate {
+        Candidate {
+            integral: self.integral + ki * e * dt,
+            raw: self.raw + e * dt,
+        }
     }
 
-    /// Accepts a candidate integral.
-    pub fn commit(&mut self, integral: f64) {
-        self.integral = integral;
+    /// Accepts a candidate.
+    pub fn commit(&mut self, c: Candidate) {
+        self.integral = c.integral;
+        self.raw = c.raw;
     }
 }
 
-/// `Kp·e + Ki·i + Kd·de` for gains `[Kp, Ki, Kd]`.
+/// `Kp·e + i + Kd·de` for gains `[Kp, Ki, Kd]` and integral term `i`.
 pub fn output(g: &[f64; 3], e: f64, integral: f64, de: f64) -> f64 {
-    g[0] * e + g[1] * integral + g[2] * de
+    g[0] * e + integral + g[2] * de
 }
 
 /// Backward-difference derivative through a first-order low-pass filter of
@@ -65,17 +82,19 @@ mod tests {
 
     #[test]
     fn output_is_the_weighted_sum() {
-        assert_eq!(output(&[2.0, 3.0, 5.0], 1.0, 10.0, -1.0), 2.0 + 30.0 - 5.0);
+        assert_eq!(output(&[2.0, 3.0, 5.0], 1.0, 10.0, -1.0), 2.0 + 10.0 - 5.0);
     }
 
     #[test]
     fn integral_only_moves_when_committed() {
         let mut p = Pid::default();
-        let c = p.candidate(2.0, 0.5);
-        assert_eq!(c, 1.0);
+        let c = p.candidate(3.0, 2.0, 0.5);
+        assert_eq!(c, Candidate { integral: 3.0, raw: 1.0 });
         assert_eq!(p.integral, 0.0);
         p.commit(c);
-        assert_eq!(p.candidate(2.0, 0.5), 2.0);
+        // A new gain changes the slope of the integral term, not its value.
+        assert_eq!(p.candidate(10.0, 0.0, 0.5), Candidate { integral: 3.0, raw: 1.0 });
+        assert_eq!(p.candidate(10.0, 2.0, 0.5).integral, 13.0);
     }
 
     #[test]
