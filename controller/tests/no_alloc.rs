@@ -1,0 +1,74 @@
+//! `Controller::step` allocates nothing: a counting global allocator counts
+//! this thread's allocations around closed-loop ticks of every law.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use controller::{Controller, Observation};
+use plant_sim::Plant;
+use shared::scenario::ControllerKind;
+use shared::Scenario;
+
+struct Counting;
+
+thread_local! {
+    static COUNT: Cell<u64> = const { Cell::new(0) };
+}
+
+// SAFETY: forwards to the system allocator; only counts.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> u64 {
+    COUNT.with(Cell::get)
+}
+
+#[test]
+fn step_allocates_nothing_for_any_law() {
+    let path = format!("{}/../scenarios/paper-disturbance.toml", env!("CARGO_MANIFEST_DIR"));
+    let mut spec = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}")).spec().clone();
+    spec.sensor.noise_std = 0.02;
+    let s = Scenario::from_spec(spec, "noisy").unwrap_or_else(|e| panic!("{e}"));
+    for kind in ControllerKind::ALL {
+        let mut plant = Plant::new(&s);
+        let mut ctrl = Controller::new(&s, kind).unwrap_or_else(|e| panic!("{e}"));
+        let mut during = 0;
+        let mut steps = 0u64;
+        // 6 s: force build-up, the motion, and the disturbance at 5 s.
+        for _ in 0..6000 {
+            let p = plant.sample();
+            let obs = Observation { tick: p.tick, t: p.t, q: p.q, dq: p.dq, f_n: p.f_n };
+            let before = allocations();
+            let out = ctrl.step(&obs);
+            let safe = ctrl.safe_output();
+            during += allocations() - before;
+            steps += 1;
+            assert_eq!(safe.tau, nalgebra::Vector2::zeros());
+            plant.step(out.tau);
+        }
+        assert_eq!(steps, 6000);
+        assert_eq!(during, 0, "{kind}: {during} allocations in {steps} ticks");
+    }
+    // The counter works: a Vec allocates.
+    let before = allocations();
+    let v: Vec<u8> = Vec::with_capacity(16);
+    assert!(allocations() > before, "counting allocator is not active");
+    drop(v);
+}
