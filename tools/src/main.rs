@@ -17,7 +17,7 @@ use shared::{Scenario, ScenarioError};
 use tools::metrics::Metrics;
 use tools::report::table::{fmt_num, fmt_value, Table, METRICS};
 use tools::report::ReportError;
-use tools::results::{kind_name, ResultsError};
+use tools::results::ResultsError;
 use tools::runfolder::{RunFolder, RunFolderError, Summary};
 
 const ABOUT: &str =
@@ -267,7 +267,7 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
     };
     let summary = Summary {
         scenario: name,
-        controller: kind_name(kind).to_string(),
+        controller: kind.name().to_string(),
         mode: "sim".to_string(),
         ticks: rows,
         metrics,

@@ -3,8 +3,9 @@
 //! one command (`fnnpid results`).
 //!
 //! Every run is the in-process closed loop ([`crate::sim::run`]) followed by
-//! [`Metrics::compute`]; runs are independent and spread over a few threads
-//! with `std::thread::scope`. The page carries no timestamp, so regenerating
+//! [`Metrics::compute`]; the sweep points and their pass rule are
+//! [`crate::sim::sweep_point`]'s, the same the targets test uses. Runs are
+//! independent and spread over a few threads with `std::thread::scope`. The page carries no timestamp, so regenerating
 //! it on unchanged code gives the same file.
 
 use std::fmt::Write as _;
@@ -16,8 +17,11 @@ use shared::scenario::ControllerKind;
 use shared::{Scenario, ScenarioError};
 
 use crate::metrics::Metrics;
-use crate::record::TickRecord;
 use crate::report::table::{fmt_num, fmt_value, Table, METRICS};
+use crate::sim::{
+    self, SweepError, SweepRow, SWEEP_MAX_DEVIATION_M, SWEEP_NOISE, SWEEP_SETPOINT, SWEEP_SETTLE_S,
+    SWEEP_STIFFNESS,
+};
 
 /// The controllers compared, in table order.
 pub const CONTROLLERS: [ControllerKind; 3] = [
@@ -25,19 +29,6 @@ pub const CONTROLLERS: [ControllerKind; 3] = [
     ControllerKind::FuzzyPid,
     ControllerKind::FnnPid,
 ];
-
-/// Sweep axes: surface stiffness (N/m), force set-point (N), sensor noise σ (N).
-pub const SWEEP_STIFFNESS: [f64; 3] = [2e3, 1e4, 5e4];
-/// Force set-points of the sweep (N).
-pub const SWEEP_SETPOINT: [f64; 3] = [5.0, 10.0, 20.0];
-/// Force-sensor noise of the sweep (N, standard deviation per component).
-pub const SWEEP_NOISE: [f64; 2] = [0.0, 0.02];
-/// A sweep run must settle (force within ±5 %) by this time (s).
-pub const SWEEP_SETTLE_LIMIT_S: f64 = 3.0;
-/// A run is "bounded" when every recorded value is finite, the measured force
-/// stays below the sensor range and the end-effector stays this close to the
-/// nominal reference (m).
-pub const BOUND_POSITION_M: f64 = 0.1;
 
 /// Why the results could not be produced.
 #[derive(Debug, thiserror::Error)]
@@ -53,6 +44,9 @@ pub enum ResultsError {
         /// The controller's error.
         source: controller::ControllerError,
     },
+    /// A sweep run could not be made.
+    #[error("robustness sweep: {0}")]
+    Sweep(#[from] SweepError),
     /// The page could not be written.
     #[error("cannot write `{path}`: {source}")]
     Write {
@@ -79,8 +73,6 @@ pub struct Case {
 pub struct Outcome {
     /// [`Metrics`] as JSON (keys of `summary.json` → `metrics`).
     pub metrics: Value,
-    /// See [`BOUND_POSITION_M`].
-    pub bounded: bool,
     /// Ticks run.
     pub ticks: usize,
 }
@@ -90,31 +82,6 @@ impl Outcome {
     pub fn get(&self, key: &str) -> Option<f64> {
         self.metrics.get(key).and_then(Value::as_f64)
     }
-}
-
-/// The command-line name of a controller kind.
-pub fn kind_name(kind: ControllerKind) -> &'static str {
-    match kind {
-        ControllerKind::None => "none",
-        ControllerKind::Pid => "pid",
-        ControllerKind::FuzzyPid => "fuzzy-pid",
-        ControllerKind::FnnPid => "fnn-pid",
-    }
-}
-
-/// True when the run stayed bounded (see [`BOUND_POSITION_M`]).
-pub fn is_bounded(ticks: &[TickRecord], scenario: &Scenario) -> bool {
-    let range = scenario.sensor.range;
-    ticks.iter().all(|k| {
-        let finite = [
-            k.t, k.q[0], k.q[1], k.dq[0], k.dq[1], k.x[0], k.x[1], k.f_n, k.tau[0], k.tau[1],
-        ]
-        .iter()
-        .all(|v| v.is_finite());
-        finite
-            && k.f_n.abs() < range
-            && (k.x[0] - k.x_ref[0]).hypot(k.x[1] - k.x_ref[1]) < BOUND_POSITION_M
-    })
 }
 
 /// Runs one case in process and computes its metrics.
@@ -130,23 +97,27 @@ pub fn run_case(case: &Case) -> Result<Outcome, ResultsError> {
     Ok(Outcome {
         // Serializing a struct of numbers cannot fail; Null keeps the page going.
         metrics: serde_json::to_value(&metrics).unwrap_or(Value::Null),
-        bounded: is_bounded(&ticks, &case.scenario),
         ticks: ticks.len(),
     })
 }
 
-/// Runs every case over `threads` threads (at least one); results in case order.
-pub fn run_all(cases: &[Case], threads: usize) -> Vec<Result<Outcome, ResultsError>> {
+/// Applies `job` to every item over `threads` threads (at least one); the
+/// results come back in item order.
+pub fn run_parallel<T: Sync, R: Send>(
+    items: &[T],
+    threads: usize,
+    job: impl Fn(&T) -> R + Sync,
+) -> Vec<R> {
     let next = AtomicUsize::new(0);
-    let mut done: Vec<(usize, Result<Outcome, ResultsError>)> = std::thread::scope(|s| {
+    let mut done: Vec<(usize, R)> = std::thread::scope(|s| {
         let workers: Vec<_> = (0..threads.max(1))
             .map(|_| {
                 s.spawn(|| {
                     let mut mine = Vec::new();
                     loop {
                         let i = next.fetch_add(1, Ordering::Relaxed);
-                        let Some(case) = cases.get(i) else { break };
-                        mine.push((i, run_case(case)));
+                        let Some(item) = items.get(i) else { break };
+                        mine.push((i, job(item)));
                     }
                     mine
                 })
@@ -165,39 +136,18 @@ pub fn run_all(cases: &[Case], threads: usize) -> Vec<Result<Outcome, ResultsErr
     done.into_iter().map(|(_, r)| r).collect()
 }
 
-/// One point of the robustness sweep.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SweepPoint {
-    /// Surface stiffness (N/m).
-    pub stiffness: f64,
-    /// Force set-point (N).
-    pub setpoint: f64,
-    /// Sensor noise σ (N).
-    pub noise: f64,
-}
-
-/// The sweep variants of `base`, each re-validated as a scenario.
-pub fn sweep(base: &Scenario) -> Result<Vec<(SweepPoint, Scenario)>, ScenarioError> {
-    let mut out = Vec::new();
-    for &stiffness in &SWEEP_STIFFNESS {
-        for &setpoint in &SWEEP_SETPOINT {
-            for &noise in &SWEEP_NOISE {
-                let p = SweepPoint {
-                    stiffness,
-                    setpoint,
-                    noise,
-                };
-                let mut spec = base.spec().clone();
-                spec.surface.stiffness = stiffness;
-                spec.controller.force_setpoint = setpoint;
-                spec.sensor.noise_std = noise;
-                spec.name = format!("{} k={stiffness} f={setpoint} σ={noise}", base.name);
-                let origin = format!("sweep variant of `{}` ({})", base.name, spec.name);
-                out.push((p, Scenario::from_spec(spec, &origin)?));
+/// The sweep runs, point-major (stiffness, then set-point, then noise, as in
+/// [`sim::robustness_sweep`]) and controller-minor ([`CONTROLLERS`] order).
+pub fn sweep_jobs() -> Vec<(f64, f64, f64, ControllerKind)> {
+    let mut jobs = Vec::new();
+    for &k in &SWEEP_STIFFNESS {
+        for &f in &SWEEP_SETPOINT {
+            for &n in &SWEEP_NOISE {
+                jobs.extend(CONTROLLERS.iter().map(|&c| (k, f, n, c)));
             }
         }
     }
-    Ok(out)
+    jobs
 }
 
 /// Inputs of the results page.
@@ -230,37 +180,25 @@ pub struct Page {
 pub fn generate(inputs: &Inputs) -> Result<Page, ResultsError> {
     let paper = Scenario::load(&inputs.paper)?;
     let dist = Scenario::load(&inputs.disturbance)?;
-    let points = sweep(&paper)?;
     let mut cases = Vec::new();
     for (label, sc) in [("paper", &paper), ("disturbance", &dist)] {
         for kind in CONTROLLERS {
             cases.push(Case {
-                name: format!("{label}/{}", kind_name(kind)),
+                name: format!("{label}/{}", kind.name()),
                 scenario: sc.clone(),
                 kind,
             });
         }
     }
-    for (p, sc) in &points {
-        for kind in CONTROLLERS {
-            cases.push(Case {
-                name: format!(
-                    "sweep k={} f={} σ={}/{}",
-                    p.stiffness,
-                    p.setpoint,
-                    p.noise,
-                    kind_name(kind)
-                ),
-                scenario: sc.clone(),
-                kind,
-            });
-        }
-    }
-    let results = run_all(&cases, inputs.threads)
+    let main = run_parallel(&cases, inputs.threads, run_case)
         .into_iter()
         .collect::<Result<Vec<_>, _>>()?;
-    let (main, sweep_res) = results.split_at(2 * CONTROLLERS.len());
-    Ok(page(inputs, &paper, &dist, main, &points, sweep_res))
+    let sweep = run_parallel(&sweep_jobs(), inputs.threads, |&(k, f, n, c)| {
+        sim::sweep_point(&paper, c, k, f, n)
+    })
+    .into_iter()
+    .collect::<Result<Vec<_>, _>>()?;
+    Ok(page(inputs, &paper, &dist, &main, &sweep))
 }
 
 /// A target check: paper figure, target text, measured text, pass.
@@ -305,8 +243,7 @@ fn page(
     paper: &Scenario,
     dist: &Scenario,
     main: &[Outcome],
-    points: &[(SweepPoint, Scenario)],
-    sweep_res: &[Outcome],
+    sweep: &[SweepRow],
 ) -> Page {
     let n = CONTROLLERS.len();
     let idx = |k: ControllerKind| CONTROLLERS.iter().position(|c| *c == k).unwrap_or(0);
@@ -437,7 +374,7 @@ fn page(
     for (s, sc) in [paper, dist].iter().enumerate() {
         for (c, kind) in CONTROLLERS.iter().enumerate() {
             let o = &main[s * n + c];
-            let mut row = vec![sc.name.clone(), kind_name(*kind).to_string()];
+            let mut row = vec![sc.name.clone(), kind.name().to_string()];
             row.extend(METRICS.iter().map(|(k, _)| fmt_value(o.metrics.get(*k))));
             t.row(row);
         }
@@ -448,13 +385,13 @@ fn page(
     let _ = writeln!(
         md,
         "`{}` with surface stiffness × force set-point × force-sensor noise (σ per \
-         component) changed, each variant re-validated. A run passes when it stays \
-         bounded (every value finite, force below the sensor range, end-effector \
-         within {} m of the reference) and the force settles within ±5 % by {} s. \
-         Cells: force settling time (s), or \"never\".\n",
+         component) changed, each variant re-validated (`tools::sim::sweep_point`). \
+         A run passes when it stays bounded (every value finite, the tip never \
+         farther than {} m from its force-adjusted reference) and the force settles \
+         within ±5 % by {} s. Cells: force settling time (s), or \"never\".\n",
         inputs.paper.display(),
-        BOUND_POSITION_M,
-        SWEEP_SETTLE_LIMIT_S
+        SWEEP_MAX_DEVIATION_M,
+        SWEEP_SETTLE_S
     );
     let mut header: Vec<String> = ["stiffness (N/m)", "set-point (N)", "noise σ (N)"]
         .iter()
@@ -463,40 +400,46 @@ fn page(
     header.extend(
         CONTROLLERS
             .iter()
-            .map(|k| format!("{} settling (s)", kind_name(*k))),
+            .map(|k| format!("{} settling (s)", k.name())),
     );
     header.push("fnn-pid max force err (N)".into());
+    header.push("fnn-pid max deviation (mm)".into());
     header.push("result".into());
     let mut t = Table::new(header);
     let mut failed = 0;
     let mut fnn_failed = 0;
-    for (i, (p, _)) in points.iter().enumerate() {
+    for point in sweep.chunks(n) {
+        let Some(first) = point.first() else { continue };
         let mut row = vec![
-            p.stiffness.to_string(),
-            p.setpoint.to_string(),
-            p.noise.to_string(),
+            first.stiffness.to_string(),
+            first.setpoint.to_string(),
+            first.noise.to_string(),
         ];
         let mut row_fail = Vec::new();
-        for (c, kind) in CONTROLLERS.iter().enumerate() {
-            let o = &sweep_res[i * n + c];
-            let settle = o.get("force_settling_s");
-            let ok = o.bounded && settle.is_some_and(|s| s <= SWEEP_SETTLE_LIMIT_S);
-            if !ok {
+        for r in point {
+            if !r.ok() {
                 failed += 1;
-                if *kind == ControllerKind::FnnPid {
+                if r.controller == ControllerKind::FnnPid.name() {
                     fnn_failed += 1;
                 }
-                row_fail.push(kind_name(*kind));
+                row_fail.push(r.controller.clone());
             }
-            let mut cell = settle.map_or_else(|| "never".to_string(), fmt_num);
-            if !o.bounded {
+            let mut cell = r
+                .metrics
+                .force_settling_s
+                .map_or_else(|| "never".to_string(), fmt_num);
+            if !r.bounded {
                 cell.push_str(" (unbounded)");
             }
             row.push(cell);
         }
-        row.push(fmt_value(
-            sweep_res[i * n + fnn].metrics.get("force_max_err_n"),
-        ));
+        let f = &point[fnn.min(point.len() - 1)];
+        row.push(
+            f.metrics
+                .force_max_err_n
+                .map_or_else(|| "—".to_string(), fmt_num),
+        );
+        row.push(fmt_num(1e3 * f.max_deviation_m));
         row.push(if row_fail.is_empty() {
             "pass".to_string()
         } else {
@@ -504,13 +447,13 @@ fn page(
         });
         t.row(row);
     }
-    let runs = sweep_res.len();
+    let runs = sweep.len();
+    let points = runs / n.max(1);
     let _ = writeln!(
         md,
-        "**{} of {runs} runs pass; FNN-PID: {} of {}.**\n",
+        "**{} of {runs} runs pass; FNN-PID: {} of {points}.**\n",
         runs - failed,
-        points.len() - fnn_failed,
-        points.len()
+        points - fnn_failed,
     );
     md.push_str(&t.to_markdown());
     Page {
