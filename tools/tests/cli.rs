@@ -480,3 +480,74 @@ fn write_timing_hlog(path: &Path) {
     }
     std::fs::write(path, buf).unwrap();
 }
+
+/// `results` on shortened copies of the default scenarios (1 s and 6 s
+/// instead of 10 s, so the 60 runs stay quick in debug builds): one page with the three
+/// tables, every sweep point, and no timestamp (two runs, same bytes).
+#[test]
+fn results_writes_the_page() {
+    let tmp = tempfile::tempdir().unwrap();
+    let short = |name: &str, duration_s: f64| {
+        let text = std::fs::read_to_string(workspace().join("scenarios").join(name)).unwrap();
+        let file = tmp.path().join(name);
+        std::fs::write(
+            &file,
+            toml_with(&text, |v| {
+                v["timing"]["duration_s"] = toml::Value::Float(duration_s)
+            }),
+        )
+        .unwrap();
+        file.display().to_string()
+    };
+    // The disturbance scenario keeps its step at 5 s.
+    let (p, d) = (
+        short("paper.toml", 1.0),
+        short("paper-disturbance.toml", 6.0),
+    );
+    let page = |out: &Path| {
+        let o = fnnpid(&[
+            "results",
+            "--paper",
+            &p,
+            "--disturbance",
+            &d,
+            "--out",
+            &out.display().to_string(),
+        ]);
+        assert_ok(&o, "fnnpid results");
+        assert!(
+            text(&o.stdout).contains("targets met:"),
+            "{}",
+            text(&o.stdout)
+        );
+        std::fs::read_to_string(out).unwrap()
+    };
+    let a = page(&tmp.path().join("docs/RESULTS.md"));
+    for section in [
+        "## Targets (FNN-PID)",
+        "## All metrics, default scenarios",
+        "## Robustness sweep",
+    ] {
+        assert!(a.contains(section), "{section}:\n{a}");
+    }
+    let sweep_rows = a
+        .lines()
+        .skip_while(|l| !l.starts_with("| stiffness"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .count();
+    assert_eq!(
+        sweep_rows, 18,
+        "3 stiffnesses × 3 set-points × 2 noise levels"
+    );
+
+    let o = fnnpid(&[
+        "results",
+        "--paper",
+        "no-such.toml",
+        "--out",
+        &tmp.path().join("x.md").display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(!tmp.path().join("x.md").exists());
+}
