@@ -482,8 +482,8 @@ fn write_timing_hlog(path: &Path) {
 }
 
 /// `results` on shortened copies of the default scenarios (1 s and 6 s
-/// instead of 10 s, so the 60 runs stay quick in debug builds): one page with the three
-/// tables, every sweep point, and no timestamp (two runs, same bytes).
+/// instead of 10 s, so the 60 runs stay quick in debug builds): one page with
+/// the three tables and every sweep point; a missing scenario is exit 2.
 #[test]
 fn results_writes_the_page() {
     let tmp = tempfile::tempdir().unwrap();
