@@ -58,8 +58,10 @@ pub struct Panel {
 }
 
 /// Colour of a controller, the same in every figure.
+/// `controller` may be a legend label such as `fnn-pid (run-3)`: its first
+/// word decides.
 pub fn controller_color(controller: &str, fallback_index: usize) -> RGBColor {
-    match controller {
+    match controller.split_whitespace().next().unwrap_or("") {
         "pid" => RGBColor(31, 119, 180),
         "fuzzy-pid" => RGBColor(255, 127, 14),
         "fnn-pid" => RGBColor(44, 160, 44),

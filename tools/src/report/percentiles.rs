@@ -24,7 +24,7 @@ pub const TIMING_KEYS: [(&str, f64); 5] = [
 ];
 
 /// Draws one line per series of (percentile %, latency ns) points into `path`.
-/// The y axis is in microseconds. A point at 100 % (the maximum) is drawn at
+/// The y axis is in microseconds (milliseconds when the tail reaches 10 ms). A point at 100 % (the maximum) is drawn at
 /// the right edge of the axis, one decade past the highest other percentile.
 pub fn plot_percentiles(series: &[(&str, &[(f64, f64)])], path: &Path) -> Result<(), ReportError> {
     plot_percentiles_titled(series, "Latency by percentile", path)
@@ -79,10 +79,21 @@ fn plot_inner(
         .map(|(p, _)| x_of(*p, 1e9))
         .fold(10.0f64, f64::max);
     let cap = 10f64.powf(top.log10().ceil() + 1.0).min(1e9);
+    // Microseconds, or milliseconds when the tail reaches 10 ms.
+    let peak = series
+        .iter()
+        .flat_map(|(_, pts)| pts.iter().map(|q| q.1))
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, f64::max);
+    let (scale, unit) = if peak >= 1e7 {
+        (1e6, "ms")
+    } else {
+        (1e3, "µs")
+    };
     let (_, y1) = padded_range(
         series
             .iter()
-            .flat_map(|(_, pts)| pts.iter().map(|q| q.1 / 1e3))
+            .flat_map(|(_, pts)| pts.iter().map(|q| q.1 / scale))
             .chain(std::iter::once(0.0)),
     );
     let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
@@ -97,7 +108,7 @@ fn plot_inner(
     chart
         .configure_mesh()
         .x_desc("percentile (log scale of 1/(1 − p))")
-        .y_desc("latency (µs)")
+        .y_desc(format!("latency ({unit})"))
         .x_label_formatter(&|x| label_of(*x))
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 17))
@@ -107,7 +118,7 @@ fn plot_inner(
         let mut line: Vec<(f64, f64)> = pts
             .iter()
             .filter(|(p, v)| p.is_finite() && v.is_finite())
-            .map(|(p, v)| (x_of(*p, cap), v / 1e3))
+            .map(|(p, v)| (x_of(*p, cap), v / scale))
             .collect();
         line.sort_by(|a, b| a.0.total_cmp(&b.0));
         chart

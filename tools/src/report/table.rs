@@ -26,6 +26,10 @@ pub fn fmt_num(v: f64) -> String {
     if v == 0.0 {
         return "0".to_string();
     }
+    // Whole numbers (counts, nanoseconds) are shown whole.
+    if v.fract() == 0.0 && v.abs() < 1e15 {
+        return format!("{v:.0}");
+    }
     let mag = v.abs().log10().floor() as i32;
     if !(-4..6).contains(&mag) {
         return format!("{v:.3e}");
@@ -137,6 +141,7 @@ mod tests {
         assert_eq!(fmt_num(1.23456), "1.235");
         assert_eq!(fmt_num(0.0123456), "0.01235");
         assert_eq!(fmt_num(1234.5), "1234");
+        assert_eq!(fmt_num(7782399.0), "7782399");
         assert_eq!(fmt_num(0.0), "0");
         assert_eq!(fmt_num(1e-7), "1.000e-7");
     }
