@@ -20,6 +20,23 @@ use tools::report::ReportError;
 use tools::results::ResultsError;
 use tools::runfolder::{RunFolder, RunFolderError, Summary};
 
+/// `print!` that ignores a closed stdout (`fnnpid sim … | head`): the run
+/// folder is already written, so a reader that went away is not an error.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stdout().lock(), $($t)*);
+    }};
+}
+
+/// `println!` that ignores a closed stdout (see [`out!`]).
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($t)*);
+    }};
+}
+
 const ABOUT: &str =
     "FNN-PID constant-force test bench: simulate, run, plot and check the controllers";
 
@@ -304,15 +321,8 @@ fn print_sim_summary(s: &Summary, out: &Path, elapsed_s: f64, simulated_s: f64) 
     for (k, h) in METRICS {
         t.row([h.to_string(), fmt_value(metrics.get(k))]);
     }
-    print!(
-        "{}",
-        t.to_text()
-            .lines()
-            .skip(2)
-            .map(|l| format!("{l}\n"))
-            .collect::<String>()
-    );
-    println!("run folder: {}", out.display());
+    out!("{}", t.to_text_rows());
+    outln!("run folder: {}", out.display());
 }
 
 fn report(a: &ReportArgs) -> Result<ExitCode> {
@@ -324,13 +334,13 @@ fn report(a: &ReportArgs) -> Result<ExitCode> {
         ))
     })?;
     let done = tools::report::render(&runs, &a.out)?;
-    print!("{}", tools::report::metrics_table(&runs).to_text());
+    out!("{}", tools::report::metrics_table(&runs).to_text());
     for f in &done.figures {
-        println!("wrote {}", f.display());
+        outln!("wrote {}", f.display());
     }
-    println!("wrote {}", done.markdown.display());
+    outln!("wrote {}", done.markdown.display());
     for s in &done.skipped {
-        println!("skipped {s}");
+        outln!("skipped {s}");
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -346,7 +356,7 @@ fn surface(a: &SurfaceArgs) -> Result<ExitCode> {
     let grid =
         tools::report::surface::Grid::sample(usize::from(a.points), |e, ec| tuner.infer(e, ec));
     for p in tools::report::surface::write_all(&grid, &a.out)? {
-        println!("wrote {}", p.display());
+        outln!("wrote {}", p.display());
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -368,7 +378,7 @@ fn results(a: &ResultsArgs) -> Result<ExitCode> {
         threads: usize::from(a.threads),
     })?;
     tools::results::write(&page, &a.out)?;
-    println!(
+    outln!(
         "targets met: {} of {}; sweep runs passing: {} of {}; {} s",
         page.targets - page.missed,
         page.targets,
@@ -376,7 +386,7 @@ fn results(a: &ResultsArgs) -> Result<ExitCode> {
         page.sweep_runs,
         fmt_num(start.elapsed().as_secs_f64())
     );
-    println!("wrote {}", a.out.display());
+    outln!("wrote {}", a.out.display());
     if a.check && (page.missed > 0 || page.sweep_failed > 0) {
         return Ok(ExitCode::FAILURE);
     }

@@ -102,7 +102,20 @@ impl Table {
 
     /// The table aligned in columns for a terminal.
     pub fn to_text(&self) -> String {
-        let mut widths: Vec<usize> = self.header.iter().map(|h| h.chars().count()).collect();
+        self.text(true)
+    }
+
+    /// The rows aligned in columns, without the header (key/value listings).
+    pub fn to_text_rows(&self) -> String {
+        self.text(false)
+    }
+
+    fn text(&self, with_header: bool) -> String {
+        let mut widths: Vec<usize> = self
+            .header
+            .iter()
+            .map(|h| if with_header { h.chars().count() } else { 0 })
+            .collect();
         for r in &self.rows {
             for (w, c) in widths.iter_mut().zip(r) {
                 *w = (*w).max(c.chars().count());
@@ -110,21 +123,22 @@ impl Table {
         }
         let mut out = String::new();
         let line = |out: &mut String, cells: &[String]| {
+            let mut l = String::new();
             for (i, (c, w)) in cells.iter().zip(&widths).enumerate() {
                 if i > 0 {
-                    out.push_str("  ");
+                    l.push_str("  ");
                 }
-                let pad = w - c.chars().count();
-                out.push_str(c);
-                out.extend(std::iter::repeat_n(' ', pad));
+                l.push_str(c);
+                l.extend(std::iter::repeat_n(' ', w - c.chars().count()));
             }
-            let trimmed = out.trim_end().len();
-            out.truncate(trimmed);
+            out.push_str(l.trim_end());
             out.push('\n');
         };
-        line(&mut out, &self.header);
-        let rule: Vec<String> = widths.iter().map(|w| "-".repeat(*w)).collect();
-        line(&mut out, &rule);
+        if with_header {
+            line(&mut out, &self.header);
+            let rule: Vec<String> = widths.iter().map(|w| "-".repeat(*w)).collect();
+            line(&mut out, &rule);
+        }
         for r in &self.rows {
             line(&mut out, r);
         }
@@ -152,5 +166,10 @@ mod tests {
         t.row(["1", "x|y"]);
         assert_eq!(t.to_markdown(), "| a | b |\n| --- | --- |\n| 1 | x\\|y |\n");
         assert!(t.to_text().starts_with("a  b"));
+        let mut kv = Table::new(["", ""]);
+        kv.row(["key", "value"]);
+        kv.row(["", ""]);
+        kv.row(["k", "v"]);
+        assert_eq!(kv.to_text_rows(), "key  value\n\nk    v\n");
     }
 }
