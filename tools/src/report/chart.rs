@@ -79,6 +79,25 @@ pub fn controller_color(controller: &str, fallback_index: usize) -> RGBColor {
     }
 }
 
+/// An axis tick label for an axis spanning `span`: enough decimals to tell
+/// neighbouring ticks apart, and no "-0.0".
+pub fn tick_label(v: f64, span: f64) -> String {
+    let decimals = if span > 0.0 && span.is_finite() {
+        ((-span.log10()).floor() as i32 + 2).clamp(0, 12) as usize
+    } else {
+        2
+    };
+    let s = format!("{v:.decimals$}");
+    if s.trim_start_matches('-')
+        .bytes()
+        .all(|c| c == b'0' || c == b'.')
+    {
+        "0".to_string()
+    } else {
+        s
+    }
+}
+
 /// Colour of references and guides.
 pub const REFERENCE: RGBColor = RGBColor(0, 0, 0);
 const GUIDE: RGBColor = RGBColor(150, 150, 150);
@@ -199,6 +218,8 @@ where
         .configure_mesh()
         .x_desc(&p.x_label)
         .y_desc(&p.y_label)
+        .x_label_formatter(&|v| tick_label(*v, x1 - x0))
+        .y_label_formatter(&|v| tick_label(*v, y1 - y0))
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 17))
         .light_line_style(WHITE.mix(0.0))
@@ -250,4 +271,22 @@ where
         .label_font(("sans-serif", 15))
         .draw()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tick_labels_fit_the_span_and_never_say_minus_zero() {
+        assert_eq!(tick_label(-0.0, 1.0), "0");
+        assert_eq!(tick_label(-1e-17, 0.4), "0");
+        assert_eq!(tick_label(0.05, 0.44), "0.05");
+        assert_eq!(tick_label(0.0001, 0.00035), "0.00010");
+        assert_eq!(tick_label(10.0, 10.0), "10.0");
+        assert_eq!(
+            controller_color("fnn-pid (run 2)", 0),
+            controller_color("fnn-pid", 3)
+        );
+    }
 }

@@ -28,7 +28,7 @@ pub const PAPER_FORCE_ERR_N: f64 = 0.22;
 /// The paper's max tracking error (mm), drawn as a guide.
 pub const PAPER_TRACK_ERR_MM: f64 = 0.03;
 /// Seconds shown before and after the disturbance onset in Figures 11-12.
-pub const DISTURBANCE_WINDOW_S: (f64, f64) = (1.0, 3.0);
+pub const DISTURBANCE_WINDOW_S: (f64, f64) = (0.25, 1.5);
 
 fn series(
     runs: &[&LoadedRun],

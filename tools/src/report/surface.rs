@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
+use super::chart::tick_label;
 use super::ReportError;
 
 /// Half-width of the fuzzy input universe.
@@ -159,6 +160,8 @@ fn heatmaps(grid: &Grid, path: &Path) -> PlotResult {
             .disable_mesh()
             .x_desc("error e (universe units)")
             .y_desc("error rate ec")
+            .x_label_formatter(&|v| tick_label(*v, 6.0))
+            .y_label_formatter(&|v| tick_label(*v, 6.0))
             .label_style(("sans-serif", 14))
             .axis_desc_style(("sans-serif", 16))
             .draw()?;
@@ -184,6 +187,7 @@ fn heatmaps(grid: &Grid, path: &Path) -> PlotResult {
         cb.configure_mesh()
             .disable_mesh()
             .disable_x_axis()
+            .y_label_formatter(&|v| tick_label(*v, hi - lo))
             .label_style(("sans-serif", 13))
             .draw()?;
         let steps = 100;
