@@ -90,12 +90,13 @@ impl FuzzyTuner {
         }
     }
 
-    /// Clip levels of the seven output sets of output `o` (0 = ΔKp, 1 = ΔKi,
-    /// 2 = ΔKd) for inputs on [−3, 3]: Mamdani min for "and", max over rules.
-    pub fn clip_levels(&self, e: f64, ec: f64, o: usize) -> [f64; 7] {
+    /// Clip levels of the seven output sets of each output (0 = ΔKp,
+    /// 1 = ΔKi, 2 = ΔKd) for inputs on [−3, 3]: Mamdani min for "and", max
+    /// over the rules that share a consequent.
+    pub fn clip_levels(&self, e: f64, ec: f64) -> [[f64; 7]; 3] {
         let me = memberships(e);
         let mc = memberships(ec);
-        let mut lambda = [0.0f64; 7];
+        let mut lambda = [[0.0f64; 7]; 3];
         for (i, &a) in me.iter().enumerate() {
             if a == 0.0 {
                 continue;
@@ -104,8 +105,11 @@ impl FuzzyTuner {
                 if b == 0.0 {
                     continue;
                 }
-                let t = self.rules[i][j][o] as usize;
-                lambda[t] = lambda[t].max(a.min(b));
+                let w = a.min(b);
+                for (o, l) in lambda.iter_mut().enumerate() {
+                    let t = self.rules[i][j][o] as usize;
+                    l[t] = l[t].max(w);
+                }
             }
         }
         lambda
@@ -117,10 +121,10 @@ impl FuzzyTuner {
         if !(e.is_finite() && ec.is_finite()) {
             return [0.0; 3];
         }
+        let lambda = self.clip_levels(e, ec);
         let mut out = [0.0; 3];
         for (o, v) in out.iter_mut().enumerate() {
-            let lambda = self.clip_levels(e, ec, o);
-            *v = centroid(&lambda) * self.ranges[o] / UNIVERSE;
+            *v = centroid(&lambda[o]) * self.ranges[o] / UNIVERSE;
         }
         out
     }

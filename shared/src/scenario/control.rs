@@ -365,3 +365,75 @@ impl ControllerSpec {
         self.rbf.validate(v);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec() -> ControllerSpec {
+        ControllerSpec {
+            kind: ControllerKind::FnnPid,
+            torque_limit: 20.0,
+            force_setpoint: 10.0,
+            force_bound: DEFAULT_FORCE_BOUND,
+            anti_windup: true,
+            contact_feedforward: true,
+            position: ChannelSpec::default_position(),
+            force: ChannelSpec::default_force(),
+            rbf: RbfSpec::default(),
+        }
+    }
+
+    fn errors(s: &ControllerSpec) -> Vec<String> {
+        let mut v = Validator::default();
+        let timing = Timing { period_s: 0.001, substeps: 10, duration_s: 1.0 };
+        s.validate(&mut v, &timing);
+        match v.finish() {
+            Ok(()) => Vec::new(),
+            Err(e) => e.iter().map(ToString::to_string).collect(),
+        }
+    }
+
+    #[test]
+    fn defaults_are_valid_and_rbf_defaults_are_eq_22() {
+        assert!(errors(&spec()).is_empty(), "{:?}", errors(&spec()));
+        let r = RbfSpec::default();
+        assert_eq!((r.eta, r.alpha), (0.25, 0.04));
+        assert_eq!(r.weights[0], -0.6132);
+        assert_eq!(r.widths[5], 1.5362);
+        // Column 4 of the printed 3×6 matrix is node 4's centre.
+        assert_eq!(r.centres[3], [-2.0464, 0.5626, 2.6869]);
+    }
+
+    #[test]
+    fn errors_name_key_value_and_rule() {
+        let mut s = spec();
+        s.torque_limit = -1.0;
+        s.force.gain_max[1] = 1e-4; // below ki
+        s.rbf.widths[2] = 0.01; // below min_width
+        s.position.e_scale = f64::NAN;
+        let e = errors(&s);
+        assert_eq!(e.len(), 4, "{e:#?}");
+        assert!(e[0].contains("`controller.torque_limit`") && e[0].contains("-1"), "{}", e[0]);
+        assert!(e.iter().any(|x| x.contains("`controller.position.e_scale`") && x.contains("finite")));
+        assert!(e.iter().any(|x| x.contains("`controller.force.gain_max[1]`") && x.contains("<= gain_max[1]")));
+        assert!(e.iter().any(|x| x.contains("`controller.rbf.widths[2]`") && x.contains("min_width")));
+    }
+
+    #[test]
+    fn unknown_keys_are_refused() {
+        let text = "kind = \"pid\"\ntorque_limit = 1.0\nforce_bound = 0.01\nforce_setpont = 3.0\n";
+        let err = toml::from_str::<ControllerSpec>(text).expect_err("typo must fail");
+        assert!(err.to_string().contains("force_setpont"), "{err}");
+        let text = "kind = \"pid\"\ntorque_limit = 1.0\n[position]\nkp = 1.0\n";
+        assert!(toml::from_str::<ControllerSpec>(text).is_err());
+    }
+
+    #[test]
+    fn kind_names_round_trip() {
+        for k in ControllerKind::ALL {
+            assert_eq!(k.name().parse::<ControllerKind>(), Ok(k));
+        }
+        assert!("fnn".parse::<ControllerKind>().is_err());
+    }
+}
