@@ -21,7 +21,13 @@ fn recorded(s: &Scenario) -> Vec<Observation> {
     let mut out = Vec::new();
     for k in 0..1500 {
         let p = plant.sample();
-        let o = Observation { tick: p.tick, t: p.t, q: p.q, dq: p.dq, f_n: p.f_n };
+        let o = Observation {
+            tick: p.tick,
+            t: p.t,
+            q: p.q,
+            dq: p.dq,
+            f_n: p.f_n,
+        };
         if k >= 500 {
             out.push(o);
         }
@@ -38,7 +44,12 @@ fn ticks(cr: &mut Criterion) {
     };
     let obs = recorded(&s);
     let mut g = cr.benchmark_group("controller_tick");
-    for kind in [ControllerKind::None, ControllerKind::Pid, ControllerKind::FuzzyPid, ControllerKind::FnnPid] {
+    for kind in [
+        ControllerKind::None,
+        ControllerKind::Pid,
+        ControllerKind::FuzzyPid,
+        ControllerKind::FnnPid,
+    ] {
         let mut c = match Controller::new(&s, kind) {
             Ok(c) => c,
             Err(e) => panic!("{e}"),
@@ -54,7 +65,9 @@ fn ticks(cr: &mut Criterion) {
     }
     g.finish();
     let f = controller::law::fuzzy::FuzzyTuner::paper();
-    cr.bench_function("fuzzy_infer", |b| b.iter(|| f.infer(black_box(1.3), black_box(-0.7))));
+    cr.bench_function("fuzzy_infer", |b| {
+        b.iter(|| f.infer(black_box(1.3), black_box(-0.7)))
+    });
 }
 
 criterion_group!(benches, ticks);

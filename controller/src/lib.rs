@@ -212,7 +212,13 @@ impl Controller {
         let (delta, delta_i, g_f, force_clamped, delta_rate) = if self.force_active {
             let e = self.f_ref - obs.f_n;
             let de = self.d_force.update(e, dt, self.force_filter_s);
-            let sig = ChannelSignals { e, ec: de, integral: self.pid_f.raw, u_prev: self.delta, y: obs.f_n };
+            let sig = ChannelSignals {
+                e,
+                ec: de,
+                integral: self.pid_f.raw,
+                u_prev: self.delta,
+                y: obs.f_n,
+            };
             let g = self.force_tuner.gains(&sig, dt);
             let i = self.pid_f.candidate(g[1], e, dt);
             let raw = pid::output(&g, e, i.integral, de);
@@ -251,7 +257,10 @@ impl Controller {
             y: self.normal.dot(&p),
         };
         let g_n = self.normal_tuner.gains(&sig_n, dt);
-        let (i_t, i_n) = (self.pid_t.candidate(g_p[1], e_t, dt), self.pid_n.candidate(g_n[1], e_n, dt));
+        let (i_t, i_n) = (
+            self.pid_t.candidate(g_p[1], e_t, dt),
+            self.pid_n.candidate(g_n[1], e_n, dt),
+        );
         let f_t = pid::output(&g_p, e_t, i_t.integral, de_t);
         let f_n = pid::output(&g_n, e_n, i_n.integral, de_n);
         let mut force = self.tangent * f_t + self.normal * f_n;
@@ -278,7 +287,11 @@ impl Controller {
             x_ref: r.p,
             x_cmd,
             f_ref: if self.force_active { self.f_ref } else { 0.0 },
-            gains: Gains { position: g_p, position_normal: g_n, force: g_f },
+            gains: Gains {
+                position: g_p,
+                position_normal: g_n,
+                force: g_f,
+            },
             saturated,
         };
         self.last

@@ -14,12 +14,24 @@ fn paper() -> Scenario {
 }
 
 fn obs_of(p: &plant_sim::PlantSample) -> Observation {
-    Observation { tick: p.tick, t: p.t, q: p.q, dq: p.dq, f_n: p.f_n }
+    Observation {
+        tick: p.tick,
+        t: p.t,
+        q: p.q,
+        dq: p.dq,
+        f_n: p.f_n,
+    }
 }
 
 /// An observation of the arm at rest in its initial pose, no contact force.
 fn hovering(s: &Scenario, t: f64) -> Observation {
-    Observation { tick: 0, t, q: Vector2::from(s.initial.q), dq: Vector2::zeros(), f_n: 0.0 }
+    Observation {
+        tick: 0,
+        t,
+        q: Vector2::from(s.initial.q),
+        dq: Vector2::zeros(),
+        f_n: 0.0,
+    }
 }
 
 #[test]
@@ -27,7 +39,11 @@ fn torque_is_saturated_and_integrators_hold_while_saturated() {
     let mut spec = paper().spec().clone();
     spec.controller.torque_limit = 0.5; // less than gravity needs
     let s = Scenario::from_spec(spec, "weak").unwrap_or_else(|e| panic!("{e}"));
-    for kind in [ControllerKind::Pid, ControllerKind::FuzzyPid, ControllerKind::FnnPid] {
+    for kind in [
+        ControllerKind::Pid,
+        ControllerKind::FuzzyPid,
+        ControllerKind::FnnPid,
+    ] {
         let mut c = Controller::new(&s, kind).unwrap_or_else(|e| panic!("{e}"));
         let o = c.step(&hovering(&s, 0.0));
         assert!(o.saturated, "{kind}");
@@ -35,7 +51,10 @@ fn torque_is_saturated_and_integrators_hold_while_saturated() {
         // The same observation again: with no integration, the same torque.
         let d0 = c.force_shift();
         for k in 1..200 {
-            let o2 = c.step(&Observation { tick: k, ..hovering(&s, 0.0) });
+            let o2 = c.step(&Observation {
+                tick: k,
+                ..hovering(&s, 0.0)
+            });
             assert!(o2.saturated);
             assert_eq!(o2.tau, o.tau, "{kind}: integrator wound up at tick {k}");
         }
@@ -54,7 +73,12 @@ fn without_anti_windup_the_integrators_wind_up() {
     let a = c.step(&hovering(&s, 0.0)).tau;
     let mut b = a;
     for k in 1..100 {
-        b = c.step(&Observation { tick: k, ..hovering(&s, 0.0) }).tau;
+        b = c
+            .step(&Observation {
+                tick: k,
+                ..hovering(&s, 0.0)
+            })
+            .tau;
     }
     assert_ne!(a, b, "the force integral must move the reference");
 }
@@ -83,9 +107,15 @@ fn non_finite_observation_gives_zero_torque_and_keeps_state() {
     let good = hovering(&s, 0.0);
     a.step(&good);
     b.step(&good);
-    let bad = Observation { f_n: f64::NAN, ..good };
+    let bad = Observation {
+        f_n: f64::NAN,
+        ..good
+    };
     assert_eq!(a.step(&bad).tau, Vector2::zeros());
-    let bad = Observation { q: Vector2::new(f64::INFINITY, 0.0), ..good };
+    let bad = Observation {
+        q: Vector2::new(f64::INFINITY, 0.0),
+        ..good
+    };
     assert_eq!(a.step(&bad).tau, Vector2::zeros());
     // The bad ticks changed nothing: both controllers answer alike.
     assert_eq!(a.step(&good), b.step(&good));
@@ -108,7 +138,11 @@ fn closed_loop_is_bit_for_bit_deterministic() {
         }
         taus
     };
-    for kind in [ControllerKind::Pid, ControllerKind::FuzzyPid, ControllerKind::FnnPid] {
+    for kind in [
+        ControllerKind::Pid,
+        ControllerKind::FuzzyPid,
+        ControllerKind::FnnPid,
+    ] {
         assert_eq!(run(kind), run(kind), "{kind}");
     }
 }
@@ -132,8 +166,13 @@ fn laws_differ_only_in_their_gains() {
         assert_eq!(p.f_ref, o.f_ref);
         assert_eq!((p.x_cmd - o.x_cmd).x, 0.0);
         for g in 0..3 {
-            assert!(p.gains.force[g] >= c.force.gain_min[g] && p.gains.force[g] <= c.force.gain_max[g]);
-            assert!(p.gains.position[g] >= c.position.gain_min[g] && p.gains.position[g] <= c.position.gain_max[g]);
+            assert!(
+                p.gains.force[g] >= c.force.gain_min[g] && p.gains.force[g] <= c.force.gain_max[g]
+            );
+            assert!(
+                p.gains.position[g] >= c.position.gain_min[g]
+                    && p.gains.position[g] <= c.position.gain_max[g]
+            );
         }
     }
 }

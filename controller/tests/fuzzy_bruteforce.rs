@@ -50,7 +50,12 @@ fn exact_centroid_agrees_with_brute_force_within_1e_6() {
             let y = brute(&t, e, ec);
             for o in 0..3 {
                 worst = worst.max((x[o] - y[o]).abs());
-                assert!((x[o] - y[o]).abs() < 1e-6, "e={e} ec={ec} o={o}: exact {} brute {}", x[o], y[o]);
+                assert!(
+                    (x[o] - y[o]).abs() < 1e-6,
+                    "e={e} ec={ec} o={o}: exact {} brute {}",
+                    x[o],
+                    y[o]
+                );
             }
         }
     }
@@ -67,7 +72,10 @@ fn surface_is_continuous() {
             let x = t.infer(e, ec);
             let y = t.infer(e + h, ec + h);
             for o in 0..3 {
-                assert!((x[o] - y[o]).abs() < 1e-4 * t.ranges[o], "jump at e={e} ec={ec}");
+                assert!(
+                    (x[o] - y[o]).abs() < 1e-4 * t.ranges[o],
+                    "jump at e={e} ec={ec}"
+                );
             }
         }
     }

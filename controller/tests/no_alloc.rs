@@ -42,8 +42,14 @@ fn allocations() -> u64 {
 
 #[test]
 fn step_allocates_nothing_for_any_law() {
-    let path = format!("{}/../scenarios/paper-disturbance.toml", env!("CARGO_MANIFEST_DIR"));
-    let mut spec = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}")).spec().clone();
+    let path = format!(
+        "{}/../scenarios/paper-disturbance.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let mut spec = Scenario::load(&path)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .spec()
+        .clone();
     spec.sensor.noise_std = 0.02;
     let s = Scenario::from_spec(spec, "noisy").unwrap_or_else(|e| panic!("{e}"));
     for kind in ControllerKind::ALL {
@@ -54,7 +60,13 @@ fn step_allocates_nothing_for_any_law() {
         // 6 s: force build-up, the motion, and the disturbance at 5 s.
         for _ in 0..6000 {
             let p = plant.sample();
-            let obs = Observation { tick: p.tick, t: p.t, q: p.q, dq: p.dq, f_n: p.f_n };
+            let obs = Observation {
+                tick: p.tick,
+                t: p.t,
+                q: p.q,
+                dq: p.dq,
+                f_n: p.f_n,
+            };
             let before = allocations();
             let out = ctrl.step(&obs);
             let safe = ctrl.safe_output();

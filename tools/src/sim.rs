@@ -64,7 +64,10 @@ pub fn run(
 }
 
 /// Runs a scenario and keeps every record.
-pub fn run_collect(scenario: &Scenario, kind: ControllerKind) -> Result<Vec<TickRecord>, ControllerError> {
+pub fn run_collect(
+    scenario: &Scenario,
+    kind: ControllerKind,
+) -> Result<Vec<TickRecord>, ControllerError> {
     let mut out = Vec::with_capacity(usize::try_from(scenario.ticks()).unwrap_or(0));
     run(scenario, kind, |r| out.push(*r))?;
     Ok(out)
@@ -117,7 +120,11 @@ pub struct SweepRow {
 impl SweepRow {
     /// Bounded and settled within `SWEEP_SETTLE_S`.
     pub fn ok(&self) -> bool {
-        self.bounded && self.metrics.force_settling_s.is_some_and(|t| t <= SWEEP_SETTLE_S)
+        self.bounded
+            && self
+                .metrics
+                .force_settling_s
+                .is_some_and(|t| t <= SWEEP_SETTLE_S)
     }
 }
 
@@ -134,13 +141,25 @@ pub fn sweep_point(
     spec.surface.stiffness = stiffness;
     spec.controller.force_setpoint = setpoint;
     spec.sensor.noise_std = noise;
-    let s = Scenario::from_spec(spec, &format!("{} (k = {stiffness}, f = {setpoint}, noise = {noise})", base.name))?;
+    let s = Scenario::from_spec(
+        spec,
+        &format!(
+            "{} (k = {stiffness}, f = {setpoint}, noise = {noise})",
+            base.name
+        ),
+    )?;
     let recs = run_collect(&s, kind)?;
     let mut finite = true;
     let mut max_dev: f64 = 0.0;
     let mut max_f: f64 = 0.0;
     for r in &recs {
-        finite &= r.x.iter().chain(&r.q).chain(&r.dq).chain(&r.tau).all(|v| v.is_finite()) && r.f_n.is_finite();
+        finite &=
+            r.x.iter()
+                .chain(&r.q)
+                .chain(&r.dq)
+                .chain(&r.tau)
+                .all(|v| v.is_finite())
+                && r.f_n.is_finite();
         max_dev = max_dev.max((r.x_cmd[0] - r.x[0]).hypot(r.x_cmd[1] - r.x[1]));
         if r.t >= SWEEP_SETTLE_S {
             max_f = max_f.max((r.f_n - r.f_ref).abs());
@@ -161,7 +180,10 @@ pub fn sweep_point(
 /// The full robustness sweep of issue 3 for one controller on `base`
 /// (normally `scenarios/paper.toml`): stiffness {2e3, 1e4, 5e4} N/m ×
 /// set-point {5, 10, 20} N × noise {0, 0.02} N, 18 runs, in that order.
-pub fn robustness_sweep(base: &Scenario, kind: ControllerKind) -> Result<Vec<SweepRow>, SweepError> {
+pub fn robustness_sweep(
+    base: &Scenario,
+    kind: ControllerKind,
+) -> Result<Vec<SweepRow>, SweepError> {
     let mut rows = Vec::with_capacity(18);
     for &k in &SWEEP_STIFFNESS {
         for &f in &SWEEP_SETPOINT {

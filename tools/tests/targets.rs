@@ -20,11 +20,17 @@ fn metrics(s: &Scenario, kind: ControllerKind) -> Metrics {
 
 fn check_steady_targets(m: &Metrics, file: &str) {
     let settle = m.force_settling_s.unwrap_or(f64::INFINITY);
-    assert!(settle <= 1.5, "{file}: force settling {settle} s > 1.5 s: {m:?}");
+    assert!(
+        settle <= 1.5,
+        "{file}: force settling {settle} s > 1.5 s: {m:?}"
+    );
     let f = m.force_max_err_n.unwrap_or(f64::INFINITY);
     assert!(f <= 0.22, "{file}: max force error {f} N > 0.22 N: {m:?}");
     let t = m.track_tan_max_err_mm.unwrap_or(f64::INFINITY);
-    assert!(t <= 0.03, "{file}: tangential error {t} mm > 0.03 mm: {m:?}");
+    assert!(
+        t <= 0.03,
+        "{file}: tangential error {t} mm > 0.03 mm: {m:?}"
+    );
     let n = m.track_norm_max_err_mm.unwrap_or(f64::INFINITY);
     assert!(n <= 0.03, "{file}: normal error {n} mm > 0.03 mm: {m:?}");
 }
@@ -32,10 +38,15 @@ fn check_steady_targets(m: &Metrics, file: &str) {
 #[test]
 fn paper_scenario_really_moves_along_the_surface() {
     let s = load("paper.toml");
-    let c = controller::Controller::new(&s, ControllerKind::FnnPid).unwrap_or_else(|e| panic!("{e}"));
+    let c =
+        controller::Controller::new(&s, ControllerKind::FnnPid).unwrap_or_else(|e| panic!("{e}"));
     let tr = c.trajectory();
     assert!(tr.length() >= 0.1, "path {} m", tr.length());
-    assert!(tr.peak_speed() >= 0.05, "peak speed {} m/s", tr.peak_speed());
+    assert!(
+        tr.peak_speed() >= 0.05,
+        "peak speed {} m/s",
+        tr.peak_speed()
+    );
     // Both ends on the surface line.
     for p in [s.trajectory.start, s.trajectory.end] {
         assert!(s.surface.penetration(p).abs() < 1e-12);
@@ -54,8 +65,18 @@ fn fnn_pid_meets_the_paper_targets_and_beats_pid() {
     eprintln!("paper.toml fnn-pid {fnn:?}\npaper.toml pid {pid:?}");
     check_steady_targets(&fnn, "paper.toml");
     assert!(fnn.reconv_x_s.is_none() && fnn.reconv_y_s.is_none() && fnn.reconv_force_s.is_none());
-    assert!(fnn.force_iae < pid.force_iae, "force IAE fnn {} >= pid {}", fnn.force_iae, pid.force_iae);
-    assert!(fnn.track_iae < pid.track_iae, "track IAE fnn {} >= pid {}", fnn.track_iae, pid.track_iae);
+    assert!(
+        fnn.force_iae < pid.force_iae,
+        "force IAE fnn {} >= pid {}",
+        fnn.force_iae,
+        pid.force_iae
+    );
+    assert!(
+        fnn.track_iae < pid.track_iae,
+        "track IAE fnn {} >= pid {}",
+        fnn.track_iae,
+        pid.track_iae
+    );
 }
 
 #[test]
@@ -71,9 +92,22 @@ fn fnn_pid_reconverges_after_the_step_disturbance() {
     let ry = fnn.reconv_y_s.unwrap_or(f64::INFINITY);
     assert!(rx <= 0.85, "x re-convergence {rx} s > 0.85 s");
     assert!(ry <= 0.25, "y re-convergence {ry} s > 0.25 s");
-    assert!(fnn.reconv_force_s.is_some(), "force must re-converge: {fnn:?}");
-    assert!(fnn.force_iae < pid.force_iae, "force IAE fnn {} >= pid {}", fnn.force_iae, pid.force_iae);
-    assert!(fnn.track_iae < pid.track_iae, "track IAE fnn {} >= pid {}", fnn.track_iae, pid.track_iae);
+    assert!(
+        fnn.reconv_force_s.is_some(),
+        "force must re-converge: {fnn:?}"
+    );
+    assert!(
+        fnn.force_iae < pid.force_iae,
+        "force IAE fnn {} >= pid {}",
+        fnn.force_iae,
+        pid.force_iae
+    );
+    assert!(
+        fnn.track_iae < pid.track_iae,
+        "track IAE fnn {} >= pid {}",
+        fnn.track_iae,
+        pid.track_iae
+    );
 }
 
 /// The full 18-run sweep in release builds (about 2 s); the four extreme
@@ -86,12 +120,16 @@ fn robustness_sweep_is_bounded_and_settles_within_3_s() {
         let mut rows = Vec::new();
         for k in [2e3, 5e4] {
             for f in [5.0, 20.0] {
-                rows.push(sim::sweep_point(&s, ControllerKind::FnnPid, k, f, 0.02).unwrap_or_else(|e| panic!("{e}")));
+                rows.push(
+                    sim::sweep_point(&s, ControllerKind::FnnPid, k, f, 0.02)
+                        .unwrap_or_else(|e| panic!("{e}")),
+                );
             }
         }
         rows
     } else {
-        let rows = sim::robustness_sweep(&s, ControllerKind::FnnPid).unwrap_or_else(|e| panic!("{e}"));
+        let rows =
+            sim::robustness_sweep(&s, ControllerKind::FnnPid).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(rows.len(), 18);
         rows
     };
@@ -106,7 +144,11 @@ fn runs_are_bit_for_bit_deterministic() {
     s.timing.duration_s = 2.0;
     s.disturbances[0].start_s = 1.0;
     let s = Scenario::from_spec(s, "noisy").unwrap_or_else(|e| panic!("{e}"));
-    for kind in [ControllerKind::Pid, ControllerKind::FuzzyPid, ControllerKind::FnnPid] {
+    for kind in [
+        ControllerKind::Pid,
+        ControllerKind::FuzzyPid,
+        ControllerKind::FnnPid,
+    ] {
         let a = sim::run_collect(&s, kind).unwrap_or_else(|e| panic!("{e}"));
         let b = sim::run_collect(&s, kind).unwrap_or_else(|e| panic!("{e}"));
         assert!(a == b, "{kind}: two runs differ");

@@ -43,6 +43,7 @@ pub const PAPER_OUTPUT_RANGES: [f64; 3] = [0.3, 0.06, 3.0];
 
 /// Table 2 of the paper, typed once: `TABLE2[e][ec] = [ΔKp, ΔKi, ΔKd]`,
 /// rows e = NB … PB, columns ec = NB … PB.
+#[rustfmt::skip]
 pub const TABLE2: [[[Term; 3]; 7]; 7] = [
     // e = NB
     [[PB, NB, PS], [PB, NB, NS], [PM, NM, NB], [PM, NM, NB], [PS, NS, NB], [ZO, ZO, NM], [ZO, ZO, PS]],

@@ -8,6 +8,9 @@
 //!   refined online by the network — the only place where the three
 //!   controllers differ.
 
+// Numerical code over parallel fixed-size arrays reads best with indices.
+#![allow(clippy::needless_range_loop)]
+
 pub mod fnn_pid;
 pub mod fuzzy;
 pub mod pid;

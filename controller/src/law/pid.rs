@@ -89,11 +89,23 @@ mod tests {
     fn integral_only_moves_when_committed() {
         let mut p = Pid::default();
         let c = p.candidate(3.0, 2.0, 0.5);
-        assert_eq!(c, Candidate { integral: 3.0, raw: 1.0 });
+        assert_eq!(
+            c,
+            Candidate {
+                integral: 3.0,
+                raw: 1.0
+            }
+        );
         assert_eq!(p.integral, 0.0);
         p.commit(c);
         // A new gain changes the slope of the integral term, not its value.
-        assert_eq!(p.candidate(10.0, 0.0, 0.5), Candidate { integral: 3.0, raw: 1.0 });
+        assert_eq!(
+            p.candidate(10.0, 0.0, 0.5),
+            Candidate {
+                integral: 3.0,
+                raw: 1.0
+            }
+        );
         assert_eq!(p.candidate(10.0, 2.0, 0.5).integral, 13.0);
     }
 

@@ -55,7 +55,9 @@ impl TrajectorySpec {
                     r > r_in + 1e-6 && r < r_out - 1e-6,
                     key,
                     format!("{p:?} (distance {r:.4} m from joint 1)"),
-                    &format!("must be strictly inside the reachable annulus {r_in} m < r < {r_out} m"),
+                    &format!(
+                        "must be strictly inside the reachable annulus {r_in} m < r < {r_out} m"
+                    ),
                 );
             }
         };
@@ -123,7 +125,9 @@ impl std::str::FromStr for ControllerKind {
         Self::ALL
             .into_iter()
             .find(|k| k.name() == s)
-            .ok_or_else(|| format!("unknown controller `{s}` (expected none, pid, fuzzy-pid or fnn-pid)"))
+            .ok_or_else(|| {
+                format!("unknown controller `{s}` (expected none, pid, fuzzy-pid or fnn-pid)")
+            })
     }
 }
 
@@ -178,15 +182,51 @@ impl ChannelSpec {
         for (name, x) in [("kp", self.kp), ("ki", self.ki), ("kd", self.kd)] {
             v.in_range(&k(name), x, 0.0, 1e9, "");
         }
-        v.in_range(&k("e_scale"), self.e_scale, 1e-12, 1e12, "universe units per error unit");
-        v.in_range(&k("ec_scale"), self.ec_scale, 1e-12, 1e12, "universe units per error unit per s");
-        v.in_range(&k("derivative_filter_s"), self.derivative_filter_s, 0.0, 10.0, "s");
+        v.in_range(
+            &k("e_scale"),
+            self.e_scale,
+            1e-12,
+            1e12,
+            "universe units per error unit",
+        );
+        v.in_range(
+            &k("ec_scale"),
+            self.ec_scale,
+            1e-12,
+            1e12,
+            "universe units per error unit per s",
+        );
+        v.in_range(
+            &k("derivative_filter_s"),
+            self.derivative_filter_s,
+            0.0,
+            10.0,
+            "s",
+        );
         let names = ["kp", "ki", "kd"];
         let base = self.base();
         for i in 0..3 {
-            v.in_range(&format!("{}[{i}]", k("fuzzy_scale")), self.fuzzy_scale[i], 0.0, 1e9, "");
-            v.in_range(&format!("{}[{i}]", k("nn_rate")), self.nn_rate[i], 0.0, 1e6, "1/s");
-            let lo_ok = v.in_range(&format!("{}[{i}]", k("gain_min")), self.gain_min[i], 0.0, 1e9, "");
+            v.in_range(
+                &format!("{}[{i}]", k("fuzzy_scale")),
+                self.fuzzy_scale[i],
+                0.0,
+                1e9,
+                "",
+            );
+            v.in_range(
+                &format!("{}[{i}]", k("nn_rate")),
+                self.nn_rate[i],
+                0.0,
+                1e6,
+                "1/s",
+            );
+            let lo_ok = v.in_range(
+                &format!("{}[{i}]", k("gain_min")),
+                self.gain_min[i],
+                0.0,
+                1e9,
+                "",
+            );
             let hi_ok = v.finite(&format!("{}[{i}]", k("gain_max")), self.gain_max[i]);
             if lo_ok && hi_ok && base[i].is_finite() {
                 v.check(
@@ -203,7 +243,13 @@ impl ChannelSpec {
             }
         }
         for i in 0..2 {
-            v.in_range(&format!("{}[{i}]", k("nn_scale")), self.nn_scale[i], 1e-12, 1e12, "");
+            v.in_range(
+                &format!("{}[{i}]", k("nn_scale")),
+                self.nn_scale[i],
+                1e-12,
+                1e12,
+                "",
+            );
         }
     }
 }
@@ -265,13 +311,24 @@ impl RbfSpec {
         for (j, b) in self.widths.iter().enumerate() {
             let key = format!("controller.rbf.widths[{j}]");
             if v.finite(&key, *b) && min_ok {
-                v.check(*b >= self.min_width, &key, b, "must be >= controller.rbf.min_width");
+                v.check(
+                    *b >= self.min_width,
+                    &key,
+                    b,
+                    "must be >= controller.rbf.min_width",
+                );
             }
         }
         for (j, c) in self.centres.iter().enumerate() {
             v.finite_all(&format!("controller.rbf.centres[{j}]"), c);
         }
-        v.in_range("controller.rbf.max_jacobian", self.max_jacobian, 0.0, 1e6, "");
+        v.in_range(
+            "controller.rbf.max_jacobian",
+            self.max_jacobian,
+            0.0,
+            1e6,
+            "",
+        );
     }
 }
 
@@ -357,8 +414,20 @@ impl ChannelSpec {
 
 impl ControllerSpec {
     pub(super) fn validate(&self, v: &mut Validator, _timing: &Timing) {
-        v.in_range("controller.torque_limit", self.torque_limit, 1e-9, 1e6, "N·m");
-        v.in_range("controller.force_setpoint", self.force_setpoint, 0.0, 1e4, "N");
+        v.in_range(
+            "controller.torque_limit",
+            self.torque_limit,
+            1e-9,
+            1e6,
+            "N·m",
+        );
+        v.in_range(
+            "controller.force_setpoint",
+            self.force_setpoint,
+            0.0,
+            1e4,
+            "N",
+        );
         v.in_range("controller.force_bound", self.force_bound, 0.0, 1.0, "m");
         self.position.validate(v, "position");
         self.force.validate(v, "force");
@@ -386,7 +455,11 @@ mod tests {
 
     fn errors(s: &ControllerSpec) -> Vec<String> {
         let mut v = Validator::default();
-        let timing = Timing { period_s: 0.001, substeps: 10, duration_s: 1.0 };
+        let timing = Timing {
+            period_s: 0.001,
+            substeps: 10,
+            duration_s: 1.0,
+        };
         s.validate(&mut v, &timing);
         match v.finish() {
             Ok(()) => Vec::new(),
@@ -414,10 +487,20 @@ mod tests {
         s.position.e_scale = f64::NAN;
         let e = errors(&s);
         assert_eq!(e.len(), 4, "{e:#?}");
-        assert!(e[0].contains("`controller.torque_limit`") && e[0].contains("-1"), "{}", e[0]);
-        assert!(e.iter().any(|x| x.contains("`controller.position.e_scale`") && x.contains("finite")));
-        assert!(e.iter().any(|x| x.contains("`controller.force.gain_max[1]`") && x.contains("<= gain_max[1]")));
-        assert!(e.iter().any(|x| x.contains("`controller.rbf.widths[2]`") && x.contains("min_width")));
+        assert!(
+            e[0].contains("`controller.torque_limit`") && e[0].contains("-1"),
+            "{}",
+            e[0]
+        );
+        assert!(e
+            .iter()
+            .any(|x| x.contains("`controller.position.e_scale`") && x.contains("finite")));
+        assert!(e
+            .iter()
+            .any(|x| x.contains("`controller.force.gain_max[1]`") && x.contains("<= gain_max[1]")));
+        assert!(e
+            .iter()
+            .any(|x| x.contains("`controller.rbf.widths[2]`") && x.contains("min_width")));
     }
 
     #[test]
