@@ -62,7 +62,8 @@ fn fnn_pid_meets_the_paper_targets_and_beats_pid() {
     let s = load("paper.toml");
     let fnn = metrics(&s, ControllerKind::FnnPid);
     let pid = metrics(&s, ControllerKind::Pid);
-    eprintln!("paper.toml fnn-pid {fnn:?}\npaper.toml pid {pid:?}");
+    let fuzzy = metrics(&s, ControllerKind::FuzzyPid);
+    eprintln!("paper.toml fnn-pid {fnn:?}\npaper.toml fuzzy-pid {fuzzy:?}\npaper.toml pid {pid:?}");
     check_steady_targets(&fnn, "paper.toml");
     assert!(fnn.reconv_x_s.is_none() && fnn.reconv_y_s.is_none() && fnn.reconv_force_s.is_none());
     assert!(
@@ -86,7 +87,8 @@ fn fnn_pid_reconverges_after_the_step_disturbance() {
     assert_eq!(s.disturbances[0].start_s, 5.0);
     let fnn = metrics(&s, ControllerKind::FnnPid);
     let pid = metrics(&s, ControllerKind::Pid);
-    eprintln!("paper-disturbance.toml fnn-pid {fnn:?}\npaper-disturbance.toml pid {pid:?}");
+    let fuzzy = metrics(&s, ControllerKind::FuzzyPid);
+    eprintln!("paper-disturbance.toml fnn-pid {fnn:?}\npaper-disturbance.toml fuzzy-pid {fuzzy:?}\npaper-disturbance.toml pid {pid:?}");
     check_steady_targets(&fnn, "paper-disturbance.toml");
     let rx = fnn.reconv_x_s.unwrap_or(f64::INFINITY);
     let ry = fnn.reconv_y_s.unwrap_or(f64::INFINITY);
