@@ -55,7 +55,9 @@ impl TrajectorySpec {
                     r > r_in + 1e-6 && r < r_out - 1e-6,
                     key,
                     format!("{p:?} (distance {r:.4} m from joint 1)"),
-                    &format!("must be strictly inside the reachable annulus {r_in} m < r < {r_out} m"),
+                    &format!(
+                        "must be strictly inside the reachable annulus {r_in} m < r < {r_out} m"
+                    ),
                 );
             }
         };
@@ -123,7 +125,9 @@ impl std::str::FromStr for ControllerKind {
         Self::ALL
             .into_iter()
             .find(|k| k.name() == s)
-            .ok_or_else(|| format!("unknown controller `{s}` (expected none, pid, fuzzy-pid or fnn-pid)"))
+            .ok_or_else(|| {
+                format!("unknown controller `{s}` (expected none, pid, fuzzy-pid or fnn-pid)")
+            })
     }
 }
 
@@ -178,15 +182,51 @@ impl ChannelSpec {
         for (name, x) in [("kp", self.kp), ("ki", self.ki), ("kd", self.kd)] {
             v.in_range(&k(name), x, 0.0, 1e9, "");
         }
-        v.in_range(&k("e_scale"), self.e_scale, 1e-12, 1e12, "universe units per error unit");
-        v.in_range(&k("ec_scale"), self.ec_scale, 1e-12, 1e12, "universe units per error unit per s");
-        v.in_range(&k("derivative_filter_s"), self.derivative_filter_s, 0.0, 10.0, "s");
+        v.in_range(
+            &k("e_scale"),
+            self.e_scale,
+            1e-12,
+            1e12,
+            "universe units per error unit",
+        );
+        v.in_range(
+            &k("ec_scale"),
+            self.ec_scale,
+            1e-12,
+            1e12,
+            "universe units per error unit per s",
+        );
+        v.in_range(
+            &k("derivative_filter_s"),
+            self.derivative_filter_s,
+            0.0,
+            10.0,
+            "s",
+        );
         let names = ["kp", "ki", "kd"];
         let base = self.base();
         for i in 0..3 {
-            v.in_range(&format!("{}[{i}]", k("fuzzy_scale")), self.fuzzy_scale[i], 0.0, 1e9, "");
-            v.in_range(&format!("{}[{i}]", k("nn_rate")), self.nn_rate[i], 0.0, 1e6, "1/s");
-            let lo_ok = v.in_range(&format!("{}[{i}]", k("gain_min")), self.gain_min[i], 0.0, 1e9, "");
+            v.in_range(
+                &format!("{}[{i}]", k("fuzzy_scale")),
+                self.fuzzy_scale[i],
+                0.0,
+                1e9,
+                "",
+            );
+            v.in_range(
+                &format!("{}[{i}]", k("nn_rate")),
+                self.nn_rate[i],
+                0.0,
+                1e6,
+                "1/s",
+            );
+            let lo_ok = v.in_range(
+                &format!("{}[{i}]", k("gain_min")),
+                self.gain_min[i],
+                0.0,
+                1e9,
+                "",
+            );
             let hi_ok = v.finite(&format!("{}[{i}]", k("gain_max")), self.gain_max[i]);
             if lo_ok && hi_ok && base[i].is_finite() {
                 v.check(
@@ -203,7 +243,13 @@ impl ChannelSpec {
             }
         }
         for i in 0..2 {
-            v.in_range(&format!("{}[{i}]", k("nn_scale")), self.nn_scale[i], 1e-12, 1e12, "");
+            v.in_range(
+                &format!("{}[{i}]", k("nn_scale")),
+                self.nn_scale[i],
+                1e-12,
+                1e12,
+                "",
+            );
         }
     }
 }
@@ -265,13 +311,24 @@ impl RbfSpec {
         for (j, b) in self.widths.iter().enumerate() {
             let key = format!("controller.rbf.widths[{j}]");
             if v.finite(&key, *b) && min_ok {
-                v.check(*b >= self.min_width, &key, b, "must be >= controller.rbf.min_width");
+                v.check(
+                    *b >= self.min_width,
+                    &key,
+                    b,
+                    "must be >= controller.rbf.min_width",
+                );
             }
         }
         for (j, c) in self.centres.iter().enumerate() {
             v.finite_all(&format!("controller.rbf.centres[{j}]"), c);
         }
-        v.in_range("controller.rbf.max_jacobian", self.max_jacobian, 0.0, 1e6, "");
+        v.in_range(
+            "controller.rbf.max_jacobian",
+            self.max_jacobian,
+            0.0,
+            1e6,
+            "",
+        );
     }
 }
 
@@ -357,11 +414,109 @@ impl ChannelSpec {
 
 impl ControllerSpec {
     pub(super) fn validate(&self, v: &mut Validator, _timing: &Timing) {
-        v.in_range("controller.torque_limit", self.torque_limit, 1e-9, 1e6, "N·m");
-        v.in_range("controller.force_setpoint", self.force_setpoint, 0.0, 1e4, "N");
+        v.in_range(
+            "controller.torque_limit",
+            self.torque_limit,
+            1e-9,
+            1e6,
+            "N·m",
+        );
+        v.in_range(
+            "controller.force_setpoint",
+            self.force_setpoint,
+            0.0,
+            1e4,
+            "N",
+        );
         v.in_range("controller.force_bound", self.force_bound, 0.0, 1.0, "m");
         self.position.validate(v, "position");
         self.force.validate(v, "force");
         self.rbf.validate(v);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec() -> ControllerSpec {
+        ControllerSpec {
+            kind: ControllerKind::FnnPid,
+            torque_limit: 20.0,
+            force_setpoint: 10.0,
+            force_bound: DEFAULT_FORCE_BOUND,
+            anti_windup: true,
+            contact_feedforward: true,
+            position: ChannelSpec::default_position(),
+            force: ChannelSpec::default_force(),
+            rbf: RbfSpec::default(),
+        }
+    }
+
+    fn errors(s: &ControllerSpec) -> Vec<String> {
+        let mut v = Validator::default();
+        let timing = Timing {
+            period_s: 0.001,
+            substeps: 10,
+            duration_s: 1.0,
+        };
+        s.validate(&mut v, &timing);
+        match v.finish() {
+            Ok(()) => Vec::new(),
+            Err(e) => e.iter().map(ToString::to_string).collect(),
+        }
+    }
+
+    #[test]
+    fn defaults_are_valid_and_rbf_defaults_are_eq_22() {
+        assert!(errors(&spec()).is_empty(), "{:?}", errors(&spec()));
+        let r = RbfSpec::default();
+        assert_eq!((r.eta, r.alpha), (0.25, 0.04));
+        assert_eq!(r.weights[0], -0.6132);
+        assert_eq!(r.widths[5], 1.5362);
+        // Column 4 of the printed 3×6 matrix is node 4's centre.
+        assert_eq!(r.centres[3], [-2.0464, 0.5626, 2.6869]);
+    }
+
+    #[test]
+    fn errors_name_key_value_and_rule() {
+        let mut s = spec();
+        s.torque_limit = -1.0;
+        s.force.gain_max[1] = 1e-4; // below ki
+        s.rbf.widths[2] = 0.01; // below min_width
+        s.position.e_scale = f64::NAN;
+        let e = errors(&s);
+        assert_eq!(e.len(), 4, "{e:#?}");
+        assert!(
+            e[0].contains("`controller.torque_limit`") && e[0].contains("-1"),
+            "{}",
+            e[0]
+        );
+        assert!(e
+            .iter()
+            .any(|x| x.contains("`controller.position.e_scale`") && x.contains("finite")));
+        assert!(e
+            .iter()
+            .any(|x| x.contains("`controller.force.gain_max[1]`") && x.contains("<= gain_max[1]")));
+        assert!(e
+            .iter()
+            .any(|x| x.contains("`controller.rbf.widths[2]`") && x.contains("min_width")));
+    }
+
+    #[test]
+    fn unknown_keys_are_refused() {
+        let text = "kind = \"pid\"\ntorque_limit = 1.0\nforce_bound = 0.01\nforce_setpont = 3.0\n";
+        let err = toml::from_str::<ControllerSpec>(text).expect_err("typo must fail");
+        assert!(err.to_string().contains("force_setpont"), "{err}");
+        let text = "kind = \"pid\"\ntorque_limit = 1.0\n[position]\nkp = 1.0\n";
+        assert!(toml::from_str::<ControllerSpec>(text).is_err());
+    }
+
+    #[test]
+    fn kind_names_round_trip() {
+        for k in ControllerKind::ALL {
+            assert_eq!(k.name().parse::<ControllerKind>(), Ok(k));
+        }
+        assert!("fnn".parse::<ControllerKind>().is_err());
     }
 }
