@@ -156,3 +156,25 @@ fn runs_are_bit_for_bit_deterministic() {
         assert!(a == b, "{kind}: two runs differ");
     }
 }
+
+/// The structure is written in the surface frame, not in world x/y: the same
+/// file with the surface tilted by 0.2 rad (trajectory along the new tangent,
+/// gravity now off the normal) still meets the steady targets.
+#[test]
+fn tilted_surface_meets_the_steady_targets() {
+    let mut spec = load("paper.toml").spec().clone();
+    let a: f64 = 0.2;
+    let n = [a.sin(), a.cos()];
+    let p0 = spec.trajectory.start;
+    spec.surface.normal = n;
+    spec.surface.offset = n[0] * p0[0] + n[1] * p0[1];
+    // 0.12 m along the tangent, away from the base's inner limit.
+    spec.trajectory.end = [p0[0] + 0.12 * a.cos(), p0[1] - 0.12 * a.sin()];
+    // 6 s are enough for the force build-up and the 1-4 s motion.
+    spec.timing.duration_s = 6.0;
+    let s = Scenario::from_spec(spec, "tilted").unwrap_or_else(|e| panic!("{e}"));
+    assert!(s.surface.penetration(s.trajectory.end).abs() < 1e-12);
+    let m = metrics(&s, ControllerKind::FnnPid);
+    eprintln!("tilted fnn-pid {m:?}");
+    check_steady_targets(&m, "tilted paper.toml");
+}
