@@ -5,7 +5,7 @@
 //! [`Observation`] into joint torques, allocates nothing and is deterministic.
 //! The `controller` process (`src/main.rs`) only moves messages and keeps time.
 //!
-//! Control structure (the same for every law; `docs/CONTROL.md`), with n the
+//! Control structure (the same for every law; `docs/MODEL.md (Part II)`), with n the
 //! surface's unit outward normal and t its tangent:
 //!
 //! * force channel (outer): `e_f = f_ref − f_n`, a PID gives the normal shift

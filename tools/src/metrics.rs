@@ -1,5 +1,5 @@
 //! Run metrics, computed from the per-tick records of one run and its scenario.
-//! Definitions (also in `docs/CONTROL.md`), with T the control period, n the
+//! Definitions (also in `docs/MODEL.md (Part II)`), with T the control period, n the
 //! surface's unit normal, t its tangent, e_t = t·(x_ref − x) (tangential
 //! error; x_cmd and x_ref differ only along n) and e_n = n·(x_cmd − x) (normal
 //! error against the force-adjusted reference). A *disturbance window* is

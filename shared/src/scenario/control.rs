@@ -2,7 +2,7 @@
 //!
 //! The three laws (PID, fuzzy PID, FNN-PID) share one [`ControllerSpec`]: the
 //! same base gains, feed-forward and force-loop bound; they differ only in how
-//! the gains in use are set (see `docs/CONTROL.md`). Every number is checked by
+//! the gains in use are set (see `docs/MODEL.md (Part II)`). Every number is checked by
 //! [`ControllerSpec::validate`], and unknown keys are refused.
 
 use serde::{Deserialize, Serialize};
@@ -132,7 +132,7 @@ impl std::str::FromStr for ControllerKind {
 }
 
 /// Gains and tuning of one channel (trajectory or force). The same table
-/// serves both; units differ per channel (see `docs/CONTROL.md`):
+/// serves both; units differ per channel (see `docs/MODEL.md (Part II)`):
 /// position: error in m, output a Cartesian force in N;
 /// force: error in N, output a normal shift of the position reference in m.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -377,7 +377,7 @@ fn default_force_bound() -> f64 {
 }
 
 impl ChannelSpec {
-    /// The tuned trajectory channel of `scenarios/paper.toml` (docs/CONTROL.md).
+    /// The tuned trajectory channel of `scenarios/paper.toml` (docs/MODEL.md (Part II)).
     pub fn default_position() -> Self {
         Self {
             kp: 1.0e4,
@@ -394,7 +394,7 @@ impl ChannelSpec {
         }
     }
 
-    /// The tuned force channel of `scenarios/paper.toml` (docs/CONTROL.md).
+    /// The tuned force channel of `scenarios/paper.toml` (docs/MODEL.md (Part II)).
     pub fn default_force() -> Self {
         Self {
             kp: 1.0e-4,
