@@ -3,8 +3,13 @@
 //! Every type is `#[repr(C)]`, holds only fixed-size fields, and carries a fixed
 //! `#[type_name]` that includes the contract version, so a peer built against
 //! another version (or another layout) is refused when it opens the service.
-//! Sizes and offsets are asserted in tests and documented in `docs/CONTRACT.md`.
-//! (First cut; the runtime work owns and refines this file.)
+//! Sizes and offsets are asserted in `shared/tests/msg_layout.rs` and documented
+//! in `docs/CONTRACT.md`; change one and the other must follow (and
+//! [`CONTRACT_VERSION`] must go up).
+//!
+//! Conventions: SI units, world frame (x right, y up, joint 1 at the origin),
+//! angles counter-clockwise positive, timestamps are `CLOCK_MONOTONIC`
+//! nanoseconds of the machine, `tick` counts control periods from 0.
 
 use iceoryx2::prelude::ZeroCopySend;
 
@@ -53,6 +58,8 @@ pub struct JointCommand {
     pub stamp_ns: u64,
     /// Joint torques (N·m).
     pub tau: [f64; 2],
+    /// `stamp_ns` of the state this command answers (0 if none).
+    pub state_stamp_ns: u64,
     /// Bit flags, see `command_flags`.
     pub flags: u32,
     /// Padding, always 0.
@@ -80,7 +87,10 @@ pub struct Telemetry {
     pub gains_position: [f64; 3],
     /// Force-channel gains [kp, ki, kd].
     pub gains_force: [f64; 3],
-    /// Release lateness (ns): actual wake-up minus planned release.
+    /// Joint torques commanded this tick (N·m).
+    pub tau: [f64; 2],
+    /// Release lateness (ns): actual wake-up minus planned release (realtime,
+    /// triggered); state publish to pick-up (lockstep).
     pub lateness_ns: i64,
     /// Compute time of the control step (ns).
     pub compute_ns: u64,
@@ -114,6 +124,11 @@ pub mod command_flags {
     pub const SAFE_STOP: u32 = 1 << 0;
     /// Torque was saturated.
     pub const SATURATED: u32 = 1 << 1;
+    /// This command is the controller's safe output (stale or rejected state),
+    /// not a control law output.
+    pub const SAFE: u32 = 1 << 2;
+    /// The last command of the run: the controller stops after it.
+    pub const FINAL: u32 = 1 << 3;
 }
 
 /// Bits of [`Telemetry::flags`].
@@ -128,4 +143,28 @@ pub mod telemetry_flags {
     pub const SAFE_STOP: u32 = 1 << 3;
     /// Torque was saturated.
     pub const SATURATED: u32 = 1 << 4;
+    /// The previous command was repeated (no new state, below the stale limit).
+    pub const HOLD: u32 = 1 << 5;
+    /// The safe output was commanded this tick.
+    pub const SAFE: u32 = 1 << 6;
+    /// The last tick of the run.
+    pub const FINAL: u32 = 1 << 7;
+}
+
+impl PlantState {
+    /// Every floating-point field is finite.
+    pub fn is_finite(&self) -> bool {
+        let arrays = [self.q, self.dq, self.ee, self.ee_vel, self.force];
+        self.t.is_finite()
+            && self.f_n.is_finite()
+            && self.penetration.is_finite()
+            && arrays.iter().flatten().all(|x| x.is_finite())
+    }
+}
+
+impl JointCommand {
+    /// Every floating-point field is finite.
+    pub fn is_finite(&self) -> bool {
+        self.tau.iter().all(|x| x.is_finite())
+    }
 }

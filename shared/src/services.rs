@@ -1,8 +1,51 @@
-//! Service names, the per-run prefix, and the settings of every service.
+//! Service names, the per-run prefix, and the settings of every service — in
+//! one place, so that every process (plant, controller, logger, a hardware I/O
+//! process) opens each service with the same quality of service.
 //!
 //! A run is identified by a *prefix* (for example `fnnpid-1234-a1b2`): every
-//! service name starts with it, so two runs, or two tests, never meet.
-//! (First cut; the runtime work owns and refines this file.)
+//! service name is `<prefix>/<suffix>`, so two runs, or two tests, never meet.
+//!
+//! | service     | payload        | publishers | subscribers | history | safe overflow |
+//! |-------------|----------------|-----------:|------------:|--------:|:-------------:|
+//! | `state`     | `PlantState`   | 1          | 4           | 1       | yes           |
+//! | `command`   | `JointCommand` | 1          | 4           | 0       | yes           |
+//! | `telemetry` | `Telemetry`    | 1          | 4           | 0       | yes           |
+//!
+//! `subscriber_max_buffer_size` of every service is the scenario's
+//! `runtime.logger_buffer`, so the logger can hold a whole lockstep run; the
+//! loop's own subscribers use [`LOOP_BUFFER`]. With safe overflow a full buffer
+//! drops its oldest sample: a publisher never blocks on a slow subscriber.
+//!
+//! At most one publisher per service: a second plant (state) or a second
+//! controller (command, telemetry) under the same prefix is refused with
+//! [`ServiceError::AlreadyRunning`].
+
+use std::fmt::Debug;
+
+use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::attribute::{AttributeKey, AttributeValue};
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+
+use crate::msg::{JointCommand, PlantState, Telemetry, CONTRACT_VERSION};
+
+/// The iceoryx2 service flavour every process uses (inter-process, one thread
+/// per port).
+pub type Ipc = ipc::Service;
+
+/// A publish-subscribe service of this contract.
+pub type Factory<T> = PubSubFactory<Ipc, T, ()>;
+
+/// Receive buffer of the loop's own subscriptions (the controller's `state`,
+/// the plant's `command`): the loop reads the newest sample and drops older ones.
+pub const LOOP_BUFFER: usize = 2;
+
+/// Attribute key carrying the contract version on every service.
+pub const VERSION_ATTRIBUTE: &str = "fnnpid.contract_version";
 
 /// The services of one run, by role.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -15,7 +58,27 @@ pub enum Service {
     Telemetry,
 }
 
+/// Quality-of-service settings of one service.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Qos {
+    /// Maximum number of publishers (1: one producer per run).
+    pub max_publishers: usize,
+    /// Maximum number of subscribers.
+    pub max_subscribers: usize,
+    /// Maximum number of nodes that open the service.
+    pub max_nodes: usize,
+    /// Samples kept for late subscribers.
+    pub history: usize,
+    /// Largest receive buffer a subscriber may ask for.
+    pub subscriber_max_buffer: usize,
+    /// A full receive buffer drops its oldest sample (the publisher never blocks).
+    pub safe_overflow: bool,
+}
+
 impl Service {
+    /// Every service, in a fixed order.
+    pub const ALL: [Service; 3] = [Service::State, Service::Command, Service::Telemetry];
+
     /// The last part of the service name.
     pub fn suffix(self) -> &'static str {
         match self {
@@ -28,6 +91,29 @@ impl Service {
     /// The full service name under `prefix`: `<prefix>/<suffix>`.
     pub fn name(self, prefix: &str) -> String {
         format!("{prefix}/{}", self.suffix())
+    }
+
+    /// Who publishes it, for messages.
+    pub fn publisher_role(self) -> &'static str {
+        match self {
+            Service::State => "plant",
+            Service::Command | Service::Telemetry => "controller",
+        }
+    }
+
+    /// Its settings; `logger_buffer` is the scenario's `runtime.logger_buffer`.
+    pub fn qos(self, logger_buffer: usize) -> Qos {
+        Qos {
+            max_publishers: 1,
+            max_subscribers: 4,
+            max_nodes: 8,
+            history: match self {
+                Service::State => 1,
+                Service::Command | Service::Telemetry => 0,
+            },
+            subscriber_max_buffer: logger_buffer.max(LOOP_BUFFER),
+            safe_overflow: true,
+        }
     }
 }
 
@@ -43,5 +129,242 @@ pub fn validate_prefix(prefix: &str) -> Result<(), String> {
         Err(format!(
             "invalid prefix `{prefix}`: must be 1 to 64 characters of A-Z, a-z, 0-9, `_` or `-`"
         ))
+    }
+}
+
+/// Why a node, a service or a port could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum ServiceError {
+    /// The prefix breaks [`validate_prefix`].
+    #[error("{0}")]
+    Prefix(String),
+    /// The iceoryx2 node could not be created.
+    #[error("cannot create the iceoryx2 node `{name}`: {detail}")]
+    Node {
+        /// Node name.
+        name: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+    /// The service exists with another payload type or layout.
+    #[error(
+        "service `{service}` exists with another payload type: a peer of another contract \
+         version or layout (this build: `{ours}`, contract v{CONTRACT_VERSION}; the service has: {theirs})"
+    )]
+    Incompatible {
+        /// Service name.
+        service: String,
+        /// Our type name.
+        ours: &'static str,
+        /// What the service was created with, as far as it can be read.
+        theirs: String,
+    },
+    /// The service could not be opened or created.
+    #[error("cannot open service `{service}`: {detail}")]
+    Open {
+        /// Service name.
+        service: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+    /// The single publisher of the service already exists.
+    #[error("a {role} is already running under prefix `{prefix}` (service `{service}` has its one publisher)")]
+    AlreadyRunning {
+        /// `plant` or `controller`.
+        role: &'static str,
+        /// The run prefix.
+        prefix: String,
+        /// Service name.
+        service: String,
+    },
+    /// A port could not be created.
+    #[error("cannot create a {kind} on `{service}`: {detail}")]
+    Port {
+        /// `publisher` or `subscriber`.
+        kind: &'static str,
+        /// Service name.
+        service: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+}
+
+/// Creates the node of one process (`name`, e.g. `controller`). Signal handling
+/// is left to the process (iceoryx2's own handler is disabled).
+pub fn node(name: &str) -> Result<Node<Ipc>, ServiceError> {
+    let err = |detail: String| ServiceError::Node {
+        name: name.to_string(),
+        detail,
+    };
+    let node_name = NodeName::new(name).map_err(|e| err(format!("{e:?}")))?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Ipc>()
+        .map_err(|e| err(format!("{e:?}")))
+}
+
+/// Opens (or creates) `service` of the run `prefix` with its [`Qos`].
+pub fn open<T: Debug + ZeroCopySend + 'static>(
+    node: &Node<Ipc>,
+    prefix: &str,
+    service: Service,
+    logger_buffer: usize,
+) -> Result<Factory<T>, ServiceError> {
+    validate_prefix(prefix).map_err(ServiceError::Prefix)?;
+    let full = service.name(prefix);
+    let open_err = |detail: String| ServiceError::Open {
+        service: full.clone(),
+        detail,
+    };
+    let name = ServiceName::new(&full).map_err(|e| open_err(format!("{e:?}")))?;
+    let qos = service.qos(logger_buffer);
+    let version = CONTRACT_VERSION.to_string();
+    let verifier = AttributeKey::new(VERSION_ATTRIBUTE.as_bytes())
+        .and_then(|k| AttributeValue::new(version.as_bytes()).map(|v| (k, v)))
+        .map_err(|e| open_err(format!("{e:?}")))
+        .and_then(|(k, v)| {
+            AttributeVerifier::new()
+                .require(&k, &v)
+                .map_err(|e| open_err(format!("{e:?}")))
+        })?;
+    node.service_builder(&name)
+        .publish_subscribe::<T>()
+        .max_publishers(qos.max_publishers)
+        .max_subscribers(qos.max_subscribers)
+        .max_nodes(qos.max_nodes)
+        .history_size(qos.history)
+        .subscriber_max_buffer_size(qos.subscriber_max_buffer)
+        .enable_safe_overflow(qos.safe_overflow)
+        .open_or_create_with_attributes(&verifier)
+        .map_err(|e| match e {
+            PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                PublishSubscribeOpenError::IncompatibleTypes
+                | PublishSubscribeOpenError::IncompatibleAttributes,
+            ) => ServiceError::Incompatible {
+                service: full.clone(),
+                // SAFETY: `type_name` is an `unsafe fn` only because an
+                // implementation could lie about the layout; ours is derived.
+                ours: unsafe { <T as ZeroCopySend>::type_name() },
+                theirs: describe_existing(node, &name),
+            },
+            other => open_err(format!("{other:?}")),
+        })
+}
+
+/// What an existing service was created with (payload type name and version
+/// attribute), for the error message.
+fn describe_existing(node: &Node<Ipc>, name: &ServiceName) -> String {
+    match <Ipc as iceoryx2::service::Service>::details(
+        name,
+        node.config(),
+        MessagingPattern::PublishSubscribe,
+    ) {
+        Ok(Some(details)) => format!("{:?}", details.static_details),
+        Ok(None) => "(it has gone)".to_string(),
+        Err(e) => format!("(cannot read: {e:?})"),
+    }
+}
+
+/// Opens `state` (payload [`PlantState`]).
+pub fn open_state(
+    node: &Node<Ipc>,
+    prefix: &str,
+    logger_buffer: usize,
+) -> Result<Factory<PlantState>, ServiceError> {
+    open(node, prefix, Service::State, logger_buffer)
+}
+
+/// Opens `command` (payload [`JointCommand`]).
+pub fn open_command(
+    node: &Node<Ipc>,
+    prefix: &str,
+    logger_buffer: usize,
+) -> Result<Factory<JointCommand>, ServiceError> {
+    open(node, prefix, Service::Command, logger_buffer)
+}
+
+/// Opens `telemetry` (payload [`Telemetry`]).
+pub fn open_telemetry(
+    node: &Node<Ipc>,
+    prefix: &str,
+    logger_buffer: usize,
+) -> Result<Factory<Telemetry>, ServiceError> {
+    open(node, prefix, Service::Telemetry, logger_buffer)
+}
+
+/// Creates the one publisher of `service`; a second one is refused with
+/// [`ServiceError::AlreadyRunning`].
+pub fn publisher<T: Debug + ZeroCopySend + 'static>(
+    factory: &Factory<T>,
+    prefix: &str,
+    service: Service,
+) -> Result<Publisher<Ipc, T, ()>, ServiceError> {
+    factory.publisher_builder().create().map_err(|e| match e {
+        PublisherCreateError::ExceedsMaxSupportedPublishers => ServiceError::AlreadyRunning {
+            role: service.publisher_role(),
+            prefix: prefix.to_string(),
+            service: service.name(prefix),
+        },
+        other => ServiceError::Port {
+            kind: "publisher",
+            service: service.name(prefix),
+            detail: format!("{other:?}"),
+        },
+    })
+}
+
+/// Creates a subscriber of `service` with a receive buffer of `buffer` samples.
+pub fn subscriber<T: Debug + ZeroCopySend + 'static>(
+    factory: &Factory<T>,
+    prefix: &str,
+    service: Service,
+    buffer: usize,
+) -> Result<Subscriber<Ipc, T, ()>, ServiceError> {
+    factory
+        .subscriber_builder()
+        .buffer_size(buffer)
+        .create()
+        .map_err(|e| ServiceError::Port {
+            kind: "subscriber",
+            service: service.name(prefix),
+            detail: format!("{e:?}"),
+        })
+}
+
+/// Number of publishers and subscribers now connected to a service.
+pub fn peers<T: Debug + ZeroCopySend + 'static>(factory: &Factory<T>) -> (usize, usize) {
+    let d = factory.dynamic_config();
+    (d.number_of_publishers(), d.number_of_subscribers())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_are_under_the_prefix() {
+        assert_eq!(Service::State.name("run-1"), "run-1/state");
+        assert_eq!(Service::Command.name("run-1"), "run-1/command");
+        assert_eq!(Service::Telemetry.name("run-1"), "run-1/telemetry");
+    }
+
+    #[test]
+    fn prefix_rules() {
+        assert!(validate_prefix("fnnpid-12_ab").is_ok());
+        assert!(validate_prefix("").is_err());
+        assert!(validate_prefix("a/b").is_err());
+        assert!(validate_prefix(&"x".repeat(65)).is_err());
+    }
+
+    #[test]
+    fn one_publisher_per_service_and_state_keeps_history() {
+        for s in Service::ALL {
+            let q = s.qos(16_384);
+            assert_eq!(q.max_publishers, 1);
+            assert!(q.safe_overflow);
+            assert_eq!(q.subscriber_max_buffer, 16_384);
+        }
+        assert_eq!(Service::State.qos(2).history, 1);
     }
 }

@@ -1,10 +1,24 @@
-//! Scenario section the processes read: real-time and fault settings.
+//! Scenario section the processes read: real-time, timing-measurement and
+//! fault-handling settings (`[runtime]`).
 //!
-//! (First cut; the runtime work owns and refines this file.)
+//! Every field has a default, so a scenario without `[runtime]` runs; every
+//! value is validated against the control period it applies to. Durations are
+//! in nanoseconds or in ticks (control periods), as the name says.
 
 use serde::{Deserialize, Serialize};
 
 use super::{Timing, Validator};
+
+/// What the controller commands when it must act safely (stale or rejected
+/// state, safe stop).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SafePolicy {
+    /// Zero joint torque (`Controller::safe_output`).
+    ZeroTorque,
+    /// Repeat the last torque computed from a valid state (zero before the first).
+    Hold,
+}
 
 /// Real-time and fault-handling settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -14,6 +28,43 @@ pub struct RuntimeSpec {
     pub priority: u8,
     /// CPU the control thread is pinned to (none: not pinned).
     pub cpu: Option<usize>,
+    /// Lock all memory (`mlockall`) and pre-fault the stack of the control thread.
+    pub lock_memory: bool,
+    /// Realtime: busy-wait this long before each release instead of sleeping
+    /// through it (ns, 0 = sleep only). Trades CPU for lower lateness.
+    pub spin_ns: u64,
+    /// Realtime: offset of the controller's release after the plant's sample
+    /// instant (ns). Default: a quarter of the period.
+    pub release_offset_ns: Option<u64>,
+    /// A tick misses its deadline when its command is published later than this
+    /// after its planned release (ns). Default: the period.
+    pub deadline_ns: Option<u64>,
+    /// Realtime: this many consecutive misses trigger the safe stop (0 = never).
+    pub max_consecutive_misses: u32,
+    /// After this many consecutive releases without a new valid state, the
+    /// controller commands the safe output (before that it holds its last command).
+    pub stale_ticks: u32,
+    /// After this many consecutive releases without a new valid state, the
+    /// controller gives up: safe stop and a non-zero exit ("plant lost").
+    pub plant_lost_ticks: u32,
+    /// What the controller commands when it must act safely.
+    pub safe_policy: SafePolicy,
+    /// Realtime plant: after this many of its periods without a new command it
+    /// applies its safe behaviour (zero torque plus `safe_damping`).
+    pub command_timeout_ticks: u32,
+    /// Joint damping the plant applies in its safe behaviour (N·m·s/rad).
+    pub safe_damping: f64,
+    /// Lockstep: how long a process waits for its peer's next message before
+    /// it stops with an error (ms).
+    pub lockstep_timeout_ms: u64,
+    /// How long a process waits at start-up for its peer (ms).
+    pub startup_timeout_ms: u64,
+    /// Receive buffer of the logger's subscriptions (samples per service); also
+    /// the `subscriber_max_buffer_size` of every service. A whole lockstep run
+    /// should fit, so the logger never loses samples.
+    pub logger_buffer: usize,
+    /// Lockstep/triggered polling: busy-poll this long before yielding (ns).
+    pub poll_spin_ns: u64,
 }
 
 impl Default for RuntimeSpec {
@@ -21,17 +72,136 @@ impl Default for RuntimeSpec {
         Self {
             priority: 80,
             cpu: None,
+            lock_memory: true,
+            spin_ns: 0,
+            release_offset_ns: None,
+            deadline_ns: None,
+            max_consecutive_misses: 10,
+            stale_ticks: 3,
+            plant_lost_ticks: 1000,
+            safe_policy: SafePolicy::ZeroTorque,
+            command_timeout_ticks: 20,
+            safe_damping: 2.0,
+            lockstep_timeout_ms: 5_000,
+            startup_timeout_ms: 30_000,
+            logger_buffer: 16_384,
+            poll_spin_ns: 20_000,
         }
     }
 }
 
+/// Largest `logger_buffer` accepted (samples).
+pub const MAX_LOGGER_BUFFER: usize = 1 << 20;
+
 impl RuntimeSpec {
-    pub(super) fn validate(&self, v: &mut Validator, _timing: &Timing) {
+    /// The control period in ns.
+    pub fn period_ns(timing: &Timing) -> u64 {
+        (timing.period_s * 1e9).round() as u64
+    }
+
+    /// Deadline after the release (ns): `deadline_ns` or the period.
+    pub fn deadline_ns(&self, timing: &Timing) -> u64 {
+        self.deadline_ns.unwrap_or_else(|| Self::period_ns(timing))
+    }
+
+    /// Release offset after the plant's sample instant (ns).
+    pub fn release_offset_ns(&self, timing: &Timing) -> u64 {
+        self.release_offset_ns
+            .unwrap_or_else(|| Self::period_ns(timing) / 4)
+    }
+
+    pub(super) fn validate(&self, v: &mut Validator, timing: &Timing) {
+        let period = if timing.period_s.is_finite() && timing.period_s > 0.0 {
+            Self::period_ns(timing)
+        } else {
+            0
+        };
         v.check(
             (1..=99).contains(&self.priority),
             "runtime.priority",
             self.priority,
             "must be between 1 and 99 (SCHED_FIFO)",
+        );
+        if let Some(cpu) = self.cpu {
+            v.check(
+                cpu < 1024,
+                "runtime.cpu",
+                cpu,
+                "must be a CPU number below 1024",
+            );
+        }
+        if period > 0 {
+            v.check(
+                self.spin_ns < period,
+                "runtime.spin_ns",
+                self.spin_ns,
+                "must be less than the period (timing.period_s) in ns",
+            );
+            if let Some(o) = self.release_offset_ns {
+                v.check(
+                    o < period,
+                    "runtime.release_offset_ns",
+                    o,
+                    "must be less than the period in ns",
+                );
+            }
+            if let Some(d) = self.deadline_ns {
+                v.check(
+                    d > 0 && d <= 10 * period,
+                    "runtime.deadline_ns",
+                    d,
+                    "must be > 0 and at most 10 periods in ns",
+                );
+            }
+        }
+        v.check(
+            self.stale_ticks >= 1,
+            "runtime.stale_ticks",
+            self.stale_ticks,
+            "must be >= 1",
+        );
+        v.check(
+            self.plant_lost_ticks >= self.stale_ticks,
+            "runtime.plant_lost_ticks",
+            self.plant_lost_ticks,
+            "must be >= runtime.stale_ticks",
+        );
+        v.check(
+            self.command_timeout_ticks >= 1,
+            "runtime.command_timeout_ticks",
+            self.command_timeout_ticks,
+            "must be >= 1",
+        );
+        v.in_range(
+            "runtime.safe_damping",
+            self.safe_damping,
+            0.0,
+            1e3,
+            "N·m·s/rad",
+        );
+        v.check(
+            (1..=3_600_000).contains(&self.lockstep_timeout_ms),
+            "runtime.lockstep_timeout_ms",
+            self.lockstep_timeout_ms,
+            "must be between 1 and 3600000 ms",
+        );
+        v.check(
+            (1..=3_600_000).contains(&self.startup_timeout_ms),
+            "runtime.startup_timeout_ms",
+            self.startup_timeout_ms,
+            "must be between 1 and 3600000 ms",
+        );
+        v.check(
+            (2..=MAX_LOGGER_BUFFER).contains(&self.logger_buffer),
+            "runtime.logger_buffer",
+            self.logger_buffer,
+            &format!("must be between 2 and {MAX_LOGGER_BUFFER} samples"),
+        );
+        v.check(
+            self.poll_spin_ns <= 10_000_000,
+            "runtime.poll_spin_ns",
+            self.poll_spin_ns,
+            "must be at most 10000000 ns",
         );
     }
 }
