@@ -52,9 +52,7 @@ impl TrajectorySpec {
                     r > r_in + 1e-6 && r < r_out - 1e-6,
                     key,
                     format!("{p:?} (distance {r:.4} m from joint 1)"),
-                    &format!(
-                        "must be strictly inside the reachable annulus {r_in} m < r < {r_out} m"
-                    ),
+                    &format!("must be strictly inside the reachable annulus {r_in} m < r < {r_out} m"),
                 );
             }
         };
@@ -111,12 +109,6 @@ pub struct ControllerSpec {
 impl ControllerSpec {
     pub(super) fn validate(&self, v: &mut Validator, _timing: &Timing) {
         v.positive("controller.torque_limit", self.torque_limit, "N·m");
-        v.in_range(
-            "controller.force_setpoint",
-            self.force_setpoint,
-            0.0,
-            1e4,
-            "N",
-        );
+        v.in_range("controller.force_setpoint", self.force_setpoint, 0.0, 1e4, "N");
     }
 }

@@ -69,20 +69,10 @@ impl ArmParams {
         v.positive("arm.l1", self.l1, "m");
         v.positive("arm.l2", self.l2, "m");
         if v.non_negative("arm.p1", self.p1, "m") {
-            v.check(
-                self.p1 <= self.l1,
-                "arm.p1",
-                self.p1,
-                "must be <= arm.l1 (the centre of mass lies on the link)",
-            );
+            v.check(self.p1 <= self.l1, "arm.p1", self.p1, "must be <= arm.l1 (the centre of mass lies on the link)");
         }
         if v.non_negative("arm.p2", self.p2, "m") {
-            v.check(
-                self.p2 <= self.l2,
-                "arm.p2",
-                self.p2,
-                "must be <= arm.l2 (the centre of mass lies on the link)",
-            );
+            v.check(self.p2 <= self.l2, "arm.p2", self.p2, "must be <= arm.l2 (the centre of mass lies on the link)");
         }
         v.non_negative("arm.i1", self.i1, "kg·m²");
         v.non_negative("arm.i2", self.i2, "kg·m²");
@@ -108,20 +98,10 @@ impl InitialState {
         v.finite_all("initial.q", &self.q);
         v.finite_all("initial.dq", &self.dq);
         for (i, q) in self.q.iter().enumerate() {
-            v.check(
-                q.abs() <= 100.0,
-                &format!("initial.q[{i}]"),
-                q,
-                "must be within ±100 rad",
-            );
+            v.check(q.abs() <= 100.0, &format!("initial.q[{i}]"), q, "must be within ±100 rad");
         }
         for (i, w) in self.dq.iter().enumerate() {
-            v.check(
-                w.abs() <= 1000.0,
-                &format!("initial.dq[{i}]"),
-                w,
-                "must be within ±1000 rad/s",
-            );
+            v.check(w.abs() <= 1000.0, &format!("initial.dq[{i}]"), w, "must be within ±1000 rad/s");
         }
     }
 }
@@ -184,43 +164,14 @@ impl SurfaceParams {
     pub(super) fn validate(&self, v: &mut Validator, arm: &ArmParams, init: &InitialState) {
         let nn = self.normal[0].hypot(self.normal[1]);
         let normal_ok = v.finite_all("surface.normal", &self.normal)
-            && v.check(
-                nn > 1e-9,
-                "surface.normal",
-                format!("{:?}", self.normal),
-                "must be a non-zero vector",
-            );
+            && v.check(nn > 1e-9, "surface.normal", format!("{:?}", self.normal), "must be a non-zero vector");
         let offset_ok = v.finite("surface.offset", self.offset);
         v.in_range("surface.stiffness", self.stiffness, 1.0, 1e6, "N/m");
         v.in_range("surface.damping", self.damping, 0.0, 1e4, "N·s/m");
-        v.in_range(
-            "surface.friction_coulomb",
-            self.friction_coulomb,
-            0.0,
-            2.0,
-            "",
-        );
-        v.in_range(
-            "surface.friction_viscous",
-            self.friction_viscous,
-            0.0,
-            1e4,
-            "N·s/m",
-        );
-        v.in_range(
-            "surface.friction_smoothing",
-            self.friction_smoothing,
-            1e-9,
-            1.0,
-            "m/s",
-        );
-        v.in_range(
-            "surface.max_initial_penetration",
-            self.max_initial_penetration,
-            0.0,
-            0.1,
-            "m",
-        );
+        v.in_range("surface.friction_coulomb", self.friction_coulomb, 0.0, 2.0, "");
+        v.in_range("surface.friction_viscous", self.friction_viscous, 0.0, 1e4, "N·s/m");
+        v.in_range("surface.friction_smoothing", self.friction_smoothing, 1e-9, 1.0, "m/s");
+        v.in_range("surface.max_initial_penetration", self.max_initial_penetration, 0.0, 0.1, "m");
         if !(self.enabled && normal_ok && offset_ok) {
             return;
         }
@@ -314,12 +265,7 @@ impl Disturbance {
         let k = |f: &str| format!("disturbance[{i}].{f}");
         v.finite_all(&k("value"), &self.value);
         for (j, x) in self.value.iter().enumerate() {
-            v.check(
-                x.abs() <= 1e4,
-                &format!("{}[{j}]", k("value")),
-                x,
-                "must be within ±1e4 N or N·m",
-            );
+            v.check(x.abs() <= 1e4, &format!("{}[{j}]", k("value")), x, "must be within ±1e4 N or N·m");
         }
         if v.non_negative(&k("start_s"), self.start_s, "s") {
             v.check(

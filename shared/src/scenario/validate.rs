@@ -15,11 +15,7 @@ pub struct FieldError {
 
 impl fmt::Display for FieldError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "invalid value for `{}`: {} ({})",
-            self.key, self.value, self.rule
-        )
+        write!(f, "invalid value for `{}`: {} ({})", self.key, self.value, self.rule)
     }
 }
 
