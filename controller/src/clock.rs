@@ -1,0 +1,581 @@
+//! Time keeping of the control loop: absolute release times on
+//! `CLOCK_MONOTONIC`, skip-forward on overrun, and the per-tick timing
+//! measurements (HdrHistograms and the interval log).
+//!
+//! * [`Schedule`] is pure arithmetic (release `k` = `start + k·period`), so the
+//!   skip-forward rule is unit-tested without a clock.
+//! * [`Metronome`] sleeps until each release with
+//!   `clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)`, optionally spinning the
+//!   last `spin_ns` before it.
+//! * [`Stats`] holds pre-sized histograms (recording never allocates) and the
+//!   counters of `timing.json`; [`IntervalLog`] hands one set of interval
+//!   histograms a second to a writer thread through bounded channels of
+//!   pre-allocated sets, so the loop neither allocates nor does I/O.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+use std::sync::mpsc::{sync_channel, Receiver, RecvTimeoutError, SyncSender};
+use std::thread::JoinHandle;
+use std::time::{Duration, SystemTime};
+
+use hdrhistogram::serialization::interval_log::{IntervalLogWriterBuilder, Tag};
+use hdrhistogram::serialization::V2DeflateSerializer;
+use hdrhistogram::Histogram;
+use serde::Serialize;
+
+/// Largest value a histogram tracks (ns); larger values are saturated to it.
+pub const HIST_MAX_NS: u64 = 10_000_000_000;
+
+/// Reads `CLOCK_MONOTONIC` in nanoseconds.
+pub fn now_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    (ts.tv_sec as u64) * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+/// Sleeps until `CLOCK_MONOTONIC` reaches `t_ns` (absolute), resuming after signals.
+pub fn sleep_until(t_ns: u64) {
+    let ts = libc::timespec {
+        tv_sec: (t_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (t_ns % 1_000_000_000) as libc::c_long,
+    };
+    loop {
+        // SAFETY: `ts` is a valid timespec; the remaining-time pointer may be null
+        // with TIMER_ABSTIME.
+        let rc = unsafe {
+            libc::clock_nanosleep(
+                libc::CLOCK_MONOTONIC,
+                libc::TIMER_ABSTIME,
+                &ts,
+                std::ptr::null_mut(),
+            )
+        };
+        if rc != libc::EINTR {
+            return;
+        }
+        if crate::signals::stop_requested() {
+            return;
+        }
+    }
+}
+
+/// Release times `start + k·period` and the skip-forward rule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Schedule {
+    /// Release 0 (ns, CLOCK_MONOTONIC).
+    pub start_ns: u64,
+    /// Period (ns, > 0).
+    pub period_ns: u64,
+}
+
+impl Schedule {
+    /// Planned release of tick `k`.
+    pub fn release(&self, k: u64) -> u64 {
+        self.start_ns + k * self.period_ns
+    }
+
+    /// The tick to run after tick `done` finished at `now_ns`: `done + 1`, or,
+    /// if that release has already passed by a whole period or more (an
+    /// overrun), the first tick whose release is still ahead of `now` minus
+    /// one period — never a burst of catch-up ticks. Returns the next tick and
+    /// how many releases were skipped.
+    pub fn next_after(&self, done: u64, now_ns: u64) -> (u64, u64) {
+        let next = done + 1;
+        let planned = self.release(next);
+        if now_ns < planned + self.period_ns {
+            return (next, 0);
+        }
+        // The latest release at or before `now`.
+        let latest = (now_ns - self.start_ns) / self.period_ns;
+        (latest, latest - next)
+    }
+}
+
+/// Wakes the loop at each release of a [`Schedule`].
+#[derive(Debug)]
+pub struct Metronome {
+    /// The release times.
+    pub schedule: Schedule,
+    /// Spin this long before the release instead of sleeping through it.
+    pub spin_ns: u64,
+}
+
+impl Metronome {
+    /// Waits for release `k`; returns the wake-up time (ns).
+    pub fn wait(&self, k: u64) -> u64 {
+        let planned = self.schedule.release(k);
+        if self.spin_ns == 0 {
+            sleep_until(planned);
+            return now_ns();
+        }
+        sleep_until(planned.saturating_sub(self.spin_ns));
+        loop {
+            let now = now_ns();
+            if now >= planned {
+                return now;
+            }
+            std::hint::spin_loop();
+        }
+    }
+}
+
+/// The four measured quantities, one histogram each (ns).
+pub struct HistSet {
+    /// Actual release minus planned release.
+    pub lateness: Histogram<u64>,
+    /// Control step compute time.
+    pub compute: Histogram<u64>,
+    /// Release to release.
+    pub cycle: Histogram<u64>,
+    /// State sample stamp to command publish.
+    pub state_age: Histogram<u64>,
+}
+
+impl HistSet {
+    /// Pre-sized histograms (1 ns to [`HIST_MAX_NS`], 3 significant digits).
+    pub fn new() -> Self {
+        let h = || {
+            Histogram::new_with_bounds(1, HIST_MAX_NS, 3)
+                .expect("constant histogram bounds satisfy hdrhistogram's rules")
+        };
+        Self {
+            lateness: h(),
+            compute: h(),
+            cycle: h(),
+            state_age: h(),
+        }
+    }
+
+    /// Records one tick; never allocates (values beyond the range saturate).
+    pub fn record(&mut self, s: &TickTiming) {
+        self.lateness.saturating_record(s.lateness_ns.max(0) as u64);
+        self.compute.saturating_record(s.compute_ns);
+        if let Some(c) = s.cycle_ns {
+            self.cycle.saturating_record(c);
+        }
+        self.state_age.saturating_record(s.state_age_ns);
+    }
+
+    fn reset(&mut self) {
+        self.lateness.reset();
+        self.compute.reset();
+        self.cycle.reset();
+        self.state_age.reset();
+    }
+
+    fn tagged(&self) -> [(&'static str, &Histogram<u64>); 4] {
+        [
+            ("lateness", &self.lateness),
+            ("compute", &self.compute),
+            ("cycle", &self.cycle),
+            ("state_age", &self.state_age),
+        ]
+    }
+}
+
+impl Default for HistSet {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// What one tick measured.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TickTiming {
+    /// Release lateness (ns).
+    pub lateness_ns: i64,
+    /// Compute time (ns).
+    pub compute_ns: u64,
+    /// Release to release (ns); none on the first tick.
+    pub cycle_ns: Option<u64>,
+    /// State stamp to command publish (ns).
+    pub state_age_ns: u64,
+}
+
+/// Percentiles of one histogram, as in `timing.json`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Percentiles {
+    /// Median.
+    pub p50: u64,
+    /// 90th percentile.
+    pub p90: u64,
+    /// 99th percentile.
+    pub p99: u64,
+    /// 99.9th percentile.
+    pub p999: u64,
+    /// 99.99th percentile.
+    pub p9999: u64,
+    /// Largest value.
+    pub max: u64,
+}
+
+impl Percentiles {
+    /// Reads the percentiles of `h`.
+    pub fn of(h: &Histogram<u64>) -> Self {
+        if h.is_empty() {
+            return Self::default();
+        }
+        Self {
+            p50: h.value_at_quantile(0.5),
+            p90: h.value_at_quantile(0.9),
+            p99: h.value_at_quantile(0.99),
+            p999: h.value_at_quantile(0.999),
+            p9999: h.value_at_quantile(0.9999),
+            max: h.max(),
+        }
+    }
+}
+
+/// Counters and histograms of a whole run.
+pub struct Stats {
+    /// Whole-run histograms.
+    pub hist: HistSet,
+    /// Release slots elapsed (executed plus skipped).
+    pub ticks: u64,
+    /// Ticks whose command was late, plus skipped releases.
+    pub misses: u64,
+    /// Releases skipped forward after overruns (realtime), or device cycles
+    /// missed (triggered).
+    pub skipped: u64,
+    /// Current run of consecutive misses.
+    pub consecutive_misses: u32,
+    /// Longest run of consecutive misses.
+    pub max_consecutive_misses: u32,
+    /// Ticks without a new valid state.
+    pub stale: u64,
+    /// Samples rejected by validation.
+    pub rejected: u64,
+    /// Ticks that commanded the safe output.
+    pub safe: u64,
+}
+
+impl Stats {
+    /// Empty statistics with pre-sized histograms.
+    pub fn new() -> Self {
+        Self {
+            hist: HistSet::new(),
+            ticks: 0,
+            misses: 0,
+            skipped: 0,
+            consecutive_misses: 0,
+            max_consecutive_misses: 0,
+            stale: 0,
+            rejected: 0,
+            safe: 0,
+        }
+    }
+
+    /// Counts `n` missed release slots (skipped or late).
+    pub fn miss(&mut self, n: u64) {
+        self.misses += n;
+        self.consecutive_misses = self
+            .consecutive_misses
+            .saturating_add(n.min(u64::from(u32::MAX)) as u32);
+        self.max_consecutive_misses = self.max_consecutive_misses.max(self.consecutive_misses);
+    }
+
+    /// A slot met its deadline.
+    pub fn hit(&mut self) {
+        self.consecutive_misses = 0;
+    }
+
+    /// The `timing` object of `timing.json` / `summary.json`.
+    pub fn summary(&self) -> TimingSummary {
+        TimingSummary {
+            ticks: self.ticks,
+            misses: self.misses,
+            miss_ratio: if self.ticks == 0 {
+                0.0
+            } else {
+                self.misses as f64 / self.ticks as f64
+            },
+            max_consecutive_misses: self.max_consecutive_misses,
+            skipped: self.skipped,
+            stale: self.stale,
+            rejected: self.rejected,
+            safe: self.safe,
+            lateness_ns: Percentiles::of(&self.hist.lateness),
+            compute_ns: Percentiles::of(&self.hist.compute),
+            cycle_ns: Percentiles::of(&self.hist.cycle),
+            state_age_ns: Percentiles::of(&self.hist.state_age),
+        }
+    }
+}
+
+impl Default for Stats {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The `timing` object written at the end of a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct TimingSummary {
+    /// Release slots of the run.
+    pub ticks: u64,
+    /// Deadline misses (late commands plus skipped releases).
+    pub misses: u64,
+    /// `misses / ticks`.
+    pub miss_ratio: f64,
+    /// Longest run of consecutive misses.
+    pub max_consecutive_misses: u32,
+    /// Releases skipped after overruns / device cycles missed.
+    pub skipped: u64,
+    /// Ticks without a new valid state.
+    pub stale: u64,
+    /// Rejected samples.
+    pub rejected: u64,
+    /// Ticks that commanded the safe output.
+    pub safe: u64,
+    /// Release lateness.
+    pub lateness_ns: Percentiles,
+    /// Compute time.
+    pub compute_ns: Percentiles,
+    /// Cycle time.
+    pub cycle_ns: Percentiles,
+    /// State age at command publish.
+    pub state_age_ns: Percentiles,
+}
+
+/// One interval's histograms on their way to the writer thread.
+struct Interval {
+    start_ns: u64,
+    end_ns: u64,
+    hist: HistSet,
+}
+
+/// Number of pre-allocated interval sets (one being filled, the rest in flight).
+const INTERVAL_SLOTS: usize = 4;
+
+/// Per-second interval histograms, written by a background thread in
+/// HdrHistogram's interval-log format (`timing.hlog`).
+pub struct IntervalLog {
+    current: Option<Box<Interval>>,
+    interval_ns: u64,
+    full_tx: Option<SyncSender<Box<Interval>>>,
+    free_rx: Receiver<Box<Interval>>,
+    writer: Option<JoinHandle<std::io::Result<()>>>,
+}
+
+impl IntervalLog {
+    /// Starts the writer thread on `path` (None: keep no interval log). Call
+    /// before raising the loop thread's priority: the writer inherits it otherwise.
+    pub fn start(path: Option<&Path>, interval: Duration) -> std::io::Result<Self> {
+        let (full_tx, full_rx) = sync_channel::<Box<Interval>>(INTERVAL_SLOTS);
+        let (free_tx, free_rx) = sync_channel::<Box<Interval>>(INTERVAL_SLOTS);
+        let mut writer = None;
+        if let Some(p) = path {
+            let file = File::create(p)?;
+            for _ in 0..INTERVAL_SLOTS - 1 {
+                let _ = free_tx.try_send(Box::new(Interval {
+                    start_ns: 0,
+                    end_ns: 0,
+                    hist: HistSet::new(),
+                }));
+            }
+            writer = Some(
+                std::thread::Builder::new()
+                    .name("hlog-writer".into())
+                    .spawn(move || write_intervals(file, full_rx, free_tx))?,
+            );
+        }
+        let current = path.map(|_| {
+            Box::new(Interval {
+                start_ns: 0,
+                end_ns: 0,
+                hist: HistSet::new(),
+            })
+        });
+        Ok(Self {
+            current,
+            interval_ns: interval.as_nanos() as u64,
+            full_tx: Some(full_tx),
+            free_rx,
+            writer,
+        })
+    }
+
+    /// Records one tick at time `now_ns`; at each interval boundary hands the
+    /// interval to the writer (if a free set is ready; otherwise the interval
+    /// simply grows). Never allocates, never blocks.
+    pub fn record(&mut self, now_ns: u64, t: &TickTiming) {
+        let Some(cur) = self.current.as_mut() else {
+            return;
+        };
+        if cur.start_ns == 0 {
+            cur.start_ns = now_ns;
+        }
+        cur.hist.record(t);
+        cur.end_ns = now_ns;
+        if now_ns.saturating_sub(cur.start_ns) >= self.interval_ns {
+            self.rotate(now_ns);
+        }
+    }
+
+    fn rotate(&mut self, now_ns: u64) {
+        if let Ok(mut fresh) = self.free_rx.try_recv() {
+            fresh.start_ns = now_ns;
+            fresh.end_ns = now_ns;
+            if let (Some(full), Some(tx)) = (self.current.replace(fresh), self.full_tx.as_ref()) {
+                // Cannot be full: only INTERVAL_SLOTS sets exist.
+                let _ = tx.try_send(full);
+            }
+        }
+    }
+
+    /// Sends the last interval and waits for the writer to finish the file.
+    pub fn finish(mut self) -> std::io::Result<()> {
+        if let (Some(last), Some(tx)) = (self.current.take(), self.full_tx.as_ref()) {
+            if last.start_ns != 0 {
+                let _ = tx.send(last);
+            }
+        }
+        self.full_tx = None; // closes the channel: the writer ends
+        match self.writer.take() {
+            Some(h) => h
+                .join()
+                .unwrap_or_else(|_| Err(std::io::Error::other("interval-log writer panicked"))),
+            None => Ok(()),
+        }
+    }
+}
+
+fn write_intervals(
+    file: File,
+    full_rx: Receiver<Box<Interval>>,
+    free_tx: SyncSender<Box<Interval>>,
+) -> std::io::Result<()> {
+    let mut out = BufWriter::new(file);
+    let mut ser = V2DeflateSerializer::new();
+    let wall = SystemTime::now();
+    let mono0 = now_ns();
+    let mut log = IntervalLogWriterBuilder::new()
+        .add_comment(
+            "fnnpid controller timing, values in ns; tags: lateness compute cycle state_age",
+        )
+        .with_start_time(wall)
+        .with_base_time(wall)
+        .begin_log_with(&mut out, &mut ser)?;
+    loop {
+        let mut iv = match full_rx.recv_timeout(Duration::from_millis(500)) {
+            Ok(iv) => iv,
+            Err(RecvTimeoutError::Timeout) => continue,
+            Err(RecvTimeoutError::Disconnected) => break,
+        };
+        let start = Duration::from_nanos(iv.start_ns.saturating_sub(mono0));
+        let dur = Duration::from_nanos(iv.end_ns.saturating_sub(iv.start_ns));
+        for (tag, h) in iv.hist.tagged() {
+            if h.is_empty() {
+                continue;
+            }
+            log.write_histogram(h, start, dur, Tag::new(tag))
+                .map_err(|e| std::io::Error::other(format!("{e}")))?;
+        }
+        iv.hist.reset();
+        let _ = free_tx.try_send(iv);
+    }
+    drop(log);
+    out.flush()
+}
+
+/// Writes `timing.json`-style JSON to `path`.
+pub fn write_json(path: &Path, value: &impl Serialize) -> std::io::Result<()> {
+    let text = serde_json::to_string_pretty(value).map_err(std::io::Error::other)?;
+    std::fs::write(path, text + "\n")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const S: Schedule = Schedule {
+        start_ns: 1_000,
+        period_ns: 100,
+    };
+
+    #[test]
+    fn releases_are_absolute() {
+        assert_eq!(S.release(0), 1_000);
+        assert_eq!(S.release(7), 1_700);
+    }
+
+    #[test]
+    fn on_time_goes_to_the_next_tick() {
+        // tick 3 done at 1350: next release 1400 is ahead
+        assert_eq!(S.next_after(3, 1_350), (4, 0));
+        // done after release 4 but within its period: run 4 late, no skip
+        assert_eq!(S.next_after(3, 1_450), (4, 0));
+    }
+
+    #[test]
+    fn overrun_skips_forward_and_counts() {
+        // tick 3 done at 1_720: releases 4, 5, 6 are a period or more in the
+        // past; run 7 (release 1700, the latest passed) and count 3 skipped
+        assert_eq!(S.next_after(3, 1_720), (7, 3));
+        // exactly one period late: 4 is skipped, 5 runs
+        assert_eq!(S.next_after(3, 1_500), (5, 1));
+    }
+
+    #[test]
+    fn misses_track_the_longest_run() {
+        let mut s = Stats::new();
+        s.miss(1);
+        s.miss(2);
+        s.hit();
+        s.miss(1);
+        assert_eq!(s.misses, 4);
+        assert_eq!(s.max_consecutive_misses, 3);
+        assert_eq!(s.consecutive_misses, 1);
+    }
+
+    #[test]
+    fn recording_saturates_instead_of_growing() {
+        let mut h = HistSet::new();
+        let len = h.lateness.distinct_values();
+        h.record(&TickTiming {
+            lateness_ns: i64::MAX,
+            compute_ns: u64::MAX,
+            cycle_ns: Some(5),
+            state_age_ns: 7,
+        });
+        assert_eq!(h.lateness.distinct_values(), len);
+        assert_eq!(h.lateness.len(), 1);
+        assert!(h.lateness.max() >= HIST_MAX_NS / 2);
+    }
+
+    #[test]
+    fn interval_log_is_readable() {
+        let dir = std::env::temp_dir().join(format!("fnnpid-hlog-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("timing.hlog");
+        let mut log = IntervalLog::start(Some(&path), Duration::from_nanos(1_000)).unwrap();
+        for i in 0..10u64 {
+            log.record(
+                1_000_000 + i * 500,
+                &TickTiming {
+                    lateness_ns: 10 + i as i64,
+                    compute_ns: 5,
+                    cycle_ns: Some(500),
+                    state_age_ns: 20,
+                },
+            );
+        }
+        log.finish().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let n = hdrhistogram::serialization::interval_log::IntervalLogIterator::new(&bytes)
+            .filter(|e| {
+                matches!(
+                    e,
+                    Ok(hdrhistogram::serialization::interval_log::LogEntry::Interval(_))
+                )
+            })
+            .count();
+        assert!(n >= 4, "expected interval histograms, got {n}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}

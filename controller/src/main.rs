@@ -1,0 +1,244 @@
+//! The `controller` process: reads the plant state over iceoryx2, runs the
+//! configured control law, publishes the joint command and per-tick telemetry,
+//! and measures its own timing.
+//!
+//! ```text
+//! controller --scenario FILE --prefix PREFIX --mode lockstep|realtime|triggered
+//!            [--controller pid|fuzzy-pid|fnn-pid|none] [--out DIR]
+//! ```
+//!
+//! Exit codes: 0 the scenario ran to its end; 1 the run failed or ended in a
+//! safe stop (the message says why); 2 bad arguments or scenario; 130/143
+//! stopped by SIGINT/SIGTERM (timing files are still written).
+
+mod clock;
+mod ports;
+mod rt;
+mod runtime;
+mod signals;
+mod validate;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use controller::Controller;
+use serde::Serialize;
+use shared::scenario::{ControllerKind, RuntimeSpec};
+use shared::Scenario;
+
+use crate::clock::{IntervalLog, TimingSummary};
+use crate::ports::Ports;
+use crate::rt::RtReport;
+use crate::runtime::{Loop, LoopConfig, Mode, Outcome};
+
+/// Command line of the controller process.
+#[derive(Debug, Parser)]
+#[command(
+    name = "controller",
+    version,
+    about = "FNN-PID test bench: the controller process"
+)]
+struct Args {
+    /// Scenario file (TOML).
+    #[arg(long)]
+    scenario: PathBuf,
+    /// Run prefix: every service name starts with it (1-64 of A-Z a-z 0-9 _ -).
+    #[arg(long)]
+    prefix: String,
+    /// Who owns the clock.
+    #[arg(long, value_enum)]
+    mode: Mode,
+    /// Control law (default: the scenario's `controller.kind`).
+    #[arg(long, value_enum)]
+    controller: Option<Law>,
+    /// Directory for `timing.json` and `timing.hlog` (created if missing).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+/// `--controller` values.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum Law {
+    Pid,
+    FuzzyPid,
+    FnnPid,
+    None,
+}
+
+impl From<Law> for ControllerKind {
+    fn from(l: Law) -> Self {
+        match l {
+            Law::Pid => ControllerKind::Pid,
+            Law::FuzzyPid => ControllerKind::FuzzyPid,
+            Law::FnnPid => ControllerKind::FnnPid,
+            Law::None => ControllerKind::None,
+        }
+    }
+}
+
+/// `timing.json`.
+#[derive(Serialize)]
+struct TimingFile<'a> {
+    mode: Mode,
+    prefix: &'a str,
+    outcome: String,
+    timing: TimingSummary,
+    rt: RtPart<'a>,
+    degraded: &'a [String],
+}
+
+#[derive(Serialize)]
+struct RtPart<'a> {
+    asked: &'a rt::RtAsked,
+    granted: &'a rt::RtGranted,
+}
+
+/// A usage error (exit code 2), as opposed to a run-time failure (1).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct Usage(String);
+
+fn main() -> ExitCode {
+    let args = match Args::try_parse() {
+        Ok(a) => a,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::SUCCESS
+            };
+        }
+    };
+    signals::install();
+    match run(&args) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("controller: error: {e:#}");
+            if e.downcast_ref::<Usage>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}
+
+fn run(args: &Args) -> Result<ExitCode> {
+    shared::services::validate_prefix(&args.prefix).map_err(Usage)?;
+    let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
+    let kind = args
+        .controller
+        .map(ControllerKind::from)
+        .unwrap_or(scenario.controller.kind);
+    let ctrl = Controller::new(&scenario, kind).map_err(|e| Usage(e.to_string()))?;
+    let rts: &RuntimeSpec = &scenario.runtime;
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| Usage(format!("cannot create --out `{}`: {e}", dir.display())))?;
+    }
+
+    let ports = Ports::open(&args.prefix, rts.logger_buffer)?;
+    let hlog_path = args.out.as_ref().map(|d| d.join("timing.hlog"));
+    let hlog = IntervalLog::start(hlog_path.as_deref(), Duration::from_secs(1))
+        .context("cannot start the interval-log writer")?;
+
+    // Real-time settings for this (the loop) thread, after the writer thread
+    // started so that it does not inherit them.
+    let report = rt::apply(
+        rts.priority,
+        rts.cpu,
+        rts.lock_memory,
+        args.mode != Mode::Lockstep,
+    );
+    for d in &report.degraded {
+        eprintln!("controller: degraded: {d}");
+    }
+    eprintln!(
+        "controller: {:?} mode, {:?} law, {} ticks of {} s under prefix `{}`",
+        args.mode,
+        kind,
+        scenario.ticks(),
+        scenario.timing.period_s,
+        args.prefix
+    );
+
+    let cfg = LoopConfig {
+        mode: args.mode,
+        ticks: scenario.ticks(),
+        period_ns: RuntimeSpec::period_ns(&scenario.timing),
+        deadline_ns: rts.deadline_ns(&scenario.timing),
+        release_offset_ns: rts.release_offset_ns(&scenario.timing),
+        rt: rts.clone(),
+    };
+    let mut lp = Loop::new(cfg, ports, ctrl, scenario.sensor.range, hlog);
+    let result = lp.run();
+    let (stats, hlog) = lp.into_parts();
+    let hlog_result = hlog.finish();
+
+    let (outcome_text, code) = match &result {
+        Ok(Outcome::Completed) => ("completed".to_string(), ExitCode::SUCCESS),
+        Ok(Outcome::Interrupted(sig)) => (
+            format!("interrupted by signal {sig}"),
+            ExitCode::from((128 + sig).clamp(0, 255) as u8),
+        ),
+        Ok(Outcome::SafeStop(why)) => (format!("safe stop: {why}"), ExitCode::from(1)),
+        Err(e) => (format!("error: {e:#}"), ExitCode::from(1)),
+    };
+    let summary = stats.summary();
+    print_summary(&summary, &outcome_text);
+    if let Some(dir) = &args.out {
+        write_timing(dir, args, &outcome_text, summary, &report)?;
+        hlog_result.context("cannot write timing.hlog")?;
+    }
+    match result {
+        Err(e) => Err(e),
+        Ok(Outcome::SafeStop(why)) => {
+            eprintln!("controller: safe stop: {why}");
+            Ok(code)
+        }
+        Ok(_) => Ok(code),
+    }
+}
+
+fn write_timing(
+    dir: &Path,
+    args: &Args,
+    outcome: &str,
+    timing: TimingSummary,
+    report: &RtReport,
+) -> Result<()> {
+    let file = TimingFile {
+        mode: args.mode,
+        prefix: &args.prefix,
+        outcome: outcome.to_string(),
+        timing,
+        rt: RtPart {
+            asked: &report.asked,
+            granted: &report.granted,
+        },
+        degraded: &report.degraded,
+    };
+    let path = dir.join("timing.json");
+    clock::write_json(&path, &file).with_context(|| format!("cannot write {}", path.display()))
+}
+
+fn print_summary(s: &TimingSummary, outcome: &str) {
+    println!(
+        "controller: {outcome}: {} ticks, {} misses (max {} consecutive, {} skipped), {} stale, {} rejected",
+        s.ticks, s.misses, s.max_consecutive_misses, s.skipped, s.stale, s.rejected
+    );
+    let row = |name: &str, p: &clock::Percentiles| {
+        println!(
+            "controller: {name:<10} ns  p50 {:>8}  p99 {:>8}  p99.9 {:>8}  p99.99 {:>8}  max {:>9}",
+            p.p50, p.p99, p.p999, p.p9999, p.max
+        );
+    };
+    row("lateness", &s.lateness_ns);
+    row("compute", &s.compute_ns);
+    row("cycle", &s.cycle_ns);
+    row("state_age", &s.state_age_ns);
+}

@@ -1,0 +1,99 @@
+//! The controller's iceoryx2 ports, all created before the loop.
+//!
+//! Creation order is part of the start-up handshake (docs/CONTRACT.md): the
+//! `state` subscriber first, then the `telemetry` publisher, the `command`
+//! publisher last. A plant that sees a `command` publisher therefore knows the
+//! controller is subscribed to `state` and ready.
+
+use anyhow::{Context, Result};
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::Node;
+use shared::msg::{JointCommand, PlantState, Telemetry};
+use shared::services::{self, Factory, Ipc, Service, LOOP_BUFFER};
+
+/// Node, services and ports of the controller.
+pub struct Ports {
+    /// The run prefix.
+    pub prefix: String,
+    /// `state` service (for peer counts).
+    pub state_service: Factory<PlantState>,
+    /// `command` service.
+    pub command_service: Factory<JointCommand>,
+    /// `telemetry` service.
+    pub telemetry_service: Factory<Telemetry>,
+    /// Latest plant states.
+    pub state: Subscriber<Ipc, PlantState, ()>,
+    /// Commands to the plant.
+    pub command: Publisher<Ipc, JointCommand, ()>,
+    /// Per-tick telemetry.
+    pub telemetry: Publisher<Ipc, Telemetry, ()>,
+    // Dropped last: the ports above borrow nothing from it, but the node must
+    // outlive them for a clean shutdown.
+    _node: Node<Ipc>,
+}
+
+impl Ports {
+    /// Opens the services of run `prefix` and creates the ports in handshake order.
+    pub fn open(prefix: &str, logger_buffer: usize) -> Result<Self> {
+        let node = services::node("controller")?;
+        let state_service = services::open_state(&node, prefix, logger_buffer)?;
+        let command_service = services::open_command(&node, prefix, logger_buffer)?;
+        let telemetry_service = services::open_telemetry(&node, prefix, logger_buffer)?;
+        let state = services::subscriber(&state_service, prefix, Service::State, LOOP_BUFFER)?;
+        let telemetry = services::publisher(&telemetry_service, prefix, Service::Telemetry)?;
+        let command = services::publisher(&command_service, prefix, Service::Command)?;
+        Ok(Self {
+            prefix: prefix.to_string(),
+            state_service,
+            command_service,
+            telemetry_service,
+            state,
+            command,
+            telemetry,
+            _node: node,
+        })
+    }
+
+    /// The newest state waiting, if any (older ones are dropped).
+    pub fn latest_state(&self) -> Result<Option<PlantState>> {
+        let mut last = None;
+        while let Some(s) = self
+            .state
+            .receive()
+            .map_err(|e| anyhow::anyhow!("{e:?}"))
+            .with_context(|| format!("cannot receive on `{}/state`", self.prefix))?
+        {
+            last = Some(*s.payload());
+        }
+        Ok(last)
+    }
+
+    /// The next state waiting, if any (oldest first).
+    pub fn next_state(&self) -> Result<Option<PlantState>> {
+        Ok(self
+            .state
+            .receive()
+            .map_err(|e| anyhow::anyhow!("{e:?}"))
+            .with_context(|| format!("cannot receive on `{}/state`", self.prefix))?
+            .map(|s| *s.payload()))
+    }
+
+    /// Publishes a command.
+    pub fn send_command(&self, c: JointCommand) -> Result<()> {
+        self.command
+            .send_copy(c)
+            .map(|_| ())
+            .map_err(|e| anyhow::anyhow!("{e:?}"))
+            .with_context(|| format!("cannot publish on `{}/command`", self.prefix))
+    }
+
+    /// Publishes telemetry.
+    pub fn send_telemetry(&self, t: Telemetry) -> Result<()> {
+        self.telemetry
+            .send_copy(t)
+            .map(|_| ())
+            .map_err(|e| anyhow::anyhow!("{e:?}"))
+            .with_context(|| format!("cannot publish on `{}/telemetry`", self.prefix))
+    }
+}

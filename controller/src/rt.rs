@@ -1,0 +1,195 @@
+//! Real-time settings of the control thread: SCHED_FIFO at a priority (via the
+//! thread-priority crate), CPU affinity, `mlockall` and a pre-faulted stack.
+//!
+//! Every setting is asked for, and what the kernel granted is read back. A
+//! refusal never stops the run: it is listed as `degraded: <what>` on stderr and
+//! in `timing.json`, and the loop runs on with what it has.
+
+use serde::Serialize;
+use thread_priority::unix::{
+    set_thread_priority_and_policy, thread_native_id, thread_schedule_policy,
+    thread_schedule_policy_param, RealtimeThreadSchedulePolicy, ThreadSchedulePolicy,
+};
+use thread_priority::{ThreadPriority, ThreadPriorityValue};
+
+/// Stack pre-faulted before the loop (bytes).
+pub const PREFAULT_STACK_BYTES: usize = 256 * 1024;
+
+/// What the process asks for.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct RtAsked {
+    /// Scheduling policy (`SCHED_FIFO`, or `SCHED_OTHER` when none is asked).
+    pub policy: String,
+    /// SCHED_FIFO priority (0 when none).
+    pub priority: u8,
+    /// CPU to pin to.
+    pub cpu: Option<usize>,
+    /// `mlockall(MCL_CURRENT | MCL_FUTURE)`.
+    pub mlockall: bool,
+    /// Stack bytes pre-faulted.
+    pub prefault_stack_bytes: usize,
+}
+
+/// What the kernel granted, read back after asking.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct RtGranted {
+    /// Policy in effect.
+    pub policy: String,
+    /// Priority in effect.
+    pub priority: i32,
+    /// CPUs the thread may run on.
+    pub cpus: Vec<usize>,
+    /// Memory locked.
+    pub mlockall: bool,
+    /// Stack bytes pre-faulted.
+    pub prefault_stack_bytes: usize,
+}
+
+/// Asked vs granted, and what was refused.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct RtReport {
+    /// What was asked.
+    pub asked: RtAsked,
+    /// What is in effect.
+    pub granted: RtGranted,
+    /// One line per refused setting.
+    pub degraded: Vec<String>,
+}
+
+/// Applies the settings to the calling thread. `fifo` false keeps the normal
+/// scheduler (lockstep: a busy-polling SCHED_FIFO thread would starve its peers
+/// on a small machine).
+pub fn apply(priority: u8, cpu: Option<usize>, lock_memory: bool, fifo: bool) -> RtReport {
+    let asked = RtAsked {
+        policy: if fifo { "SCHED_FIFO" } else { "SCHED_OTHER" }.to_string(),
+        priority: if fifo { priority } else { 0 },
+        cpu,
+        mlockall: lock_memory,
+        prefault_stack_bytes: if lock_memory { PREFAULT_STACK_BYTES } else { 0 },
+    };
+    let mut degraded = Vec::new();
+
+    if let Some(c) = cpu {
+        if let Err(e) = pin_to(c) {
+            degraded.push(format!("CPU affinity to CPU {c} refused: {e}"));
+        }
+    }
+    if fifo {
+        let prio = ThreadPriorityValue::try_from(priority)
+            .map_err(|e| format!("{e:?}"))
+            .and_then(|v| {
+                set_thread_priority_and_policy(
+                    thread_native_id(),
+                    ThreadPriority::Crossplatform(v),
+                    ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
+                )
+                .map_err(|e| format!("{e:?}"))
+            });
+        if let Err(e) = prio {
+            degraded.push(format!(
+                "SCHED_FIFO priority {priority} refused ({e}); running SCHED_OTHER \
+                 (run as root or grant CAP_SYS_NICE / an rtprio limit)"
+            ));
+        }
+    }
+    let mut locked = false;
+    let mut prefaulted = 0;
+    if lock_memory {
+        // SAFETY: mlockall has no memory-safety preconditions.
+        let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
+        if rc == 0 {
+            locked = true;
+        } else {
+            degraded.push(format!(
+                "mlockall refused: {} (raise `ulimit -l` or grant CAP_IPC_LOCK)",
+                std::io::Error::last_os_error()
+            ));
+        }
+        prefault_stack();
+        prefaulted = PREFAULT_STACK_BYTES;
+    }
+
+    let (policy, prio) = current_policy();
+    let granted = RtGranted {
+        policy,
+        priority: prio,
+        cpus: current_cpus(),
+        mlockall: locked,
+        prefault_stack_bytes: prefaulted,
+    };
+    RtReport {
+        asked,
+        granted,
+        degraded,
+    }
+}
+
+fn pin_to(cpu: usize) -> Result<(), String> {
+    if cpu >= libc::CPU_SETSIZE as usize {
+        return Err(format!("CPU {cpu} is beyond CPU_SETSIZE"));
+    }
+    // SAFETY: `set` is a plain bitmask initialised by CPU_ZERO; pid 0 is this thread.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_ZERO(&mut set);
+        libc::CPU_SET(cpu, &mut set);
+        if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
+            return Err(std::io::Error::last_os_error().to_string());
+        }
+    }
+    Ok(())
+}
+
+fn current_cpus() -> Vec<usize> {
+    // SAFETY: as in `pin_to`; the kernel fills `set`.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return Vec::new();
+        }
+        (0..libc::CPU_SETSIZE as usize)
+            .filter(|&c| libc::CPU_ISSET(c, &set))
+            .collect()
+    }
+}
+
+fn current_policy() -> (String, i32) {
+    let policy = match thread_schedule_policy() {
+        Ok(ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo)) => "SCHED_FIFO",
+        Ok(ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::RoundRobin)) => "SCHED_RR",
+        Ok(ThreadSchedulePolicy::Realtime(_)) => "realtime",
+        Ok(ThreadSchedulePolicy::Normal(_)) => "SCHED_OTHER",
+        Err(_) => "unknown",
+    };
+    let prio = thread_schedule_policy_param(thread_native_id())
+        .map(|(_, p)| p.sched_priority)
+        .unwrap_or(0);
+    (policy.to_string(), prio)
+}
+
+/// Touches [`PREFAULT_STACK_BYTES`] of stack so the loop takes no page fault on it.
+#[inline(never)]
+fn prefault_stack() {
+    let mut buf = [0u8; PREFAULT_STACK_BYTES];
+    for i in (0..buf.len()).step_by(4096) {
+        // volatile: the writes must happen
+        // SAFETY: `i` is within `buf`.
+        unsafe { std::ptr::write_volatile(buf.as_mut_ptr().add(i), 1) };
+    }
+    std::hint::black_box(&buf);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn never_fails_and_reports_what_it_asked() {
+        // Runs in a test thread: ask only for harmless things.
+        let r = apply(10, None, false, false);
+        assert_eq!(r.asked.policy, "SCHED_OTHER");
+        assert_eq!(r.granted.policy, "SCHED_OTHER");
+        assert!(r.degraded.is_empty());
+        assert!(!r.granted.cpus.is_empty());
+    }
+}

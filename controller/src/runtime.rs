@@ -1,0 +1,534 @@
+//! The controller process loop in its three modes.
+//!
+//! * **lockstep**: wait for state `k`, compute, publish command `k` (the plant
+//!   steps only then). Time is simulated; the run equals the in-process
+//!   `tools::sim::run` bit for bit.
+//! * **realtime**: the controller owns the clock. Releases at absolute times on
+//!   a grid aligned to the plant's first sample (`stamp + release_offset`); at
+//!   each release it takes the newest state without blocking, computes and
+//!   publishes. Overruns skip forward; consecutive misses past the limit end
+//!   in a safe stop.
+//! * **triggered**: the device owns the clock; the controller releases on each
+//!   new state and measures lateness against the device's own period grid.
+//!
+//! Everything the loop touches is created before it; one tick allocates nothing.
+
+use anyhow::{bail, Result};
+use controller::{ControlOutput, Controller, Observation};
+use nalgebra::Vector2;
+use shared::msg::{
+    command_flags as cf, telemetry_flags as tf, JointCommand, PlantState, Telemetry,
+};
+use shared::scenario::{RuntimeSpec, SafePolicy};
+
+use crate::clock::{now_ns, IntervalLog, Metronome, Schedule, Stats, TickTiming};
+use crate::ports::Ports;
+use crate::signals;
+use crate::validate::StateCheck;
+
+/// Who owns the clock.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// Simulated time; each side waits for the other.
+    Lockstep,
+    /// The controller's clock (period of the scenario).
+    Realtime,
+    /// The device's clock: release on each new state.
+    Triggered,
+}
+
+/// How the run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// All ticks done.
+    Completed,
+    /// SIGINT/SIGTERM.
+    Interrupted(i32),
+    /// The loop gave up; the safe stop was commanded.
+    SafeStop(String),
+}
+
+/// Fixed settings of one run.
+pub struct LoopConfig {
+    /// Mode.
+    pub mode: Mode,
+    /// Release slots of the run (`scenario.ticks()`).
+    pub ticks: u64,
+    /// Control period (ns).
+    pub period_ns: u64,
+    /// Deadline after release (ns).
+    pub deadline_ns: u64,
+    /// Realtime release offset after the plant's sample instant (ns).
+    pub release_offset_ns: u64,
+    /// Runtime settings.
+    pub rt: RuntimeSpec,
+}
+
+/// What one tick acts on.
+#[derive(Clone, Copy)]
+enum Input {
+    Fresh(PlantState),
+    Stale,
+    Rejected,
+}
+
+/// Busy-polls for `poll_spin_ns`, then yields, then sleeps briefly: fast
+/// hand-over without starving peers on a small machine.
+fn poll_until<T>(
+    spin_ns: u64,
+    deadline_ns: u64,
+    mut f: impl FnMut() -> Result<Option<T>>,
+) -> Result<Option<T>> {
+    let start = now_ns();
+    loop {
+        if let Some(x) = f()? {
+            return Ok(Some(x));
+        }
+        let now = now_ns();
+        if now >= deadline_ns || signals::stop_requested() {
+            return Ok(None);
+        }
+        let waited = now - start;
+        if waited < spin_ns {
+            std::hint::spin_loop();
+        } else if waited < spin_ns + 2_000_000 {
+            // SAFETY: sched_yield has no preconditions.
+            unsafe { libc::sched_yield() };
+        } else {
+            std::thread::sleep(std::time::Duration::from_micros(50));
+        }
+    }
+}
+
+/// The loop's state.
+pub struct Loop {
+    cfg: LoopConfig,
+    ports: Ports,
+    ctrl: Controller,
+    check: StateCheck,
+    /// Counters and histograms.
+    pub stats: Stats,
+    hlog: IntervalLog,
+    last_good: Option<ControlOutput>,
+    last_sent: Option<(ControlOutput, u64, u64, f64)>,
+    stale_run: u32,
+    prev_release: Option<u64>,
+    last_reject: Option<String>,
+}
+
+impl Loop {
+    /// Ready to run; nothing is sent yet.
+    pub fn new(
+        cfg: LoopConfig,
+        ports: Ports,
+        ctrl: Controller,
+        sensor_range: f64,
+        hlog: IntervalLog,
+    ) -> Self {
+        Self {
+            cfg,
+            ports,
+            ctrl,
+            check: StateCheck::new(sensor_range),
+            stats: Stats::new(),
+            hlog,
+            last_good: None,
+            last_sent: None,
+            stale_run: 0,
+            prev_release: None,
+            last_reject: None,
+        }
+    }
+
+    /// Hands back the interval log to finish it.
+    pub fn into_parts(self) -> (Stats, IntervalLog) {
+        (self.stats, self.hlog)
+    }
+
+    /// Runs the whole scenario in the configured mode.
+    pub fn run(&mut self) -> Result<Outcome> {
+        let r = match self.cfg.mode {
+            Mode::Lockstep => self.run_lockstep(),
+            Mode::Realtime => self.run_realtime(),
+            Mode::Triggered => self.run_triggered(),
+        };
+        match r {
+            Ok(Outcome::Completed) => Ok(Outcome::Completed),
+            Ok(other) => {
+                self.send_safe_stop();
+                Ok(other)
+            }
+            Err(e) => {
+                self.send_safe_stop();
+                Err(e)
+            }
+        }
+    }
+
+    fn stopped(&self) -> Option<Outcome> {
+        signals::stop_requested().then(|| Outcome::Interrupted(signals::signal()))
+    }
+
+    /// Waits until a plant publishes (or the start-up timeout).
+    fn wait_first_state(&mut self) -> Result<Option<PlantState>> {
+        eprintln!(
+            "controller: waiting for the plant on `{}/state` ...",
+            self.ports.prefix
+        );
+        let deadline = now_ns() + self.cfg.rt.startup_timeout_ms * 1_000_000;
+        poll_until(0, deadline, || self.ports.latest_state())
+    }
+
+    fn run_lockstep(&mut self) -> Result<Outcome> {
+        let timeout = self.cfg.rt.lockstep_timeout_ms * 1_000_000;
+        eprintln!(
+            "controller: lockstep, waiting for state 0 on `{}/state` ...",
+            self.ports.prefix
+        );
+        for k in 0..self.cfg.ticks {
+            let wait = if k == 0 {
+                self.cfg.rt.startup_timeout_ms * 1_000_000
+            } else {
+                timeout
+            };
+            let deadline = now_ns() + wait;
+            let mut rejected = 0u64;
+            let got = {
+                let ports = &self.ports;
+                let check = &mut self.check;
+                let last_reject = &mut self.last_reject;
+                poll_until(self.cfg.rt.poll_spin_ns, deadline, || {
+                    while let Some(s) = ports.next_state()? {
+                        match check.check(&s, now_ns(), Some(k)) {
+                            Ok(()) => return Ok(Some(s)),
+                            Err(r) => {
+                                rejected += 1;
+                                *last_reject = Some(r.to_string());
+                            }
+                        }
+                    }
+                    Ok(None)
+                })?
+            };
+            self.stats.rejected += rejected;
+            if let Some(o) = self.stopped() {
+                return Ok(o);
+            }
+            let Some(s) = got else {
+                let why = self
+                    .last_reject
+                    .as_deref()
+                    .map(|r| format!(" (last sample rejected: {r})"))
+                    .unwrap_or_default();
+                bail!(
+                    "lockstep: no valid state for tick {k} within {} ms{why}: the plant stopped or is stuck",
+                    wait / 1_000_000
+                );
+            };
+            let woke = now_ns();
+            let final_tick = k + 1 == self.cfg.ticks;
+            self.tick(k, s.stamp_ns, woke, Input::Fresh(s), final_tick)?;
+        }
+        Ok(Outcome::Completed)
+    }
+
+    fn run_realtime(&mut self) -> Result<Outcome> {
+        let Some(first) = self.wait_first_state()? else {
+            if let Some(o) = self.stopped() {
+                return Ok(o);
+            }
+            bail!(
+                "no state from a plant on `{}/state` within {} ms",
+                self.ports.prefix,
+                self.cfg.rt.startup_timeout_ms
+            );
+        };
+        let p = self.cfg.period_ns;
+        let now = now_ns();
+        // Align to the plant's sampling grid when its stamp is plausible.
+        let mut start = first.stamp_ns + self.cfg.release_offset_ns;
+        if first.stamp_ns > now || now - first.stamp_ns > 10 * p {
+            start = now + self.cfg.release_offset_ns;
+        }
+        if start < now {
+            start += (now - start).div_ceil(p) * p;
+        }
+        let metro = Metronome {
+            schedule: Schedule {
+                start_ns: start,
+                period_ns: p,
+            },
+            spin_ns: self.cfg.rt.spin_ns,
+        };
+        // The first state is used at release 0 if it is still the newest.
+        let mut pending = Some(first);
+        let mut k = 0u64;
+        while k < self.cfg.ticks {
+            let woke = metro.wait(k);
+            if let Some(o) = self.stopped() {
+                return Ok(o);
+            }
+            let planned = metro.schedule.release(k);
+            let input = self.take_newest(pending.take())?;
+            let final_tick = k + 1 >= self.cfg.ticks;
+            if let Some(o) = self.tick(k, planned, woke, input, final_tick)? {
+                return Ok(o);
+            }
+            let (next, skipped) = metro.schedule.next_after(k, now_ns());
+            if skipped > 0 {
+                let skipped = skipped.min(self.cfg.ticks.saturating_sub(k + 1));
+                self.stats.skipped += skipped;
+                self.stats.ticks += skipped;
+                self.stats.miss(skipped);
+                if let Some(o) = self.miss_limit() {
+                    return Ok(o);
+                }
+            }
+            k = next;
+        }
+        Ok(Outcome::Completed)
+    }
+
+    fn run_triggered(&mut self) -> Result<Outcome> {
+        let Some(first) = self.wait_first_state()? else {
+            if let Some(o) = self.stopped() {
+                return Ok(o);
+            }
+            bail!(
+                "no state from a device on `{}/state` within {} ms",
+                self.ports.prefix,
+                self.cfg.rt.startup_timeout_ms
+            );
+        };
+        let p = self.cfg.period_ns;
+        let grid = Schedule {
+            start_ns: first.stamp_ns,
+            period_ns: p,
+        };
+        let tick0 = first.tick;
+        let mut pending = Some(first);
+        let mut expected_tick = tick0;
+        let mut k = 0u64;
+        while k < self.cfg.ticks {
+            // Wait for the next state up to half a period past its due time.
+            let due = grid.release(expected_tick - tick0);
+            let got = match pending.take() {
+                Some(s) => Some(s),
+                None => poll_until(self.cfg.rt.poll_spin_ns, due + p / 2, || {
+                    self.ports.latest_state()
+                })?,
+            };
+            if let Some(o) = self.stopped() {
+                return Ok(o);
+            }
+            let woke = now_ns();
+            let (input, planned) = match got {
+                Some(s) => match self.check.check(&s, woke, None) {
+                    Ok(()) => {
+                        let missed = s.tick.saturating_sub(expected_tick);
+                        if missed > 0 {
+                            self.stats.skipped += missed;
+                        }
+                        expected_tick = s.tick + 1;
+                        (Input::Fresh(s), grid.release(s.tick.saturating_sub(tick0)))
+                    }
+                    Err(r) => {
+                        self.stats.rejected += 1;
+                        self.last_reject = Some(r.to_string());
+                        expected_tick += 1;
+                        (Input::Rejected, due)
+                    }
+                },
+                None => {
+                    expected_tick += 1;
+                    (Input::Stale, due)
+                }
+            };
+            let final_tick = k + 1 >= self.cfg.ticks;
+            if let Some(o) = self.tick(k, planned, woke, input, final_tick)? {
+                return Ok(o);
+            }
+            k += 1;
+        }
+        Ok(Outcome::Completed)
+    }
+
+    /// Newest valid state waiting (or the one given), else stale/rejected.
+    fn take_newest(&mut self, pending: Option<PlantState>) -> Result<Input> {
+        let newest = match self.ports.latest_state()? {
+            Some(s) => Some(s),
+            None => pending,
+        };
+        Ok(match newest {
+            None => Input::Stale,
+            Some(s) => match self.check.check(&s, now_ns(), None) {
+                Ok(()) => Input::Fresh(s),
+                Err(r) => {
+                    self.stats.rejected += 1;
+                    self.last_reject = Some(r.to_string());
+                    Input::Rejected
+                }
+            },
+        })
+    }
+
+    fn safe(&self) -> ControlOutput {
+        match (self.cfg.rt.safe_policy, self.last_good) {
+            (SafePolicy::Hold, Some(o)) => o,
+            _ => self.ctrl.safe_output(),
+        }
+    }
+
+    fn miss_limit(&self) -> Option<Outcome> {
+        let limit = self.cfg.rt.max_consecutive_misses;
+        (limit > 0 && self.stats.consecutive_misses >= limit).then(|| {
+            Outcome::SafeStop(format!(
+                "{} consecutive deadline misses (limit runtime.max_consecutive_misses = {limit}) at tick {}",
+                self.stats.consecutive_misses, self.stats.ticks
+            ))
+        })
+    }
+
+    /// One tick: act on `input`, publish command and telemetry, measure.
+    /// Returns an outcome when the loop must stop.
+    fn tick(
+        &mut self,
+        k: u64,
+        planned_ns: u64,
+        woke_ns: u64,
+        input: Input,
+        final_tick: bool,
+    ) -> Result<Option<Outcome>> {
+        let mut tflags = 0u32;
+        let mut cflags = 0u32;
+        let mut compute_ns = 0u64;
+        let (out, state_tick, state_stamp, t) = match input {
+            Input::Fresh(s) => {
+                self.stale_run = 0;
+                let obs = Observation {
+                    tick: s.tick,
+                    t: s.t,
+                    q: Vector2::new(s.q[0], s.q[1]),
+                    dq: Vector2::new(s.dq[0], s.dq[1]),
+                    f_n: s.f_n,
+                };
+                let t0 = now_ns();
+                let out = self.ctrl.step(&obs);
+                compute_ns = now_ns() - t0;
+                self.last_good = Some(out);
+                (out, s.tick, s.stamp_ns, s.t)
+            }
+            Input::Stale | Input::Rejected => {
+                self.stale_run += 1;
+                if matches!(input, Input::Stale) {
+                    self.stats.stale += 1;
+                    tflags |= tf::STALE;
+                } else {
+                    tflags |= tf::REJECTED;
+                }
+                let (prev, pt, ps, ptime) =
+                    self.last_sent
+                        .unwrap_or((self.ctrl.safe_output(), 0, 0, 0.0));
+                if self.stale_run >= self.cfg.rt.plant_lost_ticks {
+                    let why = self
+                        .last_reject
+                        .as_deref()
+                        .map(|r| format!("; last sample rejected: {r}"))
+                        .unwrap_or_default();
+                    return Ok(Some(Outcome::SafeStop(format!(
+                        "plant lost: no valid state for {} ticks (since state tick {pt}; limit runtime.plant_lost_ticks){why}",
+                        self.stale_run
+                    ))));
+                }
+                let out = if matches!(input, Input::Rejected)
+                    || self.stale_run >= self.cfg.rt.stale_ticks
+                {
+                    tflags |= tf::SAFE;
+                    cflags |= cf::SAFE;
+                    self.stats.safe += 1;
+                    self.safe()
+                } else {
+                    tflags |= tf::HOLD;
+                    prev
+                };
+                (out, pt, ps, ptime)
+            }
+        };
+        if out.saturated {
+            tflags |= tf::SATURATED;
+            cflags |= cf::SATURATED;
+        }
+        if final_tick {
+            tflags |= tf::FINAL;
+            cflags |= cf::FINAL;
+        }
+        let published = now_ns();
+        self.ports.send_command(JointCommand {
+            tick: state_tick,
+            stamp_ns: published,
+            tau: [out.tau.x, out.tau.y],
+            state_stamp_ns: state_stamp,
+            flags: cflags,
+            reserved: 0,
+        })?;
+        self.last_sent = Some((out, state_tick, state_stamp, t));
+
+        self.stats.ticks += 1;
+        let deadline = planned_ns + self.cfg.deadline_ns;
+        if self.cfg.mode != Mode::Lockstep && published > deadline {
+            tflags |= tf::MISS;
+            self.stats.miss(1);
+        } else {
+            self.stats.hit();
+        }
+        let timing = TickTiming {
+            lateness_ns: woke_ns as i64 - planned_ns as i64,
+            compute_ns,
+            cycle_ns: self.prev_release.map(|p| woke_ns.saturating_sub(p)),
+            state_age_ns: if state_stamp == 0 {
+                0
+            } else {
+                published.saturating_sub(state_stamp)
+            },
+        };
+        self.prev_release = Some(woke_ns);
+        self.ports.send_telemetry(Telemetry {
+            tick: k,
+            state_tick,
+            t,
+            x_ref: [out.x_ref.x, out.x_ref.y],
+            x_cmd: [out.x_cmd.x, out.x_cmd.y],
+            f_ref: out.f_ref,
+            gains_position: out.gains.position,
+            gains_force: out.gains.force,
+            tau: [out.tau.x, out.tau.y],
+            lateness_ns: timing.lateness_ns,
+            compute_ns,
+            cycle_ns: timing.cycle_ns.unwrap_or(0),
+            state_age_ns: timing.state_age_ns,
+            misses: self.stats.misses,
+            stale: self.stats.stale,
+            rejected: self.stats.rejected,
+            consecutive_misses: self.stats.consecutive_misses,
+            flags: tflags,
+        })?;
+        self.stats.hist.record(&timing);
+        self.hlog.record(published, &timing);
+        Ok(self.miss_limit())
+    }
+
+    /// Publishes the safe command with SAFE_STOP (best effort: the loop is ending).
+    fn send_safe_stop(&mut self) {
+        let out = self.safe();
+        let (tick, stamp) = self.last_sent.map(|(_, t, s, _)| (t, s)).unwrap_or((0, 0));
+        let _ = self.ports.send_command(JointCommand {
+            tick,
+            stamp_ns: now_ns(),
+            tau: [out.tau.x, out.tau.y],
+            state_stamp_ns: stamp,
+            flags: cf::SAFE_STOP | cf::SAFE | cf::FINAL,
+            reserved: 0,
+        });
+    }
+}

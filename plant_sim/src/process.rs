@@ -1,0 +1,352 @@
+//! The plant process glue: iceoryx2 ports, the start-up handshake, and the
+//! lockstep and realtime loops around the pure [`Plant`].
+//!
+//! Lockstep: publish state `k`, wait for the command with `tick == k`, step,
+//! repeat; simulated time, no clock. Realtime: a fixed-rate loop on
+//! `CLOCK_MONOTONIC` (absolute sleeps); at each period it applies the newest
+//! command, steps, and publishes; without a new command for
+//! `runtime.command_timeout_ticks` periods it applies zero torque plus joint
+//! damping and flags `SAFE_MODE`.
+
+use std::sync::atomic::{AtomicI32, Ordering};
+
+use anyhow::{bail, Context, Result};
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::Node;
+use nalgebra::Vector2;
+use plant_sim::{Plant, PlantSample};
+use shared::msg::{command_flags as cf, state_flags as sf, JointCommand, PlantState};
+use shared::scenario::RuntimeSpec;
+use shared::services::{self, Factory, Ipc, Service, LOOP_BUFFER};
+use shared::Scenario;
+
+/// Who owns the clock.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Mode {
+    /// Step only when the command for the current tick arrives.
+    Lockstep,
+    /// Own fixed-rate loop in wall-clock time.
+    Realtime,
+}
+
+/// How the run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// All ticks done (or the controller sent its final command).
+    Completed,
+    /// SIGINT/SIGTERM.
+    Interrupted(i32),
+}
+
+static STOP: AtomicI32 = AtomicI32::new(0);
+
+extern "C" fn on_signal(sig: libc::c_int) {
+    STOP.store(sig, Ordering::Relaxed);
+}
+
+/// Installs SIGINT/SIGTERM handlers that only set a flag.
+pub fn install_signals() {
+    // SAFETY: the handler only stores to an atomic (async-signal-safe).
+    unsafe {
+        let mut sa: libc::sigaction = std::mem::zeroed();
+        sa.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as usize;
+        libc::sigemptyset(&mut sa.sa_mask);
+        libc::sigaction(libc::SIGINT, &sa, std::ptr::null_mut());
+        libc::sigaction(libc::SIGTERM, &sa, std::ptr::null_mut());
+    }
+}
+
+fn stop_signal() -> Option<i32> {
+    match STOP.load(Ordering::Relaxed) {
+        0 => None,
+        s => Some(s),
+    }
+}
+
+/// CLOCK_MONOTONIC in ns.
+pub fn now_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: valid out-pointer; CLOCK_MONOTONIC exists.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+fn sleep_until(t_ns: u64) {
+    let ts = libc::timespec {
+        tv_sec: (t_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (t_ns % 1_000_000_000) as libc::c_long,
+    };
+    // SAFETY: valid timespec; null remainder is allowed with TIMER_ABSTIME.
+    while unsafe {
+        libc::clock_nanosleep(
+            libc::CLOCK_MONOTONIC,
+            libc::TIMER_ABSTIME,
+            &ts,
+            std::ptr::null_mut(),
+        )
+    } == libc::EINTR
+    {
+        if stop_signal().is_some() {
+            return;
+        }
+    }
+}
+
+/// Spin, then yield, then short sleeps, until `f` yields a value or the deadline.
+fn poll_until<T>(
+    spin_ns: u64,
+    deadline_ns: u64,
+    mut f: impl FnMut() -> Result<Option<T>>,
+) -> Result<Option<T>> {
+    let start = now_ns();
+    loop {
+        if let Some(x) = f()? {
+            return Ok(Some(x));
+        }
+        let now = now_ns();
+        if now >= deadline_ns || stop_signal().is_some() {
+            return Ok(None);
+        }
+        let waited = now - start;
+        if waited < spin_ns {
+            std::hint::spin_loop();
+        } else if waited < spin_ns + 2_000_000 {
+            // SAFETY: no preconditions.
+            unsafe { libc::sched_yield() };
+        } else {
+            std::thread::sleep(std::time::Duration::from_micros(50));
+        }
+    }
+}
+
+/// The plant's ports. Created in handshake order: `command` subscriber, then
+/// the `state` publisher (one per prefix: a second plant is refused).
+pub struct Ports {
+    prefix: String,
+    command_service: Factory<JointCommand>,
+    state_service: Factory<PlantState>,
+    command: Subscriber<Ipc, JointCommand, ()>,
+    state: Publisher<Ipc, PlantState, ()>,
+    _node: Node<Ipc>,
+}
+
+impl Ports {
+    /// Opens the services of `prefix` and creates the ports.
+    pub fn open(prefix: &str, logger_buffer: usize) -> Result<Self> {
+        let node = services::node("plant")?;
+        let state_service = services::open_state(&node, prefix, logger_buffer)?;
+        let command_service = services::open_command(&node, prefix, logger_buffer)?;
+        let command =
+            services::subscriber(&command_service, prefix, Service::Command, LOOP_BUFFER)?;
+        let state = services::publisher(&state_service, prefix, Service::State)?;
+        Ok(Self {
+            prefix: prefix.to_string(),
+            command_service,
+            state_service,
+            command,
+            state,
+            _node: node,
+        })
+    }
+
+    fn publish(&self, s: &PlantSample, flags: u32) -> Result<()> {
+        let mut f = flags;
+        if s.force_clipped {
+            f |= sf::FORCE_CLIPPED;
+        }
+        let msg = PlantState {
+            tick: s.tick,
+            stamp_ns: now_ns(),
+            t: s.t,
+            q: [s.q.x, s.q.y],
+            dq: [s.dq.x, s.dq.y],
+            ee: [s.ee.x, s.ee.y],
+            ee_vel: [s.ee_vel.x, s.ee_vel.y],
+            force: [s.force.x, s.force.y],
+            f_n: s.f_n,
+            penetration: s.penetration,
+            flags: f,
+            reserved: 0,
+        };
+        self.state
+            .send_copy(msg)
+            .map(|_| ())
+            .map_err(|e| anyhow::anyhow!("{e:?}"))
+            .with_context(|| format!("cannot publish on `{}/state`", self.prefix))
+    }
+
+    fn next_command(&self) -> Result<Option<JointCommand>> {
+        Ok(self
+            .command
+            .receive()
+            .map_err(|e| anyhow::anyhow!("{e:?}"))
+            .with_context(|| format!("cannot receive on `{}/command`", self.prefix))?
+            .map(|s| *s.payload()))
+    }
+
+    /// Start-up handshake: waits until a controller's `command` publisher
+    /// exists (it is created after its `state` subscriber) and the `state`
+    /// service has at least `subscribers` subscribers.
+    pub fn wait_for_controller(&self, subscribers: usize, timeout_ms: u64) -> Result<bool> {
+        eprintln!(
+            "plant: waiting for a controller on `{}/command` (and {subscribers} subscriber(s) on `{}/state`) ...",
+            self.prefix, self.prefix
+        );
+        let deadline = now_ns() + timeout_ms * 1_000_000;
+        loop {
+            let (pubs, _) = services::peers(&self.command_service);
+            let (_, subs) = services::peers(&self.state_service);
+            if pubs >= 1 && subs >= subscribers {
+                return Ok(true);
+            }
+            if stop_signal().is_some() {
+                return Ok(false);
+            }
+            if now_ns() >= deadline {
+                bail!(
+                    "no controller on `{}/command` within {timeout_ms} ms (runtime.startup_timeout_ms); \
+                     seen {pubs} command publisher(s), {subs} state subscriber(s)",
+                    self.prefix
+                );
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+    }
+}
+
+/// Applies SCHED_FIFO and mlockall for the realtime loop; returns what was refused.
+pub fn realtime_settings(rt: &RuntimeSpec) -> Vec<String> {
+    let mut degraded = Vec::new();
+    // SAFETY: plain syscalls on this thread with a valid parameter struct.
+    unsafe {
+        let p = libc::sched_param {
+            sched_priority: i32::from(rt.priority),
+        };
+        if libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) != 0 {
+            degraded.push(format!(
+                "SCHED_FIFO priority {} refused: {}",
+                rt.priority,
+                std::io::Error::last_os_error()
+            ));
+        }
+        if rt.lock_memory && libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) != 0 {
+            degraded.push(format!(
+                "mlockall refused: {}",
+                std::io::Error::last_os_error()
+            ));
+        }
+    }
+    degraded
+}
+
+/// Counters the plant reports at the end.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct PlantStats {
+    /// States published.
+    pub published: u64,
+    /// Commands applied (fresh).
+    pub applied: u64,
+    /// Commands rejected (non-finite torque, out of order).
+    pub rejected: u64,
+    /// Periods spent in the safe behaviour.
+    pub safe_ticks: u64,
+}
+
+/// Lockstep: state `k` out, command `k` in, step; `ticks` times.
+pub fn run_lockstep(ports: &Ports, scenario: &Scenario, stats: &mut PlantStats) -> Result<Outcome> {
+    let mut plant = Plant::new(scenario);
+    let rt = &scenario.runtime;
+    let timeout = rt.lockstep_timeout_ms * 1_000_000;
+    for k in 0..scenario.ticks() {
+        let s = plant.sample();
+        ports.publish(&s, 0)?;
+        stats.published += 1;
+        let deadline = now_ns() + timeout;
+        let mut rejected = 0;
+        let cmd = poll_until(rt.poll_spin_ns, deadline, || {
+            while let Some(c) = ports.next_command()? {
+                if c.tick == k && c.is_finite() {
+                    return Ok(Some(c));
+                }
+                rejected += 1;
+            }
+            Ok(None)
+        })?;
+        stats.rejected += rejected;
+        if let Some(sig) = stop_signal() {
+            return Ok(Outcome::Interrupted(sig));
+        }
+        let Some(c) = cmd else {
+            bail!(
+                "lockstep: no command for tick {k} within {} ms: the controller stopped or is stuck",
+                rt.lockstep_timeout_ms
+            );
+        };
+        if c.flags & cf::SAFE_STOP != 0 {
+            bail!("the controller commanded a safe stop at tick {k}");
+        }
+        plant.step(Vector2::new(c.tau[0], c.tau[1]));
+        stats.applied += 1;
+    }
+    Ok(Outcome::Completed)
+}
+
+/// Realtime: a fixed-rate loop; applies the newest command each period.
+pub fn run_realtime(ports: &Ports, scenario: &Scenario, stats: &mut PlantStats) -> Result<Outcome> {
+    let mut plant = Plant::new(scenario);
+    let rt = &scenario.runtime;
+    let period = RuntimeSpec::period_ns(&scenario.timing);
+    let timeout = u64::from(rt.command_timeout_ticks);
+    let limit = scenario.ticks() + timeout;
+    let start = now_ns() + period;
+    let mut tau = Vector2::zeros();
+    let mut last_cmd_tick: Option<u64> = None;
+    let mut last_fresh = 0u64; // plant tick of the last fresh command
+    let mut safe_stop = false;
+    let mut final_seen = false;
+    let mut flags = 0u32;
+    for k in 0..limit {
+        sleep_until(start + k * period);
+        if let Some(sig) = stop_signal() {
+            return Ok(Outcome::Interrupted(sig));
+        }
+        if k > 0 {
+            let mut newest = None;
+            while let Some(c) = ports.next_command()? {
+                let in_order = last_cmd_tick.is_none_or(|t| c.tick >= t);
+                if c.is_finite() && in_order {
+                    newest = Some(c);
+                } else {
+                    stats.rejected += 1;
+                }
+            }
+            if let Some(c) = newest {
+                last_cmd_tick = Some(c.tick);
+                last_fresh = k;
+                stats.applied += 1;
+                safe_stop = c.flags & cf::SAFE_STOP != 0;
+                final_seen |= c.flags & cf::FINAL != 0;
+                tau = Vector2::new(c.tau[0], c.tau[1]);
+            }
+            flags = 0;
+            let applied = if safe_stop || k - last_fresh > timeout {
+                flags |= sf::SAFE_MODE;
+                stats.safe_ticks += 1;
+                -plant.sample().dq * rt.safe_damping
+            } else {
+                tau
+            };
+            plant.step(applied);
+        }
+        ports.publish(&plant.sample(), flags)?;
+        stats.published += 1;
+        if final_seen {
+            break;
+        }
+    }
+    Ok(Outcome::Completed)
+}
