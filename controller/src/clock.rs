@@ -252,6 +252,8 @@ pub struct Stats {
     pub rejected: u64,
     /// Ticks that commanded the safe output.
     pub safe: u64,
+    /// Wall time of the loop, first release to last publish (ns).
+    pub elapsed_ns: u64,
 }
 
 impl Stats {
@@ -267,6 +269,7 @@ impl Stats {
             stale: 0,
             rejected: 0,
             safe: 0,
+            elapsed_ns: 0,
         }
     }
 
@@ -299,6 +302,12 @@ impl Stats {
             stale: self.stale,
             rejected: self.rejected,
             safe: self.safe,
+            elapsed_s: self.elapsed_ns as f64 * 1e-9,
+            ticks_per_s: if self.elapsed_ns == 0 {
+                0.0
+            } else {
+                self.ticks as f64 / (self.elapsed_ns as f64 * 1e-9)
+            },
             lateness_ns: Percentiles::of(&self.hist.lateness),
             compute_ns: Percentiles::of(&self.hist.compute),
             cycle_ns: Percentiles::of(&self.hist.cycle),
@@ -332,6 +341,10 @@ pub struct TimingSummary {
     pub rejected: u64,
     /// Ticks that commanded the safe output.
     pub safe: u64,
+    /// Wall time of the loop (s).
+    pub elapsed_s: f64,
+    /// Loop rate (ticks per wall-clock second): the lockstep speed.
+    pub ticks_per_s: f64,
     /// Release lateness.
     pub lateness_ns: Percentiles,
     /// Compute time.

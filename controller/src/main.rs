@@ -114,6 +114,7 @@ fn main() -> ExitCode {
         }
     };
     signals::install();
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     match run(&args) {
         Ok(code) => code,
         Err(e) => {
@@ -230,6 +231,10 @@ fn print_summary(s: &TimingSummary, outcome: &str) {
     println!(
         "controller: {outcome}: {} ticks, {} misses (max {} consecutive, {} skipped), {} stale, {} rejected",
         s.ticks, s.misses, s.max_consecutive_misses, s.skipped, s.stale, s.rejected
+    );
+    println!(
+        "controller: loop {:.3} s, {:.0} ticks/s",
+        s.elapsed_s, s.ticks_per_s
     );
     let row = |name: &str, p: &clock::Percentiles| {
         println!(

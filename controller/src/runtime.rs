@@ -115,6 +115,7 @@ pub struct Loop {
     stale_run: u32,
     prev_release: Option<u64>,
     last_reject: Option<String>,
+    loop_start: Option<u64>,
 }
 
 impl Loop {
@@ -138,6 +139,7 @@ impl Loop {
             stale_run: 0,
             prev_release: None,
             last_reject: None,
+            loop_start: None,
         }
     }
 
@@ -163,6 +165,12 @@ impl Loop {
                 self.send_safe_stop();
                 Err(e)
             }
+        }
+    }
+
+    fn started(&mut self, now: u64) {
+        if self.loop_start.is_none() {
+            self.loop_start = Some(now);
         }
     }
 
@@ -513,6 +521,10 @@ impl Loop {
             consecutive_misses: self.stats.consecutive_misses,
             flags: tflags,
         })?;
+        self.started(woke_ns);
+        if let Some(s0) = self.loop_start {
+            self.stats.elapsed_ns = now_ns() - s0;
+        }
         self.stats.hist.record(&timing);
         self.hlog.record(published, &timing);
         Ok(self.miss_limit())

@@ -61,6 +61,7 @@ fn main() -> ExitCode {
         }
     };
     process::install_signals();
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     match run(&args) {
         Ok(code) => code,
         Err(e) => {
