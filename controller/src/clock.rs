@@ -154,11 +154,15 @@ impl HistSet {
     /// Records one tick; never allocates (values beyond the range saturate).
     pub fn record(&mut self, s: &TickTiming) {
         self.lateness.saturating_record(s.lateness_ns.max(0) as u64);
-        self.compute.saturating_record(s.compute_ns);
         if let Some(c) = s.cycle_ns {
             self.cycle.saturating_record(c);
         }
-        self.state_age.saturating_record(s.state_age_ns);
+        // Compute time and state age describe control steps on a fresh state;
+        // a stale tick (held or safe command) has neither.
+        if s.fresh {
+            self.compute.saturating_record(s.compute_ns);
+            self.state_age.saturating_record(s.state_age_ns);
+        }
     }
 
     fn reset(&mut self) {
@@ -195,6 +199,8 @@ pub struct TickTiming {
     pub cycle_ns: Option<u64>,
     /// State stamp to command publish (ns).
     pub state_age_ns: u64,
+    /// The tick ran the control law on a new valid state.
+    pub fresh: bool,
 }
 
 /// Percentiles of one histogram, as in `timing.json`.
@@ -555,6 +561,7 @@ mod tests {
             compute_ns: u64::MAX,
             cycle_ns: Some(5),
             state_age_ns: 7,
+            fresh: true,
         });
         assert_eq!(h.lateness.distinct_values(), len);
         assert_eq!(h.lateness.len(), 1);
@@ -575,6 +582,7 @@ mod tests {
                     compute_ns: 5,
                     cycle_ns: Some(500),
                     state_age_ns: 20,
+                    fresh: true,
                 },
             );
         }

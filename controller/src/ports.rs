@@ -10,18 +10,12 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::Node;
 use shared::msg::{JointCommand, PlantState, Telemetry};
-use shared::services::{self, Factory, Ipc, Service, LOOP_BUFFER};
+use shared::services::{self, Ipc, Service, LOOP_BUFFER};
 
 /// Node, services and ports of the controller.
 pub struct Ports {
     /// The run prefix.
     pub prefix: String,
-    /// `state` service (for peer counts).
-    pub state_service: Factory<PlantState>,
-    /// `command` service.
-    pub command_service: Factory<JointCommand>,
-    /// `telemetry` service.
-    pub telemetry_service: Factory<Telemetry>,
     /// Latest plant states.
     pub state: Subscriber<Ipc, PlantState, ()>,
     /// Commands to the plant.
@@ -45,9 +39,6 @@ impl Ports {
         let command = services::publisher(&command_service, prefix, Service::Command)?;
         Ok(Self {
             prefix: prefix.to_string(),
-            state_service,
-            command_service,
-            telemetry_service,
             state,
             command,
             telemetry,

@@ -445,8 +445,9 @@ impl Loop {
                         .map(|r| format!("; last sample rejected: {r}"))
                         .unwrap_or_default();
                     return Ok(Some(Outcome::SafeStop(format!(
-                        "plant lost: no valid state for {} ticks (since state tick {pt}; limit runtime.plant_lost_ticks){why}",
-                        self.stale_run
+                        "plant lost: no valid state for {} ticks (last valid state tick: {}; limit runtime.plant_lost_ticks){why}",
+                        self.stale_run,
+                        self.check.last_tick().map_or("none".to_string(), |t| t.to_string())
                     ))));
                 }
                 let out = if matches!(input, Input::Rejected)
@@ -499,6 +500,7 @@ impl Loop {
             } else {
                 published.saturating_sub(state_stamp)
             },
+            fresh: matches!(input, Input::Fresh(_)),
         };
         self.prev_release = Some(woke_ns);
         self.ports.send_telemetry(Telemetry {
