@@ -4,7 +4,7 @@
 //! controller on the same prefix is refused. Each test has its own prefix and
 //! kills and reaps every child it starts.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -53,7 +53,7 @@ fn unique(tag: &str) -> String {
 }
 
 /// paper.toml shortened to TICKS ticks, written to a fresh directory.
-fn scenario(dir: &PathBuf) -> (PathBuf, Scenario) {
+fn scenario(dir: &Path) -> (PathBuf, Scenario) {
     let root = env!("CARGO_MANIFEST_DIR");
     let text = std::fs::read_to_string(format!("{root}/../scenarios/paper.toml")).unwrap();
     assert!(text.contains("duration_s = 10.0") && text.contains("period_s = 0.001"));
@@ -68,7 +68,7 @@ fn scenario(dir: &PathBuf) -> (PathBuf, Scenario) {
     (path, sc)
 }
 
-fn spawn_controller(scenario: &PathBuf, prefix: &str, out: &PathBuf) -> Guard {
+fn spawn_controller(scenario: &Path, prefix: &str, out: &Path) -> Guard {
     Guard(Some(
         Command::new(env!("CARGO_BIN_EXE_controller"))
             .args(["--scenario", scenario.to_str().unwrap()])

@@ -64,6 +64,9 @@ pub struct RuntimeSpec {
     /// should fit, so the logger never loses samples.
     pub logger_buffer: usize,
     /// Lockstep/triggered polling: busy-poll this long before yielding (ns).
+    /// Default 0: poll with `sched_yield` from the start, which measured
+    /// fastest here (3 processes on 2 cores: a spinning poller keeps its peer
+    /// off the CPU it needs).
     pub poll_spin_ns: u64,
 }
 
@@ -85,7 +88,7 @@ impl Default for RuntimeSpec {
             lockstep_timeout_ms: 5_000,
             startup_timeout_ms: 30_000,
             logger_buffer: 16_384,
-            poll_spin_ns: 20_000,
+            poll_spin_ns: 0,
         }
     }
 }
