@@ -252,15 +252,28 @@ pub fn open<T: Debug + ZeroCopySend + 'static>(
         })
 }
 
-/// What an existing service was created with (payload type name and version
-/// attribute), for the error message.
+/// What an existing service was created with (payload type name, size,
+/// contract version attribute), for the error message.
 fn describe_existing(node: &Node<Ipc>, name: &ServiceName) -> String {
     match <Ipc as iceoryx2::service::Service>::details(
         name,
         node.config(),
         MessagingPattern::PublishSubscribe,
     ) {
-        Ok(Some(details)) => format!("{:?}", details.static_details),
+        Ok(Some(details)) => {
+            let cfg = &details.static_details;
+            let payload = cfg.publish_subscribe().message_type_details().payload;
+            let version = AttributeKey::new(VERSION_ATTRIBUTE.as_bytes())
+                .ok()
+                .and_then(|k| cfg.attributes().key_value(&k, 0).map(|v| v.to_string()))
+                .unwrap_or_else(|| "none".to_string());
+            format!(
+                "`{}` ({} bytes, alignment {}), contract version attribute {version}",
+                payload.type_name(),
+                payload.size(),
+                payload.alignment()
+            )
+        }
         Ok(None) => "(it has gone)".to_string(),
         Err(e) => format!("(cannot read: {e:?})"),
     }
