@@ -249,3 +249,27 @@ fn bad_arguments_exit_2() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn sigterm_stops_cleanly_and_still_writes_timing() {
+    let prefix = unique("term");
+    let dir = std::env::temp_dir().join(&prefix);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (path, _) = scenario(&dir);
+    let child = spawn_controller(&path, &prefix, &dir);
+    std::thread::sleep(Duration::from_millis(300));
+    let pid = child.0.as_ref().map(|c| c.id() as i32).unwrap();
+    // SAFETY: sending a signal to our own child.
+    unsafe { libc::kill(pid, libc::SIGTERM) };
+    let out = child.wait(Duration::from_secs(20));
+    assert_eq!(
+        out.status.code(),
+        Some(143),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let timing: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("timing.json")).unwrap()).unwrap();
+    assert_eq!(timing["outcome"], "interrupted by signal 15");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -80,7 +80,8 @@ fn run(args: &Args) -> Result<ExitCode> {
     let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
     let ports = Ports::open(&args.prefix, scenario.runtime.logger_buffer)?;
     if !ports.wait_for_controller(args.wait_subscribers, scenario.runtime.startup_timeout_ms)? {
-        return Ok(ExitCode::from(130));
+        let sig = process::stop_signal().unwrap_or(libc::SIGINT);
+        return Ok(ExitCode::from((128 + sig).clamp(0, 255) as u8));
     }
     eprintln!(
         "plant: {:?} mode, {} ticks of {} s under prefix `{}`",

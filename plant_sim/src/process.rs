@@ -57,7 +57,8 @@ pub fn install_signals() {
     }
 }
 
-fn stop_signal() -> Option<i32> {
+/// The signal that asked to stop, if any.
+pub fn stop_signal() -> Option<i32> {
     match STOP.load(Ordering::Relaxed) {
         0 => None,
         s => Some(s),

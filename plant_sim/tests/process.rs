@@ -1,0 +1,207 @@
+//! The `plant_sim` process against a controller peer played by this test:
+//! the lockstep handshake and loop (states equal the in-process `Plant` bit for
+//! bit), the realtime command timeout (safe mode), and SIGTERM. Each test has
+//! its own prefix and kills and reaps every child it starts.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use nalgebra::Vector2;
+use plant_sim::Plant;
+use shared::msg::{state_flags, JointCommand, PlantState};
+use shared::services::{self, Service, LOOP_BUFFER};
+use shared::Scenario;
+
+/// Kills and reaps the child when dropped.
+struct Guard(Option<Child>);
+
+impl Guard {
+    fn pid(&self) -> i32 {
+        self.0.as_ref().map(|c| c.id() as i32).unwrap_or(0)
+    }
+
+    fn wait(mut self, timeout: Duration) -> Output {
+        let mut child = self.0.take().expect("child present");
+        let start = Instant::now();
+        while child.try_wait().expect("try_wait").is_none() {
+            if start.elapsed() > timeout {
+                let _ = child.kill();
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        child.wait_with_output().expect("wait")
+    }
+}
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        if let Some(c) = self.0.as_mut() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+fn unique(tag: &str) -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos())
+        .unwrap_or(0);
+    format!("fnnpid-t-{tag}-{}-{nanos}", std::process::id())
+}
+
+/// passive.toml with `duration_s` and extra `[runtime]` lines.
+fn scenario(dir: &Path, duration: f64, runtime: &str) -> (PathBuf, Scenario) {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let text = std::fs::read_to_string(format!("{root}/../scenarios/passive.toml")).unwrap();
+    assert!(text.contains("duration_s = 10.0"));
+    let text = text.replace("duration_s = 10.0", &format!("duration_s = {duration}"))
+        + "\n[runtime]\n"
+        + runtime;
+    let path = dir.join("scenario.toml");
+    std::fs::write(&path, &text).unwrap();
+    (path, Scenario::parse(&text, "test").unwrap())
+}
+
+fn spawn_plant(scenario: &Path, prefix: &str, mode: &str) -> Guard {
+    Guard(Some(
+        Command::new(env!("CARGO_BIN_EXE_plant_sim"))
+            .args(["--scenario", scenario.to_str().unwrap()])
+            .args(["--prefix", prefix, "--mode", mode])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn plant_sim"),
+    ))
+}
+
+fn tau_for(k: u64) -> [f64; 2] {
+    [0.2 * (k as f64 * 0.01).sin(), -0.1]
+}
+
+#[test]
+fn lockstep_states_equal_the_in_process_plant() {
+    let prefix = unique("plock");
+    let dir = std::env::temp_dir().join(&prefix);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (path, sc) = scenario(&dir, 0.5, "");
+    let child = spawn_plant(&path, &prefix, "lockstep");
+
+    // The controller side, in handshake order: state subscriber, command publisher last.
+    let node = services::node("test-ctrl").unwrap();
+    let buf = sc.runtime.logger_buffer;
+    let state_s = services::open_state(&node, &prefix, buf).unwrap();
+    let cmd_s = services::open_command(&node, &prefix, buf).unwrap();
+    let sub = services::subscriber(&state_s, &prefix, Service::State, LOOP_BUFFER).unwrap();
+    let publ = services::publisher(&cmd_s, &prefix, Service::Command).unwrap();
+
+    let mut reference = Plant::new(&sc);
+    for k in 0..sc.ticks() {
+        let t0 = Instant::now();
+        let s: PlantState = loop {
+            if let Some(s) = sub.receive().unwrap() {
+                break *s.payload();
+            }
+            assert!(t0.elapsed() < Duration::from_secs(20), "no state {k}");
+            std::thread::yield_now();
+        };
+        let r = reference.sample();
+        assert_eq!(s.tick, k);
+        assert_eq!(s.t.to_bits(), r.t.to_bits());
+        for (a, b) in [(s.q, r.q), (s.dq, r.dq), (s.ee, r.ee)] {
+            assert_eq!(
+                (a[0].to_bits(), a[1].to_bits()),
+                (b.x.to_bits(), b.y.to_bits()),
+                "tick {k}"
+            );
+        }
+        let tau = tau_for(k);
+        publ.send_copy(JointCommand {
+            tick: k,
+            tau,
+            ..JointCommand::default()
+        })
+        .unwrap();
+        reference.step(Vector2::new(tau[0], tau[1]));
+    }
+    let out = child.wait(Duration::from_secs(20));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("500 states published, 500 commands applied"),
+        "{stdout}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn realtime_plant_goes_safe_without_commands_and_ends() {
+    let prefix = unique("psafe");
+    let dir = std::env::temp_dir().join(&prefix);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (path, sc) = scenario(
+        &dir,
+        0.2,
+        "command_timeout_ticks = 5\nlock_memory = false\n",
+    );
+    let child = spawn_plant(&path, &prefix, "realtime");
+    let node = services::node("test-silent").unwrap();
+    let buf = sc.runtime.logger_buffer;
+    let state_s = services::open_state(&node, &prefix, buf).unwrap();
+    let cmd_s = services::open_command(&node, &prefix, buf).unwrap();
+    let sub = services::subscriber(&state_s, &prefix, Service::State, 1024).unwrap();
+    let _silent = services::publisher(&cmd_s, &prefix, Service::Command).unwrap();
+
+    let mut states = Vec::new();
+    let t0 = Instant::now();
+    while states.len() < 205 && t0.elapsed() < Duration::from_secs(20) {
+        while let Some(s) = sub.receive().unwrap() {
+            states.push(*s.payload());
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let out = child.wait(Duration::from_secs(20));
+    while let Some(s) = sub.receive().unwrap() {
+        states.push(*s.payload());
+    }
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // ticks + timeout states, consecutive ticks, safe from tick 6 on
+    assert_eq!(states.len(), 205, "states received");
+    for (i, s) in states.iter().enumerate() {
+        assert_eq!(s.tick, i as u64);
+        let safe = s.flags & state_flags::SAFE_MODE != 0;
+        assert_eq!(safe, i > 5, "tick {i} flags {:#x}", s.flags);
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn sigterm_while_waiting_stops_cleanly() {
+    let prefix = unique("pterm");
+    let dir = std::env::temp_dir().join(&prefix);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (path, _) = scenario(&dir, 0.2, "");
+    let child = spawn_plant(&path, &prefix, "lockstep");
+    std::thread::sleep(Duration::from_millis(300));
+    // SAFETY: sending a signal to our own child.
+    unsafe { libc::kill(child.pid(), libc::SIGTERM) };
+    let out = child.wait(Duration::from_secs(20));
+    assert_eq!(
+        out.status.code(),
+        Some(143),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("waiting for a controller"));
+    std::fs::remove_dir_all(&dir).ok();
+}
