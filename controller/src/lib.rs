@@ -203,13 +203,7 @@ impl Controller {
         let (delta, delta_i, g_f, force_clamped) = if self.force_active {
             let e = self.f_ref - obs.f_n;
             let de = self.d_force.update(e, dt, self.force_filter_s);
-            let sig = ChannelSignals {
-                e,
-                ec: de,
-                integral: self.pid_f.integral,
-                u_prev: self.delta,
-                y: obs.f_n,
-            };
+            let sig = ChannelSignals { e, ec: de, integral: self.pid_f.integral, u_prev: self.delta, y: obs.f_n };
             let g = self.force_tuner.gains(&sig, dt);
             let i = self.pid_f.candidate(e, dt);
             let raw = pid::output(&g, e, i, de);
@@ -264,10 +258,7 @@ impl Controller {
             x_ref: r.p,
             x_cmd,
             f_ref: if self.force_active { self.f_ref } else { 0.0 },
-            gains: Gains {
-                position: g_p,
-                force: g_f,
-            },
+            gains: Gains { position: g_p, force: g_f },
             saturated,
         };
         self.last

@@ -52,11 +52,7 @@ impl Trajectory {
     pub fn sample(&self, t: f64) -> RefSample {
         let zero = Vector2::zeros();
         if self.kind != TrajectoryKind::Line || !(self.t1 > self.t0) {
-            return RefSample {
-                p: self.start,
-                v: zero,
-                a: zero,
-            };
+            return RefSample { p: self.start, v: zero, a: zero };
         }
         let dur = self.t1 - self.t0;
         let tau = ((t - self.t0) / dur).clamp(0.0, 1.0);
@@ -71,11 +67,7 @@ impl Trajectory {
             (0.0, 0.0)
         };
         let d = self.end - self.start;
-        RefSample {
-            p: self.start + d * s,
-            v: d * ds,
-            a: d * dds,
-        }
+        RefSample { p: self.start + d * s, v: d * ds, a: d * dds }
     }
 
     /// Length of the path (m).
@@ -99,13 +91,7 @@ mod tests {
 
     fn line() -> Trajectory {
         Trajectory::new(
-            &TrajectorySpec {
-                kind: TrajectoryKind::Line,
-                start: [0.7, 0.4],
-                end: [0.9, 0.4],
-                t_start_s: 1.0,
-                t_end_s: 5.0,
-            },
+            &TrajectorySpec { kind: TrajectoryKind::Line, start: [0.7, 0.4], end: [0.9, 0.4], t_start_s: 1.0, t_end_s: 5.0 },
             Vector2::zeros(),
         )
     }

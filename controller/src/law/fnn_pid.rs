@@ -116,11 +116,7 @@ impl GainTuner {
             ControllerKind::None | ControllerKind::Pid => self.base,
             ControllerKind::FuzzyPid => {
                 let f = self.fuzzy_part(s);
-                self.clamp([
-                    self.base[0] + f[0],
-                    self.base[1] + f[1],
-                    self.base[2] + f[2],
-                ])
+                self.clamp([self.base[0] + f[0], self.base[1] + f[1], self.base[2] + f[2]])
             }
             ControllerKind::FnnPid => {
                 let f = self.fuzzy_part(s);
@@ -137,11 +133,7 @@ impl GainTuner {
     fn fuzzy_part(&self, s: &ChannelSignals) -> [f64; 3] {
         let (e, ec) = self.universe_inputs(s);
         let d = self.fuzzy.infer(e, ec);
-        [
-            self.fuzzy_scale[0] * d[0],
-            self.fuzzy_scale[1] * d[1],
-            self.fuzzy_scale[2] * d[2],
-        ]
+        [self.fuzzy_scale[0] * d[0], self.fuzzy_scale[1] * d[1], self.fuzzy_scale[2] * d[2]]
     }
 
     fn learn(&mut self, s: &ChannelSignals, dt: f64) {
@@ -154,11 +146,7 @@ impl GainTuner {
             self.rbf.train(&[u, self.y_hist[0], self.y_hist[1]], y);
         }
         self.ticks = self.ticks.saturating_add(1);
-        let j = self
-            .rbf
-            .jacobian(&[u, y, self.y_hist[0]])
-            .abs()
-            .min(self.max_jacobian);
+        let j = self.rbf.jacobian(&[u, y, self.y_hist[0]]).abs().min(self.max_jacobian);
         self.last_jacobian = if j.is_finite() { j } else { 0.0 };
         self.y_hist = [y, self.y_hist[0]];
         let (e, ec) = self.universe_inputs(s);
@@ -213,13 +201,7 @@ mod tests {
     }
 
     fn sig(e: f64, ec: f64) -> ChannelSignals {
-        ChannelSignals {
-            e,
-            ec,
-            integral: 0.0,
-            u_prev: 0.1,
-            y: 0.2,
-        }
+        ChannelSignals { e, ec, integral: 0.0, u_prev: 0.1, y: 0.2 }
     }
 
     #[test]
@@ -241,24 +223,14 @@ mod tests {
         let mut t = GainTuner::new(ControllerKind::FnnPid, &channel(), &RbfSpec::default());
         let mut k = [0.0; 3];
         for i in 0..20_000 {
-            let s = ChannelSignals {
-                e: 3.0,
-                ec: 0.0,
-                integral: f64::from(i) * 0.001,
-                u_prev: 0.5,
-                y: 0.2,
-            };
+            let s = ChannelSignals { e: 3.0, ec: 0.0, integral: f64::from(i) * 0.001, u_prev: 0.5, y: 0.2 };
             k = t.gains(&s, 0.001);
             for g in 0..3 {
                 assert!(k[g] >= channel().gain_min[g] && k[g] <= channel().gain_max[g]);
             }
         }
         // A persistent positive error drives Kp and Ki up (ē·ē > 0, ē·ēi > 0).
-        assert!(
-            t.nn_correction()[0] > 0.0 && t.nn_correction()[1] > 0.0,
-            "{:?}",
-            t.nn_correction()
-        );
+        assert!(t.nn_correction()[0] > 0.0 && t.nn_correction()[1] > 0.0, "{:?}", t.nn_correction());
         assert!(k[0] > 1.0);
     }
 }

@@ -45,75 +45,19 @@ pub const PAPER_OUTPUT_RANGES: [f64; 3] = [0.3, 0.06, 3.0];
 /// rows e = NB … PB, columns ec = NB … PB.
 pub const TABLE2: [[[Term; 3]; 7]; 7] = [
     // e = NB
-    [
-        [PB, NB, PS],
-        [PB, NB, NS],
-        [PM, NM, NB],
-        [PM, NM, NB],
-        [PS, NS, NB],
-        [ZO, ZO, NM],
-        [ZO, ZO, PS],
-    ],
+    [[PB, NB, PS], [PB, NB, NS], [PM, NM, NB], [PM, NM, NB], [PS, NS, NB], [ZO, ZO, NM], [ZO, ZO, PS]],
     // e = NM
-    [
-        [PB, NB, PS],
-        [PB, NB, NS],
-        [PM, NM, NB],
-        [PS, NS, NM],
-        [PS, NS, NM],
-        [ZO, ZO, NS],
-        [NS, ZO, ZO],
-    ],
+    [[PB, NB, PS], [PB, NB, NS], [PM, NM, NB], [PS, NS, NM], [PS, NS, NM], [ZO, ZO, NS], [NS, ZO, ZO]],
     // e = NS
-    [
-        [PM, NM, ZO],
-        [PM, NM, NS],
-        [PS, NS, NM],
-        [PS, NS, NM],
-        [ZO, ZO, NS],
-        [NS, PS, NS],
-        [NS, PS, ZO],
-    ],
+    [[PM, NM, ZO], [PM, NM, NS], [PS, NS, NM], [PS, NS, NM], [ZO, ZO, NS], [NS, PS, NS], [NS, PS, ZO]],
     // e = ZO
-    [
-        [PM, NM, ZO],
-        [PM, NM, NS],
-        [PS, NS, NS],
-        [ZO, ZO, NS],
-        [NS, PS, NS],
-        [NM, PM, NS],
-        [NM, PM, ZO],
-    ],
+    [[PM, NM, ZO], [PM, NM, NS], [PS, NS, NS], [ZO, ZO, NS], [NS, PS, NS], [NM, PM, NS], [NM, PM, ZO]],
     // e = PS
-    [
-        [PS, NM, ZO],
-        [PS, NS, ZO],
-        [ZO, ZO, ZO],
-        [NS, PS, ZO],
-        [NS, PS, ZO],
-        [NM, PM, ZO],
-        [NM, PB, ZO],
-    ],
+    [[PS, NM, ZO], [PS, NS, ZO], [ZO, ZO, ZO], [NS, PS, ZO], [NS, PS, ZO], [NM, PM, ZO], [NM, PB, ZO]],
     // e = PM
-    [
-        [PS, ZO, PB],
-        [ZO, ZO, NS],
-        [NS, PS, PS],
-        [NM, PS, PS],
-        [NM, PM, PS],
-        [NM, PB, PS],
-        [NB, PB, PB],
-    ],
+    [[PS, ZO, PB], [ZO, ZO, NS], [NS, PS, PS], [NM, PS, PS], [NM, PM, PS], [NM, PB, PS], [NB, PB, PB]],
     // e = PB
-    [
-        [ZO, ZO, PB],
-        [ZO, ZO, PM],
-        [NM, PS, PM],
-        [NM, PM, PM],
-        [NM, PM, PS],
-        [NB, PB, PS],
-        [NB, PB, PB],
-    ],
+    [[ZO, ZO, PB], [ZO, ZO, PM], [NM, PS, PM], [NM, PM, PM], [NM, PM, PS], [NB, PB, PS], [NB, PB, PB]],
 ];
 
 /// Memberships of `x` in the seven input sets (shoulders at both ends).

@@ -98,8 +98,7 @@ impl Rbf {
             self.b[j] = b.max(self.min_width);
             for i in 0..INPUTS {
                 let dc = eps * w0[j] * h[j] * (x[i] - c0[j][i]) / bj2;
-                self.c[j][i] =
-                    c0[j][i] + self.eta * dc + self.alpha * (c0[j][i] - self.c_prev[j][i]);
+                self.c[j][i] = c0[j][i] + self.eta * dc + self.alpha * (c0[j][i] - self.c_prev[j][i]);
             }
         }
         self.w_prev = w0;
@@ -123,9 +122,7 @@ mod tests {
         let mut s = RbfSpec::default();
         s.weights = [0.5, 0.0, 0.0, 0.0, 0.0, 0.0];
         s.widths = [1.0; 6];
-        s.centres = [
-            [0.0; 3], [50.0; 3], [50.0; 3], [50.0; 3], [50.0; 3], [50.0; 3],
-        ];
+        s.centres = [[0.0; 3], [50.0; 3], [50.0; 3], [50.0; 3], [50.0; 3], [50.0; 3]];
         s
     }
 
@@ -163,8 +160,7 @@ mod tests {
         let n = Rbf::new(&RbfSpec::default());
         let x = [0.3, -0.2, 0.7];
         let hstep = 1e-6;
-        let fd = (n.output(&[x[0] + hstep, x[1], x[2]]) - n.output(&[x[0] - hstep, x[1], x[2]]))
-            / (2.0 * hstep);
+        let fd = (n.output(&[x[0] + hstep, x[1], x[2]]) - n.output(&[x[0] - hstep, x[1], x[2]])) / (2.0 * hstep);
         assert!((n.jacobian(&x) - fd).abs() < 1e-8);
     }
 
