@@ -283,12 +283,11 @@ impl Loop {
             if let Some(o) = self.tick(k, planned, woke, input, final_tick)? {
                 return Ok(o);
             }
-            let (next, skipped) = metro.schedule.next_after(k, now_ns());
-            if skipped > 0 {
-                let skipped = skipped.min(self.cfg.ticks.saturating_sub(k + 1));
-                self.stats.skipped += skipped;
-                self.stats.ticks += skipped;
-                self.stats.miss(skipped);
+            let (next, _) = metro.schedule.next_after(k, now_ns());
+            // Never skip past the last tick: it carries FINAL.
+            let next = next.min(self.cfg.ticks.saturating_sub(1)).max(k + 1);
+            for j in k + 1..next {
+                self.skip(j, metro.schedule.release(j))?;
                 if let Some(o) = self.miss_limit() {
                     return Ok(o);
                 }
@@ -530,6 +529,37 @@ impl Loop {
         self.stats.hist.record(&timing);
         self.hlog.record(published, &timing);
         Ok(self.miss_limit())
+    }
+
+    /// A release skipped after an overrun: no command, counted as a miss, and
+    /// a telemetry sample (flags MISS | SKIPPED) so every tick is accounted for.
+    fn skip(&mut self, k: u64, planned_ns: u64) -> Result<()> {
+        self.stats.ticks += 1;
+        self.stats.skipped += 1;
+        self.stats.miss(1);
+        let (out, state_tick, _, t) =
+            self.last_sent
+                .unwrap_or((self.ctrl.safe_output(), 0, 0, 0.0));
+        self.ports.send_telemetry(Telemetry {
+            tick: k,
+            state_tick,
+            t,
+            x_ref: [out.x_ref.x, out.x_ref.y],
+            x_cmd: [out.x_cmd.x, out.x_cmd.y],
+            f_ref: out.f_ref,
+            gains_position: out.gains.position,
+            gains_force: out.gains.force,
+            tau: [out.tau.x, out.tau.y],
+            lateness_ns: now_ns() as i64 - planned_ns as i64,
+            compute_ns: 0,
+            cycle_ns: 0,
+            state_age_ns: 0,
+            misses: self.stats.misses,
+            stale: self.stats.stale,
+            rejected: self.stats.rejected,
+            consecutive_misses: self.stats.consecutive_misses,
+            flags: tf::MISS | tf::SKIPPED,
+        })
     }
 
     /// Publishes the safe command with SAFE_STOP (best effort: the loop is ending).

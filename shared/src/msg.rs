@@ -149,6 +149,8 @@ pub mod telemetry_flags {
     pub const SAFE: u32 = 1 << 6;
     /// The last tick of the run.
     pub const FINAL: u32 = 1 << 7;
+    /// This release was skipped after an overrun: no command was computed.
+    pub const SKIPPED: u32 = 1 << 8;
 }
 
 impl PlantState {
