@@ -273,3 +273,111 @@ fn sigterm_stops_cleanly_and_still_writes_timing() {
     assert_eq!(timing["outcome"], "interrupted by signal 15");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+fn spawn_mode(scenario: &Path, prefix: &str, out: &Path, mode: &str) -> Guard {
+    Guard(Some(
+        Command::new(env!("CARGO_BIN_EXE_controller"))
+            .args(["--scenario", scenario.to_str().unwrap()])
+            .args(["--prefix", prefix, "--mode", mode])
+            .args(["--out", out.to_str().unwrap()])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn controller"),
+    ))
+}
+
+/// A plant peer on its own 1 kHz clock (the test thread) against the
+/// realtime controller: the controller runs every tick and publishes one
+/// telemetry sample per tick, the last one FINAL.
+#[test]
+fn realtime_run_has_telemetry_for_every_tick() {
+    use shared::msg::telemetry_flags;
+    let prefix = unique("rt");
+    let dir = std::env::temp_dir().join(&prefix);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (path, sc) = scenario(&dir);
+    // Timing on a shared test machine is not under test: never safe-stop on misses.
+    let text = std::fs::read_to_string(&path).unwrap()
+        + "\n[runtime]\nmax_consecutive_misses = 0\nlock_memory = false\n";
+    std::fs::write(&path, text).unwrap();
+
+    let node = services::node("test-rt-plant").unwrap();
+    let buf = sc.runtime.logger_buffer;
+    let state_s = services::open_state(&node, &prefix, buf).unwrap();
+    let cmd_s = services::open_command(&node, &prefix, buf).unwrap();
+    let tel_s = services::open_telemetry(&node, &prefix, buf).unwrap();
+    let cmd_sub = services::subscriber(&cmd_s, &prefix, Service::Command, LOOP_BUFFER).unwrap();
+    let tel_sub = services::subscriber(&tel_s, &prefix, Service::Telemetry, buf).unwrap();
+    let state_pub = services::publisher(&state_s, &prefix, Service::State).unwrap();
+
+    let child = spawn_mode(&path, &prefix, &dir, "realtime");
+    let start = Instant::now();
+    while services::peers(&cmd_s).0 == 0 {
+        assert!(start.elapsed() < Duration::from_secs(20), "controller never came up");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let mut plant = Plant::new(&sc);
+    let mut tau = Vector2::zeros();
+    let t0 = Instant::now();
+    let mut final_seen = false;
+    let mut ticks = Vec::new();
+    let mut last_flags = 0;
+    for k in 0..TICKS + 200 {
+        while let Some(t) = tel_sub.receive().unwrap() {
+            ticks.push(t.tick);
+            last_flags = t.flags;
+        }
+        let due = t0 + Duration::from_millis(k);
+        if let Some(d) = due.checked_duration_since(Instant::now()) {
+            std::thread::sleep(d);
+        }
+        while let Some(c) = cmd_sub.receive().unwrap() {
+            tau = Vector2::new(c.tau[0], c.tau[1]);
+            final_seen |= c.flags & command_flags::FINAL != 0;
+        }
+        if final_seen {
+            break;
+        }
+        if k > 0 {
+            plant.step(tau);
+        }
+        let s = plant.sample();
+        state_pub
+            .send_copy(PlantState {
+                tick: s.tick,
+                stamp_ns: {
+                    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+                    // SAFETY: valid out-pointer.
+                    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+                    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+                },
+                t: s.t,
+                q: [s.q.x, s.q.y],
+                dq: [s.dq.x, s.dq.y],
+                ee: [s.ee.x, s.ee.y],
+                ee_vel: [s.ee_vel.x, s.ee_vel.y],
+                force: [s.force.x, s.force.y],
+                f_n: s.f_n,
+                penetration: s.penetration,
+                flags: 0,
+                reserved: 0,
+            })
+            .unwrap();
+    }
+    let out = child.wait(Duration::from_secs(20));
+    assert!(out.status.success(), "controller: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(final_seen, "the last command carries FINAL");
+    // Samples still queued when the publisher has gone are delivered.
+    while let Some(t) = tel_sub.receive().unwrap() {
+        ticks.push(t.tick);
+        last_flags = t.flags;
+    }
+    assert_eq!(ticks, (0..TICKS).collect::<Vec<_>>(), "one telemetry sample per tick");
+    assert_ne!(last_flags & telemetry_flags::FINAL, 0);
+    let timing: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("timing.json")).unwrap()).unwrap();
+    assert_eq!(timing["timing"]["ticks"], TICKS);
+    assert_eq!(timing["rt"]["asked"]["policy"], "SCHED_FIFO");
+    std::fs::remove_dir_all(&dir).ok();
+}
