@@ -24,7 +24,7 @@ use shared::scenario::{RuntimeSpec, SafePolicy};
 use crate::clock::{now_ns, IntervalLog, Metronome, Schedule, Stats, TickTiming};
 use crate::ports::Ports;
 use crate::signals;
-use crate::validate::StateCheck;
+use crate::validate::{Reject, StateCheck};
 
 /// Who owns the clock.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
@@ -114,7 +114,7 @@ pub struct Loop {
     last_sent: Option<(ControlOutput, u64, u64, f64)>,
     stale_run: u32,
     prev_release: Option<u64>,
-    last_reject: Option<String>,
+    last_reject: Option<Reject>,
     loop_start: Option<u64>,
 }
 
@@ -212,7 +212,7 @@ impl Loop {
                             Ok(()) => return Ok(Some(s)),
                             Err(r) => {
                                 rejected += 1;
-                                *last_reject = Some(r.to_string());
+                                *last_reject = Some(r);
                             }
                         }
                     }
@@ -226,7 +226,6 @@ impl Loop {
             let Some(s) = got else {
                 let why = self
                     .last_reject
-                    .as_deref()
                     .map(|r| format!(" (last sample rejected: {r})"))
                     .unwrap_or_default();
                 bail!(
@@ -342,7 +341,7 @@ impl Loop {
                     }
                     Err(r) => {
                         self.stats.rejected += 1;
-                        self.last_reject = Some(r.to_string());
+                        self.last_reject = Some(r);
                         expected_tick += 1;
                         (Input::Rejected, due)
                     }
@@ -373,7 +372,7 @@ impl Loop {
                 Ok(()) => Input::Fresh(s),
                 Err(r) => {
                     self.stats.rejected += 1;
-                    self.last_reject = Some(r.to_string());
+                    self.last_reject = Some(r);
                     Input::Rejected
                 }
             },
@@ -440,7 +439,6 @@ impl Loop {
                 if self.stale_run >= self.cfg.rt.plant_lost_ticks {
                     let why = self
                         .last_reject
-                        .as_deref()
                         .map(|r| format!("; last sample rejected: {r}"))
                         .unwrap_or_default();
                     return Ok(Some(Outcome::SafeStop(format!(
