@@ -314,7 +314,10 @@ fn realtime_run_has_telemetry_for_every_tick() {
     let child = spawn_mode(&path, &prefix, &dir, "realtime");
     let start = Instant::now();
     while services::peers(&cmd_s).0 == 0 {
-        assert!(start.elapsed() < Duration::from_secs(20), "controller never came up");
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "controller never came up"
+        );
         std::thread::sleep(Duration::from_millis(5));
     }
     let mut plant = Plant::new(&sc);
@@ -347,7 +350,10 @@ fn realtime_run_has_telemetry_for_every_tick() {
             .send_copy(PlantState {
                 tick: s.tick,
                 stamp_ns: {
-                    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+                    let mut ts = libc::timespec {
+                        tv_sec: 0,
+                        tv_nsec: 0,
+                    };
                     // SAFETY: valid out-pointer.
                     unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
                     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
@@ -366,14 +372,22 @@ fn realtime_run_has_telemetry_for_every_tick() {
             .unwrap();
     }
     let out = child.wait(Duration::from_secs(20));
-    assert!(out.status.success(), "controller: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "controller: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(final_seen, "the last command carries FINAL");
     // Samples still queued when the publisher has gone are delivered.
     while let Some(t) = tel_sub.receive().unwrap() {
         ticks.push(t.tick);
         last_flags = t.flags;
     }
-    assert_eq!(ticks, (0..TICKS).collect::<Vec<_>>(), "one telemetry sample per tick");
+    assert_eq!(
+        ticks,
+        (0..TICKS).collect::<Vec<_>>(),
+        "one telemetry sample per tick"
+    );
     assert_ne!(last_flags & telemetry_flags::FINAL, 0);
     let timing: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("timing.json")).unwrap()).unwrap();
