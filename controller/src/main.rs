@@ -142,7 +142,6 @@ fn run(args: &Args) -> Result<ExitCode> {
             .map_err(|e| Usage(format!("cannot create --out `{}`: {e}", dir.display())))?;
     }
 
-    let ports = Ports::open(&args.prefix, rts.logger_buffer)?;
     let hlog_path = args.out.as_ref().map(|d| d.join("timing.hlog"));
     let hlog = IntervalLog::start(hlog_path.as_deref(), Duration::from_secs(1))
         .context("cannot start the interval-log writer")?;
@@ -158,6 +157,9 @@ fn run(args: &Args) -> Result<ExitCode> {
     for d in &report.degraded {
         eprintln!("controller: degraded: {d}");
     }
+    // Ports last: the command publisher tells the plant to start, so the slow
+    // set-up (mlockall, stack pre-fault) must be done by then.
+    let ports = Ports::open(&args.prefix, rts.logger_buffer)?;
     eprintln!(
         "controller: {:?} mode, {:?} law, {} ticks of {} s under prefix `{}`",
         args.mode,
