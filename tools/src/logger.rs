@@ -1,0 +1,542 @@
+//! The logger's logic: join the state, command and telemetry streams by tick
+//! into `ticks.csv` rows, write `telemetry.csv`, and account for every tick.
+//!
+//! The `logger` process (`src/bin/logger.rs`) only moves samples from its
+//! iceoryx2 subscribers into a [`Logger`]; everything here is plain data and
+//! files, so it is unit-tested without shared memory.
+//!
+//! # Accounting
+//!
+//! The controller publishes one telemetry sample per controller tick
+//! `0 .. scenario.ticks()`. The logger counts a tick as *logged* when its
+//! telemetry arrived, and as *lost* otherwise; lost ticks are written as gaps
+//! (`first_tick,last_tick,count`) in `gaps.csv` and `log.json`, never silently.
+//! `ticks_logged + ticks_lost == ticks` holds for every run, also one stopped
+//! early (the ticks after the last one seen are then one final gap).
+//!
+//! # Joining
+//!
+//! A `ticks.csv` row is one telemetry sample (controller tick `k`, which used
+//! the state of tick `s = state_tick`) joined with the state of tick `s` and the
+//! command answering tick `s`. In lockstep `k == s` for every tick, so the rows
+//! equal the in-process simulation's. A row is written once both parts are there,
+//! or once a later sample proves a part will not come (then the missing values
+//! are NaN and the row is counted as incomplete).
+
+pub mod ipc;
+
+use std::collections::VecDeque;
+use std::fmt::Write as _;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use shared::msg::{JointCommand, PlantState, Telemetry};
+
+use crate::record::TickRecord;
+
+/// Slots of the join rings (states and commands kept by tick), a power of two.
+pub const RING: usize = 1 << 13;
+const MASK: u64 = RING as u64 - 1;
+
+/// Columns of `telemetry.csv`.
+pub const TELEMETRY_COLUMNS: &str = "tick,state_tick,lateness_ns,compute_ns,cycle_ns,state_age_ns,misses,stale,rejected,consecutive_misses,flags";
+
+/// Why the logger could not write its files.
+#[derive(Debug, thiserror::Error)]
+pub enum LoggerError {
+    /// A file of the run folder could not be created or written.
+    #[error("cannot write `{path}`: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+}
+
+/// A run of consecutive ticks whose telemetry never reached the logger.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Gap {
+    /// First lost tick.
+    pub first_tick: u64,
+    /// Last lost tick (inclusive).
+    pub last_tick: u64,
+    /// Number of ticks lost: `last_tick - first_tick + 1`.
+    pub count: u64,
+}
+
+/// How the logger's run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EndReason {
+    /// It saw the telemetry of the last tick.
+    LastTick,
+    /// It was asked to stop (SIGTERM / SIGINT) before that.
+    Signal,
+}
+
+/// The content of `log.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LogSummary {
+    /// Ticks of the scenario.
+    pub ticks: u64,
+    /// Ticks whose telemetry was received (rows of `ticks.csv`).
+    pub ticks_logged: u64,
+    /// Ticks lost (sum of the gaps' counts).
+    pub ticks_lost: u64,
+    /// The lost runs of ticks.
+    pub gaps: Vec<Gap>,
+    /// Rows written with a missing state or command (NaN in their place).
+    pub rows_incomplete: u64,
+    /// State samples received.
+    pub state_samples: u64,
+    /// State samples lost (gaps in the plant's tick numbers).
+    pub state_lost: u64,
+    /// Command samples received.
+    pub command_samples: u64,
+    /// Telemetry samples that repeated or went back in tick (ignored).
+    pub out_of_order: u64,
+    /// Samples with a tick at or beyond `ticks` (ignored).
+    pub beyond_last_tick: u64,
+    /// How the run ended.
+    pub end: EndReason,
+}
+
+/// Counts ticks seen in increasing order and records the ticks skipped.
+#[derive(Debug, Default)]
+struct GapTracker {
+    next: u64,
+    seen: u64,
+    gaps: Vec<Gap>,
+}
+
+impl GapTracker {
+    /// Notes `tick`; false if it is not newer than the last one seen.
+    fn see(&mut self, tick: u64) -> bool {
+        if tick < self.next {
+            return false;
+        }
+        if tick > self.next {
+            self.gaps.push(Gap {
+                first_tick: self.next,
+                last_tick: tick - 1,
+                count: tick - self.next,
+            });
+        }
+        self.next = tick + 1;
+        self.seen += 1;
+        true
+    }
+
+    /// Closes the count at `total` ticks.
+    fn finish(&mut self, total: u64) {
+        if self.next < total {
+            self.gaps.push(Gap {
+                first_tick: self.next,
+                last_tick: total - 1,
+                count: total - self.next,
+            });
+            self.next = total;
+        }
+    }
+
+    fn lost(&self) -> u64 {
+        self.gaps.iter().map(|g| g.count).sum()
+    }
+}
+
+/// Samples kept by tick number in a fixed ring (no allocation after creation).
+struct TickRing<T: Copy> {
+    slots: Vec<Option<(u64, T)>>,
+    newest: Option<u64>,
+}
+
+impl<T: Copy> TickRing<T> {
+    fn new() -> Self {
+        Self {
+            slots: vec![None; RING],
+            newest: None,
+        }
+    }
+
+    fn put(&mut self, tick: u64, value: T) {
+        self.slots[(tick & MASK) as usize] = Some((tick, value));
+        self.newest = Some(self.newest.map_or(tick, |n| n.max(tick)));
+    }
+
+    fn get(&self, tick: u64) -> Option<T> {
+        match self.slots[(tick & MASK) as usize] {
+            Some((t, v)) if t == tick => Some(v),
+            _ => None,
+        }
+    }
+
+    /// True when a sample newer than `tick` was seen: `tick`'s will not come.
+    fn passed(&self, tick: u64) -> bool {
+        self.newest.is_some_and(|n| n > tick)
+    }
+}
+
+/// A CSV file written through a buffer, remembering its path for errors.
+struct CsvFile {
+    path: PathBuf,
+    out: BufWriter<File>,
+}
+
+impl CsvFile {
+    fn create(path: PathBuf, header: &str) -> Result<Self, LoggerError> {
+        let file = File::create(&path).map_err(|source| LoggerError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        let mut f = Self {
+            path,
+            out: BufWriter::with_capacity(1 << 16, file),
+        };
+        f.write(header)?;
+        f.write("\n")?;
+        Ok(f)
+    }
+
+    fn write(&mut self, s: &str) -> Result<(), LoggerError> {
+        self.out
+            .write_all(s.as_bytes())
+            .map_err(|source| LoggerError::Io {
+                path: self.path.clone(),
+                source,
+            })
+    }
+
+    fn flush(&mut self) -> Result<(), LoggerError> {
+        self.out.flush().map_err(|source| LoggerError::Io {
+            path: self.path.clone(),
+            source,
+        })
+    }
+}
+
+/// Joins the three streams of one run and writes the logger's files.
+pub struct Logger {
+    dir: PathBuf,
+    ticks: u64,
+    states: TickRing<PlantState>,
+    commands: TickRing<JointCommand>,
+    pending: VecDeque<Telemetry>,
+    telemetry: GapTracker,
+    state_gaps: GapTracker,
+    rows_incomplete: u64,
+    command_samples: u64,
+    out_of_order: u64,
+    beyond: u64,
+    last_seen: bool,
+    ticks_csv: CsvFile,
+    telemetry_csv: CsvFile,
+    line: String,
+}
+
+impl Logger {
+    /// Creates `ticks.csv` and `telemetry.csv` in `dir` for a run of `ticks` ticks.
+    pub fn create(dir: &Path, ticks: u64) -> Result<Self, LoggerError> {
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            ticks,
+            states: TickRing::new(),
+            commands: TickRing::new(),
+            pending: VecDeque::with_capacity(RING),
+            telemetry: GapTracker::default(),
+            state_gaps: GapTracker::default(),
+            rows_incomplete: 0,
+            command_samples: 0,
+            out_of_order: 0,
+            beyond: 0,
+            last_seen: false,
+            ticks_csv: CsvFile::create(dir.join("ticks.csv"), &TickRecord::header())?,
+            telemetry_csv: CsvFile::create(dir.join("telemetry.csv"), TELEMETRY_COLUMNS)?,
+            line: String::with_capacity(1024),
+        })
+    }
+
+    /// True once the telemetry of the last tick has been seen.
+    pub fn saw_last_tick(&self) -> bool {
+        self.last_seen
+    }
+
+    /// Ticks logged so far.
+    pub fn ticks_logged(&self) -> u64 {
+        self.telemetry.seen
+    }
+
+    /// Takes one state sample.
+    pub fn on_state(&mut self, s: &PlantState) -> Result<(), LoggerError> {
+        if s.tick >= self.ticks {
+            self.beyond += 1;
+            return Ok(());
+        }
+        self.state_gaps.see(s.tick);
+        self.states.put(s.tick, *s);
+        self.emit(false)
+    }
+
+    /// Takes one command sample.
+    pub fn on_command(&mut self, c: &JointCommand) -> Result<(), LoggerError> {
+        if c.tick >= self.ticks {
+            self.beyond += 1;
+            return Ok(());
+        }
+        self.command_samples += 1;
+        self.commands.put(c.tick, *c);
+        self.emit(false)
+    }
+
+    /// Takes one telemetry sample: writes its `telemetry.csv` line and queues
+    /// its `ticks.csv` row.
+    pub fn on_telemetry(&mut self, t: &Telemetry) -> Result<(), LoggerError> {
+        if t.tick >= self.ticks {
+            self.beyond += 1;
+            return Ok(());
+        }
+        if !self.telemetry.see(t.tick) {
+            self.out_of_order += 1;
+            return Ok(());
+        }
+        if t.tick + 1 == self.ticks {
+            self.last_seen = true;
+        }
+        self.line.clear();
+        let _ = writeln!(
+            self.line,
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            t.tick,
+            t.state_tick,
+            t.lateness_ns,
+            t.compute_ns,
+            t.cycle_ns,
+            t.state_age_ns,
+            t.misses,
+            t.stale,
+            t.rejected,
+            t.consecutive_misses,
+            t.flags
+        );
+        self.telemetry_csv.write(&self.line)?;
+        if self.pending.len() >= RING / 2 {
+            // Far behind on the join: write the oldest row as it is.
+            self.emit_front()?;
+        }
+        self.pending.push_back(*t);
+        self.emit(false)
+    }
+
+    /// Writes every queued row whose parts are all there (or known lost);
+    /// with `force`, writes them all.
+    fn emit(&mut self, force: bool) -> Result<(), LoggerError> {
+        while let Some(t) = self.pending.front() {
+            let st = t.state_tick;
+            let state_ready = self.states.get(st).is_some() || self.states.passed(st);
+            let cmd_ready = self.commands.get(st).is_some() || self.commands.passed(st);
+            if !(force || state_ready && cmd_ready) {
+                break;
+            }
+            self.emit_front()?;
+        }
+        Ok(())
+    }
+
+    fn emit_front(&mut self) -> Result<(), LoggerError> {
+        let Some(t) = self.pending.pop_front() else {
+            return Ok(());
+        };
+        let state = self.states.get(t.state_tick);
+        let cmd = self.commands.get(t.state_tick);
+        if state.is_none() || cmd.is_none() {
+            self.rows_incomplete += 1;
+        }
+        let nan2 = [f64::NAN; 2];
+        let rec = TickRecord {
+            tick: t.tick,
+            t: state.map_or(t.t, |s| s.t),
+            q: state.map_or(nan2, |s| s.q),
+            dq: state.map_or(nan2, |s| s.dq),
+            x: state.map_or(nan2, |s| s.ee),
+            x_ref: t.x_ref,
+            x_cmd: t.x_cmd,
+            f_n: state.map_or(f64::NAN, |s| s.f_n),
+            f_ref: t.f_ref,
+            tau: cmd.map_or(nan2, |c| c.tau),
+            gains_position: t.gains_position,
+            gains_force: t.gains_force,
+            penetration: state.map_or(f64::NAN, |s| s.penetration),
+        };
+        self.line.clear();
+        rec.write_csv(&mut self.line);
+        self.ticks_csv.write(&self.line)
+    }
+
+    /// Writes the queued rows, `gaps.csv` and `log.json`, flushes everything
+    /// and returns what `log.json` holds.
+    pub fn finish(mut self, end: EndReason) -> Result<LogSummary, LoggerError> {
+        self.emit(true)?;
+        self.ticks_csv.flush()?;
+        self.telemetry_csv.flush()?;
+        self.telemetry.finish(self.ticks);
+        self.state_gaps.finish(self.ticks);
+        let summary = LogSummary {
+            ticks: self.ticks,
+            ticks_logged: self.telemetry.seen,
+            ticks_lost: self.telemetry.lost(),
+            gaps: self.telemetry.gaps.clone(),
+            rows_incomplete: self.rows_incomplete,
+            state_samples: self.state_gaps.seen,
+            state_lost: self.state_gaps.lost(),
+            command_samples: self.command_samples,
+            out_of_order: self.out_of_order,
+            beyond_last_tick: self.beyond,
+            end,
+        };
+        let mut gaps = CsvFile::create(self.dir.join("gaps.csv"), "first_tick,last_tick,count")?;
+        for g in &summary.gaps {
+            gaps.write(&format!("{},{},{}\n", g.first_tick, g.last_tick, g.count))?;
+        }
+        gaps.flush()?;
+        let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
+        let path = self.dir.join("log.json");
+        std::fs::write(&path, json + "\n").map_err(|source| LoggerError::Io { path, source })?;
+        Ok(summary)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state(tick: u64) -> PlantState {
+        PlantState {
+            tick,
+            t: tick as f64 * 1e-3,
+            q: [tick as f64, 0.5],
+            ..Default::default()
+        }
+    }
+    fn cmd(tick: u64) -> JointCommand {
+        JointCommand {
+            tick,
+            tau: [1.0, -(tick as f64)],
+            ..Default::default()
+        }
+    }
+    fn tel(tick: u64) -> Telemetry {
+        Telemetry {
+            tick,
+            state_tick: tick,
+            t: tick as f64 * 1e-3,
+            f_ref: 10.0,
+            ..Default::default()
+        }
+    }
+
+    fn rows(dir: &Path) -> Vec<String> {
+        let text = std::fs::read_to_string(dir.join("ticks.csv")).unwrap_or_default();
+        text.lines().skip(1).map(str::to_string).collect()
+    }
+
+    #[test]
+    fn complete_run_logs_every_tick_in_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut log = Logger::create(dir.path(), 50).unwrap();
+        for k in 0..50 {
+            // Arrival order across streams varies; within a stream it is kept.
+            log.on_telemetry(&tel(k)).unwrap();
+            log.on_command(&cmd(k)).unwrap();
+            log.on_state(&state(k)).unwrap();
+        }
+        assert!(log.saw_last_tick());
+        let s = log.finish(EndReason::LastTick).unwrap();
+        assert_eq!((s.ticks_logged, s.ticks_lost, s.rows_incomplete), (50, 0, 0));
+        let r = rows(dir.path());
+        assert_eq!(r.len(), 50);
+        for (k, line) in r.iter().enumerate() {
+            assert!(line.starts_with(&format!("{k},")), "row {k}: {line}");
+            assert!(!line.contains("NaN"), "row {k}: {line}");
+        }
+        let gaps = std::fs::read_to_string(dir.path().join("gaps.csv")).unwrap();
+        assert_eq!(gaps, "first_tick,last_tick,count\n");
+    }
+
+    #[test]
+    fn lost_telemetry_is_written_as_gaps_and_accounts_for_every_tick() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut log = Logger::create(dir.path(), 100).unwrap();
+        for k in (3..100).filter(|k| !(40..45).contains(k) && *k != 70) {
+            log.on_state(&state(k)).unwrap();
+            log.on_command(&cmd(k)).unwrap();
+            log.on_telemetry(&tel(k)).unwrap();
+        }
+        let s = log.finish(EndReason::LastTick).unwrap();
+        assert_eq!(s.ticks_logged + s.ticks_lost, 100);
+        assert_eq!(s.ticks_lost, 3 + 5 + 1);
+        let want = [(0, 2, 3), (40, 44, 5), (70, 70, 1)];
+        let got: Vec<_> = s
+            .gaps
+            .iter()
+            .map(|g| (g.first_tick, g.last_tick, g.count))
+            .collect();
+        assert_eq!(got, want);
+        let gaps = std::fs::read_to_string(dir.path().join("gaps.csv")).unwrap();
+        assert_eq!(gaps, "first_tick,last_tick,count\n0,2,3\n40,44,5\n70,70,1\n");
+        assert_eq!(rows(dir.path()).len() as u64, s.ticks_logged);
+    }
+
+    #[test]
+    fn stopped_early_counts_the_unseen_tail_as_a_gap() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut log = Logger::create(dir.path(), 10).unwrap();
+        for k in 0..4 {
+            log.on_state(&state(k)).unwrap();
+            log.on_command(&cmd(k)).unwrap();
+            log.on_telemetry(&tel(k)).unwrap();
+        }
+        assert!(!log.saw_last_tick());
+        let s = log.finish(EndReason::Signal).unwrap();
+        assert_eq!((s.ticks_logged, s.ticks_lost), (4, 6));
+        assert_eq!(s.gaps, vec![Gap { first_tick: 4, last_tick: 9, count: 6 }]);
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join("log.json")).unwrap())
+                .unwrap();
+        assert_eq!(json["ticks_logged"], 4);
+        assert_eq!(json["ticks_lost"], 6);
+        assert_eq!(json["end"], "signal");
+    }
+
+    #[test]
+    fn a_row_waits_for_its_parts_and_is_written_incomplete_once_they_are_lost() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut log = Logger::create(dir.path(), 10).unwrap();
+        log.on_telemetry(&tel(0)).unwrap();
+        assert!(rows(dir.path()).is_empty());
+        log.on_state(&state(0)).unwrap();
+        // Command 0 lost: command 1 proves it will not come.
+        log.on_command(&cmd(1)).unwrap();
+        let s = log.finish(EndReason::Signal).unwrap();
+        assert_eq!(s.rows_incomplete, 1);
+        let r = rows(dir.path());
+        assert_eq!(r.len(), 1);
+        assert!(r[0].contains("NaN"));
+    }
+
+    #[test]
+    fn repeated_and_out_of_range_ticks_are_ignored_and_counted() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut log = Logger::create(dir.path(), 3).unwrap();
+        for k in [0, 1, 1, 0, 2, 7] {
+            log.on_state(&state(k)).unwrap();
+            log.on_command(&cmd(k)).unwrap();
+            log.on_telemetry(&tel(k)).unwrap();
+        }
+        let s = log.finish(EndReason::LastTick).unwrap();
+        assert_eq!((s.ticks_logged, s.ticks_lost), (3, 0));
+        assert_eq!(s.out_of_order, 2);
+        assert_eq!(s.beyond_last_tick, 3);
+    }
+}
