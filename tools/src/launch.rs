@@ -1,5 +1,8 @@
 //! `fnnpid run`: start plant, controller and logger as children, watch, stop, reap.
-//! (Stub; the runtime work owns this file.)
+
+pub mod child;
+pub mod cleanup;
+pub mod stop;
 
 /// Arguments of `fnnpid run`.
 #[derive(Debug, clap::Args)]

@@ -17,13 +17,14 @@
 //! # Joining
 //!
 //! A `ticks.csv` row is one telemetry sample (controller tick `k`, which used
-//! the state of tick `s = state_tick`) joined with the state of tick `s` and the
-//! command answering tick `s`. In lockstep `k == s` for every tick, so the rows
-//! equal the in-process simulation's. A row is written once both parts are there,
-//! or once a later sample proves a part will not come (then the missing values
-//! are NaN and the row is counted as incomplete).
-
-pub mod ipc;
+//! the state of tick `s = state_tick` and commanded `tau`) joined with the state
+//! of tick `s`. The torque comes from the telemetry, which carries the command
+//! of that very tick (on a stale tick in realtime several commands answer the
+//! same state, so the command stream alone would be ambiguous); the command
+//! stream is counted. In lockstep `k == s` for every tick, so the rows equal the
+//! in-process simulation's. A row is written once its state is there, or once a
+//! later state proves it will not come (then the state's values are NaN and the
+//! row is counted as incomplete).
 
 use std::collections::VecDeque;
 use std::fmt::Write as _;
@@ -88,7 +89,7 @@ pub struct LogSummary {
     pub ticks_lost: u64,
     /// The lost runs of ticks.
     pub gaps: Vec<Gap>,
-    /// Rows written with a missing state or command (NaN in their place).
+    /// Rows written without their state (NaN in its place).
     pub rows_incomplete: u64,
     /// State samples received.
     pub state_samples: u64,
@@ -222,7 +223,6 @@ pub struct Logger {
     dir: PathBuf,
     ticks: u64,
     states: TickRing<PlantState>,
-    commands: TickRing<JointCommand>,
     pending: VecDeque<Telemetry>,
     telemetry: GapTracker,
     state_gaps: GapTracker,
@@ -243,7 +243,6 @@ impl Logger {
             dir: dir.to_path_buf(),
             ticks,
             states: TickRing::new(),
-            commands: TickRing::new(),
             pending: VecDeque::with_capacity(RING),
             telemetry: GapTracker::default(),
             state_gaps: GapTracker::default(),
@@ -268,6 +267,11 @@ impl Logger {
         self.telemetry.seen
     }
 
+    /// Rows waiting for their state.
+    pub fn rows_pending(&self) -> usize {
+        self.pending.len()
+    }
+
     /// Takes one state sample.
     pub fn on_state(&mut self, s: &PlantState) -> Result<(), LoggerError> {
         if s.tick >= self.ticks {
@@ -279,15 +283,14 @@ impl Logger {
         self.emit(false)
     }
 
-    /// Takes one command sample.
+    /// Takes one command sample (counted; the row's torque is the telemetry's).
     pub fn on_command(&mut self, c: &JointCommand) -> Result<(), LoggerError> {
         if c.tick >= self.ticks {
             self.beyond += 1;
-            return Ok(());
+        } else {
+            self.command_samples += 1;
         }
-        self.command_samples += 1;
-        self.commands.put(c.tick, *c);
-        self.emit(false)
+        Ok(())
     }
 
     /// Takes one telemetry sample: writes its `telemetry.csv` line and queues
@@ -329,14 +332,13 @@ impl Logger {
         self.emit(false)
     }
 
-    /// Writes every queued row whose parts are all there (or known lost);
-    /// with `force`, writes them all.
+    /// Writes every queued row whose state is there (or known lost); with
+    /// `force`, writes them all.
     fn emit(&mut self, force: bool) -> Result<(), LoggerError> {
         while let Some(t) = self.pending.front() {
             let st = t.state_tick;
-            let state_ready = self.states.get(st).is_some() || self.states.passed(st);
-            let cmd_ready = self.commands.get(st).is_some() || self.commands.passed(st);
-            if !(force || state_ready && cmd_ready) {
+            let ready = self.states.get(st).is_some() || self.states.passed(st);
+            if !(force || ready) {
                 break;
             }
             self.emit_front()?;
@@ -349,8 +351,7 @@ impl Logger {
             return Ok(());
         };
         let state = self.states.get(t.state_tick);
-        let cmd = self.commands.get(t.state_tick);
-        if state.is_none() || cmd.is_none() {
+        if state.is_none() {
             self.rows_incomplete += 1;
         }
         let nan2 = [f64::NAN; 2];
@@ -364,7 +365,7 @@ impl Logger {
             x_cmd: t.x_cmd,
             f_n: state.map_or(f64::NAN, |s| s.f_n),
             f_ref: t.f_ref,
-            tau: cmd.map_or(nan2, |c| c.tau),
+            tau: t.tau,
             gains_position: t.gains_position,
             gains_force: t.gains_force,
             penetration: state.map_or(f64::NAN, |s| s.penetration),
@@ -432,6 +433,7 @@ mod tests {
             state_tick: tick,
             t: tick as f64 * 1e-3,
             f_ref: 10.0,
+            tau: [1.0, -(tick as f64)],
             ..Default::default()
         }
     }
@@ -510,19 +512,23 @@ mod tests {
     }
 
     #[test]
-    fn a_row_waits_for_its_parts_and_is_written_incomplete_once_they_are_lost() {
+    fn a_row_waits_for_its_state_and_is_written_incomplete_once_it_is_lost() {
         let dir = tempfile::tempdir().unwrap();
         let mut log = Logger::create(dir.path(), 10).unwrap();
         log.on_telemetry(&tel(0)).unwrap();
-        assert!(rows(dir.path()).is_empty());
+        log.on_telemetry(&tel(1)).unwrap();
+        assert_eq!(log.rows_pending(), 2);
         log.on_state(&state(0)).unwrap();
-        // Command 0 lost: command 1 proves it will not come.
-        log.on_command(&cmd(1)).unwrap();
+        assert_eq!(log.rows_pending(), 1, "row 0 is written once its state is there");
+        // State 1 lost: state 2 proves it will not come.
+        log.on_state(&state(2)).unwrap();
+        assert_eq!(log.rows_pending(), 0);
         let s = log.finish(EndReason::Signal).unwrap();
         assert_eq!(s.rows_incomplete, 1);
         let r = rows(dir.path());
-        assert_eq!(r.len(), 1);
-        assert!(r[0].contains("NaN"));
+        assert_eq!(r.len(), 2);
+        assert!(!r[0].contains("NaN"));
+        assert!(r[1].contains("NaN"));
     }
 
     #[test]

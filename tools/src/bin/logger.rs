@@ -18,7 +18,8 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use clap::Parser;
 use shared::Scenario;
-use tools::logger::ipc;
+use shared::services::{self, Service};
+use tools::launch::stop;
 use tools::logger::{EndReason, Logger};
 
 /// Writes the run folder of one run from its iceoryx2 services.
@@ -56,6 +57,7 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<()> {
+    stop::install();
     shared::services::validate_prefix(&args.prefix).map_err(anyhow::Error::msg)?;
     let scenario = Scenario::load(&args.scenario)?;
     anyhow::ensure!(
@@ -66,23 +68,27 @@ fn run(args: &Args) -> Result<()> {
     let ticks = scenario.ticks();
     let mut log = Logger::create(&args.out, ticks)?;
 
-    let node = ipc::node(&args.prefix, "logger")?;
-    let buffer = ipc::logger_buffer(&scenario);
-    let state = ipc::state_service(&node, &args.prefix, &scenario)?
-        .subscriber_builder()
-        .buffer_size(buffer)
-        .create()
-        .map_err(|e| anyhow::anyhow!("cannot subscribe to the state: {e:?}"))?;
-    let command = ipc::command_service(&node, &args.prefix, &scenario)?
-        .subscriber_builder()
-        .buffer_size(buffer)
-        .create()
-        .map_err(|e| anyhow::anyhow!("cannot subscribe to the commands: {e:?}"))?;
-    let telemetry = ipc::telemetry_service(&node, &args.prefix, &scenario)?
-        .subscriber_builder()
-        .buffer_size(buffer)
-        .create()
-        .map_err(|e| anyhow::anyhow!("cannot subscribe to the telemetry: {e:?}"))?;
+    let node = services::node("logger")?;
+    let buffer = scenario.runtime.logger_buffer;
+    let prefix = args.prefix.as_str();
+    let state = services::subscriber(
+        &services::open_state(&node, prefix, buffer)?,
+        prefix,
+        Service::State,
+        buffer,
+    )?;
+    let command = services::subscriber(
+        &services::open_command(&node, prefix, buffer)?,
+        prefix,
+        Service::Command,
+        buffer,
+    )?;
+    let telemetry = services::subscriber(
+        &services::open_telemetry(&node, prefix, buffer)?,
+        prefix,
+        Service::Telemetry,
+        buffer,
+    )?;
     println!(
         "logger: ready: prefix {} ticks {ticks} buffer {buffer}",
         args.prefix
@@ -123,9 +129,11 @@ fn run(args: &Args) -> Result<()> {
         if log.saw_last_tick() {
             break EndReason::LastTick;
         }
-        let pause = if n == 0 { IDLE } else { Duration::ZERO };
-        if node.wait(pause).is_err() {
+        if stop::requested() {
             break EndReason::Signal;
+        }
+        if n == 0 {
+            std::thread::sleep(IDLE);
         }
     };
     // Drain what is still buffered (the last state and command, or everything

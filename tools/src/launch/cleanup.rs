@@ -1,0 +1,36 @@
+//! Removing what dead runs left behind: iceoryx2 nodes whose process is gone
+//! (killed launcher, crashed child) keep their shared memory and service
+//! entries until someone removes them. The launcher does it before every run,
+//! so no run needs manual clean-up of `/dev/shm` or `/tmp/iceoryx2`.
+
+use iceoryx2::prelude::*;
+
+/// What [`remove_dead_nodes`] did.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub struct Cleanup {
+    /// Dead nodes whose resources were removed.
+    pub removed: usize,
+    /// Dead nodes that could not be removed (permissions, or being removed by
+    /// another process).
+    pub failed: usize,
+    /// Nodes still alive (other runs).
+    pub alive: usize,
+}
+
+/// Lists the nodes of `config` and removes the stale resources of the dead ones.
+pub fn remove_dead_nodes(config: &Config) -> Result<Cleanup, String> {
+    let mut c = Cleanup::default();
+    Node::<ipc::Service>::list(config, |state| {
+        match state {
+            NodeState::Dead(view) => match view.try_remove_stale_resources() {
+                Ok(()) => c.removed += 1,
+                Err(_) => c.failed += 1,
+            },
+            NodeState::Alive(_) => c.alive += 1,
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => {}
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| format!("cannot list iceoryx2 nodes: {e:?}"))?;
+    Ok(c)
+}
