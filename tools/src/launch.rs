@@ -1,18 +1,520 @@
-//! `fnnpid run`: start plant, controller and logger as children, watch, stop, reap.
+//! `fnnpid run`: start logger, plant and controller as children, watch them,
+//! stop them, reap them, and write the run's `summary.json`.
+//!
+//! Order of events:
+//!
+//! 1. check the input (scenario, run folder, binaries, prefix): bad input exits
+//!    with code 2 before anything starts;
+//! 2. remove the stale iceoryx2 resources of dead nodes ([`cleanup`]);
+//! 3. start the logger and wait until its subscriptions exist (so it sees
+//!    tick 0), then the plant and the controller, all in one process group with
+//!    `PR_SET_PDEATHSIG` ([`child`]): none outlives the launcher;
+//! 4. show progress (tick rate, misses) from its own telemetry subscription;
+//! 5. on the end of the run, a failing child, or SIGINT/SIGTERM ([`stop`]):
+//!    SIGTERM to the controller and the plant, then to the logger (which drains
+//!    and flushes), SIGKILL after a grace period, and reap every child;
+//! 6. merge metrics, the controller's `timing.json` and the logger's `log.json`
+//!    into `summary.json` ([`summary`]) and print a table.
+//!
+//! Exit codes: 0 success, 1 a child failed (its error and stderr tail are
+//! shown), 2 bad input, 130 interrupted.
 
 pub mod child;
 pub mod cleanup;
 pub mod stop;
+pub mod summary;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use iceoryx2::port::subscriber::Subscriber;
+use indicatif::{ProgressBar, ProgressStyle};
+use shared::msg::Telemetry;
+use shared::scenario::ControllerKind;
+use shared::services::{self, Service};
+use shared::Scenario;
+
+use child::{describe, ChildProc, Line};
+
+/// How the plant and the controller keep time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Mode {
+    /// The plant steps when the command of its tick arrives: simulated time,
+    /// bit-identical to `fnnpid sim`.
+    Lockstep,
+    /// The controller runs on absolute CLOCK_MONOTONIC deadlines; the plant on
+    /// its own fixed-rate loop.
+    Realtime,
+}
+
+impl Mode {
+    /// The name passed to the children's `--mode`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Mode::Lockstep => "lockstep",
+            Mode::Realtime => "realtime",
+        }
+    }
+}
 
 /// Arguments of `fnnpid run`.
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
     /// Scenario file (TOML).
     #[arg(long)]
-    pub scenario: std::path::PathBuf,
+    pub scenario: PathBuf,
+    /// How time is kept.
+    #[arg(long, value_enum, default_value = "lockstep")]
+    pub mode: Mode,
+    /// Run folder to write (created; must be empty or an earlier run folder).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Control law, overriding the scenario's `controller.kind`
+    /// (none, pid, fuzzy-pid, fnn-pid).
+    #[arg(long, value_parser = parse_kind)]
+    pub controller: Option<ControllerKind>,
+    /// Service prefix of the run (default: `fnnpid-<pid>-<random>`).
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Also print what the children write to stdout.
+    #[arg(long)]
+    pub verbose: bool,
 }
 
+/// Parses a controller kind by its scenario-file name (`fnn-pid`, …).
+pub fn parse_kind(s: &str) -> Result<ControllerKind, String> {
+    serde_json::from_value(serde_json::Value::String(s.to_string()))
+        .map_err(|_| format!("unknown controller `{s}` (none, pid, fuzzy-pid, fnn-pid)"))
+}
+
+/// The scenario-file name of a controller kind.
+pub fn kind_name(kind: ControllerKind) -> String {
+    serde_json::to_value(kind)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_else(|| format!("{kind:?}"))
+}
+
+/// Files a run writes into its folder; an earlier run's are replaced.
+pub const RUN_FILES: &[&str] = &[
+    "scenario.toml",
+    "ticks.csv",
+    "telemetry.csv",
+    "gaps.csv",
+    "log.json",
+    "timing.json",
+    "summary.json",
+    "lateness.hlog",
+];
+
+/// Bad input: reported with exit code 2, nothing started.
+#[derive(Debug)]
+struct BadInput(String);
+
+/// Everything checked before a process starts.
+struct Plan {
+    scenario: Scenario,
+    scenario_file: PathBuf,
+    kind: ControllerKind,
+    prefix: String,
+    out: PathBuf,
+    bin_dir: PathBuf,
+}
+
+/// Grace period for a child to stop after SIGTERM.
+const STOP_GRACE: Duration = Duration::from_secs(5);
+/// How long the logger may take to drain after the loop ended.
+const LOGGER_DRAIN: Duration = Duration::from_secs(10);
+/// How long the logger may take to set up its subscriptions.
+const LOGGER_READY: Duration = Duration::from_secs(20);
+
 /// Runs the three processes; returns the process exit code.
-pub fn run(_args: &RunArgs) -> anyhow::Result<std::process::ExitCode> {
-    anyhow::bail!("`fnnpid run` is not built yet")
+pub fn run(args: &RunArgs) -> Result<ExitCode> {
+    let plan = match plan(args) {
+        Ok(p) => p,
+        Err(BadInput(msg)) => {
+            eprintln!("fnnpid run: {msg}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    stop::install();
+    match cleanup::remove_dead_nodes(iceoryx2::config::Config::global_config()) {
+        Ok(c) if c.removed + c.failed > 0 => eprintln!(
+            "fnnpid run: removed the stale resources of {} dead iceoryx2 node(s){}",
+            c.removed,
+            if c.failed > 0 {
+                format!(", {} could not be removed", c.failed)
+            } else {
+                String::new()
+            }
+        ),
+        Ok(_) => {}
+        Err(e) => eprintln!("fnnpid run: warning: {e}"),
+    }
+    let outcome = supervise(args, &plan)?;
+    let summary = summary::write(&plan.out, &plan.scenario, plan.kind, args.mode)
+        .context("writing summary.json");
+    match &summary {
+        Ok(s) => summary::print_table(s, &plan.out),
+        Err(e) => eprintln!("fnnpid run: {e:#}"),
+    }
+    Ok(match outcome {
+        Outcome::Done if summary.is_ok() => ExitCode::SUCCESS,
+        Outcome::Done => ExitCode::FAILURE,
+        Outcome::Failed(msg) => {
+            eprintln!("fnnpid run: {msg}");
+            ExitCode::FAILURE
+        }
+        Outcome::Interrupted => {
+            eprintln!("fnnpid run: interrupted; children stopped, logs flushed");
+            ExitCode::from(130)
+        }
+    })
+}
+
+fn plan(args: &RunArgs) -> Result<Plan, BadInput> {
+    let scenario = Scenario::load(&args.scenario).map_err(|e| BadInput(e.to_string()))?;
+    let kind = args.controller.unwrap_or(scenario.controller.kind);
+    let prefix = match &args.prefix {
+        Some(p) => p.clone(),
+        None => unique_prefix(),
+    };
+    services::validate_prefix(&prefix).map_err(BadInput)?;
+    let bin_dir = std::env::current_exe()
+        .ok()
+        .and_then(|p| p.parent().map(Path::to_path_buf))
+        .ok_or_else(|| BadInput("cannot locate the fnnpid executable".into()))?;
+    for b in ["logger", "plant_sim", "controller"] {
+        if !bin_dir.join(b).is_file() {
+            return Err(BadInput(format!(
+                "`{b}` not found next to fnnpid in {} (build all binaries: `cargo build --workspace --release`)",
+                bin_dir.display()
+            )));
+        }
+    }
+    let out = prepare_out(&args.out)?;
+    let scenario_file = out.join("scenario.toml");
+    std::fs::write(&scenario_file, scenario.to_toml()).map_err(|e| {
+        BadInput(format!(
+            "run folder `{}` is not writable: {e}",
+            args.out.display()
+        ))
+    })?;
+    Ok(Plan {
+        scenario,
+        scenario_file,
+        kind,
+        prefix,
+        out,
+        bin_dir,
+    })
+}
+
+/// Creates the run folder, or checks that an existing one is empty or an
+/// earlier run folder (whose run files are then removed).
+fn prepare_out(out: &Path) -> Result<PathBuf, BadInput> {
+    let shown = out.display();
+    if out.exists() && !out.is_dir() {
+        return Err(BadInput(format!("run folder `{shown}` exists and is not a directory")));
+    }
+    std::fs::create_dir_all(out)
+        .map_err(|e| BadInput(format!("cannot create run folder `{shown}`: {e}")))?;
+    let entries: Vec<_> = std::fs::read_dir(out)
+        .map_err(|e| BadInput(format!("cannot read run folder `{shown}`: {e}")))?
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    if !entries.is_empty() && !entries.iter().any(|e| e == "scenario.toml") {
+        return Err(BadInput(format!(
+            "run folder `{shown}` is not empty and not a run folder; give an empty or new directory"
+        )));
+    }
+    for f in RUN_FILES {
+        let p = out.join(f);
+        if p.is_file() {
+            std::fs::remove_file(&p)
+                .map_err(|e| BadInput(format!("cannot replace `{}`: {e}", p.display())))?;
+        }
+    }
+    std::fs::canonicalize(out).map_err(|e| BadInput(format!("run folder `{shown}`: {e}")))
+}
+
+/// `fnnpid-<pid>-<random>`: no two runs on a machine share it.
+pub fn unique_prefix() -> String {
+    use std::hash::{BuildHasher, Hasher};
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    h.write_u128(
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos())
+            .unwrap_or(0),
+    );
+    format!("fnnpid-{}-{:08x}", std::process::id(), h.finish() as u32)
+}
+
+enum Outcome {
+    Done,
+    Failed(String),
+    Interrupted,
+}
+
+/// The children of one run.
+struct Children {
+    logger: ChildProc,
+    plant: Option<ChildProc>,
+    controller: Option<ChildProc>,
+}
+
+impl Children {
+    fn all(&mut self) -> impl Iterator<Item = &mut ChildProc> {
+        std::iter::once(&mut self.logger)
+            .chain(self.plant.as_mut())
+            .chain(self.controller.as_mut())
+    }
+
+    /// Stops the loop first, then the logger, so it drains the last samples.
+    fn stop_all(&mut self) {
+        for c in [self.controller.as_mut(), self.plant.as_mut()]
+            .into_iter()
+            .flatten()
+        {
+            c.signal(libc::SIGTERM);
+        }
+        for c in [self.controller.as_mut(), self.plant.as_mut()]
+            .into_iter()
+            .flatten()
+        {
+            c.wait_or_kill(STOP_GRACE);
+        }
+        self.logger.signal(libc::SIGTERM);
+        self.logger.wait_or_kill(LOGGER_DRAIN);
+    }
+}
+
+fn child_args(plan: &Plan, mode: Mode, with_mode: bool) -> Vec<String> {
+    let mut a = vec![
+        "--scenario".to_string(),
+        plan.scenario_file.display().to_string(),
+        "--prefix".to_string(),
+        plan.prefix.clone(),
+        "--out".to_string(),
+        plan.out.display().to_string(),
+    ];
+    if with_mode {
+        a.push("--mode".to_string());
+        a.push(mode.as_str().to_string());
+    }
+    a
+}
+
+fn supervise(args: &RunArgs, plan: &Plan) -> Result<Outcome> {
+    let (tx, rx) = mpsc::channel::<Line>();
+    let spawn = |name: &'static str, extra: &[String], pgid: i32| -> Result<ChildProc> {
+        let mut a = child_args(plan, args.mode, true);
+        a.extend_from_slice(extra);
+        ChildProc::spawn(name, &plan.bin_dir.join(name), &a, pgid, tx.clone())
+            .with_context(|| format!("cannot start `{name}`"))
+    };
+    eprintln!(
+        "fnnpid run: {} ({} mode, {} ticks, controller {}), prefix {}, folder {}",
+        plan.scenario_file.display(),
+        args.mode.as_str(),
+        plan.scenario.ticks(),
+        kind_name(plan.kind),
+        plan.prefix,
+        plan.out.display()
+    );
+
+    // 1. The logger, and wait until it is subscribed.
+    let logger = spawn("logger", &[], 0)?;
+    let pgid = logger.pid();
+    let mut kids = Children {
+        logger,
+        plant: None,
+        controller: None,
+    };
+    let ready_by = Instant::now() + LOGGER_READY;
+    let mut ready = false;
+    while !ready && Instant::now() < ready_by {
+        if stop::requested() {
+            kids.stop_all();
+            return Ok(Outcome::Interrupted);
+        }
+        if let Some(status) = kids.logger.poll() {
+            kids.logger.join_readers();
+            return Ok(Outcome::Failed(failure(&kids.logger, status)));
+        }
+        match rx.recv_timeout(Duration::from_millis(20)) {
+            Ok(l) if l.child == "logger" && !l.stderr && l.text.starts_with("logger: ready") => {
+                ready = true;
+            }
+            Ok(l) => show(None, &l, args.verbose),
+            Err(_) => {}
+        }
+    }
+    if !ready {
+        kids.stop_all();
+        return Ok(Outcome::Failed(format!(
+            "the logger did not get ready within {LOGGER_READY:?}"
+        )));
+    }
+
+    // 2. Plant and controller (the progress subscription first, so no port
+    // joins while the loop runs).
+    let progress = Progress::new(plan, args.mode);
+    kids.plant = Some(spawn("plant_sim", &[], pgid)?);
+    let ctrl_extra = ["--controller".to_string(), kind_name(plan.kind)];
+    kids.controller = Some(spawn("controller", &ctrl_extra, pgid)?);
+
+    // 3. Watch.
+    let mut loop_done_at: Option<Instant> = None;
+    let outcome = loop {
+        while let Ok(l) = rx.try_recv() {
+            show(progress.bar.as_ref(), &l, args.verbose);
+        }
+        progress.update();
+        if stop::requested() {
+            break Outcome::Interrupted;
+        }
+        let mut failed = None;
+        for c in kids.all() {
+            if let Some(status) = c.poll() {
+                if !status.success() {
+                    failed = Some(c.name);
+                }
+            }
+        }
+        if let Some(name) = failed {
+            if let Some(c) = kids.all().find(|c| c.name == name) {
+                if let Some(status) = c.poll() {
+                    c.join_readers();
+                    break Outcome::Failed(failure(c, status));
+                }
+            }
+        }
+        let loop_done = kids.plant.as_mut().is_some_and(|c| c.poll().is_some())
+            && kids.controller.as_mut().is_some_and(|c| c.poll().is_some());
+        if loop_done && kids.logger.poll().is_some() {
+            break Outcome::Done;
+        }
+        if loop_done {
+            let since = *loop_done_at.get_or_insert_with(Instant::now);
+            if since.elapsed() > LOGGER_DRAIN {
+                // The logger missed the last tick: make it write what it has.
+                kids.logger.signal(libc::SIGTERM);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    progress.finish();
+    kids.stop_all();
+    for c in kids.all() {
+        c.join_readers();
+    }
+    drop(tx);
+    while let Ok(l) = rx.try_recv() {
+        show(None, &l, args.verbose);
+    }
+    // A child that failed while being stopped still counts as a failure.
+    if let Outcome::Done = outcome {
+        for c in kids.all() {
+            if let Some(status) = c.poll() {
+                if !status.success() {
+                    return Ok(Outcome::Failed(failure(c, status)));
+                }
+            }
+        }
+    }
+    Ok(outcome)
+}
+
+fn failure(c: &ChildProc, status: std::process::ExitStatus) -> String {
+    let tail = c.stderr_tail();
+    let first = tail
+        .lines()
+        .rev()
+        .find(|l| l.contains("error"))
+        .unwrap_or_else(|| tail.lines().last().unwrap_or("(no output)"));
+    format!(
+        "{} failed ({}): {first}\n--- last lines of its stderr ---\n{tail}",
+        c.name,
+        describe(status)
+    )
+}
+
+fn show(bar: Option<&ProgressBar>, l: &Line, verbose: bool) {
+    if !l.stderr && !verbose {
+        return;
+    }
+    let text = format!("[{}] {}", l.child, l.text);
+    match bar {
+        Some(b) if !b.is_hidden() => b.println(text),
+        _ => eprintln!("{text}"),
+    }
+}
+
+/// The progress bar, fed by the launcher's own telemetry subscription.
+struct Progress {
+    bar: Option<ProgressBar>,
+    sub: Option<Subscriber<services::Ipc, Telemetry, ()>>,
+    _node: Option<iceoryx2::node::Node<services::Ipc>>,
+}
+
+impl Progress {
+    fn new(plan: &Plan, mode: Mode) -> Self {
+        let bar = ProgressBar::new(plan.scenario.ticks());
+        let style = ProgressStyle::with_template(&format!(
+            "{} {{bar:30}} {{pos}}/{{len}} ticks  {{per_sec}}  {{msg}}  eta {{eta}}",
+            mode.as_str()
+        ))
+        .unwrap_or_else(|_| ProgressStyle::default_bar());
+        bar.set_style(style);
+        bar.set_message("misses 0");
+        // Progress is a nicety: a run goes on without it.
+        let sub = services::node("fnnpid-run").ok().and_then(|node| {
+            let factory =
+                services::open_telemetry(&node, &plan.prefix, plan.scenario.runtime.logger_buffer)
+                    .ok()?;
+            let sub = services::subscriber(
+                &factory,
+                &plan.prefix,
+                Service::Telemetry,
+                services::LOOP_BUFFER.max(64),
+            )
+            .ok()?;
+            Some((node, sub))
+        });
+        let (node, sub) = match sub {
+            Some((n, s)) => (Some(n), Some(s)),
+            None => (None, None),
+        };
+        Self {
+            bar: Some(bar),
+            sub,
+            _node: node,
+        }
+    }
+
+    fn update(&self) {
+        let (Some(bar), Some(sub)) = (&self.bar, &self.sub) else {
+            return;
+        };
+        let mut last = None;
+        while let Ok(Some(t)) = sub.receive() {
+            last = Some((t.tick, t.misses, t.stale));
+        }
+        if let Some((tick, misses, stale)) = last {
+            bar.set_position(tick + 1);
+            bar.set_message(format!("misses {misses}  stale {stale}"));
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+    }
 }
