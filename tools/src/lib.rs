@@ -8,5 +8,6 @@ pub mod logger;
 pub mod metrics;
 pub mod record;
 pub mod report;
+pub mod results;
 pub mod runfolder;
 pub mod sim;
