@@ -37,6 +37,8 @@ use shared::scenario::ControllerKind;
 use shared::services::{self, Service};
 use shared::Scenario;
 
+use crate::results::kind_name;
+use crate::runfolder::RunFolder;
 use child::{describe, ChildProc, Line};
 
 /// How the plant and the controller keep time.
@@ -90,14 +92,6 @@ pub fn parse_kind(s: &str) -> Result<ControllerKind, String> {
         .map_err(|_| format!("unknown controller `{s}` (none, pid, fuzzy-pid, fnn-pid)"))
 }
 
-/// The scenario-file name of a controller kind.
-pub fn kind_name(kind: ControllerKind) -> String {
-    serde_json::to_value(kind)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_else(|| format!("{kind:?}"))
-}
-
 /// Files a run writes into its folder; an earlier run's are replaced.
 pub const RUN_FILES: &[&str] = &[
     "scenario.toml",
@@ -117,6 +111,7 @@ struct BadInput(String);
 /// Everything checked before a process starts.
 struct Plan {
     scenario: Scenario,
+    name: String,
     scenario_file: PathBuf,
     kind: ControllerKind,
     prefix: String,
@@ -155,7 +150,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         Err(e) => eprintln!("fnnpid run: warning: {e}"),
     }
     let outcome = supervise(args, &plan)?;
-    let summary = summary::write(&plan.out, &plan.scenario, plan.kind, args.mode)
+    let summary = summary::write(&plan.out, &plan.name, &plan.scenario, args.mode)
         .context("writing summary.json");
     match &summary {
         Ok(s) => summary::print_table(s, &plan.out),
@@ -176,8 +171,22 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
 }
 
 fn plan(args: &RunArgs) -> Result<Plan, BadInput> {
+    let shown = args.scenario.display().to_string();
     let scenario = Scenario::load(&args.scenario).map_err(|e| BadInput(e.to_string()))?;
     let kind = args.controller.unwrap_or(scenario.controller.kind);
+    // The override goes into the scenario as run, as `fnnpid sim` does.
+    let mut spec = scenario.spec().clone();
+    spec.controller.kind = kind;
+    let scenario = Scenario::from_spec(spec, &shown).map_err(|e| BadInput(e.to_string()))?;
+    controller::Controller::new(&scenario, kind)
+        .map_err(|e| BadInput(format!("scenario `{shown}`: {e}")))?;
+    let name = if scenario.name.is_empty() {
+        args.scenario
+            .file_stem()
+            .map_or_else(String::new, |s| s.to_string_lossy().into_owned())
+    } else {
+        scenario.name.clone()
+    };
     let prefix = match &args.prefix {
         Some(p) => p.clone(),
         None => unique_prefix(),
@@ -196,15 +205,13 @@ fn plan(args: &RunArgs) -> Result<Plan, BadInput> {
         }
     }
     let out = prepare_out(&args.out)?;
-    let scenario_file = out.join("scenario.toml");
-    std::fs::write(&scenario_file, scenario.to_toml()).map_err(|e| {
-        BadInput(format!(
-            "run folder `{}` is not writable: {e}",
-            args.out.display()
-        ))
-    })?;
+    RunFolder::create(&out)
+        .and_then(|f| f.write_scenario(&scenario))
+        .map_err(|e| BadInput(e.to_string()))?;
+    let scenario_file = out.join(crate::runfolder::SCENARIO_FILE);
     Ok(Plan {
         scenario,
+        name,
         scenario_file,
         kind,
         prefix,
@@ -220,8 +227,7 @@ fn prepare_out(out: &Path) -> Result<PathBuf, BadInput> {
     if out.exists() && !out.is_dir() {
         return Err(BadInput(format!("run folder `{shown}` exists and is not a directory")));
     }
-    std::fs::create_dir_all(out)
-        .map_err(|e| BadInput(format!("cannot create run folder `{shown}`: {e}")))?;
+    RunFolder::create(out).map_err(|e| BadInput(e.to_string()))?;
     let entries: Vec<_> = std::fs::read_dir(out)
         .map_err(|e| BadInput(format!("cannot read run folder `{shown}`: {e}")))?
         .flatten()
@@ -366,7 +372,7 @@ fn supervise(args: &RunArgs, plan: &Plan) -> Result<Outcome> {
     // joins while the loop runs).
     let progress = Progress::new(plan, args.mode);
     kids.plant = Some(spawn("plant_sim", &[], pgid)?);
-    let ctrl_extra = ["--controller".to_string(), kind_name(plan.kind)];
+    let ctrl_extra = ["--controller".to_string(), kind_name(plan.kind).to_string()];
     kids.controller = Some(spawn("controller", &ctrl_extra, pgid)?);
 
     // 3. Watch.

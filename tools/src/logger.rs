@@ -36,6 +36,7 @@ use serde::Serialize;
 use shared::msg::{JointCommand, PlantState, Telemetry};
 
 use crate::record::TickRecord;
+use crate::runfolder::{RunFolder, RunFolderError, TicksWriter};
 
 /// Slots of the join rings (states and commands kept by tick), a power of two.
 pub const RING: usize = 1 << 13;
@@ -47,6 +48,9 @@ pub const TELEMETRY_COLUMNS: &str = "tick,state_tick,lateness_ns,compute_ns,cycl
 /// Why the logger could not write its files.
 #[derive(Debug, thiserror::Error)]
 pub enum LoggerError {
+    /// The run folder or `ticks.csv` could not be written.
+    #[error(transparent)]
+    Folder(#[from] RunFolderError),
     /// A file of the run folder could not be created or written.
     #[error("cannot write `{path}`: {source}")]
     Io {
@@ -231,7 +235,7 @@ pub struct Logger {
     out_of_order: u64,
     beyond: u64,
     last_seen: bool,
-    ticks_csv: CsvFile,
+    ticks_csv: TicksWriter,
     telemetry_csv: CsvFile,
     line: String,
 }
@@ -251,7 +255,7 @@ impl Logger {
             out_of_order: 0,
             beyond: 0,
             last_seen: false,
-            ticks_csv: CsvFile::create(dir.join("ticks.csv"), &TickRecord::header())?,
+            ticks_csv: RunFolder::create(dir)?.ticks_writer()?,
             telemetry_csv: CsvFile::create(dir.join("telemetry.csv"), TELEMETRY_COLUMNS)?,
             line: String::with_capacity(1024),
         })
@@ -370,16 +374,15 @@ impl Logger {
             gains_force: t.gains_force,
             penetration: state.map_or(f64::NAN, |s| s.penetration),
         };
-        self.line.clear();
-        rec.write_csv(&mut self.line);
-        self.ticks_csv.write(&self.line)
+        self.ticks_csv.push(&rec)?;
+        Ok(())
     }
 
     /// Writes the queued rows, `gaps.csv` and `log.json`, flushes everything
     /// and returns what `log.json` holds.
     pub fn finish(mut self, end: EndReason) -> Result<LogSummary, LoggerError> {
         self.emit(true)?;
-        self.ticks_csv.flush()?;
+        self.ticks_csv.finish()?;
         self.telemetry_csv.flush()?;
         self.telemetry.finish(self.ticks);
         self.state_gaps.finish(self.ticks);

@@ -9,42 +9,53 @@
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use serde_json::{json, Value};
-use shared::scenario::ControllerKind;
+use serde_json::Value;
 use shared::Scenario;
 
-use super::{kind_name, Mode};
+use super::Mode;
+use crate::metrics::Metrics;
+use crate::results::kind_name;
+use crate::runfolder::{self, RunFolder, Summary, SummaryValue, TICKS_FILE};
 
 fn read_json(path: &Path) -> Option<Value> {
     let text = std::fs::read_to_string(path).ok()?;
     serde_json::from_str(&text).ok()
 }
 
-/// Writes `summary.json` into `out` and returns it.
-pub fn write(out: &Path, scenario: &Scenario, kind: ControllerKind, mode: Mode) -> Result<Value> {
+/// Writes `summary.json` into `out` and returns it. `name` is the scenario's
+/// name for reports.
+pub fn write(out: &Path, name: &str, scenario: &Scenario, mode: Mode) -> Result<SummaryValue> {
+    let folder = RunFolder::create(out)?;
+    let ticks = runfolder::read_ticks(&out.join(TICKS_FILE)).context("reading ticks.csv")?;
+    // Metrics of an incomplete run may not be computable; the summary is still
+    // written so the timing and the accounting are not lost.
+    let metrics = std::panic::catch_unwind(|| Metrics::compute(&ticks, scenario))
+        .ok()
+        .and_then(|m| serde_json::to_value(m).ok())
+        .unwrap_or(Value::Null);
     let timing = read_json(&out.join("timing.json"));
-    let log = read_json(&out.join("log.json"));
     let part = |key: &str| timing.as_ref().and_then(|t| t.get(key)).cloned();
-    let degraded = part("degraded").unwrap_or_else(|| json!([]));
-    let summary = json!({
-        "scenario": scenario.name,
-        "controller": kind_name(kind),
-        "mode": mode.as_str(),
-        "ticks": scenario.ticks(),
-        "metrics": Value::Null,
-        "timing": part("timing").unwrap_or(Value::Null),
-        "rt": part("rt").unwrap_or(Value::Null),
-        "log": log.unwrap_or(Value::Null),
-        "degraded": degraded,
-    });
-    let path = out.join("summary.json");
-    let text = serde_json::to_string_pretty(&summary).unwrap_or_default();
-    std::fs::write(&path, text + "\n").with_context(|| format!("cannot write {}", path.display()))?;
+    let degraded = part("degraded")
+        .and_then(|d| serde_json::from_value::<Vec<String>>(d).ok())
+        .unwrap_or_default();
+    let summary = Summary {
+        scenario: name.to_string(),
+        controller: kind_name(scenario.controller.kind).to_string(),
+        mode: mode.as_str().to_string(),
+        ticks: ticks.len() as u64,
+        metrics,
+        timing: part("timing"),
+        rt: part("rt"),
+        log: read_json(&out.join("log.json")),
+        degraded,
+    };
+    folder.write_summary(&summary)?;
     Ok(summary)
 }
 
 /// Prints the summary table.
-pub fn print_table(s: &Value, out: &Path) {
+pub fn print_table(summary: &SummaryValue, out: &Path) {
+    let s = serde_json::to_value(summary).unwrap_or(Value::Null);
     let num = |v: &Value| v.as_u64().map_or("-".to_string(), |n| n.to_string());
     println!("run folder     {}", out.display());
     println!(
@@ -54,6 +65,11 @@ pub fn print_table(s: &Value, out: &Path) {
         s["mode"].as_str().unwrap_or(""),
         num(&s["ticks"])
     );
+    if let Some(m) = s["metrics"].as_object() {
+        for (k, v) in m {
+            println!("{k:<26} {}", crate::report::table::fmt_value(Some(v)));
+        }
+    }
     let log = &s["log"];
     println!(
         "logger         {} logged, {} lost",
