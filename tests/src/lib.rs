@@ -201,6 +201,60 @@ pub fn leftover_ipc_files(prefix: &str) -> Vec<PathBuf> {
     out
 }
 
+/// Names of the iceoryx2 services that exist under `prefix`.
+pub fn leftover_services(prefix: &str) -> Vec<String> {
+    use iceoryx2::prelude::*;
+    let mut out = Vec::new();
+    let want = format!("{prefix}/");
+    let _ = ipc::Service::list(Config::global_config(), |s| {
+        let name = s.static_details.name().to_string();
+        if name.starts_with(&want) {
+            out.push(name);
+        }
+        CallbackProgression::Continue
+    });
+    out
+}
+
+/// iceoryx2 nodes (alive or dead, not yet cleaned) owned by process `pid`.
+pub fn nodes_of_pid(pid: u32) -> usize {
+    use iceoryx2::prelude::*;
+    use iceoryx2::node::NodeView;
+    let mut n = 0;
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        let details = match &state {
+            NodeState::Alive(v) => v.details().clone(),
+            NodeState::Dead(v) => v.details().clone(),
+            _ => None,
+        };
+        if details.is_some_and(|d| d.process_id().value() as u32 == pid) {
+            n += 1;
+        }
+        CallbackProgression::Continue
+    });
+    n
+}
+
+/// Asserts that nothing of the run `prefix` is left: no process with the
+/// prefix on its command line, no service under it, no file in the iceoryx2
+/// directories that names it.
+pub fn assert_nothing_left(prefix: &str) {
+    let gone = wait_until(Duration::from_secs(10), || pids_with_arg(prefix).is_empty());
+    assert!(
+        gone,
+        "processes of prefix {prefix} still alive: {:?}",
+        pids_with_arg(prefix)
+    );
+    let clean = wait_until(Duration::from_secs(5), || leftover_services(prefix).is_empty());
+    assert!(
+        clean,
+        "services of prefix {prefix} left behind: {:?}",
+        leftover_services(prefix)
+    );
+    let files = leftover_ipc_files(prefix);
+    assert!(files.is_empty(), "shared-memory files of prefix {prefix} left behind: {files:?}");
+}
+
 /// Is process `pid` alive (and not a zombie)?
 pub fn pid_alive(pid: u32) -> bool {
     match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
