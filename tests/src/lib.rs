@@ -85,15 +85,23 @@ impl TestEnv {
 /// `duration_s` (and, if given, `timing.period_s`) to `dest`; returns the
 /// number of ticks of the written scenario.
 pub fn short_scenario(dest: &Path, duration_s: f64, period_s: Option<f64>) -> u64 {
+    scenario_with(dest, |spec| {
+        spec.timing.duration_s = duration_s;
+        if let Some(p) = period_s {
+            spec.timing.period_s = p;
+        }
+    })
+}
+
+/// Writes `scenarios/paper.toml` changed by `edit` to `dest`; returns the
+/// number of ticks of the written scenario.
+pub fn scenario_with(dest: &Path, edit: impl FnOnce(&mut shared::scenario::ScenarioSpec)) -> u64 {
     let src = repo_file("scenarios/paper.toml");
     let text = std::fs::read_to_string(&src)
         .unwrap_or_else(|e| panic!("cannot read {}: {e}", src.display()));
     let mut spec: shared::scenario::ScenarioSpec =
         toml::from_str(&text).unwrap_or_else(|e| panic!("{} does not parse: {e}", src.display()));
-    spec.timing.duration_s = duration_s;
-    if let Some(p) = period_s {
-        spec.timing.period_s = p;
-    }
+    edit(&mut spec);
     let scenario = shared::Scenario::from_spec(spec, "short scenario")
         .unwrap_or_else(|e| panic!("short scenario is invalid: {e}"));
     std::fs::write(dest, scenario.to_toml()).expect("write scenario");
@@ -134,9 +142,21 @@ impl ChildGuard {
         }
     }
 
+    /// Waits at most `timeout` for the child to exit; returns its status and
+    /// stderr (the child is killed and the test fails on timeout).
+    pub fn wait_status(self, timeout: Duration) -> (ExitStatus, String) {
+        let out = self.wait_output(timeout);
+        (
+            out.status,
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    }
+
     /// Has the child exited (reaping it if so)?
     pub fn try_wait(&mut self) -> Option<ExitStatus> {
-        self.child.as_mut().and_then(|c| c.try_wait().ok().flatten())
+        self.child
+            .as_mut()
+            .and_then(|c| c.try_wait().ok().flatten())
     }
 
     /// Waits at most `timeout` for the child to exit and returns its output;
@@ -218,8 +238,8 @@ pub fn leftover_services(prefix: &str) -> Vec<String> {
 
 /// iceoryx2 nodes (alive or dead, not yet cleaned) owned by process `pid`.
 pub fn nodes_of_pid(pid: u32) -> usize {
-    use iceoryx2::prelude::*;
     use iceoryx2::node::NodeView;
+    use iceoryx2::prelude::*;
     let mut n = 0;
     let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
         let details = match &state {
@@ -245,14 +265,19 @@ pub fn assert_nothing_left(prefix: &str) {
         "processes of prefix {prefix} still alive: {:?}",
         pids_with_arg(prefix)
     );
-    let clean = wait_until(Duration::from_secs(5), || leftover_services(prefix).is_empty());
+    let clean = wait_until(Duration::from_secs(5), || {
+        leftover_services(prefix).is_empty()
+    });
     assert!(
         clean,
         "services of prefix {prefix} left behind: {:?}",
         leftover_services(prefix)
     );
     let files = leftover_ipc_files(prefix);
-    assert!(files.is_empty(), "shared-memory files of prefix {prefix} left behind: {files:?}");
+    assert!(
+        files.is_empty(),
+        "shared-memory files of prefix {prefix} left behind: {files:?}"
+    );
 }
 
 /// Is process `pid` alive (and not a zombie)?

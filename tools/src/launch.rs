@@ -225,7 +225,9 @@ fn plan(args: &RunArgs) -> Result<Plan, BadInput> {
 fn prepare_out(out: &Path) -> Result<PathBuf, BadInput> {
     let shown = out.display();
     if out.exists() && !out.is_dir() {
-        return Err(BadInput(format!("run folder `{shown}` exists and is not a directory")));
+        return Err(BadInput(format!(
+            "run folder `{shown}` exists and is not a directory"
+        )));
     }
     RunFolder::create(out).map_err(|e| BadInput(e.to_string()))?;
     let entries: Vec<_> = std::fs::read_dir(out)

@@ -458,7 +458,10 @@ mod tests {
         }
         assert!(log.saw_last_tick());
         let s = log.finish(EndReason::LastTick).unwrap();
-        assert_eq!((s.ticks_logged, s.ticks_lost, s.rows_incomplete), (50, 0, 0));
+        assert_eq!(
+            (s.ticks_logged, s.ticks_lost, s.rows_incomplete),
+            (50, 0, 0)
+        );
         let r = rows(dir.path());
         assert_eq!(r.len(), 50);
         for (k, line) in r.iter().enumerate() {
@@ -489,7 +492,10 @@ mod tests {
             .collect();
         assert_eq!(got, want);
         let gaps = std::fs::read_to_string(dir.path().join("gaps.csv")).unwrap();
-        assert_eq!(gaps, "first_tick,last_tick,count\n0,2,3\n40,44,5\n70,70,1\n");
+        assert_eq!(
+            gaps,
+            "first_tick,last_tick,count\n0,2,3\n40,44,5\n70,70,1\n"
+        );
         assert_eq!(rows(dir.path()).len() as u64, s.ticks_logged);
     }
 
@@ -505,7 +511,14 @@ mod tests {
         assert!(!log.saw_last_tick());
         let s = log.finish(EndReason::Signal).unwrap();
         assert_eq!((s.ticks_logged, s.ticks_lost), (4, 6));
-        assert_eq!(s.gaps, vec![Gap { first_tick: 4, last_tick: 9, count: 6 }]);
+        assert_eq!(
+            s.gaps,
+            vec![Gap {
+                first_tick: 4,
+                last_tick: 9,
+                count: 6
+            }]
+        );
         let json: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(dir.path().join("log.json")).unwrap())
                 .unwrap();
@@ -522,7 +535,11 @@ mod tests {
         log.on_telemetry(&tel(1)).unwrap();
         assert_eq!(log.rows_pending(), 2);
         log.on_state(&state(0)).unwrap();
-        assert_eq!(log.rows_pending(), 1, "row 0 is written once its state is there");
+        assert_eq!(
+            log.rows_pending(),
+            1,
+            "row 0 is written once its state is there"
+        );
         // State 1 lost: state 2 proves it will not come.
         log.on_state(&state(2)).unwrap();
         assert_eq!(log.rows_pending(), 0);

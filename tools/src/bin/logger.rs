@@ -17,8 +17,8 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use clap::Parser;
-use shared::Scenario;
 use shared::services::{self, Service};
+use shared::Scenario;
 use tools::launch::stop;
 use tools::logger::{EndReason, Logger};
 
@@ -98,14 +98,20 @@ fn run(args: &Args) -> Result<()> {
     let pass = |log: &mut Logger| -> Result<usize> {
         let mut n = 0;
         for _ in 0..BATCH {
-            match state.receive().map_err(|e| anyhow::anyhow!("state: {e:?}"))? {
+            match state
+                .receive()
+                .map_err(|e| anyhow::anyhow!("state: {e:?}"))?
+            {
                 Some(s) => log.on_state(&s)?,
                 None => break,
             }
             n += 1;
         }
         for _ in 0..BATCH {
-            match command.receive().map_err(|e| anyhow::anyhow!("command: {e:?}"))? {
+            match command
+                .receive()
+                .map_err(|e| anyhow::anyhow!("command: {e:?}"))?
+            {
                 Some(c) => log.on_command(&c)?,
                 None => break,
             }

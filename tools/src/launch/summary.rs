@@ -85,7 +85,10 @@ pub fn print_table(summary: &SummaryValue, out: &Path) {
             num(&t["stale"]),
             num(&t["rejected"])
         );
-        println!("               {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}", "p50", "p90", "p99", "p99.9", "p99.99", "max");
+        println!(
+            "               {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
+            "p50", "p90", "p99", "p99.9", "p99.99", "max"
+        );
         for key in ["lateness_ns", "compute_ns", "cycle_ns", "state_age_ns"] {
             let h = &t[key];
             let cell = |k: &str| h[k].as_i64().map_or("-".to_string(), |n| n.to_string());

@@ -1,0 +1,57 @@
+//! Lockstep over three processes equals the in-process simulation bit for bit.
+
+use std::process::Command;
+use std::time::Duration;
+
+use tests::{assert_nothing_left, bin, read_csv, run, short_scenario, TestEnv};
+
+use crate::{assert_ok, check_accounting, fnnpid_run, json};
+
+#[test]
+fn lockstep_run_equals_in_process_sim_bit_for_bit() {
+    let env = TestEnv::new("lockstep");
+    let scenario = env.path("scenario.toml");
+    let ticks = short_scenario(&scenario, 1.0, None);
+
+    let sim_dir = env.path("sim");
+    let sim = run(
+        "fnnpid sim",
+        Command::new(bin("fnnpid"))
+            .args(["sim", "--scenario"])
+            .arg(&scenario)
+            .arg("--out")
+            .arg(&sim_dir),
+        Duration::from_secs(60),
+    );
+    assert_ok("fnnpid sim", &sim);
+
+    let run_dir = env.path("run");
+    let out = fnnpid_run(&scenario, "lockstep", &run_dir, &env.prefix);
+    assert_ok("fnnpid run --mode lockstep", &out);
+
+    let (logged, lost) = check_accounting(&run_dir, ticks);
+    assert_eq!((logged, lost), (ticks, 0), "a lockstep run loses nothing");
+
+    let (h_sim, rows_sim) = read_csv(&sim_dir.join("ticks.csv"));
+    let (h_run, rows_run) = read_csv(&run_dir.join("ticks.csv"));
+    assert_eq!(h_sim, h_run, "same columns");
+    assert_eq!(rows_sim.len() as u64, ticks);
+    assert_eq!(rows_run.len(), rows_sim.len(), "same number of rows");
+    for (i, (a, b)) in rows_sim.iter().zip(&rows_run).enumerate() {
+        for (c, (x, y)) in a.iter().zip(b).enumerate() {
+            let (fx, fy): (f64, f64) = (x.parse().unwrap(), y.parse().unwrap());
+            assert!(
+                fx.to_bits() == fy.to_bits(),
+                "row {i} column `{}`: sim {x} vs lockstep {y}",
+                h_sim[c]
+            );
+        }
+    }
+
+    let summary = json(&run_dir.join("summary.json"));
+    assert_eq!(summary["mode"], "lockstep");
+    assert_eq!(summary["ticks"].as_u64(), Some(ticks));
+    assert_eq!(summary["log"]["ticks_lost"].as_u64(), Some(0));
+    assert!(summary["timing"].is_object(), "timing merged: {summary}");
+    assert_nothing_left(&env.prefix);
+}

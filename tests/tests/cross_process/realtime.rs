@@ -1,0 +1,38 @@
+//! A realtime run of a few seconds completes with telemetry for every tick.
+
+use tests::{assert_nothing_left, short_scenario, TestEnv};
+
+use crate::{assert_ok, check_accounting, fnnpid_run, json};
+
+#[test]
+fn realtime_run_completes_with_telemetry_for_every_tick() {
+    let env = TestEnv::new("realtime");
+    let scenario = env.path("scenario.toml");
+    let ticks = short_scenario(&scenario, 2.0, None);
+
+    let dir = env.path("run");
+    let out = fnnpid_run(&scenario, "realtime", &dir, &env.prefix);
+    assert_ok("fnnpid run --mode realtime", &out);
+
+    let (logged, lost) = check_accounting(&dir, ticks);
+    assert_eq!(
+        (logged, lost),
+        (ticks, 0),
+        "telemetry of every tick reached the logger"
+    );
+
+    let summary = json(&dir.join("summary.json"));
+    assert_eq!(summary["mode"], "realtime");
+    let timing = &summary["timing"];
+    assert_eq!(timing["ticks"].as_u64(), Some(ticks), "timing: {timing}");
+    for key in ["lateness_ns", "compute_ns", "cycle_ns", "state_age_ns"] {
+        for p in ["p50", "p90", "p99", "p999", "p9999", "max"] {
+            assert!(
+                timing[key][p].is_number(),
+                "timing.{key}.{p} missing: {timing}"
+            );
+        }
+    }
+    assert!(summary["rt"].is_object(), "rt: {summary}");
+    assert_nothing_left(&env.prefix);
+}

@@ -1,0 +1,90 @@
+//! At most one controller (and one plant) per prefix.
+
+use std::process::Command;
+use std::time::Duration;
+
+use tests::{
+    assert_nothing_left, bin, leftover_services, run, scenario_with, wait_until, ChildGuard,
+    TestEnv,
+};
+
+fn start(name: &str, env: &TestEnv, scenario: &std::path::Path) -> ChildGuard {
+    let mut cmd = Command::new(bin(name));
+    cmd.arg("--scenario")
+        .arg(scenario)
+        .args(["--prefix", &env.prefix, "--mode", "realtime"]);
+    ChildGuard::spawn(name, &mut cmd)
+}
+
+#[test]
+fn second_controller_and_second_run_on_the_same_prefix_are_refused() {
+    let env = TestEnv::new("refusal");
+    let scenario = env.path("scenario.toml");
+    scenario_with(&scenario, |s| s.timing.duration_s = 60.0);
+    let plant = start("plant_sim", &env, &scenario);
+    let controller = start("controller", &env, &scenario);
+    assert!(
+        wait_until(Duration::from_secs(20), || leftover_services(&env.prefix)
+            .len()
+            == 3),
+        "plant and controller did not open their services"
+    );
+    std::thread::sleep(Duration::from_millis(500));
+
+    let second = run(
+        "second controller",
+        Command::new(bin("controller"))
+            .arg("--scenario")
+            .arg(&scenario)
+            .args(["--prefix", &env.prefix, "--mode", "realtime"]),
+        Duration::from_secs(30),
+    );
+    let err = String::from_utf8_lossy(&second.stderr);
+    assert!(
+        !second.status.success(),
+        "a second controller must be refused"
+    );
+    assert!(
+        err.contains("already running") && err.contains(&env.prefix),
+        "the refusal must say why and name the prefix:\n{err}"
+    );
+
+    let dir = env.path("run");
+    let launcher = run(
+        "fnnpid run",
+        Command::new(bin("fnnpid"))
+            .args(["run", "--mode", "realtime", "--scenario"])
+            .arg(&scenario)
+            .arg("--out")
+            .arg(&dir)
+            .args(["--prefix", &env.prefix]),
+        Duration::from_secs(60),
+    );
+    let err = String::from_utf8_lossy(&launcher.stderr);
+    assert_eq!(
+        launcher.status.code(),
+        Some(1),
+        "a run on a busy prefix fails:\n{err}"
+    );
+    assert!(
+        err.contains("failed") && err.contains("already running"),
+        "the launcher must report the child's error:\n{err}"
+    );
+
+    // The first pair was not disturbed.
+    let mut plant = plant;
+    let mut controller = controller;
+    assert!(
+        plant.try_wait().is_none(),
+        "the running plant was disturbed"
+    );
+    assert!(
+        controller.try_wait().is_none(),
+        "the running controller was disturbed"
+    );
+    controller.signal(libc::SIGTERM);
+    plant.signal(libc::SIGTERM);
+    let _ = controller.wait_status(Duration::from_secs(20));
+    let _ = plant.wait_status(Duration::from_secs(20));
+    assert_nothing_left(&env.prefix);
+}
