@@ -144,11 +144,7 @@ impl Metrics {
 }
 
 /// Re-convergence time of the signal `f` after a disturbance at `t_d`.
-pub fn reconvergence(
-    records: &[TickRecord],
-    t_d: f64,
-    f: &dyn Fn(&TickRecord) -> f64,
-) -> Option<f64> {
+pub fn reconvergence(records: &[TickRecord], t_d: f64, f: &dyn Fn(&TickRecord) -> f64) -> Option<f64> {
     if t_d < BAND_FROM_S {
         return None;
     }
@@ -198,11 +194,7 @@ force_setpoint = 10.0
     }
 
     /// 1000 ticks of 10 ms: force rises linearly to 10 N at 1 s, then holds.
-    fn records(
-        f: impl Fn(f64) -> f64,
-        ex: impl Fn(f64) -> f64,
-        ey: impl Fn(f64) -> f64,
-    ) -> Vec<TickRecord> {
+    fn records(f: impl Fn(f64) -> f64, ex: impl Fn(f64) -> f64, ey: impl Fn(f64) -> f64) -> Vec<TickRecord> {
         (0..1000)
             .map(|k| {
                 let t = k as f64 * 0.01;
@@ -239,11 +231,7 @@ force_setpoint = 10.0
         // IAE: Σ over t = 0, 0.01, ..., 0.99 of (10 − 10t)·0.01 = 0.01·(1000 − 495) ·0.01... exactly:
         let want: f64 = (0..100).map(|k| 10.0 - 10.0 * k as f64 * 0.01).sum::<f64>() * 0.01;
         assert!((m.force_iae - want).abs() < 1e-9);
-        let want_track: f64 = r
-            .iter()
-            .map(|x| (x.x_cmd[0] - x.x[0]).hypot(x.x_cmd[1] - x.x[1]))
-            .sum::<f64>()
-            * 0.01;
+        let want_track: f64 = r.iter().map(|x| (x.x_cmd[0] - x.x[0]).hypot(x.x_cmd[1] - x.x[1])).sum::<f64>() * 0.01;
         assert!((m.track_iae - want_track).abs() < 1e-12);
     }
 
@@ -258,8 +246,7 @@ force_setpoint = 10.0
 
     #[test]
     fn disturbance_window_is_excluded_and_reconvergence_measured() {
-        let s =
-            scenario("[[disturbance]]\nkind = \"ee-force\"\nvalue = [1.0, 1.0]\nstart_s = 5.0\n");
+        let s = scenario("[[disturbance]]\nkind = \"ee-force\"\nvalue = [1.0, 1.0]\nstart_s = 5.0\n");
         // Before 5 s: force error ±0.1, x error 1e-5, y error 2e-5. After: a
         // bump that decays back into the band at 5.3 s (force), 5.6 s (x), 5.2 s (y).
         let f = |t: f64| {
@@ -274,10 +261,7 @@ force_setpoint = 10.0
         let ex = |t: f64| if (5.0..5.6).contains(&t) { 1e-3 } else { 1e-5 };
         let ey = |t: f64| if (5.0..5.2).contains(&t) { -1e-3 } else { 2e-5 };
         let m = Metrics::compute(&records(f, ex, ey), &s);
-        assert!(
-            (m.force_max_err_n.unwrap() - 0.1).abs() < 1e-9,
-            "window excluded: {m:?}"
-        );
+        assert!((m.force_max_err_n.unwrap() - 0.1).abs() < 1e-9, "window excluded: {m:?}");
         assert!((m.reconv_force_s.unwrap() - 0.3).abs() < 1e-6, "{m:?}");
         assert!((m.reconv_x_s.unwrap() - 0.6).abs() < 1e-6, "{m:?}");
         assert!((m.reconv_y_s.unwrap() - 0.2).abs() < 1e-6, "{m:?}");
@@ -303,10 +287,6 @@ force_setpoint = 10.0
         let s = scenario("");
         let m = Metrics::compute(&records(ramp, |_| 0.0, |_| 0.0), &s);
         let json = serde_json::to_value(&m).unwrap();
-        assert!(
-            json["reconv_x_s"].is_null()
-                && json["reconv_y_s"].is_null()
-                && json["reconv_force_s"].is_null()
-        );
+        assert!(json["reconv_x_s"].is_null() && json["reconv_y_s"].is_null() && json["reconv_force_s"].is_null());
     }
 }
