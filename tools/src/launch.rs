@@ -302,18 +302,19 @@ impl Children {
     }
 }
 
-fn child_args(plan: &Plan, mode: Mode, with_mode: bool) -> Vec<String> {
+/// `--scenario S --prefix P --mode M`, plus `--out DIR` when `with_out`.
+fn child_args(plan: &Plan, mode: Mode, with_out: bool) -> Vec<String> {
     let mut a = vec![
         "--scenario".to_string(),
         plan.scenario_file.display().to_string(),
         "--prefix".to_string(),
         plan.prefix.clone(),
-        "--out".to_string(),
-        plan.out.display().to_string(),
+        "--mode".to_string(),
+        mode.as_str().to_string(),
     ];
-    if with_mode {
-        a.push("--mode".to_string());
-        a.push(mode.as_str().to_string());
+    if with_out {
+        a.push("--out".to_string());
+        a.push(plan.out.display().to_string());
     }
     a
 }
@@ -321,7 +322,8 @@ fn child_args(plan: &Plan, mode: Mode, with_mode: bool) -> Vec<String> {
 fn supervise(args: &RunArgs, plan: &Plan) -> Result<Outcome> {
     let (tx, rx) = mpsc::channel::<Line>();
     let spawn = |name: &'static str, extra: &[String], pgid: i32| -> Result<ChildProc> {
-        let mut a = child_args(plan, args.mode, true);
+        // The plant writes no files.
+        let mut a = child_args(plan, args.mode, name != "plant_sim");
         a.extend_from_slice(extra);
         ChildProc::spawn(name, &plan.bin_dir.join(name), &a, pgid, tx.clone())
             .with_context(|| format!("cannot start `{name}`"))
@@ -373,7 +375,9 @@ fn supervise(args: &RunArgs, plan: &Plan) -> Result<Outcome> {
     // 2. Plant and controller (the progress subscription first, so no port
     // joins while the loop runs).
     let progress = Progress::new(plan, args.mode);
-    kids.plant = Some(spawn("plant_sim", &[], pgid)?);
+    // The plant starts once the controller and the logger subscribe to its state.
+    let plant_extra = ["--wait-subscribers".to_string(), "2".to_string()];
+    kids.plant = Some(spawn("plant_sim", &plant_extra, pgid)?);
     let ctrl_extra = ["--controller".to_string(), kind_name(plan.kind).to_string()];
     kids.controller = Some(spawn("controller", &ctrl_extra, pgid)?);
 

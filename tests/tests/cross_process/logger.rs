@@ -20,9 +20,13 @@ fn start(
     let mut cmd = Command::new(bin(name));
     cmd.arg("--scenario")
         .arg(scenario)
-        .args(["--prefix", &env.prefix, "--mode", mode])
-        .arg("--out")
-        .arg(dir);
+        .args(["--prefix", &env.prefix, "--mode", mode]);
+    if name == "plant_sim" {
+        // Start once the controller and the logger subscribe to the state.
+        cmd.args(["--wait-subscribers", "2"]);
+    } else {
+        cmd.arg("--out").arg(dir);
+    }
     ChildGuard::spawn(name, &mut cmd)
 }
 
