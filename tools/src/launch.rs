@@ -136,6 +136,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         }
     };
     stop::install();
+    if !args.verbose {
+        iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
+    }
     match cleanup::remove_dead_nodes(iceoryx2::config::Config::global_config()) {
         Ok(c) if c.removed + c.failed > 0 => eprintln!(
             "fnnpid run: removed the stale resources of {} dead iceoryx2 node(s){}",
@@ -457,8 +460,14 @@ fn failure(c: &ChildProc, status: std::process::ExitStatus) -> String {
     )
 }
 
+/// iceoryx2's start-up notice that no config file exists (defaults are used
+/// on purpose): two lines per process, hidden unless `--verbose`.
+fn is_config_notice(text: &str) -> bool {
+    text.contains("\"Config::global_config()\"") || text.contains("No config file was loaded")
+}
+
 fn show(bar: Option<&ProgressBar>, l: &Line, verbose: bool) {
-    if !l.stderr && !verbose {
+    if !verbose && (!l.stderr || is_config_notice(&l.text)) {
         return;
     }
     let text = format!("[{}] {}", l.child, l.text);

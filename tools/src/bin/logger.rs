@@ -58,6 +58,8 @@ fn main() -> ExitCode {
 
 fn run(args: &Args) -> Result<()> {
     stop::install();
+    // No config file is normal here; keep iceoryx2's notices to errors.
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     shared::services::validate_prefix(&args.prefix).map_err(anyhow::Error::msg)?;
     let scenario = Scenario::load(&args.scenario)?;
     anyhow::ensure!(
