@@ -152,11 +152,22 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         Ok(_) => {}
         Err(e) => eprintln!("fnnpid run: warning: {e}"),
     }
-    let outcome = supervise(args, &plan)?;
+    let mut loop_time = None;
+    let outcome = supervise(args, &plan, &mut loop_time)?;
     let summary = summary::write(&plan.out, &plan.name, &plan.scenario, args.mode)
         .context("writing summary.json");
     match &summary {
-        Ok(s) => summary::print_table(s, &plan.out),
+        Ok(s) => {
+            summary::print_table(s, &plan.out);
+            if let Some(d) = loop_time {
+                let secs = d.as_secs_f64();
+                println!(
+                    "wall time      {secs:.3} s for {} ticks: {:.0} ticks/s (process start-up included)",
+                    s.ticks,
+                    s.ticks as f64 / secs.max(1e-9)
+                );
+            }
+        }
         Err(e) => eprintln!("fnnpid run: {e:#}"),
     }
     Ok(match outcome {
@@ -322,7 +333,13 @@ fn child_args(plan: &Plan, mode: Mode, with_out: bool) -> Vec<String> {
     a
 }
 
-fn supervise(args: &RunArgs, plan: &Plan) -> Result<Outcome> {
+/// Starts, watches and stops the children; `loop_time` receives the time from
+/// the plant's start to the end of plant and controller.
+fn supervise(
+    args: &RunArgs,
+    plan: &Plan,
+    loop_time: &mut Option<Duration>,
+) -> Result<Outcome> {
     let (tx, rx) = mpsc::channel::<Line>();
     let spawn = |name: &'static str, extra: &[String], pgid: i32| -> Result<ChildProc> {
         // The plant writes no files.
@@ -380,6 +397,7 @@ fn supervise(args: &RunArgs, plan: &Plan) -> Result<Outcome> {
     let progress = Progress::new(plan, args.mode);
     // The plant starts once the controller and the logger subscribe to its state.
     let plant_extra = ["--wait-subscribers".to_string(), "2".to_string()];
+    let loop_start = Instant::now();
     kids.plant = Some(spawn("plant_sim", &plant_extra, pgid)?);
     let ctrl_extra = ["--controller".to_string(), kind_name(plan.kind).to_string()];
     kids.controller = Some(spawn("controller", &ctrl_extra, pgid)?);
@@ -413,16 +431,20 @@ fn supervise(args: &RunArgs, plan: &Plan) -> Result<Outcome> {
         let loop_done = kids.plant.as_mut().is_some_and(|c| c.poll().is_some())
             && kids.controller.as_mut().is_some_and(|c| c.poll().is_some());
         if loop_done && kids.logger.poll().is_some() {
+            loop_time.get_or_insert_with(|| loop_start.elapsed());
             break Outcome::Done;
         }
         if loop_done {
-            let since = *loop_done_at.get_or_insert_with(Instant::now);
+            let since = *loop_done_at.get_or_insert_with(|| {
+                *loop_time = Some(loop_start.elapsed());
+                Instant::now()
+            });
             if since.elapsed() > LOGGER_DRAIN {
                 // The logger missed the last tick: make it write what it has.
                 kids.logger.signal(libc::SIGTERM);
             }
         }
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(Duration::from_millis(5));
     };
     progress.finish();
     kids.stop_all();

@@ -25,7 +25,7 @@ fn bad_scenario_exits_2_and_starts_nothing() {
     assert_nothing_left(&env.prefix);
 
     let good = env.path("good.toml");
-    short_scenario(&good, 0.01, None);
+    short_scenario(&good, 1.0, None);
     let file = env.path("a-file");
     std::fs::write(&file, "x").unwrap();
     let out = fnnpid_run(&good, "lockstep", &file, &env.prefix);
@@ -80,7 +80,7 @@ fn killed_launcher_leaves_no_child_and_the_next_run_needs_no_cleanup() {
 
     // The next run on the same prefix and folder starts without any clean-up.
     let next = env.path("next.toml");
-    let ticks = short_scenario(&next, 0.2, None);
+    let ticks = short_scenario(&next, 1.0, None);
     let out = fnnpid_run(&next, "lockstep", &dir, &env.prefix);
     assert_ok("the run after a killed launcher", &out);
     check_accounting(&dir, ticks);

@@ -71,8 +71,12 @@ pub fn print_table(summary: &SummaryValue, out: &Path) {
         }
     }
     let log = &s["log"];
+    let skipped = match s["timing"]["skipped"].as_u64() {
+        Some(n) if n > 0 => format!(" ({n} skipped by the controller after overruns)"),
+        _ => String::new(),
+    };
     println!(
-        "logger         {} logged, {} lost",
+        "logger         {} logged, {} lost{skipped}",
         num(&log["ticks_logged"]),
         num(&log["ticks_lost"])
     );
