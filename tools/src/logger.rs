@@ -105,6 +105,9 @@ pub struct LogSummary {
     pub out_of_order: u64,
     /// Samples with a tick at or beyond `ticks` (ignored).
     pub beyond_last_tick: u64,
+    /// Of `ticks_lost`, the ticks after the last one seen when the logger was
+    /// stopped early (the run was interrupted: most were never run).
+    pub lost_after_stop: u64,
     /// How the run ended.
     pub end: EndReason,
 }
@@ -384,6 +387,7 @@ impl Logger {
         self.emit(true)?;
         self.ticks_csv.finish()?;
         self.telemetry_csv.flush()?;
+        let last_seen_next = self.telemetry.next;
         self.telemetry.finish(self.ticks);
         self.state_gaps.finish(self.ticks);
         let summary = LogSummary {
@@ -397,6 +401,10 @@ impl Logger {
             command_samples: self.command_samples,
             out_of_order: self.out_of_order,
             beyond_last_tick: self.beyond,
+            lost_after_stop: match end {
+                EndReason::Signal => self.ticks.saturating_sub(last_seen_next),
+                EndReason::LastTick => 0,
+            },
             end,
         };
         let mut gaps = CsvFile::create(self.dir.join("gaps.csv"), "first_tick,last_tick,count")?;
@@ -525,6 +533,7 @@ mod tests {
         assert_eq!(json["ticks_logged"], 4);
         assert_eq!(json["ticks_lost"], 6);
         assert_eq!(json["end"], "signal");
+        assert_eq!(json["lost_after_stop"], 6);
     }
 
     #[test]

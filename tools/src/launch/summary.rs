@@ -71,10 +71,13 @@ pub fn print_table(summary: &SummaryValue, out: &Path) {
         }
     }
     let log = &s["log"];
-    let skipped = match s["timing"]["skipped"].as_u64() {
+    let mut skipped = match s["timing"]["skipped"].as_u64() {
         Some(n) if n > 0 => format!(" ({n} skipped by the controller after overruns)"),
         _ => String::new(),
     };
+    if let Some(n) = log["lost_after_stop"].as_u64().filter(|n| *n > 0) {
+        skipped.push_str(&format!(" ({n} after the stop)"));
+    }
     println!(
         "logger         {} logged, {} lost{skipped}",
         num(&log["ticks_logged"]),
