@@ -335,11 +335,7 @@ fn child_args(plan: &Plan, mode: Mode, with_out: bool) -> Vec<String> {
 
 /// Starts, watches and stops the children; `loop_time` receives the time from
 /// the plant's start to the end of plant and controller.
-fn supervise(
-    args: &RunArgs,
-    plan: &Plan,
-    loop_time: &mut Option<Duration>,
-) -> Result<Outcome> {
+fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> Result<Outcome> {
     let (tx, rx) = mpsc::channel::<Line>();
     let spawn = |name: &'static str, extra: &[String], pgid: i32| -> Result<ChildProc> {
         // The plant writes no files.
