@@ -15,17 +15,15 @@ fn realtime_run_completes_with_telemetry_for_every_tick() {
     assert_ok("fnnpid run --mode realtime", &out);
 
     let (logged, lost) = check_accounting(&dir, ticks);
-    // An overrun makes the controller skip ticks forward (counted, never a
-    // burst of catch-up ticks); a skipped tick has no telemetry. Every tick
-    // the controller ran reached the logger.
-    let summary = json(&dir.join("summary.json"));
-    let skipped = summary["timing"]["skipped"].as_u64().unwrap_or(0);
+    // An overrun makes the controller skip releases forward (counted, never a
+    // burst of catch-up ticks); a skipped release still publishes its telemetry
+    // (flag SKIPPED), so every tick reaches the logger.
     assert_eq!(
         (logged, lost),
-        (ticks - skipped, skipped),
-        "the telemetry of every tick run reached the logger (skipped by the controller: {skipped})"
+        (ticks, 0),
+        "the telemetry of every tick reached the logger"
     );
-
+    let summary = json(&dir.join("summary.json"));
     assert_eq!(summary["mode"], "realtime");
     let timing = &summary["timing"];
     assert_eq!(timing["ticks"].as_u64(), Some(ticks), "timing: {timing}");
