@@ -9,9 +9,17 @@
 //! therefore the same as the input clamped to the edge, and exactly one or two
 //! sets are non-zero for any input, with memberships summing to 1: at least one
 //! rule always fires (strength >= 0.5·0.5). The centroid is integrated over
-//! the output universe [−3, 3] (shoulders do not extend it), computed exactly:
-//! the aggregated membership is piecewise linear and every breakpoint is
-//! enumerated. A non-finite input gives a zero correction.
+//! the output universe [−3, 3] (shoulders do not extend it), computed exactly
+//! in closed form (see [`centroid`]). A non-finite input gives a zero
+//! correction.
+//!
+//! Cost: an input activates at most two adjacent sets, so at most four rules
+//! fire; [`FuzzyTuner::infer`] evaluates only those four (their clip levels
+//! are the same numbers the full 49-rule min/max gives, bit for bit) and the
+//! centroid is a fixed sum over the seven clip levels of each output: no
+//! sorting, no sampling, no branches on the data. The straightforward
+//! version (all 49 rules, breakpoint enumeration per unit interval) is kept
+//! as the reference in `controller/tests/fuzzy_fast_vs_reference.rs`.
 
 /// Index of a linguistic value: NB = 0 … PB = 6 (peak at index − 3).
 pub type Term = u8;
@@ -65,12 +73,20 @@ pub const TABLE2: [[[Term; 3]; 7]; 7] = [
 /// At most two entries are non-zero and they sum to 1.
 pub fn memberships(x: f64) -> [f64; 7] {
     let mut mu = [0.0; 7];
+    let (k, lo, hi) = active_pair(x);
+    mu[k] = lo;
+    mu[k + 1] = hi;
+    mu
+}
+
+/// The (at most) two active sets of `x`: index k of the lower one and the
+/// memberships (μ_k, μ_{k+1}) = (1 − s, s); k ∈ 0 ..= 5. For a finite `x`.
+#[inline]
+fn active_pair(x: f64) -> (usize, f64, f64) {
     let u = x.clamp(-UNIVERSE, UNIVERSE) + UNIVERSE; // 0 ..= 6
     let k = (u.floor() as usize).min(5);
     let s = u - k as f64; // 0 ..= 1
-    mu[k] = 1.0 - s;
-    mu[k + 1] = s;
-    mu
+    (k, 1.0 - s, s)
 }
 
 /// The fuzzy tuner: a rule table and the output ranges.
@@ -94,21 +110,21 @@ impl FuzzyTuner {
     /// Clip levels of the seven output sets of each output (0 = ΔKp,
     /// 1 = ΔKi, 2 = ΔKd) for inputs on [−3, 3]: Mamdani min for "and", max
     /// over the rules that share a consequent.
+    ///
+    /// Only the four rules of the active input pairs are evaluated: every
+    /// other rule has strength 0, and `max(λ, 0) = λ` for λ >= 0, so the
+    /// result is exactly that of scanning all 49 rules.
+    #[inline]
     pub fn clip_levels(&self, e: f64, ec: f64) -> [[f64; 7]; 3] {
-        let me = memberships(e);
-        let mc = memberships(ec);
+        let (i, a0, a1) = active_pair(e);
+        let (j, b0, b1) = active_pair(ec);
         let mut lambda = [[0.0f64; 7]; 3];
-        for (i, &a) in me.iter().enumerate() {
-            if a == 0.0 {
-                continue;
-            }
-            for (j, &b) in mc.iter().enumerate() {
-                if b == 0.0 {
-                    continue;
-                }
+        for (di, a) in [(0, a0), (1, a1)] {
+            for (dj, b) in [(0, b0), (1, b1)] {
                 let w = a.min(b);
-                for (o, l) in lambda.iter_mut().enumerate() {
-                    let t = self.rules[i][j][o] as usize;
+                let rule = &self.rules[i + di][j + dj];
+                for (l, &t) in lambda.iter_mut().zip(rule) {
+                    let t = usize::from(t);
                     l[t] = l[t].max(w);
                 }
             }
@@ -132,32 +148,41 @@ impl FuzzyTuner {
 }
 
 /// Exact centre of gravity on [−3, 3] of `max_k min(λ_k, T_k(z))`, where T_k
-/// is the triangle peaking at k − 3. Zero if every λ is zero.
+/// is the triangle peaking at p_k = k − 3. Zero if every λ is zero. Each λ
+/// must lie in [0, 1] (clip levels always do).
+///
+/// Closed form. On the unit interval between peaks k and k + 1 (s = z − p_k)
+/// the aggregate is `max(g, h)` with `g = min(λ_k, 1 − s)`,
+/// `h = min(λ_{k+1}, s)`, and `max(g, h) = g + h − min(g, h)`, where
+/// `min(g, h) = min(m, s, 1 − s)` with `m = min(λ_k, λ_{k+1})`. Integrating
+/// each term:
+///
+/// * a half triangle clipped at λ has area `A(λ) = λ − λ²/2` and first
+///   moment `±M(λ)`, `M(λ) = λ/2 − λ²/2 + λ³/6`, about its peak (+ on the
+///   right half, − on the left);
+/// * the overlap `min(m, s, 1 − s)` has area `O(m) = m' − m'²`,
+///   `m' = min(m, 1/2)`, centred on p_k + 1/2.
+///
+/// An interior set contributes two halves (area 2A, moment 2A·p_k, the ±M
+/// cancel); NB only its right half, PB only its left half.
+#[inline]
 pub fn centroid(lambda: &[f64; 7]) -> f64 {
+    let half_area = |l: f64| l - 0.5 * l * l;
+    let half_moment = |l: f64| l * (0.5 - 0.5 * l + l * l / 6.0);
     let mut area = 0.0;
     let mut moment = 0.0;
+    for (k, &l) in lambda.iter().enumerate() {
+        let halves = if k == 0 || k == 6 { 1.0 } else { 2.0 };
+        let a = halves * half_area(l);
+        area += a;
+        moment += a * (k as f64 - UNIVERSE);
+    }
+    moment += half_moment(lambda[0]) - half_moment(lambda[6]);
     for k in 0..6 {
-        let (la, lb) = (lambda[k], lambda[k + 1]);
-        if la == 0.0 && lb == 0.0 {
-            continue;
-        }
-        // On [a, a + 1], s = z − a: f(s) = max(min(la, 1 − s), min(lb, s)).
-        // Every kink of f is among these candidates.
-        let mut bp = [0.0, 1.0, 0.5, 1.0 - la, lb, la, 1.0 - lb];
-        bp.sort_unstable_by(f64::total_cmp);
-        let f = |s: f64| la.min(1.0 - s).max(lb.min(s));
-        let a = k as f64 - UNIVERSE;
-        for w in bp.windows(2) {
-            let (s0, s1) = (w[0].clamp(0.0, 1.0), w[1].clamp(0.0, 1.0));
-            let d = s1 - s0;
-            if d <= 0.0 {
-                continue;
-            }
-            let (f0, f1) = (f(s0), f(s1));
-            let (z0, z1) = (a + s0, a + s1);
-            area += 0.5 * (f0 + f1) * d;
-            moment += d * (f0 * (2.0 * z0 + z1) + f1 * (z0 + 2.0 * z1)) / 6.0;
-        }
+        let m = lambda[k].min(lambda[k + 1]).min(0.5);
+        let o = m - m * m;
+        area -= o;
+        moment -= o * (k as f64 - UNIVERSE + 0.5);
     }
     if area > 0.0 {
         moment / area
