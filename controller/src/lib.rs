@@ -233,9 +233,11 @@ impl Controller {
         };
 
         // Trajectory channel on the force-adjusted reference.
-        let p = self.arm.fk(&obs.q);
-        let jac = self.arm.jacobian(&obs.q);
-        let v = jac * obs.dq;
+        // One `terms` call gives position, Jacobian and J·q̇ from a single set
+        // of sines and cosines (the same numbers `fk`, `jacobian` and
+        // `jacobian * dq` would give, with 3 `sin_cos` instead of 6).
+        let kin = self.arm.terms(&obs.q, &obs.dq);
+        let (p, jac, v) = (kin.ee, kin.jacobian, kin.ee_vel);
         let x_cmd = r.p - self.normal * delta;
         let e = x_cmd - p;
         let de = r.v - self.normal * delta_rate - v;

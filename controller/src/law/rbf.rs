@@ -57,12 +57,19 @@ impl Rbf {
 
     /// Node activations h_j(x), eq. (17).
     pub fn activations(&self, x: &[f64; INPUTS]) -> [f64; NODES] {
+        self.activations_and_dist2(x).0
+    }
+
+    /// h_j(x) and the squared distances ‖x − c_j‖² they were computed from.
+    #[inline]
+    fn activations_and_dist2(&self, x: &[f64; INPUTS]) -> ([f64; NODES], [f64; NODES]) {
         let mut h = [0.0; NODES];
+        let mut d2 = [0.0; NODES];
         for j in 0..NODES {
-            let d2 = dist2(x, &self.c[j]);
-            h[j] = (-d2 / (2.0 * self.b[j] * self.b[j])).exp();
+            d2[j] = dist2(x, &self.c[j]);
+            h[j] = (-d2[j] / (2.0 * self.b[j] * self.b[j])).exp();
         }
-        h
+        (h, d2)
     }
 
     /// Network output y_m(x), eq. (18).
@@ -85,14 +92,16 @@ impl Rbf {
         if !(y.is_finite() && x.iter().all(|v| v.is_finite())) {
             return 0.0;
         }
-        let h = self.activations(x);
+        // The squared distances of (17) are reused by the width update: the
+        // same numbers `dist2(x, &c0[j])` would give again.
+        let (h, d2) = self.activations_and_dist2(x);
         let ym: f64 = (0..NODES).map(|j| self.w[j] * h[j]).sum();
         let eps = y - ym;
         let (w0, b0, c0) = (self.w, self.b, self.c);
         for j in 0..NODES {
             let bj2 = b0[j] * b0[j];
             let dw = eps * h[j];
-            let db = eps * w0[j] * h[j] * dist2(x, &c0[j]) / (bj2 * b0[j]);
+            let db = eps * w0[j] * h[j] * d2[j] / (bj2 * b0[j]);
             self.w[j] = w0[j] + self.eta * dw + self.alpha * (w0[j] - self.w_prev[j]);
             let b = b0[j] + self.eta * db + self.alpha * (b0[j] - self.b_prev[j]);
             self.b[j] = b.max(self.min_width);
