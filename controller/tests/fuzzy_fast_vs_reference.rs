@@ -132,7 +132,12 @@ fn fast_inference_agrees_with_reference_within_1e_12() {
             for o in 0..3 {
                 let d = (a[o] - b[o]).abs();
                 worst = worst.max(d);
-                assert!(d <= 1e-12, "e={e} ec={ec} o={o}: fast {} ref {}", a[o], b[o]);
+                assert!(
+                    d <= 1e-12,
+                    "e={e} ec={ec} o={o}: fast {} ref {}",
+                    a[o],
+                    b[o]
+                );
             }
             n += 1;
         }
