@@ -84,6 +84,9 @@ pub struct RunArgs {
     /// Also print what the children write to stdout.
     #[arg(long)]
     pub verbose: bool,
+    /// Do not render the plots and `report.md` into `<out>/report/` at the end.
+    #[arg(long)]
+    pub no_report: bool,
 }
 
 /// Parses a controller kind by its scenario-file name (`fnn-pid`, …).
@@ -101,6 +104,7 @@ pub const RUN_FILES: &[&str] = &[
     "log.json",
     "timing.json",
     "summary.json",
+    "timing.hlog",
     "lateness.hlog",
 ];
 
@@ -170,6 +174,11 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         }
         Err(e) => eprintln!("fnnpid run: {e:#}"),
     }
+    if !args.no_report && summary.is_ok() {
+        if let Err(e) = render_report(&plan.out) {
+            eprintln!("fnnpid run: report not rendered: {e:#}");
+        }
+    }
     Ok(match outcome {
         Outcome::Done if summary.is_ok() => ExitCode::SUCCESS,
         Outcome::Done => ExitCode::FAILURE,
@@ -182,6 +191,21 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
             ExitCode::from(130)
         }
     })
+}
+
+/// Renders the run's plots and `report.md` into `<out>/report/`, as
+/// `fnnpid report <out> --out <out>/report` does.
+fn render_report(out: &Path) -> Result<()> {
+    let runs = crate::report::load_runs(&[out.to_path_buf()])?;
+    let dir = out.join("report");
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let done = crate::report::render(&runs, &dir)?;
+    println!(
+        "report         {} ({} figures)",
+        done.markdown.display(),
+        done.figures.len()
+    );
+    Ok(())
 }
 
 fn plan(args: &RunArgs) -> Result<Plan, BadInput> {
