@@ -7,6 +7,7 @@ pub mod launch;
 pub mod logger;
 pub mod metrics;
 pub mod record;
+pub mod replay;
 pub mod report;
 pub mod results;
 pub mod runfolder;

@@ -1,0 +1,176 @@
+"""The fnnpid contract (docs/CONTRACT.md) for Python peers, on the `iceoryx2`
+package from PyPI (its version must equal the Rust crate's: 0.10.0).
+
+* ctypes mirrors of the messages of ``shared/src/msg.rs``: same fields, same
+  order, same sizes and alignment (``sizeof`` 128 / 48 / 192, alignment 8),
+  and a ``type_name()`` static method returning the Rust ``#[type_name]``, so
+  iceoryx2 accepts a Python and a Rust peer on the same service;
+* service names under the run prefix and the settings of
+  ``shared/src/services.rs`` (history, buffers, publishers, subscribers, nodes,
+  safe overflow, the contract-version attribute), in :func:`open_service`.
+
+Change a message in ``msg.rs`` and this file must follow (the test
+``tests/tests/hardware.rs`` checks sizes and type names against the Rust side).
+"""
+
+import ctypes
+import time
+
+import iceoryx2 as iox
+
+#: Version of the contract; part of every type name and a service attribute.
+CONTRACT_VERSION = 1
+#: Attribute key carrying the contract version on every service.
+VERSION_ATTRIBUTE = "fnnpid.contract_version"
+#: Receive buffer of a loop's own subscription (it reads the newest sample).
+LOOP_BUFFER = 2
+#: `runtime.logger_buffer` default; also every service's max subscriber buffer.
+DEFAULT_LOGGER_BUFFER = 16384
+
+
+class StateFlags:
+    """Bits of ``PlantState.flags``."""
+
+    FORCE_CLIPPED = 1 << 0
+    SAFE_MODE = 1 << 1
+
+
+class CommandFlags:
+    """Bits of ``JointCommand.flags``."""
+
+    SAFE_STOP = 1 << 0
+    SATURATED = 1 << 1
+    SAFE = 1 << 2
+    FINAL = 1 << 3
+
+
+class PlantState(ctypes.Structure):
+    """Plant (or hardware) state at the start of one tick; 128 bytes."""
+
+    _fields_ = [
+        ("tick", ctypes.c_uint64),
+        ("stamp_ns", ctypes.c_uint64),
+        ("t", ctypes.c_double),
+        ("q", ctypes.c_double * 2),
+        ("dq", ctypes.c_double * 2),
+        ("ee", ctypes.c_double * 2),
+        ("ee_vel", ctypes.c_double * 2),
+        ("force", ctypes.c_double * 2),
+        ("f_n", ctypes.c_double),
+        ("penetration", ctypes.c_double),
+        ("flags", ctypes.c_uint32),
+        ("reserved", ctypes.c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "fnnpid.PlantState.v1"
+
+
+class JointCommand(ctypes.Structure):
+    """Joint torque command answering one state; 48 bytes."""
+
+    _fields_ = [
+        ("tick", ctypes.c_uint64),
+        ("stamp_ns", ctypes.c_uint64),
+        ("tau", ctypes.c_double * 2),
+        ("state_stamp_ns", ctypes.c_uint64),
+        ("flags", ctypes.c_uint32),
+        ("reserved", ctypes.c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "fnnpid.JointCommand.v1"
+
+
+class Telemetry(ctypes.Structure):
+    """Per-tick controller telemetry; 192 bytes."""
+
+    _fields_ = [
+        ("tick", ctypes.c_uint64),
+        ("state_tick", ctypes.c_uint64),
+        ("t", ctypes.c_double),
+        ("x_ref", ctypes.c_double * 2),
+        ("x_cmd", ctypes.c_double * 2),
+        ("f_ref", ctypes.c_double),
+        ("gains_position", ctypes.c_double * 3),
+        ("gains_force", ctypes.c_double * 3),
+        ("tau", ctypes.c_double * 2),
+        ("lateness_ns", ctypes.c_int64),
+        ("compute_ns", ctypes.c_uint64),
+        ("cycle_ns", ctypes.c_uint64),
+        ("state_age_ns", ctypes.c_uint64),
+        ("misses", ctypes.c_uint64),
+        ("stale", ctypes.c_uint64),
+        ("rejected", ctypes.c_uint64),
+        ("consecutive_misses", ctypes.c_uint32),
+        ("flags", ctypes.c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "fnnpid.Telemetry.v1"
+
+
+#: service suffix -> (payload type, history)
+SERVICES = {
+    "state": (PlantState, 1),
+    "command": (JointCommand, 0),
+    "telemetry": (Telemetry, 0),
+}
+
+
+def service_name(prefix: str, suffix: str) -> str:
+    """``<prefix>/<suffix>``."""
+    return f"{prefix}/{suffix}"
+
+
+def validate_prefix(prefix: str) -> None:
+    """1 to 64 characters of A-Z a-z 0-9 _ - (as the Rust side)."""
+    ok = 1 <= len(prefix) <= 64 and all(c.isascii() and (c.isalnum() or c in "_-") for c in prefix)
+    if not ok:
+        raise ValueError(
+            f"invalid prefix `{prefix}`: must be 1 to 64 characters of A-Z, a-z, 0-9, `_` or `-`"
+        )
+
+
+def now_ns() -> int:
+    """CLOCK_MONOTONIC in ns: the contract's time base (``time.monotonic_ns``)."""
+    return time.monotonic_ns()
+
+
+def create_node(name: str):
+    """An iceoryx2 node; signals are left to the process (as the Rust peers)."""
+    return (
+        iox.NodeBuilder.new()
+        .name(iox.NodeName.new(name))
+        .signal_handling_mode(iox.SignalHandlingMode.Disabled)
+        .create(iox.ServiceType.Ipc)
+    )
+
+
+def open_service(node, prefix: str, suffix: str, logger_buffer: int = DEFAULT_LOGGER_BUFFER):
+    """Opens (or creates) ``<prefix>/<suffix>`` with the settings every peer uses."""
+    validate_prefix(prefix)
+    payload, history = SERVICES[suffix]
+    verifier = iox.AttributeVerifier.new().require(
+        iox.AttributeKey.new(VERSION_ATTRIBUTE), iox.AttributeValue.new(str(CONTRACT_VERSION))
+    )
+    return (
+        node.service_builder(iox.ServiceName.new(service_name(prefix, suffix)))
+        .publish_subscribe(payload)
+        .max_publishers(1)
+        .max_subscribers(4)
+        .max_nodes(8)
+        .history_size(history)
+        .subscriber_max_buffer_size(max(logger_buffer, LOOP_BUFFER))
+        .enable_safe_overflow(True)
+        .open_or_create_with_attributes(verifier)
+    )
+
+
+def peers(service):
+    """(publishers, subscribers) now connected to a service."""
+    d = service.dynamic_config
+    return d.number_of_publishers, d.number_of_subscribers

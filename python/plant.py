@@ -1,0 +1,316 @@
+#!/usr/bin/env python3
+"""A plant process in Python that stands in for ``plant_sim``: it speaks the
+fnnpid contract (docs/CONTRACT.md) through the ``iceoryx2`` package and runs a
+small plant model of its own, so the real ``controller`` and ``logger`` close
+the loop with it unchanged.
+
+Model: the scenario's two-link arm (``[arm]``, ``[initial]``) pressing on its
+surface (``[surface]``: a line with outward normal n, Kelvin-Voigt contact
+``f_n = max(0, k·δ + d·δ̇)`` for penetration δ > 0, frictionless), integrated
+with semi-implicit Euler in ``timing.substeps`` substeps per period. It reports
+q, dq, end-effector position and velocity, the contact force vector and f_n.
+
+    python3 python/plant.py --scenario FILE --prefix PREFIX [--clock lockstep|device] [--wait-subscribers N]
+
+* ``--clock lockstep`` (default): publish state k, wait for command k (up to
+  ``runtime.lockstep_timeout_ms``), step. Controller ``--mode lockstep``.
+* ``--clock device``: this process owns the clock, one cycle per period on
+  CLOCK_MONOTONIC: publish the state, wait for the command answering it for up
+  to 3/4 of the period, apply it (or hold the last one), step. Controller
+  ``--mode triggered`` (it releases on each new state) or ``--mode realtime``.
+
+Safety as the Rust template (tools/src/bin/hwio_template.rs): commands with a
+non-finite torque, for a tick not yet published, older than the last applied,
+or answering a state stamp this process did not publish are rejected; torques
+are clamped to ``controller.torque_limit``; without a fresh command for
+``runtime.command_timeout_ticks`` cycles, or after ``SAFE_STOP``, the safe
+torque (``-runtime.safe_damping·dq``) is applied and states carry SAFE_MODE;
+``FINAL`` ends the run; SIGTERM/SIGINT stop it cleanly. It prints
+``plant.py: ready: …`` once the controller is there and ``plant.py: stopping: …``
+at the end. Exit codes: 0 done, 1 failure, 2 bad arguments, 128+signal when stopped.
+"""
+
+import argparse
+import math
+import signal
+import sys
+import time
+import tomllib
+
+import iceoryx2 as iox
+
+import fnnpid_contract as c
+
+STOP = {"signal": 0}
+
+
+def on_signal(sig, _frame):
+    STOP["signal"] = sig
+
+
+class Arm:
+    """Two-link planar arm (θ1 from +x, θ2 relative to link 1, gravity −y) on a surface."""
+
+    def __init__(self, sc):
+        a = sc.get("arm", {})
+        self.l1, self.l2 = a.get("l1", 0.8), a.get("l2", 0.4)
+        m1, m2 = a.get("m1", 0.1), a.get("m2", 0.1)
+        p1, p2 = a.get("p1", 0.4), a.get("p2", 0.2)
+        i1, i2 = a.get("i1", 0.064), a.get("i2", 0.016)
+        g = a.get("g", 9.81)
+        self.b = list(a.get("joint_damping", [0.0, 0.0]))
+        self.A = i1 + m1 * p1 * p1 + m2 * self.l1 * self.l1
+        self.B = i2 + m2 * p2 * p2
+        self.C = m2 * self.l1 * p2
+        self.ga = (m1 * p1 + m2 * self.l1) * g
+        self.gb = m2 * p2 * g
+        s = sc.get("surface", {})
+        self.enabled = s.get("enabled", True)
+        nx, ny = s.get("normal", [0.0, 1.0])
+        norm = math.hypot(nx, ny)
+        self.n = (nx / norm, ny / norm)
+        self.offset = s.get("offset", 0.4)
+        self.k = s.get("stiffness", 1e4)
+        self.d = s.get("damping", 10.0)
+        init = sc.get("initial", {})
+        self.q = list(init.get("q", [0.0, 0.0]))
+        self.dq = list(init.get("dq", [0.0, 0.0]))
+
+    def kinematics(self, q, dq):
+        """End-effector position, velocity and the Jacobian rows."""
+        s1, c1 = math.sin(q[0]), math.cos(q[0])
+        s12, c12 = math.sin(q[0] + q[1]), math.cos(q[0] + q[1])
+        j11, j12 = -self.l1 * s1 - self.l2 * s12, -self.l2 * s12
+        j21, j22 = self.l1 * c1 + self.l2 * c12, self.l2 * c12
+        x = (self.l1 * c1 + self.l2 * c12, self.l1 * s1 + self.l2 * s12)
+        v = (j11 * dq[0] + j12 * dq[1], j21 * dq[0] + j22 * dq[1])
+        return x, v, (j11, j12, j21, j22)
+
+    def contact(self, x, v):
+        """(force vector on the arm, f_n, penetration)."""
+        if not self.enabled:
+            return (0.0, 0.0), 0.0, 0.0
+        n = self.n
+        delta = self.offset - (n[0] * x[0] + n[1] * x[1])
+        if delta <= 0.0:
+            return (0.0, 0.0), 0.0, delta
+        f_n = max(0.0, self.k * delta - self.d * (n[0] * v[0] + n[1] * v[1]))
+        return (f_n * n[0], f_n * n[1]), f_n, delta
+
+    def step(self, tau, dt, substeps):
+        q, dq = self.q, self.dq
+        for _ in range(substeps):
+            x, v, (j11, j12, j21, j22) = self.kinematics(q, dq)
+            f, _, _ = self.contact(x, v)
+            # generalised forces: τ + Jᵀ f − C − G − B q̇
+            c2 = math.cos(q[1])
+            h = self.C * math.sin(q[1])
+            cor = (-h * (2.0 * dq[0] * dq[1] + dq[1] * dq[1]), h * dq[0] * dq[0])
+            c1, c12 = math.cos(q[0]), math.cos(q[0] + q[1])
+            grav = (self.ga * c1 + self.gb * c12, self.gb * c12)
+            r0 = tau[0] + j11 * f[0] + j21 * f[1] - cor[0] - grav[0] - self.b[0] * dq[0]
+            r1 = tau[1] + j12 * f[0] + j22 * f[1] - cor[1] - grav[1] - self.b[1] * dq[1]
+            m11 = self.A + self.B + 2.0 * self.C * c2
+            m12 = self.B + self.C * c2
+            m22 = self.B
+            det = m11 * m22 - m12 * m12
+            dd0 = (m22 * r0 - m12 * r1) / det
+            dd1 = (m11 * r1 - m12 * r0) / det
+            dq = [dq[0] + dd0 * dt, dq[1] + dd1 * dt]
+            q = [q[0] + dq[0] * dt, q[1] + dq[1] * dt]
+        self.q, self.dq = q, dq
+
+    def sample(self, tick, t, flags):
+        x, v, _ = self.kinematics(self.q, self.dq)
+        f, f_n, delta = self.contact(x, v)
+        s = c.PlantState()
+        s.tick, s.stamp_ns, s.t = tick, c.now_ns(), t
+        s.q[0], s.q[1] = self.q
+        s.dq[0], s.dq[1] = self.dq
+        s.ee[0], s.ee[1] = x
+        s.ee_vel[0], s.ee_vel[1] = v
+        s.force[0], s.force[1] = f
+        s.f_n = f_n
+        s.penetration = max(delta, 0.0)
+        s.flags = flags
+        return s
+
+
+class Guard:
+    """Command acceptance, clamping and the command timeout."""
+
+    def __init__(self, rt, torque_limit):
+        self.stamps = {}
+        self.last_applied = None
+        self.last_tau = (0.0, 0.0)
+        self.last_fresh = None
+        self.timeout = rt.get("command_timeout_ticks", 20)
+        self.damping = rt.get("safe_damping", 2.0)
+        self.limit = torque_limit
+        self.safe_stop = False
+        self.final = False
+        self.rejected = 0
+        self.applied = 0
+
+    def offer(self, cmd, newest_tick, cycle):
+        """Takes `cmd` if valid; returns True if it answers `newest_tick`."""
+        tau = (cmd.tau[0], cmd.tau[1])
+        stamp = self.stamps.get(cmd.tick)
+        ok = (
+            all(math.isfinite(x) for x in tau)
+            and cmd.tick <= newest_tick
+            and (self.last_applied is None or cmd.tick >= self.last_applied)
+            and (cmd.state_stamp_ns == 0 or stamp is None or stamp == cmd.state_stamp_ns)
+        )
+        if not ok:
+            self.rejected += 1
+            return False
+        self.last_tau = tuple(min(max(x, -self.limit), self.limit) for x in tau)
+        self.last_applied = cmd.tick
+        self.last_fresh = cycle
+        self.safe_stop |= bool(cmd.flags & c.CommandFlags.SAFE_STOP)
+        self.final |= bool(cmd.flags & c.CommandFlags.FINAL)
+        self.applied += 1
+        return cmd.tick == newest_tick
+
+    def torque(self, cycle, dq):
+        timed_out = self.last_fresh is None or cycle - self.last_fresh > self.timeout
+        if self.safe_stop or (timed_out and cycle > 0):
+            return (-self.damping * dq[0], -self.damping * dq[1]), True
+        return self.last_tau, False
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="plant.py", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenario", required=True)
+    ap.add_argument("--prefix", required=True)
+    ap.add_argument("--clock", choices=["lockstep", "device"], default="lockstep")
+    ap.add_argument("--wait-subscribers", type=int, default=1)
+    args = ap.parse_args(argv)
+    try:
+        c.validate_prefix(args.prefix)
+        with open(args.scenario, "rb") as f:
+            sc = tomllib.load(f)
+    except (ValueError, OSError, tomllib.TOMLDecodeError) as e:
+        print(f"plant.py: error: {e}", file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+    iox.set_log_level_from_env_or(iox.LogLevel.Error)
+
+    timing = sc.get("timing", {})
+    rt = sc.get("runtime", {})
+    period_s = timing.get("period_s", 0.001)
+    period = round(period_s * 1e9)
+    ticks = round(timing.get("duration_s", 10.0) / period_s)
+    substeps = max(1, timing.get("substeps", 10))
+    buffer = rt.get("logger_buffer", c.DEFAULT_LOGGER_BUFFER)
+    lockstep_timeout = rt.get("lockstep_timeout_ms", 5000) * 1_000_000
+    startup_timeout = rt.get("startup_timeout_ms", 30000) * 1_000_000
+    arm = Arm(sc)
+    guard = Guard(rt, sc.get("controller", {}).get("torque_limit", 20.0))
+
+    # Ports in handshake order: command subscriber first, then the state publisher.
+    node = c.create_node("plant_py")
+    state_service = c.open_service(node, args.prefix, "state", buffer)
+    command_service = c.open_service(node, args.prefix, "command", buffer)
+    command = command_service.subscriber_builder().buffer_size(c.LOOP_BUFFER).create()
+    try:
+        state = state_service.publisher_builder().create()
+    except iox.PublisherCreateError as e:
+        print(f"plant.py: error: a plant is already running under prefix `{args.prefix}` ({e})",
+              file=sys.stderr)
+        return 1
+
+    deadline = c.now_ns() + startup_timeout
+    while True:
+        pubs, _ = c.peers(command_service)
+        _, subs = c.peers(state_service)
+        if pubs >= 1 and subs >= args.wait_subscribers:
+            break
+        if STOP["signal"]:
+            print("plant.py: stopping: signal before start")
+            return 128 + STOP["signal"]
+        if c.now_ns() >= deadline:
+            print(f"plant.py: error: no controller on `{args.prefix}/command`", file=sys.stderr)
+            return 1
+        time.sleep(0.001)
+    print(f"plant.py: ready: prefix {args.prefix} clock {args.clock} period {period_s} s ticks {ticks}",
+          flush=True)
+
+    device = args.clock == "device"
+    cycles = ticks + (guard.timeout if device else 0)
+    start = c.now_ns() + period
+    published = held = safe_cycles = late = 0
+    was_safe = False
+    k = 0
+    why = "run ended"
+    code = 0
+    while k < cycles:
+        release = start + k * period
+        if device:
+            now = c.now_ns()
+            if release > now:
+                time.sleep((release - now) / 1e9)
+            woke = c.now_ns()
+            if woke >= release + period:
+                behind = (woke - release) // period
+                late += behind
+                k += behind
+                release = start + k * period
+                # the model still runs in simulated steps: catch up with the held torque
+                for _ in range(behind):
+                    arm.step(guard.torque(k, arm.dq)[0], period_s / substeps, substeps)
+        if STOP["signal"]:
+            break
+        msg = arm.sample(k, k * period_s, c.StateFlags.SAFE_MODE if was_safe else 0)
+        state.send_copy(msg)
+        guard.stamps[k] = msg.stamp_ns
+        guard.stamps.pop(k - 64, None)
+        published += 1
+        wait_until = c.now_ns() + lockstep_timeout if not device else release + (3 * period) // 4
+        answered = False
+        spin_start = c.now_ns()
+        while True:
+            while True:
+                sample = command.receive()
+                if sample is None:
+                    break
+                answered |= guard.offer(sample.payload().contents, k, k)
+            if answered or guard.safe_stop or STOP["signal"]:
+                break
+            now = c.now_ns()
+            if now >= wait_until:
+                break
+            if now - spin_start > 50_000:
+                time.sleep(20e-6)
+        if STOP["signal"]:
+            break
+        if not device and not answered and not guard.safe_stop:
+            why = f"error: no valid command for tick {k} within {lockstep_timeout // 1_000_000} ms"
+            code = 1
+            break
+        tau, safe = guard.torque(k, arm.dq)
+        safe_cycles += safe
+        held += (not answered) and not safe
+        was_safe = safe
+        arm.step(tau, period_s / substeps, substeps)
+        if guard.final:
+            break
+        k += 1
+    if STOP["signal"]:
+        why = f"signal {STOP['signal']}"
+        code = 128 + STOP["signal"]
+    print(f"plant.py: stopping: {why}")
+    print(
+        f"plant.py: {published} states published, {guard.applied} commands applied, {held} cycles held, "
+        f"{safe_cycles} cycles safe, {guard.rejected} rejected, {late} late cycles",
+        flush=True,
+    )
+    if code == 1:
+        print(f"plant.py: {why}", file=sys.stderr)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,562 @@
+//! Replay: play a recorded run folder's states into the real `controller`
+//! process, tick by tick in lockstep, and report where its commands differ
+//! from the recorded ones — the regression test to run after changing a gain
+//! or the code. A run recorded by the same build replays with no difference.
+//!
+//! The replay takes the plant's side of the contract on a fresh prefix: it
+//! creates the `command` subscriber and the `state` publisher (handshake order),
+//! starts `controller --mode lockstep` on the run's `scenario.toml` (or
+//! `--scenario`), and for each row `k` of `ticks.csv` publishes a `PlantState`
+//! (tick `k`, the row's `t`, `q`, `dq`, end-effector position, `f_n`, the force
+//! `f_n·n` along the surface normal, penetration; `ee_vel` is not recorded and
+//! is sent as 0 — the controller does not read it), waits for command `k` and
+//! compares its torques with the row's `tau1`, `tau2` (bit for bit, or within
+//! `--tolerance`).
+//!
+//! Written into `--out`: `replay.csv` (`tick,joint,recorded,replayed,difference`,
+//! one line per differing torque), `replay.json` (counts, first difference,
+//! largest difference), `scenario.toml` (what the controller ran) and the
+//! controller's `timing.json`/`timing.hlog` under `controller/`.
+//!
+//! Exit codes: 0 no difference, 1 differences found or the replay failed, 2 bad
+//! input. A run recorded in realtime mode holds, on stale ticks, a state that
+//! is not the tick's own; replaying it in lockstep differs there by design (a
+//! warning says so).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use serde::Serialize;
+use shared::msg::{JointCommand, PlantState};
+use shared::scenario::ControllerKind;
+use shared::services::{self, Factory, Ipc, Service, LOOP_BUFFER};
+use shared::Scenario;
+
+use crate::launch::child::{describe, ChildProc};
+use crate::launch::{cleanup, parse_kind, stop, unique_prefix};
+use crate::record::TickRecord;
+use crate::results::kind_name;
+use crate::runfolder::read_ticks;
+
+/// Arguments of `fnnpid replay` (and of the `replay` binary).
+#[derive(Debug, Clone, clap::Args)]
+pub struct ReplayArgs {
+    /// Recorded run folder (its `scenario.toml` and `ticks.csv`).
+    #[arg(long)]
+    pub run: PathBuf,
+    /// Control law, overriding the scenario's `controller.kind`
+    /// (none, pid, fuzzy-pid, fnn-pid).
+    #[arg(long, value_parser = parse_kind)]
+    pub controller: Option<ControllerKind>,
+    /// Folder for `replay.csv`, `replay.json` and the controller's timing (created).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Scenario the controller runs (default: the run's `scenario.toml`); give
+    /// an edited copy to see what a gain change does to the commands.
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Largest torque difference (N·m) still counted as equal (default 0: bit for bit).
+    #[arg(long, default_value_t = 0.0)]
+    pub tolerance: f64,
+    /// Service prefix (default: `fnnpid-<pid>-<random>`).
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// The `controller` binary (default: next to this executable).
+    #[arg(long)]
+    pub controller_bin: Option<PathBuf>,
+}
+
+/// One torque that differs from the recording.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Difference {
+    /// Tick of the row.
+    pub tick: u64,
+    /// Joint, 1 or 2.
+    pub joint: u8,
+    /// Torque recorded (N·m).
+    pub recorded: f64,
+    /// Torque the controller commanded now (N·m).
+    pub replayed: f64,
+}
+
+/// `replay.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReplaySummary {
+    /// The recorded run folder.
+    pub run: String,
+    /// The scenario file the controller ran.
+    pub scenario: String,
+    /// The control law.
+    pub controller: &'static str,
+    /// Ticks replayed.
+    pub ticks: u64,
+    /// Torques compared (2 per tick).
+    pub compared: u64,
+    /// Torques that differ.
+    pub differences: u64,
+    /// Ticks with at least one differing torque.
+    pub ticks_differing: u64,
+    /// First differing tick.
+    pub first_difference_tick: Option<u64>,
+    /// Largest |replayed − recorded| (N·m).
+    pub max_abs_difference: f64,
+    /// Tolerance used (0: bit for bit).
+    pub tolerance: f64,
+    /// Rows whose state is not their own tick's (recorded in realtime mode).
+    pub rows_not_lockstep: u64,
+    /// Replay speed (ticks per wall-clock second).
+    pub ticks_per_s: f64,
+}
+
+/// Bad input: exit code 2.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadInput(pub String);
+
+/// Compares one replayed command with its row; `tol` 0 means bit for bit.
+pub fn compare(row: &TickRecord, tau: [f64; 2], tol: f64, out: &mut Vec<Difference>) {
+    for j in 0..2 {
+        let (a, b) = (row.tau[j], tau[j]);
+        let same = if tol == 0.0 {
+            a.to_bits() == b.to_bits()
+        } else {
+            (a - b).abs() <= tol
+        };
+        if !same {
+            out.push(Difference {
+                tick: row.tick,
+                joint: j as u8 + 1,
+                recorded: a,
+                replayed: b,
+            });
+        }
+    }
+}
+
+/// Checks that the rows are ticks `0, 1, 2, …` with finite states; returns how
+/// many rows hold a state that is not their own tick's (`t ≠ tick·period`).
+pub fn check_rows(rows: &[TickRecord], period_s: f64) -> Result<u64, BadInput> {
+    if rows.is_empty() {
+        return Err(BadInput("ticks.csv has no rows".into()));
+    }
+    let mut foreign = 0;
+    for (i, r) in rows.iter().enumerate() {
+        if r.tick != i as u64 {
+            return Err(BadInput(format!(
+                "ticks.csv: row {} holds tick {} (a replay needs every tick from 0; the run has gaps)",
+                i + 1,
+                r.tick
+            )));
+        }
+        let state = [r.t, r.q[0], r.q[1], r.dq[0], r.dq[1], r.f_n];
+        if !state.iter().all(|v| v.is_finite()) {
+            return Err(BadInput(format!(
+                "ticks.csv: tick {} has no complete state (NaN: its state sample was lost by the logger)",
+                r.tick
+            )));
+        }
+        if (r.t - r.tick as f64 * period_s).abs() > 0.25 * period_s {
+            foreign += 1;
+        }
+    }
+    Ok(foreign)
+}
+
+/// Runs a replay; returns the process exit code.
+pub fn run(args: &ReplayArgs) -> Result<ExitCode> {
+    stop::install();
+    match replay(args) {
+        Ok((summary, diffs)) => {
+            print_result(&summary, &diffs);
+            Ok(if summary.differences == 0 {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            })
+        }
+        Err(e) if e.downcast_ref::<BadInput>().is_some() => {
+            eprintln!("replay: error: {e:#}");
+            Ok(ExitCode::from(2))
+        }
+        Err(e) => Err(e),
+    }
+}
+
+fn bad(msg: String) -> anyhow::Error {
+    BadInput(msg).into()
+}
+
+/// The plant side of the replay: ports in handshake order.
+struct PlantPorts {
+    command_service: Factory<JointCommand>,
+    state_service: Factory<PlantState>,
+    command: Subscriber<Ipc, JointCommand, ()>,
+    state: Publisher<Ipc, PlantState, ()>,
+    _node: Node<Ipc>,
+}
+
+impl PlantPorts {
+    fn open(prefix: &str, buffer: usize) -> Result<Self> {
+        let node = services::node("replay")?;
+        let state_service = services::open_state(&node, prefix, buffer)?;
+        let command_service = services::open_command(&node, prefix, buffer)?;
+        let command =
+            services::subscriber(&command_service, prefix, Service::Command, LOOP_BUFFER)?;
+        let state = services::publisher(&state_service, prefix, Service::State)?;
+        Ok(Self {
+            command_service,
+            state_service,
+            command,
+            state,
+            _node: node,
+        })
+    }
+}
+
+fn now_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: valid out-pointer; CLOCK_MONOTONIC exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+fn state_of(r: &TickRecord, normal: [f64; 2]) -> PlantState {
+    PlantState {
+        tick: r.tick,
+        stamp_ns: now_ns(),
+        t: r.t,
+        q: r.q,
+        dq: r.dq,
+        ee: r.x,
+        ee_vel: [0.0; 2],
+        force: [r.f_n * normal[0], r.f_n * normal[1]],
+        f_n: r.f_n,
+        penetration: if r.penetration.is_finite() {
+            r.penetration
+        } else {
+            0.0
+        },
+        flags: 0,
+        reserved: 0,
+    }
+}
+
+fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
+    // 1. Input.
+    let scenario_in = args
+        .scenario
+        .clone()
+        .unwrap_or_else(|| args.run.join("scenario.toml"));
+    let scenario = Scenario::load(&scenario_in).map_err(|e| bad(e.to_string()))?;
+    let ticks_csv = args.run.join("ticks.csv");
+    let rows = read_ticks(&ticks_csv).map_err(|e| bad(e.to_string()))?;
+    let period = scenario.timing.period_s;
+    let foreign = check_rows(&rows, period)?;
+    if !(args.tolerance >= 0.0 && args.tolerance.is_finite()) {
+        return Err(bad(format!(
+            "--tolerance {} must be a finite number >= 0",
+            args.tolerance
+        )));
+    }
+    let prefix = args.prefix.clone().unwrap_or_else(unique_prefix);
+    services::validate_prefix(&prefix).map_err(bad)?;
+    let kind = args.controller.unwrap_or(scenario.controller.kind);
+    let controller_bin = match &args.controller_bin {
+        Some(p) => p.clone(),
+        None => std::env::current_exe()
+            .context("cannot locate this executable")?
+            .with_file_name("controller"),
+    };
+    if !controller_bin.is_file() {
+        return Err(bad(format!(
+            "controller binary not found at {} (build the workspace, or pass --controller-bin)",
+            controller_bin.display()
+        )));
+    }
+    std::fs::create_dir_all(args.out.join("controller"))
+        .map_err(|e| bad(format!("cannot create --out `{}`: {e}", args.out.display())))?;
+
+    // The controller runs as many ticks as were recorded.
+    let n = (rows.len() as u64).min(scenario.ticks());
+    let mut spec = scenario.spec().clone();
+    spec.timing.duration_s = n as f64 * period;
+    let run_scenario = Scenario::from_spec(spec, "replay scenario")
+        .map_err(|e| bad(format!("cannot shorten the scenario to {n} ticks: {e}")))?;
+    if run_scenario.ticks() != n {
+        return Err(bad(format!(
+            "the scenario cannot be cut to exactly {n} ticks (got {})",
+            run_scenario.ticks()
+        )));
+    }
+    let scenario_file = args.out.join("scenario.toml");
+    std::fs::write(&scenario_file, run_scenario.to_toml())
+        .with_context(|| format!("cannot write {}", scenario_file.display()))?;
+    if foreign > 0 {
+        eprintln!(
+            "replay: warning: {foreign} rows hold a state that is not their tick's own (a realtime recording); \
+             their commands differ in lockstep by design"
+        );
+    }
+
+    // 2. Ports (plant side), then the controller.
+    let _ = cleanup::remove_dead_nodes(Config::global_config());
+    let rt = &run_scenario.runtime;
+    let ports = PlantPorts::open(&prefix, rt.logger_buffer)?;
+    let (tx, _rx) = mpsc::channel();
+    let mut cargs = vec![
+        "--scenario".to_string(),
+        scenario_file.display().to_string(),
+        "--prefix".to_string(),
+        prefix.clone(),
+        "--mode".to_string(),
+        "lockstep".to_string(),
+        "--out".to_string(),
+        args.out.join("controller").display().to_string(),
+    ];
+    if let Some(k) = args.controller {
+        cargs.push("--controller".into());
+        cargs.push(kind_name(k).into());
+    }
+    let mut child = ChildProc::spawn("controller", &controller_bin, &cargs, 0, tx)
+        .with_context(|| format!("cannot start {}", controller_bin.display()))?;
+    eprintln!(
+        "replay: {} ticks of `{}` into `{}` ({} law) on prefix `{prefix}`",
+        n,
+        args.run.display(),
+        controller_bin.display(),
+        kind_name(kind)
+    );
+
+    let dead = |c: &mut ChildProc| -> Option<String> {
+        c.poll().map(|s| {
+            c.join_readers();
+            format!(
+                "the controller exited ({}) before the replay ended:\n{}",
+                describe(s),
+                c.stderr_tail()
+            )
+        })
+    };
+
+    // 3. Handshake: the controller's command publisher exists (it subscribed first).
+    let deadline = Instant::now() + Duration::from_millis(rt.startup_timeout_ms);
+    loop {
+        let (pubs, _) = services::peers(&ports.command_service);
+        let (_, subs) = services::peers(&ports.state_service);
+        if pubs >= 1 && subs >= 1 {
+            break;
+        }
+        if let Some(why) = dead(&mut child) {
+            bail!(why);
+        }
+        if stop::requested() {
+            bail!("stopped by a signal before the controller was ready");
+        }
+        if Instant::now() >= deadline {
+            bail!(
+                "the controller did not open `{prefix}/command` within {} ms",
+                rt.startup_timeout_ms
+            );
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+
+    // 4. Tick by tick.
+    let normal = run_scenario.surface.unit_normal();
+    let timeout = Duration::from_millis(rt.lockstep_timeout_ms);
+    let mut diffs = Vec::new();
+    let mut ticks_differing = 0u64;
+    let started = Instant::now();
+    for row in rows.iter().take(n as usize) {
+        ports
+            .state
+            .send_copy(state_of(row, normal))
+            .map_err(|e| anyhow::anyhow!("cannot publish state {}: {e:?}", row.tick))?;
+        let wait_end = Instant::now() + timeout;
+        let mut polls = 0u32;
+        let cmd = loop {
+            if let Some(c) = ports
+                .command
+                .receive()
+                .map_err(|e| anyhow::anyhow!("cannot receive a command: {e:?}"))?
+            {
+                let c = *c.payload();
+                if c.tick == row.tick {
+                    break c;
+                }
+                continue;
+            }
+            polls += 1;
+            if polls % 1024 == 0 {
+                if let Some(why) = dead(&mut child) {
+                    bail!(why);
+                }
+                if stop::requested() {
+                    bail!("stopped by a signal at tick {}", row.tick);
+                }
+                if Instant::now() >= wait_end {
+                    bail!(
+                        "no command for tick {} within {} ms",
+                        row.tick,
+                        rt.lockstep_timeout_ms
+                    );
+                }
+                std::thread::yield_now();
+            }
+        };
+        let before = diffs.len();
+        compare(row, cmd.tau, args.tolerance, &mut diffs);
+        if diffs.len() > before {
+            ticks_differing += 1;
+        }
+    }
+    let elapsed = started.elapsed().as_secs_f64();
+
+    // 5. The controller ends by itself after the last tick.
+    let status = child.wait_or_kill(Duration::from_secs(10));
+    child.join_readers();
+    if !status.success() {
+        bail!(
+            "the controller ended with {}:\n{}",
+            describe(status),
+            child.stderr_tail()
+        );
+    }
+    drop(ports);
+
+    let summary = ReplaySummary {
+        run: args.run.display().to_string(),
+        scenario: scenario_in.display().to_string(),
+        controller: kind_name(kind),
+        ticks: n,
+        compared: 2 * n,
+        differences: diffs.len() as u64,
+        ticks_differing,
+        first_difference_tick: diffs.first().map(|d| d.tick),
+        max_abs_difference: diffs
+            .iter()
+            .map(|d| (d.replayed - d.recorded).abs())
+            .fold(0.0, f64::max),
+        tolerance: args.tolerance,
+        rows_not_lockstep: foreign,
+        ticks_per_s: if elapsed > 0.0 {
+            n as f64 / elapsed
+        } else {
+            0.0
+        },
+    };
+    write_outputs(&args.out, &summary, &diffs)?;
+    Ok((summary, diffs))
+}
+
+fn write_outputs(out: &Path, summary: &ReplaySummary, diffs: &[Difference]) -> Result<()> {
+    let mut csv = String::from("tick,joint,recorded,replayed,difference\n");
+    for d in diffs {
+        let _ = writeln!(
+            csv,
+            "{},{},{:?},{:?},{:?}",
+            d.tick,
+            d.joint,
+            d.recorded,
+            d.replayed,
+            d.replayed - d.recorded
+        );
+    }
+    let path = out.join("replay.csv");
+    std::fs::write(&path, csv).with_context(|| format!("cannot write {}", path.display()))?;
+    let path = out.join("replay.json");
+    let text = serde_json::to_string_pretty(summary)?;
+    std::fs::write(&path, text + "\n").with_context(|| format!("cannot write {}", path.display()))
+}
+
+fn print_result(s: &ReplaySummary, diffs: &[Difference]) {
+    if s.differences == 0 {
+        println!(
+            "replay: {} ticks, {} torques compared, no difference ({:.0} ticks/s)",
+            s.ticks, s.compared, s.ticks_per_s
+        );
+        return;
+    }
+    println!(
+        "replay: {} ticks, {} of {} torques differ on {} ticks; first at tick {}, largest {:.3e} N·m",
+        s.ticks,
+        s.differences,
+        s.compared,
+        s.ticks_differing,
+        s.first_difference_tick.unwrap_or(0),
+        s.max_abs_difference
+    );
+    println!("replay:   tick joint              recorded              replayed");
+    for d in diffs.iter().take(10) {
+        println!(
+            "replay: {:>6} {:>5} {:>21.15e} {:>21.15e}",
+            d.tick, d.joint, d.recorded, d.replayed
+        );
+    }
+    if diffs.len() > 10 {
+        println!("replay:   … {} more in replay.csv", diffs.len() - 10);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(tick: u64, tau: [f64; 2]) -> TickRecord {
+        TickRecord {
+            tick,
+            t: tick as f64 * 0.001,
+            tau,
+            ..TickRecord::default()
+        }
+    }
+
+    #[test]
+    fn identical_torques_give_no_difference() {
+        let mut d = Vec::new();
+        compare(&row(3, [1.5, -2.0]), [1.5, -2.0], 0.0, &mut d);
+        assert!(d.is_empty());
+    }
+
+    #[test]
+    fn one_ulp_is_a_difference_bit_for_bit_but_not_with_a_tolerance() {
+        let a = 1.5f64;
+        let b = f64::from_bits(a.to_bits() + 1);
+        let mut d = Vec::new();
+        compare(&row(7, [a, 0.0]), [b, 0.0], 0.0, &mut d);
+        assert_eq!(
+            d,
+            vec![Difference {
+                tick: 7,
+                joint: 1,
+                recorded: a,
+                replayed: b
+            }]
+        );
+        d.clear();
+        compare(&row(7, [a, 0.0]), [b, 0.0], 1e-12, &mut d);
+        assert!(d.is_empty());
+    }
+
+    #[test]
+    fn rows_must_be_every_tick_with_a_state() {
+        let rows = vec![row(0, [0.0; 2]), row(2, [0.0; 2])];
+        assert!(check_rows(&rows, 0.001).is_err());
+        let mut r = row(1, [0.0; 2]);
+        r.q[0] = f64::NAN;
+        assert!(check_rows(&[row(0, [0.0; 2]), r], 0.001).is_err());
+        let mut stale = row(1, [0.0; 2]);
+        stale.t = 0.0;
+        assert_eq!(check_rows(&[row(0, [0.0; 2]), stale], 0.001).ok(), Some(1));
+    }
+}
