@@ -31,7 +31,9 @@ at the end. Exit codes: 0 done, 1 failure, 2 bad arguments, 128+signal when stop
 """
 
 import argparse
+import ctypes
 import math
+import os
 import signal
 import sys
 import time
@@ -180,6 +182,24 @@ class Guard:
         return self.last_tau, False
 
 
+def realtime_settings(rt):
+    """Device clock: SCHED_FIFO at runtime.priority and mlockall; returns what was refused."""
+    degraded = []
+    prio = rt.get("priority", 80)
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+    except (OSError, AttributeError) as e:
+        degraded.append(f"SCHED_FIFO priority {prio} refused: {e}")
+    if rt.get("lock_memory", True):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            if libc.mlockall(1 | 2) != 0:  # MCL_CURRENT | MCL_FUTURE
+                degraded.append(f"mlockall refused: {os.strerror(ctypes.get_errno())}")
+        except OSError as e:
+            degraded.append(f"mlockall refused: {e}")
+    return degraded
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="plant.py", description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", required=True)
@@ -239,6 +259,9 @@ def main(argv=None):
           flush=True)
 
     device = args.clock == "device"
+    if device:
+        for d in realtime_settings(rt):
+            print(f"plant.py: degraded: {d}", file=sys.stderr)
     cycles = ticks + (guard.timeout if device else 0)
     start = c.now_ns() + period
     published = held = safe_cycles = late = 0
