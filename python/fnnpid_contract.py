@@ -44,6 +44,20 @@ class CommandFlags:
     FINAL = 1 << 3
 
 
+class TelemetryFlags:
+    """Bits of ``Telemetry.flags``."""
+
+    MISS = 1 << 0
+    STALE = 1 << 1
+    REJECTED = 1 << 2
+    SAFE_STOP = 1 << 3
+    SATURATED = 1 << 4
+    HOLD = 1 << 5
+    SAFE = 1 << 6
+    FINAL = 1 << 7
+    SKIPPED = 1 << 8
+
+
 class PlantState(ctypes.Structure):
     """Plant (or hardware) state at the start of one tick; 128 bytes."""
 
