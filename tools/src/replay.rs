@@ -122,8 +122,7 @@ pub struct BadInput(pub String);
 
 /// Compares one replayed command with its row; `tol` 0 means bit for bit.
 pub fn compare(row: &TickRecord, tau: [f64; 2], tol: f64, out: &mut Vec<Difference>) {
-    for j in 0..2 {
-        let (a, b) = (row.tau[j], tau[j]);
+    for (j, (&a, &b)) in row.tau.iter().zip(&tau).enumerate() {
         let same = if tol == 0.0 {
             a.to_bits() == b.to_bits()
         } else {
@@ -397,7 +396,7 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
                 continue;
             }
             polls += 1;
-            if polls % 1024 == 0 {
+            if polls.is_multiple_of(1024) {
                 if let Some(why) = dead(&mut child) {
                     bail!(why);
                 }
