@@ -309,7 +309,7 @@ impl Loop {
             );
         };
         let p = self.cfg.period_ns;
-        let grid = Schedule {
+        let mut grid = Schedule {
             start_ns: first.stamp_ns,
             period_ns: p,
         };
@@ -333,6 +333,12 @@ impl Loop {
             let (input, planned) = match got {
                 Some(s) => match self.check.check(&s, woke, None) {
                     Ok(()) => {
+                        // The grid follows the earliest phase seen: a late first
+                        // sample must not make every later one look early.
+                        let on_grid = grid.release(s.tick.saturating_sub(tick0));
+                        if s.stamp_ns < on_grid {
+                            grid.start_ns = grid.start_ns.saturating_sub(on_grid - s.stamp_ns);
+                        }
                         let missed = s.tick.saturating_sub(expected_tick);
                         if missed > 0 {
                             self.stats.skipped += missed;
