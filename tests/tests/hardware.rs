@@ -8,7 +8,7 @@
 //! `assert_nothing_left(prefix)`. The Python tests need `iceoryx2` importable by
 //! `python3` (or `$FNNPID_PYTHON`); `.ci/run` installs it with
 //! `pip install -r python/requirements.txt`. Where it is missing they print why
-//! and return.
+//! and return — except under CI (`CI=true`), where they fail.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -37,25 +37,27 @@ fn python() -> String {
 }
 
 /// Whether the Python `iceoryx2` package can be imported; prints why not.
+/// Under CI (`CI=true`, where `.ci/run` installs it) a missing package fails
+/// the test instead: the Python path must run there.
 fn python_ready() -> bool {
     let out = Command::new(python())
         .args(["-c", "import iceoryx2"])
         .output();
-    match out {
-        Ok(o) if o.status.success() => true,
-        Ok(o) => {
-            println!(
-                "SKIPPED: python `iceoryx2` is not importable ({}); install it with \
-                 `pip install -r python/requirements.txt`",
-                String::from_utf8_lossy(&o.stderr).trim()
-            );
-            false
-        }
-        Err(e) => {
-            println!("SKIPPED: cannot run `{}`: {e}", python());
-            false
-        }
-    }
+    let why = match out {
+        Ok(o) if o.status.success() => return true,
+        Ok(o) => format!(
+            "python `iceoryx2` is not importable ({}); install it with \
+             `pip install -r python/requirements.txt`",
+            String::from_utf8_lossy(&o.stderr).trim()
+        ),
+        Err(e) => format!("cannot run `{}`: {e}", python()),
+    };
+    assert!(
+        std::env::var("CI").as_deref() != Ok("true"),
+        "under CI the Python tests must run: {why}"
+    );
+    println!("SKIPPED: {why}");
+    false
 }
 
 /// Waits until the logger's `telemetry` subscription exists (it is created
