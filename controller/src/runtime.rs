@@ -73,6 +73,10 @@ enum Input {
     Rejected,
 }
 
+/// Triggered mode: wake this long before a state is due and poll from there
+/// (a sleeping thread's wake-up costs ~100 µs on the reference machine).
+const TRIGGER_MARGIN_NS: u64 = 150_000;
+
 /// Busy-polls for `poll_spin_ns`, then yields, then sleeps briefly: fast
 /// hand-over without starving peers on a small machine.
 fn poll_until<T>(
@@ -322,9 +326,18 @@ impl Loop {
             let due = grid.release(expected_tick - tick0);
             let got = match pending.take() {
                 Some(s) => Some(s),
-                None => poll_until(self.cfg.rt.poll_spin_ns, due + p / 2, || {
-                    self.ports.latest_state()
-                })?,
+                None => {
+                    // Sleep until just before the state is due, then poll: a
+                    // SCHED_FIFO thread polling the whole period is throttled
+                    // by the kernel (sched_rt_runtime_us) for ~50 ms a second.
+                    let wake = due.saturating_sub(TRIGGER_MARGIN_NS);
+                    if wake > now_ns() {
+                        crate::clock::sleep_until(wake);
+                    }
+                    poll_until(self.cfg.rt.poll_spin_ns, due + p / 2, || {
+                        self.ports.latest_state()
+                    })?
+                }
             };
             if let Some(o) = self.stopped() {
                 return Ok(o);
