@@ -34,7 +34,7 @@ pub struct Line {
 /// A horizontal guide line across a panel.
 #[derive(Debug, Clone)]
 pub struct Guide {
-    /// Legend entry.
+    /// Legend entry (empty: none, for the second line of a band).
     pub label: String,
     /// y value.
     pub y: f64,
@@ -58,8 +58,10 @@ pub struct Panel {
 }
 
 /// Colour of a controller, the same in every figure.
+/// `controller` may be a legend label such as `fnn-pid (run-3)`: its first
+/// word decides.
 pub fn controller_color(controller: &str, fallback_index: usize) -> RGBColor {
-    match controller {
+    match controller.split_whitespace().next().unwrap_or("") {
         "pid" => RGBColor(31, 119, 180),
         "fuzzy-pid" => RGBColor(255, 127, 14),
         "fnn-pid" => RGBColor(44, 160, 44),
@@ -74,6 +76,25 @@ pub fn controller_color(controller: &str, fallback_index: usize) -> RGBColor {
             ];
             MORE[fallback_index % MORE.len()]
         }
+    }
+}
+
+/// An axis tick label for an axis spanning `span`: enough decimals to tell
+/// neighbouring ticks apart, and no "-0.0".
+pub fn tick_label(v: f64, span: f64) -> String {
+    let decimals = if span > 0.0 && span.is_finite() {
+        ((-span.log10()).floor() as i32 + 2).clamp(0, 12) as usize
+    } else {
+        2
+    };
+    let s = format!("{v:.decimals$}");
+    if s.trim_start_matches('-')
+        .bytes()
+        .all(|c| c == b'0' || c == b'.')
+    {
+        "0".to_string()
+    } else {
+        s
     }
 }
 
@@ -162,14 +183,33 @@ where
             (x0, x1)
         }
     };
+    // Guides far outside the data (a tolerance the runs are orders of magnitude
+    // inside) would flatten the curves: they are left out and named in the
+    // caption instead.
+    let (d0, d1) = padded_range(lines.iter().flat_map(|(_, pts)| pts.iter().map(|q| q.1)));
+    let span = d1 - d0;
+    let (shown, off): (Vec<&Guide>, Vec<&Guide>) = p
+        .guides
+        .iter()
+        .partition(|g| g.y >= d0 - 3.0 * span && g.y <= d1 + 3.0 * span);
     let (y0, y1) = padded_range(
         lines
             .iter()
             .flat_map(|(_, pts)| pts.iter().map(|q| q.1))
-            .chain(p.guides.iter().map(|g| g.y)),
+            .chain(shown.iter().map(|g| g.y)),
     );
+    let off_labels: Vec<&str> = off
+        .iter()
+        .map(|g| g.label.as_str())
+        .filter(|l| !l.is_empty())
+        .collect();
+    let caption = if off_labels.is_empty() {
+        p.title.clone()
+    } else {
+        format!("{} — off scale: {}", p.title, off_labels.join(", "))
+    };
     let mut chart = ChartBuilder::on(area)
-        .caption(&p.title, ("sans-serif", 20))
+        .caption(&caption, ("sans-serif", 20))
         .margin(12)
         .x_label_area_size(45)
         .y_label_area_size(80)
@@ -178,21 +218,25 @@ where
         .configure_mesh()
         .x_desc(&p.x_label)
         .y_desc(&p.y_label)
+        .x_label_formatter(&|v| tick_label(*v, x1 - x0))
+        .y_label_formatter(&|v| tick_label(*v, y1 - y0))
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 17))
         .light_line_style(WHITE.mix(0.0))
         .draw()?;
 
-    for g in &p.guides {
-        chart
-            .draw_series(DashedLineSeries::new(
-                [(x0, g.y), (x1, g.y)],
-                6,
-                4,
-                GUIDE.stroke_width(1),
-            ))?
-            .label(&g.label)
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], GUIDE.stroke_width(1)));
+    for g in shown {
+        let anno = chart.draw_series(DashedLineSeries::new(
+            [(x0, g.y), (x1, g.y)],
+            6,
+            4,
+            GUIDE.stroke_width(1),
+        ))?;
+        // Guides of one band share a legend entry: only labelled ones get one.
+        if !g.label.is_empty() {
+            anno.label(&g.label)
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], GUIDE.stroke_width(1)));
+        }
     }
     for (m, label) in &p.markers {
         chart
@@ -227,4 +271,22 @@ where
         .label_font(("sans-serif", 15))
         .draw()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tick_labels_fit_the_span_and_never_say_minus_zero() {
+        assert_eq!(tick_label(-0.0, 1.0), "0");
+        assert_eq!(tick_label(-1e-17, 0.4), "0");
+        assert_eq!(tick_label(0.05, 0.44), "0.05");
+        assert_eq!(tick_label(0.0001, 0.00035), "0.00010");
+        assert_eq!(tick_label(10.0, 10.0), "10.0");
+        assert_eq!(
+            controller_color("fnn-pid (run 2)", 0),
+            controller_color("fnn-pid", 3)
+        );
+    }
 }
