@@ -73,6 +73,10 @@ enum Input {
     Rejected,
 }
 
+/// Triggered mode: wake this long before a state is due and poll from there
+/// (a sleeping thread's wake-up costs ~100 µs on the reference machine).
+const TRIGGER_MARGIN_NS: u64 = 150_000;
+
 /// Busy-polls for `poll_spin_ns`, then yields, then sleeps briefly: fast
 /// hand-over without starving peers on a small machine.
 fn poll_until<T>(
@@ -308,7 +312,7 @@ impl Loop {
             );
         };
         let p = self.cfg.period_ns;
-        let grid = Schedule {
+        let mut grid = Schedule {
             start_ns: first.stamp_ns,
             period_ns: p,
         };
@@ -321,9 +325,18 @@ impl Loop {
             let due = grid.release(expected_tick - tick0);
             let got = match pending.take() {
                 Some(s) => Some(s),
-                None => poll_until(self.cfg.rt.poll_spin_ns, due + p / 2, || {
-                    self.ports.latest_state()
-                })?,
+                None => {
+                    // Sleep until just before the state is due, then poll: a
+                    // SCHED_FIFO thread polling the whole period is throttled
+                    // by the kernel (sched_rt_runtime_us) for ~50 ms a second.
+                    let wake = due.saturating_sub(TRIGGER_MARGIN_NS);
+                    if wake > now_ns() {
+                        crate::clock::sleep_until(wake);
+                    }
+                    poll_until(self.cfg.rt.poll_spin_ns, due + p / 2, || {
+                        self.ports.latest_state()
+                    })?
+                }
             };
             if let Some(o) = self.stopped() {
                 return Ok(o);
@@ -332,6 +345,12 @@ impl Loop {
             let (input, planned) = match got {
                 Some(s) => match self.check.check(&s, woke, None) {
                     Ok(()) => {
+                        // The grid follows the earliest phase seen: a late first
+                        // sample must not make every later one look early.
+                        let on_grid = grid.release(s.tick.saturating_sub(tick0));
+                        if s.stamp_ns < on_grid {
+                            grid.start_ns = grid.start_ns.saturating_sub(on_grid - s.stamp_ns);
+                        }
                         let missed = s.tick.saturating_sub(expected_tick);
                         if missed > 0 {
                             self.stats.skipped += missed;
