@@ -82,6 +82,8 @@ enum Command {
     Surface(SurfaceArgs),
     /// Check the paper's targets and the robustness sweep; write docs/RESULTS.md.
     Results(ResultsArgs),
+    /// Replay a recorded run's states into the controller; list differing commands.
+    Replay(tools::replay::ReplayArgs),
 }
 
 /// The controller to run, overriding the scenario's `controller.kind`.
@@ -223,6 +225,7 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Report(a) => report(&a),
         Command::Surface(a) => surface(&a),
         Command::Results(a) => results(&a),
+        Command::Replay(a) => tools::replay::run(&a),
     }
 }
 
