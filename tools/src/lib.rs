@@ -4,8 +4,10 @@
 //! (`src/bin/logger.rs`) are thin wrappers around these modules.
 
 pub mod launch;
+pub mod logger;
 pub mod metrics;
 pub mod record;
 pub mod report;
+pub mod results;
 pub mod runfolder;
 pub mod sim;
