@@ -187,7 +187,7 @@ impl ChannelSpec {
             v.in_range(&format!("{}[{i}]", k("fuzzy_scale")), self.fuzzy_scale[i], 0.0, 1e9, "");
             v.in_range(&format!("{}[{i}]", k("nn_rate")), self.nn_rate[i], 0.0, 1e6, "1/s");
             let lo_ok = v.in_range(&format!("{}[{i}]", k("gain_min")), self.gain_min[i], 0.0, 1e9, "");
-            let hi_ok = v.finite(&format!("{}[{i}]", k("gain_max")), self.gain_max[i]);
+            let hi_ok = v.in_range(&format!("{}[{i}]", k("gain_max")), self.gain_max[i], 0.0, 1e9, "");
             if lo_ok && hi_ok && base[i].is_finite() {
                 v.check(
                     self.gain_min[i] <= base[i] && base[i] <= self.gain_max[i],

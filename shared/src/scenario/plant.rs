@@ -64,8 +64,11 @@ impl ArmParams {
     }
 
     pub(super) fn validate(&self, v: &mut Validator) {
-        v.positive("arm.m1", self.m1, "kg");
-        v.positive("arm.m2", self.m2, "kg");
+        for (key, m) in [("arm.m1", self.m1), ("arm.m2", self.m2)] {
+            if v.positive(key, m, "kg") {
+                v.check(m <= 1e6, key, m, "must be at most 1e6 kg");
+            }
+        }
         v.positive("arm.l1", self.l1, "m");
         v.positive("arm.l2", self.l2, "m");
         if v.non_negative("arm.p1", self.p1, "m") {
@@ -74,11 +77,11 @@ impl ArmParams {
         if v.non_negative("arm.p2", self.p2, "m") {
             v.check(self.p2 <= self.l2, "arm.p2", self.p2, "must be <= arm.l2 (the centre of mass lies on the link)");
         }
-        v.non_negative("arm.i1", self.i1, "kg·m²");
-        v.non_negative("arm.i2", self.i2, "kg·m²");
+        v.in_range("arm.i1", self.i1, 0.0, 1e6, "kg·m²");
+        v.in_range("arm.i2", self.i2, 0.0, 1e6, "kg·m²");
         v.in_range("arm.g", self.g, 0.0, 100.0, "m/s²");
-        v.non_negative("arm.joint_damping[0]", self.joint_damping[0], "N·m·s/rad");
-        v.non_negative("arm.joint_damping[1]", self.joint_damping[1], "N·m·s/rad");
+        v.in_range("arm.joint_damping[0]", self.joint_damping[0], 0.0, 1e6, "N·m·s/rad");
+        v.in_range("arm.joint_damping[1]", self.joint_damping[1], 0.0, 1e6, "N·m·s/rad");
     }
 }
 

@@ -147,7 +147,7 @@ impl RuntimeSpec {
             }
             if let Some(d) = self.deadline_ns {
                 v.check(
-                    d > 0 && d <= 10 * period,
+                    d > 0 && d <= period.saturating_mul(10),
                     "runtime.deadline_ns",
                     d,
                     "must be > 0 and at most 10 periods in ns",
