@@ -127,11 +127,12 @@ impl Loop {
         sensor_range: f64,
         hlog: IntervalLog,
     ) -> Self {
+        let period_ns = cfg.period_ns;
         Self {
             cfg,
             ports,
             ctrl,
-            check: StateCheck::new(sensor_range),
+            check: StateCheck::new(sensor_range).with_period(period_ns),
             stats: Stats::new(),
             hlog,
             last_good: None,

@@ -20,6 +20,13 @@ pub enum Reject {
         /// Last accepted tick.
         last: u64,
     },
+    /// The tick advanced far more than the time between the samples explains.
+    TickJump {
+        /// Tick received.
+        got: u64,
+        /// Last accepted tick.
+        last: u64,
+    },
     /// Lockstep: the tick is not the one expected.
     TickUnexpected {
         /// Tick received.
@@ -48,6 +55,11 @@ impl std::fmt::Display for Reject {
             Reject::TickBackwards { got, last } => {
                 write!(f, "tick {got} is not after the last accepted tick {last}")
             }
+            Reject::TickJump { got, last } => write!(
+                f,
+                "tick {got} jumps {} ticks past the last accepted tick {last}, more than the timestamps explain",
+                got - last
+            ),
             Reject::TickUnexpected { got, expected } => {
                 write!(f, "tick {got} where tick {expected} was expected")
             }
@@ -65,6 +77,8 @@ impl std::fmt::Display for Reject {
 #[derive(Debug, Clone)]
 pub struct StateCheck {
     last_tick: Option<u64>,
+    last_stamp: u64,
+    period_ns: u64,
     range: f64,
 }
 
@@ -73,8 +87,18 @@ impl StateCheck {
     pub fn new(range: f64) -> Self {
         Self {
             last_tick: None,
+            last_stamp: 0,
+            period_ns: 0,
             range,
         }
+    }
+
+    /// Also rejects tick jumps the timestamps do not explain: more than
+    /// `2 + 2 · (stamp advance / period)` ticks past the last accepted one
+    /// (0: no such check).
+    pub fn with_period(mut self, period_ns: u64) -> Self {
+        self.period_ns = period_ns;
+        self
     }
 
     /// Tick of the last accepted state.
@@ -104,6 +128,12 @@ impl StateCheck {
             if s.tick <= last {
                 return Err(Reject::TickBackwards { got: s.tick, last });
             }
+            if self.period_ns > 0 {
+                let periods = s.stamp_ns.saturating_sub(self.last_stamp) / self.period_ns;
+                if s.tick - last > 2 + 2 * periods {
+                    return Err(Reject::TickJump { got: s.tick, last });
+                }
+            }
         }
         if s.stamp_ns > now_ns + FUTURE_TOLERANCE_NS {
             return Err(Reject::FromTheFuture {
@@ -122,6 +152,7 @@ impl StateCheck {
             });
         }
         self.last_tick = Some(s.tick);
+        self.last_stamp = s.stamp_ns;
         Ok(())
     }
 }
@@ -171,6 +202,25 @@ mod tests {
             Err(Reject::TickBackwards { got: 4, last: 5 })
         );
         assert!(c.check(&state(5), 2_000, None).is_err());
+    }
+
+    #[test]
+    fn rejects_tick_jumps_the_timestamps_do_not_explain() {
+        let mut c = StateCheck::new(200.0).with_period(1_000);
+        c.check(&state(5), 2_000, None).unwrap();
+        let mut s = state(1_000_005);
+        s.stamp_ns = 3_000;
+        assert_eq!(
+            c.check(&s, 4_000, None),
+            Err(Reject::TickJump {
+                got: 1_000_005,
+                last: 5
+            })
+        );
+        // 300 periods later a jump of 300 ticks is an overrun, not a fault.
+        let mut s = state(305);
+        s.stamp_ns = 1_000 + 300 * 1_000;
+        assert_eq!(c.check(&s, 400_000, None), Ok(()));
     }
 
     #[test]

@@ -260,7 +260,28 @@ fn describe_existing(node: &Node<Ipc>, name: &ServiceName) -> String {
         node.config(),
         MessagingPattern::PublishSubscribe,
     ) {
-        Ok(Some(details)) => format!("{:?}", details.static_details),
+        Ok(Some(details)) => {
+            let sc = &details.static_details;
+            let payload = match sc.messaging_pattern() {
+                iceoryx2::service::static_config::messaging_pattern::MessagingPattern::PublishSubscribe(ps) => {
+                    let p = &ps.message_type_details().payload;
+                    format!(
+                        "payload `{}` ({} bytes, alignment {})",
+                        p.type_name(),
+                        p.size(),
+                        p.alignment()
+                    )
+                }
+                _ => "another messaging pattern".to_string(),
+            };
+            let mut version = "no contract version".to_string();
+            for a in sc.attributes().iter() {
+                if a.key().to_string() == VERSION_ATTRIBUTE {
+                    version = format!("contract v{}", a.value());
+                }
+            }
+            format!("{payload}, {version}")
+        }
         Ok(None) => "(it has gone)".to_string(),
         Err(e) => format!("(cannot read: {e:?})"),
     }

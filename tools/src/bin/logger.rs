@@ -45,28 +45,35 @@ const BATCH: usize = 4096;
 /// Sleep between passes that found nothing.
 const IDLE: Duration = Duration::from_micros(500);
 
+/// Bad input (prefix, scenario, run folder): exit code 2, nothing subscribed.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct Usage(String);
+
 fn main() -> ExitCode {
     let args = Args::parse();
     match run(&args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("logger: error: {e:#}");
-            ExitCode::FAILURE
+            if e.downcast_ref::<Usage>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
 }
 
 fn run(args: &Args) -> Result<()> {
     stop::install();
-    shared::services::validate_prefix(&args.prefix).map_err(anyhow::Error::msg)?;
-    let scenario = Scenario::load(&args.scenario)?;
-    anyhow::ensure!(
-        args.out.is_dir(),
-        "run folder `{}` does not exist",
-        args.out.display()
-    );
+    shared::services::validate_prefix(&args.prefix).map_err(Usage)?;
+    let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
+    if !args.out.is_dir() {
+        return Err(Usage(format!("run folder `{}` does not exist", args.out.display())).into());
+    }
     let ticks = scenario.ticks();
-    let mut log = Logger::create(&args.out, ticks)?;
+    let mut log = Logger::create(&args.out, ticks).map_err(|e| Usage(e.to_string()))?;
 
     let node = services::node("logger")?;
     let buffer = scenario.runtime.logger_buffer;
