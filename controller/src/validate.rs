@@ -8,6 +8,11 @@ use shared::msg::PlantState;
 /// the future" (ns). All processes share one machine's CLOCK_MONOTONIC.
 pub const FUTURE_TOLERANCE_NS: u64 = 100_000;
 
+/// Tick jumps up to this many ticks beyond what the timestamps explain are
+/// accepted (a plant catching up after a stall publishes several ticks
+/// back to back); a larger jump is a corrupt or foreign sample.
+pub const MAX_UNEXPLAINED_JUMP: u64 = 1_000;
+
 /// Why a state was rejected.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Reject {
@@ -94,7 +99,8 @@ impl StateCheck {
     }
 
     /// Also rejects tick jumps the timestamps do not explain: more than
-    /// `2 + 2 · (stamp advance / period)` ticks past the last accepted one
+    /// `MAX_UNEXPLAINED_JUMP + 2 · (stamp advance / period)` ticks past the
+    /// last accepted one
     /// (0: no such check).
     pub fn with_period(mut self, period_ns: u64) -> Self {
         self.period_ns = period_ns;
@@ -130,7 +136,7 @@ impl StateCheck {
             }
             if self.period_ns > 0 {
                 let periods = s.stamp_ns.saturating_sub(self.last_stamp) / self.period_ns;
-                if s.tick - last > 2 + 2 * periods {
+                if s.tick - last > MAX_UNEXPLAINED_JUMP + 2 * periods {
                     return Err(Reject::TickJump { got: s.tick, last });
                 }
             }

@@ -201,7 +201,21 @@ pub fn node(name: &str) -> Result<Node<Ipc>, ServiceError> {
         .name(&node_name)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Ipc>()
-        .map_err(|e| err(format!("{e:?}")))
+        .map_err(|e| {
+            // iceoryx2 reports a directory of another user as an internal error.
+            let root = Config::global_config().global.root_path().to_string();
+            let denied = std::fs::read_dir(&root)
+                .err()
+                .is_some_and(|io| io.kind() == std::io::ErrorKind::PermissionDenied);
+            if denied {
+                err(format!(
+                    "{e:?}: permission denied on `{root}`: the iceoryx2 files belong to \
+                     another user, and only the user who started a run may use its services"
+                ))
+            } else {
+                err(format!("{e:?}"))
+            }
+        })
 }
 
 /// Opens (or creates) `service` of the run `prefix` with its [`Qos`].

@@ -1,0 +1,156 @@
+//! Bad command lines to the four binaries (`fnnpid run`, `plant_sim`,
+//! `controller`, `logger`): unknown flags, conflicting or invalid options, a
+//! bad prefix or scenario, a run folder that cannot be written. Each is a
+//! clear error with exit code 2 before anything starts: no process, no
+//! service, no run folder is left behind.
+
+use std::path::Path;
+use std::process::{Command, Output};
+use std::time::Duration;
+
+use tests::{assert_nothing_left, bin, leftover_services, run, short_scenario, TestEnv};
+
+/// Runs `name args…` and returns its output.
+fn call(name: &str, args: &[&str]) -> Output {
+    run(
+        name,
+        Command::new(bin(name)).args(args),
+        Duration::from_secs(60),
+    )
+}
+
+/// The arguments every process takes, plus `extra`.
+fn base<'a>(name: &str, scenario: &'a str, prefix: &'a str, out: &'a str) -> Vec<&'a str> {
+    let mut a = vec!["--scenario", scenario, "--prefix", prefix, "--mode", "lockstep"];
+    if name != "plant_sim" {
+        a.extend(["--out", out]);
+    }
+    a
+}
+
+/// Asserts exit code 2, an error naming `needle`, and nothing left behind.
+fn refused(what: &str, out: &Output, needle: &str, env: &TestEnv) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{what}: exit code 2 expected:\n{err}");
+    assert!(err.contains(needle), "{what}: the error must mention `{needle}`:\n{err}");
+    assert!(
+        leftover_services(&env.prefix).is_empty(),
+        "{what}: a service was created"
+    );
+    assert_nothing_left(&env.prefix);
+}
+
+fn fnnpid_run(args: &[&str]) -> Output {
+    let mut a = vec!["run"];
+    a.extend_from_slice(args);
+    call("fnnpid", &a)
+}
+
+#[test]
+fn unknown_flags_are_refused_by_every_binary() {
+    let env = TestEnv::new("unknownflag");
+    let scenario = env.path("s.toml");
+    short_scenario(&scenario, 1.5, None);
+    let (s, out) = (scenario.to_str().unwrap(), env.path("run"));
+    let o = out.to_str().unwrap();
+    for name in ["plant_sim", "controller", "logger"] {
+        let mut a = base(name, s, &env.prefix, o);
+        a.push("--frobnicate");
+        refused(name, &call(name, &a), "--frobnicate", &env);
+    }
+    let out_run = fnnpid_run(&["--scenario", s, "--out", o, "--prefix", &env.prefix, "--frobnicate"]);
+    refused("fnnpid run", &out_run, "--frobnicate", &env);
+    assert!(!out.exists(), "no run folder for a bad command line");
+}
+
+#[test]
+fn conflicting_and_invalid_options_are_refused() {
+    let env = TestEnv::new("conflict");
+    let scenario = env.path("s.toml");
+    short_scenario(&scenario, 1.5, None);
+    let (s, out) = (scenario.to_str().unwrap(), env.path("run"));
+    let o = out.to_str().unwrap();
+    // The same option twice with different values.
+    for name in ["plant_sim", "controller"] {
+        let mut a = base(name, s, &env.prefix, o);
+        a.extend(["--mode", "realtime"]);
+        refused(name, &call(name, &a), "--mode", &env);
+    }
+    let r = fnnpid_run(&[
+        "--scenario", s, "--out", o, "--prefix", &env.prefix, "--mode", "lockstep", "--mode",
+        "realtime",
+    ]);
+    refused("fnnpid run --mode twice", &r, "--mode", &env);
+    // A mode the launcher does not have, a law that does not exist.
+    let r = fnnpid_run(&["--scenario", s, "--out", o, "--prefix", &env.prefix, "--mode", "triggered"]);
+    refused("fnnpid run --mode triggered", &r, "triggered", &env);
+    let r = fnnpid_run(&["--scenario", s, "--out", o, "--prefix", &env.prefix, "--controller", "lqr"]);
+    refused("fnnpid run --controller lqr", &r, "lqr", &env);
+    // A prefix that cannot name a service.
+    for name in ["plant_sim", "controller", "logger"] {
+        std::fs::create_dir_all(&out).unwrap();
+        let a = base(name, s, "a/b", o);
+        refused(name, &call(name, &a), "invalid prefix", &env);
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+    let r = fnnpid_run(&["--scenario", s, "--out", o, "--prefix", "a/b"]);
+    refused("fnnpid run --prefix a/b", &r, "invalid prefix", &env);
+    assert!(!out.exists(), "no run folder for a bad command line");
+}
+
+#[test]
+fn a_bad_scenario_is_refused_by_every_binary_naming_the_key() {
+    let env = TestEnv::new("badscenario");
+    let scenario = env.path("bad.toml");
+    let good = env.path("good.toml");
+    short_scenario(&good, 1.5, None);
+    let text = std::fs::read_to_string(&good)
+        .unwrap()
+        .replace("stiffness = 10000.0", "stiffness = -5.0");
+    assert!(text.contains("stiffness = -5.0"), "the edit applies");
+    std::fs::write(&scenario, text).unwrap();
+    let (s, out) = (scenario.to_str().unwrap(), env.path("run"));
+    let o = out.to_str().unwrap();
+    for name in ["plant_sim", "controller", "logger"] {
+        std::fs::create_dir_all(&out).unwrap();
+        let a = base(name, s, &env.prefix, o);
+        refused(name, &call(name, &a), "surface.stiffness", &env);
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+    let r = fnnpid_run(&["--scenario", s, "--out", o, "--prefix", &env.prefix]);
+    refused("fnnpid run", &r, "surface.stiffness", &env);
+    assert!(!out.exists(), "no run folder for a bad scenario");
+}
+
+#[test]
+fn a_run_folder_that_cannot_be_written_is_refused_before_anything_starts() {
+    let env = TestEnv::new("unwritable");
+    let scenario = env.path("s.toml");
+    short_scenario(&scenario, 1.5, None);
+    let s = scenario.to_str().unwrap();
+    // Under a regular file, and under /proc (refused even to root).
+    let file = env.path("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let under_file = file.join("run");
+    let under_proc = Path::new("/proc/fnnpid-cannot-exist/run");
+    for dir in [under_file.as_path(), under_proc] {
+        let d = dir.to_str().unwrap();
+        let r = fnnpid_run(&["--scenario", s, "--out", d, "--prefix", &env.prefix]);
+        refused("fnnpid run", &r, d, &env);
+        let c = call("controller", &base("controller", s, &env.prefix, d));
+        refused("controller", &c, "--out", &env);
+        let l = call("logger", &base("logger", s, &env.prefix, d));
+        refused("logger", &l, "does not exist", &env);
+    }
+    // A read-only directory (effective only for a user other than root).
+    // SAFETY: geteuid has no preconditions.
+    if unsafe { libc::geteuid() } != 0 {
+        use std::os::unix::fs::PermissionsExt;
+        let ro = env.path("read-only");
+        std::fs::create_dir_all(&ro).unwrap();
+        std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
+        let d = ro.join("run");
+        let r = fnnpid_run(&["--scenario", s, "--out", d.to_str().unwrap(), "--prefix", &env.prefix]);
+        refused("fnnpid run (read-only parent)", &r, "run", &env);
+    }
+}
