@@ -11,3 +11,4 @@ pub mod report;
 pub mod results;
 pub mod runfolder;
 pub mod sim;
+pub mod soak;

@@ -1,0 +1,694 @@
+//! `fnnpid soak`: a long realtime run at 1 kHz with periodic logger restarts,
+//! checked at the end for lost accounting and for resource growth.
+//!
+//! The soak starts `plant_sim`, `controller` and a first `logger` (the same
+//! binaries `fnnpid run` starts, found next to this executable) under a fresh
+//! prefix, and every `--logger-restart-every` stops the logger (SIGTERM: it
+//! drains and writes its files) and starts a new one into the next segment
+//! folder `OUT/logger-NNN`. At the end it checks:
+//!
+//! * the controller ran every tick of the scenario and ended normally;
+//! * every tick is accounted for: each segment's `ticks_logged + ticks_lost`
+//!   equals the ticks, its `ticks.csv` has one row per logged tick, no tick is
+//!   logged by two segments, and the ticks logged by some segment plus the
+//!   ticks no segment logged (lost across restarts) equal the ticks;
+//! * no resource grew: resident memory, open files and shared-memory mappings
+//!   of the plant and the controller, sampled from `/proc` two seconds into
+//!   the run and one second before its end; and no iceoryx2 node of any of
+//!   the soak's processes is left once they have exited.
+//!
+//! The verdict and every figure go to `OUT/soak.json`; exit code 0 when every
+//! check holds, 1 when one fails, 2 for bad arguments.
+
+use std::collections::HashSet;
+use std::io::BufRead;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::mpsc::{self, Receiver};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use serde::Serialize;
+use shared::Scenario;
+
+use crate::launch::child::{describe, ChildProc, Line};
+use crate::launch::{cleanup, stop, unique_prefix};
+
+/// The scenario the soak runs: `scenarios/paper.toml` at 1 kHz.
+const BASE_SCENARIO: &str = include_str!("../../scenarios/paper.toml");
+/// Allowed growth of resident memory between the two samples (kB).
+pub const RSS_SLACK_KB: u64 = 2048;
+/// How long a logger may take to subscribe.
+const LOGGER_READY: Duration = Duration::from_secs(20);
+/// How long a stopped logger may take to drain and write.
+const LOGGER_DRAIN: Duration = Duration::from_secs(20);
+
+/// Arguments of `fnnpid soak`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SoakArgs {
+    /// How long the realtime run lasts: `90`, `90s`, `10m`, `1h`.
+    #[arg(long, value_parser = parse_duration, default_value = "60s")]
+    pub duration: Duration,
+    /// Stop the logger and start a new one this often (0: never).
+    #[arg(long, value_parser = parse_duration, default_value = "10s")]
+    pub logger_restart_every: Duration,
+    /// Folder for the soak's files (created; must be empty or an earlier soak's).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Parses `500ms`, `90`, `90s`, `10m`, `1h`.
+pub fn parse_duration(s: &str) -> Result<Duration, String> {
+    let s = s.trim();
+    let (num, scale) = if let Some(n) = s.strip_suffix("ms") {
+        (n, 1e-3)
+    } else if let Some(n) = s.strip_suffix('s') {
+        (n, 1.0)
+    } else if let Some(n) = s.strip_suffix('m') {
+        (n, 60.0)
+    } else if let Some(n) = s.strip_suffix('h') {
+        (n, 3600.0)
+    } else {
+        (s, 1.0)
+    };
+    let x: f64 = num
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a duration (examples: 90s, 10m, 1h)"))?;
+    if !(x.is_finite() && x >= 0.0 && x * scale <= 7.0 * 86_400.0) {
+        return Err(format!("`{s}` must be between 0 and 7 days"));
+    }
+    Ok(Duration::from_secs_f64(x * scale))
+}
+
+/// Resources of one process at one moment, from `/proc/<pid>`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct Resources {
+    /// Resident memory (kB, `VmRSS`).
+    pub rss_kb: u64,
+    /// Resident shared memory (kB, `RssShmem`).
+    pub rss_shmem_kb: u64,
+    /// Open file descriptors.
+    pub open_files: u64,
+    /// Mappings of `/dev/shm` files.
+    pub shm_mappings: u64,
+    /// Total size of those mappings (kB).
+    pub shm_mapped_kb: u64,
+}
+
+impl Resources {
+    /// Samples process `pid`; None when it is gone.
+    pub fn sample(pid: i32) -> Option<Self> {
+        let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+        let field = |name: &str| {
+            status
+                .lines()
+                .find_map(|l| l.strip_prefix(name))
+                .and_then(|v| v.split_whitespace().next())
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(0)
+        };
+        let open_files = std::fs::read_dir(format!("/proc/{pid}/fd")).ok()?.count() as u64;
+        let maps = std::fs::read_to_string(format!("/proc/{pid}/maps")).ok()?;
+        let (mut shm_mappings, mut shm_mapped_kb) = (0, 0);
+        for l in maps.lines().filter(|l| l.contains("/dev/shm/")) {
+            shm_mappings += 1;
+            if let Some((a, b)) = l.split_whitespace().next().and_then(|r| r.split_once('-')) {
+                if let (Ok(a), Ok(b)) = (u64::from_str_radix(a, 16), u64::from_str_radix(b, 16)) {
+                    shm_mapped_kb += b.saturating_sub(a) / 1024;
+                }
+            }
+        }
+        Some(Self {
+            rss_kb: field("VmRSS:"),
+            rss_shmem_kb: field("RssShmem:"),
+            open_files,
+            shm_mappings,
+            shm_mapped_kb,
+        })
+    }
+
+    /// What grew from `self` to `end`, as messages (empty: nothing grew).
+    pub fn growth(&self, end: &Self, who: &str) -> Vec<String> {
+        let mut out = Vec::new();
+        if end.rss_kb > self.rss_kb + RSS_SLACK_KB {
+            out.push(format!(
+                "{who}: resident memory grew from {} kB to {} kB",
+                self.rss_kb, end.rss_kb
+            ));
+        }
+        if end.open_files > self.open_files {
+            out.push(format!(
+                "{who}: open files grew from {} to {}",
+                self.open_files, end.open_files
+            ));
+        }
+        if end.shm_mappings > self.shm_mappings || end.shm_mapped_kb > self.shm_mapped_kb {
+            out.push(format!(
+                "{who}: shared-memory mappings grew from {} ({} kB) to {} ({} kB)",
+                self.shm_mappings, self.shm_mapped_kb, end.shm_mappings, end.shm_mapped_kb
+            ));
+        }
+        out
+    }
+}
+
+/// One logger's share of the run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Segment {
+    /// Its folder.
+    pub dir: PathBuf,
+    /// Its exit status.
+    pub exit: String,
+    /// Ticks it logged.
+    pub ticks_logged: u64,
+    /// Ticks it did not log (before it started, after it stopped, or lost).
+    pub ticks_lost: u64,
+}
+
+/// Everything the soak measured, and the verdict (`OUT/soak.json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct SoakReport {
+    /// Every check held.
+    pub passed: bool,
+    /// The checks that failed.
+    pub failures: Vec<String>,
+    /// Requested duration (s).
+    pub duration_s: f64,
+    /// Wall time of the whole soak (s).
+    pub wall_s: f64,
+    /// Ticks of the scenario.
+    pub ticks: u64,
+    /// Ticks the controller ran (its `timing.json`).
+    pub controller_ticks: u64,
+    /// Deadline misses.
+    pub misses: u64,
+    /// Longest run of consecutive misses.
+    pub max_consecutive_misses: u64,
+    /// Release lateness percentiles (ns), from `timing.json`.
+    pub lateness_ns: serde_json::Value,
+    /// Logger segments, in order.
+    pub segments: Vec<Segment>,
+    /// Logger restarts done.
+    pub logger_restarts: u64,
+    /// Distinct ticks logged by some segment.
+    pub ticks_logged: u64,
+    /// Ticks no segment logged.
+    pub ticks_lost: u64,
+    /// Ticks logged by two segments (must be 0).
+    pub ticks_logged_twice: u64,
+    /// Plant resources at the start and the end.
+    pub plant: [Resources; 2],
+    /// Controller resources at the start and the end.
+    pub controller: [Resources; 2],
+    /// iceoryx2 nodes of the soak's processes left after they exited.
+    pub nodes_left: u64,
+}
+
+/// Runs the soak; prints and writes the report. Exit code 0, 1 or 2.
+pub fn run(args: &SoakArgs) -> Result<ExitCode> {
+    match soak(args) {
+        Ok(r) => {
+            print_report(&r, &args.out);
+            Ok(if r.passed {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            })
+        }
+        Err(e) if e.downcast_ref::<BadInput>().is_some() => {
+            eprintln!("fnnpid soak: {e}");
+            Ok(ExitCode::from(2))
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// Bad arguments: exit code 2, nothing started.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadInput(String);
+
+/// The directory of the process binaries: next to this executable (or its
+/// parent, for a test executable in `deps/`).
+fn bin_dir() -> Result<PathBuf, BadInput> {
+    let exe = std::env::current_exe().map_err(|e| BadInput(format!("own path: {e}")))?;
+    let mut dir = exe.parent().map(Path::to_path_buf).unwrap_or_default();
+    if dir.ends_with("deps") {
+        dir.pop();
+    }
+    for b in ["logger", "plant_sim", "controller"] {
+        if !dir.join(b).is_file() {
+            return Err(BadInput(format!(
+                "`{b}` not found in {} (build all binaries: `cargo build --workspace --release`)",
+                dir.display()
+            )));
+        }
+    }
+    Ok(dir)
+}
+
+fn prepare(args: &SoakArgs) -> Result<(Scenario, PathBuf, PathBuf), BadInput> {
+    if args.duration < Duration::from_secs(5) {
+        return Err(BadInput(format!(
+            "--duration {:?} is too short: at least 5 s (resources are sampled at 2 s and 1 s before the end)",
+            args.duration
+        )));
+    }
+    if !args.logger_restart_every.is_zero() && args.logger_restart_every < Duration::from_secs(1) {
+        return Err(BadInput(
+            "--logger-restart-every must be 0 (never) or at least 1 s".into(),
+        ));
+    }
+    let bins = bin_dir()?;
+    let mut spec: shared::scenario::ScenarioSpec = toml::from_str(BASE_SCENARIO)
+        .map_err(|e| BadInput(format!("built-in scenario: {e}")))?;
+    spec.name = "soak".into();
+    spec.timing.period_s = 1e-3;
+    spec.timing.duration_s = args.duration.as_secs_f64().round();
+    // A soak measures; a transient overload must not end it.
+    spec.runtime.max_consecutive_misses = 0;
+    let scenario =
+        Scenario::from_spec(spec, "soak").map_err(|e| BadInput(format!("soak scenario: {e}")))?;
+    let out = &args.out;
+    if out.exists() && !out.is_dir() {
+        return Err(BadInput(format!("`{}` exists and is not a directory", out.display())));
+    }
+    std::fs::create_dir_all(out)
+        .map_err(|e| BadInput(format!("cannot create `{}`: {e}", out.display())))?;
+    let entries: Vec<String> = std::fs::read_dir(out)
+        .map_err(|e| BadInput(format!("cannot read `{}`: {e}", out.display())))?
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    if !entries.is_empty() && !entries.iter().any(|e| e == "soak.toml") {
+        return Err(BadInput(format!(
+            "`{}` is not empty and not a soak folder",
+            out.display()
+        )));
+    }
+    for e in &entries {
+        let p = out.join(e);
+        let _ = if p.is_dir() {
+            std::fs::remove_dir_all(&p)
+        } else {
+            std::fs::remove_file(&p)
+        };
+    }
+    let file = out.join("soak.toml");
+    std::fs::write(&file, scenario.to_toml())
+        .map_err(|e| BadInput(format!("cannot write `{}`: {e}", file.display())))?;
+    Ok((scenario, file, bins))
+}
+
+/// The processes of the soak.
+struct Procs {
+    bins: PathBuf,
+    scenario: PathBuf,
+    prefix: String,
+    lines: mpsc::Sender<Line>,
+    rx: Receiver<Line>,
+    pgid: i32,
+    pids: Vec<i32>,
+}
+
+impl Procs {
+    fn spawn(&mut self, name: &'static str, extra: &[String]) -> Result<ChildProc> {
+        let mut a = vec![
+            "--scenario".to_string(),
+            self.scenario.display().to_string(),
+            "--prefix".to_string(),
+            self.prefix.clone(),
+            "--mode".to_string(),
+            "realtime".to_string(),
+        ];
+        a.extend_from_slice(extra);
+        let c = ChildProc::spawn(name, &self.bins.join(name), &a, self.pgid, self.lines.clone())
+            .with_context(|| format!("cannot start `{name}`"))?;
+        if self.pgid == 0 {
+            self.pgid = c.pid();
+        }
+        self.pids.push(c.pid());
+        Ok(c)
+    }
+
+    /// Starts a logger into `dir` and waits until it has subscribed.
+    fn logger(&mut self, dir: &Path) -> Result<ChildProc> {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let mut l = self.spawn("logger", &["--out".to_string(), dir.display().to_string()])?;
+        let until = Instant::now() + LOGGER_READY;
+        while Instant::now() < until {
+            if let Some(s) = l.poll() {
+                bail!("the logger exited at start ({}): {}", describe(s), l.stderr_tail());
+            }
+            if let Ok(line) = self.rx.recv_timeout(Duration::from_millis(20)) {
+                if line.child == "logger" && line.text.starts_with("logger: ready") {
+                    return Ok(l);
+                }
+            }
+        }
+        bail!("the logger did not get ready within {LOGGER_READY:?}")
+    }
+
+    fn drain_lines(&self) {
+        while self.rx.try_recv().is_ok() {}
+    }
+}
+
+fn segment_dir(out: &Path, n: usize) -> PathBuf {
+    out.join(format!("logger-{n:03}"))
+}
+
+/// Runs the soak and returns its report (also written to `OUT/soak.json`).
+pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
+    let (scenario, scenario_file, bins) = prepare(args)?;
+    stop::install();
+    if let Err(e) = cleanup::remove_dead_nodes(iceoryx2::config::Config::global_config()) {
+        eprintln!("fnnpid soak: warning: {e}");
+    }
+    let ticks = scenario.ticks();
+    let (tx, rx) = mpsc::channel();
+    let mut procs = Procs {
+        bins,
+        scenario: scenario_file,
+        prefix: unique_prefix(),
+        lines: tx,
+        rx,
+        pgid: 0,
+        pids: Vec::new(),
+    };
+    let out = args.out.clone();
+    let ctrl_dir = out.join("controller");
+    std::fs::create_dir_all(&ctrl_dir)?;
+    let began = Instant::now();
+    eprintln!(
+        "fnnpid soak: {} s realtime at 1 kHz, logger restart every {:?}, prefix {}, folder {}",
+        ticks / 1000,
+        args.logger_restart_every,
+        procs.prefix,
+        out.display()
+    );
+
+    let mut seg_dirs = vec![segment_dir(&out, 0)];
+    let mut logger = procs.logger(&seg_dirs[0])?;
+    let mut plant = procs.spawn("plant_sim", &["--wait-subscribers".into(), "2".into()])?;
+    let mut controller = procs.spawn(
+        "controller",
+        &["--out".into(), ctrl_dir.display().to_string()],
+    )?;
+    let loop_start = Instant::now();
+    let run_len = Duration::from_millis(ticks);
+    let mut exits = Vec::new();
+    let mut failures = Vec::new();
+    let (mut first, mut last) = (None, None);
+    let mut next_restart = loop_start + args.logger_restart_every;
+    let mut restarts = 0u64;
+    let mut interrupted = false;
+    loop {
+        procs.drain_lines();
+        if stop::requested() {
+            interrupted = true;
+            failures.push("interrupted".to_string());
+            break;
+        }
+        let el = loop_start.elapsed();
+        if first.is_none() && el >= Duration::from_secs(2) {
+            first = Some((
+                Resources::sample(plant.pid()).unwrap_or_default(),
+                Resources::sample(controller.pid()).unwrap_or_default(),
+            ));
+        }
+        if el + Duration::from_secs(1) <= run_len {
+            last = Some((
+                Resources::sample(plant.pid()).unwrap_or_default(),
+                Resources::sample(controller.pid()).unwrap_or_default(),
+            ));
+        }
+        if controller.poll().is_some() && plant.poll().is_some() {
+            break;
+        }
+        if let Some(s) = controller.poll().filter(|s| !s.success()) {
+            failures.push(format!("controller failed ({}): {}", describe(s), controller.stderr_tail()));
+            break;
+        }
+        if let Some(s) = plant.poll().filter(|s| !s.success()) {
+            failures.push(format!("plant failed ({}): {}", describe(s), plant.stderr_tail()));
+            break;
+        }
+        let restart_due = !args.logger_restart_every.is_zero()
+            && Instant::now() >= next_restart
+            && el + args.logger_restart_every < run_len;
+        if restart_due {
+            logger.signal(libc::SIGTERM);
+            let s = logger.wait_or_kill(LOGGER_DRAIN);
+            logger.join_readers();
+            exits.push(describe(s));
+            let dir = segment_dir(&out, seg_dirs.len());
+            seg_dirs.push(dir.clone());
+            logger = procs.logger(&dir)?;
+            restarts += 1;
+            next_restart += args.logger_restart_every;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // The loop is over (or failed): stop what runs, drain the logger, reap all.
+    for c in [&mut controller, &mut plant] {
+        c.signal(libc::SIGTERM);
+        c.wait_or_kill(Duration::from_secs(10));
+    }
+    let drain_until = Instant::now() + LOGGER_DRAIN;
+    while logger.poll().is_none() && Instant::now() < drain_until && !interrupted {
+        procs.drain_lines();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    logger.signal(libc::SIGTERM);
+    exits.push(describe(logger.wait_or_kill(LOGGER_DRAIN)));
+    for c in [&mut controller, &mut plant, &mut logger] {
+        c.join_readers();
+    }
+    for (name, c) in [("controller", &mut controller), ("plant", &mut plant)] {
+        if let Some(s) = c.poll().filter(|s| !s.success()) {
+            let f = format!("{name} ended with {}", describe(s));
+            if !failures.iter().any(|x| x.starts_with(name)) {
+                failures.push(f);
+            }
+        }
+    }
+
+    // Accounting.
+    let timing: serde_json::Value = std::fs::read_to_string(ctrl_dir.join("timing.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or(serde_json::Value::Null);
+    let t = &timing["timing"];
+    let controller_ticks = t["ticks"].as_u64().unwrap_or(0);
+    if controller_ticks != ticks {
+        failures.push(format!(
+            "the controller ran {controller_ticks} of {ticks} ticks"
+        ));
+    }
+    let mut covered = vec![0u8; ticks as usize];
+    let mut segments = Vec::new();
+    for (i, dir) in seg_dirs.iter().enumerate() {
+        let exit = exits.get(i).cloned().unwrap_or_default();
+        match account_segment(dir, ticks, &mut covered) {
+            Ok((logged, lost)) => segments.push(Segment {
+                dir: dir.clone(),
+                exit: exit.clone(),
+                ticks_logged: logged,
+                ticks_lost: lost,
+            }),
+            Err(e) => failures.push(format!("{}: {e:#}", dir.display())),
+        }
+        if exit != "exit code 0" {
+            failures.push(format!("logger segment {i} ended with {exit}"));
+        }
+    }
+    let ticks_logged = covered.iter().filter(|&&c| c > 0).count() as u64;
+    let ticks_logged_twice = covered.iter().filter(|&&c| c > 1).count() as u64;
+    let ticks_lost = ticks - ticks_logged;
+    if ticks_logged_twice > 0 {
+        failures.push(format!("{ticks_logged_twice} ticks logged by two segments"));
+    }
+
+    // Resources.
+    let (p0, c0) = first.unwrap_or_default();
+    let (p1, c1) = last.unwrap_or_default();
+    if first.is_none() || last.is_none() {
+        failures.push("resources were not sampled".into());
+    }
+    failures.extend(p0.growth(&p1, "plant"));
+    failures.extend(c0.growth(&c1, "controller"));
+    let pids: HashSet<u32> = procs.pids.iter().map(|p| *p as u32).collect();
+    let nodes_left = nodes_of(&pids);
+    if nodes_left > 0 {
+        failures.push(format!("{nodes_left} iceoryx2 node(s) of the soak's processes left"));
+    }
+
+    let report = SoakReport {
+        passed: failures.is_empty(),
+        failures,
+        duration_s: args.duration.as_secs_f64(),
+        wall_s: began.elapsed().as_secs_f64(),
+        ticks,
+        controller_ticks,
+        misses: t["misses"].as_u64().unwrap_or(0),
+        max_consecutive_misses: t["max_consecutive_misses"].as_u64().unwrap_or(0),
+        lateness_ns: t["lateness_ns"].clone(),
+        segments,
+        logger_restarts: restarts,
+        ticks_logged,
+        ticks_lost,
+        ticks_logged_twice,
+        plant: [p0, p1],
+        controller: [c0, c1],
+        nodes_left,
+    };
+    let json = serde_json::to_string_pretty(&report)?;
+    std::fs::write(out.join("soak.json"), json + "\n").context("writing soak.json")?;
+    Ok(report)
+}
+
+/// Checks one logger segment and marks the ticks it logged in `covered`.
+fn account_segment(dir: &Path, ticks: u64, covered: &mut [u8]) -> Result<(u64, u64)> {
+    let log: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("log.json")).context("reading log.json")?,
+    )
+    .context("log.json is not JSON")?;
+    let logged = log["ticks_logged"].as_u64().unwrap_or(0);
+    let lost = log["ticks_lost"].as_u64().unwrap_or(0);
+    if log["ticks"].as_u64() != Some(ticks) || logged + lost != ticks {
+        bail!("logged {logged} + lost {lost} != {ticks} ticks");
+    }
+    let mut in_gap = vec![false; ticks as usize];
+    let mut gap_sum = 0;
+    for g in log["gaps"].as_array().cloned().unwrap_or_default() {
+        let (a, b) = (
+            g["first_tick"].as_u64().unwrap_or(0),
+            g["last_tick"].as_u64().unwrap_or(0),
+        );
+        if a > b || b >= ticks {
+            bail!("bad gap {g}");
+        }
+        for k in a..=b {
+            in_gap[k as usize] = true;
+        }
+        gap_sum += b - a + 1;
+    }
+    if gap_sum != lost {
+        bail!("gaps add up to {gap_sum}, ticks_lost is {lost}");
+    }
+    let file = std::fs::File::open(dir.join("ticks.csv")).context("opening ticks.csv")?;
+    let rows = std::io::BufReader::new(file)
+        .lines()
+        .skip(1)
+        .map_while(Result::ok)
+        .filter(|l| !l.is_empty())
+        .count() as u64;
+    if rows != logged {
+        bail!("ticks.csv has {rows} rows for {logged} logged ticks");
+    }
+    for (k, g) in in_gap.iter().enumerate() {
+        if !g {
+            covered[k] = covered[k].saturating_add(1);
+        }
+    }
+    Ok((logged, lost))
+}
+
+/// iceoryx2 nodes (alive or dead) owned by any of `pids`.
+fn nodes_of(pids: &HashSet<u32>) -> u64 {
+    use iceoryx2::node::NodeView;
+    use iceoryx2::prelude::*;
+    let mut n = 0;
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        let details = match &state {
+            NodeState::Alive(v) => v.details().clone(),
+            NodeState::Dead(v) => v.details().clone(),
+            _ => None,
+        };
+        if details.is_some_and(|d| pids.contains(&(d.process_id().value() as u32))) {
+            n += 1;
+        }
+        CallbackProgression::Continue
+    });
+    n
+}
+
+fn print_report(r: &SoakReport, out: &Path) {
+    println!("soak folder      {}", out.display());
+    println!(
+        "verdict          {}",
+        if r.passed { "PASSED" } else { "FAILED" }
+    );
+    println!(
+        "run              {} s requested, {:.1} s wall, {} ticks, controller ran {}",
+        r.duration_s, r.wall_s, r.ticks, r.controller_ticks
+    );
+    println!(
+        "timing           misses {} (max {} consecutive), lateness {}",
+        r.misses, r.max_consecutive_misses, r.lateness_ns
+    );
+    println!(
+        "logger           {} restarts, {} segments; {} ticks logged + {} lost = {} (logged twice: {})",
+        r.logger_restarts,
+        r.segments.len(),
+        r.ticks_logged,
+        r.ticks_lost,
+        r.ticks_logged + r.ticks_lost,
+        r.ticks_logged_twice
+    );
+    for (who, [a, b]) in [("plant", r.plant), ("controller", r.controller)] {
+        println!(
+            "{who:<16} rss {} -> {} kB, files {} -> {}, shm maps {} -> {} ({} -> {} kB)",
+            a.rss_kb,
+            b.rss_kb,
+            a.open_files,
+            b.open_files,
+            a.shm_mappings,
+            b.shm_mappings,
+            a.shm_mapped_kb,
+            b.shm_mapped_kb
+        );
+    }
+    println!("nodes left       {}", r.nodes_left);
+    for f in &r.failures {
+        println!("FAILED: {f}");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn durations_parse() {
+        assert_eq!(parse_duration("90").unwrap(), Duration::from_secs(90));
+        assert_eq!(parse_duration("90s").unwrap(), Duration::from_secs(90));
+        assert_eq!(parse_duration("10m").unwrap(), Duration::from_secs(600));
+        assert_eq!(parse_duration("1h").unwrap(), Duration::from_secs(3600));
+        assert_eq!(parse_duration("500ms").unwrap(), Duration::from_millis(500));
+        assert!(parse_duration("-1s").is_err());
+        assert!(parse_duration("soon").is_err());
+        assert!(parse_duration("30d").is_err());
+    }
+
+    #[test]
+    fn growth_is_reported_per_resource() {
+        let a = Resources {
+            rss_kb: 10_000,
+            rss_shmem_kb: 0,
+            open_files: 10,
+            shm_mappings: 5,
+            shm_mapped_kb: 100,
+        };
+        assert!(a.growth(&a, "x").is_empty());
+        let b = Resources {
+            rss_kb: 10_000 + RSS_SLACK_KB + 1,
+            open_files: 11,
+            shm_mappings: 6,
+            ..a
+        };
+        assert_eq!(a.growth(&b, "x").len(), 3);
+    }
+}
