@@ -4,7 +4,7 @@
 //! controller on the same prefix is refused. Each test has its own prefix and
 //! kills and reaps every child it starts.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -53,7 +53,7 @@ fn unique(tag: &str) -> String {
 }
 
 /// paper.toml shortened to TICKS ticks, written to a fresh directory.
-fn scenario(dir: &PathBuf) -> (PathBuf, Scenario) {
+fn scenario(dir: &Path) -> (PathBuf, Scenario) {
     let root = env!("CARGO_MANIFEST_DIR");
     let text = std::fs::read_to_string(format!("{root}/../scenarios/paper.toml")).unwrap();
     assert!(text.contains("duration_s = 10.0") && text.contains("period_s = 0.001"));
@@ -68,7 +68,7 @@ fn scenario(dir: &PathBuf) -> (PathBuf, Scenario) {
     (path, sc)
 }
 
-fn spawn_controller(scenario: &PathBuf, prefix: &str, out: &PathBuf) -> Guard {
+fn spawn_controller(scenario: &Path, prefix: &str, out: &Path) -> Guard {
     Guard(Some(
         Command::new(env!("CARGO_BIN_EXE_controller"))
             .args(["--scenario", scenario.to_str().unwrap()])
@@ -248,4 +248,28 @@ fn bad_arguments_exit_2() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn sigterm_stops_cleanly_and_still_writes_timing() {
+    let prefix = unique("term");
+    let dir = std::env::temp_dir().join(&prefix);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (path, _) = scenario(&dir);
+    let child = spawn_controller(&path, &prefix, &dir);
+    std::thread::sleep(Duration::from_millis(300));
+    let pid = child.0.as_ref().map(|c| c.id() as i32).unwrap();
+    // SAFETY: sending a signal to our own child.
+    unsafe { libc::kill(pid, libc::SIGTERM) };
+    let out = child.wait(Duration::from_secs(20));
+    assert_eq!(
+        out.status.code(),
+        Some(143),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let timing: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("timing.json")).unwrap()).unwrap();
+    assert_eq!(timing["outcome"], "interrupted by signal 15");
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -266,8 +266,8 @@ pub fn open<T: Debug + ZeroCopySend + 'static>(
         })
 }
 
-/// What an existing service was created with (payload type name and version
-/// attribute), for the error message.
+/// What an existing service was created with (payload type name, size,
+/// contract version attribute), for the error message.
 fn describe_existing(node: &Node<Ipc>, name: &ServiceName) -> String {
     match <Ipc as iceoryx2::service::Service>::details(
         name,
@@ -275,26 +275,18 @@ fn describe_existing(node: &Node<Ipc>, name: &ServiceName) -> String {
         MessagingPattern::PublishSubscribe,
     ) {
         Ok(Some(details)) => {
-            let sc = &details.static_details;
-            let payload = match sc.messaging_pattern() {
-                iceoryx2::service::static_config::messaging_pattern::MessagingPattern::PublishSubscribe(ps) => {
-                    let p = &ps.message_type_details().payload;
-                    format!(
-                        "payload `{}` ({} bytes, alignment {})",
-                        p.type_name(),
-                        p.size(),
-                        p.alignment()
-                    )
-                }
-                _ => "another messaging pattern".to_string(),
-            };
-            let mut version = "no contract version".to_string();
-            for a in sc.attributes().iter() {
-                if a.key().to_string() == VERSION_ATTRIBUTE {
-                    version = format!("contract v{}", a.value());
-                }
-            }
-            format!("{payload}, {version}")
+            let cfg = &details.static_details;
+            let payload = cfg.publish_subscribe().message_type_details().payload;
+            let version = AttributeKey::new(VERSION_ATTRIBUTE.as_bytes())
+                .ok()
+                .and_then(|k| cfg.attributes().key_value(&k, 0).map(|v| v.to_string()))
+                .unwrap_or_else(|| "none".to_string());
+            format!(
+                "`{}` ({} bytes, alignment {}), contract version attribute {version}",
+                payload.type_name(),
+                payload.size(),
+                payload.alignment()
+            )
         }
         Ok(None) => "(it has gone)".to_string(),
         Err(e) => format!("(cannot read: {e:?})"),

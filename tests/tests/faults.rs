@@ -963,7 +963,7 @@ fn a_peer_of_another_contract_version_or_layout_is_refused_naming_both() {
             .unwrap();
         let err = refused_controller(&env);
         eprintln!("{err}");
-        for want in ["fnnpid.PlantState.v1", "contract v1", "fnnpid.PlantState.v2", "contract v2"] {
+        for want in ["fnnpid.PlantState.v1", "contract v1", "fnnpid.PlantState.v2", "attribute 2"] {
             assert!(err.contains(want), "the refusal must name `{want}`:\n{err}");
         }
         drop(_svc);
@@ -987,7 +987,7 @@ fn a_peer_of_another_contract_version_or_layout_is_refused_naming_both() {
             .unwrap();
         let err = refused_controller(&env);
         eprintln!("{err}");
-        for want in ["contract v1", "contract v2", "another contract version"] {
+        for want in ["contract v1", "attribute 2", "another contract version"] {
             assert!(err.contains(want), "the refusal must name `{want}`:\n{err}");
         }
         drop(_svc);
