@@ -67,6 +67,8 @@ fn main() -> ExitCode {
 
 fn run(args: &Args) -> Result<()> {
     stop::install();
+    // No config file is normal here; keep iceoryx2's notices to errors.
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     shared::services::validate_prefix(&args.prefix).map_err(Usage)?;
     let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
     if !args.out.is_dir() {
