@@ -21,7 +21,14 @@ fn call(name: &str, args: &[&str]) -> Output {
 
 /// The arguments every process takes, plus `extra`.
 fn base<'a>(name: &str, scenario: &'a str, prefix: &'a str, out: &'a str) -> Vec<&'a str> {
-    let mut a = vec!["--scenario", scenario, "--prefix", prefix, "--mode", "lockstep"];
+    let mut a = vec![
+        "--scenario",
+        scenario,
+        "--prefix",
+        prefix,
+        "--mode",
+        "lockstep",
+    ];
     if name != "plant_sim" {
         a.extend(["--out", out]);
     }
@@ -31,8 +38,15 @@ fn base<'a>(name: &str, scenario: &'a str, prefix: &'a str, out: &'a str) -> Vec
 /// Asserts exit code 2, an error naming `needle`, and nothing left behind.
 fn refused(what: &str, out: &Output, needle: &str, env: &TestEnv) {
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{what}: exit code 2 expected:\n{err}");
-    assert!(err.contains(needle), "{what}: the error must mention `{needle}`:\n{err}");
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{what}: exit code 2 expected:\n{err}"
+    );
+    assert!(
+        err.contains(needle),
+        "{what}: the error must mention `{needle}`:\n{err}"
+    );
     assert!(
         leftover_services(&env.prefix).is_empty(),
         "{what}: a service was created"
@@ -58,7 +72,15 @@ fn unknown_flags_are_refused_by_every_binary() {
         a.push("--frobnicate");
         refused(name, &call(name, &a), "--frobnicate", &env);
     }
-    let out_run = fnnpid_run(&["--scenario", s, "--out", o, "--prefix", &env.prefix, "--frobnicate"]);
+    let out_run = fnnpid_run(&[
+        "--scenario",
+        s,
+        "--out",
+        o,
+        "--prefix",
+        &env.prefix,
+        "--frobnicate",
+    ]);
     refused("fnnpid run", &out_run, "--frobnicate", &env);
     assert!(!out.exists(), "no run folder for a bad command line");
 }
@@ -77,14 +99,40 @@ fn conflicting_and_invalid_options_are_refused() {
         refused(name, &call(name, &a), "--mode", &env);
     }
     let r = fnnpid_run(&[
-        "--scenario", s, "--out", o, "--prefix", &env.prefix, "--mode", "lockstep", "--mode",
+        "--scenario",
+        s,
+        "--out",
+        o,
+        "--prefix",
+        &env.prefix,
+        "--mode",
+        "lockstep",
+        "--mode",
         "realtime",
     ]);
     refused("fnnpid run --mode twice", &r, "--mode", &env);
     // A mode the launcher does not have, a law that does not exist.
-    let r = fnnpid_run(&["--scenario", s, "--out", o, "--prefix", &env.prefix, "--mode", "triggered"]);
+    let r = fnnpid_run(&[
+        "--scenario",
+        s,
+        "--out",
+        o,
+        "--prefix",
+        &env.prefix,
+        "--mode",
+        "triggered",
+    ]);
     refused("fnnpid run --mode triggered", &r, "triggered", &env);
-    let r = fnnpid_run(&["--scenario", s, "--out", o, "--prefix", &env.prefix, "--controller", "lqr"]);
+    let r = fnnpid_run(&[
+        "--scenario",
+        s,
+        "--out",
+        o,
+        "--prefix",
+        &env.prefix,
+        "--controller",
+        "lqr",
+    ]);
     refused("fnnpid run --controller lqr", &r, "lqr", &env);
     // A prefix that cannot name a service.
     for name in ["plant_sim", "controller", "logger"] {
@@ -150,7 +198,14 @@ fn a_run_folder_that_cannot_be_written_is_refused_before_anything_starts() {
         std::fs::create_dir_all(&ro).unwrap();
         std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
         let d = ro.join("run");
-        let r = fnnpid_run(&["--scenario", s, "--out", d.to_str().unwrap(), "--prefix", &env.prefix]);
+        let r = fnnpid_run(&[
+            "--scenario",
+            s,
+            "--out",
+            d.to_str().unwrap(),
+            "--prefix",
+            &env.prefix,
+        ]);
         refused("fnnpid run (read-only parent)", &r, "run", &env);
     }
 }

@@ -148,7 +148,11 @@ fn plant_killed_in_realtime_controller_commands_safe_and_exits_saying_when() {
     let (status, err) = controller.wait_status(Duration::from_secs(30));
     spy.drain();
     eprintln!("controller stderr:\n{err}");
-    assert_eq!(status.code(), Some(1), "plant lost is a failure exit:\n{err}");
+    assert_eq!(
+        status.code(),
+        Some(1),
+        "plant lost is a failure exit:\n{err}"
+    );
     assert!(
         err.contains("safe stop") && err.contains("plant lost"),
         "the message says what happened:\n{err}"
@@ -194,7 +198,10 @@ fn plant_killed_in_realtime_controller_commands_safe_and_exits_saying_when() {
     // Recorded: the outcome and the stale count in timing.json.
     let timing = json(&dir.join("timing.json"));
     assert!(
-        timing["outcome"].as_str().unwrap_or("").contains("plant lost"),
+        timing["outcome"]
+            .as_str()
+            .unwrap_or("")
+            .contains("plant lost"),
         "{timing}"
     );
     assert!(timing["timing"]["stale"].as_u64().unwrap_or(0) >= u64::from(lost_ticks));
@@ -263,7 +270,11 @@ fn controller_killed_plant_goes_safe_keeps_publishing_and_a_new_controller_takes
         "the loop did not start"
     );
     assert!(
-        spy.seen.iter().rev().take(100).all(|s| s.flags & sf::SAFE_MODE == 0),
+        spy.seen
+            .iter()
+            .rev()
+            .take(100)
+            .all(|s| s.flags & sf::SAFE_MODE == 0),
         "no safe mode while the controller runs"
     );
     first.signal(libc::SIGKILL);
@@ -300,7 +311,14 @@ fn controller_killed_plant_goes_safe_keeps_publishing_and_a_new_controller_takes
     let second = start("controller", &env, &scenario, "realtime", &[]);
     let mark = spy.seen.len();
     let took_over = spy.until(Duration::from_secs(30), |s| {
-        s.len() > mark && s[mark..].iter().rev().take(200).filter(|x| x.flags & sf::SAFE_MODE == 0).count() >= 200
+        s.len() > mark
+            && s[mark..]
+                .iter()
+                .rev()
+                .take(200)
+                .filter(|x| x.flags & sf::SAFE_MODE == 0)
+                .count()
+                >= 200
     });
     let mut second = second;
     assert!(
@@ -320,6 +338,35 @@ fn controller_killed_plant_goes_safe_keeps_publishing_and_a_new_controller_takes
     assert_nothing_left(&env.prefix);
 }
 
+#[test]
+fn controller_killed_in_lockstep_plant_stops_saying_when() {
+    let _serial = serial();
+    let env = TestEnv::new("ctrlkillls");
+    let scenario = env.path("scenario.toml");
+    scenario_with(&scenario, |s| {
+        s.timing.duration_s = 3600.0;
+        s.runtime.lockstep_timeout_ms = 300;
+    });
+    let mut spy = Spy::<PlantState>::new(&env.prefix, Service::State);
+    let plant = start("plant_sim", &env, &scenario, "lockstep", &[]);
+    let controller = start("controller", &env, &scenario, "lockstep", &[]);
+    assert!(
+        spy.until(Duration::from_secs(30), |s| s.len() > 2000),
+        "the loop did not start"
+    );
+    controller.signal(libc::SIGKILL);
+    drop(controller);
+    let (status, err) = plant.wait_status(Duration::from_secs(30));
+    eprintln!("plant stderr:\n{err}");
+    assert_eq!(status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("no command for tick") && err.contains("within 300 ms"),
+        "the message says what and when:\n{err}"
+    );
+    drop(spy);
+    assert_nothing_left(&env.prefix);
+}
+
 // --------------------------------------------------------------- the logger dies
 
 #[test]
@@ -335,12 +382,26 @@ fn logger_killed_loop_does_not_notice_and_a_restarted_logger_records_the_gap() {
     for d in [&a, &b, &c] {
         std::fs::create_dir_all(d).unwrap();
     }
-    let logger_a = start("logger", &env, &scenario, "realtime", &["--out", a.to_str().unwrap()]);
+    let logger_a = start(
+        "logger",
+        &env,
+        &scenario,
+        "realtime",
+        &["--out", a.to_str().unwrap()],
+    );
     assert!(
-        wait_until(Duration::from_secs(20), || leftover_services(&env.prefix).len() == 3),
+        wait_until(Duration::from_secs(20), || leftover_services(&env.prefix)
+            .len()
+            == 3),
         "the logger did not open its services"
     );
-    let plant = start("plant_sim", &env, &scenario, "realtime", &["--wait-subscribers", "2"]);
+    let plant = start(
+        "plant_sim",
+        &env,
+        &scenario,
+        "realtime",
+        &["--wait-subscribers", "2"],
+    );
     let controller = start(
         "controller",
         &env,
@@ -352,10 +413,19 @@ fn logger_killed_loop_does_not_notice_and_a_restarted_logger_records_the_gap() {
     logger_a.signal(libc::SIGKILL);
     drop(logger_a);
     std::thread::sleep(Duration::from_millis(500));
-    let logger_b = start("logger", &env, &scenario, "realtime", &["--out", b.to_str().unwrap()]);
+    let logger_b = start(
+        "logger",
+        &env,
+        &scenario,
+        "realtime",
+        &["--out", b.to_str().unwrap()],
+    );
 
     let (cs, cerr) = controller.wait_status(Duration::from_secs(60));
-    assert!(cs.success(), "the loop noticed the logger's death ({cs}):\n{cerr}");
+    assert!(
+        cs.success(),
+        "the loop noticed the logger's death ({cs}):\n{cerr}"
+    );
     let (ps, perr) = plant.wait_status(Duration::from_secs(30));
     assert!(ps.success(), "plant ({ps}):\n{perr}");
     let (ls, lerr) = logger_b.wait_status(Duration::from_secs(30));
@@ -367,7 +437,11 @@ fn logger_killed_loop_does_not_notice_and_a_restarted_logger_records_the_gap() {
         "misses {misses} of {ticks}, lateness {}",
         timing["timing"]["lateness_ns"]
     );
-    assert_eq!(timing["timing"]["ticks"].as_u64(), Some(ticks), "every tick ran");
+    assert_eq!(
+        timing["timing"]["ticks"].as_u64(),
+        Some(ticks),
+        "every tick ran"
+    );
     assert!(
         misses * 20 < ticks,
         "misses stay a small fraction: {misses} of {ticks}"
@@ -386,7 +460,10 @@ fn logger_killed_loop_does_not_notice_and_a_restarted_logger_records_the_gap() {
     );
     assert!(logged >= 1000, "the restarted logger resumed: {log}");
     let gaps = std::fs::read_to_string(b.join("gaps.csv")).unwrap();
-    assert!(gaps.lines().nth(1).is_some_and(|l| l.starts_with("0,")), "{gaps}");
+    assert!(
+        gaps.lines().nth(1).is_some_and(|l| l.starts_with("0,")),
+        "{gaps}"
+    );
     assert_nothing_left(&env.prefix);
 }
 
@@ -405,40 +482,44 @@ fn cost_of_a_subscriber_joining_or_leaving_is_measured() {
     let keep = services::subscriber(&other_factory, &env.prefix, Service::Telemetry, 2).unwrap();
     let mut report = String::new();
     for joiner_buffer in [2, SPY_BUFFER] {
-    let time_send = || {
-        let t0 = now_ns();
-        publisher.send_copy(Telemetry::default()).unwrap();
-        now_ns() - t0
-    };
-    let mut steady = Vec::new();
-    let mut join = Vec::new();
-    let mut leave = Vec::new();
-    for _ in 0..30 {
-        for _ in 0..50 {
-            steady.push(time_send());
-            while keep.receive().ok().flatten().is_some() {}
+        let time_send = || {
+            let t0 = now_ns();
+            publisher.send_copy(Telemetry::default()).unwrap();
+            now_ns() - t0
+        };
+        let mut steady = Vec::new();
+        let mut join = Vec::new();
+        let mut leave = Vec::new();
+        for _ in 0..30 {
+            for _ in 0..50 {
+                steady.push(time_send());
+                while keep.receive().ok().flatten().is_some() {}
+            }
+            let sub = services::subscriber(
+                &other_factory,
+                &env.prefix,
+                Service::Telemetry,
+                joiner_buffer,
+            )
+            .unwrap();
+            join.push(time_send());
+            drop(sub);
+            leave.push(time_send());
         }
-        let sub =
-            services::subscriber(&other_factory, &env.prefix, Service::Telemetry, joiner_buffer)
-                .unwrap();
-        join.push(time_send());
-        drop(sub);
-        leave.push(time_send());
-    }
-    let med = |v: &mut Vec<u64>| {
-        v.sort_unstable();
-        (v[v.len() / 2], v[v.len() - 1])
-    };
-    let (s50, smax) = med(&mut steady);
-    let (j50, jmax) = med(&mut join);
-    let (l50, lmax) = med(&mut leave);
-    let line = format!(
+        let med = |v: &mut Vec<u64>| {
+            v.sort_unstable();
+            (v[v.len() / 2], v[v.len() - 1])
+        };
+        let (s50, smax) = med(&mut steady);
+        let (j50, jmax) = med(&mut join);
+        let (l50, lmax) = med(&mut leave);
+        let line = format!(
         "subscriber buffer {joiner_buffer}: send() steady p50 {s50} ns max {smax} ns; first send after a subscriber joins p50 {j50} ns max {jmax} ns; after one leaves p50 {l50} ns max {lmax} ns"
     );
-    eprintln!("{line}");
-    report.push_str(&line);
-    report.push('\n');
-    assert_eq!(join.len(), 30);
+        eprintln!("{line}");
+        report.push_str(&line);
+        report.push('\n');
+        assert_eq!(join.len(), 30);
     }
     std::fs::write(std::env::temp_dir().join("fnnpid-join-cost.txt"), report).ok();
     drop((keep, other_factory, other, publisher, factory, node));
@@ -477,13 +558,16 @@ fn interrupted_launcher_stops_reaps_and_flushes_every_child() {
     let mut l = launcher(&env, &scenario, "realtime", &dir);
     let lpid = l.pid();
     assert!(
-        wait_until(Duration::from_secs(30), || children_of(&env, lpid).len() == 3),
+        wait_until(Duration::from_secs(30), || children_of(&env, lpid).len()
+            == 3),
         "three children did not start"
     );
     let kids = children_of(&env, lpid);
     std::thread::sleep(Duration::from_millis(1000));
     l.signal(libc::SIGINT);
-    assert!(wait_until(Duration::from_secs(30), || l.try_wait().is_some()));
+    assert!(wait_until(Duration::from_secs(30), || l
+        .try_wait()
+        .is_some()));
     let (status, err) = l.wait_status(Duration::from_secs(1));
     assert_eq!(status.code(), Some(130), "interrupted exit:\n{err}");
     assert!(err.contains("interrupted"), "{err}");
@@ -511,15 +595,20 @@ fn killed_launcher_in_lockstep_leaves_no_child_and_the_next_run_needs_no_cleanup
     let mut l = launcher(&env, &scenario, "lockstep", &dir);
     let lpid = l.pid();
     assert!(
-        wait_until(Duration::from_secs(30), || children_of(&env, lpid).len() == 3),
+        wait_until(Duration::from_secs(30), || children_of(&env, lpid).len()
+            == 3),
         "three children did not start"
     );
     let kids = children_of(&env, lpid);
     std::thread::sleep(Duration::from_millis(500));
     l.signal(libc::SIGKILL);
-    assert!(wait_until(Duration::from_secs(5), || l.try_wait().is_some()));
+    assert!(wait_until(Duration::from_secs(5), || l
+        .try_wait()
+        .is_some()));
     assert!(
-        wait_until(Duration::from_secs(20), || kids.iter().all(|p| !pid_alive(*p))),
+        wait_until(Duration::from_secs(20), || kids
+            .iter()
+            .all(|p| !pid_alive(*p))),
         "children survived the launcher"
     );
     let next = env.path("next.toml");
@@ -561,7 +650,9 @@ fn cpu_hog(prio: i32, dur: Duration) -> bool {
                 let mut set: libc::cpu_set_t = std::mem::zeroed();
                 libc::CPU_SET(cpu, &mut set);
                 libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
-                let p = libc::sched_param { sched_priority: prio };
+                let p = libc::sched_param {
+                    sched_priority: prio,
+                };
                 libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) == 0
             };
             let _ = tx.send(ok);
@@ -598,7 +689,8 @@ fn overload_on_both_cores_counts_misses_and_triggers_the_safe_stop() {
     let l = launcher(&env, &scenario, "realtime", &dir);
     let lpid = l.pid();
     assert!(
-        wait_until(Duration::from_secs(30), || children_of(&env, lpid).len() == 3),
+        wait_until(Duration::from_secs(30), || children_of(&env, lpid).len()
+            == 3),
         "three children did not start"
     );
     std::thread::sleep(Duration::from_millis(1500));
@@ -610,7 +702,11 @@ fn overload_on_both_cores_counts_misses_and_triggers_the_safe_stop() {
     }
     let (status, err) = l.wait_status(Duration::from_secs(60));
     eprintln!("fnnpid run stderr:\n{err}");
-    assert_eq!(status.code(), Some(1), "the safe stop ends the run with a failure");
+    assert_eq!(
+        status.code(),
+        Some(1),
+        "the safe stop ends the run with a failure"
+    );
     assert!(
         err.contains("consecutive deadline misses")
             && err.contains("runtime.max_consecutive_misses"),
@@ -657,7 +753,10 @@ enum Sample {
 
 fn good_state(tick: u64, period: f64) -> PlantState {
     let x = tick as f64;
-    let q = [1.022_446_879_332_045_8 + 1e-3 * (0.1 * x).sin(), -1.807_371_937_640_439_8];
+    let q = [
+        1.022_446_879_332_045_8 + 1e-3 * (0.1 * x).sin(),
+        -1.807_371_937_640_439_8,
+    ];
     let f_n = 5.0 + 0.05 * x;
     PlantState {
         tick,
@@ -729,7 +828,8 @@ fn play_plant(name: &str, samples: &[Sample]) -> (Vec<JointCommand>, Telemetry) 
     let state = services::publisher(&state_f, &env.prefix, Service::State).unwrap();
     let controller = start("controller", &env, &scenario, "triggered", &[]);
     assert!(
-        wait_until(Duration::from_secs(30), || services::peers(&command_f).0 >= 1),
+        wait_until(Duration::from_secs(30), || services::peers(&command_f).0
+            >= 1),
         "the controller did not come up"
     );
     let mut got = Vec::new();
@@ -763,7 +863,15 @@ fn play_plant(name: &str, samples: &[Sample]) -> (Vec<JointCommand>, Telemetry) 
     controller.signal(libc::SIGTERM);
     let (status, err) = controller.wait_status(Duration::from_secs(20));
     assert_eq!(status.code(), Some(143), "{err}");
-    drop((state, telemetry, commands, state_f, telemetry_f, command_f, node));
+    drop((
+        state,
+        telemetry,
+        commands,
+        state_f,
+        telemetry_f,
+        command_f,
+        node,
+    ));
     assert_nothing_left(&env.prefix);
     (got, last_tel)
 }
@@ -806,7 +914,10 @@ fn bad_samples_are_rejected_counted_answered_safely_and_never_reach_the_law() {
         }
     }
     // Counted in telemetry.
-    assert_eq!(tel.rejected, bad, "telemetry counts every rejection: {tel:?}");
+    assert_eq!(
+        tel.rejected, bad,
+        "telemetry counts every rejection: {tel:?}"
+    );
     assert!(tel.flags & tf::FINAL == 0);
     // The law saw exactly the clean sequence: same torques, bit for bit.
     let good_b: Vec<&JointCommand> = dirty
@@ -889,7 +1000,11 @@ fn bad_commands_are_rejected_and_the_plant_goes_safe_with_finite_state() {
     let out = plant.wait_output(Duration::from_secs(20));
     let stdout = String::from_utf8_lossy(&out.stdout);
     eprintln!("sent {sent} commands; plant: {stdout}");
-    assert!(seen.len() > 500, "the plant kept publishing: {}", seen.len());
+    assert!(
+        seen.len() > 500,
+        "the plant kept publishing: {}",
+        seen.len()
+    );
     assert!(
         seen.iter().all(PlantState::is_finite),
         "a bad command reached the plant's state"
@@ -900,10 +1015,16 @@ fn bad_commands_are_rejected_and_the_plant_goes_safe_with_finite_state() {
     );
     let rejected: u64 = stdout
         .split(", ")
-        .find_map(|p| p.strip_suffix(" rejected").and_then(|n| n.trim().parse().ok()))
+        .find_map(|p| {
+            p.strip_suffix(" rejected")
+                .and_then(|n| n.trim().parse().ok())
+        })
         .unwrap_or(0);
     assert!(rejected > 0, "the plant counts rejected commands: {stdout}");
-    assert!(stdout.contains("1 commands applied"), "only the valid one: {stdout}");
+    assert!(
+        stdout.contains("1 commands applied"),
+        "only the valid one: {stdout}"
+    );
     drop((commands, states, command_f, state_f, node));
     assert_nothing_left(&env.prefix);
 }
@@ -963,7 +1084,12 @@ fn a_peer_of_another_contract_version_or_layout_is_refused_naming_both() {
             .unwrap();
         let err = refused_controller(&env);
         eprintln!("{err}");
-        for want in ["fnnpid.PlantState.v1", "contract v1", "fnnpid.PlantState.v2", "attribute 2"] {
+        for want in [
+            "fnnpid.PlantState.v1",
+            "contract v1",
+            "fnnpid.PlantState.v2",
+            "attribute 2",
+        ] {
             assert!(err.contains(want), "the refusal must name `{want}`:\n{err}");
         }
         drop(_svc);
@@ -1011,7 +1137,13 @@ fn ensure_intruder() -> Result<(), String> {
         return Ok(());
     }
     let out = Command::new("useradd")
-        .args(["--system", "--no-create-home", "--shell", "/usr/sbin/nologin", INTRUDER])
+        .args([
+            "--system",
+            "--no-create-home",
+            "--shell",
+            "/usr/sbin/nologin",
+            INTRUDER,
+        ])
         .output()
         .map_err(|e| format!("useradd: {e}"))?;
     if out.status.success() {
@@ -1074,7 +1206,10 @@ fn a_process_of_another_user_cannot_open_or_publish_into_the_services() {
         );
         let err = String::from_utf8_lossy(&out.stderr);
         eprintln!("{b} as {INTRUDER}: {}: {err}", out.status);
-        assert!(!out.status.success(), "{b} of another user was let in:\n{err}");
+        assert!(
+            !out.status.success(),
+            "{b} of another user was let in:\n{err}"
+        );
         assert!(err.contains("error"), "the refusal says why:\n{err}");
     }
     // Nor can it touch the files directly.
@@ -1089,11 +1224,18 @@ fn a_process_of_another_user_cannot_open_or_publish_into_the_services() {
         Duration::from_secs(30),
     );
     let open = String::from_utf8_lossy(&probe.stdout);
-    assert!(open.trim().is_empty(), "files another user can open:\n{open}");
+    assert!(
+        open.trim().is_empty(),
+        "files another user can open:\n{open}"
+    );
 
     // The run was not disturbed: one publisher, both alive.
     spy.drain();
-    assert_eq!(spy.publishers(), 1, "only our controller publishes commands");
+    assert_eq!(
+        spy.publishers(),
+        1,
+        "only our controller publishes commands"
+    );
     assert!(plant.try_wait().is_none() && controller.try_wait().is_none());
     controller.signal(libc::SIGTERM);
     plant.signal(libc::SIGTERM);

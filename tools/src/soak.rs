@@ -261,8 +261,8 @@ fn prepare(args: &SoakArgs) -> Result<(Scenario, PathBuf, PathBuf), BadInput> {
         ));
     }
     let bins = bin_dir()?;
-    let mut spec: shared::scenario::ScenarioSpec = toml::from_str(BASE_SCENARIO)
-        .map_err(|e| BadInput(format!("built-in scenario: {e}")))?;
+    let mut spec: shared::scenario::ScenarioSpec =
+        toml::from_str(BASE_SCENARIO).map_err(|e| BadInput(format!("built-in scenario: {e}")))?;
     spec.name = "soak".into();
     spec.timing.period_s = 1e-3;
     spec.timing.duration_s = args.duration.as_secs_f64().round();
@@ -272,7 +272,10 @@ fn prepare(args: &SoakArgs) -> Result<(Scenario, PathBuf, PathBuf), BadInput> {
         Scenario::from_spec(spec, "soak").map_err(|e| BadInput(format!("soak scenario: {e}")))?;
     let out = &args.out;
     if out.exists() && !out.is_dir() {
-        return Err(BadInput(format!("`{}` exists and is not a directory", out.display())));
+        return Err(BadInput(format!(
+            "`{}` exists and is not a directory",
+            out.display()
+        )));
     }
     std::fs::create_dir_all(out)
         .map_err(|e| BadInput(format!("cannot create `{}`: {e}", out.display())))?;
@@ -323,8 +326,14 @@ impl Procs {
             "realtime".to_string(),
         ];
         a.extend_from_slice(extra);
-        let c = ChildProc::spawn(name, &self.bins.join(name), &a, self.pgid, self.lines.clone())
-            .with_context(|| format!("cannot start `{name}`"))?;
+        let c = ChildProc::spawn(
+            name,
+            &self.bins.join(name),
+            &a,
+            self.pgid,
+            self.lines.clone(),
+        )
+        .with_context(|| format!("cannot start `{name}`"))?;
         if self.pgid == 0 {
             self.pgid = c.pid();
         }
@@ -339,7 +348,11 @@ impl Procs {
         let until = Instant::now() + LOGGER_READY;
         while Instant::now() < until {
             if let Some(s) = l.poll() {
-                bail!("the logger exited at start ({}): {}", describe(s), l.stderr_tail());
+                bail!(
+                    "the logger exited at start ({}): {}",
+                    describe(s),
+                    l.stderr_tail()
+                );
             }
             if let Ok(line) = self.rx.recv_timeout(Duration::from_millis(20)) {
                 if line.child == "logger" && line.text.starts_with("logger: ready") {
@@ -428,11 +441,19 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
             break;
         }
         if let Some(s) = controller.poll().filter(|s| !s.success()) {
-            failures.push(format!("controller failed ({}): {}", describe(s), controller.stderr_tail()));
+            failures.push(format!(
+                "controller failed ({}): {}",
+                describe(s),
+                controller.stderr_tail()
+            ));
             break;
         }
         if let Some(s) = plant.poll().filter(|s| !s.success()) {
-            failures.push(format!("plant failed ({}): {}", describe(s), plant.stderr_tail()));
+            failures.push(format!(
+                "plant failed ({}): {}",
+                describe(s),
+                plant.stderr_tail()
+            ));
             break;
         }
         let restart_due = !args.logger_restart_every.is_zero()
@@ -522,7 +543,9 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
     let pids: HashSet<u32> = procs.pids.iter().map(|p| *p as u32).collect();
     let nodes_left = nodes_of(&pids);
     if nodes_left > 0 {
-        failures.push(format!("{nodes_left} iceoryx2 node(s) of the soak's processes left"));
+        failures.push(format!(
+            "{nodes_left} iceoryx2 node(s) of the soak's processes left"
+        ));
     }
 
     let report = SoakReport {

@@ -26,7 +26,10 @@ fn short_soak_accounts_for_every_tick_and_grows_nothing() {
     assert_eq!(r.segments.len() as u64, r.logger_restarts + 1);
     assert_eq!(r.ticks_logged + r.ticks_lost, r.ticks);
     assert_eq!(r.ticks_logged_twice, 0);
-    assert!(r.ticks_lost > 0, "a restart loses the ticks while no logger runs");
+    assert!(
+        r.ticks_lost > 0,
+        "a restart loses the ticks while no logger runs"
+    );
     assert!(r.ticks_logged > r.ticks / 2);
     assert_eq!(r.nodes_left, 0);
 }

@@ -227,7 +227,13 @@ impl ChannelSpec {
                 1e9,
                 "",
             );
-            let hi_ok = v.in_range(&format!("{}[{i}]", k("gain_max")), self.gain_max[i], 0.0, 1e9, "");
+            let hi_ok = v.in_range(
+                &format!("{}[{i}]", k("gain_max")),
+                self.gain_max[i],
+                0.0,
+                1e9,
+                "",
+            );
             if lo_ok && hi_ok && base[i].is_finite() {
                 v.check(
                     self.gain_min[i] <= base[i] && base[i] <= self.gain_max[i],

@@ -147,8 +147,20 @@ impl ArmParams {
         v.in_range("arm.i1", self.i1, 0.0, 1e6, "kg·m²");
         v.in_range("arm.i2", self.i2, 0.0, 1e6, "kg·m²");
         v.in_range("arm.g", self.g, 0.0, 100.0, "m/s²");
-        v.in_range("arm.joint_damping[0]", self.joint_damping[0], 0.0, 1e6, "N·m·s/rad");
-        v.in_range("arm.joint_damping[1]", self.joint_damping[1], 0.0, 1e6, "N·m·s/rad");
+        v.in_range(
+            "arm.joint_damping[0]",
+            self.joint_damping[0],
+            0.0,
+            1e6,
+            "N·m·s/rad",
+        );
+        v.in_range(
+            "arm.joint_damping[1]",
+            self.joint_damping[1],
+            0.0,
+            1e6,
+            "N·m·s/rad",
+        );
         let all = [
             self.m1, self.m2, self.l1, self.l2, self.p1, self.p2, self.i1, self.i2,
         ];

@@ -72,7 +72,11 @@ fn run(args: &Args) -> Result<()> {
     shared::services::validate_prefix(&args.prefix).map_err(Usage)?;
     let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
     if !args.out.is_dir() {
-        return Err(Usage(format!("run folder `{}` does not exist", args.out.display())).into());
+        return Err(Usage(format!(
+            "run folder `{}` does not exist",
+            args.out.display()
+        ))
+        .into());
     }
     let ticks = scenario.ticks();
     let mut log = Logger::create(&args.out, ticks).map_err(|e| Usage(e.to_string()))?;
