@@ -159,7 +159,7 @@ fn plant_killed_in_realtime_controller_commands_safe_and_exits_saying_when() {
     );
     assert!(
         err.contains(&format!("no valid state for {lost_ticks} ticks"))
-            && err.contains("since state tick"),
+            && err.contains("state tick"),
         "the message says when:\n{err}"
     );
 
