@@ -134,9 +134,10 @@ impl StateCheck {
             if s.tick <= last {
                 return Err(Reject::TickBackwards { got: s.tick, last });
             }
-            if self.period_ns > 0 {
-                let periods = s.stamp_ns.saturating_sub(self.last_stamp) / self.period_ns;
-                if s.tick - last > MAX_UNEXPLAINED_JUMP + 2 * periods {
+            // period_ns == 0: no jump check.
+            let elapsed = s.stamp_ns.saturating_sub(self.last_stamp);
+            if let Some(periods) = elapsed.checked_div(self.period_ns) {
+                if s.tick - last > MAX_UNEXPLAINED_JUMP.saturating_add(periods.saturating_mul(2)) {
                     return Err(Reject::TickJump { got: s.tick, last });
                 }
             }
