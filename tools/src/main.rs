@@ -84,6 +84,8 @@ enum Command {
     Results(ResultsArgs),
     /// Replay a recorded run's states into the controller; list differing commands.
     Replay(tools::replay::ReplayArgs),
+    /// Run in real time for a long while with logger restarts; check nothing leaks.
+    Soak(tools::soak::SoakArgs),
 }
 
 /// The controller to run, overriding the scenario's `controller.kind`.
@@ -226,6 +228,7 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Surface(a) => surface(&a),
         Command::Results(a) => results(&a),
         Command::Replay(a) => tools::replay::run(&a),
+        Command::Soak(a) => tools::soak::run(&a),
     }
 }
 
