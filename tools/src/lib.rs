@@ -3,6 +3,7 @@
 //! The `fnnpid` binary (`src/main.rs`) and the `logger` process
 //! (`src/bin/logger.rs`) are thin wrappers around these modules.
 
+pub mod bench;
 pub mod launch;
 pub mod metrics;
 pub mod record;

@@ -1,0 +1,216 @@
+//! cyclictest (Debian's `rt-tests`): the floor under the controller's wake-up.
+//!
+//! Run as `cyclictest -m -p PRIO -i INTERVAL -a CPU -h BUCKETS -l LOOPS -q`,
+//! its histogram (one line per microsecond: `bucket count`) is read back into
+//! an HdrHistogram so both sides of every comparison share one percentile code.
+//! Installed with `apt-get install -y rt-tests` when missing.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+use anyhow::{bail, Context, Result};
+use hdrhistogram::Histogram;
+
+use super::procs::Guard;
+use super::stats;
+
+/// Histogram buckets asked of cyclictest (µs); later wake-ups are overflows.
+pub const BUCKETS_US: u64 = 20_000;
+
+/// Finds `cyclictest` on the PATH, installing `rt-tests` if it is missing.
+pub fn ensure_installed() -> Result<PathBuf> {
+    if let Some(p) = find_on_path("cyclictest") {
+        return Ok(p);
+    }
+    eprintln!("bench: cyclictest not found; installing rt-tests (apt-get install -y rt-tests)");
+    let status = Command::new("apt-get")
+        .args(["install", "-y", "-q", "rt-tests"])
+        .env("DEBIAN_FRONTEND", "noninteractive")
+        .status();
+    let ok = matches!(&status, Ok(s) if s.success());
+    if !ok {
+        // The package lists may be missing on a fresh machine.
+        let _ = Command::new("apt-get").args(["update", "-q"]).status();
+        let again = Command::new("apt-get")
+            .args(["install", "-y", "-q", "rt-tests"])
+            .env("DEBIAN_FRONTEND", "noninteractive")
+            .status();
+        if !matches!(&again, Ok(s) if s.success()) {
+            bail!(
+                "cyclictest is missing and `apt-get install -y rt-tests` failed ({}); \
+                 install rt-tests (Debian/Ubuntu) or put cyclictest on the PATH, then rerun",
+                match again {
+                    Ok(s) => s.to_string(),
+                    Err(e) => e.to_string(),
+                }
+            );
+        }
+    }
+    find_on_path("cyclictest").context("rt-tests installed but cyclictest is not on the PATH")
+}
+
+fn find_on_path(name: &str) -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path)
+        .chain([PathBuf::from("/usr/sbin"), PathBuf::from("/usr/bin")])
+        .map(|d| d.join(name))
+        .find(|p| p.is_file())
+}
+
+/// What one cyclictest run gave.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// Wake-up latencies (ns, 1 µs resolution; overflows recorded at the bucket limit).
+    pub hist: Histogram<u64>,
+    /// Largest latency cyclictest reported (ns).
+    pub max_ns: u64,
+    /// Wake-ups later than the histogram's range.
+    pub overflows: u64,
+    /// Wake-ups later than one interval.
+    pub late_by_period: u64,
+    /// The command line run.
+    pub command: String,
+}
+
+/// Runs cyclictest for `loops` wake-ups at `interval_us`, one thread at
+/// SCHED_FIFO `priority`, pinned to `cpu`, memory locked.
+pub fn run(
+    exe: &Path,
+    interval_us: u64,
+    loops: u64,
+    priority: u8,
+    cpu: usize,
+    log: &Path,
+) -> Result<Outcome> {
+    let args: Vec<String> = vec![
+        "-m".into(),
+        "-p".into(),
+        priority.to_string(),
+        "-i".into(),
+        interval_us.to_string(),
+        "-a".into(),
+        cpu.to_string(),
+        "-h".into(),
+        BUCKETS_US.to_string(),
+        "-l".into(),
+        loops.to_string(),
+        "-q".into(),
+    ];
+    let command = format!("{} {}", exe.display(), args.join(" "));
+    let mut cmd = Command::new(exe);
+    cmd.args(&args);
+    let mut g = Guard::spawn("cyclictest", &mut cmd, Some(log))?;
+    let budget =
+        Duration::from_micros(interval_us.saturating_mul(loops)) * 3 + Duration::from_secs(10);
+    g.wait_ok(budget, || {})
+        .with_context(|| format!("`{command}` failed; see {}", log.display()))?;
+    let text =
+        std::fs::read_to_string(log).with_context(|| format!("cannot read {}", log.display()))?;
+    let mut o = parse(&text, interval_us)
+        .with_context(|| format!("cannot read cyclictest's histogram in {}", log.display()))?;
+    o.command = command;
+    Ok(o)
+}
+
+/// Parses the `-h` output of cyclictest (one thread).
+pub fn parse(text: &str, interval_us: u64) -> Result<Outcome> {
+    let mut hist = stats::new_histogram();
+    let mut max_us = None;
+    let mut overflows = 0;
+    let mut late = 0;
+    let mut buckets = 0;
+    for line in text.lines() {
+        let line = line.trim();
+        if let Some(rest) = line.strip_prefix('#') {
+            let rest = rest.trim();
+            let num = |k: &str| {
+                rest.strip_prefix(k)
+                    .and_then(|v| v.split_whitespace().next())
+                    .and_then(|v| v.parse::<u64>().ok())
+            };
+            if let Some(v) = num("Max Latencies:") {
+                max_us = Some(v);
+            }
+            if let Some(v) = num("Histogram Overflows:") {
+                overflows = v;
+            }
+            continue;
+        }
+        let mut it = line.split_whitespace();
+        let (Some(b), Some(c), None) = (it.next(), it.next(), it.next()) else {
+            continue;
+        };
+        let (Ok(b), Ok(c)) = (b.parse::<u64>(), c.parse::<u64>()) else {
+            continue;
+        };
+        buckets += 1;
+        if c > 0 {
+            let _ = hist.record_n((b * 1000).clamp(1, stats::MAX_NS), c);
+            if b > interval_us {
+                late += c;
+            }
+        }
+    }
+    if buckets == 0 {
+        bail!("no histogram lines (was cyclictest run with -h?)");
+    }
+    let max_us = max_us.context("no `# Max Latencies` line")?;
+    if overflows > 0 {
+        // Overflows are later than the histogram; count them at the reported max.
+        let _ = hist.record_n((max_us * 1000).clamp(1, stats::MAX_NS), overflows);
+        late += overflows;
+    }
+    Ok(Outcome {
+        hist,
+        max_ns: max_us * 1000,
+        overflows,
+        late_by_period: late,
+        command: String::new(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SAMPLE: &str = "# /dev/cpu_dma_latency set to 0us\n\
+        # Histogram\n\
+        000000 000000\n\
+        000001 000005\n\
+        000002 000090\n\
+        000003 000004\n\
+        001500 000001\n\
+        # Total: 000000100\n\
+        # Min Latencies: 00001\n\
+        # Avg Latencies: 00002\n\
+        # Max Latencies: 01500\n\
+        # Histogram Overflows: 00000\n\
+        # Histogram Overflow at cycle number:\n\
+        # Thread 0:\n";
+
+    #[test]
+    fn parses_buckets_max_and_late_wakeups() {
+        let o = parse(SAMPLE, 1000).unwrap();
+        assert_eq!(o.hist.len(), 100);
+        assert_eq!(o.max_ns, 1_500_000);
+        assert_eq!(o.late_by_period, 1);
+        assert_eq!(o.hist.value_at_quantile(0.5), 2000);
+    }
+
+    #[test]
+    fn overflows_count_as_late_and_at_max() {
+        let text = SAMPLE
+            .replace("Overflows: 00000", "Overflows: 00002")
+            .replace("01500", "30000");
+        let o = parse(&text, 1000).unwrap();
+        assert_eq!(o.overflows, 2);
+        assert_eq!(o.hist.len(), 102);
+        assert_eq!(o.late_by_period, 3);
+    }
+
+    #[test]
+    fn refuses_output_without_histogram() {
+        assert!(parse("# Max Latencies: 00010\n", 1000).is_err());
+    }
+}

@@ -1,0 +1,254 @@
+//! The bare iceoryx2 ping-pong: the floor under the loop's round trip.
+//!
+//! Two processes (`pingpong iox-ping` and `pingpong iox-pong`), no plant and no
+//! controller: the ping side publishes a [`JointCommand`] and busy-polls for
+//! the [`PlantState`] the pong side answers with, the same payloads (and sizes)
+//! the lockstep loop exchanges. Both sides poll `receive()` without sleeping,
+//! which is the fastest way iceoryx2 can move a sample between two processes.
+//!
+//! [`measure`] spawns both peers of either transport (this one or
+//! [`super::uds`]) and reads the ping side's percentiles from its stdout.
+
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use anyhow::{anyhow, bail, Context, Result};
+use hdrhistogram::Histogram;
+use iceoryx2::prelude::*;
+use shared::msg::{JointCommand, PlantState};
+
+use super::procs::{self, Guard};
+use super::stats::{self, Percentiles};
+
+/// Tick value that tells the pong side to stop.
+pub const STOP: u64 = u64::MAX;
+
+/// How long a peer waits for the other before giving up.
+pub const PEER_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// The two service names of one ping-pong under `prefix`.
+fn names(prefix: &str) -> (String, String) {
+    (format!("{prefix}/ping"), format!("{prefix}/pong"))
+}
+
+fn service_name(s: &str) -> Result<ServiceName> {
+    ServiceName::new(s).map_err(|e| anyhow!("invalid service name `{s}`: {e:?}"))
+}
+
+/// The pong peer: answers every command with a state of the same tick until
+/// it receives [`STOP`] or hears nothing for [`PEER_TIMEOUT`].
+pub fn iox_pong(prefix: &str) -> Result<()> {
+    set_log_level(LogLevel::Error);
+    let (ping, pong) = names(prefix);
+    let node = NodeBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow!("cannot create iceoryx2 node: {e:?}"))?;
+    let rx = node
+        .service_builder(&service_name(&ping)?)
+        .publish_subscribe::<JointCommand>()
+        .open_or_create()
+        .map_err(|e| anyhow!("cannot open `{ping}`: {e:?}"))?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("cannot subscribe to `{ping}`: {e:?}"))?;
+    let tx = node
+        .service_builder(&service_name(&pong)?)
+        .publish_subscribe::<PlantState>()
+        .open_or_create()
+        .map_err(|e| anyhow!("cannot open `{pong}`: {e:?}"))?
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow!("cannot publish on `{pong}`: {e:?}"))?;
+    let mut last = Instant::now();
+    let mut state = PlantState::default();
+    loop {
+        match rx.receive().map_err(|e| anyhow!("receive failed: {e:?}"))? {
+            Some(sample) => {
+                let tick = sample.payload().tick;
+                if tick == STOP {
+                    return Ok(());
+                }
+                state.tick = tick;
+                tx.send_copy(state)
+                    .map_err(|e| anyhow!("send failed: {e:?}"))?;
+                last = Instant::now();
+            }
+            None => {
+                if last.elapsed() > PEER_TIMEOUT {
+                    bail!("no ping for {} s", PEER_TIMEOUT.as_secs());
+                }
+                std::hint::spin_loop();
+            }
+        }
+    }
+}
+
+/// The ping peer: `warmup` then `samples` round trips; returns the histogram
+/// of the measured ones (ns).
+pub fn iox_ping(prefix: &str, samples: u64, warmup: u64) -> Result<Histogram<u64>> {
+    set_log_level(LogLevel::Error);
+    let (ping, pong) = names(prefix);
+    let node = NodeBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow!("cannot create iceoryx2 node: {e:?}"))?;
+    let tx = node
+        .service_builder(&service_name(&ping)?)
+        .publish_subscribe::<JointCommand>()
+        .open_or_create()
+        .map_err(|e| anyhow!("cannot open `{ping}`: {e:?}"))?
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow!("cannot publish on `{ping}`: {e:?}"))?;
+    let rx = node
+        .service_builder(&service_name(&pong)?)
+        .publish_subscribe::<PlantState>()
+        .open_or_create()
+        .map_err(|e| anyhow!("cannot open `{pong}`: {e:?}"))?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("cannot subscribe to `{pong}`: {e:?}"))?;
+
+    // Handshake: a sample published before the peer's subscriber exists is
+    // lost (history 0), so resend the first one until it is answered.
+    let start = Instant::now();
+    let mut cmd = JointCommand::default();
+    'handshake: loop {
+        tx.send_copy(cmd)
+            .map_err(|e| anyhow!("send failed: {e:?}"))?;
+        let sent = Instant::now();
+        while sent.elapsed() < Duration::from_millis(2) {
+            if rx
+                .receive()
+                .map_err(|e| anyhow!("receive failed: {e:?}"))?
+                .is_some()
+            {
+                break 'handshake;
+            }
+        }
+        if start.elapsed() > PEER_TIMEOUT {
+            bail!(
+                "the pong peer did not answer within {} s",
+                PEER_TIMEOUT.as_secs()
+            );
+        }
+    }
+    // Drain late answers to the handshake.
+    std::thread::sleep(Duration::from_millis(5));
+    while rx
+        .receive()
+        .map_err(|e| anyhow!("receive failed: {e:?}"))?
+        .is_some()
+    {}
+
+    let mut h = stats::new_histogram();
+    for i in 1..=(warmup + samples) {
+        cmd.tick = i;
+        let t0 = Instant::now();
+        tx.send_copy(cmd)
+            .map_err(|e| anyhow!("send failed: {e:?}"))?;
+        loop {
+            if let Some(s) = rx.receive().map_err(|e| anyhow!("receive failed: {e:?}"))? {
+                if s.payload().tick == i {
+                    break;
+                }
+            } else if t0.elapsed() > PEER_TIMEOUT {
+                bail!(
+                    "round trip {i} not answered within {} s",
+                    PEER_TIMEOUT.as_secs()
+                );
+            } else {
+                std::hint::spin_loop();
+            }
+        }
+        if i > warmup {
+            stats::record(&mut h, t0.elapsed().as_nanos() as u64);
+        }
+    }
+    cmd.tick = STOP;
+    tx.send_copy(cmd)
+        .map_err(|e| anyhow!("send failed: {e:?}"))?;
+    Ok(h)
+}
+
+/// A ping-pong transport.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Transport {
+    /// iceoryx2 publish-subscribe, busy-polled.
+    Iceoryx2,
+    /// Unix-domain stream socket, blocking reads.
+    Uds,
+    /// Unix-domain stream socket, non-blocking reads busy-polled.
+    UdsSpin,
+}
+
+impl Transport {
+    fn roles(self) -> (&'static str, &'static str) {
+        match self {
+            Transport::Iceoryx2 => ("iox-ping", "iox-pong"),
+            Transport::Uds => ("uds-ping", "uds-pong"),
+            Transport::UdsSpin => ("uds-ping", "uds-pong"),
+        }
+    }
+}
+
+/// Runs one ping-pong between two `pingpong` processes and returns the ping
+/// side's round-trip percentiles.
+pub fn measure(
+    pingpong: &Path,
+    transport: Transport,
+    samples: u64,
+    warmup: u64,
+    logs: &Path,
+) -> Result<Percentiles> {
+    let prefix = procs::unique_prefix("pp");
+    let (ping_role, pong_role) = transport.roles();
+    let sock = std::env::temp_dir().join(format!("{prefix}.sock"));
+    let mut extra: Vec<String> = Vec::new();
+    if matches!(transport, Transport::Uds | Transport::UdsSpin) {
+        extra.push("--socket".into());
+        extra.push(sock.display().to_string());
+    }
+    if transport == Transport::UdsSpin {
+        extra.push("--spin".into());
+    }
+    let tag = format!(
+        "{ping_role}{}",
+        if transport == Transport::UdsSpin {
+            "-spin"
+        } else {
+            ""
+        }
+    );
+    let mut pong = Command::new(pingpong);
+    pong.arg(pong_role).args(["--prefix", &prefix]).args(&extra);
+    let mut pong = Guard::spawn(
+        pong_role,
+        &mut pong,
+        Some(&logs.join(format!("{tag}-pong.log"))),
+    )?;
+    let out = logs.join(format!("{tag}.json"));
+    let mut ping = Command::new(pingpong);
+    ping.arg(ping_role)
+        .args(["--prefix", &prefix])
+        .args(["--samples", &samples.to_string()])
+        .args(["--warmup", &warmup.to_string()])
+        .arg("--out")
+        .arg(&out)
+        .args(&extra);
+    let mut ping = Guard::spawn(
+        ping_role,
+        &mut ping,
+        Some(&logs.join(format!("{tag}-ping.log"))),
+    )?;
+    let budget =
+        PEER_TIMEOUT + Duration::from_micros(samples.saturating_mul(2000).min(600_000_000));
+    let r = ping.wait_ok(budget, || {});
+    let _ = pong.wait(Duration::from_secs(3), Duration::from_millis(10), || {});
+    let _ = std::fs::remove_file(&sock);
+    r.with_context(|| format!("{tag} ping-pong failed; see {}", logs.display()))?;
+    let text =
+        std::fs::read_to_string(&out).with_context(|| format!("cannot read {}", out.display()))?;
+    serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a percentile summary", out.display()))
+}

@@ -1,0 +1,179 @@
+//! The loop itself, as the bench runs it: `plant_sim` and `controller` as two
+//! processes under a fresh prefix (lockstep round trip, realtime lateness), or
+//! `fnnpid run` with the logger (rate sweep, lockstep throughput).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use serde_json::Value;
+
+use super::procs::{self, Guard, ProcUsage};
+
+/// Where the bench finds the project's binaries.
+#[derive(Debug, Clone)]
+pub struct Bins {
+    /// Directory holding `plant_sim`, `controller`, `logger`, `fnnpid`, `pingpong`.
+    pub dir: PathBuf,
+}
+
+impl Bins {
+    /// Path of binary `name`, failing with a hint if it is not built.
+    pub fn get(&self, name: &str) -> Result<PathBuf> {
+        let p = self.dir.join(name);
+        if p.is_file() {
+            Ok(p)
+        } else {
+            anyhow::bail!(
+                "`{name}` not found in {} (build it: `cargo build --release --workspace`, \
+                 or pass --bin-dir)",
+                self.dir.display()
+            )
+        }
+    }
+
+    /// The directory of the running executable (or its parent for a test
+    /// binary in `deps/`).
+    pub fn beside_current_exe() -> Self {
+        let exe = std::env::current_exe().unwrap_or_default();
+        let mut dir = exe.parent().map(Path::to_path_buf).unwrap_or_default();
+        if dir.file_name().is_some_and(|n| n == "deps") {
+            dir.pop();
+        }
+        Self { dir }
+    }
+}
+
+/// What a loop run left behind.
+#[derive(Debug, Clone)]
+pub struct LoopRun {
+    /// The controller's `timing.json` (or `summary.json` of `fnnpid run`).
+    pub summary: Value,
+    /// CPU time and memory of each process, by command name.
+    pub usage: BTreeMap<String, ProcUsage>,
+    /// Wall-clock time from the first spawn to the last exit (s).
+    pub wall_s: f64,
+    /// The run folder.
+    pub dir: PathBuf,
+}
+
+impl LoopRun {
+    /// `timing.<key>` of the summary (or `<key>` at its top level).
+    pub fn timing(&self, key: &str) -> Option<&Value> {
+        self.summary
+            .get("timing")
+            .and_then(|t| t.get(key))
+            .or_else(|| self.summary.get(key))
+    }
+
+    /// `timing.<key>` as a number.
+    pub fn timing_f64(&self, key: &str) -> Option<f64> {
+        self.timing(key).and_then(Value::as_f64)
+    }
+}
+
+fn read_json(path: &Path) -> Result<Value> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))
+}
+
+fn merge(into: &mut BTreeMap<String, ProcUsage>, g: &Guard) {
+    for (k, v) in g.usage() {
+        into.insert(k, v);
+    }
+}
+
+/// Runs `plant_sim` and `controller` alone (no logger) in `mode` on
+/// `scenario`, under a fresh prefix; the controller writes into `dir`.
+pub fn plant_and_controller(
+    bins: &Bins,
+    scenario: &Path,
+    mode: &str,
+    controller_args: &[String],
+    dir: &Path,
+    timeout: Duration,
+    mut tick: impl FnMut(),
+) -> Result<LoopRun> {
+    std::fs::create_dir_all(dir)?;
+    let prefix = procs::unique_prefix("loop");
+    let start = Instant::now();
+    let mut plant = Command::new(bins.get("plant_sim")?);
+    plant
+        .arg("--scenario")
+        .arg(scenario)
+        .args(["--prefix", &prefix, "--mode", mode]);
+    let mut plant = Guard::spawn("plant_sim", &mut plant, Some(&dir.join("plant_sim.log")))?;
+    let mut ctrl = Command::new(bins.get("controller")?);
+    ctrl.arg("--scenario")
+        .arg(scenario)
+        .args(["--prefix", &prefix, "--mode", mode])
+        .args(controller_args)
+        .arg("--out")
+        .arg(dir);
+    let mut ctrl = Guard::spawn("controller", &mut ctrl, Some(&dir.join("controller.log")))?;
+    ctrl.wait_ok(timeout, || {
+        plant.sample();
+        tick();
+    })
+    .with_context(|| {
+        format!(
+            "controller ({mode}) failed; see {}",
+            dir.join("controller.log").display()
+        )
+    })?;
+    // The plant ends when its peer leaves or its run is over; give it a moment.
+    let _ = plant.wait(Duration::from_secs(3), Duration::from_millis(10), || {});
+    let wall_s = start.elapsed().as_secs_f64();
+    let mut usage = BTreeMap::new();
+    merge(&mut usage, &plant);
+    merge(&mut usage, &ctrl);
+    drop(plant);
+    Ok(LoopRun {
+        summary: read_json(&dir.join("timing.json"))?,
+        usage,
+        wall_s,
+        dir: dir.to_path_buf(),
+    })
+}
+
+/// Runs `fnnpid run --scenario F --mode M --out DIR` (three processes,
+/// logger on) and reads its `summary.json`.
+pub fn fnnpid_run(
+    bins: &Bins,
+    scenario: &Path,
+    mode: &str,
+    dir: &Path,
+    extra: &[String],
+    timeout: Duration,
+    tick: impl FnMut(),
+) -> Result<LoopRun> {
+    if let Some(parent) = dir.parent() {
+        std::fs::create_dir_all(parent)?;
+    }
+    let log = dir.with_extension("log");
+    let start = Instant::now();
+    let mut cmd = Command::new(bins.get("fnnpid")?);
+    let prefix = procs::unique_prefix("run");
+    cmd.arg("run")
+        .arg("--scenario")
+        .arg(scenario)
+        .args(["--mode", mode, "--prefix", &prefix])
+        .args(extra)
+        .arg("--out")
+        .arg(dir);
+    let mut g = Guard::spawn("fnnpid run", &mut cmd, Some(&log))?;
+    g.wait_ok(timeout, tick)
+        .with_context(|| format!("`fnnpid run --mode {mode}` failed; see {}", log.display()))?;
+    let wall_s = start.elapsed().as_secs_f64();
+    let mut usage = BTreeMap::new();
+    merge(&mut usage, &g);
+    Ok(LoopRun {
+        summary: read_json(&dir.join("summary.json"))?,
+        usage,
+        wall_s,
+        dir: dir.to_path_buf(),
+    })
+}

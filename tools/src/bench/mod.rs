@@ -1,0 +1,399 @@
+//! `fnnpid bench`: the service measured against the floors it cannot beat, in
+//! one run, with honest ratios.
+//!
+//! Six stages, each a module:
+//!
+//! 1. [`rtt`]: the lockstep loop's round trip against a bare iceoryx2
+//!    ping-pong ([`ipc`]) and a Unix-socket ping-pong ([`uds`]), two processes
+//!    each (the `pingpong` binary), the loop's own payloads;
+//! 2. [`jitter`]: the controller's release lateness against [`cyclictest`] at
+//!    the same interval, priority and CPU, sleeping only and with the spin;
+//! 3. [`rate`]: a realtime sweep of control rates with the logger on;
+//! 4. [`lockstep`]: three-process lockstep ticks/s against the in-process loop;
+//! 5. [`compute`]: per-tick compute of each law and of the plant;
+//! 6. footprint: peak RSS and shared memory of every process ([`procs`]).
+//!
+//! [`output`] writes `bench.json` and `bench.md`. A stage that fails is
+//! recorded in `errors` and the others still run; the exit code is then 1.
+//! Every child runs under a [`procs::Guard`] with a prefix of its own.
+
+pub mod compute;
+pub mod cyclictest;
+pub mod ipc;
+pub mod jitter;
+pub mod lockstep;
+pub mod looprun;
+pub mod machine;
+pub mod output;
+pub mod procs;
+pub mod rate;
+pub mod rtt;
+pub mod stats;
+pub mod uds;
+pub mod variant;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use shared::scenario::ControllerKind;
+use shared::Scenario;
+
+use self::looprun::Bins;
+use self::output::BenchReport;
+
+/// Arguments of `fnnpid bench`.
+#[derive(Debug, Clone, clap::Args)]
+#[command(
+    after_help = "Example:\n  fnnpid bench --quick --out runs/bench-quick\n  \
+    fnnpid bench --out runs/bench   # full run, about 5 minutes"
+)]
+pub struct BenchArgs {
+    /// A first look in under a minute (short runs, fewer samples).
+    #[arg(long)]
+    pub quick: bool,
+    /// Folder for bench.json, bench.md and every run's files.
+    #[arg(long, value_name = "DIR", default_value = "runs/bench")]
+    pub out: PathBuf,
+    /// Scenario the loop runs (its rate, length and runtime settings are overridden per stage).
+    #[arg(long, value_name = "FILE", default_value = "scenarios/paper.toml")]
+    pub scenario: PathBuf,
+    /// Control law of the process runs (none, pid, fuzzy-pid, fnn-pid).
+    #[arg(long, value_name = "KIND", default_value = "fnn-pid")]
+    pub controller: String,
+    /// Directory of the built binaries (plant_sim, controller, logger, fnnpid,
+    /// pingpong); default: beside this executable.
+    #[arg(long, value_name = "DIR")]
+    pub bin_dir: Option<PathBuf>,
+    /// CPU the controller and cyclictest are pinned to (default: the last one).
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// SCHED_FIFO priority of the controller and cyclictest.
+    #[arg(long, default_value_t = 80, value_parser = clap::value_parser!(u8).range(1..=99))]
+    pub priority: u8,
+    /// Wake-up interval of the lateness comparison (µs).
+    #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(20..=1_000_000))]
+    pub interval_us: u64,
+    /// Bounded spin before each release in the spin runs (µs; at most a quarter period in the sweep).
+    #[arg(long, default_value_t = 250)]
+    pub spin_us: u64,
+    /// Seconds of each lateness run (cyclictest, sleep, spin); default 30, quick 2.
+    #[arg(long, value_name = "S")]
+    pub jitter_secs: Option<f64>,
+    /// Seconds of each rate of the sweep; default 10, quick 1.
+    #[arg(long, value_name = "S")]
+    pub rate_secs: Option<f64>,
+    /// Rates of the sweep (Hz).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "1000,2000,5000,10000,20000"
+    )]
+    pub rates: Vec<u64>,
+    /// Round trips per ping-pong; default 100000, quick 10000.
+    #[arg(long)]
+    pub samples: Option<u64>,
+    /// Ticks of the lockstep runs; default 100000, quick 5000.
+    #[arg(long)]
+    pub lockstep_ticks: Option<u64>,
+}
+
+/// The resolved amounts of one bench run.
+#[derive(Debug, Clone)]
+struct Plan {
+    jitter_secs: f64,
+    rate_secs: f64,
+    samples: u64,
+    lockstep_ticks: u64,
+    compute_ticks: u64,
+    cpu: usize,
+}
+
+impl Plan {
+    fn of(a: &BenchArgs, cores: usize) -> Self {
+        let q = a.quick;
+        Self {
+            jitter_secs: a.jitter_secs.unwrap_or(if q { 2.0 } else { 30.0 }).max(0.1),
+            rate_secs: a.rate_secs.unwrap_or(if q { 1.0 } else { 10.0 }).max(0.1),
+            samples: a
+                .samples
+                .unwrap_or(if q { 10_000 } else { 100_000 })
+                .max(100),
+            lockstep_ticks: a
+                .lockstep_ticks
+                .unwrap_or(if q { 5_000 } else { 100_000 })
+                .max(100),
+            compute_ticks: if q { 2_000 } else { 20_000 },
+            cpu: a.cpu.unwrap_or(cores.saturating_sub(1)),
+        }
+    }
+
+    /// Estimated seconds per stage: compute, ipc, jitter, rate, lockstep.
+    fn estimates(&self, rates: usize) -> [f64; 5] {
+        [
+            1.0 + self.compute_ticks as f64 * 4.0 * 20e-6,
+            3.0 + self.samples as f64 * 15e-6 + self.lockstep_ticks as f64 * 20e-6,
+            3.0 * (self.jitter_secs + 1.5),
+            rates as f64 * (2.0 * self.rate_secs + 2.0),
+            2.0 + self.lockstep_ticks as f64 * 40e-6,
+        ]
+    }
+}
+
+/// Progress over the whole run, in estimated seconds.
+struct Progress {
+    bar: ProgressBar,
+    base: f64,
+    est: f64,
+    stage_start: Instant,
+}
+
+impl Progress {
+    fn new(total: f64) -> Self {
+        let bar = ProgressBar::new(total.ceil() as u64);
+        bar.set_style(
+            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} ~{eta} {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        Self {
+            bar,
+            base: 0.0,
+            est: 0.0,
+            stage_start: Instant::now(),
+        }
+    }
+
+    fn stage(&mut self, name: &str, est: f64) {
+        self.base += self.est;
+        self.est = est;
+        self.stage_start = Instant::now();
+        self.bar.set_message(name.to_string());
+        self.bar.set_position(self.base as u64);
+    }
+
+    fn tick(&self) {
+        let done = self.stage_start.elapsed().as_secs_f64().min(self.est);
+        self.bar.set_position((self.base + done) as u64);
+    }
+}
+
+fn parse_kind(s: &str) -> Result<ControllerKind> {
+    serde_json::from_value(serde_json::Value::String(s.to_string()))
+        .map_err(|_| anyhow::anyhow!("unknown controller `{s}` (none, pid, fuzzy-pid, fnn-pid)"))
+}
+
+/// Runs `fnnpid bench`; writes DIR/bench.json and DIR/bench.md.
+pub fn run(args: &BenchArgs) -> Result<ExitCode> {
+    let started = Instant::now();
+    procs::catch_interrupts();
+    let kind = parse_kind(&args.controller)?;
+    let bins = args
+        .bin_dir
+        .clone()
+        .map_or_else(Bins::beside_current_exe, |dir| Bins { dir });
+    let origin = args.scenario.display().to_string();
+    let text = std::fs::read_to_string(&args.scenario)
+        .with_context(|| format!("cannot read scenario {origin}"))?;
+    let scenario = Scenario::parse(&text, &origin).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let out = &args.out;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+
+    let machine = machine::Machine::detect();
+    let plan = Plan::of(args, machine.cores);
+    let est = plan.estimates(args.rates.len());
+    let total: f64 = est.iter().sum();
+    eprintln!(
+        "bench: {} run, about {:.0} s ({:.1} min); writing {}",
+        if args.quick { "quick" } else { "full" },
+        total,
+        total / 60.0,
+        out.display()
+    );
+    let mut report = BenchReport {
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        quick: args.quick,
+        started_unix_s: std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs()),
+        elapsed_s: 0.0,
+        scenario: origin.clone(),
+        controller: args.controller.clone(),
+        rt_probe: machine::RtProbe::probe(args.priority),
+        machine,
+        rt_granted: serde_json::Value::Null,
+        degraded: serde_json::Value::Null,
+        ipc: None,
+        jitter: None,
+        rate: None,
+        lockstep: None,
+        compute_ns: BTreeMap::new(),
+        compute: None,
+        footprint: BTreeMap::new(),
+        targets: Vec::new(),
+        errors: BTreeMap::new(),
+    };
+    let mut progress = Progress::new(total);
+    let ctrl_args = vec!["--controller".to_string(), args.controller.clone()];
+
+    // 5. Per-tick compute first: in this process, before any child loads the CPU.
+    progress.stage("per-tick compute", est[0]);
+    match compute::run(&scenario, plan.compute_ticks) {
+        Ok(c) => {
+            report.compute_ns = c.compute_ns.clone();
+            report.compute = Some(c);
+        }
+        Err(e) => fail(&mut report, "compute", e),
+    }
+
+    // 1. IPC round trip.
+    progress.stage("IPC round trip", est[1]);
+    match rtt::run(
+        &bins,
+        &text,
+        &origin,
+        &args.controller,
+        plan.samples,
+        plan.lockstep_ticks,
+        &out.join("ipc"),
+        || progress.tick(),
+    ) {
+        Ok(r) => report.ipc = Some(r),
+        Err(e) => fail(&mut report, "ipc", e),
+    }
+    if checkpoint(&report, out) {
+        return finish(report, out, started, progress);
+    }
+
+    // 2 and 3 need cyclictest.
+    let ct = cyclictest::ensure_installed();
+    progress.stage("wake-up lateness vs cyclictest", est[2]);
+    match &ct {
+        Ok(exe) => {
+            let s = jitter::JitterSettings {
+                interval_us: args.interval_us,
+                priority: args.priority,
+                cpu: plan.cpu,
+                seconds: plan.jitter_secs,
+                spin_us: args.spin_us.min(args.interval_us / 2),
+            };
+            match jitter::run(&bins, exe, &text, &origin, s, &out.join("jitter"), || {
+                progress.tick()
+            }) {
+                Ok(j) => {
+                    report.rt_granted = j.rt.clone();
+                    report.degraded = j.degraded.clone();
+                    plot_jitter(&j, out);
+                    report.jitter = Some(j);
+                }
+                Err(e) => fail(&mut report, "jitter", e),
+            }
+        }
+        Err(e) => fail(&mut report, "jitter", anyhow::anyhow!("{e:#}")),
+    }
+    if checkpoint(&report, out) {
+        return finish(report, out, started, progress);
+    }
+
+    progress.stage("rate sweep", est[3]);
+    match &ct {
+        Ok(exe) => {
+            let s = rate::RateSettings {
+                rates: args.rates.clone(),
+                seconds: plan.rate_secs,
+                priority: args.priority,
+                cpu: plan.cpu,
+                spin_us: args.spin_us,
+                controller_args: ctrl_args.clone(),
+            };
+            match rate::run(&bins, exe, &text, &origin, &s, &out.join("rate"), || {
+                progress.tick()
+            }) {
+                Ok(r) => {
+                    if let Some(row) = r.rows.iter().find(|r| r.error.is_none()) {
+                        report
+                            .footprint
+                            .insert(format!("realtime {} Hz", row.hz), row.usage.clone());
+                    }
+                    report.rate = Some(r);
+                }
+                Err(e) => fail(&mut report, "rate", e),
+            }
+        }
+        Err(e) => fail(&mut report, "rate", anyhow::anyhow!("{e:#}")),
+    }
+    if checkpoint(&report, out) {
+        return finish(report, out, started, progress);
+    }
+
+    // 4. Lockstep throughput.
+    progress.stage("lockstep throughput", est[4]);
+    match lockstep::run(
+        &bins,
+        &text,
+        &origin,
+        kind,
+        plan.lockstep_ticks,
+        &out.join("lockstep"),
+        || progress.tick(),
+    ) {
+        Ok(l) => {
+            report.footprint.insert("lockstep".into(), l.usage.clone());
+            report.lockstep = Some(l);
+        }
+        Err(e) => fail(&mut report, "lockstep", e),
+    }
+    finish(report, out, started, progress)
+}
+
+fn finish(
+    mut report: BenchReport,
+    out: &Path,
+    started: Instant,
+    progress: Progress,
+) -> Result<ExitCode> {
+    progress.bar.finish_and_clear();
+    if procs::check_interrupt().is_err() {
+        report.errors.insert("bench".into(), "interrupted".into());
+    }
+    report.elapsed_s = started.elapsed().as_secs_f64();
+    report.evaluate();
+    report.write(out)?;
+    print!("{}", report.markdown());
+    eprintln!(
+        "bench: wrote {} and {}",
+        out.join("bench.json").display(),
+        out.join("bench.md").display()
+    );
+    Ok(if report.errors.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        eprintln!(
+            "bench: {} stage(s) failed: {}",
+            report.errors.len(),
+            report.errors.keys().cloned().collect::<Vec<_>>().join(", ")
+        );
+        ExitCode::FAILURE
+    })
+}
+
+fn fail(report: &mut BenchReport, stage: &str, e: anyhow::Error) {
+    eprintln!("bench: {stage} failed: {e:#}");
+    report.errors.insert(stage.to_string(), format!("{e:#}"));
+}
+
+/// Writes what is known so far, so an interrupted bench leaves its figures;
+/// `true` when the user asked the bench to stop.
+fn checkpoint(report: &BenchReport, out: &Path) -> bool {
+    if let Err(e) = report.write(out) {
+        eprintln!("bench: cannot write a checkpoint: {e:#}");
+    }
+    procs::check_interrupt().is_err()
+}
+
+/// Draws the lateness percentile plot (controller beside cyclictest).
+fn plot_jitter(j: &jitter::JitterReport, out: &Path) {
+    let _ = (j, out);
+}

@@ -1,0 +1,490 @@
+//! The bench's output: `bench.json` (every figure) and `bench.md` (the tables),
+//! and the targets each figure is held against.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use serde::Serialize;
+use serde_json::Value;
+
+use super::compute::ComputeReport;
+use super::jitter::JitterReport;
+use super::lockstep::LockstepReport;
+use super::machine::{Machine, RtProbe};
+use super::procs::ProcUsage;
+use super::rate::RateReport;
+use super::rtt::RttReport;
+use super::stats::Percentiles;
+
+/// One target of the issue, and whether this run met it.
+#[derive(Debug, Clone, Serialize)]
+pub struct Target {
+    /// What is compared.
+    pub figure: String,
+    /// The value measured.
+    pub value: f64,
+    /// The rule, e.g. `≤ 1.3`.
+    pub target: String,
+    /// The value meets the rule.
+    pub met: bool,
+}
+
+/// Everything one bench run measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    /// The command line, as typed.
+    pub command: String,
+    /// `--quick` was given.
+    pub quick: bool,
+    /// Start time (Unix seconds).
+    pub started_unix_s: u64,
+    /// Duration of the whole bench (s).
+    pub elapsed_s: f64,
+    /// Scenario file the runs are based on.
+    pub scenario: String,
+    /// Controller law of the process runs.
+    pub controller: String,
+    /// The machine.
+    pub machine: Machine,
+    /// Real-time settings this user may take (probed by the bench itself).
+    pub rt_probe: RtProbe,
+    /// Real-time settings the controller asked for and was granted (jitter run).
+    pub rt_granted: Value,
+    /// "degraded: …" notes of the controller.
+    pub degraded: Value,
+    /// Stage 1.
+    pub ipc: Option<RttReport>,
+    /// Stage 2.
+    pub jitter: Option<JitterReport>,
+    /// Stage 3.
+    pub rate: Option<RateReport>,
+    /// Stage 4.
+    pub lockstep: Option<LockstepReport>,
+    /// Stage 5, per law (ns).
+    pub compute_ns: BTreeMap<String, Percentiles>,
+    /// Stage 5 in full.
+    pub compute: Option<ComputeReport>,
+    /// Stage 6: per run, per process.
+    pub footprint: BTreeMap<String, BTreeMap<String, ProcUsage>>,
+    /// The issue's targets.
+    pub targets: Vec<Target>,
+    /// Stages that failed, with why.
+    pub errors: BTreeMap<String, String>,
+}
+
+fn target(figure: &str, value: f64, le: bool, bound: f64) -> Target {
+    let met = value.is_finite() && if le { value <= bound } else { value >= bound };
+    Target {
+        figure: figure.to_string(),
+        value,
+        target: format!("{} {bound}", if le { "≤" } else { "≥" }),
+        met,
+    }
+}
+
+impl BenchReport {
+    /// Fills [`BenchReport::targets`] from the figures present.
+    pub fn evaluate(&mut self) {
+        let mut t = Vec::new();
+        if let Some(i) = &self.ipc {
+            t.push(target(
+                "loop RTT p50 / bare iceoryx2 RTT p50",
+                i.loop_over_iceoryx2.p50,
+                true,
+                1.3,
+            ));
+            t.push(target(
+                "Unix-socket RTT p50 / loop RTT p50",
+                i.uds_over_loop.p50,
+                false,
+                5.0,
+            ));
+        }
+        if let Some(j) = &self.jitter {
+            t.push(target(
+                "lateness p99 sleep only / cyclictest p99",
+                j.sleep_over_cyclictest.p99,
+                true,
+                1.2,
+            ));
+            t.push(target(
+                "lateness p99 with spin / cyclictest p99",
+                j.spin_over_cyclictest.p99,
+                true,
+                0.2,
+            ));
+        }
+        if let Some(r) = &self.rate {
+            t.push(target(
+                "highest rate with miss ratio < 1e-3 (Hz)",
+                r.max_clean_hz,
+                false,
+                10_000.0,
+            ));
+        }
+        if let Some(l) = &self.lockstep {
+            t.push(target("lockstep / in-process ticks/s", l.ratio, false, 0.3));
+        }
+        if let Some(c) = &self.compute {
+            let worst = c
+                .share_pct
+                .values()
+                .filter_map(|m| m.get("10000"))
+                .map(|s| s[0])
+                .fold(f64::NAN, f64::max);
+            t.push(target(
+                "controller compute p50 at 10 kHz (% of period, worst law)",
+                worst,
+                true,
+                5.0,
+            ));
+        }
+        self.targets = t;
+    }
+
+    /// Writes `bench.json` and `bench.md` into `dir`.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        let json = serde_json::to_string_pretty(self).context("cannot serialize bench.json")?;
+        let p = dir.join("bench.json");
+        std::fs::write(&p, json).with_context(|| format!("cannot write {}", p.display()))?;
+        let p = dir.join("bench.md");
+        std::fs::write(&p, self.markdown())
+            .with_context(|| format!("cannot write {}", p.display()))?;
+        Ok(())
+    }
+
+    /// The report as Markdown tables.
+    pub fn markdown(&self) -> String {
+        let mut m = String::new();
+        let _ = self.write_markdown(&mut m);
+        m
+    }
+
+    fn write_markdown(&self, m: &mut String) -> std::fmt::Result {
+        let mc = &self.machine;
+        writeln!(m, "Command: `{}`  ", self.command)?;
+        writeln!(
+            m,
+            "Machine: {} ({} cores), kernel {} ({}{}), clock source {}{}; bench took {:.0} s.\n",
+            mc.cpu_model,
+            mc.cores,
+            mc.kernel,
+            mc.preemption,
+            if mc.preempt_rt {
+                ", PREEMPT_RT"
+            } else {
+                ", not PREEMPT_RT"
+            },
+            mc.clocksource,
+            if mc.virtualized {
+                ", virtual machine"
+            } else {
+                ""
+            },
+            self.elapsed_s
+        )?;
+        writeln!(
+            m,
+            "Real-time: SCHED_FIFO {} , mlockall {}, root {}; controller granted: {}; degraded: {}.\n",
+            yes(self.rt_probe.sched_fifo),
+            yes(self.rt_probe.mlockall),
+            yes(self.rt_probe.root),
+            compact(&self.rt_granted),
+            compact(&self.degraded)
+        )?;
+        if !self.targets.is_empty() {
+            writeln!(
+                m,
+                "| target | measured | rule | met |\n| --- | ---: | --- | --- |"
+            )?;
+            for t in &self.targets {
+                writeln!(
+                    m,
+                    "| {} | {} | {} | {} |",
+                    t.figure,
+                    num(t.value),
+                    t.target,
+                    if t.met { "yes" } else { "**no**" }
+                )?;
+            }
+            writeln!(m)?;
+        }
+        if let Some(i) = &self.ipc {
+            writeln!(
+                m,
+                "### IPC round trip ({} round trips per ping-pong, {} lockstep ticks; payload {} B out, {} B back)\n",
+                i.samples, i.loop_ticks, i.payload_bytes[0], i.payload_bytes[1]
+            )?;
+            writeln!(
+                m,
+                "| µs | p50 | p99 | p99.9 | max |\n| --- | ---: | ---: | ---: | ---: |"
+            )?;
+            row_us(
+                m,
+                "lockstep loop (command → plant step → state)",
+                &i.loop_rtt_ns,
+            )?;
+            row_us(
+                m,
+                "bare iceoryx2 ping-pong, busy-polled",
+                &i.iceoryx2_rtt_ns,
+            )?;
+            row_us(m, "Unix socket ping-pong, blocking", &i.uds_rtt_ns)?;
+            row_us(m, "Unix socket ping-pong, busy-polled", &i.uds_spin_rtt_ns)?;
+            let r = &i.loop_over_iceoryx2;
+            writeln!(
+                m,
+                "| ratio loop / iceoryx2 | {} | {} | {} | {} |",
+                num(r.p50),
+                num(r.p99),
+                num(r.p999),
+                num(r.max)
+            )?;
+            let r = &i.uds_over_loop;
+            writeln!(
+                m,
+                "| ratio Unix socket / loop | {} | {} | {} | {} |",
+                num(r.p50),
+                num(r.p99),
+                num(r.p999),
+                num(r.max)
+            )?;
+            writeln!(m, "\nLoop round trip source: {}.\n", i.loop_rtt_source)?;
+        }
+        if let Some(j) = &self.jitter {
+            let s = &j.settings;
+            writeln!(
+                m,
+                "### Wake-up lateness at {} µs, SCHED_FIFO {}, CPU {}, {} s each (spin {} µs)\n",
+                s.interval_us, s.priority, s.cpu, s.seconds, s.spin_us
+            )?;
+            writeln!(
+                m,
+                "| µs | p50 | p99 | p99.9 | max |\n| --- | ---: | ---: | ---: | ---: |"
+            )?;
+            row_us(m, "cyclictest", &j.cyclictest_ns)?;
+            row_us(m, "controller, sleep only", &j.sleep_ns)?;
+            row_us(m, "controller, with spin", &j.spin_ns)?;
+            let r = &j.sleep_over_cyclictest;
+            writeln!(
+                m,
+                "| ratio sleep / cyclictest | {} | {} | {} | {} |",
+                num(r.p50),
+                num(r.p99),
+                num(r.p999),
+                num(r.max)
+            )?;
+            let r = &j.spin_over_cyclictest;
+            writeln!(
+                m,
+                "| ratio spin / cyclictest | {} | {} | {} | {} |",
+                num(r.p50),
+                num(r.p99),
+                num(r.p999),
+                num(r.max)
+            )?;
+            writeln!(
+                m,
+                "\nMisses: sleep only {}, with spin {}. cyclictest: `{}`.\n",
+                j.misses[0], j.misses[1], j.cyclictest_command
+            )?;
+        }
+        if let Some(r) = &self.rate {
+            writeln!(
+                m,
+                "### Rate sweep (realtime, plant + controller + logger, {} s per rate)\n",
+                r.seconds
+            )?;
+            writeln!(
+                m,
+                "| rate | ticks | misses | miss ratio | lateness p99.9 µs | spin µs | CPU % plant / controller / logger | logger lost | cyclictest late > 1 period |\n\
+                 | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: |"
+            )?;
+            for row in &r.rows {
+                let cpu = |k: &str| {
+                    row.cpu_pct
+                        .get(k)
+                        .map_or("–".to_string(), |v| format!("{v:.0}"))
+                };
+                writeln!(
+                    m,
+                    "| {} Hz | {} | {} | {} | {} | {} | {} / {} / {} | {} | {} of {} |{}",
+                    row.hz,
+                    row.ticks,
+                    row.misses,
+                    sci(row.miss_ratio),
+                    num(row.lateness_p999_ns / 1e3),
+                    row.spin_us,
+                    cpu("plant_sim"),
+                    cpu("controller"),
+                    cpu("logger"),
+                    row.log_lost.map_or("–".into(), |v| v.to_string()),
+                    row.cyclictest_late,
+                    row.cyclictest_loops,
+                    row.error.as_ref().map_or(String::new(), |e| format!(
+                        " failed: {}",
+                        e.lines().next().unwrap_or("")
+                    ))
+                )?;
+            }
+            writeln!(
+                m,
+                "\nHighest clean rate (miss ratio < 1e-3): {} Hz.\n",
+                r.max_clean_hz
+            )?;
+        }
+        if let Some(l) = &self.lockstep {
+            writeln!(m, "### Lockstep throughput ({} ticks)\n", l.ticks)?;
+            writeln!(
+                m,
+                "| ticks/s | value | ratio to in-process |\n| --- | ---: | ---: |"
+            )?;
+            writeln!(
+                m,
+                "| `fnnpid run --mode lockstep`, whole run | {:.0} | {} |",
+                l.ticks_per_s,
+                num(l.ratio)
+            )?;
+            writeln!(
+                m,
+                "| same run, steady (1 / median cycle) | {:.0} | {} |",
+                l.steady_ticks_per_s,
+                num(l.steady_ratio)
+            )?;
+            writeln!(
+                m,
+                "| in-process loop | {:.0} | 1 |",
+                l.inprocess_ticks_per_s
+            )?;
+            writeln!(m)?;
+        }
+        if let Some(c) = &self.compute {
+            writeln!(
+                m,
+                "### Per-tick compute ({} ticks per law, clock overhead {:.0} ns included)\n",
+                c.ticks, c.clock_overhead_ns
+            )?;
+            writeln!(
+                m,
+                "| ns | p50 | p99 | max | share of 1 kHz (p50 / p99) | share of 10 kHz (p50 / p99) |\n| --- | ---: | ---: | ---: | ---: | ---: |"
+            )?;
+            for (k, p) in &c.compute_ns {
+                let s = |hz: &str| {
+                    c.share_pct
+                        .get(k)
+                        .and_then(|m| m.get(hz))
+                        .map_or("–".into(), |v| format!("{:.3} % / {:.3} %", v[0], v[1]))
+                };
+                writeln!(
+                    m,
+                    "| `Controller::step` {k} | {:.0} | {:.0} | {:.0} | {} | {} |",
+                    p.p50,
+                    p.p99,
+                    p.max,
+                    s("1000"),
+                    s("10000")
+                )?;
+            }
+            let p = &c.plant_step_ns;
+            writeln!(
+                m,
+                "| `Plant::step` | {:.0} | {:.0} | {:.0} | | |\n",
+                p.p50, p.p99, p.max
+            )?;
+        }
+        if !self.footprint.is_empty() {
+            writeln!(m, "### Footprint\n")?;
+            writeln!(m, "| run | process | peak RSS (VmHWM) MiB | RssShmem MiB | Pss_Shmem MiB | CPU s |\n| --- | --- | ---: | ---: | ---: | ---: |")?;
+            for (run, procs) in &self.footprint {
+                for (name, u) in procs {
+                    writeln!(
+                        m,
+                        "| {run} | {name} | {:.1} | {:.1} | {:.1} | {:.2} |",
+                        u.vm_hwm_kb as f64 / 1024.0,
+                        u.rss_shmem_kb as f64 / 1024.0,
+                        u.pss_shmem_kb as f64 / 1024.0,
+                        u.cpu_s
+                    )?;
+                }
+            }
+            writeln!(m)?;
+        }
+        if !self.errors.is_empty() {
+            writeln!(m, "### Stages that failed\n")?;
+            for (k, e) in &self.errors {
+                writeln!(m, "- {k}: {}", e.replace('\n', " "))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+fn yes(b: bool) -> &'static str {
+    if b {
+        "yes"
+    } else {
+        "no"
+    }
+}
+
+fn compact(v: &Value) -> String {
+    match v {
+        Value::Null => "–".into(),
+        Value::Array(a) if a.is_empty() => "none".into(),
+        other => other.to_string().replace('|', "/"),
+    }
+}
+
+fn num(v: f64) -> String {
+    if !v.is_finite() {
+        "–".into()
+    } else if v.abs() >= 100.0 {
+        format!("{v:.0}")
+    } else if v.abs() >= 10.0 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:.2}")
+    }
+}
+
+fn sci(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else {
+        format!("{v:.1e}")
+    }
+}
+
+fn row_us(m: &mut String, name: &str, p: &Percentiles) -> std::fmt::Result {
+    writeln!(
+        m,
+        "| {name} | {} | {} | {} | {} |",
+        num(p.p50 / 1e3),
+        num(p.p99 / 1e3),
+        num(p.p999 / 1e3),
+        num(p.max / 1e3)
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn targets_compare_in_the_right_direction() {
+        assert!(target("a", 1.0, true, 1.3).met);
+        assert!(!target("a", 1.4, true, 1.3).met);
+        assert!(target("b", 6.0, false, 5.0).met);
+        assert!(!target("b", f64::NAN, false, 5.0).met);
+    }
+
+    #[test]
+    fn numbers_are_short() {
+        assert_eq!(num(1234.5), "1234");
+        assert_eq!(num(12.34), "12.3");
+        assert_eq!(num(1.234), "1.23");
+        assert_eq!(num(f64::NAN), "–");
+    }
+}

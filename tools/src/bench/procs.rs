@@ -1,0 +1,358 @@
+//! Child processes of the bench: spawned in their own process group, watched
+//! through `/proc`, and always killed and reaped, on every path (guard on drop).
+//!
+//! An unreaped child keeps its iceoryx2 node alive, so every [`Guard`] reaps its
+//! child when dropped, after SIGTERM to the whole group (the child and anything
+//! it started), then SIGKILL if it has not gone after a grace period.
+
+use std::collections::BTreeMap;
+use std::os::unix::process::CommandExt;
+use std::path::Path;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use serde::Serialize;
+
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(_sig: libc::c_int) {
+    INTERRUPTED.store(true, Ordering::SeqCst);
+}
+
+/// Makes SIGINT and SIGTERM set a flag instead of ending the bench at once, so
+/// that every guard runs and no child outlives the bench.
+pub fn catch_interrupts() {
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        let mut sa: libc::sigaction = std::mem::zeroed();
+        sa.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as usize;
+        libc::sigemptyset(&mut sa.sa_mask);
+        libc::sigaction(libc::SIGINT, &sa, std::ptr::null_mut());
+        libc::sigaction(libc::SIGTERM, &sa, std::ptr::null_mut());
+    }
+}
+
+/// Fails if the user asked the bench to stop.
+pub fn check_interrupt() -> Result<()> {
+    if INTERRUPTED.load(Ordering::SeqCst) {
+        bail!("interrupted");
+    }
+    Ok(())
+}
+
+/// CPU time and memory of one process, read from `/proc`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct ProcUsage {
+    /// User + system CPU time (s), from `/proc/<pid>/stat` utime + stime.
+    pub cpu_s: f64,
+    /// Peak resident set (kB), `VmHWM`.
+    pub vm_hwm_kb: u64,
+    /// Resident shared memory (kB), `RssShmem`, largest seen.
+    pub rss_shmem_kb: u64,
+    /// Proportional share of shared memory (kB), `Pss_Shmem`, largest seen.
+    pub pss_shmem_kb: u64,
+}
+
+fn clock_ticks() -> f64 {
+    // SAFETY: sysconf has no preconditions.
+    let t = unsafe { libc::sysconf(libc::_SC_CLK_TCK) };
+    if t > 0 {
+        t as f64
+    } else {
+        100.0
+    }
+}
+
+/// `(comm, utime + stime in s, start time in ticks)` of a process.
+fn read_stat(pid: u32) -> Option<(String, f64, u64)> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    let open = s.find('(')?;
+    let close = s.rfind(')')?;
+    let comm = s[open + 1..close].to_string();
+    // Fields after the comm, numbered from 3 (state).
+    let rest: Vec<&str> = s[close + 1..].split_whitespace().collect();
+    let field = |n: usize| rest.get(n - 3).and_then(|v| v.parse::<u64>().ok());
+    let cpu = (field(14)? + field(15)?) as f64 / clock_ticks();
+    Some((comm, cpu, field(22)?))
+}
+
+fn read_kb(path: &str, key: &str) -> Option<u64> {
+    let s = std::fs::read_to_string(path).ok()?;
+    s.lines().find(|l| l.starts_with(key)).and_then(|l| {
+        l[key.len()..]
+            .trim()
+            .trim_end_matches("kB")
+            .trim()
+            .parse()
+            .ok()
+    })
+}
+
+/// Direct children of `pid` (all threads).
+fn children_of(pid: u32) -> Vec<u32> {
+    let mut out = Vec::new();
+    let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
+        return out;
+    };
+    for t in tasks.flatten() {
+        if let Ok(s) = std::fs::read_to_string(t.path().join("children")) {
+            out.extend(s.split_whitespace().filter_map(|p| p.parse::<u32>().ok()));
+        }
+    }
+    out
+}
+
+/// `pid` and every process below it.
+pub fn descendants(pid: u32) -> Vec<u32> {
+    let mut out = vec![pid];
+    let mut i = 0;
+    while i < out.len() && out.len() < 256 {
+        let kids = children_of(out[i]);
+        out.extend(kids);
+        i += 1;
+    }
+    out
+}
+
+/// A spawned child in its own process group, killed and reaped on drop.
+pub struct Guard {
+    name: String,
+    child: Option<Child>,
+    /// Processes seen below the child, by pid: (comm, start time, usage).
+    seen: BTreeMap<u32, (String, u64, ProcUsage)>,
+}
+
+impl Guard {
+    /// Spawns `cmd` (stdout and stderr to `log` if given) in a new process group.
+    pub fn spawn(name: &str, cmd: &mut Command, log: Option<&Path>) -> Result<Self> {
+        cmd.process_group(0).stdin(Stdio::null());
+        if let Some(log) = log {
+            let f = std::fs::File::create(log)
+                .with_context(|| format!("cannot create {}", log.display()))?;
+            let f2 = f.try_clone()?;
+            cmd.stdout(f).stderr(f2);
+        }
+        let child = cmd
+            .spawn()
+            .with_context(|| format!("cannot start {name} ({:?})", cmd.get_program()))?;
+        Ok(Self {
+            name: name.to_string(),
+            child: Some(child),
+            seen: BTreeMap::new(),
+        })
+    }
+
+    /// The child's pid.
+    pub fn pid(&self) -> u32 {
+        self.child.as_ref().map_or(0, Child::id)
+    }
+
+    /// The name given at spawn.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Reads CPU time and memory of the child and everything below it.
+    pub fn sample(&mut self) {
+        if self.child.is_none() {
+            return;
+        }
+        for pid in descendants(self.pid()) {
+            let Some((comm, cpu, start)) = read_stat(pid) else {
+                continue;
+            };
+            let e = self
+                .seen
+                .entry(pid)
+                .or_insert_with(|| (comm.clone(), start, ProcUsage::default()));
+            if e.1 != start {
+                *e = (comm, start, ProcUsage::default());
+            }
+            let u = &mut e.2;
+            u.cpu_s = u.cpu_s.max(cpu);
+            let status = format!("/proc/{pid}/status");
+            if let Some(v) = read_kb(&status, "VmHWM:") {
+                u.vm_hwm_kb = u.vm_hwm_kb.max(v);
+            }
+            if let Some(v) = read_kb(&status, "RssShmem:") {
+                u.rss_shmem_kb = u.rss_shmem_kb.max(v);
+            }
+            if let Some(v) = read_kb(&format!("/proc/{pid}/smaps_rollup"), "Pss_Shmem:") {
+                u.pss_shmem_kb = u.pss_shmem_kb.max(v);
+            }
+        }
+    }
+
+    /// Usage of every process seen under the child, by command name (`comm`,
+    /// at most 15 characters). The child itself is included.
+    pub fn usage(&self) -> BTreeMap<String, ProcUsage> {
+        let mut out = BTreeMap::new();
+        for (comm, _, u) in self.seen.values() {
+            out.insert(comm.clone(), *u);
+        }
+        out
+    }
+
+    /// Has the child exited? Does not reap it, so that `/proc/<pid>/stat`
+    /// still gives its final CPU time.
+    fn exited(&self) -> bool {
+        let mut info: libc::siginfo_t = unsafe { std::mem::zeroed() };
+        // SAFETY: waitid with WNOWAIT only inspects the child's state.
+        let r = unsafe {
+            libc::waitid(
+                libc::P_PID,
+                self.pid() as libc::id_t,
+                &mut info,
+                libc::WEXITED | libc::WNOHANG | libc::WNOWAIT,
+            )
+        };
+        // SAFETY: si_pid is set by waitid when a child changed state.
+        r == 0 && unsafe { info.si_pid() } != 0
+    }
+
+    /// Waits for the child to exit within `timeout`, sampling `/proc` every
+    /// `every` and calling `tick` (for progress) between samples. Kills it and
+    /// fails if it does not finish in time or the bench is interrupted.
+    pub fn wait(
+        &mut self,
+        timeout: Duration,
+        every: Duration,
+        mut tick: impl FnMut(),
+    ) -> Result<ExitStatus> {
+        let start = Instant::now();
+        loop {
+            self.sample();
+            if self.exited() {
+                self.sample();
+                break;
+            }
+            tick();
+            if let Err(e) = check_interrupt() {
+                self.kill();
+                return Err(e);
+            }
+            if start.elapsed() > timeout {
+                self.kill();
+                bail!(
+                    "{} did not finish within {:.0} s; killed",
+                    self.name,
+                    timeout.as_secs_f64()
+                );
+            }
+            std::thread::sleep(every);
+        }
+        let child = self.child.as_mut().context("child already reaped")?;
+        let status = child
+            .wait()
+            .with_context(|| format!("cannot reap {}", self.name))?;
+        self.child = None;
+        self.kill_strays();
+        Ok(status)
+    }
+
+    /// Waits and fails unless the child exited with status 0.
+    pub fn wait_ok(&mut self, timeout: Duration, tick: impl FnMut()) -> Result<()> {
+        let status = self.wait(timeout, Duration::from_millis(20), tick)?;
+        if !status.success() {
+            bail!("{} failed: {status}", self.name);
+        }
+        Ok(())
+    }
+
+    /// SIGTERM to the group, a grace period, SIGKILL, then reap.
+    pub fn kill(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            let pgid = child.id() as libc::pid_t;
+            // SAFETY: signalling our own child's process group.
+            unsafe { libc::killpg(pgid, libc::SIGTERM) };
+            let deadline = Instant::now() + Duration::from_secs(3);
+            while Instant::now() < deadline {
+                if matches!(child.try_wait(), Ok(Some(_))) {
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            // SAFETY: as above; harmless if the group is gone.
+            unsafe { libc::killpg(pgid, libc::SIGKILL) };
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+        self.kill_strays();
+    }
+
+    /// SIGKILL to any process seen below the child that still runs (same pid
+    /// and same start time, so a reused pid is never hit).
+    fn kill_strays(&mut self) {
+        let own = self.child.as_ref().map(Child::id);
+        for (pid, (_, start, _)) in &self.seen {
+            if Some(*pid) == own {
+                continue;
+            }
+            if let Some((_, _, now_start)) = read_stat(*pid) {
+                if now_start == *start {
+                    // SAFETY: a process this bench started (indirectly).
+                    unsafe { libc::kill(*pid as libc::pid_t, libc::SIGKILL) };
+                }
+            }
+        }
+    }
+}
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+
+/// A prefix unique to this bench run and stage: `fnnpid-bench-<pid>-<n>-<tag>`.
+pub fn unique_prefix(tag: &str) -> String {
+    use std::sync::atomic::AtomicU32;
+    static N: AtomicU32 = AtomicU32::new(0);
+    let n = N.fetch_add(1, Ordering::SeqCst);
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos());
+    format!(
+        "fbench-{}-{n}-{:x}-{tag}",
+        std::process::id(),
+        nanos & 0xffff
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn guard_kills_and_reaps_on_drop() {
+        let mut cmd = Command::new("sleep");
+        cmd.arg("30");
+        let g = Guard::spawn("sleep", &mut cmd, None).unwrap();
+        let pid = g.pid();
+        assert!(Path::new(&format!("/proc/{pid}")).exists());
+        drop(g);
+        // Reaped: no zombie left under that pid.
+        assert!(read_stat(pid).is_none());
+    }
+
+    #[test]
+    fn wait_reports_cpu_of_a_finished_child() {
+        let mut cmd = Command::new("sh");
+        cmd.args(["-c", "i=0; while [ $i -lt 20000 ]; do i=$((i+1)); done"]);
+        let mut g = Guard::spawn("sh", &mut cmd, None).unwrap();
+        g.wait_ok(Duration::from_secs(30), || {}).unwrap();
+        let u = g.usage();
+        assert!(u.contains_key("sh"));
+        assert!(u["sh"].vm_hwm_kb > 0);
+    }
+
+    #[test]
+    fn prefixes_are_unique_and_valid() {
+        let a = unique_prefix("x");
+        let b = unique_prefix("x");
+        assert_ne!(a, b);
+        assert!(shared::services::validate_prefix(&a).is_ok());
+    }
+}

@@ -1,0 +1,187 @@
+//! Stage 1, IPC round trip: the lockstep loop's own round trip against a bare
+//! iceoryx2 ping-pong and a Unix-socket ping-pong, same payloads, same run.
+//!
+//! The loop's round trip is "command published → plant step → state received"
+//! as the controller sees it. When `timing.json` carries `loop_rtt_ns` it is
+//! taken as is; otherwise it is derived from the lockstep controller's own
+//! histograms: in lockstep a release is the arrival of the state, so
+//! `cycle = (release → command publish) + round trip`, and
+//! `release → publish = state_age − lateness` (lateness being stamp → release).
+//! The derivation subtracts medians from each percentile of `cycle`; it is an
+//! estimate, and bench.json says which source was used.
+
+use std::path::Path;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use serde::Serialize;
+
+use super::ipc::{self, Transport};
+use super::looprun::{self, Bins, LoopRun};
+use super::stats::{Percentiles, Ratios};
+use super::variant::Variant;
+
+/// What stage 1 measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct RttReport {
+    /// The lockstep loop's round trip (ns).
+    pub loop_rtt_ns: Percentiles,
+    /// Where `loop_rtt_ns` came from.
+    pub loop_rtt_source: String,
+    /// Bare iceoryx2 ping-pong, busy-polled (ns).
+    pub iceoryx2_rtt_ns: Percentiles,
+    /// Unix-domain socket ping-pong, blocking reads (ns).
+    pub uds_rtt_ns: Percentiles,
+    /// Unix-domain socket ping-pong, non-blocking and busy-polled (ns).
+    pub uds_spin_rtt_ns: Percentiles,
+    /// Loop / bare iceoryx2, per percentile.
+    pub loop_over_iceoryx2: Ratios,
+    /// Unix socket (blocking) / loop, per percentile.
+    pub uds_over_loop: Ratios,
+    /// Unix socket (busy-polled) / loop, per percentile.
+    pub uds_spin_over_loop: Ratios,
+    /// Bytes of the command (ping) and the state (pong).
+    pub payload_bytes: [usize; 2],
+    /// Round trips per ping-pong.
+    pub samples: u64,
+    /// Ticks of the lockstep run.
+    pub loop_ticks: u64,
+}
+
+/// The loop's round trip from a lockstep controller's `timing.json`.
+pub fn loop_rtt(run: &LoopRun) -> Result<(Percentiles, String)> {
+    let ticks = run.timing_f64("ticks").unwrap_or(0.0) as u64;
+    if let Some(p) = run
+        .timing("loop_rtt_ns")
+        .and_then(|v| Percentiles::from_json(v, ticks))
+    {
+        return Ok((p, "controller's loop_rtt_ns histogram".into()));
+    }
+    let get = |k: &str| {
+        run.timing(k)
+            .and_then(|v| Percentiles::from_json(v, ticks))
+            .with_context(|| format!("timing.json has no timing.{k}"))
+    };
+    let cycle = get("cycle_ns")?;
+    let age = get("state_age_ns")?;
+    let late = get("lateness_ns")?;
+    let before_publish = (age.p50 - late.p50).max(0.0);
+    let sub = |x: f64| (x - before_publish).max(0.0);
+    let p = Percentiles {
+        count: cycle.count,
+        p50: sub(cycle.p50),
+        p90: sub(cycle.p90),
+        p99: sub(cycle.p99),
+        p999: sub(cycle.p999),
+        p9999: sub(cycle.p9999),
+        max: sub(cycle.max),
+    };
+    Ok((
+        p,
+        format!(
+            "estimated: lockstep cycle_ns minus the median release-to-publish time \
+             (state_age p50 − lateness p50 = {before_publish:.0} ns)"
+        ),
+    ))
+}
+
+/// Runs stage 1.
+#[allow(clippy::too_many_arguments)]
+pub fn run(
+    bins: &Bins,
+    scenario_text: &str,
+    scenario_origin: &str,
+    controller: &str,
+    samples: u64,
+    loop_ticks: u64,
+    dir: &Path,
+    mut tick: impl FnMut(),
+) -> Result<RttReport> {
+    std::fs::create_dir_all(dir)?;
+    let pingpong = bins.get("pingpong")?;
+    let warmup = (samples / 10).clamp(100, 10_000);
+    let iox = ipc::measure(&pingpong, Transport::Iceoryx2, samples, warmup, dir)?;
+    tick();
+    let uds = ipc::measure(&pingpong, Transport::Uds, samples, warmup, dir)?;
+    tick();
+    let uds_spin = ipc::measure(&pingpong, Transport::UdsSpin, samples, warmup, dir)?;
+    tick();
+
+    // The lockstep loop: plant_sim and controller only (no logger), so that
+    // the round trip is the loop's alone.
+    let base = shared::Scenario::parse(scenario_text, scenario_origin)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let period = base.timing.period_s;
+    let variant = Variant {
+        duration_s: Some(loop_ticks as f64 * period),
+        ..Variant::default()
+    };
+    let scen = dir.join("lockstep-rtt.toml");
+    variant.write(scenario_text, scenario_origin, &scen)?;
+    let run = looprun::plant_and_controller(
+        bins,
+        &scen,
+        "lockstep",
+        &["--controller".to_string(), controller.to_string()],
+        &dir.join("lockstep-rtt"),
+        Duration::from_secs(120),
+        &mut tick,
+    )?;
+    let (loop_rtt_ns, loop_rtt_source) = loop_rtt(&run)?;
+    Ok(RttReport {
+        loop_over_iceoryx2: Ratios::of(&loop_rtt_ns, &iox),
+        uds_over_loop: Ratios::of(&uds, &loop_rtt_ns),
+        uds_spin_over_loop: Ratios::of(&uds_spin, &loop_rtt_ns),
+        loop_rtt_ns,
+        loop_rtt_source,
+        iceoryx2_rtt_ns: iox,
+        uds_rtt_ns: uds,
+        uds_spin_rtt_ns: uds_spin,
+        payload_bytes: [
+            std::mem::size_of::<shared::msg::JointCommand>(),
+            std::mem::size_of::<shared::msg::PlantState>(),
+        ],
+        samples,
+        loop_ticks,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::BTreeMap;
+
+    fn p(v: f64) -> serde_json::Value {
+        serde_json::json!({"p50": v, "p90": v, "p99": v * 2.0, "p999": v * 3.0, "p9999": v * 4.0, "max": v * 5.0})
+    }
+
+    fn run_with(timing: serde_json::Value) -> LoopRun {
+        LoopRun {
+            summary: serde_json::json!({ "timing": timing }),
+            usage: BTreeMap::new(),
+            wall_s: 1.0,
+            dir: "/tmp".into(),
+        }
+    }
+
+    #[test]
+    fn prefers_the_controllers_own_histogram() {
+        let r = run_with(
+            serde_json::json!({"ticks": 10, "loop_rtt_ns": p(1000.0), "cycle_ns": p(9.0)}),
+        );
+        let (rtt, src) = loop_rtt(&r).unwrap();
+        assert_eq!(rtt.p50, 1000.0);
+        assert!(src.contains("loop_rtt_ns"));
+    }
+
+    #[test]
+    fn derives_from_cycle_minus_release_to_publish() {
+        let r = run_with(serde_json::json!({
+            "ticks": 10, "cycle_ns": p(5000.0), "state_age_ns": p(1500.0), "lateness_ns": p(500.0)
+        }));
+        let (rtt, src) = loop_rtt(&r).unwrap();
+        assert_eq!(rtt.p50, 4000.0);
+        assert_eq!(rtt.p99, 9000.0);
+        assert!(src.starts_with("estimated"));
+    }
+}

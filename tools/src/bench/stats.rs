@@ -1,0 +1,192 @@
+//! Percentile summaries shared by every sub-benchmark, and the ratios between them.
+
+use hdrhistogram::Histogram;
+use serde::{Deserialize, Serialize};
+
+/// Highest value a benchmark histogram records (10 s in nanoseconds); larger
+/// values are clamped so that one absurd sample cannot lose the whole run.
+pub const MAX_NS: u64 = 10_000_000_000;
+
+/// Percentiles of one distribution, in nanoseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Percentiles {
+    /// Number of samples.
+    pub count: u64,
+    /// Median.
+    pub p50: f64,
+    /// 90th percentile.
+    pub p90: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// 99.9th percentile.
+    pub p999: f64,
+    /// 99.99th percentile.
+    pub p9999: f64,
+    /// Largest sample.
+    pub max: f64,
+}
+
+impl Percentiles {
+    /// Reads the percentiles of a histogram of nanoseconds.
+    pub fn of(h: &Histogram<u64>) -> Self {
+        Self {
+            count: h.len(),
+            p50: h.value_at_quantile(0.5) as f64,
+            p90: h.value_at_quantile(0.9) as f64,
+            p99: h.value_at_quantile(0.99) as f64,
+            p999: h.value_at_quantile(0.999) as f64,
+            p9999: h.value_at_quantile(0.9999) as f64,
+            max: h.max() as f64,
+        }
+    }
+
+    /// Reads the percentiles from a JSON object with `p50`, `p90`, `p99`, `p999`,
+    /// `p9999` and `max` (the layout of the controller's `timing.json`). Missing
+    /// keys are `None`; `p90` and `p9999` default to NaN-free neighbours.
+    pub fn from_json(v: &serde_json::Value, count: u64) -> Option<Self> {
+        let f = |k: &str| v.get(k).and_then(serde_json::Value::as_f64);
+        let p99 = f("p99")?;
+        let p999 = f("p999")?;
+        Some(Self {
+            count,
+            p50: f("p50")?,
+            p90: f("p90").unwrap_or(p99),
+            p99,
+            p999,
+            p9999: f("p9999").unwrap_or(p999),
+            max: f("max")?,
+        })
+    }
+
+    /// The four figures every table shows: p50, p99, p99.9, max.
+    pub fn headline(&self) -> [f64; 4] {
+        [self.p50, self.p99, self.p999, self.max]
+    }
+
+    /// Every figure is a finite number.
+    pub fn is_finite(&self) -> bool {
+        [
+            self.p50, self.p90, self.p99, self.p999, self.p9999, self.max,
+        ]
+        .iter()
+        .all(|x| x.is_finite())
+    }
+}
+
+/// Ratio of `a` to `b` per percentile (p50, p99, p99.9, max).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Ratios {
+    /// Ratio of the medians.
+    pub p50: f64,
+    /// Ratio of the 99th percentiles.
+    pub p99: f64,
+    /// Ratio of the 99.9th percentiles.
+    pub p999: f64,
+    /// Ratio of the maxima.
+    pub max: f64,
+}
+
+impl Ratios {
+    /// `a / b` per percentile; a zero denominator gives 0 (and is flagged in
+    /// the Markdown), so that bench.json never holds NaN or infinity.
+    pub fn of(a: &Percentiles, b: &Percentiles) -> Self {
+        Self {
+            p50: ratio(a.p50, b.p50),
+            p99: ratio(a.p99, b.p99),
+            p999: ratio(a.p999, b.p999),
+            max: ratio(a.max, b.max),
+        }
+    }
+}
+
+/// `a / b`, or 0 where `b` is not a positive number.
+pub fn ratio(a: f64, b: f64) -> f64 {
+    if b > 0.0 && a.is_finite() && b.is_finite() {
+        a / b
+    } else {
+        0.0
+    }
+}
+
+/// A histogram of nanoseconds from 1 ns to [`MAX_NS`], 3 significant digits.
+pub fn new_histogram() -> Histogram<u64> {
+    // The bounds are constants that hdrhistogram accepts (low >= 1, high >= 2·low).
+    Histogram::new_with_bounds(1, MAX_NS, 3).expect("constant histogram bounds are valid")
+}
+
+/// Records one sample, clamped to the histogram's range.
+pub fn record(h: &mut Histogram<u64>, ns: u64) {
+    let _ = h.record(ns.clamp(1, MAX_NS));
+}
+
+/// Percentile-distribution points of a histogram, HdrHistogram style:
+/// `(percentile in %, value in µs)`, for the log-percentile plot.
+pub fn distribution(h: &Histogram<u64>) -> Vec<(f64, f64)> {
+    let mut out = Vec::new();
+    if h.is_empty() {
+        return out;
+    }
+    let mut q = 0.0_f64;
+    // Halve the distance to 100 % at each step, as HdrHistogram's
+    // percentile output does, down to one sample's worth.
+    let floor = 1.0 / h.len() as f64;
+    loop {
+        out.push((q * 100.0, h.value_at_quantile(q) as f64 / 1000.0));
+        let rest = 1.0 - q;
+        if rest <= floor {
+            break;
+        }
+        q += rest / 4.0;
+        if out.len() > 200 {
+            break;
+        }
+    }
+    out.push((100.0, h.max() as f64 / 1000.0));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_of_uniform_samples() {
+        let mut h = new_histogram();
+        for v in 1..=1000u64 {
+            record(&mut h, v * 1000);
+        }
+        let p = Percentiles::of(&h);
+        assert_eq!(p.count, 1000);
+        assert!((p.p50 - 500_000.0).abs() <= 500.0);
+        assert!((p.max - 1_000_000.0).abs() <= 1000.0);
+        assert!(p.is_finite());
+    }
+
+    #[test]
+    fn ratio_of_zero_is_zero_not_nan() {
+        assert_eq!(ratio(1.0, 0.0), 0.0);
+        assert_eq!(ratio(f64::NAN, 1.0), 0.0);
+        assert_eq!(ratio(3.0, 2.0), 1.5);
+    }
+
+    #[test]
+    fn from_json_reads_timing_layout() {
+        let v = serde_json::json!({"p50": 1.0, "p90": 2.0, "p99": 3.0, "p999": 4.0, "p9999": 5.0, "max": 6.0});
+        let p = Percentiles::from_json(&v, 7).unwrap();
+        assert_eq!(p.headline(), [1.0, 3.0, 4.0, 6.0]);
+        assert_eq!(p.count, 7);
+        assert!(Percentiles::from_json(&serde_json::json!({"p50": 1.0}), 0).is_none());
+    }
+
+    #[test]
+    fn distribution_ends_at_max() {
+        let mut h = new_histogram();
+        for v in 1..=10_000u64 {
+            record(&mut h, v);
+        }
+        let d = distribution(&h);
+        assert_eq!(d.first().map(|p| p.0), Some(0.0));
+        assert_eq!(d.last().map(|p| p.0), Some(100.0));
+        assert!(d.windows(2).all(|w| w[0].1 <= w[1].1));
+    }
+}

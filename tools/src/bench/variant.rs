@@ -1,0 +1,129 @@
+//! Scenario variants: the user's scenario with the bench's rate, length and
+//! real-time settings written over it, validated before any process starts.
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use shared::Scenario;
+use toml::{Table, Value};
+
+/// What a bench stage changes in the scenario.
+#[derive(Debug, Clone, Default)]
+pub struct Variant {
+    /// `timing.period_s`.
+    pub period_s: Option<f64>,
+    /// `timing.duration_s`.
+    pub duration_s: Option<f64>,
+    /// `runtime.priority`.
+    pub priority: Option<u8>,
+    /// `runtime.cpu`.
+    pub cpu: Option<usize>,
+    /// Other `runtime.*` keys (for example the bounded spin), set as given.
+    pub runtime: Vec<(String, Value)>,
+}
+
+fn section<'a>(t: &'a mut Table, name: &str) -> &'a mut Table {
+    let v = t
+        .entry(name.to_string())
+        .or_insert_with(|| Value::Table(Table::new()));
+    if !v.is_table() {
+        *v = Value::Table(Table::new());
+    }
+    match v {
+        Value::Table(t) => t,
+        _ => unreachable!("just made a table"),
+    }
+}
+
+impl Variant {
+    /// Applies the variant to scenario text; returns the new text, validated.
+    pub fn apply(&self, base: &str, origin: &str) -> Result<String> {
+        let mut t: Table = toml::from_str(base).with_context(|| format!("{origin} is not TOML"))?;
+        // Disturbance steps are scheduled in simulated time and may fall after
+        // a shortened run; they do not change the timing being measured.
+        if self.duration_s.is_some() {
+            t.remove("disturbance");
+        }
+        {
+            let timing = section(&mut t, "timing");
+            if let Some(p) = self.period_s {
+                timing.insert("period_s".into(), Value::Float(p));
+            }
+            if let Some(d) = self.duration_s {
+                timing.insert("duration_s".into(), Value::Float(d));
+            }
+        }
+        {
+            let rt = section(&mut t, "runtime");
+            if let Some(p) = self.priority {
+                rt.insert("priority".into(), Value::Integer(i64::from(p)));
+            }
+            if let Some(c) = self.cpu {
+                rt.insert("cpu".into(), Value::Integer(c as i64));
+            }
+            for (k, v) in &self.runtime {
+                rt.insert(k.clone(), v.clone());
+            }
+        }
+        let text = toml::to_string_pretty(&t).context("cannot write the scenario variant")?;
+        Scenario::parse(&text, &format!("{origin} (bench variant)"))
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        Ok(text)
+    }
+
+    /// Applies the variant and writes it to `path`.
+    pub fn write(&self, base: &str, origin: &str, path: &Path) -> Result<()> {
+        let text = self.apply(base, origin)?;
+        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BASE: &str = r#"
+[initial]
+q = [0.3, 0.5]
+dq = [0.0, 0.0]
+[surface]
+enabled = false
+normal = [0.0, 1.0]
+offset = -0.5
+stiffness = 1e4
+[timing]
+period_s = 0.001
+duration_s = 10.0
+[trajectory]
+kind = "none"
+[controller]
+kind = "none"
+torque_limit = 10.0
+"#;
+
+    #[test]
+    fn sets_rate_length_and_priority() {
+        let v = Variant {
+            period_s: Some(1e-4),
+            duration_s: Some(2.0),
+            priority: Some(70),
+            cpu: Some(1),
+            runtime: Vec::new(),
+        };
+        let text = v.apply(BASE, "base").unwrap();
+        let s = Scenario::parse(&text, "x").unwrap();
+        assert_eq!(s.timing.period_s, 1e-4);
+        assert_eq!(s.timing.duration_s, 2.0);
+        assert_eq!(s.runtime.priority, 70);
+        assert_eq!(s.runtime.cpu, Some(1));
+    }
+
+    #[test]
+    fn refuses_an_invalid_variant() {
+        let v = Variant {
+            priority: Some(0),
+            ..Variant::default()
+        };
+        assert!(v.apply(BASE, "base").is_err());
+    }
+}

@@ -1,0 +1,121 @@
+//! `pingpong`: the bare peers `fnnpid bench` measures the loop against.
+//!
+//! Two processes, one ping and one pong, exchanging the loop's own payloads (a
+//! `JointCommand` out, a `PlantState` back) over iceoryx2 or a Unix-domain
+//! socket. The ping side writes its round-trip percentiles (ns) as JSON.
+//!
+//! ```text
+//! terminal 1: pingpong iox-pong --prefix demo
+//! terminal 2: pingpong iox-ping --prefix demo --samples 100000
+//! terminal 1: pingpong uds-pong --socket /tmp/pp.sock
+//! terminal 2: pingpong uds-ping --socket /tmp/pp.sock --samples 100000
+//! ```
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use tools::bench::{ipc, stats::Percentiles, uds};
+
+#[derive(Debug, Parser)]
+#[command(about = "Bare iceoryx2 and Unix-socket ping-pong peers for `fnnpid bench`")]
+struct Cli {
+    #[command(subcommand)]
+    role: Role,
+}
+
+#[derive(Debug, clap::Args)]
+struct PingArgs {
+    /// Measured round trips.
+    #[arg(long, default_value_t = 100_000)]
+    samples: u64,
+    /// Round trips run first and not measured.
+    #[arg(long, default_value_t = 1_000)]
+    warmup: u64,
+    /// Write the percentiles (JSON) here instead of stdout.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Role {
+    /// iceoryx2 ping side (busy-polls for the answer).
+    IoxPing {
+        /// Service-name prefix shared with the pong peer.
+        #[arg(long)]
+        prefix: String,
+        #[command(flatten)]
+        ping: PingArgs,
+    },
+    /// iceoryx2 pong side.
+    IoxPong {
+        /// Service-name prefix shared with the ping peer.
+        #[arg(long)]
+        prefix: String,
+    },
+    /// Unix-socket ping side.
+    UdsPing {
+        /// Socket path the pong peer listens on.
+        #[arg(long)]
+        socket: PathBuf,
+        /// Non-blocking socket, busy-polled.
+        #[arg(long)]
+        spin: bool,
+        /// Ignored (accepted so both transports take the same flags).
+        #[arg(long)]
+        prefix: Option<String>,
+        #[command(flatten)]
+        ping: PingArgs,
+    },
+    /// Unix-socket pong side.
+    UdsPong {
+        /// Socket path to listen on.
+        #[arg(long)]
+        socket: PathBuf,
+        /// Non-blocking socket, busy-polled.
+        #[arg(long)]
+        spin: bool,
+        /// Ignored (accepted so both transports take the same flags).
+        #[arg(long)]
+        prefix: Option<String>,
+    },
+}
+
+fn write(h: &hdrhistogram::Histogram<u64>, out: Option<&PathBuf>) -> Result<()> {
+    let text = serde_json::to_string_pretty(&Percentiles::of(h))?;
+    match out {
+        Some(p) => std::fs::write(p, text).with_context(|| format!("cannot write {}", p.display())),
+        None => {
+            println!("{text}");
+            Ok(())
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.role {
+        Role::IoxPing { prefix, ping } => {
+            let h = ipc::iox_ping(&prefix, ping.samples, ping.warmup)?;
+            write(&h, ping.out.as_ref())
+        }
+        Role::IoxPong { prefix } => ipc::iox_pong(&prefix),
+        Role::UdsPing {
+            socket, spin, ping, ..
+        } => {
+            let h = uds::uds_ping(&socket, spin, ping.samples, ping.warmup)?;
+            write(&h, ping.out.as_ref())
+        }
+        Role::UdsPong { socket, spin, .. } => uds::uds_pong(&socket, spin),
+    }
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("pingpong: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
