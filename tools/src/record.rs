@@ -5,29 +5,8 @@ use std::fmt::Write as _;
 
 /// The columns of `ticks.csv`, in order.
 pub const COLUMNS: &[&str] = &[
-    "tick",
-    "t",
-    "q1",
-    "q2",
-    "dq1",
-    "dq2",
-    "x",
-    "y",
-    "x_ref",
-    "y_ref",
-    "x_cmd",
-    "y_cmd",
-    "f_n",
-    "f_ref",
-    "tau1",
-    "tau2",
-    "kp",
-    "ki",
-    "kd",
-    "kp_f",
-    "ki_f",
-    "kd_f",
-    "penetration",
+    "tick", "t", "q1", "q2", "dq1", "dq2", "x", "y", "x_ref", "y_ref", "x_cmd", "y_cmd", "f_n",
+    "f_ref", "tau1", "tau2", "kp", "ki", "kd", "kp_f", "ki_f", "kd_f", "penetration",
 ];
 
 /// Everything recorded of one tick. All f64 are written with Rust's shortest
