@@ -5,8 +5,10 @@
 
 pub mod bench;
 pub mod launch;
+pub mod logger;
 pub mod metrics;
 pub mod record;
 pub mod report;
+pub mod results;
 pub mod runfolder;
 pub mod sim;
