@@ -55,7 +55,7 @@ pub struct JitterReport {
     pub rt: Value,
     /// "degraded: …" notes of the controller, if any.
     pub degraded: Value,
-    /// Percentile distributions `(percentile %, µs)` for the plot: sleep, spin, cyclictest.
+    /// Percentile distributions `(percentile %, ns)` for the plot: sleep, spin, cyclictest.
     pub distribution: Distributions,
 }
 
@@ -145,12 +145,12 @@ fn lateness(run: &LoopRun) -> Result<(Percentiles, Vec<(f64, f64)>)> {
     let dist = match lateness_from_hlog(&run.dir.join("timing.hlog")) {
         Some(h) => stats::distribution(&h),
         None => vec![
-            (50.0, p.p50 / 1e3),
-            (90.0, p.p90 / 1e3),
-            (99.0, p.p99 / 1e3),
-            (99.9, p.p999 / 1e3),
-            (99.99, p.p9999 / 1e3),
-            (100.0, p.max / 1e3),
+            (50.0, p.p50),
+            (90.0, p.p90),
+            (99.0, p.p99),
+            (99.9, p.p999),
+            (99.99, p.p9999),
+            (100.0, p.max),
         ],
     };
     Ok((p, dist))

@@ -393,7 +393,17 @@ fn checkpoint(report: &BenchReport, out: &Path) -> bool {
     procs::check_interrupt().is_err()
 }
 
-/// Draws the lateness percentile plot (controller beside cyclictest).
+/// Draws the lateness percentile plot (controller beside cyclictest) into
+/// `DIR/lateness-percentiles.png`; a failure to draw is reported, not fatal.
 fn plot_jitter(j: &jitter::JitterReport, out: &Path) {
-    let _ = (j, out);
+    let d = &j.distribution;
+    let series: [(&str, &[(f64, f64)]); 3] = [
+        ("cyclictest", &d.cyclictest),
+        ("controller, sleep only", &d.sleep),
+        ("controller, with spin", &d.spin),
+    ];
+    let path = out.join("lateness-percentiles.png");
+    if let Err(e) = crate::report::plot_percentiles(&series, &path) {
+        eprintln!("bench: cannot draw {}: {e}", path.display());
+    }
 }

@@ -120,7 +120,8 @@ pub fn record(h: &mut Histogram<u64>, ns: u64) {
 }
 
 /// Percentile-distribution points of a histogram, HdrHistogram style:
-/// `(percentile in %, value in µs)`, for the log-percentile plot.
+/// `(percentile in %, value in ns)`, for the log-percentile plot
+/// (`tools::report::plot_percentiles`).
 pub fn distribution(h: &Histogram<u64>) -> Vec<(f64, f64)> {
     let mut out = Vec::new();
     if h.is_empty() {
@@ -131,7 +132,7 @@ pub fn distribution(h: &Histogram<u64>) -> Vec<(f64, f64)> {
     // percentile output does, down to one sample's worth.
     let floor = 1.0 / h.len() as f64;
     loop {
-        out.push((q * 100.0, h.value_at_quantile(q) as f64 / 1000.0));
+        out.push((q * 100.0, h.value_at_quantile(q) as f64));
         let rest = 1.0 - q;
         if rest <= floor {
             break;
@@ -141,7 +142,7 @@ pub fn distribution(h: &Histogram<u64>) -> Vec<(f64, f64)> {
             break;
         }
     }
-    out.push((100.0, h.max() as f64 / 1000.0));
+    out.push((100.0, h.max() as f64));
     out
 }
 

@@ -126,4 +126,27 @@ torque_limit = 10.0
         };
         assert!(v.apply(BASE, "base").is_err());
     }
+
+    #[test]
+    fn the_shipped_scenarios_accept_every_bench_variant() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
+        let Ok(files) = std::fs::read_dir(&dir) else {
+            return;
+        };
+        for f in files.flatten() {
+            let text = std::fs::read_to_string(f.path()).unwrap();
+            for hz in [1000u64, 2000, 5000, 10_000, 20_000] {
+                let v = Variant {
+                    period_s: Some(1.0 / hz as f64),
+                    duration_s: Some(1.0),
+                    priority: Some(80),
+                    cpu: Some(1),
+                    runtime: vec![("spin_ns".into(), Value::Integer(10_000))],
+                };
+                if let Err(e) = v.apply(&text, &f.path().display().to_string()) {
+                    panic!("{hz} Hz: {e:#}");
+                }
+            }
+        }
+    }
 }

@@ -1,0 +1,142 @@
+//! `bench --quick` end to end, through the library: every figure the issue
+//! names is present in bench.json and finite. No timing is asserted.
+//!
+//! The bench spawns `plant_sim`, `controller` (other packages, so not built
+//! for this test by cargo), `fnnpid`, `logger` and `pingpong` from the target
+//! directory; the first two are built here with the same cargo and profile.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+
+use clap::Parser;
+use serde_json::Value;
+use tools::bench::BenchArgs;
+
+#[derive(Debug, Parser)]
+struct Wrapper {
+    #[command(flatten)]
+    bench: BenchArgs,
+}
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The target profile directory this test runs from (`…/debug` or `…/release`).
+fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let deps = exe.parent().expect("deps directory");
+    deps.parent().expect("profile directory").to_path_buf()
+}
+
+fn build_loop_binaries(dir: &Path) {
+    if dir.join("plant_sim").is_file() && dir.join("controller").is_file() {
+        return;
+    }
+    let mut cmd = Command::new(env!("CARGO"));
+    cmd.current_dir(workspace())
+        .args(["build", "-p", "plant_sim", "-p", "controller", "--bins"]);
+    if dir.file_name().is_some_and(|n| n == "release") {
+        cmd.arg("--release");
+    }
+    if let Some(target) = dir.parent() {
+        cmd.env("CARGO_TARGET_DIR", target);
+    }
+    let status = cmd.status().expect("cargo runs");
+    assert!(status.success(), "cannot build plant_sim and controller");
+}
+
+fn scenario() -> PathBuf {
+    let paper = workspace().join("scenarios/paper.toml");
+    if paper.is_file() {
+        paper
+    } else {
+        workspace().join("scenarios/passive.toml")
+    }
+}
+
+fn get<'a>(v: &'a Value, path: &str) -> &'a Value {
+    let mut cur = v;
+    for k in path.split('.') {
+        cur = cur
+            .get(k)
+            .unwrap_or_else(|| panic!("bench.json has no `{path}` (missing `{k}`)"));
+    }
+    cur
+}
+
+fn finite(v: &Value, path: &str) {
+    let x = get(v, path)
+        .as_f64()
+        .unwrap_or_else(|| panic!("`{path}` is not a number: {}", get(v, path)));
+    assert!(x.is_finite(), "`{path}` is not finite: {x}");
+}
+
+#[test]
+fn bench_quick_writes_every_figure() {
+    let bins = bin_dir();
+    build_loop_binaries(&bins);
+    let out = tempfile::tempdir().expect("temp dir");
+    let w = Wrapper::parse_from([
+        "bench".as_ref(),
+        "--quick".as_ref(),
+        "--out".as_ref(),
+        out.path().as_os_str(),
+        "--scenario".as_ref(),
+        scenario().as_os_str(),
+        "--bin-dir".as_ref(),
+        bins.as_os_str(),
+    ]);
+    let code = tools::bench::run(&w.bench).expect("bench runs");
+    let text = std::fs::read_to_string(out.path().join("bench.json")).expect("bench.json written");
+    let v: Value = serde_json::from_str(&text).expect("bench.json is JSON");
+    assert_eq!(get(&v, "errors"), &serde_json::json!({}), "stages failed");
+    assert_eq!(code, ExitCode::SUCCESS);
+
+    for h in [
+        "ipc.loop_rtt_ns",
+        "ipc.iceoryx2_rtt_ns",
+        "ipc.uds_rtt_ns",
+        "jitter.sleep_ns",
+        "jitter.spin_ns",
+        "jitter.cyclictest_ns",
+    ] {
+        for p in ["p50", "p99", "p999", "max"] {
+            finite(&v, &format!("{h}.{p}"));
+        }
+    }
+    for f in [
+        "ipc.loop_over_iceoryx2.p50",
+        "ipc.uds_over_loop.p50",
+        "jitter.sleep_over_cyclictest.p99",
+        "jitter.spin_over_cyclictest.p99",
+        "rate.max_clean_hz",
+        "lockstep.ticks_per_s",
+        "lockstep.inprocess_ticks_per_s",
+        "lockstep.ratio",
+        "compute.plant_step_ns.p50",
+        "machine.cores",
+    ] {
+        finite(&v, f);
+    }
+    for law in ["pid", "fuzzy-pid", "fnn-pid"] {
+        for p in ["p50", "p99", "max"] {
+            finite(&v, &format!("compute_ns.{law}.{p}"));
+        }
+    }
+    let rows = get(&v, "rate.rows").as_array().expect("rate.rows is a list");
+    assert_eq!(rows.len(), 5, "one row per rate of the sweep");
+    for (i, _) in rows.iter().enumerate() {
+        let row = &rows[i];
+        assert!(row["error"].is_null(), "rate row {i} failed: {}", row["error"]);
+        finite(row, "miss_ratio");
+    }
+    assert!(get(&v, "machine.preempt_rt").is_boolean());
+    assert!(!get(&v, "machine.cpu_model").as_str().unwrap_or("").is_empty());
+    assert!(!get(&v, "machine.kernel").as_str().unwrap_or("").is_empty());
+    assert!(!get(&v, "rt_granted").is_null(), "real-time settings granted are recorded");
+    assert!(!get(&v, "command").as_str().unwrap_or("").is_empty());
+    assert!(!get(&v, "footprint").as_object().map_or(true, |m| m.is_empty()));
+    let md = std::fs::read_to_string(out.path().join("bench.md")).expect("bench.md written");
+    assert!(md.contains("| target |"), "bench.md has the targets table");
+}
