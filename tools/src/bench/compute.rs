@@ -3,8 +3,8 @@
 //! scenario (the same calls the processes make), and the controller's share
 //! of the period at 1 kHz and 10 kHz.
 //!
-//! Each call is timed with two `Instant::now()` reads, which adds the clock's
-//! own cost (tens of ns, reported as `clock_overhead_ns`) to every sample;
+//! Each call is timed between two `Instant::now()` reads, which adds about
+//! one read's cost (tens of ns, reported as `clock_overhead_ns`) to every sample;
 //! the criterion benches of `controller/` and `plant_sim/` give the
 //! overhead-free figures.
 
@@ -34,7 +34,7 @@ pub struct ComputeReport {
     pub plant_step_ns: Percentiles,
     /// Per law and rate: `{"p50_pct", "p99_pct"}` of the period.
     pub share_pct: BTreeMap<String, BTreeMap<String, [f64; 2]>>,
-    /// Cost of one `Instant::now()` pair (ns), included in every sample.
+    /// Cost of one `Instant::now()` read (ns), included in every sample.
     pub clock_overhead_ns: f64,
     /// Ticks timed per law.
     pub ticks: u64,
@@ -76,6 +76,7 @@ fn time_law(
 /// Runs stage 5 over `ticks` ticks per law (at most the scenario's length).
 pub fn run(scenario: &Scenario, ticks: u64) -> Result<ComputeReport> {
     let ticks = ticks.min(scenario.ticks()).max(1);
+    let clock_overhead_ns = clock_overhead();
     let mut compute_ns = BTreeMap::new();
     let mut share_pct = BTreeMap::new();
     let mut plant_step_ns = None;
@@ -107,7 +108,7 @@ pub fn run(scenario: &Scenario, ticks: u64) -> Result<ComputeReport> {
         compute_ns,
         plant_step_ns: plant_step_ns.unwrap_or_default(),
         share_pct,
-        clock_overhead_ns: clock_overhead(),
+        clock_overhead_ns,
         ticks,
     })
 }

@@ -18,32 +18,44 @@ use super::stats;
 /// Histogram buckets asked of cyclictest (µs); later wake-ups are overflows.
 pub const BUCKETS_US: u64 = 20_000;
 
-/// Finds `cyclictest` on the PATH, installing `rt-tests` if it is missing.
-pub fn ensure_installed() -> Result<PathBuf> {
+/// `apt-get ARGS`, its output appended to `log`.
+fn apt_get(args: &[&str], log: &Path) -> std::io::Result<std::process::ExitStatus> {
+    let f = std::fs::OpenOptions::new().create(true).append(true).open(log)?;
+    let f2 = f.try_clone()?;
+    Command::new("apt-get")
+        .args(args)
+        .env("DEBIAN_FRONTEND", "noninteractive")
+        .stdin(std::process::Stdio::null())
+        .stdout(f)
+        .stderr(f2)
+        .status()
+}
+
+/// Finds `cyclictest` on the PATH, installing `rt-tests` if it is missing
+/// (apt-get's output goes to `log`).
+pub fn ensure_installed(log: &Path) -> Result<PathBuf> {
     if let Some(p) = find_on_path("cyclictest") {
         return Ok(p);
     }
-    eprintln!("bench: cyclictest not found; installing rt-tests (apt-get install -y rt-tests)");
-    let status = Command::new("apt-get")
-        .args(["install", "-y", "-q", "rt-tests"])
-        .env("DEBIAN_FRONTEND", "noninteractive")
-        .status();
+    eprintln!(
+        "bench: cyclictest not found; installing rt-tests (apt-get install -y rt-tests, log in {})",
+        log.display()
+    );
+    let status = apt_get(&["install", "-y", "-q", "rt-tests"], log);
     let ok = matches!(&status, Ok(s) if s.success());
     if !ok {
         // The package lists may be missing on a fresh machine.
-        let _ = Command::new("apt-get").args(["update", "-q"]).status();
-        let again = Command::new("apt-get")
-            .args(["install", "-y", "-q", "rt-tests"])
-            .env("DEBIAN_FRONTEND", "noninteractive")
-            .status();
+        let _ = apt_get(&["update", "-q"], log);
+        let again = apt_get(&["install", "-y", "-q", "rt-tests"], log);
         if !matches!(&again, Ok(s) if s.success()) {
             bail!(
-                "cyclictest is missing and `apt-get install -y rt-tests` failed ({}); \
+                "cyclictest is missing and `apt-get install -y rt-tests` failed ({}; see {}); \
                  install rt-tests (Debian/Ubuntu) or put cyclictest on the PATH, then rerun",
                 match again {
                     Ok(s) => s.to_string(),
                     Err(e) => e.to_string(),
-                }
+                },
+                log.display()
             );
         }
     }

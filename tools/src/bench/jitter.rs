@@ -57,6 +57,9 @@ pub struct JitterReport {
     pub degraded: Value,
     /// Percentile distributions `(percentile %, ns)` for the plot: sleep, spin, cyclictest.
     pub distribution: Distributions,
+    /// CPU and memory of plant_sim and controller in the sleep-only run.
+    #[serde(skip)]
+    pub usage: std::collections::BTreeMap<String, super::procs::ProcUsage>,
 }
 
 /// HdrHistogram-style percentile distributions of the three runs.
@@ -244,6 +247,7 @@ pub fn run(
             spin: spin_dist,
             cyclictest: stats::distribution(&ct.hist),
         },
+        usage: sleep.usage.clone(),
         sleep_ns,
         spin_ns,
         cyclictest_ns,

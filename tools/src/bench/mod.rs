@@ -260,7 +260,13 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         &out.join("ipc"),
         || progress.tick(),
     ) {
-        Ok(r) => report.ipc = Some(r),
+        Ok(mut r) => {
+            if let Some(c) = &report.compute {
+                r.subtract_plant_step(c.plant_step_ns.p50);
+            }
+            report.footprint.insert("lockstep, plant_sim + controller".into(), r.usage.clone());
+            report.ipc = Some(r);
+        }
         Err(e) => fail(&mut report, "ipc", e),
     }
     if checkpoint(&report, out) {
@@ -268,7 +274,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     }
 
     // 2 and 3 need cyclictest.
-    let ct = cyclictest::ensure_installed();
+    let ct = cyclictest::ensure_installed(&out.join("apt-get.log"));
     progress.stage("wake-up lateness vs cyclictest", est[2]);
     match &ct {
         Ok(exe) => {
@@ -286,6 +292,10 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
                     report.rt_granted = j.rt.clone();
                     report.degraded = j.degraded.clone();
                     plot_jitter(&j, out);
+                    report.footprint.insert(
+                        format!("realtime {} µs, plant_sim + controller", j.settings.interval_us),
+                        j.usage.clone(),
+                    );
                     report.jitter = Some(j);
                 }
                 Err(e) => fail(&mut report, "jitter", e),
@@ -315,7 +325,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
                     if let Some(row) = r.rows.iter().find(|r| r.error.is_none()) {
                         report
                             .footprint
-                            .insert(format!("realtime {} Hz", row.hz), row.usage.clone());
+                            .insert(format!("realtime {} Hz, fnnpid run", row.hz), row.usage.clone());
                     }
                     report.rate = Some(r);
                 }
@@ -340,7 +350,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         || progress.tick(),
     ) {
         Ok(l) => {
-            report.footprint.insert("lockstep".into(), l.usage.clone());
+            report.footprint.insert("lockstep, fnnpid run".into(), l.usage.clone());
             report.lockstep = Some(l);
         }
         Err(e) => fail(&mut report, "lockstep", e),

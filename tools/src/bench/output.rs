@@ -251,7 +251,16 @@ impl BenchReport {
                 num(r.p999),
                 num(r.max)
             )?;
-            writeln!(m, "\nLoop round trip source: {}.\n", i.loop_rtt_source)?;
+            writeln!(m, "\nLoop round trip source: {}.", i.loop_rtt_source)?;
+            if let (Some(a), Some(r)) = (i.loop_minus_plant_step_p50_ns, i.loop_minus_plant_step_over_iceoryx2_p50) {
+                writeln!(
+                    m,
+                    "Without the plant's own step (p50 of `Plant::step` subtracted): {} µs, {} × the bare iceoryx2 round trip.",
+                    num(a / 1e3),
+                    num(r)
+                )?;
+            }
+            writeln!(m)?;
         }
         if let Some(j) = &self.jitter {
             let s = &j.settings;
@@ -310,7 +319,7 @@ impl BenchReport {
                 };
                 writeln!(
                     m,
-                    "| {} Hz | {} | {} | {} | {} | {} | {} / {} / {} | {} | {} of {} |{}",
+                    "| {} Hz | {} | {} | {} | {} | {} | {} / {} / {} | {} | {} of {} |",
                     row.hz,
                     row.ticks,
                     row.misses,
@@ -323,11 +332,11 @@ impl BenchReport {
                     row.log_lost.map_or("–".into(), |v| v.to_string()),
                     row.cyclictest_late,
                     row.cyclictest_loops,
-                    row.error.as_ref().map_or(String::new(), |e| format!(
-                        " failed: {}",
-                        e.lines().next().unwrap_or("")
-                    ))
                 )?;
+            }
+            for row in r.rows.iter().filter(|r| r.error.is_some()) {
+                let e = row.error.as_deref().unwrap_or("");
+                writeln!(m, "\n{} Hz failed: {}", row.hz, e.replace('\n', " "))?;
             }
             writeln!(
                 m,

@@ -46,6 +46,24 @@ pub struct RttReport {
     pub samples: u64,
     /// Ticks of the lockstep run.
     pub loop_ticks: u64,
+    /// Loop round trip p50 minus one `Plant::step` p50 (stage 5): the part
+    /// of the round trip that is IPC and process overhead (ns).
+    pub loop_minus_plant_step_p50_ns: Option<f64>,
+    /// `loop_minus_plant_step_p50_ns / iceoryx2_rtt_ns.p50`.
+    pub loop_minus_plant_step_over_iceoryx2_p50: Option<f64>,
+    /// CPU and memory of plant_sim and controller in the lockstep run.
+    #[serde(skip)]
+    pub usage: std::collections::BTreeMap<String, super::procs::ProcUsage>,
+}
+
+impl RttReport {
+    /// Records the loop's round trip without the plant's own compute.
+    pub fn subtract_plant_step(&mut self, plant_step_p50_ns: f64) {
+        let ipc_only = (self.loop_rtt_ns.p50 - plant_step_p50_ns).max(0.0);
+        self.loop_minus_plant_step_p50_ns = Some(ipc_only);
+        self.loop_minus_plant_step_over_iceoryx2_p50 =
+            Some(super::stats::ratio(ipc_only, self.iceoryx2_rtt_ns.p50));
+    }
 }
 
 /// The loop's round trip from a lockstep controller's `timing.json`.
@@ -143,6 +161,9 @@ pub fn run(
         ],
         samples,
         loop_ticks,
+        loop_minus_plant_step_p50_ns: None,
+        loop_minus_plant_step_over_iceoryx2_p50: None,
+        usage: run.usage.clone(),
     })
 }
 
