@@ -154,11 +154,15 @@ impl HistSet {
     /// Records one tick; never allocates (values beyond the range saturate).
     pub fn record(&mut self, s: &TickTiming) {
         self.lateness.saturating_record(s.lateness_ns.max(0) as u64);
-        self.compute.saturating_record(s.compute_ns);
         if let Some(c) = s.cycle_ns {
             self.cycle.saturating_record(c);
         }
-        self.state_age.saturating_record(s.state_age_ns);
+        // Compute time and state age describe control steps on a fresh state;
+        // a stale tick (held or safe command) has neither.
+        if s.fresh {
+            self.compute.saturating_record(s.compute_ns);
+            self.state_age.saturating_record(s.state_age_ns);
+        }
     }
 
     fn reset(&mut self) {
@@ -195,6 +199,8 @@ pub struct TickTiming {
     pub cycle_ns: Option<u64>,
     /// State stamp to command publish (ns).
     pub state_age_ns: u64,
+    /// The tick ran the control law on a new valid state.
+    pub fresh: bool,
 }
 
 /// Percentiles of one histogram, as in `timing.json`.
@@ -252,6 +258,8 @@ pub struct Stats {
     pub rejected: u64,
     /// Ticks that commanded the safe output.
     pub safe: u64,
+    /// Wall time of the loop, first release to last publish (ns).
+    pub elapsed_ns: u64,
 }
 
 impl Stats {
@@ -267,6 +275,7 @@ impl Stats {
             stale: 0,
             rejected: 0,
             safe: 0,
+            elapsed_ns: 0,
         }
     }
 
@@ -299,6 +308,12 @@ impl Stats {
             stale: self.stale,
             rejected: self.rejected,
             safe: self.safe,
+            elapsed_s: self.elapsed_ns as f64 * 1e-9,
+            ticks_per_s: if self.elapsed_ns == 0 {
+                0.0
+            } else {
+                self.ticks as f64 / (self.elapsed_ns as f64 * 1e-9)
+            },
             lateness_ns: Percentiles::of(&self.hist.lateness),
             compute_ns: Percentiles::of(&self.hist.compute),
             cycle_ns: Percentiles::of(&self.hist.cycle),
@@ -332,6 +347,10 @@ pub struct TimingSummary {
     pub rejected: u64,
     /// Ticks that commanded the safe output.
     pub safe: u64,
+    /// Wall time of the loop (s).
+    pub elapsed_s: f64,
+    /// Loop rate (ticks per wall-clock second): the lockstep speed.
+    pub ticks_per_s: f64,
     /// Release lateness.
     pub lateness_ns: Percentiles,
     /// Compute time.
@@ -542,6 +561,7 @@ mod tests {
             compute_ns: u64::MAX,
             cycle_ns: Some(5),
             state_age_ns: 7,
+            fresh: true,
         });
         assert_eq!(h.lateness.distinct_values(), len);
         assert_eq!(h.lateness.len(), 1);
@@ -562,6 +582,7 @@ mod tests {
                     compute_ns: 5,
                     cycle_ns: Some(500),
                     state_age_ns: 20,
+                    fresh: true,
                 },
             );
         }

@@ -115,6 +115,7 @@ pub struct Loop {
     stale_run: u32,
     prev_release: Option<u64>,
     last_reject: Option<String>,
+    loop_start: Option<u64>,
 }
 
 impl Loop {
@@ -138,6 +139,7 @@ impl Loop {
             stale_run: 0,
             prev_release: None,
             last_reject: None,
+            loop_start: None,
         }
     }
 
@@ -163,6 +165,12 @@ impl Loop {
                 self.send_safe_stop();
                 Err(e)
             }
+        }
+    }
+
+    fn started(&mut self, now: u64) {
+        if self.loop_start.is_none() {
+            self.loop_start = Some(now);
         }
     }
 
@@ -437,8 +445,9 @@ impl Loop {
                         .map(|r| format!("; last sample rejected: {r}"))
                         .unwrap_or_default();
                     return Ok(Some(Outcome::SafeStop(format!(
-                        "plant lost: no valid state for {} ticks (since state tick {pt}; limit runtime.plant_lost_ticks){why}",
-                        self.stale_run
+                        "plant lost: no valid state for {} ticks (last valid state tick: {}; limit runtime.plant_lost_ticks){why}",
+                        self.stale_run,
+                        self.check.last_tick().map_or("none".to_string(), |t| t.to_string())
                     ))));
                 }
                 let out = if matches!(input, Input::Rejected)
@@ -491,6 +500,7 @@ impl Loop {
             } else {
                 published.saturating_sub(state_stamp)
             },
+            fresh: matches!(input, Input::Fresh(_)),
         };
         self.prev_release = Some(woke_ns);
         self.ports.send_telemetry(Telemetry {
@@ -513,6 +523,10 @@ impl Loop {
             consecutive_misses: self.stats.consecutive_misses,
             flags: tflags,
         })?;
+        self.started(woke_ns);
+        if let Some(s0) = self.loop_start {
+            self.stats.elapsed_ns = now_ns() - s0;
+        }
         self.stats.hist.record(&timing);
         self.hlog.record(published, &timing);
         Ok(self.miss_limit())

@@ -136,6 +136,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         }
     };
     stop::install();
+    if !args.verbose {
+        iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
+    }
     match cleanup::remove_dead_nodes(iceoryx2::config::Config::global_config()) {
         Ok(c) if c.removed + c.failed > 0 => eprintln!(
             "fnnpid run: removed the stale resources of {} dead iceoryx2 node(s){}",
@@ -225,7 +228,9 @@ fn plan(args: &RunArgs) -> Result<Plan, BadInput> {
 fn prepare_out(out: &Path) -> Result<PathBuf, BadInput> {
     let shown = out.display();
     if out.exists() && !out.is_dir() {
-        return Err(BadInput(format!("run folder `{shown}` exists and is not a directory")));
+        return Err(BadInput(format!(
+            "run folder `{shown}` exists and is not a directory"
+        )));
     }
     RunFolder::create(out).map_err(|e| BadInput(e.to_string()))?;
     let entries: Vec<_> = std::fs::read_dir(out)
@@ -300,18 +305,19 @@ impl Children {
     }
 }
 
-fn child_args(plan: &Plan, mode: Mode, with_mode: bool) -> Vec<String> {
+/// `--scenario S --prefix P --mode M`, plus `--out DIR` when `with_out`.
+fn child_args(plan: &Plan, mode: Mode, with_out: bool) -> Vec<String> {
     let mut a = vec![
         "--scenario".to_string(),
         plan.scenario_file.display().to_string(),
         "--prefix".to_string(),
         plan.prefix.clone(),
-        "--out".to_string(),
-        plan.out.display().to_string(),
+        "--mode".to_string(),
+        mode.as_str().to_string(),
     ];
-    if with_mode {
-        a.push("--mode".to_string());
-        a.push(mode.as_str().to_string());
+    if with_out {
+        a.push("--out".to_string());
+        a.push(plan.out.display().to_string());
     }
     a
 }
@@ -319,7 +325,8 @@ fn child_args(plan: &Plan, mode: Mode, with_mode: bool) -> Vec<String> {
 fn supervise(args: &RunArgs, plan: &Plan) -> Result<Outcome> {
     let (tx, rx) = mpsc::channel::<Line>();
     let spawn = |name: &'static str, extra: &[String], pgid: i32| -> Result<ChildProc> {
-        let mut a = child_args(plan, args.mode, true);
+        // The plant writes no files.
+        let mut a = child_args(plan, args.mode, name != "plant_sim");
         a.extend_from_slice(extra);
         ChildProc::spawn(name, &plan.bin_dir.join(name), &a, pgid, tx.clone())
             .with_context(|| format!("cannot start `{name}`"))
@@ -371,7 +378,9 @@ fn supervise(args: &RunArgs, plan: &Plan) -> Result<Outcome> {
     // 2. Plant and controller (the progress subscription first, so no port
     // joins while the loop runs).
     let progress = Progress::new(plan, args.mode);
-    kids.plant = Some(spawn("plant_sim", &[], pgid)?);
+    // The plant starts once the controller and the logger subscribe to its state.
+    let plant_extra = ["--wait-subscribers".to_string(), "2".to_string()];
+    kids.plant = Some(spawn("plant_sim", &plant_extra, pgid)?);
     let ctrl_extra = ["--controller".to_string(), kind_name(plan.kind).to_string()];
     kids.controller = Some(spawn("controller", &ctrl_extra, pgid)?);
 
@@ -451,8 +460,14 @@ fn failure(c: &ChildProc, status: std::process::ExitStatus) -> String {
     )
 }
 
+/// iceoryx2's start-up notice that no config file exists (defaults are used
+/// on purpose): two lines per process, hidden unless `--verbose`.
+fn is_config_notice(text: &str) -> bool {
+    text.contains("\"Config::global_config()\"") || text.contains("No config file was loaded")
+}
+
 fn show(bar: Option<&ProgressBar>, l: &Line, verbose: bool) {
-    if !l.stderr && !verbose {
+    if !verbose && (!l.stderr || is_config_notice(&l.text)) {
         return;
     }
     let text = format!("[{}] {}", l.child, l.text);
