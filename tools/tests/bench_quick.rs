@@ -124,19 +124,33 @@ fn bench_quick_writes_every_figure() {
             finite(&v, &format!("compute_ns.{law}.{p}"));
         }
     }
-    let rows = get(&v, "rate.rows").as_array().expect("rate.rows is a list");
+    let rows = get(&v, "rate.rows")
+        .as_array()
+        .expect("rate.rows is a list");
     assert_eq!(rows.len(), 5, "one row per rate of the sweep");
     for (i, _) in rows.iter().enumerate() {
         let row = &rows[i];
-        assert!(row["error"].is_null(), "rate row {i} failed: {}", row["error"]);
+        assert!(
+            row["error"].is_null(),
+            "rate row {i} failed: {}",
+            row["error"]
+        );
         finite(row, "miss_ratio");
     }
     assert!(get(&v, "machine.preempt_rt").is_boolean());
-    assert!(!get(&v, "machine.cpu_model").as_str().unwrap_or("").is_empty());
+    assert!(!get(&v, "machine.cpu_model")
+        .as_str()
+        .unwrap_or("")
+        .is_empty());
     assert!(!get(&v, "machine.kernel").as_str().unwrap_or("").is_empty());
-    assert!(!get(&v, "rt_granted").is_null(), "real-time settings granted are recorded");
+    assert!(
+        !get(&v, "rt_granted").is_null(),
+        "real-time settings granted are recorded"
+    );
     assert!(!get(&v, "command").as_str().unwrap_or("").is_empty());
-    assert!(!get(&v, "footprint").as_object().map_or(true, |m| m.is_empty()));
+    assert!(!get(&v, "footprint")
+        .as_object()
+        .map_or(true, |m| m.is_empty()));
     let md = std::fs::read_to_string(out.path().join("bench.md")).expect("bench.md written");
     assert!(md.contains("| target |"), "bench.md has the targets table");
 }

@@ -20,7 +20,10 @@ pub const BUCKETS_US: u64 = 20_000;
 
 /// `apt-get ARGS`, its output appended to `log`.
 fn apt_get(args: &[&str], log: &Path) -> std::io::Result<std::process::ExitStatus> {
-    let f = std::fs::OpenOptions::new().create(true).append(true).open(log)?;
+    let f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(log)?;
     let f2 = f.try_clone()?;
     Command::new("apt-get")
         .args(args)

@@ -175,10 +175,7 @@ fn controller_run(
         duration_s: Some(s.seconds),
         priority: Some(s.priority),
         cpu: Some(s.cpu),
-        runtime: vec![(
-            "spin_ns".into(),
-            toml::Value::Integer((spin_us * 1000) as i64),
-        )],
+        runtime: super::variant::timing_run_keys(spin_us),
     };
     let scen = dir.join("scenario.toml");
     variant.write(scenario_text, origin, &scen)?;

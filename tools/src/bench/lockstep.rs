@@ -1,6 +1,12 @@
 //! Stage 4, lockstep throughput: ticks per second of the three-process
 //! lockstep run (`fnnpid run --mode lockstep`, logger on) against the
-//! in-process closed loop (`tools::sim::run`) on the same scenario.
+//! in-process closed loop (`tools::sim::run`'s calls) on the same scenario.
+//!
+//! Start-up (three processes, iceoryx2 nodes, handshake) and shut-down (log
+//! drain) cost a fixed time that would swamp a short run, so the headline
+//! figure is differential: a long and a short run, ticks over wall time of
+//! the difference. The whole-run and the controller's steady figures are
+//! reported beside it.
 
 use std::collections::BTreeMap;
 use std::hint::black_box;
@@ -12,7 +18,7 @@ use serde::Serialize;
 use shared::scenario::ControllerKind;
 use shared::Scenario;
 
-use super::looprun::{self, Bins};
+use super::looprun::{self, Bins, LoopRun};
 use super::procs::ProcUsage;
 use super::stats::ratio;
 use super::variant::Variant;
@@ -20,38 +26,98 @@ use super::variant::Variant;
 /// What stage 4 measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct LockstepReport {
-    /// Ticks of each run.
+    /// Ticks of the long run.
     pub ticks: u64,
-    /// `fnnpid run --mode lockstep`: ticks over the whole run's wall time
-    /// (start-up, handshake and log flush included).
+    /// Ticks of the short run whose wall time is subtracted.
+    pub short_ticks: u64,
+    /// `fnnpid run --mode lockstep` (plant, controller, logger), ticks per
+    /// second with start-up and shut-down taken out: the difference in ticks
+    /// over the difference in wall time of a long and a short run.
     pub ticks_per_s: f64,
-    /// The same run's steady rate: 1 s / median controller cycle.
+    /// The long run's ticks over its whole wall time (start-up, handshake,
+    /// log flush included): what a user waits for.
+    pub whole_run_ticks_per_s: f64,
+    /// The long run's steady rate from the controller: 1 s / median cycle.
     pub steady_ticks_per_s: f64,
-    /// In-process loop (`tools::sim::run`, no files), ticks per second.
+    /// In-process closed loop (the same calls as `tools::sim::run`, no
+    /// files, construction not timed), ticks per second.
     pub inprocess_ticks_per_s: f64,
     /// `ticks_per_s / inprocess_ticks_per_s`.
     pub ratio: f64,
+    /// `whole_run_ticks_per_s / inprocess_ticks_per_s`.
+    pub whole_run_ratio: f64,
     /// `steady_ticks_per_s / inprocess_ticks_per_s`.
     pub steady_ratio: f64,
-    /// Wall time of the three-process run (s).
-    pub wall_s: f64,
-    /// Samples the logger lost, if reported (must be 0 in lockstep).
+    /// Wall time of the long and the short run (s).
+    pub wall_s: [f64; 2],
+    /// Samples the logger lost in the long run, if reported (must be 0 in lockstep).
     pub log_lost: Option<u64>,
-    /// Peak memory and shared memory of each process of the run.
+    /// Peak memory and shared memory of each process of the long run.
     #[serde(skip)]
     pub usage: BTreeMap<String, ProcUsage>,
 }
 
-/// Ticks per second of the in-process loop over `scenario`.
+/// Ticks per second of the in-process closed loop over `scenario`: the calls
+/// of `tools::sim::run` (sample, step, record, step), after construction.
 pub fn inprocess_ticks_per_s(scenario: &Scenario, kind: ControllerKind) -> Result<f64> {
+    let mut plant = plant_sim::Plant::new(scenario);
+    let mut ctrl = controller::Controller::new(scenario, kind)
+        .map_err(|e| anyhow::anyhow!("in-process loop: {e}"))?;
+    let n = scenario.ticks();
     let start = Instant::now();
-    let mut n = 0u64;
-    crate::sim::run(scenario, kind, |r| {
-        black_box(r);
-        n += 1;
-    })
-    .map_err(|e| anyhow::anyhow!("in-process loop failed: {e}"))?;
+    for _ in 0..n {
+        let s = plant.sample();
+        let o = ctrl.step(&crate::sim::observe(&s));
+        black_box(crate::sim::record(&s, &o));
+        plant.step(o.tau);
+    }
     Ok(n as f64 / start.elapsed().as_secs_f64().max(1e-9))
+}
+
+/// One `fnnpid run --mode lockstep` of `ticks` ticks.
+fn one_run(
+    bins: &Bins,
+    scenario_text: &str,
+    origin: &str,
+    kind: ControllerKind,
+    ticks: u64,
+    dir: &Path,
+    tick: &mut dyn FnMut(),
+) -> Result<(LoopRun, Scenario)> {
+    let base = Scenario::parse(scenario_text, origin).map_err(|e| anyhow::anyhow!("{e}"))?;
+    // The logger's buffer must hold a whole lockstep run (it never blocks the loop).
+    let buffer = (ticks as usize + 1024).max(base.runtime_logger_buffer_hint());
+    let variant = Variant {
+        duration_s: Some(ticks as f64 * base.timing.period_s),
+        runtime: vec![(
+            "logger_buffer".to_string(),
+            toml::Value::Integer(buffer as i64),
+        )],
+        ..Variant::default()
+    };
+    std::fs::create_dir_all(dir)?;
+    let scen_path = dir.join(format!("lockstep-{ticks}.toml"));
+    let text = variant.apply(scenario_text, origin)?;
+    std::fs::write(&scen_path, &text)
+        .with_context(|| format!("cannot write {}", scen_path.display()))?;
+    let scen = Scenario::parse(&text, "lockstep variant").map_err(|e| anyhow::anyhow!("{e}"))?;
+    let run = looprun::fnnpid_run(
+        bins,
+        &scen_path,
+        "lockstep",
+        &dir.join(format!("run-{ticks}")),
+        &["--controller".to_string(), kind_name(kind)],
+        Duration::from_secs(300),
+        tick,
+    )?;
+    Ok((run, scen))
+}
+
+fn ticks_done(run: &LoopRun) -> u64 {
+    match run.summary.get("ticks").and_then(serde_json::Value::as_u64) {
+        Some(t) if t > 0 => t,
+        _ => run.timing_f64("ticks").unwrap_or(0.0) as u64,
+    }
 }
 
 /// Runs stage 4.
@@ -62,69 +128,57 @@ pub fn run(
     kind: ControllerKind,
     ticks: u64,
     dir: &Path,
-    tick: impl FnMut(),
+    mut tick: impl FnMut(),
 ) -> Result<LockstepReport> {
-    std::fs::create_dir_all(dir)?;
-    let base = Scenario::parse(scenario_text, origin).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let mut runtime = Vec::new();
-    // The logger's buffer must hold a whole lockstep run (it never blocks the loop).
-    let buffer = (ticks as usize + 1024).max(base.runtime_logger_buffer_hint());
-    runtime.push((
-        "logger_buffer".to_string(),
-        toml::Value::Integer(buffer as i64),
-    ));
-    let variant = Variant {
-        duration_s: Some(ticks as f64 * base.timing.period_s),
-        runtime,
-        ..Variant::default()
-    };
-    let scen_path = dir.join("lockstep.toml");
-    let text = variant.apply(scenario_text, origin)?;
-    std::fs::write(&scen_path, &text)
-        .with_context(|| format!("cannot write {}", scen_path.display()))?;
-    let scen = Scenario::parse(&text, "lockstep variant").map_err(|e| anyhow::anyhow!("{e}"))?;
-
-    let inprocess = inprocess_ticks_per_s(&scen, kind)?;
-    let run = looprun::fnnpid_run(
+    // The short run keeps two simulated seconds (a scenario's trajectory may
+    // start at t = 1 s, and a shorter run would not validate).
+    let period = Scenario::parse(scenario_text, origin)
+        .map_err(|e| anyhow::anyhow!("{e}"))?
+        .timing
+        .period_s;
+    let short_ticks = (ticks / 10)
+        .max((2.0 / period).ceil() as u64)
+        .min(ticks / 2);
+    let (short, _) = one_run(
         bins,
-        &scen_path,
-        "lockstep",
-        &dir.join("run"),
-        &["--controller".to_string(), kind_name(kind)],
-        Duration::from_secs(300),
-        tick,
+        scenario_text,
+        origin,
+        kind,
+        short_ticks,
+        dir,
+        &mut tick,
     )?;
-    let done = run
-        .summary
-        .get("ticks")
-        .and_then(serde_json::Value::as_u64)
-        .unwrap_or(0);
-    let done = if done == 0 {
-        run.timing_f64("ticks").unwrap_or(0.0) as u64
-    } else {
-        done
-    };
-    let per_s = done as f64 / run.wall_s.max(1e-9);
-    let cycle_p50 = run
+    let (long, scen) = one_run(bins, scenario_text, origin, kind, ticks, dir, &mut tick)?;
+    let inprocess = inprocess_ticks_per_s(&scen, kind)?;
+    let (n_long, n_short) = (ticks_done(&long), ticks_done(&short));
+    let per_s = ratio(
+        n_long.saturating_sub(n_short) as f64,
+        long.wall_s - short.wall_s,
+    );
+    let whole = ratio(n_long as f64, long.wall_s);
+    let cycle_p50 = long
         .timing("cycle_ns")
         .and_then(|c| c.get("p50"))
         .and_then(serde_json::Value::as_f64)
         .unwrap_or(0.0);
     let steady = ratio(1e9, cycle_p50);
     Ok(LockstepReport {
-        ticks: done,
+        ticks: n_long,
+        short_ticks: n_short,
         ticks_per_s: per_s,
+        whole_run_ticks_per_s: whole,
         steady_ticks_per_s: steady,
         inprocess_ticks_per_s: inprocess,
         ratio: ratio(per_s, inprocess),
+        whole_run_ratio: ratio(whole, inprocess),
         steady_ratio: ratio(steady, inprocess),
-        wall_s: run.wall_s,
-        log_lost: run
+        wall_s: [long.wall_s, short.wall_s],
+        log_lost: long
             .summary
             .get("log")
             .and_then(|l| l.get("ticks_lost"))
             .and_then(serde_json::Value::as_u64),
-        usage: run.usage,
+        usage: long.usage,
     })
 }
 

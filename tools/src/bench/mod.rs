@@ -96,7 +96,7 @@ pub struct BenchArgs {
     /// Round trips per ping-pong; default 100000, quick 10000.
     #[arg(long)]
     pub samples: Option<u64>,
-    /// Ticks of the lockstep runs; default 100000, quick 5000.
+    /// Ticks of the lockstep runs (at least 2 s of simulated time); default 100000, quick 30000.
     #[arg(long)]
     pub lockstep_ticks: Option<u64>,
 }
@@ -124,7 +124,7 @@ impl Plan {
                 .max(100),
             lockstep_ticks: a
                 .lockstep_ticks
-                .unwrap_or(if q { 5_000 } else { 100_000 })
+                .unwrap_or(if q { 30_000 } else { 100_000 })
                 .max(100),
             compute_ticks: if q { 2_000 } else { 20_000 },
             cpu: a.cpu.unwrap_or(cores.saturating_sub(1)),
@@ -264,7 +264,9 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
             if let Some(c) = &report.compute {
                 r.subtract_plant_step(c.plant_step_ns.p50);
             }
-            report.footprint.insert("lockstep, plant_sim + controller".into(), r.usage.clone());
+            report
+                .footprint
+                .insert("lockstep, plant_sim + controller".into(), r.usage.clone());
             report.ipc = Some(r);
         }
         Err(e) => fail(&mut report, "ipc", e),
@@ -293,7 +295,10 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
                     report.degraded = j.degraded.clone();
                     plot_jitter(&j, out);
                     report.footprint.insert(
-                        format!("realtime {} µs, plant_sim + controller", j.settings.interval_us),
+                        format!(
+                            "realtime {} µs, plant_sim + controller",
+                            j.settings.interval_us
+                        ),
                         j.usage.clone(),
                     );
                     report.jitter = Some(j);
@@ -323,9 +328,10 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
             }) {
                 Ok(r) => {
                     if let Some(row) = r.rows.iter().find(|r| r.error.is_none()) {
-                        report
-                            .footprint
-                            .insert(format!("realtime {} Hz, fnnpid run", row.hz), row.usage.clone());
+                        report.footprint.insert(
+                            format!("realtime {} Hz, fnnpid run", row.hz),
+                            row.usage.clone(),
+                        );
                     }
                     report.rate = Some(r);
                 }
@@ -350,7 +356,9 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         || progress.tick(),
     ) {
         Ok(l) => {
-            report.footprint.insert("lockstep, fnnpid run".into(), l.usage.clone());
+            report
+                .footprint
+                .insert("lockstep, fnnpid run".into(), l.usage.clone());
             report.lockstep = Some(l);
         }
         Err(e) => fail(&mut report, "lockstep", e),

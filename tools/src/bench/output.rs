@@ -252,7 +252,10 @@ impl BenchReport {
                 num(r.max)
             )?;
             writeln!(m, "\nLoop round trip source: {}.", i.loop_rtt_source)?;
-            if let (Some(a), Some(r)) = (i.loop_minus_plant_step_p50_ns, i.loop_minus_plant_step_over_iceoryx2_p50) {
+            if let (Some(a), Some(r)) = (
+                i.loop_minus_plant_step_p50_ns,
+                i.loop_minus_plant_step_over_iceoryx2_p50,
+            ) {
                 writeln!(
                     m,
                     "Without the plant's own step (p50 of `Plant::step` subtracted): {} µs, {} × the bare iceoryx2 round trip.",
@@ -345,20 +348,30 @@ impl BenchReport {
             )?;
         }
         if let Some(l) = &self.lockstep {
-            writeln!(m, "### Lockstep throughput ({} ticks)\n", l.ticks)?;
+            writeln!(
+                m,
+                "### Lockstep throughput ({} ticks, {} in the short run)\n",
+                l.ticks, l.short_ticks
+            )?;
             writeln!(
                 m,
                 "| ticks/s | value | ratio to in-process |\n| --- | ---: | ---: |"
             )?;
             writeln!(
                 m,
-                "| `fnnpid run --mode lockstep`, whole run | {:.0} | {} |",
+                "| `fnnpid run --mode lockstep`, long − short run | {:.0} | {} |",
                 l.ticks_per_s,
                 num(l.ratio)
             )?;
             writeln!(
                 m,
-                "| same run, steady (1 / median cycle) | {:.0} | {} |",
+                "| same, whole long run (start-up and flush included) | {:.0} | {} |",
+                l.whole_run_ticks_per_s,
+                num(l.whole_run_ratio)
+            )?;
+            writeln!(
+                m,
+                "| same, controller's steady rate (1 / median cycle) | {:.0} | {} |",
                 l.steady_ticks_per_s,
                 num(l.steady_ratio)
             )?;
@@ -367,7 +380,11 @@ impl BenchReport {
                 "| in-process loop | {:.0} | 1 |",
                 l.inprocess_ticks_per_s
             )?;
-            writeln!(m)?;
+            writeln!(
+                m,
+                "\nLogger lost: {}.\n",
+                l.log_lost.map_or("not reported".into(), |v| v.to_string())
+            )?;
         }
         if let Some(c) = &self.compute {
             writeln!(

@@ -146,10 +146,7 @@ pub fn run(
             duration_s: Some(s.seconds),
             priority: Some(s.priority),
             cpu: Some(s.cpu),
-            runtime: vec![(
-                "spin_ns".into(),
-                toml::Value::Integer((spin_us * 1000) as i64),
-            )],
+            runtime: super::variant::timing_run_keys(spin_us),
         };
         let scen = dir.join(format!("{hz}hz.toml"));
         let timeout = Duration::from_secs_f64(s.seconds * 3.0 + 60.0);

@@ -35,6 +35,15 @@ fn section<'a>(t: &'a mut Table, name: &str) -> &'a mut Table {
     }
 }
 
+/// `runtime.*` keys of a timing run: never safe-stop on a run of misses
+/// (the bench counts them), and the given bounded spin.
+pub fn timing_run_keys(spin_us: u64) -> Vec<(String, Value)> {
+    vec![
+        ("spin_ns".into(), Value::Integer((spin_us * 1000) as i64)),
+        ("max_consecutive_misses".into(), Value::Integer(0)),
+    ]
+}
+
 impl Variant {
     /// Applies the variant to scenario text; returns the new text, validated.
     pub fn apply(&self, base: &str, origin: &str) -> Result<String> {
