@@ -128,14 +128,19 @@ fn bench_quick_writes_every_figure() {
         .as_array()
         .expect("rate.rows is a list");
     assert_eq!(rows.len(), 5, "one row per rate of the sweep");
-    for (i, _) in rows.iter().enumerate() {
-        let row = &rows[i];
-        assert!(
-            row["error"].is_null(),
-            "rate row {i} failed: {}",
-            row["error"]
-        );
-        finite(row, "miss_ratio");
+    // A rate may fail to run (a debug build cannot keep 20 kHz); then it says why.
+    // The lowest rate must run.
+    for (i, row) in rows.iter().enumerate() {
+        if row["error"].is_null() {
+            finite(row, "miss_ratio");
+            assert!(
+                row["ticks"].as_u64().unwrap_or(0) > 0,
+                "rate row {i} ran no ticks"
+            );
+        } else {
+            assert!(i > 0, "the 1 kHz run failed: {}", row["error"]);
+            assert!(!row["error"].as_str().unwrap_or("").is_empty());
+        }
     }
     assert!(get(&v, "machine.preempt_rt").is_boolean());
     assert!(!get(&v, "machine.cpu_model")
@@ -148,9 +153,11 @@ fn bench_quick_writes_every_figure() {
         "real-time settings granted are recorded"
     );
     assert!(!get(&v, "command").as_str().unwrap_or("").is_empty());
-    assert!(!get(&v, "footprint")
-        .as_object()
-        .map_or(true, |m| m.is_empty()));
+    let footprint = get(&v, "footprint").as_object();
+    assert!(
+        footprint.is_some_and(|m| !m.is_empty()),
+        "footprint recorded"
+    );
     let md = std::fs::read_to_string(out.path().join("bench.md")).expect("bench.md written");
     assert!(md.contains("| target |"), "bench.md has the targets table");
 }

@@ -35,12 +35,16 @@ fn section<'a>(t: &'a mut Table, name: &str) -> &'a mut Table {
     }
 }
 
-/// `runtime.*` keys of a timing run: never safe-stop on a run of misses
-/// (the bench counts them), and the given bounded spin.
+/// `runtime.*` keys of a timing run: the given bounded spin, and no fault
+/// handling that would end the run early: never safe-stop on a run of
+/// misses (the bench counts them) and never declare the plant lost (at the
+/// end of a realtime run the plant, started first, may stop a few hundred
+/// ticks before the controller; the bench measures timing, not that).
 pub fn timing_run_keys(spin_us: u64) -> Vec<(String, Value)> {
     vec![
         ("spin_ns".into(), Value::Integer((spin_us * 1000) as i64)),
         ("max_consecutive_misses".into(), Value::Integer(0)),
+        ("plant_lost_ticks".into(), Value::Integer(1_000_000)),
     ]
 }
 
@@ -150,7 +154,7 @@ torque_limit = 10.0
                     duration_s: Some(1.0),
                     priority: Some(80),
                     cpu: Some(1),
-                    runtime: vec![("spin_ns".into(), Value::Integer(10_000))],
+                    runtime: timing_run_keys(10),
                 };
                 if let Err(e) = v.apply(&text, &f.path().display().to_string()) {
                     panic!("{hz} Hz: {e:#}");
