@@ -169,6 +169,9 @@ impl Guard {
                 .or_insert_with(|| (comm.clone(), start, ProcUsage::default()));
             if e.1 != start {
                 *e = (comm, start, ProcUsage::default());
+            } else {
+                // A child is sampled as its parent's name between fork and exec.
+                e.0 = comm;
             }
             let u = &mut e.2;
             u.cpu_s = u.cpu_s.max(cpu);
