@@ -187,7 +187,7 @@ impl BenchReport {
         )?;
         writeln!(
             m,
-            "Real-time: SCHED_FIFO {} , mlockall {}, root {}; controller granted: {}; degraded: {}.\n",
+            "Real-time: SCHED_FIFO {}, mlockall {}, root {}; controller granted: {}; degraded: {}.\n",
             yes(self.rt_probe.sched_fifo),
             yes(self.rt_probe.mlockall),
             yes(self.rt_probe.root),
