@@ -86,6 +86,8 @@ enum Command {
     Replay(tools::replay::ReplayArgs),
     /// Run in real time for a long while with logger restarts; check nothing leaks.
     Soak(tools::soak::SoakArgs),
+    /// Measure latency against cyclictest, bare iceoryx2 and Unix sockets; write bench.json.
+    Bench(tools::bench::BenchArgs),
 }
 
 /// The controller to run, overriding the scenario's `controller.kind`.
@@ -229,6 +231,7 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Results(a) => results(&a),
         Command::Replay(a) => tools::replay::run(&a),
         Command::Soak(a) => tools::soak::run(&a),
+        Command::Bench(a) => tools::bench::run(&a),
     }
 }
 

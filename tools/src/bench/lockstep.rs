@@ -1,0 +1,205 @@
+//! Stage 4, lockstep throughput: ticks per second of the three-process
+//! lockstep run (`fnnpid run --mode lockstep`, logger on) against the
+//! in-process closed loop (`tools::sim::run`'s calls) on the same scenario.
+//!
+//! Start-up (three processes, iceoryx2 nodes, handshake) and shut-down (log
+//! drain) cost a fixed time that would swamp a short run, so the headline
+//! figure is differential: a long and a short run, ticks over wall time of
+//! the difference. The whole-run and the controller's steady figures are
+//! reported beside it.
+
+use std::collections::BTreeMap;
+use std::hint::black_box;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use serde::Serialize;
+use shared::scenario::ControllerKind;
+use shared::Scenario;
+
+use super::looprun::{self, Bins, LoopRun};
+use super::procs::ProcUsage;
+use super::stats::ratio;
+use super::variant::Variant;
+
+/// What stage 4 measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct LockstepReport {
+    /// Ticks of the long run.
+    pub ticks: u64,
+    /// Ticks of the short run whose wall time is subtracted.
+    pub short_ticks: u64,
+    /// `fnnpid run --mode lockstep` (plant, controller, logger), ticks per
+    /// second with start-up and shut-down taken out: the difference in ticks
+    /// over the difference in wall time of a long and a short run.
+    pub ticks_per_s: f64,
+    /// The long run's ticks over its whole wall time (start-up, handshake,
+    /// log flush included): what a user waits for.
+    pub whole_run_ticks_per_s: f64,
+    /// The long run's steady rate from the controller: 1 s / median cycle.
+    pub steady_ticks_per_s: f64,
+    /// In-process closed loop (the same calls as `tools::sim::run`, no
+    /// files, construction not timed), ticks per second.
+    pub inprocess_ticks_per_s: f64,
+    /// `ticks_per_s / inprocess_ticks_per_s`.
+    pub ratio: f64,
+    /// `whole_run_ticks_per_s / inprocess_ticks_per_s`.
+    pub whole_run_ratio: f64,
+    /// `steady_ticks_per_s / inprocess_ticks_per_s`.
+    pub steady_ratio: f64,
+    /// Wall time of the long and the short run (s).
+    pub wall_s: [f64; 2],
+    /// Samples the logger lost in the long run, if reported (must be 0 in lockstep).
+    pub log_lost: Option<u64>,
+    /// Peak memory and shared memory of each process of the long run.
+    #[serde(skip)]
+    pub usage: BTreeMap<String, ProcUsage>,
+}
+
+/// Ticks per second of the in-process closed loop over `scenario`: the calls
+/// of `tools::sim::run` (sample, step, record, step), after construction.
+pub fn inprocess_ticks_per_s(scenario: &Scenario, kind: ControllerKind) -> Result<f64> {
+    let mut plant = plant_sim::Plant::new(scenario);
+    let mut ctrl = controller::Controller::new(scenario, kind)
+        .map_err(|e| anyhow::anyhow!("in-process loop: {e}"))?;
+    let n = scenario.ticks();
+    let start = Instant::now();
+    for _ in 0..n {
+        let s = plant.sample();
+        let o = ctrl.step(&crate::sim::observe(&s));
+        black_box(crate::sim::record(&s, &o));
+        plant.step(o.tau);
+    }
+    Ok(n as f64 / start.elapsed().as_secs_f64().max(1e-9))
+}
+
+/// One `fnnpid run --mode lockstep` of `ticks` ticks.
+fn one_run(
+    bins: &Bins,
+    scenario_text: &str,
+    origin: &str,
+    kind: ControllerKind,
+    ticks: u64,
+    dir: &Path,
+    tick: &mut dyn FnMut(),
+) -> Result<(LoopRun, Scenario)> {
+    let base = Scenario::parse(scenario_text, origin).map_err(|e| anyhow::anyhow!("{e}"))?;
+    // The logger's buffer must hold a whole lockstep run (it never blocks the loop).
+    let buffer = (ticks as usize + 1024).max(base.runtime_logger_buffer_hint());
+    let variant = Variant {
+        duration_s: Some(ticks as f64 * base.timing.period_s),
+        runtime: vec![(
+            "logger_buffer".to_string(),
+            toml::Value::Integer(buffer as i64),
+        )],
+        ..Variant::default()
+    };
+    std::fs::create_dir_all(dir)?;
+    let scen_path = dir.join(format!("lockstep-{ticks}.toml"));
+    let text = variant.apply(scenario_text, origin)?;
+    std::fs::write(&scen_path, &text)
+        .with_context(|| format!("cannot write {}", scen_path.display()))?;
+    let scen = Scenario::parse(&text, "lockstep variant").map_err(|e| anyhow::anyhow!("{e}"))?;
+    let run = looprun::fnnpid_run(
+        bins,
+        &scen_path,
+        "lockstep",
+        &dir.join(format!("run-{ticks}")),
+        &["--controller".to_string(), kind_name(kind)],
+        Duration::from_secs(300),
+        tick,
+    )?;
+    Ok((run, scen))
+}
+
+fn ticks_done(run: &LoopRun) -> u64 {
+    match run.summary.get("ticks").and_then(serde_json::Value::as_u64) {
+        Some(t) if t > 0 => t,
+        _ => run.timing_f64("ticks").unwrap_or(0.0) as u64,
+    }
+}
+
+/// Runs stage 4.
+pub fn run(
+    bins: &Bins,
+    scenario_text: &str,
+    origin: &str,
+    kind: ControllerKind,
+    ticks: u64,
+    dir: &Path,
+    mut tick: impl FnMut(),
+) -> Result<LockstepReport> {
+    // The short run keeps two simulated seconds (a scenario's trajectory may
+    // start at t = 1 s, and a shorter run would not validate).
+    let period = Scenario::parse(scenario_text, origin)
+        .map_err(|e| anyhow::anyhow!("{e}"))?
+        .timing
+        .period_s;
+    let short_ticks = (ticks / 10)
+        .max((2.0 / period).ceil() as u64)
+        .min(ticks / 2);
+    let (short, _) = one_run(
+        bins,
+        scenario_text,
+        origin,
+        kind,
+        short_ticks,
+        dir,
+        &mut tick,
+    )?;
+    let (long, scen) = one_run(bins, scenario_text, origin, kind, ticks, dir, &mut tick)?;
+    let inprocess = inprocess_ticks_per_s(&scen, kind)?;
+    let (n_long, n_short) = (ticks_done(&long), ticks_done(&short));
+    let per_s = ratio(
+        n_long.saturating_sub(n_short) as f64,
+        long.wall_s - short.wall_s,
+    );
+    let whole = ratio(n_long as f64, long.wall_s);
+    let cycle_p50 = long
+        .timing("cycle_ns")
+        .and_then(|c| c.get("p50"))
+        .and_then(serde_json::Value::as_f64)
+        .unwrap_or(0.0);
+    let steady = ratio(1e9, cycle_p50);
+    Ok(LockstepReport {
+        ticks: n_long,
+        short_ticks: n_short,
+        ticks_per_s: per_s,
+        whole_run_ticks_per_s: whole,
+        steady_ticks_per_s: steady,
+        inprocess_ticks_per_s: inprocess,
+        ratio: ratio(per_s, inprocess),
+        whole_run_ratio: ratio(whole, inprocess),
+        steady_ratio: ratio(steady, inprocess),
+        wall_s: [long.wall_s, short.wall_s],
+        log_lost: long
+            .summary
+            .get("log")
+            .and_then(|l| l.get("ticks_lost"))
+            .and_then(serde_json::Value::as_u64),
+        usage: long.usage,
+    })
+}
+
+/// The command-line name of a controller kind (`fnn-pid`, …).
+pub fn kind_name(kind: ControllerKind) -> String {
+    serde_json::to_value(kind)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_else(|| "fnn-pid".into())
+}
+
+/// Logger buffer default, read from the scenario where the field exists.
+trait LoggerBufferHint {
+    fn runtime_logger_buffer_hint(&self) -> usize;
+}
+
+impl LoggerBufferHint for Scenario {
+    fn runtime_logger_buffer_hint(&self) -> usize {
+        toml::Value::try_from(&self.runtime)
+            .ok()
+            .and_then(|v| v.get("logger_buffer").and_then(toml::Value::as_integer))
+            .map_or(0, |v| v as usize)
+    }
+}
