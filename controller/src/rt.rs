@@ -87,7 +87,7 @@ pub fn apply(priority: u8, cpu: Option<usize>, lock_memory: bool, fifo: bool) ->
             });
         if let Err(e) = prio {
             degraded.push(format!(
-                "SCHED_FIFO priority {priority} refused ({e}); running SCHED_OTHER \
+                "no real-time priority: SCHED_FIFO {priority} refused ({e}); running SCHED_OTHER \
                  (run as root or grant CAP_SYS_NICE / an rtprio limit)"
             ));
         }

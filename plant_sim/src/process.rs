@@ -229,7 +229,7 @@ pub fn realtime_settings(rt: &RuntimeSpec) -> Vec<String> {
         };
         if libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) != 0 {
             degraded.push(format!(
-                "SCHED_FIFO priority {} refused: {}",
+                "no real-time priority: SCHED_FIFO {} refused: {}",
                 rt.priority,
                 std::io::Error::last_os_error()
             ));

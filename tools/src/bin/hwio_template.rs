@@ -305,7 +305,7 @@ fn realtime_settings(rt: &RuntimeSpec) -> Vec<String> {
         };
         if libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) != 0 {
             degraded.push(format!(
-                "SCHED_FIFO priority {} refused: {} (run as root or grant CAP_SYS_NICE / an rtprio limit)",
+                "no real-time priority: SCHED_FIFO {} refused: {} (run as root or grant CAP_SYS_NICE / an rtprio limit)",
                 rt.priority,
                 std::io::Error::last_os_error()
             ));
