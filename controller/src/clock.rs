@@ -260,6 +260,9 @@ pub struct Stats {
     pub safe: u64,
     /// Wall time of the loop, first release to last publish (ns).
     pub elapsed_ns: u64,
+    /// Lockstep only: command k published to state k+1 received (ns), i.e. the
+    /// loop's real round trip through the plant. Empty in other modes.
+    pub loop_rtt: Histogram<u64>,
 }
 
 impl Stats {
@@ -276,6 +279,8 @@ impl Stats {
             rejected: 0,
             safe: 0,
             elapsed_ns: 0,
+            loop_rtt: Histogram::new_with_bounds(1, HIST_MAX_NS, 3)
+                .expect("constant histogram bounds satisfy hdrhistogram's rules"),
         }
     }
 
@@ -318,6 +323,7 @@ impl Stats {
             compute_ns: Percentiles::of(&self.hist.compute),
             cycle_ns: Percentiles::of(&self.hist.cycle),
             state_age_ns: Percentiles::of(&self.hist.state_age),
+            loop_rtt_ns: (!self.loop_rtt.is_empty()).then(|| Percentiles::of(&self.loop_rtt)),
         }
     }
 }
@@ -359,6 +365,10 @@ pub struct TimingSummary {
     pub cycle_ns: Percentiles,
     /// State age at command publish.
     pub state_age_ns: Percentiles,
+    /// Lockstep round trip: command published → plant step → next state
+    /// received (absent outside lockstep).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub loop_rtt_ns: Option<Percentiles>,
 }
 
 /// One interval's histograms on their way to the writer thread.

@@ -113,6 +113,8 @@ pub struct Loop {
     check: StateCheck,
     /// Counters and histograms.
     pub stats: Stats,
+    /// When the last command was published (ns), for the lockstep round trip.
+    last_command_ns: Option<u64>,
     hlog: IntervalLog,
     last_good: Option<ControlOutput>,
     last_sent: Option<(ControlOutput, u64, u64, f64)>,
@@ -138,6 +140,7 @@ impl Loop {
             ctrl,
             check: StateCheck::new(sensor_range).with_period(period_ns),
             stats: Stats::new(),
+            last_command_ns: None,
             hlog,
             last_good: None,
             last_sent: None,
@@ -239,6 +242,11 @@ impl Loop {
                 );
             };
             let woke = now_ns();
+            if let Some(sent) = self.last_command_ns {
+                self.stats
+                    .loop_rtt
+                    .saturating_record(woke.saturating_sub(sent));
+            }
             let final_tick = k + 1 == self.cfg.ticks;
             self.tick(k, s.stamp_ns, woke, Input::Fresh(s), final_tick)?;
         }
@@ -490,6 +498,7 @@ impl Loop {
             cflags |= cf::FINAL;
         }
         let published = now_ns();
+        self.last_command_ns = Some(published);
         self.ports.send_command(JointCommand {
             tick: state_tick,
             stamp_ns: published,
