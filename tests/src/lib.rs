@@ -84,8 +84,14 @@ impl TestEnv {
 /// Writes `scenarios/paper.toml` with `timing.duration_s` replaced by
 /// `duration_s` (and, if given, `timing.period_s`) to `dest`; returns the
 /// number of ticks of the written scenario.
+///
+/// Deadline misses are counted but never stop the run
+/// (`runtime.max_consecutive_misses = 0`): this machine is shared and can stall
+/// for tens of milliseconds, and tests assert behaviour and counts, not timing.
+/// A test of the safe stop sets its own limit with [`scenario_with`].
 pub fn short_scenario(dest: &Path, duration_s: f64, period_s: Option<f64>) -> u64 {
     scenario_with(dest, |spec| {
+        spec.runtime.max_consecutive_misses = 0;
         spec.timing.duration_s = duration_s;
         if let Some(p) = period_s {
             spec.timing.period_s = p;
