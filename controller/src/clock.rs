@@ -27,16 +27,7 @@ use serde::Serialize;
 /// Largest value a histogram tracks (ns); larger values are saturated to it.
 pub const HIST_MAX_NS: u64 = 10_000_000_000;
 
-/// Reads `CLOCK_MONOTONIC` in nanoseconds.
-pub fn now_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    (ts.tv_sec as u64) * 1_000_000_000 + ts.tv_nsec as u64
-}
+pub use shared::process::now_ns;
 
 /// Sleeps until `CLOCK_MONOTONIC` reaches `t_ns` (absolute), resuming after signals.
 pub fn sleep_until(t_ns: u64) {
@@ -58,7 +49,7 @@ pub fn sleep_until(t_ns: u64) {
         if rc != libc::EINTR {
             return;
         }
-        if crate::signals::stop_requested() {
+        if shared::process::stop_signal().is_some() {
             return;
         }
     }

@@ -15,7 +15,6 @@ mod clock;
 mod ports;
 mod rt;
 mod runtime;
-mod signals;
 mod validate;
 
 use std::path::{Path, PathBuf};
@@ -113,7 +112,7 @@ fn main() -> ExitCode {
             };
         }
     };
-    signals::install();
+    shared::process::install_stop_signals();
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     match run(&args) {
         Ok(code) => code,

@@ -23,7 +23,6 @@ use shared::scenario::{RuntimeSpec, SafePolicy};
 
 use crate::clock::{now_ns, IntervalLog, Metronome, Schedule, Stats, TickTiming};
 use crate::ports::Ports;
-use crate::signals;
 use crate::validate::{Reject, StateCheck};
 
 /// Who owns the clock.
@@ -90,7 +89,7 @@ fn poll_until<T>(
             return Ok(Some(x));
         }
         let now = now_ns();
-        if now >= deadline_ns || signals::stop_requested() {
+        if now >= deadline_ns || shared::process::stop_signal().is_some() {
             return Ok(None);
         }
         let waited = now - start;
@@ -183,7 +182,7 @@ impl Loop {
     }
 
     fn stopped(&self) -> Option<Outcome> {
-        signals::stop_requested().then(|| Outcome::Interrupted(signals::signal()))
+        shared::process::stop_signal().map(Outcome::Interrupted)
     }
 
     /// Waits until a plant publishes (or the start-up timeout).

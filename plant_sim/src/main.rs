@@ -60,7 +60,7 @@ fn main() -> ExitCode {
             };
         }
     };
-    process::install_signals();
+    shared::process::install_stop_signals();
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     match run(&args) {
         Ok(code) => code,

@@ -8,8 +8,6 @@
 //! `runtime.command_timeout_ticks` periods it applies zero torque plus joint
 //! damping and flags `SAFE_MODE`.
 
-use std::sync::atomic::{AtomicI32, Ordering};
-
 use anyhow::{bail, Context, Result};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -39,42 +37,7 @@ pub enum Outcome {
     Interrupted(i32),
 }
 
-static STOP: AtomicI32 = AtomicI32::new(0);
-
-extern "C" fn on_signal(sig: libc::c_int) {
-    STOP.store(sig, Ordering::Relaxed);
-}
-
-/// Installs SIGINT/SIGTERM handlers that only set a flag.
-pub fn install_signals() {
-    // SAFETY: the handler only stores to an atomic (async-signal-safe).
-    unsafe {
-        let mut sa: libc::sigaction = std::mem::zeroed();
-        sa.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as usize;
-        libc::sigemptyset(&mut sa.sa_mask);
-        libc::sigaction(libc::SIGINT, &sa, std::ptr::null_mut());
-        libc::sigaction(libc::SIGTERM, &sa, std::ptr::null_mut());
-    }
-}
-
-/// The signal that asked to stop, if any.
-pub fn stop_signal() -> Option<i32> {
-    match STOP.load(Ordering::Relaxed) {
-        0 => None,
-        s => Some(s),
-    }
-}
-
-/// CLOCK_MONOTONIC in ns.
-pub fn now_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: valid out-pointer; CLOCK_MONOTONIC exists.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
+pub use shared::process::{now_ns, stop_signal};
 
 fn sleep_until(t_ns: u64) {
     let ts = libc::timespec {

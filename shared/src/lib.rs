@@ -6,13 +6,16 @@
 //!   serde structs and validated into a [`Scenario`] before anything starts;
 //! * [`msg`]: the `#[repr(C)]` zero-copy messages exchanged over iceoryx2;
 //! * [`services`]: service names, the per-run prefix and the quality-of-service
-//!   settings of every service.
+//!   settings of every service;
+//! * [`process`]: the clock every `stamp_ns` is read from, and how a process is
+//!   asked to stop.
 //!
 //! This crate does no I/O beyond reading a file it is asked to read, and keeps
 //! no time: timing policy belongs to the processes.
 #![deny(missing_docs)]
 
 pub mod msg;
+pub mod process;
 pub mod scenario;
 pub mod services;
 

@@ -35,6 +35,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use serde::Serialize;
 use shared::msg::{JointCommand, PlantState};
+use shared::process::now_ns;
 use shared::scenario::ControllerKind;
 use shared::services::{self, Factory, Ipc, Service, LOOP_BUFFER};
 use shared::Scenario;
@@ -217,16 +218,6 @@ impl PlantPorts {
             _node: node,
         })
     }
-}
-
-fn now_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: valid out-pointer; CLOCK_MONOTONIC exists on Linux.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
 fn state_of(r: &TickRecord, normal: [f64; 2]) -> PlantState {

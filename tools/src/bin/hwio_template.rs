@@ -44,7 +44,6 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicI32, Ordering};
 
 use anyhow::{bail, Context, Result};
 use clap::Parser;
@@ -235,41 +234,8 @@ enum Clock {
     Lockstep,
 }
 
-static STOP: AtomicI32 = AtomicI32::new(0);
-
-extern "C" fn on_signal(sig: libc::c_int) {
-    STOP.store(sig, Ordering::Relaxed);
-}
-
-fn install_signals() {
-    // SAFETY: the handler only stores to an atomic (async-signal-safe); the
-    // struct is fully initialised before use.
-    unsafe {
-        let mut sa: libc::sigaction = std::mem::zeroed();
-        sa.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as usize;
-        libc::sigemptyset(&mut sa.sa_mask);
-        libc::sigaction(libc::SIGINT, &sa, std::ptr::null_mut());
-        libc::sigaction(libc::SIGTERM, &sa, std::ptr::null_mut());
-    }
-}
-
-fn stop_signal() -> Option<i32> {
-    match STOP.load(Ordering::Relaxed) {
-        0 => None,
-        s => Some(s),
-    }
-}
-
-/// `CLOCK_MONOTONIC` in ns (the contract's time base).
-fn now_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: valid out-pointer; CLOCK_MONOTONIC always exists on Linux.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
+// The contract's clock (CLOCK_MONOTONIC, ns) and the SIGINT/SIGTERM stop flag.
+use shared::process::{install_stop_signals as install_signals, now_ns, stop_signal};
 
 /// Absolute sleep on `CLOCK_MONOTONIC`; returns early on a stop request.
 fn sleep_until(t_ns: u64) {
