@@ -24,8 +24,21 @@ CONTRACT_VERSION = 1
 VERSION_ATTRIBUTE = "fnnpid.contract_version"
 #: Receive buffer of a loop's own subscription (it reads the newest sample).
 LOOP_BUFFER = 2
-#: `runtime.logger_buffer` default; also every service's max subscriber buffer.
+#: `runtime.logger_buffer` default: every service's max subscriber buffer in lockstep.
 DEFAULT_LOGGER_BUFFER = 16384
+#: `runtime.realtime_logger_buffer` default: the same in realtime and triggered mode.
+DEFAULT_REALTIME_LOGGER_BUFFER = 2048
+
+
+def logger_buffer_for(runtime: dict, lockstep: bool) -> int:
+    """Every service's max subscriber buffer for a run in lockstep or on a clock.
+
+    ``runtime`` is the scenario's ``[runtime]`` table. Every process of a run
+    must use the same value, or the later ones fail to open the services.
+    """
+    if lockstep:
+        return runtime.get("logger_buffer", DEFAULT_LOGGER_BUFFER)
+    return runtime.get("realtime_logger_buffer", DEFAULT_REALTIME_LOGGER_BUFFER)
 
 
 class StateFlags:

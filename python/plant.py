@@ -224,7 +224,7 @@ def main(argv=None):
     period = round(period_s * 1e9)
     ticks = round(timing.get("duration_s", 10.0) / period_s)
     substeps = max(1, timing.get("substeps", 10))
-    buffer = rt.get("logger_buffer", c.DEFAULT_LOGGER_BUFFER)
+    buffer = c.logger_buffer_for(rt, args.clock == "lockstep")
     lockstep_timeout = rt.get("lockstep_timeout_ms", 5000) * 1_000_000
     startup_timeout = rt.get("startup_timeout_ms", 30000) * 1_000_000
     arm = Arm(sc)

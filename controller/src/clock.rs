@@ -97,9 +97,18 @@ pub struct Metronome {
 }
 
 impl Metronome {
-    /// Waits for release `k`; returns the wake-up time (ns).
-    pub fn wait(&self, k: u64) -> u64 {
+    /// Waits for release `k`; returns the wake-up time (ns). With a
+    /// `lead_ns`, wakes that long before the release first and runs `prepare`
+    /// (the ports' connection update), then waits on to the release.
+    pub fn wait(&self, k: u64, lead_ns: u64, prepare: impl FnOnce()) -> u64 {
         let planned = self.schedule.release(k);
+        if lead_ns > self.spin_ns {
+            sleep_until(planned.saturating_sub(lead_ns));
+            prepare();
+        } else if lead_ns > 0 {
+            sleep_until(planned.saturating_sub(self.spin_ns));
+            prepare();
+        }
         if self.spin_ns == 0 {
             sleep_until(planned);
             return now_ns();

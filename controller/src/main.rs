@@ -158,7 +158,10 @@ fn run(args: &Args) -> Result<ExitCode> {
     }
     // Ports last: the command publisher tells the plant to start, so the slow
     // set-up (mlockall, stack pre-fault) must be done by then.
-    let ports = Ports::open(&args.prefix, rts.logger_buffer)?;
+    let ports = Ports::open(
+        &args.prefix,
+        rts.logger_buffer_for(args.mode == Mode::Lockstep),
+    )?;
     eprintln!(
         "controller: {:?} mode, {:?} law, {} ticks of {} s under prefix `{}`",
         args.mode,
@@ -174,6 +177,7 @@ fn run(args: &Args) -> Result<ExitCode> {
         period_ns: RuntimeSpec::period_ns(&scenario.timing),
         deadline_ns: rts.deadline_ns(&scenario.timing),
         release_offset_ns: rts.release_offset_ns(&scenario.timing),
+        connection_lead_ns: rts.connection_lead_ns(&scenario.timing),
         rt: rts.clone(),
     };
     let mut lp = Loop::new(cfg, ports, ctrl, scenario.sensor.range, hlog);

@@ -8,6 +8,7 @@
 use anyhow::{Context, Result};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::Node;
 use shared::msg::{JointCommand, PlantState, Telemetry};
 use shared::services::{self, Ipc, Service, LOOP_BUFFER};
@@ -68,6 +69,16 @@ impl Ports {
             .map_err(|e| anyhow::anyhow!("{e:?}"))
             .with_context(|| format!("cannot receive on `{}/state`", self.prefix))?
             .map(|s| *s.payload()))
+    }
+
+    /// Lets iceoryx2 map or release the connections of subscribers that joined
+    /// or left since the last call (a logger restarting), so that cost is not
+    /// paid inside the next `send()`. Cheap when nothing changed (one counter
+    /// compared per port). Best effort: a failure here shows again in `send()`.
+    pub fn update_connections(&self) {
+        let _ = self.command.update_connections();
+        let _ = self.telemetry.update_connections();
+        let _ = self.state.update_connections();
     }
 
     /// Publishes a command.

@@ -60,6 +60,8 @@ pub struct LoopConfig {
     pub deadline_ns: u64,
     /// Realtime release offset after the plant's sample instant (ns).
     pub release_offset_ns: u64,
+    /// Wake this long before each release to update the ports' connections (ns).
+    pub connection_lead_ns: u64,
     /// Runtime settings.
     pub rt: RuntimeSpec,
 }
@@ -284,7 +286,9 @@ impl Loop {
         let mut pending = Some(first);
         let mut k = 0u64;
         while k < self.cfg.ticks {
-            let woke = metro.wait(k);
+            let woke = metro.wait(k, self.cfg.connection_lead_ns, || {
+                self.ports.update_connections()
+            });
             if let Some(o) = self.stopped() {
                 return Ok(o);
             }
@@ -338,6 +342,11 @@ impl Loop {
                     // SCHED_FIFO thread polling the whole period is throttled
                     // by the kernel (sched_rt_runtime_us) for ~50 ms a second.
                     let wake = due.saturating_sub(TRIGGER_MARGIN_NS);
+                    let lead = self.cfg.connection_lead_ns;
+                    if lead > TRIGGER_MARGIN_NS && due.saturating_sub(lead) > now_ns() {
+                        crate::clock::sleep_until(due - lead);
+                    }
+                    self.ports.update_connections();
                     if wake > now_ns() {
                         crate::clock::sleep_until(wake);
                     }

@@ -78,7 +78,12 @@ fn main() -> ExitCode {
 fn run(args: &Args) -> Result<ExitCode> {
     shared::services::validate_prefix(&args.prefix).map_err(Usage)?;
     let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
-    let ports = Ports::open(&args.prefix, scenario.runtime.logger_buffer)?;
+    let ports = Ports::open(
+        &args.prefix,
+        scenario
+            .runtime
+            .logger_buffer_for(args.mode == Mode::Lockstep),
+    )?;
     if !ports.wait_for_controller(args.wait_subscribers, scenario.runtime.startup_timeout_ms)? {
         let sig = process::stop_signal().unwrap_or(libc::SIGINT);
         return Ok(ExitCode::from((128 + sig).clamp(0, 255) as u8));

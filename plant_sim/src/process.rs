@@ -11,6 +11,7 @@
 use anyhow::{bail, Context, Result};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::Node;
 use nalgebra::Vector2;
 use plant_sim::{Plant, PlantSample};
@@ -115,6 +116,14 @@ impl Ports {
             state,
             _node: node,
         })
+    }
+
+    /// Lets iceoryx2 map or release the connections of subscribers that joined
+    /// or left (a logger restarting) before the sample instant, not inside the
+    /// state's `send()`. Best effort: a failure shows again in `send()`.
+    pub fn update_connections(&self) {
+        let _ = self.state.update_connections();
+        let _ = self.command.update_connections();
     }
 
     fn publish(&self, s: &PlantSample, flags: u32) -> Result<()> {
@@ -273,8 +282,14 @@ pub fn run_realtime(ports: &Ports, scenario: &Scenario, stats: &mut PlantStats) 
     let mut safe_stop = false;
     let mut final_seen = false;
     let mut flags = 0u32;
+    let lead = rt.connection_lead_ns(&scenario.timing);
     for k in 0..limit {
-        sleep_until(start + k * period);
+        let due = start + k * period;
+        if lead > 0 {
+            sleep_until(due.saturating_sub(lead));
+            ports.update_connections();
+        }
+        sleep_until(due);
         if let Some(sig) = stop_signal() {
             return Ok(Outcome::Interrupted(sig));
         }

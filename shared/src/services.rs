@@ -12,7 +12,10 @@
 //! | `telemetry` | `Telemetry`    | 1          | 4           | 0       | yes           |
 //!
 //! `subscriber_max_buffer_size` of every service is the scenario's
-//! `runtime.logger_buffer`, so the logger can hold a whole lockstep run; the
+//! `runtime.logger_buffer` in lockstep, so the logger can hold a whole lockstep
+//! run, and `runtime.realtime_logger_buffer` in realtime and triggered mode
+//! ([`crate::scenario::RuntimeSpec::logger_buffer_for`]), small because a
+//! subscriber leaving costs the publisher a walk over its data segment; the
 //! loop's own subscribers use [`LOOP_BUFFER`]. With safe overflow a full buffer
 //! drops its oldest sample: a publisher never blocks on a slow subscriber.
 //!
@@ -159,6 +162,22 @@ pub enum ServiceError {
         /// What the service was created with, as far as it can be read.
         theirs: String,
     },
+    /// The service exists with a smaller largest receive buffer than this
+    /// process needs: its peers were started for another mode or scenario.
+    #[error(
+        "service `{service}` exists with a largest subscriber buffer of {theirs} samples, this \
+         process needs {ours} (`runtime.logger_buffer` in lockstep, \
+         `runtime.realtime_logger_buffer` in realtime and triggered mode): start every process \
+         of a run with the same scenario and `--mode`"
+    )]
+    BufferMismatch {
+        /// Service name.
+        service: String,
+        /// What this process asked for.
+        ours: usize,
+        /// What the service has (0 when it cannot be read).
+        theirs: usize,
+    },
     /// The service could not be opened or created.
     #[error("cannot open service `{service}`: {detail}")]
     Open {
@@ -225,6 +244,31 @@ pub fn open<T: Debug + ZeroCopySend + 'static>(
     service: Service,
     logger_buffer: usize,
 ) -> Result<Factory<T>, ServiceError> {
+    build::<T>(node, prefix, service, Some(logger_buffer))
+}
+
+/// Opens `service` for a process that only listens (a logger without a mode, a
+/// monitor, a test's spy): an existing service is taken as it is, whatever its
+/// largest receive buffer; a missing one is created with `buffer`. Subscribe
+/// with [`max_buffer`] to get the largest buffer the service allows.
+pub fn open_observer<T: Debug + ZeroCopySend + 'static>(
+    node: &Node<Ipc>,
+    prefix: &str,
+    service: Service,
+    buffer: usize,
+) -> Result<Factory<T>, ServiceError> {
+    build::<T>(node, prefix, service, None).or_else(|_| open::<T>(node, prefix, service, buffer))
+}
+
+/// Opens `service`; with `create_buffer` creates it when missing (with that
+/// largest receive buffer, which an existing service must then reach), without
+/// it only opens an existing one, of any buffer size.
+fn build<T: Debug + ZeroCopySend + 'static>(
+    node: &Node<Ipc>,
+    prefix: &str,
+    service: Service,
+    create_buffer: Option<usize>,
+) -> Result<Factory<T>, ServiceError> {
     validate_prefix(prefix).map_err(ServiceError::Prefix)?;
     let full = service.name(prefix);
     let open_err = |detail: String| ServiceError::Open {
@@ -232,7 +276,7 @@ pub fn open<T: Debug + ZeroCopySend + 'static>(
         detail,
     };
     let name = ServiceName::new(&full).map_err(|e| open_err(format!("{e:?}")))?;
-    let qos = service.qos(logger_buffer);
+    let qos = service.qos(create_buffer.unwrap_or(LOOP_BUFFER));
     let version = CONTRACT_VERSION.to_string();
     let verifier = AttributeKey::new(VERSION_ATTRIBUTE.as_bytes())
         .and_then(|k| AttributeValue::new(version.as_bytes()).map(|v| (k, v)))
@@ -242,28 +286,62 @@ pub fn open<T: Debug + ZeroCopySend + 'static>(
                 .require(&k, &v)
                 .map_err(|e| open_err(format!("{e:?}")))
         })?;
-    node.service_builder(&name)
+    let builder = node
+        .service_builder(&name)
         .publish_subscribe::<T>()
         .max_publishers(qos.max_publishers)
         .max_subscribers(qos.max_subscribers)
         .max_nodes(qos.max_nodes)
         .history_size(qos.history)
-        .subscriber_max_buffer_size(qos.subscriber_max_buffer)
-        .enable_safe_overflow(qos.safe_overflow)
-        .open_or_create_with_attributes(&verifier)
-        .map_err(|e| match e {
-            PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
-                PublishSubscribeOpenError::IncompatibleTypes
-                | PublishSubscribeOpenError::IncompatibleAttributes,
-            ) => ServiceError::Incompatible {
+        .enable_safe_overflow(qos.safe_overflow);
+    let open_error = |e: PublishSubscribeOpenError| match e {
+        PublishSubscribeOpenError::IncompatibleTypes
+        | PublishSubscribeOpenError::IncompatibleAttributes => ServiceError::Incompatible {
+            service: full.clone(),
+            // SAFETY: `type_name` is an `unsafe fn` only because an
+            // implementation could lie about the layout; ours is derived.
+            ours: unsafe { <T as ZeroCopySend>::type_name() },
+            theirs: describe_existing(node, &name),
+        },
+        PublishSubscribeOpenError::DoesNotSupportRequestedMinBufferSize => {
+            ServiceError::BufferMismatch {
                 service: full.clone(),
-                // SAFETY: `type_name` is an `unsafe fn` only because an
-                // implementation could lie about the layout; ours is derived.
-                ours: unsafe { <T as ZeroCopySend>::type_name() },
-                theirs: describe_existing(node, &name),
-            },
-            other => open_err(format!("{other:?}")),
-        })
+                ours: qos.subscriber_max_buffer,
+                theirs: existing_max_buffer(node, &name),
+            }
+        }
+        other => open_err(format!("{other:?}")),
+    };
+    match create_buffer {
+        None => builder.open_with_attributes(&verifier).map_err(open_error),
+        Some(_) => builder
+            .subscriber_max_buffer_size(qos.subscriber_max_buffer)
+            .open_or_create_with_attributes(&verifier)
+            .map_err(|e| match e {
+                PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(o) => open_error(o),
+                other => open_err(format!("{other:?}")),
+            }),
+    }
+}
+
+/// The largest receive buffer a subscriber of this service may ask for.
+pub fn max_buffer<T: Debug + ZeroCopySend + 'static>(factory: &Factory<T>) -> usize {
+    factory.static_config().subscriber_max_buffer_size()
+}
+
+/// The largest subscriber buffer of an existing service (0 if unreadable).
+fn existing_max_buffer(node: &Node<Ipc>, name: &ServiceName) -> usize {
+    match <Ipc as iceoryx2::service::Service>::details(
+        name,
+        node.config(),
+        MessagingPattern::PublishSubscribe,
+    ) {
+        Ok(Some(details)) => details
+            .static_details
+            .publish_subscribe()
+            .subscriber_max_buffer_size(),
+        _ => 0,
+    }
 }
 
 /// What an existing service was created with (payload type name, size,

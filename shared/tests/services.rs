@@ -54,3 +54,42 @@ fn another_contract_version_is_refused_naming_both() {
         "{msg}"
     );
 }
+
+#[test]
+fn a_peer_asking_for_a_larger_buffer_than_the_service_has_is_refused_naming_both() {
+    let p = prefix("buf");
+    let node = services::node("test-buf").unwrap();
+    // Created by a realtime peer (runtime.realtime_logger_buffer).
+    let _rt = services::open_state(&node, &p, 2_048).unwrap();
+    // A lockstep peer asks for runtime.logger_buffer.
+    let err = services::open_state(&node, &p, 16_384).unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        matches!(
+            err,
+            ServiceError::BufferMismatch {
+                ours: 16_384,
+                theirs: 2_048,
+                ..
+            }
+        ),
+        "{msg}"
+    );
+    assert!(msg.contains("2048") && msg.contains("16384"), "{msg}");
+    assert!(msg.contains("--mode"), "{msg}");
+    // Asking for less than the service has is fine.
+    services::open_state(&node, &p, 64).unwrap();
+}
+
+#[test]
+fn an_observer_takes_an_existing_service_as_it_is_and_creates_a_missing_one() {
+    let p = prefix("obs");
+    let node = services::node("test-obs").unwrap();
+    let created = services::open_state(&node, &p, 2_048).unwrap();
+    let seen = services::open_observer::<PlantState>(&node, &p, Service::State, 16_384).unwrap();
+    assert_eq!(services::max_buffer(&seen), 2_048);
+    assert_eq!(services::max_buffer(&created), 2_048);
+    let q = prefix("obs-new");
+    let made = services::open_observer::<PlantState>(&node, &q, Service::State, 512).unwrap();
+    assert_eq!(services::max_buffer(&made), 512);
+}

@@ -17,6 +17,7 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::service::attribute::{AttributeKey, AttributeValue};
 use shared::msg::{
@@ -76,8 +77,10 @@ struct Spy<T: Debug + ZeroCopySend + Copy + 'static> {
 impl<T: Debug + ZeroCopySend + Copy + 'static> Spy<T> {
     fn new(prefix: &str, service: Service) -> Self {
         let node = services::node("fault-spy").expect("spy node");
-        let factory = services::open::<T>(&node, prefix, service, SPY_BUFFER).expect("open");
-        let sub = services::subscriber(&factory, prefix, service, SPY_BUFFER).expect("subscriber");
+        let factory =
+            services::open_observer::<T>(&node, prefix, service, SPY_BUFFER).expect("open");
+        let buffer = services::max_buffer(&factory);
+        let sub = services::subscriber(&factory, prefix, service, buffer).expect("subscriber");
         Self {
             sub,
             factory,
@@ -495,6 +498,26 @@ fn cost_of_a_subscriber_joining_or_leaving_is_measured() {
             let mut steady = Vec::new();
             let mut join = Vec::new();
             let mut leave = Vec::new();
+            // What the loops do (`runtime.connection_lead_ns`): update the
+            // connections before the tick, then the tick's send.
+            let mut update = Vec::new();
+            let mut send_after_update = Vec::new();
+            for _ in 0..30 {
+                let sub = services::subscriber(
+                    &other_factory,
+                    &env.prefix,
+                    Service::Telemetry,
+                    joiner_buffer,
+                )
+                .unwrap();
+                publisher.send_copy(Telemetry::default()).unwrap();
+                drop(sub);
+                let t0 = now_ns();
+                publisher.update_connections().unwrap();
+                update.push(now_ns() - t0);
+                send_after_update.push(time_send());
+                while keep.receive().ok().flatten().is_some() {}
+            }
             for _ in 0..30 {
                 for _ in 0..50 {
                     steady.push(time_send());
@@ -518,14 +541,17 @@ fn cost_of_a_subscriber_joining_or_leaving_is_measured() {
             let (s50, smax) = med(&mut steady);
             let (j50, jmax) = med(&mut join);
             let (l50, lmax) = med(&mut leave);
+            let (u50, umax) = med(&mut update);
+            let (a50, amax) = med(&mut send_after_update);
             let line = format!(
-                "service max buffer {service_max}, subscriber buffer {joiner_buffer}: send() steady p50 {s50} ns max {smax} ns; first send after a subscriber joins p50 {j50} ns max {jmax} ns; after one leaves p50 {l50} ns max {lmax} ns"
+                "service max buffer {service_max}, subscriber buffer {joiner_buffer}: send() steady p50 {s50} ns max {smax} ns; first send after a subscriber joins p50 {j50} ns max {jmax} ns; after one leaves p50 {l50} ns max {lmax} ns; with update_connections() first: update p50 {u50} ns max {umax} ns, then send p50 {a50} ns max {amax} ns"
             );
             eprintln!("{line}");
             report.push_str(&line);
             report.push('\n');
             assert_eq!(join.len(), 30);
             assert_eq!(leave.len(), 30);
+            assert_eq!(send_after_update.len(), 30);
         }
         drop((keep, other_factory, other, publisher, factory, node));
         assert_nothing_left(&env.prefix);

@@ -65,7 +65,13 @@ fn python_ready() -> bool {
 fn wait_logger_ready(prefix: &str, logger: &mut ChildGuard) {
     use shared::services;
     let node = services::node("hwtest").expect("test node");
-    let tele = services::open_telemetry(&node, prefix, 16_384).expect("telemetry service");
+    let tele = services::open_observer::<shared::msg::Telemetry>(
+        &node,
+        prefix,
+        services::Service::Telemetry,
+        16_384,
+    )
+    .expect("telemetry service");
     let ready = wait_until(Duration::from_secs(30), || {
         assert!(logger.try_wait().is_none(), "the logger exited early");
         services::peers(&tele).1 >= 1
@@ -73,7 +79,8 @@ fn wait_logger_ready(prefix: &str, logger: &mut ChildGuard) {
     assert!(ready, "the logger did not subscribe within 30 s");
 }
 
-fn logger(env: &TestEnv, scenario: &Path, dir: &Path) -> ChildGuard {
+/// The logger of a run in `mode` (the mode sizes the services it creates).
+fn logger(env: &TestEnv, scenario: &Path, dir: &Path, mode: &str) -> ChildGuard {
     std::fs::create_dir_all(dir).expect("run folder");
     let mut g = ChildGuard::spawn(
         "logger",
@@ -83,7 +90,8 @@ fn logger(env: &TestEnv, scenario: &Path, dir: &Path) -> ChildGuard {
             .arg("--prefix")
             .arg(&env.prefix)
             .arg("--out")
-            .arg(dir),
+            .arg(dir)
+            .args(["--mode", mode]),
     );
     wait_logger_ready(&env.prefix, &mut g);
     g
@@ -169,7 +177,7 @@ fn close_the_loop(
     io: &mut Command,
     mode: &str,
 ) -> String {
-    let logger = logger(env, scenario, dir);
+    let logger = logger(env, scenario, dir, mode);
     let io_proc = ChildGuard::spawn("I/O process", io);
     let ctrl = controller(env, scenario, mode, dir);
     let c = ctrl.wait_output(RUN_TIMEOUT);

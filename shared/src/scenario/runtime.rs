@@ -59,10 +59,21 @@ pub struct RuntimeSpec {
     pub lockstep_timeout_ms: u64,
     /// How long a process waits at start-up for its peer (ms).
     pub startup_timeout_ms: u64,
-    /// Receive buffer of the logger's subscriptions (samples per service); also
-    /// the `subscriber_max_buffer_size` of every service. A whole lockstep run
-    /// should fit, so the logger never loses samples.
+    /// Lockstep: receive buffer of the logger's subscriptions (samples per
+    /// service), also the `subscriber_max_buffer_size` of every service. A whole
+    /// lockstep run should fit, so the logger never loses samples.
     pub logger_buffer: usize,
+    /// Realtime and triggered: the same, for runs on a clock. It sizes each
+    /// service's data segment, and a subscriber leaving costs the publisher a
+    /// walk over that segment (measured ≈ 60 µs at 2048, ≈ 0.4–1 ms at 16384),
+    /// so it is kept to what the logger needs to ride out a stall (2 s at 1 kHz).
+    pub realtime_logger_buffer: usize,
+    /// Realtime and triggered: wake this long before each release (controller)
+    /// or each sample (plant) to let iceoryx2 update the ports' connections, so
+    /// a subscriber joining or leaving is paid before the tick, not inside its
+    /// `send()` (ns, 0 = off: iceoryx2 updates inside the next `send()`).
+    /// Default: 200 µs, at most a quarter of the period.
+    pub connection_lead_ns: Option<u64>,
     /// Lockstep/triggered polling: busy-poll this long before yielding (ns).
     /// Default 0: poll with `sched_yield` from the start, which measured
     /// fastest here (3 processes on 2 cores: a spinning poller keeps its peer
@@ -88,6 +99,8 @@ impl Default for RuntimeSpec {
             lockstep_timeout_ms: 5_000,
             startup_timeout_ms: 30_000,
             logger_buffer: 16_384,
+            realtime_logger_buffer: 2_048,
+            connection_lead_ns: None,
             poll_spin_ns: 0,
         }
     }
@@ -111,6 +124,23 @@ impl RuntimeSpec {
     pub fn release_offset_ns(&self, timing: &Timing) -> u64 {
         self.release_offset_ns
             .unwrap_or_else(|| Self::period_ns(timing) / 4)
+    }
+
+    /// How long before each release the loops update their connections (ns):
+    /// `connection_lead_ns`, or 200 µs but at most a quarter of the period.
+    pub fn connection_lead_ns(&self, timing: &Timing) -> u64 {
+        self.connection_lead_ns
+            .unwrap_or_else(|| (Self::period_ns(timing) / 4).min(200_000))
+    }
+
+    /// The logger buffer (and every service's largest receive buffer) of a run
+    /// in lockstep (`logger_buffer`) or on a clock (`realtime_logger_buffer`).
+    pub fn logger_buffer_for(&self, lockstep: bool) -> usize {
+        if lockstep {
+            self.logger_buffer
+        } else {
+            self.realtime_logger_buffer
+        }
     }
 
     pub(super) fn validate(&self, v: &mut Validator, timing: &Timing) {
@@ -140,6 +170,14 @@ impl RuntimeSpec {
                 self.spin_ns,
                 "must be less than the period (timing.period_s) in ns",
             );
+            if let Some(lead) = self.connection_lead_ns {
+                v.check(
+                    lead < period,
+                    "runtime.connection_lead_ns",
+                    lead,
+                    "must be less than the period (timing.period_s) in ns",
+                );
+            }
             if let Some(o) = self.release_offset_ns {
                 v.check(
                     o < period,
@@ -198,6 +236,12 @@ impl RuntimeSpec {
             (2..=MAX_LOGGER_BUFFER).contains(&self.logger_buffer),
             "runtime.logger_buffer",
             self.logger_buffer,
+            &format!("must be between 2 and {MAX_LOGGER_BUFFER} samples"),
+        );
+        v.check(
+            (2..=MAX_LOGGER_BUFFER).contains(&self.realtime_logger_buffer),
+            "runtime.realtime_logger_buffer",
+            self.realtime_logger_buffer,
             &format!("must be between 2 and {MAX_LOGGER_BUFFER} samples"),
         );
         v.check(

@@ -36,7 +36,7 @@ fn stalled_logger_writes_gaps_and_accounts_for_every_tick() {
     let scenario = env.path("scenario.toml");
     let ticks = scenario_with(&scenario, |s| {
         s.timing.duration_s = 2.0;
-        s.runtime.logger_buffer = 64;
+        s.runtime.realtime_logger_buffer = 64;
     });
     let period_ms = 1000.0 * 2.0 / ticks as f64;
     let dir = env.path("run");

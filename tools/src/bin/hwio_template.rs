@@ -49,6 +49,7 @@ use anyhow::{bail, Context, Result};
 use clap::Parser;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::Node;
 use nalgebra::Vector2;
 use shared::msg::{command_flags as cf, state_flags as sf, JointCommand, PlantState};
@@ -316,6 +317,14 @@ impl Ports {
 
     /// Waits for the controller's `command` publisher and `subscribers`
     /// subscribers on `state`; false on a stop request.
+    /// Lets iceoryx2 map or release the connections of subscribers that joined
+    /// or left (a logger restarting) now, between cycles, rather than inside
+    /// the next state's `send()`. Best effort: a failure shows again there.
+    fn update_connections(&self) {
+        let _ = self.state.update_connections();
+        let _ = self.command.update_connections();
+    }
+
     fn wait_for_controller(&self, subscribers: usize, timeout_ms: u64) -> Result<bool> {
         eprintln!(
             "hwio: waiting for a controller on `{}/command` and {subscribers} subscriber(s) on `{}/state` ...",
@@ -520,6 +529,11 @@ fn run_loop(
     while k < cycles {
         let release = start + k * period;
         if clock == Clock::Device {
+            let lead = rt.connection_lead_ns(&scenario.timing);
+            if lead > 0 && release.saturating_sub(lead) > now_ns() {
+                sleep_until(release - lead);
+                ports.update_connections();
+            }
             let woke = wait_cycle(release);
             if woke >= release + period {
                 // Overran a whole cycle: skip forward (the device did not wait).
@@ -606,7 +620,12 @@ fn run(args: &Args) -> Result<ExitCode> {
     services::validate_prefix(&args.prefix).map_err(Usage)?;
     let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
     let mut dev = Loopback::new(&scenario);
-    let ports = Ports::open(&args.prefix, scenario.runtime.logger_buffer)?;
+    let ports = Ports::open(
+        &args.prefix,
+        scenario
+            .runtime
+            .logger_buffer_for(args.clock == Clock::Lockstep),
+    )?;
     if !ports.wait_for_controller(args.wait_subscribers, scenario.runtime.startup_timeout_ms)? {
         println!("hwio: stopping: signal before start");
         return Ok(ExitCode::from(130));

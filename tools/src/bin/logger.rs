@@ -17,6 +17,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use clap::Parser;
+use shared::msg::{JointCommand, PlantState, Telemetry};
 use shared::services::{self, Service};
 use shared::Scenario;
 use tools::launch::stop;
@@ -35,8 +36,11 @@ struct Args {
     /// Run folder to write into (must exist).
     #[arg(long)]
     out: PathBuf,
-    /// Mode of the run (recorded only; the logger works the same in both).
-    #[arg(long)]
+    /// Mode of the run: `lockstep` sizes the services for a whole run
+    /// (`runtime.logger_buffer`), `realtime` / `triggered` (the default) for
+    /// runs on a clock (`runtime.realtime_logger_buffer`). Otherwise the logger
+    /// works the same in every mode.
+    #[arg(long, value_parser = ["lockstep", "realtime", "triggered"])]
     mode: Option<String>,
 }
 
@@ -82,26 +86,23 @@ fn run(args: &Args) -> Result<()> {
     let mut log = Logger::create(&args.out, ticks).map_err(|e| Usage(e.to_string()))?;
 
     let node = services::node("logger")?;
-    let buffer = scenario.runtime.logger_buffer;
+    // The services' size depends on the mode. Existing services are taken as
+    // they are; missing ones are created for `--mode` (default: on a clock).
+    let lockstep = args.mode.as_deref() == Some("lockstep");
+    let asked = scenario.runtime.logger_buffer_for(lockstep);
     let prefix = args.prefix.as_str();
-    let state = services::subscriber(
-        &services::open_state(&node, prefix, buffer)?,
-        prefix,
-        Service::State,
-        buffer,
-    )?;
-    let command = services::subscriber(
-        &services::open_command(&node, prefix, buffer)?,
-        prefix,
-        Service::Command,
-        buffer,
-    )?;
-    let telemetry = services::subscriber(
-        &services::open_telemetry(&node, prefix, buffer)?,
-        prefix,
-        Service::Telemetry,
-        buffer,
-    )?;
+    let state_service =
+        services::open_observer::<PlantState>(&node, prefix, Service::State, asked)?;
+    let command_service =
+        services::open_observer::<JointCommand>(&node, prefix, Service::Command, asked)?;
+    let telemetry_service =
+        services::open_observer::<Telemetry>(&node, prefix, Service::Telemetry, asked)?;
+    let buffer = services::max_buffer(&state_service)
+        .min(services::max_buffer(&command_service))
+        .min(services::max_buffer(&telemetry_service));
+    let state = services::subscriber(&state_service, prefix, Service::State, buffer)?;
+    let command = services::subscriber(&command_service, prefix, Service::Command, buffer)?;
+    let telemetry = services::subscriber(&telemetry_service, prefix, Service::Telemetry, buffer)?;
     println!(
         "logger: ready: prefix {} ticks {ticks} buffer {buffer}",
         args.prefix
