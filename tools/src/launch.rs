@@ -538,8 +538,9 @@ impl Progress {
         bar.set_message("misses 0");
         // Progress is a nicety: a run goes on without it.
         let sub = services::node("fnnpid-run").ok().and_then(|node| {
+            // The logger created the service already: take it as it is.
             let factory =
-                services::open_telemetry(&node, &plan.prefix, plan.scenario.runtime.logger_buffer)
+                services::open_observer::<Telemetry>(&node, &plan.prefix, Service::Telemetry, 64)
                     .ok()?;
             let sub = services::subscriber(
                 &factory,
