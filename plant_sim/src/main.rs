@@ -105,6 +105,9 @@ fn run(args: &Args) -> Result<ExitCode> {
             process::run_realtime(&ports, &scenario, &mut stats)?
         }
     };
+    if let Some(r) = stats.last_reject {
+        println!("plant: last rejected command: {r}");
+    }
     println!(
         "plant: {} states published, {} commands applied, {} rejected, {} ticks in safe mode",
         stats.published, stats.applied, stats.rejected, stats.safe_ticks

@@ -15,7 +15,9 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::Node;
 use nalgebra::Vector2;
 use plant_sim::{Plant, PlantSample};
-use shared::msg::{command_flags as cf, state_flags as sf, JointCommand, PlantState};
+use shared::msg::{
+    command_flags as cf, state_flags as sf, CommandReject, JointCommand, PlantState,
+};
 use shared::scenario::RuntimeSpec;
 use shared::services::{self, Factory, Ipc, Service, LOOP_BUFFER};
 use shared::Scenario;
@@ -223,8 +225,11 @@ pub struct PlantStats {
     pub published: u64,
     /// Commands applied (fresh).
     pub applied: u64,
-    /// Commands rejected (non-finite torque, out of order).
+    /// Commands rejected ([`JointCommand::check`]: non-finite torque, tick
+    /// backwards or beyond the newest state, stamp from the future).
     pub rejected: u64,
+    /// Why the last rejected command was rejected.
+    pub last_reject: Option<CommandReject>,
     /// Periods spent in the safe behaviour.
     pub safe_ticks: u64,
 }
@@ -240,16 +245,24 @@ pub fn run_lockstep(ports: &Ports, scenario: &Scenario, stats: &mut PlantStats) 
         stats.published += 1;
         let deadline = now_ns() + timeout;
         let mut rejected = 0;
+        let mut last_reject = None;
         let cmd = poll_until(rt.poll_spin_ns, deadline, || {
             while let Some(c) = ports.next_command()? {
-                if c.tick == k && c.is_finite() {
-                    return Ok(Some(c));
+                // Another tick is no error in lockstep (a late answer to an
+                // earlier state); bad content is.
+                match c.check(None, k, now_ns()) {
+                    Ok(()) if c.tick == k => return Ok(Some(c)),
+                    Ok(()) => {}
+                    Err(r) => last_reject = Some(r),
                 }
                 rejected += 1;
             }
             Ok(None)
         })?;
         stats.rejected += rejected;
+        if last_reject.is_some() {
+            stats.last_reject = last_reject;
+        }
         if let Some(sig) = stop_signal() {
             return Ok(Outcome::Interrupted(sig));
         }
@@ -296,11 +309,16 @@ pub fn run_realtime(ports: &Ports, scenario: &Scenario, stats: &mut PlantStats) 
         if k > 0 {
             let mut newest = None;
             while let Some(c) = ports.next_command()? {
-                let in_order = last_cmd_tick.is_none_or(|t| c.tick >= t);
-                if c.is_finite() && in_order {
-                    newest = Some(c);
-                } else {
-                    stats.rejected += 1;
+                // The newest state published so far is tick k - 1.
+                let checked = newest
+                    .as_ref()
+                    .map_or(last_cmd_tick, |n: &JointCommand| Some(n.tick));
+                match c.check(checked, k - 1, now_ns()) {
+                    Ok(()) => newest = Some(c),
+                    Err(r) => {
+                        stats.rejected += 1;
+                        stats.last_reject = Some(r);
+                    }
                 }
             }
             if let Some(c) = newest {

@@ -169,4 +169,131 @@ impl JointCommand {
     pub fn is_finite(&self) -> bool {
         self.tau.iter().all(|x| x.is_finite())
     }
+
+    /// The plant's checks of a command, in order: finite torque; a tick no
+    /// older than the last command applied (`last_applied`); a tick not beyond
+    /// the newest state published (`newest_state`: a command answers a state);
+    /// a stamp no more than [`FUTURE_TOLERANCE_NS`] ahead of `now_ns` (both on
+    /// `CLOCK_MONOTONIC`).
+    pub fn check(
+        &self,
+        last_applied: Option<u64>,
+        newest_state: u64,
+        now_ns: u64,
+    ) -> Result<(), CommandReject> {
+        if !self.is_finite() {
+            return Err(CommandReject::NonFinite);
+        }
+        if let Some(last) = last_applied {
+            if self.tick < last {
+                return Err(CommandReject::Backwards {
+                    tick: self.tick,
+                    last,
+                });
+            }
+        }
+        if self.tick > newest_state {
+            return Err(CommandReject::AheadOfState {
+                tick: self.tick,
+                newest_state,
+            });
+        }
+        if self.stamp_ns > now_ns.saturating_add(FUTURE_TOLERANCE_NS) {
+            return Err(CommandReject::FromTheFuture {
+                ahead_ns: self.stamp_ns - now_ns,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A sample stamped further ahead of the receiver's clock than this (ns) is
+/// "from the future" and rejected (both stamps are `CLOCK_MONOTONIC`).
+pub const FUTURE_TOLERANCE_NS: u64 = 100_000;
+
+/// Why the plant rejected a command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum CommandReject {
+    /// A torque is NaN or infinite.
+    #[error("non-finite torque")]
+    NonFinite,
+    /// Older than the last command applied.
+    #[error("tick {tick} older than the last applied command's {last}")]
+    Backwards {
+        /// The command's tick.
+        tick: u64,
+        /// The last applied command's tick.
+        last: u64,
+    },
+    /// Answers a state that was never published.
+    #[error("tick {tick} beyond the newest state published ({newest_state})")]
+    AheadOfState {
+        /// The command's tick.
+        tick: u64,
+        /// The newest state tick published.
+        newest_state: u64,
+    },
+    /// Stamped ahead of the plant's clock.
+    #[error("stamp {ahead_ns} ns in the future")]
+    FromTheFuture {
+        /// How far ahead (ns).
+        ahead_ns: u64,
+    },
+}
+
+#[cfg(test)]
+mod command_check_tests {
+    use super::*;
+
+    fn cmd(tick: u64, stamp_ns: u64, tau: [f64; 2]) -> JointCommand {
+        JointCommand {
+            tick,
+            stamp_ns,
+            tau,
+            ..JointCommand::default()
+        }
+    }
+
+    #[test]
+    fn a_command_answering_a_published_state_in_order_passes() {
+        assert_eq!(cmd(5, 1_000, [1.0, -1.0]).check(Some(4), 5, 1_000), Ok(()));
+        assert_eq!(cmd(5, 1_000, [1.0, -1.0]).check(Some(5), 9, 2_000), Ok(()));
+        assert_eq!(cmd(0, 0, [0.0; 2]).check(None, 0, 0), Ok(()));
+    }
+
+    #[test]
+    fn each_bad_command_is_rejected_naming_why() {
+        assert_eq!(
+            cmd(5, 0, [f64::NAN, 0.0]).check(None, 5, 0),
+            Err(CommandReject::NonFinite)
+        );
+        assert_eq!(
+            cmd(3, 0, [0.0; 2]).check(Some(4), 5, 0),
+            Err(CommandReject::Backwards { tick: 3, last: 4 })
+        );
+        assert_eq!(
+            cmd(7, 0, [0.0; 2]).check(Some(4), 5, 0),
+            Err(CommandReject::AheadOfState {
+                tick: 7,
+                newest_state: 5
+            })
+        );
+        let now = 1_000_000;
+        assert_eq!(
+            cmd(5, now + FUTURE_TOLERANCE_NS + 1, [0.0; 2]).check(None, 5, now),
+            Err(CommandReject::FromTheFuture {
+                ahead_ns: FUTURE_TOLERANCE_NS + 1
+            })
+        );
+        assert_eq!(
+            cmd(5, now + FUTURE_TOLERANCE_NS, [0.0; 2]).check(None, 5, now),
+            Ok(())
+        );
+        let msg = CommandReject::AheadOfState {
+            tick: 7,
+            newest_state: 5,
+        }
+        .to_string();
+        assert!(msg.contains("beyond the newest state"), "{msg}");
+    }
 }
