@@ -11,7 +11,10 @@ with semi-implicit Euler in ``timing.substeps`` substeps per period. It reports
 q, dq, end-effector position and velocity, the contact force vector and f_n.
 
     python3 python/plant.py --scenario FILE --prefix PREFIX [--clock lockstep|device] [--wait-subscribers N]
+    python/plant.py --scenario FILE --prefix PREFIX --mode lockstep|realtime|triggered [--wait-subscribers N]
 
+* ``--mode`` is what ``fnnpid run --plant python/plant.py`` passes: ``lockstep``
+  means ``--clock lockstep``, ``realtime`` and ``triggered`` mean ``--clock device``.
 * ``--clock lockstep`` (default): publish state k, wait for command k (up to
   ``runtime.lockstep_timeout_ms``), step. Controller ``--mode lockstep``.
 * ``--clock device``: this process owns the clock, one cycle per period on
@@ -205,8 +208,12 @@ def main(argv=None):
     ap.add_argument("--scenario", required=True)
     ap.add_argument("--prefix", required=True)
     ap.add_argument("--clock", choices=["lockstep", "device"], default="lockstep")
+    ap.add_argument("--mode", choices=["lockstep", "realtime", "triggered"],
+                    help="as fnnpid run --plant passes it: lockstep = --clock lockstep, else device")
     ap.add_argument("--wait-subscribers", type=int, default=1)
     args = ap.parse_args(argv)
+    if args.mode is not None:
+        args.clock = "lockstep" if args.mode == "lockstep" else "device"
     try:
         c.validate_prefix(args.prefix)
         with open(args.scenario, "rb") as f:

@@ -120,9 +120,9 @@ fn conflicting_and_invalid_options_are_refused() {
         "--prefix",
         &env.prefix,
         "--mode",
-        "triggered",
+        "freerun",
     ]);
-    refused("fnnpid run --mode triggered", &r, "triggered", &env);
+    refused("fnnpid run --mode freerun", &r, "freerun", &env);
     let r = fnnpid_run(&[
         "--scenario",
         s,

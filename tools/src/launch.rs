@@ -1,10 +1,15 @@
 //! `fnnpid run`: start logger, plant and controller as children, watch them,
 //! stop them, reap them, and write the run's `summary.json`.
 //!
+//! The plant is `plant_sim`, or with `--plant PROGRAM` any program that keeps
+//! the plant side of the contract (a hardware I/O process such as
+//! `hwio_template` or `python/plant.py`; the arguments it gets and what it must
+//! do are in docs/HARDWARE.md, "Under `fnnpid run`").
+//!
 //! Order of events:
 //!
-//! 1. check the input (scenario, run folder, binaries, prefix): bad input exits
-//!    with code 2 before anything starts;
+//! 1. check the input (scenario, prefix, `--plant` program, binaries, run
+//!    folder): bad input exits with code 2 before anything starts;
 //! 2. remove the stale iceoryx2 resources of dead nodes ([`cleanup`]);
 //! 3. start the logger and wait until its subscriptions exist (so it sees
 //!    tick 0), then the plant and the controller, all in one process group with
@@ -12,7 +17,9 @@
 //! 4. show progress (tick rate, misses) from its own telemetry subscription;
 //! 5. on the end of the run, a failing child, or SIGINT/SIGTERM ([`stop`]):
 //!    SIGTERM to the controller and the plant, then to the logger (which drains
-//!    and flushes), SIGKILL after a grace period, and reap every child;
+//!    and flushes; unless interrupted it first gets a moment to end by itself,
+//!    which it does on the controller's last tick or safe stop), SIGKILL after
+//!    a grace period, and reap every child;
 //! 6. merge metrics, the controller's `timing.json` and the logger's `log.json`
 //!    into `summary.json` ([`summary`]) and print a table.
 //!
@@ -50,6 +57,9 @@ pub enum Mode {
     /// The controller runs on absolute CLOCK_MONOTONIC deadlines; the plant on
     /// its own fixed-rate loop.
     Realtime,
+    /// The plant (device) owns the clock; the controller releases on each new
+    /// state. `plant_sim` runs its realtime loop for it.
+    Triggered,
 }
 
 impl Mode {
@@ -58,6 +68,17 @@ impl Mode {
         match self {
             Mode::Lockstep => "lockstep",
             Mode::Realtime => "realtime",
+            Mode::Triggered => "triggered",
+        }
+    }
+
+    /// The `--mode` of `plant_sim`, which has no triggered mode: its realtime
+    /// loop publishes on its own clock, which is what a triggered controller
+    /// follows.
+    pub fn plant_sim_mode(self) -> Mode {
+        match self {
+            Mode::Triggered => Mode::Realtime,
+            m => m,
         }
     }
 }
@@ -87,6 +108,20 @@ pub struct RunArgs {
     /// Do not render the plots and `report.md` into `<out>/report/` at the end.
     #[arg(long)]
     pub no_report: bool,
+    /// Plant or hardware I/O program to run instead of `plant_sim` (a path, or
+    /// a name looked up on PATH). It gets `--scenario S --prefix P --mode M
+    /// --wait-subscribers 2` (docs/HARDWARE.md).
+    #[arg(long, value_name = "PROGRAM")]
+    pub plant: Option<PathBuf>,
+    /// An argument for the `--plant` program, put before the standard ones
+    /// (repeat it: `--plant python3 --plant-arg python/plant.py`).
+    #[arg(
+        long = "plant-arg",
+        value_name = "ARG",
+        requires = "plant",
+        allow_hyphen_values = true
+    )]
+    pub plant_args: Vec<String>,
 }
 
 /// Parses a controller kind by its scenario-file name (`fnn-pid`, …).
@@ -112,6 +147,36 @@ pub const RUN_FILES: &[&str] = &[
 #[derive(Debug)]
 struct BadInput(String);
 
+/// The plant process of a run.
+struct PlantProgram {
+    /// `plant_sim` next to fnnpid, or the `--plant` program (resolved).
+    exe: PathBuf,
+    /// Given by `--plant`.
+    external: bool,
+    /// `--plant-arg`s, before the standard arguments.
+    args: Vec<String>,
+}
+
+impl PlantProgram {
+    /// Its role name in messages (`[plant] …`, `plant failed …`).
+    fn name(&self) -> &'static str {
+        if self.external {
+            "plant"
+        } else {
+            "plant_sim"
+        }
+    }
+
+    /// The `--mode` it gets.
+    fn mode(&self, mode: Mode) -> Mode {
+        if self.external {
+            mode
+        } else {
+            mode.plant_sim_mode()
+        }
+    }
+}
+
 /// Everything checked before a process starts.
 struct Plan {
     scenario: Scenario,
@@ -121,6 +186,7 @@ struct Plan {
     prefix: String,
     out: PathBuf,
     bin_dir: PathBuf,
+    plant: PlantProgram,
 }
 
 /// Grace period for a child to stop after SIGTERM.
@@ -129,6 +195,13 @@ const STOP_GRACE: Duration = Duration::from_secs(5);
 const LOGGER_DRAIN: Duration = Duration::from_secs(10);
 /// How long the logger may take to set up its subscriptions.
 const LOGGER_READY: Duration = Duration::from_secs(20);
+/// How long the logger may take to end by itself once the loop stopped
+/// without an interrupt (it ends on the last tick, or after its safe-stop
+/// grace), before it is told to.
+const LOGGER_FINISH: Duration = Duration::from_millis(crate::logger::SAFE_STOP_GRACE_MS + 2500);
+/// How long an external plant may take to exit by itself after the controller
+/// completed (its last command carries FINAL) before it gets SIGTERM.
+const PLANT_EXIT: Duration = Duration::from_secs(5);
 
 /// Runs the three processes; returns the process exit code.
 pub fn run(args: &RunArgs) -> Result<ExitCode> {
@@ -230,11 +303,25 @@ fn plan(args: &RunArgs) -> Result<Plan, BadInput> {
         None => unique_prefix(),
     };
     services::validate_prefix(&prefix).map_err(BadInput)?;
+    let external = match &args.plant {
+        Some(p) => Some(resolve_program(p).map_err(|why| {
+            BadInput(format!(
+                "--plant `{}`: {why}; give the path of an executable (docs/HARDWARE.md)",
+                p.display()
+            ))
+        })?),
+        None => None,
+    };
     let bin_dir = std::env::current_exe()
         .ok()
         .and_then(|p| p.parent().map(Path::to_path_buf))
         .ok_or_else(|| BadInput("cannot locate the fnnpid executable".into()))?;
-    for b in ["logger", "plant_sim", "controller"] {
+    let needed: &[&str] = if external.is_some() {
+        &["logger", "controller"]
+    } else {
+        &["logger", "plant_sim", "controller"]
+    };
+    for b in needed {
         if !bin_dir.join(b).is_file() {
             return Err(BadInput(format!(
                 "`{b}` not found next to fnnpid in {} (build all binaries: `cargo build --workspace --release`)",
@@ -247,6 +334,18 @@ fn plan(args: &RunArgs) -> Result<Plan, BadInput> {
         .and_then(|f| f.write_scenario(&scenario))
         .map_err(|e| BadInput(e.to_string()))?;
     let scenario_file = out.join(crate::runfolder::SCENARIO_FILE);
+    let plant = match external {
+        Some(exe) => PlantProgram {
+            exe,
+            external: true,
+            args: args.plant_args.clone(),
+        },
+        None => PlantProgram {
+            exe: bin_dir.join("plant_sim"),
+            external: false,
+            args: Vec::new(),
+        },
+    };
     Ok(Plan {
         scenario,
         name,
@@ -255,7 +354,32 @@ fn plan(args: &RunArgs) -> Result<Plan, BadInput> {
         prefix,
         out,
         bin_dir,
+        plant,
     })
+}
+
+/// The absolute path of the program `p` names: a path (with a `/`) to an
+/// executable file, or a bare name found on `PATH`; else why not.
+fn resolve_program(p: &Path) -> Result<PathBuf, String> {
+    use std::os::unix::fs::PermissionsExt;
+    let executable = |c: &Path| {
+        c.metadata()
+            .is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+    };
+    let bare = p.components().count() == 1 && !p.as_os_str().to_string_lossy().contains('/');
+    if bare {
+        let path = std::env::var_os("PATH").unwrap_or_default();
+        return std::env::split_paths(&path)
+            .map(|d| d.join(p))
+            .find(|c| executable(c))
+            .ok_or_else(|| "not found on PATH".to_string());
+    }
+    match p.metadata() {
+        Err(e) => Err(format!("{e}")),
+        Ok(m) if !m.is_file() => Err("not a file".to_string()),
+        Ok(_) if !executable(p) => Err("not executable (chmod +x it)".to_string()),
+        Ok(_) => std::fs::canonicalize(p).map_err(|e| e.to_string()),
+    }
 }
 
 /// Creates the run folder, or checks that an existing one is empty or an
@@ -322,7 +446,9 @@ impl Children {
     }
 
     /// Stops the loop first, then the logger, so it drains the last samples.
-    fn stop_all(&mut self) {
+    /// The logger first gets `logger_finish` to end by itself (zero: it is
+    /// told at once, as on an interrupt).
+    fn stop_all(&mut self, logger_finish: Duration) {
         for c in [self.controller.as_mut(), self.plant.as_mut()]
             .into_iter()
             .flatten()
@@ -334,6 +460,10 @@ impl Children {
             .flatten()
         {
             c.wait_or_kill(STOP_GRACE);
+        }
+        let by = Instant::now() + logger_finish;
+        while self.logger.poll().is_none() && Instant::now() < by {
+            std::thread::sleep(Duration::from_millis(10));
         }
         self.logger.signal(libc::SIGTERM);
         self.logger.wait_or_kill(LOGGER_DRAIN);
@@ -362,11 +492,20 @@ fn child_args(plan: &Plan, mode: Mode, with_out: bool) -> Vec<String> {
 fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> Result<Outcome> {
     let (tx, rx) = mpsc::channel::<Line>();
     let spawn = |name: &'static str, extra: &[String], pgid: i32| -> Result<ChildProc> {
-        // The plant writes no files.
-        let mut a = child_args(plan, args.mode, name != "plant_sim");
+        let mut a = child_args(plan, args.mode, true);
         a.extend_from_slice(extra);
         ChildProc::spawn(name, &plan.bin_dir.join(name), &a, pgid, tx.clone())
             .with_context(|| format!("cannot start `{name}`"))
+    };
+    // The plant writes no files; it starts once the controller and the logger
+    // subscribe to its state.
+    let spawn_plant = |pgid: i32| -> Result<ChildProc> {
+        let p = &plan.plant;
+        let mut a = p.args.clone();
+        a.extend(child_args(plan, p.mode(args.mode), false));
+        a.extend(["--wait-subscribers".to_string(), "2".to_string()]);
+        ChildProc::spawn(p.name(), &p.exe, &a, pgid, tx.clone())
+            .with_context(|| format!("cannot start `{}`", p.exe.display()))
     };
     eprintln!(
         "fnnpid run: {} ({} mode, {} ticks, controller {}), prefix {}, folder {}",
@@ -377,6 +516,13 @@ fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> R
         plan.prefix,
         plan.out.display()
     );
+    if plan.plant.external {
+        eprintln!(
+            "fnnpid run: plant {} --mode {}",
+            plan.plant.exe.display(),
+            plan.plant.mode(args.mode).as_str()
+        );
+    }
 
     // 1. The logger, and wait until it is subscribed.
     let logger = spawn("logger", &[], 0)?;
@@ -390,7 +536,7 @@ fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> R
     let mut ready = false;
     while !ready && Instant::now() < ready_by {
         if stop::requested() {
-            kids.stop_all();
+            kids.stop_all(Duration::ZERO);
             return Ok(Outcome::Interrupted);
         }
         if let Some(status) = kids.logger.poll() {
@@ -406,7 +552,7 @@ fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> R
         }
     }
     if !ready {
-        kids.stop_all();
+        kids.stop_all(Duration::ZERO);
         return Ok(Outcome::Failed(format!(
             "the logger did not get ready within {LOGGER_READY:?}"
         )));
@@ -415,15 +561,18 @@ fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> R
     // 2. Plant and controller (the progress subscription first, so no port
     // joins while the loop runs).
     let progress = Progress::new(plan, args.mode);
-    // The plant starts once the controller and the logger subscribe to its state.
-    let plant_extra = ["--wait-subscribers".to_string(), "2".to_string()];
     let loop_start = Instant::now();
-    kids.plant = Some(spawn("plant_sim", &plant_extra, pgid)?);
+    kids.plant = Some(spawn_plant(pgid)?);
     let ctrl_extra = ["--controller".to_string(), kind_name(plan.kind).to_string()];
     kids.controller = Some(spawn("controller", &ctrl_extra, pgid)?);
 
     // 3. Watch.
+    let plant_name = plan.plant.name();
     let mut loop_done_at: Option<Instant> = None;
+    // When the controller completed, and when the plant, still running then,
+    // was told to stop (its exit status is then not held against it).
+    let mut controller_done_at: Option<Instant> = None;
+    let mut plant_told: Option<Instant> = None;
     let outcome = loop {
         while let Ok(l) = rx.try_recv() {
             show(progress.bar.as_ref(), &l, args.verbose);
@@ -435,7 +584,7 @@ fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> R
         let mut failed = None;
         for c in kids.all() {
             if let Some(status) = c.poll() {
-                if !status.success() {
+                if !status.success() && !(c.name == plant_name && plant_told.is_some()) {
                     failed = Some(c.name);
                 }
             }
@@ -445,6 +594,31 @@ fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> R
                 if let Some(status) = c.poll() {
                     c.join_readers();
                     break Outcome::Failed(failure(c, status));
+                }
+            }
+        }
+        let controller_ok = kids
+            .controller
+            .as_mut()
+            .and_then(ChildProc::poll)
+            .is_some_and(|s| s.success());
+        if let Some(plant) = kids.plant.as_mut().filter(|_| controller_ok) {
+            if plant.poll().is_none() {
+                let since = *controller_done_at.get_or_insert_with(Instant::now);
+                match plant_told {
+                    None if since.elapsed() > PLANT_EXIT => {
+                        note(
+                            progress.bar.as_ref(),
+                            &format!(
+                                "fnnpid run: warning: `{plant_name}` did not exit within {PLANT_EXIT:?} \
+                                 of the controller's FINAL command; sending SIGTERM"
+                            ),
+                        );
+                        plant.signal(libc::SIGTERM);
+                        plant_told = Some(Instant::now());
+                    }
+                    Some(t) if t.elapsed() > STOP_GRACE => plant.signal(libc::SIGKILL),
+                    _ => {}
                 }
             }
         }
@@ -467,7 +641,12 @@ fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> R
         std::thread::sleep(Duration::from_millis(5));
     };
     progress.finish();
-    kids.stop_all();
+    // Unless interrupted, the logger ends by itself (last tick, or the
+    // controller's safe stop), so its log.json says how the run ended.
+    kids.stop_all(match outcome {
+        Outcome::Interrupted => Duration::ZERO,
+        _ => LOGGER_FINISH,
+    });
     for c in kids.all() {
         c.join_readers();
     }
@@ -479,7 +658,7 @@ fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> R
     if let Outcome::Done = outcome {
         for c in kids.all() {
             if let Some(status) = c.poll() {
-                if !status.success() {
+                if !status.success() && !(c.name == plant_name && plant_told.is_some()) {
                     return Ok(Outcome::Failed(failure(c, status)));
                 }
             }
@@ -506,6 +685,14 @@ fn failure(c: &ChildProc, status: std::process::ExitStatus) -> String {
 /// on purpose): two lines per process, hidden unless `--verbose`.
 fn is_config_notice(text: &str) -> bool {
     text.contains("\"Config::global_config()\"") || text.contains("No config file was loaded")
+}
+
+/// Prints a message of the launcher above the progress bar.
+fn note(bar: Option<&ProgressBar>, text: &str) {
+    match bar {
+        Some(b) if !b.is_hidden() => b.println(text),
+        _ => eprintln!("{text}"),
+    }
 }
 
 fn show(bar: Option<&ProgressBar>, l: &Line, verbose: bool) {

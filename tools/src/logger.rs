@@ -14,6 +14,15 @@
 //! `ticks_logged + ticks_lost == ticks` holds for every run, also one stopped
 //! early (the ticks after the last one seen are then one final gap).
 //!
+//! # Ending
+//!
+//! The logger ends on the telemetry of the last tick ([`EndReason::LastTick`]);
+//! on a command flagged `SAFE_STOP` (the controller gave up or was stopped: it
+//! publishes nothing after it) once [`SAFE_STOP_GRACE_MS`] have passed, to
+//! take what is still on its way ([`EndReason::SafeStop`]); or on SIGTERM /
+//! SIGINT ([`EndReason::Signal`], which wins over a safe stop seen during the
+//! grace: whoever stops the logger knows better). [`end_reason`] decides.
+//!
 //! # Joining
 //!
 //! A `ticks.csv` row is one telemetry sample (controller tick `k`, which used
@@ -33,7 +42,7 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
-use shared::msg::{JointCommand, PlantState, Telemetry};
+use shared::msg::{command_flags, JointCommand, PlantState, Telemetry};
 
 use crate::record::TickRecord;
 use crate::runfolder::{RunFolder, RunFolderError, TicksWriter};
@@ -41,6 +50,10 @@ use crate::runfolder::{RunFolder, RunFolderError, TicksWriter};
 /// Slots of the join rings (states and commands kept by tick), a power of two.
 pub const RING: usize = 1 << 13;
 const MASK: u64 = RING as u64 - 1;
+
+/// How long the logger keeps draining after it saw the controller's safe stop
+/// before it writes its files and exits (ms).
+pub const SAFE_STOP_GRACE_MS: u64 = 500;
 
 /// Columns of `telemetry.csv`.
 pub const TELEMETRY_COLUMNS: &str = "tick,state_tick,lateness_ns,compute_ns,cycle_ns,state_age_ns,misses,stale,rejected,consecutive_misses,flags";
@@ -80,6 +93,29 @@ pub enum EndReason {
     LastTick,
     /// It was asked to stop (SIGTERM / SIGINT) before that.
     Signal,
+    /// The controller ended early with a safe stop (a command flagged
+    /// `SAFE_STOP`); the ticks it never ran are the final gap.
+    SafeStop,
+}
+
+/// How the logger's run ends now, if it does: `last_tick` (the last tick's
+/// telemetry was seen), `signal` (a stop was requested), `safe_stop_for` (how
+/// long ago the controller's safe stop was seen). `None`: go on.
+pub fn end_reason(
+    last_tick: bool,
+    signal: bool,
+    safe_stop_for: Option<std::time::Duration>,
+) -> Option<EndReason> {
+    let grace = std::time::Duration::from_millis(SAFE_STOP_GRACE_MS);
+    if last_tick {
+        Some(EndReason::LastTick)
+    } else if signal {
+        Some(EndReason::Signal)
+    } else if safe_stop_for.is_some_and(|d| d >= grace) {
+        Some(EndReason::SafeStop)
+    } else {
+        None
+    }
 }
 
 /// The content of `log.json`.
@@ -106,8 +142,11 @@ pub struct LogSummary {
     /// Samples with a tick at or beyond `ticks` (ignored).
     pub beyond_last_tick: u64,
     /// Of `ticks_lost`, the ticks after the last one seen when the logger was
-    /// stopped early (the run was interrupted: most were never run).
+    /// stopped early or the controller safe-stopped (most were never run).
     pub lost_after_stop: u64,
+    /// Tick of the controller's command flagged `SAFE_STOP` (its last), if one
+    /// was seen.
+    pub safe_stop_tick: Option<u64>,
     /// How the run ended.
     pub end: EndReason,
 }
@@ -238,6 +277,7 @@ pub struct Logger {
     out_of_order: u64,
     beyond: u64,
     last_seen: bool,
+    safe_stop: Option<u64>,
     ticks_csv: TicksWriter,
     telemetry_csv: CsvFile,
     line: String,
@@ -258,6 +298,7 @@ impl Logger {
             out_of_order: 0,
             beyond: 0,
             last_seen: false,
+            safe_stop: None,
             ticks_csv: RunFolder::create(dir)?.ticks_writer()?,
             telemetry_csv: CsvFile::create(dir.join("telemetry.csv"), TELEMETRY_COLUMNS)?,
             line: String::with_capacity(1024),
@@ -267,6 +308,11 @@ impl Logger {
     /// True once the telemetry of the last tick has been seen.
     pub fn saw_last_tick(&self) -> bool {
         self.last_seen
+    }
+
+    /// The tick of the controller's safe-stop command, once one was seen.
+    pub fn safe_stop_tick(&self) -> Option<u64> {
+        self.safe_stop
     }
 
     /// Ticks logged so far.
@@ -290,8 +336,12 @@ impl Logger {
         self.emit(false)
     }
 
-    /// Takes one command sample (counted; the row's torque is the telemetry's).
+    /// Takes one command sample (counted; the row's torque is the telemetry's;
+    /// one flagged `SAFE_STOP` is noted, see [`Logger::safe_stop_tick`]).
     pub fn on_command(&mut self, c: &JointCommand) -> Result<(), LoggerError> {
+        if c.flags & command_flags::SAFE_STOP != 0 && self.safe_stop.is_none() {
+            self.safe_stop = Some(c.tick);
+        }
         if c.tick >= self.ticks {
             self.beyond += 1;
         } else {
@@ -402,9 +452,12 @@ impl Logger {
             out_of_order: self.out_of_order,
             beyond_last_tick: self.beyond,
             lost_after_stop: match end {
-                EndReason::Signal => self.ticks.saturating_sub(last_seen_next),
+                EndReason::Signal | EndReason::SafeStop => {
+                    self.ticks.saturating_sub(last_seen_next)
+                }
                 EndReason::LastTick => 0,
             },
+            safe_stop_tick: self.safe_stop,
             end,
         };
         let mut gaps = CsvFile::create(self.dir.join("gaps.csv"), "first_tick,last_tick,count")?;
@@ -573,5 +626,62 @@ mod tests {
         assert_eq!((s.ticks_logged, s.ticks_lost), (3, 0));
         assert_eq!(s.out_of_order, 2);
         assert_eq!(s.beyond_last_tick, 3);
+    }
+    #[test]
+    fn safe_stop_is_noted_and_ends_with_the_unrun_ticks_as_one_gap() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut log = Logger::create(dir.path(), 100).unwrap();
+        for k in 0..30 {
+            log.on_state(&state(k)).unwrap();
+            log.on_command(&cmd(k)).unwrap();
+            assert_eq!(log.safe_stop_tick(), None);
+            log.on_telemetry(&tel(k)).unwrap();
+        }
+        // The controller gives up after tick 29: its safe command repeats that tick.
+        let last = JointCommand {
+            flags: command_flags::SAFE_STOP | command_flags::SAFE | command_flags::FINAL,
+            ..cmd(29)
+        };
+        log.on_command(&last).unwrap();
+        assert_eq!(log.safe_stop_tick(), Some(29));
+        assert!(!log.saw_last_tick());
+        let s = log.finish(EndReason::SafeStop).unwrap();
+        assert_eq!((s.ticks_logged, s.ticks_lost, s.lost_after_stop), (30, 70, 70));
+        assert_eq!(
+            s.gaps,
+            vec![Gap {
+                first_tick: 30,
+                last_tick: 99,
+                count: 70
+            }]
+        );
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join("log.json")).unwrap())
+                .unwrap();
+        assert_eq!(json["end"], "safe-stop");
+        assert_eq!(json["safe_stop_tick"], 29);
+        assert_eq!(rows(dir.path()).len(), 30);
+        assert_eq!(
+            std::fs::read_to_string(dir.path().join("gaps.csv")).unwrap(),
+            "first_tick,last_tick,count\n30,99,70\n"
+        );
+    }
+
+    #[test]
+    fn end_reason_waits_out_the_safe_stop_grace_and_a_signal_wins() {
+        use std::time::Duration;
+        let grace = Duration::from_millis(SAFE_STOP_GRACE_MS);
+        assert_eq!(end_reason(false, false, None), None);
+        assert_eq!(end_reason(false, false, Some(Duration::ZERO)), None);
+        assert_eq!(end_reason(false, false, Some(grace / 2)), None);
+        assert_eq!(
+            end_reason(false, false, Some(grace)),
+            Some(EndReason::SafeStop)
+        );
+        assert_eq!(
+            end_reason(false, true, Some(grace / 2)),
+            Some(EndReason::Signal)
+        );
+        assert_eq!(end_reason(true, true, Some(grace)), Some(EndReason::LastTick));
     }
 }

@@ -21,6 +21,17 @@
 //!   t_d < 2 s, or when the run ends outside the band);
 //! * `force_iae`: Σ |f_n − f_ref|·T over the whole run (N·s);
 //! * `track_iae`: Σ ‖x_cmd − x‖·T over the whole run (m·s).
+//!
+//! # Incomplete runs
+//!
+//! Every function here is total: any slice of records (empty, NaN, a run
+//! stopped early, ticks missing) gives a result and never a panic. A row is
+//! *usable* when none of the values the metrics read (`t`, `x`, `x_ref`,
+//! `x_cmd`, `f_n`, `f_ref`) is NaN; the logger writes NaN where the state of a
+//! tick never arrived. Unusable rows are left out of every metric (a NaN would
+//! otherwise read as "never settled", or make a re-convergence band that
+//! every error fits in). [`Metrics::of_run`] also says how much of the
+//! scenario the metrics cover, and refuses when nothing usable is left.
 
 use serde::Serialize;
 use shared::Scenario;
@@ -64,9 +75,114 @@ pub struct Metrics {
     pub track_iae: f64,
 }
 
+/// Why a run has no metrics at all.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum MetricsError {
+    /// `ticks.csv` has no row.
+    #[error("no tick was recorded")]
+    NoTicks,
+    /// Every row lacks its state (NaN), so there is nothing to measure.
+    #[error("none of the {rows} recorded ticks has its state (all were logged incomplete)")]
+    NoUsableTick {
+        /// Rows recorded.
+        rows: u64,
+    },
+}
+
+/// What the metrics of a run cover, against the scenario's ticks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Coverage {
+    /// Ticks of the scenario.
+    pub expected: u64,
+    /// Rows recorded.
+    pub rows: u64,
+    /// Rows the metrics use (the others lack their state).
+    pub usable: u64,
+}
+
+impl Coverage {
+    /// Why the metrics cover less than the whole scenario; `None` when every
+    /// tick is there and usable.
+    pub fn shortfall(&self) -> Option<String> {
+        let missing = self.expected.saturating_sub(self.rows);
+        let unusable = self.rows - self.usable;
+        if missing == 0 && unusable == 0 {
+            return None;
+        }
+        let mut why = vec![];
+        if missing > 0 {
+            why.push(format!(
+                "{missing} not recorded (lost, or never run after an early stop)"
+            ));
+        }
+        if unusable > 0 {
+            why.push(format!("{unusable} recorded without their state"));
+        }
+        Some(format!(
+            "metrics over {} of {} ticks: {}",
+            self.usable,
+            self.expected,
+            why.join(", ")
+        ))
+    }
+}
+
+/// The metrics of a run that may have ended early or lost ticks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunMetrics {
+    /// The metrics over the usable rows.
+    pub metrics: Metrics,
+    /// What they cover.
+    pub coverage: Coverage,
+    /// Why they cover less than the whole run (see [`Coverage::shortfall`]).
+    pub incomplete: Option<String>,
+}
+
+/// True when none of the values the metrics read is NaN.
+pub fn usable(r: &TickRecord) -> bool {
+    ![
+        r.t, r.x[0], r.x[1], r.x_ref[0], r.x_ref[1], r.x_cmd[0], r.x_cmd[1], r.f_n, r.f_ref,
+    ]
+    .iter()
+    .any(|v| v.is_nan())
+}
+
 impl Metrics {
-    /// Computes every metric of a run.
+    /// The metrics of a process run, with what they cover: an error when no
+    /// row is usable, else the metrics of the usable rows and, when they are
+    /// fewer than the scenario's ticks, why (`incomplete`).
+    pub fn of_run(records: &[TickRecord], scenario: &Scenario) -> Result<RunMetrics, MetricsError> {
+        let rows = records.len() as u64;
+        if rows == 0 {
+            return Err(MetricsError::NoTicks);
+        }
+        let kept: Vec<TickRecord> = records.iter().filter(|r| usable(r)).copied().collect();
+        if kept.is_empty() {
+            return Err(MetricsError::NoUsableTick { rows });
+        }
+        let coverage = Coverage {
+            expected: scenario.ticks(),
+            rows,
+            usable: kept.len() as u64,
+        };
+        Ok(RunMetrics {
+            metrics: Self::compute_usable(&kept, scenario),
+            coverage,
+            incomplete: coverage.shortfall(),
+        })
+    }
+
+    /// Computes every metric of a run from its usable rows (the others are
+    /// left out, see the module's doc); never panics.
     pub fn compute(records: &[TickRecord], scenario: &Scenario) -> Metrics {
+        if records.iter().all(usable) {
+            return Self::compute_usable(records, scenario);
+        }
+        let kept: Vec<TickRecord> = records.iter().filter(|r| usable(r)).copied().collect();
+        Self::compute_usable(&kept, scenario)
+    }
+
+    fn compute_usable(records: &[TickRecord], scenario: &Scenario) -> Metrics {
         let n = scenario.surface.unit_normal();
         let tg = [-n[1], n[0]];
         let period = scenario.timing.period_s;
@@ -152,13 +268,19 @@ pub fn reconvergence(
     if t_d < BAND_FROM_S {
         return None;
     }
+    // Rows whose error is NaN (no state) are left out: a NaN band would hold
+    // every error, a NaN error would count as inside any band.
     let band = records
         .iter()
         .filter(|r| r.t >= BAND_FROM_S && r.t < t_d)
         .map(|r| f(r).abs())
+        .filter(|x| !x.is_nan())
         .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))))?
         * BAND_MARGIN;
-    let after: Vec<&TickRecord> = records.iter().filter(|r| r.t >= t_d).collect();
+    let after: Vec<&TickRecord> = records
+        .iter()
+        .filter(|r| r.t >= t_d && !f(r).is_nan())
+        .collect();
     let last = after.last()?;
     if f(last).abs() > band {
         return None;
@@ -308,5 +430,104 @@ force_setpoint = 10.0
                 && json["reconv_y_s"].is_null()
                 && json["reconv_force_s"].is_null()
         );
+    }
+    /// A row as the logger writes it when the state never arrived.
+    fn without_state(mut r: TickRecord) -> TickRecord {
+        r.x = [f64::NAN; 2];
+        r.f_n = f64::NAN;
+        r.q = [f64::NAN; 2];
+        r
+    }
+
+    #[test]
+    fn no_rows_is_an_error_and_compute_still_answers() {
+        let s = scenario("");
+        assert_eq!(Metrics::of_run(&[], &s), Err(MetricsError::NoTicks));
+        let m = Metrics::compute(&[], &s);
+        assert_eq!(m.force_settling_s, None);
+        assert_eq!(m.force_max_err_n, None);
+        assert_eq!((m.force_iae, m.track_iae), (0.0, 0.0));
+    }
+
+    #[test]
+    fn rows_without_state_only_is_an_error() {
+        let s =
+            scenario("[[disturbance]]\nkind = \"ee-force\"\nvalue = [1.0, 1.0]\nstart_s = 5.0\n");
+        let r: Vec<_> = records(ramp, |_| 0.0, |_| 0.0)
+            .into_iter()
+            .map(without_state)
+            .collect();
+        assert_eq!(
+            Metrics::of_run(&r, &s),
+            Err(MetricsError::NoUsableTick { rows: 1000 })
+        );
+        let m = Metrics::compute(&r, &s);
+        assert_eq!(m.reconv_force_s, None, "no band from NaN: {m:?}");
+        assert_eq!(m.force_iae, 0.0);
+    }
+
+    #[test]
+    fn rows_without_state_are_left_out_and_reported() {
+        let s =
+            scenario("[[disturbance]]\nkind = \"ee-force\"\nvalue = [1.0, 1.0]\nstart_s = 5.0\n");
+        let f = |t: f64| if (5.0..5.3).contains(&t) { 8.0 } else { ramp(t) };
+        let full = records(f, |_| 1e-5, |_| 2e-5);
+        // Every 7th row and the last one lost their state: a NaN last row
+        // used to read as "never settled".
+        let holed: Vec<_> = full
+            .iter()
+            .map(|r| {
+                if r.tick % 7 == 3 || r.tick == 999 || r.tick == 400 {
+                    without_state(*r)
+                } else {
+                    *r
+                }
+            })
+            .collect();
+        let kept: Vec<_> = holed.iter().filter(|r| usable(r)).copied().collect();
+        let run = Metrics::of_run(&holed, &s).unwrap();
+        assert_eq!(run.metrics, Metrics::compute(&kept, &s));
+        assert_eq!(run.metrics, Metrics::compute(&holed, &s));
+        assert_eq!(run.coverage.rows, 1000);
+        assert_eq!(run.coverage.usable, kept.len() as u64);
+        let why = run.incomplete.expect("reported");
+        assert!(why.contains("recorded without their state"), "{why}");
+        let m = run.metrics;
+        assert!(m.force_settling_s.is_some(), "{m:?}");
+        assert!(m.force_iae.is_finite() && m.track_iae.is_finite(), "{m:?}");
+        assert!((m.reconv_force_s.unwrap() - 0.3).abs() < 1e-6, "{m:?}");
+        let json = serde_json::to_value(&m).unwrap();
+        assert!(json["force_iae"].is_number(), "{json}");
+    }
+
+    #[test]
+    fn a_run_stopped_early_has_partial_metrics_and_says_so() {
+        let s =
+            scenario("[[disturbance]]\nkind = \"ee-force\"\nvalue = [1.0, 1.0]\nstart_s = 5.0\n");
+        let mut r = records(ramp, |_| 0.0, |_| 0.0);
+        // Stopped at 1.2 s: before the steady force interval and the disturbance.
+        r.truncate(120);
+        let run = Metrics::of_run(&r, &s).unwrap();
+        assert_eq!(run.metrics.force_max_err_n, None);
+        assert_eq!(run.metrics.reconv_force_s, None);
+        assert!(run.metrics.track_tan_max_err_mm.is_some());
+        let why = run.incomplete.expect("reported");
+        assert!(why.contains("120 of 1000 ticks"), "{why}");
+        assert!(why.contains("880 not recorded"), "{why}");
+        // One row only.
+        let one = Metrics::of_run(&r[..1], &s).unwrap();
+        assert_eq!(one.coverage.usable, 1);
+        // Complete: nothing to report.
+        let all = Metrics::of_run(&records(ramp, |_| 0.0, |_| 0.0), &s).unwrap();
+        assert_eq!(all.incomplete, None);
+    }
+
+    #[test]
+    fn infinite_values_are_kept_so_a_divergence_shows() {
+        let s = scenario("");
+        let mut r = records(ramp, |_| 0.0, |_| 0.0);
+        r[500].f_n = f64::INFINITY;
+        let m = Metrics::of_run(&r, &s).unwrap().metrics;
+        assert_eq!(m.force_max_err_n, Some(f64::INFINITY));
     }
 }

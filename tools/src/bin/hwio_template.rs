@@ -9,7 +9,11 @@
 //!
 //! ```text
 //! hwio_template --scenario FILE --prefix PREFIX [--clock device|lockstep] [--wait-subscribers N]
+//! hwio_template --scenario FILE --prefix PREFIX --mode lockstep|realtime|triggered [--wait-subscribers N]
 //! ```
+//!
+//! `--mode` is what `fnnpid run --plant` passes: `lockstep` is `--clock
+//! lockstep`, `realtime` and `triggered` are `--clock device`.
 //!
 //! * `--clock device` (default): the device owns the clock. One cycle per
 //!   control period on absolute `CLOCK_MONOTONIC` deadlines (on real hardware:
@@ -219,10 +223,22 @@ struct Args {
     /// Who owns the clock.
     #[arg(long, value_enum, default_value = "device")]
     clock: Clock,
+    /// The run's mode, as `fnnpid run --plant` gives it: `lockstep` means
+    /// `--clock lockstep`, `realtime` and `triggered` mean `--clock device`.
+    #[arg(long, value_enum, conflicts_with = "clock")]
+    mode: Option<RunMode>,
     /// Start once `<prefix>/state` has this many subscribers (controller = 1,
     /// 2 also waits for a logger).
     #[arg(long, default_value_t = 1)]
     wait_subscribers: usize,
+}
+
+/// `--mode` of `fnnpid run`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum RunMode {
+    Lockstep,
+    Realtime,
+    Triggered,
 }
 
 /// Who owns the clock.
@@ -603,6 +619,11 @@ fn run_loop(
 struct Usage(String);
 
 fn run(args: &Args) -> Result<ExitCode> {
+    let clock = match args.mode {
+        None => args.clock,
+        Some(RunMode::Lockstep) => Clock::Lockstep,
+        Some(RunMode::Realtime | RunMode::Triggered) => Clock::Device,
+    };
     services::validate_prefix(&args.prefix).map_err(Usage)?;
     let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
     let mut dev = Loopback::new(&scenario);
@@ -614,17 +635,17 @@ fn run(args: &Args) -> Result<ExitCode> {
     println!(
         "hwio: ready: prefix {} clock {:?} period {} s ticks {}",
         args.prefix,
-        args.clock,
+        clock,
         scenario.timing.period_s,
         scenario.ticks()
     );
-    if args.clock == Clock::Device {
+    if clock == Clock::Device {
         for d in realtime_settings(&scenario.runtime) {
             eprintln!("hwio: degraded: {d}");
         }
     }
     let mut n = Counters::default();
-    let result = run_loop(&ports, &scenario, args.clock, &mut dev, &mut n);
+    let result = run_loop(&ports, &scenario, clock, &mut dev, &mut n);
     if result.is_err() || matches!(result, Ok(Outcome::Interrupted(_))) {
         // Best effort: the device must not keep the last command.
         let s = dev.sensors();

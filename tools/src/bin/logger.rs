@@ -4,8 +4,11 @@
 //!
 //! It never slows the loop: its subscriptions have a large buffer with safe
 //! overflow, so when it falls behind the oldest samples are overwritten, and the
-//! lost ticks show up as gaps. It ends on the telemetry of the last tick, or on
-//! SIGTERM / SIGINT after draining what is buffered.
+//! lost ticks show up as gaps. It ends on the telemetry of the last tick; on
+//! the controller's safe stop (a command flagged `SAFE_STOP`) after draining
+//! for `tools::logger::SAFE_STOP_GRACE_MS`, the ticks never run being the final
+//! gap (`end = "safe-stop"` in `log.json`); or on SIGTERM / SIGINT after
+//! draining what is buffered. It exits 0 in all three cases.
 //!
 //! ```text
 //! logger --scenario run/scenario.toml --prefix fnnpid-demo --out run
@@ -13,14 +16,14 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use clap::Parser;
 use shared::services::{self, Service};
 use shared::Scenario;
 use tools::launch::stop;
-use tools::logger::{EndReason, Logger};
+use tools::logger::{end_reason, Logger, SAFE_STOP_GRACE_MS};
 
 /// Writes the run folder of one run from its iceoryx2 services.
 #[derive(Debug, Parser)]
@@ -143,13 +146,18 @@ fn run(args: &Args) -> Result<()> {
         Ok(n)
     };
 
+    let mut safe_stop_seen: Option<Instant> = None;
     let end = loop {
         let n = pass(&mut log)?;
-        if log.saw_last_tick() {
-            break EndReason::LastTick;
+        if let (Some(tick), None) = (log.safe_stop_tick(), safe_stop_seen) {
+            println!(
+                "logger: the controller safe-stopped after tick {tick}; draining for {SAFE_STOP_GRACE_MS} ms"
+            );
+            safe_stop_seen = Some(Instant::now());
         }
-        if stop::requested() {
-            break EndReason::Signal;
+        let safe_stop_for = safe_stop_seen.map(|t| t.elapsed());
+        if let Some(end) = end_reason(log.saw_last_tick(), stop::requested(), safe_stop_for) {
+            break end;
         }
         if n == 0 {
             std::thread::sleep(IDLE);
@@ -160,11 +168,15 @@ fn run(args: &Args) -> Result<()> {
     while pass(&mut log)? > 0 {}
     let summary = log.finish(end).context("writing the run folder")?;
     println!(
-        "logger: {} ticks logged, {} lost in {} gaps, {} incomplete rows",
+        "logger: {} ticks logged, {} lost in {} gaps, {} incomplete rows (end: {})",
         summary.ticks_logged,
         summary.ticks_lost,
         summary.gaps.len(),
-        summary.rows_incomplete
+        summary.rows_incomplete,
+        serde_json::to_value(summary.end)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default()
     );
     Ok(())
 }

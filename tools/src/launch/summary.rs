@@ -2,18 +2,19 @@
 //! printed after the run.
 //!
 //! `summary.json` holds the scenario name, controller, mode and tick count,
-//! the tracking/force metrics computed from `ticks.csv`, and, merged in, the
+//! the tracking/force metrics computed from `ticks.csv` (with `incomplete`
+//! saying why when they cover less than the run), and, merged in, the
 //! controller's `timing.json` (`timing`, `rt`, `degraded`) and the logger's
 //! `log.json` (under `log`).
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use serde_json::Value;
 use shared::Scenario;
 
 use super::Mode;
-use crate::metrics::Metrics;
+use crate::metrics::{Metrics, MetricsError, RunMetrics};
 use crate::results::kind_name;
 use crate::runfolder::{self, RunFolder, Summary, SummaryValue, TICKS_FILE};
 
@@ -26,13 +27,15 @@ fn read_json(path: &Path) -> Option<Value> {
 /// name for reports.
 pub fn write(out: &Path, name: &str, scenario: &Scenario, mode: Mode) -> Result<SummaryValue> {
     let folder = RunFolder::create(out)?;
-    let ticks = runfolder::read_ticks(&out.join(TICKS_FILE)).context("reading ticks.csv")?;
-    // Metrics of an incomplete run may not be computable; the summary is still
-    // written so the timing and the accounting are not lost.
-    let metrics = std::panic::catch_unwind(|| Metrics::compute(&ticks, scenario))
-        .ok()
-        .and_then(|m| serde_json::to_value(m).ok())
-        .unwrap_or(Value::Null);
+    // The summary is written also when the metrics cannot be (a run stopped
+    // early, a logger that failed), so the timing and the accounting are kept.
+    let (ticks, metrics) = match runfolder::read_ticks(&out.join(TICKS_FILE)) {
+        Ok(t) => {
+            let m = metrics_value(Metrics::of_run(&t, scenario));
+            (t.len() as u64, m)
+        }
+        Err(e) => (0, incomplete(format!("ticks.csv: {e}"))),
+    };
     let timing = read_json(&out.join("timing.json"));
     let part = |key: &str| timing.as_ref().and_then(|t| t.get(key)).cloned();
     let degraded = part("degraded")
@@ -42,7 +45,7 @@ pub fn write(out: &Path, name: &str, scenario: &Scenario, mode: Mode) -> Result<
         scenario: name.to_string(),
         controller: kind_name(scenario.controller.kind).to_string(),
         mode: mode.as_str().to_string(),
-        ticks: ticks.len() as u64,
+        ticks,
         metrics,
         timing: part("timing"),
         rt: part("rt"),
@@ -51,6 +54,26 @@ pub fn write(out: &Path, name: &str, scenario: &Scenario, mode: Mode) -> Result<
     };
     folder.write_summary(&summary)?;
     Ok(summary)
+}
+
+/// `metrics` of `summary.json`: the metrics' keys, plus `incomplete` (why
+/// they cover less than the run) when they do; only `incomplete` when there
+/// are none.
+pub fn metrics_value(m: Result<RunMetrics, MetricsError>) -> Value {
+    match m {
+        Ok(run) => {
+            let mut v = serde_json::to_value(&run.metrics).unwrap_or(Value::Null);
+            if let (Some(obj), Some(why)) = (v.as_object_mut(), run.incomplete) {
+                obj.insert("incomplete".to_string(), Value::String(why));
+            }
+            v
+        }
+        Err(e) => incomplete(format!("no metrics: {e}")),
+    }
+}
+
+fn incomplete(why: String) -> Value {
+    serde_json::json!({ "incomplete": why })
 }
 
 /// Prints the summary table.
@@ -114,5 +137,77 @@ pub fn print_table(summary: &SummaryValue, out: &Path) {
         for d in d {
             println!("degraded:      {}", d.as_str().unwrap_or(""));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::TickRecord;
+
+    fn scenario() -> Scenario {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/paper.toml");
+        Scenario::load(&path).expect("paper scenario")
+    }
+
+    fn write_ticks(dir: &Path, rows: &[TickRecord]) {
+        let mut w = RunFolder::create(dir).unwrap().ticks_writer().unwrap();
+        for r in rows {
+            w.push(r).unwrap();
+        }
+        w.finish().unwrap();
+    }
+
+    fn row(tick: u64, state: bool) -> TickRecord {
+        let nan = if state { 0.0 } else { f64::NAN };
+        TickRecord {
+            tick,
+            t: tick as f64 * 1e-3,
+            x: [0.7 + nan, 0.4 + nan],
+            x_ref: [0.7, 0.4],
+            x_cmd: [0.7, 0.4],
+            f_n: 10.0 + nan,
+            f_ref: 10.0,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn summary_of_a_run_without_ticks_csv_says_why_there_are_no_metrics() {
+        let dir = tempfile::tempdir().unwrap();
+        let s = write(dir.path(), "x", &scenario(), Mode::Lockstep).unwrap();
+        assert_eq!(s.ticks, 0);
+        let why = s.metrics["incomplete"].as_str().unwrap();
+        assert!(why.starts_with("ticks.csv"), "{why}");
+        assert!(dir.path().join("summary.json").is_file());
+    }
+
+    #[test]
+    fn summary_of_an_empty_or_stateless_run_has_no_metrics_and_says_why() {
+        let dir = tempfile::tempdir().unwrap();
+        write_ticks(dir.path(), &[]);
+        let s = write(dir.path(), "x", &scenario(), Mode::Realtime).unwrap();
+        assert_eq!(s.metrics["incomplete"], "no metrics: no tick was recorded");
+        assert!(s.metrics.get("force_iae").is_none());
+        write_ticks(dir.path(), &[row(0, false), row(1, false)]);
+        let s = write(dir.path(), "x", &scenario(), Mode::Realtime).unwrap();
+        let why = s.metrics["incomplete"].as_str().unwrap();
+        assert!(why.contains("none of the 2 recorded ticks"), "{why}");
+    }
+
+    #[test]
+    fn summary_of_a_run_stopped_early_has_partial_metrics() {
+        let dir = tempfile::tempdir().unwrap();
+        let rows: Vec<_> = (0..300).map(|k| row(k, k != 7)).collect();
+        write_ticks(dir.path(), &rows);
+        let s = write(dir.path(), "x", &scenario(), Mode::Triggered).unwrap();
+        assert_eq!(s.ticks, 300);
+        assert_eq!(s.mode, "triggered");
+        assert!(s.metrics["force_iae"].is_number(), "{}", s.metrics);
+        let why = s.metrics["incomplete"].as_str().unwrap();
+        assert!(why.contains("299 of 10000 ticks"), "{why}");
+        // Read back from disk the same.
+        let back = runfolder::read_summary(&dir.path().join("summary.json")).unwrap();
+        assert_eq!(back.metrics, s.metrics);
     }
 }
