@@ -646,7 +646,10 @@ mod tests {
         assert_eq!(log.safe_stop_tick(), Some(29));
         assert!(!log.saw_last_tick());
         let s = log.finish(EndReason::SafeStop).unwrap();
-        assert_eq!((s.ticks_logged, s.ticks_lost, s.lost_after_stop), (30, 70, 70));
+        assert_eq!(
+            (s.ticks_logged, s.ticks_lost, s.lost_after_stop),
+            (30, 70, 70)
+        );
         assert_eq!(
             s.gaps,
             vec![Gap {
@@ -682,6 +685,9 @@ mod tests {
             end_reason(false, true, Some(grace / 2)),
             Some(EndReason::Signal)
         );
-        assert_eq!(end_reason(true, true, Some(grace)), Some(EndReason::LastTick));
+        assert_eq!(
+            end_reason(true, true, Some(grace)),
+            Some(EndReason::LastTick)
+        );
     }
 }

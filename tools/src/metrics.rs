@@ -470,7 +470,13 @@ force_setpoint = 10.0
     fn rows_without_state_are_left_out_and_reported() {
         let s =
             scenario("[[disturbance]]\nkind = \"ee-force\"\nvalue = [1.0, 1.0]\nstart_s = 5.0\n");
-        let f = |t: f64| if (5.0..5.3).contains(&t) { 8.0 } else { ramp(t) };
+        let f = |t: f64| {
+            if (5.0..5.3).contains(&t) {
+                8.0
+            } else {
+                ramp(t)
+            }
+        };
         let full = records(f, |_| 1e-5, |_| 2e-5);
         // Every 7th row and the last one lost their state: a NaN last row
         // used to read as "never settled".

@@ -118,6 +118,51 @@ fn usage_errors_exit_2() {
 }
 
 #[test]
+fn run_refuses_a_bad_plant_program_before_anything_starts() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out_dir = tmp.path().join("run");
+    let o = out_dir.display().to_string();
+    let not_exec = tmp.path().join("device.txt");
+    std::fs::write(&not_exec, "not a program").unwrap();
+    let missing = tmp.path().join("no-such-device").display().to_string();
+    let not_exec = not_exec.display().to_string();
+    for (plant, why) in [
+        (missing.as_str(), "No such file"),
+        (not_exec.as_str(), "not executable"),
+        ("fnnpid-no-such-program", "not found on PATH"),
+    ] {
+        let out = fnnpid(&[
+            "run",
+            "--scenario",
+            &paper(),
+            "--mode",
+            "triggered",
+            "--out",
+            &o,
+            "--plant",
+            plant,
+        ]);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "--plant {plant}: {err}");
+        assert!(err.contains(plant) && err.contains(why), "{err}");
+        assert!(!out_dir.exists(), "nothing written for --plant {plant}");
+    }
+    // --plant-arg needs --plant.
+    let out = fnnpid(&[
+        "run",
+        "--scenario",
+        &paper(),
+        "--out",
+        &o,
+        "--plant-arg",
+        "x",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("--plant"));
+    assert!(!out_dir.exists());
+}
+
+#[test]
 fn bad_scenario_exits_2_and_writes_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     let good = std::fs::read_to_string(paper()).unwrap();

@@ -76,3 +76,69 @@ fn stalled_logger_writes_gaps_and_accounts_for_every_tick() {
     assert_eq!(timing["timing"]["ticks"].as_u64(), Some(ticks), "{timing}");
     assert_nothing_left(&env.prefix);
 }
+
+#[test]
+fn standalone_logger_ends_by_itself_after_a_controller_safe_stop() {
+    let env = TestEnv::new("safestop");
+    let scenario = env.path("scenario.toml");
+    // Long enough that the loop is still running when the plant goes; a
+    // short lockstep timeout so the controller gives up quickly.
+    let ticks = scenario_with(&scenario, |s| {
+        s.timing.duration_s = 600.0;
+        s.runtime.lockstep_timeout_ms = 300;
+    });
+    let dir = env.path("run");
+    std::fs::create_dir_all(&dir).unwrap();
+
+    let logger = start("logger", &env, &scenario, &dir, "lockstep");
+    assert!(
+        wait_until(Duration::from_secs(20), || leftover_services(&env.prefix)
+            .len()
+            == 3),
+        "the logger did not open its three services"
+    );
+    let plant = start("plant_sim", &env, &scenario, &dir, "lockstep");
+    let controller = start("controller", &env, &scenario, &dir, "lockstep");
+    std::thread::sleep(Duration::from_millis(800));
+    // The plant goes away mid-run: the controller times out waiting for the
+    // next state and ends with a safe stop (exit 1).
+    plant.signal(libc::SIGTERM);
+    let (p, _) = plant.wait_status(Duration::from_secs(20));
+    assert_eq!(p.code(), Some(143), "plant_sim stops on SIGTERM");
+    let (c, c_err) = controller.wait_status(Duration::from_secs(30));
+    assert_eq!(c.code(), Some(1), "the controller gives up:\n{c_err}");
+    // Nobody signals the logger: it must notice the safe stop and end.
+    let out = logger.wait_output(Duration::from_secs(30));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "logger failed ({}):\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("safe-stopped after tick"), "{stdout}");
+    assert!(stdout.contains("(end: safe-stop)"), "{stdout}");
+
+    let (logged, lost) = check_accounting(&dir, ticks);
+    assert!(logged > 0 && logged < ticks, "logged {logged}");
+    let log = json(&dir.join("log.json"));
+    assert_eq!(log["end"], "safe-stop", "{log}");
+    // The safe stop repeats the controller's last tick.
+    let stop_tick = log["safe_stop_tick"].as_u64().expect("safe_stop_tick");
+    assert!(
+        stop_tick < logged + lost && stop_tick + 1 >= logged,
+        "{log}"
+    );
+    // The ticks never run are one final gap, counted as lost after the stop.
+    let gaps = log["gaps"].as_array().expect("gaps");
+    let last = gaps.last().expect("a final gap");
+    assert!(
+        last["first_tick"]
+            .as_u64()
+            .is_some_and(|t| t <= stop_tick + 1),
+        "{log}"
+    );
+    assert_eq!(last["last_tick"].as_u64(), Some(ticks - 1), "{log}");
+    assert_eq!(log["lost_after_stop"], last["count"], "{log}");
+    assert_nothing_left(&env.prefix);
+}
