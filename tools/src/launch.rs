@@ -584,7 +584,7 @@ fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> R
         let mut failed = None;
         for c in kids.all() {
             if let Some(status) = c.poll() {
-                if !status.success() && !(c.name == plant_name && plant_told.is_some()) {
+                if !status.success() && !excused(c.name, plant_told) {
                     failed = Some(c.name);
                 }
             }
@@ -658,7 +658,7 @@ fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> R
     if let Outcome::Done = outcome {
         for c in kids.all() {
             if let Some(status) = c.poll() {
-                if !status.success() && !(c.name == plant_name && plant_told.is_some()) {
+                if !status.success() && !excused(c.name, plant_told) {
                     return Ok(Outcome::Failed(failure(c, status)));
                 }
             }
@@ -685,6 +685,12 @@ fn failure(c: &ChildProc, status: std::process::ExitStatus) -> String {
 /// on purpose): two lines per process, hidden unless `--verbose`.
 fn is_config_notice(text: &str) -> bool {
     text.contains("\"Config::global_config()\"") || text.contains("No config file was loaded")
+}
+
+/// A plant that was still running when the controller had completed and was
+/// then told to stop: its exit status is not held against the run.
+fn excused(child: &str, plant_told: Option<Instant>) -> bool {
+    plant_told.is_some() && (child == "plant" || child == "plant_sim")
 }
 
 /// Prints a message of the launcher above the progress bar.
