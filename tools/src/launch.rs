@@ -52,7 +52,7 @@ use child::{describe, ChildProc, Line};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Mode {
     /// The plant steps when the command of its tick arrives: simulated time,
-    /// bit-identical to `fnnpid sim`.
+    /// bit-identical to `fnnpid sim` with `plant_sim`.
     Lockstep,
     /// The controller runs on absolute CLOCK_MONOTONIC deadlines; the plant on
     /// its own fixed-rate loop.
