@@ -645,7 +645,7 @@ fn run(args: &Args) -> Result<ExitCode> {
         &args.prefix,
         scenario
             .runtime
-            .logger_buffer_for(args.clock == Clock::Lockstep),
+            .logger_buffer_for(clock == Clock::Lockstep),
     )?;
     if !ports.wait_for_controller(args.wait_subscribers, scenario.runtime.startup_timeout_ms)? {
         println!("hwio: stopping: signal before start");
