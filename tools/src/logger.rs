@@ -96,15 +96,28 @@ pub enum EndReason {
     /// The controller ended early with a safe stop (a command flagged
     /// `SAFE_STOP`); the ticks it never ran are the final gap.
     SafeStop,
+    /// The controller went silent before its last tick (killed, or hung):
+    /// no telemetry for [`controller_silence_limit`] after some had arrived.
+    ControllerGone,
+}
+
+/// How long the logger waits for more telemetry, once some arrived, before it
+/// ends with [`EndReason::ControllerGone`]: the scenario's
+/// `runtime.lockstep_timeout_ms` (after which a live controller would have
+/// ended by itself) plus one second.
+pub fn controller_silence_limit(lockstep_timeout_ms: u64) -> std::time::Duration {
+    std::time::Duration::from_millis(lockstep_timeout_ms.saturating_add(1_000))
 }
 
 /// How the logger's run ends now, if it does: `last_tick` (the last tick's
 /// telemetry was seen), `signal` (a stop was requested), `safe_stop_for` (how
-/// long ago the controller's safe stop was seen). `None`: go on.
+/// long ago the controller's safe stop was seen), `controller_silent` (no
+/// telemetry for [`controller_silence_limit`] after some arrived). `None`: go on.
 pub fn end_reason(
     last_tick: bool,
     signal: bool,
     safe_stop_for: Option<std::time::Duration>,
+    controller_silent: bool,
 ) -> Option<EndReason> {
     let grace = std::time::Duration::from_millis(SAFE_STOP_GRACE_MS);
     if last_tick {
@@ -113,6 +126,8 @@ pub fn end_reason(
         Some(EndReason::Signal)
     } else if safe_stop_for.is_some_and(|d| d >= grace) {
         Some(EndReason::SafeStop)
+    } else if controller_silent {
+        Some(EndReason::ControllerGone)
     } else {
         None
     }
@@ -452,7 +467,7 @@ impl Logger {
             out_of_order: self.out_of_order,
             beyond_last_tick: self.beyond,
             lost_after_stop: match end {
-                EndReason::Signal | EndReason::SafeStop => {
+                EndReason::Signal | EndReason::SafeStop | EndReason::ControllerGone => {
                     self.ticks.saturating_sub(last_seen_next)
                 }
                 EndReason::LastTick => 0,
@@ -674,20 +689,43 @@ mod tests {
     fn end_reason_waits_out_the_safe_stop_grace_and_a_signal_wins() {
         use std::time::Duration;
         let grace = Duration::from_millis(SAFE_STOP_GRACE_MS);
-        assert_eq!(end_reason(false, false, None), None);
-        assert_eq!(end_reason(false, false, Some(Duration::ZERO)), None);
-        assert_eq!(end_reason(false, false, Some(grace / 2)), None);
+        assert_eq!(end_reason(false, false, None, false), None);
+        assert_eq!(end_reason(false, false, Some(Duration::ZERO), false), None);
+        assert_eq!(end_reason(false, false, Some(grace / 2), false), None);
         assert_eq!(
-            end_reason(false, false, Some(grace)),
+            end_reason(false, false, Some(grace), false),
             Some(EndReason::SafeStop)
         );
         assert_eq!(
-            end_reason(false, true, Some(grace / 2)),
+            end_reason(false, true, Some(grace / 2), false),
             Some(EndReason::Signal)
         );
         assert_eq!(
-            end_reason(true, true, Some(grace)),
+            end_reason(true, true, Some(grace), false),
             Some(EndReason::LastTick)
+        );
+    }
+
+    #[test]
+    fn a_silent_controller_ends_the_run_unless_a_stronger_reason_holds() {
+        use std::time::Duration;
+        let grace = Duration::from_millis(SAFE_STOP_GRACE_MS);
+        assert_eq!(
+            end_reason(false, false, None, true),
+            Some(EndReason::ControllerGone)
+        );
+        assert_eq!(
+            end_reason(false, false, Some(grace), true),
+            Some(EndReason::SafeStop)
+        );
+        assert_eq!(end_reason(false, true, None, true), Some(EndReason::Signal));
+        assert_eq!(
+            controller_silence_limit(5_000),
+            Duration::from_millis(6_000)
+        );
+        assert_eq!(
+            serde_json::to_value(EndReason::ControllerGone).unwrap(),
+            serde_json::json!("controller-gone")
         );
     }
 }

@@ -142,3 +142,51 @@ fn standalone_logger_ends_by_itself_after_a_controller_safe_stop() {
     assert_eq!(log["lost_after_stop"], last["count"], "{log}");
     assert_nothing_left(&env.prefix);
 }
+
+#[test]
+fn standalone_logger_ends_by_itself_after_the_controller_is_killed() {
+    let env = TestEnv::new("ctrlkill");
+    let scenario = env.path("scenario.toml");
+    // A killed controller sends no safe stop: the logger goes by silence
+    // (`lockstep_timeout_ms` + 1 s = 1.3 s here).
+    let ticks = scenario_with(&scenario, |s| {
+        s.timing.duration_s = 600.0;
+        s.runtime.lockstep_timeout_ms = 300;
+        s.runtime.max_consecutive_misses = 0;
+    });
+    let dir = env.path("run");
+    std::fs::create_dir_all(&dir).unwrap();
+
+    let logger = start("logger", &env, &scenario, &dir, "realtime");
+    assert!(
+        wait_until(Duration::from_secs(20), || leftover_services(&env.prefix)
+            .len()
+            == 3),
+        "the logger did not open its three services"
+    );
+    let plant = start("plant_sim", &env, &scenario, &dir, "realtime");
+    let controller = start("controller", &env, &scenario, &dir, "realtime");
+    std::thread::sleep(Duration::from_millis(1000));
+    controller.signal(libc::SIGKILL);
+    drop(controller);
+    // Nobody signals the logger: it must notice the silence and end.
+    let out = logger.wait_output(Duration::from_secs(30));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "logger failed ({}):\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("the controller is gone"), "{stdout}");
+    assert!(stdout.contains("(end: controller-gone)"), "{stdout}");
+    let (logged, lost) = check_accounting(&dir, ticks);
+    assert!(logged > 0 && lost > 0, "logged {logged} lost {lost}");
+    let log = json(&dir.join("log.json"));
+    assert_eq!(log["end"], "controller-gone", "{log}");
+    // The plant goes safe and runs on until told to stop.
+    plant.signal(libc::SIGTERM);
+    let (p, _) = plant.wait_status(Duration::from_secs(20));
+    assert_eq!(p.code(), Some(143), "plant_sim stops on SIGTERM");
+    assert_nothing_left(&env.prefix);
+}

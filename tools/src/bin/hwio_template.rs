@@ -643,9 +643,7 @@ fn run(args: &Args) -> Result<ExitCode> {
     let mut dev = Loopback::new(&scenario);
     let ports = Ports::open(
         &args.prefix,
-        scenario
-            .runtime
-            .logger_buffer_for(clock == Clock::Lockstep),
+        scenario.runtime.logger_buffer_for(clock == Clock::Lockstep),
     )?;
     if !ports.wait_for_controller(args.wait_subscribers, scenario.runtime.startup_timeout_ms)? {
         println!("hwio: stopping: signal before start");

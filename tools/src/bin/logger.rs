@@ -111,8 +111,9 @@ fn run(args: &Args) -> Result<()> {
         args.prefix
     );
 
-    // One pass drains up to BATCH samples of each stream; returns how many.
-    let pass = |log: &mut Logger| -> Result<usize> {
+    // One pass drains up to BATCH samples of each stream; returns how many
+    // in all, and how many of them were telemetry.
+    let pass = |log: &mut Logger| -> Result<(usize, usize)> {
         let mut n = 0;
         for _ in 0..BATCH {
             match state
@@ -134,6 +135,7 @@ fn run(args: &Args) -> Result<()> {
             }
             n += 1;
         }
+        let mut tele = 0;
         for _ in 0..BATCH {
             match telemetry
                 .receive()
@@ -142,14 +144,29 @@ fn run(args: &Args) -> Result<()> {
                 Some(t) => log.on_telemetry(&t)?,
                 None => break,
             }
-            n += 1;
+            tele += 1;
         }
-        Ok(n)
+        Ok((n + tele, tele))
     };
 
     let mut safe_stop_seen: Option<Instant> = None;
+    // A killed or hung controller says nothing: once telemetry has arrived,
+    // this long without any ends the run (a live one ends by itself sooner).
+    let silence_limit =
+        tools::logger::controller_silence_limit(scenario.runtime.lockstep_timeout_ms);
+    let mut last_telemetry: Option<Instant> = None;
     let end = loop {
-        let n = pass(&mut log)?;
+        let (n, tele) = pass(&mut log)?;
+        if tele > 0 {
+            last_telemetry = Some(Instant::now());
+        }
+        let silent = last_telemetry.is_some_and(|t| t.elapsed() >= silence_limit);
+        if silent && log.safe_stop_tick().is_none() {
+            println!(
+                "logger: no telemetry for {} ms: the controller is gone (killed or hung)",
+                silence_limit.as_millis()
+            );
+        }
         if let (Some(tick), None) = (log.safe_stop_tick(), safe_stop_seen) {
             println!(
                 "logger: the controller safe-stopped after tick {tick}; draining for {SAFE_STOP_GRACE_MS} ms"
@@ -157,7 +174,12 @@ fn run(args: &Args) -> Result<()> {
             safe_stop_seen = Some(Instant::now());
         }
         let safe_stop_for = safe_stop_seen.map(|t| t.elapsed());
-        if let Some(end) = end_reason(log.saw_last_tick(), stop::requested(), safe_stop_for) {
+        if let Some(end) = end_reason(
+            log.saw_last_tick(),
+            stop::requested(),
+            safe_stop_for,
+            silent,
+        ) {
             break end;
         }
         if n == 0 {
@@ -166,7 +188,7 @@ fn run(args: &Args) -> Result<()> {
     };
     // Drain what is still buffered (the last state and command, or everything
     // that arrived before the stop request).
-    while pass(&mut log)? > 0 {}
+    while pass(&mut log)?.0 > 0 {}
     let summary = log.finish(end).context("writing the run folder")?;
     println!(
         "logger: {} ticks logged, {} lost in {} gaps, {} incomplete rows (end: {})",
