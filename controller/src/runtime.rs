@@ -22,6 +22,7 @@ use shared::msg::{
 use shared::scenario::{RuntimeSpec, SafePolicy};
 
 use crate::clock::{now_ns, IntervalLog, Metronome, Schedule, Stats, TickTiming};
+use crate::origin::Inbox;
 use crate::ports::Ports;
 use crate::validate::{Reject, StateCheck};
 
@@ -69,7 +70,19 @@ pub struct LoopConfig {
 enum Input {
     Fresh(PlantState),
     Stale,
-    Rejected,
+    /// A state that failed a check. Lockstep carries it: the safe command
+    /// answers that state (its tick and stamp), so the plant steps.
+    Rejected(Option<PlantState>),
+}
+
+/// What the lockstep wait found.
+enum Arrival {
+    /// State `k`, valid.
+    Valid(PlantState),
+    /// State `k`, with content that failed a check.
+    Bad(PlantState),
+    /// A state of another plant.
+    NewPlant,
 }
 
 /// Triggered mode: wake this long before a state is due and poll from there
@@ -121,6 +134,9 @@ pub struct Loop {
     prev_release: Option<u64>,
     last_reject: Option<Reject>,
     loop_start: Option<u64>,
+    inbox: Inbox,
+    /// Tick and stamp the final `SAFE_STOP` answers, when not the last sent.
+    stop_answer: Option<(u64, u64)>,
 }
 
 impl Loop {
@@ -147,6 +163,8 @@ impl Loop {
             prev_release: None,
             last_reject: None,
             loop_start: None,
+            inbox: Inbox::default(),
+            stop_answer: None,
         }
     }
 
@@ -192,7 +210,21 @@ impl Loop {
             self.ports.prefix
         );
         let deadline = now_ns() + self.cfg.rt.startup_timeout_ms * 1_000_000;
-        poll_until(0, deadline, || self.ports.latest_state())
+        poll_until(0, deadline, || self.latest_state())
+    }
+
+    /// The newest state waiting; see [`Inbox::latest`] (check
+    /// [`Loop::new_plant`] before using it).
+    fn latest_state(&mut self) -> Result<Option<PlantState>> {
+        self.inbox.latest(&self.ports.state, &self.ports.prefix)
+    }
+
+    /// The safe stop when a state of another plant arrived: the run ends, and
+    /// the `SAFE_STOP` answers the new plant's state so that it accepts it.
+    fn new_plant(&mut self, k: u64) -> Option<Outcome> {
+        let n = self.inbox.new_plant?;
+        self.stop_answer = Some((n.state.tick, n.state.stamp_ns));
+        Some(Outcome::SafeStop(n.describe(&self.ports.prefix, k)))
     }
 
     fn run_lockstep(&mut self) -> Result<Outcome> {
@@ -211,15 +243,25 @@ impl Loop {
             let mut rejected = 0u64;
             let got = {
                 let ports = &self.ports;
+                let inbox = &mut self.inbox;
                 let check = &mut self.check;
                 let last_reject = &mut self.last_reject;
                 poll_until(self.cfg.rt.poll_spin_ns, deadline, || {
-                    while let Some(s) = ports.next_state()? {
+                    while let Some(s) = inbox.next(&ports.state, &ports.prefix)? {
+                        if inbox.new_plant.is_some() {
+                            return Ok(Some(Arrival::NewPlant));
+                        }
                         match check.check(&s, now_ns(), Some(k)) {
-                            Ok(()) => return Ok(Some(s)),
+                            Ok(()) => return Ok(Some(Arrival::Valid(s))),
                             Err(r) => {
                                 rejected += 1;
                                 *last_reject = Some(r);
+                                // State k itself, with bad content: answered
+                                // (safely), so the plant steps. Any other tick
+                                // is not the state this tick waits for.
+                                if s.tick == k {
+                                    return Ok(Some(Arrival::Bad(s)));
+                                }
                             }
                         }
                     }
@@ -230,15 +272,22 @@ impl Loop {
             if let Some(o) = self.stopped() {
                 return Ok(o);
             }
-            let Some(s) = got else {
-                let why = self
-                    .last_reject
-                    .map(|r| format!(" (last sample rejected: {r})"))
-                    .unwrap_or_default();
-                bail!(
-                    "lockstep: no valid state for tick {k} within {} ms{why}: the plant stopped or is stuck",
-                    wait / 1_000_000
-                );
+            let input = match got {
+                Some(Arrival::Valid(s)) => Input::Fresh(s),
+                Some(Arrival::Bad(s)) => Input::Rejected(Some(s)),
+                Some(Arrival::NewPlant) | None => {
+                    if let Some(o) = self.new_plant(k) {
+                        return Ok(o);
+                    }
+                    let why = self
+                        .last_reject
+                        .map(|r| format!(" (last sample rejected: {r})"))
+                        .unwrap_or_default();
+                    bail!(
+                        "lockstep: no valid state for tick {k} within {} ms{why}: the plant stopped or is stuck",
+                        wait / 1_000_000
+                    );
+                }
             };
             let woke = now_ns();
             if let Some(sent) = self.last_command_ns {
@@ -247,7 +296,14 @@ impl Loop {
                     .saturating_record(woke.saturating_sub(sent));
             }
             let final_tick = k + 1 == self.cfg.ticks;
-            self.tick(k, s.stamp_ns, woke, Input::Fresh(s), final_tick)?;
+            // A rejected stamp may be from the future: no lateness for it.
+            let planned = match input {
+                Input::Fresh(s) => s.stamp_ns,
+                _ => woke,
+            };
+            if let Some(o) = self.tick(k, planned, woke, input, final_tick)? {
+                return Ok(o);
+            }
         }
         Ok(Outcome::Completed)
     }
@@ -290,6 +346,9 @@ impl Loop {
             }
             let planned = metro.schedule.release(k);
             let input = self.take_newest(pending.take())?;
+            if let Some(o) = self.new_plant(k) {
+                return Ok(o);
+            }
             let final_tick = k + 1 >= self.cfg.ticks;
             if let Some(o) = self.tick(k, planned, woke, input, final_tick)? {
                 return Ok(o);
@@ -342,11 +401,14 @@ impl Loop {
                         crate::clock::sleep_until(wake);
                     }
                     poll_until(self.cfg.rt.poll_spin_ns, due + p / 2, || {
-                        self.ports.latest_state()
+                        self.latest_state()
                     })?
                 }
             };
             if let Some(o) = self.stopped() {
+                return Ok(o);
+            }
+            if let Some(o) = self.new_plant(k) {
                 return Ok(o);
             }
             let woke = now_ns();
@@ -370,7 +432,7 @@ impl Loop {
                         self.stats.rejected += 1;
                         self.last_reject = Some(r);
                         expected_tick += 1;
-                        (Input::Rejected, due)
+                        (Input::Rejected(None), due)
                     }
                 },
                 None => {
@@ -389,7 +451,7 @@ impl Loop {
 
     /// Newest valid state waiting (or the one given), else stale/rejected.
     fn take_newest(&mut self, pending: Option<PlantState>) -> Result<Input> {
-        let newest = match self.ports.latest_state()? {
+        let newest = match self.latest_state()? {
             Some(s) => Some(s),
             None => pending,
         };
@@ -400,7 +462,7 @@ impl Loop {
                 Err(r) => {
                     self.stats.rejected += 1;
                     self.last_reject = Some(r);
-                    Input::Rejected
+                    Input::Rejected(None)
                 }
             },
         })
@@ -452,7 +514,7 @@ impl Loop {
                 self.last_good = Some(out);
                 (out, s.tick, s.stamp_ns, s.t)
             }
-            Input::Stale | Input::Rejected => {
+            Input::Stale | Input::Rejected(_) => {
                 self.stale_run += 1;
                 if matches!(input, Input::Stale) {
                     self.stats.stale += 1;
@@ -460,10 +522,20 @@ impl Loop {
                 } else {
                     tflags |= tf::REJECTED;
                 }
-                let (prev, pt, ps, ptime) =
+                let (prev, mut pt, mut ps, mut ptime) =
                     self.last_sent
                         .unwrap_or((self.ctrl.safe_output(), 0, 0, 0.0));
+                if let Input::Rejected(Some(s)) = input {
+                    // Lockstep: the answer to state k carries its tick and stamp.
+                    (pt, ps) = (s.tick, s.stamp_ns);
+                    if s.t.is_finite() {
+                        ptime = s.t;
+                    }
+                }
                 if self.stale_run >= self.cfg.rt.plant_lost_ticks {
+                    if let Input::Rejected(Some(s)) = input {
+                        self.stop_answer = Some((s.tick, s.stamp_ns));
+                    }
                     let why = self
                         .last_reject
                         .map(|r| format!("; last sample rejected: {r}"))
@@ -474,7 +546,7 @@ impl Loop {
                         self.check.last_tick().map_or("none".to_string(), |t| t.to_string())
                     ))));
                 }
-                let out = if matches!(input, Input::Rejected)
+                let out = if matches!(input, Input::Rejected(_))
                     || self.stale_run >= self.cfg.rt.stale_ticks
                 {
                     tflags |= tf::SAFE;
@@ -591,7 +663,10 @@ impl Loop {
     /// Publishes the safe command with SAFE_STOP (best effort: the loop is ending).
     fn send_safe_stop(&mut self) {
         let out = self.safe();
-        let (tick, stamp) = self.last_sent.map(|(_, t, s, _)| (t, s)).unwrap_or((0, 0));
+        let (tick, stamp) = self
+            .stop_answer
+            .or(self.last_sent.map(|(_, t, s, _)| (t, s)))
+            .unwrap_or((0, 0));
         let _ = self.ports.send_command(JointCommand {
             tick,
             stamp_ns: now_ns(),

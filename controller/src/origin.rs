@@ -1,0 +1,109 @@
+//! Which plant a state came from.
+//!
+//! iceoryx2 stamps every sample with the id of the publisher that sent it, and
+//! a plant (or device I/O process) that restarts creates a new publisher, so a
+//! new id. A run is bound to the publisher of its first state; a state of any
+//! other publisher is a *new plant*. A run does not resume with another plant
+//! (its model, time and integrators started over): the loop ends with the safe
+//! stop and says what appeared and when (docs/SAFETY.md).
+//!
+//! Receiving allocates nothing: the id is a `u128` read from the sample header.
+
+use anyhow::{Context, Result};
+use iceoryx2::port::subscriber::Subscriber;
+use shared::msg::PlantState;
+use shared::services::Ipc;
+
+/// The first state seen from a plant other than the run's.
+#[derive(Debug, Clone, Copy)]
+pub struct NewPlant {
+    /// That state.
+    pub state: PlantState,
+    /// Id of its publisher.
+    pub publisher: u128,
+    /// Tick and stamp of the last state of the run's plant, if any arrived.
+    pub previous: Option<(u64, u64)>,
+}
+
+impl NewPlant {
+    /// The reason the run ends, for the operator.
+    pub fn describe(&self, prefix: &str, run_tick: u64) -> String {
+        let s = &self.state;
+        let after = match self.previous {
+            Some((tick, stamp)) => format!(
+                ", {:.1} ms after the last state of this run's plant (tick {tick})",
+                s.stamp_ns.saturating_sub(stamp) as f64 * 1e-6
+            ),
+            None => String::new(),
+        };
+        format!(
+            "a new plant appeared on `{prefix}/state` (publisher {:x}; its first state: tick {} at t = {} s{after}) \
+             while this run was at tick {run_tick}; a run does not resume with another plant: start a new run",
+            self.publisher, s.tick, s.t
+        )
+    }
+}
+
+/// Receives states and tells the run's plant from a new one.
+#[derive(Debug, Default)]
+pub struct Inbox {
+    bound: Option<u128>,
+    last: Option<(u64, u64)>,
+    /// Set once a state of another publisher arrived; stays set.
+    pub new_plant: Option<NewPlant>,
+}
+
+impl Inbox {
+    /// The next state waiting (oldest first). A state of a new plant is
+    /// returned too, and sets [`Inbox::new_plant`]: check it before using the
+    /// state. Nothing more is received after that.
+    pub fn next(
+        &mut self,
+        sub: &Subscriber<Ipc, PlantState, ()>,
+        prefix: &str,
+    ) -> Result<Option<PlantState>> {
+        if let Some(n) = self.new_plant {
+            return Ok(Some(n.state));
+        }
+        let Some(sample) = sub
+            .receive()
+            .map_err(|e| anyhow::anyhow!("{e:?}"))
+            .with_context(|| format!("cannot receive on `{prefix}/state`"))?
+        else {
+            return Ok(None);
+        };
+        let id = sample.header().publisher_id().value();
+        let s = *sample.payload();
+        match self.bound {
+            Some(b) if b != id => {
+                self.new_plant = Some(NewPlant {
+                    state: s,
+                    publisher: id,
+                    previous: self.last,
+                });
+            }
+            _ => {
+                self.bound = Some(id);
+                self.last = Some((s.tick, s.stamp_ns));
+            }
+        }
+        Ok(Some(s))
+    }
+
+    /// The newest state waiting (older ones are dropped), or the first state
+    /// of a new plant (see [`Inbox::next`]).
+    pub fn latest(
+        &mut self,
+        sub: &Subscriber<Ipc, PlantState, ()>,
+        prefix: &str,
+    ) -> Result<Option<PlantState>> {
+        let mut newest = None;
+        while let Some(s) = self.next(sub, prefix)? {
+            newest = Some(s);
+            if self.new_plant.is_some() {
+                break;
+            }
+        }
+        Ok(newest)
+    }
+}
