@@ -19,8 +19,6 @@ use shared::services::Ipc;
 pub struct NewPlant {
     /// That state.
     pub state: PlantState,
-    /// Id of its publisher.
-    pub publisher: u128,
     /// Tick and stamp of the last state of the run's plant, if any arrived.
     pub previous: Option<(u64, u64)>,
 }
@@ -37,9 +35,9 @@ impl NewPlant {
             None => String::new(),
         };
         format!(
-            "a new plant appeared on `{prefix}/state` (publisher {:x}; its first state: tick {} at t = {} s{after}) \
+            "a new plant appeared on `{prefix}/state` (its first state: tick {} at t = {} s{after}) \
              while this run was at tick {run_tick}; a run does not resume with another plant: start a new run",
-            self.publisher, s.tick, s.t
+            s.tick, s.t
         )
     }
 }
@@ -78,7 +76,6 @@ impl Inbox {
             Some(b) if b != id => {
                 self.new_plant = Some(NewPlant {
                     state: s,
-                    publisher: id,
                     previous: self.last,
                 });
             }

@@ -46,30 +46,6 @@ impl Ports {
         })
     }
 
-    /// The newest state waiting, if any (older ones are dropped).
-    pub fn latest_state(&self) -> Result<Option<PlantState>> {
-        let mut last = None;
-        while let Some(s) = self
-            .state
-            .receive()
-            .map_err(|e| anyhow::anyhow!("{e:?}"))
-            .with_context(|| format!("cannot receive on `{}/state`", self.prefix))?
-        {
-            last = Some(*s.payload());
-        }
-        Ok(last)
-    }
-
-    /// The next state waiting, if any (oldest first).
-    pub fn next_state(&self) -> Result<Option<PlantState>> {
-        Ok(self
-            .state
-            .receive()
-            .map_err(|e| anyhow::anyhow!("{e:?}"))
-            .with_context(|| format!("cannot receive on `{}/state`", self.prefix))?
-            .map(|s| *s.payload()))
-    }
-
     /// Publishes a command.
     pub fn send_command(&self, c: JointCommand) -> Result<()> {
         self.command
