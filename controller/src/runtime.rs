@@ -2,7 +2,9 @@
 //!
 //! * **lockstep**: wait for state `k`, compute, publish command `k` (the plant
 //!   steps only then). Time is simulated; the run equals the in-process
-//!   `tools::sim::run` bit for bit.
+//!   `tools::sim::run` bit for bit. A state `k` with bad content is answered
+//!   with the safe command for tick `k` (it never reaches the law); a state
+//!   of another tick is rejected while waiting.
 //! * **realtime**: the controller owns the clock. Releases at absolute times on
 //!   a grid aligned to the plant's first sample (`stamp + release_offset`); at
 //!   each release it takes the newest state without blocking, computes and
@@ -10,6 +12,10 @@
 //!   in a safe stop.
 //! * **triggered**: the device owns the clock; the controller releases on each
 //!   new state and measures lateness against the device's own period grid.
+//!
+//! In every mode a state of a new plant (another iceoryx2 publisher,
+//! [`crate::origin`]) ends the run with the safe stop: a run does not resume
+//! with another plant.
 //!
 //! Everything the loop touches is created before it; one tick allocates nothing.
 
@@ -84,6 +90,12 @@ enum Arrival {
     /// A state of another plant.
     NewPlant,
 }
+
+/// How long the controller keeps its ports after the final `SAFE_STOP`, in
+/// periods (clamped to 1 ms – 1 s): a subscriber loses what a publisher sent
+/// once the publisher is gone, and a realtime plant reads commands once a
+/// period.
+const SAFE_STOP_LINGER_PERIODS: u64 = 3;
 
 /// Triggered mode: wake this long before a state is due and poll from there
 /// (a sleeping thread's wake-up costs ~100 µs on the reference machine).
@@ -660,7 +672,8 @@ impl Loop {
         })
     }
 
-    /// Publishes the safe command with SAFE_STOP (best effort: the loop is ending).
+    /// Publishes the safe command with SAFE_STOP, then keeps the ports for a
+    /// few periods so that the plant reads it (best effort: the loop is ending).
     fn send_safe_stop(&mut self) {
         let out = self.safe();
         let (tick, stamp) = self
@@ -675,5 +688,8 @@ impl Loop {
             flags: cf::SAFE_STOP | cf::SAFE | cf::FINAL,
             reserved: 0,
         });
+        let linger =
+            (SAFE_STOP_LINGER_PERIODS * self.cfg.period_ns).clamp(1_000_000, 1_000_000_000);
+        std::thread::sleep(std::time::Duration::from_nanos(linger));
     }
 }

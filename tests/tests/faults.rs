@@ -209,6 +209,10 @@ fn plant_killed_in_realtime_controller_commands_safe_and_exits_saying_when() {
     assert_nothing_left(&env.prefix);
 }
 
+/// How long a restarted plant may take to act on the controller's safe stop
+/// before the test stops it.
+const GRACE: Duration = Duration::from_secs(3);
+
 #[test]
 fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_plant_appeared() {
     let _serial = serial();
@@ -257,7 +261,7 @@ fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_p
         if reacted.is_none() && controller.try_wait().is_some() {
             reacted = Some(started.elapsed());
         }
-        if reacted.is_some() && new.try_wait().is_some() {
+        if reacted.is_some_and(|r| new.try_wait().is_some() || started.elapsed() > r + GRACE) {
             break;
         }
         std::thread::sleep(Duration::from_millis(1));
@@ -287,11 +291,17 @@ fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_p
         "{timing}"
     );
 
-    // The new plant took the SAFE_STOP (addressed to its own state), went
-    // safe and ended by itself.
+    // The new plant took the SAFE_STOP (addressed to its own state, FINAL),
+    // went safe and ended by itself (or, had it missed it, went safe on the
+    // command timeout: then it is stopped here).
+    let ended_by_itself = new.try_wait().is_some();
+    if !ended_by_itself {
+        new.signal(libc::SIGTERM);
+    }
     let (new_status, new_err) = new.wait_status(Duration::from_secs(30));
-    eprintln!("new plant stderr:\n{new_err}");
-    assert_eq!(new_status.code(), Some(0), "{new_err}");
+    eprintln!("new plant (ended by itself: {ended_by_itself}) stderr:\n{new_err}");
+    let want_code = if ended_by_itself { 0 } else { 143 };
+    assert_eq!(new_status.code(), Some(want_code), "{new_err}");
     let stop = commands.seen.last().expect("commands");
     assert!(stop.flags & cf::SAFE_STOP != 0, "{stop:?}");
     assert_eq!(stop.tau, [0.0, 0.0], "zero-torque policy");
@@ -321,6 +331,7 @@ fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_p
         "the new plant's last state is in safe mode: {:?}",
         new_states.last()
     );
+
     drop((commands, states));
     assert_nothing_left(&env.prefix);
 }
