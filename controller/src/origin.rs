@@ -104,3 +104,26 @@ impl Inbox {
         Ok(newest)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_message_says_what_appeared_when_and_what_to_do() {
+        let n = NewPlant {
+            state: PlantState {
+                tick: 0,
+                stamp_ns: 1_042_000_000,
+                ..PlantState::default()
+            },
+            previous: Some((500, 1_000_000_000)),
+        };
+        assert_eq!(
+            n.describe("run1", 542),
+            "a new plant appeared on `run1/state` (its first state: tick 0 at t = 0 s, 42.0 ms \
+             after the last state of this run's plant (tick 500)) while this run was at tick 542; \
+             a run does not resume with another plant: start a new run"
+        );
+    }
+}

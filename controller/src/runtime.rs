@@ -467,6 +467,10 @@ impl Loop {
             Some(s) => Some(s),
             None => pending,
         };
+        if self.inbox.new_plant.is_some() {
+            // Not validated, not counted: the caller ends the run.
+            return Ok(Input::Stale);
+        }
         Ok(match newest {
             None => Input::Stale,
             Some(s) => match self.check.check(&s, now_ns(), None) {
