@@ -337,6 +337,46 @@ fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_p
 }
 
 #[test]
+fn plant_restarted_in_lockstep_both_stop_saying_a_new_plant_appeared() {
+    let _serial = serial();
+    let env = TestEnv::new("plantrestartls");
+    let scenario = env.path("scenario.toml");
+    scenario_with(&scenario, |s| {
+        s.timing.duration_s = 3600.0;
+        s.runtime.lockstep_timeout_ms = 20_000;
+    });
+    let mut spy = Spy::<JointCommand>::new(&env.prefix, Service::Command);
+    let old = start("plant_sim", &env, &scenario, "lockstep", &[]);
+    let controller = start("controller", &env, &scenario, "lockstep", &[]);
+    assert!(
+        spy.until(Duration::from_secs(30), |c| c.len() > 2000),
+        "the loop did not start"
+    );
+    old.signal(libc::SIGKILL);
+    drop(old);
+    let new = start("plant_sim", &env, &scenario, "lockstep", &[]);
+    let (status, err) = controller.wait_status(Duration::from_secs(30));
+    eprintln!("controller stderr:\n{err}");
+    assert_eq!(status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("a new plant appeared")
+            && err.contains("its first state: tick 0")
+            && err.contains("start a new run"),
+        "{err}"
+    );
+    // The SAFE_STOP answers the new plant's state 0: it takes it and stops.
+    let (new_status, new_err) = new.wait_status(Duration::from_secs(30));
+    eprintln!("new plant stderr:\n{new_err}");
+    assert_eq!(new_status.code(), Some(1), "{new_err}");
+    assert!(
+        new_err.contains("the controller commanded a safe stop at tick 0"),
+        "{new_err}"
+    );
+    drop(spy);
+    assert_nothing_left(&env.prefix);
+}
+
+#[test]
 fn plant_killed_in_lockstep_controller_commands_safe_stop_and_exits_saying_when() {
     let _serial = serial();
     let env = TestEnv::new("plantkillls");
