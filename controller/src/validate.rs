@@ -5,8 +5,9 @@
 use shared::msg::PlantState;
 
 /// A state stamped later than this after the controller's own clock is "from
-/// the future" (ns). All processes share one machine's CLOCK_MONOTONIC.
-pub const FUTURE_TOLERANCE_NS: u64 = 100_000;
+/// the future" (ns): the contract's one tolerance, also the plant's for
+/// commands. All processes share one machine's CLOCK_MONOTONIC.
+pub use shared::msg::FUTURE_TOLERANCE_NS;
 
 /// Tick jumps up to this many ticks beyond what the timestamps explain are
 /// accepted (a plant catching up after a stall publishes several ticks
