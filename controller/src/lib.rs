@@ -110,8 +110,16 @@ pub struct Controller {
     delta: f64,
     u_t_prev: f64,
     u_n_prev: f64,
+    prev_tick: Option<u64>,
+    last_gap: u64,
     last: ControlOutput,
 }
+
+/// Longest gap between two stepped states, in periods, that the force-error
+/// rate is taken over (see [`Controller::step`]). A longer gap counts as this
+/// many periods: after a long outage the difference is no longer a rate of
+/// anything, and a larger divisor would only hide a real change.
+pub const MAX_GAP_TICKS: u64 = 10;
 
 impl Controller {
     /// Builds the law `kind` (overriding the scenario's) for a scenario.
@@ -163,6 +171,8 @@ impl Controller {
             delta: 0.0,
             u_t_prev: 0.0,
             u_n_prev: 0.0,
+            prev_tick: None,
+            last_gap: 1,
             last,
         })
     }
@@ -187,8 +197,32 @@ impl Controller {
         self.delta
     }
 
+    /// Periods between the last two states stepped on (1 when none was
+    /// missed; capped at [`MAX_GAP_TICKS`]).
+    pub fn last_gap(&self) -> u64 {
+        self.last_gap
+    }
+
+    /// Periods since the previous state stepped on: 1 for the first state and
+    /// for a repeated or older tick (a restarted source), capped at
+    /// [`MAX_GAP_TICKS`].
+    fn gap_to(&self, tick: u64) -> u64 {
+        match self.prev_tick {
+            Some(p) if tick > p => (tick - p).min(MAX_GAP_TICKS),
+            _ => 1,
+        }
+    }
+
     /// One control tick. Allocates nothing, locks nothing. A non-finite
     /// observation gives the safe output (zero torque) and leaves the state as it was.
+    ///
+    /// Gaps: when states were missed (`obs.tick` more than one past the
+    /// previous state stepped on), the force-error rate is taken over the
+    /// elapsed `gap·period` (at most [`MAX_GAP_TICKS`] periods); the
+    /// integrals, the gain tuners and the identifier count one period per
+    /// state, which measured better under injected gaps than integrating the
+    /// newest error over the whole gap (`docs/MODEL.md` §11a). With no gap
+    /// the arithmetic is exactly the one-period one.
     pub fn step(&mut self, obs: &Observation) -> ControlOutput {
         let r = self.traj.sample(obs.t);
         let finite = obs.t.is_finite()
@@ -207,11 +241,15 @@ impl Controller {
             return self.last;
         }
         let dt = self.dt;
+        // The force-error rate is a difference quotient: over a gap it is
+        // taken over the time that really elapsed (`docs/MODEL.md` §11a).
+        let gap = self.gap_to(obs.tick);
+        let dt_rate = if gap == 1 { dt } else { dt * gap as f64 };
 
         // Force channel: normal shift δ of the reference, bounded.
         let (delta, delta_i, g_f, force_clamped, delta_rate) = if self.force_active {
             let e = self.f_ref - obs.f_n;
-            let de = self.d_force.update(e, dt, self.force_filter_s);
+            let de = self.d_force.update(e, dt_rate, self.force_filter_s);
             let sig = ChannelSignals {
                 e,
                 ec: de,
@@ -281,6 +319,8 @@ impl Controller {
                 self.pid_f.commit(delta_i);
             }
         }
+        self.prev_tick = Some(obs.tick);
+        self.last_gap = gap;
         self.delta = delta;
         self.u_t_prev = f_t;
         self.u_n_prev = f_n;

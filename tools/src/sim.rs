@@ -5,11 +5,19 @@
 //! Per tick k: the plant's sample at t_k is observed, the controller computes
 //! τ_k from it, the record of the tick is passed to the sink, then the plant
 //! integrates one period with τ_k held (zero-order hold, no extra delay).
+//!
+//! [`run_with_faults`] is the same loop with the realtime run's failures
+//! injected on a schedule ([`FaultSchedule`]): lost or late states, missed
+//! releases, late commands and plant stalls, with the controller process's
+//! stale handling and the realtime plant's command hold and timeout around
+//! the same `Controller::step`. A failure seen once in a realtime run becomes
+//! a deterministic experiment; with an empty schedule it is [`run`] bit for bit.
 
 use controller::{ControlOutput, Controller, ControllerError, Observation};
+use nalgebra::Vector2;
 use plant_sim::{Plant, PlantSample};
 use serde::Serialize;
-use shared::scenario::ControllerKind;
+use shared::scenario::{ControllerKind, SafePolicy};
 use shared::{Scenario, ScenarioError};
 
 use crate::metrics::Metrics;
@@ -193,4 +201,363 @@ pub fn robustness_sweep(
         }
     }
     Ok(rows)
+}
+
+/// A failure of the realtime loop, injected at one tick by [`run_with_faults`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Fault {
+    /// The plant's sample of this tick never reaches the controller.
+    StateLost,
+    /// The sample of this tick becomes visible to the controller this many
+    /// releases late (a newer sample visible by then supersedes it).
+    StateLate(u32),
+    /// The controller misses this release (an overrun): no command is sent,
+    /// the plant holds the previous one.
+    ReleaseMissed,
+    /// The command of this release reaches the plant this many periods late
+    /// (the plant holds its previous command meanwhile).
+    CommandLate(u32),
+    /// The plant is descheduled for this many periods from this tick on, then
+    /// catches up: it steps the missed periods back to back with the newest
+    /// command it has by then and publishes their samples at once (what
+    /// `plant_sim`'s realtime loop does after oversleeping). The controller
+    /// sees no new state meanwhile.
+    PlantStall(u32),
+}
+
+/// Which faults happen at which tick: rules `fault` at `first`,
+/// `first + every`, … before `until`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FaultSchedule {
+    rules: Vec<Rule>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Rule {
+    fault: Fault,
+    first: u64,
+    every: u64,
+    until: u64,
+}
+
+impl FaultSchedule {
+    /// No fault: [`run_with_faults`] is then [`run`].
+    pub fn none() -> Self {
+        Self::default()
+    }
+
+    /// Adds `fault` at `tick`.
+    pub fn with(self, tick: u64, fault: Fault) -> Self {
+        self.every(fault, tick, 1, tick.saturating_add(1))
+    }
+
+    /// Adds `fault` at `first`, `first + every`, … before `until`
+    /// (`every` 0 counts as 1).
+    pub fn every(mut self, fault: Fault, first: u64, every: u64, until: u64) -> Self {
+        self.rules.push(Rule {
+            fault,
+            first,
+            every: every.max(1),
+            until,
+        });
+        self
+    }
+
+    /// True when nothing is injected.
+    pub fn is_empty(&self) -> bool {
+        self.rules.is_empty()
+    }
+
+    /// The faults at `tick`, in the order their rules were added.
+    pub fn at(&self, tick: u64) -> impl Iterator<Item = Fault> + '_ {
+        self.rules
+            .iter()
+            .filter(move |r| tick >= r.first && tick < r.until && (tick - r.first) % r.every == 0)
+            .map(|r| r.fault)
+    }
+}
+
+/// Why a fault schedule could not be read.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("fault schedule item `{item}`: {why} (expected KIND[:N]@TICK[/EVERY[..UNTIL]], KIND one of lost, late:N, miss, cmd-late:N, stall:N)")]
+pub struct FaultParseError {
+    /// The item at fault.
+    pub item: String,
+    /// What is wrong with it.
+    pub why: &'static str,
+}
+
+impl FaultSchedule {
+    /// Reads a schedule from comma-separated items `KIND[:N]@TICK[/EVERY[..UNTIL]]`:
+    /// `lost@500` (state 500 lost), `late:2@500` (state 500 two releases
+    /// late), `miss@500` (release 500 missed), `cmd-late:1@500` (command 500
+    /// one period late), `stall:10@500` (plant stalled 10 periods from 500);
+    /// `/EVERY` repeats the fault every EVERY ticks before UNTIL (default: to
+    /// the end of the run).
+    pub fn parse(text: &str) -> Result<Self, FaultParseError> {
+        let mut out = Self::none();
+        for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            let err = |why| FaultParseError {
+                item: item.to_string(),
+                why,
+            };
+            let (kind, when) = item.split_once('@').ok_or_else(|| err("no `@TICK`"))?;
+            let (name, arg) = match kind.split_once(':') {
+                Some((n, a)) => (n, Some(a.parse::<u32>().map_err(|_| err("bad count N"))?)),
+                None => (kind, None),
+            };
+            let fault = match (name, arg) {
+                ("lost", None) => Fault::StateLost,
+                ("late", Some(d)) => Fault::StateLate(d),
+                ("miss", None) => Fault::ReleaseMissed,
+                ("cmd-late", Some(d)) => Fault::CommandLate(d),
+                ("stall", Some(d)) => Fault::PlantStall(d),
+                _ => return Err(err("unknown kind or missing/extra `:N`")),
+            };
+            let num = |t: &str| t.parse::<u64>().map_err(|_| err("bad tick number"));
+            match when.split_once('/') {
+                None => out = out.with(num(when)?, fault),
+                Some((first, rep)) => {
+                    let (every, until) = match rep.split_once("..") {
+                        Some((e, u)) => (num(e)?, num(u)?),
+                        None => (num(rep)?, u64::MAX),
+                    };
+                    if every == 0 {
+                        return Err(err("EVERY must be > 0"));
+                    }
+                    out = out.every(fault, num(first)?, every, until);
+                }
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// What the controller and the plant went through in [`run_with_faults`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct FaultCounts {
+    /// Releases that stepped the law on a new state.
+    pub fresh: u64,
+    /// ... of which on a state older than the release (tick < release).
+    pub old_states: u64,
+    /// Releases without a new state (`STALE` in a process run).
+    pub stale: u64,
+    /// Stale releases that repeated the last command (`HOLD`).
+    pub held: u64,
+    /// Stale releases that commanded the safe output (`SAFE`).
+    pub safe: u64,
+    /// Releases the controller missed (`SKIPPED`).
+    pub missed: u64,
+    /// Plant steps in the plant's own safe behaviour (command timeout).
+    pub plant_safe: u64,
+    /// Largest tick gap between two states the law stepped on.
+    pub max_gap: u64,
+}
+
+/// A command on its way to the plant.
+#[derive(Debug, Clone, Copy)]
+struct InFlight {
+    release: u64,
+    tau: Vector2<f64>,
+    arrives: u64,
+}
+
+/// The realtime plant around [`Plant`]: applies the newest command that has
+/// arrived, holds it, and after `runtime.command_timeout_ticks` periods
+/// without a new one applies zero torque plus joint damping (as
+/// `plant_sim::process::run_realtime`).
+struct RealtimePlant {
+    plant: Plant,
+    samples: Vec<PlantSample>,
+    visible_from: Vec<u64>,
+    applied: Vec<Vector2<f64>>,
+    tau: Vector2<f64>,
+    last_cmd: Option<u64>,
+    last_fresh: u64,
+    timeout: u64,
+    damping: f64,
+    plant_safe: u64,
+}
+
+impl RealtimePlant {
+    /// Steps until sample `upto` exists; every sample produced now is
+    /// published at period `now` (visible `late` releases later).
+    fn catch_up(&mut self, upto: u64, now: u64, cmds: &[InFlight], late: impl Fn(u64) -> u64) {
+        while (self.samples.len() as u64) <= upto {
+            let k = self.samples.len() as u64;
+            // Commands are in release order: the newest one arrived that is
+            // newer than the one applied (older ones are refused, as the
+            // realtime plant refuses out-of-order commands).
+            let last = self.last_cmd;
+            let newest = cmds
+                .iter()
+                .rev()
+                .take_while(|c| last.is_none_or(|t| c.release > t))
+                .find(|c| c.arrives <= now);
+            if let Some(c) = newest {
+                self.last_cmd = Some(c.release);
+                self.last_fresh = k;
+                self.tau = c.tau;
+            }
+            let applied = if k - self.last_fresh > self.timeout {
+                self.plant_safe += 1;
+                -self.plant.sample().dq * self.damping
+            } else {
+                self.tau
+            };
+            self.applied.push(applied);
+            self.plant.step(applied);
+            self.samples.push(self.plant.sample());
+            self.visible_from.push(now.saturating_add(late(k)));
+        }
+    }
+}
+
+/// [`run_collect`] with `faults` injected, the controller process's stale
+/// handling (`runtime.stale_ticks`, `runtime.safe_policy`: hold the last
+/// command, then the safe output) and the realtime plant's command hold and
+/// timeout. Per period k: the plant steps to sample k (unless stalled), then
+/// the controller's release k takes the newest visible state.
+///
+/// Record k holds the true plant sample of tick k, the controller's output of
+/// release k (the last one sent if the release was missed or held; its
+/// references re-sampled at t_k, with the force shift it carries, when it was
+/// not computed from sample k), and as `tau` the torque the plant applied
+/// from sample k to k+1.
+pub fn run_with_faults(
+    scenario: &Scenario,
+    kind: ControllerKind,
+    faults: &FaultSchedule,
+) -> Result<(Vec<TickRecord>, FaultCounts), ControllerError> {
+    let n = scenario.ticks();
+    let cap = usize::try_from(n + 1).unwrap_or(0);
+    let rt = &scenario.runtime;
+    let mut ctrl = Controller::new(scenario, kind)?;
+    let late_state = |k: u64| -> u64 {
+        faults
+            .at(k)
+            .map(|f| match f {
+                Fault::StateLost => u64::MAX,
+                Fault::StateLate(d) => u64::from(d),
+                _ => 0,
+            })
+            .max()
+            .unwrap_or(0)
+    };
+    let first = Plant::new(scenario);
+    let mut plant = RealtimePlant {
+        samples: Vec::with_capacity(cap),
+        visible_from: Vec::with_capacity(cap),
+        applied: Vec::with_capacity(cap),
+        tau: Vector2::zeros(),
+        last_cmd: None,
+        last_fresh: 0,
+        timeout: u64::from(rt.command_timeout_ticks),
+        damping: rt.safe_damping,
+        plant_safe: 0,
+        plant: first,
+    };
+    plant.samples.push(plant.plant.sample());
+    plant.visible_from.push(late_state(0));
+    let mut cmds: Vec<InFlight> = Vec::with_capacity(cap);
+    let mut outs: Vec<ControlOutput> = Vec::with_capacity(cap);
+    let mut fresh: Vec<bool> = Vec::with_capacity(cap);
+    let mut counts = FaultCounts::default();
+    let mut stalled_until = 0u64;
+    let mut consumed: Option<u64> = None;
+    let mut last_sent: Option<ControlOutput> = None;
+    let mut last_good: Option<ControlOutput> = None;
+    let mut stale_run = 0u32;
+    for k in 0..n {
+        for f in faults.at(k) {
+            if let Fault::PlantStall(d) = f {
+                stalled_until = stalled_until.max(k + u64::from(d));
+            }
+        }
+        if k > 0 && k >= stalled_until {
+            plant.catch_up(k, k, &cmds, late_state);
+        }
+        if faults.at(k).any(|f| f == Fault::ReleaseMissed) {
+            counts.missed += 1;
+            outs.push(last_sent.unwrap_or_else(|| ctrl.safe_output()));
+            fresh.push(false);
+            continue;
+        }
+        // The newest sample visible at release k.
+        let produced = plant.samples.len() as u64;
+        let newest = (0..produced)
+            .rev()
+            .take_while(|s| consumed.is_none_or(|c| *s > c))
+            .find(|s| plant.visible_from[*s as usize] <= k);
+        let out = match newest {
+            Some(s) => {
+                stale_run = 0;
+                counts.fresh += 1;
+                if s < k {
+                    counts.old_states += 1;
+                }
+                if let Some(c) = consumed {
+                    counts.max_gap = counts.max_gap.max(s - c);
+                }
+                consumed = Some(s);
+                let o = ctrl.step(&observe(&plant.samples[s as usize]));
+                last_good = Some(o);
+                o
+            }
+            None => {
+                stale_run += 1;
+                counts.stale += 1;
+                if stale_run >= rt.stale_ticks {
+                    counts.safe += 1;
+                    match (rt.safe_policy, last_good) {
+                        (SafePolicy::Hold, Some(o)) => o,
+                        _ => ctrl.safe_output(),
+                    }
+                } else {
+                    counts.held += 1;
+                    last_sent.unwrap_or_else(|| ctrl.safe_output())
+                }
+            }
+        };
+        let delay = faults
+            .at(k)
+            .map(|f| match f {
+                Fault::CommandLate(d) => u64::from(d),
+                _ => 0,
+            })
+            .max()
+            .unwrap_or(0);
+        cmds.push(InFlight {
+            release: k,
+            tau: out.tau,
+            arrives: k + 1 + delay,
+        });
+        last_sent = Some(out);
+        outs.push(out);
+        fresh.push(newest == Some(k));
+    }
+    // The step after the last sample, so every record has its applied torque.
+    plant.catch_up(n, n.max(stalled_until), &cmds, late_state);
+    counts.plant_safe = plant.plant_safe;
+    let recs = outs
+        .iter()
+        .enumerate()
+        .map(|(k, o)| {
+            let s = &plant.samples[k];
+            let mut r = record(s, o);
+            r.tau = [plant.applied[k].x, plant.applied[k].y];
+            if !fresh[k] {
+                // A held or missed release, or one on an older state: what it
+                // stood for at this tick is the reference now, shifted by the
+                // force shift it carries.
+                let now = ctrl.trajectory().sample(s.t).p;
+                let cmd = now + (o.x_cmd - o.x_ref);
+                r.x_ref = [now.x, now.y];
+                r.x_cmd = [cmd.x, cmd.y];
+            }
+            r
+        })
+        .collect();
+    Ok((recs, counts))
 }

@@ -80,7 +80,7 @@ impl Default for RuntimeSpec {
             release_offset_ns: None,
             deadline_ns: None,
             max_consecutive_misses: 10,
-            stale_ticks: 3,
+            stale_ticks: 20,
             plant_lost_ticks: 1000,
             safe_policy: SafePolicy::ZeroTorque,
             command_timeout_ticks: 20,
