@@ -43,6 +43,9 @@ pub struct RuntimeSpec {
     pub max_consecutive_misses: u32,
     /// After this many consecutive releases without a new valid state, the
     /// controller commands the safe output (before that it holds its last command).
+    /// Default 20, as long as the plant holds a command (`command_timeout_ticks`):
+    /// in contact a held command keeps the force, zero torque throws the tip
+    /// off the surface (docs/MODEL.md §11a).
     pub stale_ticks: u32,
     /// After this many consecutive releases without a new valid state, the
     /// controller gives up: safe stop and a non-zero exit ("plant lost").
