@@ -273,7 +273,9 @@ impl FaultSchedule {
     pub fn at(&self, tick: u64) -> impl Iterator<Item = Fault> + '_ {
         self.rules
             .iter()
-            .filter(move |r| tick >= r.first && tick < r.until && (tick - r.first) % r.every == 0)
+            .filter(move |r| {
+                tick >= r.first && tick < r.until && (tick - r.first).is_multiple_of(r.every)
+            })
             .map(|r| r.fault)
     }
 }
