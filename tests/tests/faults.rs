@@ -1476,7 +1476,7 @@ fn bad_commands_are_rejected_and_the_plant_goes_safe_with_finite_state() {
                         ..Default::default()
                     }
                 }
-                Some(g) => match sent % 3 {
+                Some(g) => match sent % 5 {
                     0 => JointCommand {
                         tick,
                         tau: [f64::NAN, 0.0],
@@ -1488,8 +1488,21 @@ fn bad_commands_are_rejected_and_the_plant_goes_safe_with_finite_state() {
                         ..Default::default()
                     },
                     // Finite, but older than the command already applied.
-                    _ => JointCommand {
+                    2 => JointCommand {
                         tick: g.saturating_sub(1),
+                        tau: [50.0, 50.0],
+                        ..Default::default()
+                    },
+                    // Answers a state the plant has not published.
+                    3 => JointCommand {
+                        tick: tick + 1_000,
+                        tau: [50.0, 50.0],
+                        ..Default::default()
+                    },
+                    // Stamped 10 s in the future.
+                    _ => JointCommand {
+                        tick,
+                        stamp_ns: shared::process::now_ns() + 10_000_000_000,
                         tau: [50.0, 50.0],
                         ..Default::default()
                     },
@@ -1525,6 +1538,10 @@ fn bad_commands_are_rejected_and_the_plant_goes_safe_with_finite_state() {
         })
         .unwrap_or(0);
     assert!(rejected > 0, "the plant counts rejected commands: {stdout}");
+    assert!(
+        stdout.contains("plant: last rejected command: "),
+        "and says why: {stdout}"
+    );
     assert!(
         stdout.contains("1 commands applied"),
         "only the valid one: {stdout}"
