@@ -7,11 +7,15 @@
 //! lost ticks show up as gaps. It ends on the telemetry of the last tick; on
 //! the controller's safe stop (a command flagged `SAFE_STOP`) after draining
 //! for `tools::logger::SAFE_STOP_GRACE_MS`, the ticks never run being the final
-//! gap (`end = "safe-stop"` in `log.json`); or on SIGTERM / SIGINT after
-//! draining what is buffered. It exits 0 in all three cases.
+//! gap (`end = "safe-stop"` in `log.json`); when no telemetry came for
+//! `tools::logger::controller_silence_limit` (the scenario's
+//! `runtime.lockstep_timeout_ms` plus 1 s) after some had arrived, the
+//! controller being killed or hung (`end = "controller-gone"`); or on
+//! SIGTERM / SIGINT after draining what is buffered (`end = "signal"`). It
+//! exits 0 in all four cases, 2 on bad input, 1 on an error.
 //!
 //! ```text
-//! logger --scenario run/scenario.toml --prefix fnnpid-demo --out run
+//! logger --scenario run/scenario.toml --prefix fnnpid-demo --out run [--mode lockstep|realtime|triggered]
 //! ```
 
 use std::path::PathBuf;
