@@ -24,6 +24,9 @@ CONTRACT_VERSION = 1
 VERSION_ATTRIBUTE = "fnnpid.contract_version"
 #: Receive buffer of a loop's own subscription (it reads the newest sample).
 LOOP_BUFFER = 2
+#: A sample stamped further than this (ns) ahead of the receiver's clock is
+#: "from the future" and rejected (`shared::msg::FUTURE_TOLERANCE_NS`).
+FUTURE_TOLERANCE_NS = 100_000
 #: `runtime.logger_buffer` default: every service's max subscriber buffer in lockstep.
 DEFAULT_LOGGER_BUFFER = 16384
 #: `runtime.realtime_logger_buffer` default: the same in realtime and triggered mode.

@@ -165,6 +165,7 @@ class Guard:
             all(math.isfinite(x) for x in tau)
             and cmd.tick <= newest_tick
             and (self.last_applied is None or cmd.tick >= self.last_applied)
+            and cmd.stamp_ns <= c.now_ns() + c.FUTURE_TOLERANCE_NS
             and (cmd.state_stamp_ns == 0 or stamp is None or stamp == cmd.state_stamp_ns)
         )
         if not ok:

@@ -417,7 +417,9 @@ impl Loop {
                     if lead > TRIGGER_MARGIN_NS && due.saturating_sub(lead) > now_ns() {
                         crate::clock::sleep_until(due - lead);
                     }
-                    self.ports.update_connections();
+                    if lead > 0 {
+                        self.ports.update_connections();
+                    }
                     if wake > now_ns() {
                         crate::clock::sleep_until(wake);
                     }

@@ -750,3 +750,41 @@ fn fnnpid_run_refuses_a_bad_plant_before_anything_starts() {
         assert_nothing_left(&env.prefix);
     }
 }
+
+#[test]
+fn python_mirror_matches_the_rust_constants() {
+    if !python_ready() {
+        return;
+    }
+    let script = r#"
+import sys
+sys.path.insert(0, sys.argv[1])
+import fnnpid_contract as c
+print(c.CONTRACT_VERSION, c.LOOP_BUFFER, c.DEFAULT_LOGGER_BUFFER,
+      c.DEFAULT_REALTIME_LOGGER_BUFFER, c.FUTURE_TOLERANCE_NS,
+      c.logger_buffer_for({}, True), c.logger_buffer_for({}, False),
+      c.logger_buffer_for({"realtime_logger_buffer": 64}, False))
+"#;
+    let out = Command::new(python())
+        .args(["-c", script])
+        .arg(repo_file("python"))
+        .output()
+        .expect("run python");
+    let stdout = check_success("python constants probe", &out);
+    let rt = shared::scenario::RuntimeSpec::default();
+    let expected = format!(
+        "{} {} {} {} {} {} {} 64",
+        shared::msg::CONTRACT_VERSION,
+        shared::services::LOOP_BUFFER,
+        rt.logger_buffer,
+        rt.realtime_logger_buffer,
+        shared::msg::FUTURE_TOLERANCE_NS,
+        rt.logger_buffer_for(true),
+        rt.logger_buffer_for(false),
+    );
+    assert_eq!(
+        stdout.trim(),
+        expected,
+        "python/fnnpid_contract.py's constants have drifted from shared/"
+    );
+}

@@ -56,7 +56,9 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::Node;
 use nalgebra::Vector2;
-use shared::msg::{command_flags as cf, state_flags as sf, JointCommand, PlantState};
+use shared::msg::{
+    command_flags as cf, state_flags as sf, CommandReject, JointCommand, PlantState,
+};
 use shared::scenario::RuntimeSpec;
 use shared::services::{self, Factory, Ipc, Service, LOOP_BUFFER};
 use shared::Scenario;
@@ -387,9 +389,10 @@ impl Ports {
 /// Why a command was not applied.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Reject {
-    NonFinite,
-    FromTheFuture,
-    OutOfOrder,
+    /// The contract's rule (`JointCommand::check`): non-finite torque, tick
+    /// backwards or beyond the newest state, stamp from the future.
+    Contract(CommandReject),
+    /// `state_stamp_ns` is not the stamp this process published for that tick.
     ForeignStamp,
 }
 
@@ -437,17 +440,11 @@ impl Guard {
         self.stamps[(tick % STAMP_RING as u64) as usize] = (tick, stamp);
     }
 
-    /// Accepts `c` (published states up to `newest_tick`) or says why not.
-    fn check(&self, c: &JointCommand, newest_tick: u64) -> Result<(), Reject> {
-        if !c.is_finite() {
-            return Err(Reject::NonFinite);
-        }
-        if c.tick > newest_tick {
-            return Err(Reject::FromTheFuture);
-        }
-        if self.last_applied.is_some_and(|t| c.tick < t) {
-            return Err(Reject::OutOfOrder);
-        }
+    /// Accepts `c` (published states up to `newest_tick`, clock at `now`) or
+    /// says why not.
+    fn check(&self, c: &JointCommand, newest_tick: u64, now: u64) -> Result<(), Reject> {
+        c.check(self.last_applied, newest_tick, now)
+            .map_err(Reject::Contract)?;
         let (t, stamp) = self.stamps[(c.tick % STAMP_RING as u64) as usize];
         if c.state_stamp_ns != 0 && t == c.tick && stamp != c.state_stamp_ns {
             return Err(Reject::ForeignStamp);
@@ -577,7 +574,7 @@ fn run_loop(
         let wait_start = now_ns();
         loop {
             while let Some(c) = ports.next_command()? {
-                match guard.check(&c, k) {
+                match guard.check(&c, k, now_ns()) {
                     Ok(()) => {
                         guard.accept(&c, k, n);
                         answered |= c.tick == k;
@@ -739,20 +736,37 @@ mod tests {
         let mut n = Counters::default();
         g.published(3, 100);
         assert_eq!(
-            g.check(&cmd(3, 100, [f64::NAN, 0.0]), 3),
-            Err(Reject::NonFinite)
+            g.check(&cmd(3, 100, [f64::NAN, 0.0]), 3, 0),
+            Err(Reject::Contract(CommandReject::NonFinite))
         );
         assert_eq!(
-            g.check(&cmd(4, 0, [0.0, 0.0]), 3),
-            Err(Reject::FromTheFuture)
+            g.check(&cmd(4, 0, [0.0, 0.0]), 3, 0),
+            Err(Reject::Contract(CommandReject::AheadOfState {
+                tick: 4,
+                newest_state: 3
+            }))
         );
         assert_eq!(
-            g.check(&cmd(3, 999, [0.0, 0.0]), 3),
+            g.check(&cmd(3, 999, [0.0, 0.0]), 3, 0),
             Err(Reject::ForeignStamp)
         );
-        assert_eq!(g.check(&cmd(3, 100, [1.0, 2.0]), 3), Ok(()));
+        let future = JointCommand {
+            stamp_ns: 1_000_000,
+            ..cmd(3, 100, [1.0, 2.0])
+        };
+        assert!(matches!(
+            g.check(&future, 3, 0),
+            Err(Reject::Contract(CommandReject::FromTheFuture { .. }))
+        ));
+        assert_eq!(g.check(&cmd(3, 100, [1.0, 2.0]), 3, 0), Ok(()));
         g.accept(&cmd(3, 100, [1.0, 2.0]), 3, &mut n);
-        assert_eq!(g.check(&cmd(2, 0, [0.0, 0.0]), 3), Err(Reject::OutOfOrder));
+        assert_eq!(
+            g.check(&cmd(2, 0, [0.0, 0.0]), 3, 0),
+            Err(Reject::Contract(CommandReject::Backwards {
+                tick: 2,
+                last: 3
+            }))
+        );
     }
 
     #[test]
