@@ -130,6 +130,12 @@ struct SimArgs {
     /// Run folder to write (created if missing).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
+    /// Inject transport faults, deterministically, as a realtime run would
+    /// meet them: comma-separated `KIND[:N]@TICK[/EVERY[..UNTIL]]`, KIND one
+    /// of `lost`, `late:N`, `miss`, `cmd-late:N`, `stall:N`; e.g.
+    /// `stall:8@5194,lost@1000/37`.
+    #[arg(long, value_name = "SCHEDULE")]
+    faults: Option<String>,
 }
 
 #[derive(Debug, Args)]
@@ -269,6 +275,13 @@ fn load_scenario(path: &Path, controller: Option<ControllerArg>) -> Result<Scena
 }
 
 fn sim(a: &SimArgs) -> Result<ExitCode> {
+    let faults = match &a.faults {
+        Some(text) => Some(
+            tools::sim::FaultSchedule::parse(text)
+                .map_err(|e| InputError(format!("--faults: {e}")))?,
+        ),
+        None => None,
+    };
     let scenario = load_scenario(&a.scenario, a.controller)?;
     let kind = scenario.controller.kind;
     // Build the controller once before touching the disk, so a scenario the
@@ -281,13 +294,36 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
     let mut ticks = Vec::with_capacity(usize::try_from(scenario.ticks()).unwrap_or(0));
     let mut write_error = None;
     let start = Instant::now();
-    tools::sim::run(&scenario, kind, |r| {
-        ticks.push(*r);
-        if write_error.is_none() {
-            write_error = writer.push(r).err();
+    match &faults {
+        None => tools::sim::run(&scenario, kind, |r| {
+            ticks.push(*r);
+            if write_error.is_none() {
+                write_error = writer.push(r).err();
+            }
+        })
+        .context("the simulation stopped")?,
+        Some(f) => {
+            let (records, counts) = tools::sim::run_with_faults(&scenario, kind, f)
+                .context("the simulation stopped")?;
+            for r in &records {
+                if write_error.is_none() {
+                    write_error = writer.push(r).err();
+                }
+            }
+            ticks = records;
+            eprintln!(
+                "fnnpid sim: faults injected: {} fresh ({} on old states), {} stale ({} held, {} safe), {} missed releases, {} plant steps in safe mode, largest gap {} ticks",
+                counts.fresh,
+                counts.old_states,
+                counts.stale,
+                counts.held,
+                counts.safe,
+                counts.missed,
+                counts.plant_safe,
+                counts.max_gap
+            );
         }
-    })
-    .context("the simulation stopped")?;
+    }
     let elapsed = start.elapsed().as_secs_f64();
     if let Some(e) = write_error {
         return Err(e.into());

@@ -596,3 +596,63 @@ fn results_writes_the_page() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
     assert!(!tmp.path().join("x.md").exists());
 }
+
+#[test]
+fn sim_with_faults_reproduces_a_realtime_stall_deterministically() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = |name: &str, faults: &str| {
+        let dir = tmp.path().join(name);
+        let out = fnnpid(&[
+            "sim",
+            "--scenario",
+            &paper(),
+            "--out",
+            &dir.display().to_string(),
+            "--faults",
+            faults,
+        ]);
+        assert_ok(&out, "fnnpid sim --faults");
+        (
+            text(&out.stderr),
+            std::fs::read(dir.join(runfolder::TICKS_FILE)).unwrap(),
+        )
+    };
+    let (err, first) = run("a", "stall:8@5194,stall:10@7283");
+    assert!(
+        err.contains("faults injected:") && err.contains("18 stale (18 held, 0 safe)"),
+        "{err}"
+    );
+    // The same schedule gives the same bytes; no fault gives plain `sim`.
+    let (_, again) = run("b", "stall:8@5194,stall:10@7283");
+    assert_eq!(first, again);
+    let (_, none) = run("c", "");
+    let plain = tmp.path().join("plain");
+    sim(&plain, "fnn-pid");
+    assert_eq!(
+        none,
+        std::fs::read(plain.join(runfolder::TICKS_FILE)).unwrap()
+    );
+    assert_ne!(first, none);
+}
+
+#[test]
+fn sim_with_a_bad_fault_schedule_exits_2_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("run");
+    let out = fnnpid(&[
+        "sim",
+        "--scenario",
+        &paper(),
+        "--out",
+        &dir.display().to_string(),
+        "--faults",
+        "stall@x",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("--faults") && err.contains("`stall@x`") && err.contains("KIND one of"),
+        "{err}"
+    );
+    assert!(!dir.exists());
+}
