@@ -339,6 +339,22 @@ fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_p
     assert_nothing_left(&env.prefix);
 }
 
+/// A command spy, then a lockstep plant and controller, once 2000 commands
+/// went by.
+fn lockstep_loop_running(
+    env: &TestEnv,
+    scenario: &Path,
+) -> (Spy<JointCommand>, ChildGuard, ChildGuard) {
+    let mut spy = Spy::<JointCommand>::new(&env.prefix, Service::Command);
+    let plant = start("plant_sim", env, scenario, "lockstep", &[]);
+    let controller = start("controller", env, scenario, "lockstep", &[]);
+    assert!(
+        spy.until(Duration::from_secs(30), |c| c.len() > 2000),
+        "the loop did not start"
+    );
+    (spy, plant, controller)
+}
+
 #[test]
 fn plant_restarted_in_lockstep_both_stop_saying_a_new_plant_appeared() {
     let _serial = serial();
@@ -348,13 +364,7 @@ fn plant_restarted_in_lockstep_both_stop_saying_a_new_plant_appeared() {
         s.timing.duration_s = 3600.0;
         s.runtime.lockstep_timeout_ms = 20_000;
     });
-    let mut spy = Spy::<JointCommand>::new(&env.prefix, Service::Command);
-    let old = start("plant_sim", &env, &scenario, "lockstep", &[]);
-    let controller = start("controller", &env, &scenario, "lockstep", &[]);
-    assert!(
-        spy.until(Duration::from_secs(30), |c| c.len() > 2000),
-        "the loop did not start"
-    );
+    let (spy, old, controller) = lockstep_loop_running(&env, &scenario);
     old.signal(libc::SIGKILL);
     drop(old);
     let new = start("plant_sim", &env, &scenario, "lockstep", &[]);
@@ -388,13 +398,7 @@ fn plant_killed_in_lockstep_controller_commands_safe_stop_and_exits_saying_when(
         s.timing.duration_s = 3600.0;
         s.runtime.lockstep_timeout_ms = 300;
     });
-    let mut spy = Spy::<JointCommand>::new(&env.prefix, Service::Command);
-    let plant = start("plant_sim", &env, &scenario, "lockstep", &[]);
-    let controller = start("controller", &env, &scenario, "lockstep", &[]);
-    assert!(
-        spy.until(Duration::from_secs(30), |c| c.len() > 2000),
-        "the loop did not start"
-    );
+    let (mut spy, plant, controller) = lockstep_loop_running(&env, &scenario);
     plant.signal(libc::SIGKILL);
     let killed = Instant::now();
     drop(plant);

@@ -30,6 +30,27 @@ fn start(
     ChildGuard::spawn(name, &mut cmd)
 }
 
+/// A logger (once its three services exist), then plant and controller, all
+/// in `mode`, into the run folder `dir` (created).
+fn logged_run(
+    env: &TestEnv,
+    scenario: &std::path::Path,
+    dir: &std::path::Path,
+    mode: &str,
+) -> (ChildGuard, ChildGuard, ChildGuard) {
+    std::fs::create_dir_all(dir).unwrap();
+    let logger = start("logger", env, scenario, dir, mode);
+    assert!(
+        wait_until(Duration::from_secs(20), || leftover_services(&env.prefix)
+            .len()
+            == 3),
+        "the logger did not open its three services"
+    );
+    let plant = start("plant_sim", env, scenario, dir, mode);
+    let controller = start("controller", env, scenario, dir, mode);
+    (logger, plant, controller)
+}
+
 #[test]
 fn stalled_logger_writes_gaps_and_accounts_for_every_tick() {
     let env = TestEnv::new("stalled");
@@ -40,17 +61,7 @@ fn stalled_logger_writes_gaps_and_accounts_for_every_tick() {
     });
     let period_ms = 1000.0 * 2.0 / ticks as f64;
     let dir = env.path("run");
-    std::fs::create_dir_all(&dir).unwrap();
-
-    let logger = start("logger", &env, &scenario, &dir, "realtime");
-    assert!(
-        wait_until(Duration::from_secs(20), || leftover_services(&env.prefix)
-            .len()
-            == 3),
-        "the logger did not open its three services"
-    );
-    let plant = start("plant_sim", &env, &scenario, &dir, "realtime");
-    let controller = start("controller", &env, &scenario, &dir, "realtime");
+    let (logger, plant, controller) = logged_run(&env, &scenario, &dir, "realtime");
 
     // Stall the logger for far longer than its 64-sample buffer lasts.
     std::thread::sleep(Duration::from_millis(500));
@@ -88,17 +99,7 @@ fn standalone_logger_ends_by_itself_after_a_controller_safe_stop() {
         s.runtime.lockstep_timeout_ms = 300;
     });
     let dir = env.path("run");
-    std::fs::create_dir_all(&dir).unwrap();
-
-    let logger = start("logger", &env, &scenario, &dir, "lockstep");
-    assert!(
-        wait_until(Duration::from_secs(20), || leftover_services(&env.prefix)
-            .len()
-            == 3),
-        "the logger did not open its three services"
-    );
-    let plant = start("plant_sim", &env, &scenario, &dir, "lockstep");
-    let controller = start("controller", &env, &scenario, &dir, "lockstep");
+    let (logger, plant, controller) = logged_run(&env, &scenario, &dir, "lockstep");
     std::thread::sleep(Duration::from_millis(800));
     // The plant goes away mid-run: the controller times out waiting for the
     // next state and ends with a safe stop (exit 1).
@@ -155,17 +156,7 @@ fn standalone_logger_ends_by_itself_after_the_controller_is_killed() {
         s.runtime.max_consecutive_misses = 0;
     });
     let dir = env.path("run");
-    std::fs::create_dir_all(&dir).unwrap();
-
-    let logger = start("logger", &env, &scenario, &dir, "realtime");
-    assert!(
-        wait_until(Duration::from_secs(20), || leftover_services(&env.prefix)
-            .len()
-            == 3),
-        "the logger did not open its three services"
-    );
-    let plant = start("plant_sim", &env, &scenario, &dir, "realtime");
-    let controller = start("controller", &env, &scenario, &dir, "realtime");
+    let (logger, plant, controller) = logged_run(&env, &scenario, &dir, "realtime");
     std::thread::sleep(Duration::from_millis(1000));
     controller.signal(libc::SIGKILL);
     drop(controller);
