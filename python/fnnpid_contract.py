@@ -33,6 +33,13 @@ DEFAULT_LOGGER_BUFFER = 16384
 DEFAULT_REALTIME_LOGGER_BUFFER = 2048
 
 
+def connection_lead_ns(runtime: dict, period_ns: int) -> int:
+    """``runtime.connection_lead_ns``: how long before each cycle a device
+    updates its ports' connections; default 200 µs, at most a quarter period."""
+    lead = runtime.get("connection_lead_ns")
+    return min(200_000, period_ns // 4) if lead is None else lead
+
+
 def logger_buffer_for(runtime: dict, lockstep: bool) -> int:
     """Every service's max subscriber buffer for a run in lockstep or on a clock.
 

@@ -267,6 +267,7 @@ def main(argv=None):
           flush=True)
 
     device = args.clock == "device"
+    lead = c.connection_lead_ns(rt, period)
     if device:
         for d in realtime_settings(rt):
             print(f"plant.py: degraded: {d}", file=sys.stderr)
@@ -280,6 +281,11 @@ def main(argv=None):
     while k < cycles:
         release = start + k * period
         if device:
+            # Map or release the connections of peers that joined or left (a
+            # logger restarting) before the cycle, not inside its send.
+            if lead > 0 and release - lead > c.now_ns():
+                time.sleep((release - lead - c.now_ns()) / 1e9)
+                state.update_connections()
             now = c.now_ns()
             if release > now:
                 time.sleep((release - now) / 1e9)

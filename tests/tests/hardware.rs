@@ -763,7 +763,9 @@ import fnnpid_contract as c
 print(c.CONTRACT_VERSION, c.LOOP_BUFFER, c.DEFAULT_LOGGER_BUFFER,
       c.DEFAULT_REALTIME_LOGGER_BUFFER, c.FUTURE_TOLERANCE_NS,
       c.logger_buffer_for({}, True), c.logger_buffer_for({}, False),
-      c.logger_buffer_for({"realtime_logger_buffer": 64}, False))
+      c.logger_buffer_for({"realtime_logger_buffer": 64}, False),
+      c.connection_lead_ns({}, 1_000_000), c.connection_lead_ns({}, 100_000),
+      c.connection_lead_ns({"connection_lead_ns": 0}, 1_000_000))
 "#;
     let out = Command::new(python())
         .args(["-c", script])
@@ -772,8 +774,15 @@ print(c.CONTRACT_VERSION, c.LOOP_BUFFER, c.DEFAULT_LOGGER_BUFFER,
         .expect("run python");
     let stdout = check_success("python constants probe", &out);
     let rt = shared::scenario::RuntimeSpec::default();
+    let lead = |period_s: f64| {
+        rt.connection_lead_ns(&shared::scenario::Timing {
+            period_s,
+            substeps: 10,
+            duration_s: 1.0,
+        })
+    };
     let expected = format!(
-        "{} {} {} {} {} {} {} 64",
+        "{} {} {} {} {} {} {} 64 {} {} 0",
         shared::msg::CONTRACT_VERSION,
         shared::services::LOOP_BUFFER,
         rt.logger_buffer,
@@ -781,6 +790,8 @@ print(c.CONTRACT_VERSION, c.LOOP_BUFFER, c.DEFAULT_LOGGER_BUFFER,
         shared::msg::FUTURE_TOLERANCE_NS,
         rt.logger_buffer_for(true),
         rt.logger_buffer_for(false),
+        lead(1e-3),
+        lead(1e-4),
     );
     assert_eq!(
         stdout.trim(),
