@@ -3,7 +3,9 @@
 //! iceoryx2 stamps every sample with the id of the publisher that sent it, and
 //! a plant (or device I/O process) that restarts creates a new publisher, so a
 //! new id. A run is bound to the publisher of its first state; a state of any
-//! other publisher is a *new plant*. A run does not resume with another plant
+//! other publisher is a *new plant*, and so is a state of tick 0 from the same
+//! publisher after later ticks (a device that restarted its count without
+//! reopening its port). A run does not resume with another plant
 //! (its model, time and integrators started over): the loop ends with the safe
 //! stop and says what appeared and when (docs/SAFETY.md).
 //!
@@ -21,6 +23,18 @@ pub struct NewPlant {
     pub state: PlantState,
     /// Tick and stamp of the last state of the run's plant, if any arrived.
     pub previous: Option<(u64, u64)>,
+    /// The same publisher started its ticks over at 0.
+    pub restarted: bool,
+}
+
+/// Is state `s` of publisher `id` from another plant than the run's (bound to
+/// publisher `bound`, last state tick and stamp `last`)?
+fn is_new_plant(bound: Option<u128>, last: Option<(u64, u64)>, id: u128, s: &PlantState) -> bool {
+    match bound {
+        None => false,
+        Some(b) if b != id => true,
+        Some(_) => s.tick == 0 && last.is_some_and(|(tick, _)| tick > 0),
+    }
 }
 
 impl NewPlant {
@@ -34,8 +48,14 @@ impl NewPlant {
             ),
             None => String::new(),
         };
+        let what = if self.restarted {
+            "the plant on `{prefix}/state` started its ticks over (same publisher)"
+        } else {
+            "a new plant appeared on `{prefix}/state`"
+        }
+        .replace("{prefix}", prefix);
         format!(
-            "a new plant appeared on `{prefix}/state` (its first state: tick {} at t = {} s{after}) \
+            "{what} (its first state: tick {} at t = {} s{after}) \
              while this run was at tick {run_tick}; a run does not resume with another plant: start a new run",
             s.tick, s.t
         )
@@ -72,17 +92,15 @@ impl Inbox {
         };
         let id = sample.header().publisher_id().value();
         let s = *sample.payload();
-        match self.bound {
-            Some(b) if b != id => {
-                self.new_plant = Some(NewPlant {
-                    state: s,
-                    previous: self.last,
-                });
-            }
-            _ => {
-                self.bound = Some(id);
-                self.last = Some((s.tick, s.stamp_ns));
-            }
+        if is_new_plant(self.bound, self.last, id, &s) {
+            self.new_plant = Some(NewPlant {
+                state: s,
+                previous: self.last,
+                restarted: self.bound == Some(id),
+            });
+        } else {
+            self.bound = Some(id);
+            self.last = Some((s.tick, s.stamp_ns));
         }
         Ok(Some(s))
     }
@@ -118,6 +136,7 @@ mod tests {
                 ..PlantState::default()
             },
             previous: Some((500, 1_000_000_000)),
+            restarted: false,
         };
         assert_eq!(
             n.describe("run1", 542),
@@ -125,5 +144,37 @@ mod tests {
              after the last state of this run's plant (tick 500)) while this run was at tick 542; \
              a run does not resume with another plant: start a new run"
         );
+    }
+
+    #[test]
+    fn another_publisher_or_a_tick_count_started_over_is_a_new_plant() {
+        let at = |tick| PlantState {
+            tick,
+            ..PlantState::default()
+        };
+        // The first state binds the run.
+        assert!(!is_new_plant(None, None, 7, &at(0)));
+        assert!(!is_new_plant(None, None, 7, &at(40)));
+        // Another publisher, whatever its tick.
+        assert!(is_new_plant(Some(7), Some((40, 0)), 8, &at(41)));
+        assert!(is_new_plant(Some(7), Some((40, 0)), 8, &at(0)));
+        // The same publisher: only tick 0 after later ticks; any other tick
+        // going backwards is a bad sample, for the validator.
+        assert!(is_new_plant(Some(7), Some((40, 0)), 7, &at(0)));
+        assert!(!is_new_plant(Some(7), Some((40, 0)), 7, &at(3)));
+        assert!(!is_new_plant(Some(7), Some((0, 0)), 7, &at(0)));
+        assert!(!is_new_plant(Some(7), Some((40, 0)), 7, &at(41)));
+    }
+
+    #[test]
+    fn a_restarted_count_is_named_as_such() {
+        let n = NewPlant {
+            state: PlantState::default(),
+            previous: Some((500, 0)),
+            restarted: true,
+        };
+        assert!(n
+            .describe("run1", 542)
+            .starts_with("the plant on `run1/state` started its ticks over (same publisher) (its first state: tick 0"));
     }
 }

@@ -1446,6 +1446,31 @@ fn lockstep_bad_states_in_a_row_end_in_the_safe_stop_addressed_to_their_tick() {
 }
 
 #[test]
+fn a_device_that_starts_its_ticks_over_ends_the_run_like_a_new_plant() {
+    let _serial = serial();
+    let f = FakePlant::start("tickreset", "lockstep", |_| {});
+    for k in 0..5 {
+        f.send(Sample::Good(k));
+        let c = f.command(Duration::from_secs(20)).expect("answer");
+        assert_eq!((c.tick, c.flags & cf::SAFE), (k, 0), "{c:?}");
+    }
+    // The same publisher, counting from 0 again (a device reset).
+    f.send(Sample::Good(0));
+    let stop = f.command(Duration::from_secs(20)).expect("the safe stop");
+    let (code, err, _) = f.finish(false);
+    eprintln!("controller stderr:\n{err}");
+    assert!(stop.flags & cf::SAFE_STOP != 0, "{stop:?}");
+    assert_eq!(stop.tick, 0, "addressed to the restarted count: {stop:?}");
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("started its ticks over (same publisher)")
+            && err.contains("its first state: tick 0")
+            && err.contains("start a new run"),
+        "{err}"
+    );
+}
+
+#[test]
 fn bad_commands_are_rejected_and_the_plant_goes_safe_with_finite_state() {
     let _serial = serial();
     let env = TestEnv::new("badcmds");
