@@ -20,7 +20,11 @@ fn start(name: &str, env: &TestEnv, scenario: &std::path::Path) -> ChildGuard {
 fn second_controller_and_second_run_on_the_same_prefix_are_refused() {
     let env = TestEnv::new("refusal");
     let scenario = env.path("scenario.toml");
-    scenario_with(&scenario, |s| s.timing.duration_s = 60.0);
+    scenario_with(&scenario, |s| {
+        s.timing.duration_s = 60.0;
+        // A stall of this shared machine must not end the first run.
+        s.runtime.max_consecutive_misses = 0;
+    });
     let plant = start("plant_sim", &env, &scenario);
     let controller = start("controller", &env, &scenario);
     assert!(
@@ -72,19 +76,25 @@ fn second_controller_and_second_run_on_the_same_prefix_are_refused() {
     );
 
     // The first pair was not disturbed.
-    let mut plant = plant;
-    let mut controller = controller;
-    assert!(
-        plant.try_wait().is_none(),
-        "the running plant was disturbed"
-    );
-    assert!(
-        controller.try_wait().is_none(),
-        "the running controller was disturbed"
-    );
+    let plant = undisturbed("plant", plant);
+    let controller = undisturbed("controller", controller);
     controller.signal(libc::SIGTERM);
     plant.signal(libc::SIGTERM);
     let _ = controller.wait_status(Duration::from_secs(20));
     let _ = plant.wait_status(Duration::from_secs(20));
     assert_nothing_left(&env.prefix);
+}
+
+/// `child` if it still runs; else the test fails with what it said.
+fn undisturbed(name: &str, mut child: ChildGuard) -> ChildGuard {
+    if child.try_wait().is_some() {
+        let out = child.wait_output(Duration::from_secs(5));
+        panic!(
+            "the running {name} was disturbed ({}):\n{}\n{}",
+            out.status,
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    child
 }
