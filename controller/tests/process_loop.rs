@@ -303,7 +303,7 @@ fn realtime_run_has_telemetry_for_every_tick() {
     std::fs::write(&path, text).unwrap();
 
     let node = services::node("test-rt-plant").unwrap();
-    let buf = sc.runtime.logger_buffer;
+    let buf = sc.runtime.logger_buffer_for(false);
     let state_s = services::open_state(&node, &prefix, buf).unwrap();
     let cmd_s = services::open_command(&node, &prefix, buf).unwrap();
     let tel_s = services::open_telemetry(&node, &prefix, buf).unwrap();

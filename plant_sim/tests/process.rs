@@ -152,7 +152,7 @@ fn realtime_plant_goes_safe_without_commands_and_ends() {
     );
     let child = spawn_plant(&path, &prefix, "realtime");
     let node = services::node("test-silent").unwrap();
-    let buf = sc.runtime.logger_buffer;
+    let buf = sc.runtime.logger_buffer_for(false);
     let state_s = services::open_state(&node, &prefix, buf).unwrap();
     let cmd_s = services::open_command(&node, &prefix, buf).unwrap();
     let sub = services::subscriber(&state_s, &prefix, Service::State, 1024).unwrap();
