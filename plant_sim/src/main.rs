@@ -99,7 +99,7 @@ fn run(args: &Args) -> Result<ExitCode> {
     let outcome = match args.mode {
         Mode::Lockstep => process::run_lockstep(&ports, &scenario, &mut stats)?,
         Mode::Realtime => {
-            for d in process::realtime_settings(&scenario.runtime) {
+            for d in shared::process::realtime_settings(&scenario.runtime) {
                 eprintln!("plant: degraded: {d}");
             }
             process::run_realtime(&ports, &scenario, &mut stats)?

@@ -193,31 +193,6 @@ impl Ports {
     }
 }
 
-/// Applies SCHED_FIFO and mlockall for the realtime loop; returns what was refused.
-pub fn realtime_settings(rt: &RuntimeSpec) -> Vec<String> {
-    let mut degraded = Vec::new();
-    // SAFETY: plain syscalls on this thread with a valid parameter struct.
-    unsafe {
-        let p = libc::sched_param {
-            sched_priority: i32::from(rt.priority),
-        };
-        if libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) != 0 {
-            degraded.push(format!(
-                "no real-time priority: SCHED_FIFO {} refused: {}",
-                rt.priority,
-                std::io::Error::last_os_error()
-            ));
-        }
-        if rt.lock_memory && libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) != 0 {
-            degraded.push(format!(
-                "mlockall refused: {}",
-                std::io::Error::last_os_error()
-            ));
-        }
-    }
-    degraded
-}
-
 /// Counters the plant reports at the end.
 #[derive(Debug, Default, Clone, Copy)]
 pub struct PlantStats {

@@ -278,33 +278,6 @@ fn sleep_until(t_ns: u64) {
     }
 }
 
-/// Device clock: SCHED_FIFO at `runtime.priority` and `mlockall` (when
-/// `runtime.lock_memory`) for this thread; returns what was refused — the loop
-/// runs on without it.
-fn realtime_settings(rt: &RuntimeSpec) -> Vec<String> {
-    let mut degraded = Vec::new();
-    // SAFETY: plain syscalls on the calling thread with a valid parameter struct.
-    unsafe {
-        let p = libc::sched_param {
-            sched_priority: i32::from(rt.priority),
-        };
-        if libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) != 0 {
-            degraded.push(format!(
-                "no real-time priority: SCHED_FIFO {} refused: {} (run as root or grant CAP_SYS_NICE / an rtprio limit)",
-                rt.priority,
-                std::io::Error::last_os_error()
-            ));
-        }
-        if rt.lock_memory && libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) != 0 {
-            degraded.push(format!(
-                "mlockall refused: {} (raise `ulimit -l` or grant CAP_IPC_LOCK)",
-                std::io::Error::last_os_error()
-            ));
-        }
-    }
-    degraded
-}
-
 /// The contract's ports, created in handshake order.
 struct Ports {
     prefix: String,
@@ -654,7 +627,7 @@ fn run(args: &Args) -> Result<ExitCode> {
         scenario.ticks()
     );
     if clock == Clock::Device {
-        for d in realtime_settings(&scenario.runtime) {
+        for d in shared::process::realtime_settings(&scenario.runtime) {
             eprintln!("hwio: degraded: {d}");
         }
     }
