@@ -58,6 +58,8 @@ fn stalled_logger_writes_gaps_and_accounts_for_every_tick() {
     let ticks = scenario_with(&scenario, |s| {
         s.timing.duration_s = 2.0;
         s.runtime.realtime_logger_buffer = 64;
+        // A stall of this shared machine must not end the run early.
+        s.runtime.max_consecutive_misses = 0;
     });
     let period_ms = 1000.0 * 2.0 / ticks as f64;
     let dir = env.path("run");
