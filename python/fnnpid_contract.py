@@ -33,6 +33,22 @@ DEFAULT_LOGGER_BUFFER = 16384
 DEFAULT_REALTIME_LOGGER_BUFFER = 2048
 
 
+#: The kernel's PM QoS CPU-latency device (``shared::pm_qos::CPU_DMA_LATENCY``).
+CPU_DMA_LATENCY = "/dev/cpu_dma_latency"
+
+
+def cpu_latency_for(runtime: dict, lockstep: bool):
+    """``runtime.cpu_latency_us``: the CPU-latency request (µs) a process on
+    a clock holds while its loop runs, or None for none. Default 0 on a clock,
+    none in lockstep; ``"off"`` turns it off (``RuntimeSpec::cpu_latency_for``)."""
+    v = runtime.get("cpu_latency_us")
+    if v == "off":
+        return None
+    if v is None:
+        return None if lockstep else 0
+    return int(v)
+
+
 def connection_lead_ns(runtime: dict, period_ns: int) -> int:
     """``runtime.connection_lead_ns``: how long before each cycle a device
     updates its ports' connections; default 200 µs, at most a quarter period."""

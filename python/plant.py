@@ -38,6 +38,7 @@ import ctypes
 import math
 import os
 import signal
+import struct
 import sys
 import time
 import tomllib
@@ -187,8 +188,20 @@ class Guard:
 
 
 def realtime_settings(rt):
-    """Device clock: SCHED_FIFO at runtime.priority and mlockall; returns what was refused."""
+    """Device clock: SCHED_FIFO at runtime.priority, mlockall and the CPU-latency
+    request; returns (what was refused, the open request file or None). Keep the
+    file open for as long as the loop runs: closing it ends the request."""
     degraded = []
+    latency = None
+    us = c.cpu_latency_for(rt, False)
+    if us is not None:
+        try:
+            latency = open(c.CPU_DMA_LATENCY, "wb", buffering=0)
+            latency.write(struct.pack("=i", us))
+        except OSError as e:
+            degraded.append(f"cpu latency request refused: cannot open {c.CPU_DMA_LATENCY} "
+                            f"for writing: {e} (run as root or give this user write access)")
+            latency = None
     prio = rt.get("priority", 80)
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
@@ -201,7 +214,7 @@ def realtime_settings(rt):
                 degraded.append(f"mlockall refused: {os.strerror(ctypes.get_errno())}")
         except OSError as e:
             degraded.append(f"mlockall refused: {e}")
-    return degraded
+    return degraded, latency
 
 
 def main(argv=None):
@@ -268,8 +281,10 @@ def main(argv=None):
 
     device = args.clock == "device"
     lead = c.connection_lead_ns(rt, period)
+    latency = None  # the CPU-latency request, held until the loop ends
     if device:
-        for d in realtime_settings(rt):
+        degraded, latency = realtime_settings(rt)
+        for d in degraded:
             print(f"plant.py: degraded: {d}", file=sys.stderr)
     cycles = ticks + (guard.timeout if device else 0)
     start = c.now_ns() + period

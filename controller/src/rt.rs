@@ -1,5 +1,6 @@
 //! Real-time settings of the control thread: SCHED_FIFO at a priority (via the
-//! thread-priority crate), CPU affinity, `mlockall` and a pre-faulted stack.
+//! thread-priority crate), CPU affinity, `mlockall`, a pre-faulted stack and
+//! the CPU-latency request ([`shared::pm_qos`]).
 //!
 //! Every setting is asked for, and what the kernel granted is read back. A
 //! refusal never stops the run: it is listed as `degraded: <what>` on stderr and
@@ -28,6 +29,8 @@ pub struct RtAsked {
     pub mlockall: bool,
     /// Stack bytes pre-faulted.
     pub prefault_stack_bytes: usize,
+    /// CPU-latency request (µs; `None`: none asked).
+    pub cpu_latency_us: Option<u32>,
 }
 
 /// What the kernel granted, read back after asking.
@@ -43,6 +46,9 @@ pub struct RtGranted {
     pub mlockall: bool,
     /// Stack bytes pre-faulted.
     pub prefault_stack_bytes: usize,
+    /// The system's effective CPU-latency bound while the request is held,
+    /// read back from `/dev/cpu_dma_latency` (µs; `None`: no request held).
+    pub cpu_latency_us: Option<u32>,
 }
 
 /// Asked vs granted, and what was refused.
@@ -56,18 +62,43 @@ pub struct RtReport {
     pub degraded: Vec<String>,
 }
 
-/// Applies the settings to the calling thread. `fifo` false keeps the normal
-/// scheduler (lockstep: a busy-polling SCHED_FIFO thread would starve its peers
-/// on a small machine).
-pub fn apply(priority: u8, cpu: Option<usize>, lock_memory: bool, fifo: bool) -> RtReport {
+/// What the loop asks for ([`apply`]).
+#[derive(Debug, Clone, Copy)]
+pub struct RtRequest {
+    /// SCHED_FIFO priority.
+    pub priority: u8,
+    /// CPU to pin to.
+    pub cpu: Option<usize>,
+    /// `mlockall` and a pre-faulted stack.
+    pub lock_memory: bool,
+    /// SCHED_FIFO at all: false keeps the normal scheduler (lockstep: a
+    /// busy-polling SCHED_FIFO thread would starve its peers on a small
+    /// machine).
+    pub fifo: bool,
+    /// CPU-latency request (µs), `None` for none.
+    pub cpu_latency_us: Option<u32>,
+}
+
+/// Applies the settings to the calling thread. The CPU-latency request is
+/// returned as a guard: hold it for as long as the loop runs.
+pub fn apply(req: RtRequest) -> (RtReport, Option<shared::pm_qos::CpuLatencyRequest>) {
+    let RtRequest {
+        priority,
+        cpu,
+        lock_memory,
+        fifo,
+        cpu_latency_us,
+    } = req;
     let asked = RtAsked {
         policy: if fifo { "SCHED_FIFO" } else { "SCHED_OTHER" }.to_string(),
         priority: if fifo { priority } else { 0 },
         cpu,
         mlockall: lock_memory,
         prefault_stack_bytes: if lock_memory { PREFAULT_STACK_BYTES } else { 0 },
+        cpu_latency_us,
     };
     let mut degraded = Vec::new();
+    let latency = shared::process::cpu_latency_request(cpu_latency_us, &mut degraded);
 
     if let Some(c) = cpu {
         if let Err(e) = pin_to(c) {
@@ -116,12 +147,16 @@ pub fn apply(priority: u8, cpu: Option<usize>, lock_memory: bool, fifo: bool) ->
         cpus: current_cpus(),
         mlockall: locked,
         prefault_stack_bytes: prefaulted,
+        cpu_latency_us: latency.as_ref().and_then(|r| r.effective_us()),
     };
-    RtReport {
-        asked,
-        granted,
-        degraded,
-    }
+    (
+        RtReport {
+            asked,
+            granted,
+            degraded,
+        },
+        latency,
+    )
 }
 
 fn pin_to(cpu: usize) -> Result<(), String> {
@@ -186,7 +221,15 @@ mod tests {
     #[test]
     fn never_fails_and_reports_what_it_asked() {
         // Runs in a test thread: ask only for harmless things.
-        let r = apply(10, None, false, false);
+        let (r, latency) = apply(RtRequest {
+            priority: 10,
+            cpu: None,
+            lock_memory: false,
+            fifo: false,
+            cpu_latency_us: None,
+        });
+        assert!(latency.is_none());
+        assert_eq!(r.granted.cpu_latency_us, None);
         assert_eq!(r.asked.policy, "SCHED_OTHER");
         assert_eq!(r.granted.policy, "SCHED_OTHER");
         assert!(r.degraded.is_empty());

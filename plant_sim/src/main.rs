@@ -99,10 +99,14 @@ fn run(args: &Args) -> Result<ExitCode> {
     let outcome = match args.mode {
         Mode::Lockstep => process::run_lockstep(&ports, &scenario, &mut stats)?,
         Mode::Realtime => {
-            for d in shared::process::realtime_settings(&scenario.runtime) {
+            // Held until the loop ends: dropping it ends the CPU-latency request.
+            let grant = shared::process::realtime_settings(&scenario.runtime);
+            for d in &grant.degraded {
                 eprintln!("plant: degraded: {d}");
             }
-            process::run_realtime(&ports, &scenario, &mut stats)?
+            let o = process::run_realtime(&ports, &scenario, &mut stats)?;
+            drop(grant);
+            o
         }
     };
     if let Some(r) = stats.last_reject {

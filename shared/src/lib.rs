@@ -7,14 +7,16 @@
 //! * [`msg`]: the `#[repr(C)]` zero-copy messages exchanged over iceoryx2;
 //! * [`services`]: service names, the per-run prefix and the quality-of-service
 //!   settings of every service;
-//! * [`process`]: the clock every `stamp_ns` is read from, and how a process is
-//!   asked to stop.
+//! * [`process`]: the clock every `stamp_ns` is read from, how a process is
+//!   asked to stop, and the real-time settings of a plant's loop;
+//! * [`pm_qos`]: the CPU-latency request every process on a clock holds.
 //!
 //! This crate does no I/O beyond reading a file it is asked to read, and keeps
 //! no time: timing policy belongs to the processes.
 #![deny(missing_docs)]
 
 pub mod msg;
+pub mod pm_qos;
 pub mod process;
 pub mod scenario;
 pub mod services;

@@ -49,10 +49,23 @@ pub fn stop_signal() -> Option<i32> {
     }
 }
 
-/// SCHED_FIFO at `runtime.priority` and `mlockall` (when `runtime.lock_memory`)
-/// for the calling thread of a plant or device loop; returns what was refused,
-/// each with how to grant it. The loop runs on without it ("degraded").
-pub fn realtime_settings(rt: &crate::scenario::RuntimeSpec) -> Vec<String> {
+/// What a plant or device loop was granted by [`realtime_settings`].
+#[derive(Debug, Default)]
+pub struct RealtimeGrant {
+    /// What was refused, each with how to grant it (`degraded: …` lines).
+    pub degraded: Vec<String>,
+    /// The CPU-latency request, held until this is dropped (`None` when off
+    /// or refused).
+    pub cpu_latency: Option<crate::pm_qos::CpuLatencyRequest>,
+}
+
+/// SCHED_FIFO at `runtime.priority`, `mlockall` (when `runtime.lock_memory`)
+/// and the CPU-latency request (`runtime.cpu_latency_us`) for the calling
+/// thread of a plant or device loop on a clock. What was refused is listed,
+/// each with how to grant it; the loop runs on without it ("degraded"). Keep
+/// the returned grant alive for as long as the loop runs: dropping it ends
+/// the CPU-latency request.
+pub fn realtime_settings(rt: &crate::scenario::RuntimeSpec) -> RealtimeGrant {
     let mut degraded = Vec::new();
     // SAFETY: plain syscalls on the calling thread with a valid parameter struct.
     unsafe {
@@ -73,5 +86,27 @@ pub fn realtime_settings(rt: &crate::scenario::RuntimeSpec) -> Vec<String> {
             ));
         }
     }
-    degraded
+    let cpu_latency = cpu_latency_request(rt.cpu_latency_for(false), &mut degraded);
+    RealtimeGrant {
+        degraded,
+        cpu_latency,
+    }
+}
+
+/// Makes the CPU-latency request `us` (none when `None`); a refusal is
+/// pushed to `degraded` as a `cpu latency request refused: …` line.
+pub fn cpu_latency_request(
+    us: Option<u32>,
+    degraded: &mut Vec<String>,
+) -> Option<crate::pm_qos::CpuLatencyRequest> {
+    let us = us?;
+    match crate::pm_qos::CpuLatencyRequest::new(us) {
+        Ok(r) => Some(r),
+        Err(e) => {
+            degraded.push(format!(
+                "cpu latency request refused: {e}; idle CPUs may enter deep idle states and wake up later"
+            ));
+            None
+        }
+    }
 }

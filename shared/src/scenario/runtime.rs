@@ -20,6 +20,61 @@ pub enum SafePolicy {
     Hold,
 }
 
+/// The CPU-latency request (`runtime.cpu_latency_us`): a bound in µs, or off.
+///
+/// In a scenario file it is an integer (µs, `0..=2000000000`) or the string
+/// `"off"`; absent, it is 0 on a clock and off in lockstep
+/// ([`RuntimeSpec::cpu_latency_for`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CpuLatency {
+    /// No request.
+    Off,
+    /// Ask that idle CPUs wake within this many µs (0: keep them polling).
+    Us(u32),
+}
+
+impl Serialize for CpuLatency {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            CpuLatency::Off => s.serialize_str("off"),
+            CpuLatency::Us(us) => s.serialize_u32(*us),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for CpuLatency {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        const WHAT: &str = "an integer number of µs between 0 and 2000000000, or \"off\"";
+        impl serde::de::Visitor<'_> for V {
+            type Value = CpuLatency;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str(WHAT)
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<CpuLatency, E> {
+                match u32::try_from(v) {
+                    Ok(us) if us <= crate::pm_qos::MAX_CPU_LATENCY_US => Ok(CpuLatency::Us(us)),
+                    _ => Err(E::invalid_value(serde::de::Unexpected::Signed(v), &WHAT)),
+                }
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<CpuLatency, E> {
+                match u32::try_from(v) {
+                    Ok(us) if us <= crate::pm_qos::MAX_CPU_LATENCY_US => Ok(CpuLatency::Us(us)),
+                    _ => Err(E::invalid_value(serde::de::Unexpected::Unsigned(v), &WHAT)),
+                }
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<CpuLatency, E> {
+                if v == "off" {
+                    Ok(CpuLatency::Off)
+                } else {
+                    Err(E::invalid_value(serde::de::Unexpected::Str(v), &WHAT))
+                }
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
 /// Real-time and fault-handling settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -82,6 +137,11 @@ pub struct RuntimeSpec {
     /// fastest here (3 processes on 2 cores: a spinning poller keeps its peer
     /// off the CPU it needs).
     pub poll_spin_ns: u64,
+    /// CPU-latency (PM QoS) request held by every process on a clock while
+    /// its loop runs, so idle CPUs stay in shallow idle states and wake fast
+    /// (µs, or `"off"`). Default: 0 on a clock (idle CPUs poll: lowest wake-up
+    /// latency, highest power), off in lockstep. See [`crate::pm_qos`].
+    pub cpu_latency_us: Option<CpuLatency>,
 }
 
 impl Default for RuntimeSpec {
@@ -105,6 +165,7 @@ impl Default for RuntimeSpec {
             realtime_logger_buffer: 2_048,
             connection_lead_ns: None,
             poll_spin_ns: 0,
+            cpu_latency_us: None,
         }
     }
 }
@@ -134,6 +195,17 @@ impl RuntimeSpec {
     pub fn connection_lead_ns(&self, timing: &Timing) -> u64 {
         self.connection_lead_ns
             .unwrap_or_else(|| (Self::period_ns(timing) / 4).min(200_000))
+    }
+
+    /// The CPU-latency request of a process (µs), or `None` for none:
+    /// `cpu_latency_us` when set, else 0 on a clock and none in lockstep.
+    pub fn cpu_latency_for(&self, lockstep: bool) -> Option<u32> {
+        match self.cpu_latency_us {
+            Some(CpuLatency::Off) => None,
+            Some(CpuLatency::Us(us)) => Some(us),
+            None if lockstep => None,
+            None => Some(0),
+        }
     }
 
     /// The logger buffer (and every service's largest receive buffer) of a run

@@ -626,10 +626,14 @@ fn run(args: &Args) -> Result<ExitCode> {
         scenario.timing.period_s,
         scenario.ticks()
     );
+    // Held until the loop ends: dropping it ends the CPU-latency request.
+    let mut _grant = None;
     if clock == Clock::Device {
-        for d in shared::process::realtime_settings(&scenario.runtime) {
+        let g = shared::process::realtime_settings(&scenario.runtime);
+        for d in &g.degraded {
             eprintln!("hwio: degraded: {d}");
         }
+        _grant = Some(g);
     }
     let mut n = Counters::default();
     let result = run_loop(&ports, &scenario, clock, &mut dev, &mut n);
