@@ -32,6 +32,7 @@ fn full_doc() -> toml::Table {
     rt.insert("cpu".into(), Value::Integer(0));
     rt.insert("release_offset_ns".into(), Value::Integer(200_000));
     rt.insert("deadline_ns".into(), Value::Integer(900_000));
+    rt.insert("cpu_latency_us".into(), Value::Integer(0));
     let dist: toml::Table =
         toml::from_str("kind = \"ee-force\"\nvalue = [0.0, -2.0]\nstart_s = 5.0\nend_s = 6.0\n")
             .expect("disturbance");
