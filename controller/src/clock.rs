@@ -237,6 +237,11 @@ impl Percentiles {
     }
 }
 
+fn ns_histogram() -> Histogram<u64> {
+    Histogram::new_with_bounds(1, HIST_MAX_NS, 3)
+        .expect("constant histogram bounds satisfy hdrhistogram's rules")
+}
+
 /// Counters and histograms of a whole run.
 pub struct Stats {
     /// Whole-run histograms.
@@ -263,6 +268,14 @@ pub struct Stats {
     /// Lockstep only: command k published to state k+1 received (ns), i.e. the
     /// loop's real round trip through the plant. Empty in other modes.
     pub loop_rtt: Histogram<u64>,
+    /// Phase of a tick: wake-up to the input decided (draining the state
+    /// subscription and checking the newest sample), ns.
+    pub drain: Histogram<u64>,
+    /// Phase of a tick: command publish to telemetry published, ns.
+    pub send: Histogram<u64>,
+    /// Before a release: the ports' connection update at the lead wake-up, ns
+    /// (realtime and triggered with `connection_lead_ns` > 0).
+    pub connect: Histogram<u64>,
 }
 
 impl Stats {
@@ -279,8 +292,10 @@ impl Stats {
             rejected: 0,
             safe: 0,
             elapsed_ns: 0,
-            loop_rtt: Histogram::new_with_bounds(1, HIST_MAX_NS, 3)
-                .expect("constant histogram bounds satisfy hdrhistogram's rules"),
+            loop_rtt: ns_histogram(),
+            drain: ns_histogram(),
+            send: ns_histogram(),
+            connect: ns_histogram(),
         }
     }
 
@@ -324,6 +339,13 @@ impl Stats {
             cycle_ns: Percentiles::of(&self.hist.cycle),
             state_age_ns: Percentiles::of(&self.hist.state_age),
             loop_rtt_ns: (!self.loop_rtt.is_empty()).then(|| Percentiles::of(&self.loop_rtt)),
+            phases: Phases {
+                wake: Percentiles::of(&self.hist.lateness),
+                drain: Percentiles::of(&self.drain),
+                compute: Percentiles::of(&self.hist.compute),
+                send: Percentiles::of(&self.send),
+                connect: Percentiles::of(&self.connect),
+            },
         }
     }
 }
@@ -369,6 +391,26 @@ pub struct TimingSummary {
     /// received (absent outside lockstep).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub loop_rtt_ns: Option<Percentiles>,
+    /// One tick split into its phases, to find where a late command comes
+    /// from.
+    pub phases: Phases,
+}
+
+/// The phases of a tick (ns): wake-up lateness, drain, compute, send; and the
+/// connection update before the release.
+#[derive(Debug, Clone, Serialize)]
+pub struct Phases {
+    /// Wake-up minus planned release (the lateness).
+    pub wake: Percentiles,
+    /// Wake-up to the input decided: draining the state subscription and
+    /// checking the newest sample.
+    pub drain: Percentiles,
+    /// The control law's step (fresh ticks).
+    pub compute: Percentiles,
+    /// Command publish to telemetry published.
+    pub send: Percentiles,
+    /// The ports' connection update at the lead wake-up before a release.
+    pub connect: Percentiles,
 }
 
 /// One interval's histograms on their way to the writer thread.

@@ -151,6 +151,8 @@ pub struct Loop {
     inbox: Inbox,
     /// Tick and stamp the final `SAFE_STOP` answers, when not the last sent.
     stop_answer: Option<(u64, u64)>,
+    /// The current tick's drain phase (wake-up to input decided, ns).
+    drain_ns: u64,
 }
 
 impl Loop {
@@ -179,6 +181,7 @@ impl Loop {
             loop_start: None,
             inbox: Inbox::default(),
             stop_answer: None,
+            drain_ns: 0,
         }
     }
 
@@ -354,14 +357,21 @@ impl Loop {
         let mut pending = Some(first);
         let mut k = 0u64;
         while k < self.cfg.ticks {
-            let woke = metro.wait(k, self.cfg.connection_lead_ns, || {
-                self.ports.update_connections()
-            });
+            let woke = {
+                let ports = &self.ports;
+                let connect = &mut self.stats.connect;
+                metro.wait(k, self.cfg.connection_lead_ns, || {
+                    let t0 = now_ns();
+                    ports.update_connections();
+                    connect.saturating_record(now_ns() - t0);
+                })
+            };
             if let Some(o) = self.stopped() {
                 return Ok(o);
             }
             let planned = metro.schedule.release(k);
             let input = self.take_newest(pending.take())?;
+            self.drain_ns = now_ns().saturating_sub(woke);
             if let Some(o) = self.new_plant(k) {
                 return Ok(o);
             }
@@ -418,7 +428,9 @@ impl Loop {
                         crate::clock::sleep_until(due - lead);
                     }
                     if lead > 0 {
+                        let t0 = now_ns();
                         self.ports.update_connections();
+                        self.stats.connect.saturating_record(now_ns() - t0);
                     }
                     if wake > now_ns() {
                         crate::clock::sleep_until(wake);
@@ -463,6 +475,7 @@ impl Loop {
                     (Input::Stale, due)
                 }
             };
+            self.drain_ns = now_ns().saturating_sub(woke);
             let final_tick = k + 1 >= self.cfg.ticks;
             if let Some(o) = self.tick(k, planned, woke, input, final_tick)? {
                 return Ok(o);
@@ -647,6 +660,10 @@ impl Loop {
             consecutive_misses: self.stats.consecutive_misses,
             flags: tflags,
         })?;
+        self.stats.drain.saturating_record(self.drain_ns);
+        self.stats
+            .send
+            .saturating_record(now_ns().saturating_sub(published));
         self.started(woke_ns);
         if let Some(s0) = self.loop_start {
             self.stats.elapsed_ns = now_ns() - s0;
