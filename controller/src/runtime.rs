@@ -660,10 +660,20 @@ impl Loop {
             consecutive_misses: self.stats.consecutive_misses,
             flags: tflags,
         })?;
+        let sent = now_ns();
         self.stats.drain.saturating_record(self.drain_ns);
         self.stats
             .send
-            .saturating_record(now_ns().saturating_sub(published));
+            .saturating_record(sent.saturating_sub(published));
+        if self.cfg.mode != Mode::Lockstep {
+            // The tick's command is out: a subscriber that joined or left
+            // since the last update is paid here, off the critical path,
+            // instead of in the next tick's send.
+            self.ports.update_connections();
+            self.stats
+                .connect
+                .saturating_record(now_ns().saturating_sub(sent));
+        }
         self.started(woke_ns);
         if let Some(s0) = self.loop_start {
             self.stats.elapsed_ns = now_ns() - s0;

@@ -28,6 +28,7 @@
 
 pub mod child;
 pub mod cleanup;
+pub mod placement;
 pub mod stop;
 pub mod summary;
 
@@ -491,10 +492,26 @@ fn child_args(plan: &Plan, mode: Mode, with_out: bool) -> Vec<String> {
 /// the plant's start to the end of plant and controller.
 fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> Result<Outcome> {
     let (tx, rx) = mpsc::channel::<Line>();
+    let place = placement::Placement::choose(
+        args.mode,
+        &placement::usable_cpus(),
+        plan.scenario.runtime.cpu,
+    );
+    if let Some(line) = place.describe() {
+        eprintln!("fnnpid run: {line}");
+    }
+    if let Some(o) = &place.others {
+        placement::pin_self(o);
+    }
     let spawn = |name: &'static str, extra: &[String], pgid: i32| -> Result<ChildProc> {
         let mut a = child_args(plan, args.mode, true);
         a.extend_from_slice(extra);
-        ChildProc::spawn(name, &plan.bin_dir.join(name), &a, pgid, tx.clone())
+        let cpus = if name == "logger" {
+            place.others.as_deref()
+        } else {
+            place.pair.as_deref()
+        };
+        ChildProc::spawn_on(name, &plan.bin_dir.join(name), &a, pgid, tx.clone(), cpus)
             .with_context(|| format!("cannot start `{name}`"))
     };
     // The plant writes no files; it starts once the controller and the logger
@@ -504,8 +521,15 @@ fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> R
         let mut a = p.args.clone();
         a.extend(child_args(plan, p.mode(args.mode), false));
         a.extend(["--wait-subscribers".to_string(), "2".to_string()]);
-        ChildProc::spawn(p.name(), &p.exe, &a, pgid, tx.clone())
-            .with_context(|| format!("cannot start `{}`", p.exe.display()))
+        ChildProc::spawn_on(
+            p.name(),
+            &p.exe,
+            &a,
+            pgid,
+            tx.clone(),
+            place.pair.as_deref(),
+        )
+        .with_context(|| format!("cannot start `{}`", p.exe.display()))
     };
     eprintln!(
         "fnnpid run: {} ({} mode, {} ticks, controller {}), prefix {}, folder {}",

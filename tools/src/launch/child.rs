@@ -46,17 +46,37 @@ impl ChildProc {
         pgid: i32,
         lines: Sender<Line>,
     ) -> std::io::Result<Self> {
+        Self::spawn_on(name, exe, args, pgid, lines, None)
+    }
+
+    /// [`ChildProc::spawn`], on the CPUs `cpus` when given (set before the
+    /// exec, so every thread of the child inherits it).
+    pub fn spawn_on(
+        name: &'static str,
+        exe: &Path,
+        args: &[String],
+        pgid: i32,
+        lines: Sender<Line>,
+        cpus: Option<&[usize]>,
+    ) -> std::io::Result<Self> {
         let parent = std::process::id() as libc::pid_t;
+        let set = cpus.map(super::placement::cpu_set);
         let mut cmd = Command::new(exe);
         cmd.args(args)
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .process_group(pgid);
-        // SAFETY: only async-signal-safe calls (prctl, getppid, _exit) between
-        // fork and exec.
+        // SAFETY: only async-signal-safe calls (prctl, getppid, _exit,
+        // sched_setaffinity) between fork and exec.
         unsafe {
             cmd.pre_exec(move || {
+                if let Some(set) = &set {
+                    if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), set) != 0
+                    {
+                        return Err(std::io::Error::last_os_error());
+                    }
+                }
                 if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM as libc::c_ulong) != 0 {
                     return Err(std::io::Error::last_os_error());
                 }

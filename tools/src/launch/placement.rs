@@ -1,0 +1,151 @@
+//! Where `fnnpid run` places its children on the CPUs.
+//!
+//! In lockstep the plant and the controller hand each tick over by polling
+//! with `sched_yield`, and the logger formats every row as fast as they
+//! produce them: three busy processes. On fewer than four CPUs they cannot
+//! each have one, and the logger preempting either half of the pair is what
+//! made the mean lockstep cycle several times the median (measured: about
+//! 64 k ticks/s unpinned against 119 k with the pair on one CPU and the
+//! logger on the other, docs/BENCHMARKS.md). So, in lockstep on fewer than
+//! four CPUs, the pair shares one CPU (`runtime.cpu`, else the last one) and
+//! the logger and the launcher get the others.
+//!
+//! On a clock nothing is pinned: the plant and the controller each sleep most
+//! of a period, and pinning them (together, or the controller alone) measured
+//! worse than leaving them to the scheduler.
+
+use crate::launch::Mode;
+
+/// CPUs for the loop's pair and for everything else; `None`: not pinned.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Placement {
+    /// The plant's and the controller's CPUs.
+    pub pair: Option<Vec<usize>>,
+    /// The logger's and the launcher's CPUs.
+    pub others: Option<Vec<usize>>,
+}
+
+/// Below this many usable CPUs lockstep pins the pair to one of them.
+pub const PAIR_BELOW_CPUS: usize = 4;
+
+impl Placement {
+    /// No pinning.
+    pub fn none() -> Self {
+        Self {
+            pair: None,
+            others: None,
+        }
+    }
+
+    /// The placement for `mode` on the usable CPUs `cpus` (ascending), with
+    /// the controller's `runtime.cpu` when set.
+    pub fn choose(mode: Mode, cpus: &[usize], controller_cpu: Option<usize>) -> Self {
+        if mode != Mode::Lockstep || cpus.len() < 2 || cpus.len() >= PAIR_BELOW_CPUS {
+            return Self::none();
+        }
+        let loop_cpu = match controller_cpu {
+            Some(c) if cpus.contains(&c) => c,
+            Some(_) => return Self::none(),
+            None => cpus[cpus.len() - 1],
+        };
+        Self {
+            pair: Some(vec![loop_cpu]),
+            others: Some(cpus.iter().copied().filter(|&c| c != loop_cpu).collect()),
+        }
+    }
+
+    /// One line for the launcher's output, when anything is pinned.
+    pub fn describe(&self) -> Option<String> {
+        let (pair, others) = (self.pair.as_ref()?, self.others.as_ref()?);
+        Some(format!(
+            "lockstep placement: plant and controller on CPU {}, logger and launcher on CPU {} \
+             (fewer than {PAIR_BELOW_CPUS} CPUs: the three busy processes cannot each have one)",
+            list(pair),
+            list(others)
+        ))
+    }
+}
+
+fn list(c: &[usize]) -> String {
+    c.iter()
+        .map(|c| c.to_string())
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// The CPUs this process may run on.
+pub fn usable_cpus() -> Vec<usize> {
+    // SAFETY: `set` is a plain bitmask the kernel fills; pid 0 is this thread.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return Vec::new();
+        }
+        (0..libc::CPU_SETSIZE as usize)
+            .filter(|&c| libc::CPU_ISSET(c, &set))
+            .collect()
+    }
+}
+
+/// A CPU set of `cpus` (those beyond `CPU_SETSIZE` are left out).
+pub fn cpu_set(cpus: &[usize]) -> libc::cpu_set_t {
+    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET stays in bounds.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_ZERO(&mut set);
+        for &c in cpus.iter().filter(|&&c| c < libc::CPU_SETSIZE as usize) {
+            libc::CPU_SET(c, &mut set);
+        }
+        set
+    }
+}
+
+/// Pins the calling thread (the launcher) to `cpus`; best effort.
+pub fn pin_self(cpus: &[usize]) {
+    let set = cpu_set(cpus);
+    // SAFETY: `set` is a valid cpu_set_t; pid 0 is this thread.
+    unsafe {
+        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lockstep_on_two_cpus_pairs_the_loop_on_the_last() {
+        let p = Placement::choose(Mode::Lockstep, &[0, 1], None);
+        assert_eq!(p.pair, Some(vec![1]));
+        assert_eq!(p.others, Some(vec![0]));
+        assert!(p.describe().unwrap().contains("CPU 1"));
+    }
+
+    #[test]
+    fn the_controllers_cpu_is_the_pairs() {
+        let p = Placement::choose(Mode::Lockstep, &[0, 1, 2], Some(0));
+        assert_eq!(p.pair, Some(vec![0]));
+        assert_eq!(p.others, Some(vec![1, 2]));
+        // A CPU this process may not use: nothing is pinned by the launcher.
+        assert_eq!(
+            Placement::choose(Mode::Lockstep, &[0, 1], Some(7)),
+            Placement::none()
+        );
+    }
+
+    #[test]
+    fn nothing_is_pinned_on_a_clock_on_one_cpu_or_on_many() {
+        for mode in [Mode::Realtime, Mode::Triggered] {
+            assert_eq!(Placement::choose(mode, &[0, 1], None), Placement::none());
+        }
+        assert_eq!(
+            Placement::choose(Mode::Lockstep, &[3], None),
+            Placement::none()
+        );
+        assert_eq!(
+            Placement::choose(Mode::Lockstep, &[0, 1, 2, 3], None),
+            Placement::none()
+        );
+        assert!(Placement::none().describe().is_none());
+    }
+}
