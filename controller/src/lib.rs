@@ -24,10 +24,10 @@
 pub mod law;
 pub mod trajectory;
 
+use arm::Arm;
 use law::fnn_pid::{ChannelSignals, GainTuner};
 use law::pid::{self, Candidate, Derivative, Pid};
 use nalgebra::Vector2;
-use plant_sim::model::Arm;
 use shared::scenario::ControllerKind;
 use shared::Scenario;
 use trajectory::Trajectory;

@@ -1,6 +1,6 @@
 //! The plant: the paper's two-link planar manipulator in contact with a surface.
 //!
-//! A pure model first ([`model`], [`contact`], [`integrator`], [`sensor`],
+//! A pure model first ([`model`], re-exported from the `arm` crate, [`contact`], [`integrator`], [`sensor`],
 //! [`disturbance`]), wrapped by [`Plant`], which advances one control period per
 //! command. No IPC and no clock here: the `plant_sim` process (`src/main.rs`)
 //! and the in-process simulation (`fnnpid sim`) both drive this same `Plant`,
@@ -15,8 +15,11 @@
 pub mod contact;
 pub mod disturbance;
 pub mod integrator;
-pub mod model;
 pub mod sensor;
+
+/// The arm model (kinematics and dynamics), from its own crate [`arm`], which
+/// the controller uses too.
+pub use arm as model;
 
 use nalgebra::Vector2;
 use shared::Scenario;

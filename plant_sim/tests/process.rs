@@ -1,10 +1,11 @@
 //! The `plant_sim` process against a controller peer played by this test:
 //! the lockstep handshake and loop (states equal the in-process `Plant` bit for
 //! bit), the realtime command timeout (safe mode), and SIGTERM. Each test has
-//! its own prefix and kills and reaps every child it starts.
+//! its own prefix and directory (`test_support::TestEnv`) and kills and reaps
+//! every child it starts (`test_support::ChildGuard`).
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use nalgebra::Vector2;
@@ -12,45 +13,7 @@ use plant_sim::Plant;
 use shared::msg::{state_flags, JointCommand, PlantState};
 use shared::services::{self, Service, LOOP_BUFFER};
 use shared::Scenario;
-
-/// Kills and reaps the child when dropped.
-struct Guard(Option<Child>);
-
-impl Guard {
-    fn pid(&self) -> i32 {
-        self.0.as_ref().map(|c| c.id() as i32).unwrap_or(0)
-    }
-
-    fn wait(mut self, timeout: Duration) -> Output {
-        let mut child = self.0.take().expect("child present");
-        let start = Instant::now();
-        while child.try_wait().expect("try_wait").is_none() {
-            if start.elapsed() > timeout {
-                let _ = child.kill();
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        child.wait_with_output().expect("wait")
-    }
-}
-
-impl Drop for Guard {
-    fn drop(&mut self) {
-        if let Some(c) = self.0.as_mut() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-
-fn unique(tag: &str) -> String {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.subsec_nanos())
-        .unwrap_or(0);
-    format!("fnnpid-t-{tag}-{}-{nanos}", std::process::id())
-}
+use test_support::{ChildGuard, TestEnv};
 
 /// passive.toml with `duration_s` and extra `[runtime]` lines.
 fn scenario(dir: &Path, duration: f64, runtime: &str) -> (PathBuf, Scenario) {
@@ -65,16 +28,13 @@ fn scenario(dir: &Path, duration: f64, runtime: &str) -> (PathBuf, Scenario) {
     (path, Scenario::parse(&text, "test").unwrap())
 }
 
-fn spawn_plant(scenario: &Path, prefix: &str, mode: &str) -> Guard {
-    Guard(Some(
+fn spawn_plant(scenario: &Path, prefix: &str, mode: &str) -> ChildGuard {
+    ChildGuard::spawn(
+        "plant_sim",
         Command::new(env!("CARGO_BIN_EXE_plant_sim"))
             .args(["--scenario", scenario.to_str().unwrap()])
-            .args(["--prefix", prefix, "--mode", mode])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("spawn plant_sim"),
-    ))
+            .args(["--prefix", prefix, "--mode", mode]),
+    )
 }
 
 fn tau_for(k: u64) -> [f64; 2] {
@@ -83,9 +43,8 @@ fn tau_for(k: u64) -> [f64; 2] {
 
 #[test]
 fn lockstep_states_equal_the_in_process_plant() {
-    let prefix = unique("plock");
-    let dir = std::env::temp_dir().join(&prefix);
-    std::fs::create_dir_all(&dir).unwrap();
+    let env = TestEnv::new("plock");
+    let (prefix, dir) = (env.prefix.clone(), env.dir.path().to_path_buf());
     let (path, sc) = scenario(&dir, 0.5, "");
     let child = spawn_plant(&path, &prefix, "lockstep");
 
@@ -126,7 +85,7 @@ fn lockstep_states_equal_the_in_process_plant() {
         .unwrap();
         reference.step(Vector2::new(tau[0], tau[1]));
     }
-    let out = child.wait(Duration::from_secs(20));
+    let out = child.wait_output(Duration::from_secs(20));
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
@@ -137,14 +96,12 @@ fn lockstep_states_equal_the_in_process_plant() {
         stdout.contains("500 states published, 500 commands applied"),
         "{stdout}"
     );
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
 fn realtime_plant_goes_safe_without_commands_and_ends() {
-    let prefix = unique("psafe");
-    let dir = std::env::temp_dir().join(&prefix);
-    std::fs::create_dir_all(&dir).unwrap();
+    let env = TestEnv::new("psafe");
+    let (prefix, dir) = (env.prefix.clone(), env.dir.path().to_path_buf());
     let (path, sc) = scenario(
         &dir,
         0.2,
@@ -166,7 +123,7 @@ fn realtime_plant_goes_safe_without_commands_and_ends() {
         }
         std::thread::sleep(Duration::from_millis(5));
     }
-    let out = child.wait(Duration::from_secs(20));
+    let out = child.wait_output(Duration::from_secs(20));
     while let Some(s) = sub.receive().unwrap() {
         states.push(*s.payload());
     }
@@ -182,20 +139,17 @@ fn realtime_plant_goes_safe_without_commands_and_ends() {
         let safe = s.flags & state_flags::SAFE_MODE != 0;
         assert_eq!(safe, i > 5, "tick {i} flags {:#x}", s.flags);
     }
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
 fn sigterm_while_waiting_stops_cleanly() {
-    let prefix = unique("pterm");
-    let dir = std::env::temp_dir().join(&prefix);
-    std::fs::create_dir_all(&dir).unwrap();
+    let env = TestEnv::new("pterm");
+    let (prefix, dir) = (env.prefix.clone(), env.dir.path().to_path_buf());
     let (path, _) = scenario(&dir, 0.2, "");
     let child = spawn_plant(&path, &prefix, "lockstep");
     std::thread::sleep(Duration::from_millis(300));
-    // SAFETY: sending a signal to our own child.
-    unsafe { libc::kill(child.pid(), libc::SIGTERM) };
-    let out = child.wait(Duration::from_secs(20));
+    child.signal(libc::SIGTERM);
+    let out = child.wait_output(Duration::from_secs(20));
     assert_eq!(
         out.status.code(),
         Some(143),
@@ -203,5 +157,4 @@ fn sigterm_while_waiting_stops_cleanly() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(String::from_utf8_lossy(&out.stderr).contains("waiting for a controller"));
-    std::fs::remove_dir_all(&dir).ok();
 }

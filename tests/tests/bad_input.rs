@@ -8,7 +8,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 use std::time::Duration;
 
-use tests::{assert_nothing_left, bin, leftover_services, run, short_scenario, TestEnv};
+use test_support::{assert_nothing_left, bin, leftover_services, run, short_scenario, TestEnv};
 
 /// Runs `name args…` and returns its output.
 fn call(name: &str, args: &[&str]) -> Output {

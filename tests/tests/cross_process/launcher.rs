@@ -4,7 +4,7 @@
 use std::process::Command;
 use std::time::Duration;
 
-use tests::{
+use test_support::{
     assert_nothing_left, bin, nodes_of_pid, pid_alive, pids_with_arg, scenario_with,
     short_scenario, wait_until, ChildGuard, TestEnv,
 };

@@ -3,7 +3,7 @@
 use std::process::Command;
 use std::time::Duration;
 
-use tests::{assert_nothing_left, bin, read_csv, run, short_scenario, TestEnv};
+use test_support::{assert_nothing_left, bin, read_csv, run, short_scenario, TestEnv};
 
 use crate::{assert_ok, check_accounting, fnnpid_run, json};
 

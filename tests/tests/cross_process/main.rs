@@ -1,10 +1,11 @@
 //! Cross-process tests: the three processes over iceoryx2, alone and under
-//! `fnnpid run`. Each test has its own prefix and directory (`tests::TestEnv`)
+//! `fnnpid run`. Each test has its own prefix and directory (`test_support::TestEnv`)
 //! and checks that it leaves no process and no shared memory behind.
 //!
 //! The binaries are found next to this test executable; `cargo test
 //! --workspace` builds them all.
 
+mod controller_process;
 mod launcher;
 mod lockstep;
 mod logger;
@@ -15,7 +16,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 use std::time::Duration;
 
-use tests::{bin, read_csv, run};
+use test_support::{bin, read_csv, run};
 
 /// Runs `fnnpid run` to completion.
 pub fn fnnpid_run(scenario: &Path, mode: &str, out: &Path, prefix: &str) -> Output {

@@ -1,6 +1,6 @@
 //! A realtime run of a few seconds completes with telemetry for every tick.
 
-use tests::{assert_nothing_left, short_scenario, TestEnv};
+use test_support::{assert_nothing_left, short_scenario, TestEnv};
 
 use crate::{assert_ok, check_accounting, fnnpid_run, json};
 

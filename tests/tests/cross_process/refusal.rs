@@ -3,7 +3,7 @@
 use std::process::Command;
 use std::time::Duration;
 
-use tests::{
+use test_support::{
     assert_nothing_left, bin, leftover_services, run, scenario_with, wait_until, ChildGuard,
     TestEnv,
 };

@@ -2,10 +2,10 @@
 //! real `Plant`, the real contract): the lockstep loop closes for 1200
 //! ticks and its commands equal the in-process loop bit for bit; a second
 //! controller on the same prefix is refused. Each test has its own prefix and
-//! kills and reaps every child it starts.
+//! directory and kills and reaps every child it starts.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use controller::{Controller, Observation};
@@ -14,43 +14,9 @@ use plant_sim::Plant;
 use shared::msg::{command_flags, JointCommand, PlantState};
 use shared::services::{self, Service, LOOP_BUFFER};
 use shared::Scenario;
+use test_support::{bin, ChildGuard, TestEnv};
 
 const TICKS: u64 = 1200;
-
-/// Kills and reaps the child when dropped.
-struct Guard(Option<Child>);
-
-impl Guard {
-    fn wait(mut self, timeout: Duration) -> Output {
-        let mut child = self.0.take().expect("child present");
-        let start = Instant::now();
-        while child.try_wait().expect("try_wait").is_none() {
-            if start.elapsed() > timeout {
-                let _ = child.kill();
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        child.wait_with_output().expect("wait")
-    }
-}
-
-impl Drop for Guard {
-    fn drop(&mut self) {
-        if let Some(c) = self.0.as_mut() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-
-fn unique(tag: &str) -> String {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.subsec_nanos())
-        .unwrap_or(0);
-    format!("fnnpid-t-{tag}-{}-{nanos}", std::process::id())
-}
 
 /// paper.toml shortened to TICKS ticks, written to a fresh directory.
 fn scenario(dir: &Path) -> (PathBuf, Scenario) {
@@ -68,17 +34,14 @@ fn scenario(dir: &Path) -> (PathBuf, Scenario) {
     (path, sc)
 }
 
-fn spawn_controller(scenario: &Path, prefix: &str, out: &Path) -> Guard {
-    Guard(Some(
-        Command::new(env!("CARGO_BIN_EXE_controller"))
+fn spawn_controller(scenario: &Path, prefix: &str, out: &Path) -> ChildGuard {
+    ChildGuard::spawn(
+        "controller",
+        Command::new(bin("controller"))
             .args(["--scenario", scenario.to_str().unwrap()])
             .args(["--prefix", prefix, "--mode", "lockstep"])
-            .args(["--out", out.to_str().unwrap()])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("spawn controller"),
-    ))
+            .args(["--out", out.to_str().unwrap()]),
+    )
 }
 
 fn obs(s: &plant_sim::PlantSample) -> Observation {
@@ -105,9 +68,8 @@ fn reference(sc: &Scenario) -> Vec<[f64; 2]> {
 
 #[test]
 fn lockstep_loop_closes_and_equals_the_in_process_loop() {
-    let prefix = unique("lock");
-    let dir = std::env::temp_dir().join(&prefix);
-    std::fs::create_dir_all(&dir).unwrap();
+    let env = TestEnv::new("lock");
+    let (prefix, dir) = (env.prefix.clone(), env.dir.path().to_path_buf());
     let (path, sc) = scenario(&dir);
 
     // The plant side, as plant_sim does it: command subscriber, state publisher.
@@ -130,7 +92,7 @@ fn lockstep_loop_closes_and_equals_the_in_process_loop() {
 
     // A second controller on the same prefix is refused.
     let second =
-        spawn_controller(&path, &prefix, &dir.join("second")).wait(Duration::from_secs(20));
+        spawn_controller(&path, &prefix, &dir.join("second")).wait_output(Duration::from_secs(20));
     let err = String::from_utf8_lossy(&second.stderr);
     assert_eq!(second.status.code(), Some(1), "stderr: {err}");
     assert!(
@@ -182,7 +144,7 @@ fn lockstep_loop_closes_and_equals_the_in_process_loop() {
         0,
         "last command is FINAL"
     );
-    let out = child.wait(Duration::from_secs(20));
+    let out = child.wait_output(Duration::from_secs(20));
     assert!(
         out.status.success(),
         "controller: {}",
@@ -203,27 +165,24 @@ fn lockstep_loop_closes_and_equals_the_in_process_loop() {
     assert_eq!(timing["timing"]["rejected"], 0);
     assert_eq!(timing["outcome"], "completed");
     assert!(dir.join("timing.hlog").exists());
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
 fn controller_without_a_plant_times_out_with_a_clear_message() {
-    let prefix = unique("alone");
-    let dir = std::env::temp_dir().join(&prefix);
-    std::fs::create_dir_all(&dir).unwrap();
+    let env = TestEnv::new("alone");
+    let (prefix, dir) = (env.prefix.clone(), env.dir.path().to_path_buf());
     let (path, _) = scenario(&dir);
     let text = std::fs::read_to_string(&path).unwrap() + "\n[runtime]\nstartup_timeout_ms = 300\n";
     std::fs::write(&path, text).unwrap();
-    let out = spawn_controller(&path, &prefix, &dir).wait(Duration::from_secs(20));
+    let out = spawn_controller(&path, &prefix, &dir).wait_output(Duration::from_secs(20));
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "stderr: {err}");
     assert!(err.contains("no valid state for tick 0"), "stderr: {err}");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
 fn bad_arguments_exit_2() {
-    let out = Command::new(env!("CARGO_BIN_EXE_controller"))
+    let out = Command::new(bin("controller"))
         .args([
             "--scenario",
             "/nonexistent.toml",
@@ -236,7 +195,7 @@ fn bad_arguments_exit_2() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read scenario file"));
-    let out = Command::new(env!("CARGO_BIN_EXE_controller"))
+    let out = Command::new(bin("controller"))
         .args([
             "--scenario",
             "a",
@@ -252,16 +211,13 @@ fn bad_arguments_exit_2() {
 
 #[test]
 fn sigterm_stops_cleanly_and_still_writes_timing() {
-    let prefix = unique("term");
-    let dir = std::env::temp_dir().join(&prefix);
-    std::fs::create_dir_all(&dir).unwrap();
+    let env = TestEnv::new("term");
+    let (prefix, dir) = (env.prefix.clone(), env.dir.path().to_path_buf());
     let (path, _) = scenario(&dir);
     let child = spawn_controller(&path, &prefix, &dir);
     std::thread::sleep(Duration::from_millis(300));
-    let pid = child.0.as_ref().map(|c| c.id() as i32).unwrap();
-    // SAFETY: sending a signal to our own child.
-    unsafe { libc::kill(pid, libc::SIGTERM) };
-    let out = child.wait(Duration::from_secs(20));
+    child.signal(libc::SIGTERM);
+    let out = child.wait_output(Duration::from_secs(20));
     assert_eq!(
         out.status.code(),
         Some(143),
@@ -271,20 +227,16 @@ fn sigterm_stops_cleanly_and_still_writes_timing() {
     let timing: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("timing.json")).unwrap()).unwrap();
     assert_eq!(timing["outcome"], "interrupted by signal 15");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
-fn spawn_mode(scenario: &Path, prefix: &str, out: &Path, mode: &str) -> Guard {
-    Guard(Some(
-        Command::new(env!("CARGO_BIN_EXE_controller"))
+fn spawn_mode(scenario: &Path, prefix: &str, out: &Path, mode: &str) -> ChildGuard {
+    ChildGuard::spawn(
+        "controller",
+        Command::new(bin("controller"))
             .args(["--scenario", scenario.to_str().unwrap()])
             .args(["--prefix", prefix, "--mode", mode])
-            .args(["--out", out.to_str().unwrap()])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("spawn controller"),
-    ))
+            .args(["--out", out.to_str().unwrap()]),
+    )
 }
 
 /// A plant peer on its own 1 kHz clock (the test thread) against the
@@ -293,9 +245,8 @@ fn spawn_mode(scenario: &Path, prefix: &str, out: &Path, mode: &str) -> Guard {
 #[test]
 fn realtime_run_has_telemetry_for_every_tick() {
     use shared::msg::telemetry_flags;
-    let prefix = unique("rt");
-    let dir = std::env::temp_dir().join(&prefix);
-    std::fs::create_dir_all(&dir).unwrap();
+    let env = TestEnv::new("rt");
+    let (prefix, dir) = (env.prefix.clone(), env.dir.path().to_path_buf());
     let (path, sc) = scenario(&dir);
     // Timing on a shared test machine is not under test: never safe-stop on misses.
     let text = std::fs::read_to_string(&path).unwrap()
@@ -371,7 +322,7 @@ fn realtime_run_has_telemetry_for_every_tick() {
             })
             .unwrap();
     }
-    let out = child.wait(Duration::from_secs(20));
+    let out = child.wait_output(Duration::from_secs(20));
     assert!(
         out.status.success(),
         "controller: {}",
@@ -393,5 +344,4 @@ fn realtime_run_has_telemetry_for_every_tick() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("timing.json")).unwrap()).unwrap();
     assert_eq!(timing["timing"]["ticks"], TICKS);
     assert_eq!(timing["rt"]["asked"]["policy"], "SCHED_FIFO");
-    std::fs::remove_dir_all(&dir).ok();
 }

@@ -2,7 +2,9 @@
 //! a closed-loop run of `scenarios/paper.toml` (t = 0.5 … 1.5 s: force loop
 //! active and the arm starting to move), replayed cyclically.
 //!
-//! Run: `cargo bench -p controller --bench controller`.
+//! Run: `cargo bench -p tests --bench controller` (it lives here because it
+//! records its observations from the plant, which the controller crate does
+//! not depend on).
 
 use std::hint::black_box;
 

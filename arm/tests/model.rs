@@ -3,8 +3,8 @@
 //! the Jacobian and J̇q̇ as derivatives of forward kinematics, G as the gradient
 //! of the potential energy, and the Lagrange equations themselves.
 
+use arm::Arm;
 use nalgebra::{Matrix2, Vector2};
-use plant_sim::model::Arm;
 use shared::scenario::ArmParams;
 
 fn arm() -> Arm {

@@ -1,5 +1,9 @@
 //! The rigid two-link planar arm: kinematics and Lagrangian dynamics.
 //!
+//! One home for the model both sides need: the simulator (`plant_sim`)
+//! integrates it, and the controller uses it for its model-based terms, so a
+//! controller for real hardware links the model and not the simulator.
+//!
 //! Convention (docs/MODEL.md §1): θ1 measured from the +x axis, θ2 relative to
 //! link 1, gravity along −y, joint 1 at the origin. With it the Jacobian is the
 //! paper's eq. (15) as printed, and
@@ -9,7 +13,10 @@
 //! ```
 //!
 //! Every function here is pure, allocation-free and uses fixed-size nalgebra
-//! types, so the integrator can call it at every RK4 stage.
+//! types, so the integrator can call it at every RK4 stage. The public methods
+//! are `#[inline]`: they sit in the plant's inner loop in another crate, and
+//! the release profile has no LTO.
+#![deny(missing_docs)]
 
 use nalgebra::{Matrix2, Vector2};
 use shared::scenario::ArmParams;
@@ -49,6 +56,7 @@ pub struct Arm {
 
 impl Arm {
     /// Builds the arm from scenario parameters (Table 1 by default).
+    #[inline]
     pub fn new(p: &ArmParams) -> Arm {
         Arm {
             m1: p.m1,
@@ -70,16 +78,19 @@ impl Arm {
     }
 
     /// End-effector position (x, y) (m).
+    #[inline]
     pub fn fk(&self, q: &Vector2<f64>) -> Vector2<f64> {
         self.fk_t(&Trig::new(q))
     }
 
     /// Position Jacobian ∂(x, y)/∂q, eq. (15).
+    #[inline]
     pub fn jacobian(&self, q: &Vector2<f64>) -> Matrix2<f64> {
         self.jacobian_t(&Trig::new(q))
     }
 
     /// J̇(q, q̇)·q̇: the end-effector acceleration at q̈ = 0.
+    #[inline]
     pub fn jdot_qdot(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Vector2<f64> {
         let t = Trig::new(q);
         let w1 = dq.x * dq.x;
@@ -91,34 +102,40 @@ impl Arm {
     }
 
     /// End-effector velocity J(q)·q̇ (m/s).
+    #[inline]
     pub fn ee_velocity(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Vector2<f64> {
         self.jacobian(q) * dq
     }
 
     /// Inertia matrix M(q), centroid inertias of eq. (13) included; symmetric.
+    #[inline]
     pub fn mass(&self, q: &Vector2<f64>) -> Matrix2<f64> {
         self.mass_t(&Trig::new(q))
     }
 
     /// Coriolis and centripetal torques C(q, q̇) (a vector, eq. (12) corrected):
     /// C1 = −c·sin θ2·(2θ̇1θ̇2 + θ̇2²), C2 = c·sin θ2·θ̇1², c = m2·l1·p2.
+    #[inline]
     pub fn coriolis(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Vector2<f64> {
         self.coriolis_t(&Trig::new(q), dq)
     }
 
     /// Gravity torques G(q) = ∂Ep/∂q:
     /// G1 = (m1·p1 + m2·l1)·g·cos θ1 + m2·p2·g·cos(θ1+θ2), G2 = m2·p2·g·cos(θ1+θ2).
+    #[inline]
     pub fn gravity(&self, q: &Vector2<f64>) -> Vector2<f64> {
         self.gravity_t(&Trig::new(q))
     }
 
     /// Joint viscous damping torques B·q̇ (the dynamics subtract them).
+    #[inline]
     pub fn damping(&self, dq: &Vector2<f64>) -> Vector2<f64> {
         self.joint_damping.component_mul(dq)
     }
 
     /// Everything the dynamics need at one state, with each sine and cosine
     /// computed once (the integrator's path; 3 `sin_cos` per evaluation).
+    #[inline]
     pub fn terms(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> Terms {
         let t = Trig::new(q);
         let jacobian = self.jacobian_t(&t);
@@ -131,6 +148,7 @@ impl Arm {
         }
     }
 
+    #[inline]
     fn fk_t(&self, t: &Trig) -> Vector2<f64> {
         Vector2::new(
             self.l1 * t.c1 + self.l2 * t.c12,
@@ -138,6 +156,7 @@ impl Arm {
         )
     }
 
+    #[inline]
     fn jacobian_t(&self, t: &Trig) -> Matrix2<f64> {
         Matrix2::new(
             -self.l1 * t.s1 - self.l2 * t.s12,
@@ -147,33 +166,39 @@ impl Arm {
         )
     }
 
+    #[inline]
     fn mass_t(&self, t: &Trig) -> Matrix2<f64> {
         let cc = self.c * t.c2;
         let m12 = self.b + cc;
         Matrix2::new(self.a + self.b + 2.0 * cc, m12, m12, self.b)
     }
 
+    #[inline]
     fn coriolis_t(&self, t: &Trig, dq: &Vector2<f64>) -> Vector2<f64> {
         let h = self.c * t.s2;
         Vector2::new(-h * (2.0 * dq.x * dq.y + dq.y * dq.y), h * dq.x * dq.x)
     }
 
+    #[inline]
     fn gravity_t(&self, t: &Trig) -> Vector2<f64> {
         Vector2::new(self.ga * t.c1 + self.gb * t.c12, self.gb * t.c12)
     }
 
     /// Kinetic energy ½ q̇ᵀ M(q) q̇ (J).
+    #[inline]
     pub fn kinetic_energy(&self, q: &Vector2<f64>, dq: &Vector2<f64>) -> f64 {
         0.5 * dq.dot(&(self.mass(q) * dq))
     }
 
     /// Potential energy m1·g·y_c1 + m2·g·y_c2 (J), zero at y = 0.
+    #[inline]
     pub fn potential_energy(&self, q: &Vector2<f64>) -> f64 {
         self.ga * q.x.sin() + self.gb * (q.x + q.y).sin()
     }
 
     /// Joint accelerations q̈ = M⁻¹(q)·(τ_total − C − G − B q̇), where `tau_total`
     /// already holds every generalised force (motor, contact, disturbance).
+    #[inline]
     pub fn forward_dynamics(
         &self,
         q: &Vector2<f64>,
@@ -196,6 +221,7 @@ struct Trig {
 }
 
 impl Trig {
+    #[inline]
     fn new(q: &Vector2<f64>) -> Trig {
         let (s1, c1) = q.x.sin_cos();
         let (s2, c2) = q.y.sin_cos();
@@ -230,6 +256,7 @@ impl Terms {
     /// q̈ = M⁻¹·(τ_total − bias), solved in closed form for the 2×2 case. M is
     /// positive definite for every scenario that passed validation
     /// (det M = a·b − c²·cos²θ2 > 0, see docs/MODEL.md).
+    #[inline]
     pub fn acceleration(&self, tau_total: &Vector2<f64>) -> Vector2<f64> {
         let m = &self.mass;
         let r = tau_total - self.bias;

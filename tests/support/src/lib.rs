@@ -1,0 +1,376 @@
+//! Helpers for the integration tests of the workspace: the cross-process tests
+//! in `tests/tests/` and the process tests of `plant_sim` and `controller`.
+//!
+//! * [`TestEnv`]: a fresh temporary directory and a unique iceoryx2 prefix per
+//!   test, so tests running in parallel never meet;
+//! * [`bin`]: the path of a workspace binary (`fnnpid`, `plant_sim`,
+//!   `controller`, `logger`), found next to the test executable;
+//! * [`ChildGuard`]: a child process that is killed (SIGKILL) and reaped when the
+//!   guard is dropped, so a failing test leaves no process behind;
+//! * [`leftover_ipc_files`] and [`pid_alive`]: what the "nothing left behind"
+//!   assertions look at;
+//! * [`missing_prerequisite`]: what a test does when something it needs (root,
+//!   Python's `iceoryx2`) is not there: a failure under CI, a "skipped: why"
+//!   line on a developer's machine.
+//!
+//! The binaries of the other workspace packages are not exposed to this crate
+//! through `CARGO_BIN_EXE_*`; `cargo test --workspace` (the README's test
+//! command) builds every binary of the workspace into the same target directory
+//! as the test executable, which is where [`bin`] looks.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Output, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+/// Is this a CI run (`CI=true`, set by `.ci/run`)?
+pub fn under_ci() -> bool {
+    std::env::var("CI").as_deref() == Ok("true")
+}
+
+/// Called by a test whose prerequisite is missing, before it returns without
+/// testing anything. Under CI ([`under_ci`]) it fails the test: `.ci/run`
+/// provides every prerequisite, so a missing one is a broken CI machine, not a
+/// pass. Elsewhere it prints `skipped: <why>` (shown with `--nocapture`, and
+/// in the output of a failing run) and the test returns.
+pub fn missing_prerequisite(why: &str) {
+    assert!(
+        !under_ci(),
+        "prerequisite missing under CI (CI=true), the test cannot run: {why}"
+    );
+    eprintln!("skipped: {why}");
+}
+
+/// Directories where iceoryx2 keeps its files on Linux.
+pub const IPC_DIRS: &[&str] = &["/dev/shm", "/tmp/iceoryx2"];
+
+/// Path of a workspace binary, next to the test executable
+/// (`target/<profile>/deps/cross_process-…` → `target/<profile>/<name>`).
+///
+/// Panics with a message saying how to build it when it is missing: a test
+/// cannot run without its processes.
+pub fn bin(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("path of the test executable");
+    let mut dir = exe.parent().map(Path::to_path_buf).unwrap_or_default();
+    if dir.ends_with("deps") {
+        dir.pop();
+    }
+    let path = dir.join(name);
+    assert!(
+        path.is_file(),
+        "binary `{}` not found at {}; build all workspace binaries first \
+         (`cargo test --workspace` does, or `cargo build --workspace --bins` with the same profile)",
+        name,
+        path.display()
+    );
+    path
+}
+
+/// Path of a file of the repository (`scenarios/paper.toml`, …).
+pub fn repo_file(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(rel)
+}
+
+/// One test's private directory and iceoryx2 prefix.
+pub struct TestEnv {
+    /// The temporary directory (removed on drop).
+    pub dir: tempfile::TempDir,
+    /// A prefix no other test or run uses.
+    pub prefix: String,
+}
+
+impl TestEnv {
+    /// A fresh directory and a prefix `t<pid>x<n>x<name>` (`name` shortened).
+    pub fn new(name: &str) -> Self {
+        static N: AtomicU32 = AtomicU32::new(0);
+        let n = N.fetch_add(1, Ordering::Relaxed);
+        let short: String = name
+            .chars()
+            .filter(|c| c.is_ascii_alphanumeric())
+            .take(16)
+            .collect();
+        let prefix = format!("t{}x{}x{}", std::process::id(), n, short);
+        let dir = tempfile::Builder::new()
+            .prefix(&format!("fnnpid-{short}-"))
+            .tempdir()
+            .expect("temporary directory");
+        Self { dir, prefix }
+    }
+
+    /// A path inside the test's directory.
+    pub fn path(&self, rel: &str) -> PathBuf {
+        self.dir.path().join(rel)
+    }
+}
+
+/// Writes `scenarios/paper.toml` with `timing.duration_s` replaced by
+/// `duration_s` (and, if given, `timing.period_s`) to `dest`; returns the
+/// number of ticks of the written scenario.
+///
+/// Deadline misses are counted but never stop the run
+/// (`runtime.max_consecutive_misses = 0`): this machine is shared and can stall
+/// for tens of milliseconds, and tests assert behaviour and counts, not timing.
+/// A test of the safe stop sets its own limit with [`scenario_with`].
+pub fn short_scenario(dest: &Path, duration_s: f64, period_s: Option<f64>) -> u64 {
+    scenario_with(dest, |spec| {
+        spec.runtime.max_consecutive_misses = 0;
+        spec.timing.duration_s = duration_s;
+        if let Some(p) = period_s {
+            spec.timing.period_s = p;
+        }
+    })
+}
+
+/// Writes `scenarios/paper.toml` changed by `edit` to `dest`; returns the
+/// number of ticks of the written scenario.
+pub fn scenario_with(dest: &Path, edit: impl FnOnce(&mut shared::scenario::ScenarioSpec)) -> u64 {
+    let src = repo_file("scenarios/paper.toml");
+    let text = std::fs::read_to_string(&src)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", src.display()));
+    let mut spec: shared::scenario::ScenarioSpec =
+        toml::from_str(&text).unwrap_or_else(|e| panic!("{} does not parse: {e}", src.display()));
+    edit(&mut spec);
+    let scenario = shared::Scenario::from_spec(spec, "short scenario")
+        .unwrap_or_else(|e| panic!("short scenario is invalid: {e}"));
+    std::fs::write(dest, scenario.to_toml()).expect("write scenario");
+    scenario.ticks()
+}
+
+/// A child process killed and reaped when dropped.
+pub struct ChildGuard {
+    child: Option<Child>,
+    name: String,
+}
+
+impl ChildGuard {
+    /// Starts `cmd` with stdout and stderr captured.
+    pub fn spawn(name: &str, cmd: &mut Command) -> Self {
+        let child = cmd
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
+        Self {
+            child: Some(child),
+            name: name.to_string(),
+        }
+    }
+
+    /// Process id of the child.
+    pub fn pid(&self) -> u32 {
+        self.child.as_ref().map(Child::id).unwrap_or(0)
+    }
+
+    /// Sends `sig` to the child.
+    pub fn signal(&self, sig: i32) {
+        // SAFETY: kill(2) with a pid we own and have not reaped yet.
+        unsafe {
+            libc::kill(self.pid() as i32, sig);
+        }
+    }
+
+    /// Waits at most `timeout` for the child to exit; returns its status and
+    /// stderr (the child is killed and the test fails on timeout).
+    pub fn wait_status(self, timeout: Duration) -> (ExitStatus, String) {
+        let out = self.wait_output(timeout);
+        (
+            out.status,
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    }
+
+    /// Has the child exited (reaping it if so)?
+    pub fn try_wait(&mut self) -> Option<ExitStatus> {
+        self.child
+            .as_mut()
+            .and_then(|c| c.try_wait().ok().flatten())
+    }
+
+    /// Waits at most `timeout` for the child to exit and returns its output;
+    /// on timeout the child is killed and the test fails.
+    pub fn wait_output(mut self, timeout: Duration) -> Output {
+        let start = Instant::now();
+        while start.elapsed() < timeout {
+            if self.try_wait().is_some() {
+                let child = self.child.take().expect("child");
+                return child.wait_with_output().expect("collect output");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let child = self.child.take().expect("child");
+        // SAFETY: as in `signal`.
+        unsafe {
+            libc::kill(child.id() as i32, libc::SIGKILL);
+        }
+        let out = child.wait_with_output().expect("collect output");
+        panic!(
+            "{} did not finish within {timeout:?}; stderr:\n{}",
+            self.name,
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}
+
+impl Drop for ChildGuard {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+/// Runs `cmd` to completion (at most `timeout`) and returns its output.
+pub fn run(name: &str, cmd: &mut Command, timeout: Duration) -> Output {
+    ChildGuard::spawn(name, cmd).wait_output(timeout)
+}
+
+/// Files in [`IPC_DIRS`] (recursively) whose name contains `prefix`.
+pub fn leftover_ipc_files(prefix: &str) -> Vec<PathBuf> {
+    fn walk(dir: &Path, prefix: &str, out: &mut Vec<PathBuf>) {
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            if e.file_name().to_string_lossy().contains(prefix) {
+                out.push(p.clone());
+            }
+            if p.is_dir() {
+                walk(&p, prefix, out);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for d in IPC_DIRS {
+        walk(Path::new(d), prefix, &mut out);
+    }
+    out
+}
+
+/// Names of the iceoryx2 services that exist under `prefix`.
+pub fn leftover_services(prefix: &str) -> Vec<String> {
+    use iceoryx2::prelude::*;
+    let mut out = Vec::new();
+    let want = format!("{prefix}/");
+    let _ = ipc::Service::list(Config::global_config(), |s| {
+        let name = s.static_details.name().to_string();
+        if name.starts_with(&want) {
+            out.push(name);
+        }
+        CallbackProgression::Continue
+    });
+    out
+}
+
+/// iceoryx2 nodes (alive or dead, not yet cleaned) owned by process `pid`.
+pub fn nodes_of_pid(pid: u32) -> usize {
+    use iceoryx2::node::NodeView;
+    use iceoryx2::prelude::*;
+    let mut n = 0;
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        let details = match &state {
+            NodeState::Alive(v) => v.details().clone(),
+            NodeState::Dead(v) => v.details().clone(),
+            _ => None,
+        };
+        if details.is_some_and(|d| d.process_id().value() as u32 == pid) {
+            n += 1;
+        }
+        CallbackProgression::Continue
+    });
+    n
+}
+
+/// Asserts that nothing of the run `prefix` is left: no process with the
+/// prefix on its command line, no service under it, no file in the iceoryx2
+/// directories that names it.
+pub fn assert_nothing_left(prefix: &str) {
+    let gone = wait_until(Duration::from_secs(10), || pids_with_arg(prefix).is_empty());
+    assert!(
+        gone,
+        "processes of prefix {prefix} still alive: {:?}",
+        pids_with_arg(prefix)
+    );
+    let clean = wait_until(Duration::from_secs(5), || {
+        leftover_services(prefix).is_empty()
+    });
+    assert!(
+        clean,
+        "services of prefix {prefix} left behind: {:?}",
+        leftover_services(prefix)
+    );
+    let files = leftover_ipc_files(prefix);
+    assert!(
+        files.is_empty(),
+        "shared-memory files of prefix {prefix} left behind: {files:?}"
+    );
+}
+
+/// Is process `pid` alive (and not a zombie)?
+pub fn pid_alive(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => {
+            // Field 3 is the state; the command name (field 2) is in parentheses.
+            let state = stat
+                .rsplit_once(')')
+                .and_then(|(_, rest)| rest.split_whitespace().next());
+            !matches!(state, Some("Z") | Some("X") | None)
+        }
+        Err(_) => false,
+    }
+}
+
+/// Pids of live processes whose command line contains `needle`.
+pub fn pids_with_arg(needle: &str) -> Vec<u32> {
+    let mut out = Vec::new();
+    let Ok(entries) = std::fs::read_dir("/proc") else {
+        return out;
+    };
+    for e in entries.flatten() {
+        let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<u32>().ok()) else {
+            continue;
+        };
+        if pid == std::process::id() {
+            continue;
+        }
+        if let Ok(cmd) = std::fs::read(format!("/proc/{pid}/cmdline")) {
+            let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
+            if cmd.contains(needle) && pid_alive(pid) {
+                out.push(pid);
+            }
+        }
+    }
+    out
+}
+
+/// Waits up to `timeout` for `cond` to hold.
+pub fn wait_until(timeout: Duration, mut cond: impl FnMut() -> bool) -> bool {
+    let start = Instant::now();
+    while start.elapsed() < timeout {
+        if cond() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    cond()
+}
+
+/// Parses a CSV file with a header into its header and rows of fields.
+pub fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .unwrap_or_default()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let rows = lines
+        .filter(|l| !l.is_empty())
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    (header, rows)
+}
