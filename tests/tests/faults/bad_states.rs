@@ -1,0 +1,546 @@
+//! Bad state samples on the wire (NaN, inf, ticks backwards, repeated or
+//! jumping, stamps from the future, forces beyond the range): rejected,
+//! counted, answered safely, and never seen by the law; in lockstep answered
+//! with the safe command for their own tick. A device that starts its ticks
+//! over ends the run like a new plant.
+
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use shared::msg::{
+    command_flags as cf, telemetry_flags as tf, JointCommand, PlantState, Telemetry,
+};
+use shared::services::{self, Factory, Ipc, Service};
+use test_support::{assert_nothing_left, scenario_with, wait_until, ChildGuard, TestEnv};
+
+use crate::{json, now_ns, serial, start, SPY_BUFFER};
+
+/// What the fake plant sends.
+#[derive(Clone, Copy, Debug)]
+enum Sample {
+    Good(u64),
+    Nan(u64),
+    Inf(u64),
+    Backwards(u64),
+    Repeat(u64),
+    Jump(u64),
+    Future(u64),
+    Force(u64),
+}
+
+fn good_state(tick: u64, period: f64) -> PlantState {
+    let x = tick as f64;
+    let q = [
+        1.022_446_879_332_045_8 + 1e-3 * (0.1 * x).sin(),
+        -1.807_371_937_640_439_8,
+    ];
+    let f_n = 5.0 + 0.05 * x;
+    PlantState {
+        tick,
+        stamp_ns: now_ns(),
+        t: x * period,
+        q,
+        dq: [1e-2 * (0.1 * x).cos(), 0.0],
+        ee: [0.7, 0.4],
+        ee_vel: [0.0, 0.0],
+        force: [0.0, f_n],
+        f_n,
+        penetration: f_n / 1e4,
+        flags: 0,
+        reserved: 0,
+    }
+}
+
+impl Sample {
+    fn state(self, period: f64) -> PlantState {
+        match self {
+            Sample::Good(k) => good_state(k, period),
+            Sample::Nan(k) => PlantState {
+                q: [f64::NAN, 0.0],
+                ..good_state(k, period)
+            },
+            Sample::Inf(k) => PlantState {
+                f_n: f64::INFINITY,
+                ..good_state(k, period)
+            },
+            Sample::Backwards(k) => good_state(k - 3, period),
+            Sample::Repeat(k) => good_state(k - 1, period),
+            Sample::Jump(k) => good_state(k + 1_000_000, period),
+            Sample::Future(k) => PlantState {
+                stamp_ns: now_ns() + 1_000_000_000,
+                ..good_state(k, period)
+            },
+            Sample::Force(k) => PlantState {
+                force: [0.0, 5_000.0],
+                f_n: 5_000.0,
+                ..good_state(k, period)
+            },
+        }
+    }
+
+    fn is_good(self) -> bool {
+        matches!(self, Sample::Good(_))
+    }
+}
+
+/// Period of the fake plant's scenarios (s). A triggered controller takes a
+/// state more than half a period late as stale: this period leaves the test's
+/// thread 100 ms on this shared machine to send the next one.
+const FAKE_PERIOD: f64 = 0.2;
+
+/// The test playing the plant for a controller process: it publishes crafted
+/// states and reads the controller's commands and telemetry.
+struct FakePlant {
+    state: Publisher<Ipc, PlantState, ()>,
+    commands: Subscriber<Ipc, JointCommand, ()>,
+    telemetry: Subscriber<Ipc, Telemetry, ()>,
+    controller: Option<ChildGuard>,
+    state_f: Factory<PlantState>,
+    telemetry_f: Factory<Telemetry>,
+    command_f: Factory<JointCommand>,
+    node: Node<Ipc>,
+    env: TestEnv,
+    /// Ticks of the scenario.
+    ticks: u64,
+    /// Telemetry received so far (read while waiting for commands: what a
+    /// publisher sent is lost to its subscribers once it is gone).
+    telemetry_seen: std::cell::RefCell<Vec<Telemetry>>,
+}
+
+impl FakePlant {
+    /// Starts a controller in `mode` on a scenario of period [`FAKE_PERIOD`]
+    /// changed by `edit`, and waits until it is up.
+    fn start(
+        name: &str,
+        mode: &str,
+        edit: impl FnOnce(&mut shared::scenario::ScenarioSpec),
+    ) -> Self {
+        let env = TestEnv::new(name);
+        let scenario = env.path("scenario.toml");
+        let ticks = scenario_with(&scenario, |s| {
+            s.timing.period_s = FAKE_PERIOD;
+            s.timing.substeps = 50; // a stable RK4 step (scenario rule)
+            s.timing.duration_s = 200.0 * FAKE_PERIOD;
+            s.runtime.plant_lost_ticks = 1000;
+            edit(s);
+        });
+        let node = services::node("fake-plant").unwrap();
+        let buffer = SPY_BUFFER;
+        let command_f = services::open_command(&node, &env.prefix, buffer).unwrap();
+        let telemetry_f = services::open_telemetry(&node, &env.prefix, buffer).unwrap();
+        let state_f = services::open_state(&node, &env.prefix, buffer).unwrap();
+        let commands =
+            services::subscriber(&command_f, &env.prefix, Service::Command, buffer).unwrap();
+        let telemetry =
+            services::subscriber(&telemetry_f, &env.prefix, Service::Telemetry, buffer).unwrap();
+        let state = services::publisher(&state_f, &env.prefix, Service::State).unwrap();
+        let out = env.path("run");
+        let controller = start(
+            "controller",
+            &env,
+            &scenario,
+            mode,
+            &["--out", out.to_str().unwrap()],
+        );
+        assert!(
+            wait_until(Duration::from_secs(30), || services::peers(&command_f).0
+                >= 1),
+            "the controller did not come up"
+        );
+        Self {
+            state,
+            commands,
+            telemetry,
+            controller: Some(controller),
+            state_f,
+            telemetry_f,
+            command_f,
+            node,
+            env,
+            ticks,
+            telemetry_seen: Default::default(),
+        }
+    }
+
+    fn drain_telemetry(&self) {
+        while let Ok(Some(t)) = self.telemetry.receive() {
+            self.telemetry_seen.borrow_mut().push(*t.payload());
+        }
+    }
+
+    fn send(&self, s: Sample) {
+        self.state.send_copy(s.state(FAKE_PERIOD)).unwrap();
+    }
+
+    /// The next command, waiting at most `timeout`.
+    fn command(&self, timeout: Duration) -> Option<JointCommand> {
+        let start = Instant::now();
+        loop {
+            self.drain_telemetry();
+            if let Ok(Some(c)) = self.commands.receive() {
+                return Some(*c.payload());
+            }
+            if start.elapsed() > timeout {
+                return None;
+            }
+            std::thread::yield_now();
+        }
+    }
+
+    /// The telemetry sample of controller tick `tick` (or the last one seen).
+    fn telemetry_of(&self, tick: u64) -> Telemetry {
+        let deadline = Instant::now() + Duration::from_secs(5);
+        loop {
+            self.drain_telemetry();
+            let seen = self.telemetry_seen.borrow();
+            if let Some(t) = seen.iter().find(|t| t.tick == tick) {
+                return *t;
+            }
+            if Instant::now() > deadline {
+                return seen.last().copied().unwrap_or_default();
+            }
+            drop(seen);
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+
+    /// Waits for the controller to exit (SIGTERM first if `stop`); returns its
+    /// exit code, stderr and `timing.json`, and checks nothing is left.
+    fn finish(mut self, stop: bool) -> (Option<i32>, String, serde_json::Value) {
+        let controller = self.controller.take().expect("controller");
+        if stop {
+            controller.signal(libc::SIGTERM);
+        }
+        let (status, err) = controller.wait_status(Duration::from_secs(20));
+        let timing = json(&self.env.path("run/timing.json"));
+        let FakePlant {
+            state,
+            commands,
+            telemetry,
+            state_f,
+            telemetry_f,
+            command_f,
+            node,
+            env,
+            ..
+        } = self;
+        drop((
+            state,
+            telemetry,
+            commands,
+            state_f,
+            telemetry_f,
+            command_f,
+            node,
+        ));
+        assert_nothing_left(&env.prefix);
+        (status.code(), err, timing)
+    }
+}
+
+/// Plays the plant for a `controller --mode triggered`: one sample out, one
+/// command back. Returns the commands and the controller's last telemetry.
+fn play_plant(name: &str, samples: &[Sample]) -> (Vec<JointCommand>, Telemetry) {
+    play_plant_on(name, samples, |_| {})
+}
+
+/// [`play_plant`] on a scenario changed by `edit`.
+fn play_plant_on(
+    name: &str,
+    samples: &[Sample],
+    edit: impl FnOnce(&mut shared::scenario::ScenarioSpec),
+) -> (Vec<JointCommand>, Telemetry) {
+    let fake = FakePlant::start(name, "triggered", edit);
+    let mut got = Vec::new();
+    for s in samples {
+        fake.send(*s);
+        let cmd = fake
+            .command(Duration::from_secs(20))
+            .unwrap_or_else(|| panic!("no command answered {s:?}"));
+        got.push(cmd);
+    }
+    // The telemetry of the last answer is published right after its command.
+    let last_tel = fake.telemetry_of(samples.len() as u64 - 1);
+    let (code, err, _) = fake.finish(true);
+    assert_eq!(code, Some(143), "{err}");
+    (got, last_tel)
+}
+
+#[test]
+fn bad_samples_are_rejected_counted_answered_safely_and_never_reach_the_law() {
+    let _serial = serial();
+    let n = 30;
+    let clean: Vec<Sample> = (0..n).map(Sample::Good).collect();
+    let mut dirty = Vec::new();
+    let bad_kinds: [fn(u64) -> Sample; 7] = [
+        Sample::Nan,
+        Sample::Inf,
+        Sample::Backwards,
+        Sample::Repeat,
+        Sample::Jump,
+        Sample::Future,
+        Sample::Force,
+    ];
+    for k in 0..n {
+        if k >= 5 && k % 3 == 0 {
+            dirty.push(bad_kinds[(k as usize / 3) % bad_kinds.len()](k));
+        }
+        dirty.push(Sample::Good(k));
+    }
+    let bad = dirty.iter().filter(|s| !s.is_good()).count() as u64;
+    assert!(bad >= 7, "every kind of bad sample is injected");
+
+    let (a, _) = play_plant("cleanstates", &clean);
+    let (b, tel) = play_plant("dirtystates", &dirty);
+    assert_eq!(b.len(), dirty.len());
+
+    // Every bad sample was answered with the safe command (zero torque).
+    for (s, c) in dirty.iter().zip(&b) {
+        if !s.is_good() {
+            assert!(c.flags & cf::SAFE != 0, "{s:?} answered with {c:?}");
+            assert_eq!(c.tau, [0.0, 0.0], "{s:?}: zero-torque policy");
+        } else {
+            assert_eq!(c.flags & cf::SAFE, 0, "{s:?} answered with {c:?}");
+        }
+    }
+    // Counted in telemetry.
+    assert_eq!(
+        tel.rejected, bad,
+        "telemetry counts every rejection: {tel:?}"
+    );
+    assert!(tel.flags & tf::FINAL == 0);
+    // The law saw exactly the clean sequence: same torques, bit for bit.
+    let good_b: Vec<&JointCommand> = dirty
+        .iter()
+        .zip(&b)
+        .filter(|(s, _)| s.is_good())
+        .map(|(_, c)| c)
+        .collect();
+    assert_eq!(good_b.len(), a.len());
+    for (k, (x, y)) in a.iter().zip(good_b).enumerate() {
+        assert_eq!(x.tick, y.tick, "tick {k}");
+        assert_eq!(
+            (x.tau[0].to_bits(), x.tau[1].to_bits()),
+            (y.tau[0].to_bits(), y.tau[1].to_bits()),
+            "tick {k}: a rejected sample changed the law's state"
+        );
+    }
+}
+
+impl Sample {
+    /// A sample whose tick is not the one it stands for (lockstep: not the
+    /// state the controller waits for), as opposed to bad content.
+    fn wrong_tick(self) -> bool {
+        matches!(
+            self,
+            Sample::Backwards(_) | Sample::Repeat(_) | Sample::Jump(_)
+        )
+    }
+}
+
+#[test]
+fn lockstep_bad_samples_are_answered_with_the_safe_command_for_their_tick_and_the_run_completes() {
+    let _serial = serial();
+    let bad_kinds: [fn(u64) -> Sample; 7] = [
+        Sample::Nan,
+        Sample::Inf,
+        Sample::Backwards,
+        Sample::Repeat,
+        Sample::Jump,
+        Sample::Future,
+        Sample::Force,
+    ];
+    let f = FakePlant::start("lockbad", "lockstep", |s| {
+        s.timing.duration_s = 30.0 * FAKE_PERIOD;
+    });
+    let n = f.ticks;
+    let scenario = shared::Scenario::load(f.env.path("scenario.toml")).expect("scenario");
+    assert!(n >= 28, "{n} ticks");
+    // Per tick: a wrong-tick sample before the real one (rejected, not
+    // answered), or state k with bad content (answered with SAFE), or good.
+    let plan: Vec<Option<Sample>> = (0..n)
+        .map(|k| (k >= 5 && k % 3 == 0).then(|| bad_kinds[(k as usize / 3) % 7](k)))
+        .collect();
+    let injected = plan.iter().flatten().count() as u64;
+    let kinds: std::collections::BTreeSet<String> = plan
+        .iter()
+        .flatten()
+        .map(|s| format!("{s:?}").split('(').next().unwrap_or("").to_string())
+        .collect();
+    assert_eq!(
+        kinds.len(),
+        7,
+        "every kind of bad sample is injected: {kinds:?}"
+    );
+
+    let mut answers = Vec::new();
+    let mut tel = Telemetry::default();
+    for (k, bad) in plan.iter().enumerate() {
+        let k = k as u64;
+        if k + 1 == n {
+            // The last telemetry may be lost when the controller exits.
+            tel = f.telemetry_of(k - 1);
+        }
+        let sent = match bad {
+            Some(b) if b.wrong_tick() => {
+                f.send(*b);
+                assert!(
+                    f.command(Duration::from_millis(30)).is_none(),
+                    "{b:?} at tick {k} is not the state waited for: no answer"
+                );
+                Sample::Good(k)
+            }
+            Some(b) => *b,
+            None => Sample::Good(k),
+        };
+        f.send(sent);
+        let c = f
+            .command(Duration::from_secs(20))
+            .unwrap_or_else(|| panic!("no command answered {sent:?}"));
+        assert_eq!(c.tick, k, "the answer to {sent:?} carries its tick: {c:?}");
+        if sent.is_good() {
+            assert_eq!(c.flags & cf::SAFE, 0, "{sent:?} answered with {c:?}");
+        } else {
+            assert!(c.flags & cf::SAFE != 0, "{sent:?} answered with {c:?}");
+            assert_eq!(c.tau, [0.0, 0.0], "{sent:?}: zero-torque policy");
+        }
+        answers.push((sent, c));
+    }
+    let telemetry = f.telemetry_seen.borrow().clone();
+    let (code, err, timing) = f.finish(false);
+    eprintln!("controller stderr:\n{err}");
+    assert_eq!(code, Some(0), "the run completes:\n{err}");
+    let last = answers.last().map(|(_, c)| *c).expect("answers");
+    assert!(
+        last.flags & cf::FINAL != 0,
+        "the last command is FINAL: {last:?}"
+    );
+    // Flagged: state k with bad content is tick k's REJECTED | SAFE telemetry.
+    for (s, c) in answers.iter().filter(|(s, _)| !s.is_good()) {
+        let t = telemetry.iter().find(|t| t.tick == c.tick);
+        assert!(
+            t.is_some_and(|t| t.flags & tf::REJECTED != 0 && t.flags & tf::SAFE != 0),
+            "{s:?}: telemetry {t:?}"
+        );
+    }
+    // Counted: every injected sample once.
+    assert_eq!(
+        tel.rejected, injected,
+        "telemetry counts every rejection: {tel:?}"
+    );
+    assert_eq!(
+        timing["timing"]["rejected"].as_u64(),
+        Some(injected),
+        "{timing}"
+    );
+
+    // The law saw exactly the good states: the same law fed only those, in
+    // this process, computes the same torques bit for bit.
+    let good: Vec<Sample> = answers
+        .iter()
+        .filter(|(s, _)| s.is_good())
+        .map(|(s, _)| *s)
+        .collect();
+    assert!(
+        good.len() < n as usize,
+        "some states were replaced by bad ones"
+    );
+    let reference = law_alone(&scenario, &good);
+    let good_answers = answers.iter().filter(|(s, _)| s.is_good());
+    for (x, (s, y)) in reference.iter().zip(good_answers) {
+        assert_eq!(
+            (x[0].to_bits(), x[1].to_bits()),
+            (y.tau[0].to_bits(), y.tau[1].to_bits()),
+            "{s:?}: a rejected sample changed the law's state"
+        );
+    }
+}
+
+/// The torques the scenario's law computes from `samples` alone, in this
+/// process: what a controller whose law never saw anything else publishes.
+fn law_alone(scenario: &shared::Scenario, samples: &[Sample]) -> Vec<[f64; 2]> {
+    let mut law = controller::Controller::new(scenario, scenario.controller.kind).expect("law");
+    samples
+        .iter()
+        .map(|s| {
+            let st = s.state(FAKE_PERIOD);
+            let out = law.step(&controller::Observation {
+                tick: st.tick,
+                t: st.t,
+                q: nalgebra::Vector2::new(st.q[0], st.q[1]),
+                dq: nalgebra::Vector2::new(st.dq[0], st.dq[1]),
+                f_n: st.f_n,
+            });
+            [out.tau.x, out.tau.y]
+        })
+        .collect()
+}
+
+#[test]
+fn lockstep_bad_states_in_a_row_end_in_the_safe_stop_addressed_to_their_tick() {
+    let _serial = serial();
+    let lost = 3u32;
+    let f = FakePlant::start("lockbadrow", "lockstep", |s| {
+        s.runtime.stale_ticks = lost;
+        s.runtime.plant_lost_ticks = lost;
+    });
+    for k in 0..5 {
+        f.send(Sample::Good(k));
+        let c = f.command(Duration::from_secs(20)).expect("answer");
+        assert_eq!((c.tick, c.flags & cf::SAFE), (k, 0), "{c:?}");
+    }
+    let mut cmds = Vec::new();
+    for k in 5..5 + u64::from(lost) {
+        f.send(Sample::Nan(k));
+        cmds.push(f.command(Duration::from_secs(20)).expect("answer"));
+    }
+    let (code, err, timing) = f.finish(false);
+    eprintln!("controller stderr:\n{err}");
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("safe stop: plant lost: no valid state for 3 ticks")
+            && err.contains("last valid state tick: 4")
+            && err.contains("non-finite"),
+        "the message says what and when:\n{err}"
+    );
+    assert!(timing["outcome"]
+        .as_str()
+        .unwrap_or("")
+        .contains("plant lost"));
+    // Ticks 5 and 6 answered SAFE; tick 7 with the safe stop, so that a
+    // lockstep plant waiting for command 7 takes it and stops.
+    for (c, k) in cmds.iter().zip(5u64..) {
+        assert_eq!(c.tick, k, "{c:?}");
+        assert!(c.flags & cf::SAFE != 0, "{c:?}");
+        assert_eq!(c.tau, [0.0, 0.0]);
+    }
+    let stop = cmds.last().expect("commands");
+    assert!(stop.flags & cf::SAFE_STOP != 0, "{stop:?}");
+}
+
+#[test]
+fn a_device_that_starts_its_ticks_over_ends_the_run_like_a_new_plant() {
+    let _serial = serial();
+    let f = FakePlant::start("tickreset", "lockstep", |_| {});
+    for k in 0..5 {
+        f.send(Sample::Good(k));
+        let c = f.command(Duration::from_secs(20)).expect("answer");
+        assert_eq!((c.tick, c.flags & cf::SAFE), (k, 0), "{c:?}");
+    }
+    // The same publisher, counting from 0 again (a device reset).
+    f.send(Sample::Good(0));
+    let stop = f.command(Duration::from_secs(20)).expect("the safe stop");
+    let (code, err, _) = f.finish(false);
+    eprintln!("controller stderr:\n{err}");
+    assert!(stop.flags & cf::SAFE_STOP != 0, "{stop:?}");
+    assert_eq!(stop.tick, 0, "addressed to the restarted count: {stop:?}");
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("started its ticks over (same publisher)")
+            && err.contains("its first state: tick 0")
+            && err.contains("start a new run"),
+        "{err}"
+    );
+}

@@ -1,0 +1,107 @@
+//! Both cores overloaded: misses are counted and end in the safe stop.
+
+use std::time::Duration;
+
+use test_support::{assert_nothing_left, scenario_with, wait_until, TestEnv};
+
+use crate::{children_of, json, launcher, now_ns, serial};
+
+/// Spins a SCHED_FIFO thread of priority `prio` on every CPU for `dur`.
+/// Returns false when the scheduler refuses (not root).
+fn cpu_hog(prio: i32, dur: Duration) -> bool {
+    let cpus = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let (tx, rx) = std::sync::mpsc::channel();
+    let mut hogs = Vec::new();
+    for cpu in 0..cpus {
+        let tx = tx.clone();
+        hogs.push(std::thread::spawn(move || {
+            // SAFETY: plain syscalls on this thread with initialised arguments.
+            let ok = unsafe {
+                let mut set: libc::cpu_set_t = std::mem::zeroed();
+                libc::CPU_SET(cpu, &mut set);
+                libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
+                let p = libc::sched_param {
+                    sched_priority: prio,
+                };
+                libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) == 0
+            };
+            let _ = tx.send(ok);
+            if !ok {
+                return;
+            }
+            let end = now_ns() + dur.as_nanos() as u64;
+            while now_ns() < end {
+                std::hint::spin_loop();
+            }
+        }));
+    }
+    drop(tx);
+    let granted = rx.iter().all(|ok| ok);
+    for h in hogs {
+        let _ = h.join();
+    }
+    granted
+}
+
+#[test]
+fn overload_on_both_cores_counts_misses_and_triggers_the_safe_stop() {
+    let _serial = serial();
+    let env = TestEnv::new("overload");
+    let scenario = env.path("scenario.toml");
+    let limit = 10u32;
+    let mut prio = 80;
+    scenario_with(&scenario, |s| {
+        s.timing.duration_s = 30.0;
+        s.runtime.max_consecutive_misses = limit;
+        prio = i32::from(s.runtime.priority);
+    });
+    let dir = env.path("run");
+    let l = launcher(&env, &scenario, "realtime", &dir);
+    let lpid = l.pid();
+    assert!(
+        wait_until(Duration::from_secs(30), || children_of(&env, lpid).len()
+            == 3),
+        "three children did not start"
+    );
+    std::thread::sleep(Duration::from_millis(1500));
+    let hog = Duration::from_millis(400);
+    if !cpu_hog((prio + 10).min(99), hog) {
+        eprintln!("skipped: SCHED_FIFO refused to this test (not root); cannot out-prioritise the controller");
+        drop(l);
+        return;
+    }
+    let (status, err) = l.wait_status(Duration::from_secs(60));
+    eprintln!("fnnpid run stderr:\n{err}");
+    assert_eq!(
+        status.code(),
+        Some(1),
+        "the safe stop ends the run with a failure"
+    );
+    assert!(
+        err.contains("consecutive deadline misses")
+            && err.contains("runtime.max_consecutive_misses"),
+        "the launcher says what happened:\n{err}"
+    );
+    assert!(!err.contains("panicked"), "no crash:\n{err}");
+    let summary = json(&dir.join("summary.json"));
+    let t = &summary["timing"];
+    eprintln!("timing: {t}");
+    assert!(t["misses"].as_u64().unwrap() >= u64::from(limit), "{t}");
+    assert!(
+        t["max_consecutive_misses"].as_u64().unwrap() >= u64::from(limit),
+        "{t}"
+    );
+    assert!(
+        t["ticks"].as_u64().unwrap() < 30_000,
+        "the run stopped early: {t}"
+    );
+    let timing = json(&dir.join("timing.json"));
+    assert!(
+        timing["outcome"]
+            .as_str()
+            .unwrap_or("")
+            .contains("consecutive deadline misses"),
+        "{timing}"
+    );
+    assert_nothing_left(&env.prefix);
+}

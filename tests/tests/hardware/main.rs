@@ -1,0 +1,226 @@
+//! External I/O processes against the real `controller` and `logger`: the Rust
+//! hardware template (`hwio_template`, loopback device), the Python plant
+//! (`python/plant.py`, PyPI `iceoryx2`), triggered mode (the device owns the
+//! clock), `fnnpid run --plant` with the template and the Python plant in the
+//! simulator's place (a bad `--plant` starts nothing; a plant that dies early
+//! leaves partial metrics and the logger's safe-stop end), and replay of
+//! recorded run folders into the controller. One file per subject.
+//!
+//! Every test has its own prefix and directory (`test_support::TestEnv`), guards its
+//! children (killed and reaped on failure) and ends with
+//! `assert_nothing_left(prefix)`. The Python tests need `iceoryx2` importable by
+//! `python3` (or `$FNNPID_PYTHON`); `.ci/run` installs it with
+//! `pip install -r python/requirements.txt`. Where it is missing they fail
+//! under CI (`CI=true`, which `.ci/run` sets) and elsewhere print
+//! "skipped: why" and return (`test_support::missing_prerequisite`).
+
+mod python;
+mod replay;
+mod run_plant;
+mod template;
+
+use std::path::Path;
+use std::process::{Command, Output};
+use std::time::Duration;
+
+use test_support::{bin, read_csv, repo_file, scenario_with, wait_until, ChildGuard, TestEnv};
+
+const RUN_TIMEOUT: Duration = Duration::from_secs(120);
+
+/// The paper scenario cut to 1 s (1000 ticks): the force settles near 10 N in
+/// about 0.3 s. Realtime-type runs never safe-stop on misses here (the test
+/// machine is shared): `max_consecutive_misses = 0`.
+fn one_second(dest: &Path) -> u64 {
+    scenario_with(dest, |s| {
+        s.timing.duration_s = 1.0;
+        s.runtime.max_consecutive_misses = 0;
+        s.runtime.plant_lost_ticks = 100_000;
+    })
+}
+
+fn python() -> String {
+    std::env::var("FNNPID_PYTHON").unwrap_or_else(|_| "python3".to_string())
+}
+
+/// Whether the Python `iceoryx2` package can be imported; prints why not.
+/// Under CI (`CI=true`, where `.ci/run` installs it) a missing package fails
+/// the test instead: the Python path must run there.
+fn python_ready() -> bool {
+    let out = Command::new(python())
+        .args(["-c", "import iceoryx2"])
+        .output();
+    let why = match out {
+        Ok(o) if o.status.success() => return true,
+        Ok(o) => format!(
+            "python `iceoryx2` is not importable ({}); install it with \
+             `pip install -r python/requirements.txt`",
+            String::from_utf8_lossy(&o.stderr).trim()
+        ),
+        Err(e) => format!("cannot run `{}`: {e}", python()),
+    };
+    assert!(
+        std::env::var("CI").as_deref() != Ok("true"),
+        "under CI the Python tests must run: {why}"
+    );
+    println!("SKIPPED: {why}");
+    false
+}
+
+/// Waits until the logger's `telemetry` subscription exists (it is created
+/// last), so the run cannot start before the logger sees tick 0.
+fn wait_logger_ready(prefix: &str, logger: &mut ChildGuard) {
+    use shared::services;
+    let node = services::node("hwtest").expect("test node");
+    let tele = services::open_observer::<shared::msg::Telemetry>(
+        &node,
+        prefix,
+        services::Service::Telemetry,
+        16_384,
+    )
+    .expect("telemetry service");
+    let ready = wait_until(Duration::from_secs(30), || {
+        assert!(logger.try_wait().is_none(), "the logger exited early");
+        services::peers(&tele).1 >= 1
+    });
+    assert!(ready, "the logger did not subscribe within 30 s");
+}
+
+/// The logger of a run in `mode` (the mode sizes the services it creates).
+fn logger(env: &TestEnv, scenario: &Path, dir: &Path, mode: &str) -> ChildGuard {
+    std::fs::create_dir_all(dir).expect("run folder");
+    let mut g = ChildGuard::spawn(
+        "logger",
+        Command::new(bin("logger"))
+            .arg("--scenario")
+            .arg(scenario)
+            .arg("--prefix")
+            .arg(&env.prefix)
+            .arg("--out")
+            .arg(dir)
+            .args(["--mode", mode]),
+    );
+    wait_logger_ready(&env.prefix, &mut g);
+    g
+}
+
+fn controller(env: &TestEnv, scenario: &Path, mode: &str, dir: &Path) -> ChildGuard {
+    ChildGuard::spawn(
+        "controller",
+        Command::new(bin("controller"))
+            .arg("--scenario")
+            .arg(scenario)
+            .arg("--prefix")
+            .arg(&env.prefix)
+            .arg("--mode")
+            .arg(mode)
+            .arg("--out")
+            .arg(dir),
+    )
+}
+
+fn check_success(what: &str, out: &Output) -> String {
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{what} failed ({}):\n--- stdout\n{stdout}\n--- stderr\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()))
+}
+
+/// Telemetry of every tick reached the logger: log.json and one row per tick.
+fn assert_every_tick_logged(dir: &Path, ticks: u64) {
+    let log = json(&dir.join("log.json"));
+    assert_eq!(log["ticks_logged"].as_u64(), Some(ticks), "log.json: {log}");
+    assert_eq!(log["ticks_lost"].as_u64(), Some(0), "log.json: {log}");
+    let (_, rows) = read_csv(&dir.join("telemetry.csv"));
+    assert_eq!(rows.len() as u64, ticks, "telemetry.csv rows");
+    for (k, r) in rows.iter().enumerate() {
+        assert_eq!(r[0], k.to_string(), "telemetry.csv row {k}");
+    }
+}
+
+/// (f_n, f_ref) of every `ticks.csv` row.
+fn forces(dir: &Path) -> Vec<(f64, f64)> {
+    let (h, rows) = read_csv(&dir.join("ticks.csv"));
+    let col = |name: &str| h.iter().position(|c| c == name).expect(name);
+    let (f, r) = (col("f_n"), col("f_ref"));
+    rows.iter()
+        .map(|row| (row[f].parse().unwrap(), row[r].parse().unwrap()))
+        .collect()
+}
+
+/// The force moves to the set-point: the mean error of the last 100 ticks is a
+/// small fraction of the first 100's, and the last force is within 1 N.
+fn assert_force_settles(dir: &Path) {
+    let f = forces(dir);
+    assert!(f.len() >= 500, "{} rows", f.len());
+    let err = |s: &[(f64, f64)]| s.iter().map(|(f, r)| (r - f).abs()).sum::<f64>() / s.len() as f64;
+    let first = err(&f[..100]);
+    let last = err(&f[f.len() - 100..]);
+    let (f_end, r_end) = f[f.len() - 1];
+    assert!(r_end > 0.0, "a force set-point is configured");
+    assert!(
+        last < 0.2 * first && (r_end - f_end).abs() < 1.0,
+        "force did not settle: mean |error| first 100 ticks {first:.3} N, last 100 {last:.3} N, \
+         final f_n {f_end:.3} N for f_ref {r_end} N"
+    );
+}
+
+/// Starts logger + I/O process + controller, waits for all three; returns the
+/// I/O process's stdout.
+fn close_the_loop(
+    env: &TestEnv,
+    scenario: &Path,
+    dir: &Path,
+    io: &mut Command,
+    mode: &str,
+) -> String {
+    let logger = logger(env, scenario, dir, mode);
+    let io_proc = ChildGuard::spawn("I/O process", io);
+    let ctrl = controller(env, scenario, mode, dir);
+    let c = ctrl.wait_output(RUN_TIMEOUT);
+    check_success("controller", &c);
+    let io_out = io_proc.wait_output(RUN_TIMEOUT);
+    let io_stdout = check_success("I/O process", &io_out);
+    check_success("logger", &logger.wait_output(RUN_TIMEOUT));
+    io_stdout
+}
+
+fn hwio(env: &TestEnv, scenario: &Path, clock: &str) -> Command {
+    hwio_waiting(env, scenario, clock, 2)
+}
+
+fn hwio_waiting(env: &TestEnv, scenario: &Path, clock: &str, subscribers: u32) -> Command {
+    let mut cmd = Command::new(bin("hwio_template"));
+    cmd.arg("--scenario")
+        .arg(scenario)
+        .arg("--prefix")
+        .arg(&env.prefix)
+        .arg("--clock")
+        .arg(clock)
+        .arg("--wait-subscribers")
+        .arg(subscribers.to_string());
+    cmd
+}
+
+fn python_plant(env: &TestEnv, scenario: &Path, clock: &str) -> Command {
+    let mut cmd = Command::new(python());
+    cmd.arg(repo_file("python/plant.py"))
+        .arg("--scenario")
+        .arg(scenario)
+        .arg("--prefix")
+        .arg(&env.prefix)
+        .arg("--clock")
+        .arg(clock)
+        .arg("--wait-subscribers")
+        .arg("2");
+    cmd
+}

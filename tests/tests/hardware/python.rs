@@ -1,0 +1,204 @@
+//! The Python plant (`python/plant.py`): it closes the loop, its own clock
+//! drives a triggered controller, and its mirror of the contract
+//! (`python/fnnpid_contract.py`) and its pinned `iceoryx2` match the Rust side.
+
+use std::process::Command;
+
+use test_support::{assert_nothing_left, repo_file, TestEnv};
+
+use crate::{
+    assert_every_tick_logged, assert_force_settles, check_success, close_the_loop, json,
+    one_second, python, python_plant, python_ready,
+};
+
+#[test]
+fn python_plant_closes_the_loop_with_controller_and_logger() {
+    if !python_ready() {
+        return;
+    }
+    let env = TestEnv::new("pylock");
+    let scenario = env.path("scenario.toml");
+    let ticks = one_second(&scenario);
+    let dir = env.path("run");
+    let out = close_the_loop(
+        &env,
+        &scenario,
+        &dir,
+        &mut python_plant(&env, &scenario, "lockstep"),
+        "lockstep",
+    );
+    assert!(out.contains("plant.py: ready: prefix"), "{out}");
+    assert!(
+        out.contains(&format!(
+            "{ticks} states published, {ticks} commands applied"
+        )),
+        "{out}"
+    );
+    assert_every_tick_logged(&dir, ticks);
+    assert_force_settles(&dir);
+    assert_nothing_left(&env.prefix);
+}
+
+#[test]
+fn python_plant_with_its_own_clock_drives_a_triggered_controller() {
+    if !python_ready() {
+        return;
+    }
+    let env = TestEnv::new("pytrig");
+    let scenario = env.path("scenario.toml");
+    let ticks = one_second(&scenario);
+    let dir = env.path("run");
+    let out = close_the_loop(
+        &env,
+        &scenario,
+        &dir,
+        &mut python_plant(&env, &scenario, "device"),
+        "triggered",
+    );
+    assert!(out.contains("plant.py: stopping: run ended"), "{out}");
+    assert_every_tick_logged(&dir, ticks);
+    let timing = json(&dir.join("timing.json"));
+    assert_eq!(timing["mode"], "triggered", "{timing}");
+    assert_nothing_left(&env.prefix);
+}
+
+#[test]
+fn python_mirror_matches_the_rust_messages() {
+    use shared::msg::{JointCommand, PlantState, Telemetry};
+    use std::mem::{align_of, offset_of, size_of};
+    if !python_ready() {
+        return;
+    }
+    let script = r#"
+import ctypes, sys
+sys.path.insert(0, sys.argv[1])
+import fnnpid_contract as c
+for t in (c.PlantState, c.JointCommand, c.Telemetry):
+    fields = ",".join(f"{n}@{getattr(t, n).offset}" for n, _ in t._fields_)
+    print(t.type_name(), ctypes.sizeof(t), ctypes.alignment(t), fields)
+"#;
+    let out = Command::new(python())
+        .args(["-c", script])
+        .arg(repo_file("python"))
+        .output()
+        .expect("run python");
+    let stdout = check_success("python layout probe", &out);
+    // SAFETY: `type_name` is unsafe only because an impl could lie; these are derived.
+    let names = unsafe {
+        use iceoryx2::prelude::ZeroCopySend;
+        [
+            <PlantState as ZeroCopySend>::type_name(),
+            <JointCommand as ZeroCopySend>::type_name(),
+            <Telemetry as ZeroCopySend>::type_name(),
+        ]
+    };
+    let expected = [
+        format!(
+            "{} {} {} tick@{},stamp_ns@{},t@{},q@{},dq@{},ee@{},ee_vel@{},force@{},f_n@{},penetration@{},flags@{},reserved@{}",
+            names[0], size_of::<PlantState>(), align_of::<PlantState>(),
+            offset_of!(PlantState, tick), offset_of!(PlantState, stamp_ns), offset_of!(PlantState, t),
+            offset_of!(PlantState, q), offset_of!(PlantState, dq), offset_of!(PlantState, ee),
+            offset_of!(PlantState, ee_vel), offset_of!(PlantState, force), offset_of!(PlantState, f_n),
+            offset_of!(PlantState, penetration), offset_of!(PlantState, flags), offset_of!(PlantState, reserved)
+        ),
+        format!(
+            "{} {} {} tick@{},stamp_ns@{},tau@{},state_stamp_ns@{},flags@{},reserved@{}",
+            names[1], size_of::<JointCommand>(), align_of::<JointCommand>(),
+            offset_of!(JointCommand, tick), offset_of!(JointCommand, stamp_ns), offset_of!(JointCommand, tau),
+            offset_of!(JointCommand, state_stamp_ns), offset_of!(JointCommand, flags), offset_of!(JointCommand, reserved)
+        ),
+        format!(
+            "{} {} {} tick@{},state_tick@{},t@{},x_ref@{},x_cmd@{},f_ref@{},gains_position@{},gains_force@{},tau@{},lateness_ns@{},compute_ns@{},cycle_ns@{},state_age_ns@{},misses@{},stale@{},rejected@{},consecutive_misses@{},flags@{}",
+            names[2], size_of::<Telemetry>(), align_of::<Telemetry>(),
+            offset_of!(Telemetry, tick), offset_of!(Telemetry, state_tick), offset_of!(Telemetry, t),
+            offset_of!(Telemetry, x_ref), offset_of!(Telemetry, x_cmd), offset_of!(Telemetry, f_ref),
+            offset_of!(Telemetry, gains_position), offset_of!(Telemetry, gains_force), offset_of!(Telemetry, tau),
+            offset_of!(Telemetry, lateness_ns), offset_of!(Telemetry, compute_ns), offset_of!(Telemetry, cycle_ns),
+            offset_of!(Telemetry, state_age_ns), offset_of!(Telemetry, misses), offset_of!(Telemetry, stale),
+            offset_of!(Telemetry, rejected), offset_of!(Telemetry, consecutive_misses), offset_of!(Telemetry, flags)
+        ),
+    ];
+    let got: Vec<&str> = stdout.lines().collect();
+    assert_eq!(
+        got, expected,
+        "python/fnnpid_contract.py has drifted from shared/src/msg.rs"
+    );
+}
+
+#[test]
+fn python_requirement_pins_the_iceoryx2_version_of_cargo_lock() {
+    let lock = std::fs::read_to_string(repo_file("Cargo.lock")).expect("Cargo.lock");
+    let mut rust = None;
+    let mut lines = lock.lines();
+    while let Some(l) = lines.next() {
+        if l.trim() == "name = \"iceoryx2\"" {
+            rust = lines
+                .next()
+                .and_then(|v| v.trim().strip_prefix("version = \""))
+                .and_then(|v| v.strip_suffix('"'))
+                .map(str::to_string);
+            break;
+        }
+    }
+    let rust = rust.expect("iceoryx2 in Cargo.lock");
+    let req = std::fs::read_to_string(repo_file("python/requirements.txt")).expect("requirements");
+    let pins: Vec<&str> = req
+        .lines()
+        .map(str::trim)
+        .filter(|l| l.starts_with("iceoryx2"))
+        .collect();
+    assert_eq!(
+        pins,
+        [format!("iceoryx2=={rust}")],
+        "python/requirements.txt must pin iceoryx2 to the crate's exact version"
+    );
+}
+
+#[test]
+fn python_mirror_matches_the_rust_constants() {
+    if !python_ready() {
+        return;
+    }
+    let script = r#"
+import sys
+sys.path.insert(0, sys.argv[1])
+import fnnpid_contract as c
+print(c.CONTRACT_VERSION, c.LOOP_BUFFER, c.DEFAULT_LOGGER_BUFFER,
+      c.DEFAULT_REALTIME_LOGGER_BUFFER, c.FUTURE_TOLERANCE_NS,
+      c.logger_buffer_for({}, True), c.logger_buffer_for({}, False),
+      c.logger_buffer_for({"realtime_logger_buffer": 64}, False),
+      c.connection_lead_ns({}, 1_000_000), c.connection_lead_ns({}, 100_000),
+      c.connection_lead_ns({"connection_lead_ns": 0}, 1_000_000))
+"#;
+    let out = Command::new(python())
+        .args(["-c", script])
+        .arg(repo_file("python"))
+        .output()
+        .expect("run python");
+    let stdout = check_success("python constants probe", &out);
+    let rt = shared::scenario::RuntimeSpec::default();
+    let lead = |period_s: f64| {
+        rt.connection_lead_ns(&shared::scenario::Timing {
+            period_s,
+            substeps: 10,
+            duration_s: 1.0,
+        })
+    };
+    let expected = format!(
+        "{} {} {} {} {} {} {} 64 {} {} 0",
+        shared::msg::CONTRACT_VERSION,
+        shared::services::LOOP_BUFFER,
+        rt.logger_buffer,
+        rt.realtime_logger_buffer,
+        shared::msg::FUTURE_TOLERANCE_NS,
+        rt.logger_buffer_for(true),
+        rt.logger_buffer_for(false),
+        lead(1e-3),
+        lead(1e-4),
+    );
+    assert_eq!(
+        stdout.trim(),
+        expected,
+        "python/fnnpid_contract.py's constants have drifted from shared/"
+    );
+}

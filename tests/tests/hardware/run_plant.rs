@@ -1,0 +1,230 @@
+//! `fnnpid run --plant`: the template and the Python plant in the
+//! simulator's place; a plant that dies early leaves partial metrics and the
+//! safe stop; a bad `--plant` starts nothing.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use test_support::{assert_nothing_left, bin, repo_file, run, scenario_with, TestEnv};
+
+use crate::{
+    assert_every_tick_logged, assert_force_settles, check_success, json, one_second, python,
+    python_ready, RUN_TIMEOUT,
+};
+
+/// `fnnpid run --plant PROGRAM [--plant-arg A]… --mode MODE` into `dir`.
+fn fnnpid_run_plant(
+    env: &TestEnv,
+    scenario: &Path,
+    dir: &Path,
+    mode: &str,
+    plant: &Path,
+    plant_args: &[&Path],
+) -> Output {
+    let mut cmd = Command::new(bin("fnnpid"));
+    cmd.args(["run", "--verbose", "--mode", mode, "--scenario"])
+        .arg(scenario)
+        .arg("--out")
+        .arg(dir)
+        .arg("--prefix")
+        .arg(&env.prefix)
+        .arg("--plant")
+        .arg(plant);
+    for a in plant_args {
+        cmd.arg("--plant-arg").arg(a);
+    }
+    run("fnnpid run --plant", &mut cmd, RUN_TIMEOUT)
+}
+
+#[test]
+fn fnnpid_run_with_the_template_as_plant_in_triggered_mode_completes_with_a_report() {
+    let env = TestEnv::new("runplanttrig");
+    let scenario = env.path("scenario.toml");
+    let ticks = one_second(&scenario);
+    let dir = env.path("run");
+    let out = fnnpid_run_plant(
+        &env,
+        &scenario,
+        &dir,
+        "triggered",
+        &bin("hwio_template"),
+        &[],
+    );
+    let stdout = check_success("fnnpid run --plant hwio_template --mode triggered", &out);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stdout.contains("report "), "{stdout}");
+    assert!(
+        stderr.contains("--mode triggered") && stderr.contains("hwio: ready: prefix"),
+        "the template got the run's mode: {stderr}"
+    );
+    assert!(stderr.contains("hwio: stopping: run ended"), "{stderr}");
+    assert!(dir.join("report/report.md").is_file(), "report rendered");
+    assert_every_tick_logged(&dir, ticks);
+    let summary = json(&dir.join("summary.json"));
+    assert_eq!(summary["mode"], "triggered", "{summary}");
+    assert_eq!(summary["ticks"].as_u64(), Some(ticks), "{summary}");
+    assert!(
+        summary["metrics"]["force_settling_s"].is_number(),
+        "{summary}"
+    );
+    // Every tick is there; on a loaded machine a device cycle may be skipped,
+    // and the rows that used its state say so.
+    if let Some(why) = summary["metrics"].get("incomplete") {
+        let why = why.as_str().unwrap_or_default();
+        assert!(
+            !why.contains("not recorded") && why.contains("without their state"),
+            "{summary}"
+        );
+    }
+    assert_eq!(summary["log"]["end"], "last-tick", "{summary}");
+    let timing = json(&dir.join("timing.json"));
+    assert_eq!(timing["mode"], "triggered", "{timing}");
+    assert_nothing_left(&env.prefix);
+}
+
+#[test]
+fn fnnpid_run_with_the_template_as_plant_in_lockstep_logs_every_tick() {
+    let env = TestEnv::new("runplantlock");
+    let scenario = env.path("scenario.toml");
+    let ticks = one_second(&scenario);
+    let dir = env.path("run");
+    let out = fnnpid_run_plant(
+        &env,
+        &scenario,
+        &dir,
+        "lockstep",
+        &bin("hwio_template"),
+        &[],
+    );
+    check_success("fnnpid run --plant hwio_template --mode lockstep", &out);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains(&format!(
+            "{ticks} states published, {ticks} commands applied"
+        )),
+        "{stderr}"
+    );
+    assert_every_tick_logged(&dir, ticks);
+    assert_force_settles(&dir);
+    assert_eq!(json(&dir.join("summary.json"))["mode"], "lockstep");
+    assert_nothing_left(&env.prefix);
+}
+
+#[test]
+fn fnnpid_run_with_the_python_plant_through_plant_arg() {
+    if !python_ready() {
+        return;
+    }
+    let env = TestEnv::new("runplantpy");
+    let scenario = env.path("scenario.toml");
+    let ticks = one_second(&scenario);
+    let dir = env.path("run");
+    let python = which(&python());
+    let script = repo_file("python/plant.py");
+    let out = fnnpid_run_plant(&env, &scenario, &dir, "lockstep", &python, &[&script]);
+    check_success(
+        "fnnpid run --plant python3 --plant-arg python/plant.py",
+        &out,
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("plant.py: ready: prefix"), "{stderr}");
+    assert_every_tick_logged(&dir, ticks);
+    assert_force_settles(&dir);
+    assert_nothing_left(&env.prefix);
+}
+
+/// The absolute path of `prog` (a path, or a name on PATH).
+fn which(prog: &str) -> PathBuf {
+    if prog.contains('/') {
+        return PathBuf::from(prog);
+    }
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    std::env::split_paths(&path)
+        .map(|d| d.join(prog))
+        .find(|p| p.is_file())
+        .unwrap_or_else(|| panic!("`{prog}` not on PATH"))
+}
+
+#[test]
+fn fnnpid_run_with_a_plant_that_dies_early_keeps_partial_metrics_and_the_safe_stop() {
+    use std::os::unix::fs::PermissionsExt;
+    let env = TestEnv::new("runplantdies");
+    let scenario = env.path("scenario.toml");
+    let ticks = scenario_with(&scenario, |s| {
+        s.timing.duration_s = 30.0;
+        s.runtime.max_consecutive_misses = 0;
+    });
+    // A device that fails after 1.5 s (killed by `timeout`, exit 124).
+    let plant = env.path("dying-plant.sh");
+    std::fs::write(
+        &plant,
+        format!(
+            "#!/bin/sh\nexec timeout -s TERM 1.5 {} \"$@\"\n",
+            bin("hwio_template").display()
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(&plant, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let dir = env.path("run");
+    let out = fnnpid_run_plant(&env, &scenario, &dir, "triggered", &plant, &[]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "a failing plant fails the run:\n{stderr}"
+    );
+    assert!(stderr.contains("plant failed (exit code 124)"), "{stderr}");
+    // The controller, told to stop, commanded the safe stop; the logger ended
+    // on it by itself and accounted for every tick.
+    let log = json(&dir.join("log.json"));
+    assert_eq!(log["end"], "safe-stop", "{log}");
+    let (logged, lost) = (
+        log["ticks_logged"].as_u64().unwrap(),
+        log["ticks_lost"].as_u64().unwrap(),
+    );
+    assert_eq!(logged + lost, ticks, "{log}");
+    assert!(logged > 100 && lost > ticks / 2, "{log}");
+    assert_eq!(
+        log["lost_after_stop"].as_u64(),
+        Some(ticks - logged),
+        "{log}"
+    );
+    // summary.json: the metrics of the ticks run, and why they are partial.
+    let summary = json(&dir.join("summary.json"));
+    let m = &summary["metrics"];
+    assert!(m["force_iae"].is_number(), "{summary}");
+    let why = m["incomplete"].as_str().unwrap_or_default();
+    assert!(
+        why.contains(&format!("of {ticks} ticks")) && why.contains("not recorded"),
+        "{summary}"
+    );
+    assert_nothing_left(&env.prefix);
+}
+
+#[test]
+fn fnnpid_run_refuses_a_bad_plant_before_anything_starts() {
+    let env = TestEnv::new("runplantbad");
+    let scenario = env.path("scenario.toml");
+    one_second(&scenario);
+    let dir = env.path("run");
+    for plant in [
+        env.path("no-such-device"),
+        scenario.clone(),             // not executable
+        env.dir.path().to_path_buf(), // a directory
+    ] {
+        let out = fnnpid_run_plant(&env, &scenario, &dir, "triggered", &plant, &[]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{}: exit 2:\n{err}",
+            plant.display()
+        );
+        assert!(
+            err.contains("--plant") && err.contains(&plant.display().to_string()),
+            "the error names the program:\n{err}"
+        );
+        assert!(!dir.exists(), "nothing written for a bad --plant");
+        assert_nothing_left(&env.prefix);
+    }
+}

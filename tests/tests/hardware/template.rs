@@ -1,0 +1,94 @@
+//! The Rust hardware template (`hwio_template`, loopback device): it closes
+//! the loop in lockstep, its device clock drives a triggered controller, and it
+//! stops cleanly on SIGTERM.
+
+use std::time::Duration;
+
+use test_support::{assert_nothing_left, scenario_with, ChildGuard, TestEnv};
+
+use crate::{
+    assert_every_tick_logged, assert_force_settles, close_the_loop, controller, hwio, hwio_waiting,
+    json, one_second,
+};
+
+#[test]
+fn template_lockstep_closes_the_loop_with_controller_and_logger() {
+    let env = TestEnv::new("hwlock");
+    let scenario = env.path("scenario.toml");
+    let ticks = one_second(&scenario);
+    let dir = env.path("run");
+    let out = close_the_loop(
+        &env,
+        &scenario,
+        &dir,
+        &mut hwio(&env, &scenario, "lockstep"),
+        "lockstep",
+    );
+    assert!(out.contains("hwio: ready: prefix"), "{out}");
+    assert!(out.contains("hwio: stopping: run ended"), "{out}");
+    assert!(
+        out.contains(&format!(
+            "{ticks} states published, {ticks} commands applied"
+        )),
+        "{out}"
+    );
+    assert_every_tick_logged(&dir, ticks);
+    assert_force_settles(&dir);
+    assert_nothing_left(&env.prefix);
+}
+
+#[test]
+fn template_device_clock_drives_a_triggered_controller() {
+    let env = TestEnv::new("hwtrig");
+    let scenario = env.path("scenario.toml");
+    let ticks = one_second(&scenario);
+    let dir = env.path("run");
+    let out = close_the_loop(
+        &env,
+        &scenario,
+        &dir,
+        &mut hwio(&env, &scenario, "device"),
+        "triggered",
+    );
+    assert!(out.contains("hwio: stopping: run ended"), "{out}");
+    assert_every_tick_logged(&dir, ticks);
+    let timing = json(&dir.join("timing.json"));
+    assert_eq!(timing["mode"], "triggered", "{timing}");
+    assert_eq!(timing["timing"]["ticks"].as_u64(), Some(ticks), "{timing}");
+    assert!(
+        timing["timing"]["skipped"].is_u64(),
+        "missed device cycles are counted: {timing}"
+    );
+    assert_nothing_left(&env.prefix);
+}
+
+#[test]
+fn template_stops_cleanly_on_sigterm() {
+    let env = TestEnv::new("hwterm");
+    let scenario = env.path("scenario.toml");
+    scenario_with(&scenario, |s| {
+        s.timing.duration_s = 30.0;
+        s.runtime.max_consecutive_misses = 0;
+        s.runtime.plant_lost_ticks = 200;
+        s.runtime.stale_ticks = 3;
+    });
+    let dir = env.path("run");
+    std::fs::create_dir_all(&dir).unwrap();
+    let io = ChildGuard::spawn(
+        "hwio_template",
+        &mut hwio_waiting(&env, &scenario, "device", 1),
+    );
+    let ctrl = controller(&env, &scenario, "triggered", &dir);
+    std::thread::sleep(Duration::from_millis(1500));
+    io.signal(libc::SIGTERM);
+    let out = io.wait_output(Duration::from_secs(20));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(143), "{stdout}");
+    assert!(stdout.contains("hwio: stopping: signal 15"), "{stdout}");
+    // The controller sees no more states: safe output, then "plant lost".
+    let c = ctrl.wait_output(Duration::from_secs(60));
+    let err = String::from_utf8_lossy(&c.stderr);
+    assert_eq!(c.status.code(), Some(1), "{err}");
+    assert!(err.contains("plant lost"), "{err}");
+    assert_nothing_left(&env.prefix);
+}
