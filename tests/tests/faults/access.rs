@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use shared::msg::JointCommand;
 use shared::services::Service;
-use test_support::{assert_nothing_left, bin, run, scenario_with, TestEnv};
+use test_support::{assert_nothing_left, bin, missing_prerequisite, run, scenario_with, TestEnv};
 
 use crate::{serial, start, Spy};
 
@@ -58,11 +58,11 @@ fn a_process_of_another_user_cannot_open_or_publish_into_the_services() {
     let _serial = serial();
     // SAFETY: geteuid has no preconditions.
     if unsafe { libc::geteuid() } != 0 {
-        eprintln!("skipped: creating a second user and running as it needs root");
+        missing_prerequisite("creating a second user and running as it needs root");
         return;
     }
     if let Err(e) = ensure_intruder() {
-        eprintln!("skipped: cannot create user {INTRUDER}: {e}");
+        missing_prerequisite(&format!("cannot create user {INTRUDER}: {e}"));
         return;
     }
     let env = TestEnv::new("access");

@@ -11,11 +11,25 @@ use test_support::{assert_nothing_left, TestEnv};
 use crate::{now_ns, serial, SPY_BUFFER};
 
 /// iceoryx2 updates a publisher's connections inside `send` when a
-/// subscriber joins or leaves: measure what that costs one `send`.
+/// subscriber joins or leaves. The loops call `update_connections()` ahead of
+/// each tick so that the tick's own `send()` does not pay for it: measure what
+/// a join and a leave cost one `send`, and assert, within the same run (so a
+/// slow or noisy machine slows both sides alike), that
+///
+/// * after `update_connections()` the tick's `send()` costs at most half of
+///   the `send()` that pays the leave itself (or stays within a few steady
+///   sends): if the work moved back into `send`, the two would be equal;
+/// * a leave costs less on the realtime services' buffer (2048) than on the
+///   lockstep one (16384), the reason the realtime services are sized apart.
+///
+/// `--nocapture` prints the table; it is also written to
+/// `$TMPDIR/fnnpid-join-cost.txt`.
 #[test]
-fn cost_of_a_subscriber_joining_or_leaving_is_measured() {
+fn a_subscriber_leaving_is_paid_in_update_connections_not_in_the_ticks_send() {
     let _serial = serial();
     let mut report = String::new();
+    // p50 of `update_connections()` after a leave, per service max buffer.
+    let mut update_p50 = Vec::new();
     // The cost of a leave is iceoryx2 walking the leaving connection's list of
     // the publisher's samples, so it grows with the service's largest receive
     // buffer (which sizes the data segment), not with the leaver's own buffer.
@@ -89,12 +103,31 @@ fn cost_of_a_subscriber_joining_or_leaving_is_measured() {
             eprintln!("{line}");
             report.push_str(&line);
             report.push('\n');
-            assert_eq!(join.len(), 30);
-            assert_eq!(leave.len(), 30);
-            assert_eq!(send_after_update.len(), 30);
+            assert!(
+                2 * a50 <= l50 || a50 <= 4 * s50 + 2_000,
+                "the cost of a leave is back in the tick's send(): after update_connections() \
+                 the send takes p50 {a50} ns, the send that pays the leave {l50} ns, a steady \
+                 send {s50} ns\n{line}"
+            );
+            update_p50.push((service_max, joiner_buffer, u50));
         }
         drop((keep, other_factory, other, publisher, factory, node));
         assert_nothing_left(&env.prefix);
     }
-    std::fs::write(std::env::temp_dir().join("fnnpid-join-cost.txt"), report).ok();
+    std::fs::write(std::env::temp_dir().join("fnnpid-join-cost.txt"), &report).ok();
+    let p50s = |max: usize| {
+        update_p50
+            .iter()
+            .filter(move |(m, _, _)| *m == max)
+            .map(|(_, _, u)| *u)
+    };
+    // The slower realtime case against the faster lockstep one.
+    let realtime = p50s(2_048).max().expect("2048 measured");
+    let lockstep = p50s(SPY_BUFFER).min().expect("lockstep buffer measured");
+    assert!(
+        2 * realtime < lockstep,
+        "a leave should cost much less on the realtime buffer (2048: p50 {realtime} ns, \
+         the larger of its two joiner buffers) than on the lockstep one ({SPY_BUFFER}: p50 \
+         {lockstep} ns, the smaller)\n{report}"
+    );
 }

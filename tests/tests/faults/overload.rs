@@ -2,7 +2,7 @@
 
 use std::time::Duration;
 
-use test_support::{assert_nothing_left, scenario_with, wait_until, TestEnv};
+use test_support::{assert_nothing_left, missing_prerequisite, scenario_with, wait_until, TestEnv};
 
 use crate::{children_of, json, launcher, now_ns, serial};
 
@@ -66,7 +66,9 @@ fn overload_on_both_cores_counts_misses_and_triggers_the_safe_stop() {
     std::thread::sleep(Duration::from_millis(1500));
     let hog = Duration::from_millis(400);
     if !cpu_hog((prio + 10).min(99), hog) {
-        eprintln!("skipped: SCHED_FIFO refused to this test (not root); cannot out-prioritise the controller");
+        missing_prerequisite(
+            "SCHED_FIFO refused to this test (not root); cannot out-prioritise the controller",
+        );
         drop(l);
         return;
     }

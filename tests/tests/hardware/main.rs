@@ -23,7 +23,9 @@ use std::path::Path;
 use std::process::{Command, Output};
 use std::time::Duration;
 
-use test_support::{bin, read_csv, repo_file, scenario_with, wait_until, ChildGuard, TestEnv};
+use test_support::{
+    bin, missing_prerequisite, read_csv, repo_file, scenario_with, wait_until, ChildGuard, TestEnv,
+};
 
 const RUN_TIMEOUT: Duration = Duration::from_secs(120);
 
@@ -42,9 +44,9 @@ fn python() -> String {
     std::env::var("FNNPID_PYTHON").unwrap_or_else(|_| "python3".to_string())
 }
 
-/// Whether the Python `iceoryx2` package can be imported; prints why not.
-/// Under CI (`CI=true`, where `.ci/run` installs it) a missing package fails
-/// the test instead: the Python path must run there.
+/// Whether the Python `iceoryx2` package can be imported. When it is not,
+/// [`missing_prerequisite`] fails the test under CI (`.ci/run` installs it)
+/// and prints "skipped: why" elsewhere.
 fn python_ready() -> bool {
     let out = Command::new(python())
         .args(["-c", "import iceoryx2"])
@@ -58,11 +60,7 @@ fn python_ready() -> bool {
         ),
         Err(e) => format!("cannot run `{}`: {e}", python()),
     };
-    assert!(
-        std::env::var("CI").as_deref() != Ok("true"),
-        "under CI the Python tests must run: {why}"
-    );
-    println!("SKIPPED: {why}");
+    missing_prerequisite(&why);
     false
 }
 
