@@ -10,7 +10,7 @@ package from PyPI (its version must equal the Rust crate's: 0.10.0).
   safe overflow, the contract-version attribute), in :func:`open_service`.
 
 Change a message in ``msg.rs`` and this file must follow (the test
-``tests/tests/hardware.rs`` checks sizes and type names against the Rust side).
+``tests/tests/hardware/python.rs`` checks sizes and type names against the Rust side).
 """
 
 import ctypes
