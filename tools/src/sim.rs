@@ -1,6 +1,6 @@
 //! The in-process closed loop: the same `Plant::step` and `Controller::step` the
-//! processes use, called one after the other, plus the robustness sweep of
-//! issue 3 (surface stiffness × force set-point × sensor noise).
+//! processes use, called one after the other, plus the robustness sweep
+//! (surface stiffness × force set-point × sensor noise).
 //!
 //! Per tick k: the plant's sample at t_k is observed, the controller computes
 //! τ_k from it, the record of the tick is passed to the sink, then the plant
@@ -185,7 +185,7 @@ pub fn sweep_point(
     })
 }
 
-/// The full robustness sweep of issue 3 for one controller on `base`
+/// The full robustness sweep for one controller on `base`
 /// (normally `scenarios/paper.toml`): stiffness {2e3, 1e4, 5e4} N/m ×
 /// set-point {5, 10, 20} N × noise {0, 0.02} N, 18 runs, in that order.
 pub fn robustness_sweep(

@@ -216,7 +216,7 @@ mod tests {
         assert_eq!(TABLE2[NB as usize][NB as usize], [PB, NB, PS]);
         assert_eq!(TABLE2[NB as usize][NM as usize], [PB, NB, NS]);
         assert_eq!(TABLE2[NB as usize][NS as usize], [PM, NM, NB]);
-        // The cell where the paper differs from the classic table (NOTES item 9).
+        // The cell where the paper differs from the classic table.
         assert_eq!(TABLE2[NS as usize][NS as usize][0], PS);
         assert_eq!(TABLE2[PB as usize][PB as usize], [NB, PB, PB]);
     }
