@@ -68,7 +68,10 @@ pub fn bin(name: &str) -> PathBuf {
 
 /// Path of a file of the repository (`scenarios/paper.toml`, …).
 pub fn repo_file(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(rel)
+    // This crate is `tests/support`: the repository is two levels up.
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(rel)
 }
 
 /// One test's private directory and iceoryx2 prefix.
