@@ -3,9 +3,9 @@
 use std::process::Command;
 use std::time::Duration;
 
-use test_support::{assert_nothing_left, bin, read_csv, run, short_scenario, TestEnv};
+use test_support::{assert_nothing_left, bin, json, read_csv, run, short_scenario, TestEnv};
 
-use crate::{assert_ok, check_accounting, fnnpid_run, json};
+use crate::{assert_ok, check_accounting, fnnpid_run};
 
 #[test]
 fn lockstep_run_equals_in_process_sim_bit_for_bit() {

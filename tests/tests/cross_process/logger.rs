@@ -5,10 +5,11 @@ use std::process::Command;
 use std::time::Duration;
 
 use test_support::{
-    assert_nothing_left, bin, leftover_services, scenario_with, wait_until, ChildGuard, TestEnv,
+    assert_nothing_left, bin, json, leftover_services, scenario_with, wait_until, ChildGuard,
+    TestEnv,
 };
 
-use crate::{check_accounting, json};
+use crate::check_accounting;
 
 fn start(
     name: &str,

@@ -16,7 +16,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 use std::time::Duration;
 
-use test_support::{bin, read_csv, run};
+use test_support::{bin, json, read_csv, run};
 
 /// Runs `fnnpid run` to completion.
 pub fn fnnpid_run(scenario: &Path, mode: &str, out: &Path, prefix: &str) -> Output {
@@ -45,13 +45,6 @@ pub fn assert_ok(what: &str, out: &Output) {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
-}
-
-/// Reads a JSON file.
-pub fn json(path: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
-    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()))
 }
 
 /// Checks the logger's accounting in run folder `dir` for a run of `ticks`

@@ -1,8 +1,8 @@
 //! A realtime run of a few seconds completes with telemetry for every tick.
 
-use test_support::{assert_nothing_left, short_scenario, TestEnv};
+use test_support::{assert_nothing_left, json, short_scenario, TestEnv};
 
-use crate::{assert_ok, check_accounting, fnnpid_run, json};
+use crate::{assert_ok, check_accounting, fnnpid_run};
 
 #[test]
 fn realtime_run_completes_with_telemetry_for_every_tick() {

@@ -13,9 +13,9 @@ use shared::msg::{
     command_flags as cf, telemetry_flags as tf, JointCommand, PlantState, Telemetry,
 };
 use shared::services::{self, Factory, Ipc, Service};
-use test_support::{assert_nothing_left, scenario_with, wait_until, ChildGuard, TestEnv};
+use test_support::{assert_nothing_left, json, scenario_with, wait_until, ChildGuard, TestEnv};
 
-use crate::{json, now_ns, serial, start, SPY_BUFFER};
+use crate::{now_ns, serial, start, SPY_BUFFER};
 
 /// What the fake plant sends.
 #[derive(Clone, Copy, Debug)]

@@ -5,11 +5,11 @@ use std::process::Command;
 use std::time::Duration;
 
 use test_support::{
-    assert_nothing_left, bin, nodes_of_pid, pid_alive, run, scenario_with, short_scenario,
+    assert_nothing_left, bin, json, nodes_of_pid, pid_alive, run, scenario_with, short_scenario,
     wait_until, TestEnv,
 };
 
-use crate::{children_of, json, launcher, serial};
+use crate::{children_of, launcher, serial};
 
 #[test]
 fn interrupted_launcher_stops_reaps_and_flushes_every_child() {

@@ -3,9 +3,11 @@
 
 use std::time::Duration;
 
-use test_support::{assert_nothing_left, leftover_services, scenario_with, wait_until, TestEnv};
+use test_support::{
+    assert_nothing_left, json, leftover_services, scenario_with, wait_until, TestEnv,
+};
 
-use crate::{json, serial, start};
+use crate::{serial, start};
 
 #[test]
 fn logger_killed_loop_does_not_notice_and_a_restarted_logger_records_the_gap() {

@@ -6,9 +6,9 @@ use std::time::{Duration, Instant};
 
 use shared::msg::{command_flags as cf, state_flags as sf, JointCommand, PlantState};
 use shared::services::Service;
-use test_support::{assert_nothing_left, scenario_with, ChildGuard, TestEnv};
+use test_support::{assert_nothing_left, json, scenario_with, ChildGuard, TestEnv};
 
-use crate::{json, serial, start, Spy};
+use crate::{serial, start, Spy};
 
 #[test]
 fn plant_killed_in_realtime_controller_commands_safe_and_exits_saying_when() {

@@ -65,12 +65,6 @@ fn start(name: &str, env: &TestEnv, scenario: &Path, mode: &str, extra: &[&str])
     ChildGuard::spawn(name, &mut cmd)
 }
 
-fn json(path: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
-    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()))
-}
-
 /// A node of the test with one subscriber on one service.
 struct Spy<T: Debug + ZeroCopySend + Copy + 'static> {
     sub: Subscriber<Ipc, T, ()>,

@@ -24,7 +24,8 @@ use std::process::{Command, Output};
 use std::time::Duration;
 
 use test_support::{
-    bin, missing_prerequisite, read_csv, repo_file, scenario_with, wait_until, ChildGuard, TestEnv,
+    bin, json, missing_prerequisite, read_csv, repo_file, scenario_with, wait_until, ChildGuard,
+    TestEnv,
 };
 
 const RUN_TIMEOUT: Duration = Duration::from_secs(120);
@@ -125,12 +126,6 @@ fn check_success(what: &str, out: &Output) -> String {
         String::from_utf8_lossy(&out.stderr)
     );
     stdout
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
-    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()))
 }
 
 /// Telemetry of every tick reached the logger: log.json and one row per tick.

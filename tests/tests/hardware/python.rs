@@ -4,11 +4,11 @@
 
 use std::process::Command;
 
-use test_support::{assert_nothing_left, repo_file, TestEnv};
+use test_support::{assert_nothing_left, json, repo_file, TestEnv};
 
 use crate::{
-    assert_every_tick_logged, assert_force_settles, check_success, close_the_loop, json,
-    one_second, python, python_plant, python_ready,
+    assert_every_tick_logged, assert_force_settles, check_success, close_the_loop, one_second,
+    python, python_plant, python_ready,
 };
 
 #[test]

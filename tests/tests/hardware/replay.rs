@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use test_support::{assert_nothing_left, bin, read_csv, run, scenario_with, TestEnv};
+use test_support::{assert_nothing_left, bin, json, read_csv, run, scenario_with, TestEnv};
 
-use crate::{check_success, json, one_second, RUN_TIMEOUT};
+use crate::{check_success, one_second, RUN_TIMEOUT};
 
 /// Records a lockstep run of `scenario` with `fnnpid run` into `dir`.
 fn record_lockstep(env: &TestEnv, scenario: &Path, dir: &Path) {

@@ -5,10 +5,10 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use test_support::{assert_nothing_left, bin, repo_file, run, scenario_with, TestEnv};
+use test_support::{assert_nothing_left, bin, json, repo_file, run, scenario_with, TestEnv};
 
 use crate::{
-    assert_every_tick_logged, assert_force_settles, check_success, json, one_second, python,
+    assert_every_tick_logged, assert_force_settles, check_success, one_second, python,
     python_ready, RUN_TIMEOUT,
 };
 

@@ -4,11 +4,11 @@
 
 use std::time::Duration;
 
-use test_support::{assert_nothing_left, scenario_with, ChildGuard, TestEnv};
+use test_support::{assert_nothing_left, json, scenario_with, ChildGuard, TestEnv};
 
 use crate::{
     assert_every_tick_logged, assert_force_settles, close_the_loop, controller, hwio, hwio_waiting,
-    json, one_second,
+    one_second,
 };
 
 #[test]
