@@ -24,8 +24,8 @@ use std::process::{Command, Output};
 use std::time::Duration;
 
 use test_support::{
-    bin, json, missing_prerequisite, read_csv, repo_file, scenario_with, wait_until, ChildGuard,
-    TestEnv,
+    assert_nothing_left, bin, json, missing_prerequisite, read_csv, repo_file, scenario_with,
+    wait_until, ChildGuard, TestEnv,
 };
 
 const RUN_TIMEOUT: Duration = Duration::from_secs(120);
@@ -185,6 +185,47 @@ fn close_the_loop(
     let io_stdout = check_success("I/O process", &io_out);
     check_success("logger", &logger.wait_output(RUN_TIMEOUT));
     io_stdout
+}
+
+/// How a test starts an I/O process (`hwio`, `python_plant`) on a clock.
+type Io = fn(&TestEnv, &Path, &str) -> Command;
+
+/// The I/O process `io` in lockstep closes the loop with the controller and
+/// the logger: every tick published, applied and logged, the force settles,
+/// nothing left. Returns the I/O process's stdout.
+fn lockstep_loop_closes(name: &str, io: Io) -> String {
+    let env = TestEnv::new(name);
+    let scenario = env.path("scenario.toml");
+    let ticks = one_second(&scenario);
+    let dir = env.path("run");
+    let mut io = io(&env, &scenario, "lockstep");
+    let out = close_the_loop(&env, &scenario, &dir, &mut io, "lockstep");
+    let counts = format!("{ticks} states published, {ticks} commands applied");
+    assert!(out.contains(&counts), "{out}");
+    assert_every_tick_logged(&dir, ticks);
+    assert_force_settles(&dir);
+    assert_nothing_left(&env.prefix);
+    out
+}
+
+/// The I/O process `io` on its own clock (`device`) drives a triggered
+/// controller: every tick logged, `timing.json` says `triggered`, nothing
+/// left. Returns its stdout, `timing.json` and the number of ticks.
+fn device_clock_drives_a_triggered_controller(
+    name: &str,
+    io: Io,
+) -> (String, serde_json::Value, u64) {
+    let env = TestEnv::new(name);
+    let scenario = env.path("scenario.toml");
+    let ticks = one_second(&scenario);
+    let dir = env.path("run");
+    let mut io = io(&env, &scenario, "device");
+    let out = close_the_loop(&env, &scenario, &dir, &mut io, "triggered");
+    assert_every_tick_logged(&dir, ticks);
+    let timing = json(&dir.join("timing.json"));
+    assert_eq!(timing["mode"], "triggered", "{timing}");
+    assert_nothing_left(&env.prefix);
+    (out, timing, ticks)
 }
 
 fn hwio(env: &TestEnv, scenario: &Path, clock: &str) -> Command {

@@ -4,11 +4,11 @@
 
 use std::process::Command;
 
-use test_support::{assert_nothing_left, json, repo_file, TestEnv};
+use test_support::repo_file;
 
 use crate::{
-    assert_every_tick_logged, assert_force_settles, check_success, close_the_loop, one_second,
-    python, python_plant, python_ready,
+    check_success, device_clock_drives_a_triggered_controller, lockstep_loop_closes, python,
+    python_plant, python_ready,
 };
 
 #[test]
@@ -16,27 +16,8 @@ fn python_plant_closes_the_loop_with_controller_and_logger() {
     if !python_ready() {
         return;
     }
-    let env = TestEnv::new("pylock");
-    let scenario = env.path("scenario.toml");
-    let ticks = one_second(&scenario);
-    let dir = env.path("run");
-    let out = close_the_loop(
-        &env,
-        &scenario,
-        &dir,
-        &mut python_plant(&env, &scenario, "lockstep"),
-        "lockstep",
-    );
+    let out = lockstep_loop_closes("pylock", python_plant);
     assert!(out.contains("plant.py: ready: prefix"), "{out}");
-    assert!(
-        out.contains(&format!(
-            "{ticks} states published, {ticks} commands applied"
-        )),
-        "{out}"
-    );
-    assert_every_tick_logged(&dir, ticks);
-    assert_force_settles(&dir);
-    assert_nothing_left(&env.prefix);
 }
 
 #[test]
@@ -44,22 +25,8 @@ fn python_plant_with_its_own_clock_drives_a_triggered_controller() {
     if !python_ready() {
         return;
     }
-    let env = TestEnv::new("pytrig");
-    let scenario = env.path("scenario.toml");
-    let ticks = one_second(&scenario);
-    let dir = env.path("run");
-    let out = close_the_loop(
-        &env,
-        &scenario,
-        &dir,
-        &mut python_plant(&env, &scenario, "device"),
-        "triggered",
-    );
+    let (out, _, _) = device_clock_drives_a_triggered_controller("pytrig", python_plant);
     assert!(out.contains("plant.py: stopping: run ended"), "{out}");
-    assert_every_tick_logged(&dir, ticks);
-    let timing = json(&dir.join("timing.json"));
-    assert_eq!(timing["mode"], "triggered", "{timing}");
-    assert_nothing_left(&env.prefix);
 }
 
 #[test]

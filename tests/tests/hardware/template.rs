@@ -4,62 +4,29 @@
 
 use std::time::Duration;
 
-use test_support::{assert_nothing_left, json, scenario_with, ChildGuard, TestEnv};
+use test_support::{assert_nothing_left, scenario_with, ChildGuard, TestEnv};
 
 use crate::{
-    assert_every_tick_logged, assert_force_settles, close_the_loop, controller, hwio, hwio_waiting,
-    one_second,
+    controller, device_clock_drives_a_triggered_controller, hwio, hwio_waiting,
+    lockstep_loop_closes,
 };
 
 #[test]
 fn template_lockstep_closes_the_loop_with_controller_and_logger() {
-    let env = TestEnv::new("hwlock");
-    let scenario = env.path("scenario.toml");
-    let ticks = one_second(&scenario);
-    let dir = env.path("run");
-    let out = close_the_loop(
-        &env,
-        &scenario,
-        &dir,
-        &mut hwio(&env, &scenario, "lockstep"),
-        "lockstep",
-    );
+    let out = lockstep_loop_closes("hwlock", hwio);
     assert!(out.contains("hwio: ready: prefix"), "{out}");
     assert!(out.contains("hwio: stopping: run ended"), "{out}");
-    assert!(
-        out.contains(&format!(
-            "{ticks} states published, {ticks} commands applied"
-        )),
-        "{out}"
-    );
-    assert_every_tick_logged(&dir, ticks);
-    assert_force_settles(&dir);
-    assert_nothing_left(&env.prefix);
 }
 
 #[test]
 fn template_device_clock_drives_a_triggered_controller() {
-    let env = TestEnv::new("hwtrig");
-    let scenario = env.path("scenario.toml");
-    let ticks = one_second(&scenario);
-    let dir = env.path("run");
-    let out = close_the_loop(
-        &env,
-        &scenario,
-        &dir,
-        &mut hwio(&env, &scenario, "device"),
-        "triggered",
-    );
+    let (out, timing, ticks) = device_clock_drives_a_triggered_controller("hwtrig", hwio);
     assert!(out.contains("hwio: stopping: run ended"), "{out}");
-    assert_every_tick_logged(&dir, ticks);
-    let timing = json(&dir.join("timing.json"));
-    assert_eq!(timing["mode"], "triggered", "{timing}");
     assert_eq!(timing["timing"]["ticks"].as_u64(), Some(ticks), "{timing}");
     assert!(
         timing["timing"]["skipped"].is_u64(),
         "missed device cycles are counted: {timing}"
     );
-    assert_nothing_left(&env.prefix);
 }
 
 #[test]
