@@ -12,6 +12,7 @@ use controller::{Controller, Observation};
 use nalgebra::Vector2;
 use plant_sim::Plant;
 use shared::msg::{command_flags, JointCommand, PlantState};
+use shared::process::now_ns;
 use shared::services::{self, Service, LOOP_BUFFER};
 use shared::Scenario;
 use test_support::{bin, ChildGuard, TestEnv};
@@ -51,6 +52,24 @@ fn obs(s: &plant_sim::PlantSample) -> Observation {
         q: s.q,
         dq: s.dq,
         f_n: s.f_n,
+    }
+}
+
+/// The state message of plant sample `s`, stamped `stamp_ns`.
+fn state_of(s: &plant_sim::PlantSample, stamp_ns: u64) -> PlantState {
+    PlantState {
+        tick: s.tick,
+        stamp_ns,
+        t: s.t,
+        q: [s.q.x, s.q.y],
+        dq: [s.dq.x, s.dq.y],
+        ee: [s.ee.x, s.ee.y],
+        ee_vel: [s.ee_vel.x, s.ee_vel.y],
+        force: [s.force.x, s.force.y],
+        f_n: s.f_n,
+        penetration: s.penetration,
+        flags: 0,
+        reserved: 0,
     }
 }
 
@@ -108,20 +127,8 @@ fn lockstep_loop_closes_and_equals_the_in_process_loop() {
     for k in 0..TICKS {
         let s = plant.sample();
         state_pub
-            .send_copy(PlantState {
-                tick: s.tick,
-                stamp_ns: 1, // any past CLOCK_MONOTONIC value
-                t: s.t,
-                q: [s.q.x, s.q.y],
-                dq: [s.dq.x, s.dq.y],
-                ee: [s.ee.x, s.ee.y],
-                ee_vel: [s.ee_vel.x, s.ee_vel.y],
-                force: [s.force.x, s.force.y],
-                f_n: s.f_n,
-                penetration: s.penetration,
-                flags: 0,
-                reserved: 0,
-            })
+            // Any past CLOCK_MONOTONIC value will do in lockstep.
+            .send_copy(state_of(&s, 1))
             .unwrap();
         let t0 = Instant::now();
         let c: JointCommand = loop {
@@ -297,30 +304,7 @@ fn realtime_run_has_telemetry_for_every_tick() {
             plant.step(tau);
         }
         let s = plant.sample();
-        state_pub
-            .send_copy(PlantState {
-                tick: s.tick,
-                stamp_ns: {
-                    let mut ts = libc::timespec {
-                        tv_sec: 0,
-                        tv_nsec: 0,
-                    };
-                    // SAFETY: valid out-pointer.
-                    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-                    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-                },
-                t: s.t,
-                q: [s.q.x, s.q.y],
-                dq: [s.dq.x, s.dq.y],
-                ee: [s.ee.x, s.ee.y],
-                ee_vel: [s.ee_vel.x, s.ee_vel.y],
-                force: [s.force.x, s.force.y],
-                f_n: s.f_n,
-                penetration: s.penetration,
-                flags: 0,
-                reserved: 0,
-            })
-            .unwrap();
+        state_pub.send_copy(state_of(&s, now_ns())).unwrap();
     }
     let out = child.wait_output(Duration::from_secs(20));
     assert!(

@@ -15,7 +15,8 @@ use shared::msg::{
 use shared::services::{self, Factory, Ipc, Service};
 use test_support::{assert_nothing_left, json, scenario_with, wait_until, ChildGuard, TestEnv};
 
-use crate::{now_ns, serial, start, SPY_BUFFER};
+use crate::{serial, start, SPY_BUFFER};
+use shared::process::now_ns;
 
 /// What the fake plant sends.
 #[derive(Clone, Copy, Debug)]

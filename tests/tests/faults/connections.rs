@@ -8,7 +8,8 @@ use shared::msg::Telemetry;
 use shared::services::{self, Ipc, Service};
 use test_support::{assert_nothing_left, TestEnv};
 
-use crate::{now_ns, serial, SPY_BUFFER};
+use crate::{serial, SPY_BUFFER};
+use shared::process::now_ns;
 
 /// iceoryx2 updates a publisher's connections inside `send` when a
 /// subscriber joins or leaves. The loops call `update_connections()` ahead of

@@ -6,7 +6,8 @@ use test_support::{
     assert_nothing_left, json, missing_prerequisite, scenario_with, wait_until, TestEnv,
 };
 
-use crate::{children_of, launcher, now_ns, serial};
+use crate::{children_of, launcher, serial};
+use shared::process::now_ns;
 
 /// Spins a SCHED_FIFO thread of priority `prio` on every CPU for `dur`.
 /// Returns false when the scheduler refuses (not root).
