@@ -4,11 +4,12 @@
 use std::process::Command;
 use std::time::Duration;
 
-use tests::{
-    assert_nothing_left, bin, leftover_services, scenario_with, wait_until, ChildGuard, TestEnv,
+use test_support::{
+    assert_nothing_left, bin, json, leftover_services, scenario_with, wait_until, ChildGuard,
+    TestEnv,
 };
 
-use crate::{check_accounting, json};
+use crate::check_accounting;
 
 fn start(
     name: &str,
