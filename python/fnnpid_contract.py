@@ -33,6 +33,9 @@ DEFAULT_LOGGER_BUFFER = 16384
 DEFAULT_REALTIME_LOGGER_BUFFER = 2048
 
 
+#: Shortest period (ns) whose default connection lead is not 0
+#: (``shared::scenario::LEAD_MIN_PERIOD_NS``).
+LEAD_MIN_PERIOD_NS = 1_000_000
 #: The kernel's PM QoS CPU-latency device (``shared::pm_qos::CPU_DMA_LATENCY``).
 CPU_DMA_LATENCY = "/dev/cpu_dma_latency"
 
@@ -51,9 +54,12 @@ def cpu_latency_for(runtime: dict, lockstep: bool):
 
 def connection_lead_ns(runtime: dict, period_ns: int) -> int:
     """``runtime.connection_lead_ns``: how long before each cycle a device
-    updates its ports' connections; default 200 µs, at most a quarter period."""
+    updates its ports' connections; default 200 µs, at most a quarter period,
+    for periods of 1 ms or more, else 0 (``RuntimeSpec::connection_lead_ns``)."""
     lead = runtime.get("connection_lead_ns")
-    return min(200_000, period_ns // 4) if lead is None else lead
+    if lead is not None:
+        return lead
+    return min(200_000, period_ns // 4) if period_ns >= LEAD_MIN_PERIOD_NS else 0
 
 
 def logger_buffer_for(runtime: dict, lockstep: bool) -> int:

@@ -317,6 +317,9 @@ def main(argv=None):
             break
         msg = arm.sample(k, k * period_s, c.StateFlags.SAFE_MODE if was_safe else 0)
         state.send_copy(msg)
+        if device:
+            # After the sample is out, as the Rust plant does.
+            state.update_connections()
         guard.stamps[k] = msg.stamp_ns
         guard.stamps.pop(k - 64, None)
         published += 1

@@ -316,6 +316,9 @@ pub fn run_realtime(ports: &Ports, scenario: &Scenario, stats: &mut PlantStats) 
         }
         ports.publish(&plant.sample(), flags)?;
         stats.published += 1;
+        // The sample is out: a peer that joined or left is paid here, not in
+        // the next sample's publish.
+        ports.update_connections();
         if final_seen {
             break;
         }

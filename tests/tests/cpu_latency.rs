@@ -113,12 +113,6 @@ fn run(
     (seen, out, out_dir)
 }
 
-fn json(path: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(path)
-        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
-    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{} is not JSON: {e}", path.display()))
-}
-
 fn show(out: &std::process::Output) -> String {
     format!(
         "status {}\nstdout:\n{}\nstderr:\n{}",

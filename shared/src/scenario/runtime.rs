@@ -129,8 +129,9 @@ pub struct RuntimeSpec {
     /// Realtime and triggered: wake this long before each release (controller)
     /// or each sample (plant) to let iceoryx2 update the ports' connections, so
     /// a subscriber joining or leaving is paid before the tick, not inside its
-    /// `send()` (ns, 0 = off: iceoryx2 updates inside the next `send()`).
-    /// Default: 200 µs, at most a quarter of the period.
+    /// `send()` (ns, 0 = off). Default: 200 µs, at most a quarter of the
+    /// period, for periods of 1 ms or more; 0 below. Either way the loops also
+    /// update right after each tick's sends.
     pub connection_lead_ns: Option<u64>,
     /// Lockstep/triggered polling: busy-poll this long before yielding (ns).
     /// Default 0: poll with `sched_yield` from the start, which measured
@@ -170,6 +171,9 @@ impl Default for RuntimeSpec {
     }
 }
 
+/// Shortest period (ns) whose default `connection_lead_ns` is not 0.
+pub const LEAD_MIN_PERIOD_NS: u64 = 1_000_000;
+
 /// Largest `logger_buffer` accepted (samples).
 pub const MAX_LOGGER_BUFFER: usize = 1 << 20;
 
@@ -191,10 +195,19 @@ impl RuntimeSpec {
     }
 
     /// How long before each release the loops update their connections (ns):
-    /// `connection_lead_ns`, or 200 µs but at most a quarter of the period.
+    /// `connection_lead_ns`, or by default 200 µs but at most a quarter of the
+    /// period, for periods of at least [`LEAD_MIN_PERIOD_NS`]; below that 0
+    /// (the loops update right after each tick's sends instead: a second
+    /// wake-up per period measured worse at 10 kHz, docs/BENCHMARKS.md).
     pub fn connection_lead_ns(&self, timing: &Timing) -> u64 {
-        self.connection_lead_ns
-            .unwrap_or_else(|| (Self::period_ns(timing) / 4).min(200_000))
+        self.connection_lead_ns.unwrap_or_else(|| {
+            let p = Self::period_ns(timing);
+            if p >= LEAD_MIN_PERIOD_NS {
+                (p / 4).min(200_000)
+            } else {
+                0
+            }
+        })
     }
 
     /// The CPU-latency request of a process (µs), or `None` for none:

@@ -135,7 +135,10 @@ print(c.CONTRACT_VERSION, c.LOOP_BUFFER, c.DEFAULT_LOGGER_BUFFER,
       c.logger_buffer_for({}, True), c.logger_buffer_for({}, False),
       c.logger_buffer_for({"realtime_logger_buffer": 64}, False),
       c.connection_lead_ns({}, 1_000_000), c.connection_lead_ns({}, 100_000),
-      c.connection_lead_ns({"connection_lead_ns": 0}, 1_000_000))
+      c.connection_lead_ns({"connection_lead_ns": 0}, 1_000_000),
+      c.CPU_DMA_LATENCY, c.cpu_latency_for({}, False), c.cpu_latency_for({}, True),
+      c.cpu_latency_for({"cpu_latency_us": "off"}, False),
+      c.cpu_latency_for({"cpu_latency_us": 50}, True))
 "#;
     let out = Command::new(python())
         .args(["-c", script])
@@ -152,7 +155,7 @@ print(c.CONTRACT_VERSION, c.LOOP_BUFFER, c.DEFAULT_LOGGER_BUFFER,
         })
     };
     let expected = format!(
-        "{} {} {} {} {} {} {} 64 {} {} 0",
+        "{} {} {} {} {} {} {} 64 {} {} 0 {} 0 None None 50",
         shared::msg::CONTRACT_VERSION,
         shared::services::LOOP_BUFFER,
         rt.logger_buffer,
@@ -162,7 +165,10 @@ print(c.CONTRACT_VERSION, c.LOOP_BUFFER, c.DEFAULT_LOGGER_BUFFER,
         rt.logger_buffer_for(false),
         lead(1e-3),
         lead(1e-4),
+        shared::pm_qos::CPU_DMA_LATENCY,
     );
+    assert_eq!(rt.cpu_latency_for(false), Some(0));
+    assert_eq!(rt.cpu_latency_for(true), None);
     assert_eq!(
         stdout.trim(),
         expected,
