@@ -181,6 +181,7 @@ fn run(args: &Args) -> Result<ExitCode> {
         deadline_ns: rts.deadline_ns(&scenario.timing),
         release_offset_ns: rts.release_offset_ns(&scenario.timing),
         connection_lead_ns: rts.connection_lead_ns(&scenario.timing),
+        max_consecutive_misses: rts.max_consecutive_misses(&scenario.timing),
         rt: rts.clone(),
     };
     let mut lp = Loop::new(cfg, ports, ctrl, scenario.sensor.range, hlog);

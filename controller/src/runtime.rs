@@ -69,6 +69,8 @@ pub struct LoopConfig {
     pub release_offset_ns: u64,
     /// Wake this long before each release to update the ports' connections (ns).
     pub connection_lead_ns: u64,
+    /// Consecutive misses that trigger the safe stop (0: never).
+    pub max_consecutive_misses: u32,
     /// Runtime settings.
     pub rt: RuntimeSpec,
 }
@@ -516,7 +518,7 @@ impl Loop {
     }
 
     fn miss_limit(&self) -> Option<Outcome> {
-        let limit = self.cfg.rt.max_consecutive_misses;
+        let limit = self.cfg.max_consecutive_misses;
         (limit > 0 && self.stats.consecutive_misses >= limit).then(|| {
             Outcome::SafeStop(format!(
                 "{} consecutive deadline misses (limit runtime.max_consecutive_misses = {limit}) at tick {}",

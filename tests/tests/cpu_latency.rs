@@ -66,7 +66,7 @@ fn run(
     let scenario = env.path("scenario.toml");
     scenario_with(&scenario, |s| {
         s.timing.duration_s = 3.0;
-        s.runtime.max_consecutive_misses = 0;
+        s.runtime.max_consecutive_misses = Some(0);
         s.runtime.cpu_latency_us = cpu_latency;
     });
     let out_dir = env.path("run");

@@ -267,7 +267,7 @@ fn prepare(args: &SoakArgs) -> Result<(Scenario, PathBuf, PathBuf), BadInput> {
     spec.timing.period_s = 1e-3;
     spec.timing.duration_s = args.duration.as_secs_f64().round();
     // A soak measures; a transient overload must not end it.
-    spec.runtime.max_consecutive_misses = 0;
+    spec.runtime.max_consecutive_misses = Some(0);
     let scenario =
         Scenario::from_spec(spec, "soak").map_err(|e| BadInput(format!("soak scenario: {e}")))?;
     let out = &args.out;

@@ -94,8 +94,11 @@ pub struct RuntimeSpec {
     /// A tick misses its deadline when its command is published later than this
     /// after its planned release (ns). Default: the period.
     pub deadline_ns: Option<u64>,
-    /// Realtime: this many consecutive misses trigger the safe stop (0 = never).
-    pub max_consecutive_misses: u32,
+    /// Realtime: this many consecutive misses trigger the safe stop (0 =
+    /// never). Default: the ticks in [`MISS_STREAK_DEFAULT_NS`] (50 ms), at
+    /// least 10: this machine's hypervisor stalls a vCPU for up to ~10 ms, and
+    /// the plant holds a command for `command_timeout_ticks` meanwhile.
+    pub max_consecutive_misses: Option<u32>,
     /// After this many consecutive releases without a new valid state, the
     /// controller commands the safe output (before that it holds its last command).
     /// Default 20, as long as the plant holds a command (`command_timeout_ticks`):
@@ -154,7 +157,7 @@ impl Default for RuntimeSpec {
             spin_ns: 0,
             release_offset_ns: None,
             deadline_ns: None,
-            max_consecutive_misses: 10,
+            max_consecutive_misses: None,
             stale_ticks: 20,
             plant_lost_ticks: 1000,
             safe_policy: SafePolicy::ZeroTorque,
@@ -170,6 +173,9 @@ impl Default for RuntimeSpec {
         }
     }
 }
+
+/// Default time span of the consecutive-miss safe stop (ns).
+pub const MISS_STREAK_DEFAULT_NS: u64 = 50_000_000;
 
 /// Shortest period (ns) whose default `connection_lead_ns` is not 0.
 pub const LEAD_MIN_PERIOD_NS: u64 = 1_000_000;
@@ -207,6 +213,15 @@ impl RuntimeSpec {
             } else {
                 0
             }
+        })
+    }
+
+    /// The consecutive-miss limit of the safe stop (0: never):
+    /// `max_consecutive_misses`, or the ticks in 50 ms, at least 10.
+    pub fn max_consecutive_misses(&self, timing: &Timing) -> u32 {
+        self.max_consecutive_misses.unwrap_or_else(|| {
+            let p = Self::period_ns(timing).max(1);
+            u32::try_from((MISS_STREAK_DEFAULT_NS / p).max(10)).unwrap_or(u32::MAX)
         })
     }
 

@@ -116,7 +116,7 @@ impl TestEnv {
 /// A test of the safe stop sets its own limit with [`scenario_with`].
 pub fn short_scenario(dest: &Path, duration_s: f64, period_s: Option<f64>) -> u64 {
     scenario_with(dest, |spec| {
-        spec.runtime.max_consecutive_misses = 0;
+        spec.runtime.max_consecutive_misses = Some(0);
         spec.timing.duration_s = duration_s;
         if let Some(p) = period_s {
             spec.timing.period_s = p;

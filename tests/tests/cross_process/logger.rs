@@ -60,7 +60,7 @@ fn stalled_logger_writes_gaps_and_accounts_for_every_tick() {
         s.timing.duration_s = 2.0;
         s.runtime.realtime_logger_buffer = 64;
         // A stall of this shared machine must not end the run early.
-        s.runtime.max_consecutive_misses = 0;
+        s.runtime.max_consecutive_misses = Some(0);
     });
     let period_ms = 1000.0 * 2.0 / ticks as f64;
     let dir = env.path("run");
@@ -156,7 +156,7 @@ fn standalone_logger_ends_by_itself_after_the_controller_is_killed() {
     let ticks = scenario_with(&scenario, |s| {
         s.timing.duration_s = 600.0;
         s.runtime.lockstep_timeout_ms = 300;
-        s.runtime.max_consecutive_misses = 0;
+        s.runtime.max_consecutive_misses = Some(0);
     });
     let dir = env.path("run");
     let (logger, plant, controller) = logged_run(&env, &scenario, &dir, "realtime");

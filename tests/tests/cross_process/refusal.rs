@@ -23,7 +23,7 @@ fn second_controller_and_second_run_on_the_same_prefix_are_refused() {
     scenario_with(&scenario, |s| {
         s.timing.duration_s = 60.0;
         // A stall of this shared machine must not end the first run.
-        s.runtime.max_consecutive_misses = 0;
+        s.runtime.max_consecutive_misses = Some(0);
     });
     let plant = start("plant_sim", &env, &scenario);
     let controller = start("controller", &env, &scenario);

@@ -69,7 +69,7 @@ fn a_process_of_another_user_cannot_open_or_publish_into_the_services() {
     let scenario = env.path("scenario.toml");
     scenario_with(&scenario, |s| {
         s.timing.duration_s = 60.0;
-        s.runtime.max_consecutive_misses = 0;
+        s.runtime.max_consecutive_misses = Some(0);
     });
     let public = public_dir(&env);
     std::fs::copy(&scenario, public.join("scenario.toml")).unwrap();

@@ -18,7 +18,7 @@ fn controller_killed_plant_goes_safe_keeps_publishing_and_a_new_controller_takes
     scenario_with(&scenario, |s| {
         s.timing.duration_s = 120.0;
         s.runtime.command_timeout_ticks = timeout_ticks;
-        s.runtime.max_consecutive_misses = 0;
+        s.runtime.max_consecutive_misses = Some(0);
         s.runtime.plant_lost_ticks = 100_000;
     });
     let mut spy = Spy::<PlantState>::new(&env.prefix, Service::State);

@@ -18,7 +18,7 @@ fn interrupted_launcher_stops_reaps_and_flushes_every_child() {
     let scenario = env.path("scenario.toml");
     let ticks = scenario_with(&scenario, |s| {
         s.timing.duration_s = 60.0;
-        s.runtime.max_consecutive_misses = 0;
+        s.runtime.max_consecutive_misses = Some(0);
     });
     let dir = env.path("run");
     let mut l = launcher(&env, &scenario, "realtime", &dir);

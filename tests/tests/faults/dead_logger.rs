@@ -16,7 +16,7 @@ fn logger_killed_loop_does_not_notice_and_a_restarted_logger_records_the_gap() {
     let scenario = env.path("scenario.toml");
     let ticks = scenario_with(&scenario, |s| {
         s.timing.duration_s = 5.0;
-        s.runtime.max_consecutive_misses = 0;
+        s.runtime.max_consecutive_misses = Some(0);
     });
     let (a, b, c) = (env.path("logger-a"), env.path("logger-b"), env.path("ctrl"));
     for d in [&a, &b, &c] {

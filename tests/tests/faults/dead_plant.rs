@@ -20,7 +20,7 @@ fn plant_killed_in_realtime_controller_commands_safe_and_exits_saying_when() {
         s.timing.duration_s = 60.0;
         s.runtime.stale_ticks = stale_ticks;
         s.runtime.plant_lost_ticks = lost_ticks;
-        s.runtime.max_consecutive_misses = 0;
+        s.runtime.max_consecutive_misses = Some(0);
     });
     let dir = env.path("run");
     let mut spy = Spy::<JointCommand>::new(&env.prefix, Service::Command);
@@ -115,7 +115,7 @@ fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_p
         s.timing.duration_s = 60.0;
         // Long enough that "plant lost" cannot come first.
         s.runtime.plant_lost_ticks = 20_000;
-        s.runtime.max_consecutive_misses = 0;
+        s.runtime.max_consecutive_misses = Some(0);
     });
     let dir = env.path("run");
     let mut commands = Spy::<JointCommand>::new(&env.prefix, Service::Command);

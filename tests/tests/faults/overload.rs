@@ -55,7 +55,7 @@ fn overload_on_both_cores_counts_misses_and_triggers_the_safe_stop() {
     let mut prio = 80;
     scenario_with(&scenario, |s| {
         s.timing.duration_s = 30.0;
-        s.runtime.max_consecutive_misses = limit;
+        s.runtime.max_consecutive_misses = Some(limit);
         prio = i32::from(s.runtime.priority);
     });
     let dir = env.path("run");

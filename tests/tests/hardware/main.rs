@@ -36,7 +36,7 @@ const RUN_TIMEOUT: Duration = Duration::from_secs(120);
 fn one_second(dest: &Path) -> u64 {
     scenario_with(dest, |s| {
         s.timing.duration_s = 1.0;
-        s.runtime.max_consecutive_misses = 0;
+        s.runtime.max_consecutive_misses = Some(0);
         s.runtime.plant_lost_ticks = 100_000;
     })
 }

@@ -152,7 +152,7 @@ fn fnnpid_run_with_a_plant_that_dies_early_keeps_partial_metrics_and_the_safe_st
     let scenario = env.path("scenario.toml");
     let ticks = scenario_with(&scenario, |s| {
         s.timing.duration_s = 30.0;
-        s.runtime.max_consecutive_misses = 0;
+        s.runtime.max_consecutive_misses = Some(0);
     });
     // A device that fails after 1.5 s (killed by `timeout`, exit 124).
     let plant = env.path("dying-plant.sh");

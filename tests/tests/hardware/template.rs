@@ -35,7 +35,7 @@ fn template_stops_cleanly_on_sigterm() {
     let scenario = env.path("scenario.toml");
     scenario_with(&scenario, |s| {
         s.timing.duration_s = 30.0;
-        s.runtime.max_consecutive_misses = 0;
+        s.runtime.max_consecutive_misses = Some(0);
         s.runtime.plant_lost_ticks = 200;
         s.runtime.stale_ticks = 3;
     });
