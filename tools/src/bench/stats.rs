@@ -87,8 +87,8 @@ pub struct Ratios {
 }
 
 impl Ratios {
-    /// `a / b` per percentile; a zero denominator gives 0 (and is flagged in
-    /// the Markdown), so that bench.json never holds NaN or infinity.
+    /// `a / b` per percentile; each is [`ratio`], so an operand that is 0 or
+    /// not finite gives NaN (null in bench.json, "invalid" in bench.md).
     pub fn of(a: &Percentiles, b: &Percentiles) -> Self {
         Self {
             p50: ratio(a.p50, b.p50),
@@ -99,13 +99,21 @@ impl Ratios {
     }
 }
 
-/// `a / b`, or 0 where `b` is not a positive number.
+/// `a / b`, or NaN (invalid) unless both are finite and positive: a figure
+/// of 0 is a measurement that did not happen (no samples, a failed run), and
+/// a ratio built on it must never count as meeting a target. serde_json writes
+/// NaN as `null`.
 pub fn ratio(a: f64, b: f64) -> f64 {
-    if b > 0.0 && a.is_finite() && b.is_finite() {
+    if a > 0.0 && b > 0.0 && a.is_finite() && b.is_finite() {
         a / b
     } else {
-        0.0
+        f64::NAN
     }
+}
+
+/// [`ratio`] as an `Option`: `None` when invalid.
+pub fn valid_ratio(a: f64, b: f64) -> Option<f64> {
+    Some(ratio(a, b)).filter(|r| r.is_finite())
 }
 
 /// A histogram of nanoseconds from 1 ns to [`MAX_NS`], 3 significant digits.
@@ -164,10 +172,42 @@ mod tests {
     }
 
     #[test]
-    fn ratio_of_zero_is_zero_not_nan() {
-        assert_eq!(ratio(1.0, 0.0), 0.0);
-        assert_eq!(ratio(f64::NAN, 1.0), 0.0);
+    fn ratio_of_zero_or_non_finite_operands_is_invalid() {
         assert_eq!(ratio(3.0, 2.0), 1.5);
+        for (a, b) in [
+            (1.0, 0.0),
+            (0.0, 1.0),
+            (0.0, 0.0),
+            (-1.0, 2.0),
+            (f64::NAN, 1.0),
+            (1.0, f64::NAN),
+            (f64::INFINITY, 1.0),
+            (1.0, f64::INFINITY),
+        ] {
+            assert!(ratio(a, b).is_nan(), "ratio({a}, {b}) must be invalid");
+            assert_eq!(valid_ratio(a, b), None);
+        }
+        assert_eq!(valid_ratio(3.0, 2.0), Some(1.5));
+    }
+
+    #[test]
+    fn invalid_ratios_are_null_in_json() {
+        let r = Ratios::of(
+            &Percentiles {
+                p50: 1.0,
+                p99: 2.0,
+                ..Percentiles::default()
+            },
+            &Percentiles {
+                p50: 2.0,
+                ..Percentiles::default()
+            },
+        );
+        assert_eq!(r.p50, 0.5);
+        let v = serde_json::to_value(r).unwrap();
+        assert_eq!(v["p50"], serde_json::json!(0.5));
+        assert!(v["p99"].is_null());
+        assert!(v["max"].is_null());
     }
 
     #[test]
