@@ -1,7 +1,9 @@
 //! cyclictest (Debian's `rt-tests`): the floor under the controller's wake-up.
 //!
 //! Run as `cyclictest -m -p PRIO -i INTERVAL -a CPU -h BUCKETS -l LOOPS -q`,
-//! its histogram (one line per microsecond: `bucket count`) is read back into
+//! which writes 0 to `/dev/cpu_dma_latency` and holds it for the whole run
+//! (the CPUs then stay out of deep idle states), or with `--laptop` added,
+//! which makes no such request. Its histogram (one line per microsecond: `bucket count`) is read back into
 //! an HdrHistogram so both sides of every comparison share one percentile code.
 //! Installed with `apt-get install -y rt-tests` when missing.
 
@@ -73,7 +75,7 @@ fn find_on_path(name: &str) -> Option<PathBuf> {
         .find(|p| p.is_file())
 }
 
-/// What one cyclictest run gave.
+/// What one cyclictest run gave (or several, merged with [`Outcome::merge`]).
 #[derive(Debug, Clone)]
 pub struct Outcome {
     /// Wake-up latencies (ns, 1 µs resolution; overflows recorded at the bucket limit).
@@ -89,16 +91,18 @@ pub struct Outcome {
 }
 
 /// Runs cyclictest for `loops` wake-ups at `interval_us`, one thread at
-/// SCHED_FIFO `priority`, pinned to `cpu`, memory locked.
+/// SCHED_FIFO `priority`, pinned to `cpu`, memory locked; holding the CPU
+/// latency request (its default) unless `laptop`.
 pub fn run(
     exe: &Path,
     interval_us: u64,
     loops: u64,
     priority: u8,
     cpu: usize,
+    laptop: bool,
     log: &Path,
 ) -> Result<Outcome> {
-    let args: Vec<String> = vec![
+    let mut args: Vec<String> = vec![
         "-m".into(),
         "-p".into(),
         priority.to_string(),
@@ -112,6 +116,9 @@ pub fn run(
         loops.to_string(),
         "-q".into(),
     ];
+    if laptop {
+        args.push("--laptop".into());
+    }
     let command = format!("{} {}", exe.display(), args.join(" "));
     let mut cmd = Command::new(exe);
     cmd.args(&args);
@@ -126,6 +133,36 @@ pub fn run(
         .with_context(|| format!("cannot read cyclictest's histogram in {}", log.display()))?;
     o.command = command;
     Ok(o)
+}
+
+impl Outcome {
+    /// Adds another run's wake-ups (an interleaved repetition of the same run).
+    pub fn merge(&mut self, other: &Outcome) {
+        let _ = self.hist.add(&other.hist);
+        self.max_ns = self.max_ns.max(other.max_ns);
+        self.overflows += other.overflows;
+        self.late_by_period += other.late_by_period;
+        if self.command.is_empty() {
+            self.command.clone_from(&other.command);
+        }
+    }
+
+    /// Share of wake-ups later than one interval (NaN without wake-ups).
+    pub fn late_share(&self) -> f64 {
+        if self.hist.is_empty() {
+            f64::NAN
+        } else {
+            self.late_by_period as f64 / self.hist.len() as f64
+        }
+    }
+
+    /// Percentiles, with the max cyclictest reported (the histogram holds
+    /// overflows at that value).
+    pub fn percentiles(&self) -> stats::Percentiles {
+        let mut p = stats::Percentiles::of(&self.hist);
+        p.max = self.max_ns as f64;
+        p
+    }
 }
 
 /// Parses the `-h` output of cyclictest (one thread).
@@ -222,6 +259,20 @@ mod tests {
         assert_eq!(o.overflows, 2);
         assert_eq!(o.hist.len(), 102);
         assert_eq!(o.late_by_period, 3);
+    }
+
+    #[test]
+    fn merged_runs_add_wakeups_and_keep_the_worst() {
+        let mut a = parse(SAMPLE, 1000).unwrap();
+        a.command = "ct".into();
+        let b = parse(&SAMPLE.replace("01500", "02500"), 1000).unwrap();
+        a.merge(&b);
+        assert_eq!(a.hist.len(), 200);
+        assert_eq!(a.late_by_period, 2);
+        assert_eq!(a.max_ns, 2_500_000);
+        assert_eq!(a.command, "ct");
+        assert!((a.late_share() - 0.01).abs() < 1e-12);
+        assert_eq!(a.percentiles().max, 2_500_000.0);
     }
 
     #[test]
