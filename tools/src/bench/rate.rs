@@ -1,6 +1,13 @@
 //! Stage 3, highest clean rate: `fnnpid run --mode realtime` (plant,
-//! controller and logger) at each rate of a sweep, beside cyclictest at the
-//! same interval for the same time.
+//! controller and logger, the CPU latency request held) at each rate of a
+//! sweep, then cyclictest (default: the request held too) at the same
+//! interval, CPU and priority for the same time.
+//!
+//! A rate is clean when its run completed and its miss ratio is at most
+//! `max(1e-3, 2 × cyclictest's share of wake-ups later than one period)`:
+//! the machine's own floor at that rate, doubled, or 1e-3, whichever is
+//! larger. The highest clean rate is the highest rate at which it and every
+//! lower rate of the sweep are clean.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -12,10 +19,28 @@ use serde::Serialize;
 use super::cyclictest;
 use super::looprun::{self, Bins, LoopRun};
 use super::procs::ProcUsage;
+use super::stats;
 use super::variant::Variant;
 
-/// Largest miss ratio of a "clean" rate.
+/// Largest miss ratio of a "clean" rate, whatever cyclictest gives.
 pub const CLEAN_MISS_RATIO: f64 = 1e-3;
+
+/// A rate's miss ratio may be this many times cyclictest's late share.
+pub const CLEAN_CYCLICTEST_FACTOR: f64 = 2.0;
+
+/// The largest clean miss ratio at a rate where `late_share` of cyclictest's
+/// wake-ups were later than one period (NaN, no cyclictest figure: 1e-3).
+pub fn miss_ratio_limit(late_share: f64) -> f64 {
+    let ct = CLEAN_CYCLICTEST_FACTOR * late_share;
+    if ct.is_finite() {
+        CLEAN_MISS_RATIO.max(ct)
+    } else {
+        CLEAN_MISS_RATIO
+    }
+}
+
+/// The phases of a tick reported under `timing.phases`, in order.
+pub const PHASES: [&str; 4] = ["wake", "drain", "compute", "send"];
 
 /// One rate of the sweep.
 #[derive(Debug, Clone, Serialize)]
@@ -28,6 +53,8 @@ pub struct RateRow {
     pub misses: u64,
     /// `misses / ticks`.
     pub miss_ratio: f64,
+    /// Controller release lateness p99 (ns).
+    pub lateness_p99_ns: f64,
     /// Controller release lateness p99.9 (ns).
     pub lateness_p999_ns: f64,
     /// Controller release lateness max (ns).
@@ -42,6 +69,19 @@ pub struct RateRow {
     pub cyclictest_late: u64,
     /// cyclictest wake-ups.
     pub cyclictest_loops: u64,
+    /// cyclictest wake-up latency p99 at this interval, same CPU and priority (ns).
+    pub cyclictest_p99_ns: f64,
+    /// `lateness_p99_ns / cyclictest_p99_ns` (null when invalid).
+    pub lateness_over_cyclictest_p99: Option<f64>,
+    /// `cyclictest_late / cyclictest_loops` (null without wake-ups).
+    pub cyclictest_late_share: Option<f64>,
+    /// Largest clean miss ratio at this rate ([`miss_ratio_limit`]).
+    pub miss_ratio_limit: f64,
+    /// The run completed and its miss ratio is within the limit.
+    pub clean: bool,
+    /// p99 of each phase of the tick (`timing.phases.<phase>.p99`, ns), when
+    /// the controller reports them.
+    pub phases_p99_ns: BTreeMap<String, f64>,
     /// Why the run failed, if it did (the row then counts as not clean).
     pub error: Option<String>,
     /// Peak memory and shared memory of each process.
@@ -54,7 +94,7 @@ pub struct RateRow {
 pub struct RateReport {
     /// One row per rate.
     pub rows: Vec<RateRow>,
-    /// Highest rate whose miss ratio stayed below [`CLEAN_MISS_RATIO`] (0: none).
+    /// Highest rate at which it and every lower rate are clean (0: none).
     pub max_clean_hz: f64,
     /// Seconds per rate.
     pub seconds: f64,
@@ -91,6 +131,16 @@ fn row_from(hz: u64, run: &LoopRun, seconds: f64, spin_us: u64) -> RateRow {
         .iter()
         .map(|(k, u)| (k.clone(), 100.0 * u.cpu_s / seconds.max(1e-9)))
         .collect();
+    let phases_p99_ns = PHASES
+        .iter()
+        .filter_map(|ph| {
+            run.timing("phases")
+                .and_then(|p| p.get(*ph))
+                .and_then(|v| v.get("p99"))
+                .and_then(serde_json::Value::as_f64)
+                .map(|v| ((*ph).to_string(), v))
+        })
+        .collect();
     let log_lost = run
         .summary
         .get("log")
@@ -105,22 +155,74 @@ fn row_from(hz: u64, run: &LoopRun, seconds: f64, spin_us: u64) -> RateRow {
         } else {
             misses as f64 / ticks as f64
         },
+        lateness_p99_ns: late("p99"),
         lateness_p999_ns: late("p999"),
         lateness_max_ns: late("max"),
         spin_us,
         cpu_pct,
         log_lost,
-        cyclictest_late: 0,
-        cyclictest_loops: 0,
         error: None,
         usage: run.usage.clone(),
+        phases_p99_ns,
+        ..RateRow::failed(hz, spin_us, String::new())
     }
 }
 
-/// Highest clean rate of a sweep.
+impl RateRow {
+    /// A row whose run failed with `error` (empty: a base to fill in).
+    fn failed(hz: u64, spin_us: u64, error: String) -> Self {
+        RateRow {
+            hz,
+            ticks: 0,
+            misses: 0,
+            miss_ratio: 1.0,
+            lateness_p99_ns: f64::NAN,
+            lateness_p999_ns: f64::NAN,
+            lateness_max_ns: f64::NAN,
+            spin_us,
+            cpu_pct: BTreeMap::new(),
+            log_lost: None,
+            cyclictest_late: 0,
+            cyclictest_loops: 0,
+            cyclictest_p99_ns: f64::NAN,
+            lateness_over_cyclictest_p99: None,
+            cyclictest_late_share: None,
+            miss_ratio_limit: CLEAN_MISS_RATIO,
+            clean: false,
+            phases_p99_ns: BTreeMap::new(),
+            error: (!error.is_empty()).then_some(error),
+            usage: BTreeMap::new(),
+        }
+    }
+
+    /// Fills in the cyclictest side of the row and judges it.
+    fn set_cyclictest(&mut self, ct: &cyclictest::Outcome) {
+        self.cyclictest_late = ct.late_by_period;
+        self.cyclictest_loops = ct.hist.len();
+        self.cyclictest_p99_ns = ct.percentiles().p99;
+        self.lateness_over_cyclictest_p99 =
+            stats::valid_ratio(self.lateness_p99_ns, self.cyclictest_p99_ns);
+        let share = ct.late_share();
+        self.cyclictest_late_share = share.is_finite().then_some(share);
+        self.miss_ratio_limit = miss_ratio_limit(share);
+        self.judge();
+    }
+
+    fn judge(&mut self) {
+        self.clean = self.error.is_none()
+            && self.ticks > 0
+            && self.miss_ratio.is_finite()
+            && self.miss_ratio <= self.miss_ratio_limit;
+    }
+}
+
+/// Highest rate of a sweep at which it and every lower rate are clean (0: none).
 pub fn max_clean_hz(rows: &[RateRow]) -> f64 {
-    rows.iter()
-        .filter(|r| r.error.is_none() && r.ticks > 0 && r.miss_ratio < CLEAN_MISS_RATIO)
+    let mut by_rate: Vec<&RateRow> = rows.iter().collect();
+    by_rate.sort_by_key(|r| r.hz);
+    by_rate
+        .iter()
+        .take_while(|r| r.clean)
         .map(|r| r.hz as f64)
         .fold(0.0, f64::max)
 }
@@ -146,7 +248,7 @@ pub fn run(
             duration_s: Some(s.seconds),
             priority: Some(s.priority),
             cpu: Some(s.cpu),
-            runtime: super::variant::timing_run_keys(spin_us),
+            runtime: super::variant::timing_run_keys_with(spin_us, true),
         };
         let scen = dir.join(format!("{hz}hz.toml"));
         let timeout = Duration::from_secs_f64(s.seconds * 3.0 + 60.0);
@@ -165,21 +267,7 @@ pub fn run(
             Ok(run) => row_from(hz, &run, s.seconds, spin_us),
             Err(e) => {
                 super::procs::check_interrupt()?;
-                RateRow {
-                    hz,
-                    ticks: 0,
-                    misses: 0,
-                    miss_ratio: 1.0,
-                    lateness_p999_ns: f64::NAN,
-                    lateness_max_ns: f64::NAN,
-                    spin_us,
-                    cpu_pct: BTreeMap::new(),
-                    log_lost: None,
-                    cyclictest_late: 0,
-                    cyclictest_loops: 0,
-                    error: Some(format!("{e:#}")),
-                    usage: BTreeMap::new(),
-                }
+                RateRow::failed(hz, spin_us, format!("{e:#}"))
             }
         };
         let loops = ((s.seconds * 1e6) / interval_us as f64).round().max(1.0) as u64;
@@ -189,10 +277,10 @@ pub fn run(
             loops,
             s.priority,
             s.cpu,
+            false,
             &dir.join(format!("cyclictest-{hz}hz.log")),
         )?;
-        row.cyclictest_late = ct.late_by_period;
-        row.cyclictest_loops = loops;
+        row.set_cyclictest(&ct);
         tick();
         rows.push(row);
     }
@@ -208,33 +296,68 @@ mod tests {
     use super::*;
 
     fn row(hz: u64, ticks: u64, misses: u64) -> RateRow {
-        RateRow {
-            hz,
-            ticks,
-            misses,
-            miss_ratio: misses as f64 / ticks.max(1) as f64,
-            lateness_p999_ns: 0.0,
-            lateness_max_ns: 0.0,
-            spin_us: 0,
-            cpu_pct: BTreeMap::new(),
-            log_lost: None,
-            cyclictest_late: 0,
-            cyclictest_loops: 0,
-            error: None,
-            usage: BTreeMap::new(),
-        }
+        let mut r = RateRow::failed(hz, 0, String::new());
+        r.ticks = ticks;
+        r.misses = misses;
+        r.miss_ratio = misses as f64 / ticks.max(1) as f64;
+        r.judge();
+        r
     }
 
     #[test]
-    fn highest_clean_rate_ignores_dirty_and_failed_rows() {
+    fn highest_clean_rate_needs_every_lower_rate_clean() {
         let mut rows = vec![
             row(1000, 10_000, 0),
             row(2000, 20_000, 5),
             row(5000, 50_000, 100),
+            row(10_000, 100_000, 0),
         ];
+        // 5 kHz (2e-3) is dirty, so 10 kHz does not count though it is clean.
         assert_eq!(max_clean_hz(&rows), 2000.0);
         rows[1].error = Some("x".into());
+        rows[1].judge();
         assert_eq!(max_clean_hz(&rows), 1000.0);
+        rows[0].misses = 11;
+        rows[0].miss_ratio = 1.1e-3;
+        rows[0].judge();
+        assert_eq!(max_clean_hz(&rows), 0.0);
         assert_eq!(max_clean_hz(&[]), 0.0);
+        // Order of the sweep does not matter.
+        let rows = vec![row(2000, 20_000, 0), row(1000, 10_000, 0)];
+        assert_eq!(max_clean_hz(&rows), 2000.0);
+    }
+
+    #[test]
+    fn the_limit_follows_cyclictest_above_1e3() {
+        assert_eq!(miss_ratio_limit(0.0), 1e-3);
+        assert_eq!(miss_ratio_limit(1e-4), 1e-3);
+        assert_eq!(miss_ratio_limit(2.3e-3), 4.6e-3);
+        assert_eq!(miss_ratio_limit(f64::NAN), 1e-3);
+    }
+
+    #[test]
+    fn cyclictest_side_sets_ratio_share_and_verdict() {
+        let text = "000000 000000\n000050 000990\n002000 000010\n\
+                    # Max Latencies: 02000\n# Histogram Overflows: 00000\n";
+        let ct = cyclictest::parse(text, 1000).unwrap();
+        // cyclictest: 1 % later than a period, so up to 2 % misses are clean.
+        let mut r = row(1000, 10_000, 150);
+        r.lateness_p99_ns = 100_000.0;
+        assert!(!r.clean);
+        r.set_cyclictest(&ct);
+        assert_eq!(r.cyclictest_loops, 1000);
+        assert_eq!(r.cyclictest_late, 10);
+        assert_eq!(r.cyclictest_late_share, Some(0.01));
+        assert!((r.miss_ratio_limit - 0.02).abs() < 1e-12);
+        assert!(r.clean);
+        // 1 µs buckets, read back at HdrHistogram's 3 significant digits.
+        assert!((r.cyclictest_p99_ns - 50_000.0).abs() < 50.0);
+        let q = r.lateness_over_cyclictest_p99.unwrap();
+        assert!((q - 2.0).abs() < 2e-3, "{q}");
+        // A failed run has no ratio and is never clean.
+        let mut f = RateRow::failed(1000, 0, "boom".into());
+        f.set_cyclictest(&ct);
+        assert_eq!(f.lateness_over_cyclictest_p99, None);
+        assert!(!f.clean);
     }
 }
