@@ -150,6 +150,23 @@ pub fn fnnpid_run(
     timeout: Duration,
     tick: impl FnMut(),
 ) -> Result<LoopRun> {
+    fnnpid_run_with(bins, scenario, mode, dir, extra, timeout, tick, |_| Ok(())).map(|(r, ())| r)
+}
+
+/// [`fnnpid_run`], calling `during` with the running launcher's guard once
+/// it is started (for a measurement taken beside the loop); the run is then
+/// waited for as usual. If `during` fails, the run is killed.
+#[allow(clippy::too_many_arguments)]
+pub fn fnnpid_run_with<T>(
+    bins: &Bins,
+    scenario: &Path,
+    mode: &str,
+    dir: &Path,
+    extra: &[String],
+    timeout: Duration,
+    tick: impl FnMut(),
+    during: impl FnOnce(&mut Guard) -> Result<T>,
+) -> Result<(LoopRun, T)> {
     if let Some(parent) = dir.parent() {
         std::fs::create_dir_all(parent)?;
     }
@@ -165,15 +182,44 @@ pub fn fnnpid_run(
         .arg("--out")
         .arg(dir);
     let mut g = Guard::spawn("fnnpid run", &mut cmd, Some(&log))?;
-    g.wait_ok(timeout, tick)
+    let beside = during(&mut g)?;
+    let left = timeout.saturating_sub(start.elapsed());
+    g.wait_ok(left, tick)
         .with_context(|| format!("`fnnpid run --mode {mode}` failed; see {}", log.display()))?;
     let wall_s = start.elapsed().as_secs_f64();
     let mut usage = BTreeMap::new();
     merge(&mut usage, &g);
-    Ok(LoopRun {
-        summary: read_json(&dir.join("summary.json"))?,
-        usage,
-        wall_s,
-        dir: dir.to_path_buf(),
-    })
+    Ok((
+        LoopRun {
+            summary: read_json(&dir.join("summary.json"))?,
+            usage,
+            wall_s,
+            dir: dir.to_path_buf(),
+        },
+        beside,
+    ))
+}
+
+/// Waits until a process named `comm` runs under `g` (sampling `/proc`), or
+/// fails after `timeout` or if `g`'s child has ended.
+pub fn wait_for_process(g: &mut Guard, comm: &str, timeout: Duration) -> Result<()> {
+    let start = Instant::now();
+    loop {
+        g.sample();
+        if g.running().contains(comm) {
+            return Ok(());
+        }
+        procs::check_interrupt()?;
+        if g.has_exited() {
+            anyhow::bail!("{} ended before a `{comm}` process ran", g.name());
+        }
+        if start.elapsed() > timeout {
+            anyhow::bail!(
+                "no `{comm}` process under {} after {:.0} s",
+                g.name(),
+                timeout.as_secs_f64()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
 }

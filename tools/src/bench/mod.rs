@@ -7,8 +7,12 @@
 //!    ping-pong ([`ipc`]) and a Unix-socket ping-pong ([`uds`]), two processes
 //!    each (the `pingpong` binary), the loop's own payloads;
 //! 2. [`jitter`]: the controller's release lateness against [`cyclictest`] at
-//!    the same interval, priority and CPU, sleeping only and with the spin;
-//! 3. [`rate`]: a realtime sweep of control rates with the logger on;
+//!    the same interval, priority and CPU, sleeping only and with the spin,
+//!    each with and without the CPU latency request, against cyclictest by
+//!    default and with `--laptop`, interleaved over rounds; plus cyclictest
+//!    on the controller's CPU while the rest of the loop runs (loaded floor);
+//! 3. [`rate`]: a realtime sweep of control rates with the logger on, each
+//!    rate beside cyclictest at its interval;
 //! 4. [`lockstep`]: three-process lockstep ticks/s against the in-process loop;
 //! 5. [`compute`]: per-tick compute of each law and of the plant;
 //! 6. footprint: peak RSS and shared memory of every process ([`procs`]).
@@ -49,7 +53,7 @@ use self::output::BenchReport;
 #[derive(Debug, Clone, clap::Args)]
 #[command(
     after_help = "Example:\n  fnnpid bench --quick --out runs/bench-quick\n  \
-    fnnpid bench --out runs/bench   # full run, about 5 minutes"
+    fnnpid bench --out runs/bench   # full run, about 8 minutes"
 )]
 pub struct BenchArgs {
     /// A first look in under a minute (short runs, fewer samples).
@@ -80,9 +84,16 @@ pub struct BenchArgs {
     /// Bounded spin before each release in the spin runs (µs; at most a quarter period in the sweep).
     #[arg(long, default_value_t = 250)]
     pub spin_us: u64,
-    /// Seconds of each lateness run (cyclictest, sleep, spin); default 30, quick 2.
+    /// Seconds of each lateness condition (cyclictest with and without
+    /// --laptop, sleep and spin with and without the CPU latency request, the
+    /// loaded floor), summed over the rounds; default 30, quick 2.
     #[arg(long, value_name = "S")]
     pub jitter_secs: Option<f64>,
+    /// Interleaved rounds of the lateness conditions (each run lasts
+    /// jitter-secs / rounds; the order is reversed every other round);
+    /// default 3, quick 1.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub rounds: Option<u32>,
     /// Seconds of each rate of the sweep; default 10, quick 1.
     #[arg(long, value_name = "S")]
     pub rate_secs: Option<f64>,
@@ -105,6 +116,7 @@ pub struct BenchArgs {
 #[derive(Debug, Clone)]
 struct Plan {
     jitter_secs: f64,
+    rounds: u32,
     rate_secs: f64,
     samples: u64,
     lockstep_ticks: u64,
@@ -117,6 +129,7 @@ impl Plan {
         let q = a.quick;
         Self {
             jitter_secs: a.jitter_secs.unwrap_or(if q { 2.0 } else { 30.0 }).max(0.1),
+            rounds: a.rounds.unwrap_or(if q { 1 } else { 3 }).max(1),
             rate_secs: a.rate_secs.unwrap_or(if q { 1.0 } else { 10.0 }).max(0.1),
             samples: a
                 .samples
@@ -136,7 +149,8 @@ impl Plan {
         [
             1.0 + self.compute_ticks as f64 * 4.0 * 20e-6,
             3.0 + self.samples as f64 * 15e-6 + self.lockstep_ticks as f64 * 20e-6,
-            3.0 * (self.jitter_secs + 1.5),
+            // Seven conditions; each run's start-up, the loaded floor's more.
+            7.0 * self.jitter_secs + f64::from(self.rounds) * (6.0 * 1.5 + 4.0),
             rates as f64 * (2.0 * self.rate_secs + 2.0),
             2.0 + self.lockstep_ticks as f64 * 40e-6,
         ]
@@ -286,13 +300,25 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
                 cpu: plan.cpu,
                 seconds: plan.jitter_secs,
                 spin_us: args.spin_us.min(args.interval_us / 2),
+                rounds: plan.rounds,
+                loaded_controller_cpu: other_cpu(plan.cpu, report.machine.cores),
             };
-            match jitter::run(&bins, exe, &text, &origin, s, &out.join("jitter"), || {
-                progress.tick()
-            }) {
+            match jitter::run(
+                &bins,
+                exe,
+                &text,
+                &origin,
+                &ctrl_args,
+                s,
+                &out.join("jitter"),
+                || progress.tick(),
+            ) {
                 Ok(j) => {
                     report.rt_granted = j.rt.clone();
                     report.degraded = j.degraded.clone();
+                    if let Some(e) = &j.loaded_error {
+                        fail(&mut report, "jitter.loaded", anyhow::anyhow!("{e}"));
+                    }
                     plot_jitter(&j, out);
                     report.footprint.insert(
                         format!(
@@ -397,6 +423,11 @@ fn finish(
     })
 }
 
+/// A CPU other than `cpu` for the loaded floor's controller (none on one core).
+fn other_cpu(cpu: usize, cores: usize) -> Option<usize> {
+    (0..cores.max(1)).find(|&c| c != cpu)
+}
+
 fn fail(report: &mut BenchReport, stage: &str, e: anyhow::Error) {
     eprintln!("bench: {stage} failed: {e:#}");
     report.errors.insert(stage.to_string(), format!("{e:#}"));
@@ -411,17 +442,33 @@ fn checkpoint(report: &BenchReport, out: &Path) -> bool {
     procs::check_interrupt().is_err()
 }
 
-/// Draws the lateness percentile plot (controller beside cyclictest) into
-/// `DIR/lateness-percentiles.png`; a failure to draw is reported, not fatal.
+/// Draws the lateness percentile plots, like with like: the runs with the
+/// CPU latency request (and the loaded floor) into
+/// `DIR/lateness-percentiles.png`, those without it into
+/// `DIR/lateness-percentiles-no-request.png`; a failure to draw is reported,
+/// not fatal.
 fn plot_jitter(j: &jitter::JitterReport, out: &Path) {
     let d = &j.distribution;
-    let series: [(&str, &[(f64, f64)]); 3] = [
-        ("cyclictest", &d.cyclictest),
-        ("controller, sleep only", &d.sleep),
-        ("controller, with spin", &d.spin),
+    let with: [(&str, &[(f64, f64)]); 4] = [
+        ("cyclictest, request (default)", &d.cyclictest),
+        ("controller, sleep only, request", &d.sleep),
+        ("controller, with spin, request", &d.spin),
+        ("cyclictest, request, loaded", &d.cyclictest_loaded),
     ];
-    let path = out.join("lateness-percentiles.png");
-    if let Err(e) = crate::report::plot_percentiles(&series, &path) {
-        eprintln!("bench: cannot draw {}: {e}", path.display());
+    let without: [(&str, &[(f64, f64)]); 3] = [
+        ("cyclictest --laptop", &d.cyclictest_laptop),
+        ("controller, sleep only, no request", &d.sleep_off),
+        ("controller, with spin, no request", &d.spin_off),
+    ];
+    for (name, all) in [
+        ("lateness-percentiles.png", &with[..]),
+        ("lateness-percentiles-no-request.png", &without[..]),
+    ] {
+        let series: Vec<(&str, &[(f64, f64)])> =
+            all.iter().copied().filter(|(_, d)| !d.is_empty()).collect();
+        let path = out.join(name);
+        if let Err(e) = crate::report::plot_percentiles(&series, &path) {
+            eprintln!("bench: cannot draw {}: {e}", path.display());
+        }
     }
 }

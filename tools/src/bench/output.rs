@@ -16,19 +16,32 @@ use super::machine::{Machine, RtProbe};
 use super::procs::ProcUsage;
 use super::rate::RateReport;
 use super::rtt::RttReport;
-use super::stats::Percentiles;
+use super::stats::{Percentiles, Ratios};
 
-/// One target of the issue, and whether this run met it.
+/// One target, and whether this run met it.
 #[derive(Debug, Clone, Serialize)]
 pub struct Target {
     /// What is compared.
     pub figure: String,
-    /// The value measured.
+    /// Where the value is in bench.json.
+    pub key: String,
+    /// The value measured (null in bench.json when missing or invalid).
     pub value: f64,
     /// The rule, e.g. `≤ 1.3`.
     pub target: String,
-    /// The value meets the rule.
+    /// The value meets the rule; never for a missing or invalid value.
     pub met: bool,
+}
+
+/// How a target compares.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Rule {
+    /// At most.
+    Le(f64),
+    /// At least.
+    Ge(f64),
+    /// Exactly.
+    Eq(f64),
 }
 
 /// Everything one bench run measured.
@@ -74,13 +87,20 @@ pub struct BenchReport {
     pub errors: BTreeMap<String, String>,
 }
 
-fn target(figure: &str, value: f64, le: bool, bound: f64) -> Target {
-    let met = value.is_finite() && if le { value <= bound } else { value >= bound };
+/// A target; a value that is not finite (missing, or an invalid ratio) is
+/// never met.
+pub fn target(figure: &str, key: &str, value: f64, rule: Rule) -> Target {
+    let (met, text) = match rule {
+        Rule::Le(b) => (value <= b, format!("≤ {b}")),
+        Rule::Ge(b) => (value >= b, format!("≥ {b}")),
+        Rule::Eq(b) => (value == b, format!("= {b}")),
+    };
     Target {
         figure: figure.to_string(),
+        key: key.to_string(),
         value,
-        target: format!("{} {bound}", if le { "≤" } else { "≥" }),
-        met,
+        target: text,
+        met: value.is_finite() && met,
     }
 }
 
@@ -91,41 +111,83 @@ impl BenchReport {
         if let Some(i) = &self.ipc {
             t.push(target(
                 "loop RTT p50 / bare iceoryx2 RTT p50",
+                "ipc.loop_over_iceoryx2.p50",
                 i.loop_over_iceoryx2.p50,
-                true,
-                1.3,
+                Rule::Le(1.3),
+            ));
+            t.push(target(
+                "loop RTT minus the plant step p50 / bare iceoryx2 RTT p50",
+                "ipc.loop_minus_plant_step_over_iceoryx2_p50",
+                i.loop_minus_plant_step_over_iceoryx2_p50
+                    .unwrap_or(f64::NAN),
+                Rule::Le(1.2),
             ));
             t.push(target(
                 "Unix-socket RTT p50 / loop RTT p50",
+                "ipc.uds_over_loop.p50",
                 i.uds_over_loop.p50,
-                false,
-                5.0,
+                Rule::Ge(5.0),
             ));
         }
         if let Some(j) = &self.jitter {
             t.push(target(
-                "lateness p99 sleep only / cyclictest p99",
+                "lateness p99 sleep only, request held / cyclictest p99 (default)",
+                "jitter.sleep_over_cyclictest.p99",
                 j.sleep_over_cyclictest.p99,
-                true,
-                1.2,
+                Rule::Le(1.2),
             ));
             t.push(target(
-                "lateness p99 with spin / cyclictest p99",
+                "lateness p99 with spin, request held / cyclictest p99 (default)",
+                "jitter.spin_over_cyclictest.p99",
                 j.spin_over_cyclictest.p99,
-                true,
-                0.2,
+                Rule::Le(0.2),
             ));
         }
         if let Some(r) = &self.rate {
+            for hz in [1000u64, 10_000] {
+                let i = r.rows.iter().position(|row| row.hz == hz);
+                let v = i
+                    .and_then(|i| r.rows[i].lateness_over_cyclictest_p99)
+                    .unwrap_or(f64::NAN);
+                t.push(target(
+                    &format!(
+                        "lateness p99 / cyclictest p99 at {} kHz (rate sweep)",
+                        hz / 1000
+                    ),
+                    &format!(
+                        "rate.rows[{}].lateness_over_cyclictest_p99",
+                        i.map_or("absent".into(), |i| i.to_string())
+                    ),
+                    v,
+                    Rule::Le(1.2),
+                ));
+            }
             t.push(target(
-                "highest rate with miss ratio < 1e-3 (Hz)",
+                "highest rate at which it and every lower rate have miss ratio ≤ max(1e-3, 2 × cyclictest late share) (Hz)",
+                "rate.max_clean_hz",
                 r.max_clean_hz,
-                false,
-                10_000.0,
+                Rule::Ge(10_000.0),
             ));
         }
         if let Some(l) = &self.lockstep {
-            t.push(target("lockstep / in-process ticks/s", l.ratio, false, 0.3));
+            t.push(target(
+                "lockstep / in-process ticks/s",
+                "lockstep.ratio",
+                l.ratio,
+                Rule::Ge(0.5),
+            ));
+        }
+        if self.jitter.is_some() {
+            t.push(target(
+                "CPU latency granted to the controller (µs)",
+                "rt_granted.granted.cpu_latency_us",
+                self.rt_granted
+                    .get("granted")
+                    .and_then(|g| g.get("cpu_latency_us"))
+                    .and_then(Value::as_f64)
+                    .unwrap_or(f64::NAN),
+                Rule::Eq(0.0),
+            ));
         }
         if let Some(c) = &self.compute {
             let worst = c
@@ -136,9 +198,9 @@ impl BenchReport {
                 .fold(f64::NAN, f64::max);
             t.push(target(
                 "controller compute p50 at 10 kHz (% of period, worst law)",
+                "compute.share_pct",
                 worst,
-                true,
-                5.0,
+                Rule::Le(5.0),
             ));
         }
         self.targets = t;
@@ -202,9 +264,10 @@ impl BenchReport {
             for t in &self.targets {
                 writeln!(
                     m,
-                    "| {} | {} | {} | {} |",
+                    "| {} (`{}`) | {} | {} | {} |",
                     t.figure,
-                    num(t.value),
+                    t.key,
+                    ratio_text(t.value),
                     t.target,
                     if t.met { "yes" } else { "**no**" }
                 )?;
@@ -233,24 +296,8 @@ impl BenchReport {
             )?;
             row_us(m, "Unix socket ping-pong, blocking", &i.uds_rtt_ns)?;
             row_us(m, "Unix socket ping-pong, busy-polled", &i.uds_spin_rtt_ns)?;
-            let r = &i.loop_over_iceoryx2;
-            writeln!(
-                m,
-                "| ratio loop / iceoryx2 | {} | {} | {} | {} |",
-                num(r.p50),
-                num(r.p99),
-                num(r.p999),
-                num(r.max)
-            )?;
-            let r = &i.uds_over_loop;
-            writeln!(
-                m,
-                "| ratio Unix socket / loop | {} | {} | {} | {} |",
-                num(r.p50),
-                num(r.p99),
-                num(r.p999),
-                num(r.max)
-            )?;
+            row_ratio(m, "ratio loop / iceoryx2", &i.loop_over_iceoryx2)?;
+            row_ratio(m, "ratio Unix socket / loop", &i.uds_over_loop)?;
             writeln!(m, "\nLoop round trip source: {}.", i.loop_rtt_source)?;
             if let (Some(a), Some(r)) = (
                 i.loop_minus_plant_step_p50_ns,
@@ -260,7 +307,7 @@ impl BenchReport {
                     m,
                     "Without the plant's own step (p50 of `Plant::step` subtracted): {} µs, {} × the bare iceoryx2 round trip.",
                     num(a / 1e3),
-                    num(r)
+                    ratio_text(r)
                 )?;
             }
             writeln!(m)?;
@@ -269,38 +316,108 @@ impl BenchReport {
             let s = &j.settings;
             writeln!(
                 m,
-                "### Wake-up lateness at {} µs, SCHED_FIFO {}, CPU {}, {} s each (spin {} µs)\n",
-                s.interval_us, s.priority, s.cpu, s.seconds, s.spin_us
+                "### Wake-up lateness at {} µs, SCHED_FIFO {}, CPU {}, {} s per condition in {} interleaved round(s) (spin {} µs)\n",
+                s.interval_us, s.priority, s.cpu, s.seconds, s.rounds, s.spin_us
+            )?;
+            writeln!(
+                m,
+                "\"Request\": a 0 µs CPU latency request held on `/dev/cpu_dma_latency` for the whole run \
+                 (cyclictest's default; the controller's `runtime.cpu_latency_us = 0`). \
+                 Like is compared with like: the loop with the request against cyclictest by default, \
+                 without it against `cyclictest --laptop`.\n"
             )?;
             writeln!(
                 m,
                 "| µs | p50 | p99 | p99.9 | max |\n| --- | ---: | ---: | ---: | ---: |"
             )?;
-            row_us(m, "cyclictest", &j.cyclictest_ns)?;
-            row_us(m, "controller, sleep only", &j.sleep_ns)?;
-            row_us(m, "controller, with spin", &j.spin_ns)?;
-            let r = &j.sleep_over_cyclictest;
-            writeln!(
+            row_us(m, "cyclictest, request (default)", &j.cyclictest_ns)?;
+            row_us(m, "controller, sleep only, request", &j.sleep_ns)?;
+            row_us(m, "controller, with spin, request", &j.spin_ns)?;
+            row_us(
                 m,
-                "| ratio sleep / cyclictest | {} | {} | {} | {} |",
-                num(r.p50),
-                num(r.p99),
-                num(r.p999),
-                num(r.max)
+                "cyclictest --laptop, no request",
+                &j.cyclictest_laptop_ns,
             )?;
-            let r = &j.spin_over_cyclictest;
+            row_us(m, "controller, sleep only, no request", &j.sleep_off_ns)?;
+            row_us(m, "controller, with spin, no request", &j.spin_off_ns)?;
+            if let Some(l) = &j.loaded {
+                row_us(
+                    m,
+                    "cyclictest, request, loaded (beside the loop)",
+                    &l.cyclictest_ns,
+                )?;
+            }
+            row_ratio(
+                m,
+                "ratio sleep / cyclictest, request",
+                &j.sleep_over_cyclictest,
+            )?;
+            row_ratio(
+                m,
+                "ratio spin / cyclictest, request",
+                &j.spin_over_cyclictest,
+            )?;
+            row_ratio(
+                m,
+                "ratio sleep / cyclictest --laptop, no request",
+                &j.sleep_off_over_cyclictest_laptop,
+            )?;
+            row_ratio(
+                m,
+                "ratio spin / cyclictest --laptop, no request",
+                &j.spin_off_over_cyclictest_laptop,
+            )?;
+            row_ratio(
+                m,
+                "ratio cyclictest --laptop / default (the request's effect on the floor)",
+                &j.cyclictest_laptop_over_cyclictest,
+            )?;
+            row_ratio(
+                m,
+                "ratio sleep no request / request (its effect on the loop)",
+                &j.sleep_off_over_sleep,
+            )?;
+            if let Some(l) = &j.loaded {
+                row_ratio(m, "ratio loaded / unloaded cyclictest", &l.over_unloaded)?;
+                row_ratio(
+                    m,
+                    "ratio sleep, request / loaded cyclictest",
+                    &l.sleep_over_loaded,
+                )?;
+            }
             writeln!(
                 m,
-                "| ratio spin / cyclictest | {} | {} | {} | {} |",
-                num(r.p50),
-                num(r.p99),
-                num(r.p999),
-                num(r.max)
+                "\nMisses (of {} / {} / {} / {} releases): sleep {}, spin {} with the request; sleep {}, spin {} without.  ",
+                j.ticks[0],
+                j.ticks[1],
+                j.ticks[2],
+                j.ticks[3],
+                j.misses[0],
+                j.misses[1],
+                j.misses_off[0],
+                j.misses_off[1]
             )?;
             writeln!(
                 m,
-                "\nMisses: sleep only {}, with spin {}. cyclictest: `{}`.\n",
-                j.misses[0], j.misses[1], j.cyclictest_command
+                "cyclictest: `{}`; `{}`.  ",
+                j.cyclictest_command, j.cyclictest_laptop_command
+            )?;
+            match (&j.loaded, &j.loaded_error) {
+                (Some(l), _) => writeln!(
+                    m,
+                    "Loaded floor: `{}` beside {} ({} misses of {} ticks).\n",
+                    l.command, l.beside, l.loop_misses, l.loop_ticks
+                )?,
+                (None, Some(e)) => {
+                    writeln!(m, "Loaded floor: not measured: {}.\n", e.replace('\n', " "))?;
+                }
+                (None, None) => writeln!(m)?,
+            }
+            writeln!(
+                m,
+                "Without the request the controller reported: {}; degraded: {}.\n",
+                compact(&j.rt_off),
+                compact(&j.degraded_off)
             )?;
         }
         if let Some(r) = &self.rate {
@@ -309,25 +426,60 @@ impl BenchReport {
                 "### Rate sweep (realtime, plant + controller + logger, {} s per rate)\n",
                 r.seconds
             )?;
+            let phases = r.rows.iter().any(|row| !row.phases_p99_ns.is_empty());
+            write!(
+                m,
+                "| rate | ticks | misses | miss ratio | clean limit | clean | lateness p99 µs | cyclictest p99 µs | ratio p99 | lateness p99.9 µs |"
+            )?;
+            if phases {
+                write!(m, " p99 µs wake / drain / compute / send |")?;
+            }
             writeln!(
                 m,
-                "| rate | ticks | misses | miss ratio | lateness p99.9 µs | spin µs | CPU % plant / controller / logger | logger lost | cyclictest late > 1 period |\n\
-                 | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: |"
+                " spin µs | CPU % plant / controller / logger | logger lost | cyclictest late > 1 period |"
             )?;
+            write!(
+                m,
+                "| ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: | ---: |"
+            )?;
+            if phases {
+                write!(m, " --- |")?;
+            }
+            writeln!(m, " ---: | --- | ---: | ---: |")?;
             for row in &r.rows {
                 let cpu = |k: &str| {
                     row.cpu_pct
                         .get(k)
                         .map_or("–".to_string(), |v| format!("{v:.0}"))
                 };
-                writeln!(
+                write!(
                     m,
-                    "| {} Hz | {} | {} | {} | {} | {} | {} / {} / {} | {} | {} of {} |",
+                    "| {} Hz | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                     row.hz,
                     row.ticks,
                     row.misses,
                     sci(row.miss_ratio),
+                    sci(row.miss_ratio_limit),
+                    if row.clean { "yes" } else { "**no**" },
+                    num(row.lateness_p99_ns / 1e3),
+                    num(row.cyclictest_p99_ns / 1e3),
+                    ratio_text(row.lateness_over_cyclictest_p99.unwrap_or(f64::NAN)),
                     num(row.lateness_p999_ns / 1e3),
+                )?;
+                if phases {
+                    let ph: Vec<String> = super::rate::PHASES
+                        .iter()
+                        .map(|p| {
+                            row.phases_p99_ns
+                                .get(*p)
+                                .map_or("–".into(), |v| num(v / 1e3))
+                        })
+                        .collect();
+                    write!(m, " {} |", ph.join(" / "))?;
+                }
+                writeln!(
+                    m,
+                    " {} | {} / {} / {} | {} | {} of {} |",
                     row.spin_us,
                     cpu("plant_sim"),
                     cpu("controller"),
@@ -343,7 +495,8 @@ impl BenchReport {
             }
             writeln!(
                 m,
-                "\nHighest clean rate (miss ratio < 1e-3): {} Hz.\n",
+                "\nClean: the run completed and its miss ratio ≤ max(1e-3, 2 × cyclictest's share of wake-ups \
+                 later than one period) at that rate. Highest rate at which it and every lower rate are clean: {} Hz.\n",
                 r.max_clean_hz
             )?;
         }
@@ -361,19 +514,19 @@ impl BenchReport {
                 m,
                 "| `fnnpid run --mode lockstep`, long − short run | {:.0} | {} |",
                 l.ticks_per_s,
-                num(l.ratio)
+                ratio_text(l.ratio)
             )?;
             writeln!(
                 m,
                 "| same, whole long run (start-up and flush included) | {:.0} | {} |",
                 l.whole_run_ticks_per_s,
-                num(l.whole_run_ratio)
+                ratio_text(l.whole_run_ratio)
             )?;
             writeln!(
                 m,
                 "| same, controller's steady rate (1 / median cycle) | {:.0} | {} |",
                 l.steady_ticks_per_s,
-                num(l.steady_ratio)
+                ratio_text(l.steady_ratio)
             )?;
             writeln!(
                 m,
@@ -475,6 +628,26 @@ fn num(v: f64) -> String {
     }
 }
 
+/// A ratio: "invalid" when it is not finite (an operand was 0 or not finite).
+fn ratio_text(v: f64) -> String {
+    if v.is_finite() {
+        num(v)
+    } else {
+        "invalid".into()
+    }
+}
+
+fn row_ratio(m: &mut String, name: &str, r: &Ratios) -> std::fmt::Result {
+    writeln!(
+        m,
+        "| {name} | {} | {} | {} | {} |",
+        ratio_text(r.p50),
+        ratio_text(r.p99),
+        ratio_text(r.p999),
+        ratio_text(r.max)
+    )
+}
+
 fn sci(v: f64) -> String {
     if v == 0.0 {
         "0".into()
@@ -500,10 +673,36 @@ mod tests {
 
     #[test]
     fn targets_compare_in_the_right_direction() {
-        assert!(target("a", 1.0, true, 1.3).met);
-        assert!(!target("a", 1.4, true, 1.3).met);
-        assert!(target("b", 6.0, false, 5.0).met);
-        assert!(!target("b", f64::NAN, false, 5.0).met);
+        assert!(target("a", "k", 1.0, Rule::Le(1.3)).met);
+        assert!(!target("a", "k", 1.4, Rule::Le(1.3)).met);
+        assert!(target("b", "k", 6.0, Rule::Ge(5.0)).met);
+        assert!(!target("b", "k", f64::NAN, Rule::Ge(5.0)).met);
+        assert!(target("c", "k", 0.0, Rule::Eq(0.0)).met);
+        assert!(!target("c", "k", 1.0, Rule::Eq(0.0)).met);
+        assert!(!target("c", "k", f64::NAN, Rule::Eq(0.0)).met);
+    }
+
+    #[test]
+    fn an_invalid_ratio_never_meets_a_target() {
+        use super::super::stats::ratio;
+        for (a, b) in [
+            (0.0, 5.0),
+            (5.0, 0.0),
+            (f64::NAN, 1.0),
+            (f64::INFINITY, 1.0),
+        ] {
+            let t = target("r", "k", ratio(a, b), Rule::Le(1.2));
+            assert!(!t.met, "{a} / {b} met a ≤ target");
+            let t = target("r", "k", ratio(a, b), Rule::Ge(0.0));
+            assert!(!t.met, "{a} / {b} met a ≥ target");
+            let v = serde_json::to_value(&t).unwrap();
+            assert!(
+                v["value"].is_null(),
+                "invalid ratios are null in bench.json"
+            );
+        }
+        assert_eq!(ratio_text(ratio(0.0, 5.0)), "invalid");
+        assert_eq!(ratio_text(1.234), "1.23");
     }
 
     #[test]

@@ -198,6 +198,23 @@ impl Guard {
         out
     }
 
+    /// Command names of the processes running under the child now (the
+    /// child included); empty once it is reaped.
+    pub fn running(&self) -> std::collections::BTreeSet<String> {
+        if self.child.is_none() {
+            return std::collections::BTreeSet::new();
+        }
+        descendants(self.pid())
+            .into_iter()
+            .filter_map(|pid| read_stat(pid).map(|s| s.0))
+            .collect()
+    }
+
+    /// Has the child exited (or been reaped)?
+    pub fn has_exited(&self) -> bool {
+        self.child.is_none() || self.exited()
+    }
+
     /// Has the child exited? Does not reap it, so that `/proc/<pid>/stat`
     /// still gives its final CPU time.
     fn exited(&self) -> bool {
@@ -349,6 +366,18 @@ mod tests {
         let u = g.usage();
         assert!(u.contains_key("sh"));
         assert!(u["sh"].vm_hwm_kb > 0);
+    }
+
+    #[test]
+    fn running_lists_the_child_and_ends_with_it() {
+        let mut cmd = Command::new("sleep");
+        cmd.arg("30");
+        let mut g = Guard::spawn("sleep", &mut cmd, None).unwrap();
+        assert!(g.running().contains("sleep"));
+        assert!(!g.has_exited());
+        g.kill();
+        assert!(g.running().is_empty());
+        assert!(g.has_exited());
     }
 
     #[test]

@@ -48,6 +48,27 @@ pub fn timing_run_keys(spin_us: u64) -> Vec<(String, Value)> {
     ]
 }
 
+/// The `runtime.cpu_latency_us` key: `0` holds a CPU latency request of 0 µs
+/// for the whole loop (the default on a clock, as cyclictest does), `"off"`
+/// makes none (as `cyclictest --laptop`).
+pub fn cpu_latency_key(request: bool) -> (String, Value) {
+    (
+        "cpu_latency_us".into(),
+        if request {
+            Value::Integer(0)
+        } else {
+            Value::String("off".into())
+        },
+    )
+}
+
+/// [`timing_run_keys`] plus [`cpu_latency_key`].
+pub fn timing_run_keys_with(spin_us: u64, request: bool) -> Vec<(String, Value)> {
+    let mut keys = timing_run_keys(spin_us);
+    keys.push(cpu_latency_key(request));
+    keys
+}
+
 impl Variant {
     /// Applies the variant to scenario text; returns the new text, validated.
     pub fn apply(&self, base: &str, origin: &str) -> Result<String> {
@@ -149,15 +170,17 @@ torque_limit = 10.0
         for f in files.flatten() {
             let text = std::fs::read_to_string(f.path()).unwrap();
             for hz in [1000u64, 2000, 5000, 10_000, 20_000] {
-                let v = Variant {
-                    period_s: Some(1.0 / hz as f64),
-                    duration_s: Some(1.0),
-                    priority: Some(80),
-                    cpu: Some(1),
-                    runtime: timing_run_keys(10),
-                };
-                if let Err(e) = v.apply(&text, &f.path().display().to_string()) {
-                    panic!("{hz} Hz: {e:#}");
+                for request in [true, false] {
+                    let v = Variant {
+                        period_s: Some(1.0 / hz as f64),
+                        duration_s: Some(1.0),
+                        priority: Some(80),
+                        cpu: Some(1),
+                        runtime: timing_run_keys_with(10, request),
+                    };
+                    if let Err(e) = v.apply(&text, &f.path().display().to_string()) {
+                        panic!("{hz} Hz, request {request}: {e:#}");
+                    }
                 }
             }
         }
