@@ -51,7 +51,9 @@ pub enum PmQosError {
         source: std::io::Error,
     },
     /// The value is beyond what the kernel accepts.
-    #[error("CPU latency {value} µs is out of range: must be between 0 and {MAX_CPU_LATENCY_US} µs")]
+    #[error(
+        "CPU latency {value} µs is out of range: must be between 0 and {MAX_CPU_LATENCY_US} µs"
+    )]
     Range {
         /// The value asked.
         value: u32,
@@ -145,8 +147,8 @@ mod tests {
 
     #[test]
     fn a_value_beyond_the_kernels_range_is_refused_before_opening() {
-        let e = CpuLatencyRequest::on(Path::new("/nonexistent"), MAX_CPU_LATENCY_US + 1)
-            .unwrap_err();
+        let e =
+            CpuLatencyRequest::on(Path::new("/nonexistent"), MAX_CPU_LATENCY_US + 1).unwrap_err();
         assert!(matches!(e, PmQosError::Range { .. }), "{e}");
         assert!(e.to_string().contains("between 0 and 2000000000"), "{e}");
     }

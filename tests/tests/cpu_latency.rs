@@ -17,7 +17,10 @@ fn prerequisite(ok: bool, why: &str) -> bool {
     if ok {
         return true;
     }
-    assert!(std::env::var_os("CI").is_none(), "prerequisite missing under CI: {why}");
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "prerequisite missing under CI: {why}"
+    );
     eprintln!("skipped: {why}");
     false
 }
@@ -55,7 +58,11 @@ fn run(
     mode: &str,
     cpu_latency: Option<shared::scenario::CpuLatency>,
     wrap: &[&str],
-) -> (Vec<(String, bool)>, std::process::Output, std::path::PathBuf) {
+) -> (
+    Vec<(String, bool)>,
+    std::process::Output,
+    std::path::PathBuf,
+) {
     let scenario = env.path("scenario.toml");
     scenario_with(&scenario, |s| {
         s.timing.duration_s = 3.0;
@@ -73,7 +80,14 @@ fn run(
     cmd.arg("run")
         .arg("--scenario")
         .arg(&scenario)
-        .args(["--mode", mode, "--prefix", &env.prefix, "--no-report", "--out"])
+        .args([
+            "--mode",
+            mode,
+            "--prefix",
+            &env.prefix,
+            "--no-report",
+            "--out",
+        ])
         .arg(&out_dir);
     let launcher = ChildGuard::spawn("fnnpid run", &mut cmd);
     // Look at the children while their loops run.
@@ -144,10 +158,19 @@ fn lockstep_and_off_hold_nothing() {
     let env = TestEnv::new("cpulatoff");
     let (seen, out, dir) = run(&env, "lockstep", None, &[]);
     assert!(out.status.success(), "{}", show(&out));
-    assert!(seen.iter().all(|(_, h)| !h), "lockstep held a request: {seen:?}");
+    assert!(
+        seen.iter().all(|(_, h)| !h),
+        "lockstep held a request: {seen:?}"
+    );
     let timing = json(&dir.join("timing.json"));
-    assert!(timing["rt"]["asked"]["cpu_latency_us"].is_null(), "{timing}");
-    assert!(timing["rt"]["granted"]["cpu_latency_us"].is_null(), "{timing}");
+    assert!(
+        timing["rt"]["asked"]["cpu_latency_us"].is_null(),
+        "{timing}"
+    );
+    assert!(
+        timing["rt"]["granted"]["cpu_latency_us"].is_null(),
+        "{timing}"
+    );
 
     let env = TestEnv::new("cpulatoff2");
     let (seen, out, dir) = run(
@@ -161,9 +184,15 @@ fn lockstep_and_off_hold_nothing() {
         seen.iter().any(|(n, _)| n == "controller"),
         "the controller was not seen running: {seen:?}"
     );
-    assert!(seen.iter().all(|(_, h)| !h), "\"off\" held a request: {seen:?}");
+    assert!(
+        seen.iter().all(|(_, h)| !h),
+        "\"off\" held a request: {seen:?}"
+    );
     let timing = json(&dir.join("timing.json"));
-    assert!(timing["rt"]["asked"]["cpu_latency_us"].is_null(), "{timing}");
+    assert!(
+        timing["rt"]["asked"]["cpu_latency_us"].is_null(),
+        "{timing}"
+    );
 }
 
 #[test]
@@ -205,7 +234,10 @@ fn a_refused_request_is_a_degraded_line_and_the_run_completes() {
     );
     let timing = json(&dir.join("timing.json"));
     assert_eq!(timing["rt"]["asked"]["cpu_latency_us"], 0, "{timing}");
-    assert!(timing["rt"]["granted"]["cpu_latency_us"].is_null(), "{timing}");
+    assert!(
+        timing["rt"]["granted"]["cpu_latency_us"].is_null(),
+        "{timing}"
+    );
     let degraded = timing["degraded"].to_string();
     assert!(degraded.contains("cpu latency request refused"), "{timing}");
     assert!(degraded.contains("/dev/cpu_dma_latency"), "{timing}");

@@ -99,7 +99,10 @@ fn bench_quick_writes_every_figure() {
         "ipc.uds_rtt_ns",
         "jitter.sleep_ns",
         "jitter.spin_ns",
+        "jitter.sleep_off_ns",
+        "jitter.spin_off_ns",
         "jitter.cyclictest_ns",
+        "jitter.cyclictest_laptop_ns",
     ] {
         for p in ["p50", "p99", "p999", "max"] {
             finite(&v, &format!("{h}.{p}"));
@@ -110,6 +113,11 @@ fn bench_quick_writes_every_figure() {
         "ipc.uds_over_loop.p50",
         "jitter.sleep_over_cyclictest.p99",
         "jitter.spin_over_cyclictest.p99",
+        "jitter.sleep_off_over_cyclictest_laptop.p99",
+        "jitter.spin_off_over_cyclictest_laptop.p99",
+        "jitter.cyclictest_laptop_over_cyclictest.p99",
+        "jitter.sleep_off_over_sleep.p99",
+        "ipc.loop_minus_plant_step_over_iceoryx2_p50",
         "rate.max_clean_hz",
         "lockstep.ticks_per_s",
         "lockstep.inprocess_ticks_per_s",
@@ -119,6 +127,31 @@ fn bench_quick_writes_every_figure() {
     ] {
         finite(&v, f);
     }
+    // The loaded floor: cyclictest beside the rest of the loop (two CPUs or more).
+    if get(&v, "machine.cores").as_u64().unwrap_or(1) >= 2 {
+        for p in ["p50", "p99", "p999", "max"] {
+            finite(&v, &format!("jitter.loaded.cyclictest_ns.{p}"));
+        }
+        finite(&v, "jitter.loaded.over_unloaded.p99");
+        finite(&v, "jitter.loaded.sleep_over_loaded.p99");
+        assert!(get(&v, "jitter.loaded.loop_ticks").as_u64().unwrap_or(0) > 0);
+        assert_ne!(
+            get(&v, "jitter.loaded.controller_cpu"),
+            get(&v, "jitter.settings.cpu"),
+            "the loaded floor's controller runs away from cyclictest's CPU"
+        );
+    } else {
+        assert!(get(&v, "jitter.loaded_error").is_string());
+    }
+    // The CPU latency request: asked and held in the runs with it, not asked
+    // without it; what was granted is where the target reads it.
+    assert_eq!(
+        get(&v, "jitter.rt.asked.cpu_latency_us"),
+        &serde_json::json!(0)
+    );
+    assert!(get(&v, "jitter.rt_off.asked.cpu_latency_us").is_null());
+    assert!(get(&v, "jitter.rt_off.granted.cpu_latency_us").is_null());
+    finite(&v, "rt_granted.granted.cpu_latency_us");
     for law in ["pid", "fuzzy-pid", "fnn-pid"] {
         for p in ["p50", "p99", "max"] {
             finite(&v, &format!("compute_ns.{law}.{p}"));
@@ -131,12 +164,35 @@ fn bench_quick_writes_every_figure() {
     // A rate may fail to run (a debug build cannot keep 20 kHz); then it says why.
     // The lowest rate must run.
     for (i, row) in rows.iter().enumerate() {
+        finite(row, "miss_ratio_limit");
+        assert!(row["clean"].is_boolean());
         if row["error"].is_null() {
-            finite(row, "miss_ratio");
+            for f in [
+                "miss_ratio",
+                "lateness_p99_ns",
+                "cyclictest_p99_ns",
+                "lateness_over_cyclictest_p99",
+                "cyclictest_late_share",
+            ] {
+                finite(row, f);
+            }
+            // The tick's phases, whenever the controller reports them.
+            let hz = row["hz"].as_u64().unwrap_or(0);
+            let summary = out.path().join(format!("rate/{hz}hz/summary.json"));
+            let summary: Value = serde_json::from_str(
+                &std::fs::read_to_string(&summary).expect("the rate run's summary.json"),
+            )
+            .expect("summary.json is JSON");
+            if summary["timing"].get("phases").is_some() {
+                for ph in ["wake", "drain", "compute", "send"] {
+                    finite(row, &format!("phases_p99_ns.{ph}"));
+                }
+            }
             assert!(
                 row["ticks"].as_u64().unwrap_or(0) > 0,
                 "rate row {i} ran no ticks"
             );
+            assert!(row["cyclictest_loops"].as_u64().unwrap_or(0) > 0);
         } else {
             assert!(i > 0, "the 1 kHz run failed: {}", row["error"]);
             assert!(!row["error"].as_str().unwrap_or("").is_empty());
@@ -158,6 +214,38 @@ fn bench_quick_writes_every_figure() {
         footprint.is_some_and(|m| !m.is_empty()),
         "footprint recorded"
     );
+    // Every target names its bench.json key and has a verdict; the issue's
+    // targets are all there.
+    let targets = get(&v, "targets").as_array().expect("targets is a list");
+    for t in targets {
+        assert!(t["met"].is_boolean());
+        assert!(!t["key"].as_str().unwrap_or("").is_empty());
+        // A met target has a measured value.
+        if t["met"] == serde_json::json!(true) {
+            assert!(t["value"].as_f64().is_some_and(f64::is_finite), "{t}");
+        }
+    }
+    let keys: Vec<&str> = targets.iter().filter_map(|t| t["key"].as_str()).collect();
+    for k in [
+        "jitter.sleep_over_cyclictest.p99",
+        "rate.max_clean_hz",
+        "ipc.loop_minus_plant_step_over_iceoryx2_p50",
+        "lockstep.ratio",
+        "rt_granted.granted.cpu_latency_us",
+    ] {
+        assert!(keys.contains(&k), "no target on `{k}`: {keys:?}");
+    }
+    let per_rate = keys
+        .iter()
+        .filter(|k| k.ends_with("lateness_over_cyclictest_p99"))
+        .count();
+    assert_eq!(per_rate, 2, "rate targets at 1 and 10 kHz: {keys:?}");
     let md = std::fs::read_to_string(out.path().join("bench.md")).expect("bench.md written");
     assert!(md.contains("| target |"), "bench.md has the targets table");
+    assert!(md.contains("cyclictest --laptop, no request"));
+    assert!(out.path().join("lateness-percentiles.png").is_file());
+    assert!(out
+        .path()
+        .join("lateness-percentiles-no-request.png")
+        .is_file());
 }
