@@ -399,13 +399,13 @@ impl BenchReport {
             )?;
             writeln!(
                 m,
-                "cyclictest: `{}`; `{}`.  ",
+                "cyclictest, each round: `{}`; `{}`.  ",
                 j.cyclictest_command, j.cyclictest_laptop_command
             )?;
             match (&j.loaded, &j.loaded_error) {
                 (Some(l), _) => writeln!(
                     m,
-                    "Loaded floor: `{}` beside {} ({} misses of {} ticks).\n",
+                    "Loaded floor, each round: `{}` beside {} ({} misses of {} ticks in all).\n",
                     l.command, l.beside, l.loop_misses, l.loop_ticks
                 )?,
                 (None, Some(e)) => {
