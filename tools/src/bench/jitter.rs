@@ -371,19 +371,28 @@ fn loaded_run(
     variant.write(scenario_text, origin, &scen)?;
     let timeout = Duration::from_secs_f64(seconds * 3.0 + 60.0);
     let ct_log = dir.join("cyclictest.log");
+    let run_dir = dir.join("run");
     let (run, ct) = looprun::fnnpid_run_with(
         bins,
         &scen,
         "realtime",
-        &dir.join("run"),
+        &run_dir,
         controller_args,
         timeout,
         tick,
         |g| {
             looprun::wait_for_process(g, "controller", Duration::from_secs(30))?;
-            // The controller opens its ports and starts the plant's clock
-            // after its real-time set-up; give the loop a moment to be running.
-            std::thread::sleep(Duration::from_millis(500));
+            // The controller announces its run once its real-time set-up is
+            // done and its ports are open (the launcher passes the line on);
+            // the plant's clock starts right after. Best effort: the loop runs
+            // LOADED_MARGIN_S longer than cyclictest in any case.
+            looprun::wait_for_line(
+                g,
+                &looprun::fnnpid_run_log(&run_dir),
+                &["[controller]", " mode, "],
+                Duration::from_secs(10),
+            );
+            std::thread::sleep(Duration::from_millis(300));
             cyclictest::run(
                 cyclictest_exe,
                 s.interval_us,

@@ -170,7 +170,7 @@ pub fn fnnpid_run_with<T>(
     if let Some(parent) = dir.parent() {
         std::fs::create_dir_all(parent)?;
     }
-    let log = dir.with_extension("log");
+    let log = fnnpid_run_log(dir);
     let start = Instant::now();
     let mut cmd = Command::new(bins.get("fnnpid")?);
     let prefix = procs::unique_prefix("run");
@@ -198,6 +198,28 @@ pub fn fnnpid_run_with<T>(
         },
         beside,
     ))
+}
+
+/// Waits until the text file `path` has a line containing every one of
+/// `needles` (a child's log), or `timeout` passes or `g`'s child ends;
+/// `true` if the line was seen.
+pub fn wait_for_line(g: &mut Guard, path: &Path, needles: &[&str], timeout: Duration) -> bool {
+    let start = Instant::now();
+    while start.elapsed() < timeout && !g.has_exited() && procs::check_interrupt().is_ok() {
+        g.sample();
+        if let Ok(text) = std::fs::read_to_string(path) {
+            if text.lines().any(|l| needles.iter().all(|n| l.contains(n))) {
+                return true;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    false
+}
+
+/// The log file [`fnnpid_run`] writes for run folder `dir`.
+pub fn fnnpid_run_log(dir: &Path) -> PathBuf {
+    dir.with_extension("log")
 }
 
 /// Waits until a process named `comm` runs under `g` (sampling `/proc`), or
