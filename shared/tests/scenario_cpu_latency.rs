@@ -37,10 +37,17 @@ fn a_value_applies_in_every_mode_and_off_turns_it_off() {
 
 #[test]
 fn the_value_survives_the_scenario_as_run() {
-    for line in ["cpu_latency_us = 0", "cpu_latency_us = \"off\"", "cpu_latency_us = 75"] {
+    for line in [
+        "cpu_latency_us = 0",
+        "cpu_latency_us = \"off\"",
+        "cpu_latency_us = 75",
+    ] {
         let s = paper_with(line).unwrap();
         let again = Scenario::parse(&s.to_toml(), "as run").unwrap();
-        assert_eq!(again.runtime.cpu_latency_us, s.runtime.cpu_latency_us, "{line}");
+        assert_eq!(
+            again.runtime.cpu_latency_us, s.runtime.cpu_latency_us,
+            "{line}"
+        );
     }
 }
 
@@ -49,6 +56,9 @@ fn bad_values_name_the_key_and_what_is_allowed() {
     for bad in ["-1", "2000000001", "\"on\"", "1.5", "true", "\"\""] {
         let e = paper_with(&format!("cpu_latency_us = {bad}")).unwrap_err();
         assert!(e.contains("cpu_latency_us"), "{bad}: {e}");
-        assert!(e.contains("\"off\"") && e.contains("2000000000"), "{bad}: {e}");
+        assert!(
+            e.contains("\"off\"") && e.contains("2000000000"),
+            "{bad}: {e}"
+        );
     }
 }

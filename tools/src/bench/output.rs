@@ -432,7 +432,7 @@ impl BenchReport {
                 "| rate | ticks | misses | miss ratio | clean limit | clean | lateness p99 µs | cyclictest p99 µs | ratio p99 | lateness p99.9 µs |"
             )?;
             if phases {
-                write!(m, " p99 µs wake / drain / compute / send |")?;
+                write!(m, " p99 µs wake / drain / compute / send / connect |")?;
             }
             writeln!(
                 m,

@@ -39,8 +39,9 @@ pub fn miss_ratio_limit(late_share: f64) -> f64 {
     }
 }
 
-/// The phases of a tick reported under `timing.phases`, in order.
-pub const PHASES: [&str; 4] = ["wake", "drain", "compute", "send"];
+/// The phases of a tick reported under `timing.phases`, in order, and the
+/// ports' connection update before the release (`connect`).
+pub const PHASES: [&str; 5] = ["wake", "drain", "compute", "send", "connect"];
 
 /// One rate of the sweep.
 #[derive(Debug, Clone, Serialize)]
