@@ -1,5 +1,5 @@
-//! `bench --quick` end to end, through the library: every figure the issue
-//! names is present in bench.json and finite. No timing is asserted.
+//! `bench --quick` end to end, through the library: every figure the targets
+//! and the tables name is present in bench.json and finite. No timing is asserted.
 //!
 //! The bench spawns `plant_sim`, `controller` (other packages, so not built
 //! for this test by cargo), `fnnpid`, `logger` and `pingpong` from the target
@@ -214,7 +214,7 @@ fn bench_quick_writes_every_figure() {
         footprint.is_some_and(|m| !m.is_empty()),
         "footprint recorded"
     );
-    // Every target names its bench.json key and has a verdict; the issue's
+    // Every target names its bench.json key and has a verdict; the latency
     // targets are all there.
     let targets = get(&v, "targets").as_array().expect("targets is a list");
     for t in targets {

@@ -81,7 +81,7 @@ pub struct BenchReport {
     pub compute: Option<ComputeReport>,
     /// Stage 6: per run, per process.
     pub footprint: BTreeMap<String, BTreeMap<String, ProcUsage>>,
-    /// The targets.
+    /// The targets, each with its rule and verdict.
     pub targets: Vec<Target>,
     /// Stages that failed, with why.
     pub errors: BTreeMap<String, String>,
