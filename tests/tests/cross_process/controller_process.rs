@@ -2,55 +2,22 @@
 //! real `Plant`, the real contract): the lockstep loop closes for 1200
 //! ticks and its commands equal the in-process loop bit for bit; a second
 //! controller on the same prefix is refused. Each test has its own prefix and
-//! kills and reaps every child it starts.
+//! directory and kills and reaps every child it starts.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use controller::{Controller, Observation};
 use nalgebra::Vector2;
 use plant_sim::Plant;
 use shared::msg::{command_flags, JointCommand, PlantState};
+use shared::process::now_ns;
 use shared::services::{self, Service, LOOP_BUFFER};
 use shared::Scenario;
+use test_support::{bin, ChildGuard, TestEnv};
 
 const TICKS: u64 = 1200;
-
-/// Kills and reaps the child when dropped.
-struct Guard(Option<Child>);
-
-impl Guard {
-    fn wait(mut self, timeout: Duration) -> Output {
-        let mut child = self.0.take().expect("child present");
-        let start = Instant::now();
-        while child.try_wait().expect("try_wait").is_none() {
-            if start.elapsed() > timeout {
-                let _ = child.kill();
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        child.wait_with_output().expect("wait")
-    }
-}
-
-impl Drop for Guard {
-    fn drop(&mut self) {
-        if let Some(c) = self.0.as_mut() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-
-fn unique(tag: &str) -> String {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.subsec_nanos())
-        .unwrap_or(0);
-    format!("fnnpid-t-{tag}-{}-{nanos}", std::process::id())
-}
 
 /// paper.toml shortened to TICKS ticks, written to a fresh directory.
 fn scenario(dir: &Path) -> (PathBuf, Scenario) {
@@ -68,17 +35,14 @@ fn scenario(dir: &Path) -> (PathBuf, Scenario) {
     (path, sc)
 }
 
-fn spawn_controller(scenario: &Path, prefix: &str, out: &Path) -> Guard {
-    Guard(Some(
-        Command::new(env!("CARGO_BIN_EXE_controller"))
+fn spawn_controller(scenario: &Path, prefix: &str, out: &Path) -> ChildGuard {
+    ChildGuard::spawn(
+        "controller",
+        Command::new(bin("controller"))
             .args(["--scenario", scenario.to_str().unwrap()])
             .args(["--prefix", prefix, "--mode", "lockstep"])
-            .args(["--out", out.to_str().unwrap()])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("spawn controller"),
-    ))
+            .args(["--out", out.to_str().unwrap()]),
+    )
 }
 
 fn obs(s: &plant_sim::PlantSample) -> Observation {
@@ -88,6 +52,24 @@ fn obs(s: &plant_sim::PlantSample) -> Observation {
         q: s.q,
         dq: s.dq,
         f_n: s.f_n,
+    }
+}
+
+/// The state message of plant sample `s`, stamped `stamp_ns`.
+fn state_of(s: &plant_sim::PlantSample, stamp_ns: u64) -> PlantState {
+    PlantState {
+        tick: s.tick,
+        stamp_ns,
+        t: s.t,
+        q: [s.q.x, s.q.y],
+        dq: [s.dq.x, s.dq.y],
+        ee: [s.ee.x, s.ee.y],
+        ee_vel: [s.ee_vel.x, s.ee_vel.y],
+        force: [s.force.x, s.force.y],
+        f_n: s.f_n,
+        penetration: s.penetration,
+        flags: 0,
+        reserved: 0,
     }
 }
 
@@ -105,9 +87,8 @@ fn reference(sc: &Scenario) -> Vec<[f64; 2]> {
 
 #[test]
 fn lockstep_loop_closes_and_equals_the_in_process_loop() {
-    let prefix = unique("lock");
-    let dir = std::env::temp_dir().join(&prefix);
-    std::fs::create_dir_all(&dir).unwrap();
+    let env = TestEnv::new("lock");
+    let (prefix, dir) = (env.prefix.clone(), env.dir.path().to_path_buf());
     let (path, sc) = scenario(&dir);
 
     // The plant side, as plant_sim does it: command subscriber, state publisher.
@@ -130,7 +111,7 @@ fn lockstep_loop_closes_and_equals_the_in_process_loop() {
 
     // A second controller on the same prefix is refused.
     let second =
-        spawn_controller(&path, &prefix, &dir.join("second")).wait(Duration::from_secs(20));
+        spawn_controller(&path, &prefix, &dir.join("second")).wait_output(Duration::from_secs(20));
     let err = String::from_utf8_lossy(&second.stderr);
     assert_eq!(second.status.code(), Some(1), "stderr: {err}");
     assert!(
@@ -146,20 +127,8 @@ fn lockstep_loop_closes_and_equals_the_in_process_loop() {
     for k in 0..TICKS {
         let s = plant.sample();
         state_pub
-            .send_copy(PlantState {
-                tick: s.tick,
-                stamp_ns: 1, // any past CLOCK_MONOTONIC value
-                t: s.t,
-                q: [s.q.x, s.q.y],
-                dq: [s.dq.x, s.dq.y],
-                ee: [s.ee.x, s.ee.y],
-                ee_vel: [s.ee_vel.x, s.ee_vel.y],
-                force: [s.force.x, s.force.y],
-                f_n: s.f_n,
-                penetration: s.penetration,
-                flags: 0,
-                reserved: 0,
-            })
+            // Any past CLOCK_MONOTONIC value will do in lockstep.
+            .send_copy(state_of(&s, 1))
             .unwrap();
         let t0 = Instant::now();
         let c: JointCommand = loop {
@@ -182,7 +151,7 @@ fn lockstep_loop_closes_and_equals_the_in_process_loop() {
         0,
         "last command is FINAL"
     );
-    let out = child.wait(Duration::from_secs(20));
+    let out = child.wait_output(Duration::from_secs(20));
     assert!(
         out.status.success(),
         "controller: {}",
@@ -203,27 +172,24 @@ fn lockstep_loop_closes_and_equals_the_in_process_loop() {
     assert_eq!(timing["timing"]["rejected"], 0);
     assert_eq!(timing["outcome"], "completed");
     assert!(dir.join("timing.hlog").exists());
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
 fn controller_without_a_plant_times_out_with_a_clear_message() {
-    let prefix = unique("alone");
-    let dir = std::env::temp_dir().join(&prefix);
-    std::fs::create_dir_all(&dir).unwrap();
+    let env = TestEnv::new("alone");
+    let (prefix, dir) = (env.prefix.clone(), env.dir.path().to_path_buf());
     let (path, _) = scenario(&dir);
     let text = std::fs::read_to_string(&path).unwrap() + "\n[runtime]\nstartup_timeout_ms = 300\n";
     std::fs::write(&path, text).unwrap();
-    let out = spawn_controller(&path, &prefix, &dir).wait(Duration::from_secs(20));
+    let out = spawn_controller(&path, &prefix, &dir).wait_output(Duration::from_secs(20));
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "stderr: {err}");
     assert!(err.contains("no valid state for tick 0"), "stderr: {err}");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
 fn bad_arguments_exit_2() {
-    let out = Command::new(env!("CARGO_BIN_EXE_controller"))
+    let out = Command::new(bin("controller"))
         .args([
             "--scenario",
             "/nonexistent.toml",
@@ -236,7 +202,7 @@ fn bad_arguments_exit_2() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read scenario file"));
-    let out = Command::new(env!("CARGO_BIN_EXE_controller"))
+    let out = Command::new(bin("controller"))
         .args([
             "--scenario",
             "a",
@@ -252,16 +218,13 @@ fn bad_arguments_exit_2() {
 
 #[test]
 fn sigterm_stops_cleanly_and_still_writes_timing() {
-    let prefix = unique("term");
-    let dir = std::env::temp_dir().join(&prefix);
-    std::fs::create_dir_all(&dir).unwrap();
+    let env = TestEnv::new("term");
+    let (prefix, dir) = (env.prefix.clone(), env.dir.path().to_path_buf());
     let (path, _) = scenario(&dir);
     let child = spawn_controller(&path, &prefix, &dir);
     std::thread::sleep(Duration::from_millis(300));
-    let pid = child.0.as_ref().map(|c| c.id() as i32).unwrap();
-    // SAFETY: sending a signal to our own child.
-    unsafe { libc::kill(pid, libc::SIGTERM) };
-    let out = child.wait(Duration::from_secs(20));
+    child.signal(libc::SIGTERM);
+    let out = child.wait_output(Duration::from_secs(20));
     assert_eq!(
         out.status.code(),
         Some(143),
@@ -271,20 +234,16 @@ fn sigterm_stops_cleanly_and_still_writes_timing() {
     let timing: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("timing.json")).unwrap()).unwrap();
     assert_eq!(timing["outcome"], "interrupted by signal 15");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
-fn spawn_mode(scenario: &Path, prefix: &str, out: &Path, mode: &str) -> Guard {
-    Guard(Some(
-        Command::new(env!("CARGO_BIN_EXE_controller"))
+fn spawn_mode(scenario: &Path, prefix: &str, out: &Path, mode: &str) -> ChildGuard {
+    ChildGuard::spawn(
+        "controller",
+        Command::new(bin("controller"))
             .args(["--scenario", scenario.to_str().unwrap()])
             .args(["--prefix", prefix, "--mode", mode])
-            .args(["--out", out.to_str().unwrap()])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("spawn controller"),
-    ))
+            .args(["--out", out.to_str().unwrap()]),
+    )
 }
 
 /// A plant peer on its own 1 kHz clock (the test thread) against the
@@ -293,9 +252,8 @@ fn spawn_mode(scenario: &Path, prefix: &str, out: &Path, mode: &str) -> Guard {
 #[test]
 fn realtime_run_has_telemetry_for_every_tick() {
     use shared::msg::telemetry_flags;
-    let prefix = unique("rt");
-    let dir = std::env::temp_dir().join(&prefix);
-    std::fs::create_dir_all(&dir).unwrap();
+    let env = TestEnv::new("rt");
+    let (prefix, dir) = (env.prefix.clone(), env.dir.path().to_path_buf());
     let (path, sc) = scenario(&dir);
     // Timing on a shared test machine is not under test: never safe-stop on misses.
     let text = std::fs::read_to_string(&path).unwrap()
@@ -346,32 +304,9 @@ fn realtime_run_has_telemetry_for_every_tick() {
             plant.step(tau);
         }
         let s = plant.sample();
-        state_pub
-            .send_copy(PlantState {
-                tick: s.tick,
-                stamp_ns: {
-                    let mut ts = libc::timespec {
-                        tv_sec: 0,
-                        tv_nsec: 0,
-                    };
-                    // SAFETY: valid out-pointer.
-                    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-                    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-                },
-                t: s.t,
-                q: [s.q.x, s.q.y],
-                dq: [s.dq.x, s.dq.y],
-                ee: [s.ee.x, s.ee.y],
-                ee_vel: [s.ee_vel.x, s.ee_vel.y],
-                force: [s.force.x, s.force.y],
-                f_n: s.f_n,
-                penetration: s.penetration,
-                flags: 0,
-                reserved: 0,
-            })
-            .unwrap();
+        state_pub.send_copy(state_of(&s, now_ns())).unwrap();
     }
-    let out = child.wait(Duration::from_secs(20));
+    let out = child.wait_output(Duration::from_secs(20));
     assert!(
         out.status.success(),
         "controller: {}",
@@ -393,5 +328,4 @@ fn realtime_run_has_telemetry_for_every_tick() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("timing.json")).unwrap()).unwrap();
     assert_eq!(timing["timing"]["ticks"], TICKS);
     assert_eq!(timing["rt"]["asked"]["policy"], "SCHED_FIFO");
-    std::fs::remove_dir_all(&dir).ok();
 }
