@@ -150,10 +150,27 @@ pub fn fnnpid_run(
     timeout: Duration,
     tick: impl FnMut(),
 ) -> Result<LoopRun> {
+    fnnpid_run_with(bins, scenario, mode, dir, extra, timeout, tick, |_| Ok(())).map(|(r, ())| r)
+}
+
+/// [`fnnpid_run`], calling `during` with the running launcher's guard once
+/// it is started (for a measurement taken beside the loop); the run is then
+/// waited for as usual. If `during` fails, the run is killed.
+#[allow(clippy::too_many_arguments)]
+pub fn fnnpid_run_with<T>(
+    bins: &Bins,
+    scenario: &Path,
+    mode: &str,
+    dir: &Path,
+    extra: &[String],
+    timeout: Duration,
+    tick: impl FnMut(),
+    during: impl FnOnce(&mut Guard) -> Result<T>,
+) -> Result<(LoopRun, T)> {
     if let Some(parent) = dir.parent() {
         std::fs::create_dir_all(parent)?;
     }
-    let log = dir.with_extension("log");
+    let log = fnnpid_run_log(dir);
     let start = Instant::now();
     let mut cmd = Command::new(bins.get("fnnpid")?);
     let prefix = procs::unique_prefix("run");
@@ -165,15 +182,66 @@ pub fn fnnpid_run(
         .arg("--out")
         .arg(dir);
     let mut g = Guard::spawn("fnnpid run", &mut cmd, Some(&log))?;
-    g.wait_ok(timeout, tick)
+    let beside = during(&mut g)?;
+    let left = timeout.saturating_sub(start.elapsed());
+    g.wait_ok(left, tick)
         .with_context(|| format!("`fnnpid run --mode {mode}` failed; see {}", log.display()))?;
     let wall_s = start.elapsed().as_secs_f64();
     let mut usage = BTreeMap::new();
     merge(&mut usage, &g);
-    Ok(LoopRun {
-        summary: read_json(&dir.join("summary.json"))?,
-        usage,
-        wall_s,
-        dir: dir.to_path_buf(),
-    })
+    Ok((
+        LoopRun {
+            summary: read_json(&dir.join("summary.json"))?,
+            usage,
+            wall_s,
+            dir: dir.to_path_buf(),
+        },
+        beside,
+    ))
+}
+
+/// Waits until the text file `path` has a line containing every one of
+/// `needles` (a child's log), or `timeout` passes or `g`'s child ends;
+/// `true` if the line was seen.
+pub fn wait_for_line(g: &mut Guard, path: &Path, needles: &[&str], timeout: Duration) -> bool {
+    let start = Instant::now();
+    while start.elapsed() < timeout && !g.has_exited() && procs::check_interrupt().is_ok() {
+        g.sample();
+        if let Ok(text) = std::fs::read_to_string(path) {
+            if text.lines().any(|l| needles.iter().all(|n| l.contains(n))) {
+                return true;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    false
+}
+
+/// The log file [`fnnpid_run`] writes for run folder `dir`.
+pub fn fnnpid_run_log(dir: &Path) -> PathBuf {
+    dir.with_extension("log")
+}
+
+/// Waits until a process named `comm` runs under `g` (sampling `/proc`), or
+/// fails after `timeout` or if `g`'s child has ended.
+pub fn wait_for_process(g: &mut Guard, comm: &str, timeout: Duration) -> Result<()> {
+    let start = Instant::now();
+    loop {
+        g.sample();
+        if g.running().contains(comm) {
+            return Ok(());
+        }
+        procs::check_interrupt()?;
+        if g.has_exited() {
+            anyhow::bail!("{} ended before a `{comm}` process ran", g.name());
+        }
+        if start.elapsed() > timeout {
+            anyhow::bail!(
+                "no `{comm}` process under {} after {:.0} s",
+                g.name(),
+                timeout.as_secs_f64()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
 }
