@@ -86,6 +86,10 @@ pub struct Outcome {
     pub overflows: u64,
     /// Wake-ups later than one interval.
     pub late_by_period: u64,
+    /// Release slots those late wake-ups covered: a wake-up `L` late spans
+    /// `⌊L / interval⌋` slots, as a loop that stalls that long misses that
+    /// many releases (the loop counts every slot it skips as a miss).
+    pub late_slots: u64,
     /// The command line run.
     pub command: String,
 }
@@ -142,17 +146,23 @@ impl Outcome {
         self.max_ns = self.max_ns.max(other.max_ns);
         self.overflows += other.overflows;
         self.late_by_period += other.late_by_period;
+        self.late_slots += other.late_slots;
         if self.command.is_empty() {
             self.command.clone_from(&other.command);
         }
     }
 
-    /// Share of wake-ups later than one interval (NaN without wake-ups).
+    /// Share of release slots that a wake-up later than one interval
+    /// covered, over the slots cyclictest's run spanned (NaN without
+    /// wake-ups): like with like against the loop's miss ratio, which counts
+    /// every release a stall skipped, where cyclictest records one late
+    /// wake-up for the whole stall.
     pub fn late_share(&self) -> f64 {
         if self.hist.is_empty() {
             f64::NAN
         } else {
-            self.late_by_period as f64 / self.hist.len() as f64
+            let slots = self.hist.len() + self.late_slots - self.late_by_period;
+            self.late_slots as f64 / slots as f64
         }
     }
 
@@ -171,6 +181,7 @@ pub fn parse(text: &str, interval_us: u64) -> Result<Outcome> {
     let mut max_us = None;
     let mut overflows = 0;
     let mut late = 0;
+    let mut late_slots = 0;
     let mut buckets = 0;
     for line in text.lines() {
         let line = line.trim();
@@ -201,6 +212,7 @@ pub fn parse(text: &str, interval_us: u64) -> Result<Outcome> {
             let _ = hist.record_n((b * 1000).clamp(1, stats::MAX_NS), c);
             if b > interval_us {
                 late += c;
+                late_slots += c * (b / interval_us.max(1));
             }
         }
     }
@@ -212,12 +224,14 @@ pub fn parse(text: &str, interval_us: u64) -> Result<Outcome> {
         // Overflows are later than the histogram; count them at the reported max.
         let _ = hist.record_n((max_us * 1000).clamp(1, stats::MAX_NS), overflows);
         late += overflows;
+        late_slots += overflows * (max_us / interval_us.max(1)).max(1);
     }
     Ok(Outcome {
         hist,
         max_ns: max_us * 1000,
         overflows,
         late_by_period: late,
+        late_slots,
         command: String::new(),
     })
 }
@@ -247,6 +261,7 @@ mod tests {
         assert_eq!(o.hist.len(), 100);
         assert_eq!(o.max_ns, 1_500_000);
         assert_eq!(o.late_by_period, 1);
+        assert_eq!(o.late_slots, 1);
         assert_eq!(o.hist.value_at_quantile(0.5), 2000);
     }
 
@@ -259,6 +274,9 @@ mod tests {
         assert_eq!(o.overflows, 2);
         assert_eq!(o.hist.len(), 102);
         assert_eq!(o.late_by_period, 3);
+        // The late bucket became 30 ms too: three wake-ups of 30 slots each.
+        assert_eq!(o.late_slots, 90);
+        assert!((o.late_share() - 90.0 / (102.0 + 90.0 - 3.0)).abs() < 1e-12);
     }
 
     #[test]
@@ -269,9 +287,11 @@ mod tests {
         a.merge(&b);
         assert_eq!(a.hist.len(), 200);
         assert_eq!(a.late_by_period, 2);
+        // 1.5 ms covers one 1 ms slot, 2.5 ms two.
+        assert_eq!(a.late_slots, 3);
         assert_eq!(a.max_ns, 2_500_000);
         assert_eq!(a.command, "ct");
-        assert!((a.late_share() - 0.01).abs() < 1e-12);
+        assert!((a.late_share() - 3.0 / 201.0).abs() < 1e-12);
         assert_eq!(a.percentiles().max, 2_500_000.0);
     }
 

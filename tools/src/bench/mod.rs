@@ -94,6 +94,11 @@ pub struct BenchArgs {
     /// default 3, quick 1.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=100))]
     pub rounds: Option<u32>,
+    /// Bounded spin before each release in the rate sweep (µs; at most a
+    /// quarter period). Default 0: the loop sleeps, like the cyclictest it is
+    /// compared with at each rate.
+    #[arg(long, default_value_t = 0)]
+    pub rate_spin_us: u64,
     /// Seconds of each rate of the sweep; default 10, quick 1.
     #[arg(long, value_name = "S")]
     pub rate_secs: Option<f64>,
@@ -346,7 +351,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
                 seconds: plan.rate_secs,
                 priority: args.priority,
                 cpu: plan.cpu,
-                spin_us: args.spin_us,
+                spin_us: args.rate_spin_us,
                 controller_args: ctrl_args.clone(),
             };
             match rate::run(&bins, exe, &text, &origin, &s, &out.join("rate"), || {

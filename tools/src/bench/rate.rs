@@ -341,15 +341,17 @@ mod tests {
         let text = "000000 000000\n000050 000990\n002000 000010\n\
                     # Max Latencies: 02000\n# Histogram Overflows: 00000\n";
         let ct = cyclictest::parse(text, 1000).unwrap();
-        // cyclictest: 1 % later than a period, so up to 2 % misses are clean.
+        // cyclictest: 1 % of wake-ups 2 ms late at 1 ms, i.e. 20 of 1010
+        // release slots, so up to twice that share of misses is clean.
         let mut r = row(1000, 10_000, 150);
         r.lateness_p99_ns = 100_000.0;
         assert!(!r.clean);
         r.set_cyclictest(&ct);
         assert_eq!(r.cyclictest_loops, 1000);
         assert_eq!(r.cyclictest_late, 10);
-        assert_eq!(r.cyclictest_late_share, Some(0.01));
-        assert!((r.miss_ratio_limit - 0.02).abs() < 1e-12);
+        let share = 20.0 / 1010.0;
+        assert!((r.cyclictest_late_share.unwrap() - share).abs() < 1e-12);
+        assert!((r.miss_ratio_limit - 2.0 * share).abs() < 1e-12);
         assert!(r.clean);
         // 1 µs buckets, read back at HdrHistogram's 3 significant digits.
         assert!((r.cyclictest_p99_ns - 50_000.0).abs() < 50.0);
