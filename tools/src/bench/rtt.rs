@@ -21,6 +21,11 @@ use super::looprun::{self, Bins, LoopRun};
 use super::stats::{Percentiles, Ratios};
 use super::variant::Variant;
 
+/// The lockstep wait's busy-poll before yielding in the round-trip run (ns):
+/// measured 3.9 µs p50 against 4.1 µs with yielding at once
+/// (`tools/scripts/ab.py`, docs/BENCHMARKS.md).
+pub const RTT_POLL_SPIN_NS: i64 = 20_000;
+
 /// What stage 1 measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct RttReport {
@@ -126,12 +131,18 @@ pub fn run(
     tick();
 
     // The lockstep loop: plant_sim and controller only (no logger), so that
-    // the round trip is the loop's alone.
+    // the round trip is the loop's alone. Like the bare ping-pong, each side
+    // busy-polls before it yields (`poll_spin_ns`, RTT_POLL_SPIN_NS): two
+    // processes on two cores, nothing else needs the CPU.
     let base = shared::Scenario::parse(scenario_text, scenario_origin)
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let period = base.timing.period_s;
     let variant = Variant {
         duration_s: Some(loop_ticks as f64 * period),
+        runtime: vec![(
+            "poll_spin_ns".into(),
+            toml::Value::Integer(RTT_POLL_SPIN_NS),
+        )],
         ..Variant::default()
     };
     let scen = dir.join("lockstep-rtt.toml");
