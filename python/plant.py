@@ -22,13 +22,12 @@ q, dq, end-effector position and velocity, the contact force vector and f_n.
   to 3/4 of the period, apply it (or hold the last one), step. Controller
   ``--mode triggered`` (it releases on each new state) or ``--mode realtime``.
 
-Safety as the Rust template (tools/src/bin/hwio_template.rs): commands with a
-non-finite torque, for a tick not yet published, older than the last applied,
-or answering a state stamp this process did not publish are rejected; torques
-are clamped to ``controller.torque_limit``; without a fresh command for
-``runtime.command_timeout_ticks`` cycles, or after ``SAFE_STOP``, the safe
-torque (``-runtime.safe_damping·dq``) is applied and states carry SAFE_MODE;
-``FINAL`` ends the run; SIGTERM/SIGINT stop it cleanly. It prints
+Safety is ``command_guard.CommandGuard``, the Python twin of
+``shared::safety::CommandGuard`` (both replay ``shared/cases/safety.toml``):
+bad commands are rejected; torques are clamped to ``controller.torque_limit``;
+after ``runtime.command_timeout_ticks`` cycles without a fresh command, or after
+``SAFE_STOP``, the safe torque (``-runtime.safe_damping·dq``) is applied and
+states carry SAFE_MODE; ``FINAL`` ends the run; SIGTERM/SIGINT stop it cleanly. It prints
 ``plant.py: ready: …`` once the controller is there and ``plant.py: stopping: …``
 at the end. Exit codes: 0 done, 1 failure, 2 bad arguments, 128+signal when stopped.
 """
@@ -45,6 +44,7 @@ import tomllib
 import iceoryx2 as iox
 
 import fnnpid_contract as c
+from command_guard import CommandGuard
 
 STOP = {"signal": 0}
 
@@ -141,51 +141,6 @@ class Arm:
         return s
 
 
-class Guard:
-    """Command acceptance, clamping and the command timeout."""
-
-    def __init__(self, rt, torque_limit):
-        self.stamps = {}
-        self.last_applied = None
-        self.last_tau = (0.0, 0.0)
-        self.last_fresh = None
-        self.timeout = rt.get("command_timeout_ticks", 20)
-        self.damping = rt.get("safe_damping", 2.0)
-        self.limit = torque_limit
-        self.safe_stop = False
-        self.final = False
-        self.rejected = 0
-        self.applied = 0
-
-    def offer(self, cmd, newest_tick, cycle):
-        """Takes `cmd` if valid; returns True if it answers `newest_tick`."""
-        tau = (cmd.tau[0], cmd.tau[1])
-        stamp = self.stamps.get(cmd.tick)
-        ok = (
-            all(math.isfinite(x) for x in tau)
-            and cmd.tick <= newest_tick
-            and (self.last_applied is None or cmd.tick >= self.last_applied)
-            and cmd.stamp_ns <= c.now_ns() + c.FUTURE_TOLERANCE_NS
-            and (cmd.state_stamp_ns == 0 or stamp is None or stamp == cmd.state_stamp_ns)
-        )
-        if not ok:
-            self.rejected += 1
-            return False
-        self.last_tau = tuple(min(max(x, -self.limit), self.limit) for x in tau)
-        self.last_applied = cmd.tick
-        self.last_fresh = cycle
-        self.safe_stop |= bool(cmd.flags & c.CommandFlags.SAFE_STOP)
-        self.final |= bool(cmd.flags & c.CommandFlags.FINAL)
-        self.applied += 1
-        return cmd.tick == newest_tick
-
-    def torque(self, cycle, dq):
-        timed_out = self.last_fresh is None or cycle - self.last_fresh > self.timeout
-        if self.safe_stop or (timed_out and cycle > 0):
-            return (-self.damping * dq[0], -self.damping * dq[1]), True
-        return self.last_tau, False
-
-
 def realtime_settings(rt):
     """Device clock: SCHED_FIFO at runtime.priority and mlockall; returns what was refused."""
     degraded = []
@@ -236,7 +191,8 @@ def main(argv=None):
     lockstep_timeout = rt.get("lockstep_timeout_ms", 5000) * 1_000_000
     startup_timeout = rt.get("startup_timeout_ms", 30000) * 1_000_000
     arm = Arm(sc)
-    guard = Guard(rt, sc.get("controller", {}).get("torque_limit", 20.0))
+    guard = CommandGuard.for_scenario(rt, sc.get("controller", {}).get("torque_limit", 20.0))
+    applied = rejected = 0
 
     # Ports in handshake order: command subscriber first, then the state publisher.
     node = c.create_node("plant_py")
@@ -302,8 +258,7 @@ def main(argv=None):
             break
         msg = arm.sample(k, k * period_s, c.StateFlags.SAFE_MODE if was_safe else 0)
         state.send_copy(msg)
-        guard.stamps[k] = msg.stamp_ns
-        guard.stamps.pop(k - 64, None)
+        guard.published(k, msg.stamp_ns)
         published += 1
         wait_until = c.now_ns() + lockstep_timeout if not device else release + (3 * period) // 4
         answered = False
@@ -313,7 +268,14 @@ def main(argv=None):
                 sample = command.receive()
                 if sample is None:
                     break
-                answered |= guard.offer(sample.payload().contents, k, k)
+                cmd = sample.payload().contents
+                why, _ = guard.offer(cmd.tick, (cmd.tau[0], cmd.tau[1]), cmd.stamp_ns,
+                                     cmd.state_stamp_ns, cmd.flags, k, c.now_ns(), k)
+                if why is None:
+                    applied += 1
+                    answered |= cmd.tick == k
+                else:
+                    rejected += 1
             if answered or guard.safe_stop or STOP["signal"]:
                 break
             now = c.now_ns()
@@ -340,8 +302,8 @@ def main(argv=None):
         code = 128 + STOP["signal"]
     print(f"plant.py: stopping: {why}")
     print(
-        f"plant.py: {published} states published, {guard.applied} commands applied, {held} cycles held, "
-        f"{safe_cycles} cycles safe, {guard.rejected} rejected, {late} late cycles",
+        f"plant.py: {published} states published, {applied} commands applied, {held} cycles held, "
+        f"{safe_cycles} cycles safe, {rejected} rejected, {late} late cycles",
         flush=True,
     )
     if code == 1:

@@ -25,7 +25,8 @@ use nalgebra::Vector2;
 use shared::msg::{
     command_flags as cf, telemetry_flags as tf, JointCommand, PlantState, Telemetry,
 };
-use shared::scenario::{RuntimeSpec, SafePolicy};
+use shared::safety::{self, Decision, InputPolicy};
+use shared::scenario::RuntimeSpec;
 
 use crate::clock::{now_ns, IntervalLog, Metronome, Schedule, Stats, TickTiming};
 use crate::origin::Inbox;
@@ -131,6 +132,9 @@ fn poll_until<T>(
     }
 }
 
+/// An output with the tick, stamp and sample time of the state it answers.
+type Sent = (ControlOutput, u64, u64, f64);
+
 /// The loop's state.
 pub struct Loop {
     cfg: LoopConfig,
@@ -142,9 +146,9 @@ pub struct Loop {
     /// When the last command was published (ns), for the lockstep round trip.
     last_command_ns: Option<u64>,
     hlog: IntervalLog,
-    last_good: Option<ControlOutput>,
-    last_sent: Option<(ControlOutput, u64, u64, f64)>,
-    stale_run: u32,
+    /// Fresh / hold / safe / plant lost ([`shared::safety::InputPolicy`]),
+    /// keeping each output with the tick, stamp and time of the state it answers.
+    policy: InputPolicy<Sent>,
     prev_release: Option<u64>,
     last_reject: Option<Reject>,
     loop_start: Option<u64>,
@@ -163,6 +167,7 @@ impl Loop {
         hlog: IntervalLog,
     ) -> Self {
         let period_ns = cfg.period_ns;
+        let policy = InputPolicy::new(&cfg.rt);
         Self {
             cfg,
             ports,
@@ -171,9 +176,7 @@ impl Loop {
             stats: Stats::new(),
             last_command_ns: None,
             hlog,
-            last_good: None,
-            last_sent: None,
-            stale_run: 0,
+            policy,
             prev_release: None,
             last_reject: None,
             loop_start: None,
@@ -495,11 +498,19 @@ impl Loop {
         })
     }
 
+    /// The safe output: the policy's choice, else the law's (zero torque).
     fn safe(&self) -> ControlOutput {
-        match (self.cfg.rt.safe_policy, self.last_good) {
-            (SafePolicy::Hold, Some(o)) => o,
-            _ => self.ctrl.safe_output(),
-        }
+        self.policy
+            .safe()
+            .map_or_else(|| self.ctrl.safe_output(), |(o, ..)| o)
+    }
+
+    /// The last output sent, with what it answered (the law's safe output
+    /// answering nothing before the first).
+    fn last_sent(&self) -> Sent {
+        self.policy
+            .held()
+            .unwrap_or((self.ctrl.safe_output(), 0, 0, 0.0))
     }
 
     fn miss_limit(&self) -> Option<Outcome> {
@@ -525,9 +536,13 @@ impl Loop {
         let mut tflags = 0u32;
         let mut cflags = 0u32;
         let mut compute_ns = 0u64;
-        let (out, state_tick, state_stamp, t) = match input {
-            Input::Fresh(s) => {
-                self.stale_run = 0;
+        let decision = self.policy.decide(match input {
+            Input::Fresh(_) => safety::Input::Fresh,
+            Input::Stale => safety::Input::Stale,
+            Input::Rejected(_) => safety::Input::Rejected,
+        });
+        let (out, state_tick, state_stamp, t) = match (decision, input) {
+            (Decision::Step, Input::Fresh(s)) => {
                 let obs = Observation {
                     tick: s.tick,
                     t: s.t,
@@ -538,20 +553,17 @@ impl Loop {
                 let t0 = now_ns();
                 let out = self.ctrl.step(&obs);
                 compute_ns = now_ns() - t0;
-                self.last_good = Some(out);
+                self.policy.stepped((out, s.tick, s.stamp_ns, s.t));
                 (out, s.tick, s.stamp_ns, s.t)
             }
-            Input::Stale | Input::Rejected(_) => {
-                self.stale_run += 1;
+            _ => {
                 if matches!(input, Input::Stale) {
                     self.stats.stale += 1;
                     tflags |= tf::STALE;
                 } else {
                     tflags |= tf::REJECTED;
                 }
-                let (prev, mut pt, mut ps, mut ptime) =
-                    self.last_sent
-                        .unwrap_or((self.ctrl.safe_output(), 0, 0, 0.0));
+                let (prev, mut pt, mut ps, mut ptime) = self.last_sent();
                 if let Input::Rejected(Some(s)) = input {
                     // Lockstep: the answer to state k carries its tick and stamp.
                     (pt, ps) = (s.tick, s.stamp_ns);
@@ -559,7 +571,7 @@ impl Loop {
                         ptime = s.t;
                     }
                 }
-                if self.stale_run >= self.cfg.rt.plant_lost_ticks {
+                if decision == Decision::PlantLost {
                     if let Input::Rejected(Some(s)) = input {
                         self.stop_answer = Some((s.tick, s.stamp_ns));
                     }
@@ -569,13 +581,11 @@ impl Loop {
                         .unwrap_or_default();
                     return Ok(Some(Outcome::SafeStop(format!(
                         "plant lost: no valid state for {} ticks (last valid state tick: {}; limit runtime.plant_lost_ticks){why}",
-                        self.stale_run,
+                        self.policy.run_without_state(),
                         self.check.last_tick().map_or("none".to_string(), |t| t.to_string())
                     ))));
                 }
-                let out = if matches!(input, Input::Rejected(_))
-                    || self.stale_run >= self.cfg.rt.stale_ticks
-                {
+                let out = if decision == Decision::Safe {
                     tflags |= tf::SAFE;
                     cflags |= cf::SAFE;
                     self.stats.safe += 1;
@@ -605,7 +615,7 @@ impl Loop {
             flags: cflags,
             reserved: 0,
         })?;
-        self.last_sent = Some((out, state_tick, state_stamp, t));
+        self.policy.sent((out, state_tick, state_stamp, t));
 
         self.stats.ticks += 1;
         let deadline = planned_ns + self.cfg.deadline_ns;
@@ -662,9 +672,7 @@ impl Loop {
         self.stats.ticks += 1;
         self.stats.skipped += 1;
         self.stats.miss(1);
-        let (out, state_tick, _, t) =
-            self.last_sent
-                .unwrap_or((self.ctrl.safe_output(), 0, 0, 0.0));
+        let (out, state_tick, _, t) = self.last_sent();
         self.ports.send_telemetry(Telemetry {
             tick: k,
             state_tick,
@@ -693,7 +701,7 @@ impl Loop {
         let out = self.safe();
         let (tick, stamp) = self
             .stop_answer
-            .or(self.last_sent.map(|(_, t, s, _)| (t, s)))
+            .or(self.policy.held().map(|(_, t, s, _)| (t, s)))
             .unwrap_or((0, 0));
         let _ = self.ports.send_command(JointCommand {
             tick,

@@ -4,9 +4,9 @@
 //! Lockstep: publish state `k`, wait for the command with `tick == k`, step,
 //! repeat; simulated time, no clock. Realtime: a fixed-rate loop on
 //! `CLOCK_MONOTONIC` (absolute sleeps); at each period it applies the newest
-//! command, steps, and publishes; without a new command for
-//! `runtime.command_timeout_ticks` periods it applies zero torque plus joint
-//! damping and flags `SAFE_MODE`.
+//! command, steps, and publishes. Which command is taken, the clamp, the hold,
+//! the command timeout and `SAFE_STOP` (zero torque plus joint damping, flagged
+//! `SAFE_MODE`) are [`shared::safety::CommandGuard`]'s, in both loops.
 
 use anyhow::{bail, Context, Result};
 use iceoryx2::port::publisher::Publisher;
@@ -15,9 +15,8 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::Node;
 use nalgebra::Vector2;
 use plant_sim::{Plant, PlantSample};
-use shared::msg::{
-    command_flags as cf, state_flags as sf, CommandReject, JointCommand, PlantState,
-};
+use shared::msg::{state_flags as sf, JointCommand, PlantState};
+use shared::safety::{CommandGuard, Refusal};
 use shared::scenario::RuntimeSpec;
 use shared::services::{self, Factory, Ipc, Service, LOOP_BUFFER};
 use shared::Scenario;
@@ -128,7 +127,8 @@ impl Ports {
         let _ = self.command.update_connections();
     }
 
-    fn publish(&self, s: &PlantSample, flags: u32) -> Result<()> {
+    /// Publishes `s`; returns its `stamp_ns` (for the command guard).
+    fn publish(&self, s: &PlantSample, flags: u32) -> Result<u64> {
         let mut f = flags;
         if s.force_clipped {
             f |= sf::FORCE_CLIPPED;
@@ -149,7 +149,7 @@ impl Ports {
         };
         self.state
             .send_copy(msg)
-            .map(|_| ())
+            .map(|_| msg.stamp_ns)
             .map_err(|e| anyhow::anyhow!("{e:?}"))
             .with_context(|| format!("cannot publish on `{}/state`", self.prefix))
     }
@@ -200,11 +200,14 @@ pub struct PlantStats {
     pub published: u64,
     /// Commands applied (fresh).
     pub applied: u64,
-    /// Commands rejected ([`JointCommand::check`]: non-finite torque, tick
-    /// backwards or beyond the newest state, stamp from the future).
+    /// Commands rejected ([`CommandGuard::check`]: non-finite torque, tick
+    /// backwards or beyond the newest state, stamp from the future, a
+    /// `state_stamp_ns` this plant did not publish).
     pub rejected: u64,
     /// Why the last rejected command was rejected.
-    pub last_reject: Option<CommandReject>,
+    pub last_reject: Option<Refusal>,
+    /// Joint torques clamped to `controller.torque_limit`.
+    pub clamped: u64,
     /// Periods spent in the safe behaviour.
     pub safe_ticks: u64,
 }
@@ -213,10 +216,12 @@ pub struct PlantStats {
 pub fn run_lockstep(ports: &Ports, scenario: &Scenario, stats: &mut PlantStats) -> Result<Outcome> {
     let mut plant = Plant::new(scenario);
     let rt = &scenario.runtime;
+    let mut guard = CommandGuard::for_scenario(rt, scenario.controller.torque_limit);
     let timeout = rt.lockstep_timeout_ms * 1_000_000;
     for k in 0..scenario.ticks() {
         let s = plant.sample();
-        ports.publish(&s, 0)?;
+        let stamp = ports.publish(&s, 0)?;
+        guard.published(k, stamp);
         stats.published += 1;
         let deadline = now_ns() + timeout;
         let mut rejected = 0;
@@ -225,7 +230,7 @@ pub fn run_lockstep(ports: &Ports, scenario: &Scenario, stats: &mut PlantStats) 
             while let Some(c) = ports.next_command()? {
                 // Another tick is no error in lockstep (a late answer to an
                 // earlier state); bad content is.
-                match c.check(None, k, now_ns()) {
+                match guard.check(&c, k, now_ns()) {
                     Ok(()) if c.tick == k => return Ok(Some(c)),
                     Ok(()) => {}
                     Err(r) => last_reject = Some(r),
@@ -247,10 +252,12 @@ pub fn run_lockstep(ports: &Ports, scenario: &Scenario, stats: &mut PlantStats) 
                 rt.lockstep_timeout_ms
             );
         };
-        if c.flags & cf::SAFE_STOP != 0 {
+        stats.clamped += u64::from(guard.accept(&c, k));
+        if guard.safe_stop() {
             bail!("the controller commanded a safe stop at tick {k}");
         }
-        plant.step(Vector2::new(c.tau[0], c.tau[1]));
+        let tau = guard.torque(k, [s.dq.x, s.dq.y]).tau;
+        plant.step(Vector2::new(tau[0], tau[1]));
         stats.applied += 1;
     }
     Ok(Outcome::Completed)
@@ -261,14 +268,9 @@ pub fn run_realtime(ports: &Ports, scenario: &Scenario, stats: &mut PlantStats) 
     let mut plant = Plant::new(scenario);
     let rt = &scenario.runtime;
     let period = RuntimeSpec::period_ns(&scenario.timing);
-    let timeout = u64::from(rt.command_timeout_ticks);
-    let limit = scenario.ticks() + timeout;
+    let mut guard = CommandGuard::for_scenario(rt, scenario.controller.torque_limit);
+    let limit = scenario.ticks() + u64::from(rt.command_timeout_ticks);
     let start = now_ns() + period;
-    let mut tau = Vector2::zeros();
-    let mut last_cmd_tick: Option<u64> = None;
-    let mut last_fresh = 0u64; // plant tick of the last fresh command
-    let mut safe_stop = false;
-    let mut final_seen = false;
     let mut flags = 0u32;
     let lead = rt.connection_lead_ns(&scenario.timing);
     for k in 0..limit {
@@ -282,41 +284,37 @@ pub fn run_realtime(ports: &Ports, scenario: &Scenario, stats: &mut PlantStats) 
             return Ok(Outcome::Interrupted(sig));
         }
         if k > 0 {
-            let mut newest = None;
+            let mut fresh = false;
             while let Some(c) = ports.next_command()? {
-                // The newest state published so far is tick k - 1.
-                let checked = newest
-                    .as_ref()
-                    .map_or(last_cmd_tick, |n: &JointCommand| Some(n.tick));
-                match c.check(checked, k - 1, now_ns()) {
-                    Ok(()) => newest = Some(c),
+                // The newest state published so far is tick k - 1; of several
+                // valid commands, the newest (last accepted) is applied.
+                match guard.offer(&c, k - 1, now_ns(), k) {
+                    Ok(clamped) => {
+                        fresh = true;
+                        stats.clamped += u64::from(clamped);
+                    }
                     Err(r) => {
                         stats.rejected += 1;
                         stats.last_reject = Some(r);
                     }
                 }
             }
-            if let Some(c) = newest {
-                last_cmd_tick = Some(c.tick);
-                last_fresh = k;
+            if fresh {
                 stats.applied += 1;
-                safe_stop = c.flags & cf::SAFE_STOP != 0;
-                final_seen |= c.flags & cf::FINAL != 0;
-                tau = Vector2::new(c.tau[0], c.tau[1]);
             }
+            let dq = plant.sample().dq;
+            let applied = guard.torque(k, [dq.x, dq.y]);
             flags = 0;
-            let applied = if safe_stop || k - last_fresh > timeout {
+            if applied.safe {
                 flags |= sf::SAFE_MODE;
                 stats.safe_ticks += 1;
-                -plant.sample().dq * rt.safe_damping
-            } else {
-                tau
-            };
-            plant.step(applied);
+            }
+            plant.step(Vector2::new(applied.tau[0], applied.tau[1]));
         }
-        ports.publish(&plant.sample(), flags)?;
+        let stamp = ports.publish(&plant.sample(), flags)?;
+        guard.published(k, stamp);
         stats.published += 1;
-        if final_seen {
+        if guard.final_seen() {
             break;
         }
     }

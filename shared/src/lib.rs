@@ -8,7 +8,9 @@
 //! * [`services`]: service names, the per-run prefix and the quality-of-service
 //!   settings of every service;
 //! * [`process`]: the clock every `stamp_ns` is read from, and how a process is
-//!   asked to stop.
+//!   asked to stop;
+//! * [`safety`]: the plant's command guard and the controller's input policy,
+//!   pure state machines every peer and the fault simulation run.
 //!
 //! This crate does no I/O beyond reading a file it is asked to read, and keeps
 //! no time: timing policy belongs to the processes.
@@ -16,6 +18,7 @@
 
 pub mod msg;
 pub mod process;
+pub mod safety;
 pub mod scenario;
 pub mod services;
 

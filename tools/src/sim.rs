@@ -8,16 +8,20 @@
 //!
 //! [`run_with_faults`] is the same loop with the realtime run's failures
 //! injected on a schedule ([`FaultSchedule`]): lost or late states, missed
-//! releases, late commands and plant stalls, with the controller process's
-//! stale handling and the realtime plant's command hold and timeout around
-//! the same `Controller::step`. A failure seen once in a realtime run becomes
-//! a deterministic experiment; with an empty schedule it is [`run`] bit for bit.
+//! releases, late commands and plant stalls, with the controller's input
+//! policy ([`shared::safety::InputPolicy`]) and the plant's command guard
+//! ([`shared::safety::CommandGuard`]) around the same `Controller::step`: the
+//! very rules the processes run, not copies. A failure seen once in a
+//! realtime run becomes a deterministic experiment; with an empty schedule it
+//! is [`run`] bit for bit.
 
 use controller::{ControlOutput, Controller, ControllerError, Observation};
 use nalgebra::Vector2;
 use plant_sim::{Plant, PlantSample};
 use serde::Serialize;
-use shared::scenario::{ControllerKind, SafePolicy};
+use shared::msg::{command_flags as cf, JointCommand};
+use shared::safety::{self, CommandGuard, Decision, InputPolicy};
+use shared::scenario::ControllerKind;
 use shared::{Scenario, ScenarioError};
 
 use crate::metrics::Metrics;
@@ -355,6 +359,9 @@ pub struct FaultCounts {
     pub plant_safe: u64,
     /// Largest tick gap between two states the law stepped on.
     pub max_gap: u64,
+    /// The release at which the controller gave up (`runtime.plant_lost_ticks`
+    /// releases without a state) and sent the safe stop; none after it.
+    pub safe_stop_at: Option<u64>,
 }
 
 /// A command on its way to the plant.
@@ -362,23 +369,21 @@ pub struct FaultCounts {
 struct InFlight {
     release: u64,
     tau: Vector2<f64>,
+    flags: u32,
     arrives: u64,
 }
 
-/// The realtime plant around [`Plant`]: applies the newest command that has
-/// arrived, holds it, and after `runtime.command_timeout_ticks` periods
-/// without a new one applies zero torque plus joint damping (as
-/// `plant_sim::process::run_realtime`).
+/// The realtime plant around [`Plant`]: each period it offers the commands
+/// that arrived to the plant's [`CommandGuard`] (as
+/// `plant_sim::process::run_realtime` does) and applies the guard's torque.
 struct RealtimePlant {
     plant: Plant,
     samples: Vec<PlantSample>,
     visible_from: Vec<u64>,
     applied: Vec<Vector2<f64>>,
-    tau: Vector2<f64>,
-    last_cmd: Option<u64>,
-    last_fresh: u64,
-    timeout: u64,
-    damping: f64,
+    guard: CommandGuard,
+    /// Commands arriving up to this period were offered.
+    delivered: u64,
     plant_safe: u64,
 }
 
@@ -388,26 +393,29 @@ impl RealtimePlant {
     fn catch_up(&mut self, upto: u64, now: u64, cmds: &[InFlight], late: impl Fn(u64) -> u64) {
         while (self.samples.len() as u64) <= upto {
             let k = self.samples.len() as u64;
-            // Commands are in release order: the newest one arrived that is
-            // newer than the one applied (older ones are refused, as the
-            // realtime plant refuses out-of-order commands).
-            let last = self.last_cmd;
-            let newest = cmds
+            // The commands that arrived since the last step, in release
+            // order. A command carries its release as tick, and has no stamps:
+            // the guard refuses one older than the one applied, as the
+            // realtime plant refuses out-of-order commands.
+            for c in cmds
                 .iter()
-                .rev()
-                .take_while(|c| last.is_none_or(|t| c.release > t))
-                .find(|c| c.arrives <= now);
-            if let Some(c) = newest {
-                self.last_cmd = Some(c.release);
-                self.last_fresh = k;
-                self.tau = c.tau;
+                .filter(|c| c.arrives > self.delivered && c.arrives <= now)
+            {
+                let cmd = JointCommand {
+                    tick: c.release,
+                    tau: [c.tau.x, c.tau.y],
+                    flags: c.flags,
+                    ..JointCommand::default()
+                };
+                let _ = self.guard.offer(&cmd, u64::MAX, 0, k);
             }
-            let applied = if k - self.last_fresh > self.timeout {
+            self.delivered = self.delivered.max(now);
+            let dq = self.plant.sample().dq;
+            let a = self.guard.torque(k, [dq.x, dq.y]);
+            if a.safe {
                 self.plant_safe += 1;
-                -self.plant.sample().dq * self.damping
-            } else {
-                self.tau
-            };
+            }
+            let applied = Vector2::new(a.tau[0], a.tau[1]);
             self.applied.push(applied);
             self.plant.step(applied);
             self.samples.push(self.plant.sample());
@@ -416,11 +424,13 @@ impl RealtimePlant {
     }
 }
 
-/// [`run_collect`] with `faults` injected, the controller process's stale
-/// handling (`runtime.stale_ticks`, `runtime.safe_policy`: hold the last
-/// command, then the safe output) and the realtime plant's command hold and
-/// timeout. Per period k: the plant steps to sample k (unless stalled), then
-/// the controller's release k takes the newest visible state.
+/// [`run_collect`] with `faults` injected, the controller's input policy
+/// (`runtime.stale_ticks`, `runtime.safe_policy`, `runtime.plant_lost_ticks`:
+/// hold the last command, then the safe output, then the safe stop) and the
+/// realtime plant's command guard (hold, timeout, safe stop). Per period k:
+/// the plant steps to sample k (unless stalled), then the controller's
+/// release k takes the newest visible state. After a safe stop the
+/// controller sends nothing more (the process has ended).
 ///
 /// Record k holds the true plant sample of tick k, the controller's output of
 /// release k (the last one sent if the release was missed or held; its
@@ -452,11 +462,8 @@ pub fn run_with_faults(
         samples: Vec::with_capacity(cap),
         visible_from: Vec::with_capacity(cap),
         applied: Vec::with_capacity(cap),
-        tau: Vector2::zeros(),
-        last_cmd: None,
-        last_fresh: 0,
-        timeout: u64::from(rt.command_timeout_ticks),
-        damping: rt.safe_damping,
+        guard: CommandGuard::for_scenario(rt, scenario.controller.torque_limit),
+        delivered: 0,
         plant_safe: 0,
         plant: first,
     };
@@ -468,9 +475,7 @@ pub fn run_with_faults(
     let mut counts = FaultCounts::default();
     let mut stalled_until = 0u64;
     let mut consumed: Option<u64> = None;
-    let mut last_sent: Option<ControlOutput> = None;
-    let mut last_good: Option<ControlOutput> = None;
-    let mut stale_run = 0u32;
+    let mut policy = InputPolicy::<ControlOutput>::new(rt);
     for k in 0..n {
         for f in faults.at(k) {
             if let Fault::PlantStall(d) = f {
@@ -480,9 +485,12 @@ pub fn run_with_faults(
         if k > 0 && k >= stalled_until {
             plant.catch_up(k, k, &cmds, late_state);
         }
-        if faults.at(k).any(|f| f == Fault::ReleaseMissed) {
-            counts.missed += 1;
-            outs.push(last_sent.unwrap_or_else(|| ctrl.safe_output()));
+        let stopped = counts.safe_stop_at.is_some();
+        if stopped || faults.at(k).any(|f| f == Fault::ReleaseMissed) {
+            if !stopped {
+                counts.missed += 1;
+            }
+            outs.push(policy.held().unwrap_or_else(|| ctrl.safe_output()));
             fresh.push(false);
             continue;
         }
@@ -492,9 +500,13 @@ pub fn run_with_faults(
             .rev()
             .take_while(|s| consumed.is_none_or(|c| *s > c))
             .find(|s| plant.visible_from[*s as usize] <= k);
-        let out = match newest {
-            Some(s) => {
-                stale_run = 0;
+        let decision = policy.decide(match newest {
+            Some(_) => safety::Input::Fresh,
+            None => safety::Input::Stale,
+        });
+        let mut flags = 0;
+        let out = match (decision, newest) {
+            (Decision::Step, Some(s)) => {
                 counts.fresh += 1;
                 if s < k {
                     counts.old_states += 1;
@@ -504,22 +516,25 @@ pub fn run_with_faults(
                 }
                 consumed = Some(s);
                 let o = ctrl.step(&observe(&plant.samples[s as usize]));
-                last_good = Some(o);
+                policy.stepped(o);
                 o
             }
-            None => {
-                stale_run += 1;
+            (Decision::Hold, _) => {
                 counts.stale += 1;
-                if stale_run >= rt.stale_ticks {
-                    counts.safe += 1;
-                    match (rt.safe_policy, last_good) {
-                        (SafePolicy::Hold, Some(o)) => o,
-                        _ => ctrl.safe_output(),
-                    }
-                } else {
-                    counts.held += 1;
-                    last_sent.unwrap_or_else(|| ctrl.safe_output())
-                }
+                counts.held += 1;
+                policy.held().unwrap_or_else(|| ctrl.safe_output())
+            }
+            (Decision::PlantLost, _) => {
+                // The controller stops: its last command is the safe stop.
+                counts.stale += 1;
+                counts.safe_stop_at = Some(k);
+                flags = cf::SAFE_STOP | cf::SAFE | cf::FINAL;
+                policy.safe().unwrap_or_else(|| ctrl.safe_output())
+            }
+            _ => {
+                counts.stale += 1;
+                counts.safe += 1;
+                policy.safe().unwrap_or_else(|| ctrl.safe_output())
             }
         };
         let delay = faults
@@ -533,9 +548,10 @@ pub fn run_with_faults(
         cmds.push(InFlight {
             release: k,
             tau: out.tau,
+            flags,
             arrives: k + 1 + delay,
         });
-        last_sent = Some(out);
+        policy.sent(out);
         outs.push(out);
         fresh.push(newest == Some(k));
     }

@@ -25,7 +25,8 @@
 //! * `--clock lockstep`: no clock; publish state `k`, wait for command `k`
 //!   (up to `runtime.lockstep_timeout_ms`), apply it. Controller `--mode lockstep`.
 //!
-//! Safety, in every mode (docs/HARDWARE.md, docs/CONTRACT.md):
+//! Safety, in every mode (docs/SAFETY.md, docs/CONTRACT.md), is
+//! [`shared::safety::CommandGuard`], the same guard `plant_sim` runs:
 //! * a command is *rejected* (counted, never applied) when a torque is not
 //!   finite, when it answers a tick this process has not published yet, when it
 //!   is older than the last one applied, or when its `state_stamp_ns` is not the
@@ -56,9 +57,8 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::Node;
 use nalgebra::Vector2;
-use shared::msg::{
-    command_flags as cf, state_flags as sf, CommandReject, JointCommand, PlantState,
-};
+use shared::msg::{state_flags as sf, JointCommand, PlantState};
+use shared::safety::CommandGuard;
 use shared::scenario::RuntimeSpec;
 use shared::services::{self, Factory, Ipc, Service, LOOP_BUFFER};
 use shared::Scenario;
@@ -204,9 +204,6 @@ pub const COMMAND_WINDOW: f64 = 0.75;
 
 /// Sleep between polls for the command once the spin phase is over (ns).
 const POLL_SLEEP_NS: u64 = 20_000;
-
-/// Stamps of the last published states, by tick, to match commands against.
-const STAMP_RING: usize = 64;
 
 /// Command line.
 #[derive(Debug, Parser)]
@@ -359,16 +356,6 @@ impl Ports {
     }
 }
 
-/// Why a command was not applied.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Reject {
-    /// The contract's rule (`JointCommand::check`): non-finite torque, tick
-    /// backwards or beyond the newest state, stamp from the future.
-    Contract(CommandReject),
-    /// `state_stamp_ns` is not the stamp this process published for that tick.
-    ForeignStamp,
-}
-
 /// Counters printed at the end.
 #[derive(Debug, Default, Clone, Copy)]
 struct Counters {
@@ -379,86 +366,6 @@ struct Counters {
     rejected: u64,
     clamped: u64,
     late_cycles: u64,
-}
-
-/// Command acceptance and the timeout, independent of IPC and clock.
-struct Guard {
-    stamps: [(u64, u64); STAMP_RING],
-    last_applied: Option<u64>,
-    last_tau: [f64; 2],
-    last_fresh_cycle: Option<u64>,
-    timeout_cycles: u64,
-    torque_limit: f64,
-    safe_damping: f64,
-    safe_stop: bool,
-    final_seen: bool,
-}
-
-impl Guard {
-    fn new(rt: &RuntimeSpec, torque_limit: f64) -> Self {
-        Self {
-            stamps: [(u64::MAX, 0); STAMP_RING],
-            last_applied: None,
-            last_tau: [0.0; 2],
-            last_fresh_cycle: None,
-            timeout_cycles: u64::from(rt.command_timeout_ticks),
-            torque_limit,
-            safe_damping: rt.safe_damping,
-            safe_stop: false,
-            final_seen: false,
-        }
-    }
-
-    fn published(&mut self, tick: u64, stamp: u64) {
-        self.stamps[(tick % STAMP_RING as u64) as usize] = (tick, stamp);
-    }
-
-    /// Accepts `c` (published states up to `newest_tick`, clock at `now`) or
-    /// says why not.
-    fn check(&self, c: &JointCommand, newest_tick: u64, now: u64) -> Result<(), Reject> {
-        c.check(self.last_applied, newest_tick, now)
-            .map_err(Reject::Contract)?;
-        let (t, stamp) = self.stamps[(c.tick % STAMP_RING as u64) as usize];
-        if c.state_stamp_ns != 0 && t == c.tick && stamp != c.state_stamp_ns {
-            return Err(Reject::ForeignStamp);
-        }
-        Ok(())
-    }
-
-    /// Takes an accepted command at `cycle`; returns the torque clamped to the limit.
-    fn accept(&mut self, c: &JointCommand, cycle: u64, n: &mut Counters) {
-        let lim = self.torque_limit;
-        let mut tau = c.tau;
-        for x in &mut tau {
-            if x.abs() > lim {
-                *x = x.clamp(-lim, lim);
-                n.clamped += 1;
-            }
-        }
-        self.last_applied = Some(c.tick);
-        self.last_tau = tau;
-        self.last_fresh_cycle = Some(cycle);
-        self.safe_stop |= c.flags & cf::SAFE_STOP != 0;
-        self.final_seen |= c.flags & cf::FINAL != 0;
-        n.applied += 1;
-    }
-
-    /// The torque for `cycle` and whether it is the safe one.
-    fn torque(&self, cycle: u64, s: &Sensors) -> ([f64; 2], bool) {
-        let timed_out = self
-            .last_fresh_cycle
-            .is_none_or(|f| cycle.saturating_sub(f) > self.timeout_cycles);
-        if self.safe_stop || (timed_out && cycle > 0) {
-            (self.safe_torque(s), true)
-        } else {
-            (self.last_tau, false)
-        }
-    }
-
-    /// Zero torque plus joint damping.
-    fn safe_torque(&self, s: &Sensors) -> [f64; 2] {
-        [-self.safe_damping * s.dq[0], -self.safe_damping * s.dq[1]]
-    }
 }
 
 /// How the loop ended.
@@ -503,7 +410,7 @@ fn run_loop(
 ) -> Result<Outcome> {
     let rt = &scenario.runtime;
     let period = RuntimeSpec::period_ns(&scenario.timing);
-    let mut guard = Guard::new(rt, scenario.controller.torque_limit);
+    let mut guard = CommandGuard::for_scenario(rt, scenario.controller.torque_limit);
     let cycles = match clock {
         Clock::Lockstep => scenario.ticks(),
         Clock::Device => scenario.ticks() + u64::from(rt.command_timeout_ticks),
@@ -547,15 +454,16 @@ fn run_loop(
         let wait_start = now_ns();
         loop {
             while let Some(c) = ports.next_command()? {
-                match guard.check(&c, k, now_ns()) {
-                    Ok(()) => {
-                        guard.accept(&c, k, n);
+                match guard.offer(&c, k, now_ns(), k) {
+                    Ok(clamped) => {
+                        n.applied += 1;
+                        n.clamped += u64::from(clamped);
                         answered |= c.tick == k;
                     }
                     Err(_) => n.rejected += 1,
                 }
             }
-            if answered || guard.safe_stop || stop_signal().is_some() {
+            if answered || guard.safe_stop() || stop_signal().is_some() {
                 break;
             }
             let now = now_ns();
@@ -574,13 +482,14 @@ fn run_loop(
         if let Some(sig) = stop_signal() {
             return Ok(Outcome::Interrupted(sig));
         }
-        if clock == Clock::Lockstep && !answered && !guard.safe_stop {
+        if clock == Clock::Lockstep && !answered && !guard.safe_stop() {
             bail!(
                 "lockstep: no valid command for tick {k} within {} ms: the controller stopped or is stuck",
                 rt.lockstep_timeout_ms
             );
         }
-        let (tau, safe) = guard.torque(k, &last);
+        let applied = guard.torque(k, last.dq);
+        let (tau, safe) = (applied.tau, applied.safe);
         if safe {
             n.safe += 1;
         } else if !answered {
@@ -588,13 +497,13 @@ fn run_loop(
         }
         was_safe = safe;
         write_actuators(dev, tau, safe).context("write_actuators failed")?;
-        if guard.final_seen {
+        if guard.final_seen() {
             break;
         }
         k += 1;
     }
     // The run is over: leave the device in its safe state.
-    write_actuators(dev, guard.safe_torque(&last), true).context("write_actuators failed")?;
+    write_actuators(dev, guard.safe_torque(last.dq), true).context("write_actuators failed")?;
     Ok(Outcome::Completed)
 }
 
@@ -635,11 +544,8 @@ fn run(args: &Args) -> Result<ExitCode> {
     let result = run_loop(&ports, &scenario, clock, &mut dev, &mut n);
     if result.is_err() || matches!(result, Ok(Outcome::Interrupted(_))) {
         // Best effort: the device must not keep the last command.
-        let s = dev.sensors();
-        let safe = [
-            -scenario.runtime.safe_damping * s.dq[0],
-            -scenario.runtime.safe_damping * s.dq[1],
-        ];
+        let guard = CommandGuard::for_scenario(&scenario.runtime, scenario.controller.torque_limit);
+        let safe = guard.safe_torque(dev.sensors().dq);
         let _ = write_actuators(&mut dev, safe, true);
     }
     let why = match &result {
@@ -683,88 +589,5 @@ fn main() -> ExitCode {
                 ExitCode::from(1)
             }
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn guard() -> Guard {
-        Guard::new(&RuntimeSpec::default(), 20.0)
-    }
-
-    fn cmd(tick: u64, stamp: u64, tau: [f64; 2]) -> JointCommand {
-        JointCommand {
-            tick,
-            state_stamp_ns: stamp,
-            tau,
-            ..JointCommand::default()
-        }
-    }
-
-    #[test]
-    fn rejects_bad_commands() {
-        let mut g = guard();
-        let mut n = Counters::default();
-        g.published(3, 100);
-        assert_eq!(
-            g.check(&cmd(3, 100, [f64::NAN, 0.0]), 3, 0),
-            Err(Reject::Contract(CommandReject::NonFinite))
-        );
-        assert_eq!(
-            g.check(&cmd(4, 0, [0.0, 0.0]), 3, 0),
-            Err(Reject::Contract(CommandReject::AheadOfState {
-                tick: 4,
-                newest_state: 3
-            }))
-        );
-        assert_eq!(
-            g.check(&cmd(3, 999, [0.0, 0.0]), 3, 0),
-            Err(Reject::ForeignStamp)
-        );
-        let future = JointCommand {
-            stamp_ns: 1_000_000,
-            ..cmd(3, 100, [1.0, 2.0])
-        };
-        assert!(matches!(
-            g.check(&future, 3, 0),
-            Err(Reject::Contract(CommandReject::FromTheFuture { .. }))
-        ));
-        assert_eq!(g.check(&cmd(3, 100, [1.0, 2.0]), 3, 0), Ok(()));
-        g.accept(&cmd(3, 100, [1.0, 2.0]), 3, &mut n);
-        assert_eq!(
-            g.check(&cmd(2, 0, [0.0, 0.0]), 3, 0),
-            Err(Reject::Contract(CommandReject::Backwards {
-                tick: 2,
-                last: 3
-            }))
-        );
-    }
-
-    #[test]
-    fn clamps_and_times_out_to_the_safe_torque() {
-        let mut g = guard();
-        let mut n = Counters::default();
-        g.accept(&cmd(0, 0, [50.0, -1.0]), 0, &mut n);
-        assert_eq!(n.clamped, 1);
-        let s = Sensors {
-            dq: [1.0, -2.0],
-            ..Sensors::default()
-        };
-        assert_eq!(g.torque(5, &s), ([20.0, -1.0], false));
-        let limit = u64::from(RuntimeSpec::default().command_timeout_ticks);
-        let (tau, safe) = g.torque(limit + 1, &s);
-        assert!(safe);
-        assert_eq!(tau, [-2.0, 4.0]);
-        g.accept(
-            &JointCommand {
-                flags: cf::SAFE_STOP,
-                ..cmd(1, 0, [3.0, 3.0])
-            },
-            1,
-            &mut n,
-        );
-        assert!(g.torque(1, &s).1, "safe stop wins over a fresh command");
     }
 }

@@ -1,0 +1,22 @@
+//! The rules that keep the arm safe, as two pure state machines: no IPC, no
+//! clock (the caller passes the time), no allocation.
+//!
+//! * [`CommandGuard`]: the plant's side. Which command to take (the
+//!   contract's [`JointCommand::check`](crate::msg::JointCommand::check) plus
+//!   the `state_stamp_ns` match), the clamp to `controller.torque_limit`, the
+//!   hold of the last command, the command timeout and `SAFE_STOP` that give
+//!   the safe torque `−safe_damping · q̇`. `plant_sim`, `hwio_template` and the
+//!   fault simulation (`fnnpid sim --faults`) all run this one.
+//! * [`InputPolicy`]: the controller's side. What a tick does with what it
+//!   received: step the law on a fresh state, hold the last command, command
+//!   the safe output, or give up (plant lost). The controller's loop and the
+//!   fault simulation both run this one.
+//!
+//! `shared/cases/safety.toml` is a table of cases both are tested against,
+//! and the Python plant (`python/command_guard.py`) with them.
+
+pub mod command_guard;
+pub mod input_policy;
+
+pub use command_guard::{Applied, CommandGuard, Refusal, STAMP_RING};
+pub use input_policy::{Decision, Input, InputPolicy};
