@@ -18,10 +18,18 @@
 //! largest difference), `scenario.toml` (what the controller ran) and the
 //! controller's `timing.json`/`timing.hlog` under `controller/`.
 //!
+//! That is the replay of a lockstep recording (every tick stepped on its own
+//! state). Any other recording (realtime, triggered, or lockstep with rejected
+//! states) is replayed in process ([`in_process`]): the same `Controller` and
+//! the same input policy the loop runs, fed what each tick consumed as
+//! `telemetry.csv` and `ticks.csv` recorded it, so every command is
+//! reproduced exactly too, and each tick's decision (step, hold, safe) is
+//! checked against the recorded one. `replay.json` `engine` says which ran.
+//!
 //! Exit codes: 0 no difference, 1 differences found or the replay failed, 2 bad
-//! input. A run recorded in realtime mode holds, on stale ticks, a state that
-//! is not the tick's own; replaying it in lockstep differs there by design (a
-//! warning says so).
+//! input.
+
+pub mod in_process;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -72,6 +80,11 @@ pub struct ReplayArgs {
     /// The `controller` binary (default: next to this executable).
     #[arg(long)]
     pub controller_bin: Option<PathBuf>,
+    /// Replay in process (the recorded inputs through the law and the input
+    /// policy) also a lockstep recording, which otherwise goes through the
+    /// `controller` process.
+    #[arg(long)]
+    pub in_process: bool,
 }
 
 /// One torque that differs from the recording.
@@ -112,6 +125,15 @@ pub struct ReplaySummary {
     pub tolerance: f64,
     /// Rows whose state is not their own tick's (recorded in realtime mode).
     pub rows_not_lockstep: u64,
+    /// How the run was replayed: `controller-lockstep` (the `controller`
+    /// process, in lockstep) or `in-process` (the recorded inputs through the
+    /// same law and input policy).
+    pub engine: &'static str,
+    /// Ticks whose decision (step, hold, safe) differs from the recorded one
+    /// (in-process replay).
+    pub decisions_differing: u64,
+    /// The first of those.
+    pub first_decision_difference: Option<u64>,
     /// Replay speed (ticks per wall-clock second).
     pub ticks_per_s: f64,
 }
@@ -175,11 +197,13 @@ pub fn run(args: &ReplayArgs) -> Result<ExitCode> {
     match replay(args) {
         Ok((summary, diffs)) => {
             print_result(&summary, &diffs);
-            Ok(if summary.differences == 0 {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(1)
-            })
+            Ok(
+                if summary.differences == 0 && summary.decisions_differing == 0 {
+                    ExitCode::SUCCESS
+                } else {
+                    ExitCode::from(1)
+                },
+            )
         }
         Err(e) if e.downcast_ref::<BadInput>().is_some() => {
             eprintln!("replay: error: {e:#}");
@@ -251,13 +275,25 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
     let ticks_csv = args.run.join("ticks.csv");
     let rows = read_ticks(&ticks_csv).map_err(|e| bad(e.to_string()))?;
     let period = scenario.timing.period_s;
-    let foreign = check_rows(&rows, period)?;
     if !(args.tolerance >= 0.0 && args.tolerance.is_finite()) {
         return Err(bad(format!(
             "--tolerance {} must be a finite number >= 0",
             args.tolerance
         )));
     }
+    let telemetry_csv = args.run.join("telemetry.csv");
+    if telemetry_csv.is_file() {
+        let tel = in_process::read_telemetry(&telemetry_csv)?;
+        if args.in_process || !in_process::is_lockstep(&tel) {
+            return replay_recorded(args, &scenario, &scenario_in, &rows, &tel);
+        }
+    } else if args.in_process {
+        return Err(bad(format!(
+            "{} not found: an in-process replay needs the run's telemetry",
+            telemetry_csv.display()
+        )));
+    }
+    let foreign = check_rows(&rows, period)?;
     let prefix = args.prefix.clone().unwrap_or_else(unique_prefix);
     services::validate_prefix(&prefix).map_err(bad)?;
     let kind = args.controller.unwrap_or(scenario.controller.kind);
@@ -439,6 +475,9 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
             .fold(0.0, f64::max),
         tolerance: args.tolerance,
         rows_not_lockstep: foreign,
+        engine: "controller-lockstep",
+        decisions_differing: 0,
+        first_decision_difference: None,
         ticks_per_s: if elapsed > 0.0 {
             n as f64 / elapsed
         } else {
@@ -447,6 +486,63 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
     };
     write_outputs(&args.out, &summary, &diffs)?;
     Ok((summary, diffs))
+}
+
+/// The in-process replay of a recording that is not lockstep-shaped.
+fn replay_recorded(
+    args: &ReplayArgs,
+    scenario: &Scenario,
+    scenario_in: &Path,
+    rows: &[TickRecord],
+    tel: &[in_process::Recorded],
+) -> Result<(ReplaySummary, Vec<Difference>)> {
+    let kind = args.controller.unwrap_or(scenario.controller.kind);
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| bad(format!("cannot create --out `{}`: {e}", args.out.display())))?;
+    let scenario_file = args.out.join("scenario.toml");
+    std::fs::write(&scenario_file, scenario.to_toml())
+        .with_context(|| format!("cannot write {}", scenario_file.display()))?;
+    let period = scenario.timing.period_s;
+    let foreign = rows
+        .iter()
+        .filter(|r| (r.t - r.tick as f64 * period).abs() > 0.25 * period)
+        .count() as u64;
+    eprintln!(
+        "replay: {} ticks of `{}` in process ({} law): a recording that is not lockstep, replayed with its recorded inputs",
+        rows.len().min(tel.len()),
+        args.run.display(),
+        kind_name(kind)
+    );
+    let started = Instant::now();
+    let r = in_process::replay(scenario, kind, rows, tel, args.tolerance)?;
+    let elapsed = started.elapsed().as_secs_f64();
+    let summary = ReplaySummary {
+        run: args.run.display().to_string(),
+        scenario: scenario_in.display().to_string(),
+        controller: kind_name(kind),
+        ticks: r.ticks,
+        compared: 2 * r.ticks,
+        differences: r.diffs.len() as u64,
+        ticks_differing: r.ticks_differing,
+        first_difference_tick: r.diffs.first().map(|d| d.tick),
+        max_abs_difference: r
+            .diffs
+            .iter()
+            .map(|d| (d.replayed - d.recorded).abs())
+            .fold(0.0, f64::max),
+        tolerance: args.tolerance,
+        rows_not_lockstep: foreign,
+        engine: "in-process",
+        decisions_differing: r.decisions_differing,
+        first_decision_difference: r.first_decision_difference,
+        ticks_per_s: if elapsed > 0.0 {
+            r.ticks as f64 / elapsed
+        } else {
+            0.0
+        },
+    };
+    write_outputs(&args.out, &summary, &r.diffs)?;
+    Ok((summary, r.diffs))
 }
 
 fn write_outputs(out: &Path, summary: &ReplaySummary, diffs: &[Difference]) -> Result<()> {
@@ -470,6 +566,13 @@ fn write_outputs(out: &Path, summary: &ReplaySummary, diffs: &[Difference]) -> R
 }
 
 fn print_result(s: &ReplaySummary, diffs: &[Difference]) {
+    if s.decisions_differing > 0 {
+        println!(
+            "replay: {} ticks decided otherwise than recorded (step, hold, safe); first at tick {}",
+            s.decisions_differing,
+            s.first_decision_difference.unwrap_or(0)
+        );
+    }
     if s.differences == 0 {
         println!(
             "replay: {} ticks, {} torques compared, no difference ({:.0} ticks/s)",
