@@ -269,9 +269,9 @@ def main(argv=None):
                 if sample is None:
                     break
                 cmd = sample.payload().contents
-                why, _ = guard.offer(cmd.tick, (cmd.tau[0], cmd.tau[1]), cmd.stamp_ns,
-                                     cmd.state_stamp_ns, cmd.flags, k, c.now_ns(), k)
-                if why is None:
+                refused, _ = guard.offer(cmd.tick, (cmd.tau[0], cmd.tau[1]), cmd.stamp_ns,
+                                         cmd.state_stamp_ns, cmd.flags, k, c.now_ns(), k)
+                if refused is None:
                     applied += 1
                     answered |= cmd.tick == k
                 else:
