@@ -4,6 +4,7 @@
 //! (`src/bin/logger.rs`) are thin wrappers around these modules.
 
 pub mod bench;
+pub mod hwio;
 pub mod launch;
 pub mod logger;
 pub mod metrics;

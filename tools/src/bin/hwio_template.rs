@@ -1,11 +1,12 @@
 //! `hwio_template`: a hardware I/O process for the fnnpid controller, complete
-//! but for two functions — [`read_sensors`] and [`write_actuators`] — which
-//! talk to the device. Everything else (the contract's ports and start-up
-//! handshake, the clock, command validation, the command timeout with its safe
-//! torque, the stop on SIGTERM/SIGINT) is done and works as it is: out of the
-//! box the two functions drive a built-in loopback "device" (a small two-link
-//! arm pressing on a spring surface, [`Loopback`]), so the real `controller`
-//! and `logger` close the loop with it before a line is changed.
+//! but for two functions — `read_sensors` and `write_actuators` of the
+//! [`Device`] below — which talk to the device. Everything else (the
+//! contract's ports and start-up handshake, the clock, command validation, the
+//! command timeout with its safe torque, the stop on SIGTERM/SIGINT) is done
+//! in `tools::hwio` and works as it is: out of the box the two functions drive
+//! a built-in loopback "device" (a small two-link arm pressing on a spring
+//! surface, [`Loopback`]), so the real `controller` and `logger` close the
+//! loop with it before a line is changed.
 //!
 //! ```text
 //! hwio_template --scenario FILE --prefix PREFIX [--clock device|lockstep] [--wait-subscribers N]
@@ -17,9 +18,9 @@
 //!
 //! * `--clock device` (default): the device owns the clock. One cycle per
 //!   control period on absolute `CLOCK_MONOTONIC` deadlines (on real hardware:
-//!   wait for the device's own cycle instead, see [`wait_cycle`]): read the
+//!   wait for the device's own cycle instead: `Device::wait_cycle`): read the
 //!   sensors, publish the state, wait for the command answering it until
-//!   [`COMMAND_WINDOW`] of the period has passed, write the actuators. Run the
+//!   `tools::hwio::COMMAND_WINDOW` of the period has passed, write the actuators. Run the
 //!   controller with `--mode triggered` (it releases on each new state) or
 //!   `--mode realtime` (it keeps its own clock).
 //! * `--clock lockstep`: no clock; publish state `k`, wait for command `k`
@@ -47,79 +48,55 @@
 //! Exit codes: 0 run ended (FINAL or all ticks), 1 run-time failure, 2 bad
 //! arguments or scenario, 130/143 stopped by SIGINT/SIGTERM.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{bail, Context, Result};
-use clap::Parser;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::port::update_connections::UpdateConnections;
-use iceoryx2::prelude::Node;
+use anyhow::Result;
 use nalgebra::Vector2;
-use shared::msg::{state_flags as sf, JointCommand, PlantState};
-use shared::safety::CommandGuard;
-use shared::scenario::RuntimeSpec;
-use shared::services::{self, Factory, Ipc, Service, LOOP_BUFFER};
 use shared::Scenario;
+use tools::hwio::{self, Device, Sensors};
+
+fn main() -> ExitCode {
+    hwio::main(Loopback::new)
+}
 
 // ============================================================================
 // EDIT HERE: the two functions that talk to your device.
 // ============================================================================
 
-/// One reading of the device's sensors, in the contract's units and frame
-/// (docs/CONTRACT.md, `PlantState`).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Sensors {
-    /// Joint angles (rad): θ1 from +x, θ2 relative to link 1.
-    pub q: [f64; 2],
-    /// Joint velocities (rad/s).
-    pub dq: [f64; 2],
-    /// End-effector position (m), world frame (forward kinematics is fine).
-    pub ee: [f64; 2],
-    /// End-effector velocity (m/s), world frame.
-    pub ee_vel: [f64; 2],
-    /// Measured contact force on the end-effector (N), world frame.
-    pub force: [f64; 2],
-    /// Measured normal force (N), >= 0 when pressing.
-    pub f_n: f64,
-    /// The force reading hit the sensor's range.
-    pub force_clipped: bool,
-}
+impl Device for Loopback {
+    /// EDIT ME (1 of 2): read the device's sensors once, at the start of a
+    /// cycle, in the contract's units and frame ([`Sensors`]).
+    ///
+    /// Called once per cycle, on the loop thread, right after `wait_cycle`.
+    /// Keep it short and non-allocating. Return an error only for a failure
+    /// the run cannot survive (the loop then writes the safe torque and stops).
+    ///
+    /// The template's version reads the loopback model, which advances by one
+    /// control period of its own time on each read.
+    fn read_sensors(&mut self) -> Result<Sensors> {
+        self.advance();
+        Ok(self.sensors())
+    }
 
-/// EDIT ME (1 of 2): read the device's sensors once, at the start of a cycle.
-///
-/// Called once per cycle, on the loop thread, right after [`wait_cycle`]. Keep
-/// it short and non-allocating. Return an error only for a failure the run
-/// cannot survive (the loop then writes the safe torque and stops).
-///
-/// The template's version reads the loopback model, which advances by one
-/// control period of its own time on each read.
-fn read_sensors(dev: &mut Loopback) -> Result<Sensors> {
-    dev.advance();
-    Ok(dev.sensors())
-}
+    /// EDIT ME (2 of 2): write joint torques (N·m, counter-clockwise positive)
+    /// to the device's actuators. `safe` is true when this is the safe torque
+    /// (command timeout, safe stop, shutdown) rather than a controller
+    /// command: a real device may switch to its own brake or hold mode then.
+    ///
+    /// Called once per cycle and once more when the process stops; the torque
+    /// was already validated and clamped to `controller.torque_limit`.
+    fn write_actuators(&mut self, tau: [f64; 2], safe: bool) -> Result<()> {
+        let _ = safe;
+        self.tau = Vector2::new(tau[0], tau[1]);
+        Ok(())
+    }
 
-/// EDIT ME (2 of 2): write joint torques (N·m, counter-clockwise positive) to
-/// the device's actuators. `safe` is true when this is the safe torque (command
-/// timeout, safe stop, shutdown) rather than a controller command: a real
-/// device may switch to its own brake or hold mode then.
-///
-/// Called once per cycle and once more when the process stops; the torque was
-/// already validated and clamped to `controller.torque_limit`.
-fn write_actuators(dev: &mut Loopback, tau: [f64; 2], safe: bool) -> Result<()> {
-    let _ = safe;
-    dev.tau = Vector2::new(tau[0], tau[1]);
-    Ok(())
-}
-
-/// On real hardware with its own cycle (EtherCAT distributed clocks, a robot
-/// streaming at 1 kHz), replace the body by "block until the device's next
-/// cycle" and return `CLOCK_MONOTONIC` at that instant; the deadline is then
-/// only the fallback for a device that went silent.
-fn wait_cycle(deadline_ns: u64) -> u64 {
-    sleep_until(deadline_ns);
-    now_ns()
+    // On real hardware with its own cycle (EtherCAT distributed clocks, a
+    // robot streaming at 1 kHz), also implement `fn wait_cycle(&mut self,
+    // deadline_ns: u64) -> u64`: block until the device's next cycle and
+    // return `CLOCK_MONOTONIC` (`hwio::now_ns()`) at that instant; the
+    // deadline is then only the fallback for a device that went silent. The
+    // default sleeps until the deadline.
 }
 
 // ============================================================================
@@ -136,7 +113,7 @@ pub struct Loopback {
     surface: plant_sim::contact::Surface,
     q: Vector2<f64>,
     dq: Vector2<f64>,
-    /// Torque last written by [`write_actuators`].
+    /// Torque last written by `write_actuators`.
     pub tau: Vector2<f64>,
     dt: f64,
     substeps: u32,
@@ -189,405 +166,6 @@ impl Loopback {
             force: [c.force.x, c.force.y],
             f_n: c.normal,
             force_clipped: false,
-        }
-    }
-}
-
-// ============================================================================
-// Below: the contract, the clock and the safety logic. No need to edit.
-// ============================================================================
-
-/// Device clock: how much of the period the loop waits for the command that
-/// answers this cycle's state before it falls back to the last one (hold) or,
-/// past the timeout, to the safe torque.
-pub const COMMAND_WINDOW: f64 = 0.75;
-
-/// Sleep between polls for the command once the spin phase is over (ns).
-const POLL_SLEEP_NS: u64 = 20_000;
-
-/// Command line.
-#[derive(Debug, Parser)]
-#[command(
-    name = "hwio_template",
-    version,
-    about = "Hardware I/O process template (loopback device built in)"
-)]
-struct Args {
-    /// Scenario file (TOML): period, timeouts, torque limit, safe damping; the
-    /// controller must run the same file.
-    #[arg(long)]
-    scenario: PathBuf,
-    /// Run prefix: every service name starts with it.
-    #[arg(long)]
-    prefix: String,
-    /// Who owns the clock.
-    #[arg(long, value_enum, default_value = "device")]
-    clock: Clock,
-    /// The run's mode, as `fnnpid run --plant` gives it: `lockstep` means
-    /// `--clock lockstep`, `realtime` and `triggered` mean `--clock device`.
-    #[arg(long, value_enum, conflicts_with = "clock")]
-    mode: Option<RunMode>,
-    /// Start once `<prefix>/state` has this many subscribers (controller = 1,
-    /// 2 also waits for a logger).
-    #[arg(long, default_value_t = 1)]
-    wait_subscribers: usize,
-}
-
-/// `--mode` of `fnnpid run`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-enum RunMode {
-    Lockstep,
-    Realtime,
-    Triggered,
-}
-
-/// Who owns the clock.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-enum Clock {
-    /// A fixed-rate cycle per control period (the device's clock).
-    Device,
-    /// No clock: state `k` out, command `k` in.
-    Lockstep,
-}
-
-// The contract's clock (CLOCK_MONOTONIC, ns) and the SIGINT/SIGTERM stop flag.
-use shared::process::{install_stop_signals as install_signals, now_ns, stop_signal};
-
-/// Absolute sleep on `CLOCK_MONOTONIC`; returns early on a stop request.
-fn sleep_until(t_ns: u64) {
-    let ts = libc::timespec {
-        tv_sec: (t_ns / 1_000_000_000) as libc::time_t,
-        tv_nsec: (t_ns % 1_000_000_000) as libc::c_long,
-    };
-    // SAFETY: valid timespec; a null remainder is allowed with TIMER_ABSTIME.
-    while unsafe {
-        libc::clock_nanosleep(
-            libc::CLOCK_MONOTONIC,
-            libc::TIMER_ABSTIME,
-            &ts,
-            std::ptr::null_mut(),
-        )
-    } == libc::EINTR
-    {
-        if stop_signal().is_some() {
-            return;
-        }
-    }
-}
-
-/// The contract's ports, created in handshake order.
-struct Ports {
-    prefix: String,
-    command_service: Factory<JointCommand>,
-    state_service: Factory<PlantState>,
-    command: Subscriber<Ipc, JointCommand, ()>,
-    state: Publisher<Ipc, PlantState, ()>,
-    _node: Node<Ipc>,
-}
-
-impl Ports {
-    fn open(prefix: &str, logger_buffer: usize) -> Result<Self> {
-        let node = services::node("hwio")?;
-        let state_service = services::open_state(&node, prefix, logger_buffer)?;
-        let command_service = services::open_command(&node, prefix, logger_buffer)?;
-        let command =
-            services::subscriber(&command_service, prefix, Service::Command, LOOP_BUFFER)?;
-        let state = services::publisher(&state_service, prefix, Service::State)?;
-        Ok(Self {
-            prefix: prefix.to_string(),
-            command_service,
-            state_service,
-            command,
-            state,
-            _node: node,
-        })
-    }
-
-    /// Waits for the controller's `command` publisher and `subscribers`
-    /// subscribers on `state`; false on a stop request.
-    /// Lets iceoryx2 map or release the connections of subscribers that joined
-    /// or left (a logger restarting) now, between cycles, rather than inside
-    /// the next state's `send()`. Best effort: a failure shows again there.
-    fn update_connections(&self) {
-        let _ = self.state.update_connections();
-        let _ = self.command.update_connections();
-    }
-
-    fn wait_for_controller(&self, subscribers: usize, timeout_ms: u64) -> Result<bool> {
-        eprintln!(
-            "hwio: waiting for a controller on `{}/command` and {subscribers} subscriber(s) on `{}/state` ...",
-            self.prefix, self.prefix
-        );
-        let deadline = now_ns() + timeout_ms * 1_000_000;
-        loop {
-            let (pubs, _) = services::peers(&self.command_service);
-            let (_, subs) = services::peers(&self.state_service);
-            if pubs >= 1 && subs >= subscribers {
-                return Ok(true);
-            }
-            if stop_signal().is_some() {
-                return Ok(false);
-            }
-            if now_ns() >= deadline {
-                bail!(
-                    "no controller on `{}/command` within {timeout_ms} ms (runtime.startup_timeout_ms)",
-                    self.prefix
-                );
-            }
-            std::thread::sleep(std::time::Duration::from_millis(1));
-        }
-    }
-
-    fn publish(&self, s: PlantState) -> Result<()> {
-        self.state
-            .send_copy(s)
-            .map(|_| ())
-            .map_err(|e| anyhow::anyhow!("{e:?}"))
-            .with_context(|| format!("cannot publish on `{}/state`", self.prefix))
-    }
-
-    fn next_command(&self) -> Result<Option<JointCommand>> {
-        Ok(self
-            .command
-            .receive()
-            .map_err(|e| anyhow::anyhow!("{e:?}"))
-            .with_context(|| format!("cannot receive on `{}/command`", self.prefix))?
-            .map(|s| *s.payload()))
-    }
-}
-
-/// Counters printed at the end.
-#[derive(Debug, Default, Clone, Copy)]
-struct Counters {
-    published: u64,
-    applied: u64,
-    held: u64,
-    safe: u64,
-    rejected: u64,
-    clamped: u64,
-    late_cycles: u64,
-}
-
-/// How the loop ended.
-enum Outcome {
-    Completed,
-    Interrupted(i32),
-}
-
-fn state_msg(tick: u64, t: f64, s: &Sensors, safe: bool) -> PlantState {
-    let mut flags = 0;
-    if s.force_clipped {
-        flags |= sf::FORCE_CLIPPED;
-    }
-    if safe {
-        flags |= sf::SAFE_MODE;
-    }
-    PlantState {
-        tick,
-        stamp_ns: now_ns(),
-        t,
-        q: s.q,
-        dq: s.dq,
-        ee: s.ee,
-        ee_vel: s.ee_vel,
-        force: s.force,
-        f_n: s.f_n,
-        penetration: 0.0,
-        flags,
-        reserved: 0,
-    }
-}
-
-/// The loop of both clocks: cycle `k` reads, publishes, waits for the command
-/// answering tick `k` (lockstep: until the timeout, an error; device clock:
-/// until [`COMMAND_WINDOW`] of the period), then writes the actuators.
-fn run_loop(
-    ports: &Ports,
-    scenario: &Scenario,
-    clock: Clock,
-    dev: &mut Loopback,
-    n: &mut Counters,
-) -> Result<Outcome> {
-    let rt = &scenario.runtime;
-    let period = RuntimeSpec::period_ns(&scenario.timing);
-    let mut guard = CommandGuard::for_scenario(rt, scenario.controller.torque_limit);
-    let cycles = match clock {
-        Clock::Lockstep => scenario.ticks(),
-        Clock::Device => scenario.ticks() + u64::from(rt.command_timeout_ticks),
-    };
-    let start = now_ns() + period;
-    let mut k = 0u64;
-    let mut last = Sensors::default();
-    let mut was_safe = false;
-    while k < cycles {
-        let release = start + k * period;
-        if clock == Clock::Device {
-            let lead = rt.connection_lead_ns(&scenario.timing);
-            if lead > 0 && release.saturating_sub(lead) > now_ns() {
-                sleep_until(release - lead);
-                ports.update_connections();
-            }
-            let woke = wait_cycle(release);
-            if woke >= release + period {
-                // Overran a whole cycle: skip forward (the device did not wait).
-                let behind = (woke - release) / period;
-                n.late_cycles += behind;
-                k += behind;
-            }
-        }
-        if let Some(sig) = stop_signal() {
-            return Ok(Outcome::Interrupted(sig));
-        }
-        last = read_sensors(dev).context("read_sensors failed")?;
-        let t = k as f64 * scenario.timing.period_s;
-        let msg = state_msg(k, t, &last, was_safe);
-        ports.publish(msg)?;
-        guard.published(k, msg.stamp_ns);
-        n.published += 1;
-
-        // Wait for the command answering tick k.
-        let wait_until = match clock {
-            Clock::Lockstep => now_ns() + rt.lockstep_timeout_ms * 1_000_000,
-            Clock::Device => release + (period as f64 * COMMAND_WINDOW) as u64,
-        };
-        let mut answered = false;
-        let wait_start = now_ns();
-        loop {
-            while let Some(c) = ports.next_command()? {
-                match guard.offer(&c, k, now_ns(), k) {
-                    Ok(clamped) => {
-                        n.applied += 1;
-                        n.clamped += u64::from(clamped);
-                        answered |= c.tick == k;
-                    }
-                    Err(_) => n.rejected += 1,
-                }
-            }
-            if answered || guard.safe_stop() || stop_signal().is_some() {
-                break;
-            }
-            let now = now_ns();
-            if now >= wait_until {
-                break;
-            }
-            // Spin briefly (the answer usually takes a few µs), then sleep in
-            // short steps: yielding on a loaded machine can lose the CPU for
-            // milliseconds, which a device cycle cannot afford.
-            if now - wait_start < rt.poll_spin_ns {
-                std::hint::spin_loop();
-            } else {
-                sleep_until((now + POLL_SLEEP_NS).min(wait_until));
-            }
-        }
-        if let Some(sig) = stop_signal() {
-            return Ok(Outcome::Interrupted(sig));
-        }
-        if clock == Clock::Lockstep && !answered && !guard.safe_stop() {
-            bail!(
-                "lockstep: no valid command for tick {k} within {} ms: the controller stopped or is stuck",
-                rt.lockstep_timeout_ms
-            );
-        }
-        let applied = guard.torque(k, last.dq);
-        let (tau, safe) = (applied.tau, applied.safe);
-        if safe {
-            n.safe += 1;
-        } else if !answered {
-            n.held += 1;
-        }
-        was_safe = safe;
-        write_actuators(dev, tau, safe).context("write_actuators failed")?;
-        if guard.final_seen() {
-            break;
-        }
-        k += 1;
-    }
-    // The run is over: leave the device in its safe state.
-    write_actuators(dev, guard.safe_torque(last.dq), true).context("write_actuators failed")?;
-    Ok(Outcome::Completed)
-}
-
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-struct Usage(String);
-
-fn run(args: &Args) -> Result<ExitCode> {
-    let clock = match args.mode {
-        None => args.clock,
-        Some(RunMode::Lockstep) => Clock::Lockstep,
-        Some(RunMode::Realtime | RunMode::Triggered) => Clock::Device,
-    };
-    services::validate_prefix(&args.prefix).map_err(Usage)?;
-    let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
-    let mut dev = Loopback::new(&scenario);
-    let ports = Ports::open(
-        &args.prefix,
-        scenario.runtime.logger_buffer_for(clock == Clock::Lockstep),
-    )?;
-    if !ports.wait_for_controller(args.wait_subscribers, scenario.runtime.startup_timeout_ms)? {
-        println!("hwio: stopping: signal before start");
-        return Ok(ExitCode::from(130));
-    }
-    println!(
-        "hwio: ready: prefix {} clock {:?} period {} s ticks {}",
-        args.prefix,
-        clock,
-        scenario.timing.period_s,
-        scenario.ticks()
-    );
-    if clock == Clock::Device {
-        for d in shared::process::realtime_settings(&scenario.runtime) {
-            eprintln!("hwio: degraded: {d}");
-        }
-    }
-    let mut n = Counters::default();
-    let result = run_loop(&ports, &scenario, clock, &mut dev, &mut n);
-    if result.is_err() || matches!(result, Ok(Outcome::Interrupted(_))) {
-        // Best effort: the device must not keep the last command.
-        let guard = CommandGuard::for_scenario(&scenario.runtime, scenario.controller.torque_limit);
-        let safe = guard.safe_torque(dev.sensors().dq);
-        let _ = write_actuators(&mut dev, safe, true);
-    }
-    let why = match &result {
-        Ok(Outcome::Completed) => "run ended".to_string(),
-        Ok(Outcome::Interrupted(sig)) => format!("signal {sig}"),
-        Err(e) => format!("error: {e:#}"),
-    };
-    println!("hwio: stopping: {why}");
-    println!(
-        "hwio: {} states published, {} commands applied, {} cycles held, {} cycles safe, {} rejected, {} clamped, {} late cycles",
-        n.published, n.applied, n.held, n.safe, n.rejected, n.clamped, n.late_cycles
-    );
-    drop(ports);
-    Ok(match result? {
-        Outcome::Completed => ExitCode::SUCCESS,
-        Outcome::Interrupted(sig) => ExitCode::from((128 + sig).clamp(0, 255) as u8),
-    })
-}
-
-fn main() -> ExitCode {
-    let args = match Args::try_parse() {
-        Ok(a) => a,
-        Err(e) => {
-            let _ = e.print();
-            return if e.use_stderr() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::SUCCESS
-            };
-        }
-    };
-    install_signals();
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
-    match run(&args) {
-        Ok(code) => code,
-        Err(e) => {
-            eprintln!("hwio: error: {e:#}");
-            if e.downcast_ref::<Usage>().is_some() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(1)
-            }
         }
     }
 }
