@@ -213,7 +213,7 @@ pub fn run(args: &ReplayArgs) -> Result<ExitCode> {
     }
 }
 
-fn bad(msg: String) -> anyhow::Error {
+pub(crate) fn bad(msg: String) -> anyhow::Error {
     BadInput(msg).into()
 }
 
@@ -285,7 +285,7 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
     if telemetry_csv.is_file() {
         let tel = in_process::read_telemetry(&telemetry_csv)?;
         if args.in_process || !in_process::is_lockstep(&tel) {
-            return replay_recorded(args, &scenario, &scenario_in, &rows, &tel);
+            return in_process::run(args, &scenario, &scenario_in, &rows, &tel);
         }
     } else if args.in_process {
         return Err(bad(format!(
@@ -488,64 +488,11 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
     Ok((summary, diffs))
 }
 
-/// The in-process replay of a recording that is not lockstep-shaped.
-fn replay_recorded(
-    args: &ReplayArgs,
-    scenario: &Scenario,
-    scenario_in: &Path,
-    rows: &[TickRecord],
-    tel: &[in_process::Recorded],
-) -> Result<(ReplaySummary, Vec<Difference>)> {
-    let kind = args.controller.unwrap_or(scenario.controller.kind);
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| bad(format!("cannot create --out `{}`: {e}", args.out.display())))?;
-    let scenario_file = args.out.join("scenario.toml");
-    std::fs::write(&scenario_file, scenario.to_toml())
-        .with_context(|| format!("cannot write {}", scenario_file.display()))?;
-    let period = scenario.timing.period_s;
-    let foreign = rows
-        .iter()
-        .filter(|r| (r.t - r.tick as f64 * period).abs() > 0.25 * period)
-        .count() as u64;
-    eprintln!(
-        "replay: {} ticks of `{}` in process ({} law): a recording that is not lockstep, replayed with its recorded inputs",
-        rows.len().min(tel.len()),
-        args.run.display(),
-        kind_name(kind)
-    );
-    let started = Instant::now();
-    let r = in_process::replay(scenario, kind, rows, tel, args.tolerance)?;
-    let elapsed = started.elapsed().as_secs_f64();
-    let summary = ReplaySummary {
-        run: args.run.display().to_string(),
-        scenario: scenario_in.display().to_string(),
-        controller: kind_name(kind),
-        ticks: r.ticks,
-        compared: 2 * r.ticks,
-        differences: r.diffs.len() as u64,
-        ticks_differing: r.ticks_differing,
-        first_difference_tick: r.diffs.first().map(|d| d.tick),
-        max_abs_difference: r
-            .diffs
-            .iter()
-            .map(|d| (d.replayed - d.recorded).abs())
-            .fold(0.0, f64::max),
-        tolerance: args.tolerance,
-        rows_not_lockstep: foreign,
-        engine: "in-process",
-        decisions_differing: r.decisions_differing,
-        first_decision_difference: r.first_decision_difference,
-        ticks_per_s: if elapsed > 0.0 {
-            r.ticks as f64 / elapsed
-        } else {
-            0.0
-        },
-    };
-    write_outputs(&args.out, &summary, &r.diffs)?;
-    Ok((summary, r.diffs))
-}
-
-fn write_outputs(out: &Path, summary: &ReplaySummary, diffs: &[Difference]) -> Result<()> {
+pub(crate) fn write_outputs(
+    out: &Path,
+    summary: &ReplaySummary,
+    diffs: &[Difference],
+) -> Result<()> {
     let mut csv = String::from("tick,joint,recorded,replayed,difference\n");
     for d in diffs {
         let _ = writeln!(
@@ -602,54 +549,4 @@ fn print_result(s: &ReplaySummary, diffs: &[Difference]) {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn row(tick: u64, tau: [f64; 2]) -> TickRecord {
-        TickRecord {
-            tick,
-            t: tick as f64 * 0.001,
-            tau,
-            ..TickRecord::default()
-        }
-    }
-
-    #[test]
-    fn identical_torques_give_no_difference() {
-        let mut d = Vec::new();
-        compare(&row(3, [1.5, -2.0]), [1.5, -2.0], 0.0, &mut d);
-        assert!(d.is_empty());
-    }
-
-    #[test]
-    fn one_ulp_is_a_difference_bit_for_bit_but_not_with_a_tolerance() {
-        let a = 1.5f64;
-        let b = f64::from_bits(a.to_bits() + 1);
-        let mut d = Vec::new();
-        compare(&row(7, [a, 0.0]), [b, 0.0], 0.0, &mut d);
-        assert_eq!(
-            d,
-            vec![Difference {
-                tick: 7,
-                joint: 1,
-                recorded: a,
-                replayed: b
-            }]
-        );
-        d.clear();
-        compare(&row(7, [a, 0.0]), [b, 0.0], 1e-12, &mut d);
-        assert!(d.is_empty());
-    }
-
-    #[test]
-    fn rows_must_be_every_tick_with_a_state() {
-        let rows = vec![row(0, [0.0; 2]), row(2, [0.0; 2])];
-        assert!(check_rows(&rows, 0.001).is_err());
-        let mut r = row(1, [0.0; 2]);
-        r.q[0] = f64::NAN;
-        assert!(check_rows(&[row(0, [0.0; 2]), r], 0.001).is_err());
-        let mut stale = row(1, [0.0; 2]);
-        stale.t = 0.0;
-        assert_eq!(check_rows(&[row(0, [0.0; 2]), stale], 0.001).ok(), Some(1));
-    }
-}
+mod tests;

@@ -16,6 +16,9 @@
 
 use std::io::{BufRead, BufReader};
 use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
 
 use controller::{ControlOutput, Controller, Observation};
 use nalgebra::Vector2;
@@ -24,8 +27,9 @@ use shared::safety::{self, Decision, InputPolicy};
 use shared::scenario::ControllerKind;
 use shared::Scenario;
 
-use super::{compare, BadInput, Difference};
+use super::{bad, compare, write_outputs, BadInput, Difference, ReplayArgs, ReplaySummary};
 use crate::record::TickRecord;
+use crate::results::kind_name;
 
 /// One controller tick of `telemetry.csv`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -205,4 +209,61 @@ pub fn replay(
     }
     out.ticks = n as u64;
     Ok(out)
+}
+
+/// The in-process replay of a recording that is not lockstep-shaped.
+pub(super) fn run(
+    args: &ReplayArgs,
+    scenario: &Scenario,
+    scenario_in: &Path,
+    rows: &[TickRecord],
+    tel: &[Recorded],
+) -> Result<(ReplaySummary, Vec<Difference>)> {
+    let kind = args.controller.unwrap_or(scenario.controller.kind);
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| bad(format!("cannot create --out `{}`: {e}", args.out.display())))?;
+    let scenario_file = args.out.join("scenario.toml");
+    std::fs::write(&scenario_file, scenario.to_toml())
+        .with_context(|| format!("cannot write {}", scenario_file.display()))?;
+    let period = scenario.timing.period_s;
+    let foreign = rows
+        .iter()
+        .filter(|r| (r.t - r.tick as f64 * period).abs() > 0.25 * period)
+        .count() as u64;
+    eprintln!(
+        "replay: {} ticks of `{}` in process ({} law): a recording that is not lockstep, replayed with its recorded inputs",
+        rows.len().min(tel.len()),
+        args.run.display(),
+        kind_name(kind)
+    );
+    let started = Instant::now();
+    let r = replay(scenario, kind, rows, tel, args.tolerance)?;
+    let elapsed = started.elapsed().as_secs_f64();
+    let summary = ReplaySummary {
+        run: args.run.display().to_string(),
+        scenario: scenario_in.display().to_string(),
+        controller: kind_name(kind),
+        ticks: r.ticks,
+        compared: 2 * r.ticks,
+        differences: r.diffs.len() as u64,
+        ticks_differing: r.ticks_differing,
+        first_difference_tick: r.diffs.first().map(|d| d.tick),
+        max_abs_difference: r
+            .diffs
+            .iter()
+            .map(|d| (d.replayed - d.recorded).abs())
+            .fold(0.0, f64::max),
+        tolerance: args.tolerance,
+        rows_not_lockstep: foreign,
+        engine: "in-process",
+        decisions_differing: r.decisions_differing,
+        first_decision_difference: r.first_decision_difference,
+        ticks_per_s: if elapsed > 0.0 {
+            r.ticks as f64 / elapsed
+        } else {
+            0.0
+        },
+    };
+    write_outputs(&args.out, &summary, &r.diffs)?;
+    Ok((summary, r.diffs))
 }
