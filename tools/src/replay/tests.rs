@@ -48,3 +48,101 @@ fn rows_must_be_every_tick_with_a_state() {
     stale.t = 0.0;
     assert_eq!(check_rows(&[row(0, [0.0; 2]), stale], 0.001).ok(), Some(1));
 }
+
+mod in_process_replay {
+    use controller::{Controller, Observation};
+    use nalgebra::Vector2;
+    use shared::msg::telemetry_flags as tf;
+    use shared::Scenario;
+
+    use crate::record::TickRecord;
+    use crate::replay::in_process::{replay, Recorded};
+
+    fn scenario() -> Scenario {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper.toml");
+        Scenario::load(std::path::Path::new(path)).expect("scenarios/paper.toml")
+    }
+
+    fn obs(r: &TickRecord) -> Observation {
+        Observation {
+            tick: r.tick,
+            t: r.t,
+            q: Vector2::new(r.q[0], r.q[1]),
+            dq: Vector2::new(r.dq[0], r.dq[1]),
+            f_n: r.f_n,
+        }
+    }
+
+    /// A recording as a realtime loop would write it, with the torques
+    /// worked out by stepping the law directly: (state tick, flags) per tick.
+    fn recording(s: &Scenario) -> (Vec<TickRecord>, Vec<Recorded>) {
+        let states = crate::sim::run_collect(s, s.controller.kind).expect("sim");
+        let mut law = Controller::new(s, s.controller.kind).expect("law");
+        let plan: [(u64, u32); 8] = [
+            (0, 0),
+            (1, 0),
+            (1, tf::STALE | tf::HOLD),
+            (3, 0), // a gap of 2 periods
+            (3, tf::REJECTED | tf::SAFE),
+            (3, tf::MISS | tf::SKIPPED),
+            (3, tf::STALE | tf::HOLD),
+            (7, 0),
+        ];
+        let (mut rows, mut tel) = (Vec::new(), Vec::new());
+        let mut last = [0.0; 2];
+        for (k, &(st, flags)) in plan.iter().enumerate() {
+            let state = states[st as usize];
+            let tau = if flags == 0 {
+                let o = law.step(&obs(&state));
+                [o.tau.x, o.tau.y]
+            } else if flags & tf::SAFE != 0 {
+                [0.0, 0.0] // safe_policy zero-torque
+            } else {
+                last // hold, or a skipped release's last command
+            };
+            last = tau;
+            rows.push(TickRecord {
+                tick: k as u64,
+                tau,
+                ..state
+            });
+            tel.push(Recorded {
+                tick: k as u64,
+                state_tick: st,
+                flags,
+            });
+        }
+        (rows, tel)
+    }
+
+    #[test]
+    fn stale_held_rejected_and_skipped_ticks_replay_exactly() {
+        let s = scenario();
+        let (rows, tel) = recording(&s);
+        let r = replay(&s, s.controller.kind, &rows, &tel, 0.0).expect("replay");
+        assert_eq!(r.ticks, 8);
+        assert!(r.diffs.is_empty(), "{:?}", r.diffs);
+        assert_eq!(r.decisions_differing, 0);
+    }
+
+    #[test]
+    fn a_recorded_decision_or_gap_that_is_not_the_loops_is_reported() {
+        let s = scenario();
+        let (rows, mut tel) = recording(&s);
+        // Tick 2 recorded as safe where the policy holds (stale_ticks 20).
+        tel[2].flags = tf::STALE | tf::SAFE;
+        let r = replay(&s, s.controller.kind, &rows, &tel, 0.0).expect("replay");
+        assert_eq!(r.decisions_differing, 1);
+        assert_eq!(r.first_decision_difference, Some(2));
+        // Tick 2 recorded as fresh: the law steps once more, torques differ.
+        let (rows, mut tel) = recording(&s);
+        tel[2].flags = 0;
+        let r = replay(&s, s.controller.kind, &rows, &tel, 0.0).expect("replay");
+        assert!(!r.diffs.is_empty());
+        // Tick 3 stepped on state 2 instead of 3: another gap, other torques.
+        let (rows, mut tel) = recording(&s);
+        tel[3].state_tick = 2;
+        let r = replay(&s, s.controller.kind, &rows, &tel, 0.0).expect("replay");
+        assert!(r.diffs.iter().any(|d| d.tick == 3), "{:?}", r.diffs);
+    }
+}
