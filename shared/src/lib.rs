@@ -9,7 +9,9 @@
 //!   settings of every service;
 //! * [`process`]: the clock every `stamp_ns` is read from, how a process is
 //!   asked to stop, and the real-time settings of a plant's loop;
-//! * [`pm_qos`]: the CPU-latency request every process on a clock holds.
+//! * [`pm_qos`]: the CPU-latency request every process on a clock holds;
+//! * [`safety`]: the plant's command guard and the controller's input policy,
+//!   pure state machines every peer and the fault simulation run.
 //!
 //! This crate does no I/O beyond reading a file it is asked to read, and keeps
 //! no time: timing policy belongs to the processes.
@@ -18,6 +20,7 @@
 pub mod msg;
 pub mod pm_qos;
 pub mod process;
+pub mod safety;
 pub mod scenario;
 pub mod services;
 

@@ -10,19 +10,16 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
-use tests::{bin, pids_with_arg, scenario_with, wait_until, ChildGuard, TestEnv};
+use tests::{
+    bin, json, missing_prerequisite, pids_with_arg, scenario_with, wait_until, ChildGuard, TestEnv,
+};
 
-/// Under `.ci/run` (`CI` set) a missing prerequisite is a failure, not a skip.
+/// `ok`, or a missing prerequisite: a failure under `.ci/run`, a skip locally.
 fn prerequisite(ok: bool, why: &str) -> bool {
-    if ok {
-        return true;
+    if !ok {
+        missing_prerequisite(why);
     }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "prerequisite missing under CI: {why}"
-    );
-    eprintln!("skipped: {why}");
-    false
+    ok
 }
 
 fn is_root() -> bool {
