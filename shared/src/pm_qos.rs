@@ -157,10 +157,18 @@ mod tests {
     fn the_request_writes_a_native_s32() {
         let dir = std::env::temp_dir().join(format!("pmqos-{}", std::process::id()));
         std::fs::write(&dir, b"").unwrap();
+        let held = || {
+            std::fs::read_dir("/proc/self/fd")
+                .unwrap()
+                .flatten()
+                .any(|fd| std::fs::read_link(fd.path()).is_ok_and(|t| t == dir))
+        };
         let r = CpuLatencyRequest::on(&dir, 7).unwrap();
         assert_eq!(r.asked_us(), 7);
         assert_eq!(r.effective_us(), Some(7));
+        assert!(held(), "the request holds its file open");
         r.release();
+        assert!(!held(), "released: the file is closed");
         assert_eq!(std::fs::read(&dir).unwrap(), 7i32.to_ne_bytes());
         let _ = std::fs::remove_file(&dir);
     }
