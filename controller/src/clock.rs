@@ -27,33 +27,7 @@ use serde::Serialize;
 /// Largest value a histogram tracks (ns); larger values are saturated to it.
 pub const HIST_MAX_NS: u64 = 10_000_000_000;
 
-pub use shared::process::now_ns;
-
-/// Sleeps until `CLOCK_MONOTONIC` reaches `t_ns` (absolute), resuming after signals.
-pub fn sleep_until(t_ns: u64) {
-    let ts = libc::timespec {
-        tv_sec: (t_ns / 1_000_000_000) as libc::time_t,
-        tv_nsec: (t_ns % 1_000_000_000) as libc::c_long,
-    };
-    loop {
-        // SAFETY: `ts` is a valid timespec; the remaining-time pointer may be null
-        // with TIMER_ABSTIME.
-        let rc = unsafe {
-            libc::clock_nanosleep(
-                libc::CLOCK_MONOTONIC,
-                libc::TIMER_ABSTIME,
-                &ts,
-                std::ptr::null_mut(),
-            )
-        };
-        if rc != libc::EINTR {
-            return;
-        }
-        if shared::process::stop_signal().is_some() {
-            return;
-        }
-    }
-}
+pub use shared::clock::{now_ns, sleep_until};
 
 /// Release times `start + k·period` and the skip-forward rule.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -13,7 +13,6 @@
 
 mod clock;
 mod origin;
-mod ports;
 mod rt;
 mod runtime;
 mod validate;
@@ -30,9 +29,11 @@ use shared::scenario::{ControllerKind, RuntimeSpec};
 use shared::Scenario;
 
 use crate::clock::{IntervalLog, TimingSummary};
-use crate::ports::Ports;
 use crate::rt::RtReport;
-use crate::runtime::{Loop, LoopConfig, Mode, Outcome};
+use crate::runtime::{Loop, LoopConfig, Outcome};
+use shared::ports::ControllerPorts;
+use shared::signal::exit_code;
+use shared::Mode;
 
 /// Command line of the controller process.
 #[derive(Debug, Parser)]
@@ -53,30 +54,10 @@ struct Args {
     mode: Mode,
     /// Control law (default: the scenario's `controller.kind`).
     #[arg(long, value_enum)]
-    controller: Option<Law>,
+    controller: Option<ControllerKind>,
     /// Directory for `timing.json` and `timing.hlog` (created if missing).
     #[arg(long)]
     out: Option<PathBuf>,
-}
-
-/// `--controller` values.
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-enum Law {
-    Pid,
-    FuzzyPid,
-    FnnPid,
-    None,
-}
-
-impl From<Law> for ControllerKind {
-    fn from(l: Law) -> Self {
-        match l {
-            Law::Pid => ControllerKind::Pid,
-            Law::FuzzyPid => ControllerKind::FuzzyPid,
-            Law::FnnPid => ControllerKind::FnnPid,
-            Law::None => ControllerKind::None,
-        }
-    }
 }
 
 /// `timing.json`.
@@ -113,7 +94,7 @@ fn main() -> ExitCode {
             };
         }
     };
-    shared::process::install_stop_signals();
+    shared::signal::install_stop_signals();
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     match run(&args) {
         Ok(code) => code,
@@ -131,10 +112,7 @@ fn main() -> ExitCode {
 fn run(args: &Args) -> Result<ExitCode> {
     shared::services::validate_prefix(&args.prefix).map_err(Usage)?;
     let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
-    let kind = args
-        .controller
-        .map(ControllerKind::from)
-        .unwrap_or(scenario.controller.kind);
+    let kind = args.controller.unwrap_or(scenario.controller.kind);
     let ctrl = Controller::new(&scenario, kind).map_err(|e| Usage(e.to_string()))?;
     let rts: &RuntimeSpec = &scenario.runtime;
     if let Some(dir) = &args.out {
@@ -159,7 +137,7 @@ fn run(args: &Args) -> Result<ExitCode> {
     }
     // Ports last: the command publisher tells the plant to start, so the slow
     // set-up (mlockall, stack pre-fault) must be done by then.
-    let ports = Ports::open(
+    let ports = ControllerPorts::open(
         &args.prefix,
         rts.logger_buffer_for(args.mode == Mode::Lockstep),
     )?;
@@ -190,7 +168,7 @@ fn run(args: &Args) -> Result<ExitCode> {
         Ok(Outcome::Completed) => ("completed".to_string(), ExitCode::SUCCESS),
         Ok(Outcome::Interrupted(sig)) => (
             format!("interrupted by signal {sig}"),
-            ExitCode::from((128 + sig).clamp(0, 255) as u8),
+            ExitCode::from(exit_code(*sig)),
         ),
         Ok(Outcome::SafeStop(why)) => (format!("safe stop: {why}"), ExitCode::from(1)),
         Err(e) => (format!("error: {e:#}"), ExitCode::from(1)),

@@ -29,20 +29,10 @@ use shared::scenario::{RuntimeSpec, SafePolicy};
 
 use crate::clock::{now_ns, IntervalLog, Metronome, Schedule, Stats, TickTiming};
 use crate::origin::Inbox;
-use crate::ports::Ports;
+use shared::ports::ControllerPorts as Ports;
 use crate::validate::{Reject, StateCheck};
 
-/// Who owns the clock.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Mode {
-    /// Simulated time; each side waits for the other.
-    Lockstep,
-    /// The controller's clock (period of the scenario).
-    Realtime,
-    /// The device's clock: release on each new state.
-    Triggered,
-}
+pub use shared::Mode;
 
 /// How the run ended.
 #[derive(Debug, Clone, PartialEq)]
@@ -103,32 +93,14 @@ const SAFE_STOP_LINGER_PERIODS: u64 = 3;
 /// (a sleeping thread's wake-up costs ~100 µs on the reference machine).
 const TRIGGER_MARGIN_NS: u64 = 150_000;
 
-/// Busy-polls for `poll_spin_ns`, then yields, then sleeps briefly: fast
-/// hand-over without starving peers on a small machine.
+/// [`shared::clock::poll_until`] (spin, yield, short sleeps) with this
+/// loop's error type.
 fn poll_until<T>(
     spin_ns: u64,
     deadline_ns: u64,
-    mut f: impl FnMut() -> Result<Option<T>>,
+    f: impl FnMut() -> Result<Option<T>>,
 ) -> Result<Option<T>> {
-    let start = now_ns();
-    loop {
-        if let Some(x) = f()? {
-            return Ok(Some(x));
-        }
-        let now = now_ns();
-        if now >= deadline_ns || shared::process::stop_signal().is_some() {
-            return Ok(None);
-        }
-        let waited = now - start;
-        if waited < spin_ns {
-            std::hint::spin_loop();
-        } else if waited < spin_ns + 2_000_000 {
-            // SAFETY: sched_yield has no preconditions.
-            unsafe { libc::sched_yield() };
-        } else {
-            std::thread::sleep(std::time::Duration::from_micros(50));
-        }
-    }
+    shared::clock::poll_until(spin_ns, deadline_ns, f)
 }
 
 /// The loop's state.
@@ -684,7 +656,8 @@ impl Loop {
             rejected: self.stats.rejected,
             consecutive_misses: self.stats.consecutive_misses,
             flags: tf::MISS | tf::SKIPPED,
-        })
+        })?;
+        Ok(())
     }
 
     /// Publishes the safe command with SAFE_STOP, then keeps the ports for a

@@ -19,7 +19,11 @@ use anyhow::Result;
 use clap::Parser;
 use shared::Scenario;
 
-use crate::process::{Mode, Outcome, PlantStats, Ports};
+use shared::ports::Handshake;
+use shared::signal::exit_code;
+use shared::Mode;
+
+use crate::process::{Outcome, PlantStats, Ports};
 
 /// Command line of the plant process.
 #[derive(Debug, Parser)]
@@ -35,13 +39,24 @@ struct Args {
     /// Run prefix: every service name starts with it (1-64 of A-Z a-z 0-9 _ -).
     #[arg(long)]
     prefix: String,
-    /// Who owns the clock.
-    #[arg(long, value_enum)]
+    /// Who owns the clock (no triggered mode: a triggered controller
+    /// follows the realtime loop).
+    #[arg(long, value_parser = plant_mode)]
     mode: Mode,
     /// Start only once `<prefix>/state` has this many subscribers (the
     /// controller counts as one; 2 also waits for a logger).
     #[arg(long, default_value_t = 1)]
     wait_subscribers: usize,
+}
+
+/// `--mode`: lockstep or realtime.
+fn plant_mode(s: &str) -> Result<Mode, String> {
+    match s.parse::<Mode>()? {
+        Mode::Triggered => Err(format!(
+            "`{s}`: plant_sim has no triggered mode (run `realtime`: a triggered controller follows it)"
+        )),
+        m => Ok(m),
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -60,7 +75,7 @@ fn main() -> ExitCode {
             };
         }
     };
-    shared::process::install_stop_signals();
+    shared::signal::install_stop_signals();
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     match run(&args) {
         Ok(code) => code,
@@ -84,9 +99,10 @@ fn run(args: &Args) -> Result<ExitCode> {
             .runtime
             .logger_buffer_for(args.mode == Mode::Lockstep),
     )?;
-    if !ports.wait_for_controller(args.wait_subscribers, scenario.runtime.startup_timeout_ms)? {
-        let sig = process::stop_signal().unwrap_or(libc::SIGINT);
-        return Ok(ExitCode::from((128 + sig).clamp(0, 255) as u8));
+    match ports.wait_for_controller(args.wait_subscribers, scenario.runtime.startup_timeout_ms)? {
+        Handshake::Ready => {}
+        Handshake::Stopped(sig) => return Ok(ExitCode::from(exit_code(sig))),
+        Handshake::Abandoned => return Ok(ExitCode::from(exit_code(libc::SIGINT))),
     }
     eprintln!(
         "plant: {:?} mode, {} ticks of {} s under prefix `{}`",
@@ -98,7 +114,7 @@ fn run(args: &Args) -> Result<ExitCode> {
     let mut stats = PlantStats::default();
     let outcome = match args.mode {
         Mode::Lockstep => process::run_lockstep(&ports, &scenario, &mut stats)?,
-        Mode::Realtime => {
+        Mode::Realtime | Mode::Triggered => {
             for d in shared::process::realtime_settings(&scenario.runtime) {
                 eprintln!("plant: degraded: {d}");
             }
@@ -114,6 +130,6 @@ fn run(args: &Args) -> Result<ExitCode> {
     );
     Ok(match outcome {
         Outcome::Completed => ExitCode::SUCCESS,
-        Outcome::Interrupted(sig) => ExitCode::from((128 + sig).clamp(0, 255) as u8),
+        Outcome::Interrupted(sig) => ExitCode::from(exit_code(sig)),
     })
 }

@@ -8,28 +8,16 @@
 //! `runtime.command_timeout_ticks` periods it applies zero torque plus joint
 //! damping and flags `SAFE_MODE`.
 
-use anyhow::{bail, Context, Result};
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::port::update_connections::UpdateConnections;
-use iceoryx2::prelude::Node;
+use anyhow::{bail, Result};
 use nalgebra::Vector2;
 use plant_sim::{Plant, PlantSample};
+use shared::clock::sleep_until;
 use shared::msg::{
     command_flags as cf, state_flags as sf, CommandReject, JointCommand, PlantState,
 };
+use shared::ports::{Handshake, PlantPorts};
 use shared::scenario::RuntimeSpec;
-use shared::services::{self, Factory, Ipc, Service, LOOP_BUFFER};
 use shared::Scenario;
-
-/// Who owns the clock.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Mode {
-    /// Step only when the command for the current tick arrives.
-    Lockstep,
-    /// Own fixed-rate loop in wall-clock time.
-    Realtime,
-}
 
 /// How the run ended.
 #[derive(Debug, Clone, PartialEq)]
@@ -40,92 +28,42 @@ pub enum Outcome {
     Interrupted(i32),
 }
 
-pub use shared::process::{now_ns, stop_signal};
+pub use shared::clock::now_ns;
+pub use shared::signal::stop_signal;
 
-fn sleep_until(t_ns: u64) {
-    let ts = libc::timespec {
-        tv_sec: (t_ns / 1_000_000_000) as libc::time_t,
-        tv_nsec: (t_ns % 1_000_000_000) as libc::c_long,
-    };
-    // SAFETY: valid timespec; null remainder is allowed with TIMER_ABSTIME.
-    while unsafe {
-        libc::clock_nanosleep(
-            libc::CLOCK_MONOTONIC,
-            libc::TIMER_ABSTIME,
-            &ts,
-            std::ptr::null_mut(),
-        )
-    } == libc::EINTR
-    {
-        if stop_signal().is_some() {
-            return;
-        }
-    }
-}
-
-/// Spin, then yield, then short sleeps, until `f` yields a value or the deadline.
+/// [`shared::clock::poll_until`] with this process's error type.
 fn poll_until<T>(
     spin_ns: u64,
     deadline_ns: u64,
-    mut f: impl FnMut() -> Result<Option<T>>,
+    f: impl FnMut() -> Result<Option<T>>,
 ) -> Result<Option<T>> {
-    let start = now_ns();
-    loop {
-        if let Some(x) = f()? {
-            return Ok(Some(x));
-        }
-        let now = now_ns();
-        if now >= deadline_ns || stop_signal().is_some() {
-            return Ok(None);
-        }
-        let waited = now - start;
-        if waited < spin_ns {
-            std::hint::spin_loop();
-        } else if waited < spin_ns + 2_000_000 {
-            // SAFETY: no preconditions.
-            unsafe { libc::sched_yield() };
-        } else {
-            std::thread::sleep(std::time::Duration::from_micros(50));
-        }
-    }
+    shared::clock::poll_until(spin_ns, deadline_ns, f)
 }
 
-/// The plant's ports. Created in handshake order: `command` subscriber, then
-/// the `state` publisher (one per prefix: a second plant is refused).
-pub struct Ports {
-    prefix: String,
-    command_service: Factory<JointCommand>,
-    state_service: Factory<PlantState>,
-    command: Subscriber<Ipc, JointCommand, ()>,
-    state: Publisher<Ipc, PlantState, ()>,
-    _node: Node<Ipc>,
+/// The plant's ports ([`PlantPorts`], node `plant`), publishing
+/// [`PlantSample`]s.
+pub struct Ports(PlantPorts);
+
+impl std::ops::Deref for Ports {
+    type Target = PlantPorts;
+    fn deref(&self) -> &PlantPorts {
+        &self.0
+    }
 }
 
 impl Ports {
     /// Opens the services of `prefix` and creates the ports.
     pub fn open(prefix: &str, logger_buffer: usize) -> Result<Self> {
-        let node = services::node("plant")?;
-        let state_service = services::open_state(&node, prefix, logger_buffer)?;
-        let command_service = services::open_command(&node, prefix, logger_buffer)?;
-        let command =
-            services::subscriber(&command_service, prefix, Service::Command, LOOP_BUFFER)?;
-        let state = services::publisher(&state_service, prefix, Service::State)?;
-        Ok(Self {
-            prefix: prefix.to_string(),
-            command_service,
-            state_service,
-            command,
-            state,
-            _node: node,
-        })
+        Ok(Self(PlantPorts::open("plant", prefix, logger_buffer)?))
     }
 
-    /// Lets iceoryx2 map or release the connections of subscribers that joined
-    /// or left (a logger restarting) before the sample instant, not inside the
-    /// state's `send()`. Best effort: a failure shows again in `send()`.
-    pub fn update_connections(&self) {
-        let _ = self.state.update_connections();
-        let _ = self.command.update_connections();
+    /// The start-up handshake ([`PlantPorts::wait_for_controller`]).
+    pub fn wait_for_controller(&self, subscribers: usize, timeout_ms: u64) -> Result<Handshake> {
+        let p = self.prefix();
+        eprintln!(
+            "plant: waiting for a controller on `{p}/command` (and {subscribers} subscriber(s) on `{p}/state`) ..."
+        );
+        Ok(self.0.wait_for_controller(subscribers, timeout_ms, || true)?)
     }
 
     fn publish(&self, s: &PlantSample, flags: u32) -> Result<()> {
@@ -133,7 +71,7 @@ impl Ports {
         if s.force_clipped {
             f |= sf::FORCE_CLIPPED;
         }
-        let msg = PlantState {
+        Ok(self.0.publish(PlantState {
             tick: s.tick,
             stamp_ns: now_ns(),
             t: s.t,
@@ -146,50 +84,7 @@ impl Ports {
             penetration: s.penetration,
             flags: f,
             reserved: 0,
-        };
-        self.state
-            .send_copy(msg)
-            .map(|_| ())
-            .map_err(|e| anyhow::anyhow!("{e:?}"))
-            .with_context(|| format!("cannot publish on `{}/state`", self.prefix))
-    }
-
-    fn next_command(&self) -> Result<Option<JointCommand>> {
-        Ok(self
-            .command
-            .receive()
-            .map_err(|e| anyhow::anyhow!("{e:?}"))
-            .with_context(|| format!("cannot receive on `{}/command`", self.prefix))?
-            .map(|s| *s.payload()))
-    }
-
-    /// Start-up handshake: waits until a controller's `command` publisher
-    /// exists (it is created after its `state` subscriber) and the `state`
-    /// service has at least `subscribers` subscribers.
-    pub fn wait_for_controller(&self, subscribers: usize, timeout_ms: u64) -> Result<bool> {
-        eprintln!(
-            "plant: waiting for a controller on `{}/command` (and {subscribers} subscriber(s) on `{}/state`) ...",
-            self.prefix, self.prefix
-        );
-        let deadline = now_ns() + timeout_ms * 1_000_000;
-        loop {
-            let (pubs, _) = services::peers(&self.command_service);
-            let (_, subs) = services::peers(&self.state_service);
-            if pubs >= 1 && subs >= subscribers {
-                return Ok(true);
-            }
-            if stop_signal().is_some() {
-                return Ok(false);
-            }
-            if now_ns() >= deadline {
-                bail!(
-                    "no controller on `{}/command` within {timeout_ms} ms (runtime.startup_timeout_ms); \
-                     seen {pubs} command publisher(s), {subs} state subscriber(s)",
-                    self.prefix
-                );
-            }
-            std::thread::sleep(std::time::Duration::from_millis(1));
-        }
+        })?)
     }
 }
 

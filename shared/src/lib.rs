@@ -7,16 +7,30 @@
 //! * [`msg`]: the `#[repr(C)]` zero-copy messages exchanged over iceoryx2;
 //! * [`services`]: service names, the per-run prefix and the quality-of-service
 //!   settings of every service;
-//! * [`process`]: the clock every `stamp_ns` is read from, and how a process is
-//!   asked to stop.
+//! * [`ports`]: the plant's and the controller's ports, created in handshake
+//!   order, and the start-up handshake;
+//! * [`clock`]: the clock every `stamp_ns` is read from, absolute sleeps and
+//!   the polling wait;
+//! * [`signal`]: how a process is asked to stop;
+//! * [`Mode`]: who keeps time in a run (`--mode`);
+//! * [`process`]: the plant's real-time settings.
 //!
-//! This crate does no I/O beyond reading a file it is asked to read, and keeps
-//! no time: timing policy belongs to the processes.
+//! With the `clap` feature, [`Mode`] and [`scenario::ControllerKind`] are
+//! `clap::ValueEnum`s, so every command line parses them the same way.
+//!
+//! This crate does no I/O beyond reading a file it is asked to read and the
+//! iceoryx2 ports, and sets no timing policy: periods, deadlines and timeouts
+//! belong to the processes.
 #![deny(missing_docs)]
 
+pub mod clock;
+pub mod mode;
 pub mod msg;
+pub mod ports;
 pub mod process;
 pub mod scenario;
 pub mod services;
+pub mod signal;
 
+pub use mode::Mode;
 pub use scenario::{Scenario, ScenarioError};

@@ -1,53 +1,9 @@
-//! What every process of the bench does the same way: the contract's clock and
-//! how a process is asked to stop.
-//!
-//! * [`now_ns`] is CLOCK_MONOTONIC in nanoseconds, the time base of every
-//!   `stamp_ns` in [`crate::msg`]: all peers on one machine must read the same
-//!   clock for state ages and lateness to mean anything.
-//! * [`install_stop_signals`] turns SIGINT and SIGTERM into a flag that the
-//!   loops poll with [`stop_signal`]; the handler does nothing else, and
-//!   without `SA_RESTART` a sleeping loop wakes with `EINTR` and looks.
+//! What every process of the bench does the same way, by name: the contract's
+//! clock ([`crate::clock`]), the stop request ([`crate::signal`]) and the
+//! plant's real-time settings ([`realtime_settings`]).
 
-use std::sync::atomic::{AtomicI32, Ordering};
-
-/// CLOCK_MONOTONIC in ns.
-pub fn now_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    (ts.tv_sec as u64) * 1_000_000_000 + ts.tv_nsec as u64
-}
-
-static STOP: AtomicI32 = AtomicI32::new(0);
-
-extern "C" fn on_signal(sig: libc::c_int) {
-    STOP.store(sig, Ordering::Relaxed);
-}
-
-/// Installs handlers for SIGINT and SIGTERM that only record the signal.
-pub fn install_stop_signals() {
-    // SAFETY: the handler only stores to an atomic, which is async-signal-safe;
-    // `sa` is fully initialised (zeroed, then set) before use.
-    unsafe {
-        let mut sa: libc::sigaction = std::mem::zeroed();
-        sa.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as usize;
-        libc::sigemptyset(&mut sa.sa_mask);
-        sa.sa_flags = 0; // no SA_RESTART: sleeps return EINTR and the loop looks
-        libc::sigaction(libc::SIGINT, &sa, std::ptr::null_mut());
-        libc::sigaction(libc::SIGTERM, &sa, std::ptr::null_mut());
-    }
-}
-
-/// The signal that asked this process to stop, if any.
-pub fn stop_signal() -> Option<i32> {
-    match STOP.load(Ordering::Relaxed) {
-        0 => None,
-        s => Some(s),
-    }
-}
+pub use crate::clock::now_ns;
+pub use crate::signal::{install_stop_signals, stop_signal};
 
 /// SCHED_FIFO at `runtime.priority` and `mlockall` (when `runtime.lock_memory`)
 /// for the calling thread of a plant or device loop; returns what was refused,
