@@ -29,8 +29,8 @@ use shared::scenario::{RuntimeSpec, SafePolicy};
 
 use crate::clock::{now_ns, IntervalLog, Metronome, Schedule, Stats, TickTiming};
 use crate::origin::Inbox;
-use shared::ports::ControllerPorts as Ports;
 use crate::validate::{Reject, StateCheck};
+use shared::ports::ControllerPorts as Ports;
 
 pub use shared::Mode;
 

@@ -63,7 +63,9 @@ impl Ports {
         eprintln!(
             "plant: waiting for a controller on `{p}/command` (and {subscribers} subscriber(s) on `{p}/state`) ..."
         );
-        Ok(self.0.wait_for_controller(subscribers, timeout_ms, || true)?)
+        Ok(self
+            .0
+            .wait_for_controller(subscribers, timeout_ms, || true)?)
     }
 
     fn publish(&self, s: &PlantSample, flags: u32) -> Result<()> {

@@ -11,7 +11,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand};
 use shared::scenario::ControllerKind;
 use shared::{Scenario, ScenarioError};
 use tools::metrics::Metrics;
@@ -90,30 +90,6 @@ enum Command {
     Bench(tools::bench::BenchArgs),
 }
 
-/// The controller to run, overriding the scenario's `controller.kind`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum ControllerArg {
-    /// Fixed-gain PID on both channels.
-    Pid,
-    /// PID with gains corrected by the fuzzy rules (paper Table 2).
-    FuzzyPid,
-    /// Fuzzy PID refined online by the RBF network (the paper's controller).
-    FnnPid,
-    /// Zero torque (passive run).
-    None,
-}
-
-impl From<ControllerArg> for ControllerKind {
-    fn from(c: ControllerArg) -> Self {
-        match c {
-            ControllerArg::Pid => ControllerKind::Pid,
-            ControllerArg::FuzzyPid => ControllerKind::FuzzyPid,
-            ControllerArg::FnnPid => ControllerKind::FnnPid,
-            ControllerArg::None => ControllerKind::None,
-        }
-    }
-}
-
 #[derive(Debug, Args)]
 #[command(
     after_help = "Example:\n  fnnpid sim --scenario scenarios/paper.toml --controller fnn-pid --out runs/fnn\n\n\
@@ -126,7 +102,7 @@ struct SimArgs {
     scenario: PathBuf,
     /// Controller to run instead of the scenario's `controller.kind`.
     #[arg(long, value_enum, value_name = "KIND")]
-    controller: Option<ControllerArg>,
+    controller: Option<ControllerKind>,
     /// Run folder to write (created if missing).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
@@ -264,13 +240,13 @@ fn exit_status(e: &anyhow::Error) -> u8 {
 }
 
 /// Loads a scenario and applies the controller override (re-validated).
-fn load_scenario(path: &Path, controller: Option<ControllerArg>) -> Result<Scenario> {
+fn load_scenario(path: &Path, controller: Option<ControllerKind>) -> Result<Scenario> {
     let scenario = Scenario::load(path)?;
     let Some(c) = controller else {
         return Ok(scenario);
     };
     let mut spec = scenario.spec().clone();
-    spec.controller.kind = c.into();
+    spec.controller.kind = c;
     Ok(Scenario::from_spec(spec, &path.display().to_string())?)
 }
 

@@ -30,20 +30,19 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use serde::Serialize;
-use shared::msg::{JointCommand, PlantState};
-use shared::process::now_ns;
+use shared::clock::now_ns;
+use shared::msg::PlantState;
+use shared::ports::{Handshake, PlantPorts};
 use shared::scenario::ControllerKind;
-use shared::services::{self, Factory, Ipc, Service, LOOP_BUFFER};
+use shared::services;
+use shared::signal::stop_requested;
 use shared::Scenario;
 
 use crate::launch::child::{describe, ChildProc};
-use crate::launch::{cleanup, parse_kind, stop, unique_prefix};
+use crate::launch::{cleanup, unique_prefix, STOP_SIGNALS};
 use crate::record::TickRecord;
-use crate::results::kind_name;
 use crate::runfolder::read_ticks;
 
 /// Arguments of `fnnpid replay` (and of the `replay` binary).
@@ -54,7 +53,7 @@ pub struct ReplayArgs {
     pub run: PathBuf,
     /// Control law, overriding the scenario's `controller.kind`
     /// (none, pid, fuzzy-pid, fnn-pid).
-    #[arg(long, value_parser = parse_kind)]
+    #[arg(long, value_enum)]
     pub controller: Option<ControllerKind>,
     /// Folder for `replay.csv`, `replay.json` and the controller's timing (created).
     #[arg(long)]
@@ -171,7 +170,7 @@ pub fn check_rows(rows: &[TickRecord], period_s: f64) -> Result<u64, BadInput> {
 
 /// Runs a replay; returns the process exit code.
 pub fn run(args: &ReplayArgs) -> Result<ExitCode> {
-    stop::install();
+    shared::signal::install(&STOP_SIGNALS);
     match replay(args) {
         Ok((summary, diffs)) => {
             print_result(&summary, &diffs);
@@ -191,33 +190,6 @@ pub fn run(args: &ReplayArgs) -> Result<ExitCode> {
 
 fn bad(msg: String) -> anyhow::Error {
     BadInput(msg).into()
-}
-
-/// The plant side of the replay: ports in handshake order.
-struct PlantPorts {
-    command_service: Factory<JointCommand>,
-    state_service: Factory<PlantState>,
-    command: Subscriber<Ipc, JointCommand, ()>,
-    state: Publisher<Ipc, PlantState, ()>,
-    _node: Node<Ipc>,
-}
-
-impl PlantPorts {
-    fn open(prefix: &str, buffer: usize) -> Result<Self> {
-        let node = services::node("replay")?;
-        let state_service = services::open_state(&node, prefix, buffer)?;
-        let command_service = services::open_command(&node, prefix, buffer)?;
-        let command =
-            services::subscriber(&command_service, prefix, Service::Command, LOOP_BUFFER)?;
-        let state = services::publisher(&state_service, prefix, Service::State)?;
-        Ok(Self {
-            command_service,
-            state_service,
-            command,
-            state,
-            _node: node,
-        })
-    }
 }
 
 fn state_of(r: &TickRecord, normal: [f64; 2]) -> PlantState {
@@ -301,7 +273,7 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
     // 2. Ports (plant side), then the controller.
     let _ = cleanup::remove_dead_nodes(Config::global_config());
     let rt = &run_scenario.runtime;
-    let ports = PlantPorts::open(&prefix, rt.logger_buffer)?;
+    let ports = PlantPorts::open("replay", &prefix, rt.logger_buffer)?;
     let (tx, _rx) = mpsc::channel();
     let mut cargs = vec![
         "--scenario".to_string(),
@@ -315,7 +287,7 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
     ];
     if let Some(k) = args.controller {
         cargs.push("--controller".into());
-        cargs.push(kind_name(k).into());
+        cargs.push(k.name().into());
     }
     let mut child = ChildProc::spawn("controller", &controller_bin, &cargs, 0, tx)
         .with_context(|| format!("cannot start {}", controller_bin.display()))?;
@@ -324,7 +296,7 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
         n,
         args.run.display(),
         controller_bin.display(),
-        kind_name(kind)
+        kind.name()
     );
 
     let dead = |c: &mut ChildProc| -> Option<String> {
@@ -339,26 +311,15 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
     };
 
     // 3. Handshake: the controller's command publisher exists (it subscribed first).
-    let deadline = Instant::now() + Duration::from_millis(rt.startup_timeout_ms);
-    loop {
-        let (pubs, _) = services::peers(&ports.command_service);
-        let (_, subs) = services::peers(&ports.state_service);
-        if pubs >= 1 && subs >= 1 {
-            break;
-        }
-        if let Some(why) = dead(&mut child) {
-            bail!(why);
-        }
-        if stop::requested() {
-            bail!("stopped by a signal before the controller was ready");
-        }
-        if Instant::now() >= deadline {
-            bail!(
-                "the controller did not open `{prefix}/command` within {} ms",
-                rt.startup_timeout_ms
-            );
-        }
-        std::thread::sleep(Duration::from_millis(1));
+    let mut why = None;
+    let handshake = ports.wait_for_controller(1, rt.startup_timeout_ms, || {
+        why = dead(&mut child);
+        why.is_none()
+    })?;
+    match handshake {
+        Handshake::Ready => {}
+        Handshake::Stopped(_) => bail!("stopped by a signal before the controller was ready"),
+        Handshake::Abandoned => bail!(why.unwrap_or_default()),
     }
 
     // 4. Tick by tick.
@@ -369,18 +330,12 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
     let started = Instant::now();
     for row in rows.iter().take(n as usize) {
         ports
-            .state
-            .send_copy(state_of(row, normal))
-            .map_err(|e| anyhow::anyhow!("cannot publish state {}: {e:?}", row.tick))?;
+            .publish(state_of(row, normal))
+            .with_context(|| format!("state {}", row.tick))?;
         let wait_end = Instant::now() + timeout;
         let mut polls = 0u32;
         let cmd = loop {
-            if let Some(c) = ports
-                .command
-                .receive()
-                .map_err(|e| anyhow::anyhow!("cannot receive a command: {e:?}"))?
-            {
-                let c = *c.payload();
+            if let Some(c) = ports.next_command()? {
                 if c.tick == row.tick {
                     break c;
                 }
@@ -391,7 +346,7 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
                 if let Some(why) = dead(&mut child) {
                     bail!(why);
                 }
-                if stop::requested() {
+                if stop_requested() {
                     bail!("stopped by a signal at tick {}", row.tick);
                 }
                 if Instant::now() >= wait_end {
@@ -427,7 +382,7 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
     let summary = ReplaySummary {
         run: args.run.display().to_string(),
         scenario: scenario_in.display().to_string(),
-        controller: kind_name(kind),
+        controller: kind.name(),
         ticks: n,
         compared: 2 * n,
         differences: diffs.len() as u64,

@@ -84,12 +84,6 @@ impl Outcome {
     }
 }
 
-/// The command-line name of a controller kind (`pid`, `fuzzy-pid`, …); the
-/// same as [`ControllerKind::name`], kept because the launcher uses it.
-pub fn kind_name(kind: ControllerKind) -> &'static str {
-    kind.name()
-}
-
 /// Runs one case in process and computes its metrics.
 pub fn run_case(case: &Case) -> Result<Outcome, ResultsError> {
     let mut ticks = Vec::with_capacity(usize::try_from(case.scenario.ticks()).unwrap_or(0));

@@ -20,8 +20,10 @@
 //! The verdict and every figure go to `OUT/soak.json`; exit code 0 when every
 //! check holds, 1 when one fails, 2 for bad arguments.
 
+mod account;
+mod resources;
+
 use std::collections::HashSet;
-use std::io::BufRead;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::mpsc::{self, Receiver};
@@ -29,19 +31,24 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
-use shared::Scenario;
+use shared::{Mode, Scenario};
 
 use crate::launch::child::{describe, ChildProc, Line};
-use crate::launch::{cleanup, stop, unique_prefix};
+use crate::launch::procs::{
+    bin_dir, stop_logger, wait_until_ready, Children, LoggerStart, Spawner, StopTimes,
+};
+use crate::launch::{cleanup, unique_prefix, STOP_SIGNALS};
+use account::{account_segment, nodes_of};
+pub use resources::{Resources, RSS_SLACK_KB};
 
 /// The scenario the soak runs: `scenarios/paper.toml` at 1 kHz.
 const BASE_SCENARIO: &str = include_str!("../../scenarios/paper.toml");
-/// Allowed growth of resident memory between the two samples (kB).
-pub const RSS_SLACK_KB: u64 = 2048;
 /// How long a logger may take to subscribe.
 const LOGGER_READY: Duration = Duration::from_secs(20);
 /// How long a stopped logger may take to drain and write.
 const LOGGER_DRAIN: Duration = Duration::from_secs(20);
+/// How long the plant and the controller may take to stop after SIGTERM.
+const STOP_GRACE: Duration = Duration::from_secs(10);
 
 /// Arguments of `fnnpid soak`.
 #[derive(Debug, Clone, clap::Args)]
@@ -79,78 +86,6 @@ pub fn parse_duration(s: &str) -> Result<Duration, String> {
         return Err(format!("`{s}` must be between 0 and 7 days"));
     }
     Ok(Duration::from_secs_f64(x * scale))
-}
-
-/// Resources of one process at one moment, from `/proc/<pid>`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
-pub struct Resources {
-    /// Resident memory (kB, `VmRSS`).
-    pub rss_kb: u64,
-    /// Resident shared memory (kB, `RssShmem`).
-    pub rss_shmem_kb: u64,
-    /// Open file descriptors.
-    pub open_files: u64,
-    /// Mappings of `/dev/shm` files.
-    pub shm_mappings: u64,
-    /// Total size of those mappings (kB).
-    pub shm_mapped_kb: u64,
-}
-
-impl Resources {
-    /// Samples process `pid`; None when it is gone.
-    pub fn sample(pid: i32) -> Option<Self> {
-        let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
-        let field = |name: &str| {
-            status
-                .lines()
-                .find_map(|l| l.strip_prefix(name))
-                .and_then(|v| v.split_whitespace().next())
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(0)
-        };
-        let open_files = std::fs::read_dir(format!("/proc/{pid}/fd")).ok()?.count() as u64;
-        let maps = std::fs::read_to_string(format!("/proc/{pid}/maps")).ok()?;
-        let (mut shm_mappings, mut shm_mapped_kb) = (0, 0);
-        for l in maps.lines().filter(|l| l.contains("/dev/shm/")) {
-            shm_mappings += 1;
-            if let Some((a, b)) = l.split_whitespace().next().and_then(|r| r.split_once('-')) {
-                if let (Ok(a), Ok(b)) = (u64::from_str_radix(a, 16), u64::from_str_radix(b, 16)) {
-                    shm_mapped_kb += b.saturating_sub(a) / 1024;
-                }
-            }
-        }
-        Some(Self {
-            rss_kb: field("VmRSS:"),
-            rss_shmem_kb: field("RssShmem:"),
-            open_files,
-            shm_mappings,
-            shm_mapped_kb,
-        })
-    }
-
-    /// What grew from `self` to `end`, as messages (empty: nothing grew).
-    pub fn growth(&self, end: &Self, who: &str) -> Vec<String> {
-        let mut out = Vec::new();
-        if end.rss_kb > self.rss_kb + RSS_SLACK_KB {
-            out.push(format!(
-                "{who}: resident memory grew from {} kB to {} kB",
-                self.rss_kb, end.rss_kb
-            ));
-        }
-        if end.open_files > self.open_files {
-            out.push(format!(
-                "{who}: open files grew from {} to {}",
-                self.open_files, end.open_files
-            ));
-        }
-        if end.shm_mappings > self.shm_mappings || end.shm_mapped_kb > self.shm_mapped_kb {
-            out.push(format!(
-                "{who}: shared-memory mappings grew from {} ({} kB) to {} ({} kB)",
-                self.shm_mappings, self.shm_mapped_kb, end.shm_mappings, end.shm_mapped_kb
-            ));
-        }
-        out
-    }
 }
 
 /// One logger's share of the run.
@@ -229,25 +164,6 @@ pub fn run(args: &SoakArgs) -> Result<ExitCode> {
 #[error("{0}")]
 pub struct BadInput(String);
 
-/// The directory of the process binaries: next to this executable (or its
-/// parent, for a test executable in `deps/`).
-fn bin_dir() -> Result<PathBuf, BadInput> {
-    let exe = std::env::current_exe().map_err(|e| BadInput(format!("own path: {e}")))?;
-    let mut dir = exe.parent().map(Path::to_path_buf).unwrap_or_default();
-    if dir.ends_with("deps") {
-        dir.pop();
-    }
-    for b in ["logger", "plant_sim", "controller"] {
-        if !dir.join(b).is_file() {
-            return Err(BadInput(format!(
-                "`{b}` not found in {} (build all binaries: `cargo build --workspace --release`)",
-                dir.display()
-            )));
-        }
-    }
-    Ok(dir)
-}
-
 fn prepare(args: &SoakArgs) -> Result<(Scenario, PathBuf, PathBuf), BadInput> {
     if args.duration < Duration::from_secs(5) {
         return Err(BadInput(format!(
@@ -260,7 +176,7 @@ fn prepare(args: &SoakArgs) -> Result<(Scenario, PathBuf, PathBuf), BadInput> {
             "--logger-restart-every must be 0 (never) or at least 1 s".into(),
         ));
     }
-    let bins = bin_dir()?;
+    let bins = bin_dir(&["logger", "plant_sim", "controller"]).map_err(BadInput)?;
     let mut spec: shared::scenario::ScenarioSpec =
         toml::from_str(BASE_SCENARIO).map_err(|e| BadInput(format!("built-in scenario: {e}")))?;
     spec.name = "soak".into();
@@ -304,63 +220,35 @@ fn prepare(args: &SoakArgs) -> Result<(Scenario, PathBuf, PathBuf), BadInput> {
     Ok((scenario, file, bins))
 }
 
-/// The processes of the soak.
+/// The processes of the soak, started by the launcher's [`Spawner`].
 struct Procs {
     bins: PathBuf,
-    scenario: PathBuf,
-    prefix: String,
-    lines: mpsc::Sender<Line>,
+    spawner: Spawner,
     rx: Receiver<Line>,
-    pgid: i32,
-    pids: Vec<i32>,
 }
 
 impl Procs {
     fn spawn(&mut self, name: &'static str, extra: &[String]) -> Result<ChildProc> {
-        let mut a = vec![
-            "--scenario".to_string(),
-            self.scenario.display().to_string(),
-            "--prefix".to_string(),
-            self.prefix.clone(),
-            "--mode".to_string(),
-            "realtime".to_string(),
-        ];
-        a.extend_from_slice(extra);
-        let c = ChildProc::spawn(
-            name,
-            &self.bins.join(name),
-            &a,
-            self.pgid,
-            self.lines.clone(),
-        )
-        .with_context(|| format!("cannot start `{name}`"))?;
-        if self.pgid == 0 {
-            self.pgid = c.pid();
-        }
-        self.pids.push(c.pid());
-        Ok(c)
+        let exe = self.bins.join(name);
+        self.spawner.spawn(name, &exe, &[], Mode::Realtime, extra)
     }
 
     /// Starts a logger into `dir` and waits until it has subscribed.
     fn logger(&mut self, dir: &Path) -> Result<ChildProc> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let mut l = self.spawn("logger", &["--out".to_string(), dir.display().to_string()])?;
-        let until = Instant::now() + LOGGER_READY;
-        while Instant::now() < until {
-            if let Some(s) = l.poll() {
-                bail!(
-                    "the logger exited at start ({}): {}",
-                    describe(s),
-                    l.stderr_tail()
-                );
-            }
-            if let Ok(line) = self.rx.recv_timeout(Duration::from_millis(20)) {
-                if line.child == "logger" && line.text.starts_with("logger: ready") {
-                    return Ok(l);
-                }
+        match wait_until_ready(&mut l, &self.rx, LOGGER_READY, |_| {}) {
+            LoggerStart::Ready => Ok(l),
+            LoggerStart::Exited(s) => bail!(
+                "the logger exited at start ({}): {}",
+                describe(s),
+                l.stderr_tail()
+            ),
+            LoggerStart::Interrupted => bail!("interrupted while a logger started"),
+            LoggerStart::TimedOut => {
+                bail!("the logger did not get ready within {LOGGER_READY:?}")
             }
         }
-        bail!("the logger did not get ready within {LOGGER_READY:?}")
     }
 
     fn drain_lines(&self) {
@@ -375,20 +263,17 @@ fn segment_dir(out: &Path, n: usize) -> PathBuf {
 /// Runs the soak and returns its report (also written to `OUT/soak.json`).
 pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
     let (scenario, scenario_file, bins) = prepare(args)?;
-    stop::install();
+    shared::signal::install(&STOP_SIGNALS);
     if let Err(e) = cleanup::remove_dead_nodes(iceoryx2::config::Config::global_config()) {
         eprintln!("fnnpid soak: warning: {e}");
     }
     let ticks = scenario.ticks();
     let (tx, rx) = mpsc::channel();
+    let prefix = unique_prefix();
     let mut procs = Procs {
         bins,
-        scenario: scenario_file,
-        prefix: unique_prefix(),
-        lines: tx,
+        spawner: Spawner::new(&scenario_file, &prefix, tx),
         rx,
-        pgid: 0,
-        pids: Vec::new(),
     };
     let out = args.out.clone();
     let ctrl_dir = out.join("controller");
@@ -398,7 +283,7 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
         "fnnpid soak: {} s realtime at 1 kHz, logger restart every {:?}, prefix {}, folder {}",
         ticks / 1000,
         args.logger_restart_every,
-        procs.prefix,
+        prefix,
         out.display()
     );
 
@@ -419,7 +304,7 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
     let mut interrupted = false;
     loop {
         procs.drain_lines();
-        if stop::requested() {
+        if shared::signal::stop_requested() {
             interrupted = true;
             failures.push("interrupted".to_string());
             break;
@@ -460,8 +345,7 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
             && Instant::now() >= next_restart
             && el + args.logger_restart_every < run_len;
         if restart_due {
-            logger.signal(libc::SIGTERM);
-            let s = logger.wait_or_kill(LOGGER_DRAIN);
+            let s = stop_logger(&mut logger, Duration::ZERO, LOGGER_DRAIN);
             logger.join_readers();
             exits.push(describe(s));
             let dir = segment_dir(&out, seg_dirs.len());
@@ -473,20 +357,28 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
         std::thread::sleep(Duration::from_millis(50));
     }
     // The loop is over (or failed): stop what runs, drain the logger, reap all.
-    for c in [&mut controller, &mut plant] {
-        c.signal(libc::SIGTERM);
-        c.wait_or_kill(Duration::from_secs(10));
-    }
-    let drain_until = Instant::now() + LOGGER_DRAIN;
-    while logger.poll().is_none() && Instant::now() < drain_until && !interrupted {
-        procs.drain_lines();
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    logger.signal(libc::SIGTERM);
-    exits.push(describe(logger.wait_or_kill(LOGGER_DRAIN)));
-    for c in [&mut controller, &mut plant, &mut logger] {
+    procs.drain_lines();
+    let mut kids = Children {
+        logger,
+        plant: Some(plant),
+        controller: Some(controller),
+    };
+    let logger_exit = kids.stop_all(StopTimes {
+        grace: STOP_GRACE,
+        logger_finish: if interrupted {
+            Duration::ZERO
+        } else {
+            LOGGER_DRAIN
+        },
+        logger_drain: LOGGER_DRAIN,
+    });
+    exits.push(describe(logger_exit));
+    for c in kids.all() {
         c.join_readers();
     }
+    let (Some(mut plant), Some(mut controller)) = (kids.plant, kids.controller) else {
+        bail!("the soak lost track of its plant or controller");
+    };
     for (name, c) in [("controller", &mut controller), ("plant", &mut plant)] {
         if let Some(s) = c.poll().filter(|s| !s.success()) {
             let f = format!("{name} ended with {}", describe(s));
@@ -540,7 +432,7 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
     }
     failures.extend(p0.growth(&p1, "plant"));
     failures.extend(c0.growth(&c1, "controller"));
-    let pids: HashSet<u32> = procs.pids.iter().map(|p| *p as u32).collect();
+    let pids: HashSet<u32> = procs.spawner.pids().iter().map(|p| *p as u32).collect();
     let nodes_left = nodes_of(&pids);
     if nodes_left > 0 {
         failures.push(format!(
@@ -570,72 +462,6 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
     let json = serde_json::to_string_pretty(&report)?;
     std::fs::write(out.join("soak.json"), json + "\n").context("writing soak.json")?;
     Ok(report)
-}
-
-/// Checks one logger segment and marks the ticks it logged in `covered`.
-fn account_segment(dir: &Path, ticks: u64, covered: &mut [u8]) -> Result<(u64, u64)> {
-    let log: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.join("log.json")).context("reading log.json")?,
-    )
-    .context("log.json is not JSON")?;
-    let logged = log["ticks_logged"].as_u64().unwrap_or(0);
-    let lost = log["ticks_lost"].as_u64().unwrap_or(0);
-    if log["ticks"].as_u64() != Some(ticks) || logged + lost != ticks {
-        bail!("logged {logged} + lost {lost} != {ticks} ticks");
-    }
-    let mut in_gap = vec![false; ticks as usize];
-    let mut gap_sum = 0;
-    for g in log["gaps"].as_array().cloned().unwrap_or_default() {
-        let (a, b) = (
-            g["first_tick"].as_u64().unwrap_or(0),
-            g["last_tick"].as_u64().unwrap_or(0),
-        );
-        if a > b || b >= ticks {
-            bail!("bad gap {g}");
-        }
-        for k in a..=b {
-            in_gap[k as usize] = true;
-        }
-        gap_sum += b - a + 1;
-    }
-    if gap_sum != lost {
-        bail!("gaps add up to {gap_sum}, ticks_lost is {lost}");
-    }
-    let file = std::fs::File::open(dir.join("ticks.csv")).context("opening ticks.csv")?;
-    let rows = std::io::BufReader::new(file)
-        .lines()
-        .skip(1)
-        .map_while(Result::ok)
-        .filter(|l| !l.is_empty())
-        .count() as u64;
-    if rows != logged {
-        bail!("ticks.csv has {rows} rows for {logged} logged ticks");
-    }
-    for (k, g) in in_gap.iter().enumerate() {
-        if !g {
-            covered[k] = covered[k].saturating_add(1);
-        }
-    }
-    Ok((logged, lost))
-}
-
-/// iceoryx2 nodes (alive or dead) owned by any of `pids`.
-fn nodes_of(pids: &HashSet<u32>) -> u64 {
-    use iceoryx2::node::NodeView;
-    use iceoryx2::prelude::*;
-    let mut n = 0;
-    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
-        let details = match &state {
-            NodeState::Alive(v) => v.details().clone(),
-            NodeState::Dead(v) => v.details().clone(),
-            _ => None,
-        };
-        if details.is_some_and(|d| pids.contains(&(d.process_id().value() as u32))) {
-            n += 1;
-        }
-        CallbackProgression::Continue
-    });
-    n
 }
 
 fn print_report(r: &SoakReport, out: &Path) {
@@ -681,37 +507,4 @@ fn print_report(r: &SoakReport, out: &Path) {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn durations_parse() {
-        assert_eq!(parse_duration("90").unwrap(), Duration::from_secs(90));
-        assert_eq!(parse_duration("90s").unwrap(), Duration::from_secs(90));
-        assert_eq!(parse_duration("10m").unwrap(), Duration::from_secs(600));
-        assert_eq!(parse_duration("1h").unwrap(), Duration::from_secs(3600));
-        assert_eq!(parse_duration("500ms").unwrap(), Duration::from_millis(500));
-        assert!(parse_duration("-1s").is_err());
-        assert!(parse_duration("soon").is_err());
-        assert!(parse_duration("30d").is_err());
-    }
-
-    #[test]
-    fn growth_is_reported_per_resource() {
-        let a = Resources {
-            rss_kb: 10_000,
-            rss_shmem_kb: 0,
-            open_files: 10,
-            shm_mappings: 5,
-            shm_mapped_kb: 100,
-        };
-        assert!(a.growth(&a, "x").is_empty());
-        let b = Resources {
-            rss_kb: 10_000 + RSS_SLACK_KB + 1,
-            open_files: 11,
-            shm_mappings: 6,
-            ..a
-        };
-        assert_eq!(a.growth(&b, "x").len(), 3);
-    }
-}
+mod tests;

@@ -184,10 +184,7 @@ pub fn run(
 
 /// The command-line name of a controller kind (`fnn-pid`, …).
 pub fn kind_name(kind: ControllerKind) -> String {
-    serde_json::to_value(kind)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_else(|| "fnn-pid".into())
+    kind.name().to_string()
 }
 
 /// Logger buffer default, read from the scenario where the field exists.

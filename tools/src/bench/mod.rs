@@ -181,8 +181,7 @@ impl Progress {
 }
 
 fn parse_kind(s: &str) -> Result<ControllerKind> {
-    serde_json::from_value(serde_json::Value::String(s.to_string()))
-        .map_err(|_| anyhow::anyhow!("unknown controller `{s}` (none, pid, fuzzy-pid, fnn-pid)"))
+    s.parse().map_err(|e: String| anyhow::anyhow!(e))
 }
 
 /// Runs `fnnpid bench`; writes DIR/bench.json and DIR/bench.md.

@@ -51,17 +51,16 @@ use std::process::ExitCode;
 
 use anyhow::{bail, Context, Result};
 use clap::Parser;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::port::update_connections::UpdateConnections;
-use iceoryx2::prelude::Node;
 use nalgebra::Vector2;
+use shared::clock::{now_ns, sleep_until};
 use shared::msg::{
     command_flags as cf, state_flags as sf, CommandReject, JointCommand, PlantState,
 };
+use shared::ports::{Handshake, PlantPorts as Ports};
 use shared::scenario::RuntimeSpec;
-use shared::services::{self, Factory, Ipc, Service, LOOP_BUFFER};
-use shared::Scenario;
+use shared::services;
+use shared::signal::{exit_code, install_stop_signals, stop_signal};
+use shared::{Mode, Scenario};
 
 // ============================================================================
 // EDIT HERE: the two functions that talk to your device.
@@ -229,19 +228,11 @@ struct Args {
     /// The run's mode, as `fnnpid run --plant` gives it: `lockstep` means
     /// `--clock lockstep`, `realtime` and `triggered` mean `--clock device`.
     #[arg(long, value_enum, conflicts_with = "clock")]
-    mode: Option<RunMode>,
+    mode: Option<Mode>,
     /// Start once `<prefix>/state` has this many subscribers (controller = 1,
     /// 2 also waits for a logger).
     #[arg(long, default_value_t = 1)]
     wait_subscribers: usize,
-}
-
-/// `--mode` of `fnnpid run`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-enum RunMode {
-    Lockstep,
-    Realtime,
-    Triggered,
 }
 
 /// Who owns the clock.
@@ -251,112 +242,6 @@ enum Clock {
     Device,
     /// No clock: state `k` out, command `k` in.
     Lockstep,
-}
-
-// The contract's clock (CLOCK_MONOTONIC, ns) and the SIGINT/SIGTERM stop flag.
-use shared::process::{install_stop_signals as install_signals, now_ns, stop_signal};
-
-/// Absolute sleep on `CLOCK_MONOTONIC`; returns early on a stop request.
-fn sleep_until(t_ns: u64) {
-    let ts = libc::timespec {
-        tv_sec: (t_ns / 1_000_000_000) as libc::time_t,
-        tv_nsec: (t_ns % 1_000_000_000) as libc::c_long,
-    };
-    // SAFETY: valid timespec; a null remainder is allowed with TIMER_ABSTIME.
-    while unsafe {
-        libc::clock_nanosleep(
-            libc::CLOCK_MONOTONIC,
-            libc::TIMER_ABSTIME,
-            &ts,
-            std::ptr::null_mut(),
-        )
-    } == libc::EINTR
-    {
-        if stop_signal().is_some() {
-            return;
-        }
-    }
-}
-
-/// The contract's ports, created in handshake order.
-struct Ports {
-    prefix: String,
-    command_service: Factory<JointCommand>,
-    state_service: Factory<PlantState>,
-    command: Subscriber<Ipc, JointCommand, ()>,
-    state: Publisher<Ipc, PlantState, ()>,
-    _node: Node<Ipc>,
-}
-
-impl Ports {
-    fn open(prefix: &str, logger_buffer: usize) -> Result<Self> {
-        let node = services::node("hwio")?;
-        let state_service = services::open_state(&node, prefix, logger_buffer)?;
-        let command_service = services::open_command(&node, prefix, logger_buffer)?;
-        let command =
-            services::subscriber(&command_service, prefix, Service::Command, LOOP_BUFFER)?;
-        let state = services::publisher(&state_service, prefix, Service::State)?;
-        Ok(Self {
-            prefix: prefix.to_string(),
-            command_service,
-            state_service,
-            command,
-            state,
-            _node: node,
-        })
-    }
-
-    /// Waits for the controller's `command` publisher and `subscribers`
-    /// subscribers on `state`; false on a stop request.
-    /// Lets iceoryx2 map or release the connections of subscribers that joined
-    /// or left (a logger restarting) now, between cycles, rather than inside
-    /// the next state's `send()`. Best effort: a failure shows again there.
-    fn update_connections(&self) {
-        let _ = self.state.update_connections();
-        let _ = self.command.update_connections();
-    }
-
-    fn wait_for_controller(&self, subscribers: usize, timeout_ms: u64) -> Result<bool> {
-        eprintln!(
-            "hwio: waiting for a controller on `{}/command` and {subscribers} subscriber(s) on `{}/state` ...",
-            self.prefix, self.prefix
-        );
-        let deadline = now_ns() + timeout_ms * 1_000_000;
-        loop {
-            let (pubs, _) = services::peers(&self.command_service);
-            let (_, subs) = services::peers(&self.state_service);
-            if pubs >= 1 && subs >= subscribers {
-                return Ok(true);
-            }
-            if stop_signal().is_some() {
-                return Ok(false);
-            }
-            if now_ns() >= deadline {
-                bail!(
-                    "no controller on `{}/command` within {timeout_ms} ms (runtime.startup_timeout_ms)",
-                    self.prefix
-                );
-            }
-            std::thread::sleep(std::time::Duration::from_millis(1));
-        }
-    }
-
-    fn publish(&self, s: PlantState) -> Result<()> {
-        self.state
-            .send_copy(s)
-            .map(|_| ())
-            .map_err(|e| anyhow::anyhow!("{e:?}"))
-            .with_context(|| format!("cannot publish on `{}/state`", self.prefix))
-    }
-
-    fn next_command(&self) -> Result<Option<JointCommand>> {
-        Ok(self
-            .command
-            .receive()
-            .map_err(|e| anyhow::anyhow!("{e:?}"))
-            .with_context(|| format!("cannot receive on `{}/command`", self.prefix))?
-            .map(|s| *s.payload()))
-    }
 }
 
 /// Why a command was not applied.
@@ -605,17 +490,24 @@ struct Usage(String);
 fn run(args: &Args) -> Result<ExitCode> {
     let clock = match args.mode {
         None => args.clock,
-        Some(RunMode::Lockstep) => Clock::Lockstep,
-        Some(RunMode::Realtime | RunMode::Triggered) => Clock::Device,
+        Some(Mode::Lockstep) => Clock::Lockstep,
+        Some(Mode::Realtime | Mode::Triggered) => Clock::Device,
     };
     services::validate_prefix(&args.prefix).map_err(Usage)?;
     let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
     let mut dev = Loopback::new(&scenario);
     let ports = Ports::open(
+        "hwio",
         &args.prefix,
         scenario.runtime.logger_buffer_for(clock == Clock::Lockstep),
     )?;
-    if !ports.wait_for_controller(args.wait_subscribers, scenario.runtime.startup_timeout_ms)? {
+    eprintln!(
+        "hwio: waiting for a controller on `{p}/command` and {n} subscriber(s) on `{p}/state` ...",
+        p = args.prefix,
+        n = args.wait_subscribers
+    );
+    let timeout_ms = scenario.runtime.startup_timeout_ms;
+    if ports.wait_for_controller(args.wait_subscribers, timeout_ms, || true)? != Handshake::Ready {
         println!("hwio: stopping: signal before start");
         return Ok(ExitCode::from(130));
     }
@@ -655,7 +547,7 @@ fn run(args: &Args) -> Result<ExitCode> {
     drop(ports);
     Ok(match result? {
         Outcome::Completed => ExitCode::SUCCESS,
-        Outcome::Interrupted(sig) => ExitCode::from((128 + sig).clamp(0, 255) as u8),
+        Outcome::Interrupted(sig) => ExitCode::from(exit_code(sig)),
     })
 }
 
@@ -671,7 +563,7 @@ fn main() -> ExitCode {
             };
         }
     };
-    install_signals();
+    install_stop_signals();
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     match run(&args) {
         Ok(code) => code,

@@ -27,7 +27,6 @@ use clap::Parser;
 use shared::msg::{JointCommand, PlantState, Telemetry};
 use shared::services::{self, Service};
 use shared::Scenario;
-use tools::launch::stop;
 use tools::logger::{end_reason, Logger, SAFE_STOP_GRACE_MS};
 
 /// Writes the run folder of one run from its iceoryx2 services.
@@ -77,7 +76,7 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<()> {
-    stop::install();
+    shared::signal::install(&tools::launch::STOP_SIGNALS);
     // No config file is normal here; keep iceoryx2's notices to errors.
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     shared::services::validate_prefix(&args.prefix).map_err(Usage)?;
@@ -180,7 +179,7 @@ fn run(args: &Args) -> Result<()> {
         let safe_stop_for = safe_stop_seen.map(|t| t.elapsed());
         if let Some(end) = end_reason(
             log.saw_last_tick(),
-            stop::requested(),
+            shared::signal::stop_requested(),
             safe_stop_for,
             silent,
         ) {

@@ -15,7 +15,6 @@ use shared::Scenario;
 
 use super::Mode;
 use crate::metrics::{Metrics, MetricsError, RunMetrics};
-use crate::results::kind_name;
 use crate::runfolder::{self, RunFolder, Summary, SummaryValue, TICKS_FILE};
 
 fn read_json(path: &Path) -> Option<Value> {
@@ -43,7 +42,7 @@ pub fn write(out: &Path, name: &str, scenario: &Scenario, mode: Mode) -> Result<
         .unwrap_or_default();
     let summary = Summary {
         scenario: name.to_string(),
-        controller: kind_name(scenario.controller.kind).to_string(),
+        controller: scenario.controller.kind.name().to_string(),
         mode: mode.as_str().to_string(),
         ticks,
         metrics,

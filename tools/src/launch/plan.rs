@@ -1,0 +1,252 @@
+//! `fnnpid run`, step 1: check the input (scenario, prefix, `--plant`
+//! program, binaries, run folder) before anything starts.
+
+use std::path::{Path, PathBuf};
+
+use shared::scenario::ControllerKind;
+use shared::services;
+use shared::{Mode, Scenario};
+
+use crate::runfolder::RunFolder;
+
+/// Arguments of `fnnpid run`.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// Scenario file (TOML).
+    #[arg(long)]
+    pub scenario: PathBuf,
+    /// How time is kept.
+    #[arg(long, value_enum, default_value = "lockstep")]
+    pub mode: Mode,
+    /// Run folder to write (created; must be empty or an earlier run folder).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Control law, overriding the scenario's `controller.kind`
+    /// (none, pid, fuzzy-pid, fnn-pid).
+    #[arg(long, value_enum)]
+    pub controller: Option<ControllerKind>,
+    /// Service prefix of the run (default: `fnnpid-<pid>-<random>`).
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Also print what the children write to stdout.
+    #[arg(long)]
+    pub verbose: bool,
+    /// Do not render the plots and `report.md` into `<out>/report/` at the end.
+    #[arg(long)]
+    pub no_report: bool,
+    /// Plant or hardware I/O program to run instead of `plant_sim` (a path, or
+    /// a name looked up on PATH). It gets `--scenario S --prefix P --mode M
+    /// --wait-subscribers 2` (docs/HARDWARE.md).
+    #[arg(long, value_name = "PROGRAM")]
+    pub plant: Option<PathBuf>,
+    /// An argument for the `--plant` program, put before the standard ones
+    /// (repeat it: `--plant python3 --plant-arg python/plant.py`).
+    #[arg(
+        long = "plant-arg",
+        value_name = "ARG",
+        requires = "plant",
+        allow_hyphen_values = true
+    )]
+    pub plant_args: Vec<String>,
+}
+
+/// Files a run writes into its folder; an earlier run's are replaced.
+pub const RUN_FILES: &[&str] = &[
+    "scenario.toml",
+    "ticks.csv",
+    "telemetry.csv",
+    "gaps.csv",
+    "log.json",
+    "timing.json",
+    "summary.json",
+    "timing.hlog",
+    "lateness.hlog",
+];
+
+/// Bad input: reported with exit code 2, nothing started.
+#[derive(Debug)]
+pub struct BadInput(pub String);
+
+/// The plant process of a run.
+pub struct PlantProgram {
+    /// `plant_sim` next to fnnpid, or the `--plant` program (resolved).
+    pub exe: PathBuf,
+    /// Given by `--plant`.
+    pub external: bool,
+    /// `--plant-arg`s, before the standard arguments.
+    pub args: Vec<String>,
+}
+
+impl PlantProgram {
+    /// Its role name in messages (`[plant] …`, `plant failed …`).
+    pub fn name(&self) -> &'static str {
+        if self.external {
+            "plant"
+        } else {
+            "plant_sim"
+        }
+    }
+
+    /// The `--mode` it gets.
+    pub fn mode(&self, mode: Mode) -> Mode {
+        if self.external {
+            mode
+        } else {
+            mode.plant_sim_mode()
+        }
+    }
+}
+
+/// Everything checked before a process starts.
+pub struct Plan {
+    /// The scenario as run (the `--controller` override applied).
+    pub scenario: Scenario,
+    /// The run's name (the scenario's, or the file's stem).
+    pub name: String,
+    /// The scenario file in the run folder, which every child reads.
+    pub scenario_file: PathBuf,
+    /// The control law.
+    pub kind: ControllerKind,
+    /// The service prefix.
+    pub prefix: String,
+    /// The run folder (absolute).
+    pub out: PathBuf,
+    /// Where `logger`, `plant_sim` and `controller` are.
+    pub bin_dir: PathBuf,
+    /// The plant process.
+    pub plant: PlantProgram,
+}
+
+/// Checks the input of `fnnpid run` and prepares the run folder; nothing starts.
+pub fn plan(args: &RunArgs) -> Result<Plan, BadInput> {
+    let shown = args.scenario.display().to_string();
+    let scenario = Scenario::load(&args.scenario).map_err(|e| BadInput(e.to_string()))?;
+    let kind = args.controller.unwrap_or(scenario.controller.kind);
+    // The override goes into the scenario as run, as `fnnpid sim` does.
+    let mut spec = scenario.spec().clone();
+    spec.controller.kind = kind;
+    let scenario = Scenario::from_spec(spec, &shown).map_err(|e| BadInput(e.to_string()))?;
+    controller::Controller::new(&scenario, kind)
+        .map_err(|e| BadInput(format!("scenario `{shown}`: {e}")))?;
+    let name = if scenario.name.is_empty() {
+        args.scenario
+            .file_stem()
+            .map_or_else(String::new, |s| s.to_string_lossy().into_owned())
+    } else {
+        scenario.name.clone()
+    };
+    let prefix = match &args.prefix {
+        Some(p) => p.clone(),
+        None => unique_prefix(),
+    };
+    services::validate_prefix(&prefix).map_err(BadInput)?;
+    let external = match &args.plant {
+        Some(p) => Some(resolve_program(p).map_err(|why| {
+            BadInput(format!(
+                "--plant `{}`: {why}; give the path of an executable (docs/HARDWARE.md)",
+                p.display()
+            ))
+        })?),
+        None => None,
+    };
+    let needed: &[&str] = if external.is_some() {
+        &["logger", "controller"]
+    } else {
+        &["logger", "plant_sim", "controller"]
+    };
+    let bin_dir = super::procs::bin_dir(needed).map_err(BadInput)?;
+    let out = prepare_out(&args.out)?;
+    RunFolder::create(&out)
+        .and_then(|f| f.write_scenario(&scenario))
+        .map_err(|e| BadInput(e.to_string()))?;
+    let scenario_file = out.join(crate::runfolder::SCENARIO_FILE);
+    let plant = match external {
+        Some(exe) => PlantProgram {
+            exe,
+            external: true,
+            args: args.plant_args.clone(),
+        },
+        None => PlantProgram {
+            exe: bin_dir.join("plant_sim"),
+            external: false,
+            args: Vec::new(),
+        },
+    };
+    Ok(Plan {
+        scenario,
+        name,
+        scenario_file,
+        kind,
+        prefix,
+        out,
+        bin_dir,
+        plant,
+    })
+}
+
+/// The absolute path of the program `p` names: a path (with a `/`) to an
+/// executable file, or a bare name found on `PATH`; else why not.
+fn resolve_program(p: &Path) -> Result<PathBuf, String> {
+    use std::os::unix::fs::PermissionsExt;
+    let executable = |c: &Path| {
+        c.metadata()
+            .is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+    };
+    let bare = p.components().count() == 1 && !p.as_os_str().to_string_lossy().contains('/');
+    if bare {
+        let path = std::env::var_os("PATH").unwrap_or_default();
+        return std::env::split_paths(&path)
+            .map(|d| d.join(p))
+            .find(|c| executable(c))
+            .ok_or_else(|| "not found on PATH".to_string());
+    }
+    match p.metadata() {
+        Err(e) => Err(format!("{e}")),
+        Ok(m) if !m.is_file() => Err("not a file".to_string()),
+        Ok(_) if !executable(p) => Err("not executable (chmod +x it)".to_string()),
+        Ok(_) => std::fs::canonicalize(p).map_err(|e| e.to_string()),
+    }
+}
+
+/// Creates the run folder, or checks that an existing one is empty or an
+/// earlier run folder (whose run files are then removed).
+fn prepare_out(out: &Path) -> Result<PathBuf, BadInput> {
+    let shown = out.display();
+    if out.exists() && !out.is_dir() {
+        return Err(BadInput(format!(
+            "run folder `{shown}` exists and is not a directory"
+        )));
+    }
+    RunFolder::create(out).map_err(|e| BadInput(e.to_string()))?;
+    let entries: Vec<_> = std::fs::read_dir(out)
+        .map_err(|e| BadInput(format!("cannot read run folder `{shown}`: {e}")))?
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    if !entries.is_empty() && !entries.iter().any(|e| e == "scenario.toml") {
+        return Err(BadInput(format!(
+            "run folder `{shown}` is not empty and not a run folder; give an empty or new directory"
+        )));
+    }
+    for f in RUN_FILES {
+        let p = out.join(f);
+        if p.is_file() {
+            std::fs::remove_file(&p)
+                .map_err(|e| BadInput(format!("cannot replace `{}`: {e}", p.display())))?;
+        }
+    }
+    std::fs::canonicalize(out).map_err(|e| BadInput(format!("run folder `{shown}`: {e}")))
+}
+
+/// `fnnpid-<pid>-<random>`: no two runs on a machine share it.
+pub fn unique_prefix() -> String {
+    use std::hash::{BuildHasher, Hasher};
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    h.write_u128(
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos())
+            .unwrap_or(0),
+    );
+    format!("fnnpid-{}-{:08x}", std::process::id(), h.finish() as u32)
+}

@@ -1,0 +1,263 @@
+//! `fnnpid run`, steps 3 to 5: start the logger, wait until it is subscribed,
+//! start the plant and the controller, watch them, and stop and reap all
+//! three (see [`super`] for the order of events).
+
+use std::process::ExitStatus;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use anyhow::Result;
+use indicatif::ProgressBar;
+
+use super::child::{describe, ChildProc, Line};
+use super::plan::{Plan, RunArgs};
+use super::procs::{wait_until_ready, Children, LoggerStart, Spawner, StopTimes};
+use super::progress::Progress;
+
+/// Grace period for a child to stop after SIGTERM.
+pub const STOP_GRACE: Duration = Duration::from_secs(5);
+/// How long the logger may take to drain after the loop ended.
+pub const LOGGER_DRAIN: Duration = Duration::from_secs(10);
+/// How long the logger may take to set up its subscriptions.
+pub const LOGGER_READY: Duration = Duration::from_secs(20);
+/// How long the logger may take to end by itself once the loop stopped
+/// without an interrupt (it ends on the last tick, or after its safe-stop
+/// grace), before it is told to.
+pub const LOGGER_FINISH: Duration = Duration::from_millis(crate::logger::SAFE_STOP_GRACE_MS + 2500);
+/// How long an external plant may take to exit by itself after the controller
+/// completed (its last command carries FINAL) before it gets SIGTERM.
+pub const PLANT_EXIT: Duration = Duration::from_secs(5);
+/// How the children are stopped at the end of a run.
+const STOP_TIMES: StopTimes = StopTimes {
+    grace: STOP_GRACE,
+    logger_finish: LOGGER_FINISH,
+    logger_drain: LOGGER_DRAIN,
+};
+
+/// How the supervision ended.
+pub enum Outcome {
+    /// Every child ended well.
+    Done,
+    /// A child failed: why, with its stderr tail.
+    Failed(String),
+    /// A stop signal arrived.
+    Interrupted,
+}
+
+/// Starts, watches and stops the children; `loop_time` receives the time from
+/// the plant's start to the end of plant and controller.
+pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> Result<Outcome> {
+    let (tx, rx) = mpsc::channel::<Line>();
+    let mut spawner = Spawner::new(&plan.scenario_file, &plan.prefix, tx.clone());
+    let out_arg = ["--out".to_string(), plan.out.display().to_string()];
+    eprintln!(
+        "fnnpid run: {} ({} mode, {} ticks, controller {}), prefix {}, folder {}",
+        plan.scenario_file.display(),
+        args.mode.as_str(),
+        plan.scenario.ticks(),
+        plan.kind.name(),
+        plan.prefix,
+        plan.out.display()
+    );
+    if plan.plant.external {
+        eprintln!(
+            "fnnpid run: plant {} --mode {}",
+            plan.plant.exe.display(),
+            plan.plant.mode(args.mode).as_str()
+        );
+    }
+
+    // 1. The logger, and wait until it is subscribed.
+    let logger = spawner.spawn(
+        "logger",
+        &plan.bin_dir.join("logger"),
+        &[],
+        args.mode,
+        &out_arg,
+    )?;
+    let mut kids = Children {
+        logger,
+        plant: None,
+        controller: None,
+    };
+    let at_once = StopTimes {
+        logger_finish: Duration::ZERO,
+        ..STOP_TIMES
+    };
+    let start = wait_until_ready(&mut kids.logger, &rx, LOGGER_READY, |l| {
+        show(None, &l, args.verbose)
+    });
+    match start {
+        LoggerStart::Ready => {}
+        LoggerStart::Interrupted => {
+            kids.stop_all(at_once);
+            return Ok(Outcome::Interrupted);
+        }
+        LoggerStart::Exited(status) => return Ok(Outcome::Failed(failure(&kids.logger, status))),
+        LoggerStart::TimedOut => {
+            kids.stop_all(at_once);
+            return Ok(Outcome::Failed(format!(
+                "the logger did not get ready within {LOGGER_READY:?}"
+            )));
+        }
+    }
+
+    // 2. Plant and controller (the progress subscription first, so no port
+    // joins while the loop runs).
+    let progress = Progress::new(plan, args.mode);
+    let loop_start = Instant::now();
+    // The plant writes no files; it starts once the controller and the logger
+    // subscribe to its state.
+    let p = &plan.plant;
+    let wait = ["--wait-subscribers".to_string(), "2".to_string()];
+    kids.plant = Some(spawner.spawn(p.name(), &p.exe, &p.args, p.mode(args.mode), &wait)?);
+    let mut ctrl_args = out_arg.to_vec();
+    ctrl_args.extend(["--controller".to_string(), plan.kind.name().to_string()]);
+    let ctrl_exe = plan.bin_dir.join("controller");
+    kids.controller = Some(spawner.spawn("controller", &ctrl_exe, &[], args.mode, &ctrl_args)?);
+
+    // 3. Watch.
+    let plant_name = plan.plant.name();
+    let mut loop_done_at: Option<Instant> = None;
+    // When the controller completed, and when the plant, still running then,
+    // was told to stop (its exit status is then not held against it).
+    let mut controller_done_at: Option<Instant> = None;
+    let mut plant_told: Option<Instant> = None;
+    let outcome = loop {
+        while let Ok(l) = rx.try_recv() {
+            show(progress.bar.as_ref(), &l, args.verbose);
+        }
+        progress.update();
+        if shared::signal::stop_requested() {
+            break Outcome::Interrupted;
+        }
+        let mut failed = None;
+        for c in kids.all() {
+            if let Some(status) = c.poll() {
+                if !status.success() && !excused(c.name, plant_told) {
+                    failed = Some(c.name);
+                }
+            }
+        }
+        if let Some(name) = failed {
+            if let Some(c) = kids.all().find(|c| c.name == name) {
+                if let Some(status) = c.poll() {
+                    c.join_readers();
+                    break Outcome::Failed(failure(c, status));
+                }
+            }
+        }
+        let controller_ok = kids
+            .controller
+            .as_mut()
+            .and_then(ChildProc::poll)
+            .is_some_and(|s| s.success());
+        if let Some(plant) = kids.plant.as_mut().filter(|_| controller_ok) {
+            if plant.poll().is_none() {
+                let since = *controller_done_at.get_or_insert_with(Instant::now);
+                match plant_told {
+                    None if since.elapsed() > PLANT_EXIT => {
+                        note(
+                            progress.bar.as_ref(),
+                            &format!(
+                                "fnnpid run: warning: `{plant_name}` did not exit within {PLANT_EXIT:?} \
+                                 of the controller's FINAL command; sending SIGTERM"
+                            ),
+                        );
+                        plant.signal(libc::SIGTERM);
+                        plant_told = Some(Instant::now());
+                    }
+                    Some(t) if t.elapsed() > STOP_GRACE => plant.signal(libc::SIGKILL),
+                    _ => {}
+                }
+            }
+        }
+        let loop_done = kids.plant.as_mut().is_some_and(|c| c.poll().is_some())
+            && kids.controller.as_mut().is_some_and(|c| c.poll().is_some());
+        if loop_done && kids.logger.poll().is_some() {
+            loop_time.get_or_insert_with(|| loop_start.elapsed());
+            break Outcome::Done;
+        }
+        if loop_done {
+            let since = *loop_done_at.get_or_insert_with(|| {
+                *loop_time = Some(loop_start.elapsed());
+                Instant::now()
+            });
+            if since.elapsed() > LOGGER_DRAIN {
+                // The logger missed the last tick: make it write what it has.
+                kids.logger.signal(libc::SIGTERM);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    progress.finish();
+    // Unless interrupted, the logger ends by itself (last tick, or the
+    // controller's safe stop), so its log.json says how the run ended.
+    kids.stop_all(match outcome {
+        Outcome::Interrupted => at_once,
+        _ => STOP_TIMES,
+    });
+    for c in kids.all() {
+        c.join_readers();
+    }
+    drop(tx);
+    while let Ok(l) = rx.try_recv() {
+        show(None, &l, args.verbose);
+    }
+    // A child that failed while being stopped still counts as a failure.
+    if let Outcome::Done = outcome {
+        for c in kids.all() {
+            if let Some(status) = c.poll() {
+                if !status.success() && !excused(c.name, plant_told) {
+                    return Ok(Outcome::Failed(failure(c, status)));
+                }
+            }
+        }
+    }
+    Ok(outcome)
+}
+
+fn failure(c: &ChildProc, status: ExitStatus) -> String {
+    let tail = c.stderr_tail();
+    let first = tail
+        .lines()
+        .rev()
+        .find(|l| l.contains("error"))
+        .unwrap_or_else(|| tail.lines().last().unwrap_or("(no output)"));
+    format!(
+        "{} failed ({}): {first}\n--- last lines of its stderr ---\n{tail}",
+        c.name,
+        describe(status)
+    )
+}
+
+/// iceoryx2's start-up notice that no config file exists (defaults are used
+/// on purpose): two lines per process, hidden unless `--verbose`.
+fn is_config_notice(text: &str) -> bool {
+    text.contains("\"Config::global_config()\"") || text.contains("No config file was loaded")
+}
+
+/// A plant that was still running when the controller had completed and was
+/// then told to stop: its exit status is not held against the run.
+fn excused(child: &str, plant_told: Option<Instant>) -> bool {
+    plant_told.is_some() && (child == "plant" || child == "plant_sim")
+}
+
+/// Prints a message of the launcher above the progress bar.
+fn note(bar: Option<&ProgressBar>, text: &str) {
+    match bar {
+        Some(b) if !b.is_hidden() => b.println(text),
+        _ => eprintln!("{text}"),
+    }
+}
+
+fn show(bar: Option<&ProgressBar>, l: &Line, verbose: bool) {
+    if !verbose && (!l.stderr || is_config_notice(&l.text)) {
+        return;
+    }
+    let text = format!("[{}] {}", l.child, l.text);
+    match bar {
+        Some(b) if !b.is_hidden() => b.println(text),
+        _ => eprintln!("{text}"),
+    }
+}
