@@ -1,0 +1,239 @@
+use super::*;
+
+fn state(tick: u64) -> PlantState {
+    PlantState {
+        tick,
+        t: tick as f64 * 1e-3,
+        q: [tick as f64, 0.5],
+        ..Default::default()
+    }
+}
+fn cmd(tick: u64) -> JointCommand {
+    JointCommand {
+        tick,
+        tau: [1.0, -(tick as f64)],
+        ..Default::default()
+    }
+}
+fn tel(tick: u64) -> Telemetry {
+    Telemetry {
+        tick,
+        state_tick: tick,
+        t: tick as f64 * 1e-3,
+        f_ref: 10.0,
+        tau: [1.0, -(tick as f64)],
+        ..Default::default()
+    }
+}
+
+fn rows(dir: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(dir.join("ticks.csv")).unwrap_or_default();
+    text.lines().skip(1).map(str::to_string).collect()
+}
+
+#[test]
+fn complete_run_logs_every_tick_in_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut log = Logger::create(dir.path(), 50).unwrap();
+    for k in 0..50 {
+        // Arrival order across streams varies; within a stream it is kept.
+        log.on_telemetry(&tel(k)).unwrap();
+        log.on_command(&cmd(k)).unwrap();
+        log.on_state(&state(k)).unwrap();
+    }
+    assert!(log.saw_last_tick());
+    let s = log.finish(EndReason::LastTick).unwrap();
+    assert_eq!(
+        (s.ticks_logged, s.ticks_lost, s.rows_incomplete),
+        (50, 0, 0)
+    );
+    let r = rows(dir.path());
+    assert_eq!(r.len(), 50);
+    for (k, line) in r.iter().enumerate() {
+        assert!(line.starts_with(&format!("{k},")), "row {k}: {line}");
+        assert!(!line.contains("NaN"), "row {k}: {line}");
+    }
+    let gaps = std::fs::read_to_string(dir.path().join("gaps.csv")).unwrap();
+    assert_eq!(gaps, "first_tick,last_tick,count\n");
+}
+
+#[test]
+fn lost_telemetry_is_written_as_gaps_and_accounts_for_every_tick() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut log = Logger::create(dir.path(), 100).unwrap();
+    for k in (3..100).filter(|k| !(40..45).contains(k) && *k != 70) {
+        log.on_state(&state(k)).unwrap();
+        log.on_command(&cmd(k)).unwrap();
+        log.on_telemetry(&tel(k)).unwrap();
+    }
+    let s = log.finish(EndReason::LastTick).unwrap();
+    assert_eq!(s.ticks_logged + s.ticks_lost, 100);
+    assert_eq!(s.ticks_lost, 3 + 5 + 1);
+    let want = [(0, 2, 3), (40, 44, 5), (70, 70, 1)];
+    let got: Vec<_> = s
+        .gaps
+        .iter()
+        .map(|g| (g.first_tick, g.last_tick, g.count))
+        .collect();
+    assert_eq!(got, want);
+    let gaps = std::fs::read_to_string(dir.path().join("gaps.csv")).unwrap();
+    assert_eq!(
+        gaps,
+        "first_tick,last_tick,count\n0,2,3\n40,44,5\n70,70,1\n"
+    );
+    assert_eq!(rows(dir.path()).len() as u64, s.ticks_logged);
+}
+
+#[test]
+fn stopped_early_counts_the_unseen_tail_as_a_gap() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut log = Logger::create(dir.path(), 10).unwrap();
+    for k in 0..4 {
+        log.on_state(&state(k)).unwrap();
+        log.on_command(&cmd(k)).unwrap();
+        log.on_telemetry(&tel(k)).unwrap();
+    }
+    assert!(!log.saw_last_tick());
+    let s = log.finish(EndReason::Signal).unwrap();
+    assert_eq!((s.ticks_logged, s.ticks_lost), (4, 6));
+    assert_eq!(
+        s.gaps,
+        vec![Gap {
+            first_tick: 4,
+            last_tick: 9,
+            count: 6
+        }]
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("log.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["ticks_logged"], 4);
+    assert_eq!(json["ticks_lost"], 6);
+    assert_eq!(json["end"], "signal");
+    assert_eq!(json["lost_after_stop"], 6);
+}
+
+#[test]
+fn a_row_waits_for_its_state_and_is_written_incomplete_once_it_is_lost() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut log = Logger::create(dir.path(), 10).unwrap();
+    log.on_telemetry(&tel(0)).unwrap();
+    log.on_telemetry(&tel(1)).unwrap();
+    assert_eq!(log.rows_pending(), 2);
+    log.on_state(&state(0)).unwrap();
+    assert_eq!(
+        log.rows_pending(),
+        1,
+        "row 0 is written once its state is there"
+    );
+    // State 1 lost: state 2 proves it will not come.
+    log.on_state(&state(2)).unwrap();
+    assert_eq!(log.rows_pending(), 0);
+    let s = log.finish(EndReason::Signal).unwrap();
+    assert_eq!(s.rows_incomplete, 1);
+    let r = rows(dir.path());
+    assert_eq!(r.len(), 2);
+    assert!(!r[0].contains("NaN"));
+    assert!(r[1].contains("NaN"));
+}
+
+#[test]
+fn repeated_and_out_of_range_ticks_are_ignored_and_counted() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut log = Logger::create(dir.path(), 3).unwrap();
+    for k in [0, 1, 1, 0, 2, 7] {
+        log.on_state(&state(k)).unwrap();
+        log.on_command(&cmd(k)).unwrap();
+        log.on_telemetry(&tel(k)).unwrap();
+    }
+    let s = log.finish(EndReason::LastTick).unwrap();
+    assert_eq!((s.ticks_logged, s.ticks_lost), (3, 0));
+    assert_eq!(s.out_of_order, 2);
+    assert_eq!(s.beyond_last_tick, 3);
+}
+#[test]
+fn safe_stop_is_noted_and_ends_with_the_unrun_ticks_as_one_gap() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut log = Logger::create(dir.path(), 100).unwrap();
+    for k in 0..30 {
+        log.on_state(&state(k)).unwrap();
+        log.on_command(&cmd(k)).unwrap();
+        assert_eq!(log.safe_stop_tick(), None);
+        log.on_telemetry(&tel(k)).unwrap();
+    }
+    // The controller gives up after tick 29: its safe command repeats that tick.
+    let last = JointCommand {
+        flags: command_flags::SAFE_STOP | command_flags::SAFE | command_flags::FINAL,
+        ..cmd(29)
+    };
+    log.on_command(&last).unwrap();
+    assert_eq!(log.safe_stop_tick(), Some(29));
+    assert!(!log.saw_last_tick());
+    let s = log.finish(EndReason::SafeStop).unwrap();
+    assert_eq!(
+        (s.ticks_logged, s.ticks_lost, s.lost_after_stop),
+        (30, 70, 70)
+    );
+    assert_eq!(
+        s.gaps,
+        vec![Gap {
+            first_tick: 30,
+            last_tick: 99,
+            count: 70
+        }]
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("log.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["end"], "safe-stop");
+    assert_eq!(json["safe_stop_tick"], 29);
+    assert_eq!(rows(dir.path()).len(), 30);
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("gaps.csv")).unwrap(),
+        "first_tick,last_tick,count\n30,99,70\n"
+    );
+}
+
+#[test]
+fn end_reason_waits_out_the_safe_stop_grace_and_a_signal_wins() {
+    use std::time::Duration;
+    let grace = Duration::from_millis(SAFE_STOP_GRACE_MS);
+    assert_eq!(end_reason(false, false, None, false), None);
+    assert_eq!(end_reason(false, false, Some(Duration::ZERO), false), None);
+    assert_eq!(end_reason(false, false, Some(grace / 2), false), None);
+    assert_eq!(
+        end_reason(false, false, Some(grace), false),
+        Some(EndReason::SafeStop)
+    );
+    assert_eq!(
+        end_reason(false, true, Some(grace / 2), false),
+        Some(EndReason::Signal)
+    );
+    assert_eq!(
+        end_reason(true, true, Some(grace), false),
+        Some(EndReason::LastTick)
+    );
+}
+
+#[test]
+fn a_silent_controller_ends_the_run_unless_a_stronger_reason_holds() {
+    use std::time::Duration;
+    let grace = Duration::from_millis(SAFE_STOP_GRACE_MS);
+    assert_eq!(
+        end_reason(false, false, None, true),
+        Some(EndReason::ControllerGone)
+    );
+    assert_eq!(
+        end_reason(false, false, Some(grace), true),
+        Some(EndReason::SafeStop)
+    );
+    assert_eq!(end_reason(false, true, None, true), Some(EndReason::Signal));
+    assert_eq!(
+        controller_silence_limit(5_000),
+        Duration::from_millis(6_000)
+    );
+    assert_eq!(
+        serde_json::to_value(EndReason::ControllerGone).unwrap(),
+        serde_json::json!("controller-gone")
+    );
+}
