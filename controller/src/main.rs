@@ -25,6 +25,7 @@ use anyhow::{Context, Result};
 use clap::Parser;
 use controller::Controller;
 use serde::Serialize;
+use shared::process::Usage;
 use shared::scenario::{ControllerKind, RuntimeSpec};
 use shared::Scenario;
 
@@ -77,36 +78,8 @@ struct RtPart<'a> {
     granted: &'a rt::RtGranted,
 }
 
-/// A usage error (exit code 2), as opposed to a run-time failure (1).
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-struct Usage(String);
-
 fn main() -> ExitCode {
-    let args = match Args::try_parse() {
-        Ok(a) => a,
-        Err(e) => {
-            let _ = e.print();
-            return if e.use_stderr() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::SUCCESS
-            };
-        }
-    };
-    shared::signal::install_stop_signals();
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
-    match run(&args) {
-        Ok(code) => code,
-        Err(e) => {
-            eprintln!("controller: error: {e:#}");
-            if e.downcast_ref::<Usage>().is_some() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(1)
-            }
-        }
-    }
+    shared::process::main::<Args>("controller", &shared::signal::STOP_SIGNALS, run)
 }
 
 fn run(args: &Args) -> Result<ExitCode> {

@@ -17,6 +17,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::Parser;
+use shared::process::Usage;
 use shared::Scenario;
 
 use shared::ports::Handshake;
@@ -59,35 +60,8 @@ fn plant_mode(s: &str) -> Result<Mode, String> {
     }
 }
 
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-struct Usage(String);
-
 fn main() -> ExitCode {
-    let args = match Args::try_parse() {
-        Ok(a) => a,
-        Err(e) => {
-            let _ = e.print();
-            return if e.use_stderr() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::SUCCESS
-            };
-        }
-    };
-    shared::signal::install_stop_signals();
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
-    match run(&args) {
-        Ok(code) => code,
-        Err(e) => {
-            eprintln!("plant: error: {e:#}");
-            if e.downcast_ref::<Usage>().is_some() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(1)
-            }
-        }
-    }
+    shared::process::main::<Args>("plant", &shared::signal::STOP_SIGNALS, run)
 }
 
 fn run(args: &Args) -> Result<ExitCode> {

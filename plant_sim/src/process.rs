@@ -11,7 +11,7 @@
 use anyhow::{bail, Result};
 use nalgebra::Vector2;
 use plant_sim::{Plant, PlantSample};
-use shared::clock::sleep_until;
+use shared::clock::{poll_until, sleep_until};
 use shared::msg::{
     command_flags as cf, state_flags as sf, CommandReject, JointCommand, PlantState,
 };
@@ -30,15 +30,6 @@ pub enum Outcome {
 
 pub use shared::clock::now_ns;
 pub use shared::signal::stop_signal;
-
-/// [`shared::clock::poll_until`] with this process's error type.
-fn poll_until<T>(
-    spin_ns: u64,
-    deadline_ns: u64,
-    f: impl FnMut() -> Result<Option<T>>,
-) -> Result<Option<T>> {
-    shared::clock::poll_until(spin_ns, deadline_ns, f)
-}
 
 /// The plant's ports ([`PlantPorts`], node `plant`), publishing
 /// [`PlantSample`]s.
@@ -118,7 +109,7 @@ pub fn run_lockstep(ports: &Ports, scenario: &Scenario, stats: &mut PlantStats) 
         let deadline = now_ns() + timeout;
         let mut rejected = 0;
         let mut last_reject = None;
-        let cmd = poll_until(rt.poll_spin_ns, deadline, || {
+        let cmd = poll_until::<_, anyhow::Error>(rt.poll_spin_ns, deadline, || {
             while let Some(c) = ports.next_command()? {
                 // Another tick is no error in lockstep (a late answer to an
                 // earlier state); bad content is.

@@ -13,9 +13,10 @@
 //!   the polling wait;
 //! * [`signal`]: how a process is asked to stop;
 //! * [`Mode`]: who keeps time in a run (`--mode`);
-//! * [`process`]: the plant's real-time settings.
+//! * [`process`]: the plant's real-time settings, and (feature `cli`) the
+//!   `main` every process binary shares.
 //!
-//! With the `clap` feature, [`Mode`] and [`scenario::ControllerKind`] are
+//! With the `cli` feature, [`Mode`] and [`scenario::ControllerKind`] are
 //! `clap::ValueEnum`s, so every command line parses them the same way.
 //!
 //! This crate does no I/O beyond reading a file it is asked to read and the

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 /// How the plant and the controller keep time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum Mode {
     /// The plant steps when the command of its tick arrives: simulated time,

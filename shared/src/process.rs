@@ -1,9 +1,55 @@
 //! What every process of the bench does the same way, by name: the contract's
-//! clock ([`crate::clock`]), the stop request ([`crate::signal`]) and the
-//! plant's real-time settings ([`realtime_settings`]).
+//! clock ([`crate::clock`]), the stop request ([`crate::signal`]), the
+//! plant's real-time settings ([`realtime_settings`]) and, with the `cli`
+//! feature, the `main` of every process binary ([`main`]): exit code 0 done,
+//! 1 a run-time failure, 2 bad arguments or input ([`Usage`]), 128 + N
+//! stopped by signal N.
 
 pub use crate::clock::now_ns;
 pub use crate::signal::{install_stop_signals, stop_signal};
+
+/// Bad arguments or input (exit code 2), as opposed to a run-time failure (1).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Usage(pub String);
+
+/// The `main` of a process binary: parses `A` (after `--help` exit 0, on bad
+/// arguments clap's message and exit 2), installs the stop handler for
+/// `signals`, keeps iceoryx2's notices to errors (unless `IOX2_LOG_LEVEL`
+/// says otherwise) and runs `run`. An error is printed as `<name>: error: …`
+/// and exits 2 for a [`Usage`] error, else 1.
+#[cfg(feature = "cli")]
+pub fn main<A: clap::Parser>(
+    name: &str,
+    signals: &[libc::c_int],
+    run: impl FnOnce(&A) -> anyhow::Result<std::process::ExitCode>,
+) -> std::process::ExitCode {
+    use std::process::ExitCode;
+    let args = match A::try_parse() {
+        Ok(a) => a,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::SUCCESS
+            };
+        }
+    };
+    crate::signal::install(signals);
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+    match run(&args) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("{name}: error: {e:#}");
+            if e.downcast_ref::<Usage>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}
 
 /// SCHED_FIFO at `runtime.priority` and `mlockall` (when `runtime.lock_memory`)
 /// for the calling thread of a plant or device loop; returns what was refused,

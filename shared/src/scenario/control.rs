@@ -87,7 +87,7 @@ impl TrajectorySpec {
 /// Which control law runs: the one type every command line parses
 /// (`--controller`, with the `clap` feature) and the scenario file names.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum ControllerKind {
     /// Zero torque.

@@ -57,9 +57,10 @@ use shared::msg::{
     command_flags as cf, state_flags as sf, CommandReject, JointCommand, PlantState,
 };
 use shared::ports::{Handshake, PlantPorts as Ports};
+use shared::process::Usage;
 use shared::scenario::RuntimeSpec;
 use shared::services;
-use shared::signal::{exit_code, install_stop_signals, stop_signal};
+use shared::signal::{exit_code, stop_signal};
 use shared::{Mode, Scenario};
 
 // ============================================================================
@@ -483,10 +484,6 @@ fn run_loop(
     Ok(Outcome::Completed)
 }
 
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-struct Usage(String);
-
 fn run(args: &Args) -> Result<ExitCode> {
     let clock = match args.mode {
         None => args.clock,
@@ -552,30 +549,7 @@ fn run(args: &Args) -> Result<ExitCode> {
 }
 
 fn main() -> ExitCode {
-    let args = match Args::try_parse() {
-        Ok(a) => a,
-        Err(e) => {
-            let _ = e.print();
-            return if e.use_stderr() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::SUCCESS
-            };
-        }
-    };
-    install_stop_signals();
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
-    match run(&args) {
-        Ok(code) => code,
-        Err(e) => {
-            eprintln!("hwio: error: {e:#}");
-            if e.downcast_ref::<Usage>().is_some() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(1)
-            }
-        }
-    }
+    shared::process::main::<Args>("hwio", &shared::signal::STOP_SIGNALS, run)
 }
 
 #[cfg(test)]

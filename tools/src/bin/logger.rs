@@ -25,8 +25,9 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use clap::Parser;
 use shared::msg::{JointCommand, PlantState, Telemetry};
+use shared::process::Usage;
 use shared::services::{self, Service};
-use shared::Scenario;
+use shared::{Mode, Scenario};
 use tools::logger::{end_reason, Logger, SAFE_STOP_GRACE_MS};
 
 /// Writes the run folder of one run from its iceoryx2 services.
@@ -46,8 +47,8 @@ struct Args {
     /// (`runtime.logger_buffer`), `realtime` / `triggered` (the default) for
     /// runs on a clock (`runtime.realtime_logger_buffer`). Otherwise the logger
     /// works the same in every mode.
-    #[arg(long, value_parser = ["lockstep", "realtime", "triggered"])]
-    mode: Option<String>,
+    #[arg(long, value_enum)]
+    mode: Option<Mode>,
 }
 
 /// Samples taken from one subscriber per pass, so no stream starves the others.
@@ -55,30 +56,15 @@ const BATCH: usize = 4096;
 /// Sleep between passes that found nothing.
 const IDLE: Duration = Duration::from_micros(500);
 
-/// Bad input (prefix, scenario, run folder): exit code 2, nothing subscribed.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-struct Usage(String);
-
+/// Bad input (prefix, scenario, run folder) is a [`Usage`] error: exit code 2,
+/// nothing subscribed.
 fn main() -> ExitCode {
-    let args = Args::parse();
-    match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("logger: error: {e:#}");
-            if e.downcast_ref::<Usage>().is_some() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::FAILURE
-            }
-        }
-    }
+    shared::process::main::<Args>("logger", &tools::launch::STOP_SIGNALS, |a| {
+        run(a).map(|()| ExitCode::SUCCESS)
+    })
 }
 
 fn run(args: &Args) -> Result<()> {
-    shared::signal::install(&tools::launch::STOP_SIGNALS);
-    // No config file is normal here; keep iceoryx2's notices to errors.
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     shared::services::validate_prefix(&args.prefix).map_err(Usage)?;
     let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
     if !args.out.is_dir() {
@@ -94,7 +80,7 @@ fn run(args: &Args) -> Result<()> {
     let node = services::node("logger")?;
     // The services' size depends on the mode. Existing services are taken as
     // they are; missing ones are created for `--mode` (default: on a clock).
-    let lockstep = args.mode.as_deref() == Some("lockstep");
+    let lockstep = args.mode == Some(Mode::Lockstep);
     let asked = scenario.runtime.logger_buffer_for(lockstep);
     let prefix = args.prefix.as_str();
     let state_service =

@@ -26,23 +26,6 @@ struct Cli {
 }
 
 fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
-        Ok(c) => c,
-        Err(e) => {
-            let _ = e.print();
-            return if e.use_stderr() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::SUCCESS
-            };
-        }
-    };
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
-    match replay::run(&cli.args) {
-        Ok(code) => code,
-        Err(e) => {
-            eprintln!("replay: error: {e:#}");
-            ExitCode::from(1)
-        }
-    }
+    // `replay::run` installs the stop handler itself.
+    shared::process::main::<Cli>("replay", &[], |c| replay::run(&c.args))
 }
