@@ -10,7 +10,7 @@ package from PyPI (its version must equal the Rust crate's: 0.10.0).
   safe overflow, the contract-version attribute), in :func:`open_service`.
 
 Change a message in ``msg.rs`` and this file must follow (the test
-``tests/tests/hardware.rs`` checks sizes and type names against the Rust side).
+``tests/tests/hardware/python.rs`` checks sizes and type names against the Rust side).
 """
 
 import ctypes
@@ -33,11 +33,33 @@ DEFAULT_LOGGER_BUFFER = 16384
 DEFAULT_REALTIME_LOGGER_BUFFER = 2048
 
 
+#: Shortest period (ns) whose default connection lead is not 0
+#: (``shared::scenario::LEAD_MIN_PERIOD_NS``).
+LEAD_MIN_PERIOD_NS = 1_000_000
+#: The kernel's PM QoS CPU-latency device (``shared::pm_qos::CPU_DMA_LATENCY``).
+CPU_DMA_LATENCY = "/dev/cpu_dma_latency"
+
+
+def cpu_latency_for(runtime: dict, lockstep: bool):
+    """``runtime.cpu_latency_us``: the CPU-latency request (µs) a process on
+    a clock holds while its loop runs, or None for none. Default 0 on a clock,
+    none in lockstep; ``"off"`` turns it off (``RuntimeSpec::cpu_latency_for``)."""
+    v = runtime.get("cpu_latency_us")
+    if v == "off":
+        return None
+    if v is None:
+        return None if lockstep else 0
+    return int(v)
+
+
 def connection_lead_ns(runtime: dict, period_ns: int) -> int:
     """``runtime.connection_lead_ns``: how long before each cycle a device
-    updates its ports' connections; default 200 µs, at most a quarter period."""
+    updates its ports' connections; default 200 µs, at most a quarter period,
+    for periods of 1 ms or more, else 0 (``RuntimeSpec::connection_lead_ns``)."""
     lead = runtime.get("connection_lead_ns")
-    return min(200_000, period_ns // 4) if lead is None else lead
+    if lead is not None:
+        return lead
+    return min(200_000, period_ns // 4) if period_ns >= LEAD_MIN_PERIOD_NS else 0
 
 
 def logger_buffer_for(runtime: dict, lockstep: bool) -> int:

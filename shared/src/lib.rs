@@ -13,8 +13,9 @@
 //!   the polling wait;
 //! * [`signal`]: how a process is asked to stop;
 //! * [`Mode`]: who keeps time in a run (`--mode`);
-//! * [`process`]: the plant's real-time settings, and (feature `cli`) the
-//!   `main` every process binary shares.
+//! * [`process`]: the real-time settings of a plant's loop, and (feature
+//!   `cli`) the `main` every process binary shares;
+//! * [`pm_qos`]: the CPU-latency request every process on a clock holds.
 //!
 //! With the `cli` feature, [`Mode`] and [`scenario::ControllerKind`] are
 //! `clap::ValueEnum`s, so every command line parses them the same way.
@@ -27,6 +28,7 @@
 pub mod clock;
 pub mod mode;
 pub mod msg;
+pub mod pm_qos;
 pub mod ports;
 pub mod process;
 pub mod scenario;

@@ -29,6 +29,7 @@
 
 pub mod child;
 pub mod cleanup;
+pub mod placement;
 pub mod plan;
 pub mod procs;
 pub mod progress;

@@ -230,7 +230,8 @@ struct Procs {
 impl Procs {
     fn spawn(&mut self, name: &'static str, extra: &[String]) -> Result<ChildProc> {
         let exe = self.bins.join(name);
-        self.spawner.spawn(name, &exe, &[], Mode::Realtime, extra)
+        self.spawner
+            .spawn(name, &exe, (&[], Mode::Realtime, extra), None)
     }
 
     /// Starts a logger into `dir` and waits until it has subscribed.

@@ -52,19 +52,20 @@ impl Spawner {
     }
 
     /// Starts `exe` as child `name` with `before`, the standard arguments for
-    /// `mode`, then `after`. The first child started leads the group.
+    /// `mode`, then `after`, on the CPUs `cpus` when given. The first child
+    /// started leads the group.
     pub fn spawn(
         &mut self,
         name: &'static str,
         exe: &Path,
-        before: &[String],
-        mode: Mode,
-        after: &[String],
+        args: (&[String], Mode, &[String]),
+        cpus: Option<&[usize]>,
     ) -> Result<ChildProc> {
+        let (before, mode, after) = args;
         let mut a = before.to_vec();
         a.extend(self.standard_args(mode));
         a.extend_from_slice(after);
-        let c = ChildProc::spawn(name, exe, &a, self.pgid, self.lines.clone())
+        let c = ChildProc::spawn_on(name, exe, &a, self.pgid, self.lines.clone(), cpus)
             .with_context(|| format!("cannot start `{}`", exe.display()))?;
         if self.pgid == 0 {
             self.pgid = c.pid();

@@ -10,6 +10,7 @@ use anyhow::Result;
 use indicatif::ProgressBar;
 
 use super::child::{describe, ChildProc, Line};
+use super::placement::{pin_self, usable_cpus, Placement};
 use super::plan::{Plan, RunArgs};
 use super::procs::{wait_until_ready, Children, LoggerStart, Spawner, StopTimes};
 use super::progress::Progress;
@@ -48,6 +49,13 @@ pub enum Outcome {
 /// the plant's start to the end of plant and controller.
 pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> Result<Outcome> {
     let (tx, rx) = mpsc::channel::<Line>();
+    let place = Placement::choose(args.mode, &usable_cpus(), plan.scenario.runtime.cpu);
+    if let Some(line) = place.describe() {
+        eprintln!("fnnpid run: {line}");
+    }
+    if let Some(o) = &place.others {
+        pin_self(o);
+    }
     let mut spawner = Spawner::new(&plan.scenario_file, &plan.prefix, tx.clone());
     let out_arg = ["--out".to_string(), plan.out.display().to_string()];
     eprintln!(
@@ -68,13 +76,10 @@ pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) 
     }
 
     // 1. The logger, and wait until it is subscribed.
-    let logger = spawner.spawn(
-        "logger",
-        &plan.bin_dir.join("logger"),
-        &[],
-        args.mode,
-        &out_arg,
-    )?;
+    let logger_exe = plan.bin_dir.join("logger");
+    let logger_args = (&[][..], args.mode, &out_arg[..]);
+    let others = place.others.as_deref();
+    let logger = spawner.spawn("logger", &logger_exe, logger_args, others)?;
     let mut kids = Children {
         logger,
         plant: None,
@@ -110,11 +115,14 @@ pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) 
     // subscribe to its state.
     let p = &plan.plant;
     let wait = ["--wait-subscribers".to_string(), "2".to_string()];
-    kids.plant = Some(spawner.spawn(p.name(), &p.exe, &p.args, p.mode(args.mode), &wait)?);
+    let pair = place.pair.as_deref();
+    let plant_args = (&p.args[..], p.mode(args.mode), &wait[..]);
+    kids.plant = Some(spawner.spawn(p.name(), &p.exe, plant_args, pair)?);
     let mut ctrl_args = out_arg.to_vec();
     ctrl_args.extend(["--controller".to_string(), plan.kind.name().to_string()]);
     let ctrl_exe = plan.bin_dir.join("controller");
-    kids.controller = Some(spawner.spawn("controller", &ctrl_exe, &[], args.mode, &ctrl_args)?);
+    let ctrl = (&[][..], args.mode, &ctrl_args[..]);
+    kids.controller = Some(spawner.spawn("controller", &ctrl_exe, ctrl, pair)?);
 
     // 3. Watch.
     let plant_name = plan.plant.name();
