@@ -10,7 +10,7 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
-use tests::{bin, pids_with_arg, scenario_with, wait_until, ChildGuard, TestEnv};
+use tests::{bin, json, pids_with_arg, scenario_with, wait_until, ChildGuard, TestEnv};
 
 /// Under `.ci/run` (`CI` set) a missing prerequisite is a failure, not a skip.
 fn prerequisite(ok: bool, why: &str) -> bool {
