@@ -13,7 +13,6 @@
 
 mod clock;
 mod origin;
-mod ports;
 mod rt;
 mod runtime;
 mod validate;
@@ -26,13 +25,16 @@ use anyhow::{Context, Result};
 use clap::Parser;
 use controller::Controller;
 use serde::Serialize;
+use shared::process::Usage;
 use shared::scenario::{ControllerKind, RuntimeSpec};
 use shared::Scenario;
 
 use crate::clock::{IntervalLog, TimingSummary};
-use crate::ports::Ports;
 use crate::rt::RtReport;
-use crate::runtime::{Loop, LoopConfig, Mode, Outcome};
+use crate::runtime::{Loop, LoopConfig, Outcome};
+use shared::ports::ControllerPorts;
+use shared::signal::exit_code;
+use shared::Mode;
 
 /// Command line of the controller process.
 #[derive(Debug, Parser)]
@@ -53,30 +55,10 @@ struct Args {
     mode: Mode,
     /// Control law (default: the scenario's `controller.kind`).
     #[arg(long, value_enum)]
-    controller: Option<Law>,
+    controller: Option<ControllerKind>,
     /// Directory for `timing.json` and `timing.hlog` (created if missing).
     #[arg(long)]
     out: Option<PathBuf>,
-}
-
-/// `--controller` values.
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-enum Law {
-    Pid,
-    FuzzyPid,
-    FnnPid,
-    None,
-}
-
-impl From<Law> for ControllerKind {
-    fn from(l: Law) -> Self {
-        match l {
-            Law::Pid => ControllerKind::Pid,
-            Law::FuzzyPid => ControllerKind::FuzzyPid,
-            Law::FnnPid => ControllerKind::FnnPid,
-            Law::None => ControllerKind::None,
-        }
-    }
 }
 
 /// `timing.json`.
@@ -96,45 +78,14 @@ struct RtPart<'a> {
     granted: &'a rt::RtGranted,
 }
 
-/// A usage error (exit code 2), as opposed to a run-time failure (1).
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-struct Usage(String);
-
 fn main() -> ExitCode {
-    let args = match Args::try_parse() {
-        Ok(a) => a,
-        Err(e) => {
-            let _ = e.print();
-            return if e.use_stderr() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::SUCCESS
-            };
-        }
-    };
-    shared::process::install_stop_signals();
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
-    match run(&args) {
-        Ok(code) => code,
-        Err(e) => {
-            eprintln!("controller: error: {e:#}");
-            if e.downcast_ref::<Usage>().is_some() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(1)
-            }
-        }
-    }
+    shared::process::main::<Args>("controller", &shared::signal::STOP_SIGNALS, run)
 }
 
 fn run(args: &Args) -> Result<ExitCode> {
     shared::services::validate_prefix(&args.prefix).map_err(Usage)?;
     let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
-    let kind = args
-        .controller
-        .map(ControllerKind::from)
-        .unwrap_or(scenario.controller.kind);
+    let kind = args.controller.unwrap_or(scenario.controller.kind);
     let ctrl = Controller::new(&scenario, kind).map_err(|e| Usage(e.to_string()))?;
     let rts: &RuntimeSpec = &scenario.runtime;
     if let Some(dir) = &args.out {
@@ -161,7 +112,7 @@ fn run(args: &Args) -> Result<ExitCode> {
     }
     // Ports last: the command publisher tells the plant to start, so the slow
     // set-up (mlockall, stack pre-fault) must be done by then.
-    let ports = Ports::open(
+    let ports = ControllerPorts::open(
         &args.prefix,
         rts.logger_buffer_for(args.mode == Mode::Lockstep),
     )?;
@@ -193,7 +144,7 @@ fn run(args: &Args) -> Result<ExitCode> {
         Ok(Outcome::Completed) => ("completed".to_string(), ExitCode::SUCCESS),
         Ok(Outcome::Interrupted(sig)) => (
             format!("interrupted by signal {sig}"),
-            ExitCode::from((128 + sig).clamp(0, 255) as u8),
+            ExitCode::from(exit_code(*sig)),
         ),
         Ok(Outcome::SafeStop(why)) => (format!("safe stop: {why}"), ExitCode::from(1)),
         Err(e) => (format!("error: {e:#}"), ExitCode::from(1)),

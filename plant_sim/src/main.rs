@@ -17,9 +17,14 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::Parser;
+use shared::process::Usage;
 use shared::Scenario;
 
-use crate::process::{Mode, Outcome, PlantStats, Ports};
+use shared::ports::Handshake;
+use shared::signal::exit_code;
+use shared::Mode;
+
+use crate::process::{Outcome, PlantStats, Ports};
 
 /// Command line of the plant process.
 #[derive(Debug, Parser)]
@@ -35,8 +40,9 @@ struct Args {
     /// Run prefix: every service name starts with it (1-64 of A-Z a-z 0-9 _ -).
     #[arg(long)]
     prefix: String,
-    /// Who owns the clock.
-    #[arg(long, value_enum)]
+    /// Who owns the clock (no triggered mode: a triggered controller
+    /// follows the realtime loop).
+    #[arg(long, value_parser = plant_mode)]
     mode: Mode,
     /// Start only once `<prefix>/state` has this many subscribers (the
     /// controller counts as one; 2 also waits for a logger).
@@ -44,35 +50,18 @@ struct Args {
     wait_subscribers: usize,
 }
 
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-struct Usage(String);
+/// `--mode`: lockstep or realtime.
+fn plant_mode(s: &str) -> Result<Mode, String> {
+    match s.parse::<Mode>()? {
+        Mode::Triggered => Err(format!(
+            "`{s}`: plant_sim has no triggered mode (run `realtime`: a triggered controller follows it)"
+        )),
+        m => Ok(m),
+    }
+}
 
 fn main() -> ExitCode {
-    let args = match Args::try_parse() {
-        Ok(a) => a,
-        Err(e) => {
-            let _ = e.print();
-            return if e.use_stderr() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::SUCCESS
-            };
-        }
-    };
-    shared::process::install_stop_signals();
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
-    match run(&args) {
-        Ok(code) => code,
-        Err(e) => {
-            eprintln!("plant: error: {e:#}");
-            if e.downcast_ref::<Usage>().is_some() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(1)
-            }
-        }
-    }
+    shared::process::main::<Args>("plant", &shared::signal::STOP_SIGNALS, run)
 }
 
 fn run(args: &Args) -> Result<ExitCode> {
@@ -84,9 +73,10 @@ fn run(args: &Args) -> Result<ExitCode> {
             .runtime
             .logger_buffer_for(args.mode == Mode::Lockstep),
     )?;
-    if !ports.wait_for_controller(args.wait_subscribers, scenario.runtime.startup_timeout_ms)? {
-        let sig = process::stop_signal().unwrap_or(libc::SIGINT);
-        return Ok(ExitCode::from((128 + sig).clamp(0, 255) as u8));
+    match ports.wait_for_controller(args.wait_subscribers, scenario.runtime.startup_timeout_ms)? {
+        Handshake::Ready => {}
+        Handshake::Stopped(sig) => return Ok(ExitCode::from(exit_code(sig))),
+        Handshake::Abandoned => return Ok(ExitCode::from(exit_code(libc::SIGINT))),
     }
     eprintln!(
         "plant: {:?} mode, {} ticks of {} s under prefix `{}`",
@@ -98,7 +88,7 @@ fn run(args: &Args) -> Result<ExitCode> {
     let mut stats = PlantStats::default();
     let outcome = match args.mode {
         Mode::Lockstep => process::run_lockstep(&ports, &scenario, &mut stats)?,
-        Mode::Realtime => {
+        Mode::Realtime | Mode::Triggered => {
             // Held until the loop ends: dropping it ends the CPU-latency request.
             let grant = shared::process::realtime_settings(&scenario.runtime);
             for d in &grant.degraded {
@@ -118,6 +108,6 @@ fn run(args: &Args) -> Result<ExitCode> {
     );
     Ok(match outcome {
         Outcome::Completed => ExitCode::SUCCESS,
-        Outcome::Interrupted(sig) => ExitCode::from((128 + sig).clamp(0, 255) as u8),
+        Outcome::Interrupted(sig) => ExitCode::from(exit_code(sig)),
     })
 }

@@ -7,21 +7,36 @@
 //! * [`msg`]: the `#[repr(C)]` zero-copy messages exchanged over iceoryx2;
 //! * [`services`]: service names, the per-run prefix and the quality-of-service
 //!   settings of every service;
-//! * [`process`]: the clock every `stamp_ns` is read from, how a process is
-//!   asked to stop, and the real-time settings of a plant's loop;
+//! * [`ports`]: the plant's and the controller's ports, created in handshake
+//!   order, and the start-up handshake;
+//! * [`clock`]: the clock every `stamp_ns` is read from, absolute sleeps and
+//!   the polling wait;
+//! * [`signal`]: how a process is asked to stop;
+//! * [`Mode`]: who keeps time in a run (`--mode`);
+//! * [`process`]: the real-time settings of a plant's loop, and (feature
+//!   `cli`) the `main` every process binary shares;
 //! * [`pm_qos`]: the CPU-latency request every process on a clock holds;
 //! * [`safety`]: the plant's command guard and the controller's input policy,
 //!   pure state machines every peer and the fault simulation run.
 //!
-//! This crate does no I/O beyond reading a file it is asked to read, and keeps
-//! no time: timing policy belongs to the processes.
+//! With the `cli` feature, [`Mode`] and [`scenario::ControllerKind`] are
+//! `clap::ValueEnum`s, so every command line parses them the same way.
+//!
+//! This crate does no I/O beyond reading a file it is asked to read and the
+//! iceoryx2 ports, and sets no timing policy: periods, deadlines and timeouts
+//! belong to the processes.
 #![deny(missing_docs)]
 
+pub mod clock;
+pub mod mode;
 pub mod msg;
 pub mod pm_qos;
+pub mod ports;
 pub mod process;
 pub mod safety;
 pub mod scenario;
 pub mod services;
+pub mod signal;
 
+pub use mode::Mode;
 pub use scenario::{Scenario, ScenarioError};

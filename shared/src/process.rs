@@ -1,51 +1,53 @@
-//! What every process of the bench does the same way: the contract's clock and
-//! how a process is asked to stop.
-//!
-//! * [`now_ns`] is CLOCK_MONOTONIC in nanoseconds, the time base of every
-//!   `stamp_ns` in [`crate::msg`]: all peers on one machine must read the same
-//!   clock for state ages and lateness to mean anything.
-//! * [`install_stop_signals`] turns SIGINT and SIGTERM into a flag that the
-//!   loops poll with [`stop_signal`]; the handler does nothing else, and
-//!   without `SA_RESTART` a sleeping loop wakes with `EINTR` and looks.
+//! What every process of the bench does the same way, by name: the contract's
+//! clock ([`crate::clock`]), the stop request ([`crate::signal`]), the
+//! plant's real-time settings ([`realtime_settings`]) and, with the `cli`
+//! feature, the `main` of every process binary ([`main`]): exit code 0 done,
+//! 1 a run-time failure, 2 bad arguments or input ([`Usage`]), 128 + N
+//! stopped by signal N.
 
-use std::sync::atomic::{AtomicI32, Ordering};
+pub use crate::clock::now_ns;
+pub use crate::signal::{install_stop_signals, stop_signal};
 
-/// CLOCK_MONOTONIC in ns.
-pub fn now_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
+/// Bad arguments or input (exit code 2), as opposed to a run-time failure (1).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Usage(pub String);
+
+/// The `main` of a process binary: parses `A` (after `--help` exit 0, on bad
+/// arguments clap's message and exit 2), installs the stop handler for
+/// `signals`, keeps iceoryx2's notices to errors (unless `IOX2_LOG_LEVEL`
+/// says otherwise) and runs `run`. An error is printed as `<name>: error: …`
+/// and exits 2 for a [`Usage`] error, else 1.
+#[cfg(feature = "cli")]
+pub fn main<A: clap::Parser>(
+    name: &str,
+    signals: &[libc::c_int],
+    run: impl FnOnce(&A) -> anyhow::Result<std::process::ExitCode>,
+) -> std::process::ExitCode {
+    use std::process::ExitCode;
+    let args = match A::try_parse() {
+        Ok(a) => a,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::SUCCESS
+            };
+        }
     };
-    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    (ts.tv_sec as u64) * 1_000_000_000 + ts.tv_nsec as u64
-}
-
-static STOP: AtomicI32 = AtomicI32::new(0);
-
-extern "C" fn on_signal(sig: libc::c_int) {
-    STOP.store(sig, Ordering::Relaxed);
-}
-
-/// Installs handlers for SIGINT and SIGTERM that only record the signal.
-pub fn install_stop_signals() {
-    // SAFETY: the handler only stores to an atomic, which is async-signal-safe;
-    // `sa` is fully initialised (zeroed, then set) before use.
-    unsafe {
-        let mut sa: libc::sigaction = std::mem::zeroed();
-        sa.sa_sigaction = on_signal as extern "C" fn(libc::c_int) as usize;
-        libc::sigemptyset(&mut sa.sa_mask);
-        sa.sa_flags = 0; // no SA_RESTART: sleeps return EINTR and the loop looks
-        libc::sigaction(libc::SIGINT, &sa, std::ptr::null_mut());
-        libc::sigaction(libc::SIGTERM, &sa, std::ptr::null_mut());
-    }
-}
-
-/// The signal that asked this process to stop, if any.
-pub fn stop_signal() -> Option<i32> {
-    match STOP.load(Ordering::Relaxed) {
-        0 => None,
-        s => Some(s),
+    crate::signal::install(signals);
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+    match run(&args) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("{name}: error: {e:#}");
+            if e.downcast_ref::<Usage>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
     }
 }
 

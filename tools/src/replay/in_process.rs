@@ -29,7 +29,6 @@ use shared::Scenario;
 
 use super::{bad, compare, write_outputs, BadInput, Difference, ReplayArgs, ReplaySummary};
 use crate::record::TickRecord;
-use crate::results::kind_name;
 
 /// One controller tick of `telemetry.csv`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -234,7 +233,7 @@ pub(super) fn run(
         "replay: {} ticks of `{}` in process ({} law): a recording that is not lockstep, replayed with its recorded inputs",
         rows.len().min(tel.len()),
         args.run.display(),
-        kind_name(kind)
+        kind.name()
     );
     let started = Instant::now();
     let r = replay(scenario, kind, rows, tel, args.tolerance)?;
@@ -242,7 +241,7 @@ pub(super) fn run(
     let summary = ReplaySummary {
         run: args.run.display().to_string(),
         scenario: scenario_in.display().to_string(),
-        controller: kind_name(kind),
+        controller: kind.name(),
         ticks: r.ticks,
         compared: 2 * r.ticks,
         differences: r.diffs.len() as u64,
