@@ -26,6 +26,7 @@ pub mod trajectory;
 
 use law::fnn_pid::{ChannelSignals, GainTuner};
 use law::pid::{self, Candidate, Derivative, Pid};
+use law::stiffness::StiffnessEstimator;
 use nalgebra::Vector2;
 use plant_sim::model::Arm;
 use shared::scenario::ControllerKind;
@@ -107,6 +108,8 @@ pub struct Controller {
     pid_n: Pid,
     pid_f: Pid,
     d_force: Derivative,
+    stiffness: StiffnessEstimator,
+    scale_force: bool,
     delta: f64,
     u_t_prev: f64,
     u_n_prev: f64,
@@ -125,8 +128,10 @@ impl Controller {
     /// Builds the law `kind` (overriding the scenario's) for a scenario.
     pub fn new(scenario: &Scenario, kind: ControllerKind) -> Result<Self, ControllerError> {
         let c = &scenario.controller;
-        let arm = Arm::new(&scenario.arm);
-        let n = scenario.surface.unit_normal();
+        // The controller's model: the plant's parameters unless the scenario
+        // gives it its own beliefs (`controller.model`).
+        let arm = Arm::new(c.model.arm.as_ref().unwrap_or(&scenario.arm));
+        let n = c.model.unit_normal(scenario.surface.unit_normal());
         let normal = Vector2::new(n[0], n[1]);
         if !normal.iter().all(|v| v.is_finite()) || (normal.norm() - 1.0).abs() > 1e-9 {
             return Err(ControllerError::Config(format!(
@@ -168,6 +173,13 @@ impl Controller {
             pid_n: Pid::default(),
             pid_f: Pid::default(),
             d_force: Derivative::default(),
+            stiffness: StiffnessEstimator::new(
+                &c.stiffness,
+                scenario.timing.period_s,
+                c.force_setpoint,
+            ),
+            scale_force: c.stiffness.enabled
+                && matches!(kind, ControllerKind::FuzzyPid | ControllerKind::FnnPid),
             delta: 0.0,
             u_t_prev: 0.0,
             u_n_prev: 0.0,
@@ -190,6 +202,12 @@ impl Controller {
     /// The gain tuners of the (tangential, normal, force) axes.
     pub fn tuners(&self) -> [&GainTuner; 3] {
         [&self.pos_tuner, &self.normal_tuner, &self.force_tuner]
+    }
+
+    /// The stiffness estimator (updated for every law; only the fuzzy PID and
+    /// the FNN-PID scale their force gains by it).
+    pub fn stiffness(&self) -> &StiffnessEstimator {
+        &self.stiffness
     }
 
     /// The current normal shift δ of the position reference (m).
@@ -246,7 +264,25 @@ impl Controller {
         let gap = self.gap_to(obs.tick);
         let dt_rate = if gap == 1 { dt } else { dt * gap as f64 };
 
-        // Force channel: normal shift δ of the reference, bounded.
+        // One `terms` call gives position, Jacobian and J·q̇ from a single set
+        // of sines and cosines (the same numbers `fk`, `jacobian` and
+        // `jacobian * dq` would give, with 3 `sin_cos` instead of 6).
+        let kin = self.arm.terms(&obs.q, &obs.dq);
+        let (p, jac, v) = (kin.ee, kin.jacobian, kin.ee_vel);
+
+        // Force channel: normal shift δ of the reference, bounded. The
+        // adaptive laws scale its gains by reference / k̂ (docs/MODEL.md §21).
+        let scale = if self.force_active {
+            self.stiffness
+                .update(obs.f_n, self.normal.dot(&p), self.tangent.dot(&p));
+            if self.scale_force {
+                self.stiffness.gain_scale()
+            } else {
+                1.0
+            }
+        } else {
+            1.0
+        };
         let (delta, delta_i, g_f, force_clamped, delta_rate) = if self.force_active {
             let e = self.f_ref - obs.f_n;
             let de = self.d_force.update(e, dt_rate, self.force_filter_s);
@@ -257,7 +293,13 @@ impl Controller {
                 u_prev: self.delta,
                 y: obs.f_n,
             };
+            self.force_tuner.set_plant_scale(scale);
             let g = self.force_tuner.gains(&sig, dt);
+            let g = if scale == 1.0 {
+                g
+            } else {
+                [g[0] * scale, g[1] * scale, g[2] * scale]
+            };
             let i = self.pid_f.candidate(g[1], e, dt);
             let raw = pid::output(&g, e, i.integral, de);
             let d = raw.clamp(-self.bound, self.bound);
@@ -271,11 +313,6 @@ impl Controller {
         };
 
         // Trajectory channel on the force-adjusted reference.
-        // One `terms` call gives position, Jacobian and J·q̇ from a single set
-        // of sines and cosines (the same numbers `fk`, `jacobian` and
-        // `jacobian * dq` would give, with 3 `sin_cos` instead of 6).
-        let kin = self.arm.terms(&obs.q, &obs.dq);
-        let (p, jac, v) = (kin.ee, kin.jacobian, kin.ee_vel);
         let x_cmd = r.p - self.normal * delta;
         let e = x_cmd - p;
         let de = r.v - self.normal * delta_rate - v;

@@ -6,11 +6,25 @@
 //! `f_n = max(0, k·δ + d·δ̇)` when δ > 0, else 0.
 //! Tangential friction, only in contact, along t = (−n_y, n_x):
 //! `f_t = −(μ·f_n·tanh(v_t / v_s) + c_v·v_t)`, v_t = t·v.
+//! Along the surface the material may change: `[[surface.segment]]` entries
+//! replace k and d from a tangential position t·p on (foam, then a plate).
 //! The force on the arm is `f_n·n + f_t·t`; the force the end-effector exerts on
 //! the environment (the paper's h_e) is its opposite.
 
 use nalgebra::Vector2;
-use shared::scenario::SurfaceParams;
+use shared::scenario::{SurfaceParams, MAX_SURFACE_SEGMENTS};
+
+/// One stretch of material: from tangential position `from` on, `stiffness`
+/// and `damping` replace the surface's own.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    /// Tangential position t·p (m) where it starts.
+    pub from: f64,
+    /// Stiffness (N/m).
+    pub stiffness: f64,
+    /// Damping (N·s/m).
+    pub damping: f64,
+}
 
 /// The surface as the integrator evaluates it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,6 +47,12 @@ pub struct Surface {
     pub viscous: f64,
     /// Smoothing speed v_s of the Coulomb term (m/s).
     pub smoothing: f64,
+    /// Materials along the surface, in increasing `from` (the first
+    /// `segment_count` entries are used; a fixed array keeps `Surface` `Copy`
+    /// and the force evaluation allocation-free).
+    pub segments: [Segment; MAX_SURFACE_SEGMENTS],
+    /// Number of segments in use.
+    pub segment_count: usize,
 }
 
 /// The contact force on the end-effector at one instant.
@@ -61,6 +81,19 @@ impl Surface {
         let [nx, ny] = p.unit_normal();
         // A validated scenario has a non-zero normal; guard anyway so a bad one
         // can never produce NaN forces.
+        let mut segments = [Segment {
+            from: f64::INFINITY,
+            stiffness: p.stiffness,
+            damping: p.damping,
+        }; MAX_SURFACE_SEGMENTS];
+        let n = p.segments.len().min(MAX_SURFACE_SEGMENTS);
+        for (dst, src) in segments.iter_mut().zip(&p.segments) {
+            *dst = Segment {
+                from: src.from,
+                stiffness: src.stiffness,
+                damping: src.damping,
+            };
+        }
         let (normal, enabled) = if nx.is_finite() && ny.is_finite() {
             (Vector2::new(nx, ny), p.enabled)
         } else {
@@ -76,7 +109,23 @@ impl Surface {
             mu: p.friction_coulomb,
             viscous: p.friction_viscous,
             smoothing: p.friction_smoothing,
+            segments,
+            segment_count: n,
         }
+    }
+
+    /// Stiffness and damping of the material at tangential position `s` (m):
+    /// the last segment whose `from` is <= s, else the surface's own.
+    pub fn material(&self, s: f64) -> (f64, f64) {
+        let mut out = (self.stiffness, self.damping);
+        for seg in &self.segments[..self.segment_count] {
+            if s >= seg.from {
+                out = (seg.stiffness, seg.damping);
+            } else {
+                break;
+            }
+        }
+        out
     }
 
     /// Penetration δ = offset − n·p (m); 0 when the surface is disabled.
@@ -101,7 +150,8 @@ impl Surface {
             };
         }
         let delta_dot = -self.normal.dot(v);
-        let f_n = (self.stiffness * delta + self.damping * delta_dot).max(0.0);
+        let (k, d) = self.material(self.tangent.dot(p));
+        let f_n = (k * delta + d * delta_dot).max(0.0);
         let v_t = self.tangent.dot(v);
         let f_t = -(self.mu * f_n * (v_t / self.smoothing).tanh() + self.viscous * v_t);
         ContactForce {
@@ -115,7 +165,7 @@ impl Surface {
     pub fn spring_energy(&self, p: &Vector2<f64>) -> f64 {
         let delta = self.penetration(p);
         if delta > 0.0 {
-            0.5 * self.stiffness * delta * delta
+            0.5 * self.material(self.tangent.dot(p)).0 * delta * delta
         } else {
             0.0
         }

@@ -19,6 +19,7 @@ pub mod model;
 pub mod sensor;
 
 use nalgebra::Vector2;
+use shared::scenario::MAX_COMMAND_DELAY;
 use shared::Scenario;
 
 pub use integrator::{Dynamics, State};
@@ -63,6 +64,11 @@ pub struct Plant {
     substeps: u32,
     dt: f64,
     sample: PlantSample,
+    /// Commands waiting to be applied (`device.command_delay_periods`), oldest
+    /// at `delay_head`; a fixed ring, so `step` allocates nothing.
+    delayed: [Vector2<f64>; MAX_COMMAND_DELAY as usize],
+    delay: usize,
+    delay_head: usize,
 }
 
 impl Plant {
@@ -99,6 +105,9 @@ impl Plant {
                 penetration: 0.0,
                 force_clipped: false,
             },
+            delayed: [Vector2::zeros(); MAX_COMMAND_DELAY as usize],
+            delay: (scenario.device.command_delay_periods as usize).min(MAX_COMMAND_DELAY as usize),
+            delay_head: 0,
         };
         plant.sample = plant.measure();
         plant
@@ -110,8 +119,19 @@ impl Plant {
     }
 
     /// Integrates one control period with joint torques `tau` held constant,
-    /// then takes the next measurement. Allocates nothing.
+    /// then takes the next measurement. Allocates nothing. With
+    /// `device.command_delay_periods = d > 0` the torque held is the one
+    /// passed `d` steps earlier (zero for the first `d` steps) and `tau`
+    /// waits its turn.
     pub fn step(&mut self, tau: Vector2<f64>) {
+        let tau = if self.delay == 0 {
+            tau
+        } else {
+            let out = self.delayed[self.delay_head];
+            self.delayed[self.delay_head] = tau;
+            self.delay_head = (self.delay_head + 1) % self.delay;
+            out
+        };
         let t0 = self.time();
         let mut x = self.state;
         for i in 0..self.substeps {

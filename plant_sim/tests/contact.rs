@@ -16,6 +16,7 @@ fn surface(normal: [f64; 2], offset: f64) -> Surface {
         friction_viscous: 2.0,
         friction_smoothing: 1e-2,
         max_initial_penetration: 0.005,
+        segments: Vec::new(),
     })
 }
 

@@ -60,6 +60,7 @@ pub struct GainTuner {
     y_hist: [f64; 2],
     ticks: u64,
     last_jacobian: f64,
+    plant_scale: f64,
 }
 
 impl GainTuner {
@@ -82,7 +83,17 @@ impl GainTuner {
             y_hist: [0.0; 2],
             ticks: 0,
             last_jacobian: 0.0,
+            plant_scale: 1.0,
         }
+    }
+
+    /// Sets the factor by which the caller multiplies this channel's gains
+    /// (the force channel's `reference / k̂`). The network then sees the
+    /// plant through the scaled gains: its |∂y/∂u| is multiplied by the same
+    /// factor before the cap, so the correction, which lives in the unscaled
+    /// gain units, learns at the rate it has at the reference stiffness.
+    pub fn set_plant_scale(&mut self, s: f64) {
+        self.plant_scale = if s.is_finite() && s > 0.0 { s } else { 1.0 };
     }
 
     /// The base gains K0.
@@ -154,10 +165,7 @@ impl GainTuner {
             self.rbf.train(&[u, self.y_hist[0], self.y_hist[1]], y);
         }
         self.ticks = self.ticks.saturating_add(1);
-        let j = self
-            .rbf
-            .jacobian(&[u, y, self.y_hist[0]])
-            .abs()
+        let j = (self.rbf.jacobian(&[u, y, self.y_hist[0]]).abs() * self.plant_scale)
             .min(self.max_jacobian);
         self.last_jacobian = if j.is_finite() { j } else { 0.0 };
         self.y_hist = [y, self.y_hist[0]];

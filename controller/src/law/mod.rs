@@ -6,7 +6,9 @@
 //! * [`rbf`]: the RBF identifier network of eqs. (17)-(22);
 //! * [`fnn_pid`]: how each channel's gains are set — fixed, fuzzy, or fuzzy
 //!   refined online by the network — the only place where the three
-//!   controllers differ.
+//!   controllers differ;
+//! * [`stiffness`]: the online stiffness estimate by which the adaptive laws
+//!   scale their force gains.
 
 // Numerical code over parallel fixed-size arrays reads best with indices.
 #![allow(clippy::needless_range_loop)]
@@ -15,3 +17,4 @@ pub mod fnn_pid;
 pub mod fuzzy;
 pub mod pid;
 pub mod rbf;
+pub mod stiffness;

@@ -369,6 +369,180 @@ pub struct ControllerSpec {
     /// The RBF network (FNN-PID only).
     #[serde(default)]
     pub rbf: RbfSpec,
+    /// Online stiffness estimate that scales the force gains (fuzzy PID and
+    /// FNN-PID only; the fixed PID ignores it).
+    #[serde(default)]
+    pub stiffness: StiffnessSpec,
+    /// What the controller believes about the arm and the surface when it
+    /// differs from the plant (default: the plant's own parameters).
+    #[serde(default)]
+    pub model: ModelSpec,
+}
+
+/// The stiffness estimator of the adaptive laws (docs/MODEL.md §21).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StiffnessSpec {
+    /// Whether the fuzzy PID and the FNN-PID scale their force gains by
+    /// `reference / k̂`.
+    pub enabled: bool,
+    /// The stiffness (N/m) the force channel's gains are tuned for; also the
+    /// estimate before the first contact.
+    pub reference: f64,
+    /// Up to this stiffness (N/m, >= reference) the tuned gains are kept
+    /// (scale 1); above it they fall as `reference_high / k̂`.
+    pub reference_high: f64,
+    /// The control period (s) at which `reference` holds: at period T the
+    /// laws keep the loop gain per sample, scaling by
+    /// `reference · reference_period_s / (T · k̂)`.
+    pub reference_period_s: f64,
+    /// Largest gain scale (on soft surfaces: travel and normal tracking).
+    pub max_scale: f64,
+    /// Forgetting time constant of the least-squares fit (s).
+    pub time_constant_s: f64,
+    /// Prior standard deviation of the estimate (N/m per N of force noise):
+    /// bounds the fit's covariance, so a tick without motion moves it little.
+    pub prior_std: f64,
+    /// Smallest estimate used (N/m).
+    pub min: f64,
+    /// Largest estimate used (N/m).
+    pub max: f64,
+    /// Ticks count only while both forces exceed this fraction of the set-point.
+    pub contact_fraction: f64,
+    /// Ticks count only while |f_ref − f_n| exceeds this fraction of the
+    /// set-point (dead zone: no learning from noise at rest).
+    pub dead_zone: f64,
+}
+
+impl Default for StiffnessSpec {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            reference: 1e4,
+            reference_high: 3e4,
+            reference_period_s: 1e-3,
+            max_scale: 10.0,
+            time_constant_s: 0.1,
+            prior_std: 1e6,
+            min: 1e2,
+            max: 1e7,
+            contact_fraction: 0.1,
+            dead_zone: 0.05,
+        }
+    }
+}
+
+impl StiffnessSpec {
+    fn validate(&self, v: &mut Validator, timing: &Timing) {
+        let k = |f: &str| format!("controller.stiffness.{f}");
+        let lo = v.in_range(&k("min"), self.min, 1.0, 1e9, "N/m");
+        let hi = v.in_range(&k("max"), self.max, 1.0, 1e9, "N/m");
+        if lo && hi {
+            v.check(
+                self.min <= self.max,
+                &k("max"),
+                self.max,
+                &format!("must be >= controller.stiffness.min = {}", self.min),
+            );
+        }
+        if v.in_range(&k("reference"), self.reference, 1.0, 1e9, "N/m") && lo && hi {
+            v.check(
+                self.min <= self.reference && self.reference <= self.max,
+                &k("reference"),
+                self.reference,
+                &format!(
+                    "must lie within controller.stiffness.min = {} … max = {}",
+                    self.min, self.max
+                ),
+            );
+        }
+        if v.in_range(&k("time_constant_s"), self.time_constant_s, 0.0, 1e3, "s") {
+            v.check(
+                self.time_constant_s >= timing.period_s,
+                &k("time_constant_s"),
+                self.time_constant_s,
+                &format!(
+                    "must be >= timing.period_s = {} s (at least one period)",
+                    timing.period_s
+                ),
+            );
+        }
+        if v.in_range(&k("reference_high"), self.reference_high, 1.0, 1e9, "N/m") {
+            v.check(
+                self.reference_high >= self.reference,
+                &k("reference_high"),
+                self.reference_high,
+                &format!(
+                    "must be >= controller.stiffness.reference = {}",
+                    self.reference
+                ),
+            );
+        }
+        v.in_range(
+            &k("reference_period_s"),
+            self.reference_period_s,
+            1e-6,
+            1.0,
+            "s",
+        );
+        v.in_range(&k("max_scale"), self.max_scale, 1.0, 1e3, "");
+        v.in_range(&k("prior_std"), self.prior_std, 1.0, 1e12, "N/m");
+        v.in_range(&k("contact_fraction"), self.contact_fraction, 0.0, 1.0, "");
+        v.in_range(&k("dead_zone"), self.dead_zone, 0.0, 1.0, "");
+    }
+}
+
+/// The controller's own model of the arm and the surface (docs/MODEL.md §22).
+/// Absent keys mean "the plant's value": a scenario without this table gives
+/// the controller the exact model, as before.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelSpec {
+    /// Arm parameters the controller uses for gravity and kinematics.
+    pub arm: Option<ArmParams>,
+    /// Surface normal the controller believes (normalised on use).
+    pub surface_normal: Option<[f64; 2]>,
+    /// Surface offset the controller believes (m, along its normal).
+    pub surface_offset: Option<f64>,
+}
+
+impl ModelSpec {
+    fn validate(&self, v: &mut Validator) {
+        if let Some(arm) = &self.arm {
+            let mut inner = Validator::default();
+            arm.validate(&mut inner);
+            if let Err(errs) = inner.finish() {
+                for e in errs {
+                    v.fail(&format!("controller.model.{}", e.key), &e.value, &e.rule);
+                }
+            }
+        }
+        if let Some(n) = self.surface_normal {
+            let key = "controller.model.surface_normal";
+            if v.finite_all(key, &n) {
+                v.check(
+                    n[0].hypot(n[1]) > 1e-12,
+                    key,
+                    format!("{n:?}"),
+                    "must be non-zero (it is normalised)",
+                );
+            }
+        }
+        if let Some(o) = self.surface_offset {
+            v.in_range("controller.model.surface_offset", o, -1e3, 1e3, "m");
+        }
+    }
+
+    /// The believed unit normal, or `plant` when none is given.
+    pub fn unit_normal(&self, plant: [f64; 2]) -> [f64; 2] {
+        match self.surface_normal {
+            Some([x, y]) => {
+                let n = x.hypot(y);
+                [x / n, y / n]
+            }
+            None => plant,
+        }
+    }
 }
 
 fn yes() -> bool {
@@ -419,7 +593,7 @@ impl ChannelSpec {
 }
 
 impl ControllerSpec {
-    pub(super) fn validate(&self, v: &mut Validator, _timing: &Timing) {
+    pub(super) fn validate(&self, v: &mut Validator, timing: &Timing) {
         v.in_range(
             "controller.torque_limit",
             self.torque_limit,
@@ -438,6 +612,8 @@ impl ControllerSpec {
         self.position.validate(v, "position");
         self.force.validate(v, "force");
         self.rbf.validate(v);
+        self.stiffness.validate(v, timing);
+        self.model.validate(v);
     }
 }
 
@@ -456,6 +632,8 @@ mod tests {
             position: ChannelSpec::default_position(),
             force: ChannelSpec::default_force(),
             rbf: RbfSpec::default(),
+            stiffness: StiffnessSpec::default(),
+            model: ModelSpec::default(),
         }
     }
 

@@ -104,6 +104,13 @@ pub struct ScenarioSpec {
     /// Real-time and fault-handling settings of the processes.
     #[serde(default)]
     pub runtime: RuntimeSpec,
+    /// How the simulated device applies commands (command delay).
+    #[serde(default, skip_serializing_if = "is_default_device")]
+    pub device: DeviceSpec,
+}
+
+fn is_default_device(d: &DeviceSpec) -> bool {
+    *d == DeviceSpec::default()
 }
 
 impl ScenarioSpec {
@@ -122,6 +129,7 @@ impl ScenarioSpec {
         self.trajectory.validate(&mut v, &self.arm, &self.timing);
         self.controller.validate(&mut v, &self.timing);
         self.runtime.validate(&mut v, &self.timing);
+        self.device.validate(&mut v);
         v.finish()
     }
 

@@ -248,6 +248,27 @@ pub struct SurfaceParams {
     /// Deepest penetration (m) the initial state may have.
     #[serde(default = "default_max_initial_penetration")]
     pub max_initial_penetration: f64,
+    /// Stretches of different material along the surface: from its `from`
+    /// on (tangential position t·p, t = (−n_y, n_x)), up to the next one, a
+    /// segment replaces `stiffness` and `damping`. Empty: one material.
+    #[serde(default, rename = "segment", skip_serializing_if = "Vec::is_empty")]
+    pub segments: Vec<SurfaceSegment>,
+}
+
+/// Most `[[surface.segment]]` entries a surface may have.
+pub const MAX_SURFACE_SEGMENTS: usize = 8;
+
+/// One stretch of material along the surface (`[[surface.segment]]`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurfaceSegment {
+    /// Tangential position (m, t·p) from which this material applies.
+    pub from: f64,
+    /// Its stiffness (N/m).
+    pub stiffness: f64,
+    /// Its damping (N·s/m).
+    #[serde(default)]
+    pub damping: f64,
 }
 
 fn yes() -> bool {
@@ -285,6 +306,32 @@ impl SurfaceParams {
         let offset_ok = v.finite("surface.offset", self.offset);
         v.in_range("surface.stiffness", self.stiffness, 1.0, 1e6, "N/m");
         v.in_range("surface.damping", self.damping, 0.0, 1e4, "N·s/m");
+        v.check(
+            self.segments.len() <= MAX_SURFACE_SEGMENTS,
+            "surface.segment",
+            format!("{} entries", self.segments.len()),
+            &format!("at most {MAX_SURFACE_SEGMENTS} segments"),
+        );
+        let mut last: Option<f64> = None;
+        for (i, seg) in self.segments.iter().enumerate() {
+            let k = |f: &str| format!("surface.segment[{i}].{f}");
+            v.in_range(&k("stiffness"), seg.stiffness, 1.0, 1e6, "N/m");
+            v.in_range(&k("damping"), seg.damping, 0.0, 1e4, "N·s/m");
+            if v.finite(&k("from"), seg.from) {
+                if let Some(prev) = last {
+                    v.check(
+                        seg.from > prev,
+                        &k("from"),
+                        seg.from,
+                        &format!(
+                            "must be > surface.segment[{}].from = {prev} (segments in increasing order)",
+                            i - 1
+                        ),
+                    );
+                }
+                last = Some(seg.from);
+            }
+        }
         v.in_range(
             "surface.friction_coulomb",
             self.friction_coulomb,
@@ -447,6 +494,31 @@ pub struct Timing {
     pub duration_s: f64,
 }
 
+/// Longest command delay a scenario may ask for (periods).
+pub const MAX_COMMAND_DELAY: u32 = 16;
+
+/// How the simulated device applies commands (`[device]`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DeviceSpec {
+    /// Periods by which the plant applies a command late: with 1, the device
+    /// applies over period k the command it read at tick k − 1 (zero torque
+    /// before the first), as a device that applies at its next sample what it
+    /// read at this one. 0: applied over the period it was computed for.
+    pub command_delay_periods: u32,
+}
+
+impl DeviceSpec {
+    pub(super) fn validate(&self, v: &mut Validator) {
+        v.check(
+            self.command_delay_periods <= MAX_COMMAND_DELAY,
+            "device.command_delay_periods",
+            self.command_delay_periods,
+            &format!("must be between 0 and {MAX_COMMAND_DELAY} periods"),
+        );
+    }
+}
+
 /// Default RK4 substeps per control period. At 1 kHz this is a 0.1 ms step:
 /// ω·dt ≈ 0.1 for the stiffest contact mode at 1e5 N/m with the Table 1 arm
 /// (smallest tip mass 0.1025 kg), 28× inside RK4's stability limit; see
@@ -499,13 +571,20 @@ pub fn stiffest_rate(arm: &ArmParams, surface: &SurfaceParams) -> f64 {
     if !surface.enabled {
         return joint_rate;
     }
-    let (k, d, m) = (surface.stiffness, surface.damping, tip);
-    let disc = d * d - 4.0 * m * k;
-    let normal = if disc < 0.0 {
-        (k / m).sqrt()
-    } else {
-        (d + disc.sqrt()) / (2.0 * m)
+    let m = tip;
+    let mode = |k: f64, d: f64| {
+        let disc = d * d - 4.0 * m * k;
+        if disc < 0.0 {
+            (k / m).sqrt()
+        } else {
+            (d + disc.sqrt()) / (2.0 * m)
+        }
     };
+    let normal = surface
+        .segments
+        .iter()
+        .map(|s| mode(s.stiffness, s.damping))
+        .fold(mode(surface.stiffness, surface.damping), f64::max);
     let tangential = surface.friction_viscous / m;
     normal.max(tangential) + joint_rate
 }
@@ -530,9 +609,14 @@ pub(super) fn validate_step_size(
         && arm.l1 > 0.0
         && arm.l2 > 0.0
         && arm.inertia_positive_definite();
+    let ok = |x: f64| x.is_finite() && x >= 0.0;
     let surface_ok = [surface.stiffness, surface.damping, surface.friction_viscous]
-        .iter()
-        .all(|x| x.is_finite() && *x >= 0.0);
+        .into_iter()
+        .all(ok)
+        && surface
+            .segments
+            .iter()
+            .all(|s| ok(s.stiffness) && ok(s.damping));
     let timing_ok = timing.period_s.is_finite() && timing.period_s > 0.0 && timing.substeps >= 1;
     if !(arm_ok && surface_ok && timing_ok) {
         return;
