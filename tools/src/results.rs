@@ -180,10 +180,20 @@ pub struct Page {
     pub sweep_failed: usize,
     /// Sweep runs.
     pub sweep_runs: usize,
+    /// The envelope sweep (full pages only; empty otherwise).
+    pub envelope: Vec<EnvelopeRow>,
 }
 
-/// Runs everything and builds the page.
+/// Runs everything and builds the page (the full envelope sweep).
 pub fn generate(inputs: &Inputs) -> Result<Page, ResultsError> {
+    generate_with(inputs, true)
+}
+
+/// Runs everything and builds the page; with `full = false` the envelope
+/// sweep runs only [`envelope_cells`]`(false)` and the page leaves out the
+/// lines that depend on the whole sweep (its summary and the plot), so every
+/// line it has is a line of the full page, in the same order.
+pub fn generate_with(inputs: &Inputs, full: bool) -> Result<Page, ResultsError> {
     let paper = Scenario::load(&inputs.paper)?;
     let dist = Scenario::load(&inputs.disturbance)?;
     let mut cases = Vec::new();
@@ -204,7 +214,294 @@ pub fn generate(inputs: &Inputs) -> Result<Page, ResultsError> {
     })
     .into_iter()
     .collect::<Result<Vec<_>, _>>()?;
-    Ok(page(inputs, &paper, &dist, &main, &sweep))
+    let cells = envelope_cells(full);
+    let jobs: Vec<(usize, ControllerKind)> = (0..cells.len())
+        .flat_map(|i| CONTROLLERS.iter().map(move |&c| (i, c)))
+        .collect();
+    let runs = run_parallel(&jobs, inputs.threads, |&(i, c)| {
+        run_cell(&paper, &cells[i], c)
+    })
+    .into_iter()
+    .collect::<Result<Vec<_>, _>>()?;
+    let mut envelope = Vec::with_capacity(cells.len());
+    for (i, cell) in cells.iter().enumerate() {
+        let sc = cell_scenario(&paper, cell)?;
+        let n = CONTROLLERS.len();
+        envelope.push(EnvelopeRow {
+            cell: *cell,
+            runs: runs[i * n..(i + 1) * n].to_vec(),
+            predictions: CONTROLLERS.iter().map(|&c| predict(&sc, c)).collect(),
+        });
+    }
+    let mut pg = page(inputs, &paper, &dist, &main, &sweep);
+    envelope_section(
+        &mut pg.markdown,
+        &envelope,
+        paper.controller.force_setpoint,
+        full,
+    );
+    pg.envelope = if full { envelope } else { Vec::new() };
+    Ok(pg)
+}
+
+/// One envelope cell: the cell, each law's run and prediction
+/// ([`CONTROLLERS`] order).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvelopeRow {
+    /// The cell.
+    pub cell: Cell,
+    /// The runs.
+    pub runs: Vec<CellRun>,
+    /// The linearised model's predictions.
+    pub predictions: Vec<Prediction>,
+}
+
+/// File name of the settling-time plot, next to the page.
+pub const SETTLING_PLOT: &str = "results_settling.png";
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        None
+    } else if n % 2 == 1 {
+        Some(v[n / 2])
+    } else {
+        Some(0.5 * (v[n / 2 - 1] + v[n / 2]))
+    }
+}
+
+/// The envelope targets: (FNN-PID fails where the PID passes, cells both
+/// pass, median IAE ratio, largest k with every noisy flat cell up to it
+/// passing at 1 kHz and 10 kHz).
+pub fn envelope_summary(
+    rows: &[EnvelopeRow],
+) -> (Vec<String>, usize, Option<f64>, [Option<f64>; 2]) {
+    let idx = |k: ControllerKind| CONTROLLERS.iter().position(|c| *c == k).unwrap_or(0);
+    let (pid, fnn) = (idx(ControllerKind::Pid), idx(ControllerKind::FnnPid));
+    let mut lost = Vec::new();
+    let mut ratios = Vec::new();
+    for r in rows {
+        let (p, f) = (&r.runs[pid], &r.runs[fnn]);
+        if p.pass() && !f.pass() {
+            lost.push(cell_label(&r.cell));
+        }
+        if p.pass() && f.pass() && p.force_iae > 0.0 {
+            ratios.push(f.force_iae / p.force_iae);
+        }
+    }
+    let both = ratios.len();
+    let mut reach = [None, None];
+    for (slot, &(period, _)) in reach.iter_mut().zip(&ENVELOPE_RATES) {
+        for &k in &ENVELOPE_STIFFNESS {
+            let ok = rows
+                .iter()
+                .filter(|r| {
+                    r.cell.period_s == period
+                        && r.cell.stiffness == k
+                        && r.cell.noise == ENVELOPE_NOISE[1]
+                        && r.cell.surface == SurfaceCase::Flat
+                        && r.cell.delay == 0
+                })
+                .all(|r| r.runs[fnn].pass());
+            if ok {
+                *slot = Some(k);
+            } else {
+                break;
+            }
+        }
+    }
+    (lost, both, median(ratios), reach)
+}
+
+fn cell_label(c: &Cell) -> String {
+    format!(
+        "{} N/m, σ {} N, {} Hz, {}, delay {}",
+        c.stiffness,
+        c.noise,
+        c.rate_hz(),
+        c.surface.name(),
+        c.delay
+    )
+}
+
+fn envelope_section(md: &mut String, rows: &[EnvelopeRow], f_ref: f64, full: bool) {
+    let _ = writeln!(md, "\n## Stiffness envelope\n");
+    let _ = writeln!(
+        md,
+        "`scenarios/paper.toml` run for {ENVELOPE_DURATION_S} s with the stiffness \
+         (N/m), the sensor noise σ (N), the rate (1 kHz: 10 RK4 substeps; 10 kHz: 4), \
+         the surface (flat; foam→plate: k/{ENVELOPE_FOAM_RATIO} for the first quarter \
+         of the path, then k; tilted 2°: the plant's surface rotated {ENVELOPE_TILT_DEG}° \
+         about the path start while the controller believes it flat) and the \
+         command delay (periods) changed (`tools::results::cell_scenario`). A cell \
+         passes when every value stays finite, the tip within {SWEEP_MAX_DEVIATION_M} m \
+         of its reference, and the force settles within ±5 % by {SWEEP_SETTLE_S} s. \
+         Entries: settling time (s), or FAIL. \"derived\" names the laws the \
+         linearised normal-axis model (docs/MODEL.md §23, `tools::results::predict`) \
+         puts outside their envelope, and why.\n"
+    );
+    if full {
+        let (lost, both, med, reach) = envelope_summary(rows);
+        let pass = |i: usize| rows.iter().filter(|r| r.runs[i].pass()).count();
+        let agree = |i: usize| {
+            rows.iter()
+                .filter(|r| {
+                    r.predictions[i].outside(r.cell.noise, f_ref).is_none() == r.runs[i].pass()
+                })
+                .count()
+        };
+        let _ = writeln!(md, "**Targets.**\n");
+        let _ = writeln!(
+            md,
+            "* FNN-PID passes every cell the PID passes: {} ({} cells where it does not{}{}).",
+            mark(lost.is_empty()),
+            lost.len(),
+            if lost.is_empty() { "" } else { ": " },
+            lost.join("; ")
+        );
+        let _ = writeln!(
+            md,
+            "* Median FNN-PID / PID force IAE over the {both} cells both pass: {} (target ≤ 0.8): {}.",
+            med.map_or_else(|| "—".to_string(), fmt_num),
+            mark(med.is_some_and(|m| m <= 0.8))
+        );
+        let show = |k: Option<f64>| k.map_or_else(|| "none".to_string(), |k| format!("{k} N/m"));
+        let _ = writeln!(
+            md,
+            "* σ = 0.05 N, flat, no delay: FNN-PID settles by 3 s up to {} at 1 kHz (target ≥ 2e5 N/m): {}; up to {} at 10 kHz (target 1e6 N/m): {}.",
+            show(reach[0]),
+            mark(reach[0].is_some_and(|k| k >= 2e5)),
+            show(reach[1]),
+            mark(reach[1].is_some_and(|k| k >= 1e6)),
+        );
+        let _ = writeln!(md);
+        let mut t = Table::new([
+            "law",
+            "cells passed",
+            "derived envelope agrees with the run",
+        ]);
+        for (i, kind) in CONTROLLERS.iter().enumerate() {
+            t.row([
+                kind.name().to_string(),
+                format!("{} of {}", pass(i), rows.len()),
+                format!("{} of {}", agree(i), rows.len()),
+            ]);
+        }
+        md.push_str(&t.to_markdown());
+        let _ = writeln!(
+            md,
+            "\n![settling time against stiffness]({SETTLING_PLOT})\n\n\
+             Settling time against stiffness, flat surface, no delay (a missing point: the \
+             run did not settle by 3 s).\n"
+        );
+    }
+    let mut header: Vec<String> = ["rate (Hz)", "delay", "surface", "σ (N)", "k (N/m)"]
+        .iter()
+        .map(|s| (*s).to_string())
+        .collect();
+    header.extend(CONTROLLERS.iter().map(|k| k.name().to_string()));
+    header.push("fnn/pid IAE".into());
+    header.push("derived: outside".into());
+    let mut t = Table::new(header);
+    let idx = |k: ControllerKind| CONTROLLERS.iter().position(|c| *c == k).unwrap_or(0);
+    let (pid, fnn) = (idx(ControllerKind::Pid), idx(ControllerKind::FnnPid));
+    for r in rows {
+        let c = &r.cell;
+        let mut row = vec![
+            c.rate_hz().to_string(),
+            c.delay.to_string(),
+            c.surface.name().to_string(),
+            c.noise.to_string(),
+            c.stiffness.to_string(),
+        ];
+        for run in &r.runs {
+            row.push(if run.pass() {
+                run.settling_s.map_or_else(String::new, fmt_num)
+            } else if !run.bounded {
+                "FAIL unbounded".to_string()
+            } else {
+                run.settling_s.map_or_else(
+                    || "FAIL never".to_string(),
+                    |t| format!("FAIL {}", fmt_num(t)),
+                )
+            });
+        }
+        let (p, f) = (&r.runs[pid], &r.runs[fnn]);
+        row.push(if p.pass() && f.pass() && p.force_iae > 0.0 {
+            fmt_num(f.force_iae / p.force_iae)
+        } else {
+            "—".to_string()
+        });
+        let why: Vec<String> = CONTROLLERS
+            .iter()
+            .zip(&r.predictions)
+            .filter_map(|(k, pr)| {
+                pr.outside(c.noise, f_ref)
+                    .map(|w| format!("{}: {w}", k.name()))
+            })
+            .collect();
+        row.push(if why.is_empty() {
+            "—".to_string()
+        } else {
+            why.join("; ")
+        });
+        t.row(row);
+    }
+    md.push_str(&t.to_markdown());
+}
+
+/// Draws the settling-time plot of a full page: one line per law and rate,
+/// flat surface, no delay, one panel per noise level.
+pub fn draw_settling_plot(
+    rows: &[EnvelopeRow],
+    path: &Path,
+) -> Result<(), crate::report::ReportError> {
+    use crate::report::chart::{self, Line, Panel, Stroke};
+    let mut panels = Vec::new();
+    for &noise in &ENVELOPE_NOISE {
+        let mut lines = Vec::new();
+        for (ci, kind) in CONTROLLERS.iter().enumerate() {
+            for (ri, &(period, _)) in ENVELOPE_RATES.iter().enumerate() {
+                let points = rows
+                    .iter()
+                    .filter(|r| {
+                        r.cell.period_s == period
+                            && r.cell.noise == noise
+                            && r.cell.surface == SurfaceCase::Flat
+                            && r.cell.delay == 0
+                    })
+                    .filter_map(|r| {
+                        let run = &r.runs[ci];
+                        run.pass()
+                            .then(|| (r.cell.stiffness.log10(), run.settling_s.unwrap_or(f64::NAN)))
+                    })
+                    .collect();
+                lines.push(Line {
+                    label: format!("{} {} kHz", kind.name(), (1e-3 / period).round()),
+                    points,
+                    color: chart::controller_color(kind.name(), ci),
+                    stroke: if ri == 0 {
+                        Stroke::Solid
+                    } else {
+                        Stroke::Dashed
+                    },
+                });
+            }
+        }
+        panels.push(Panel {
+            title: format!("sensor noise σ = {noise} N"),
+            x_label: "log10 stiffness (N/m)".into(),
+            y_label: "force settling time (s)".into(),
+            lines,
+            ..Panel::default()
+        });
+    }
+    chart::draw(
+        path,
+        "Settling time (±5 %) against surface stiffness",
+        &panels,
+    )
 }
 
 /// A target check: paper figure, target text, measured text, pass.
@@ -468,6 +765,7 @@ fn page(
         missed,
         sweep_failed: failed,
         sweep_runs: runs,
+        envelope: Vec::new(),
     }
 }
 
@@ -480,5 +778,406 @@ pub fn write(page: &Page, path: &Path) -> Result<(), ResultsError> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(werr)?;
     }
-    std::fs::write(path, &page.markdown).map_err(werr)
+    std::fs::write(path, &page.markdown).map_err(werr)?;
+    if !page.envelope.is_empty() {
+        let plot = path.with_file_name(SETTLING_PLOT);
+        draw_settling_plot(&page.envelope, &plot).map_err(|e| ResultsError::Write {
+            path: plot.clone(),
+            source: std::io::Error::other(e.to_string()),
+        })?;
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------
+// The stiffness envelope sweep (docs/MODEL.md §21-§23).
+
+/// Stiffnesses of the envelope sweep (N/m): 2e3 … 1e6, log-spaced
+/// (2e3·500^(i/5), rounded to two figures).
+pub const ENVELOPE_STIFFNESS: [f64; 6] = [2e3, 6.9e3, 2.4e4, 8.3e4, 2.9e5, 1e6];
+/// Sensor noise levels (N).
+pub const ENVELOPE_NOISE: [f64; 2] = [0.0, 0.05];
+/// Control periods (s) and their RK4 substeps: 1 kHz and 10 kHz.
+pub const ENVELOPE_RATES: [(f64, u32); 2] = [(1e-3, 10), (1e-4, 4)];
+/// Command delays (periods).
+pub const ENVELOPE_DELAYS: [u32; 2] = [0, 1];
+/// Run length of an envelope cell (s): settling is judged by 3 s, the
+/// trajectory ends at 4 s.
+pub const ENVELOPE_DURATION_S: f64 = 5.0;
+/// Tilt of the tilted surface against the believed one (degrees).
+pub const ENVELOPE_TILT_DEG: f64 = 2.0;
+/// Where the plate begins on the changing surface, as a fraction of the path
+/// (the tip reaches it at about 2 s, a second before settling is judged).
+pub const ENVELOPE_PLATE_AT: f64 = 0.25;
+/// Stiffness ratio of the soft stretch of the changing surface.
+pub const ENVELOPE_FOAM_RATIO: f64 = 5.0;
+
+/// The surface of an envelope cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SurfaceCase {
+    /// One material, where the controller believes it.
+    Flat,
+    /// Foam (k/5) for the first quarter of the path, then the cell's k.
+    Changing,
+    /// Rotated 2° about the path start; the controller believes it flat.
+    Tilted,
+}
+
+impl SurfaceCase {
+    /// Name in the tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            SurfaceCase::Flat => "flat",
+            SurfaceCase::Changing => "foam→plate",
+            SurfaceCase::Tilted => "tilted 2°",
+        }
+    }
+}
+
+/// The surface cases, in table order.
+pub const SURFACE_CASES: [SurfaceCase; 3] = [
+    SurfaceCase::Flat,
+    SurfaceCase::Changing,
+    SurfaceCase::Tilted,
+];
+
+/// One cell of the envelope sweep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cell {
+    /// Surface stiffness (N/m; the plate's on the changing surface).
+    pub stiffness: f64,
+    /// Sensor noise (N).
+    pub noise: f64,
+    /// Control period (s).
+    pub period_s: f64,
+    /// RK4 substeps.
+    pub substeps: u32,
+    /// Surface case.
+    pub surface: SurfaceCase,
+    /// Command delay (periods).
+    pub delay: u32,
+}
+
+impl Cell {
+    /// Control rate (Hz), rounded.
+    pub fn rate_hz(&self) -> f64 {
+        (1.0 / self.period_s).round()
+    }
+}
+
+/// Every cell, in table order (rate, delay, surface, noise, stiffness) when
+/// `full`; else the reduced set the page test regenerates: every 1 kHz cell
+/// and the 10 kHz cells at the two ends of the stiffness range.
+pub fn envelope_cells(full: bool) -> Vec<Cell> {
+    let mut out = Vec::new();
+    for &(period_s, substeps) in &ENVELOPE_RATES {
+        for &delay in &ENVELOPE_DELAYS {
+            for &surface in &SURFACE_CASES {
+                for &noise in &ENVELOPE_NOISE {
+                    for &stiffness in &ENVELOPE_STIFFNESS {
+                        let ends = stiffness == ENVELOPE_STIFFNESS[0]
+                            || stiffness == ENVELOPE_STIFFNESS[ENVELOPE_STIFFNESS.len() - 1];
+                        if full || period_s == ENVELOPE_RATES[0].0 || ends {
+                            out.push(Cell {
+                                stiffness,
+                                noise,
+                                period_s,
+                                substeps,
+                                surface,
+                                delay,
+                            });
+                        }
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// `base` (the paper scenario) changed to the cell.
+pub fn cell_scenario(base: &Scenario, cell: &Cell) -> Result<Scenario, ScenarioError> {
+    let mut spec = base.spec().clone();
+    spec.surface.stiffness = cell.stiffness;
+    spec.sensor.noise_std = cell.noise;
+    spec.timing.period_s = cell.period_s;
+    spec.timing.substeps = cell.substeps;
+    spec.timing.duration_s = ENVELOPE_DURATION_S;
+    spec.device.command_delay_periods = cell.delay;
+    let n = base.surface.unit_normal();
+    let t = [-n[1], n[0]];
+    let (a, b) = (spec.trajectory.start, spec.trajectory.end);
+    let s0 = t[0] * a[0] + t[1] * a[1];
+    let s1 = t[0] * b[0] + t[1] * b[1];
+    match cell.surface {
+        SurfaceCase::Flat => {}
+        SurfaceCase::Changing => {
+            let foam = shared::scenario::SurfaceSegment {
+                from: s0 + ENVELOPE_PLATE_AT * (s1 - s0),
+                stiffness: cell.stiffness / ENVELOPE_FOAM_RATIO,
+                damping: spec.surface.damping,
+            };
+            if s1 > s0 {
+                // Moving towards larger t·p: the base material (before the
+                // middle) is the foam, the plate a segment from the middle on.
+                spec.surface.stiffness = foam.stiffness;
+                spec.surface.segments = vec![shared::scenario::SurfaceSegment {
+                    stiffness: cell.stiffness,
+                    ..foam
+                }];
+            } else {
+                spec.surface.segments = vec![foam];
+            }
+        }
+        SurfaceCase::Tilted => {
+            let (sn, cs) = ENVELOPE_TILT_DEG.to_radians().sin_cos();
+            let m = [cs * n[0] - sn * n[1], sn * n[0] + cs * n[1]];
+            spec.controller.model.surface_normal = Some(n);
+            spec.controller.model.surface_offset = Some(spec.surface.offset);
+            spec.surface.normal = m;
+            spec.surface.offset = m[0] * a[0] + m[1] * a[1];
+        }
+    }
+    Scenario::from_spec(
+        spec,
+        &format!(
+            "{} (k = {}, noise = {}, {} Hz, {}, delay {})",
+            base.name,
+            cell.stiffness,
+            cell.noise,
+            cell.rate_hz(),
+            cell.surface.name(),
+            cell.delay
+        ),
+    )
+}
+
+/// One law on one cell.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellRun {
+    /// Every value finite and the tip within `SWEEP_MAX_DEVIATION_M` of x_cmd.
+    pub bounded: bool,
+    /// Force settling time (s), if it settles.
+    pub settling_s: Option<f64>,
+    /// Force IAE (N·s).
+    pub force_iae: f64,
+}
+
+impl CellRun {
+    /// Bounded and settled by 3 s.
+    pub fn pass(&self) -> bool {
+        self.bounded && self.settling_s.is_some_and(|t| t <= SWEEP_SETTLE_S)
+    }
+}
+
+/// Runs `kind` on a cell.
+pub fn run_cell(
+    base: &Scenario,
+    cell: &Cell,
+    kind: ControllerKind,
+) -> Result<CellRun, ResultsError> {
+    let s = cell_scenario(base, cell)?;
+    let recs = sim::run_collect(&s, kind).map_err(|source| ResultsError::Controller {
+        case: s.name.clone(),
+        source,
+    })?;
+    let mut finite = true;
+    let mut max_dev: f64 = 0.0;
+    for r in &recs {
+        finite &=
+            r.x.iter()
+                .chain(&r.q)
+                .chain(&r.dq)
+                .chain(&r.tau)
+                .all(|v| v.is_finite())
+                && r.f_n.is_finite();
+        max_dev = max_dev.max((r.x_cmd[0] - r.x[0]).hypot(r.x_cmd[1] - r.x[1]));
+    }
+    let m = Metrics::compute(&recs, &s);
+    Ok(CellRun {
+        bounded: finite && max_dev <= SWEEP_MAX_DEVIATION_M,
+        settling_s: m.force_settling_s,
+        force_iae: m.force_iae,
+    })
+}
+
+/// What the linearised normal-axis model predicts for one law on one cell
+/// (docs/MODEL.md §23).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prediction {
+    /// Spectral radius of the sampled closed loop (< 1: stable).
+    pub radius: f64,
+    /// Predicted standard deviation of the true contact force due to sensor
+    /// noise (N), 0 without noise.
+    pub force_noise_n: f64,
+    /// Normal shift the set-point needs on the softest material (m).
+    pub travel_m: f64,
+    /// The force loop's bound on it (m).
+    pub bound_m: f64,
+}
+
+/// Largest predicted peak of the measured force error allowed in the band:
+/// 4.5 σ (the largest of some 10⁴-10⁵ samples) of measured plus true noise
+/// must stay inside ±5 % of the set-point.
+pub const NOISE_PEAK_SIGMAS: f64 = 4.5;
+
+impl Prediction {
+    /// Why the cell lies outside the derived envelope, if it does.
+    pub fn outside(&self, noise: f64, f_ref: f64) -> Option<String> {
+        if self.travel_m > self.bound_m {
+            return Some(format!(
+                "travel ({} mm > force_bound {} mm)",
+                fmt_num(1e3 * self.travel_m),
+                fmt_num(1e3 * self.bound_m)
+            ));
+        }
+        if !(self.radius < 1.0) {
+            return Some(format!("unstable (ρ = {:.3})", self.radius));
+        }
+        let peak = NOISE_PEAK_SIGMAS * (noise * noise + self.force_noise_n.powi(2)).sqrt();
+        if peak > 0.05 * f_ref {
+            return Some(format!("noise (4.5σ = {} N)", fmt_num(peak)));
+        }
+        None
+    }
+}
+
+/// The effective mass (kg) of the arm along unit direction `n` at joint
+/// angles `q`: 1 / (nᵀ J M⁻¹ Jᵀ n).
+pub fn effective_mass(arm: &shared::scenario::ArmParams, q: [f64; 2], n: [f64; 2]) -> f64 {
+    let a = plant_sim::model::Arm::new(arm);
+    let q = nalgebra::Vector2::new(q[0], q[1]);
+    let j = a.jacobian(&q);
+    let minv = a
+        .mass(&q)
+        .try_inverse()
+        .unwrap_or_else(nalgebra::Matrix2::zeros);
+    let n = nalgebra::Vector2::new(n[0], n[1]);
+    let lambda = n.dot(&(j * minv * j.transpose() * n));
+    if lambda > 0.0 {
+        1.0 / lambda
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// The sampled closed loop of the normal axis, linearised about the set-point
+/// on a surface of stiffness `k` (the stiffest material of the cell), with
+/// the force gains the law uses there (the fixed PID: the file's; the
+/// adaptive laws: scaled by [`controller::law::stiffness::gain_scale`] at a
+/// converged estimate; fuzzy and network corrections left out). State per
+/// tick: penetration x and its rate v (mass m_n on the surface's spring and
+/// damper, integrated exactly over the period with the command held), the
+/// previous force error and the filtered error rate, the force and position
+/// integrals, and the `delay` commands in flight. The measured force is
+/// k·x + noise; the noise enters the force error and the contact
+/// feed-forward.
+pub fn predict(scenario: &Scenario, kind: ControllerKind) -> Prediction {
+    use nalgebra::{DMatrix, DVector};
+    let c = &scenario.controller;
+    let sf = &scenario.surface;
+    let k = sf
+        .segments
+        .iter()
+        .map(|s| s.stiffness)
+        .fold(sf.stiffness, f64::max);
+    let d = sf.damping;
+    let t = scenario.timing.period_s;
+    let m = effective_mass(&scenario.arm, scenario.initial.q, sf.unit_normal());
+    let delay = scenario.device.command_delay_periods as usize;
+    let scale = if c.stiffness.enabled
+        && matches!(kind, ControllerKind::FuzzyPid | ControllerKind::FnnPid)
+    {
+        controller::law::stiffness::gain_scale(&c.stiffness, t, k)
+    } else {
+        1.0
+    };
+    let gf = [c.force.kp * scale, c.force.ki * scale, c.force.kd * scale];
+    let gp = c.position.base();
+    let tau_f = c.force.derivative_filter_s;
+    let a_f = if tau_f > 0.0 { t / (tau_f + t) } else { 1.0 };
+    let ff = if c.contact_feedforward { 1.0 } else { 0.0 };
+    // Exact one-period response of m ẍ = −k x − d ẋ + u (u held).
+    let sub = 200;
+    let h = t / f64::from(sub);
+    let flow = |x: f64, v: f64, u: f64| (v, (-k * x - d * v + u) / m);
+    let period = |x0: f64, v0: f64, u: f64| {
+        let (mut x, mut v) = (x0, v0);
+        for _ in 0..sub {
+            let k1 = flow(x, v, u);
+            let k2 = flow(x + 0.5 * h * k1.0, v + 0.5 * h * k1.1, u);
+            let k3 = flow(x + 0.5 * h * k2.0, v + 0.5 * h * k2.1, u);
+            let k4 = flow(x + h * k3.0, v + h * k3.1, u);
+            x += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
+            v += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+        }
+        (x, v)
+    };
+    // State: [x, v, e_prev, D, I_f, I_p, u_1 … u_delay].
+    let dim = 6 + delay;
+    let step = |s: &DVector<f64>, noise: f64| -> DVector<f64> {
+        let (x, v, e_prev, dd, i_f, i_p) = (s[0], s[1], s[2], s[3], s[4], s[5]);
+        let f_meas = k * x + noise;
+        let e = -f_meas;
+        let dn = dd + a_f * ((e - e_prev) / t - dd);
+        let i_f1 = i_f + gf[1] * e * t;
+        let delta = gf[0] * e + i_f1 + gf[2] * dn;
+        let e_p = delta - x;
+        let de_p = gf[1] * e - v;
+        let i_p1 = i_p + gp[1] * e_p * t;
+        let u_new = gp[0] * e_p + i_p1 + gp[2] * de_p + ff * f_meas;
+        let mut out = DVector::zeros(dim);
+        let u_applied = if delay == 0 { u_new } else { s[6 + delay - 1] };
+        let (x1, v1) = period(x, v, u_applied);
+        out[0] = x1;
+        out[1] = v1;
+        out[2] = e;
+        out[3] = dn;
+        out[4] = i_f1;
+        out[5] = i_p1;
+        if delay > 0 {
+            out[6] = u_new;
+            for j in 1..delay {
+                out[6 + j] = s[6 + j - 1];
+            }
+        }
+        out
+    };
+    let mut a = DMatrix::zeros(dim, dim);
+    for j in 0..dim {
+        let mut e = DVector::zeros(dim);
+        e[j] = 1.0;
+        a.set_column(j, &step(&e, 0.0));
+    }
+    let b = step(&DVector::zeros(dim), 1.0);
+    let radius = a
+        .clone()
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max);
+    let noise = scenario.sensor.noise_std;
+    let force_noise_n = if radius < 1.0 && noise > 0.0 {
+        // Stationary covariance Σ = A Σ Aᵀ + B Bᵀ by doubling.
+        let mut sigma = &b * b.transpose();
+        let mut an = a.clone();
+        for _ in 0..40 {
+            sigma = &sigma + &an * &sigma * an.transpose();
+            an = &an * &an;
+        }
+        k * sigma[(0, 0)].max(0.0).sqrt() * noise
+    } else {
+        0.0
+    };
+    let k_soft = sf
+        .segments
+        .iter()
+        .map(|s| s.stiffness)
+        .fold(sf.stiffness, f64::min);
+    Prediction {
+        radius,
+        force_noise_n,
+        travel_m: c.force_setpoint / k_soft,
+        bound_m: c.force_bound,
+    }
 }

@@ -36,6 +36,22 @@ use shared::scenario::StiffnessSpec;
 /// stiffness's: k_t = k·tan(tilt), and 0.1 covers tilts up to 6°.
 const TILT_PRIOR: f64 = 0.1;
 
+/// The gain scale the adaptive laws use at control period `dt` on a surface
+/// of stiffness `k` once the estimate has converged (k̂ = k): with
+/// `r = reference·reference_period_s/dt` and `r_h` likewise,
+/// `min(r/k, max_scale)` below r, 1 up to r_h, `r_h/k` above.
+pub fn gain_scale(spec: &StiffnessSpec, dt: f64, k: f64) -> f64 {
+    let r = spec.reference * spec.reference_period_s / dt;
+    let rh = spec.reference_high * spec.reference_period_s / dt;
+    if k < r {
+        (r / k).min(spec.max_scale)
+    } else if k <= rh {
+        1.0
+    } else {
+        rh / k
+    }
+}
+
 /// The recursive least-squares stiffness estimator of one force channel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StiffnessEstimator {

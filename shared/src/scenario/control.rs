@@ -419,9 +419,9 @@ impl Default for StiffnessSpec {
         Self {
             enabled: true,
             reference: 1e4,
-            reference_high: 3e4,
+            reference_high: 2e4,
             reference_period_s: 1e-3,
-            max_scale: 10.0,
+            max_scale: 2.0,
             time_constant_s: 0.1,
             prior_std: 1e6,
             min: 1e2,
