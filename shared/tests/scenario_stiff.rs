@@ -1,0 +1,132 @@
+//! The keys for real surfaces: stiffness segments, the controller's own
+//! model, the delayed-command device and the stiffness estimator. Each bad
+//! value is refused with the key, the value and the rule, and the run does not
+//! start; the shipped scenario files load.
+
+use std::path::Path;
+
+use shared::{Scenario, ScenarioError};
+
+fn paper() -> String {
+    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/paper.toml"))
+        .expect("paper.toml")
+}
+
+fn errors(extra_surface: &str, extra: &str) -> String {
+    let text = paper().replacen(
+        "friction_viscous = 0.0\n",
+        &format!("friction_viscous = 0.0\n{extra_surface}"),
+        1,
+    ) + extra;
+    match Scenario::parse(&text, "test") {
+        Ok(_) => String::new(),
+        Err(ScenarioError::Invalid { errors, .. }) => errors
+            .iter()
+            .map(ToString::to_string)
+            .collect::<Vec<_>>()
+            .join("\n"),
+        Err(e) => format!("{e}"),
+    }
+}
+
+#[test]
+fn shipped_scenarios_load() {
+    for f in [
+        "foam-plate",
+        "tilted",
+        "stiff-noisy",
+        "hard-10khz",
+        "delayed",
+    ] {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../scenarios/{f}.toml"));
+        let s = Scenario::load(&p).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert_eq!(s.name, f);
+    }
+}
+
+#[test]
+fn good_segments_model_and_delay_are_accepted() {
+    let e = errors(
+        "[[surface.segment]]\nfrom = -0.75\nstiffness = 5e4\n[[surface.segment]]\nfrom = -0.7\nstiffness = 1e3\ndamping = 2.0\n",
+        "\n[device]\ncommand_delay_periods = 2\n[controller.model]\nsurface_normal = [0.0, 2.0]\nsurface_offset = 0.4\n",
+    );
+    assert_eq!(e, "");
+}
+
+#[test]
+fn segments_out_of_order_or_out_of_range_are_named() {
+    let e = errors(
+        "[[surface.segment]]\nfrom = -0.7\nstiffness = 5e4\n[[surface.segment]]\nfrom = -0.75\nstiffness = 2e6\ndamping = -1.0\n",
+        "",
+    );
+    assert!(e.contains("`surface.segment[1].from`: -0.75"), "{e}");
+    assert!(e.contains("must be > surface.segment[0].from"), "{e}");
+    assert!(e.contains("`surface.segment[1].stiffness`: 2000000"), "{e}");
+    assert!(e.contains("`surface.segment[1].damping`: -1"), "{e}");
+    let many = "[[surface.segment]]\nfrom = 0.0\nstiffness = 1e4\n".repeat(9);
+    let e = errors(&many, "");
+    assert!(
+        e.contains("`surface.segment`: 9 entries (at most 8 segments)"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_stiff_segment_needs_its_substeps() {
+    // 1e6 N/m is fine with 10 substeps at 1 kHz, but not with 1.
+    let text = paper()
+        .replacen("substeps = 10", "substeps = 1", 1)
+        .replacen(
+            "friction_viscous = 0.0\n",
+            "friction_viscous = 0.0\n[[surface.segment]]\nfrom = -0.8\nstiffness = 1e6\n",
+            1,
+        );
+    let e = Scenario::parse(&text, "test")
+        .expect_err("refused")
+        .to_string();
+    assert!(e.contains("timing.substeps"), "{e}");
+}
+
+#[test]
+fn device_delay_beyond_the_limit_is_named() {
+    let e = errors("", "\n[device]\ncommand_delay_periods = 17\n");
+    assert!(
+        e.contains("`device.command_delay_periods`: 17 (must be between 0 and 16 periods)"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_bad_controller_model_is_named() {
+    let e = errors(
+        "",
+        "\n[controller.model]\nsurface_normal = [0.0, 0.0]\nsurface_offset = nan\n[controller.model.arm]\nm1 = -0.2\n",
+    );
+    assert!(e.contains("`controller.model.surface_normal`"), "{e}");
+    assert!(e.contains("`controller.model.surface_offset`"), "{e}");
+    assert!(e.contains("`controller.model.arm.m1`: -0.2"), "{e}");
+}
+
+#[test]
+fn bad_stiffness_estimator_keys_are_named() {
+    let e = errors(
+        "",
+        "\n[controller.stiffness]\nmin = 1e5\nmax = 1e3\nreference_high = 10.0\ntime_constant_s = 1e-5\n",
+    );
+    assert!(
+        e.contains(
+            "`controller.stiffness.max`: 1000 (must be >= controller.stiffness.min = 100000)"
+        ),
+        "{e}"
+    );
+    assert!(
+        e.contains(
+            "`controller.stiffness.reference_high`: 10 (must be >= controller.stiffness.reference"
+        ),
+        "{e}"
+    );
+    assert!(
+        e.contains("`controller.stiffness.time_constant_s`: 0.00001 (must be >= timing.period_s"),
+        "{e}"
+    );
+}

@@ -1,0 +1,34 @@
+//! `docs/RESULTS.md` is in step with the code: the page is regenerated (with
+//! the envelope sweep reduced to its 1 kHz cells and the 10 kHz ends, so the
+//! test stays short) and every line it has must appear, in the same order, in
+//! the committed page. A change to a law, a metric or a scenario that moves
+//! any figure makes this fail until `fnnpid results` is run again.
+
+use std::path::Path;
+
+use tools::results::{generate_with, Inputs};
+
+#[test]
+fn committed_results_page_matches_a_regenerated_one() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    std::env::set_current_dir(&root).expect("workspace root");
+    let page = generate_with(
+        &Inputs {
+            paper: "scenarios/paper.toml".into(),
+            disturbance: "scenarios/paper-disturbance.toml".into(),
+            threads: 2,
+        },
+        false,
+    )
+    .expect("results");
+    let committed = std::fs::read_to_string("docs/RESULTS.md").expect("docs/RESULTS.md");
+    let mut lines = committed.lines();
+    for (n, want) in page.markdown.lines().enumerate() {
+        assert!(
+            lines.any(|l| l == want),
+            "docs/RESULTS.md is stale: line {} of the regenerated page is not in it (in order):\n{want}\n\
+             regenerate it with `cargo run --release -p tools --bin fnnpid -- results`",
+            n + 1
+        );
+    }
+}
