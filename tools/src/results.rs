@@ -1031,7 +1031,7 @@ impl Prediction {
                 fmt_num(1e3 * self.bound_m)
             ));
         }
-        if !(self.radius < 1.0) {
+        if self.radius >= 1.0 || self.radius.is_nan() {
             return Some(format!("unstable (ρ = {:.3})", self.radius));
         }
         let peak = NOISE_PEAK_SIGMAS * (noise * noise + self.force_noise_n.powi(2)).sqrt();
