@@ -273,8 +273,13 @@ impl Controller {
         // Force channel: normal shift δ of the reference, bounded. The
         // adaptive laws scale its gains by reference / k̂ (docs/MODEL.md §21).
         let scale = if self.force_active {
-            self.stiffness
-                .update(obs.f_n, self.normal.dot(&p), self.tangent.dot(&p));
+            let consecutive = matches!(self.prev_tick, Some(t) if obs.tick == t.wrapping_add(1));
+            self.stiffness.observe(
+                obs.f_n,
+                self.normal.dot(&p),
+                self.tangent.dot(&p),
+                consecutive,
+            );
             if self.scale_force {
                 self.stiffness.gain_scale()
             } else {

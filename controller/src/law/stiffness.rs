@@ -98,10 +98,19 @@ impl StiffnessEstimator {
     /// Feeds one tick: measured normal force `f_n` (N) and the tip position
     /// along the believed normal `pn` and tangent `pt` (m).
     pub fn update(&mut self, f_n: f64, pn: f64, pt: f64) {
+        self.observe(f_n, pn, pt, true);
+    }
+
+    /// Like [`Self::update`], but fits only when `consecutive` (this state
+    /// follows the previous one by exactly one period); otherwise the
+    /// state only becomes the start of the next increment. Increments over a
+    /// gap, a repeated or an older state mix periods and were measured to
+    /// raise the force error under injected transport faults.
+    pub fn observe(&mut self, f_n: f64, pn: f64, pt: f64, consecutive: bool) {
         if !(f_n.is_finite() && pn.is_finite() && pt.is_finite()) {
             return;
         }
-        if let Some([f0, n0, t0]) = self.prev {
+        if let (true, Some([f0, n0, t0])) = (consecutive, self.prev) {
             let excited = (self.f_ref - f_n).abs() > self.dead_zone;
             if f_n > self.f_min && f0 > self.f_min && excited {
                 self.fit([-(pn - n0), pt - t0], f_n - f0);

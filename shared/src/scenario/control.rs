@@ -421,7 +421,7 @@ impl Default for StiffnessSpec {
             reference: 1e4,
             reference_high: 2e4,
             reference_period_s: 1e-3,
-            max_scale: 2.0,
+            max_scale: 1.0,
             time_constant_s: 0.1,
             prior_std: 1e6,
             min: 1e2,
