@@ -108,10 +108,20 @@ fn a_bad_controller_model_is_named() {
 }
 
 #[test]
+fn a_time_constant_shorter_than_the_period_is_valid() {
+    // The estimator clamps it to one period; a long-period scenario with the
+    // default 0.1 s must stay valid.
+    assert_eq!(
+        errors("", "\n[controller.stiffness]\ntime_constant_s = 1e-5\n"),
+        ""
+    );
+}
+
+#[test]
 fn bad_stiffness_estimator_keys_are_named() {
     let e = errors(
         "",
-        "\n[controller.stiffness]\nmin = 1e5\nmax = 1e3\nreference_high = 10.0\ntime_constant_s = 1e-5\n",
+        "\n[controller.stiffness]\nmin = 1e5\nmax = 1e3\nreference_high = 10.0\ntime_constant_s = -1.0\n",
     );
     assert!(
         e.contains(
@@ -126,7 +136,7 @@ fn bad_stiffness_estimator_keys_are_named() {
         "{e}"
     );
     assert!(
-        e.contains("`controller.stiffness.time_constant_s`: 0.00001 (must be >= timing.period_s"),
+        e.contains("`controller.stiffness.time_constant_s`: -1"),
         "{e}"
     );
 }

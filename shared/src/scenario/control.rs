@@ -400,7 +400,8 @@ pub struct StiffnessSpec {
     pub reference_period_s: f64,
     /// Largest gain scale (on soft surfaces: travel and normal tracking).
     pub max_scale: f64,
-    /// Forgetting time constant of the least-squares fit (s).
+    /// Forgetting time constant of the least-squares fit (s); shorter than a
+    /// period acts as one period.
     pub time_constant_s: f64,
     /// Prior standard deviation of the estimate (N/m per N of force noise):
     /// bounds the fit's covariance, so a tick without motion moves it little.
@@ -458,17 +459,9 @@ impl StiffnessSpec {
                 ),
             );
         }
-        if v.in_range(&k("time_constant_s"), self.time_constant_s, 0.0, 1e3, "s") {
-            v.check(
-                self.time_constant_s >= timing.period_s,
-                &k("time_constant_s"),
-                self.time_constant_s,
-                &format!(
-                    "must be >= timing.period_s = {} s (at least one period)",
-                    timing.period_s
-                ),
-            );
-        }
+        // Shorter than a period acts as one period (the estimator clamps it),
+        // so a scenario with a long period stays valid with the default.
+        v.in_range(&k("time_constant_s"), self.time_constant_s, 0.0, 1e3, "s");
         if v.in_range(&k("reference_high"), self.reference_high, 1.0, 1e9, "N/m") {
             v.check(
                 self.reference_high >= self.reference,
