@@ -12,7 +12,7 @@ use anyhow::{bail, Result};
 use nalgebra::Vector2;
 use plant_sim::{Plant, PlantSample};
 use shared::clock::{poll_until, sleep_until};
-use shared::msg::{state_flags as sf, JointCommand, PlantState};
+use shared::msg::{state_flags as sf, PlantState};
 use shared::ports::{Handshake, PlantPorts};
 use shared::safety::{CommandGuard, Refusal};
 use shared::scenario::RuntimeSpec;

@@ -436,7 +436,7 @@ impl Default for StiffnessSpec {
 }
 
 impl StiffnessSpec {
-    fn validate(&self, v: &mut Validator, timing: &Timing) {
+    fn validate(&self, v: &mut Validator) {
         let k = |f: &str| format!("controller.stiffness.{f}");
         let lo = v.in_range(&k("min"), self.min, 1.0, 1e9, "N/m");
         let hi = v.in_range(&k("max"), self.max, 1.0, 1e9, "N/m");
@@ -588,7 +588,7 @@ impl ChannelSpec {
 }
 
 impl ControllerSpec {
-    pub(super) fn validate(&self, v: &mut Validator, timing: &Timing) {
+    pub(super) fn validate(&self, v: &mut Validator) {
         v.in_range(
             "controller.torque_limit",
             self.torque_limit,
@@ -607,7 +607,7 @@ impl ControllerSpec {
         self.position.validate(v, "position");
         self.force.validate(v, "force");
         self.rbf.validate(v);
-        self.stiffness.validate(v, timing);
+        self.stiffness.validate(v);
         self.model.validate(v);
     }
 }
@@ -634,12 +634,7 @@ mod tests {
 
     fn errors(s: &ControllerSpec) -> Vec<String> {
         let mut v = Validator::default();
-        let timing = Timing {
-            period_s: 0.001,
-            substeps: 10,
-            duration_s: 1.0,
-        };
-        s.validate(&mut v, &timing);
+        s.validate(&mut v);
         match v.finish() {
             Ok(()) => Vec::new(),
             Err(e) => e.iter().map(ToString::to_string).collect(),

@@ -127,7 +127,7 @@ impl ScenarioSpec {
             d.validate(&mut v, i, &self.timing);
         }
         self.trajectory.validate(&mut v, &self.arm, &self.timing);
-        self.controller.validate(&mut v, &self.timing);
+        self.controller.validate(&mut v);
         self.runtime.validate(&mut v, &self.timing);
         self.device.validate(&mut v);
         v.finish()
