@@ -160,32 +160,11 @@ pub fn apply(req: RtRequest) -> (RtReport, Option<shared::pm_qos::CpuLatencyRequ
 }
 
 fn pin_to(cpu: usize) -> Result<(), String> {
-    if cpu >= libc::CPU_SETSIZE as usize {
-        return Err(format!("CPU {cpu} is beyond CPU_SETSIZE"));
-    }
-    // SAFETY: `set` is a plain bitmask initialised by CPU_ZERO; pid 0 is this thread.
-    unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        libc::CPU_ZERO(&mut set);
-        libc::CPU_SET(cpu, &mut set);
-        if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
-            return Err(std::io::Error::last_os_error().to_string());
-        }
-    }
-    Ok(())
+    shared::affinity::pin_to(&[cpu])
 }
 
 fn current_cpus() -> Vec<usize> {
-    // SAFETY: as in `pin_to`; the kernel fills `set`.
-    unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
-            return Vec::new();
-        }
-        (0..libc::CPU_SETSIZE as usize)
-            .filter(|&c| libc::CPU_ISSET(c, &set))
-            .collect()
-    }
+    shared::affinity::usable_cpus()
 }
 
 fn current_policy() -> (String, i32) {

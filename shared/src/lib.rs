@@ -16,6 +16,7 @@
 //! * [`process`]: the real-time settings of a plant's loop, and (feature
 //!   `cli`) the `main` every process binary shares;
 //! * [`pm_qos`]: the CPU-latency request every process on a clock holds;
+//! * [`affinity`]: reading and pinning the calling thread's CPUs;
 //! * [`safety`]: the plant's command guard and the controller's input policy,
 //!   pure state machines every peer and the fault simulation run.
 //!
@@ -27,6 +28,7 @@
 //! belong to the processes.
 #![deny(missing_docs)]
 
+pub mod affinity;
 pub mod clock;
 pub mod mode;
 pub mod msg;

@@ -73,40 +73,11 @@ fn list(c: &[usize]) -> String {
         .join(",")
 }
 
-/// The CPUs this process may run on.
-pub fn usable_cpus() -> Vec<usize> {
-    // SAFETY: `set` is a plain bitmask the kernel fills; pid 0 is this thread.
-    unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
-            return Vec::new();
-        }
-        (0..libc::CPU_SETSIZE as usize)
-            .filter(|&c| libc::CPU_ISSET(c, &set))
-            .collect()
-    }
-}
-
-/// A CPU set of `cpus` (those beyond `CPU_SETSIZE` are left out).
-pub fn cpu_set(cpus: &[usize]) -> libc::cpu_set_t {
-    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET stays in bounds.
-    unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        libc::CPU_ZERO(&mut set);
-        for &c in cpus.iter().filter(|&&c| c < libc::CPU_SETSIZE as usize) {
-            libc::CPU_SET(c, &mut set);
-        }
-        set
-    }
-}
+pub use shared::affinity::{cpu_set, usable_cpus};
 
 /// Pins the calling thread (the launcher) to `cpus`; best effort.
 pub fn pin_self(cpus: &[usize]) {
-    let set = cpu_set(cpus);
-    // SAFETY: `set` is a valid cpu_set_t; pid 0 is this thread.
-    unsafe {
-        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
-    }
+    let _ = shared::affinity::pin_to(cpus);
 }
 
 #[cfg(test)]

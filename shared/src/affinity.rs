@@ -1,0 +1,59 @@
+//! CPU affinity of the calling thread: which CPUs it may use, and pinning it.
+//! The controller pins its loop (`runtime.cpu`), the launcher places its
+//! children (lockstep placement); both read and set affinity here.
+
+/// The CPUs the calling thread may run on, ascending (empty if unreadable).
+pub fn usable_cpus() -> Vec<usize> {
+    // SAFETY: `set` is a plain bitmask the kernel fills; pid 0 is this thread.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return Vec::new();
+        }
+        (0..libc::CPU_SETSIZE as usize)
+            .filter(|&c| libc::CPU_ISSET(c, &set))
+            .collect()
+    }
+}
+
+/// A CPU set of `cpus` (those at or beyond `CPU_SETSIZE` are left out).
+pub fn cpu_set(cpus: &[usize]) -> libc::cpu_set_t {
+    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET stays in bounds.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_ZERO(&mut set);
+        for &c in cpus.iter().filter(|&&c| c < libc::CPU_SETSIZE as usize) {
+            libc::CPU_SET(c, &mut set);
+        }
+        set
+    }
+}
+
+/// Pins the calling thread to `cpus`; the error names the CPUs and the cause.
+pub fn pin_to(cpus: &[usize]) -> Result<(), String> {
+    if let Some(c) = cpus.iter().find(|&&c| c >= libc::CPU_SETSIZE as usize) {
+        return Err(format!("CPU {c} is beyond CPU_SETSIZE"));
+    }
+    let set = cpu_set(cpus);
+    // SAFETY: `set` is a valid cpu_set_t; pid 0 is this thread.
+    if unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) } != 0 {
+        return Err(std::io::Error::last_os_error().to_string());
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pinning_to_the_usable_cpus_keeps_them() {
+        let cpus = usable_cpus();
+        assert!(!cpus.is_empty());
+        pin_to(&cpus).unwrap();
+        assert_eq!(usable_cpus(), cpus);
+        assert!(pin_to(&[libc::CPU_SETSIZE as usize])
+            .unwrap_err()
+            .contains("CPU_SETSIZE"));
+    }
+}
