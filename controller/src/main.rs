@@ -12,6 +12,7 @@
 //! stopped by SIGINT/SIGTERM (timing files are still written).
 
 mod clock;
+mod hlog;
 mod origin;
 mod rt;
 mod runtime;
