@@ -117,7 +117,7 @@ fn bench_quick_writes_every_figure() {
         "jitter.spin_off_over_cyclictest_laptop.p99",
         "jitter.cyclictest_laptop_over_cyclictest.p99",
         "jitter.sleep_off_over_sleep.p99",
-        "ipc.loop_minus_plant_step_over_iceoryx2_p50",
+        "ipc.loop_minus_plant_step_p50_ns",
         "rate.max_clean_hz",
         "lockstep.ticks_per_s",
         "lockstep.inprocess_ticks_per_s",
@@ -126,6 +126,22 @@ fn bench_quick_writes_every_figure() {
         "machine.cores",
     ] {
         finite(&v, f);
+    }
+    // The round trip without the plant's step subtracts the compute stage's
+    // median step from the round-trip stage's median: on a noisy machine the
+    // difference can reach 0, and the ratio is then invalid (null), never a
+    // number that could meet the target.
+    let ipc_only = get(&v, "ipc.loop_minus_plant_step_p50_ns")
+        .as_f64()
+        .unwrap();
+    let r = get(&v, "ipc.loop_minus_plant_step_over_iceoryx2_p50");
+    if ipc_only > 0.0 {
+        finite(&v, "ipc.loop_minus_plant_step_over_iceoryx2_p50");
+    } else {
+        assert!(
+            r.is_null(),
+            "a zero difference gives an invalid ratio, not {r}"
+        );
     }
     // The loaded floor: cyclictest beside the rest of the loop (two CPUs or more).
     if get(&v, "machine.cores").as_u64().unwrap_or(1) >= 2 {
