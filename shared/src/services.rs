@@ -257,7 +257,14 @@ pub fn open_observer<T: Debug + ZeroCopySend + 'static>(
     service: Service,
     buffer: usize,
 ) -> Result<Factory<T>, ServiceError> {
-    build::<T>(node, prefix, service, None).or_else(|_| open::<T>(node, prefix, service, buffer))
+    build::<T>(node, prefix, service, None).or_else(|_| {
+        match open::<T>(node, prefix, service, buffer) {
+            // Created by a peer with a smaller buffer between the two calls:
+            // take it as it is.
+            Err(ServiceError::BufferMismatch { .. }) => build::<T>(node, prefix, service, None),
+            r => r,
+        }
+    })
 }
 
 /// Opens `service`; with `create_buffer` creates it when missing (with that
