@@ -62,7 +62,9 @@ fn run(
 ) {
     let scenario = env.path("scenario.toml");
     scenario_with(&scenario, |s| {
-        s.timing.duration_s = 3.0;
+        // Lockstep runs about 100 k ticks/s: give it as long a wall time as
+        // the 3 s realtime run, so the loops are alive when looked at.
+        s.timing.duration_s = if mode == "lockstep" { 300.0 } else { 3.0 };
         s.runtime.max_consecutive_misses = Some(0);
         s.runtime.cpu_latency_us = cpu_latency;
     });
@@ -149,6 +151,11 @@ fn lockstep_and_off_hold_nothing() {
     let env = TestEnv::new("cpulatoff");
     let (seen, out, dir) = run(&env, "lockstep", None, &[]);
     assert!(out.status.success(), "{}", show(&out));
+    // Holding nothing proves something only if the loops were looked at.
+    assert!(
+        seen.iter().any(|(n, _)| n == "controller") && seen.iter().any(|(n, _)| n == "plant_sim"),
+        "the lockstep loops were not seen running: {seen:?}"
+    );
     assert!(
         seen.iter().all(|(_, h)| !h),
         "lockstep held a request: {seen:?}"
