@@ -118,7 +118,7 @@ enum Clock {
 
 // The contract's clock (CLOCK_MONOTONIC, ns) and the SIGINT/SIGTERM stop flag.
 pub use shared::process::now_ns;
-use shared::process::{install_stop_signals as install_signals, stop_signal};
+use shared::process::{stop_signal, Usage};
 
 /// Absolute sleep on `CLOCK_MONOTONIC`; returns early on a stop request.
 pub fn sleep_until(t_ns: u64) {
@@ -381,10 +381,6 @@ fn run_loop<D: Device>(
     Ok(Outcome::Completed)
 }
 
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-struct Usage(String);
-
 fn run<D: Device>(args: &Args, make: impl FnOnce(&Scenario) -> D) -> Result<ExitCode> {
     let clock = match args.mode {
         None => args.clock,
@@ -447,28 +443,7 @@ fn run<D: Device>(args: &Args, make: impl FnOnce(&Scenario) -> D) -> Result<Exit
 /// from the scenario, runs, and maps the outcome to the exit code (0 run ended,
 /// 1 run-time failure, 2 bad arguments or scenario, 128 + signal).
 pub fn main<D: Device>(make: impl FnOnce(&Scenario) -> D) -> ExitCode {
-    let args = match Args::try_parse() {
-        Ok(a) => a,
-        Err(e) => {
-            let _ = e.print();
-            return if e.use_stderr() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::SUCCESS
-            };
-        }
-    };
-    install_signals();
-    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
-    match run(&args, make) {
-        Ok(code) => code,
-        Err(e) => {
-            eprintln!("hwio: error: {e:#}");
-            if e.downcast_ref::<Usage>().is_some() {
-                ExitCode::from(2)
-            } else {
-                ExitCode::from(1)
-            }
-        }
-    }
+    shared::process::main::<Args>("hwio", &shared::signal::STOP_SIGNALS, |args| {
+        run(args, make)
+    })
 }
