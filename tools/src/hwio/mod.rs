@@ -10,14 +10,11 @@ use std::process::ExitCode;
 
 use anyhow::{bail, Context, Result};
 use clap::Parser;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::port::update_connections::UpdateConnections;
-use iceoryx2::prelude::Node;
-use shared::msg::{state_flags as sf, JointCommand, PlantState};
+use shared::msg::{state_flags as sf, PlantState};
+use shared::ports::{Handshake, PlantPorts};
 use shared::safety::CommandGuard;
 use shared::scenario::RuntimeSpec;
-use shared::services::{self, Factory, Ipc, Service, LOOP_BUFFER};
+use shared::services;
 use shared::Scenario;
 
 /// One reading of the device's sensors, in the contract's units and frame
@@ -142,87 +139,6 @@ pub fn sleep_until(t_ns: u64) {
     }
 }
 
-/// The contract's ports, created in handshake order.
-struct Ports {
-    prefix: String,
-    command_service: Factory<JointCommand>,
-    state_service: Factory<PlantState>,
-    command: Subscriber<Ipc, JointCommand, ()>,
-    state: Publisher<Ipc, PlantState, ()>,
-    _node: Node<Ipc>,
-}
-
-impl Ports {
-    fn open(prefix: &str, logger_buffer: usize) -> Result<Self> {
-        let node = services::node("hwio")?;
-        let state_service = services::open_state(&node, prefix, logger_buffer)?;
-        let command_service = services::open_command(&node, prefix, logger_buffer)?;
-        let command =
-            services::subscriber(&command_service, prefix, Service::Command, LOOP_BUFFER)?;
-        let state = services::publisher(&state_service, prefix, Service::State)?;
-        Ok(Self {
-            prefix: prefix.to_string(),
-            command_service,
-            state_service,
-            command,
-            state,
-            _node: node,
-        })
-    }
-
-    /// Waits for the controller's `command` publisher and `subscribers`
-    /// subscribers on `state`; false on a stop request.
-    /// Lets iceoryx2 map or release the connections of subscribers that joined
-    /// or left (a logger restarting) now, between cycles, rather than inside
-    /// the next state's `send()`. Best effort: a failure shows again there.
-    fn update_connections(&self) {
-        let _ = self.state.update_connections();
-        let _ = self.command.update_connections();
-    }
-
-    fn wait_for_controller(&self, subscribers: usize, timeout_ms: u64) -> Result<bool> {
-        eprintln!(
-            "hwio: waiting for a controller on `{}/command` and {subscribers} subscriber(s) on `{}/state` ...",
-            self.prefix, self.prefix
-        );
-        let deadline = now_ns() + timeout_ms * 1_000_000;
-        loop {
-            let (pubs, _) = services::peers(&self.command_service);
-            let (_, subs) = services::peers(&self.state_service);
-            if pubs >= 1 && subs >= subscribers {
-                return Ok(true);
-            }
-            if stop_signal().is_some() {
-                return Ok(false);
-            }
-            if now_ns() >= deadline {
-                bail!(
-                    "no controller on `{}/command` within {timeout_ms} ms (runtime.startup_timeout_ms)",
-                    self.prefix
-                );
-            }
-            std::thread::sleep(std::time::Duration::from_millis(1));
-        }
-    }
-
-    fn publish(&self, s: PlantState) -> Result<()> {
-        self.state
-            .send_copy(s)
-            .map(|_| ())
-            .map_err(|e| anyhow::anyhow!("{e:?}"))
-            .with_context(|| format!("cannot publish on `{}/state`", self.prefix))
-    }
-
-    fn next_command(&self) -> Result<Option<JointCommand>> {
-        Ok(self
-            .command
-            .receive()
-            .map_err(|e| anyhow::anyhow!("{e:?}"))
-            .with_context(|| format!("cannot receive on `{}/command`", self.prefix))?
-            .map(|s| *s.payload()))
-    }
-}
-
 /// Counters printed at the end.
 #[derive(Debug, Default, Clone, Copy)]
 struct Counters {
@@ -269,7 +185,7 @@ fn state_msg(tick: u64, t: f64, s: &Sensors, safe: bool) -> PlantState {
 /// answering tick `k` (lockstep: until the timeout, an error; device clock:
 /// until [`COMMAND_WINDOW`] of the period), then writes the actuators.
 fn run_loop<D: Device>(
-    ports: &Ports,
+    ports: &PlantPorts,
     scenario: &Scenario,
     clock: Clock,
     dev: &mut D,
@@ -390,11 +306,22 @@ fn run<D: Device>(args: &Args, make: impl FnOnce(&Scenario) -> D) -> Result<Exit
     services::validate_prefix(&args.prefix).map_err(Usage)?;
     let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
     let mut dev = make(&scenario);
-    let ports = Ports::open(
+    let ports = PlantPorts::open(
+        "hwio",
         &args.prefix,
         scenario.runtime.logger_buffer_for(clock == Clock::Lockstep),
     )?;
-    if !ports.wait_for_controller(args.wait_subscribers, scenario.runtime.startup_timeout_ms)? {
+    eprintln!(
+        "hwio: waiting for a controller on `{p}/command` and {n} subscriber(s) on `{p}/state` ...",
+        p = args.prefix,
+        n = args.wait_subscribers
+    );
+    let handshake = ports.wait_for_controller(
+        args.wait_subscribers,
+        scenario.runtime.startup_timeout_ms,
+        || true,
+    )?;
+    if handshake != Handshake::Ready {
         println!("hwio: stopping: signal before start");
         return Ok(ExitCode::from(130));
     }
