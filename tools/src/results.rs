@@ -975,21 +975,10 @@ pub fn run_cell(
         case: s.name.clone(),
         source,
     })?;
-    let mut finite = true;
-    let mut max_dev: f64 = 0.0;
-    for r in &recs {
-        finite &=
-            r.x.iter()
-                .chain(&r.q)
-                .chain(&r.dq)
-                .chain(&r.tau)
-                .all(|v| v.is_finite())
-                && r.f_n.is_finite();
-        max_dev = max_dev.max((r.x_cmd[0] - r.x[0]).hypot(r.x_cmd[1] - r.x[1]));
-    }
+    let (bounded, _) = sim::bounded(&recs);
     let m = Metrics::compute(&recs, &s);
     Ok(CellRun {
-        bounded: finite && max_dev <= SWEEP_MAX_DEVIATION_M,
+        bounded,
         settling_s: m.force_settling_s,
         force_iae: m.force_iae,
     })

@@ -140,6 +140,25 @@ impl SweepRow {
     }
 }
 
+/// Whether a run stayed bounded (every state and torque finite, the tip
+/// within [`SWEEP_MAX_DEVIATION_M`] of its commanded position), and that
+/// largest deviation (m): the sweeps' rule for "did not diverge".
+pub fn bounded(recs: &[TickRecord]) -> (bool, f64) {
+    let mut finite = true;
+    let mut max_dev: f64 = 0.0;
+    for r in recs {
+        finite &=
+            r.x.iter()
+                .chain(&r.q)
+                .chain(&r.dq)
+                .chain(&r.tau)
+                .all(|v| v.is_finite())
+                && r.f_n.is_finite();
+        max_dev = max_dev.max((r.x_cmd[0] - r.x[0]).hypot(r.x_cmd[1] - r.x[1]));
+    }
+    (finite && max_dev <= SWEEP_MAX_DEVIATION_M, max_dev)
+}
+
 /// One sweep point: `base` with the surface stiffness, the force set-point and
 /// the sensor noise replaced.
 pub fn sweep_point(
@@ -161,28 +180,17 @@ pub fn sweep_point(
         ),
     )?;
     let recs = run_collect(&s, kind)?;
-    let mut finite = true;
-    let mut max_dev: f64 = 0.0;
-    let mut max_f: f64 = 0.0;
-    for r in &recs {
-        finite &=
-            r.x.iter()
-                .chain(&r.q)
-                .chain(&r.dq)
-                .chain(&r.tau)
-                .all(|v| v.is_finite())
-                && r.f_n.is_finite();
-        max_dev = max_dev.max((r.x_cmd[0] - r.x[0]).hypot(r.x_cmd[1] - r.x[1]));
-        if r.t >= SWEEP_SETTLE_S {
-            max_f = max_f.max((r.f_n - r.f_ref).abs());
-        }
-    }
+    let (bounded, max_dev) = bounded(&recs);
+    let max_f = recs
+        .iter()
+        .filter(|r| r.t >= SWEEP_SETTLE_S)
+        .fold(0.0_f64, |m, r| m.max((r.f_n - r.f_ref).abs()));
     Ok(SweepRow {
         controller: kind.name().to_string(),
         stiffness,
         setpoint,
         noise,
-        bounded: finite && max_dev <= SWEEP_MAX_DEVIATION_M,
+        bounded,
         max_deviation_m: max_dev,
         max_force_err_after_3s_n: max_f,
         metrics: Metrics::compute(&recs, &s),
