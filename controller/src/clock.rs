@@ -107,10 +107,7 @@ pub struct HistSet {
 impl HistSet {
     /// Pre-sized histograms (1 ns to [`HIST_MAX_NS`], 3 significant digits).
     pub fn new() -> Self {
-        let h = || {
-            Histogram::new_with_bounds(1, HIST_MAX_NS, 3)
-                .expect("constant histogram bounds satisfy hdrhistogram's rules")
-        };
+        let h = ns_histogram;
         Self {
             lateness: h(),
             compute: h(),

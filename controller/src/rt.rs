@@ -101,7 +101,7 @@ pub fn apply(req: RtRequest) -> (RtReport, Option<shared::pm_qos::CpuLatencyRequ
     let latency = shared::process::cpu_latency_request(cpu_latency_us, &mut degraded);
 
     if let Some(c) = cpu {
-        if let Err(e) = pin_to(c) {
+        if let Err(e) = shared::affinity::pin_to(&[c]) {
             degraded.push(format!("CPU affinity to CPU {c} refused: {e}"));
         }
     }
@@ -144,7 +144,7 @@ pub fn apply(req: RtRequest) -> (RtReport, Option<shared::pm_qos::CpuLatencyRequ
     let granted = RtGranted {
         policy,
         priority: prio,
-        cpus: current_cpus(),
+        cpus: shared::affinity::usable_cpus(),
         mlockall: locked,
         prefault_stack_bytes: prefaulted,
         cpu_latency_us: latency.as_ref().and_then(|r| r.effective_us()),
@@ -157,14 +157,6 @@ pub fn apply(req: RtRequest) -> (RtReport, Option<shared::pm_qos::CpuLatencyRequ
         },
         latency,
     )
-}
-
-fn pin_to(cpu: usize) -> Result<(), String> {
-    shared::affinity::pin_to(&[cpu])
-}
-
-fn current_cpus() -> Vec<usize> {
-    shared::affinity::usable_cpus()
 }
 
 fn current_policy() -> (String, i32) {

@@ -22,6 +22,7 @@
 use anyhow::{bail, Result};
 use controller::{ControlOutput, Controller, Observation};
 use nalgebra::Vector2;
+use shared::clock::poll_until;
 use shared::msg::{
     command_flags as cf, telemetry_flags as tf, JointCommand, PlantState, Telemetry,
 };
@@ -95,16 +96,6 @@ const SAFE_STOP_LINGER_PERIODS: u64 = 3;
 /// Triggered mode: wake this long before a state is due and poll from there
 /// (a sleeping thread's wake-up costs ~100 µs on the reference machine).
 const TRIGGER_MARGIN_NS: u64 = 150_000;
-
-/// [`shared::clock::poll_until`] (spin, yield, short sleeps) with this
-/// loop's error type.
-fn poll_until<T>(
-    spin_ns: u64,
-    deadline_ns: u64,
-    f: impl FnMut() -> Result<Option<T>>,
-) -> Result<Option<T>> {
-    shared::clock::poll_until(spin_ns, deadline_ns, f)
-}
 
 /// An output with the tick, stamp and sample time of the state it answers.
 type Sent = (ControlOutput, u64, u64, f64);
@@ -194,7 +185,7 @@ impl Loop {
     }
 
     fn stopped(&self) -> Option<Outcome> {
-        shared::process::stop_signal().map(Outcome::Interrupted)
+        shared::signal::stop_signal().map(Outcome::Interrupted)
     }
 
     /// Waits until a plant publishes (or the start-up timeout).
@@ -204,7 +195,7 @@ impl Loop {
             self.ports.prefix
         );
         let deadline = now_ns() + self.cfg.rt.startup_timeout_ms * 1_000_000;
-        poll_until(0, deadline, || self.latest_state())
+        poll_until::<_, anyhow::Error>(0, deadline, || self.latest_state())
     }
 
     /// The newest state waiting; see [`Inbox::latest`] (check
@@ -240,7 +231,7 @@ impl Loop {
                 let inbox = &mut self.inbox;
                 let check = &mut self.check;
                 let last_reject = &mut self.last_reject;
-                poll_until(self.cfg.rt.poll_spin_ns, deadline, || {
+                poll_until::<_, anyhow::Error>(self.cfg.rt.poll_spin_ns, deadline, || {
                     while let Some(s) = inbox.next(&ports.state, &ports.prefix)? {
                         if inbox.new_plant.is_some() {
                             return Ok(Some(Arrival::NewPlant));
@@ -412,7 +403,7 @@ impl Loop {
                     if wake > now_ns() {
                         crate::clock::sleep_until(wake);
                     }
-                    poll_until(self.cfg.rt.poll_spin_ns, due + p / 2, || {
+                    poll_until::<_, anyhow::Error>(self.cfg.rt.poll_spin_ns, due + p / 2, || {
                         self.latest_state()
                     })?
                 }

@@ -23,9 +23,13 @@
 //! With the `cli` feature, [`Mode`] and [`scenario::ControllerKind`] are
 //! `clap::ValueEnum`s, so every command line parses them the same way.
 //!
-//! This crate does no I/O beyond reading a file it is asked to read and the
-//! iceoryx2 ports, and sets no timing policy: periods, deadlines and timeouts
-//! belong to the processes.
+//! Its I/O is what every peer must do the same way: reading the scenario
+//! file, the iceoryx2 ports, the real-time requests of a loop thread
+//! (SCHED_FIFO, `mlockall`, CPU affinity, `/dev/cpu_dma_latency`) and, in
+//! [`process::main`] (feature `cli`), a process's exit lines. Periods,
+//! deadlines and timeouts come from the scenario; the only timing constants
+//! here are the contract's defaults (`scenario::runtime`) and the polling
+//! wait's steps ([`clock`]).
 #![deny(missing_docs)]
 
 pub mod affinity;

@@ -52,10 +52,9 @@ impl<'de> Deserialize<'de> for CpuLatency {
                 f.write_str(WHAT)
             }
             fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<CpuLatency, E> {
-                match u32::try_from(v) {
-                    Ok(us) if us <= crate::pm_qos::MAX_CPU_LATENCY_US => Ok(CpuLatency::Us(us)),
-                    _ => Err(E::invalid_value(serde::de::Unexpected::Signed(v), &WHAT)),
-                }
+                u64::try_from(v)
+                    .map_err(|_| E::invalid_value(serde::de::Unexpected::Signed(v), &WHAT))
+                    .and_then(|u| self.visit_u64(u))
             }
             fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<CpuLatency, E> {
                 match u32::try_from(v) {
