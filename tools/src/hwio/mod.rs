@@ -89,19 +89,11 @@ struct Args {
     /// The run's mode, as `fnnpid run --plant` gives it: `lockstep` means
     /// `--clock lockstep`, `realtime` and `triggered` mean `--clock device`.
     #[arg(long, value_enum, conflicts_with = "clock")]
-    mode: Option<RunMode>,
+    mode: Option<Mode>,
     /// Start once `<prefix>/state` has this many subscribers (controller = 1,
     /// 2 also waits for a logger).
     #[arg(long, default_value_t = 1)]
     wait_subscribers: usize,
-}
-
-/// `--mode` of `fnnpid run`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-enum RunMode {
-    Lockstep,
-    Realtime,
-    Triggered,
 }
 
 /// Who owns the clock.
@@ -113,31 +105,12 @@ enum Clock {
     Lockstep,
 }
 
-// The contract's clock (CLOCK_MONOTONIC, ns) and the SIGINT/SIGTERM stop flag.
-pub use shared::process::now_ns;
-use shared::process::{stop_signal, Usage};
-
-/// Absolute sleep on `CLOCK_MONOTONIC`; returns early on a stop request.
-pub fn sleep_until(t_ns: u64) {
-    let ts = libc::timespec {
-        tv_sec: (t_ns / 1_000_000_000) as libc::time_t,
-        tv_nsec: (t_ns % 1_000_000_000) as libc::c_long,
-    };
-    // SAFETY: valid timespec; a null remainder is allowed with TIMER_ABSTIME.
-    while unsafe {
-        libc::clock_nanosleep(
-            libc::CLOCK_MONOTONIC,
-            libc::TIMER_ABSTIME,
-            &ts,
-            std::ptr::null_mut(),
-        )
-    } == libc::EINTR
-    {
-        if stop_signal().is_some() {
-            return;
-        }
-    }
-}
+// The contract's clock (CLOCK_MONOTONIC, ns), the absolute sleep and the
+// SIGINT/SIGTERM stop flag, as every peer uses them.
+pub use shared::clock::{now_ns, sleep_until};
+use shared::process::Usage;
+use shared::signal::{exit_code, stop_signal};
+use shared::Mode;
 
 /// Counters printed at the end.
 #[derive(Debug, Default, Clone, Copy)]
@@ -300,8 +273,8 @@ fn run_loop<D: Device>(
 fn run<D: Device>(args: &Args, make: impl FnOnce(&Scenario) -> D) -> Result<ExitCode> {
     let clock = match args.mode {
         None => args.clock,
-        Some(RunMode::Lockstep) => Clock::Lockstep,
-        Some(RunMode::Realtime | RunMode::Triggered) => Clock::Device,
+        Some(Mode::Lockstep) => Clock::Lockstep,
+        Some(Mode::Realtime | Mode::Triggered) => Clock::Device,
     };
     services::validate_prefix(&args.prefix).map_err(Usage)?;
     let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
@@ -321,9 +294,14 @@ fn run<D: Device>(args: &Args, make: impl FnOnce(&Scenario) -> D) -> Result<Exit
         scenario.runtime.startup_timeout_ms,
         || true,
     )?;
-    if handshake != Handshake::Ready {
-        println!("hwio: stopping: signal before start");
-        return Ok(ExitCode::from(130));
+    match handshake {
+        Handshake::Ready => {}
+        Handshake::Stopped(sig) => {
+            println!("hwio: stopping: signal before start");
+            return Ok(ExitCode::from(exit_code(sig)));
+        }
+        // `go_on` is always true here.
+        Handshake::Abandoned => unreachable!("the handshake has no caller check"),
     }
     println!(
         "hwio: ready: prefix {} clock {:?} period {} s ticks {}",
@@ -362,7 +340,7 @@ fn run<D: Device>(args: &Args, make: impl FnOnce(&Scenario) -> D) -> Result<Exit
     drop(ports);
     Ok(match result? {
         Outcome::Completed => ExitCode::SUCCESS,
-        Outcome::Interrupted(sig) => ExitCode::from((128 + sig).clamp(0, 255) as u8),
+        Outcome::Interrupted(sig) => ExitCode::from(exit_code(sig)),
     })
 }
 
