@@ -18,6 +18,11 @@ extern "C" fn on_signal(sig: libc::c_int) {
 /// The signals every process of the bench treats as a stop request.
 pub const STOP_SIGNALS: [libc::c_int; 2] = [libc::SIGINT, libc::SIGTERM];
 
+/// The stop signals of a process a person starts from a terminal (the
+/// launcher, the logger, replay, soak): [`STOP_SIGNALS`] and SIGHUP (the
+/// terminal closed).
+pub const TERMINAL_STOP_SIGNALS: [libc::c_int; 3] = [libc::SIGINT, libc::SIGTERM, libc::SIGHUP];
+
 /// Installs the recording handler for each of `signals`.
 pub fn install(signals: &[libc::c_int]) {
     // SAFETY: the handler only stores to an atomic, which is async-signal-safe;

@@ -45,10 +45,6 @@ pub use plan::{unique_prefix, RunArgs, RUN_FILES};
 pub use shared::Mode;
 use supervise::Outcome;
 
-/// The signals that stop a run (and the processes the tools start): SIGTERM,
-/// SIGINT, and SIGHUP (a closed terminal).
-pub const STOP_SIGNALS: [libc::c_int; 3] = [libc::SIGTERM, libc::SIGINT, libc::SIGHUP];
-
 /// Runs the three processes; returns the process exit code.
 pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let plan = match plan::plan(args) {
@@ -58,7 +54,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
             return Ok(ExitCode::from(2));
         }
     };
-    shared::signal::install(&STOP_SIGNALS);
+    shared::signal::install(&shared::signal::TERMINAL_STOP_SIGNALS);
     if !args.verbose {
         iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     }

@@ -1,17 +1,14 @@
-//! Everything of the test bench that is not a control process: the in-process
-//! simulation, the run folder, metrics, plots, the launcher and the benchmarks.
-//! The `fnnpid` binary (`src/main.rs`) and the `logger` process
-//! (`src/bin/logger.rs`) are thin wrappers around these modules.
+//! The `fnnpid` command line's library: the in-process simulation, plots and
+//! reports, the launcher, the benchmarks, replay, soak and the hardware I/O
+//! template. The run folder's format and metrics are the `runfolder` crate; the
+//! logger process is the `logger` crate. The binaries in `src/bin/` and
+//! `src/main.rs` are thin wrappers around these modules.
 
 pub mod bench;
 pub mod hwio;
 pub mod launch;
-pub mod logger;
-pub mod metrics;
-pub mod record;
 pub mod replay;
 pub mod report;
 pub mod results;
-pub mod runfolder;
 pub mod sim;
 pub mod soak;

@@ -12,13 +12,13 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
+use runfolder::metrics::Metrics;
+use runfolder::{RunFolder, RunFolderError, Summary};
 use shared::scenario::ControllerKind;
 use shared::{Scenario, ScenarioError};
-use tools::metrics::Metrics;
 use tools::report::table::{fmt_num, fmt_value, Table, METRICS};
 use tools::report::ReportError;
 use tools::results::ResultsError;
-use tools::runfolder::{RunFolder, RunFolderError, Summary};
 
 /// `print!` that ignores a closed stdout (`fnnpid sim … | head`): the run
 /// folder is already written, so a reader that went away is not an error.

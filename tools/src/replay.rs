@@ -49,9 +49,9 @@ use shared::signal::stop_requested;
 use shared::Scenario;
 
 use crate::launch::child::{describe, ChildProc};
-use crate::launch::{cleanup, unique_prefix, STOP_SIGNALS};
-use crate::record::TickRecord;
-use crate::runfolder::read_ticks;
+use crate::launch::{cleanup, unique_prefix};
+use runfolder::read_ticks;
+use runfolder::record::TickRecord;
 
 /// Arguments of `fnnpid replay` (and of the `replay` binary).
 #[derive(Debug, Clone, clap::Args)]
@@ -192,7 +192,7 @@ pub fn check_rows(rows: &[TickRecord], period_s: f64) -> Result<u64, BadInput> {
 
 /// Runs a replay; returns the process exit code.
 pub fn run(args: &ReplayArgs) -> Result<ExitCode> {
-    shared::signal::install(&STOP_SIGNALS);
+    shared::signal::install(&shared::signal::TERMINAL_STOP_SIGNALS);
     match replay(args) {
         Ok((summary, diffs)) => {
             print_result(&summary, &diffs);

@@ -20,8 +20,8 @@ use std::path::{Path, PathBuf};
 
 use shared::Scenario;
 
-use crate::record::TickRecord;
-use crate::runfolder::{self, RunFolderError, SummaryValue};
+use runfolder::record::TickRecord;
+use runfolder::{RunFolderError, SummaryValue};
 
 pub use percentiles::plot_percentiles;
 

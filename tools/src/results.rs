@@ -16,12 +16,12 @@ use serde_json::Value;
 use shared::scenario::ControllerKind;
 use shared::{Scenario, ScenarioError};
 
-use crate::metrics::Metrics;
 use crate::report::table::{fmt_num, fmt_value, Table, METRICS};
 use crate::sim::{
     self, SweepError, SweepRow, SWEEP_MAX_DEVIATION_M, SWEEP_NOISE, SWEEP_SETPOINT, SWEEP_SETTLE_S,
     SWEEP_STIFFNESS,
 };
+use runfolder::metrics::Metrics;
 
 /// The controllers compared, in table order.
 pub const CONTROLLERS: [ControllerKind; 3] = [

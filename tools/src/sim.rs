@@ -24,8 +24,8 @@ use shared::safety::{self, CommandGuard, Decision, InputPolicy};
 use shared::scenario::ControllerKind;
 use shared::{Scenario, ScenarioError};
 
-use crate::metrics::Metrics;
-use crate::record::TickRecord;
+use runfolder::metrics::Metrics;
+use runfolder::record::TickRecord;
 
 /// Builds the observation the controller sees from a plant sample.
 pub fn observe(s: &PlantSample) -> Observation {

@@ -37,7 +37,7 @@ use crate::launch::child::{describe, ChildProc, Line};
 use crate::launch::procs::{
     bin_dir, stop_logger, wait_until_ready, Children, LoggerStart, Spawner, StopTimes,
 };
-use crate::launch::{cleanup, unique_prefix, STOP_SIGNALS};
+use crate::launch::{cleanup, unique_prefix};
 use account::{account_segment, nodes_of};
 pub use resources::{Resources, RSS_SLACK_KB};
 
@@ -264,7 +264,7 @@ fn segment_dir(out: &Path, n: usize) -> PathBuf {
 /// Runs the soak and returns its report (also written to `OUT/soak.json`).
 pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
     let (scenario, scenario_file, bins) = prepare(args)?;
-    shared::signal::install(&STOP_SIGNALS);
+    shared::signal::install(&shared::signal::TERMINAL_STOP_SIGNALS);
     if let Err(e) = cleanup::remove_dead_nodes(iceoryx2::config::Config::global_config()) {
         eprintln!("fnnpid soak: warning: {e}");
     }

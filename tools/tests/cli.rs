@@ -4,8 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use tools::record::{TickRecord, COLUMNS};
-use tools::runfolder::{self, read_ticks, RunFolder, Summary, SummaryValue};
+use runfolder::record::{TickRecord, COLUMNS};
+use runfolder::{self, read_ticks, RunFolder, Summary, SummaryValue};
 
 fn fnnpid(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_fnnpid"))

@@ -5,15 +5,15 @@
 //! absent under the default one; and under many injected gaps the contact is
 //! never lost and the force error stays within the paper's 0.22 N.
 
+use runfolder::record::TickRecord;
 use shared::scenario::{ControllerKind, SafePolicy};
 use shared::Scenario;
-use tools::record::TickRecord;
 use tools::sim::{self, Fault, FaultCounts, FaultSchedule};
 
 /// The paper's steady-state force target (N), the bound lockstep meets with
 /// a wide margin (8.7e-5 N): the gaps may cost accuracy, not the target.
 const FORCE_BOUND_N: f64 = 0.22;
-/// The steady interval of that target (s), as in `tools::metrics`.
+/// The steady interval of that target (s), as in `runfolder::metrics`.
 const STEADY_FROM_S: f64 = 1.5;
 
 fn load(name: &str) -> Scenario {

@@ -2,9 +2,9 @@
 //! numbers, beats the fixed-gain PID on force and tracking IAE with the same
 //! file, and the robustness sweep stays bounded and settles within 3 s.
 
+use runfolder::metrics::Metrics;
 use shared::scenario::ControllerKind;
 use shared::Scenario;
-use tools::metrics::Metrics;
 use tools::sim;
 
 fn load(name: &str) -> Scenario {

@@ -7,7 +7,7 @@ use shared::scenario::ControllerKind;
 use shared::services;
 use shared::{Mode, Scenario};
 
-use crate::runfolder::RunFolder;
+use runfolder::RunFolder;
 
 /// Arguments of `fnnpid run`.
 #[derive(Debug, clap::Args)]
@@ -159,7 +159,7 @@ pub fn plan(args: &RunArgs) -> Result<Plan, BadInput> {
     RunFolder::create(&out)
         .and_then(|f| f.write_scenario(&scenario))
         .map_err(|e| BadInput(e.to_string()))?;
-    let scenario_file = out.join(crate::runfolder::SCENARIO_FILE);
+    let scenario_file = out.join(runfolder::SCENARIO_FILE);
     let plant = match external {
         Some(exe) => PlantProgram {
             exe,

@@ -14,8 +14,8 @@ use serde_json::Value;
 use shared::Scenario;
 
 use super::Mode;
-use crate::metrics::{Metrics, MetricsError, RunMetrics};
-use crate::runfolder::{self, RunFolder, Summary, SummaryValue, TICKS_FILE};
+use runfolder::metrics::{Metrics, MetricsError, RunMetrics};
+use runfolder::{RunFolder, Summary, SummaryValue, TICKS_FILE};
 
 fn read_json(path: &Path) -> Option<Value> {
     let text = std::fs::read_to_string(path).ok()?;
@@ -142,7 +142,7 @@ pub fn print_table(summary: &SummaryValue, out: &Path) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::record::TickRecord;
+    use runfolder::record::TickRecord;
 
     fn scenario() -> Scenario {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/paper.toml");

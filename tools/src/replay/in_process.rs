@@ -28,7 +28,7 @@ use shared::scenario::ControllerKind;
 use shared::Scenario;
 
 use super::{bad, compare, write_outputs, BadInput, Difference, ReplayArgs, ReplaySummary};
-use crate::record::TickRecord;
+use runfolder::record::TickRecord;
 
 /// One controller tick of `telemetry.csv`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -55,8 +55,8 @@ mod in_process_replay {
     use shared::msg::telemetry_flags as tf;
     use shared::Scenario;
 
-    use crate::record::TickRecord;
     use crate::replay::in_process::{replay, Recorded};
+    use runfolder::record::TickRecord;
 
     fn scenario() -> Scenario {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper.toml");

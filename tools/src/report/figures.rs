@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 
 use super::chart::{self, controller_color, Guide, Line, Panel, Stroke, REFERENCE};
 use super::{LoadedRun, ReportError};
-use crate::record::TickRecord;
+use runfolder::record::TickRecord;
 
 /// Start of the steady interval of Figure 8 (s), as in the paper.
 pub const STEADY_FROM_S: f64 = 1.5;

@@ -1,7 +1,7 @@
 //! The logger's logic: join the state, command and telemetry streams by tick
 //! into `ticks.csv` rows, write `telemetry.csv`, and account for every tick.
 //!
-//! The `logger` process (`src/bin/logger.rs`) only moves samples from its
+//! The `logger` process (`src/main.rs`) only moves samples from its
 //! iceoryx2 subscribers into a [`Logger`]; everything here is plain data and
 //! files, so it is unit-tested without shared memory.
 //!
@@ -42,8 +42,8 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use shared::msg::{command_flags, JointCommand, PlantState, Telemetry};
 
-use crate::record::TickRecord;
-use crate::runfolder::{RunFolder, RunFolderError, TicksWriter};
+use runfolder::record::TickRecord;
+use runfolder::{RunFolder, RunFolderError, TicksWriter};
 
 mod end;
 mod store;

@@ -23,6 +23,9 @@ use shared::Scenario;
 use crate::metrics::Metrics;
 use crate::record::{TickRecord, COLUMNS};
 
+pub mod metrics;
+pub mod record;
+
 /// File name of the scenario as run.
 pub const SCENARIO_FILE: &str = "scenario.toml";
 /// File name of the per-tick records.

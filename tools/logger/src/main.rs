@@ -1,14 +1,14 @@
 //! The `logger` process: subscribes to the state, command and telemetry
 //! services of one run and writes `ticks.csv`, `telemetry.csv`, `gaps.csv` and
-//! `log.json` into the run folder (logic in `tools::logger`).
+//! `log.json` into the run folder (logic in `logger`).
 //!
 //! It never slows the loop: its subscriptions have a large buffer with safe
 //! overflow, so when it falls behind the oldest samples are overwritten, and the
 //! lost ticks show up as gaps. It ends on the telemetry of the last tick; on
 //! the controller's safe stop (a command flagged `SAFE_STOP`) after draining
-//! for `tools::logger::SAFE_STOP_GRACE_MS`, the ticks never run being the final
+//! for `logger::SAFE_STOP_GRACE_MS`, the ticks never run being the final
 //! gap (`end = "safe-stop"` in `log.json`); when no telemetry came for
-//! `tools::logger::controller_silence_limit` (the scenario's
+//! `logger::controller_silence_limit` (the scenario's
 //! `runtime.lockstep_timeout_ms` plus 1 s) after some had arrived, the
 //! controller being killed or hung (`end = "controller-gone"`); or on
 //! SIGTERM / SIGINT after draining what is buffered (`end = "signal"`). It
@@ -24,11 +24,11 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use clap::Parser;
+use logger::{end_reason, Logger, SAFE_STOP_GRACE_MS};
 use shared::msg::{JointCommand, PlantState, Telemetry};
 use shared::process::Usage;
 use shared::services::{self, Service};
 use shared::{Mode, Scenario};
-use tools::logger::{end_reason, Logger, SAFE_STOP_GRACE_MS};
 
 /// Writes the run folder of one run from its iceoryx2 services.
 #[derive(Debug, Parser)]
@@ -59,7 +59,7 @@ const IDLE: Duration = Duration::from_micros(500);
 /// Bad input (prefix, scenario, run folder) is a [`Usage`] error: exit code 2,
 /// nothing subscribed.
 fn main() -> ExitCode {
-    shared::process::main::<Args>("logger", &tools::launch::STOP_SIGNALS, |a| {
+    shared::process::main::<Args>("logger", &shared::signal::TERMINAL_STOP_SIGNALS, |a| {
         run(a).map(|()| ExitCode::SUCCESS)
     })
 }
@@ -141,8 +141,7 @@ fn run(args: &Args) -> Result<()> {
     let mut safe_stop_seen: Option<Instant> = None;
     // A killed or hung controller says nothing: once telemetry has arrived,
     // this long without any ends the run (a live one ends by itself sooner).
-    let silence_limit =
-        tools::logger::controller_silence_limit(scenario.runtime.lockstep_timeout_ms);
+    let silence_limit = logger::controller_silence_limit(scenario.runtime.lockstep_timeout_ms);
     let mut last_telemetry: Option<Instant> = None;
     let end = loop {
         let (n, tele) = pass(&mut log)?;
