@@ -4,7 +4,6 @@
 //! logger process is the `logger` crate. The binaries in `src/bin/` and
 //! `src/main.rs` are thin wrappers around these modules.
 
-pub mod bench;
 pub mod hwio;
 pub mod launch;
 pub mod replay;

@@ -27,7 +27,7 @@ fn committed_results_page_matches_a_regenerated_one() {
         assert!(
             lines.any(|l| l == want),
             "docs/RESULTS.md is stale: line {} of the regenerated page is not in it (in order):\n{want}\n\
-             regenerate it with `cargo run --release -p tools --bin fnnpid -- results`",
+             regenerate it with `cargo run --release -p fnnpid -- results`",
             n + 1
         );
     }

@@ -61,7 +61,7 @@ fn time_law(
     let mut hp = stats::new_histogram();
     for _ in 0..ticks {
         let s = plant.sample();
-        let obs = crate::sim::observe(&s);
+        let obs = tools::sim::observe(&s);
         let t0 = Instant::now();
         let o = ctrl.step(black_box(&obs));
         let t1 = Instant::now();

@@ -87,7 +87,7 @@ enum Command {
     /// Run in real time for a long while with logger restarts; check nothing leaks.
     Soak(tools::soak::SoakArgs),
     /// Measure latency against cyclictest, bare iceoryx2 and Unix sockets; write bench.json.
-    Bench(tools::bench::BenchArgs),
+    Bench(bench::BenchArgs),
 }
 
 #[derive(Debug, Args)]
@@ -144,7 +144,7 @@ struct SurfaceArgs {
 
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Example:\n  cargo run --release -p tools --bin fnnpid -- results\n\n\
+    after_help = "Example:\n  cargo run --release -p fnnpid -- results\n\n\
 Runs PID, fuzzy PID and FNN-PID on both default scenarios plus a 3x3x2 sweep\n\
 (stiffness x set-point x sensor noise) and writes one Markdown page."
 )]
@@ -216,7 +216,7 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Results(a) => results(&a),
         Command::Replay(a) => tools::replay::run(&a),
         Command::Soak(a) => tools::soak::run(&a),
-        Command::Bench(a) => tools::bench::run(&a),
+        Command::Bench(a) => bench::run(&a),
     }
 }
 

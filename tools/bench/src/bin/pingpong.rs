@@ -15,8 +15,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
+use bench::{ipc, stats::Percentiles, uds};
 use clap::{Parser, Subcommand};
-use tools::bench::{ipc, stats::Percentiles, uds};
 
 #[derive(Debug, Parser)]
 #[command(about = "Bare iceoryx2 and Unix-socket ping-pong peers for `fnnpid bench`")]

@@ -1,16 +1,17 @@
 //! `bench --quick` end to end, through the library: every figure the targets
 //! and the tables name is present in bench.json and finite. No timing is asserted.
 //!
-//! The bench spawns `plant_sim`, `controller` (other packages, so not built
-//! for this test by cargo), `fnnpid`, `logger` and `pingpong` from the target
-//! directory; the first two are built here with the same cargo and profile.
+//! The bench spawns `plant_sim`, `controller`, `fnnpid`, `logger` (other
+//! packages, so not built for this test by cargo) and `pingpong` from the
+//! target directory; the first four are built here with the same cargo and
+//! profile.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
+use bench::BenchArgs;
 use clap::Parser;
 use serde_json::Value;
-use tools::bench::BenchArgs;
 
 #[derive(Debug, Parser)]
 struct Wrapper {
@@ -19,7 +20,7 @@ struct Wrapper {
 }
 
 fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 /// The target profile directory this test runs from (`…/debug` or `…/release`).
@@ -30,12 +31,14 @@ fn bin_dir() -> PathBuf {
 }
 
 fn build_loop_binaries(dir: &Path) {
-    if dir.join("plant_sim").is_file() && dir.join("controller").is_file() {
+    const OTHERS: [&str; 4] = ["plant_sim", "controller", "fnnpid", "logger"];
+    if OTHERS.iter().all(|b| dir.join(b).is_file()) {
         return;
     }
     let mut cmd = Command::new(env!("CARGO"));
     cmd.current_dir(workspace())
-        .args(["build", "-p", "plant_sim", "-p", "controller", "--bins"]);
+        .args(["build", "--bins"])
+        .args(OTHERS.iter().flat_map(|b| ["-p", b]));
     if dir.file_name().is_some_and(|n| n == "release") {
         cmd.arg("--release");
     }
@@ -43,7 +46,7 @@ fn build_loop_binaries(dir: &Path) {
         cmd.env("CARGO_TARGET_DIR", target);
     }
     let status = cmd.status().expect("cargo runs");
-    assert!(status.success(), "cannot build plant_sim and controller");
+    assert!(status.success(), "cannot build {OTHERS:?}");
 }
 
 fn scenario() -> PathBuf {
@@ -87,7 +90,7 @@ fn bench_quick_writes_every_figure() {
         "--bin-dir".as_ref(),
         bins.as_os_str(),
     ]);
-    let code = tools::bench::run(&w.bench).expect("bench runs");
+    let code = bench::run(&w.bench).expect("bench runs");
     let text = std::fs::read_to_string(out.path().join("bench.json")).expect("bench.json written");
     let v: Value = serde_json::from_str(&text).expect("bench.json is JSON");
     assert_eq!(get(&v, "errors"), &serde_json::json!({}), "stages failed");

@@ -67,8 +67,8 @@ pub fn inprocess_ticks_per_s(scenario: &Scenario, kind: ControllerKind) -> Resul
     let start = Instant::now();
     for _ in 0..n {
         let s = plant.sample();
-        let o = ctrl.step(&crate::sim::observe(&s));
-        black_box(crate::sim::record(&s, &o));
+        let o = ctrl.step(&tools::sim::observe(&s));
+        black_box(tools::sim::record(&s, &o));
         plant.step(o.tau);
     }
     Ok(n as f64 / start.elapsed().as_secs_f64().max(1e-9))

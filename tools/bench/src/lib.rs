@@ -471,7 +471,7 @@ fn plot_jitter(j: &jitter::JitterReport, out: &Path) {
         let series: Vec<(&str, &[(f64, f64)])> =
             all.iter().copied().filter(|(_, d)| !d.is_empty()).collect();
         let path = out.join(name);
-        if let Err(e) = crate::report::plot_percentiles(&series, &path) {
+        if let Err(e) = tools::report::plot_percentiles(&series, &path) {
             eprintln!("bench: cannot draw {}: {e}", path.display());
         }
     }
