@@ -7,6 +7,8 @@
 //! * [`msg`]: the `#[repr(C)]` zero-copy messages exchanged over iceoryx2;
 //! * [`services`]: service names, the per-run prefix and the quality-of-service
 //!   settings of every service;
+//! * [`feed`]: a run's messages as they arrive, for observers (the monitor):
+//!   the transport-independent [`feed::Feed`] and its iceoryx2 implementation;
 //! * [`ports`]: the plant's and the controller's ports, created in handshake
 //!   order, and the start-up handshake;
 //! * [`clock`]: the clock every `stamp_ns` is read from, absolute sleeps and
@@ -34,6 +36,7 @@
 
 pub mod affinity;
 pub mod clock;
+pub mod feed;
 pub mod mode;
 pub mod msg;
 pub mod pm_qos;

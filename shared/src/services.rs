@@ -257,14 +257,25 @@ pub fn open_observer<T: Debug + ZeroCopySend + 'static>(
     service: Service,
     buffer: usize,
 ) -> Result<Factory<T>, ServiceError> {
-    build::<T>(node, prefix, service, None).or_else(|_| {
+    open_existing::<T>(node, prefix, service).or_else(|_| {
         match open::<T>(node, prefix, service, buffer) {
             // Created by a peer with a smaller buffer between the two calls:
             // take it as it is.
-            Err(ServiceError::BufferMismatch { .. }) => build::<T>(node, prefix, service, None),
+            Err(ServiceError::BufferMismatch { .. }) => open_existing::<T>(node, prefix, service),
             r => r,
         }
     })
+}
+
+/// Opens an existing `service` as it is (any largest receive buffer) and never
+/// creates it: for an observer that must leave nothing behind when the run is
+/// not there (the monitor, [`crate::feed::IpcFeed`]).
+pub fn open_existing<T: Debug + ZeroCopySend + 'static>(
+    node: &Node<Ipc>,
+    prefix: &str,
+    service: Service,
+) -> Result<Factory<T>, ServiceError> {
+    build::<T>(node, prefix, service, None)
 }
 
 /// Opens `service`; with `create_buffer` creates it when missing (with that
