@@ -48,7 +48,7 @@ fn shipped_scenarios_load() {
 fn good_segments_model_and_delay_are_accepted() {
     let e = errors(
         "[[surface.segment]]\nfrom = -0.75\nstiffness = 5e4\n[[surface.segment]]\nfrom = -0.7\nstiffness = 1e3\ndamping = 2.0\n",
-        "\n[device]\ncommand_delay_periods = 2\n[controller.model]\nsurface_normal = [0.0, 2.0]\nsurface_offset = 0.4\n",
+        "\n[device]\ncommand_delay_periods = 2\n[controller.model]\nsurface_normal = [0.0, 2.0]\n",
     );
     assert_eq!(e, "");
 }
@@ -100,11 +100,21 @@ fn device_delay_beyond_the_limit_is_named() {
 fn a_bad_controller_model_is_named() {
     let e = errors(
         "",
-        "\n[controller.model]\nsurface_normal = [0.0, 0.0]\nsurface_offset = nan\n[controller.model.arm]\nm1 = -0.2\n",
+        "\n[controller.model]\nsurface_normal = [0.0, 0.0]\n[controller.model.arm]\nm1 = -0.2\n",
     );
     assert!(e.contains("`controller.model.surface_normal`"), "{e}");
-    assert!(e.contains("`controller.model.surface_offset`"), "{e}");
     assert!(e.contains("`controller.model.arm.m1`: -0.2"), "{e}");
+}
+
+#[test]
+fn a_believed_surface_offset_is_an_unknown_key() {
+    // The controller uses no surface offset, so the key does not exist: a
+    // file that sets one is told so by name rather than silently ignored.
+    let e = errors("", "\n[controller.model]\nsurface_offset = 0.4\n");
+    assert!(
+        e.contains("unknown field `surface_offset`") && e.contains("surface_normal"),
+        "{e}"
+    );
 }
 
 #[test]

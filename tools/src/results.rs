@@ -927,7 +927,6 @@ pub fn cell_scenario(base: &Scenario, cell: &Cell) -> Result<Scenario, ScenarioE
             let (sn, cs) = ENVELOPE_TILT_DEG.to_radians().sin_cos();
             let m = [cs * n[0] - sn * n[1], sn * n[0] + cs * n[1]];
             spec.controller.model.surface_normal = Some(n);
-            spec.controller.model.surface_offset = Some(spec.surface.offset);
             spec.surface.normal = m;
             spec.surface.offset = m[0] * a[0] + m[1] * a[1];
         }

@@ -495,10 +495,10 @@ impl StiffnessSpec {
 pub struct ModelSpec {
     /// Arm parameters the controller uses for gravity and kinematics.
     pub arm: Option<ArmParams>,
-    /// Surface normal the controller believes (normalised on use).
+    /// Surface normal the controller believes (normalised on use). No
+    /// offset: nothing the controller computes depends on where the surface
+    /// lies (docs/MODEL.md §22).
     pub surface_normal: Option<[f64; 2]>,
-    /// Surface offset the controller believes (m, along its normal).
-    pub surface_offset: Option<f64>,
 }
 
 impl ModelSpec {
@@ -522,9 +522,6 @@ impl ModelSpec {
                     "must be non-zero (it is normalised)",
                 );
             }
-        }
-        if let Some(o) = self.surface_offset {
-            v.in_range("controller.model.surface_offset", o, -1e3, 1e3, "m");
         }
     }
 
