@@ -298,13 +298,7 @@ impl Controller {
                 u_prev: self.delta,
                 y: obs.f_n,
             };
-            self.force_tuner.set_plant_scale(scale);
-            let g = self.force_tuner.gains(&sig, dt);
-            let g = if scale == 1.0 {
-                g
-            } else {
-                [g[0] * scale, g[1] * scale, g[2] * scale]
-            };
+            let g = self.force_tuner.scaled_gains(&sig, dt, scale);
             let i = self.pid_f.candidate(g[1], e, dt);
             let raw = pid::output(&g, e, i.integral, de);
             let d = raw.clamp(-self.bound, self.bound);

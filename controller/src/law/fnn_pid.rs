@@ -60,7 +60,6 @@ pub struct GainTuner {
     y_hist: [f64; 2],
     ticks: u64,
     last_jacobian: f64,
-    plant_scale: f64,
 }
 
 impl GainTuner {
@@ -83,17 +82,7 @@ impl GainTuner {
             y_hist: [0.0; 2],
             ticks: 0,
             last_jacobian: 0.0,
-            plant_scale: 1.0,
         }
-    }
-
-    /// Sets the factor by which the caller multiplies this channel's gains
-    /// (the force channel's `reference / k̂`). The network then sees the
-    /// plant through the scaled gains: its |∂y/∂u| is multiplied by the same
-    /// factor before the cap, so the correction, which lives in the unscaled
-    /// gain units, learns at the rate it has at the reference stiffness.
-    pub fn set_plant_scale(&mut self, s: f64) {
-        self.plant_scale = if s.is_finite() && s > 0.0 { s } else { 1.0 };
     }
 
     /// The base gains K0.
@@ -123,6 +112,32 @@ impl GainTuner {
 
     /// The gains to use this tick. Advances the network when the law is FNN-PID.
     pub fn gains(&mut self, s: &ChannelSignals, dt: f64) -> [f64; 3] {
+        self.scaled_gains(s, dt, 1.0)
+    }
+
+    /// [`Self::gains`] multiplied by `scale` (the force channel's stiffness
+    /// scale, [`super::stiffness::gain_scale`]; 1 for the other channels; not
+    /// finite or not positive counts as 1). The network sees the plant
+    /// through the scaled gains: its |∂y/∂u| is multiplied by the same factor
+    /// before the cap, so the correction, which lives in the unscaled gain
+    /// units, learns at the rate it has at the reference stiffness.
+    pub fn scaled_gains(&mut self, s: &ChannelSignals, dt: f64, scale: f64) -> [f64; 3] {
+        let scale = if scale.is_finite() && scale > 0.0 {
+            scale
+        } else {
+            1.0
+        };
+        let g = self.unscaled_gains(s, dt, scale);
+        if scale == 1.0 {
+            g
+        } else {
+            [g[0] * scale, g[1] * scale, g[2] * scale]
+        }
+    }
+
+    /// The law's gains before the stiffness scale; `scale` only enters the
+    /// network's plant sensitivity.
+    fn unscaled_gains(&mut self, s: &ChannelSignals, dt: f64, scale: f64) -> [f64; 3] {
         match self.kind {
             ControllerKind::None | ControllerKind::Pid => self.base,
             ControllerKind::FuzzyPid => {
@@ -135,7 +150,7 @@ impl GainTuner {
             }
             ControllerKind::FnnPid => {
                 let f = self.fuzzy_part(s);
-                self.learn(s, dt);
+                self.learn(s, dt, scale);
                 self.clamp([
                     self.base[0] + f[0] + self.nn[0],
                     self.base[1] + f[1] + self.nn[1],
@@ -155,7 +170,7 @@ impl GainTuner {
         ]
     }
 
-    fn learn(&mut self, s: &ChannelSignals, dt: f64) {
+    fn learn(&mut self, s: &ChannelSignals, dt: f64, plant_scale: f64) {
         let u = s.u_prev / self.nn_scale[0];
         let y = s.y / self.nn_scale[1];
         if !(u.is_finite() && y.is_finite()) {
@@ -165,7 +180,7 @@ impl GainTuner {
             self.rbf.train(&[u, self.y_hist[0], self.y_hist[1]], y);
         }
         self.ticks = self.ticks.saturating_add(1);
-        let j = (self.rbf.jacobian(&[u, y, self.y_hist[0]]).abs() * self.plant_scale)
+        let j = (self.rbf.jacobian(&[u, y, self.y_hist[0]]).abs() * plant_scale)
             .min(self.max_jacobian);
         self.last_jacobian = if j.is_finite() { j } else { 0.0 };
         self.y_hist = [y, self.y_hist[0]];
