@@ -25,10 +25,13 @@
 //! N/m after 1.2 s with 0.05 N noise). A dead zone is the classic
 //! robustness modification of an adaptive law.
 //!
-//! The adaptive laws multiply every force-channel gain (base, fuzzy output,
-//! bounds) by `reference / k̂`, so the outer loop's gain `k·K` stays the one
-//! the scenario tuned at `reference`, whatever the surface (docs/MODEL.md
-//! §21). Allocation-free, deterministic.
+//! The adaptive laws multiply every force-channel gain (base + fuzzy +
+//! network, after the clamp to the bounds) by the scale [`gain_scale`] gives
+//! at k̂, in three bands (docs/MODEL.md §21): below the reference stiffness r
+//! the gains rise as `r/k̂` (at most `max_scale`), on the plateau up to r_h
+//! they are the tuned ones, above it they fall as `r_h/k̂`, so the outer
+//! loop's gain per sample `k·K` stays within the one the scenario tuned.
+//! Allocation-free, deterministic.
 
 use shared::scenario::StiffnessSpec;
 
@@ -37,14 +40,28 @@ use shared::scenario::StiffnessSpec;
 const TILT_PRIOR: f64 = 0.1;
 
 /// The gain scale the adaptive laws use at control period `dt` on a surface
-/// of stiffness `k` once the estimate has converged (k̂ = k): with
+/// of stiffness `k` (the estimate k̂ once it has converged): with
 /// `r = reference·reference_period_s/dt` and `r_h` likewise,
 /// `min(r/k, max_scale)` below r, 1 up to r_h, `r_h/k` above.
 pub fn gain_scale(spec: &StiffnessSpec, dt: f64, k: f64) -> f64 {
-    let r = spec.reference * spec.reference_period_s / dt;
-    let rh = spec.reference_high * spec.reference_period_s / dt;
+    let (r, rh) = per_period(spec, dt);
+    banded(k, r, rh, spec.max_scale)
+}
+
+/// The reference and the upper reference stiffness at period `dt`
+/// (`reference·reference_period_s/dt`, likewise `reference_high`), N/m.
+fn per_period(spec: &StiffnessSpec, dt: f64) -> (f64, f64) {
+    (
+        spec.reference * spec.reference_period_s / dt,
+        spec.reference_high * spec.reference_period_s / dt,
+    )
+}
+
+/// The three bands of [`gain_scale`], with the references already at the
+/// control period.
+fn banded(k: f64, r: f64, rh: f64, max_scale: f64) -> f64 {
     if k < r {
-        (r / k).min(spec.max_scale)
+        (r / k).min(max_scale)
     } else if k <= rh {
         1.0
     } else {
@@ -77,9 +94,10 @@ impl StiffnessEstimator {
     pub fn new(spec: &StiffnessSpec, dt: f64, f_ref: f64) -> Self {
         let tau = spec.time_constant_s.max(dt);
         let p_max = spec.prior_std * spec.prior_std;
+        let (reference, reference_high) = per_period(spec, dt);
         Self {
-            reference: spec.reference * spec.reference_period_s / dt,
-            reference_high: spec.reference_high * spec.reference_period_s / dt,
+            reference,
+            reference_high,
             max_scale: spec.max_scale,
             lambda: (-dt / tau).exp(),
             p_max,
@@ -88,7 +106,7 @@ impl StiffnessEstimator {
             f_min: spec.contact_fraction * f_ref.abs(),
             f_ref,
             dead_zone: spec.dead_zone * f_ref.abs(),
-            theta: [spec.reference * spec.reference_period_s / dt, 0.0],
+            theta: [reference, 0.0],
             p: [[p_max, 0.0], [0.0, TILT_PRIOR * TILT_PRIOR * p_max]],
             prev: None,
             updates: 0,
@@ -171,17 +189,15 @@ impl StiffnessEstimator {
         self.theta[1]
     }
 
-    /// The scale of the force gains, `min(reference·reference_period_s /
-    /// (T·k̂), max_scale)`.
+    /// The scale of the force gains at the current estimate:
+    /// [`gain_scale`] at k̂.
     pub fn gain_scale(&self) -> f64 {
-        let k = self.stiffness();
-        if k < self.reference {
-            (self.reference / k).min(self.max_scale)
-        } else if k <= self.reference_high {
-            1.0
-        } else {
-            self.reference_high / k
-        }
+        banded(
+            self.stiffness(),
+            self.reference,
+            self.reference_high,
+            self.max_scale,
+        )
     }
 
     /// The reference stiffness at this period, `reference·reference_period_s / T`.
@@ -214,14 +230,7 @@ mod tests {
             }
             let kh = e.stiffness();
             assert!((kh / k - 1.0).abs() < 2e-2, "{k}: {kh}");
-            let sp = spec();
-            let want = if kh < sp.reference {
-                (sp.reference / kh).min(sp.max_scale)
-            } else if kh <= sp.reference_high {
-                1.0
-            } else {
-                sp.reference_high / kh
-            };
+            let want = gain_scale(&spec(), 1e-3, kh);
             assert_eq!(e.gain_scale(), want);
         }
     }

@@ -371,8 +371,8 @@ pub struct ControllerSpec {
     /// The RBF network (FNN-PID only).
     #[serde(default)]
     pub rbf: RbfSpec,
-    /// Online stiffness estimate that scales the force gains (fuzzy PID and
-    /// FNN-PID only; the fixed PID ignores it).
+    /// Online stiffness estimate on which the force gains are scheduled
+    /// (fuzzy PID and FNN-PID only; the fixed PID ignores it).
     #[serde(default)]
     pub stiffness: StiffnessSpec,
     /// What the controller believes about the arm and the surface when it
@@ -381,24 +381,30 @@ pub struct ControllerSpec {
     pub model: ModelSpec,
 }
 
-/// The stiffness estimator of the adaptive laws (docs/MODEL.md §21).
+/// The stiffness estimator of the adaptive laws and the schedule of their
+/// force gains on its estimate k̂ (docs/MODEL.md §21). With r and r_h the
+/// references at the control period T (`reference · reference_period_s / T`,
+/// likewise `reference_high`), the scale is `min(r/k̂, max_scale)` below r, 1
+/// from r to r_h, `r_h/k̂` above r_h (`controller::law::stiffness::gain_scale`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct StiffnessSpec {
-    /// Whether the fuzzy PID and the FNN-PID scale their force gains by
-    /// `reference / k̂`.
+    /// Whether the fuzzy PID and the FNN-PID scale their force gains on the
+    /// estimate (the estimator runs only then).
     pub enabled: bool,
-    /// The stiffness (N/m) the force channel's gains are tuned for; also the
-    /// estimate before the first contact.
+    /// The stiffness (N/m) the force channel's gains are tuned for (the lower
+    /// end of the plateau where the scale is 1); also the estimate before
+    /// the first contact.
     pub reference: f64,
     /// Up to this stiffness (N/m, >= reference) the tuned gains are kept
     /// (scale 1); above it they fall as `reference_high / k̂`.
     pub reference_high: f64,
-    /// The control period (s) at which `reference` holds: at period T the
-    /// laws keep the loop gain per sample, scaling by
-    /// `reference · reference_period_s / (T · k̂)`.
+    /// The control period (s) at which `reference` and `reference_high`
+    /// hold: at period T both are multiplied by `reference_period_s / T`, so
+    /// the loop gain per sample is kept.
     pub reference_period_s: f64,
-    /// Largest gain scale (on soft surfaces: travel and normal tracking).
+    /// Largest gain scale, below `reference` (on soft surfaces: travel and
+    /// normal tracking).
     pub max_scale: f64,
     /// Forgetting time constant of the least-squares fit (s); shorter than a
     /// period acts as one period.
