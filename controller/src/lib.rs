@@ -108,8 +108,9 @@ pub struct Controller {
     pid_n: Pid,
     pid_f: Pid,
     d_force: Derivative,
-    stiffness: StiffnessEstimator,
-    scale_force: bool,
+    /// The force gains' stiffness schedule: the fuzzy PID and the FNN-PID
+    /// with `controller.stiffness.enabled` only (nothing else reads it).
+    stiffness: Option<StiffnessEstimator>,
     delta: f64,
     u_t_prev: f64,
     u_n_prev: f64,
@@ -173,13 +174,11 @@ impl Controller {
             pid_n: Pid::default(),
             pid_f: Pid::default(),
             d_force: Derivative::default(),
-            stiffness: StiffnessEstimator::new(
-                &c.stiffness,
-                scenario.timing.period_s,
-                c.force_setpoint,
-            ),
-            scale_force: c.stiffness.enabled
-                && matches!(kind, ControllerKind::FuzzyPid | ControllerKind::FnnPid),
+            stiffness: (c.stiffness.enabled
+                && matches!(kind, ControllerKind::FuzzyPid | ControllerKind::FnnPid))
+            .then(|| {
+                StiffnessEstimator::new(&c.stiffness, scenario.timing.period_s, c.force_setpoint)
+            }),
             delta: 0.0,
             u_t_prev: 0.0,
             u_n_prev: 0.0,
@@ -202,12 +201,6 @@ impl Controller {
     /// The gain tuners of the (tangential, normal, force) axes.
     pub fn tuners(&self) -> [&GainTuner; 3] {
         [&self.pos_tuner, &self.normal_tuner, &self.force_tuner]
-    }
-
-    /// The stiffness estimator (updated for every law; only the fuzzy PID and
-    /// the FNN-PID scale their force gains by it).
-    pub fn stiffness(&self) -> &StiffnessEstimator {
-        &self.stiffness
     }
 
     /// The current normal shift δ of the position reference (m).
@@ -271,22 +264,22 @@ impl Controller {
         let (p, jac, v) = (kin.ee, kin.jacobian, kin.ee_vel);
 
         // Force channel: normal shift δ of the reference, bounded. The
-        // adaptive laws scale its gains by reference / k̂ (docs/MODEL.md §21).
-        let scale = if self.force_active {
-            let consecutive = matches!(self.prev_tick, Some(t) if obs.tick == t.wrapping_add(1));
-            self.stiffness.observe(
-                obs.f_n,
-                self.normal.dot(&p),
-                self.tangent.dot(&p),
-                consecutive,
-            );
-            if self.scale_force {
-                self.stiffness.gain_scale()
-            } else {
-                1.0
+        // adaptive laws scale its gains by the stiffness schedule's three
+        // bands at the estimate k̂ (`law::stiffness::gain_scale`,
+        // docs/MODEL.md §21).
+        let scale = match &mut self.stiffness {
+            Some(est) if self.force_active => {
+                let consecutive =
+                    matches!(self.prev_tick, Some(t) if obs.tick == t.wrapping_add(1));
+                est.observe(
+                    obs.f_n,
+                    self.normal.dot(&p),
+                    self.tangent.dot(&p),
+                    consecutive,
+                );
+                est.gain_scale()
             }
-        } else {
-            1.0
+            _ => 1.0,
         };
         let (delta, delta_i, g_f, force_clamped, delta_rate) = if self.force_active {
             let e = self.f_ref - obs.f_n;

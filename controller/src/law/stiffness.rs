@@ -85,6 +85,8 @@ pub struct StiffnessEstimator {
     theta: [f64; 2],
     p: [[f64; 2]; 2],
     prev: Option<[f64; 3]>,
+    /// Ticks that updated the fit (tests).
+    #[cfg(test)]
     updates: u64,
 }
 
@@ -109,21 +111,24 @@ impl StiffnessEstimator {
             theta: [reference, 0.0],
             p: [[p_max, 0.0], [0.0, TILT_PRIOR * TILT_PRIOR * p_max]],
             prev: None,
+            #[cfg(test)]
             updates: 0,
         }
     }
 
-    /// Feeds one tick: measured normal force `f_n` (N) and the tip position
-    /// along the believed normal `pn` and tangent `pt` (m).
-    pub fn update(&mut self, f_n: f64, pn: f64, pt: f64) {
+    /// Feeds one tick of consecutive states (tests).
+    #[cfg(test)]
+    fn update(&mut self, f_n: f64, pn: f64, pt: f64) {
         self.observe(f_n, pn, pt, true);
     }
 
-    /// Like [`Self::update`], but fits only when `consecutive` (this state
-    /// follows the previous one by exactly one period); otherwise the
-    /// state only becomes the start of the next increment. Increments over a
-    /// gap, a repeated or an older state mix periods and were measured to
-    /// raise the force error under injected transport faults.
+    /// Feeds one tick: measured normal force `f_n` (N) and the tip position
+    /// along the believed normal `pn` and tangent `pt` (m). Fits only when
+    /// `consecutive` (this state follows the previous one by exactly one
+    /// period); otherwise the state only becomes the start of the next
+    /// increment. Increments over a gap, a repeated or an older state mix
+    /// periods and were measured to raise the force error under injected
+    /// transport faults.
     pub fn observe(&mut self, f_n: f64, pn: f64, pt: f64, consecutive: bool) {
         if !(f_n.is_finite() && pn.is_finite() && pt.is_finite()) {
             return;
@@ -175,7 +180,10 @@ impl StiffnessEstimator {
         {
             self.theta = theta;
             self.p = np;
-            self.updates += 1;
+            #[cfg(test)]
+            {
+                self.updates += 1;
+            }
         }
     }
 
@@ -185,7 +193,8 @@ impl StiffnessEstimator {
     }
 
     /// The tangential coefficient k_t (N/m per m of tangential travel).
-    pub fn tangential(&self) -> f64 {
+    #[cfg(test)]
+    fn tangential(&self) -> f64 {
         self.theta[1]
     }
 
@@ -200,13 +209,9 @@ impl StiffnessEstimator {
         )
     }
 
-    /// The reference stiffness at this period, `reference·reference_period_s / T`.
-    pub fn reference(&self) -> f64 {
-        self.reference
-    }
-
     /// Ticks that updated the fit.
-    pub fn updates(&self) -> u64 {
+    #[cfg(test)]
+    fn updates(&self) -> u64 {
         self.updates
     }
 }

@@ -167,11 +167,6 @@ impl CommandGuard {
         [-dq[0] * self.safe_damping, -dq[1] * self.safe_damping]
     }
 
-    /// Tick of the last accepted command.
-    pub fn last_applied(&self) -> Option<u64> {
-        self.last_applied
-    }
-
     /// A command flagged `SAFE_STOP` was accepted: the safe torque from now on.
     pub fn safe_stop(&self) -> bool {
         self.safe_stop
