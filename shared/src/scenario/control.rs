@@ -533,13 +533,7 @@ impl ModelSpec {
 
     /// The believed unit normal, or `plant` when none is given.
     pub fn unit_normal(&self, plant: [f64; 2]) -> [f64; 2] {
-        match self.surface_normal {
-            Some([x, y]) => {
-                let n = x.hypot(y);
-                [x / n, y / n]
-            }
-            None => plant,
-        }
+        self.surface_normal.map_or(plant, super::plant::normalised)
     }
 }
 

@@ -281,11 +281,18 @@ fn default_max_initial_penetration() -> f64 {
     0.005
 }
 
+/// `v / |v|`: the one normalisation of a surface normal, the plant's
+/// ([`SurfaceParams::unit_normal`]) and the controller's belief
+/// (`ModelSpec::unit_normal`).
+pub(super) fn normalised(v: [f64; 2]) -> [f64; 2] {
+    let n = v[0].hypot(v[1]);
+    [v[0] / n, v[1] / n]
+}
+
 impl SurfaceParams {
     /// The unit outward normal.
     pub fn unit_normal(&self) -> [f64; 2] {
-        let n = self.normal[0].hypot(self.normal[1]);
-        [self.normal[0] / n, self.normal[1] / n]
+        normalised(self.normal)
     }
 
     /// Penetration depth of point `p` (m, > 0 inside the material).
