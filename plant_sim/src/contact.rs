@@ -12,19 +12,7 @@
 //! the environment (the paper's h_e) is its opposite.
 
 use nalgebra::Vector2;
-use shared::scenario::{SurfaceParams, MAX_SURFACE_SEGMENTS};
-
-/// One stretch of material: from tangential position `from` on, `stiffness`
-/// and `damping` replace the surface's own.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Segment {
-    /// Tangential position t·p (m) where it starts.
-    pub from: f64,
-    /// Stiffness (N/m).
-    pub stiffness: f64,
-    /// Damping (N·s/m).
-    pub damping: f64,
-}
+use shared::scenario::{SurfaceParams, SurfaceSegment, MAX_SURFACE_SEGMENTS};
 
 /// The surface as the integrator evaluates it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -47,10 +35,11 @@ pub struct Surface {
     pub viscous: f64,
     /// Smoothing speed v_s of the Coulomb term (m/s).
     pub smoothing: f64,
-    /// Materials along the surface, in increasing `from` (the first
-    /// `segment_count` entries are used; a fixed array keeps `Surface` `Copy`
-    /// and the force evaluation allocation-free).
-    pub segments: [Segment; MAX_SURFACE_SEGMENTS],
+    /// Materials along the surface (`[[surface.segment]]`), in increasing
+    /// `from`; the first `segment_count` entries are used, the rest are
+    /// never read (a fixed array keeps `Surface` `Copy` and the force
+    /// evaluation allocation-free).
+    pub segments: [SurfaceSegment; MAX_SURFACE_SEGMENTS],
     /// Number of segments in use.
     pub segment_count: usize,
 }
@@ -79,21 +68,11 @@ impl Surface {
     /// Builds the surface from validated scenario parameters.
     pub fn new(p: &SurfaceParams) -> Surface {
         let [nx, ny] = p.unit_normal();
+        let mut segments = [SurfaceSegment::default(); MAX_SURFACE_SEGMENTS];
+        let n = p.segments.len().min(MAX_SURFACE_SEGMENTS);
+        segments[..n].copy_from_slice(&p.segments[..n]);
         // A validated scenario has a non-zero normal; guard anyway so a bad one
         // can never produce NaN forces.
-        let mut segments = [Segment {
-            from: f64::INFINITY,
-            stiffness: p.stiffness,
-            damping: p.damping,
-        }; MAX_SURFACE_SEGMENTS];
-        let n = p.segments.len().min(MAX_SURFACE_SEGMENTS);
-        for (dst, src) in segments.iter_mut().zip(&p.segments) {
-            *dst = Segment {
-                from: src.from,
-                stiffness: src.stiffness,
-                damping: src.damping,
-            };
-        }
         let (normal, enabled) = if nx.is_finite() && ny.is_finite() {
             (Vector2::new(nx, ny), p.enabled)
         } else {

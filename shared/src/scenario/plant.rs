@@ -258,8 +258,10 @@ pub struct SurfaceParams {
 /// Most `[[surface.segment]]` entries a surface may have.
 pub const MAX_SURFACE_SEGMENTS: usize = 8;
 
-/// One stretch of material along the surface (`[[surface.segment]]`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// One stretch of material along the surface (`[[surface.segment]]`): from
+/// tangential position `from` on, `stiffness` and `damping` replace the
+/// surface's own.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SurfaceSegment {
     /// Tangential position (m, t·p) from which this material applies.
