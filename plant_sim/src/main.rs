@@ -20,11 +20,9 @@ use clap::Parser;
 use shared::process::Usage;
 use shared::Scenario;
 
-use shared::ports::Handshake;
 use shared::signal::exit_code;
-use shared::Mode;
 
-use crate::process::{Outcome, PlantStats, Ports};
+use crate::process::{Outcome, PlantLoop, PlantStats, Ports};
 
 /// Command line of the plant process.
 #[derive(Debug, Parser)]
@@ -40,24 +38,14 @@ struct Args {
     /// Run prefix: every service name starts with it (1-64 of A-Z a-z 0-9 _ -).
     #[arg(long)]
     prefix: String,
-    /// Who owns the clock (no triggered mode: a triggered controller
-    /// follows the realtime loop).
-    #[arg(long, value_parser = plant_mode)]
-    mode: Mode,
+    /// Who owns the clock: lockstep or realtime (no triggered mode: a
+    /// triggered controller follows the realtime loop).
+    #[arg(long, value_parser = PlantLoop::parse)]
+    mode: PlantLoop,
     /// Start only once `<prefix>/state` has this many subscribers (the
     /// controller counts as one; 2 also waits for a logger).
     #[arg(long, default_value_t = 1)]
     wait_subscribers: usize,
-}
-
-/// `--mode`: lockstep or realtime.
-fn plant_mode(s: &str) -> Result<Mode, String> {
-    match s.parse::<Mode>()? {
-        Mode::Triggered => Err(format!(
-            "`{s}`: plant_sim has no triggered mode (run `realtime`: a triggered controller follows it)"
-        )),
-        m => Ok(m),
-    }
 }
 
 fn main() -> ExitCode {
@@ -71,12 +59,12 @@ fn run(args: &Args) -> Result<ExitCode> {
         &args.prefix,
         scenario
             .runtime
-            .logger_buffer_for(args.mode == Mode::Lockstep),
+            .logger_buffer_for(args.mode == PlantLoop::Lockstep),
     )?;
-    match ports.wait_for_controller(args.wait_subscribers, scenario.runtime.startup_timeout_ms)? {
-        Handshake::Ready => {}
-        Handshake::Stopped(sig) => return Ok(ExitCode::from(exit_code(sig))),
-        Handshake::Abandoned => return Ok(ExitCode::from(exit_code(libc::SIGINT))),
+    if let Some(sig) =
+        ports.wait_for_controller(args.wait_subscribers, scenario.runtime.startup_timeout_ms)?
+    {
+        return Ok(ExitCode::from(exit_code(sig)));
     }
     eprintln!(
         "plant: {:?} mode, {} ticks of {} s under prefix `{}`",
@@ -87,8 +75,8 @@ fn run(args: &Args) -> Result<ExitCode> {
     );
     let mut stats = PlantStats::default();
     let outcome = match args.mode {
-        Mode::Lockstep => process::run_lockstep(&ports, &scenario, &mut stats)?,
-        Mode::Realtime | Mode::Triggered => {
+        PlantLoop::Lockstep => process::run_lockstep(&ports, &scenario, &mut stats)?,
+        PlantLoop::Realtime => {
             // Held until the loop ends: dropping it ends the CPU-latency request.
             let grant = shared::process::realtime_settings(&scenario.runtime);
             for d in &grant.degraded {

@@ -14,9 +14,35 @@ use plant_sim::{Plant, PlantSample};
 use shared::clock::{poll_until, sleep_until};
 use shared::msg::{state_flags as sf, PlantState};
 use shared::ports::{Handshake, PlantPorts};
+use shared::Mode;
 use shared::safety::{CommandGuard, Refusal};
 use shared::scenario::RuntimeSpec;
 use shared::Scenario;
+
+/// The plant's two loops (`--mode`). There is no triggered loop: in a
+/// triggered run the device owns the clock, which is what the realtime loop
+/// does ([`Mode::plant_sim_mode`], by which the launcher starts it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlantLoop {
+    /// State `k` out, command `k` in, step: simulated time.
+    Lockstep,
+    /// A fixed-rate loop on `CLOCK_MONOTONIC`.
+    Realtime,
+}
+
+impl PlantLoop {
+    /// `--mode`: `lockstep` or `realtime`; `triggered` is refused with what
+    /// to run instead.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        match s.parse::<Mode>()? {
+            Mode::Lockstep => Ok(Self::Lockstep),
+            Mode::Realtime => Ok(Self::Realtime),
+            Mode::Triggered => Err(format!(
+                "`{s}`: plant_sim has no triggered mode (run `realtime`: a triggered controller follows it)"
+            )),
+        }
+    }
+}
 
 /// How the run ended.
 #[derive(Debug, Clone, PartialEq)]
@@ -47,15 +73,21 @@ impl Ports {
         Ok(Self(PlantPorts::open("plant", prefix, logger_buffer)?))
     }
 
-    /// The start-up handshake ([`PlantPorts::wait_for_controller`]).
-    pub fn wait_for_controller(&self, subscribers: usize, timeout_ms: u64) -> Result<Handshake> {
+    /// The start-up handshake ([`PlantPorts::wait_for_controller`]): `None`
+    /// when the controller is there, or the stop signal that ended the wait.
+    /// The plant has no check of its own to give up on (`go_on` is always
+    /// true), so the handshake never ends `Abandoned`.
+    pub fn wait_for_controller(&self, subscribers: usize, timeout_ms: u64) -> Result<Option<i32>> {
         let p = self.prefix();
         eprintln!(
             "plant: waiting for a controller on `{p}/command` (and {subscribers} subscriber(s) on `{p}/state`) ..."
         );
-        Ok(self
-            .0
-            .wait_for_controller(subscribers, timeout_ms, || true)?)
+        Ok(
+            match self.0.wait_for_controller(subscribers, timeout_ms, || true)? {
+                Handshake::Stopped(sig) => Some(sig),
+                Handshake::Ready | Handshake::Abandoned => None,
+            },
+        )
     }
 
     /// Publishes `s`; returns its `stamp_ns` (for the command guard).
