@@ -233,13 +233,13 @@ pub struct Stats {
     /// Lockstep only: command k published to state k+1 received (ns), i.e. the
     /// loop's real round trip through the plant. Empty in other modes.
     pub loop_rtt: Histogram<u64>,
-    /// Phase of a tick: wake-up to the input decided (draining the state
-    /// subscription and checking the newest sample), ns.
+    /// Phase of a tick: wake-up to the input decided, ns (see
+    /// [`Phases::drain`]; 0 for every lockstep tick).
     pub drain: Histogram<u64>,
     /// Phase of a tick: command publish to telemetry published, ns.
     pub send: Histogram<u64>,
-    /// Before a release: the ports' connection update at the lead wake-up, ns
-    /// (realtime and triggered with `connection_lead_ns` > 0).
+    /// The ports' connection updates, ns (see [`Phases::connect`]; empty in
+    /// lockstep).
     pub connect: Histogram<u64>,
 }
 
@@ -362,19 +362,27 @@ pub struct TimingSummary {
 }
 
 /// The phases of a tick (ns): wake-up lateness, drain, compute, send; and the
-/// connection update before the release.
+/// ports' connection updates between ticks.
 #[derive(Debug, Clone, Serialize)]
 pub struct Phases {
-    /// Wake-up minus planned release (the lateness).
+    /// Wake-up minus planned release: the same histogram as `lateness_ns`,
+    /// repeated so that the phases read as one list.
     pub wake: Percentiles,
-    /// Wake-up to the input decided: draining the state subscription and
-    /// checking the newest sample.
+    /// Wake-up to the input decided. Realtime: draining the state
+    /// subscription and checking the newest sample; triggered: checking the
+    /// state the loop woke on. Lockstep: 0, since the loop wakes on the
+    /// state itself (the wait drains and checks; it is part of the round
+    /// trip, `loop_rtt_ns`).
     pub drain: Percentiles,
-    /// The control law's step (fresh ticks).
+    /// The control law's step (fresh ticks): the same histogram as
+    /// `compute_ns`.
     pub compute: Percentiles,
     /// Command publish to telemetry published.
     pub send: Percentiles,
-    /// The ports' connection update at the lead wake-up before a release.
+    /// Realtime and triggered: every update of the ports' connections, both
+    /// the one right after each tick's sends and, when `connection_lead_ns`
+    /// is not 0, the one at the lead wake-up before a release (two samples
+    /// per tick then). Empty (all 0) in lockstep, which updates none.
     pub connect: Percentiles,
 }
 
