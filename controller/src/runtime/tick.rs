@@ -1,0 +1,221 @@
+//! One tick of every mode, once its input is decided: the input policy's
+//! choice (step the law, hold, safe output, plant lost), the command and the
+//! telemetry it publishes, and what it measures; the telemetry of a skipped
+//! release; the final `SAFE_STOP`.
+
+use anyhow::Result;
+use controller::Observation;
+use nalgebra::Vector2;
+use shared::msg::{command_flags as cf, telemetry_flags as tf, JointCommand, Telemetry};
+use shared::safety::{self, Decision};
+
+use super::{Input, Loop, Mode, Outcome, Release, Sent};
+use crate::clock::{now_ns, TickTiming};
+
+/// How long the controller keeps its ports after the final `SAFE_STOP`, in
+/// periods (clamped to 1 ms – 1 s): a subscriber loses what a publisher sent
+/// once the publisher is gone, and a realtime plant reads commands once a
+/// period.
+const SAFE_STOP_LINGER_PERIODS: u64 = 3;
+
+impl Loop {
+    /// One tick: act on `input`, publish command and telemetry, measure.
+    /// Returns an outcome when the loop must stop.
+    pub(super) fn tick(&mut self, release: Release, input: Input) -> Result<Option<Outcome>> {
+        let Release {
+            k,
+            planned_ns,
+            woke_ns,
+            drain_ns,
+            final_tick,
+        } = release;
+        let mut tflags = 0u32;
+        let mut cflags = 0u32;
+        let mut compute_ns = 0u64;
+        let decision = self.policy.decide(match input {
+            Input::Fresh(_) => safety::Input::Fresh,
+            Input::Stale => safety::Input::Stale,
+            Input::Rejected(_) => safety::Input::Rejected,
+        });
+        let (out, state_tick, state_stamp, t) = match (decision, input) {
+            (Decision::Step, Input::Fresh(s)) => {
+                let obs = Observation {
+                    tick: s.tick,
+                    t: s.t,
+                    q: Vector2::new(s.q[0], s.q[1]),
+                    dq: Vector2::new(s.dq[0], s.dq[1]),
+                    f_n: s.f_n,
+                };
+                let t0 = now_ns();
+                let out = self.ctrl.step(&obs);
+                compute_ns = now_ns() - t0;
+                self.policy.stepped((out, s.tick, s.stamp_ns, s.t));
+                (out, s.tick, s.stamp_ns, s.t)
+            }
+            _ => {
+                if matches!(input, Input::Stale) {
+                    self.stats.stale += 1;
+                    tflags |= tf::STALE;
+                } else {
+                    tflags |= tf::REJECTED;
+                }
+                let (prev, mut pt, mut ps, mut ptime) = self.last_sent();
+                if let Input::Rejected(Some(s)) = input {
+                    // Lockstep: the answer to state k carries its tick and stamp.
+                    (pt, ps) = (s.tick, s.stamp_ns);
+                    if s.t.is_finite() {
+                        ptime = s.t;
+                    }
+                }
+                if decision == Decision::PlantLost {
+                    if let Input::Rejected(Some(s)) = input {
+                        self.stop_answer = Some((s.tick, s.stamp_ns));
+                    }
+                    let why = self
+                        .last_reject
+                        .map(|r| format!("; last sample rejected: {r}"))
+                        .unwrap_or_default();
+                    return Ok(Some(Outcome::SafeStop(format!(
+                        "plant lost: no valid state for {} ticks (last valid state tick: {}; limit runtime.plant_lost_ticks){why}",
+                        self.policy.run_without_state(),
+                        self.check.last_tick().map_or("none".to_string(), |t| t.to_string())
+                    ))));
+                }
+                let out = if decision == Decision::Safe {
+                    tflags |= tf::SAFE;
+                    cflags |= cf::SAFE;
+                    self.stats.safe += 1;
+                    self.safe()
+                } else {
+                    tflags |= tf::HOLD;
+                    prev
+                };
+                (out, pt, ps, ptime)
+            }
+        };
+        if out.saturated {
+            tflags |= tf::SATURATED;
+            cflags |= cf::SATURATED;
+        }
+        if final_tick {
+            tflags |= tf::FINAL;
+            cflags |= cf::FINAL;
+        }
+        let published = now_ns();
+        self.last_command_ns = Some(published);
+        self.ports.send_command(JointCommand {
+            tick: state_tick,
+            stamp_ns: published,
+            tau: [out.tau.x, out.tau.y],
+            state_stamp_ns: state_stamp,
+            flags: cflags,
+            reserved: 0,
+        })?;
+        let sent = (out, state_tick, state_stamp, t);
+        self.policy.sent(sent);
+
+        self.stats.ticks += 1;
+        let deadline = planned_ns + self.cfg.deadline_ns;
+        if self.cfg.mode != Mode::Lockstep && published > deadline {
+            tflags |= tf::MISS;
+            self.stats.miss(1);
+        } else {
+            self.stats.hit();
+        }
+        let timing = TickTiming {
+            lateness_ns: woke_ns as i64 - planned_ns as i64,
+            compute_ns,
+            cycle_ns: self.prev_release.map(|p| woke_ns.saturating_sub(p)),
+            state_age_ns: if state_stamp == 0 {
+                0
+            } else {
+                published.saturating_sub(state_stamp)
+            },
+            fresh: matches!(input, Input::Fresh(_)),
+        };
+        self.prev_release = Some(woke_ns);
+        self.ports
+            .send_telemetry(self.telemetry(k, &sent, &timing, tflags))?;
+        self.stats.drain.saturating_record(drain_ns);
+        self.stats
+            .send
+            .saturating_record(now_ns().saturating_sub(published));
+        if self.cfg.mode != Mode::Lockstep {
+            // The tick's command is out: a subscriber that joined or left
+            // since the last update is paid here, with the period ahead,
+            // instead of in the next tick's send. The update at the lead
+            // wake-up (`connection_lead_ns`) catches what changes after this
+            // one; with nothing changed a call costs well under a microsecond.
+            super::update_connections(&self.ports, &mut self.stats);
+        }
+        self.started(woke_ns);
+        if let Some(s0) = self.loop_start {
+            self.stats.elapsed_ns = now_ns() - s0;
+        }
+        self.stats.hist.record(&timing);
+        self.hlog.record(published, &timing);
+        Ok(self.miss_limit())
+    }
+
+    /// The telemetry of tick `k`: what `sent` commanded (and the state it
+    /// answered), the tick's timing and the running counters.
+    fn telemetry(&self, k: u64, sent: &Sent, timing: &TickTiming, flags: u32) -> Telemetry {
+        let (out, state_tick, _, t) = *sent;
+        Telemetry {
+            tick: k,
+            state_tick,
+            t,
+            x_ref: [out.x_ref.x, out.x_ref.y],
+            x_cmd: [out.x_cmd.x, out.x_cmd.y],
+            f_ref: out.f_ref,
+            gains_position: out.gains.position,
+            gains_force: out.gains.force,
+            tau: [out.tau.x, out.tau.y],
+            lateness_ns: timing.lateness_ns,
+            compute_ns: timing.compute_ns,
+            cycle_ns: timing.cycle_ns.unwrap_or(0),
+            state_age_ns: timing.state_age_ns,
+            misses: self.stats.misses,
+            stale: self.stats.stale,
+            rejected: self.stats.rejected,
+            consecutive_misses: self.stats.consecutive_misses,
+            flags,
+        }
+    }
+
+    /// A release skipped after an overrun: no command, counted as a miss, and
+    /// a telemetry sample (flags MISS | SKIPPED) so every tick is accounted for.
+    pub(super) fn skip(&mut self, k: u64, planned_ns: u64) -> Result<()> {
+        self.stats.ticks += 1;
+        self.stats.skipped += 1;
+        self.stats.miss(1);
+        let timing = TickTiming {
+            lateness_ns: now_ns() as i64 - planned_ns as i64,
+            ..TickTiming::default()
+        };
+        let sample = self.telemetry(k, &self.last_sent(), &timing, tf::MISS | tf::SKIPPED);
+        self.ports.send_telemetry(sample)?;
+        Ok(())
+    }
+
+    /// Publishes the safe command with SAFE_STOP, then keeps the ports for a
+    /// few periods so that the plant reads it (best effort: the loop is ending).
+    pub(super) fn send_safe_stop(&mut self) {
+        let out = self.safe();
+        let (tick, stamp) = self
+            .stop_answer
+            .or(self.policy.held().map(|(_, t, s, _)| (t, s)))
+            .unwrap_or((0, 0));
+        let _ = self.ports.send_command(JointCommand {
+            tick,
+            stamp_ns: now_ns(),
+            tau: [out.tau.x, out.tau.y],
+            state_stamp_ns: stamp,
+            flags: cf::SAFE_STOP | cf::SAFE | cf::FINAL,
+            reserved: 0,
+        });
+        let linger =
+            (SAFE_STOP_LINGER_PERIODS * self.cfg.period_ns).clamp(1_000_000, 1_000_000_000);
+        std::thread::sleep(std::time::Duration::from_nanos(linger));
+    }
+}
