@@ -8,18 +8,28 @@
 //! Every validation error names the key, the value and the rule, for example
 //! ``invalid value for `arm.m1`: -0.1 (must be > 0 kg)``.
 
+mod arm;
+mod channel;
 mod control;
 mod plant;
 mod runtime;
+mod surface;
+mod timing;
+mod trajectory;
 mod validate;
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+pub use arm::*;
+pub use channel::*;
 pub use control::*;
 pub use plant::*;
 pub use runtime::*;
+pub use surface::*;
+pub use timing::*;
+pub use trajectory::*;
 pub use validate::{FieldError, Validator};
 
 /// Largest scenario file accepted, in bytes. A scenario is a few kilobytes; a
@@ -109,6 +119,11 @@ pub struct ScenarioSpec {
     pub device: DeviceSpec,
 }
 
+/// serde's default of the switches that are on unless the file says `false`.
+fn yes() -> bool {
+    true
+}
+
 fn is_default_device(d: &DeviceSpec) -> bool {
     *d == DeviceSpec::default()
 }
@@ -122,7 +137,7 @@ impl ScenarioSpec {
         self.timing.validate(&mut v);
         self.sensor.validate(&mut v);
         self.surface.validate(&mut v, &self.arm, &self.initial);
-        plant::validate_step_size(&mut v, &self.arm, &self.surface, &self.timing);
+        timing::validate_step_size(&mut v, &self.arm, &self.surface, &self.timing);
         for (i, d) in self.disturbances.iter().enumerate() {
             d.validate(&mut v, i, &self.timing);
         }
