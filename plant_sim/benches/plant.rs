@@ -9,40 +9,18 @@ use shared::Scenario;
 
 /// Tip pressing on the surface y = −0.5 with friction, noise and a disturbance:
 /// the most expensive path through the model.
-const SCENARIO: &str = r#"
-[initial]
-q = [-1.2057477834621018, 1.8722147705570802]
-
-[surface]
-normal = [0.0, 1.0]
-offset = -0.5
-stiffness = 1e5
-damping = 20.0
-friction_coulomb = 0.3
-friction_viscous = 1.0
-
-[sensor]
-noise_std = 0.05
-
-[[disturbance]]
-kind = "ee-force"
-value = [1.0, -0.5]
-start_s = 0.0
-
-[timing]
-period_s = 0.001
-duration_s = 10.0
-
-[trajectory]
-kind = "none"
-
-[controller]
-kind = "none"
-torque_limit = 10.0
-"#;
+fn scenario() -> String {
+    test_support::scenario::passive(
+        test_support::scenario::ON_SURFACE_Q,
+        "normal = [0.0, 1.0]\noffset = -0.5\nstiffness = 1e5\ndamping = 20.0\n\
+         friction_coulomb = 0.3\nfriction_viscous = 1.0",
+        "[sensor]\nnoise_std = 0.05\n\n\
+         [[disturbance]]\nkind = \"ee-force\"\nvalue = [1.0, -0.5]\nstart_s = 0.0",
+    )
+}
 
 fn bench(c: &mut Criterion) {
-    let scenario = match Scenario::parse(SCENARIO, "<bench>") {
+    let scenario = match Scenario::parse(&scenario(), "<bench>") {
         Ok(s) => s,
         Err(e) => panic!("bench scenario: {e}"),
     };

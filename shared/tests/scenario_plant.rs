@@ -5,27 +5,10 @@
 use shared::scenario::{ArmParams, FieldError, ScenarioSpec, DEFAULT_SUBSTEPS};
 use shared::{Scenario, ScenarioError};
 
-/// A valid scenario: tip of the Table 1 arm at rest on the surface y = −0.5.
-const BASE: &str = r#"
-[initial]
-q = [-1.2057477834621018, 1.8722147705570802]
-
-[surface]
-normal = [0.0, 1.0]
-offset = -0.5
-stiffness = 1e4
-
-[timing]
-period_s = 0.001
-duration_s = 10.0
-
-[trajectory]
-kind = "none"
-
-[controller]
-kind = "none"
-torque_limit = 10.0
-"#;
+/// A valid scenario: tip of the Table 1 arm at rest on the surface y = −0.5
+/// (the fixture every test scenario builds on; `shared` cannot depend on
+/// `test_support`, so it reads the file itself).
+const BASE: &str = include_str!("../../tests/support/fixtures/at-rest-on-surface.toml");
 
 /// BASE with `key = value` replaced or added in `[table]`.
 fn with(table: &str, key: &str, value: &str) -> String {

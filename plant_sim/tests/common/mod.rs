@@ -17,31 +17,10 @@ pub fn passive() -> Scenario {
 }
 
 /// A scenario from TOML sections: `initial`, `surface` and `extra` are inserted
-/// as written (each a full table body), everything else is fixed.
+/// as written (each a full table body), everything else is fixed
+/// ([`test_support::scenario::passive`]).
 pub fn scenario(q: [f64; 2], surface: &str, extra: &str) -> Scenario {
-    let text = format!(
-        r#"
-[initial]
-q = [{}, {}]
-
-[surface]
-{surface}
-
-[timing]
-period_s = 0.001
-duration_s = 10.0
-
-[trajectory]
-kind = "none"
-
-[controller]
-kind = "none"
-torque_limit = 10.0
-
-{extra}
-"#,
-        q[0], q[1]
-    );
+    let text = test_support::scenario::passive(q, surface, extra);
     match Scenario::parse(&text, "<test>") {
         Ok(s) => s,
         Err(e) => panic!("test scenario must be valid: {e}\n{text}"),

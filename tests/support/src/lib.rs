@@ -11,12 +11,15 @@
 //!   assertions look at;
 //! * [`missing_prerequisite`]: what a test does when something it needs (root,
 //!   Python's `iceoryx2`) is not there: a failure under CI, a "skipped: why"
-//!   line on a developer's machine.
+//!   line on a developer's machine;
+//! * [`scenario`]: a minimal valid scenario's text to build test scenarios on.
 //!
 //! The binaries of the other workspace packages are not exposed to this crate
 //! through `CARGO_BIN_EXE_*`; `cargo test --workspace` (the README's test
 //! command) builds every binary of the workspace into the same target directory
 //! as the test executable, which is where [`bin`] looks.
+
+pub mod scenario;
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};
