@@ -21,31 +21,20 @@
 use nalgebra::{Matrix2, Vector2};
 use shared::scenario::ArmParams;
 
-/// The arm's parameters in the form the equations use.
+/// The arm's parameters in the form the equations use: the link lengths,
+/// the joint damping and the constant groups of M(q) and G(q), computed once
+/// from [`ArmParams`] (which holds the masses, centres and inertias).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Arm {
-    /// Link masses (kg).
-    pub m1: f64,
-    /// Mass of link 2 (kg).
-    pub m2: f64,
-    /// Link lengths (m).
+    /// Length of link 1 (m).
     pub l1: f64,
     /// Length of link 2 (m).
     pub l2: f64,
-    /// Joint-to-centre-of-mass distances (m).
-    pub p1: f64,
-    /// Joint 2 to the centre of mass of link 2 (m).
-    pub p2: f64,
-    /// Centroid inertias (kg·m²).
-    pub i1: f64,
-    /// Centroid inertia of link 2 (kg·m²).
-    pub i2: f64,
-    /// Gravity (m/s²), along −y.
-    pub g: f64,
     /// Viscous joint damping B = diag(b1, b2) (N·m·s/rad).
     pub joint_damping: Vector2<f64>,
-    // Constant groups of the inertia matrix (eq. (9), (11), (13) corrected):
-    // M11 = a + b + 2c·cos θ2, M12 = b + c·cos θ2, M22 = b.
+    // Constant groups of the inertia matrix (eq. (9), (11), (13) corrected;
+    // `ArmParams::inertia_groups`): M11 = a + b + 2c·cos θ2,
+    // M12 = b + c·cos θ2, M22 = b.
     a: f64,
     b: f64,
     c: f64,
@@ -58,20 +47,14 @@ impl Arm {
     /// Builds the arm from scenario parameters (Table 1 by default).
     #[inline]
     pub fn new(p: &ArmParams) -> Arm {
+        let (a, b, c) = p.inertia_groups();
         Arm {
-            m1: p.m1,
-            m2: p.m2,
             l1: p.l1,
             l2: p.l2,
-            p1: p.p1,
-            p2: p.p2,
-            i1: p.i1,
-            i2: p.i2,
-            g: p.g,
             joint_damping: Vector2::new(p.joint_damping[0], p.joint_damping[1]),
-            a: p.i1 + p.m1 * p.p1 * p.p1 + p.m2 * p.l1 * p.l1,
-            b: p.i2 + p.m2 * p.p2 * p.p2,
-            c: p.m2 * p.l1 * p.p2,
+            a,
+            b,
+            c,
             ga: (p.m1 * p.p1 + p.m2 * p.l1) * p.g,
             gb: p.m2 * p.p2 * p.g,
         }
