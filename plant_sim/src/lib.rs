@@ -22,6 +22,7 @@ pub mod sensor;
 pub use arm as model;
 
 use nalgebra::Vector2;
+use shared::msg::{state_flags, PlantState};
 use shared::scenario::MAX_COMMAND_DELAY;
 use shared::Scenario;
 
@@ -54,6 +55,31 @@ pub struct PlantSample {
     pub penetration: f64,
     /// The sensor reading was clipped to its range.
     pub force_clipped: bool,
+}
+
+impl PlantSample {
+    /// The contract's state message of this sample, stamped `stamp_ns`, with
+    /// `flags` and `FORCE_CLIPPED` when the reading was clipped.
+    pub fn to_state(&self, stamp_ns: u64, flags: u32) -> PlantState {
+        PlantState {
+            tick: self.tick,
+            stamp_ns,
+            t: self.t,
+            q: [self.q.x, self.q.y],
+            dq: [self.dq.x, self.dq.y],
+            ee: [self.ee.x, self.ee.y],
+            ee_vel: [self.ee_vel.x, self.ee_vel.y],
+            force: [self.force.x, self.force.y],
+            f_n: self.f_n,
+            penetration: self.penetration,
+            flags: if self.force_clipped {
+                flags | state_flags::FORCE_CLIPPED
+            } else {
+                flags
+            },
+            reserved: 0,
+        }
+    }
 }
 
 /// The simulated arm, surface, sensor and disturbances of one scenario.

@@ -12,7 +12,7 @@ use anyhow::{bail, Result};
 use nalgebra::Vector2;
 use plant_sim::{Plant, PlantSample};
 use shared::clock::{poll_until, sleep_until};
-use shared::msg::{state_flags as sf, PlantState};
+use shared::msg::state_flags as sf;
 use shared::ports::{Handshake, PlantPorts};
 use shared::Mode;
 use shared::safety::{CommandGuard, Refusal};
@@ -92,24 +92,7 @@ impl Ports {
 
     /// Publishes `s`; returns its `stamp_ns` (for the command guard).
     fn publish(&self, s: &PlantSample, flags: u32) -> Result<u64> {
-        let mut f = flags;
-        if s.force_clipped {
-            f |= sf::FORCE_CLIPPED;
-        }
-        let msg = PlantState {
-            tick: s.tick,
-            stamp_ns: now_ns(),
-            t: s.t,
-            q: [s.q.x, s.q.y],
-            dq: [s.dq.x, s.dq.y],
-            ee: [s.ee.x, s.ee.y],
-            ee_vel: [s.ee_vel.x, s.ee_vel.y],
-            force: [s.force.x, s.force.y],
-            f_n: s.f_n,
-            penetration: s.penetration,
-            flags: f,
-            reserved: 0,
-        };
+        let msg = s.to_state(now_ns(), flags);
         self.0.publish(msg)?;
         Ok(msg.stamp_ns)
     }
