@@ -129,39 +129,27 @@ impl ArmParams {
         }
         v.positive("arm.l1", self.l1, "m");
         v.positive("arm.l2", self.l2, "m");
-        if v.non_negative("arm.p1", self.p1, "m") {
-            v.check(
-                self.p1 <= self.l1,
-                "arm.p1",
-                self.p1,
-                "must be <= arm.l1 (the centre of mass lies on the link)",
-            );
-        }
-        if v.non_negative("arm.p2", self.p2, "m") {
-            v.check(
-                self.p2 <= self.l2,
-                "arm.p2",
-                self.p2,
-                "must be <= arm.l2 (the centre of mass lies on the link)",
-            );
+        for (key, p, link, l) in [
+            ("arm.p1", self.p1, "arm.l1", self.l1),
+            ("arm.p2", self.p2, "arm.l2", self.l2),
+        ] {
+            if v.non_negative(key, p, "m") {
+                let rule = format!("must be <= {link} (the centre of mass lies on the link)");
+                v.check(p <= l, key, p, &rule);
+            }
         }
         v.in_range("arm.i1", self.i1, 0.0, 1e6, "kg·m²");
         v.in_range("arm.i2", self.i2, 0.0, 1e6, "kg·m²");
         v.in_range("arm.g", self.g, 0.0, 100.0, "m/s²");
-        v.in_range(
-            "arm.joint_damping[0]",
-            self.joint_damping[0],
-            0.0,
-            1e6,
-            "N·m·s/rad",
-        );
-        v.in_range(
-            "arm.joint_damping[1]",
-            self.joint_damping[1],
-            0.0,
-            1e6,
-            "N·m·s/rad",
-        );
+        for (i, b) in self.joint_damping.iter().enumerate() {
+            v.in_range(
+                &format!("arm.joint_damping[{i}]"),
+                *b,
+                0.0,
+                1e6,
+                "N·m·s/rad",
+            );
+        }
         let all = [
             self.m1, self.m2, self.l1, self.l2, self.p1, self.p2, self.i1, self.i2,
         ];

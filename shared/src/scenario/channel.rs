@@ -81,39 +81,16 @@ impl ChannelSpec {
         );
         let names = ["kp", "ki", "kd"];
         let base = self.base();
+        let at = |f: &str, i: usize| format!("{}[{i}]", k(f));
         for i in 0..3 {
-            v.in_range(
-                &format!("{}[{i}]", k("fuzzy_scale")),
-                self.fuzzy_scale[i],
-                0.0,
-                1e9,
-                "",
-            );
-            v.in_range(
-                &format!("{}[{i}]", k("nn_rate")),
-                self.nn_rate[i],
-                0.0,
-                1e6,
-                "1/s",
-            );
-            let lo_ok = v.in_range(
-                &format!("{}[{i}]", k("gain_min")),
-                self.gain_min[i],
-                0.0,
-                1e9,
-                "",
-            );
-            let hi_ok = v.in_range(
-                &format!("{}[{i}]", k("gain_max")),
-                self.gain_max[i],
-                0.0,
-                1e9,
-                "",
-            );
+            v.in_range(&at("fuzzy_scale", i), self.fuzzy_scale[i], 0.0, 1e9, "");
+            v.in_range(&at("nn_rate", i), self.nn_rate[i], 0.0, 1e6, "1/s");
+            let lo_ok = v.in_range(&at("gain_min", i), self.gain_min[i], 0.0, 1e9, "");
+            let hi_ok = v.in_range(&at("gain_max", i), self.gain_max[i], 0.0, 1e9, "");
             if lo_ok && hi_ok && base[i].is_finite() {
                 v.check(
                     self.gain_min[i] <= base[i] && base[i] <= self.gain_max[i],
-                    &format!("{}[{i}]", k("gain_max")),
+                    &at("gain_max", i),
                     self.gain_max[i],
                     &format!(
                         "must satisfy gain_min[{i}] = {} <= {} = {} <= gain_max[{i}]",
@@ -125,13 +102,7 @@ impl ChannelSpec {
             }
         }
         for i in 0..2 {
-            v.in_range(
-                &format!("{}[{i}]", k("nn_scale")),
-                self.nn_scale[i],
-                1e-12,
-                1e12,
-                "",
-            );
+            v.in_range(&at("nn_scale", i), self.nn_scale[i], 1e-12, 1e12, "");
         }
     }
 }

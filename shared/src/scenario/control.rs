@@ -254,10 +254,10 @@ impl ModelSpec {
 
     /// The believed unit normal, or `plant` when none is given.
     pub fn unit_normal(&self, plant: [f64; 2]) -> [f64; 2] {
-        self.surface_normal.map_or(plant, super::surface::normalised)
+        self.surface_normal
+            .map_or(plant, super::surface::normalised)
     }
 }
-
 
 /// Default force-loop bound (m): room for 20 N on a 2e3 N/m surface (10 mm).
 pub const DEFAULT_FORCE_BOUND: f64 = 0.015;
