@@ -14,9 +14,9 @@ use plant_sim::{Plant, PlantSample};
 use shared::clock::{poll_until, sleep_until};
 use shared::msg::state_flags as sf;
 use shared::ports::{Handshake, PlantPorts};
-use shared::Mode;
 use shared::safety::{CommandGuard, Refusal};
 use shared::scenario::RuntimeSpec;
+use shared::Mode;
 use shared::Scenario;
 
 /// The plant's two loops (`--mode`). There is no triggered loop: in a
@@ -83,7 +83,10 @@ impl Ports {
             "plant: waiting for a controller on `{p}/command` (and {subscribers} subscriber(s) on `{p}/state`) ..."
         );
         Ok(
-            match self.0.wait_for_controller(subscribers, timeout_ms, || true)? {
+            match self
+                .0
+                .wait_for_controller(subscribers, timeout_ms, || true)?
+            {
                 Handshake::Stopped(sig) => Some(sig),
                 Handshake::Ready | Handshake::Abandoned => None,
             },

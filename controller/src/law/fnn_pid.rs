@@ -180,8 +180,8 @@ impl GainTuner {
             self.rbf.train(&[u, self.y_hist[0], self.y_hist[1]], y);
         }
         self.ticks = self.ticks.saturating_add(1);
-        let j = (self.rbf.jacobian(&[u, y, self.y_hist[0]]).abs() * plant_scale)
-            .min(self.max_jacobian);
+        let j =
+            (self.rbf.jacobian(&[u, y, self.y_hist[0]]).abs() * plant_scale).min(self.max_jacobian);
         self.last_jacobian = if j.is_finite() { j } else { 0.0 };
         self.y_hist = [y, self.y_hist[0]];
         let (e, ec) = self.universe_inputs(s);

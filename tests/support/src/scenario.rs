@@ -35,6 +35,9 @@ mod tests {
         let text = passive(ON_SURFACE_Q, surface, "[sensor]\nnoise_std = 0.05\n");
         let p = shared::Scenario::parse(&text, "<passive>").unwrap_or_else(|e| panic!("{e}"));
         assert_eq!((p.initial.q, p.sensor.noise_std), (ON_SURFACE_Q, 0.05));
-        assert_eq!((p.timing.clone(), p.surface.clone()), (s.timing.clone(), s.surface.clone()));
+        assert_eq!(
+            (p.timing.clone(), p.surface.clone()),
+            (s.timing.clone(), s.surface.clone())
+        );
     }
 }
