@@ -101,12 +101,12 @@ pub struct Controller {
     contact_ff: bool,
     dt: f64,
     force_filter_s: f64,
-    pos_tuner: GainTuner,
-    normal_tuner: GainTuner,
-    force_tuner: GainTuner,
-    pid_t: Pid,
-    pid_n: Pid,
-    pid_f: Pid,
+    /// Trajectory channel, tangential axis.
+    tangential: Channel,
+    /// Trajectory channel, normal axis (the position channel's base gains).
+    normal_axis: Channel,
+    /// Constant-force channel.
+    force: Channel,
     d_force: Derivative,
     /// The force gains' stiffness schedule: the fuzzy PID and the FNN-PID
     /// with `controller.stiffness.enabled` only (nothing else reads it).
@@ -117,6 +117,53 @@ pub struct Controller {
     prev_tick: Option<u64>,
     last_gap: u64,
     last: ControlOutput,
+}
+
+/// One PID channel or axis: how its gains are set and its integrals.
+#[derive(Debug, Clone)]
+struct Channel {
+    tuner: GainTuner,
+    pid: Pid,
+}
+
+/// What a [`Channel`] computes at one tick, before its integral is committed.
+#[derive(Debug, Clone, Copy)]
+struct ChannelStep {
+    /// The gains in use `[kp, ki, kd]`.
+    gains: [f64; 3],
+    /// The integrals if this tick's error is integrated.
+    integral: Candidate,
+    /// The output `Kp·e + ∫Ki·e + Kd·ė` with that integral.
+    u: f64,
+}
+
+impl Channel {
+    fn new(tuner: GainTuner) -> Self {
+        Self {
+            tuner,
+            pid: Pid::default(),
+        }
+    }
+
+    /// The tick of error `e`, its rate `de`, the previous output `u_prev` and
+    /// the measured output `y`, with the gains scaled by `scale`
+    /// ([`GainTuner::scaled_gains`]).
+    fn step(&mut self, e: f64, de: f64, u_prev: f64, y: f64, dt: f64, scale: f64) -> ChannelStep {
+        let sig = ChannelSignals {
+            e,
+            ec: de,
+            integral: self.pid.raw,
+            u_prev,
+            y,
+        };
+        let gains = self.tuner.scaled_gains(&sig, dt, scale);
+        let integral = self.pid.candidate(gains[1], e, dt);
+        ChannelStep {
+            gains,
+            integral,
+            u: pid::output(&gains, e, integral.integral, de),
+        }
+    }
 }
 
 /// Longest gap between two stepped states, in periods, that the force-error
@@ -167,12 +214,9 @@ impl Controller {
             contact_ff: c.contact_feedforward,
             dt: scenario.timing.period_s,
             force_filter_s: c.force.derivative_filter_s,
-            pos_tuner: GainTuner::new(kind, &c.position, &c.rbf),
-            normal_tuner: GainTuner::new(kind, &c.position, &c.rbf),
-            force_tuner: GainTuner::new(kind, &c.force, &c.rbf),
-            pid_t: Pid::default(),
-            pid_n: Pid::default(),
-            pid_f: Pid::default(),
+            tangential: Channel::new(GainTuner::new(kind, &c.position, &c.rbf)),
+            normal_axis: Channel::new(GainTuner::new(kind, &c.position, &c.rbf)),
+            force: Channel::new(GainTuner::new(kind, &c.force, &c.rbf)),
             d_force: Derivative::default(),
             stiffness: (c.stiffness.enabled
                 && matches!(kind, ControllerKind::FuzzyPid | ControllerKind::FnnPid))
@@ -200,7 +244,11 @@ impl Controller {
 
     /// The gain tuners of the (tangential, normal, force) axes.
     pub fn tuners(&self) -> [&GainTuner; 3] {
-        [&self.pos_tuner, &self.normal_tuner, &self.force_tuner]
+        [
+            &self.tangential.tuner,
+            &self.normal_axis.tuner,
+            &self.force.tuner,
+        ]
     }
 
     /// The current normal shift δ of the position reference (m).
@@ -284,22 +332,14 @@ impl Controller {
         let (delta, delta_i, g_f, force_clamped, delta_rate) = if self.force_active {
             let e = self.f_ref - obs.f_n;
             let de = self.d_force.update(e, dt_rate, self.force_filter_s);
-            let sig = ChannelSignals {
-                e,
-                ec: de,
-                integral: self.pid_f.raw,
-                u_prev: self.delta,
-                y: obs.f_n,
-            };
-            let g = self.force_tuner.scaled_gains(&sig, dt, scale);
-            let i = self.pid_f.candidate(g[1], e, dt);
-            let raw = pid::output(&g, e, i.integral, de);
+            let f = self.force.step(e, de, self.delta, obs.f_n, dt, scale);
+            let raw = f.u;
             let d = raw.clamp(-self.bound, self.bound);
             // Clamped and the error pushes further out: hold the integral.
             let clamped = d != raw && e * raw > 0.0;
             // Rate of the integral part of δ, fed forward to the normal axis.
-            let rate = if d == raw { g[1] * e } else { 0.0 };
-            (d, i, g, clamped, rate)
+            let rate = if d == raw { f.gains[1] * e } else { 0.0 };
+            (d, f.integral, f.gains, clamped, rate)
         } else {
             (0.0, Candidate::default(), [0.0; 3], false, 0.0)
         };
@@ -308,30 +348,14 @@ impl Controller {
         let x_cmd = r.p - self.normal * delta;
         let e = x_cmd - p;
         let de = r.v - self.normal * delta_rate - v;
-        let (e_t, e_n) = (self.tangent.dot(&e), self.normal.dot(&e));
-        let (de_t, de_n) = (self.tangent.dot(&de), self.normal.dot(&de));
-        let sig = ChannelSignals {
-            e: e_t,
-            ec: de_t,
-            integral: self.pid_t.raw,
-            u_prev: self.u_t_prev,
-            y: self.tangent.dot(&p),
-        };
-        let g_p = self.pos_tuner.gains(&sig, dt);
-        let sig_n = ChannelSignals {
-            e: e_n,
-            ec: de_n,
-            integral: self.pid_n.raw,
-            u_prev: self.u_n_prev,
-            y: self.normal.dot(&p),
-        };
-        let g_n = self.normal_tuner.gains(&sig_n, dt);
-        let (i_t, i_n) = (
-            self.pid_t.candidate(g_p[1], e_t, dt),
-            self.pid_n.candidate(g_n[1], e_n, dt),
-        );
-        let f_t = pid::output(&g_p, e_t, i_t.integral, de_t);
-        let f_n = pid::output(&g_n, e_n, i_n.integral, de_n);
+        let (t, n) = (self.tangent, self.normal);
+        let st = self
+            .tangential
+            .step(t.dot(&e), t.dot(&de), self.u_t_prev, t.dot(&p), dt, 1.0);
+        let sn = self
+            .normal_axis
+            .step(n.dot(&e), n.dot(&de), self.u_n_prev, n.dot(&p), dt, 1.0);
+        let (f_t, f_n) = (st.u, sn.u);
         let mut force = self.tangent * f_t + self.normal * f_n;
         if self.contact_ff && self.force_active {
             force -= self.normal * obs.f_n;
@@ -342,10 +366,10 @@ impl Controller {
         let saturated = tau != raw;
 
         if !(self.anti_windup && saturated) {
-            self.pid_t.commit(i_t);
-            self.pid_n.commit(i_n);
+            self.tangential.pid.commit(st.integral);
+            self.normal_axis.pid.commit(sn.integral);
             if !(self.anti_windup && force_clamped) {
-                self.pid_f.commit(delta_i);
+                self.force.pid.commit(delta_i);
             }
         }
         self.prev_tick = Some(obs.tick);
@@ -359,8 +383,8 @@ impl Controller {
             x_cmd,
             f_ref: if self.force_active { self.f_ref } else { 0.0 },
             gains: Gains {
-                position: g_p,
-                position_normal: g_n,
+                position: st.gains,
+                position_normal: sn.gains,
                 force: g_f,
             },
             saturated,
