@@ -162,8 +162,8 @@ impl Loop {
     pub fn run(&mut self) -> Result<Outcome> {
         let r = match self.cfg.mode {
             Mode::Lockstep => self.run_lockstep(),
-            Mode::Realtime => self.run_realtime(),
-            Mode::Triggered => self.run_triggered(),
+            Mode::Realtime => self.from_first_state("plant", Self::run_realtime),
+            Mode::Triggered => self.from_first_state("device", Self::run_triggered),
         };
         match r {
             Ok(Outcome::Completed) => Ok(Outcome::Completed),
@@ -188,20 +188,24 @@ impl Loop {
         shared::signal::stop_signal().map(Outcome::Interrupted)
     }
 
-    /// Waits until a plant publishes: its first state, or the outcome when a
-    /// stop signal came first; an error after the start-up timeout naming
-    /// `who` (`plant`, `device`) was not heard from.
-    fn first_state(&mut self, who: &str) -> Result<Result<PlantState, Outcome>> {
+    /// Waits until a plant publishes, then runs the clocked loop `run` from
+    /// its first state. A stop signal first ends the run; the start-up
+    /// timeout is an error naming `who` (`plant`, `device`) was not heard from.
+    fn from_first_state(
+        &mut self,
+        who: &str,
+        run: fn(&mut Self, PlantState) -> Result<Outcome>,
+    ) -> Result<Outcome> {
         eprintln!(
             "controller: waiting for the plant on `{}/state` ...",
             self.ports.prefix
         );
         let deadline = now_ns() + self.cfg.rt.startup_timeout_ms * 1_000_000;
         if let Some(s) = poll_until::<_, anyhow::Error>(0, deadline, || self.latest_state())? {
-            return Ok(Ok(s));
+            return run(self, s);
         }
         if let Some(o) = self.stopped() {
-            return Ok(Err(o));
+            return Ok(o);
         }
         bail!(
             "no state from a {who} on `{}/state` within {} ms",

@@ -6,16 +6,14 @@
 //! a safe stop.
 
 use anyhow::Result;
+use shared::msg::PlantState;
 
 use super::{Loop, Outcome, Release};
 use crate::clock::{now_ns, Metronome, Schedule};
 
 impl Loop {
-    pub(super) fn run_realtime(&mut self) -> Result<Outcome> {
-        let first = match self.first_state("plant")? {
-            Ok(s) => s,
-            Err(o) => return Ok(o),
-        };
+    /// The loop from the plant's first state `first` on.
+    pub(super) fn run_realtime(&mut self, first: PlantState) -> Result<Outcome> {
         let p = self.cfg.period_ns;
         let now = now_ns();
         // Align to the plant's sampling grid when its stamp is plausible.

@@ -5,6 +5,7 @@
 
 use anyhow::Result;
 use shared::clock::poll_until;
+use shared::msg::PlantState;
 
 use super::{Input, Loop, Outcome, Release};
 use crate::clock::{now_ns, sleep_until, Schedule};
@@ -14,11 +15,8 @@ use crate::clock::{now_ns, sleep_until, Schedule};
 const TRIGGER_MARGIN_NS: u64 = 150_000;
 
 impl Loop {
-    pub(super) fn run_triggered(&mut self) -> Result<Outcome> {
-        let first = match self.first_state("device")? {
-            Ok(s) => s,
-            Err(o) => return Ok(o),
-        };
+    /// The loop from the plant's first state `first` on.
+    pub(super) fn run_triggered(&mut self, first: PlantState) -> Result<Outcome> {
         let p = self.cfg.period_ns;
         let mut grid = Schedule {
             start_ns: first.stamp_ns,
