@@ -115,10 +115,8 @@ fn noiseless_reading_equals_true_contact_force() {
         "",
     );
     let mut plant = Plant::new(&s);
-    let arm = plant.dynamics().arm;
     for _ in 0..200 {
-        let q = plant.state().q;
-        plant.step(arm.gravity(&q) + arm.jacobian(&q).transpose() * Vector2::new(0.0, -5.0));
+        common::press(&mut plant, Vector2::new(0.0, -5.0));
         let smp = plant.sample();
         let truth = plant.dynamics().contact(&plant.state());
         assert_eq!(smp.force, truth.force);
@@ -134,10 +132,8 @@ fn reading_is_clipped_to_the_sensor_range() {
         "[sensor]\nrange = 5.0",
     );
     let mut plant = Plant::new(&s);
-    let arm = plant.dynamics().arm;
     for _ in 0..3000 {
-        let q = plant.state().q;
-        plant.step(arm.gravity(&q) + arm.jacobian(&q).transpose() * Vector2::new(0.0, -8.0));
+        common::press(&mut plant, Vector2::new(0.0, -8.0));
     }
     let smp = plant.sample();
     assert!(smp.force_clipped);

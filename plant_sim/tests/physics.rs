@@ -79,10 +79,8 @@ fn static_contact_force_and_penetration() {
     );
     let mut plant = Plant::new(&s);
     assert!(plant.sample().penetration.abs() < 1e-12);
-    let arm = plant.dynamics().arm;
     for _ in 0..10_000 {
-        let q = plant.state().q;
-        plant.step(arm.gravity(&q) + arm.jacobian(&q).transpose() * f);
+        common::press(&mut plant, f);
     }
     let smp = plant.sample();
     assert!(

@@ -28,13 +28,23 @@ fn scenario(dir: &Path, duration: f64, runtime: &str) -> (PathBuf, Scenario) {
     (path, Scenario::parse(&text, "test").unwrap())
 }
 
-fn spawn_plant(scenario: &Path, prefix: &str, mode: &str) -> ChildGuard {
-    ChildGuard::spawn(
+/// A `plant_sim --mode mode` on [`scenario`]`(duration, runtime)`, under a
+/// prefix and folder of its own (`TestEnv`, held by the test to the end).
+fn start_plant(
+    name: &str,
+    duration: f64,
+    runtime: &str,
+    mode: &str,
+) -> (TestEnv, Scenario, ChildGuard) {
+    let env = TestEnv::new(name);
+    let (path, sc) = scenario(env.dir.path(), duration, runtime);
+    let child = ChildGuard::spawn(
         "plant_sim",
         Command::new(env!("CARGO_BIN_EXE_plant_sim"))
-            .args(["--scenario", scenario.to_str().unwrap()])
-            .args(["--prefix", prefix, "--mode", mode]),
-    )
+            .args(["--scenario", path.to_str().unwrap()])
+            .args(["--prefix", &env.prefix, "--mode", mode]),
+    );
+    (env, sc, child)
 }
 
 fn tau_for(k: u64) -> [f64; 2] {
@@ -43,10 +53,8 @@ fn tau_for(k: u64) -> [f64; 2] {
 
 #[test]
 fn lockstep_states_equal_the_in_process_plant() {
-    let env = TestEnv::new("plock");
-    let (prefix, dir) = (env.prefix.clone(), env.dir.path().to_path_buf());
-    let (path, sc) = scenario(&dir, 0.5, "");
-    let child = spawn_plant(&path, &prefix, "lockstep");
+    let (env, sc, child) = start_plant("plock", 0.5, "", "lockstep");
+    let prefix = env.prefix.clone();
 
     // The controller side, in handshake order: state subscriber, command publisher last.
     let node = services::node("test-ctrl").unwrap();
@@ -100,14 +108,9 @@ fn lockstep_states_equal_the_in_process_plant() {
 
 #[test]
 fn realtime_plant_goes_safe_without_commands_and_ends() {
-    let env = TestEnv::new("psafe");
-    let (prefix, dir) = (env.prefix.clone(), env.dir.path().to_path_buf());
-    let (path, sc) = scenario(
-        &dir,
-        0.2,
-        "command_timeout_ticks = 5\nlock_memory = false\n",
-    );
-    let child = spawn_plant(&path, &prefix, "realtime");
+    let runtime = "command_timeout_ticks = 5\nlock_memory = false\n";
+    let (env, sc, child) = start_plant("psafe", 0.2, runtime, "realtime");
+    let prefix = env.prefix.clone();
     let node = services::node("test-silent").unwrap();
     let buf = sc.runtime.logger_buffer_for(false);
     let state_s = services::open_state(&node, &prefix, buf).unwrap();
@@ -143,10 +146,7 @@ fn realtime_plant_goes_safe_without_commands_and_ends() {
 
 #[test]
 fn sigterm_while_waiting_stops_cleanly() {
-    let env = TestEnv::new("pterm");
-    let (prefix, dir) = (env.prefix.clone(), env.dir.path().to_path_buf());
-    let (path, _) = scenario(&dir, 0.2, "");
-    let child = spawn_plant(&path, &prefix, "lockstep");
+    let (_env, _, child) = start_plant("pterm", 0.2, "", "lockstep");
     std::thread::sleep(Duration::from_millis(300));
     child.signal(libc::SIGTERM);
     let out = child.wait_output(Duration::from_secs(20));

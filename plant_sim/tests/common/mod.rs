@@ -1,6 +1,8 @@
 //! Scenario builders shared by the plant tests.
 #![allow(dead_code)]
 
+use nalgebra::Vector2;
+use plant_sim::Plant;
 use shared::Scenario;
 
 /// Path of a file in the repository's `scenarios/` folder.
@@ -43,4 +45,12 @@ pub fn ik(x: f64, y: f64) -> [f64; 2] {
 /// On the surface y = −0.5 used by the contact tests (tip at (0.6, −0.5)).
 pub fn on_surface() -> [f64; 2] {
     ik(0.6, -0.5)
+}
+
+/// One period with gravity compensated and the tip pushing with force `f`
+/// (N, world frame): `τ = G(q) + Jᵀ(q)·f` at the period's start.
+pub fn press(plant: &mut Plant, f: Vector2<f64>) {
+    let arm = plant.dynamics().arm;
+    let q = plant.state().q;
+    plant.step(arm.gravity(&q) + arm.jacobian(&q).transpose() * f);
 }
