@@ -162,8 +162,8 @@ impl Loop {
     pub fn run(&mut self) -> Result<Outcome> {
         let r = match self.cfg.mode {
             Mode::Lockstep => self.run_lockstep(),
-            Mode::Realtime => self.from_first_state("plant", Self::run_realtime),
-            Mode::Triggered => self.from_first_state("device", Self::run_triggered),
+            Mode::Realtime => self.run_on_first_state("plant", Self::run_realtime),
+            Mode::Triggered => self.run_on_first_state("device", Self::run_triggered),
         };
         match r {
             Ok(Outcome::Completed) => Ok(Outcome::Completed),
@@ -191,7 +191,7 @@ impl Loop {
     /// Waits until a plant publishes, then runs the clocked loop `run` from
     /// its first state. A stop signal first ends the run; the start-up
     /// timeout is an error naming `who` (`plant`, `device`) was not heard from.
-    fn from_first_state(
+    fn run_on_first_state(
         &mut self,
         who: &str,
         run: fn(&mut Self, PlantState) -> Result<Outcome>,
