@@ -11,7 +11,12 @@
 //!   then yielding, then sleeping briefly: a fast hand-over without starving
 //!   the peers on a small machine.
 //!
-//! Nothing here allocates or locks: the loops call these on every tick.
+//! * [`parse_duration`] reads a duration a user typed (`500ms`, `90s`, `10m`).
+//!
+//! Nothing but [`parse_duration`] allocates or locks: the loops call the rest
+//! on every tick.
+
+use std::time::Duration;
 
 use crate::signal::stop_signal;
 
@@ -86,6 +91,30 @@ pub fn poll_until<T, E>(
             std::thread::sleep(std::time::Duration::from_micros(POLL_SLEEP_US));
         }
     }
+}
+
+/// Parses `500ms`, `90`, `90s`, `10m`, `1h`.
+pub fn parse_duration(s: &str) -> Result<Duration, String> {
+    let s = s.trim();
+    let (num, scale) = if let Some(n) = s.strip_suffix("ms") {
+        (n, 1e-3)
+    } else if let Some(n) = s.strip_suffix('s') {
+        (n, 1.0)
+    } else if let Some(n) = s.strip_suffix('m') {
+        (n, 60.0)
+    } else if let Some(n) = s.strip_suffix('h') {
+        (n, 3600.0)
+    } else {
+        (s, 1.0)
+    };
+    let x: f64 = num
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a duration (examples: 90s, 10m, 1h)"))?;
+    if !(x.is_finite() && x >= 0.0 && x * scale <= 7.0 * 86_400.0) {
+        return Err(format!("`{s}` must be between 0 and 7 days"));
+    }
+    Ok(Duration::from_secs_f64(x * scale))
 }
 
 #[cfg(test)]

@@ -334,6 +334,19 @@ pub fn run_prefixes(node: &Node<Ipc>) -> Result<Vec<String>, FeedError> {
     Ok(found)
 }
 
+/// The prefixes of [`run_prefixes`] whose controller is there now (a
+/// `command` publisher). Opens each run's `command` service for a moment,
+/// without a port: the run does not notice.
+pub fn live_run_prefixes(node: &Node<Ipc>) -> Result<Vec<String>, FeedError> {
+    let mut live = run_prefixes(node)?;
+    live.retain(|p| {
+        exists(node, &Service::Command.name(p))
+            && services::open_existing::<JointCommand>(node, p, Service::Command)
+                .is_ok_and(|f| services::peers(&f).0 > 0)
+    });
+    Ok(live)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -384,12 +397,18 @@ mod tests {
         assert_eq!(feed.status(), FeedStatus::Waiting);
         assert_eq!(services::peers(&state), (1, 0));
         assert!(run_prefixes(feed.node()).expect("list").contains(&prefix));
+        assert!(!live_run_prefixes(feed.node())
+            .expect("list")
+            .contains(&prefix));
 
         let tele = services::publisher(&telemetry, &prefix, Service::Telemetry).expect("pub");
         let cmd = services::publisher(&command, &prefix, Service::Command).expect("pub");
         std::thread::sleep(IpcFeed::RETRY);
         assert_eq!(feed.drain(&mut |_| {}).expect("drain"), 0);
         assert_eq!(feed.status(), FeedStatus::Live);
+        assert!(live_run_prefixes(feed.node())
+            .expect("list")
+            .contains(&prefix));
         // It subscribed to state and telemetry, not to command, and publishes nothing.
         assert_eq!(services::peers(&state), (1, 1));
         assert_eq!(services::peers(&command), (1, 0));

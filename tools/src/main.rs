@@ -57,6 +57,7 @@ Examples:
   fnnpid sim --scenario scenarios/paper.toml --controller pid --out runs/pid
   fnnpid sim --scenario scenarios/paper.toml --controller fnn-pid --out runs/fnn
   fnnpid report runs/pid runs/fnn --out runs/report
+  fnnpid monitor                      # watch a live run (pick one)
   fnnpid surface --out runs/surface
   fnnpid results                      # regenerate docs/RESULTS.md
 
@@ -88,6 +89,8 @@ enum Command {
     Soak(tools::soak::SoakArgs),
     /// Measure latency against cyclictest, bare iceoryx2 and Unix sockets; write bench.json.
     Bench(tools::bench::BenchArgs),
+    /// Watch a live run in the terminal (force, errors, lateness, misses); an observer only.
+    Monitor(monitor::MonitorArgs),
 }
 
 #[derive(Debug, Args)]
@@ -217,13 +220,14 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Replay(a) => tools::replay::run(&a),
         Command::Soak(a) => tools::soak::run(&a),
         Command::Bench(a) => tools::bench::run(&a),
+        Command::Monitor(a) => monitor::run(&a),
     }
 }
 
 /// 2 when the error is about the user's input, 1 otherwise.
 fn exit_status(e: &anyhow::Error) -> u8 {
     for c in e.chain() {
-        if c.is::<InputError>() || c.is::<ScenarioError>() {
+        if c.is::<InputError>() || c.is::<ScenarioError>() || c.is::<monitor::UsageError>() {
             return 2;
         }
         if let Some(r) = c.downcast_ref::<RunFolderError>() {

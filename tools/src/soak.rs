@@ -40,6 +40,7 @@ use crate::launch::procs::{
 use crate::launch::{cleanup, unique_prefix, STOP_SIGNALS};
 use account::{account_segment, nodes_of};
 pub use resources::{Resources, RSS_SLACK_KB};
+pub use shared::clock::parse_duration;
 
 /// The scenario the soak runs: `scenarios/paper.toml` at 1 kHz.
 const BASE_SCENARIO: &str = include_str!("../../scenarios/paper.toml");
@@ -62,30 +63,6 @@ pub struct SoakArgs {
     /// Folder for the soak's files (created; must be empty or an earlier soak's).
     #[arg(long)]
     pub out: PathBuf,
-}
-
-/// Parses `500ms`, `90`, `90s`, `10m`, `1h`.
-pub fn parse_duration(s: &str) -> Result<Duration, String> {
-    let s = s.trim();
-    let (num, scale) = if let Some(n) = s.strip_suffix("ms") {
-        (n, 1e-3)
-    } else if let Some(n) = s.strip_suffix('s') {
-        (n, 1.0)
-    } else if let Some(n) = s.strip_suffix('m') {
-        (n, 60.0)
-    } else if let Some(n) = s.strip_suffix('h') {
-        (n, 3600.0)
-    } else {
-        (s, 1.0)
-    };
-    let x: f64 = num
-        .trim()
-        .parse()
-        .map_err(|_| format!("`{s}` is not a duration (examples: 90s, 10m, 1h)"))?;
-    if !(x.is_finite() && x >= 0.0 && x * scale <= 7.0 * 86_400.0) {
-        return Err(format!("`{s}` must be between 0 and 7 days"));
-    }
-    Ok(Duration::from_secs_f64(x * scale))
 }
 
 /// One logger's share of the run.
