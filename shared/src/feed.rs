@@ -61,6 +61,18 @@ pub enum FeedError {
         /// The transport's error.
         detail: String,
     },
+    /// Every subscriber slot of a service is taken (the run's own, the
+    /// logger's and other observers'): this feed joins once one is free.
+    #[error(
+        "`{service}` has no subscriber slot left (all {max} are taken by the run and other \
+         observers); this monitor joins when one is closed"
+    )]
+    NoSlot {
+        /// The service name.
+        service: String,
+        /// Its subscriber slots.
+        max: usize,
+    },
     /// Anything else the transport reports.
     #[error("{0}")]
     Transport(String),
@@ -178,27 +190,16 @@ impl IpcFeed {
             match s {
                 Service::State => {
                     let f = services::open_existing::<PlantState>(node, prefix, s)?;
-                    let b = self.buffer.min(services::max_buffer(&f));
-                    let sub = services::subscriber(&f, prefix, s, b)?;
+                    let sub = subscribe(&f, prefix, s, self.buffer)?;
                     ports.state = Some((f, sub));
                 }
                 Service::Command => {
-                    let b = self
-                        .buffer
-                        .min(services::max_buffer(&ports.command_service));
-                    ports.command =
-                        Some(services::subscriber(&ports.command_service, prefix, s, b)?);
+                    let sub = subscribe(&ports.command_service, prefix, s, self.buffer)?;
+                    ports.command = Some(sub);
                 }
                 Service::Telemetry => {
-                    let b = self
-                        .buffer
-                        .min(services::max_buffer(&ports.telemetry_service));
-                    ports.telemetry = Some(services::subscriber(
-                        &ports.telemetry_service,
-                        prefix,
-                        s,
-                        b,
-                    )?);
+                    let sub = subscribe(&ports.telemetry_service, prefix, s, self.buffer)?;
+                    ports.telemetry = Some(sub);
                 }
             }
         }
@@ -227,6 +228,28 @@ impl IpcFeed {
         }
         Ok(n)
     }
+}
+
+/// A subscriber of at most `buffer` samples (the service's largest at most);
+/// a full service is told as [`FeedError::NoSlot`].
+fn subscribe<T: std::fmt::Debug + ZeroCopySend + 'static>(
+    f: &Factory<T>,
+    prefix: &str,
+    service: Service,
+    buffer: usize,
+) -> Result<Sub<T>, FeedError> {
+    let b = buffer.min(services::max_buffer(f));
+    services::subscriber(f, prefix, service, b).map_err(|e| {
+        let max = f.static_config().max_subscribers();
+        if services::peers(f).1 >= max {
+            FeedError::NoSlot {
+                service: service.name(prefix),
+                max,
+            }
+        } else {
+            e.into()
+        }
+    })
 }
 
 fn take_from<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(

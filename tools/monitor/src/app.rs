@@ -117,11 +117,15 @@ impl<'a> Watch<'a> {
     pub fn step(&mut self) {
         if self.status != FeedStatus::Ended {
             let view = &mut self.view;
-            match self.feed.drain(&mut |m| view.on_message(m)) {
-                Ok(_) => self.error = None,
-                Err(e) => self.error = Some(e.to_string()),
+            // A feed retrying after an error says nothing new in between:
+            // the error stands until the run is live.
+            if let Err(e) = self.feed.drain(&mut |m| view.on_message(m)) {
+                self.error = Some(e.to_string());
             }
             self.status = self.feed.status();
+            if self.status != FeedStatus::Waiting {
+                self.error = None;
+            }
         }
         if self.status == FeedStatus::Ended || self.refreshed.is_some_and(|t| t.elapsed() < REFRESH)
         {
@@ -339,7 +343,10 @@ pub fn once(w: &mut Watch, wait: Duration, span: Duration) -> Result<String, Str
         if start.elapsed() >= wait || shared::signal::stop_requested() {
             w.refreshed = None;
             w.step();
-            return Err(w.screen().status_line().replace(" (waiting for one)", ""));
+            return Err(match &w.error {
+                Some(e) => e.clone(),
+                None => w.screen().status_line().replace(" (waiting for one)", ""),
+            });
         }
         w.step();
         std::thread::sleep(POLL);

@@ -1,0 +1,311 @@
+//! `fnnpid monitor` in a real terminal: tmux runs it (`new-session -x 120 -y
+//! 40`), `send-keys` types, `capture-pane -p` reads the screen, against a real
+//! realtime run under `fnnpid run`. The monitor must show the run (prefix,
+//! ticks advancing, force), say when it ends and keep the view, list it when
+//! started without a prefix, never publish (each service keeps its one
+//! publisher, the run logs every tick), and let the run's services go when the
+//! run ends. tmux is a prerequisite (`.ci/run` installs it).
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use shared::msg::{JointCommand, PlantState, Telemetry};
+use shared::services::{self, Service};
+use test_support::{
+    assert_nothing_left, bin, json, leftover_services, missing_prerequisite, run, short_scenario,
+    wait_until, ChildGuard, TestEnv,
+};
+
+/// A private tmux server (its own socket), killed with all its sessions when
+/// dropped, also when the test fails.
+struct Tmux {
+    socket: String,
+}
+
+impl Tmux {
+    fn start(socket: &str) -> Option<Self> {
+        let ok = Command::new("tmux")
+            .arg("-V")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        ok.then(|| Self {
+            socket: socket.to_string(),
+        })
+    }
+
+    fn cmd(&self) -> Command {
+        let mut c = Command::new("tmux");
+        c.env("TERM", "xterm-256color").arg("-L").arg(&self.socket);
+        c
+    }
+
+    /// A detached 120×40 session running `shell` (it stays open after the
+    /// command, so its last screen can be read).
+    fn session(&self, name: &str, shell: &str) {
+        let out = self
+            .cmd()
+            .args(["new-session", "-d", "-x", "120", "-y", "40", "-s", name])
+            .arg(format!("{shell}; echo monitor-exited-$?; sleep 600"))
+            .output()
+            .expect("tmux new-session");
+        assert!(
+            out.status.success(),
+            "tmux new-session: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+
+    fn screen(&self, name: &str) -> String {
+        let out = self
+            .cmd()
+            .args(["capture-pane", "-p", "-t", name])
+            .output()
+            .expect("tmux capture-pane");
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    }
+
+    fn keys(&self, name: &str, keys: &str) {
+        let ok = self
+            .cmd()
+            .args(["send-keys", "-t", name, keys])
+            .status()
+            .is_ok_and(|s| s.success());
+        assert!(ok, "tmux send-keys {keys}");
+    }
+
+    /// Waits up to `timeout` for the screen of `name` to satisfy `cond`;
+    /// fails with the screen when it does not.
+    fn wait_for(&self, name: &str, what: &str, timeout: Duration, cond: impl Fn(&str) -> bool) {
+        let seen = wait_until(timeout, || cond(&self.screen(name)));
+        assert!(
+            seen,
+            "{what}: not on the screen of `{name}`:\n{}",
+            self.screen(name)
+        );
+    }
+}
+
+impl Drop for Tmux {
+    fn drop(&mut self) {
+        let _ = self.cmd().arg("kill-server").stderr(Stdio::null()).status();
+    }
+}
+
+/// The number after `tick ` in the header.
+fn tick_on(screen: &str) -> Option<u64> {
+    let at = screen.find("│tick ")? + "│tick ".len();
+    screen[at..]
+        .split(|c: char| !c.is_ascii_digit())
+        .next()?
+        .parse()
+        .ok()
+}
+
+fn monitor_cmd(args: &str) -> String {
+    format!("{} monitor {args}", bin("fnnpid").display())
+}
+
+/// Publishers of the run's three services now, read with a node of the
+/// test's own (a port factory only: no port).
+fn publishers(prefix: &str) -> [usize; 3] {
+    let node = services::node("monitor-test").expect("node");
+    let state = services::open_existing::<PlantState>(&node, prefix, Service::State);
+    let command = services::open_existing::<JointCommand>(&node, prefix, Service::Command);
+    let telemetry = services::open_existing::<Telemetry>(&node, prefix, Service::Telemetry);
+    match (state, command, telemetry) {
+        (Ok(s), Ok(c), Ok(t)) => [
+            services::peers(&s).0,
+            services::peers(&c).0,
+            services::peers(&t).0,
+        ],
+        _ => [0; 3],
+    }
+}
+
+fn start_run(scenario: &Path, dir: &Path, prefix: &str) -> ChildGuard {
+    ChildGuard::spawn(
+        "fnnpid run",
+        Command::new(bin("fnnpid"))
+            .arg("run")
+            .arg("--scenario")
+            .arg(scenario)
+            .args(["--mode", "realtime", "--no-report", "--prefix", prefix])
+            .arg("--out")
+            .arg(dir),
+    )
+}
+
+#[test]
+fn the_monitor_shows_a_live_run_and_its_end_and_the_lister_lists_it() {
+    let env = TestEnv::new("monitor");
+    let Some(tmux) = Tmux::start(&format!("{}-tmux", env.prefix)) else {
+        missing_prerequisite("tmux is not installed (apt-get install tmux)");
+        return;
+    };
+    let prefix = env.prefix.as_str();
+    let scenario = env.path("scenario.toml");
+    let ticks = short_scenario(&scenario, 4.0, None);
+
+    // Before the run: the monitor says there is none, and waits.
+    tmux.session("view", &monitor_cmd(&format!("--prefix {prefix}")));
+    tmux.wait_for("view", "no run yet", Duration::from_secs(20), |s| {
+        s.contains(&format!("No run with prefix {prefix} on this machine"))
+    });
+    assert!(
+        leftover_services(prefix).is_empty(),
+        "a waiting monitor created a service"
+    );
+
+    let dir = env.path("run");
+    let run_child = start_run(&scenario, &dir, prefix);
+    tmux.wait_for("view", "the live run", Duration::from_secs(30), |s| {
+        s.contains(&format!(
+            "prefix {prefix}  LIVE  mode realtime  law fnn-pid"
+        )) && tick_on(s).is_some()
+    });
+    let first = tick_on(&tmux.screen("view")).expect("tick");
+    tmux.wait_for("view", "ticks advancing", Duration::from_secs(10), |s| {
+        tick_on(s).is_some_and(|k| k > first)
+    });
+    let screen = tmux.screen("view");
+    assert!(
+        screen.contains("force f_n") && screen.contains(" N vs set-point f_ref"),
+        "{screen}"
+    );
+    assert!(screen.contains("rt granted: controller "), "{screen}");
+
+    // A plain snapshot for scripts, while the run is live.
+    let once = run(
+        "fnnpid monitor --once",
+        Command::new(bin("fnnpid"))
+            .args(["monitor", "--once", "--for", "300ms", "--prefix", prefix]),
+        Duration::from_secs(30),
+    );
+    let text = String::from_utf8_lossy(&once.stdout);
+    assert!(
+        once.status.success() && text.contains("LIVE") && text.contains("lateness per second"),
+        "{text}"
+    );
+
+    // Started without a prefix: the list shows the run; its number opens it.
+    tmux.session("list", &monitor_cmd(""));
+    tmux.wait_for(
+        "list",
+        "the run in the list",
+        Duration::from_secs(20),
+        |s| s.contains("live runs on this machine") && s.contains(prefix) && s.contains("realtime"),
+    );
+    let row = tmux
+        .screen("list")
+        .lines()
+        .position(|l| l.contains(prefix))
+        .expect("row");
+    let number: String = tmux
+        .screen("list")
+        .lines()
+        .nth(row)
+        .unwrap_or_default()
+        .chars()
+        .filter(char::is_ascii_digit)
+        .take(1)
+        .collect();
+    tmux.keys("list", &number);
+    tmux.wait_for("list", "the picked run", Duration::from_secs(20), |s| {
+        s.contains(&format!("fnnpid monitor: {prefix}")) && s.contains("LIVE")
+    });
+
+    // Two monitors take the services' last subscriber slots: a third one
+    // says so (and would join once one closes).
+    let third = run(
+        "fnnpid monitor --once (third)",
+        Command::new(bin("fnnpid")).args(["monitor", "--once", "--wait", "1s", "--prefix", prefix]),
+        Duration::from_secs(30),
+    );
+    let err = String::from_utf8_lossy(&third.stderr);
+    assert_eq!(third.status.code(), Some(1), "{err}");
+    assert!(err.contains("has no subscriber slot left"), "{err}");
+
+    // Observers only: every service still has exactly its one publisher.
+    assert_eq!(
+        publishers(prefix),
+        [1, 1, 1],
+        "publishers of state, command, telemetry"
+    );
+
+    let out = run_child.wait_output(Duration::from_secs(60));
+    assert!(
+        out.status.success(),
+        "fnnpid run failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for session in ["view", "list"] {
+        tmux.wait_for(
+            session,
+            "the end of the run",
+            Duration::from_secs(20),
+            |s| s.contains("Run ended (completed) at tick") && s.contains("force f_n"),
+        );
+    }
+    // The run's own accounting is whole: the monitors cost it no tick.
+    let log = json(&dir.join("log.json"));
+    assert_eq!(log["ticks_logged"].as_u64(), Some(ticks), "{log}");
+    // The ended monitors hold nothing of the run: its services are gone.
+    assert!(
+        wait_until(Duration::from_secs(10), || leftover_services(prefix)
+            .is_empty()),
+        "services left while the monitors show the ended run: {:?}",
+        leftover_services(prefix)
+    );
+
+    // q quits and gives the terminal back (exit status 0).
+    for session in ["view", "list"] {
+        tmux.keys(session, "q");
+        tmux.wait_for(
+            session,
+            "the monitor's exit",
+            Duration::from_secs(10),
+            |s| s.contains("monitor-exited-0"),
+        );
+    }
+    drop(tmux);
+    assert_nothing_left(prefix);
+}
+
+#[test]
+fn without_a_terminal_or_a_run_the_monitor_says_so() {
+    let env = TestEnv::new("monitor-none");
+    let out = run(
+        "fnnpid monitor",
+        Command::new(bin("fnnpid")).args(["monitor", "--prefix", &env.prefix]),
+        Duration::from_secs(30),
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("stdout is not one; use --once"), "{err}");
+
+    let out = run(
+        "fnnpid monitor --once",
+        Command::new(bin("fnnpid")).args([
+            "monitor",
+            "--once",
+            "--wait",
+            "300ms",
+            "--prefix",
+            &env.prefix,
+        ]),
+        Duration::from_secs(30),
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains(&format!(
+            "no run with prefix {} on this machine; live runs: ",
+            env.prefix
+        )),
+        "{err}"
+    );
+    assert_nothing_left(&env.prefix);
+}
