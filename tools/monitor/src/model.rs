@@ -267,6 +267,37 @@ const FLAG_NAMES: [(u32, &str); 9] = [
     (telemetry_flags::SKIPPED, "skipped"),
 ];
 
+/// A view fed `ticks` ticks of a 1 kHz run pressing `f_n` against 10 N, with
+/// 20 µs lateness, 2 misses, the last tick FINAL (for the other modules' tests).
+#[cfg(test)]
+pub(crate) fn fixture(ticks: u64, f_n: f64) -> View {
+    let mut v = View::new(5.0, Some([0.0, 1.0]));
+    for k in 0..ticks {
+        v.on_message(Message::State(PlantState {
+            tick: k,
+            stamp_ns: k * 1_000_000,
+            t: k as f64 * 1e-3,
+            f_n,
+            ..PlantState::default()
+        }));
+        v.on_message(Message::Telemetry(Telemetry {
+            tick: k,
+            state_tick: k,
+            t: k as f64 * 1e-3,
+            f_ref: 10.0,
+            lateness_ns: 20_000,
+            misses: 2,
+            flags: if k + 1 == ticks {
+                telemetry_flags::FINAL
+            } else {
+                0
+            },
+            ..Telemetry::default()
+        }));
+    }
+    v
+}
+
 fn unit(v: [f64; 2]) -> Option<[f64; 2]> {
     let n = v[0].hypot(v[1]);
     (n.is_finite() && n > 0.0).then(|| [v[0] / n, v[1] / n])

@@ -226,10 +226,12 @@ pub struct RunRow {
     pub misses: Option<u64>,
 }
 
-/// The lister's table: `#  prefix  mode  tick  misses`.
-pub fn runs_table(rows: &[RunRow]) -> String {
-    let cells: Vec<Vec<String>> = rows
-        .iter()
+/// Headings of the lister's table.
+pub const RUN_HEADS: [&str; 5] = ["#", "prefix", "mode", "tick", "misses"];
+
+/// The lister's cells: number, prefix, mode, tick, misses.
+pub fn run_cells(rows: &[RunRow]) -> Vec<Vec<String>> {
+    rows.iter()
         .enumerate()
         .map(|(i, r)| {
             vec![
@@ -240,8 +242,12 @@ pub fn runs_table(rows: &[RunRow]) -> String {
                 r.misses.map_or("-".to_string(), |k| k.to_string()),
             ]
         })
-        .collect();
-    table(&["#", "prefix", "mode", "tick", "misses"], &cells)
+        .collect()
+}
+
+/// The lister's table: `#  prefix  mode  tick  misses`.
+pub fn runs_table(rows: &[RunRow]) -> String {
+    table(&RUN_HEADS, &run_cells(rows))
 }
 
 /// Left-aligned columns separated by two spaces.
@@ -271,31 +277,8 @@ pub fn table(head: &[&str], rows: &[Vec<String>]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use shared::feed::Message;
-    use shared::msg::{telemetry_flags, PlantState, Telemetry};
-
     fn view() -> View {
-        let mut v = View::new(5.0, Some([0.0, 1.0]));
-        for k in 0..1500u64 {
-            v.on_message(Message::State(PlantState {
-                tick: k,
-                stamp_ns: k * 1_000_000,
-                t: k as f64 * 1e-3,
-                f_n: 9.87654,
-                ..PlantState::default()
-            }));
-            v.on_message(Message::Telemetry(Telemetry {
-                tick: k,
-                state_tick: k,
-                t: k as f64 * 1e-3,
-                f_ref: 10.0,
-                lateness_ns: 20_000,
-                misses: 2,
-                flags: if k == 1499 { telemetry_flags::FINAL } else { 0 },
-                ..Telemetry::default()
-            }));
-        }
-        v
+        crate::model::fixture(1500, 9.87654)
     }
 
     #[test]

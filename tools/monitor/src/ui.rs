@@ -14,7 +14,7 @@ use ratatui::Frame;
 use shared::feed::FeedStatus;
 
 use crate::series::Window;
-use crate::text::{num, RunRow, Screen};
+use crate::text::{num, run_cells, RunRow, Screen, RUN_HEADS};
 
 /// Draws one frame of the run view.
 pub fn draw(f: &mut Frame, s: &Screen) {
@@ -158,20 +158,9 @@ pub fn draw_runs(f: &mut Frame, rows: &[RunRow], selected: usize, note: &str) {
         Constraint::Length(12),
         Constraint::Length(8),
     ];
-    let table_rows = rows.iter().enumerate().map(|(i, r)| {
-        Row::new(vec![
-            (i + 1).to_string(),
-            r.prefix.clone(),
-            r.mode.clone().unwrap_or_else(|| "unknown".to_string()),
-            r.tick.map_or("-".to_string(), |k| k.to_string()),
-            r.misses.map_or("-".to_string(), |k| k.to_string()),
-        ])
-    });
+    let table_rows = run_cells(rows).into_iter().map(Row::new);
     let t = Table::new(table_rows, widths)
-        .header(
-            Row::new(["#", "prefix", "mode", "tick", "misses"])
-                .style(Style::default().add_modifier(Modifier::BOLD)),
-        )
+        .header(Row::new(RUN_HEADS).style(Style::default().add_modifier(Modifier::BOLD)))
         .row_highlight_style(Style::default().add_modifier(Modifier::REVERSED))
         .highlight_symbol("> ")
         .block(
@@ -187,12 +176,9 @@ pub fn draw_runs(f: &mut Frame, rows: &[RunRow], selected: usize, note: &str) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::View;
     use crate::procs::RunInfo;
     use ratatui::backend::TestBackend;
     use ratatui::Terminal;
-    use shared::feed::Message;
-    use shared::msg::{PlantState, Telemetry};
 
     fn text_of(t: &Terminal<TestBackend>) -> String {
         let b = t.backend().buffer();
@@ -208,23 +194,7 @@ mod tests {
 
     #[test]
     fn the_run_view_draws_in_a_small_terminal_without_a_tty() {
-        let mut v = View::new(5.0, Some([0.0, 1.0]));
-        for k in 0..300u64 {
-            v.on_message(Message::State(PlantState {
-                tick: k,
-                stamp_ns: k * 1_000_000,
-                t: k as f64 * 1e-3,
-                f_n: 5.0,
-                ..PlantState::default()
-            }));
-            v.on_message(Message::Telemetry(Telemetry {
-                tick: k,
-                state_tick: k,
-                t: k as f64 * 1e-3,
-                f_ref: 10.0,
-                ..Telemetry::default()
-            }));
-        }
+        let v = crate::model::fixture(300, 5.0);
         let info = RunInfo::default();
         let s = Screen {
             prefix: "p-1",
@@ -244,7 +214,7 @@ mod tests {
                     "fnnpid monitor: p-1",
                     "tick 299",
                     "force f_n 5.000 N",
-                    "Run ended (controller gone)",
+                    "Run ended (completed) at tick 299",
                 ] {
                     assert!(text.contains(want), "`{want}` missing:\n{text}");
                 }
