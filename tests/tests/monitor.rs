@@ -6,6 +6,7 @@
 //! publisher, the run logs every tick), and let the run's services go when the
 //! run ends. tmux is a prerequisite (`.ci/run` installs it).
 
+use std::cell::RefCell;
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
@@ -13,14 +14,36 @@ use std::time::Duration;
 use shared::msg::{JointCommand, PlantState, Telemetry};
 use shared::services::{self, Service};
 use test_support::{
-    assert_nothing_left, bin, json, leftover_services, missing_prerequisite, run, short_scenario,
-    wait_until, ChildGuard, TestEnv,
+    assert_nothing_left, bin, json, leftover_services, missing_prerequisite, pid_alive, run,
+    short_scenario, wait_until, ChildGuard, TestEnv,
 };
 
 /// A private tmux server (its own socket), killed with all its sessions when
-/// dropped, also when the test fails.
+/// dropped, also when the test fails; then every monitor it ran must be gone
+/// (one still there after 5 s is killed, and the test that did not already
+/// fail fails).
 struct Tmux {
     socket: String,
+    monitors: RefCell<Vec<u32>>,
+}
+
+/// Pids of the live children of `parent`.
+fn children_of(parent: u32) -> Vec<u32> {
+    let Ok(dir) = std::fs::read_dir("/proc") else {
+        return Vec::new();
+    };
+    dir.flatten()
+        .filter_map(|e| e.file_name().to_str()?.parse::<u32>().ok())
+        .filter(|&pid| {
+            std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|stat| {
+                stat.rsplit_once(')')
+                    .and_then(|(_, rest)| rest.split_whitespace().nth(1))
+                    .and_then(|ppid| ppid.parse::<u32>().ok())
+                    == Some(parent)
+            })
+        })
+        .filter(|&pid| pid_alive(pid))
+        .collect()
 }
 
 impl Tmux {
@@ -33,6 +56,7 @@ impl Tmux {
             .is_ok_and(|s| s.success());
         ok.then(|| Self {
             socket: socket.to_string(),
+            monitors: RefCell::new(Vec::new()),
         })
     }
 
@@ -43,8 +67,9 @@ impl Tmux {
     }
 
     /// A detached 120×40 session running `shell` (it stays open after the
-    /// command, so its last screen can be read).
-    fn session(&self, name: &str, shell: &str) {
+    /// command, so its last screen can be read); returns the pid of the
+    /// command (the pane's shell's child).
+    fn session(&self, name: &str, shell: &str) -> u32 {
         let out = self
             .cmd()
             .args(["new-session", "-d", "-x", "120", "-y", "40", "-s", name])
@@ -56,6 +81,43 @@ impl Tmux {
             "tmux new-session: {}",
             String::from_utf8_lossy(&out.stderr)
         );
+        let pane = self
+            .cmd()
+            .args(["list-panes", "-t", name, "-F", "#{pane_pid}"])
+            .output()
+            .expect("tmux list-panes");
+        let shell: u32 = String::from_utf8_lossy(&pane.stdout)
+            .trim()
+            .parse()
+            .expect("pane pid");
+        let mut child = None;
+        wait_until(Duration::from_secs(10), || {
+            child = children_of(shell).first().copied();
+            child.is_some()
+        });
+        let pid = child.expect("the pane's command started");
+        self.monitors.borrow_mut().push(pid);
+        pid
+    }
+
+    /// Kills the server and its sessions: their terminals go away.
+    fn kill_server(&self) {
+        let _ = self.cmd().arg("kill-server").stderr(Stdio::null()).status();
+    }
+
+    /// The monitors started that are still alive 5 s after their terminals went.
+    fn survivors(&self) -> Vec<u32> {
+        self.kill_server();
+        let alive = || -> Vec<u32> {
+            self.monitors
+                .borrow()
+                .iter()
+                .copied()
+                .filter(|&p| pid_alive(p))
+                .collect()
+        };
+        wait_until(Duration::from_secs(5), || alive().is_empty());
+        alive()
     }
 
     fn screen(&self, name: &str) -> String {
@@ -307,5 +369,32 @@ fn without_a_terminal_or_a_run_the_monitor_says_so() {
         )),
         "{err}"
     );
+    assert_nothing_left(&env.prefix);
+}
+
+#[test]
+fn a_monitor_whose_terminal_goes_away_exits() {
+    let env = TestEnv::new("monitor-hup");
+    let Some(tmux) = Tmux::start(&format!("{}-tmux", env.prefix)) else {
+        missing_prerequisite("tmux is not installed (apt-get install tmux)");
+        return;
+    };
+    // One waiting for a run, one listing: both block on their terminal.
+    let view = tmux.session("view", &monitor_cmd(&format!("--prefix {}", env.prefix)));
+    let list = tmux.session("list", &monitor_cmd(""));
+    tmux.wait_for("view", "the waiting view", Duration::from_secs(20), |s| {
+        s.contains("No run with prefix")
+    });
+    tmux.wait_for("list", "the list", Duration::from_secs(20), |s| {
+        s.contains("live runs on this machine")
+    });
+    // The sessions go (as when a tmux server or an ssh link dies): the
+    // monitors must exit, not spin on a terminal reading end-of-file.
+    assert_eq!(
+        tmux.survivors(),
+        Vec::<u32>::new(),
+        "monitors {view} and {list}"
+    );
+    drop(tmux);
     assert_nothing_left(&env.prefix);
 }

@@ -1,6 +1,7 @@
 //! The monitor's loops: the live view of one run, the lister of live runs,
 //! and their `--once` plain-text forms. Cheap by design: the feed is drained
-//! and keys are read every [`POLL`] (a blocking wait for a key, never a spin),
+//! and keys are read every [`POLL`] (a poll(2) on the terminal, never a spin;
+//! a terminal that goes away ends the loop, `keys.rs`),
 //! the screen redrawn at most every [`REDRAW`] (10 Hz), the run's processes
 //! read once a second.
 
@@ -8,11 +9,11 @@ use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use iceoryx2::prelude::Node;
-use ratatui::crossterm::event::{self, Event, KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 use ratatui::DefaultTerminal;
 use shared::feed::{self, Feed, FeedStatus, IpcFeed};
 use shared::services::{Ipc, Service};
 
+use crate::keys::{Input, Key, Keys};
 use crate::model::View;
 use crate::procs::{self, RunInfo};
 use crate::text::{RunRow, Screen};
@@ -30,52 +31,17 @@ pub const REFRESH: Duration = Duration::from_secs(1);
 pub enum Exit {
     /// The user quit (`q`, Esc, Ctrl-C).
     Quit,
-    /// A signal asked the process to stop.
+    /// A signal asked the process to stop, or (SIGHUP) the terminal went away.
     Signal(i32),
 }
 
-/// What a key asks for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Key {
-    /// Quit.
-    Quit,
-    /// Move the selection up.
-    Up,
-    /// Move the selection down.
-    Down,
-    /// Open the selected run.
-    Enter,
-    /// Open run number N (1-based).
-    Number(usize),
-    /// Nothing.
-    Other,
-}
-
-/// What a key press means.
-pub fn key(k: &KeyEvent) -> Key {
-    if k.kind == KeyEventKind::Release {
-        return Key::Other;
+/// The key of one wait; the terminal gone is a hang-up.
+fn next_key(keys: &mut Keys, timeout: Duration) -> Result<Option<Key>, Exit> {
+    match keys.wait(timeout) {
+        Input::Key(k) => Ok(Some(k)),
+        Input::Nothing => Ok(None),
+        Input::Gone => Err(Exit::Signal(libc::SIGHUP)),
     }
-    match k.code {
-        KeyCode::Char('q') | KeyCode::Esc => Key::Quit,
-        KeyCode::Char('c') if k.modifiers.contains(KeyModifiers::CONTROL) => Key::Quit,
-        KeyCode::Up | KeyCode::Char('k') => Key::Up,
-        KeyCode::Down | KeyCode::Char('j') => Key::Down,
-        KeyCode::Enter => Key::Enter,
-        KeyCode::Char(c @ '1'..='9') => Key::Number(c as usize - '0' as usize),
-        _ => Key::Other,
-    }
-}
-
-/// Waits up to `timeout` for a key (never spins).
-fn next_key(timeout: Duration) -> Result<Option<Key>> {
-    if !event::poll(timeout)? {
-        return Ok(None);
-    }
-    Ok(match event::read()? {
-        Event::Key(k) => Some(key(&k)),
-        _ => Some(Key::Other),
-    })
 }
 
 /// The run being watched and what is known of it.
@@ -162,7 +128,7 @@ impl<'a> Watch<'a> {
 }
 
 /// The live view until the user quits; the last view stays once the run ended.
-pub fn watch(term: &mut DefaultTerminal, w: &mut Watch) -> Result<Exit> {
+pub fn watch(term: &mut DefaultTerminal, keys: &mut Keys, w: &mut Watch) -> Result<Exit> {
     let mut drawn: Option<Instant> = None;
     let mut dirty = true;
     loop {
@@ -183,11 +149,12 @@ pub fn watch(term: &mut DefaultTerminal, w: &mut Watch) -> Result<Exit> {
         } else {
             POLL
         };
-        match next_key(wait)? {
-            Some(Key::Quit) => return Ok(Exit::Quit),
-            // A resize or any key redraws.
-            Some(_) => dirty = true,
-            None => {}
+        match next_key(keys, wait) {
+            Err(gone) => return Ok(gone),
+            Ok(Some(Key::Quit)) => return Ok(Exit::Quit),
+            // Any key redraws; so does a resize, at the next frame.
+            Ok(Some(_)) => dirty = true,
+            Ok(None) => dirty |= w.status() == FeedStatus::Ended,
         }
     }
 }
@@ -289,7 +256,11 @@ impl<'a> Lister<'a> {
 }
 
 /// The lister until the user picks a run (its prefix) or quits.
-pub fn pick(term: &mut DefaultTerminal, lister: &mut Lister) -> Result<Result<String, Exit>> {
+pub fn pick(
+    term: &mut DefaultTerminal,
+    keys: &mut Keys,
+    lister: &mut Lister,
+) -> Result<Result<String, Exit>> {
     let mut selected = 0usize;
     let mut drawn: Option<Instant> = None;
     loop {
@@ -310,7 +281,10 @@ pub fn pick(term: &mut DefaultTerminal, lister: &mut Lister) -> Result<Result<St
             term.draw(|f| ui::draw_runs(f, &rows, selected, &note))?;
             drawn = Some(Instant::now());
         }
-        let pressed = next_key(POLL)?;
+        let pressed = match next_key(keys, POLL) {
+            Ok(k) => k,
+            Err(gone) => return Ok(Err(gone)),
+        };
         if pressed.is_some() {
             drawn = None;
         }
@@ -377,21 +351,4 @@ pub fn once_list(lister: &mut Lister) -> String {
         return "no live runs on this machine\n".to_string();
     }
     crate::text::runs_table(&rows)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn keys_mean_what_the_help_says() {
-        let k = |code, m| key(&KeyEvent::new(code, m));
-        assert_eq!(k(KeyCode::Char('q'), KeyModifiers::NONE), Key::Quit);
-        assert_eq!(k(KeyCode::Esc, KeyModifiers::NONE), Key::Quit);
-        assert_eq!(k(KeyCode::Char('c'), KeyModifiers::CONTROL), Key::Quit);
-        assert_eq!(k(KeyCode::Char('c'), KeyModifiers::NONE), Key::Other);
-        assert_eq!(k(KeyCode::Char('3'), KeyModifiers::NONE), Key::Number(3));
-        assert_eq!(k(KeyCode::Down, KeyModifiers::NONE), Key::Down);
-        assert_eq!(k(KeyCode::Enter, KeyModifiers::NONE), Key::Enter);
-    }
 }

@@ -11,7 +11,8 @@
 //! * `series.rs`: its rolling windows, per-second lateness, tick rate;
 //! * `procs.rs`: mode, law, scenario and granted settings from `/proc`;
 //! * `text.rs`: every word shown, as plain lines (also `--once`);
-//! * `ui.rs`: the ratatui layout; `app.rs`: the loops and keys.
+//! * `ui.rs`: the ratatui layout; `app.rs`: the loops;
+//! * `keys.rs`: keys read from the tty itself (a terminal gone ends the monitor).
 
 use std::io::IsTerminal;
 use std::process::ExitCode;
@@ -23,6 +24,7 @@ use shared::feed::{Feed, IpcFeed};
 use shared::services::{self, Service};
 
 pub mod app;
+pub mod keys;
 pub mod model;
 pub mod procs;
 pub mod series;
@@ -86,13 +88,13 @@ pub fn ipc_feed(prefix: &str) -> Result<IpcFeed> {
 
 /// Restores the terminal when dropped, whatever ends the view; ratatui's
 /// own panic hook restores it before a panic message is printed.
-struct Term(ratatui::DefaultTerminal);
+struct Term(ratatui::DefaultTerminal, keys::Keys);
 
 impl Term {
     fn open() -> Result<Self> {
         // iceoryx2 writing to stderr would tear the screen.
         iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Fatal);
-        Ok(Self(ratatui::try_init()?))
+        Ok(Self(ratatui::try_init()?, keys::Keys::open()))
     }
 }
 
@@ -125,7 +127,7 @@ pub fn run(a: &MonitorArgs) -> Result<ExitCode> {
     if a.window.is_zero() {
         return Err(UsageError("--window must be longer than 0".to_string()).into());
     }
-    shared::signal::install(&[libc::SIGINT, libc::SIGTERM, libc::SIGHUP]);
+    shared::signal::install(&shared::signal::TERMINAL_STOP_SIGNALS);
     let window = a.window.as_secs_f64();
     let node = services::node("monitor-list")?;
     if a.once {
@@ -146,14 +148,14 @@ pub fn run(a: &MonitorArgs) -> Result<ExitCode> {
     let mut term = Term::open()?;
     let prefix = match &a.prefix {
         Some(p) => p.clone(),
-        None => match app::pick(&mut term.0, &mut app::Lister::new(&node))? {
+        None => match app::pick(&mut term.0, &mut term.1, &mut app::Lister::new(&node))? {
             Ok(p) => p,
             Err(e) => return Ok(exit(e)),
         },
     };
     let mut feed = ipc_feed(&prefix)?;
     let mut w = Watch::new(&mut feed, &prefix, window, Some(&node));
-    Ok(exit(app::watch(&mut term.0, &mut w)?))
+    Ok(exit(app::watch(&mut term.0, &mut term.1, &mut w)?))
 }
 
 /// The live view of any feed (a bridge's, for instance) named `label`, until
@@ -161,5 +163,5 @@ pub fn run(a: &MonitorArgs) -> Result<ExitCode> {
 pub fn watch_feed(feed: &mut dyn Feed, label: &str, window: Duration) -> Result<ExitCode> {
     let mut term = Term::open()?;
     let mut w = Watch::new(feed, label, window.as_secs_f64(), None);
-    Ok(exit(app::watch(&mut term.0, &mut w)?))
+    Ok(exit(app::watch(&mut term.0, &mut term.1, &mut w)?))
 }

@@ -12,13 +12,13 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
+use runfolder::metrics::Metrics;
+use runfolder::{RunFolder, RunFolderError, Summary};
 use shared::scenario::ControllerKind;
 use shared::{Scenario, ScenarioError};
-use tools::metrics::Metrics;
 use tools::report::table::{fmt_num, fmt_value, Table, METRICS};
 use tools::report::ReportError;
 use tools::results::ResultsError;
-use tools::runfolder::{RunFolder, RunFolderError, Summary};
 
 /// `print!` that ignores a closed stdout (`fnnpid sim … | head`): the run
 /// folder is already written, so a reader that went away is not an error.
@@ -88,7 +88,7 @@ enum Command {
     /// Run in real time for a long while with logger restarts; check nothing leaks.
     Soak(tools::soak::SoakArgs),
     /// Measure latency against cyclictest, bare iceoryx2 and Unix sockets; write bench.json.
-    Bench(tools::bench::BenchArgs),
+    Bench(bench::BenchArgs),
     /// Watch a live run in the terminal (force, errors, lateness, misses); an observer only.
     Monitor(monitor::MonitorArgs),
 }
@@ -147,7 +147,7 @@ struct SurfaceArgs {
 
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Example:\n  cargo run --release -p tools --bin fnnpid -- results\n\n\
+    after_help = "Example:\n  cargo run --release -p fnnpid -- results\n\n\
 Runs PID, fuzzy PID and FNN-PID on both default scenarios plus a 3x3x2 sweep\n\
 (stiffness x set-point x sensor noise) and writes one Markdown page."
 )]
@@ -219,7 +219,7 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Results(a) => results(&a),
         Command::Replay(a) => tools::replay::run(&a),
         Command::Soak(a) => tools::soak::run(&a),
-        Command::Bench(a) => tools::bench::run(&a),
+        Command::Bench(a) => bench::run(&a),
         Command::Monitor(a) => monitor::run(&a),
     }
 }

@@ -4,8 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use tools::record::{TickRecord, COLUMNS};
-use tools::runfolder::{self, read_ticks, RunFolder, Summary, SummaryValue};
+use runfolder::record::{TickRecord, COLUMNS};
+use runfolder::{self, read_ticks, RunFolder, Summary, SummaryValue};
 
 fn fnnpid(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_fnnpid"))
@@ -19,10 +19,7 @@ fn text(b: &[u8]) -> String {
 }
 
 fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("tools/ has a parent")
-        .to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 fn paper() -> String {
