@@ -7,13 +7,18 @@ package from PyPI (its version must equal the Rust crate's: 0.10.0).
   iceoryx2 accepts a Python and a Rust peer on the same service;
 * service names under the run prefix and the settings of
   ``shared/src/services.rs`` (history, buffers, publishers, subscribers, nodes,
-  safe overflow, the contract-version attribute), in :func:`open_service`.
+  safe overflow, the contract-version attribute), in :func:`open_service`;
+* the user's iceoryx2 namespace of ``shared/src/namespace.rs`` (root directory
+  and ``/dev/shm`` prefix, created and checked the same way), in
+  :func:`iox2_config`, which :func:`create_node` uses.
 
 Change a message in ``msg.rs`` and this file must follow (the test
 ``tests/tests/hardware/python.rs`` checks sizes and type names against the Rust side).
 """
 
 import ctypes
+import os
+import stat
 import time
 
 import iceoryx2 as iox
@@ -199,11 +204,136 @@ def now_ns() -> int:
     return time.monotonic_ns()
 
 
+#: Environment variable naming an iceoryx2 config file used as it is.
+CONFIG_ENV = "FNNPID_IOX2_CONFIG"
+#: Environment variable naming the iceoryx2 root (the prefix stays per user).
+ROOT_ENV = "FNNPID_IOX2_ROOT"
+#: Longest root path accepted, in bytes (``shared::namespace::MAX_ROOT_LEN``).
+MAX_ROOT_LEN = 128
+
+
+class NamespaceError(Exception):
+    """The user's iceoryx2 root or config is refused (the message says why)."""
+
+
+def user_prefix(euid: int) -> str:
+    """The ``/dev/shm`` name prefix of user ``euid``: ``iox2_u<euid>_``."""
+    return f"iox2_u{euid}_"
+
+
+def _absolute(var: str, value: str) -> str:
+    if not value.startswith("/"):
+        raise NamespaceError(f"{var}=`{value}`: must be an absolute path")
+    root = value.rstrip("/") + "/"
+    if root == "/":
+        raise NamespaceError(f"{var}=`{value}`: must not be `/`")
+    if len(root.encode()) > MAX_ROOT_LEN:
+        raise NamespaceError(f"{var}=`{value}`: longer than {MAX_ROOT_LEN} bytes")
+    return root
+
+
+def _default_root(xdg, euid: int):
+    """``$XDG_RUNTIME_DIR/iceoryx2/`` when private to ``euid``, else ``/tmp/iceoryx2-<euid>/``."""
+    if xdg and xdg.startswith("/"):
+        try:
+            st = os.lstat(xdg)
+            if stat.S_ISDIR(st.st_mode) and st.st_uid == euid and st.st_mode & 0o077 == 0:
+                return xdg.rstrip("/") + "/iceoryx2/", "XDG_RUNTIME_DIR"
+        except OSError:
+            pass
+    return f"/tmp/iceoryx2-{euid}/", "the per-user default"
+
+
+def _unsafe(root: str, euid: int):
+    """Why ``root`` is not a safe root for ``euid`` (None: it is), after
+    creating it 0700 when missing (``shared::namespace::private_dir``)."""
+    path = root.rstrip("/")
+    try:
+        os.mkdir(path, 0o700)
+    except FileExistsError:
+        pass
+    except FileNotFoundError:
+        return "cannot create it: its parent directory does not exist"
+    except OSError as e:
+        return f"cannot create it: {e}"
+    st = os.lstat(path)
+    if stat.S_ISLNK(st.st_mode):
+        return f"it is a symbolic link (to `{os.readlink(path)}`): whoever made it decides where the files go"
+    if not stat.S_ISDIR(st.st_mode):
+        return "it is not a directory"
+    if st.st_uid != euid:
+        return (f"it belongs to uid {st.st_uid}, not to this user (uid {euid}): "
+                "another user created it first")
+    if st.st_mode & 0o022:
+        return (f"it is writable by its group or by others (mode {st.st_mode & 0o7777:04o}): "
+                "anyone could replace its files")
+    a = os.path.realpath(os.path.dirname(path))
+    while True:
+        st = os.stat(a)
+        if st.st_uid not in (0, euid):
+            why = f"belongs to uid {st.st_uid}"
+        elif st.st_mode & 0o022 and not st.st_mode & 0o1000:
+            why = (f"is writable by its group or by others without the sticky bit "
+                   f"(mode {st.st_mode & 0o7777:04o})")
+        else:
+            why = None
+        if why:
+            return f"`{a}` above it {why}: another user could replace the root"
+        if a == "/":
+            return None
+        a = os.path.dirname(a)
+
+
+def iox2_config(env=None, euid=None):
+    """The iceoryx2 ``Config`` every node of a run uses (docs/CONTRACT.md,
+    "The iceoryx2 namespace"): the file named by ``FNNPID_IOX2_CONFIG`` as it
+    is, else iceoryx2's defaults with the prefix ``iox2_u<euid>_`` and the root
+    ``FNNPID_IOX2_ROOT``, else ``$XDG_RUNTIME_DIR/iceoryx2/`` (when that is a
+    0700 directory of the user), else ``/tmp/iceoryx2-<euid>/``. The root is
+    created 0700 when missing and refused (:class:`NamespaceError`) when it is
+    a symbolic link, another user's, writable by others, or replaceable."""
+    env = os.environ if env is None else env
+    euid = os.geteuid() if euid is None else euid
+    file, root = env.get(CONFIG_ENV) or None, env.get(ROOT_ENV) or None
+    if file and root:
+        raise NamespaceError(f"{CONFIG_ENV} and {ROOT_ENV} are both set: set one "
+                             "(a config file gives its own root-path and prefix)")
+    if file:
+        try:
+            cfg = iox.config.from_file(iox.FilePath.new(file))
+        except Exception as e:  # the binding raises its own error types
+            raise NamespaceError(f"cannot load the iceoryx2 config file `{file}` ({CONFIG_ENV}): {e}")
+        root = cfg.global_cfg.root_path.to_string()
+        try:
+            _absolute(CONFIG_ENV, root)
+        except NamespaceError as e:
+            raise NamespaceError(f"cannot load the iceoryx2 config file `{file}` ({CONFIG_ENV}): "
+                                 f"its global.root-path: {e}")
+        origin = f"{CONFIG_ENV}={file}"
+    else:
+        if root:
+            root, origin = _absolute(ROOT_ENV, root), ROOT_ENV
+        else:
+            root, origin = _default_root(env.get("XDG_RUNTIME_DIR"), euid)
+        cfg = iox.config.default()
+        cfg.global_cfg.root_path = iox.Path.new(root)
+        cfg.global_cfg.prefix = iox.FileName.new(user_prefix(euid))
+    why = _unsafe(root, euid)
+    if why:
+        raise NamespaceError(
+            f"the iceoryx2 root `{root}` (from {origin}) is refused: {why}; remove it (as its "
+            f"owner, or root) or set {ROOT_ENV} to a directory of yours (docs/CONTRACT.md, "
+            '"The iceoryx2 namespace")')
+    return cfg
+
+
 def create_node(name: str):
-    """An iceoryx2 node; signals are left to the process (as the Rust peers)."""
+    """An iceoryx2 node in the user's namespace (:func:`iox2_config`); signals
+    are left to the process (as the Rust peers)."""
     return (
         iox.NodeBuilder.new()
         .name(iox.NodeName.new(name))
+        .config(iox2_config())
         .signal_handling_mode(iox.SignalHandlingMode.Disabled)
         .create(iox.ServiceType.Ipc)
     )

@@ -208,7 +208,11 @@ def main(argv=None):
     applied = rejected = 0
 
     # Ports in handshake order: command subscriber first, then the state publisher.
-    node = c.create_node("plant_py")
+    try:
+        node = c.create_node("plant_py")
+    except c.NamespaceError as e:
+        print(f"plant.py: error: {e}", file=sys.stderr)
+        return 1
     state_service = c.open_service(node, args.prefix, "state", buffer)
     command_service = c.open_service(node, args.prefix, "command", buffer)
     command = command_service.subscriber_builder().buffer_size(c.LOOP_BUFFER).create()

@@ -7,6 +7,8 @@
 //! * [`msg`]: the `#[repr(C)]` zero-copy messages exchanged over iceoryx2;
 //! * [`services`]: service names, the per-run prefix and the quality-of-service
 //!   settings of every service;
+//! * [`namespace`]: the iceoryx2 root directory and `/dev/shm` prefix of a
+//!   user, the config every node, listing and clean-up uses;
 //! * [`ports`]: the plant's and the controller's ports, created in handshake
 //!   order, and the start-up handshake;
 //! * [`clock`]: the clock every `stamp_ns` is read from, absolute sleeps and
@@ -24,7 +26,7 @@
 //! `clap::ValueEnum`s, so every command line parses them the same way.
 //!
 //! Its I/O is what every peer must do the same way: reading the scenario
-//! file, the iceoryx2 ports, the real-time requests of a loop thread
+//! file, the user's iceoryx2 root directory, the iceoryx2 ports, the real-time requests of a loop thread
 //! (SCHED_FIFO, `mlockall`, CPU affinity, `/dev/cpu_dma_latency`) and, in
 //! [`process::main`] (feature `cli`), a process's exit lines. Periods,
 //! deadlines and timeouts come from the scenario; the only timing constants
@@ -36,6 +38,7 @@ pub mod affinity;
 pub mod clock;
 pub mod mode;
 pub mod msg;
+pub mod namespace;
 pub mod pm_qos;
 pub mod ports;
 pub mod process;

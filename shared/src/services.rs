@@ -22,6 +22,9 @@
 //! At most one publisher per service: a second plant (state) or a second
 //! controller (command, telemetry) under the same prefix is refused with
 //! [`ServiceError::AlreadyRunning`].
+//!
+//! Every node is created with the user's iceoryx2 config ([`config`], from
+//! [`crate::namespace`]): its own root directory and `/dev/shm` prefix.
 
 use std::fmt::Debug;
 
@@ -35,6 +38,8 @@ use iceoryx2::service::builder::publish_subscribe::{
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 
 use crate::msg::{JointCommand, PlantState, Telemetry, CONTRACT_VERSION};
+pub use crate::namespace::config;
+use crate::namespace::NamespaceError;
 
 /// The iceoryx2 service flavour every process uses (inter-process, one thread
 /// per port).
@@ -141,6 +146,9 @@ pub enum ServiceError {
     /// The prefix breaks [`validate_prefix`].
     #[error("{0}")]
     Prefix(String),
+    /// The user's iceoryx2 root or config is refused.
+    #[error(transparent)]
+    Namespace(#[from] NamespaceError),
     /// The iceoryx2 node could not be created.
     #[error("cannot create the iceoryx2 node `{name}`: {detail}")]
     Node {
@@ -208,33 +216,22 @@ pub enum ServiceError {
     },
 }
 
-/// Creates the node of one process (`name`, e.g. `controller`). Signal handling
-/// is left to the process (iceoryx2's own handler is disabled).
+/// Creates the node of one process (`name`, e.g. `controller`) with the
+/// user's iceoryx2 config ([`config`]). Signal handling is left to the process
+/// (iceoryx2's own handler is disabled).
 pub fn node(name: &str) -> Result<Node<Ipc>, ServiceError> {
     let err = |detail: String| ServiceError::Node {
         name: name.to_string(),
         detail,
     };
+    let ns = crate::namespace::namespace()?;
     let node_name = NodeName::new(name).map_err(|e| err(format!("{e:?}")))?;
     NodeBuilder::new()
         .name(&node_name)
+        .config(&ns.config)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Ipc>()
-        .map_err(|e| {
-            // iceoryx2 reports a directory of another user as an internal error.
-            let root = Config::global_config().global.root_path().to_string();
-            let denied = std::fs::read_dir(&root)
-                .err()
-                .is_some_and(|io| io.kind() == std::io::ErrorKind::PermissionDenied);
-            if denied {
-                err(format!(
-                    "{e:?}: permission denied on `{root}`: the iceoryx2 files belong to \
-                     another user, and only the user who started a run may use its services"
-                ))
-            } else {
-                err(format!("{e:?}"))
-            }
-        })
+        .map_err(|e| err(format!("{e:?} ({})", ns.describe())))
 }
 
 /// Opens (or creates) `service` of the run `prefix` with its [`Qos`].

@@ -62,7 +62,11 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     if !args.verbose {
         iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     }
-    match cleanup::remove_dead_nodes(iceoryx2::config::Config::global_config()) {
+    let namespace = shared::namespace::namespace()?;
+    if args.verbose {
+        eprintln!("fnnpid run: {}", namespace.describe());
+    }
+    match cleanup::remove_dead_nodes() {
         Ok(c) if c.removed + c.failed > 0 => eprintln!(
             "fnnpid run: removed the stale resources of {} dead iceoryx2 node(s){}",
             c.removed,

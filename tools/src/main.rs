@@ -176,8 +176,7 @@ struct ResultsArgs {
 struct InputError(String);
 
 fn main() -> ExitCode {
-    // iceoryx2 warns on stderr that it runs without a config file, which is
-    // the intended setup; keep its errors (IOX2_LOG_LEVEL overrides).
+    // Keep iceoryx2's errors, not its notices (IOX2_LOG_LEVEL overrides).
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     let cli = match Cli::try_parse() {
         Ok(c) => c,

@@ -38,7 +38,6 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use iceoryx2::prelude::*;
 use serde::Serialize;
 use shared::clock::now_ns;
 use shared::msg::PlantState;
@@ -307,7 +306,7 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
     }
 
     // 2. Ports (plant side), then the controller.
-    let _ = cleanup::remove_dead_nodes(Config::global_config());
+    let _ = cleanup::remove_dead_nodes();
     let rt = &run_scenario.runtime;
     let ports = PlantPorts::open("replay", &prefix, rt.logger_buffer)?;
     let (tx, _rx) = mpsc::channel();

@@ -265,7 +265,8 @@ fn segment_dir(out: &Path, n: usize) -> PathBuf {
 pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
     let (scenario, scenario_file, bins) = prepare(args)?;
     shared::signal::install(&STOP_SIGNALS);
-    if let Err(e) = cleanup::remove_dead_nodes(iceoryx2::config::Config::global_config()) {
+    shared::namespace::namespace()?;
+    if let Err(e) = cleanup::remove_dead_nodes() {
         eprintln!("fnnpid soak: warning: {e}");
     }
     let ticks = scenario.ticks();

@@ -41,8 +41,20 @@ pub fn missing_prerequisite(why: &str) {
     eprintln!("skipped: {why}");
 }
 
-/// Directories where iceoryx2 keeps its files on Linux.
-pub const IPC_DIRS: &[&str] = &["/dev/shm", "/tmp/iceoryx2"];
+/// The iceoryx2 config of the tests (the user's namespace, as every process
+/// of the bench uses it: `shared::services::config`).
+pub fn iox_config() -> &'static iceoryx2::config::Config {
+    shared::services::config().unwrap_or_else(|e| panic!("no iceoryx2 namespace: {e}"))
+}
+
+/// Directories where iceoryx2 keeps this user's files on Linux: `/dev/shm`
+/// and the user's iceoryx2 root.
+pub fn ipc_dirs() -> [PathBuf; 2] {
+    [
+        PathBuf::from("/dev/shm"),
+        PathBuf::from(iox_config().global.root_path().as_str()),
+    ]
+}
 
 /// Path of a workspace binary, next to the test executable
 /// (`target/<profile>/deps/cross_process-…` → `target/<profile>/<name>`).
@@ -229,7 +241,7 @@ pub fn run(name: &str, cmd: &mut Command, timeout: Duration) -> Output {
     ChildGuard::spawn(name, cmd).wait_output(timeout)
 }
 
-/// Files in [`IPC_DIRS`] (recursively) whose name contains `prefix`.
+/// Files in [`ipc_dirs`] (recursively) whose name contains `prefix`.
 pub fn leftover_ipc_files(prefix: &str) -> Vec<PathBuf> {
     fn walk(dir: &Path, prefix: &str, out: &mut Vec<PathBuf>) {
         let Ok(entries) = std::fs::read_dir(dir) else {
@@ -246,8 +258,8 @@ pub fn leftover_ipc_files(prefix: &str) -> Vec<PathBuf> {
         }
     }
     let mut out = Vec::new();
-    for d in IPC_DIRS {
-        walk(Path::new(d), prefix, &mut out);
+    for d in ipc_dirs() {
+        walk(&d, prefix, &mut out);
     }
     out
 }
@@ -257,7 +269,7 @@ pub fn leftover_services(prefix: &str) -> Vec<String> {
     use iceoryx2::prelude::*;
     let mut out = Vec::new();
     let want = format!("{prefix}/");
-    let _ = ipc::Service::list(Config::global_config(), |s| {
+    let _ = ipc::Service::list(iox_config(), |s| {
         let name = s.static_details.name().to_string();
         if name.starts_with(&want) {
             out.push(name);
@@ -272,7 +284,7 @@ pub fn nodes_of_pid(pid: u32) -> usize {
     use iceoryx2::node::NodeView;
     use iceoryx2::prelude::*;
     let mut n = 0;
-    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+    let _ = Node::<ipc::Service>::list(iox_config(), |state| {
         let details = match &state {
             NodeState::Alive(v) => v.details().clone(),
             NodeState::Dead(v) => v.details().clone(),

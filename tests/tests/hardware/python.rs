@@ -175,3 +175,91 @@ print(c.CONTRACT_VERSION, c.LOOP_BUFFER, c.DEFAULT_LOGGER_BUFFER,
         "python/fnnpid_contract.py's constants have drifted from shared/"
     );
 }
+
+#[test]
+fn python_namespace_follows_the_rust_rule_root_prefix_and_refusals() {
+    use shared::namespace::{self, CONFIG_ENV, ROOT_ENV};
+    use std::collections::HashMap;
+    use std::os::unix::fs::PermissionsExt;
+    if !python_ready() {
+        return;
+    }
+    let t = tempfile::tempdir().expect("tempdir");
+    let chmod = |p: &std::path::Path, m: u32| {
+        std::fs::set_permissions(p, std::fs::Permissions::from_mode(m)).expect("chmod")
+    };
+    chmod(t.path(), 0o755);
+    let d = |rel: &str| t.path().join(rel).display().to_string();
+    for (dir, mode) in [("xdg", 0o700), ("open-xdg", 0o755), ("shared", 0o777)] {
+        std::fs::create_dir(t.path().join(dir)).expect("mkdir");
+        chmod(&t.path().join(dir), mode);
+    }
+    std::fs::write(
+        t.path().join("peer.toml"),
+        format!(
+            "[global]\nroot-path = \"{}/\"\nprefix = \"team_\"\n",
+            d("from-file")
+        ),
+    )
+    .expect("write toml");
+    // Each case: the environment both sides see.
+    let cases: Vec<Vec<(&str, String)>> = vec![
+        vec![],
+        vec![(ROOT_ENV, d("root"))],
+        vec![("XDG_RUNTIME_DIR", d("xdg"))],
+        vec![("XDG_RUNTIME_DIR", d("open-xdg"))],
+        vec![(CONFIG_ENV, d("peer.toml"))],
+        vec![(ROOT_ENV, d("shared"))],
+        vec![(ROOT_ENV, "relative".into())],
+        vec![(ROOT_ENV, d("no/such/parent"))],
+        vec![(ROOT_ENV, d("root")), (CONFIG_ENV, d("peer.toml"))],
+        vec![(CONFIG_ENV, d("none.toml"))],
+    ];
+    let euid = namespace::euid();
+    let rust: Vec<String> = cases
+        .iter()
+        .map(|env| {
+            let m: HashMap<&str, String> = env.iter().cloned().collect();
+            match namespace::resolve(|k| m.get(k).cloned(), euid) {
+                Ok(ns) => format!("{} {}", ns.root(), ns.prefix()),
+                Err(e) => format!("error: {e}"),
+            }
+        })
+        .collect();
+    let json: Vec<HashMap<&str, String>> = cases
+        .iter()
+        .map(|env| env.iter().cloned().collect())
+        .collect();
+    let script = r#"
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import fnnpid_contract as c
+for env in json.loads(sys.argv[2]):
+    try:
+        g = c.iox2_config(env).global_cfg
+        print(g.root_path.to_string(), g.prefix.to_string())
+    except c.NamespaceError as e:
+        print(f"error: {e}")
+"#;
+    let out = Command::new(python())
+        .args(["-c", script])
+        .arg(repo_file("python"))
+        .arg(serde_json::to_string(&json).expect("json"))
+        .output()
+        .expect("run python");
+    let stdout = check_success("python namespace probe", &out);
+    let got: Vec<&str> = stdout.lines().collect();
+    assert_eq!(
+        got, rust,
+        "python/fnnpid_contract.py's iox2_config has drifted from shared/src/namespace.rs"
+    );
+    // The cases cover every outcome: two defaults, the override, the file, refusals.
+    assert_eq!(rust[0], format!("/tmp/iceoryx2-{euid}/ iox2_u{euid}_"));
+    assert_eq!(rust[2], format!("{}/iceoryx2/ iox2_u{euid}_", d("xdg")));
+    assert_eq!(rust[3], rust[0]);
+    assert_eq!(rust[4], format!("{}/ team_", d("from-file")));
+    assert!(
+        rust[5..].iter().all(|r| r.starts_with("error: ")),
+        "{rust:#?}"
+    );
+}

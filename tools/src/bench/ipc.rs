@@ -41,9 +41,7 @@ fn service_name(s: &str) -> Result<ServiceName> {
 pub fn iox_pong(prefix: &str) -> Result<()> {
     set_log_level(LogLevel::Error);
     let (ping, pong) = names(prefix);
-    let node = NodeBuilder::new()
-        .create::<ipc::Service>()
-        .map_err(|e| anyhow!("cannot create iceoryx2 node: {e:?}"))?;
+    let node = shared::services::node("bench-pong")?;
     let rx = node
         .service_builder(&service_name(&ping)?)
         .publish_subscribe::<JointCommand>()
@@ -89,9 +87,7 @@ pub fn iox_pong(prefix: &str) -> Result<()> {
 pub fn iox_ping(prefix: &str, samples: u64, warmup: u64) -> Result<Histogram<u64>> {
     set_log_level(LogLevel::Error);
     let (ping, pong) = names(prefix);
-    let node = NodeBuilder::new()
-        .create::<ipc::Service>()
-        .map_err(|e| anyhow!("cannot create iceoryx2 node: {e:?}"))?;
+    let node = shared::services::node("bench-ping")?;
     let tx = node
         .service_builder(&service_name(&ping)?)
         .publish_subscribe::<JointCommand>()

@@ -1,7 +1,8 @@
 //! Removing what dead runs left behind: iceoryx2 nodes whose process is gone
 //! (killed launcher, crashed child) keep their shared memory and service
 //! entries until someone removes them. The launcher does it before every run,
-//! so no run needs manual clean-up of `/dev/shm` or `/tmp/iceoryx2`.
+//! in the user's iceoryx2 namespace (`shared::namespace`), so no run needs
+//! manual clean-up of `/dev/shm` or of the iceoryx2 root directory.
 
 use iceoryx2::prelude::*;
 
@@ -17,8 +18,10 @@ pub struct Cleanup {
     pub alive: usize,
 }
 
-/// Lists the nodes of `config` and removes the stale resources of the dead ones.
-pub fn remove_dead_nodes(config: &Config) -> Result<Cleanup, String> {
+/// Lists the nodes of the user's namespace (`shared::services::config`) and
+/// removes the stale resources of the dead ones.
+pub fn remove_dead_nodes() -> Result<Cleanup, String> {
+    let config = shared::services::config().map_err(|e| e.to_string())?;
     let mut c = Cleanup::default();
     Node::<ipc::Service>::list(config, |state| {
         match state {

@@ -239,12 +239,6 @@ fn failure(c: &ChildProc, status: ExitStatus) -> String {
     )
 }
 
-/// iceoryx2's start-up notice that no config file exists (defaults are used
-/// on purpose): two lines per process, hidden unless `--verbose`.
-fn is_config_notice(text: &str) -> bool {
-    text.contains("\"Config::global_config()\"") || text.contains("No config file was loaded")
-}
-
 /// A plant that was still running when the controller had completed and was
 /// then told to stop: its exit status is not held against the run.
 fn excused(child: &str, plant_told: Option<Instant>) -> bool {
@@ -260,7 +254,7 @@ fn note(bar: Option<&ProgressBar>, text: &str) {
 }
 
 fn show(bar: Option<&ProgressBar>, l: &Line, verbose: bool) {
-    if !verbose && (!l.stderr || is_config_notice(&l.text)) {
+    if !verbose && !l.stderr {
         return;
     }
     let text = format!("[{}] {}", l.child, l.text);

@@ -59,7 +59,11 @@ pub fn nodes_of(pids: &HashSet<u32>) -> u64 {
     use iceoryx2::node::NodeView;
     use iceoryx2::prelude::*;
     let mut n = 0;
-    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+    // `soak` refuses to start without a namespace, so this cannot hide nodes.
+    let Ok(config) = shared::services::config() else {
+        return 0;
+    };
+    let _ = Node::<ipc::Service>::list(config, |state| {
         let details = match &state {
             NodeState::Alive(v) => v.details().clone(),
             NodeState::Dead(v) => v.details().clone(),
