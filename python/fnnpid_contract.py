@@ -262,8 +262,7 @@ def _unsafe(root: str, euid: int):
     if not stat.S_ISDIR(st.st_mode):
         return "it is not a directory"
     if st.st_uid != euid:
-        return (f"it belongs to uid {st.st_uid}, not to this user (uid {euid}): "
-                "another user created it first")
+        return f"it belongs to uid {st.st_uid}, not to this user (uid {euid})"
     if st.st_mode & 0o022:
         return (f"it is writable by its group or by others (mode {st.st_mode & 0o7777:04o}): "
                 "anyone could replace its files")
@@ -309,21 +308,23 @@ def iox2_config(env=None, euid=None):
         except NamespaceError as e:
             raise NamespaceError(f"cannot load the iceoryx2 config file `{file}` ({CONFIG_ENV}): "
                                  f"its global.root-path: {e}")
-        origin = f"{CONFIG_ENV}={file}"
+        origin, fix = f"{CONFIG_ENV}={file}", "point the file's global.root-path at a directory of yours"
     else:
         if root:
             root, origin = _absolute(ROOT_ENV, root), ROOT_ENV
+            fix = f"set {ROOT_ENV} to a directory of yours"
         else:
             root, origin = _default_root(env.get("XDG_RUNTIME_DIR"), euid)
+            fix = (f"remove it (it is not this user's to use: as its owner, or root) or set "
+                   f"{ROOT_ENV} to a directory of yours")
         cfg = iox.config.default()
         cfg.global_cfg.root_path = iox.Path.new(root)
         cfg.global_cfg.prefix = iox.FileName.new(user_prefix(euid))
     why = _unsafe(root, euid)
     if why:
         raise NamespaceError(
-            f"the iceoryx2 root `{root}` (from {origin}) is refused: {why}; remove it (as its "
-            f"owner, or root) or set {ROOT_ENV} to a directory of yours (docs/CONTRACT.md, "
-            '"The iceoryx2 namespace")')
+            f"the iceoryx2 root `{root}` (from {origin}) is refused: {why}; {fix} "
+            '(docs/CONTRACT.md, "The iceoryx2 namespace")')
     return cfg
 
 

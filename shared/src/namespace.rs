@@ -46,6 +46,22 @@ pub enum Origin {
     Tmp,
 }
 
+impl Origin {
+    /// What the user does about a refused root from here.
+    pub fn fix(&self) -> String {
+        match self {
+            Origin::ConfigFile(_) => {
+                "point the file's global.root-path at a directory of yours".to_string()
+            }
+            Origin::RootEnv => format!("set {ROOT_ENV} to a directory of yours"),
+            Origin::XdgRuntimeDir | Origin::Tmp => format!(
+                "remove it (it is not this user's to use: as its owner, or root) or set \
+                 {ROOT_ENV} to a directory of yours"
+            ),
+        }
+    }
+}
+
 impl std::fmt::Display for Origin {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
@@ -117,10 +133,10 @@ pub enum NamespaceError {
     },
     /// The root directory is not safe (or cannot be created).
     #[error(
-        "the iceoryx2 root `{}` (from {origin}) is refused: {why}; remove it (as its owner, or \
-         root) or set {ROOT_ENV} to a directory of yours (docs/CONTRACT.md, \"The iceoryx2 \
-         namespace\")",
-        .root.display()
+        "the iceoryx2 root `{}` (from {origin}) is refused: {why}; {} (docs/CONTRACT.md, \
+         \"The iceoryx2 namespace\")",
+        .root.display(),
+        .origin.fix()
     )]
     Unsafe {
         /// The root directory.

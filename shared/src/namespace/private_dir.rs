@@ -22,9 +22,7 @@ pub enum Unsafe {
     #[error("it is not a directory")]
     NotADirectory,
     /// The directory belongs to another user.
-    #[error(
-        "it belongs to uid {owner}, not to this user (uid {euid}): another user created it first"
-    )]
+    #[error("it belongs to uid {owner}, not to this user (uid {euid})")]
     Owner {
         /// Its owner.
         owner: u32,

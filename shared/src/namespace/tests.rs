@@ -118,7 +118,7 @@ fn an_unsafe_root_is_refused_naming_the_path_and_the_fix() {
     assert!(msg.contains(&format!("`{}/`", root.display())), "{msg}");
     assert!(msg.contains("mode 0777"), "{msg}");
     assert!(
-        msg.contains("set FNNPID_IOX2_ROOT to a directory of yours"),
+        msg.contains("; set FNNPID_IOX2_ROOT to a directory of yours"),
         "{msg}"
     );
 }

@@ -266,10 +266,15 @@ pub fn leftover_ipc_files(prefix: &str) -> Vec<PathBuf> {
 
 /// Names of the iceoryx2 services that exist under `prefix`.
 pub fn leftover_services(prefix: &str) -> Vec<String> {
+    services_under(iox_config(), prefix)
+}
+
+/// Names of the services under `prefix` in the namespace of `config`.
+pub fn services_under(config: &iceoryx2::config::Config, prefix: &str) -> Vec<String> {
     use iceoryx2::prelude::*;
     let mut out = Vec::new();
     let want = format!("{prefix}/");
-    let _ = ipc::Service::list(iox_config(), |s| {
+    let _ = ipc::Service::list(config, |s| {
         let name = s.static_details.name().to_string();
         if name.starts_with(&want) {
             out.push(name);

@@ -203,7 +203,7 @@ fn python_namespace_follows_the_rust_rule_root_prefix_and_refusals() {
     )
     .expect("write toml");
     // Each case: the environment both sides see.
-    let cases: Vec<Vec<(&str, String)>> = vec![
+    let mut cases: Vec<Vec<(&str, String)>> = vec![
         vec![],
         vec![(ROOT_ENV, d("root"))],
         vec![("XDG_RUNTIME_DIR", d("xdg"))],
@@ -216,27 +216,36 @@ fn python_namespace_follows_the_rust_rule_root_prefix_and_refusals() {
         vec![(CONFIG_ENV, d("none.toml"))],
     ];
     let euid = namespace::euid();
+    // Last: the default root of a uid that is not ours, which this process
+    // creates (owned by us) and then refuses, as if another user had made it.
+    let other = 4_000_000_000 - euid % 1000;
+    cases.push(vec![]);
+    let uids: Vec<u32> = (0..cases.len())
+        .map(|i| if i + 1 == cases.len() { other } else { euid })
+        .collect();
     let rust: Vec<String> = cases
         .iter()
-        .map(|env| {
+        .zip(&uids)
+        .map(|(env, uid)| {
             let m: HashMap<&str, String> = env.iter().cloned().collect();
-            match namespace::resolve(|k| m.get(k).cloned(), euid) {
+            match namespace::resolve(|k| m.get(k).cloned(), *uid) {
                 Ok(ns) => format!("{} {}", ns.root(), ns.prefix()),
                 Err(e) => format!("error: {e}"),
             }
         })
         .collect();
-    let json: Vec<HashMap<&str, String>> = cases
+    let json: Vec<(HashMap<&str, String>, u32)> = cases
         .iter()
-        .map(|env| env.iter().cloned().collect())
+        .zip(&uids)
+        .map(|(env, uid)| (env.iter().cloned().collect(), *uid))
         .collect();
     let script = r#"
 import json, sys
 sys.path.insert(0, sys.argv[1])
 import fnnpid_contract as c
-for env in json.loads(sys.argv[2]):
+for env, uid in json.loads(sys.argv[2]):
     try:
-        g = c.iox2_config(env).global_cfg
+        g = c.iox2_config(env, uid).global_cfg
         print(g.root_path.to_string(), g.prefix.to_string())
     except c.NamespaceError as e:
         print(f"error: {e}")
@@ -247,6 +256,7 @@ for env in json.loads(sys.argv[2]):
         .arg(serde_json::to_string(&json).expect("json"))
         .output()
         .expect("run python");
+    let _ = std::fs::remove_dir(format!("/tmp/iceoryx2-{other}"));
     let stdout = check_success("python namespace probe", &out);
     let got: Vec<&str> = stdout.lines().collect();
     assert_eq!(
@@ -261,5 +271,12 @@ for env in json.loads(sys.argv[2]):
     assert!(
         rust[5..].iter().all(|r| r.starts_with("error: ")),
         "{rust:#?}"
+    );
+    let last = &rust[rust.len() - 1];
+    assert!(
+        last.contains(&format!(
+            "belongs to uid {euid}, not to this user (uid {other}); remove it"
+        )),
+        "{last}"
     );
 }
