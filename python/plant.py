@@ -233,7 +233,11 @@ def main(argv=None):
             print("plant.py: stopping: signal before start")
             return 128 + STOP["signal"]
         if c.now_ns() >= deadline:
-            print(f"plant.py: error: no controller on `{args.prefix}/command`", file=sys.stderr)
+            g = node.config.global_cfg
+            print(f"plant.py: error: no controller on `{args.prefix}/command` in the iceoryx2 "
+                  f"root `{g.root_path.to_string()}`, shm prefix `{g.prefix.to_string()}`: every "
+                  'process of a run must use the same (docs/CONTRACT.md, "The iceoryx2 namespace")',
+                  file=sys.stderr)
             return 1
         time.sleep(0.001)
     print(f"plant.py: ready: prefix {args.prefix} clock {args.clock} period {period_s} s ticks {ticks}",

@@ -50,7 +50,9 @@ pub enum PortError {
     /// The start-up handshake timed out.
     #[error(
         "no controller on `{prefix}/command` within {timeout_ms} ms (runtime.startup_timeout_ms); \
-         seen {publishers} command publisher(s), {subscribers} state subscriber(s)"
+         seen {publishers} command publisher(s), {subscribers} state subscriber(s) in the {}: \
+         every process of a run must use the same (docs/CONTRACT.md, \"The iceoryx2 namespace\")",
+        crate::namespace::namespace().map(|n| n.describe()).unwrap_or_default()
     )]
     NoController {
         /// The run prefix.

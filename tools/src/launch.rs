@@ -51,6 +51,8 @@ pub const STOP_SIGNALS: [libc::c_int; 3] = [libc::SIGTERM, libc::SIGINT, libc::S
 
 /// Runs the three processes; returns the process exit code.
 pub fn run(args: &RunArgs) -> Result<ExitCode> {
+    // The user's iceoryx2 namespace first: a refused root writes nothing.
+    let namespace = shared::namespace::namespace()?;
     let plan = match plan::plan(args) {
         Ok(p) => p,
         Err(plan::BadInput(msg)) => {
@@ -62,7 +64,6 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     if !args.verbose {
         iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     }
-    let namespace = shared::namespace::namespace()?;
     if args.verbose {
         eprintln!("fnnpid run: {}", namespace.describe());
     }
