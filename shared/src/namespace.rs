@@ -197,7 +197,7 @@ pub fn resolve(
             config.global.set_root_path(&iox_path(ROOT_ENV, &root)?);
             config.global.prefix = FileName::new(user_prefix(euid).as_bytes()).map_err(|e| {
                 NamespaceError::BadValue {
-                    var: ROOT_ENV,
+                    var: "global.prefix",
                     value: user_prefix(euid),
                     why: format!("not a file name: {e:?}"),
                 }

@@ -127,22 +127,11 @@ fn ancestor_problem(md: &Metadata, euid: u32) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::os::unix::fs::PermissionsExt;
+    use crate::namespace::tests::{chmod, dir, tmp};
 
     fn euid() -> u32 {
         // SAFETY: geteuid has no preconditions.
         unsafe { libc::geteuid() }
-    }
-
-    fn chmod(p: &Path, mode: u32) {
-        std::fs::set_permissions(p, std::fs::Permissions::from_mode(mode)).unwrap();
-    }
-
-    fn tmp() -> tempfile::TempDir {
-        let t = tempfile::tempdir().unwrap();
-        // tempfile makes 0700 directories; the parent of a root may be 0755.
-        chmod(t.path(), 0o755);
-        t
     }
 
     #[test]
@@ -160,18 +149,14 @@ mod tests {
     #[test]
     fn an_existing_root_readable_by_others_but_not_writable_is_accepted() {
         let t = tmp();
-        let root = t.path().join("root");
-        std::fs::create_dir(&root).unwrap();
-        chmod(&root, 0o750);
+        let root = dir(t.path(), "root", 0o750);
         check(&root, euid()).unwrap();
     }
 
     #[test]
     fn a_root_of_another_owner_is_refused_naming_both_uids() {
         let t = tmp();
-        let root = t.path().join("root");
-        std::fs::create_dir(&root).unwrap();
-        chmod(&root, 0o700);
+        let root = dir(t.path(), "root", 0o700);
         // The directory is ours; checking it for another uid is the same as
         // another user having created it for us.
         let other = euid() + 4242;
@@ -202,9 +187,7 @@ mod tests {
     #[test]
     fn a_symlink_is_refused_even_to_a_good_directory() {
         let t = tmp();
-        let real = t.path().join("real");
-        std::fs::create_dir(&real).unwrap();
-        chmod(&real, 0o700);
+        let real = dir(t.path(), "real", 0o700);
         let link = t.path().join("link");
         std::os::unix::fs::symlink(&real, &link).unwrap();
         let e = ensure(&link, euid()).unwrap_err();
@@ -240,9 +223,7 @@ mod tests {
     #[test]
     fn a_parent_others_may_write_without_the_sticky_bit_is_refused() {
         let t = tmp();
-        let open = t.path().join("open");
-        std::fs::create_dir(&open).unwrap();
-        chmod(&open, 0o777);
+        let open = dir(t.path(), "open", 0o777);
         let root = open.join("root");
         let e = ensure(&root, euid()).unwrap_err();
         assert!(
@@ -257,9 +238,7 @@ mod tests {
     #[test]
     fn a_parent_of_another_user_is_refused() {
         let t = tmp();
-        let root = t.path().join("root");
-        std::fs::create_dir(&root).unwrap();
-        chmod(&root, 0o700);
+        let root = dir(t.path(), "root", 0o700);
         let md = std::fs::metadata(t.path()).unwrap();
         // SAFETY: plain libc calls on a path we own; only run when the parent
         // can be given away (as root) — otherwise the rule is checked directly.

@@ -2,15 +2,23 @@ use super::*;
 use std::collections::HashMap;
 use std::os::unix::fs::{MetadataExt, PermissionsExt};
 
-fn chmod(p: &Path, mode: u32) {
+pub(super) fn chmod(p: &Path, mode: u32) {
     std::fs::set_permissions(p, std::fs::Permissions::from_mode(mode)).unwrap();
 }
 
 /// A directory to put roots in (0755, like a home directory).
-fn tmp() -> tempfile::TempDir {
+pub(super) fn tmp() -> tempfile::TempDir {
     let t = tempfile::tempdir().unwrap();
     chmod(t.path(), 0o755);
     t
+}
+
+/// `parent/name`, created with `mode`.
+pub(super) fn dir(parent: &Path, name: &str, mode: u32) -> PathBuf {
+    let d = parent.join(name);
+    std::fs::create_dir(&d).unwrap();
+    chmod(&d, mode);
+    d
 }
 
 fn env(pairs: &[(&str, String)]) -> impl Fn(&str) -> Option<String> {
@@ -39,9 +47,7 @@ fn without_anything_set_the_root_is_tmp_per_uid_and_the_prefix_names_the_uid() {
 #[test]
 fn a_private_xdg_runtime_dir_is_preferred() {
     let t = tmp();
-    let xdg = t.path().join("run");
-    std::fs::create_dir(&xdg).unwrap();
-    chmod(&xdg, 0o700);
+    let xdg = dir(t.path(), "run", 0o700);
     let ns = resolve(env(&[("XDG_RUNTIME_DIR", path_str(&xdg))]), euid()).unwrap();
     assert_eq!(ns.root(), format!("{}/iceoryx2/", xdg.display()));
     assert_eq!(ns.origin, Origin::XdgRuntimeDir);
@@ -109,9 +115,7 @@ fn bad_root_values_are_refused_naming_the_variable_and_the_rule() {
 #[test]
 fn an_unsafe_root_is_refused_naming_the_path_and_the_fix() {
     let t = tmp();
-    let root = t.path().join("shared");
-    std::fs::create_dir(&root).unwrap();
-    chmod(&root, 0o777);
+    let root = dir(t.path(), "shared", 0o777);
     let e = resolve(env(&[(ROOT_ENV, path_str(&root))]), euid()).unwrap_err();
     let msg = e.to_string();
     assert!(matches!(e, NamespaceError::Unsafe { .. }), "{msg}");
