@@ -1,0 +1,94 @@
+//! The cells of `bench.md`'s tables: numbers in three significant figures,
+//! ratios ("invalid" when not finite), and one row of percentiles or ratios.
+
+use serde_json::Value;
+use std::fmt::{self, Write as _};
+
+use crate::stats::{Percentiles, Ratios};
+
+/// "yes" or "no".
+pub(super) fn yes(b: bool) -> &'static str {
+    if b {
+        "yes"
+    } else {
+        "no"
+    }
+}
+
+/// A JSON value on one line ("–" for null, "none" for an empty list; `|` kept
+/// out of the table).
+pub(super) fn compact(v: &Value) -> String {
+    match v {
+        Value::Null => "–".into(),
+        Value::Array(a) if a.is_empty() => "none".into(),
+        other => other.to_string().replace('|', "/"),
+    }
+}
+
+/// A number to about three significant figures ("–" when not finite).
+pub(super) fn num(v: f64) -> String {
+    if !v.is_finite() {
+        "–".into()
+    } else if v.abs() >= 100.0 {
+        format!("{v:.0}")
+    } else if v.abs() >= 10.0 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:.2}")
+    }
+}
+
+/// A ratio: "invalid" when it is not finite (an operand was 0 or not finite).
+pub(super) fn ratio_text(v: f64) -> String {
+    if v.is_finite() {
+        num(v)
+    } else {
+        "invalid".into()
+    }
+}
+
+/// A table row of ratios: p50, p99, p99.9, max.
+pub(super) fn row_ratio(m: &mut String, name: &str, r: &Ratios) -> fmt::Result {
+    writeln!(
+        m,
+        "| {name} | {} | {} | {} | {} |",
+        ratio_text(r.p50),
+        ratio_text(r.p99),
+        ratio_text(r.p999),
+        ratio_text(r.max)
+    )
+}
+
+/// A small ratio in scientific notation ("0" for zero).
+pub(super) fn sci(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else {
+        format!("{v:.1e}")
+    }
+}
+
+/// A table row of percentiles given in ns, shown in µs: p50, p99, p99.9, max.
+pub(super) fn row_us(m: &mut String, name: &str, p: &Percentiles) -> fmt::Result {
+    writeln!(
+        m,
+        "| {name} | {} | {} | {} | {} |",
+        num(p.p50 / 1e3),
+        num(p.p99 / 1e3),
+        num(p.p999 / 1e3),
+        num(p.max / 1e3)
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_are_short() {
+        assert_eq!(num(1234.5), "1234");
+        assert_eq!(num(12.34), "12.3");
+        assert_eq!(num(1.234), "1.23");
+        assert_eq!(num(f64::NAN), "–");
+    }
+}
