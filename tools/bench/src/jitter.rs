@@ -19,8 +19,6 @@ use std::path::Path;
 use std::time::Duration;
 
 use anyhow::Result;
-use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
-use hdrhistogram::serialization::Deserializer;
 use hdrhistogram::Histogram;
 use serde::Serialize;
 use serde_json::Value;
@@ -148,64 +146,13 @@ pub struct Distributions {
     pub cyclictest_loaded: Vec<(f64, f64)>,
 }
 
-/// Merges the `lateness` intervals of a controller's `timing.hlog`.
+/// Merges the `lateness` intervals of a controller's `timing.hlog` (none
+/// when the log is missing, unreadable or has no lateness).
 pub fn lateness_from_hlog(path: &Path) -> Option<Histogram<u64>> {
-    let bytes = std::fs::read(path).ok()?;
-    let mut total = stats::new_histogram();
-    let mut de = Deserializer::new();
-    for entry in IntervalLogIterator::new(&bytes) {
-        let Ok(LogEntry::Interval(h)) = entry else {
-            continue;
-        };
-        if h.tag().map(|t| t.as_str()) != Some("lateness") {
-            continue;
-        }
-        let Ok(raw) = base64_decode(h.encoded_histogram()) else {
-            continue;
-        };
-        let Ok(one): Result<Histogram<u64>, _> = de.deserialize(&mut raw.as_slice()) else {
-            continue;
-        };
-        let _ = total.add(&one);
-    }
-    (!total.is_empty()).then_some(total)
-}
-
-/// Standard base64 (the interval log's encoding), without a crate of its own.
-fn base64_decode(s: &str) -> Result<Vec<u8>, ()> {
-    let val = |c: u8| -> Result<u32, ()> {
-        Ok(match c {
-            b'A'..=b'Z' => u32::from(c - b'A'),
-            b'a'..=b'z' => u32::from(c - b'a') + 26,
-            b'0'..=b'9' => u32::from(c - b'0') + 52,
-            b'+' => 62,
-            b'/' => 63,
-            _ => return Err(()),
-        })
-    };
-    let bytes: Vec<u8> = s
-        .bytes()
-        .filter(|c| !c.is_ascii_whitespace() && *c != b'=')
-        .collect();
-    let mut out = Vec::with_capacity(bytes.len() * 3 / 4);
-    for chunk in bytes.chunks(4) {
-        let mut acc = 0u32;
-        for (i, c) in chunk.iter().enumerate() {
-            acc |= val(*c)? << (18 - 6 * i);
-        }
-        let n = chunk.len();
-        if n < 2 {
-            return Err(());
-        }
-        out.push((acc >> 16) as u8);
-        if n > 2 {
-            out.push((acc >> 8) as u8);
-        }
-        if n > 3 {
-            out.push(acc as u8);
-        }
-    }
-    Ok(out)
+    tools::report::hlog::read(path, Some("lateness"))
+        .ok()
+        .flatten()
+        .filter(|h| !h.is_empty())
 }
 
 /// One controller condition over every round: its runs, merged.
@@ -656,13 +603,6 @@ mod tests {
         assert_eq!(w.p50, 3.0);
         assert_eq!(w.p99, 9.0);
         assert!(w.is_finite());
-    }
-
-    #[test]
-    fn base64_round_trip_of_known_text() {
-        assert_eq!(base64_decode("aGVsbG8=").unwrap(), b"hello");
-        assert_eq!(base64_decode("aGk=").unwrap(), b"hi");
-        assert!(base64_decode("a$==").is_err());
     }
 
     #[test]
