@@ -1,0 +1,126 @@
+//! What stage 2 reports: its settings, the lateness of each condition, the
+//! ratios like with like, the loaded floor and the percentile curves.
+
+use serde::Serialize;
+use serde_json::Value;
+
+use crate::procs::ProcUsage;
+use crate::stats::{Percentiles, Ratios};
+
+/// Settings shared by cyclictest and the controller.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct JitterSettings {
+    /// Wake-up interval (µs).
+    pub interval_us: u64,
+    /// SCHED_FIFO priority.
+    pub priority: u8,
+    /// CPU both are pinned to.
+    pub cpu: usize,
+    /// Seconds per condition, summed over the rounds.
+    pub seconds: f64,
+    /// Bounded spin before each release in the spin run (µs).
+    pub spin_us: u64,
+    /// Interleaved rounds; each run lasts `seconds / rounds`.
+    pub rounds: u32,
+    /// CPU of the loaded floor's controller (none: one CPU only, no loaded floor).
+    pub loaded_controller_cpu: Option<usize>,
+}
+
+/// cyclictest on the controller's CPU while the rest of the loop runs.
+#[derive(Debug, Clone, Serialize)]
+pub struct LoadedFloor {
+    /// cyclictest wake-up latency, default (request held) (ns).
+    pub cyclictest_ns: Percentiles,
+    /// Loaded / unloaded cyclictest, per percentile.
+    pub over_unloaded: Ratios,
+    /// Controller sleeping only, with the request / loaded cyclictest.
+    pub sleep_over_loaded: Ratios,
+    /// CPU the loop's controller was pinned to (away from cyclictest's).
+    pub controller_cpu: usize,
+    /// The cyclictest command line.
+    pub command: String,
+    /// What ran beside cyclictest.
+    pub beside: String,
+    /// Deadline misses and ticks of the loop that ran beside it.
+    pub loop_misses: u64,
+    /// Ticks of the loop that ran beside it.
+    pub loop_ticks: u64,
+}
+
+/// What stage 2 measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct JitterReport {
+    /// The settings.
+    pub settings: JitterSettings,
+    /// Controller release lateness, sleeping only, request held (ns).
+    pub sleep_ns: Percentiles,
+    /// Controller release lateness with the bounded spin, request held (ns).
+    pub spin_ns: Percentiles,
+    /// Controller release lateness, sleeping only, no request (ns).
+    pub sleep_off_ns: Percentiles,
+    /// Controller release lateness with the bounded spin, no request (ns).
+    pub spin_off_ns: Percentiles,
+    /// cyclictest wake-up latency, default: request held (ns, 1 µs resolution).
+    pub cyclictest_ns: Percentiles,
+    /// cyclictest wake-up latency with `--laptop`: no request (ns).
+    pub cyclictest_laptop_ns: Percentiles,
+    /// Sleep only, request held / cyclictest default, per percentile.
+    pub sleep_over_cyclictest: Ratios,
+    /// With spin, request held / cyclictest default, per percentile.
+    pub spin_over_cyclictest: Ratios,
+    /// Sleep only, no request / cyclictest `--laptop`, per percentile.
+    pub sleep_off_over_cyclictest_laptop: Ratios,
+    /// With spin, no request / cyclictest `--laptop`, per percentile.
+    pub spin_off_over_cyclictest_laptop: Ratios,
+    /// What the request does to the floor: cyclictest `--laptop` / default.
+    pub cyclictest_laptop_over_cyclictest: Ratios,
+    /// What the request does to the loop: sleep only, no request / request held.
+    pub sleep_off_over_sleep: Ratios,
+    /// The loaded floor (none when it could not run; see `loaded_error`).
+    pub loaded: Option<LoadedFloor>,
+    /// Why the loaded floor is missing.
+    pub loaded_error: Option<String>,
+    /// Deadline misses, request held (sleep only, with spin).
+    pub misses: [u64; 2],
+    /// Deadline misses, no request (sleep only, with spin).
+    pub misses_off: [u64; 2],
+    /// Release slots of each controller condition (sleep, spin, sleep off, spin off).
+    pub ticks: [u64; 4],
+    /// The cyclictest command line (default; one round).
+    pub cyclictest_command: String,
+    /// The cyclictest `--laptop` command line (one round).
+    pub cyclictest_laptop_command: String,
+    /// Real-time settings the controller reported (asked and granted), sleep
+    /// run with the request held (first round).
+    pub rt: Value,
+    /// The same, sleep run without the request.
+    pub rt_off: Value,
+    /// "degraded: …" notes of the controller, request held, if any.
+    pub degraded: Value,
+    /// The same without the request.
+    pub degraded_off: Value,
+    /// Percentile distributions `(percentile %, ns)` for the plot.
+    pub distribution: Distributions,
+    /// CPU and memory of plant_sim and controller in the sleep-only run.
+    #[serde(skip)]
+    pub usage: std::collections::BTreeMap<String, ProcUsage>,
+}
+
+/// HdrHistogram-style percentile distributions of the runs.
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct Distributions {
+    /// Controller, sleep only, request held.
+    pub sleep: Vec<(f64, f64)>,
+    /// Controller, with spin, request held.
+    pub spin: Vec<(f64, f64)>,
+    /// Controller, sleep only, no request.
+    pub sleep_off: Vec<(f64, f64)>,
+    /// Controller, with spin, no request.
+    pub spin_off: Vec<(f64, f64)>,
+    /// cyclictest default.
+    pub cyclictest: Vec<(f64, f64)>,
+    /// cyclictest `--laptop`.
+    pub cyclictest_laptop: Vec<(f64, f64)>,
+    /// cyclictest beside the loop (loaded floor).
+    pub cyclictest_loaded: Vec<(f64, f64)>,
+}

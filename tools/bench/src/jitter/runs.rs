@@ -1,0 +1,135 @@
+//! The runs of stage 2 besides cyclictest alone: one realtime controller run
+//! at the jitter settings, and the loaded floor (cyclictest beside `fnnpid run`).
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use anyhow::Result;
+
+use super::JitterSettings;
+use crate::cyclictest;
+use crate::looprun::{self, Bins, LoopRun};
+use crate::variant::{self, Variant};
+
+/// What every run of stage 2 starts from.
+pub(super) struct Inputs<'a> {
+    /// The built binaries.
+    pub bins: &'a Bins,
+    /// The cyclictest executable.
+    pub cyclictest: &'a Path,
+    /// The scenario file's text and where it came from.
+    pub scenario_text: &'a str,
+    /// Where the scenario came from (for its errors).
+    pub origin: &'a str,
+    /// Extra arguments of `fnnpid run` (the controller kind).
+    pub controller_args: &'a [String],
+    /// The settings shared by cyclictest and the controller.
+    pub s: &'a JitterSettings,
+}
+
+impl Inputs<'_> {
+    /// cyclictest for `loops` wake-ups at the settings' interval, priority
+    /// and CPU; holding the CPU latency request unless `laptop`.
+    pub fn cyclictest(&self, loops: u64, laptop: bool, log: &Path) -> Result<cyclictest::Outcome> {
+        let s = self.s;
+        cyclictest::run(
+            self.cyclictest,
+            s.interval_us,
+            loops,
+            s.priority,
+            s.cpu,
+            laptop,
+            log,
+        )
+    }
+
+    /// Writes `dir/scenario.toml`: the scenario at the settings' interval and
+    /// priority, `duration_s` long, the controller on `cpu`, spinning
+    /// `spin_us`, with or without the CPU latency request.
+    fn scenario(
+        &self,
+        dir: &Path,
+        duration_s: f64,
+        cpu: usize,
+        spin_us: u64,
+        request: bool,
+    ) -> Result<PathBuf> {
+        std::fs::create_dir_all(dir)?;
+        let variant = Variant {
+            period_s: Some(self.s.interval_us as f64 * 1e-6),
+            duration_s: Some(duration_s),
+            priority: Some(self.s.priority),
+            cpu: Some(cpu),
+            runtime: variant::timing_run_keys_with(spin_us, request),
+        };
+        let scen = dir.join("scenario.toml");
+        variant.write(self.scenario_text, self.origin, &scen)?;
+        Ok(scen)
+    }
+
+    /// One realtime controller run at the settings for `seconds`, spinning
+    /// `spin_us`, with or without the CPU latency request.
+    pub fn controller(
+        &self,
+        seconds: f64,
+        spin_us: u64,
+        request: bool,
+        dir: &Path,
+        tick: &mut dyn FnMut(),
+    ) -> Result<LoopRun> {
+        let scen = self.scenario(dir, seconds, self.s.cpu, spin_us, request)?;
+        let timeout = run_timeout(seconds);
+        looprun::plant_and_controller(self.bins, &scen, "realtime", &[], dir, timeout, tick)
+    }
+
+    /// cyclictest (default) on the settings' CPU while `fnnpid run` runs
+    /// with its controller pinned to `controller_cpu`; returns cyclictest's
+    /// outcome and the loop's (misses, ticks).
+    pub fn loaded(
+        &self,
+        controller_cpu: usize,
+        seconds: f64,
+        loops: u64,
+        dir: &Path,
+        tick: &mut dyn FnMut(),
+    ) -> Result<(cyclictest::Outcome, [u64; 2])> {
+        let scen = self.scenario(dir, seconds + LOADED_MARGIN_S, controller_cpu, 0, true)?;
+        let ct_log = dir.join("cyclictest.log");
+        let run_dir = dir.join("run");
+        let (run, ct) = looprun::fnnpid_run_with(
+            self.bins,
+            &scen,
+            "realtime",
+            &run_dir,
+            self.controller_args,
+            run_timeout(seconds),
+            tick,
+            |g| {
+                looprun::wait_for_process(g, "controller", Duration::from_secs(30))?;
+                // The controller announces its run once its real-time set-up is
+                // done and its ports are open (the launcher passes the line on);
+                // the plant's clock starts right after. Best effort: the loop runs
+                // LOADED_MARGIN_S longer than cyclictest in any case.
+                looprun::wait_for_line(
+                    g,
+                    &looprun::fnnpid_run_log(&run_dir),
+                    &["[controller]", " mode, "],
+                    Duration::from_secs(10),
+                );
+                std::thread::sleep(Duration::from_millis(300));
+                self.cyclictest(loops, false, &ct_log)
+            },
+        )?;
+        let n = |k: &str| run.timing_f64(k).unwrap_or(0.0) as u64;
+        Ok((ct, [n("misses"), n("ticks")]))
+    }
+}
+
+/// Extra seconds the loop of the loaded floor runs beyond cyclictest (its
+/// start-up before cyclictest starts, and a margin at the end).
+pub const LOADED_MARGIN_S: f64 = 2.0;
+
+/// How long a run of `seconds` may take before it is stopped.
+fn run_timeout(seconds: f64) -> Duration {
+    Duration::from_secs_f64(seconds * 3.0 + 60.0)
+}
