@@ -19,7 +19,6 @@ use serde::Serialize;
 use shared::scenario::ControllerKind;
 use shared::Scenario;
 
-use super::lockstep::kind_name;
 use super::stats::{self, Percentiles};
 
 /// Rates (Hz) at which the controller's share of the period is reported.
@@ -85,7 +84,7 @@ pub fn run(scenario: &Scenario, ticks: u64) -> Result<ComputeReport> {
         ControllerKind::FuzzyPid,
         ControllerKind::FnnPid,
     ] {
-        let name = kind_name(kind);
+        let name = kind.to_string();
         // A law that panics (an unfinished stub) is reported, not fatal.
         let timed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             time_law(scenario, kind, ticks)

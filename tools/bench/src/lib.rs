@@ -65,9 +65,9 @@ pub struct BenchArgs {
     /// Scenario the loop runs (its rate, length and runtime settings are overridden per stage).
     #[arg(long, value_name = "FILE", default_value = "scenarios/paper.toml")]
     pub scenario: PathBuf,
-    /// Control law of the process runs (none, pid, fuzzy-pid, fnn-pid).
-    #[arg(long, value_name = "KIND", default_value = "fnn-pid")]
-    pub controller: String,
+    /// Control law of the process runs.
+    #[arg(long, value_enum, value_name = "KIND", default_value_t = ControllerKind::FnnPid)]
+    pub controller: ControllerKind,
     /// Directory of the built binaries (plant_sim, controller, logger, fnnpid,
     /// pingpong); default: beside this executable.
     #[arg(long, value_name = "DIR")]
@@ -199,15 +199,11 @@ impl Progress {
     }
 }
 
-fn parse_kind(s: &str) -> Result<ControllerKind> {
-    s.parse().map_err(|e: String| anyhow::anyhow!(e))
-}
-
 /// Runs `fnnpid bench`; writes DIR/bench.json and DIR/bench.md.
 pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     let started = Instant::now();
     procs::catch_interrupts();
-    let kind = parse_kind(&args.controller)?;
+    let kind = args.controller;
     let bins = args
         .bin_dir
         .clone()
@@ -238,7 +234,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
             .map_or(0, |d| d.as_secs()),
         elapsed_s: 0.0,
         scenario: origin.clone(),
-        controller: args.controller.clone(),
+        controller: kind.to_string(),
         rt_probe: machine::RtProbe::probe(args.priority),
         machine,
         rt_granted: serde_json::Value::Null,
@@ -254,7 +250,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         errors: BTreeMap::new(),
     };
     let mut progress = Progress::new(total);
-    let ctrl_args = vec!["--controller".to_string(), args.controller.clone()];
+    let ctrl_args = vec!["--controller".to_string(), kind.to_string()];
 
     // 5. Per-tick compute first: in this process, before any child loads the CPU.
     progress.stage("per-tick compute", est[0]);
@@ -272,7 +268,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         &bins,
         &text,
         &origin,
-        &args.controller,
+        kind,
         plan.samples,
         plan.lockstep_ticks,
         &out.join("ipc"),

@@ -106,7 +106,7 @@ fn one_run(
         &scen_path,
         "lockstep",
         &dir.join(format!("run-{ticks}")),
-        &["--controller".to_string(), kind_name(kind)],
+        &["--controller".to_string(), kind.to_string()],
         Duration::from_secs(300),
         tick,
     )?;
@@ -180,11 +180,6 @@ pub fn run(
             .and_then(serde_json::Value::as_u64),
         usage: long.usage,
     })
-}
-
-/// The command-line name of a controller kind (`fnn-pid`, …).
-pub fn kind_name(kind: ControllerKind) -> String {
-    kind.name().to_string()
 }
 
 /// Logger buffer default, read from the scenario where the field exists.

@@ -15,6 +15,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use serde::Serialize;
+use shared::scenario::ControllerKind;
 
 use super::ipc::{self, Transport};
 use super::looprun::{self, Bins, LoopRun};
@@ -114,7 +115,7 @@ pub fn run(
     bins: &Bins,
     scenario_text: &str,
     scenario_origin: &str,
-    controller: &str,
+    controller: ControllerKind,
     samples: u64,
     loop_ticks: u64,
     dir: &Path,
