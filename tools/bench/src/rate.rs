@@ -4,9 +4,12 @@
 //! interval, CPU and priority for the same time.
 //!
 //! A rate is clean when its run completed and its miss ratio is at most
-//! `max(1e-3, 2 × cyclictest's share of wake-ups later than one period)`:
-//! the machine's own floor at that rate, doubled, or 1e-3, whichever is
-//! larger. The highest clean rate is the highest rate at which it and every
+//! `max(1e-3, 2 × cyclictest's late-slot share)`: the machine's own floor at
+//! that rate, doubled, or 1e-3, whichever is larger. The late-slot share
+//! ([`cyclictest::Outcome::late_share`]) is the share of release slots that
+//! cyclictest's wake-ups later than one period covered, `⌊L / interval⌋` for a
+//! wake-up `L` late: like the loop's miss ratio, which counts every release a
+//! stall skips, where cyclictest records one late wake-up for the stall. The highest clean rate is the highest rate at which it and every
 //! lower rate of the sweep are clean.
 
 use std::collections::BTreeMap;
@@ -25,11 +28,12 @@ use super::variant::Variant;
 /// Largest miss ratio of a "clean" rate, whatever cyclictest gives.
 pub const CLEAN_MISS_RATIO: f64 = 1e-3;
 
-/// A rate's miss ratio may be this many times cyclictest's late share.
+/// A rate's miss ratio may be this many times cyclictest's late-slot share.
 pub const CLEAN_CYCLICTEST_FACTOR: f64 = 2.0;
 
-/// The largest clean miss ratio at a rate where `late_share` of cyclictest's
-/// wake-ups were later than one period (NaN, no cyclictest figure: 1e-3).
+/// The largest clean miss ratio at a rate where cyclictest's wake-ups later
+/// than one period covered `late_share` of its release slots (NaN, no
+/// cyclictest figure: [`CLEAN_MISS_RATIO`]).
 pub fn miss_ratio_limit(late_share: f64) -> f64 {
     let ct = CLEAN_CYCLICTEST_FACTOR * late_share;
     if ct.is_finite() {
@@ -40,10 +44,14 @@ pub fn miss_ratio_limit(late_share: f64) -> f64 {
 }
 
 /// The phases of a tick reported under `timing.phases`, in order, and the
-/// ports' connection update before the release (`connect`).
+/// ports' connection update before the release (`connect`): the bench's one
+/// list of them (its rate rows and bench.md's columns). They are the fields
+/// of the controller's `clock::Phases`, which lives in the controller's binary
+/// and cannot be linked; `tests/bench_quick.rs` checks them against a run.
 pub const PHASES: [&str; 5] = ["wake", "drain", "compute", "send", "connect"];
 
-/// One rate of the sweep.
+/// One rate of the sweep; bench.json adds its verdict, `clean`
+/// ([`RateRow::clean`]).
 #[derive(Debug, Clone, Serialize)]
 pub struct RateRow {
     /// Control rate (Hz).
@@ -74,12 +82,12 @@ pub struct RateRow {
     pub cyclictest_p99_ns: f64,
     /// `lateness_p99_ns / cyclictest_p99_ns` (null when invalid).
     pub lateness_over_cyclictest_p99: Option<f64>,
-    /// `cyclictest_late / cyclictest_loops` (null without wake-ups).
+    /// cyclictest's late-slot share: the release slots its wake-ups later
+    /// than one period covered (`⌊L / interval⌋` each) over the slots of its
+    /// run ([`cyclictest::Outcome::late_share`]; null without wake-ups).
     pub cyclictest_late_share: Option<f64>,
     /// Largest clean miss ratio at this rate ([`miss_ratio_limit`]).
     pub miss_ratio_limit: f64,
-    /// The run completed and its miss ratio is within the limit.
-    pub clean: bool,
     /// p99 of each phase of the tick (`timing.phases.<phase>.p99`, ns), when
     /// the controller reports them.
     pub phases_p99_ns: BTreeMap<String, f64>,
@@ -93,7 +101,8 @@ pub struct RateRow {
 /// What stage 3 measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct RateReport {
-    /// One row per rate.
+    /// One row per rate, each with its verdict `clean`.
+    #[serde(serialize_with = "rows_with_verdict")]
     pub rows: Vec<RateRow>,
     /// Highest rate at which it and every lower rate are clean (0: none).
     pub max_clean_hz: f64,
@@ -162,16 +171,31 @@ fn row_from(hz: u64, run: &LoopRun, seconds: f64, spin_us: u64) -> RateRow {
         spin_us,
         cpu_pct,
         log_lost,
-        error: None,
         usage: run.usage.clone(),
         phases_p99_ns,
-        ..RateRow::failed(hz, spin_us, String::new())
+        ..RateRow::unmeasured(hz, spin_us)
     }
 }
 
+/// Serializes each row with its verdict: `clean` is derived from the row, so
+/// it is computed when written, never stored beside the figures it follows.
+fn rows_with_verdict<S: serde::Serializer>(rows: &[RateRow], s: S) -> Result<S::Ok, S::Error> {
+    #[derive(Serialize)]
+    struct Judged<'a> {
+        #[serde(flatten)]
+        row: &'a RateRow,
+        clean: bool,
+    }
+    s.collect_seq(rows.iter().map(|row| Judged {
+        row,
+        clean: row.clean(),
+    }))
+}
+
 impl RateRow {
-    /// A row whose run failed with `error` (empty: a base to fill in).
-    fn failed(hz: u64, spin_us: u64, error: String) -> Self {
+    /// A row of `hz` with nothing measured yet: no run, no cyclictest (the
+    /// limit then is [`CLEAN_MISS_RATIO`]).
+    fn unmeasured(hz: u64, spin_us: u64) -> Self {
         RateRow {
             hz,
             ticks: 0,
@@ -189,14 +213,21 @@ impl RateRow {
             lateness_over_cyclictest_p99: None,
             cyclictest_late_share: None,
             miss_ratio_limit: CLEAN_MISS_RATIO,
-            clean: false,
             phases_p99_ns: BTreeMap::new(),
-            error: (!error.is_empty()).then_some(error),
+            error: None,
             usage: BTreeMap::new(),
         }
     }
 
-    /// Fills in the cyclictest side of the row and judges it.
+    /// A row whose run failed with `error`.
+    fn failed(hz: u64, spin_us: u64, error: String) -> Self {
+        RateRow {
+            error: Some(error),
+            ..Self::unmeasured(hz, spin_us)
+        }
+    }
+
+    /// Fills in the cyclictest side of the row.
     fn set_cyclictest(&mut self, ct: &cyclictest::Outcome) {
         self.cyclictest_late = ct.late_by_period;
         self.cyclictest_loops = ct.hist.len();
@@ -206,14 +237,14 @@ impl RateRow {
         let share = ct.late_share();
         self.cyclictest_late_share = share.is_finite().then_some(share);
         self.miss_ratio_limit = miss_ratio_limit(share);
-        self.judge();
     }
 
-    fn judge(&mut self) {
-        self.clean = self.error.is_none()
+    /// The run completed and its miss ratio is within the limit.
+    pub fn clean(&self) -> bool {
+        self.error.is_none()
             && self.ticks > 0
             && self.miss_ratio.is_finite()
-            && self.miss_ratio <= self.miss_ratio_limit;
+            && self.miss_ratio <= self.miss_ratio_limit
     }
 }
 
@@ -223,7 +254,7 @@ pub fn max_clean_hz(rows: &[RateRow]) -> f64 {
     by_rate.sort_by_key(|r| r.hz);
     by_rate
         .iter()
-        .take_while(|r| r.clean)
+        .take_while(|r| r.clean())
         .map(|r| r.hz as f64)
         .fold(0.0, f64::max)
 }
@@ -297,11 +328,10 @@ mod tests {
     use super::*;
 
     fn row(hz: u64, ticks: u64, misses: u64) -> RateRow {
-        let mut r = RateRow::failed(hz, 0, String::new());
+        let mut r = RateRow::unmeasured(hz, 0);
         r.ticks = ticks;
         r.misses = misses;
         r.miss_ratio = misses as f64 / ticks.max(1) as f64;
-        r.judge();
         r
     }
 
@@ -316,16 +346,27 @@ mod tests {
         // 5 kHz (2e-3) is dirty, so 10 kHz does not count though it is clean.
         assert_eq!(max_clean_hz(&rows), 2000.0);
         rows[1].error = Some("x".into());
-        rows[1].judge();
         assert_eq!(max_clean_hz(&rows), 1000.0);
         rows[0].misses = 11;
         rows[0].miss_ratio = 1.1e-3;
-        rows[0].judge();
         assert_eq!(max_clean_hz(&rows), 0.0);
         assert_eq!(max_clean_hz(&[]), 0.0);
         // Order of the sweep does not matter.
         let rows = vec![row(2000, 20_000, 0), row(1000, 10_000, 0)];
         assert_eq!(max_clean_hz(&rows), 2000.0);
+    }
+
+    #[test]
+    fn bench_json_carries_each_rows_verdict() {
+        let report = RateReport {
+            rows: vec![row(1000, 10_000, 0), row(2000, 20_000, 100)],
+            max_clean_hz: 1000.0,
+            seconds: 1.0,
+        };
+        let v = serde_json::to_value(&report).unwrap();
+        assert_eq!(v["rows"][0]["clean"], serde_json::json!(true));
+        assert_eq!(v["rows"][1]["clean"], serde_json::json!(false));
+        assert_eq!(v["rows"][1]["misses"], serde_json::json!(100));
     }
 
     #[test]
@@ -345,14 +386,14 @@ mod tests {
         // release slots, so up to twice that share of misses is clean.
         let mut r = row(1000, 10_000, 150);
         r.lateness_p99_ns = 100_000.0;
-        assert!(!r.clean);
+        assert!(!r.clean());
         r.set_cyclictest(&ct);
         assert_eq!(r.cyclictest_loops, 1000);
         assert_eq!(r.cyclictest_late, 10);
         let share = 20.0 / 1010.0;
         assert!((r.cyclictest_late_share.unwrap() - share).abs() < 1e-12);
         assert!((r.miss_ratio_limit - 2.0 * share).abs() < 1e-12);
-        assert!(r.clean);
+        assert!(r.clean());
         // 1 µs buckets, read back at HdrHistogram's 3 significant digits.
         assert!((r.cyclictest_p99_ns - 50_000.0).abs() < 50.0);
         let q = r.lateness_over_cyclictest_p99.unwrap();
@@ -361,6 +402,6 @@ mod tests {
         let mut f = RateRow::failed(1000, 0, "boom".into());
         f.set_cyclictest(&ct);
         assert_eq!(f.lateness_over_cyclictest_p99, None);
-        assert!(!f.clean);
+        assert!(!f.clean());
     }
 }

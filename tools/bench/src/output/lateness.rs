@@ -6,7 +6,7 @@ use std::fmt::{self, Write as _};
 
 use super::cells::{compact, num, ratio_text, row_ratio, row_us, sci};
 use crate::jitter::JitterReport;
-use crate::rate::RateReport;
+use crate::rate::{RateReport, CLEAN_CYCLICTEST_FACTOR, CLEAN_MISS_RATIO, PHASES};
 
 /// Wake-up lateness: the controller against cyclictest, with and without the CPU latency request.
 pub(super) fn jitter(m: &mut String, j: &JitterReport) -> fmt::Result {
@@ -128,11 +128,11 @@ pub(super) fn rate(m: &mut String, r: &RateReport) -> fmt::Result {
     )?;
     let phases = r.rows.iter().any(|row| !row.phases_p99_ns.is_empty());
     write!(
-            m,
-            "| rate | ticks | misses | miss ratio | clean limit | clean | lateness p99 µs | cyclictest p99 µs | ratio p99 | lateness p99.9 µs |"
-        )?;
+        m,
+        "| rate | ticks | misses | miss ratio | clean limit | clean | lateness p99 µs | cyclictest p99 µs | ratio p99 | lateness p99.9 µs |"
+    )?;
     if phases {
-        write!(m, " p99 µs wake / drain / compute / send / connect |")?;
+        write!(m, " p99 µs {} |", PHASES.join(" / "))?;
     }
     writeln!(
         m,
@@ -160,14 +160,14 @@ pub(super) fn rate(m: &mut String, r: &RateReport) -> fmt::Result {
             row.misses,
             sci(row.miss_ratio),
             sci(row.miss_ratio_limit),
-            if row.clean { "yes" } else { "**no**" },
+            if row.clean() { "yes" } else { "**no**" },
             num(row.lateness_p99_ns / 1e3),
             num(row.cyclictest_p99_ns / 1e3),
             ratio_text(row.lateness_over_cyclictest_p99.unwrap_or(f64::NAN)),
             num(row.lateness_p999_ns / 1e3),
         )?;
         if phases {
-            let ph: Vec<String> = crate::rate::PHASES
+            let ph: Vec<String> = PHASES
                 .iter()
                 .map(|p| {
                     row.phases_p99_ns
@@ -194,10 +194,12 @@ pub(super) fn rate(m: &mut String, r: &RateReport) -> fmt::Result {
         writeln!(m, "\n{} Hz failed: {}", row.hz, e.replace('\n', " "))?;
     }
     writeln!(
-            m,
-            "\nClean: the run completed and its miss ratio ≤ max(1e-3, 2 × cyclictest's share of wake-ups \
-             later than one period) at that rate. Highest rate at which it and every lower rate are clean: {} Hz.\n",
-            r.max_clean_hz
-        )?;
+        m,
+        "\nClean: the run completed and its miss ratio ≤ max({CLEAN_MISS_RATIO:e}, {CLEAN_CYCLICTEST_FACTOR} × \
+         cyclictest's late-slot share) at that rate; the late-slot share counts the release slots its wake-ups \
+         later than one period covered (⌊L / interval⌋ for a wake-up L late) over the slots of its run. \
+         Highest rate at which it and every lower rate are clean: {} Hz.\n",
+        r.max_clean_hz
+    )?;
     Ok(())
 }

@@ -5,6 +5,7 @@ use serde::Serialize;
 use serde_json::Value;
 
 use super::BenchReport;
+use crate::rate::{CLEAN_CYCLICTEST_FACTOR, CLEAN_MISS_RATIO};
 
 /// One target, and whether this run met it.
 #[derive(Debug, Clone, Serialize)]
@@ -108,7 +109,10 @@ impl BenchReport {
                 ));
             }
             t.push(target(
-                "highest rate at which it and every lower rate have miss ratio ≤ max(1e-3, 2 × cyclictest late share) (Hz)",
+                &format!(
+                    "highest rate at which it and every lower rate have miss ratio ≤ \
+                     max({CLEAN_MISS_RATIO:e}, {CLEAN_CYCLICTEST_FACTOR} × cyclictest's late-slot share) (Hz)"
+                ),
                 "rate.max_clean_hz",
                 r.max_clean_hz,
                 Rule::Ge(10_000.0),
