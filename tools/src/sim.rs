@@ -130,14 +130,16 @@ pub struct SweepRow {
 }
 
 impl SweepRow {
-    /// Bounded and settled within `SWEEP_SETTLE_S`.
+    /// Bounded and settled within `SWEEP_SETTLE_S` ([`passes`]).
     pub fn ok(&self) -> bool {
-        self.bounded
-            && self
-                .metrics
-                .force_settling_s
-                .is_some_and(|t| t <= SWEEP_SETTLE_S)
+        passes(self.bounded, self.metrics.force_settling_s)
     }
+}
+
+/// The sweeps' pass rule: the run stayed bounded ([`bounded`]) and its force
+/// settled within [`SWEEP_SETTLE_S`].
+pub fn passes(bounded: bool, force_settling_s: Option<f64>) -> bool {
+    bounded && force_settling_s.is_some_and(|t| t <= SWEEP_SETTLE_S)
 }
 
 /// Whether a run stayed bounded (every state and torque finite, the tip
@@ -197,22 +199,30 @@ pub fn sweep_point(
     })
 }
 
-/// The full robustness sweep for one controller on `base`
-/// (normally `scenarios/paper.toml`): stiffness {2e3, 1e4, 5e4} N/m ×
-/// set-point {5, 10, 20} N × noise {0, 0.02} N, 18 runs, in that order.
+/// The points of the robustness sweep, (stiffness, set-point, noise):
+/// [`SWEEP_STIFFNESS`] × [`SWEEP_SETPOINT`] × [`SWEEP_NOISE`], in that order.
+pub fn sweep_points() -> Vec<(f64, f64, f64)> {
+    let mut points = Vec::new();
+    for &k in &SWEEP_STIFFNESS {
+        for &f in &SWEEP_SETPOINT {
+            for &n in &SWEEP_NOISE {
+                points.push((k, f, n));
+            }
+        }
+    }
+    points
+}
+
+/// The full robustness sweep for one controller on `base` (normally
+/// `scenarios/paper.toml`), one run per point of [`sweep_points`].
 pub fn robustness_sweep(
     base: &Scenario,
     kind: ControllerKind,
 ) -> Result<Vec<SweepRow>, SweepError> {
-    let mut rows = Vec::with_capacity(18);
-    for &k in &SWEEP_STIFFNESS {
-        for &f in &SWEEP_SETPOINT {
-            for &n in &SWEEP_NOISE {
-                rows.push(sweep_point(base, kind, k, f, n)?);
-            }
-        }
-    }
-    Ok(rows)
+    sweep_points()
+        .into_iter()
+        .map(|(k, f, n)| sweep_point(base, kind, k, f, n))
+        .collect()
 }
 
 /// A failure of the realtime loop, injected at one tick by [`run_with_faults`].

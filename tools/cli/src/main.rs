@@ -80,7 +80,7 @@ enum Command {
     Report(ReportArgs),
     /// Plot the fuzzy gain-correction surfaces ΔKp, ΔKi, ΔKd (paper Figure 6).
     Surface(SurfaceArgs),
-    /// Check the paper's targets and the robustness sweep; write docs/RESULTS.md.
+    /// Check the paper's targets, the robustness sweep and the stiffness envelope; write docs/RESULTS.md.
     Results(ResultsArgs),
     /// Replay a recorded run's states into the controller; list differing commands.
     Replay(tools::replay::ReplayArgs),
@@ -145,8 +145,11 @@ struct SurfaceArgs {
 #[derive(Debug, Args)]
 #[command(
     after_help = "Example:\n  cargo run --release -p fnnpid -- results\n\n\
-Runs PID, fuzzy PID and FNN-PID on both default scenarios plus a 3x3x2 sweep\n\
-(stiffness x set-point x sensor noise) and writes one Markdown page."
+Runs PID, fuzzy PID and FNN-PID on both default scenarios, the robustness sweep\n\
+(stiffness x set-point x sensor noise) and the stiffness envelope sweep (stiffness\n\
+x sensor noise x rate x surface x command delay, each cell beside the linearised\n\
+model's prediction), and writes one Markdown page with the envelope's settling-time\n\
+plot beside it (results_settling.png)."
 )]
 struct ResultsArgs {
     /// Markdown page to write.

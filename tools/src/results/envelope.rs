@@ -1,0 +1,355 @@
+//! The stiffness envelope sweep (docs/MODEL.md §21-§23): its cells
+//! (stiffness × sensor noise × rate × surface × command delay), the scenario
+//! of each, each law's run on it, and the targets read from the rows.
+
+use shared::scenario::ControllerKind;
+use shared::{Scenario, ScenarioError};
+
+use super::predict::{predict, Prediction};
+use super::runs::run_parallel;
+use super::{law_index, ResultsError, CONTROLLERS};
+use crate::sim;
+use runfolder::metrics::Metrics;
+
+/// Stiffnesses of the envelope sweep (N/m): 2e3 … 1e6, log-spaced
+/// (2e3·500^(i/5), rounded to two figures).
+pub const ENVELOPE_STIFFNESS: [f64; 6] = [2e3, 6.9e3, 2.4e4, 8.3e4, 2.9e5, 1e6];
+/// Sensor noise levels (N).
+pub const ENVELOPE_NOISE: [f64; 2] = [0.0, 0.05];
+/// Control periods (s) and their RK4 substeps: 1 kHz and 10 kHz.
+pub const ENVELOPE_RATES: [(f64, u32); 2] = [(1e-3, 10), (1e-4, 4)];
+/// Command delays (periods).
+pub const ENVELOPE_DELAYS: [u32; 2] = [0, 1];
+/// Run length of an envelope cell (s): settling is judged by
+/// [`SWEEP_SETTLE_S`](crate::sim::SWEEP_SETTLE_S), the trajectory ends at 4 s.
+pub const ENVELOPE_DURATION_S: f64 = 5.0;
+/// Tilt of the tilted surface against the believed one (degrees).
+pub const ENVELOPE_TILT_DEG: f64 = 2.0;
+/// Where the plate begins on the changing surface, as a fraction of the path
+/// (the tip reaches it at about 2 s, a second before settling is judged).
+pub const ENVELOPE_PLATE_AT: f64 = 0.25;
+/// Stiffness ratio of the soft stretch of the changing surface.
+pub const ENVELOPE_FOAM_RATIO: f64 = 5.0;
+
+/// Target: the median FNN-PID / PID force IAE over the cells both pass is at
+/// most this.
+pub const ENVELOPE_IAE_RATIO_TARGET: f64 = 0.8;
+/// Target, per rate of [`ENVELOPE_RATES`]: FNN-PID passes every noisy
+/// (σ = `ENVELOPE_NOISE[1]`), flat, undelayed cell up to this stiffness (N/m).
+pub const ENVELOPE_REACH_TARGETS: [f64; 2] = [2e5, 1e6];
+
+/// The surface of an envelope cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SurfaceCase {
+    /// One material, where the controller believes it.
+    Flat,
+    /// Foam (k / [`ENVELOPE_FOAM_RATIO`]) up to [`ENVELOPE_PLATE_AT`] of the
+    /// path, then the cell's k.
+    Changing,
+    /// Rotated [`ENVELOPE_TILT_DEG`] about the path start; the controller
+    /// believes it flat.
+    Tilted,
+}
+
+impl SurfaceCase {
+    /// Name in the tables.
+    pub fn name(self) -> String {
+        match self {
+            SurfaceCase::Flat => "flat".into(),
+            SurfaceCase::Changing => "foam→plate".into(),
+            SurfaceCase::Tilted => format!("tilted {ENVELOPE_TILT_DEG}°"),
+        }
+    }
+}
+
+/// The surface cases, in table order.
+pub const SURFACE_CASES: [SurfaceCase; 3] = [
+    SurfaceCase::Flat,
+    SurfaceCase::Changing,
+    SurfaceCase::Tilted,
+];
+
+/// One cell of the envelope sweep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cell {
+    /// Surface stiffness (N/m; the plate's on the changing surface).
+    pub stiffness: f64,
+    /// Sensor noise (N).
+    pub noise: f64,
+    /// Control period (s).
+    pub period_s: f64,
+    /// RK4 substeps.
+    pub substeps: u32,
+    /// Surface case.
+    pub surface: SurfaceCase,
+    /// Command delay (periods).
+    pub delay: u32,
+}
+
+impl Cell {
+    /// Control rate (Hz), rounded.
+    pub fn rate_hz(&self) -> f64 {
+        (1.0 / self.period_s).round()
+    }
+
+    /// Flat surface, no command delay: the cells of the reach target and
+    /// of the settling plot.
+    pub fn flat_undelayed(&self) -> bool {
+        self.surface == SurfaceCase::Flat && self.delay == 0
+    }
+}
+
+/// Every cell, in table order (rate, delay, surface, noise, stiffness) when
+/// `full`; else the reduced set the page test regenerates: every 1 kHz cell
+/// and the 10 kHz cells at the two ends of the stiffness range.
+pub fn envelope_cells(full: bool) -> Vec<Cell> {
+    let mut out = Vec::new();
+    for &(period_s, substeps) in &ENVELOPE_RATES {
+        for &delay in &ENVELOPE_DELAYS {
+            for &surface in &SURFACE_CASES {
+                for &noise in &ENVELOPE_NOISE {
+                    for &stiffness in &ENVELOPE_STIFFNESS {
+                        let ends = stiffness == ENVELOPE_STIFFNESS[0]
+                            || stiffness == ENVELOPE_STIFFNESS[ENVELOPE_STIFFNESS.len() - 1];
+                        if full || period_s == ENVELOPE_RATES[0].0 || ends {
+                            out.push(Cell {
+                                stiffness,
+                                noise,
+                                period_s,
+                                substeps,
+                                surface,
+                                delay,
+                            });
+                        }
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// `base` (the paper scenario) changed to the cell.
+pub fn cell_scenario(base: &Scenario, cell: &Cell) -> Result<Scenario, ScenarioError> {
+    let mut spec = base.spec().clone();
+    spec.surface.stiffness = cell.stiffness;
+    spec.sensor.noise_std = cell.noise;
+    spec.timing.period_s = cell.period_s;
+    spec.timing.substeps = cell.substeps;
+    spec.timing.duration_s = ENVELOPE_DURATION_S;
+    spec.device.command_delay_periods = cell.delay;
+    let n = base.surface.unit_normal();
+    let t = [-n[1], n[0]];
+    let (a, b) = (spec.trajectory.start, spec.trajectory.end);
+    let s0 = t[0] * a[0] + t[1] * a[1];
+    let s1 = t[0] * b[0] + t[1] * b[1];
+    match cell.surface {
+        SurfaceCase::Flat => {}
+        SurfaceCase::Changing => {
+            let foam = shared::scenario::SurfaceSegment {
+                from: s0 + ENVELOPE_PLATE_AT * (s1 - s0),
+                stiffness: cell.stiffness / ENVELOPE_FOAM_RATIO,
+                damping: spec.surface.damping,
+            };
+            if s1 > s0 {
+                // Moving towards larger t·p: the base material (before
+                // ENVELOPE_PLATE_AT of the path) is the foam, the plate a
+                // segment from there on.
+                spec.surface.stiffness = foam.stiffness;
+                spec.surface.segments = vec![shared::scenario::SurfaceSegment {
+                    stiffness: cell.stiffness,
+                    ..foam
+                }];
+            } else {
+                spec.surface.segments = vec![foam];
+            }
+        }
+        SurfaceCase::Tilted => {
+            let (sn, cs) = ENVELOPE_TILT_DEG.to_radians().sin_cos();
+            let m = [cs * n[0] - sn * n[1], sn * n[0] + cs * n[1]];
+            spec.controller.model.surface_normal = Some(n);
+            spec.controller.model.surface_offset = Some(spec.surface.offset);
+            spec.surface.normal = m;
+            spec.surface.offset = m[0] * a[0] + m[1] * a[1];
+        }
+    }
+    Scenario::from_spec(
+        spec,
+        &format!(
+            "{} (k = {}, noise = {}, {} Hz, {}, delay {})",
+            base.name,
+            cell.stiffness,
+            cell.noise,
+            cell.rate_hz(),
+            cell.surface.name(),
+            cell.delay
+        ),
+    )
+}
+
+/// One law on one cell.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellRun {
+    /// Every value finite and the tip within `SWEEP_MAX_DEVIATION_M` of x_cmd.
+    pub bounded: bool,
+    /// Force settling time (s), if it settles.
+    pub settling_s: Option<f64>,
+    /// Force IAE (N·s).
+    pub force_iae: f64,
+}
+
+impl CellRun {
+    /// Bounded and settled within [`SWEEP_SETTLE_S`](crate::sim::SWEEP_SETTLE_S) ([`sim::passes`]).
+    pub fn pass(&self) -> bool {
+        sim::passes(self.bounded, self.settling_s)
+    }
+}
+
+/// Runs `kind` on a cell.
+pub fn run_cell(
+    base: &Scenario,
+    cell: &Cell,
+    kind: ControllerKind,
+) -> Result<CellRun, ResultsError> {
+    let s = cell_scenario(base, cell)?;
+    let recs = sim::run_collect(&s, kind).map_err(|source| ResultsError::Controller {
+        case: s.name.clone(),
+        source,
+    })?;
+    let (bounded, _) = sim::bounded(&recs);
+    let m = Metrics::compute(&recs, &s);
+    Ok(CellRun {
+        bounded,
+        settling_s: m.force_settling_s,
+        force_iae: m.force_iae,
+    })
+}
+
+/// One envelope cell: the cell, each law's run and prediction
+/// ([`CONTROLLERS`] order).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvelopeRow {
+    /// The cell.
+    pub cell: Cell,
+    /// The runs.
+    pub runs: Vec<CellRun>,
+    /// The linearised model's predictions.
+    pub predictions: Vec<Prediction>,
+}
+
+impl EnvelopeRow {
+    /// The run of `kind` (one of [`CONTROLLERS`]).
+    pub fn run(&self, kind: ControllerKind) -> &CellRun {
+        &self.runs[law_index(kind)]
+    }
+
+    /// FNN-PID / PID force IAE, when both pass (and the PID's IAE is positive).
+    pub fn iae_ratio(&self) -> Option<f64> {
+        let (p, f) = (
+            self.run(ControllerKind::Pid),
+            self.run(ControllerKind::FnnPid),
+        );
+        (p.pass() && f.pass() && p.force_iae > 0.0).then(|| f.force_iae / p.force_iae)
+    }
+}
+
+/// The envelope's targets, read from its rows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvelopeSummary {
+    /// The cells FNN-PID fails where the PID passes (their labels).
+    pub lost: Vec<String>,
+    /// Cells both pass.
+    pub both: usize,
+    /// Median FNN-PID / PID force IAE over the cells both pass.
+    pub median_iae_ratio: Option<f64>,
+    /// Per rate of [`ENVELOPE_RATES`], the largest stiffness up to which
+    /// FNN-PID passes every noisy, flat, undelayed cell.
+    pub reach: [Option<f64>; 2],
+}
+
+/// The envelope targets of `rows` ([`EnvelopeSummary`]).
+pub fn envelope_summary(rows: &[EnvelopeRow]) -> EnvelopeSummary {
+    let lost = rows
+        .iter()
+        .filter(|r| r.run(ControllerKind::Pid).pass() && !r.run(ControllerKind::FnnPid).pass())
+        .map(|r| cell_label(&r.cell))
+        .collect();
+    let ratios: Vec<f64> = rows.iter().filter_map(EnvelopeRow::iae_ratio).collect();
+    let mut reach = [None, None];
+    for (slot, &(period, _)) in reach.iter_mut().zip(&ENVELOPE_RATES) {
+        for &k in &ENVELOPE_STIFFNESS {
+            let ok = rows
+                .iter()
+                .filter(|r| {
+                    r.cell.period_s == period
+                        && r.cell.stiffness == k
+                        && r.cell.noise == ENVELOPE_NOISE[1]
+                        && r.cell.flat_undelayed()
+                })
+                .all(|r| r.run(ControllerKind::FnnPid).pass());
+            if ok {
+                *slot = Some(k);
+            } else {
+                break;
+            }
+        }
+    }
+    EnvelopeSummary {
+        lost,
+        both: ratios.len(),
+        median_iae_ratio: median(ratios),
+        reach,
+    }
+}
+
+pub(super) fn cell_label(c: &Cell) -> String {
+    format!(
+        "{} N/m, σ {} N, {} Hz, {}, delay {}",
+        c.stiffness,
+        c.noise,
+        c.rate_hz(),
+        c.surface.name(),
+        c.delay
+    )
+}
+
+/// The median of `v` (none when empty).
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        None
+    } else if n % 2 == 1 {
+        Some(v[n / 2])
+    } else {
+        Some(0.5 * (v[n / 2 - 1] + v[n / 2]))
+    }
+}
+
+/// Runs every law on every cell of `cells` over `threads` threads, each
+/// cell with the linearised model's predictions beside its runs.
+pub fn envelope_rows(
+    paper: &Scenario,
+    cells: &[Cell],
+    threads: usize,
+) -> Result<Vec<EnvelopeRow>, ResultsError> {
+    let jobs: Vec<(usize, ControllerKind)> = (0..cells.len())
+        .flat_map(|i| CONTROLLERS.iter().map(move |&c| (i, c)))
+        .collect();
+    let runs = run_parallel(&jobs, threads, |&(i, c)| run_cell(paper, &cells[i], c))
+        .into_iter()
+        .collect::<Result<Vec<_>, _>>()?;
+    let n = CONTROLLERS.len();
+    cells
+        .iter()
+        .zip(runs.chunks(n))
+        .map(|(cell, runs)| {
+            let sc = cell_scenario(paper, cell)?;
+            Ok(EnvelopeRow {
+                cell: *cell,
+                runs: runs.to_vec(),
+                predictions: CONTROLLERS.iter().map(|&c| predict(&sc, c)).collect(),
+            })
+        })
+        .collect()
+}
