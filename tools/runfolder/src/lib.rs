@@ -6,6 +6,7 @@
 //! | `scenario.toml` | the scenario exactly as run ([`Scenario::to_toml`]) |
 //! | `ticks.csv` | one [`TickRecord`] per tick, header [`TickRecord::header`] |
 //! | `summary.json` | a [`Summary`]: run identity, `metrics`, `timing`, `rt`, `log` |
+//! | `telemetry.csv` | optional (process runs): the controller's per-tick telemetry ([`telemetry`]) |
 //! | `timing.hlog` | optional (process runs): HdrHistogram interval log, one interval a second |
 //! | `lateness.hgrm` | optional: lateness percentile distribution (HdrHistogram text) |
 //!
@@ -14,7 +15,7 @@
 //! value by value.
 
 use std::fs::File;
-use std::io::{BufRead, BufReader, BufWriter, Write};
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -23,8 +24,10 @@ use shared::Scenario;
 use crate::metrics::Metrics;
 use crate::record::{TickRecord, COLUMNS};
 
+pub mod csv;
 pub mod metrics;
 pub mod record;
+pub mod telemetry;
 
 /// File name of the scenario as run.
 pub const SCENARIO_FILE: &str = "scenario.toml";
@@ -256,73 +259,17 @@ impl TicksWriter {
     }
 }
 
-/// Parses a `ticks.csv` back into records. Columns are found by name, so a file
-/// with extra columns still reads; a missing column or a value that is not a
-/// number is an error naming the line.
+/// Parses a `ticks.csv` back into records ([`csv::read_rows`]: columns found
+/// by name, errors naming the line).
 pub fn read_ticks(path: &Path) -> Result<Vec<TickRecord>, RunFolderError> {
-    let file = File::open(path).map_err(|source| RunFolderError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let csv_err = |line: usize, message: String| RunFolderError::Csv {
-        path: path.to_path_buf(),
-        line,
-        message,
-    };
-    let mut lines = BufReader::new(file).lines();
-    let header = match lines.next() {
-        Some(h) => h.map_err(|source| RunFolderError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?,
-        None => return Err(csv_err(1, "empty file (a header row is expected)".into())),
-    };
-    let names: Vec<&str> = header.trim_end().split(',').collect();
-    let mut index = [0usize; COLUMNS.len()];
-    for (slot, want) in index.iter_mut().zip(COLUMNS) {
-        *slot = names
-            .iter()
-            .position(|n| n == want)
-            .ok_or_else(|| csv_err(1, format!("missing column `{want}`")))?;
-    }
-    let mut out = Vec::new();
     let mut vals = [0f64; COLUMNS.len()];
-    for (i, line) in lines.enumerate() {
-        let lineno = i + 2;
-        let line = line.map_err(|source| RunFolderError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        let line = line.trim_end();
-        if line.is_empty() {
-            continue;
+    csv::read_rows(path, COLUMNS, |cells| {
+        let tick = csv::cell(COLUMNS[0], cells[0], "a tick number")?;
+        for ((v, c), name) in vals.iter_mut().zip(cells).zip(COLUMNS).skip(1) {
+            *v = csv::cell(name, c, "a number")?;
         }
-        let cells: Vec<&str> = line.split(',').collect();
-        if cells.len() != names.len() {
-            return Err(csv_err(
-                lineno,
-                format!("{} fields, the header has {}", cells.len(), names.len()),
-            ));
-        }
-        let tick_cell = cells[index[0]];
-        let tick: u64 = tick_cell.parse().map_err(|_| {
-            csv_err(
-                lineno,
-                format!("`tick` is not a tick number: `{tick_cell}`"),
-            )
-        })?;
-        for (k, (v, &col)) in vals.iter_mut().zip(&index).enumerate().skip(1) {
-            let cell = cells[col];
-            *v = cell.parse().map_err(|_| {
-                csv_err(
-                    lineno,
-                    format!("`{}` is not a number: `{cell}`", COLUMNS[k]),
-                )
-            })?;
-        }
-        out.push(record_from(tick, &vals));
-    }
-    Ok(out)
+        Ok(record_from(tick, &vals))
+    })
 }
 
 /// Builds a record from the values of one row, in [`COLUMNS`] order.
