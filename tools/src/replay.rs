@@ -30,28 +30,31 @@
 //! input.
 
 pub mod in_process;
+mod outcome;
 
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use iceoryx2::prelude::*;
-use serde::Serialize;
 use shared::clock::now_ns;
 use shared::msg::PlantState;
 use shared::ports::{Handshake, PlantPorts};
 use shared::scenario::ControllerKind;
 use shared::services;
 use shared::signal::stop_requested;
-use shared::Scenario;
+use shared::{Mode, Scenario};
 
+pub use self::outcome::{compare, Difference, ReplaySummary, Replayed};
+use self::outcome::{print_result, write_outputs};
 use crate::launch::child::{describe, ChildProc};
+use crate::launch::procs::Spawner;
 use crate::launch::{cleanup, unique_prefix};
 use runfolder::read_ticks;
 use runfolder::record::TickRecord;
+use runfolder::telemetry::{read_telemetry, TELEMETRY_FILE};
 
 /// Arguments of `fnnpid replay` (and of the `replay` binary).
 #[derive(Debug, Clone, clap::Args)]
@@ -86,88 +89,31 @@ pub struct ReplayArgs {
     pub in_process: bool,
 }
 
-/// One torque that differs from the recording.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Difference {
-    /// Tick of the row.
-    pub tick: u64,
-    /// Joint, 1 or 2.
-    pub joint: u8,
-    /// Torque recorded (N·m).
-    pub recorded: f64,
-    /// Torque the controller commanded now (N·m).
-    pub replayed: f64,
-}
-
-/// `replay.json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct ReplaySummary {
-    /// The recorded run folder.
-    pub run: String,
-    /// The scenario file the controller ran.
-    pub scenario: String,
-    /// The control law.
-    pub controller: &'static str,
-    /// Ticks replayed.
-    pub ticks: u64,
-    /// Torques compared (2 per tick).
-    pub compared: u64,
-    /// Torques that differ.
-    pub differences: u64,
-    /// Ticks with at least one differing torque.
-    pub ticks_differing: u64,
-    /// First differing tick.
-    pub first_difference_tick: Option<u64>,
-    /// Largest |replayed − recorded| (N·m).
-    pub max_abs_difference: f64,
-    /// Tolerance used (0: bit for bit).
-    pub tolerance: f64,
-    /// Rows whose state is not their own tick's (recorded in realtime mode).
-    pub rows_not_lockstep: u64,
-    /// How the run was replayed: `controller-lockstep` (the `controller`
-    /// process, in lockstep) or `in-process` (the recorded inputs through the
-    /// same law and input policy).
-    pub engine: &'static str,
-    /// Ticks whose decision (step, hold, safe) differs from the recorded one
-    /// (in-process replay).
-    pub decisions_differing: u64,
-    /// The first of those.
-    pub first_decision_difference: Option<u64>,
-    /// Replay speed (ticks per wall-clock second).
-    pub ticks_per_s: f64,
-}
-
 /// Bad input: exit code 2.
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 pub struct BadInput(pub String);
 
-/// Compares one replayed command with its row; `tol` 0 means bit for bit.
-pub fn compare(row: &TickRecord, tau: [f64; 2], tol: f64, out: &mut Vec<Difference>) {
-    for (j, (&a, &b)) in row.tau.iter().zip(&tau).enumerate() {
-        let same = if tol == 0.0 {
-            a.to_bits() == b.to_bits()
-        } else {
-            (a - b).abs() <= tol
-        };
-        if !same {
-            out.push(Difference {
-                tick: row.tick,
-                joint: j as u8 + 1,
-                recorded: a,
-                replayed: b,
-            });
-        }
-    }
+/// The row holds a complete state (every value a replay feeds is finite; a
+/// state the logger lost is NaN).
+pub(crate) fn complete_state(r: &TickRecord) -> bool {
+    [r.t, r.q[0], r.q[1], r.dq[0], r.dq[1], r.f_n]
+        .iter()
+        .all(|v| v.is_finite())
+}
+
+/// The row holds a state that is not its own tick's (`t ≠ tick·period`, by
+/// more than a quarter period): a realtime recording.
+pub(crate) fn foreign(r: &TickRecord, period_s: f64) -> bool {
+    (r.t - r.tick as f64 * period_s).abs() > 0.25 * period_s
 }
 
 /// Checks that the rows are ticks `0, 1, 2, …` with finite states; returns how
-/// many rows hold a state that is not their own tick's (`t ≠ tick·period`).
+/// many rows hold a state that is not their own tick's ([`foreign`]).
 pub fn check_rows(rows: &[TickRecord], period_s: f64) -> Result<u64, BadInput> {
     if rows.is_empty() {
         return Err(BadInput("ticks.csv has no rows".into()));
     }
-    let mut foreign = 0;
     for (i, r) in rows.iter().enumerate() {
         if r.tick != i as u64 {
             return Err(BadInput(format!(
@@ -176,18 +122,14 @@ pub fn check_rows(rows: &[TickRecord], period_s: f64) -> Result<u64, BadInput> {
                 r.tick
             )));
         }
-        let state = [r.t, r.q[0], r.q[1], r.dq[0], r.dq[1], r.f_n];
-        if !state.iter().all(|v| v.is_finite()) {
+        if !complete_state(r) {
             return Err(BadInput(format!(
                 "ticks.csv: tick {} has no complete state (NaN: its state sample was lost by the logger)",
                 r.tick
             )));
         }
-        if (r.t - r.tick as f64 * period_s).abs() > 0.25 * period_s {
-            foreign += 1;
-        }
     }
-    Ok(foreign)
+    Ok(rows.iter().filter(|r| foreign(r, period_s)).count() as u64)
 }
 
 /// Runs a replay; returns the process exit code.
@@ -253,9 +195,9 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
             args.tolerance
         )));
     }
-    let telemetry_csv = args.run.join("telemetry.csv");
+    let telemetry_csv = args.run.join(TELEMETRY_FILE);
     if telemetry_csv.is_file() {
-        let tel = in_process::read_telemetry(&telemetry_csv)?;
+        let tel = read_telemetry(&telemetry_csv).map_err(|e| bad(e.to_string()))?;
         if args.in_process || !in_process::is_lockstep(&tel) {
             return in_process::run(args, &scenario, &scenario_in, &rows, &tel);
         }
@@ -311,22 +253,20 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
     let rt = &run_scenario.runtime;
     let ports = PlantPorts::open("replay", &prefix, rt.logger_buffer)?;
     let (tx, _rx) = mpsc::channel();
-    let mut cargs = vec![
-        "--scenario".to_string(),
-        scenario_file.display().to_string(),
-        "--prefix".to_string(),
-        prefix.clone(),
-        "--mode".to_string(),
-        "lockstep".to_string(),
+    let mut after = vec![
         "--out".to_string(),
         args.out.join("controller").display().to_string(),
     ];
     if let Some(k) = args.controller {
-        cargs.push("--controller".into());
-        cargs.push(k.name().into());
+        after.push("--controller".into());
+        after.push(k.name().into());
     }
-    let mut child = ChildProc::spawn("controller", &controller_bin, &cargs, 0, tx)
-        .with_context(|| format!("cannot start {}", controller_bin.display()))?;
+    let mut child = Spawner::new(&scenario_file, &prefix, tx).spawn(
+        "controller",
+        &controller_bin,
+        (&[], Mode::Lockstep, &after),
+        None,
+    )?;
     eprintln!(
         "replay: {} ticks of `{}` into `{}` ({} law) on prefix `{prefix}`",
         n,
@@ -361,8 +301,10 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
     // 4. Tick by tick.
     let normal = run_scenario.surface.unit_normal();
     let timeout = Duration::from_millis(rt.lockstep_timeout_ms);
-    let mut diffs = Vec::new();
-    let mut ticks_differing = 0u64;
+    let mut found = Replayed {
+        ticks: n,
+        ..Replayed::default()
+    };
     let started = Instant::now();
     for row in rows.iter().take(n as usize) {
         ports
@@ -395,11 +337,7 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
                 std::thread::yield_now();
             }
         };
-        let before = diffs.len();
-        compare(row, cmd.tau, args.tolerance, &mut diffs);
-        if diffs.len() > before {
-            ticks_differing += 1;
-        }
+        found.command(row, cmd.tau, args.tolerance);
     }
     let elapsed = started.elapsed().as_secs_f64();
 
@@ -415,92 +353,17 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
     }
     drop(ports);
 
-    let summary = ReplaySummary {
-        run: args.run.display().to_string(),
-        scenario: scenario_in.display().to_string(),
-        controller: kind.name(),
-        ticks: n,
-        compared: 2 * n,
-        differences: diffs.len() as u64,
-        ticks_differing,
-        first_difference_tick: diffs.first().map(|d| d.tick),
-        max_abs_difference: diffs
-            .iter()
-            .map(|d| (d.replayed - d.recorded).abs())
-            .fold(0.0, f64::max),
-        tolerance: args.tolerance,
-        rows_not_lockstep: foreign,
-        engine: "controller-lockstep",
-        decisions_differing: 0,
-        first_decision_difference: None,
-        ticks_per_s: if elapsed > 0.0 {
-            n as f64 / elapsed
-        } else {
-            0.0
-        },
-    };
-    write_outputs(&args.out, &summary, &diffs)?;
-    Ok((summary, diffs))
-}
-
-pub(crate) fn write_outputs(
-    out: &Path,
-    summary: &ReplaySummary,
-    diffs: &[Difference],
-) -> Result<()> {
-    let mut csv = String::from("tick,joint,recorded,replayed,difference\n");
-    for d in diffs {
-        let _ = writeln!(
-            csv,
-            "{},{},{:?},{:?},{:?}",
-            d.tick,
-            d.joint,
-            d.recorded,
-            d.replayed,
-            d.replayed - d.recorded
-        );
-    }
-    let path = out.join("replay.csv");
-    std::fs::write(&path, csv).with_context(|| format!("cannot write {}", path.display()))?;
-    let path = out.join("replay.json");
-    let text = serde_json::to_string_pretty(summary)?;
-    std::fs::write(&path, text + "\n").with_context(|| format!("cannot write {}", path.display()))
-}
-
-fn print_result(s: &ReplaySummary, diffs: &[Difference]) {
-    if s.decisions_differing > 0 {
-        println!(
-            "replay: {} ticks decided otherwise than recorded (step, hold, safe); first at tick {}",
-            s.decisions_differing,
-            s.first_decision_difference.unwrap_or(0)
-        );
-    }
-    if s.differences == 0 {
-        println!(
-            "replay: {} ticks, {} torques compared, no difference ({:.0} ticks/s)",
-            s.ticks, s.compared, s.ticks_per_s
-        );
-        return;
-    }
-    println!(
-        "replay: {} ticks, {} of {} torques differ on {} ticks; first at tick {}, largest {:.3e} N·m",
-        s.ticks,
-        s.differences,
-        s.compared,
-        s.ticks_differing,
-        s.first_difference_tick.unwrap_or(0),
-        s.max_abs_difference
+    let summary = ReplaySummary::of(
+        args,
+        &scenario_in,
+        kind,
+        "controller-lockstep",
+        foreign,
+        &found,
+        elapsed,
     );
-    println!("replay:   tick joint              recorded              replayed");
-    for d in diffs.iter().take(10) {
-        println!(
-            "replay: {:>6} {:>5} {:>21.15e} {:>21.15e}",
-            d.tick, d.joint, d.recorded, d.replayed
-        );
-    }
-    if diffs.len() > 10 {
-        println!("replay:   … {} more in replay.csv", diffs.len() - 10);
-    }
+    write_outputs(&args.out, &summary, &found.diffs)?;
+    Ok((summary, found.diffs))
 }
 
 #[cfg(test)]

@@ -38,19 +38,9 @@ pub struct ChildProc {
 impl ChildProc {
     /// Starts `exe args…` in process group `pgid` (0: a new group led by the
     /// child) with `PR_SET_PDEATHSIG = SIGTERM`, so the child is told to stop if
-    /// the launcher dies, however it dies. Every output line goes to `lines`.
-    pub fn spawn(
-        name: &'static str,
-        exe: &Path,
-        args: &[String],
-        pgid: i32,
-        lines: Sender<Line>,
-    ) -> std::io::Result<Self> {
-        Self::spawn_on(name, exe, args, pgid, lines, None)
-    }
-
-    /// [`ChildProc::spawn`], on the CPUs `cpus` when given (set before the
-    /// exec, so every thread of the child inherits it).
+    /// the launcher dies, however it dies; on the CPUs `cpus` when given (set
+    /// before the exec, so every thread of the child inherits it). Every
+    /// output line goes to `lines`.
     pub fn spawn_on(
         name: &'static str,
         exe: &Path,

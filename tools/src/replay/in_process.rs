@@ -14,7 +14,6 @@
 //! nothing new. Every commanded torque is compared with the recorded one, and
 //! every decision with the recorded flags.
 
-use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::time::Instant;
 
@@ -27,111 +26,48 @@ use shared::safety::{self, Decision, InputPolicy};
 use shared::scenario::ControllerKind;
 use shared::Scenario;
 
-use super::{bad, compare, write_outputs, BadInput, Difference, ReplayArgs, ReplaySummary};
+use super::{
+    bad, complete_state, foreign, write_outputs, BadInput, Difference, ReplayArgs, ReplaySummary,
+    Replayed,
+};
 use runfolder::record::TickRecord;
+use runfolder::telemetry::TelemetryRow;
 
-/// One controller tick of `telemetry.csv`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Recorded {
-    /// Controller tick.
-    pub tick: u64,
-    /// Tick of the state the tick used.
-    pub state_tick: u64,
-    /// Telemetry flags (`shared::msg::telemetry_flags`).
-    pub flags: u32,
-}
+/// One controller tick of `telemetry.csv` ([`runfolder::telemetry`]).
+pub type Recorded = TelemetryRow;
 
-impl Recorded {
-    /// The decision the flags record.
-    fn decision(&self) -> Option<Decision> {
-        if self.flags & tf::SKIPPED != 0 {
-            None
-        } else if self.flags & tf::SAFE != 0 {
-            Some(Decision::Safe)
-        } else if self.flags & tf::HOLD != 0 {
-            Some(Decision::Hold)
-        } else {
-            Some(Decision::Step)
-        }
-    }
-
-    /// What the tick received.
-    fn input(&self) -> safety::Input {
-        if self.flags & tf::STALE != 0 {
-            safety::Input::Stale
-        } else if self.flags & tf::REJECTED != 0 {
-            safety::Input::Rejected
-        } else {
-            safety::Input::Fresh
-        }
+/// The decision the flags of `r` record (none: a skipped release).
+fn decision(r: &Recorded) -> Option<Decision> {
+    if r.flags & tf::SKIPPED != 0 {
+        None
+    } else if r.flags & tf::SAFE != 0 {
+        Some(Decision::Safe)
+    } else if r.flags & tf::HOLD != 0 {
+        Some(Decision::Hold)
+    } else {
+        Some(Decision::Step)
     }
 }
 
-/// Reads `tick`, `state_tick` and `flags` of every line of `telemetry.csv`.
-pub fn read_telemetry(path: &Path) -> Result<Vec<Recorded>, BadInput> {
-    let bad = |m: String| BadInput(format!("{}: {m}", path.display()));
-    let file = std::fs::File::open(path).map_err(|e| bad(format!("cannot read: {e}")))?;
-    let mut lines = BufReader::new(file).lines();
-    let header = lines
-        .next()
-        .ok_or_else(|| bad("empty file".into()))?
-        .map_err(|e| bad(e.to_string()))?;
-    let names: Vec<&str> = header.trim_end().split(',').collect();
-    let col = |n: &str| {
-        names
-            .iter()
-            .position(|c| *c == n)
-            .ok_or_else(|| bad(format!("missing column `{n}`")))
-    };
-    let (ct, cs, cf) = (col("tick")?, col("state_tick")?, col("flags")?);
-    let mut out = Vec::new();
-    for (i, line) in lines.enumerate() {
-        let line = line.map_err(|e| bad(e.to_string()))?;
-        if line.trim().is_empty() {
-            continue;
-        }
-        let cells: Vec<&str> = line.trim_end().split(',').collect();
-        let num = |c: usize| -> Result<u64, BadInput> {
-            cells.get(c).and_then(|v| v.parse().ok()).ok_or_else(|| {
-                bad(format!(
-                    "line {}: bad or missing value in column {}",
-                    i + 2,
-                    c + 1
-                ))
-            })
-        };
-        out.push(Recorded {
-            tick: num(ct)?,
-            state_tick: num(cs)?,
-            flags: u32::try_from(num(cf)?).map_err(|_| bad(format!("line {}: flags", i + 2)))?,
-        });
+/// What the tick of `r` received.
+fn input(r: &Recorded) -> safety::Input {
+    if r.flags & tf::STALE != 0 {
+        safety::Input::Stale
+    } else if r.flags & tf::REJECTED != 0 {
+        safety::Input::Rejected
+    } else {
+        safety::Input::Fresh
     }
-    Ok(out)
 }
 
 /// Every tick stepped the law on its own state: a lockstep recording, which
 /// the `controller` process itself can replay.
 pub fn is_lockstep(tel: &[Recorded]) -> bool {
     tel.iter().all(|r| {
-        r.decision() == Some(Decision::Step)
-            && r.input() == safety::Input::Fresh
+        decision(r) == Some(Decision::Step)
+            && input(r) == safety::Input::Fresh
             && r.state_tick == r.tick
     })
-}
-
-/// What an in-process replay found.
-#[derive(Debug, Clone, Default)]
-pub struct Replayed {
-    /// Ticks replayed.
-    pub ticks: u64,
-    /// Torques that differ.
-    pub diffs: Vec<Difference>,
-    /// Ticks with at least one differing torque.
-    pub ticks_differing: u64,
-    /// Ticks whose decision (step, hold, safe) is not the recorded one.
-    pub decisions_differing: u64,
-    /// The first of those.
-    pub first_decision_difference: Option<u64>,
 }
 
 /// Replays `rows` (of `ticks.csv`) with their `tel` (of `telemetry.csv`) through
@@ -160,19 +96,18 @@ pub fn replay(
                 rec.tick
             )));
         }
-        let sent = match rec.decision() {
+        let sent = match decision(rec) {
             // A skipped release sent nothing; its telemetry repeats the last command.
             None => policy.held().unwrap_or_else(|| ctrl.safe_output()),
             Some(recorded) => {
-                let d = policy.decide(rec.input());
+                let d = policy.decide(input(rec));
                 if d != recorded {
                     out.decisions_differing += 1;
                     out.first_decision_difference.get_or_insert(row.tick);
                 }
                 let o = match d {
                     Decision::Step => {
-                        let state = [row.t, row.q[0], row.q[1], row.dq[0], row.dq[1], row.f_n];
-                        if !state.iter().all(|v| v.is_finite()) {
+                        if !complete_state(row) {
                             return Err(BadInput(format!(
                                 "ticks.csv: tick {} stepped on state {} but holds no complete state (its sample was lost by the logger)",
                                 row.tick, rec.state_tick
@@ -200,11 +135,7 @@ pub fn replay(
                 o
             }
         };
-        let before = out.diffs.len();
-        compare(row, [sent.tau.x, sent.tau.y], tol, &mut out.diffs);
-        if out.diffs.len() > before {
-            out.ticks_differing += 1;
-        }
+        out.command(row, [sent.tau.x, sent.tau.y], tol);
     }
     out.ticks = n as u64;
     Ok(out)
@@ -225,10 +156,7 @@ pub(super) fn run(
     std::fs::write(&scenario_file, scenario.to_toml())
         .with_context(|| format!("cannot write {}", scenario_file.display()))?;
     let period = scenario.timing.period_s;
-    let foreign = rows
-        .iter()
-        .filter(|r| (r.t - r.tick as f64 * period).abs() > 0.25 * period)
-        .count() as u64;
+    let foreign = rows.iter().filter(|r| foreign(r, period)).count() as u64;
     eprintln!(
         "replay: {} ticks of `{}` in process ({} law): a recording that is not lockstep, replayed with its recorded inputs",
         rows.len().min(tel.len()),
@@ -238,31 +166,7 @@ pub(super) fn run(
     let started = Instant::now();
     let r = replay(scenario, kind, rows, tel, args.tolerance)?;
     let elapsed = started.elapsed().as_secs_f64();
-    let summary = ReplaySummary {
-        run: args.run.display().to_string(),
-        scenario: scenario_in.display().to_string(),
-        controller: kind.name(),
-        ticks: r.ticks,
-        compared: 2 * r.ticks,
-        differences: r.diffs.len() as u64,
-        ticks_differing: r.ticks_differing,
-        first_difference_tick: r.diffs.first().map(|d| d.tick),
-        max_abs_difference: r
-            .diffs
-            .iter()
-            .map(|d| (d.replayed - d.recorded).abs())
-            .fold(0.0, f64::max),
-        tolerance: args.tolerance,
-        rows_not_lockstep: foreign,
-        engine: "in-process",
-        decisions_differing: r.decisions_differing,
-        first_decision_difference: r.first_decision_difference,
-        ticks_per_s: if elapsed > 0.0 {
-            r.ticks as f64 / elapsed
-        } else {
-            0.0
-        },
-    };
+    let summary = ReplaySummary::of(args, scenario_in, kind, "in-process", foreign, &r, elapsed);
     write_outputs(&args.out, &summary, &r.diffs)?;
     Ok((summary, r.diffs))
 }
