@@ -50,7 +50,7 @@ impl ChildProc {
         cpus: Option<&[usize]>,
     ) -> std::io::Result<Self> {
         let parent = std::process::id() as libc::pid_t;
-        let set = cpus.map(super::placement::cpu_set);
+        let set = cpus.map(shared::affinity::cpu_set);
         let mut cmd = Command::new(exe);
         cmd.args(args)
             .stdin(Stdio::null())

@@ -10,6 +10,9 @@
 //! four CPUs, the pair shares one CPU (`runtime.cpu`, else the last one) and
 //! the logger and the launcher get the others.
 //!
+//! The CPU sets themselves are `shared::affinity`'s (what the launcher may
+//! use, the set a child is started on, pinning the launcher).
+//!
 //! On a clock nothing is pinned: the plant and the controller each sleep most
 //! of a period, and pinning them (together, or the controller alone) measured
 //! worse than leaving them to the scheduler.
@@ -71,13 +74,6 @@ fn list(c: &[usize]) -> String {
         .map(|c| c.to_string())
         .collect::<Vec<_>>()
         .join(",")
-}
-
-pub use shared::affinity::{cpu_set, usable_cpus};
-
-/// Pins the calling thread (the launcher) to `cpus`; best effort.
-pub fn pin_self(cpus: &[usize]) {
-    let _ = shared::affinity::pin_to(cpus);
 }
 
 #[cfg(test)]
