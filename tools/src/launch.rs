@@ -45,14 +45,27 @@ pub use plan::{unique_prefix, RunArgs, RUN_FILES};
 pub use shared::Mode;
 use supervise::Outcome;
 
+/// How `fnnpid run`, `fnnpid replay` and `fnnpid soak` end on bad input,
+/// the one way: their bad input is a [`shared::process::Usage`] error, shown
+/// as `<name>: error: …` with exit code 2, as [`shared::process::main`] ends
+/// the process binaries (the `replay` binary among them); any other error is
+/// passed on. `fnnpid`'s own `main` does not know [`shared::process::Usage`],
+/// so these commands end on it themselves.
+pub fn exit_on_usage(name: &str, result: Result<ExitCode>) -> Result<ExitCode> {
+    match result {
+        Err(e) if e.downcast_ref::<shared::process::Usage>().is_some() => {
+            eprintln!("{name}: error: {e:#}");
+            Ok(ExitCode::from(2))
+        }
+        other => other,
+    }
+}
+
 /// Runs the three processes; returns the process exit code.
 pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let plan = match plan::plan(args) {
         Ok(p) => p,
-        Err(plan::BadInput(msg)) => {
-            eprintln!("fnnpid run: {msg}");
-            return Ok(ExitCode::from(2));
-        }
+        Err(e) => return exit_on_usage("fnnpid run", Err(e.into())),
     };
     shared::signal::install(&shared::signal::TERMINAL_STOP_SIGNALS);
     if !args.verbose {

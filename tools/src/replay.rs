@@ -52,9 +52,9 @@ use self::outcome::{print_result, write_outputs};
 use crate::launch::child::{describe, ChildProc};
 use crate::launch::procs::Spawner;
 use crate::launch::{cleanup, unique_prefix};
-use runfolder::read_ticks;
 use runfolder::record::TickRecord;
 use runfolder::telemetry::{read_telemetry, TELEMETRY_FILE};
+use runfolder::{read_ticks, SCENARIO_FILE, TICKS_FILE};
 
 /// Arguments of `fnnpid replay` (and of the `replay` binary).
 #[derive(Debug, Clone, clap::Args)]
@@ -89,10 +89,8 @@ pub struct ReplayArgs {
     pub in_process: bool,
 }
 
-/// Bad input: exit code 2.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct BadInput(pub String);
+/// Bad input: exit code 2 ([`crate::launch::exit_on_usage`]).
+pub use shared::process::Usage as BadInput;
 
 /// The row holds a complete state (every value a replay feeds is finite; a
 /// state the logger lost is NaN).
@@ -135,23 +133,15 @@ pub fn check_rows(rows: &[TickRecord], period_s: f64) -> Result<u64, BadInput> {
 /// Runs a replay; returns the process exit code.
 pub fn run(args: &ReplayArgs) -> Result<ExitCode> {
     shared::signal::install(&shared::signal::TERMINAL_STOP_SIGNALS);
-    match replay(args) {
-        Ok((summary, diffs)) => {
-            print_result(&summary, &diffs);
-            Ok(
-                if summary.differences == 0 && summary.decisions_differing == 0 {
-                    ExitCode::SUCCESS
-                } else {
-                    ExitCode::from(1)
-                },
-            )
+    let done = replay(args).map(|(summary, diffs)| {
+        print_result(&summary, &diffs);
+        if summary.differences == 0 && summary.decisions_differing == 0 {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::from(1)
         }
-        Err(e) if e.downcast_ref::<BadInput>().is_some() => {
-            eprintln!("replay: error: {e:#}");
-            Ok(ExitCode::from(2))
-        }
-        Err(e) => Err(e),
-    }
+    });
+    crate::launch::exit_on_usage("replay", done)
 }
 
 pub(crate) fn bad(msg: String) -> anyhow::Error {
@@ -184,9 +174,9 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
     let scenario_in = args
         .scenario
         .clone()
-        .unwrap_or_else(|| args.run.join("scenario.toml"));
+        .unwrap_or_else(|| args.run.join(SCENARIO_FILE));
     let scenario = Scenario::load(&scenario_in).map_err(|e| bad(e.to_string()))?;
-    let ticks_csv = args.run.join("ticks.csv");
+    let ticks_csv = args.run.join(TICKS_FILE);
     let rows = read_ticks(&ticks_csv).map_err(|e| bad(e.to_string()))?;
     let period = scenario.timing.period_s;
     if !(args.tolerance >= 0.0 && args.tolerance.is_finite()) {
@@ -238,7 +228,7 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
             run_scenario.ticks()
         )));
     }
-    let scenario_file = args.out.join("scenario.toml");
+    let scenario_file = args.out.join(SCENARIO_FILE);
     std::fs::write(&scenario_file, run_scenario.to_toml())
         .with_context(|| format!("cannot write {}", scenario_file.display()))?;
     if foreign > 0 {

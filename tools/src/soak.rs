@@ -35,7 +35,7 @@ use shared::{Mode, Scenario};
 
 use crate::launch::child::{describe, ChildProc, Line};
 use crate::launch::procs::{
-    bin_dir, stop_logger, wait_until_ready, Children, LoggerStart, Spawner, StopTimes,
+    bin_dir, stop_logger, wait_until_ready, Children, LoggerStart, Spawner, StopTimes, LOGGER_READY,
 };
 use crate::launch::{cleanup, unique_prefix};
 use account::{account_segment, nodes_of};
@@ -43,8 +43,6 @@ pub use resources::{Resources, RSS_SLACK_KB};
 
 /// The scenario the soak runs: `scenarios/paper.toml` at 1 kHz.
 const BASE_SCENARIO: &str = include_str!("../../scenarios/paper.toml");
-/// How long a logger may take to subscribe.
-const LOGGER_READY: Duration = Duration::from_secs(20);
 /// How long a stopped logger may take to drain and write.
 const LOGGER_DRAIN: Duration = Duration::from_secs(20);
 /// How long the plant and the controller may take to stop after SIGTERM.
@@ -142,27 +140,19 @@ pub struct SoakReport {
 
 /// Runs the soak; prints and writes the report. Exit code 0, 1 or 2.
 pub fn run(args: &SoakArgs) -> Result<ExitCode> {
-    match soak(args) {
-        Ok(r) => {
-            print_report(&r, &args.out);
-            Ok(if r.passed {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::FAILURE
-            })
+    let done = soak(args).map(|r| {
+        print_report(&r, &args.out);
+        if r.passed {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::FAILURE
         }
-        Err(e) if e.downcast_ref::<BadInput>().is_some() => {
-            eprintln!("fnnpid soak: {e}");
-            Ok(ExitCode::from(2))
-        }
-        Err(e) => Err(e),
-    }
+    });
+    crate::launch::exit_on_usage("fnnpid soak", done)
 }
 
-/// Bad arguments: exit code 2, nothing started.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct BadInput(String);
+/// Bad arguments: exit code 2, nothing started ([`crate::launch::exit_on_usage`]).
+use shared::process::Usage as BadInput;
 
 fn prepare(args: &SoakArgs) -> Result<(Scenario, PathBuf, PathBuf), BadInput> {
     if args.duration < Duration::from_secs(5) {
@@ -377,11 +367,11 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
     for c in kids.all() {
         c.join_readers();
     }
-    let (Some(mut plant), Some(mut controller)) = (kids.plant, kids.controller) else {
-        bail!("the soak lost track of its plant or controller");
-    };
-    for (name, c) in [("controller", &mut controller), ("plant", &mut plant)] {
-        if let Some(s) = c.poll().filter(|s| !s.success()) {
+    for (name, c) in [
+        ("controller", kids.controller.as_mut()),
+        ("plant", kids.plant.as_mut()),
+    ] {
+        if let Some(s) = c.and_then(ChildProc::poll).filter(|s| !s.success()) {
             let f = format!("{name} ended with {}", describe(s));
             if !failures.iter().any(|x| x.starts_with(name)) {
                 failures.push(f);

@@ -7,7 +7,8 @@ use shared::scenario::ControllerKind;
 use shared::services;
 use shared::{Mode, Scenario};
 
-use runfolder::RunFolder;
+use runfolder::telemetry::TELEMETRY_FILE;
+use runfolder::{RunFolder, SCENARIO_FILE, SUMMARY_FILE, TICKS_FILE, TIMING_HLOG_FILE};
 
 /// Arguments of `fnnpid run`.
 #[derive(Debug, clap::Args)]
@@ -50,22 +51,25 @@ pub struct RunArgs {
     pub plant_args: Vec<String>,
 }
 
-/// Files a run writes into its folder; an earlier run's are replaced.
+/// Files a run writes into its folder; an earlier run's are replaced. The
+/// run folder's own names are `runfolder`'s constants; the logger's gap list
+/// and `log.json`, the controller's `timing.json` and the lateness log are
+/// named by the processes that write them.
 pub const RUN_FILES: &[&str] = &[
-    "scenario.toml",
-    "ticks.csv",
-    "telemetry.csv",
+    SCENARIO_FILE,
+    TICKS_FILE,
+    TELEMETRY_FILE,
     "gaps.csv",
     "log.json",
     "timing.json",
-    "summary.json",
-    "timing.hlog",
+    SUMMARY_FILE,
+    TIMING_HLOG_FILE,
     "lateness.hlog",
 ];
 
-/// Bad input: reported with exit code 2, nothing started.
-#[derive(Debug)]
-pub struct BadInput(pub String);
+/// Bad input: reported with exit code 2, nothing started
+/// ([`super::exit_on_usage`]).
+pub use shared::process::Usage as BadInput;
 
 /// The plant process of a run.
 pub struct PlantProgram {
@@ -223,7 +227,7 @@ fn prepare_out(out: &Path) -> Result<PathBuf, BadInput> {
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .collect();
-    if !entries.is_empty() && !entries.iter().any(|e| e == "scenario.toml") {
+    if !entries.is_empty() && !entries.iter().any(|e| e == SCENARIO_FILE) {
         return Err(BadInput(format!(
             "run folder `{shown}` is not empty and not a run folder; give an empty or new directory"
         )));

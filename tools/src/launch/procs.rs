@@ -80,6 +80,10 @@ impl Spawner {
     }
 }
 
+/// How long a logger may take to set up its subscriptions (`fnnpid run` and
+/// `fnnpid soak` alike).
+pub const LOGGER_READY: Duration = Duration::from_secs(20);
+
 /// How the wait for a logger's readiness ended.
 #[derive(Debug)]
 pub enum LoggerStart {

@@ -10,17 +10,15 @@ use anyhow::Result;
 use indicatif::ProgressBar;
 
 use super::child::{describe, ChildProc, Line};
-use super::placement::{pin_self, usable_cpus, Placement};
+use super::placement::Placement;
 use super::plan::{Plan, RunArgs};
-use super::procs::{wait_until_ready, Children, LoggerStart, Spawner, StopTimes};
+use super::procs::{wait_until_ready, Children, LoggerStart, Spawner, StopTimes, LOGGER_READY};
 use super::progress::Progress;
 
 /// Grace period for a child to stop after SIGTERM.
 pub const STOP_GRACE: Duration = Duration::from_secs(5);
 /// How long the logger may take to drain after the loop ended.
 pub const LOGGER_DRAIN: Duration = Duration::from_secs(10);
-/// How long the logger may take to set up its subscriptions.
-pub const LOGGER_READY: Duration = Duration::from_secs(20);
 /// How long the logger may take to end by itself once the loop stopped
 /// without an interrupt (it ends on the last tick, or after its safe-stop
 /// grace), before it is told to.
@@ -49,12 +47,17 @@ pub enum Outcome {
 /// the plant's start to the end of plant and controller.
 pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> Result<Outcome> {
     let (tx, rx) = mpsc::channel::<Line>();
-    let place = Placement::choose(args.mode, &usable_cpus(), plan.scenario.runtime.cpu);
+    let place = Placement::choose(
+        args.mode,
+        &shared::affinity::usable_cpus(),
+        plan.scenario.runtime.cpu,
+    );
     if let Some(line) = place.describe() {
         eprintln!("fnnpid run: {line}");
     }
     if let Some(o) = &place.others {
-        pin_self(o);
+        // Best effort: an unpinned launcher only competes with the loop.
+        let _ = shared::affinity::pin_to(o);
     }
     let mut spawner = Spawner::new(&plan.scenario_file, &plan.prefix, tx.clone());
     let out_arg = ["--out".to_string(), plan.out.display().to_string()];

@@ -152,7 +152,7 @@ pub(super) fn run(
     let kind = args.controller.unwrap_or(scenario.controller.kind);
     std::fs::create_dir_all(&args.out)
         .map_err(|e| bad(format!("cannot create --out `{}`: {e}", args.out.display())))?;
-    let scenario_file = args.out.join("scenario.toml");
+    let scenario_file = args.out.join(runfolder::SCENARIO_FILE);
     std::fs::write(&scenario_file, scenario.to_toml())
         .with_context(|| format!("cannot write {}", scenario_file.display()))?;
     let period = scenario.timing.period_s;
