@@ -45,6 +45,14 @@ def wait_line(proc, needle, timeout=30):
         if not line: return False
         if needle in line: return True
     return False
+# The scenario is edited as text here, not through bench::variant::Variant::apply
+# (which parses, overrides and re-validates a scenario): Variant is a library type
+# of `fnnpid bench` with no command line of its own, and giving it one would add a
+# subcommand to `fnnpid` for a script whose point is to start and wrap each process
+# by hand, which the bench does not. The edits are the three [timing] keys
+# (paper.toml holds each once) and a [runtime] table appended (paper.toml has
+# none); every process validates the scenario it loads, so a wrong edit fails the
+# first run loudly ("FAILED" below) rather than measuring something else.
 for r in range(reps):
     for v in variants:
         name = v["name"]
