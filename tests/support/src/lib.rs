@@ -9,6 +9,7 @@
 //!   guard is dropped, so a failing test leaves no process behind;
 //! * [`leftover_ipc_files`] and [`pid_alive`]: what the "nothing left behind"
 //!   assertions look at;
+//! * [`succeeded`]: a finished child exited well (its output shown if not);
 //! * [`missing_prerequisite`]: what a test does when something it needs (root,
 //!   Python's `iceoryx2`) is not there: a failure under CI, a "skipped: why"
 //!   line on a developer's machine.
@@ -17,6 +18,10 @@
 //! through `CARGO_BIN_EXE_*`; `cargo test --workspace` (the README's test
 //! command) builds every binary of the workspace into the same target directory
 //! as the test executable, which is where [`bin`] looks.
+
+mod checks;
+
+pub use checks::succeeded;
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};

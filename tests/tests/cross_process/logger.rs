@@ -5,8 +5,8 @@ use std::process::Command;
 use std::time::Duration;
 
 use test_support::{
-    assert_nothing_left, bin, json, leftover_services, scenario_with, wait_until, ChildGuard,
-    TestEnv,
+    assert_nothing_left, bin, json, leftover_services, scenario_with, succeeded, wait_until,
+    ChildGuard, TestEnv,
 };
 
 use crate::check_accounting;
@@ -112,14 +112,7 @@ fn standalone_logger_ends_by_itself_after_a_controller_safe_stop() {
     let (c, c_err) = controller.wait_status(Duration::from_secs(30));
     assert_eq!(c.code(), Some(1), "the controller gives up:\n{c_err}");
     // Nobody signals the logger: it must notice the safe stop and end.
-    let out = logger.wait_output(Duration::from_secs(30));
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "logger failed ({}):\n{stdout}\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stdout = succeeded("logger", &logger.wait_output(Duration::from_secs(30)));
     assert!(stdout.contains("safe-stopped after tick"), "{stdout}");
     assert!(stdout.contains("(end: safe-stop)"), "{stdout}");
 
@@ -164,14 +157,7 @@ fn standalone_logger_ends_by_itself_after_the_controller_is_killed() {
     controller.signal(libc::SIGKILL);
     drop(controller);
     // Nobody signals the logger: it must notice the silence and end.
-    let out = logger.wait_output(Duration::from_secs(30));
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "logger failed ({}):\n{stdout}\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stdout = succeeded("logger", &logger.wait_output(Duration::from_secs(30)));
     assert!(stdout.contains("the controller is gone"), "{stdout}");
     assert!(stdout.contains("(end: controller-gone)"), "{stdout}");
     let (logged, lost) = check_accounting(&dir, ticks);

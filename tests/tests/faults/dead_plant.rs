@@ -6,9 +6,9 @@ use std::time::{Duration, Instant};
 
 use shared::msg::{command_flags as cf, state_flags as sf, JointCommand, PlantState};
 use shared::services::Service;
-use test_support::{assert_nothing_left, json, scenario_with, ChildGuard, TestEnv};
+use test_support::{assert_nothing_left, scenario_with, ChildGuard, TestEnv};
 
-use crate::{serial, start, Spy};
+use crate::{ends_with_safe_stop, loop_running, outcome_says, serial, start, Spy};
 
 #[test]
 fn plant_killed_in_realtime_controller_commands_safe_and_exits_saying_when() {
@@ -24,18 +24,8 @@ fn plant_killed_in_realtime_controller_commands_safe_and_exits_saying_when() {
     });
     let dir = env.path("run");
     let mut spy = Spy::<JointCommand>::new(&env.prefix, Service::Command);
-    let plant = start("plant_sim", &env, &scenario, "realtime", &[]);
-    let controller = start(
-        "controller",
-        &env,
-        &scenario,
-        "realtime",
-        &["--out", dir.to_str().unwrap()],
-    );
-    assert!(
-        spy.until(Duration::from_secs(30), |c| c.len() > 500),
-        "the loop did not start"
-    );
+    let out = ["--out", dir.to_str().unwrap()];
+    let (plant, controller) = loop_running(&env, &scenario, "realtime", &out, &mut spy, 500);
     plant.signal(libc::SIGKILL);
     drop(plant); // reaps it
     let (status, err) = controller.wait_status(Duration::from_secs(30));
@@ -82,21 +72,10 @@ fn plant_killed_in_realtime_controller_commands_safe_and_exits_saying_when() {
         safe.iter().all(|c| c.tau == [0.0, 0.0]),
         "zero-torque policy"
     );
-    let last = cmds.last().unwrap();
-    assert!(
-        last.flags & cf::SAFE_STOP != 0,
-        "the last command is the safe stop"
-    );
+    ends_with_safe_stop(cmds);
 
     // Recorded: the outcome and the stale count in timing.json.
-    let timing = json(&dir.join("timing.json"));
-    assert!(
-        timing["outcome"]
-            .as_str()
-            .unwrap_or("")
-            .contains("plant lost"),
-        "{timing}"
-    );
+    let timing = outcome_says(&dir, "plant lost");
     assert!(timing["timing"]["stale"].as_u64().unwrap_or(0) >= u64::from(lost_ticks));
     drop(spy);
     assert_nothing_left(&env.prefix);
@@ -120,18 +99,8 @@ fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_p
     let dir = env.path("run");
     let mut commands = Spy::<JointCommand>::new(&env.prefix, Service::Command);
     let mut states = Spy::<PlantState>::new(&env.prefix, Service::State);
-    let old = start("plant_sim", &env, &scenario, "realtime", &[]);
-    let controller = start(
-        "controller",
-        &env,
-        &scenario,
-        "realtime",
-        &["--out", dir.to_str().unwrap()],
-    );
-    assert!(
-        commands.until(Duration::from_secs(30), |c| c.len() > 500),
-        "the loop did not start"
-    );
+    let out = ["--out", dir.to_str().unwrap()];
+    let (old, controller) = loop_running(&env, &scenario, "realtime", &out, &mut commands, 500);
     old.signal(libc::SIGKILL);
     drop(old);
     // The controller notices the old plant is gone and commands safe.
@@ -175,14 +144,7 @@ fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_p
     );
     assert!(!err.contains("plant lost"), "{err}");
     assert!(!err.contains("not after the last accepted tick"), "{err}");
-    let timing = json(&dir.join("timing.json"));
-    assert!(
-        timing["outcome"]
-            .as_str()
-            .unwrap_or("")
-            .contains("a new plant appeared"),
-        "{timing}"
-    );
+    outcome_says(&dir, "a new plant appeared");
 
     // The new plant took the SAFE_STOP (addressed to its own state, FINAL),
     // went safe and ended by itself (or, had it missed it, went safe on the
@@ -195,9 +157,7 @@ fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_p
     eprintln!("new plant (ended by itself: {ended_by_itself}) stderr:\n{new_err}");
     let want_code = if ended_by_itself { 0 } else { 143 };
     assert_eq!(new_status.code(), Some(want_code), "{new_err}");
-    let stop = commands.seen.last().expect("commands");
-    assert!(stop.flags & cf::SAFE_STOP != 0, "{stop:?}");
-    assert_eq!(stop.tau, [0.0, 0.0], "zero-torque policy");
+    let stop = ends_with_safe_stop(&commands.seen);
     let new_states = &states.seen[before..];
     if let Some(first) = new_states.first() {
         eprintln!(
@@ -236,12 +196,7 @@ fn lockstep_loop_running(
     scenario: &Path,
 ) -> (Spy<JointCommand>, ChildGuard, ChildGuard) {
     let mut spy = Spy::<JointCommand>::new(&env.prefix, Service::Command);
-    let plant = start("plant_sim", env, scenario, "lockstep", &[]);
-    let controller = start("controller", env, scenario, "lockstep", &[]);
-    assert!(
-        spy.until(Duration::from_secs(30), |c| c.len() > 2000),
-        "the loop did not start"
-    );
+    let (plant, controller) = loop_running(env, scenario, "lockstep", &[], &mut spy, 2000);
     (spy, plant, controller)
 }
 
@@ -301,9 +256,7 @@ fn plant_killed_in_lockstep_controller_commands_safe_stop_and_exits_saying_when(
         err.contains("no valid state for tick") && err.contains("within 300 ms"),
         "the message says what and when:\n{err}"
     );
-    let last = spy.seen.last().expect("commands");
-    assert!(last.flags & cf::SAFE_STOP != 0, "safe stop last: {last:?}");
-    assert_eq!(last.tau, [0.0, 0.0], "zero-torque policy");
+    ends_with_safe_stop(&spy.seen);
     assert!(
         reacted < Duration::from_secs(10),
         "no hang: {reacted:?} for a 300 ms timeout"

@@ -32,8 +32,9 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use shared::msg::{command_flags, JointCommand};
 use shared::services::{self, Factory, Ipc, Service};
-use test_support::{bin, pids_with_arg, ChildGuard, TestEnv};
+use test_support::{bin, json, pids_with_arg, ChildGuard, TestEnv};
 
 /// Receive buffer of the test's spies (the services' maximum).
 const SPY_BUFFER: usize = 16_384;
@@ -105,6 +106,47 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Spy<T> {
     fn publishers(&self) -> usize {
         services::peers(&self.factory).0
     }
+}
+
+/// Starts `plant_sim` and the `controller` (with `controller_extra`) in
+/// `mode` and waits until `spy` has seen more than `commands` commands.
+fn loop_running(
+    env: &TestEnv,
+    scenario: &Path,
+    mode: &str,
+    controller_extra: &[&str],
+    spy: &mut Spy<JointCommand>,
+    commands: usize,
+) -> (ChildGuard, ChildGuard) {
+    let plant = start("plant_sim", env, scenario, mode, &[]);
+    let controller = start("controller", env, scenario, mode, controller_extra);
+    assert!(
+        spy.until(Duration::from_secs(30), |c| c.len() > commands),
+        "the loop did not start"
+    );
+    (plant, controller)
+}
+
+/// The controller's `timing.json` in `dir`, whose `outcome` must say `want`.
+fn outcome_says(dir: &Path, want: &str) -> serde_json::Value {
+    let timing = json(&dir.join("timing.json"));
+    assert!(
+        timing["outcome"].as_str().unwrap_or("").contains(want),
+        "the outcome says `{want}`: {timing}"
+    );
+    timing
+}
+
+/// The last of `cmds` is the safe stop, with zero torque (the zero-torque
+/// policy); returns it.
+fn ends_with_safe_stop(cmds: &[JointCommand]) -> &JointCommand {
+    let last = cmds.last().expect("commands");
+    assert!(
+        last.flags & command_flags::SAFE_STOP != 0,
+        "the last command is the safe stop: {last:?}"
+    );
+    assert_eq!(last.tau, [0.0, 0.0], "zero-torque policy");
+    last
 }
 
 fn launcher(env: &TestEnv, scenario: &Path, mode: &str, dir: &Path) -> ChildGuard {

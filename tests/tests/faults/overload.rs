@@ -100,13 +100,6 @@ fn overload_on_both_cores_counts_misses_and_triggers_the_safe_stop() {
         t["ticks"].as_u64().unwrap() < 30_000,
         "the run stopped early: {t}"
     );
-    let timing = json(&dir.join("timing.json"));
-    assert!(
-        timing["outcome"]
-            .as_str()
-            .unwrap_or("")
-            .contains("consecutive deadline misses"),
-        "{timing}"
-    );
+    crate::outcome_says(&dir, "consecutive deadline misses");
     assert_nothing_left(&env.prefix);
 }

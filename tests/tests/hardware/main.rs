@@ -20,9 +20,11 @@ mod run_plant;
 mod template;
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 use std::time::Duration;
 
+/// A finished child exited well; its stdout (`test_support::succeeded`).
+use test_support::succeeded as check_success;
 use test_support::{
     assert_nothing_left, bin, json, missing_prerequisite, read_csv, repo_file, scenario_with,
     wait_until, ChildGuard, TestEnv,
@@ -115,17 +117,6 @@ fn controller(env: &TestEnv, scenario: &Path, mode: &str, dir: &Path) -> ChildGu
             .arg("--out")
             .arg(dir),
     )
-}
-
-fn check_success(what: &str, out: &Output) -> String {
-    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
-    assert!(
-        out.status.success(),
-        "{what} failed ({}):\n--- stdout\n{stdout}\n--- stderr\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    stdout
 }
 
 /// Telemetry of every tick reached the logger: log.json and one row per tick.
