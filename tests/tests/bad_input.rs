@@ -54,9 +54,18 @@ fn refused(what: &str, out: &Output, needle: &str, env: &TestEnv) {
     assert_nothing_left(&env.prefix);
 }
 
-fn fnnpid_run(args: &[&str]) -> Output {
-    let mut a = vec!["run"];
-    a.extend_from_slice(args);
+/// `fnnpid run --scenario S --out O --prefix P extra…`.
+fn fnnpid_run(scenario: &str, out: &str, prefix: &str, extra: &[&str]) -> Output {
+    let mut a = vec![
+        "run",
+        "--scenario",
+        scenario,
+        "--out",
+        out,
+        "--prefix",
+        prefix,
+    ];
+    a.extend_from_slice(extra);
     call("fnnpid", &a)
 }
 
@@ -72,15 +81,7 @@ fn unknown_flags_are_refused_by_every_binary() {
         a.push("--frobnicate");
         refused(name, &call(name, &a), "--frobnicate", &env);
     }
-    let out_run = fnnpid_run(&[
-        "--scenario",
-        s,
-        "--out",
-        o,
-        "--prefix",
-        &env.prefix,
-        "--frobnicate",
-    ]);
+    let out_run = fnnpid_run(s, o, &env.prefix, &["--frobnicate"]);
     refused("fnnpid run", &out_run, "--frobnicate", &env);
     assert!(!out.exists(), "no run folder for a bad command line");
 }
@@ -98,41 +99,17 @@ fn conflicting_and_invalid_options_are_refused() {
         a.extend(["--mode", "realtime"]);
         refused(name, &call(name, &a), "--mode", &env);
     }
-    let r = fnnpid_run(&[
-        "--scenario",
+    let r = fnnpid_run(
         s,
-        "--out",
         o,
-        "--prefix",
         &env.prefix,
-        "--mode",
-        "lockstep",
-        "--mode",
-        "realtime",
-    ]);
+        &["--mode", "lockstep", "--mode", "realtime"],
+    );
     refused("fnnpid run --mode twice", &r, "--mode", &env);
     // A mode the launcher does not have, a law that does not exist.
-    let r = fnnpid_run(&[
-        "--scenario",
-        s,
-        "--out",
-        o,
-        "--prefix",
-        &env.prefix,
-        "--mode",
-        "freerun",
-    ]);
+    let r = fnnpid_run(s, o, &env.prefix, &["--mode", "freerun"]);
     refused("fnnpid run --mode freerun", &r, "freerun", &env);
-    let r = fnnpid_run(&[
-        "--scenario",
-        s,
-        "--out",
-        o,
-        "--prefix",
-        &env.prefix,
-        "--controller",
-        "lqr",
-    ]);
+    let r = fnnpid_run(s, o, &env.prefix, &["--controller", "lqr"]);
     refused("fnnpid run --controller lqr", &r, "lqr", &env);
     // A prefix that cannot name a service.
     for name in ["plant_sim", "controller", "logger"] {
@@ -141,7 +118,7 @@ fn conflicting_and_invalid_options_are_refused() {
         refused(name, &call(name, &a), "invalid prefix", &env);
         std::fs::remove_dir_all(&out).unwrap();
     }
-    let r = fnnpid_run(&["--scenario", s, "--out", o, "--prefix", "a/b"]);
+    let r = fnnpid_run(s, o, "a/b", &[]);
     refused("fnnpid run --prefix a/b", &r, "invalid prefix", &env);
     assert!(!out.exists(), "no run folder for a bad command line");
 }
@@ -165,7 +142,7 @@ fn a_bad_scenario_is_refused_by_every_binary_naming_the_key() {
         refused(name, &call(name, &a), "surface.stiffness", &env);
         std::fs::remove_dir_all(&out).unwrap();
     }
-    let r = fnnpid_run(&["--scenario", s, "--out", o, "--prefix", &env.prefix]);
+    let r = fnnpid_run(s, o, &env.prefix, &[]);
     refused("fnnpid run", &r, "surface.stiffness", &env);
     assert!(!out.exists(), "no run folder for a bad scenario");
 }
@@ -183,7 +160,7 @@ fn a_run_folder_that_cannot_be_written_is_refused_before_anything_starts() {
     let under_proc = Path::new("/proc/fnnpid-cannot-exist/run");
     for dir in [under_file.as_path(), under_proc] {
         let d = dir.to_str().unwrap();
-        let r = fnnpid_run(&["--scenario", s, "--out", d, "--prefix", &env.prefix]);
+        let r = fnnpid_run(s, d, &env.prefix, &[]);
         refused("fnnpid run", &r, d, &env);
         let c = call("controller", &base("controller", s, &env.prefix, d));
         refused("controller", &c, "--out", &env);
@@ -198,14 +175,7 @@ fn a_run_folder_that_cannot_be_written_is_refused_before_anything_starts() {
         std::fs::create_dir_all(&ro).unwrap();
         std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
         let d = ro.join("run");
-        let r = fnnpid_run(&[
-            "--scenario",
-            s,
-            "--out",
-            d.to_str().unwrap(),
-            "--prefix",
-            &env.prefix,
-        ]);
+        let r = fnnpid_run(s, d.to_str().unwrap(), &env.prefix, &[]);
         refused("fnnpid run (read-only parent)", &r, "run", &env);
     }
 }

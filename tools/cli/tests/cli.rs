@@ -43,6 +43,22 @@ fn is_png(p: &Path) -> bool {
     std::fs::read(p).is_ok_and(|b| b.starts_with(b"\x89PNG\r\n\x1a\n") && b.len() > 1000)
 }
 
+/// Every one of `names` in `dir` is a PNG image.
+fn assert_pngs(dir: &Path, names: &[&str]) {
+    for png in names {
+        assert!(is_png(&dir.join(png)), "{png} is a PNG");
+    }
+}
+
+/// Runs `fnnpid report` on the run folders `runs` into `rep`; it must succeed.
+fn report(runs: &[&Path], rep: &Path) {
+    let mut args = vec!["report".to_string()];
+    args.extend(runs.iter().map(|r| r.display().to_string()));
+    args.extend(["--out".to_string(), rep.display().to_string()]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    assert_ok(&fnnpid(&args), "fnnpid report");
+}
+
 /// Runs `fnnpid sim` on the paper scenario into `dir`.
 fn sim(dir: &Path, controller: &str) {
     let out = fnnpid(&[
@@ -337,14 +353,15 @@ fn surface_writes_csv_and_png() {
     }
     assert_eq!((rows[0][0], rows[0][1]), (-3.0, -3.0));
     assert_eq!((rows[440][0], rows[440][1]), (3.0, 3.0));
-    for png in [
-        "fig06_surfaces.png",
-        "fig06_dkp_3d.png",
-        "fig06_dki_3d.png",
-        "fig06_dkd_3d.png",
-    ] {
-        assert!(is_png(&dir.join(png)), "{png} is a PNG");
-    }
+    assert_pngs(
+        &dir,
+        &[
+            "fig06_surfaces.png",
+            "fig06_dkp_3d.png",
+            "fig06_dki_3d.png",
+            "fig06_dkd_3d.png",
+        ],
+    );
 }
 
 #[test]
@@ -354,22 +371,16 @@ fn report_on_sim_folders_writes_figures_and_table() {
     sim(&pid, "pid");
     sim(&fnn, "fnn-pid");
     let rep = tmp.path().join("report");
-    let out = fnnpid(&[
-        "report",
-        &pid.display().to_string(),
-        &fnn.display().to_string(),
-        "--out",
-        &rep.display().to_string(),
-    ]);
-    assert_ok(&out, "fnnpid report");
-    for png in [
-        "fig07_force.png",
-        "fig08_force_error.png",
-        "fig09_tracking.png",
-        "fig10_tracking_error.png",
-    ] {
-        assert!(is_png(&rep.join(png)), "{png} is a PNG");
-    }
+    report(&[&pid, &fnn], &rep);
+    assert_pngs(
+        &rep,
+        &[
+            "fig07_force.png",
+            "fig08_force_error.png",
+            "fig09_tracking.png",
+            "fig10_tracking_error.png",
+        ],
+    );
     // No disturbance and no timing in sim runs: those figures are skipped, and said so.
     assert!(!rep.join("fig11_disturbance_xy.png").exists());
     let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
@@ -434,21 +445,16 @@ fn report_draws_disturbance_and_lateness_when_present() {
     write_timing_hlog(&dir.join(runfolder::TIMING_HLOG_FILE));
 
     let rep = tmp.path().join("report");
-    let out = fnnpid(&[
-        "report",
-        &dir.display().to_string(),
-        "--out",
-        &rep.display().to_string(),
-    ]);
-    assert_ok(&out, "fnnpid report");
-    for png in [
-        "fig07_force.png",
-        "fig11_disturbance_xy.png",
-        "fig12_disturbance_force.png",
-        "lateness_percentiles.png",
-    ] {
-        assert!(is_png(&rep.join(png)), "{png} is a PNG");
-    }
+    report(&[&dir], &rep);
+    assert_pngs(
+        &rep,
+        &[
+            "fig07_force.png",
+            "fig11_disturbance_xy.png",
+            "fig12_disturbance_force.png",
+            "lateness_percentiles.png",
+        ],
+    );
     let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
     assert!(md.contains("## Loop timing"), "{md}");
     assert!(
