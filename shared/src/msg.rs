@@ -5,13 +5,17 @@
 //! another version (or another layout) is refused when it opens the service.
 //! Sizes and offsets are asserted in `shared/tests/msg_layout.rs` and documented
 //! in `docs/CONTRACT.md`; change one and the other must follow (and
-//! [`CONTRACT_VERSION`] must go up).
+//! [`CONTRACT_VERSION`] must go up). Their exact bytes, for a transport
+//! other than iceoryx2, are `as_bytes` / `from_bytes` (`msg/bytes.rs`).
 //!
 //! Conventions: SI units, world frame (x right, y up, joint 1 at the origin),
 //! angles counter-clockwise positive, timestamps are `CLOCK_MONOTONIC`
 //! nanoseconds of the machine, `tick` counts control periods from 0.
 
 use iceoryx2::prelude::ZeroCopySend;
+
+mod bytes;
+pub use bytes::DecodeError;
 
 /// Version of the contract; part of every type name.
 pub const CONTRACT_VERSION: u32 = 1;
