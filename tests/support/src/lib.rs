@@ -165,6 +165,12 @@ impl ChildGuard {
         self.child.as_ref().map(Child::id).unwrap_or(0)
     }
 
+    /// The child's stdout, to read its lines while it runs (the output of
+    /// [`ChildGuard::wait_output`] then has no stdout).
+    pub fn take_stdout(&mut self) -> Option<std::process::ChildStdout> {
+        self.child.as_mut().and_then(|c| c.stdout.take())
+    }
+
     /// Sends `sig` to the child.
     pub fn signal(&self, sig: i32) {
         // SAFETY: kill(2) with a pid we own and have not reaped yet.

@@ -88,6 +88,8 @@ enum Command {
     Soak(tools::soak::SoakArgs),
     /// Measure latency against cyclictest, bare iceoryx2 and Unix sockets; write bench.json.
     Bench(bench::BenchArgs),
+    /// Republish a run's state, command and telemetry on Zenoh (read-only; loopback by default).
+    Bridge(bridge::BridgeArgs),
 }
 
 #[derive(Debug, Args)]
@@ -217,6 +219,7 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Replay(a) => tools::replay::run(&a),
         Command::Soak(a) => tools::soak::run(&a),
         Command::Bench(a) => bench::run(&a),
+        Command::Bridge(a) => Ok(bridge::run(&a)?),
     }
 }
 
@@ -234,6 +237,9 @@ fn exit_status(e: &anyhow::Error) -> u8 {
         }
         if let Some(ResultsError::Scenario(_)) = c.downcast_ref::<ResultsError>() {
             return 2;
+        }
+        if let Some(b) = c.downcast_ref::<bridge::BridgeError>() {
+            return if b.is_input() { 2 } else { 1 };
         }
     }
     1

@@ -112,6 +112,47 @@ pub struct LogSummary {
     pub safe_stop_tick: Option<u64>,
     /// How the run ended.
     pub end: EndReason,
+    /// Set when the run came through a bridge forwarding every N-th tick
+    /// only (`fnnpid bridge --every N`, N > 1): how many of `ticks_lost` were
+    /// never sent. Absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub decimation: Option<Decimation>,
+}
+
+/// The ticks a decimating bridge did not send (a part of `ticks_lost`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Decimation {
+    /// The bridge's `--every`: it sent the ticks that are multiples of it, and
+    /// the last tick.
+    pub every: u64,
+    /// Lost ticks that the bridge did not send (not a multiple of `every`,
+    /// not the last tick); `ticks_lost - ticks_not_sent` were really lost.
+    pub ticks_not_sent: u64,
+}
+
+impl Decimation {
+    /// The ticks of `gaps` that a bridge with `--every every` did not send in
+    /// a run of `ticks` ticks.
+    pub fn of(every: u64, ticks: u64, gaps: &[Gap]) -> Self {
+        let every = every.max(1);
+        let last = ticks.checked_sub(1);
+        let not_sent = gaps
+            .iter()
+            .map(|g| {
+                // Multiples of `every` in [first, last]: all sent.
+                let upto = |t: u64| t / every + 1; // multiples in [0, t]
+                let below = g.first_tick.checked_sub(1).map_or(0, upto);
+                let multiples = upto(g.last_tick) - below;
+                let final_tick = last
+                    .is_some_and(|l| (g.first_tick..=g.last_tick).contains(&l) && l % every != 0);
+                g.count - multiples - u64::from(final_tick)
+            })
+            .sum();
+        Self {
+            every,
+            ticks_not_sent: not_sent,
+        }
+    }
 }
 
 /// Joins the three streams of one run and writes the logger's files.
@@ -131,6 +172,7 @@ pub struct Logger {
     ticks_csv: TicksWriter,
     telemetry_csv: CsvFile,
     line: String,
+    every: u64,
 }
 
 impl Logger {
@@ -152,7 +194,15 @@ impl Logger {
             ticks_csv: RunFolder::create(dir)?.ticks_writer()?,
             telemetry_csv: CsvFile::create(dir.join("telemetry.csv"), TELEMETRY_COLUMNS)?,
             line: String::with_capacity(1024),
+            every: 1,
         })
+    }
+
+    /// The run comes through a bridge forwarding every `every`-th tick only:
+    /// `log.json` then tells the ticks not sent from the ticks lost
+    /// ([`Decimation`]). 1 (the default) is every tick.
+    pub fn decimated_by(&mut self, every: u64) {
+        self.every = every.max(1);
     }
 
     /// True once the telemetry of the last tick has been seen.
@@ -309,6 +359,8 @@ impl Logger {
             },
             safe_stop_tick: self.safe_stop,
             end,
+            decimation: (self.every > 1)
+                .then(|| Decimation::of(self.every, self.ticks, &self.telemetry.gaps)),
         };
         let mut gaps = CsvFile::create(self.dir.join("gaps.csv"), "first_tick,last_tick,count")?;
         for g in &summary.gaps {

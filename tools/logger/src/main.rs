@@ -14,8 +14,16 @@
 //! SIGTERM / SIGINT after draining what is buffered (`end = "signal"`). It
 //! exits 0 in all four cases, 2 on bad input, 1 on an error.
 //!
+//! With `--zenoh ENDPOINT` it logs a run bridged by `fnnpid bridge` instead
+//! (`source::Remote`): the same files and the same accounting, ticks the
+//! bridge did not send (`--every N`) or lost written as gaps, and the
+//! bridge's end-of-run signal (its token withdrawn) ending it like a silent
+//! controller (`end = "controller-gone"`) unless the last tick or a safe stop
+//! came first.
+//!
 //! ```text
 //! logger --scenario run/scenario.toml --prefix fnnpid-demo --out run [--mode lockstep|realtime|triggered]
+//! logger --scenario run/scenario.toml --prefix fnnpid-demo --out run --zenoh tcp/127.0.0.1:7447
 //! ```
 
 use std::path::PathBuf;
@@ -25,6 +33,10 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use clap::Parser;
 use logger::{end_reason, Logger, SAFE_STOP_GRACE_MS};
+use shared::feed::Feed;
+use source::Source;
+
+mod source;
 use shared::msg::{JointCommand, PlantState, Telemetry};
 use shared::process::Usage;
 use shared::services::{self, Service};
@@ -49,10 +61,12 @@ struct Args {
     /// works the same in every mode.
     #[arg(long, value_enum)]
     mode: Option<Mode>,
+    /// Log a run bridged to Zenoh (`fnnpid bridge`) instead, through the
+    /// bridge at ENDPOINT (e.g. `tcp/127.0.0.1:7447`); `--mode` does not apply.
+    #[arg(long, value_name = "ENDPOINT", conflicts_with = "mode")]
+    zenoh: Option<String>,
 }
 
-/// Samples taken from one subscriber per pass, so no stream starves the others.
-const BATCH: usize = 4096;
 /// Sleep between passes that found nothing.
 const IDLE: Duration = Duration::from_micros(500);
 
@@ -77,65 +91,21 @@ fn run(args: &Args) -> Result<()> {
     let ticks = scenario.ticks();
     let mut log = Logger::create(&args.out, ticks).map_err(|e| Usage(e.to_string()))?;
 
-    let node = services::node("logger")?;
-    // The services' size depends on the mode. Existing services are taken as
-    // they are; missing ones are created for `--mode` (default: on a clock).
-    let lockstep = args.mode == Some(Mode::Lockstep);
-    let asked = scenario.runtime.logger_buffer_for(lockstep);
-    let prefix = args.prefix.as_str();
-    let state_service =
-        services::open_observer::<PlantState>(&node, prefix, Service::State, asked)?;
-    let command_service =
-        services::open_observer::<JointCommand>(&node, prefix, Service::Command, asked)?;
-    let telemetry_service =
-        services::open_observer::<Telemetry>(&node, prefix, Service::Telemetry, asked)?;
-    let buffer = services::max_buffer(&state_service)
-        .min(services::max_buffer(&command_service))
-        .min(services::max_buffer(&telemetry_service));
-    let state = services::subscriber(&state_service, prefix, Service::State, buffer)?;
-    let command = services::subscriber(&command_service, prefix, Service::Command, buffer)?;
-    let telemetry = services::subscriber(&telemetry_service, prefix, Service::Telemetry, buffer)?;
-    println!(
-        "logger: ready: prefix {} ticks {ticks} buffer {buffer}",
-        args.prefix
-    );
-
-    // One pass drains up to BATCH samples of each stream; returns how many
-    // in all, and how many of them were telemetry.
-    let pass = |log: &mut Logger| -> Result<(usize, usize)> {
-        let mut n = 0;
-        for _ in 0..BATCH {
-            match state
-                .receive()
-                .map_err(|e| anyhow::anyhow!("state: {e:?}"))?
-            {
-                Some(s) => log.on_state(&s)?,
-                None => break,
-            }
-            n += 1;
+    let mut source: Box<dyn Source> = match &args.zenoh {
+        Some(endpoint) => {
+            let feed = bridge::ZenohFeed::new(std::slice::from_ref(endpoint), &args.prefix)
+                .map_err(|e| match e.is_input() {
+                    true => anyhow::Error::from(Usage(e.to_string())),
+                    false => e.into(),
+                })?;
+            println!(
+                "logger: ready: prefix {} ticks {ticks} via {}",
+                args.prefix,
+                feed.describe()
+            );
+            Box::new(source::Remote(feed))
         }
-        for _ in 0..BATCH {
-            match command
-                .receive()
-                .map_err(|e| anyhow::anyhow!("command: {e:?}"))?
-            {
-                Some(c) => log.on_command(&c)?,
-                None => break,
-            }
-            n += 1;
-        }
-        let mut tele = 0;
-        for _ in 0..BATCH {
-            match telemetry
-                .receive()
-                .map_err(|e| anyhow::anyhow!("telemetry: {e:?}"))?
-            {
-                Some(t) => log.on_telemetry(&t)?,
-                None => break,
-            }
-            tele += 1;
-        }
-        Ok((n + tele, tele))
+        None => Box::new(ipc_source(args, &scenario, ticks)?),
     };
 
     let mut safe_stop_seen: Option<Instant> = None;
@@ -144,7 +114,7 @@ fn run(args: &Args) -> Result<()> {
     let silence_limit = logger::controller_silence_limit(scenario.runtime.lockstep_timeout_ms);
     let mut last_telemetry: Option<Instant> = None;
     let end = loop {
-        let (n, tele) = pass(&mut log)?;
+        let (n, tele) = source.pass(&mut log)?;
         if tele > 0 {
             last_telemetry = Some(Instant::now());
         }
@@ -162,11 +132,14 @@ fn run(args: &Args) -> Result<()> {
             safe_stop_seen = Some(Instant::now());
         }
         let safe_stop_for = safe_stop_seen.map(|t| t.elapsed());
+        // A bridged run whose bridge withdrew its token has nothing more to
+        // send: as a silent controller, unless a rule above ends it first.
+        let gone = silent || source.ended();
         if let Some(end) = end_reason(
             log.saw_last_tick(),
             shared::signal::stop_requested(),
             safe_stop_for,
-            silent,
+            gone,
         ) {
             break end;
         }
@@ -176,7 +149,8 @@ fn run(args: &Args) -> Result<()> {
     };
     // Drain what is still buffered (the last state and command, or everything
     // that arrived before the stop request).
-    while pass(&mut log)?.0 > 0 {}
+    while source.pass(&mut log)?.0 > 0 {}
+    log.decimated_by(source.every());
     let summary = log.finish(end).context("writing the run folder")?;
     println!(
         "logger: {} ticks logged, {} lost in {} gaps, {} incomplete rows (end: {})",
@@ -190,4 +164,35 @@ fn run(args: &Args) -> Result<()> {
             .unwrap_or_default()
     );
     Ok(())
+}
+
+/// Opens the run's services (created for `--mode` if missing) and subscribes
+/// to the three with their largest buffer.
+fn ipc_source(args: &Args, scenario: &Scenario, ticks: u64) -> Result<source::Ipc> {
+    let node = services::node("logger")?;
+    // The services' size depends on the mode. Existing services are taken as
+    // they are; missing ones are created for `--mode` (default: on a clock).
+    let lockstep = args.mode == Some(Mode::Lockstep);
+    let asked = scenario.runtime.logger_buffer_for(lockstep);
+    let prefix = args.prefix.as_str();
+    let state_service =
+        services::open_observer::<PlantState>(&node, prefix, Service::State, asked)?;
+    let command_service =
+        services::open_observer::<JointCommand>(&node, prefix, Service::Command, asked)?;
+    let telemetry_service =
+        services::open_observer::<Telemetry>(&node, prefix, Service::Telemetry, asked)?;
+    let buffer = services::max_buffer(&state_service)
+        .min(services::max_buffer(&command_service))
+        .min(services::max_buffer(&telemetry_service));
+    let source = source::Ipc {
+        state: services::subscriber(&state_service, prefix, Service::State, buffer)?,
+        command: services::subscriber(&command_service, prefix, Service::Command, buffer)?,
+        telemetry: services::subscriber(&telemetry_service, prefix, Service::Telemetry, buffer)?,
+        _node: node,
+    };
+    println!(
+        "logger: ready: prefix {} ticks {ticks} buffer {buffer}",
+        args.prefix
+    );
+    Ok(source)
 }

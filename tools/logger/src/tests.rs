@@ -237,3 +237,48 @@ fn a_silent_controller_ends_the_run_unless_a_stronger_reason_holds() {
         serde_json::json!("controller-gone")
     );
 }
+
+#[test]
+fn a_decimated_run_tells_the_ticks_not_sent_from_the_ticks_lost() {
+    let dir = tempfile::tempdir().unwrap();
+    let ticks = 25;
+    let mut log = Logger::create(dir.path(), ticks).unwrap();
+    log.decimated_by(10);
+    // A bridge with --every 10 sends 0, 10, 20 and the last tick (24); 10 is
+    // lost on the way.
+    for k in [0, 20, 24] {
+        log.on_state(&state(k)).unwrap();
+        log.on_telemetry(&tel(k)).unwrap();
+    }
+    let s = log.finish(EndReason::LastTick).unwrap();
+    assert_eq!(s.ticks_logged + s.ticks_lost, ticks);
+    assert_eq!(s.ticks_logged, 3);
+    let d = s.decimation.expect("decimation");
+    assert_eq!(d.every, 10);
+    // 22 lost, of which tick 10 was sent: 21 not sent.
+    assert_eq!(s.ticks_lost, 22);
+    assert_eq!(d.ticks_not_sent, 21);
+    let json = std::fs::read_to_string(dir.path().join("log.json")).unwrap();
+    assert!(json.contains("\"ticks_not_sent\": 21"), "{json}");
+
+    // Not decimated: no such field.
+    let dir = tempfile::tempdir().unwrap();
+    let log = Logger::create(dir.path(), 5).unwrap();
+    let s = log.finish(EndReason::Signal).unwrap();
+    assert_eq!(s.decimation, None);
+    let json = std::fs::read_to_string(dir.path().join("log.json")).unwrap();
+    assert!(!json.contains("decimation"), "{json}");
+    // The final tick lost inside a gap counts as lost, not as not sent.
+    let gaps = [Gap {
+        first_tick: 21,
+        last_tick: 24,
+        count: 4,
+    }];
+    assert_eq!(Decimation::of(10, 25, &gaps).ticks_not_sent, 3);
+    let gaps = [Gap {
+        first_tick: 0,
+        last_tick: 9,
+        count: 10,
+    }];
+    assert_eq!(Decimation::of(10, 100, &gaps).ticks_not_sent, 9);
+}

@@ -48,6 +48,12 @@ pub struct RunArgs {
         allow_hyphen_values = true
     )]
     pub plant_args: Vec<String>,
+    /// Observers of the run's state (`fnnpid bridge`, `fnnpid monitor`) the
+    /// plant waits for, beyond the controller and the logger, before its first
+    /// state: start them first and they miss no tick. The `state` service
+    /// takes 4 subscribers, so at most 2.
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = clap::value_parser!(u8).range(0..=2))]
+    pub wait_observers: u8,
 }
 
 /// Files a run writes into its folder; an earlier run's are replaced.

@@ -111,10 +111,11 @@ pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) 
     // joins while the loop runs).
     let progress = Progress::new(plan, args.mode);
     let loop_start = Instant::now();
-    // The plant writes no files; it starts once the controller and the logger
-    // subscribe to its state.
+    // The plant writes no files; it starts once the controller, the logger
+    // and `--wait-observers` observers subscribe to its state.
     let p = &plan.plant;
-    let wait = ["--wait-subscribers".to_string(), "2".to_string()];
+    let subscribers = 2 + usize::from(args.wait_observers);
+    let wait = ["--wait-subscribers".to_string(), subscribers.to_string()];
     let pair = place.pair.as_deref();
     let plant_args = (&p.args[..], p.mode(args.mode), &wait[..]);
     kids.plant = Some(spawner.spawn(p.name(), &p.exe, plant_args, pair)?);

@@ -1,0 +1,112 @@
+//! The key expressions of a bridged run, its liveliness token, and what
+//! `--every N` forwards.
+//!
+//! * `fnnpid/<prefix>/state`, `fnnpid/<prefix>/command`,
+//!   `fnnpid/<prefix>/telemetry`: one Zenoh sample per forwarded message, its
+//!   payload the message's exact bytes;
+//! * `fnnpid/<prefix>/bridge/every/<N>`: a liveliness token the bridge holds
+//!   while it bridges the run (declared before its first sample, undeclared
+//!   after its last, dropped by Zenoh when the bridge's session dies). Its
+//!   disappearance is the far side's end-of-run signal; `<N>` is the
+//!   decimation, so a remote logger can tell the ticks not sent from the ticks
+//!   lost.
+
+use shared::feed::Message;
+use shared::msg::{command_flags, telemetry_flags};
+use shared::services::Service;
+
+/// First chunk of every key of the project.
+pub const ROOT: &str = "fnnpid";
+
+/// The key of `service` of run `prefix`: `fnnpid/<prefix>/<suffix>`.
+pub fn data(prefix: &str, service: Service) -> String {
+    format!("{ROOT}/{prefix}/{}", service.suffix())
+}
+
+/// The liveliness token of a bridge of run `prefix` forwarding every
+/// `every`-th tick.
+pub fn token(prefix: &str, every: u64) -> String {
+    format!("{ROOT}/{prefix}/bridge/every/{every}")
+}
+
+/// What a far side subscribes to for the tokens of run `prefix`.
+pub fn tokens(prefix: &str) -> String {
+    format!("{ROOT}/{prefix}/bridge/**")
+}
+
+/// The decimation in a token key of [`token`], if it is one.
+pub fn every_of(token_key: &str) -> Option<u64> {
+    let n: u64 = token_key.rsplit_once("/every/")?.1.parse().ok()?;
+    (n >= 1).then_some(n)
+}
+
+/// The stream of a message.
+pub fn service_of(m: &Message) -> Service {
+    match m {
+        Message::State(_) => Service::State,
+        Message::Command(_) => Service::Command,
+        Message::Telemetry(_) => Service::Telemetry,
+    }
+}
+
+/// Is `m` forwarded by a bridge with `--every every`? A message whose `tick`
+/// is a multiple of `every` is; so is, whatever its tick, the last telemetry
+/// of the run (`FINAL`) and a command flagged `SAFE_STOP` or `FINAL`, so the
+/// far side sees how the run ended. `every = 1` forwards everything.
+pub fn forwarded(m: &Message, every: u64) -> bool {
+    let every = every.max(1);
+    match m {
+        Message::State(s) => s.tick % every == 0,
+        Message::Command(c) => {
+            c.tick % every == 0 || c.flags & (command_flags::SAFE_STOP | command_flags::FINAL) != 0
+        }
+        Message::Telemetry(t) => t.tick % every == 0 || t.flags & telemetry_flags::FINAL != 0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared::msg::{JointCommand, PlantState, Telemetry};
+
+    #[test]
+    fn keys_and_tokens() {
+        assert_eq!(data("run-1", Service::Telemetry), "fnnpid/run-1/telemetry");
+        assert_eq!(data("run-1", Service::State), "fnnpid/run-1/state");
+        assert_eq!(token("run-1", 10), "fnnpid/run-1/bridge/every/10");
+        assert_eq!(every_of(&token("run-1", 10)), Some(10));
+        assert_eq!(every_of("fnnpid/run-1/bridge/every/0"), None);
+        assert_eq!(every_of("fnnpid/run-1/bridge"), None);
+    }
+
+    #[test]
+    fn every_n_forwards_the_multiples_and_the_end_of_the_run() {
+        let tele = |tick, flags| {
+            Message::Telemetry(Telemetry {
+                tick,
+                flags,
+                ..Telemetry::default()
+            })
+        };
+        let cmd = |tick, flags| {
+            Message::Command(JointCommand {
+                tick,
+                flags,
+                ..JointCommand::default()
+            })
+        };
+        let kept: Vec<u64> = (0..25).filter(|&k| forwarded(&tele(k, 0), 10)).collect();
+        assert_eq!(kept, [0, 10, 20]);
+        assert!(forwarded(&tele(23, telemetry_flags::FINAL), 10));
+        assert!(forwarded(&cmd(23, command_flags::SAFE_STOP), 10));
+        assert!(!forwarded(&cmd(23, command_flags::SATURATED), 10));
+        assert!(!forwarded(
+            &Message::State(PlantState {
+                tick: 5,
+                ..PlantState::default()
+            }),
+            10
+        ));
+        assert!((0..25).all(|k| forwarded(&tele(k, 0), 1)));
+    }
+}

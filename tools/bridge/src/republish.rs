@@ -1,0 +1,279 @@
+//! The bridge: reads one run with an [`IpcFeed`] and puts every forwarded
+//! message's exact bytes on its Zenoh key ([`keys::data`]).
+//!
+//! Read-only by construction: it holds no iceoryx2 publisher and declares no
+//! Zenoh subscriber, so nothing from the network has a way into the run's
+//! services. Its iceoryx2 subscriptions are those of any observer: taken after
+//! the start-up handshake (`state` last, so a plant told to wait for one more
+//! subscriber waits for the bridge's three), safe overflow, so a slow network
+//! makes the bridge lose samples, never the loop wait. Zenoh publishers are
+//! reliable with `CongestionControl::Block` (a slow far side slows the bridge,
+//! whose own iceoryx2 buffer then overflows: lost ticks, accounted as gaps on
+//! the far side) and express (no batching: each sample leaves at once).
+//!
+//! It polls its feed every [`POLL`] when there was nothing, holds the run's
+//! liveliness token ([`keys::token`]) from start to end, and exits when the
+//! controller's publishers are gone (after [`LINGER`], so its last samples
+//! leave before the token goes) or on SIGINT / SIGTERM / SIGHUP.
+
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use shared::feed::{Feed, FeedStatus, IpcFeed, Message};
+use shared::services::{self, Service};
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::Publisher;
+use zenoh::qos::CongestionControl;
+use zenoh::{Session, Wait};
+
+use crate::{keys, session, BridgeError};
+
+/// Sleep of the bridge's loop after a pass that found nothing: the largest
+/// delay it adds to a sample (the mean is half of it).
+pub const POLL: Duration = Duration::from_micros(250);
+/// How long the bridge waits after the run ended before it withdraws its
+/// token and closes, so its last samples reach the far side first.
+pub const LINGER: Duration = Duration::from_millis(200);
+/// Receive buffer of the bridge's iceoryx2 subscriptions (samples; capped at
+/// the services' largest): 2 s at 1 kHz of a stalled network.
+pub const BUFFER: usize = 2048;
+
+/// Arguments of `fnnpid bridge`.
+#[derive(Debug, Clone, clap::Args)]
+#[command(
+    after_help = "Example:\n  fnnpid bridge --prefix fnnpid-demo --every 10\n\n\
+Republishes fnnpid/<prefix>/{state,command,telemetry} (docs/CONTRACT.md, \"The run on Zenoh\").\n\
+Multicast scouting and gossip are off: it talks only to the endpoints named."
+)]
+pub struct BridgeArgs {
+    /// Service prefix of the run to bridge.
+    #[arg(long)]
+    pub prefix: String,
+    /// Endpoint to listen on (repeat for more); the far side connects here.
+    #[arg(long, value_name = "ENDPOINT", default_values_t = [session::DEFAULT_LISTEN.to_string()])]
+    pub listen: Vec<String>,
+    /// Endpoint to connect to (repeat for more), e.g. a far side listening.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub connect: Vec<String>,
+    /// Forward every N-th tick only (tick % N == 0; the run's last telemetry
+    /// and a safe-stop command always), for slow links.
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    pub every: u64,
+}
+
+/// What one bridge did, per stream (`[state, command, telemetry]`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Bridged {
+    /// Messages read from the run.
+    pub received: [u64; 3],
+    /// Messages put on Zenoh.
+    pub forwarded: [u64; 3],
+}
+
+fn index(s: Service) -> usize {
+    match s {
+        Service::State => 0,
+        Service::Command => 1,
+        Service::Telemetry => 2,
+    }
+}
+
+/// A bridge of one run: the feed, the session, a publisher per stream and
+/// the token.
+pub struct Bridge {
+    feed: IpcFeed,
+    every: u64,
+    publishers: [Publisher<'static>; 3],
+    token: Option<LivelinessToken>,
+    counts: Bridged,
+    // Dropped last.
+    session: Session,
+}
+
+impl Bridge {
+    /// Opens the session (listening on `listen`, connecting to `connect`),
+    /// declares the publishers and the token of run `prefix`, and the feed.
+    pub fn open(
+        prefix: &str,
+        listen: &[String],
+        connect: &[String],
+        every: u64,
+    ) -> Result<Self, BridgeError> {
+        services::validate_prefix(prefix).map_err(BridgeError::Input)?;
+        if every == 0 {
+            return Err(BridgeError::Input("--every must be 1 or more".into()));
+        }
+        let session = session::open(listen, connect)?;
+        let publisher = |s: Service| {
+            let key = keys::data(prefix, s);
+            session
+                .declare_publisher(key.clone())
+                .congestion_control(CongestionControl::Block)
+                .express(true)
+                .wait()
+                .map_err(|e| BridgeError::zenoh(format!("publisher on `{key}`"), e))
+        };
+        let publishers = [
+            publisher(Service::State)?,
+            publisher(Service::Command)?,
+            publisher(Service::Telemetry)?,
+        ];
+        let key = keys::token(prefix, every);
+        let token = session
+            .liveliness()
+            .declare_token(key.clone())
+            .wait()
+            .map_err(|e| BridgeError::zenoh(format!("liveliness token `{key}`"), e))?;
+        // State last: see the module's doc.
+        let wanted = [Service::Telemetry, Service::Command, Service::State];
+        let feed = IpcFeed::new("bridge", prefix, &wanted, BUFFER)?;
+        Ok(Self {
+            feed,
+            every,
+            publishers,
+            token: Some(token),
+            counts: Bridged::default(),
+            session,
+        })
+    }
+
+    /// Moves what the run published since the last call onto Zenoh; returns
+    /// how many messages were read.
+    pub fn pass(&mut self) -> Result<usize, BridgeError> {
+        let (every, publishers, counts) = (self.every, &self.publishers, &mut self.counts);
+        let mut failed = None;
+        let n = self.feed.drain(&mut |m: Message| {
+            let i = index(keys::service_of(&m));
+            counts.received[i] += 1;
+            if failed.is_some() || !keys::forwarded(&m, every) {
+                return;
+            }
+            let bytes = match &m {
+                Message::State(s) => s.as_bytes(),
+                Message::Command(c) => c.as_bytes(),
+                Message::Telemetry(t) => t.as_bytes(),
+            };
+            match publishers[i].put(bytes).wait() {
+                Ok(()) => counts.forwarded[i] += 1,
+                Err(e) => failed = Some(e.to_string()),
+            }
+        })?;
+        match failed {
+            Some(e) => Err(BridgeError::zenoh("put", e)),
+            None => Ok(n),
+        }
+    }
+
+    /// Where the run is.
+    pub fn status(&mut self) -> FeedStatus {
+        self.feed.status()
+    }
+
+    /// Which streams (`[state, command, telemetry]`) have a Zenoh subscriber.
+    pub fn subscribed(&self) -> Result<[bool; 3], BridgeError> {
+        let mut out = [false; 3];
+        for (o, p) in out.iter_mut().zip(&self.publishers) {
+            *o = p
+                .matching_status()
+                .wait()
+                .map(|m| m.matching())
+                .map_err(|e| BridgeError::zenoh("matching status", e))?;
+        }
+        Ok(out)
+    }
+
+    /// What was bridged so far.
+    pub fn counts(&self) -> Bridged {
+        self.counts
+    }
+
+    /// Withdraws the token (the far side's end of the run) after [`LINGER`]
+    /// and closes the session; returns what was bridged.
+    pub fn close(mut self) -> Result<Bridged, BridgeError> {
+        std::thread::sleep(LINGER);
+        if let Some(t) = self.token.take() {
+            t.undeclare()
+                .wait()
+                .map_err(|e| BridgeError::zenoh("withdrawing the token", e))?;
+        }
+        // Let the withdrawal leave before the links close.
+        std::thread::sleep(LINGER);
+        self.session
+            .close()
+            .wait()
+            .map_err(|e| BridgeError::zenoh("closing the session", e))?;
+        Ok(self.counts)
+    }
+}
+
+/// `fnnpid bridge`: bridges the run until it ends (exit 0) or a stop signal
+/// (exit 128 + signal). Bad arguments are [`BridgeError::Input`] or
+/// [`BridgeError::Endpoint`] (exit 2 in the CLI).
+pub fn run(args: &BridgeArgs) -> Result<ExitCode, BridgeError> {
+    shared::signal::install(&shared::signal::TERMINAL_STOP_SIGNALS);
+    for e in args.listen.iter().chain(&args.connect) {
+        session::endpoint(e)?;
+    }
+    let mut bridge = Bridge::open(&args.prefix, &args.listen, &args.connect, args.every)?;
+    println!(
+        "bridge: prefix {p} listening on [{}] connecting to [{}] every {}; keys {}/{p}/{{state,command,telemetry}}; waiting for the run",
+        args.listen.join(", "),
+        args.connect.join(", "),
+        args.every,
+        keys::ROOT,
+        p = args.prefix,
+    );
+    let mut live = false;
+    let mut subscribed = [false; 3];
+    let mut looked = Instant::now();
+    loop {
+        let n = bridge.pass()?;
+        if looked.elapsed() >= IpcFeed::RETRY {
+            looked = Instant::now();
+            let now = bridge.subscribed()?;
+            for (i, s) in [Service::State, Service::Command, Service::Telemetry]
+                .into_iter()
+                .enumerate()
+            {
+                if now[i] != subscribed[i] {
+                    let what = if now[i] { "a" } else { "no" };
+                    println!(
+                        "bridge: {what} subscriber of {}",
+                        keys::data(&args.prefix, s)
+                    );
+                }
+            }
+            subscribed = now;
+        }
+        match bridge.status() {
+            FeedStatus::Live if !live => {
+                live = true;
+                println!("bridge: the run is live");
+            }
+            FeedStatus::Ended => break,
+            _ => {}
+        }
+        if shared::signal::stop_requested() {
+            break;
+        }
+        if n == 0 {
+            std::thread::sleep(POLL);
+        }
+    }
+    let c = bridge.close()?;
+    println!(
+        "bridge: forwarded {} state, {} command, {} telemetry samples (of {}, {}, {} read)",
+        c.forwarded[0], c.forwarded[1], c.forwarded[2], c.received[0], c.received[1], c.received[2]
+    );
+    Ok(match shared::signal::stop_signal() {
+        Some(sig) => ExitCode::from(shared::signal::exit_code(sig)),
+        None => ExitCode::SUCCESS,
+    })
+}
+
+impl BridgeError {
+    /// Is it about what the user gave (exit code 2)?
+    pub fn is_input(&self) -> bool {
+        matches!(self, BridgeError::Input(_) | BridgeError::Endpoint { .. })
+    }
+}

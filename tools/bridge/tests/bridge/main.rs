@@ -1,0 +1,157 @@
+//! `fnnpid bridge` end to end, on loopback only: a realtime run of a short
+//! paper-derived scenario with a bridge attached, and on the far side a
+//! Python subscriber that is the example of `docs/CONTRACT.md` itself, the
+//! remote logger (`logger --zenoh`), and a Zenoh publisher trying to get into
+//! the run. Each test has its own prefix and its own free port.
+//!
+//! Needs the workspace binaries (`cargo test --workspace --release` builds
+//! them) and Python with `eclipse-zenoh` (`python/requirements.txt`; missing
+//! under `CI=true` is a failure).
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use test_support::{bin, missing_prerequisite, repo_file, wait_until, ChildGuard, TestEnv};
+
+mod isolation;
+mod remote;
+
+/// A port of 127.0.0.1 free now (bound, then released).
+fn free_port() -> u16 {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind 127.0.0.1:0");
+    l.local_addr().expect("local address").port()
+}
+
+/// A child whose stdout lines are collected while it runs.
+struct Watched {
+    child: ChildGuard,
+    lines: Arc<Mutex<Vec<String>>>,
+}
+
+impl Watched {
+    fn spawn(name: &str, cmd: &mut Command) -> Self {
+        let mut child = ChildGuard::spawn(name, cmd);
+        let out = child.take_stdout().expect("stdout");
+        let lines = Arc::new(Mutex::new(Vec::new()));
+        let sink = Arc::clone(&lines);
+        std::thread::spawn(move || {
+            for l in BufReader::new(out).lines().map_while(Result::ok) {
+                sink.lock().expect("lines").push(l);
+            }
+        });
+        Self { child, lines }
+    }
+
+    fn lines(&self) -> Vec<String> {
+        self.lines.lock().expect("lines").clone()
+    }
+
+    /// Waits for a line containing `needle`; fails the test after `timeout`.
+    fn wait_for(&self, needle: &str, timeout: Duration) {
+        let seen = wait_until(timeout, || self.lines().iter().any(|l| l.contains(needle)));
+        assert!(
+            seen,
+            "no line with `{needle}` within {timeout:?}; got:\n{}",
+            self.lines().join("\n")
+        );
+    }
+}
+
+/// `fnnpid bridge` of `env`'s run on `tcp/127.0.0.1:<port>`, once it listens.
+fn bridge(env: &TestEnv, port: u16, every: u64) -> Watched {
+    let mut cmd = Command::new(bin("fnnpid"));
+    cmd.args(["bridge", "--prefix", &env.prefix])
+        .args(["--listen", &endpoint(port)])
+        .args(["--every", &every.to_string()]);
+    let b = Watched::spawn("fnnpid bridge", &mut cmd);
+    b.wait_for("waiting for the run", Duration::from_secs(30));
+    b
+}
+
+fn endpoint(port: u16) -> String {
+    format!("tcp/127.0.0.1:{port}")
+}
+
+/// `fnnpid run` of `scenario` in realtime into `out`, its plant waiting for
+/// the bridge as an observer; returns when it completed.
+fn realtime_run(env: &TestEnv, scenario: &Path, out: &Path) {
+    let mut cmd = Command::new(bin("fnnpid"));
+    cmd.args([
+        "run",
+        "--mode",
+        "realtime",
+        "--no-report",
+        "--wait-observers",
+        "1",
+    ])
+    .arg("--scenario")
+    .arg(scenario)
+    .arg("--out")
+    .arg(out)
+    .args(["--prefix", &env.prefix]);
+    let o = test_support::run("fnnpid run", &mut cmd, Duration::from_secs(180));
+    assert!(
+        o.status.success(),
+        "fnnpid run failed ({}):\n{}\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// The Python remote subscriber of `docs/CONTRACT.md` ("The run on Zenoh"),
+/// exactly as the page shows it, written into `dir`; `None` (after
+/// [`missing_prerequisite`]) when Python has no `zenoh`.
+fn contract_example(dir: &Path) -> Option<PathBuf> {
+    let ok = Command::new("python3")
+        .args(["-c", "import zenoh"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        missing_prerequisite(
+            "Python's `zenoh` (pip install -r python/requirements.txt: eclipse-zenoh)",
+        );
+        return None;
+    }
+    let page = std::fs::read_to_string(repo_file("docs/CONTRACT.md")).expect("CONTRACT.md");
+    let section = page
+        .find("## The run on Zenoh")
+        .expect("CONTRACT.md has a section `## The run on Zenoh`");
+    let rest = &page[section..];
+    let start = rest.find("```python\n").expect("a ```python block") + "```python\n".len();
+    let len = rest[start..].find("```").expect("the end of the block");
+    let path = dir.join("remote_subscriber.py");
+    std::fs::write(&path, &rest[start..start + len]).expect("write the example");
+    Some(path)
+}
+
+/// Starts the contract's example against the bridge at `port`.
+fn python_subscriber(script: &Path, env: &TestEnv, port: u16) -> ChildGuard {
+    let mut cmd = Command::new("python3");
+    cmd.arg(script).arg(endpoint(port)).arg(&env.prefix);
+    ChildGuard::spawn("python subscriber", &mut cmd)
+}
+
+/// The ticks the example printed (first column), in the order received.
+fn printed_ticks(out: &std::process::Output) -> Vec<u64> {
+    let text = String::from_utf8_lossy(&out.stdout);
+    text.lines()
+        .map(|l| {
+            let first = l.split_whitespace().next().unwrap_or("");
+            first
+                .parse()
+                .unwrap_or_else(|_| panic!("not a tick line: `{l}`"))
+        })
+        .collect()
+}
+
+/// A short paper-derived scenario (`seconds` of realtime at the paper's
+/// 1 kHz); returns its ticks.
+fn scenario(env: &TestEnv, seconds: f64) -> (PathBuf, u64) {
+    let path = env.path("scenario.toml");
+    let ticks = test_support::short_scenario(&path, seconds, None);
+    (path, ticks)
+}
