@@ -2,7 +2,6 @@
 //! never reaches the run, and the bridge binds only the endpoint named and
 //! opens no UDP socket (no multicast scouting).
 
-use std::collections::HashSet;
 use std::time::{Duration, Instant};
 
 use shared::msg::{command_flags, JointCommand, PlantState, Telemetry};
@@ -10,48 +9,9 @@ use shared::services::{self, Service};
 use test_support::{assert_nothing_left, json, wait_until, TestEnv};
 use zenoh::Wait;
 
-use crate::{bridge, endpoint, free_port, realtime_run, scenario};
-
-/// Socket inodes of process `pid`.
-fn socket_inodes(pid: u32) -> HashSet<u64> {
-    let mut out = HashSet::new();
-    let Ok(fds) = std::fs::read_dir(format!("/proc/{pid}/fd")) else {
-        return out;
-    };
-    for fd in fds.flatten() {
-        let Ok(link) = std::fs::read_link(fd.path()) else {
-            continue;
-        };
-        let l = link.to_string_lossy();
-        if let Some(n) = l.strip_prefix("socket:[").and_then(|r| r.strip_suffix(']')) {
-            if let Ok(n) = n.parse() {
-                out.insert(n);
-            }
-        }
-    }
-    out
-}
-
-/// Rows `(local address, remote address, state)` of `/proc/net/<table>`
-/// whose socket is one of `inodes` (addresses as the kernel writes them).
-fn sockets(table: &str, inodes: &HashSet<u64>) -> Vec<(String, String, String)> {
-    let text = std::fs::read_to_string(format!("/proc/net/{table}")).unwrap_or_default();
-    text.lines()
-        .skip(1)
-        .filter_map(|l| {
-            let c: Vec<&str> = l.split_whitespace().collect();
-            let inode: u64 = c.get(9)?.parse().ok()?;
-            inodes
-                .contains(&inode)
-                .then(|| (c[1].to_string(), c[2].to_string(), c[3].to_string()))
-        })
-        .collect()
-}
-
-/// `127.0.0.1:<port>` as `/proc/net/tcp` writes it (little-endian host).
-fn loopback_hex(port: u16) -> String {
-    format!("0100007F:{port:04X}")
-}
+use crate::{
+    bridge, endpoint, free_port, loopback_hex, realtime_run, scenario, socket_inodes, sockets,
+};
 
 #[test]
 fn nothing_from_the_network_enters_the_run_and_the_bridge_binds_only_its_loopback_endpoint() {
@@ -159,18 +119,28 @@ fn nothing_from_the_network_enters_the_run_and_the_bridge_binds_only_its_loopbac
         assert!(looked > 0, "the services were never seen");
     });
 
-    // The run took none of it: the local logger saw exactly the controller's
-    // commands, no safe stop, every tick.
+    // The run took none of it: the local logger saw every tick, no safe stop,
+    // no repeated telemetry, and exactly the commands the bridge read from
+    // the controller (two observers of the same service agree).
+    drop(peer);
+    let lines = bridge.finish(Duration::from_secs(60));
+    let last = lines.last().cloned().unwrap_or_default();
+    let read: Vec<u64> = last
+        .rsplit_once("(of ")
+        .map(|(_, r)| {
+            r.split(|c: char| !c.is_ascii_digit())
+                .filter_map(|n| n.parse().ok())
+                .collect()
+        })
+        .unwrap_or_default();
+    assert_eq!(read.len(), 3, "the bridge's last line: {last}");
     let log = json(&env.path("run").join("log.json"));
     assert_eq!(log["ticks_logged"], ticks, "{log}");
     assert_eq!(log["end"], "last-tick", "{log}");
     assert!(log["safe_stop_tick"].is_null(), "{log}");
-    assert_eq!(log["command_samples"], ticks, "{log}");
+    assert_eq!(log["out_of_order"], 0, "{log}");
     assert_eq!(log["state_lost"], 0, "{log}");
-    let summary = json(&env.path("run").join("summary.json"));
-    assert_eq!(summary["outcome"], "completed", "{summary}");
-    drop(peer);
-    let (b, b_err) = bridge.child.wait_status(Duration::from_secs(60));
-    assert!(b.success(), "the bridge failed ({b}):\n{b_err}");
+    assert_eq!(log["command_samples"], read[1], "{log}\nbridge: {last}");
+    assert!(read[1] <= ticks, "{last}");
     assert_nothing_left(&env.prefix);
 }

@@ -8,6 +8,7 @@
 //! them) and Python with `eclipse-zenoh` (`python/requirements.txt`; missing
 //! under `CI=true` is a failure).
 
+use std::collections::HashSet;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -27,8 +28,10 @@ fn free_port() -> u16 {
 
 /// A child whose stdout lines are collected while it runs.
 struct Watched {
+    name: String,
     child: ChildGuard,
     lines: Arc<Mutex<Vec<String>>>,
+    reader: std::thread::JoinHandle<()>,
 }
 
 impl Watched {
@@ -37,12 +40,32 @@ impl Watched {
         let out = child.take_stdout().expect("stdout");
         let lines = Arc::new(Mutex::new(Vec::new()));
         let sink = Arc::clone(&lines);
-        std::thread::spawn(move || {
+        let reader = std::thread::spawn(move || {
             for l in BufReader::new(out).lines().map_while(Result::ok) {
                 sink.lock().expect("lines").push(l);
             }
         });
-        Self { child, lines }
+        Self {
+            name: name.to_string(),
+            child,
+            lines,
+            reader,
+        }
+    }
+
+    /// Waits at most `timeout` for the child to exit; fails the test unless
+    /// it exited 0. Returns every line it printed.
+    fn finish(self, timeout: Duration) -> Vec<String> {
+        let name = self.name;
+        let (status, stderr) = self.child.wait_status(timeout);
+        let _ = self.reader.join();
+        let lines = self.lines.lock().expect("lines").clone();
+        assert!(
+            status.success(),
+            "{name} failed ({status}):\n{stderr}\nstdout:\n{}",
+            lines.join("\n")
+        );
+        lines
     }
 
     fn lines(&self) -> Vec<String> {
@@ -128,17 +151,18 @@ fn contract_example(dir: &Path) -> Option<PathBuf> {
     Some(path)
 }
 
-/// Starts the contract's example against the bridge at `port`.
-fn python_subscriber(script: &Path, env: &TestEnv, port: u16) -> ChildGuard {
+/// Starts the contract's example against the bridge at `port` (its lines
+/// read as they come: a pipe left full would stop it).
+fn python_subscriber(script: &Path, env: &TestEnv, port: u16) -> Watched {
     let mut cmd = Command::new("python3");
     cmd.arg(script).arg(endpoint(port)).arg(&env.prefix);
-    ChildGuard::spawn("python subscriber", &mut cmd)
+    Watched::spawn("python subscriber", &mut cmd)
 }
 
 /// The ticks the example printed (first column), in the order received.
-fn printed_ticks(out: &std::process::Output) -> Vec<u64> {
-    let text = String::from_utf8_lossy(&out.stdout);
-    text.lines()
+fn printed_ticks(lines: &[String]) -> Vec<u64> {
+    lines
+        .iter()
         .map(|l| {
             let first = l.split_whitespace().next().unwrap_or("");
             first
@@ -154,4 +178,45 @@ fn scenario(env: &TestEnv, seconds: f64) -> (PathBuf, u64) {
     let path = env.path("scenario.toml");
     let ticks = test_support::short_scenario(&path, seconds, None);
     (path, ticks)
+}
+
+/// Socket inodes of process `pid`.
+pub fn socket_inodes(pid: u32) -> HashSet<u64> {
+    let mut out = HashSet::new();
+    let Ok(fds) = std::fs::read_dir(format!("/proc/{pid}/fd")) else {
+        return out;
+    };
+    for fd in fds.flatten() {
+        let Ok(link) = std::fs::read_link(fd.path()) else {
+            continue;
+        };
+        let l = link.to_string_lossy();
+        if let Some(n) = l.strip_prefix("socket:[").and_then(|r| r.strip_suffix(']')) {
+            if let Ok(n) = n.parse() {
+                out.insert(n);
+            }
+        }
+    }
+    out
+}
+
+/// Rows `(local address, remote address, state)` of `/proc/net/<table>`
+/// whose socket is one of `inodes` (addresses as the kernel writes them).
+pub fn sockets(table: &str, inodes: &HashSet<u64>) -> Vec<(String, String, String)> {
+    let text = std::fs::read_to_string(format!("/proc/net/{table}")).unwrap_or_default();
+    text.lines()
+        .skip(1)
+        .filter_map(|l| {
+            let c: Vec<&str> = l.split_whitespace().collect();
+            let inode: u64 = c.get(9)?.parse().ok()?;
+            inodes
+                .contains(&inode)
+                .then(|| (c[1].to_string(), c[2].to_string(), c[3].to_string()))
+        })
+        .collect()
+}
+
+/// `127.0.0.1:<port>` as `/proc/net/tcp` writes it (little-endian host).
+pub fn loopback_hex(port: u16) -> String {
+    format!("0100007F:{port:04X}")
 }

@@ -8,7 +8,7 @@ use test_support::{assert_nothing_left, bin, json, ChildGuard, TestEnv};
 
 use crate::{
     bridge, contract_example, endpoint, free_port, printed_ticks, python_subscriber, realtime_run,
-    scenario, Watched,
+    scenario, socket_inodes, sockets, Watched,
 };
 
 /// `logger --zenoh` of `env`'s run into `dir` (created).
@@ -36,7 +36,7 @@ fn far_side(
     bridge: &Watched,
     port: u16,
     scenario: &std::path::Path,
-) -> Option<(ChildGuard, ChildGuard)> {
+) -> Option<(Watched, ChildGuard)> {
     let script = contract_example(env.dir.path())?;
     let python = python_subscriber(&script, env, port);
     let telemetry = format!("a subscriber of fnnpid/{}/telemetry", env.prefix);
@@ -47,25 +47,13 @@ fn far_side(
     Some((python, logger))
 }
 
-fn finish(
-    bridge: Watched,
-    python: ChildGuard,
-    logger: ChildGuard,
-) -> (std::process::Output, Vec<String>) {
-    let py = python.wait_output(Duration::from_secs(60));
-    assert!(
-        py.status.success(),
-        "the Python subscriber failed ({}):\n{}",
-        py.status,
-        String::from_utf8_lossy(&py.stderr)
-    );
+/// Waits for the far side and the bridge to end by themselves; returns the
+/// lines of the Python subscriber and of the bridge.
+fn finish(bridge: Watched, python: Watched, logger: ChildGuard) -> (Vec<String>, Vec<String>) {
+    let py = python.finish(Duration::from_secs(60));
     let (l, l_err) = logger.wait_status(Duration::from_secs(60));
     assert!(l.success(), "the remote logger failed ({l}):\n{l_err}");
-    let lines = bridge.lines.clone();
-    let (b, b_err) = bridge.child.wait_status(Duration::from_secs(60));
-    assert!(b.success(), "the bridge failed ({b}):\n{b_err}");
-    let lines = lines.lock().expect("lines").clone();
-    (py, lines)
+    (py, bridge.finish(Duration::from_secs(60)))
 }
 
 #[test]
@@ -77,6 +65,22 @@ fn a_remote_subscriber_gets_every_tick_in_order_and_the_remote_folder_equals_the
     let Some((python, logger)) = far_side(&env, &bridge, port, &scenario) else {
         return;
     };
+    // The far side listens nowhere and has no UDP socket: it only connects.
+    let inodes = socket_inodes(logger.pid());
+    for table in ["tcp", "tcp6"] {
+        let listening: Vec<_> = sockets(table, &inodes)
+            .into_iter()
+            .filter(|s| s.2 == "0A")
+            .collect();
+        assert!(
+            listening.is_empty(),
+            "the remote logger listens: {listening:?}"
+        );
+    }
+    for table in ["udp", "udp6"] {
+        let udp = sockets(table, &inodes);
+        assert!(udp.is_empty(), "the remote logger has UDP sockets: {udp:?}");
+    }
     let local = env.path("local");
     realtime_run(&env, &scenario, &local);
     let (py, bridge_lines) = finish(bridge, python, logger);
