@@ -47,6 +47,8 @@ use supervise::Outcome;
 
 /// Runs the three processes; returns the process exit code.
 pub fn run(args: &RunArgs) -> Result<ExitCode> {
+    // The user's iceoryx2 namespace first: a refused root writes nothing.
+    let namespace = shared::namespace::namespace()?;
     let plan = match plan::plan(args) {
         Ok(p) => p,
         Err(plan::BadInput(msg)) => {
@@ -58,7 +60,10 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     if !args.verbose {
         iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     }
-    match cleanup::remove_dead_nodes(iceoryx2::config::Config::global_config()) {
+    if args.verbose {
+        eprintln!("fnnpid run: {}", namespace.describe());
+    }
+    match cleanup::remove_dead_nodes() {
         Ok(c) if c.removed + c.failed > 0 => eprintln!(
             "fnnpid run: removed the stale resources of {} dead iceoryx2 node(s){}",
             c.removed,

@@ -57,6 +57,7 @@ Examples:
   fnnpid sim --scenario scenarios/paper.toml --controller pid --out runs/pid
   fnnpid sim --scenario scenarios/paper.toml --controller fnn-pid --out runs/fnn
   fnnpid report runs/pid runs/fnn --out runs/report
+  fnnpid monitor                      # watch a live run (pick one)
   fnnpid surface --out runs/surface
   fnnpid results                      # regenerate docs/RESULTS.md
 
@@ -90,6 +91,8 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Republish a run's state, command and telemetry on Zenoh (read-only; loopback by default).
     Bridge(bridge::BridgeArgs),
+    /// Watch a live run in the terminal (force, errors, lateness, misses); an observer only.
+    Monitor(monitor::MonitorArgs),
 }
 
 #[derive(Debug, Args)]
@@ -178,8 +181,7 @@ struct ResultsArgs {
 struct InputError(String);
 
 fn main() -> ExitCode {
-    // iceoryx2 warns on stderr that it runs without a config file, which is
-    // the intended setup; keep its errors (IOX2_LOG_LEVEL overrides).
+    // Keep iceoryx2's errors, not its notices (IOX2_LOG_LEVEL overrides).
     iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -220,13 +222,14 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Soak(a) => tools::soak::run(&a),
         Command::Bench(a) => bench::run(&a),
         Command::Bridge(a) => Ok(bridge::run(&a)?),
+        Command::Monitor(a) => monitor::run(&a),
     }
 }
 
 /// 2 when the error is about the user's input, 1 otherwise.
 fn exit_status(e: &anyhow::Error) -> u8 {
     for c in e.chain() {
-        if c.is::<InputError>() || c.is::<ScenarioError>() {
+        if c.is::<InputError>() || c.is::<ScenarioError>() || c.is::<monitor::UsageError>() {
             return 2;
         }
         if let Some(r) = c.downcast_ref::<RunFolderError>() {
