@@ -5,10 +5,10 @@
 //! three keys of the run and to its bridge's liveliness token, and decodes
 //! each sample with the contract's `from_bytes` (a sample of another length
 //! is counted in [`ZenohFeed::undecodable`] and dropped, never delivered).
-//! It is [`FeedStatus::Waiting`] until the token (or a sample) is seen,
-//! [`FeedStatus::Live`] then, and [`FeedStatus::Ended`] once the token is
-//! withdrawn (the run ended, the bridge stopped or its session died) and
-//! nothing more arrived for [`ZenohFeed::END_GRACE`].
+//! It is [`FeedStatus::Waiting`] until a sample arrives, [`FeedStatus::Live`]
+//! then, and [`FeedStatus::Ended`] once the bridge's token is withdrawn (the
+//! run ended, the bridge stopped or its session died) and nothing more
+//! arrived for [`ZenohFeed::END_GRACE`].
 //!
 //! Each subscription queues up to [`ZenohFeed::QUEUE`] samples; a reader that
 //! falls further behind holds up Zenoh's reception (TCP back-pressure) and so
@@ -111,7 +111,6 @@ impl ZenohFeed {
         while let Some(s) = self.tokens.try_recv().map_err(|e| self.err("token", e))? {
             match s.kind() {
                 SampleKind::Put => {
-                    self.seen = true;
                     self.withdrawn = None;
                     if let Some(n) = keys::every_of(s.key_expr().as_str()) {
                         self.every = Some(n);

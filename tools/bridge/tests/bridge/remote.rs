@@ -139,8 +139,25 @@ fn every_n_sends_every_n_th_tick_in_order_and_the_remote_logger_accounts_for_the
     let Some((python, logger)) = far_side(&env, &bridge, port, &scenario) else {
         return;
     };
+    // The monitor shows the bridged run too (a snapshot, no terminal).
+    let mut cmd = Command::new(bin("fnnpid"));
+    cmd.args(["monitor", "--once", "--wait", "60s", "--for", "300ms"])
+        .args(["--zenoh", &endpoint(port), "--prefix", &env.prefix]);
+    let monitor = ChildGuard::spawn("fnnpid monitor --zenoh", &mut cmd);
     realtime_run(&env, &scenario, &env.path("local"));
     let (py, _) = finish(bridge, python, logger);
+    let m = monitor.wait_output(Duration::from_secs(60));
+    let text = String::from_utf8_lossy(&m.stdout);
+    assert!(
+        m.status.success(),
+        "fnnpid monitor --zenoh failed ({}): {}",
+        m.status,
+        String::from_utf8_lossy(&m.stderr)
+    );
+    assert!(
+        text.contains(&format!("source Zenoh fnnpid/{}/*", env.prefix)) && text.contains("tick "),
+        "{text}"
+    );
 
     let mut want: Vec<u64> = (0..ticks).filter(|k| k % every == 0).collect();
     if (ticks - 1) % every != 0 {
