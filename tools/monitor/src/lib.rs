@@ -42,6 +42,7 @@ Examples:
   fnnpid monitor --prefix demo         # watch run `demo` (waits for it to start)
   fnnpid monitor --prefix demo --once  # a plain-text snapshot after 1 s, for scripts
   fnnpid monitor --once                # the live runs as a table
+  fnnpid monitor --zenoh tcp/127.0.0.1:7447 --prefix demo   # run `demo` through its `fnnpid bridge`
 
 Keys: q, Esc or Ctrl-C quit; in the list, arrows and Enter or the run's number open it.
 The monitor only subscribes (state and telemetry, small buffers): it never publishes.
@@ -56,6 +57,12 @@ pub struct MonitorArgs {
     /// needed); without --prefix, print the live runs.
     #[arg(long)]
     pub once: bool,
+    /// Watch a run bridged to Zenoh (`fnnpid bridge`) through the bridge at
+    /// ENDPOINT (e.g. `tcp/127.0.0.1:7447`) instead of this machine's
+    /// iceoryx2 services; needs --prefix. The mode, law and granted settings
+    /// (read from the run's processes) are not shown then.
+    #[arg(long, value_name = "ENDPOINT", requires = "prefix")]
+    pub zenoh: Option<String>,
     /// Time span of the charts, in run time (e.g. 5s, 500ms).
     #[arg(long, value_name = "DURATION", value_parser = parse_duration, default_value = "5s")]
     pub window: Duration,
@@ -129,6 +136,9 @@ pub fn run(a: &MonitorArgs) -> Result<ExitCode> {
     }
     shared::signal::install(&shared::signal::TERMINAL_STOP_SIGNALS);
     let window = a.window.as_secs_f64();
+    if let (Some(endpoint), Some(prefix)) = (&a.zenoh, &a.prefix) {
+        return remote(a, endpoint, prefix);
+    }
     let node = services::node("monitor-list")?;
     if a.once {
         let Some(prefix) = &a.prefix else {
@@ -137,13 +147,7 @@ pub fn run(a: &MonitorArgs) -> Result<ExitCode> {
         };
         let mut feed = ipc_feed(prefix)?;
         let mut w = Watch::new(&mut feed, prefix, window, Some(&node));
-        return match app::once(&mut w, a.wait, a.span) {
-            Ok(text) => {
-                print!("{text}");
-                Ok(ExitCode::SUCCESS)
-            }
-            Err(msg) => Err(anyhow!(msg)),
-        };
+        return print_once(&mut w, a);
     }
     let mut term = Term::open()?;
     let prefix = match &a.prefix {
@@ -156,6 +160,33 @@ pub fn run(a: &MonitorArgs) -> Result<ExitCode> {
     let mut feed = ipc_feed(&prefix)?;
     let mut w = Watch::new(&mut feed, &prefix, window, Some(&node));
     Ok(exit(app::watch(&mut term.0, &mut term.1, &mut w)?))
+}
+
+/// `fnnpid monitor --zenoh ENDPOINT --prefix P`: the same view of a bridged run.
+fn remote(a: &MonitorArgs, endpoint: &str, prefix: &str) -> Result<ExitCode> {
+    let mut feed = bridge::ZenohFeed::new(&[endpoint.to_string()], prefix).map_err(|e| {
+        if e.is_input() {
+            anyhow::Error::from(UsageError(e.to_string()))
+        } else {
+            e.into()
+        }
+    })?;
+    if !a.once {
+        return watch_feed(&mut feed, prefix, a.window);
+    }
+    let mut w = Watch::new(&mut feed, prefix, a.window.as_secs_f64(), None);
+    print_once(&mut w, a)
+}
+
+/// `--once`: the snapshot after `--for`, or the reason there is none.
+fn print_once(w: &mut Watch, a: &MonitorArgs) -> Result<ExitCode> {
+    match app::once(w, a.wait, a.span) {
+        Ok(text) => {
+            print!("{text}");
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(msg) => Err(anyhow!(msg)),
+    }
 }
 
 /// The live view of any feed (a bridge's, for instance) named `label`, until
