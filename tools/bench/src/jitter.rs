@@ -27,7 +27,7 @@ pub use self::report::{Distributions, JitterReport, JitterSettings, LoadedFloor}
 use self::runs::Inputs;
 pub use self::runs::LOADED_MARGIN_S;
 pub use self::side::lateness_from_hlog;
-use self::side::LoopSide;
+pub(crate) use self::side::LoopSide;
 use super::cyclictest;
 use super::looprun::Bins;
 use super::stats::{self, Ratios};

@@ -15,7 +15,10 @@
 //!    rate beside cyclictest at its interval;
 //! 4. [`lockstep`]: three-process lockstep ticks/s against the in-process loop;
 //! 5. [`compute`]: per-tick compute of each law and of the plant;
-//! 6. footprint: peak RSS and shared memory of every process ([`procs`]).
+//! 6. footprint: peak RSS and shared memory of every process ([`procs`]);
+//! 7. [`zenoh_hop`]: the controller's publish to a Zenoh subscriber through
+//!    `fnnpid bridge` beside the iceoryx2 hop, and the loop with and without
+//!    a bridge attached (interleaved A/B).
 //!
 //! [`output`] writes `bench.json` and `bench.md`. A stage that fails is
 //! recorded in `errors` and the others still run; the exit code is then 1.
@@ -35,6 +38,7 @@ pub mod rtt;
 pub mod stats;
 pub mod uds;
 pub mod variant;
+pub mod zenoh_hop;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -115,6 +119,10 @@ pub struct BenchArgs {
     /// Ticks of the lockstep runs (at least 2 s of simulated time); default 100000, quick 30000.
     #[arg(long)]
     pub lockstep_ticks: Option<u64>,
+    /// Seconds of the Zenoh bridge's hop run, and of each side of its A/B
+    /// (summed over the rounds); default 20, quick 2.
+    #[arg(long, value_name = "S")]
+    pub bridge_secs: Option<f64>,
 }
 
 /// The resolved amounts of one bench run.
@@ -126,6 +134,7 @@ struct Plan {
     samples: u64,
     lockstep_ticks: u64,
     compute_ticks: u64,
+    bridge_secs: f64,
     cpu: usize,
 }
 
@@ -145,12 +154,13 @@ impl Plan {
                 .unwrap_or(if q { 30_000 } else { 100_000 })
                 .max(100),
             compute_ticks: if q { 2_000 } else { 20_000 },
+            bridge_secs: a.bridge_secs.unwrap_or(if q { 2.0 } else { 20.0 }).max(0.5),
             cpu: a.cpu.unwrap_or(cores.saturating_sub(1)),
         }
     }
 
-    /// Estimated seconds per stage: compute, ipc, jitter, rate, lockstep.
-    fn estimates(&self, rates: usize) -> [f64; 5] {
+    /// Estimated seconds per stage: compute, ipc, jitter, rate, lockstep, bridge.
+    fn estimates(&self, rates: usize) -> [f64; 6] {
         [
             1.0 + self.compute_ticks as f64 * 4.0 * 20e-6,
             3.0 + self.samples as f64 * 15e-6 + self.lockstep_ticks as f64 * 20e-6,
@@ -158,6 +168,8 @@ impl Plan {
             7.0 * self.jitter_secs + f64::from(self.rounds) * (6.0 * 1.5 + 4.0),
             rates as f64 * (2.0 * self.rate_secs + 2.0),
             2.0 + self.lockstep_ticks as f64 * 40e-6,
+            // The hop run and two runs per round, each with its start-up.
+            2.0 * self.bridge_secs + f64::from(self.rounds) * 2.0 * 3.0 + 4.0,
         ]
     }
 }
@@ -245,6 +257,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         lockstep: None,
         compute_ns: BTreeMap::new(),
         compute: None,
+        bridge: None,
         footprint: BTreeMap::new(),
         targets: Vec::new(),
         errors: BTreeMap::new(),
@@ -388,6 +401,31 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
             report.lockstep = Some(l);
         }
         Err(e) => fail(&mut report, "lockstep", e),
+    }
+    if checkpoint(&report, out) {
+        return finish(report, out, started, progress);
+    }
+
+    // 7. The Zenoh bridge: its hop, and the loop with and without it.
+    progress.stage("Zenoh bridge", est[5]);
+    let s = zenoh_hop::BridgeSettings {
+        interval_us: args.interval_us,
+        priority: args.priority,
+        cpu: plan.cpu,
+        seconds: plan.bridge_secs,
+        rounds: plan.rounds,
+    };
+    match zenoh_hop::run(
+        &bins,
+        &text,
+        &origin,
+        &ctrl_args,
+        s,
+        &out.join("bridge"),
+        || progress.tick(),
+    ) {
+        Ok(b) => report.bridge = Some(b),
+        Err(e) => fail(&mut report, "bridge", e),
     }
     finish(report, out, started, progress)
 }

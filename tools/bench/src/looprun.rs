@@ -95,21 +95,46 @@ pub fn plant_and_controller(
     controller_args: &[String],
     dir: &Path,
     timeout: Duration,
+    tick: impl FnMut(),
+) -> Result<LoopRun> {
+    let prefix = procs::unique_prefix("loop");
+    plant_and_controller_on(
+        bins,
+        scenario,
+        mode,
+        controller_args,
+        dir,
+        timeout,
+        tick,
+        &prefix,
+    )
+}
+
+/// [`plant_and_controller`] under a given `prefix` (for an observer started
+/// beforehand, such as a bridge).
+#[allow(clippy::too_many_arguments)]
+pub fn plant_and_controller_on(
+    bins: &Bins,
+    scenario: &Path,
+    mode: &str,
+    controller_args: &[String],
+    dir: &Path,
+    timeout: Duration,
     mut tick: impl FnMut(),
+    prefix: &str,
 ) -> Result<LoopRun> {
     std::fs::create_dir_all(dir)?;
-    let prefix = procs::unique_prefix("loop");
     let start = Instant::now();
     let mut plant = Command::new(bins.get("plant_sim")?);
     plant
         .arg("--scenario")
         .arg(scenario)
-        .args(["--prefix", &prefix, "--mode", mode]);
+        .args(["--prefix", prefix, "--mode", mode]);
     let mut plant = Guard::spawn("plant_sim", &mut plant, Some(&dir.join("plant_sim.log")))?;
     let mut ctrl = Command::new(bins.get("controller")?);
     ctrl.arg("--scenario")
         .arg(scenario)
-        .args(["--prefix", &prefix, "--mode", mode])
+        .args(["--prefix", prefix, "--mode", mode])
         .args(controller_args)
         .arg("--out")
         .arg(dir);

@@ -59,6 +59,8 @@ pub struct BenchReport {
     pub compute_ns: BTreeMap<String, Percentiles>,
     /// Stage 5 in full.
     pub compute: Option<ComputeReport>,
+    /// Stage 7: the Zenoh bridge's hop and the loop with and without it.
+    pub bridge: Option<crate::zenoh_hop::BridgeReport>,
     /// Stage 6: per run, per process.
     pub footprint: BTreeMap<String, BTreeMap<String, ProcUsage>>,
     /// The targets, each with its rule and verdict.
@@ -105,6 +107,9 @@ impl BenchReport {
         }
         if let Some(c) = &self.compute {
             page::compute(m, c)?;
+        }
+        if let Some(b) = &self.bridge {
+            m.push_str(&crate::zenoh_hop::markdown(b));
         }
         if !self.footprint.is_empty() {
             page::footprint(m, &self.footprint)?;

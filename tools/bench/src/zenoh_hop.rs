@@ -18,7 +18,7 @@
 use std::path::Path;
 use std::process::Command;
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use anyhow::{Context, Result};
 use hdrhistogram::Histogram;
@@ -97,7 +97,12 @@ fn start_bridge(bins: &Bins, prefix: &str, endpoint: &str, log: &Path) -> Result
     let mut cmd = Command::new(bins.get("fnnpid")?);
     cmd.args(["bridge", "--prefix", prefix, "--listen", endpoint]);
     let mut g = Guard::spawn("fnnpid bridge", &mut cmd, Some(log))?;
-    if !looprun::wait_for_line(&mut g, log, &["waiting for the run"], Duration::from_secs(30)) {
+    if !looprun::wait_for_line(
+        &mut g,
+        log,
+        &["waiting for the run"],
+        Duration::from_secs(30),
+    ) {
         anyhow::bail!("the bridge did not start; see {}", log.display());
     }
     Ok(g)
@@ -124,7 +129,13 @@ fn zenoh_subscribers(
 }
 
 /// The realtime scenario of this stage for `seconds`.
-fn write_scenario(text: &str, origin: &str, s: &BridgeSettings, seconds: f64, dir: &Path) -> Result<std::path::PathBuf> {
+fn write_scenario(
+    text: &str,
+    origin: &str,
+    s: &BridgeSettings,
+    seconds: f64,
+    dir: &Path,
+) -> Result<std::path::PathBuf> {
     std::fs::create_dir_all(dir)?;
     let v = Variant {
         period_s: Some(s.interval_us as f64 * 1e-6),
@@ -157,14 +168,19 @@ fn ab_run(
     let attached = if bridged {
         let endpoint = format!("tcp/127.0.0.1:{}", free_port()?);
         let g = start_bridge(bins, &prefix, &endpoint, &dir.join("bridge.log"))?;
-        let keys: Vec<String> = Service::ALL.iter().map(|&x| bridge::keys::data(&prefix, x)).collect();
+        let keys: Vec<String> = Service::ALL
+            .iter()
+            .map(|&x| bridge::keys::data(&prefix, x))
+            .collect();
         let sink = zenoh_subscribers(&endpoint, &keys, |_| {})?;
         Some((g, sink))
     } else {
         None
     };
     let timeout = Duration::from_secs_f64(seconds * 3.0 + 60.0);
-    let run = looprun::plant_and_controller_on(bins, &scen, "realtime", ctrl_args, dir, timeout, tick, &prefix)?;
+    let run = looprun::plant_and_controller_on(
+        bins, &scen, "realtime", ctrl_args, dir, timeout, tick, &prefix,
+    )?;
     drop(attached);
     Ok(run)
 }
@@ -198,13 +214,14 @@ pub fn run(
             }
         },
     )?;
-    let mut feed = IpcFeed::new("bench-hop", &prefix, &[Service::Command], 256)?;
-    let mut ipc_hist = stats::new_histogram();
     // The iceoryx2 side polls in its own thread while the loop runs here.
     let stop = std::sync::atomic::AtomicBool::new(false);
     let timeout = Duration::from_secs_f64(s.seconds * 3.0 + 60.0);
     let run = std::thread::scope(|scope| {
-        let poller = scope.spawn(|| -> Result<()> {
+        let poller = scope.spawn(|| -> Result<Histogram<u64>> {
+            // An iceoryx2 port stays on the thread that made it.
+            let mut feed = IpcFeed::new("bench-hop", &prefix, &[Service::Command], 256)?;
+            let mut ipc_hist = stats::new_histogram();
             // A sleep as short as asked for (the default slack is 50 µs).
             // SAFETY: prctl on the calling thread, a plain integer argument.
             unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1u64) };
@@ -216,20 +233,28 @@ pub fn run(
                 })?;
                 std::thread::sleep(POLL);
             }
-            Ok(())
+            Ok(ipc_hist)
         });
-        let r = looprun::plant_and_controller_on(bins, &scen, "realtime", ctrl_args, &dir, timeout, &mut tick, &prefix);
+        let r = looprun::plant_and_controller_on(
+            bins, &scen, "realtime", ctrl_args, &dir, timeout, &mut tick, &prefix,
+        );
         stop.store(true, std::sync::atomic::Ordering::Relaxed);
-        let polled = poller.join().map_err(|_| anyhow::anyhow!("the iceoryx2 poller panicked"));
-        polled??;
-        r
+        let polled = poller
+            .join()
+            .map_err(|_| anyhow::anyhow!("the iceoryx2 poller panicked"))?;
+        Ok::<_, anyhow::Error>((r?, polled?))
     })?;
+    let (run, ipc_hist) = run;
     // Let the bridge finish (it exits when the controller is gone).
     let mut bridge_guard = bridge_guard;
     let _ = bridge_guard.wait(Duration::from_secs(10), Duration::from_millis(20), || {});
     drop(sink);
     let published = run.timing_f64("ticks").unwrap_or(0.0) as u64;
-    let zenoh_hop_ns = Percentiles::of(&zenoh_hist.lock().map_err(|_| anyhow::anyhow!("poisoned"))?);
+    let zenoh_hop_ns = Percentiles::of(
+        &*zenoh_hist
+            .lock()
+            .map_err(|_| anyhow::anyhow!("the Zenoh histogram's lock is poisoned"))?,
+    );
     let iceoryx2_hop_ns = Percentiles::of(&ipc_hist);
     if zenoh_hop_ns.count == 0 || iceoryx2_hop_ns.count == 0 {
         anyhow::bail!(
@@ -244,11 +269,29 @@ pub fn run(
     let per_run = s.seconds / f64::from(s.rounds.max(1));
     let (mut without, mut with) = (LoopSide::default(), LoopSide::default());
     for r in 0..s.rounds.max(1) {
-        let order = if r % 2 == 0 { [false, true] } else { [true, false] };
+        let order = if r % 2 == 0 {
+            [false, true]
+        } else {
+            [true, false]
+        };
         for bridged in order {
             let name = format!("ab-{}-{r}", if bridged { "bridge" } else { "alone" });
-            let run = ab_run(bins, text, origin, ctrl_args, &s, per_run, bridged, &out.join(name), &mut tick)?;
-            if bridged { with.runs.push(run) } else { without.runs.push(run) }
+            let run = ab_run(
+                bins,
+                text,
+                origin,
+                ctrl_args,
+                &s,
+                per_run,
+                bridged,
+                &out.join(name),
+                &mut tick,
+            )?;
+            if bridged {
+                with.runs.push(run)
+            } else {
+                without.runs.push(run)
+            }
         }
     }
     let side = |l: &LoopSide| -> Result<AbSide> {
@@ -272,7 +315,13 @@ pub fn run(
 pub fn markdown(b: &BridgeReport) -> String {
     let us = |ns: f64| format!("{:.1}", ns / 1000.0);
     let hop = |name: &str, p: &Percentiles| {
-        format!("| {name} | {} | {} | {} | {} |\n", p.count, us(p.p50), us(p.p99), us(p.max))
+        format!(
+            "| {name} | {} | {} | {} | {} |\n",
+            p.count,
+            us(p.p50),
+            us(p.p99),
+            us(p.max)
+        )
     };
     let side = |name: &str, a: &AbSide| {
         let p = &a.lateness_ns;
@@ -294,14 +343,20 @@ pub fn markdown(b: &BridgeReport) -> String {
     ));
     s.push_str("| hop | received | p50 (µs) | p99 (µs) | max (µs) |\n|---|---:|---:|---:|---:|\n");
     s.push_str(&hop("iceoryx2 (polled every 20 µs)", &b.iceoryx2_hop_ns));
-    s.push_str(&hop("Zenoh via `fnnpid bridge`, loopback TCP", &b.zenoh_hop_ns));
+    s.push_str(&hop(
+        "Zenoh via `fnnpid bridge`, loopback TCP",
+        &b.zenoh_hop_ns,
+    ));
     s.push_str(&format!(
         "\nThe loop without and with a bridge attached ({} interleaved rounds):\n\n",
         b.settings.rounds
     ));
     s.push_str("| loop | ticks | lateness p50 (µs) | p99 | p99.9 | max | misses |\n|---|---:|---:|---:|---:|---:|---:|\n");
     s.push_str(&side("without a bridge", &b.without_bridge));
-    s.push_str(&side("with a bridge and a Zenoh subscriber", &b.with_bridge));
+    s.push_str(&side(
+        "with a bridge and a Zenoh subscriber",
+        &b.with_bridge,
+    ));
     s.push('\n');
     s
 }

@@ -106,6 +106,10 @@ fn bench_quick_writes_every_figure() {
         "jitter.spin_off_ns",
         "jitter.cyclictest_ns",
         "jitter.cyclictest_laptop_ns",
+        "bridge.iceoryx2_hop_ns",
+        "bridge.zenoh_hop_ns",
+        "bridge.without_bridge.lateness_ns",
+        "bridge.with_bridge.lateness_ns",
     ] {
         for p in ["p50", "p99", "p999", "max"] {
             finite(&v, &format!("{h}.{p}"));

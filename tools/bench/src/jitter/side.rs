@@ -21,19 +21,19 @@ pub fn lateness_from_hlog(path: &Path) -> Option<Histogram<u64>> {
 
 /// One controller condition over every round: its runs, merged.
 #[derive(Default)]
-pub(super) struct LoopSide {
-    pub(super) runs: Vec<LoopRun>,
+pub(crate) struct LoopSide {
+    pub(crate) runs: Vec<LoopRun>,
 }
 
 impl LoopSide {
-    pub(super) fn ticks(&self) -> u64 {
+    pub(crate) fn ticks(&self) -> u64 {
         self.runs
             .iter()
             .map(|r| r.timing_f64("ticks").unwrap_or(0.0) as u64)
             .sum()
     }
 
-    pub(super) fn misses(&self) -> u64 {
+    pub(crate) fn misses(&self) -> u64 {
         self.runs
             .iter()
             .map(|r| r.timing_f64("misses").unwrap_or(0.0) as u64)
@@ -51,7 +51,7 @@ impl LoopSide {
     /// `timing.lateness_ns` as the controller wrote it; several rounds merged
     /// from their `timing.hlog` (or, if a log is missing, the worst of the
     /// rounds per percentile, a conservative stand-in).
-    pub(super) fn lateness(&self) -> Result<(Percentiles, Vec<(f64, f64)>)> {
+    pub(crate) fn lateness(&self) -> Result<(Percentiles, Vec<(f64, f64)>)> {
         let mut from_json = Vec::new();
         for run in &self.runs {
             let ticks = run.timing_f64("ticks").unwrap_or(0.0) as u64;
