@@ -57,7 +57,7 @@ use self::output::BenchReport;
 #[derive(Debug, Clone, clap::Args)]
 #[command(
     after_help = "Example:\n  fnnpid bench --quick --out runs/bench-quick\n  \
-    fnnpid bench --out runs/bench   # full run, about 7 minutes"
+    fnnpid bench --out runs/bench   # full run, about 8 minutes"
 )]
 pub struct BenchArgs {
     /// A first look in under a minute (short runs, fewer samples).

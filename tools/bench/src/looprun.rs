@@ -87,33 +87,11 @@ fn merge(into: &mut BTreeMap<String, ProcUsage>, g: &Guard) {
 }
 
 /// Runs `plant_sim` and `controller` alone (no logger) in `mode` on
-/// `scenario`, under a fresh prefix; the controller writes into `dir`.
-pub fn plant_and_controller(
-    bins: &Bins,
-    scenario: &Path,
-    mode: &str,
-    controller_args: &[String],
-    dir: &Path,
-    timeout: Duration,
-    tick: impl FnMut(),
-) -> Result<LoopRun> {
-    let prefix = procs::unique_prefix("loop");
-    plant_and_controller_on(
-        bins,
-        scenario,
-        mode,
-        controller_args,
-        dir,
-        timeout,
-        tick,
-        &prefix,
-    )
-}
-
-/// [`plant_and_controller`] under a given `prefix` (for an observer started
-/// beforehand, such as a bridge).
+/// `scenario`, under `prefix` (a fresh one, [`procs::unique_prefix`], or that
+/// of an observer started beforehand, such as a bridge); the controller
+/// writes into `dir`.
 #[allow(clippy::too_many_arguments)]
-pub fn plant_and_controller_on(
+pub fn plant_and_controller(
     bins: &Bins,
     scenario: &Path,
     mode: &str,

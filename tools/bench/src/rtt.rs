@@ -19,6 +19,7 @@ use shared::scenario::ControllerKind;
 
 use super::ipc::{self, Transport};
 use super::looprun::{self, Bins, LoopRun};
+use super::procs;
 use super::stats::{Percentiles, Ratios};
 use super::variant::Variant;
 
@@ -156,6 +157,7 @@ pub fn run(
         &dir.join("lockstep-rtt"),
         Duration::from_secs(120),
         &mut tick,
+        &procs::unique_prefix("loop"),
     )?;
     let (loop_rtt_ns, loop_rtt_source) = loop_rtt(&run)?;
     Ok(RttReport {

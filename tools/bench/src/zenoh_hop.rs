@@ -178,7 +178,7 @@ fn ab_run(
         None
     };
     let timeout = Duration::from_secs_f64(seconds * 3.0 + 60.0);
-    let run = looprun::plant_and_controller_on(
+    let run = looprun::plant_and_controller(
         bins, &scen, "realtime", ctrl_args, dir, timeout, tick, &prefix,
     )?;
     drop(attached);
@@ -235,7 +235,7 @@ pub fn run(
             }
             Ok(ipc_hist)
         });
-        let r = looprun::plant_and_controller_on(
+        let r = looprun::plant_and_controller(
             bins, &scen, "realtime", ctrl_args, &dir, timeout, &mut tick, &prefix,
         );
         stop.store(true, std::sync::atomic::Ordering::Relaxed);

@@ -9,6 +9,7 @@ use anyhow::Result;
 use super::JitterSettings;
 use crate::cyclictest;
 use crate::looprun::{self, Bins, LoopRun};
+use crate::procs;
 use crate::variant::{self, Variant};
 
 /// What every run of stage 2 starts from.
@@ -79,7 +80,17 @@ impl Inputs<'_> {
     ) -> Result<LoopRun> {
         let scen = self.scenario(dir, seconds, self.s.cpu, spin_us, request)?;
         let timeout = run_timeout(seconds);
-        looprun::plant_and_controller(self.bins, &scen, "realtime", &[], dir, timeout, tick)
+        let prefix = procs::unique_prefix("loop");
+        looprun::plant_and_controller(
+            self.bins,
+            &scen,
+            "realtime",
+            &[],
+            dir,
+            timeout,
+            tick,
+            &prefix,
+        )
     }
 
     /// cyclictest (default) on the settings' CPU while `fnnpid run` runs
