@@ -85,7 +85,7 @@ pub struct BenchArgs {
     /// Wake-up interval of the lateness comparison (µs).
     #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(20..=1_000_000))]
     pub interval_us: u64,
-    /// Bounded spin before each release in the spin runs (µs; at most a quarter period in the sweep).
+    /// Bounded spin before each release in the lateness stage's spin runs (µs; at most half the interval; the rate sweep uses `--rate-spin-us`).
     #[arg(long, default_value_t = 250)]
     pub spin_us: u64,
     /// Seconds of each lateness condition (cyclictest with and without
