@@ -32,8 +32,41 @@ fn names(prefix: &str) -> (String, String) {
     (format!("{prefix}/ping"), format!("{prefix}/pong"))
 }
 
-fn service_name(s: &str) -> Result<ServiceName> {
-    ServiceName::new(s).map_err(|e| anyhow!("invalid service name `{s}`: {e:?}"))
+type Ipc = ipc::Service;
+
+/// Opens (or creates) `name` with iceoryx2's defaults for payload `T`.
+fn service<T: std::fmt::Debug + ZeroCopySend>(
+    node: &Node<Ipc>,
+    name: &str,
+) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>> {
+    let service_name =
+        ServiceName::new(name).map_err(|e| anyhow!("invalid service name `{name}`: {e:?}"))?;
+    node.service_builder(&service_name)
+        .publish_subscribe::<T>()
+        .open_or_create()
+        .map_err(|e| anyhow!("cannot open `{name}`: {e:?}"))
+}
+
+/// A publisher on `name`.
+fn publisher<T: std::fmt::Debug + ZeroCopySend>(
+    node: &Node<Ipc>,
+    name: &str,
+) -> Result<iceoryx2::port::publisher::Publisher<Ipc, T, ()>> {
+    service::<T>(node, name)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow!("cannot publish on `{name}`: {e:?}"))
+}
+
+/// A subscriber on `name`.
+fn subscriber<T: std::fmt::Debug + ZeroCopySend>(
+    node: &Node<Ipc>,
+    name: &str,
+) -> Result<iceoryx2::port::subscriber::Subscriber<Ipc, T, ()>> {
+    service::<T>(node, name)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("cannot subscribe to `{name}`: {e:?}"))
 }
 
 /// The pong peer: answers every command with a state of the same tick until
@@ -42,22 +75,8 @@ pub fn iox_pong(prefix: &str) -> Result<()> {
     set_log_level(LogLevel::Error);
     let (ping, pong) = names(prefix);
     let node = shared::services::node("bench-pong")?;
-    let rx = node
-        .service_builder(&service_name(&ping)?)
-        .publish_subscribe::<JointCommand>()
-        .open_or_create()
-        .map_err(|e| anyhow!("cannot open `{ping}`: {e:?}"))?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| anyhow!("cannot subscribe to `{ping}`: {e:?}"))?;
-    let tx = node
-        .service_builder(&service_name(&pong)?)
-        .publish_subscribe::<PlantState>()
-        .open_or_create()
-        .map_err(|e| anyhow!("cannot open `{pong}`: {e:?}"))?
-        .publisher_builder()
-        .create()
-        .map_err(|e| anyhow!("cannot publish on `{pong}`: {e:?}"))?;
+    let rx = subscriber::<JointCommand>(&node, &ping)?;
+    let tx = publisher::<PlantState>(&node, &pong)?;
     let mut last = Instant::now();
     let mut state = PlantState::default();
     loop {
@@ -88,22 +107,8 @@ pub fn iox_ping(prefix: &str, samples: u64, warmup: u64) -> Result<Histogram<u64
     set_log_level(LogLevel::Error);
     let (ping, pong) = names(prefix);
     let node = shared::services::node("bench-ping")?;
-    let tx = node
-        .service_builder(&service_name(&ping)?)
-        .publish_subscribe::<JointCommand>()
-        .open_or_create()
-        .map_err(|e| anyhow!("cannot open `{ping}`: {e:?}"))?
-        .publisher_builder()
-        .create()
-        .map_err(|e| anyhow!("cannot publish on `{ping}`: {e:?}"))?;
-    let rx = node
-        .service_builder(&service_name(&pong)?)
-        .publish_subscribe::<PlantState>()
-        .open_or_create()
-        .map_err(|e| anyhow!("cannot open `{pong}`: {e:?}"))?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| anyhow!("cannot subscribe to `{pong}`: {e:?}"))?;
+    let tx = publisher::<JointCommand>(&node, &ping)?;
+    let rx = subscriber::<PlantState>(&node, &pong)?;
 
     // Handshake: a sample published before the peer's subscriber exists is
     // lost (history 0), so resend the first one until it is answered.
