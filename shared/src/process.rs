@@ -8,6 +8,12 @@
 pub use crate::clock::now_ns;
 pub use crate::signal::{install_stop_signals, stop_signal};
 
+/// How long a recorder of the run (the logger) keeps draining after it saw
+/// a command flagged `SAFE_STOP` before it writes its files and exits (ms):
+/// the controller publishes nothing after it. The launcher waits this long
+/// plus its own margin for the logger.
+pub const SAFE_STOP_GRACE_MS: u64 = 500;
+
 /// Bad arguments or input (exit code 2), as opposed to a run-time failure (1).
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]

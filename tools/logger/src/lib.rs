@@ -58,9 +58,7 @@ use store::{CsvFile, GapTracker, TickRing};
 pub const RING: usize = 1 << 13;
 const MASK: u64 = RING as u64 - 1;
 
-/// How long the logger keeps draining after it saw the controller's safe stop
-/// before it writes its files and exits (ms).
-pub const SAFE_STOP_GRACE_MS: u64 = 500;
+pub use shared::process::SAFE_STOP_GRACE_MS;
 
 /// Columns of `telemetry.csv`.
 pub const TELEMETRY_COLUMNS: &str = "tick,state_tick,lateness_ns,compute_ns,cycle_ns,state_age_ns,misses,stale,rejected,consecutive_misses,flags";

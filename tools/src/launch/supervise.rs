@@ -22,7 +22,8 @@ pub const LOGGER_DRAIN: Duration = Duration::from_secs(10);
 /// How long the logger may take to end by itself once the loop stopped
 /// without an interrupt (it ends on the last tick, or after its safe-stop
 /// grace), before it is told to.
-pub const LOGGER_FINISH: Duration = Duration::from_millis(logger::SAFE_STOP_GRACE_MS + 2500);
+pub const LOGGER_FINISH: Duration =
+    Duration::from_millis(shared::process::SAFE_STOP_GRACE_MS + 2500);
 /// How long an external plant may take to exit by itself after the controller
 /// completed (its last command carries FINAL) before it gets SIGTERM.
 pub const PLANT_EXIT: Duration = Duration::from_secs(5);
