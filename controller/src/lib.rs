@@ -232,23 +232,9 @@ impl Controller {
         })
     }
 
-    /// The law this controller runs.
-    pub fn kind(&self) -> ControllerKind {
-        self.kind
-    }
-
     /// The reference trajectory.
     pub fn trajectory(&self) -> &Trajectory {
         &self.traj
-    }
-
-    /// The gain tuners of the (tangential, normal, force) axes.
-    pub fn tuners(&self) -> [&GainTuner; 3] {
-        [
-            &self.tangential.tuner,
-            &self.normal_axis.tuner,
-            &self.force.tuner,
-        ]
     }
 
     /// The current normal shift δ of the position reference (m).
