@@ -77,11 +77,20 @@ pub enum Handshake {
     Abandoned,
 }
 
-fn send_error(prefix: &str, service: Service, e: impl std::fmt::Debug) -> PortError {
-    PortError::Send {
-        service: service.name(prefix),
-        detail: format!("{e:?}"),
-    }
+/// Publishes a copy of `value` on `port` (of `service` under `prefix`).
+/// Allocates nothing but on the error path.
+fn send<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static>(
+    port: &Publisher<Ipc, T, ()>,
+    prefix: &str,
+    service: Service,
+    value: T,
+) -> Result<(), PortError> {
+    port.send_copy(value)
+        .map(|_| ())
+        .map_err(|e| PortError::Send {
+            service: service.name(prefix),
+            detail: format!("{e:?}"),
+        })
 }
 
 fn receive_error(prefix: &str, service: Service, e: impl std::fmt::Debug) -> PortError {
@@ -171,6 +180,22 @@ impl PlantPorts {
         }
     }
 
+    /// [`Self::wait_for_controller`] for a plant with no check of its own to
+    /// give up on (so it never ends [`Handshake::Abandoned`]): `None` once the
+    /// controller is there, else the stop signal that ended the wait.
+    pub fn wait_for_controller_or_stop(
+        &self,
+        subscribers: usize,
+        timeout_ms: u64,
+    ) -> Result<Option<i32>, PortError> {
+        Ok(
+            match self.wait_for_controller(subscribers, timeout_ms, || true)? {
+                Handshake::Stopped(sig) => Some(sig),
+                Handshake::Ready | Handshake::Abandoned => None,
+            },
+        )
+    }
+
     /// Lets iceoryx2 map or release the connections of subscribers that joined
     /// or left (a logger restarting) now, between ticks, not inside the next
     /// state's `send()`. Best effort: a failure shows again in `send()`.
@@ -181,10 +206,7 @@ impl PlantPorts {
 
     /// Publishes a state.
     pub fn publish(&self, s: PlantState) -> Result<(), PortError> {
-        self.state
-            .send_copy(s)
-            .map(|_| ())
-            .map_err(|e| send_error(&self.prefix, Service::State, e))
+        send(&self.state, &self.prefix, Service::State, s)
     }
 
     /// The oldest command not yet taken, if any.
@@ -244,17 +266,11 @@ impl ControllerPorts {
 
     /// Publishes a command.
     pub fn send_command(&self, c: JointCommand) -> Result<(), PortError> {
-        self.command
-            .send_copy(c)
-            .map(|_| ())
-            .map_err(|e| send_error(&self.prefix, Service::Command, e))
+        send(&self.command, &self.prefix, Service::Command, c)
     }
 
     /// Publishes telemetry.
     pub fn send_telemetry(&self, t: Telemetry) -> Result<(), PortError> {
-        self.telemetry
-            .send_copy(t)
-            .map(|_| ())
-            .map_err(|e| send_error(&self.prefix, Service::Telemetry, e))
+        send(&self.telemetry, &self.prefix, Service::Telemetry, t)
     }
 }
