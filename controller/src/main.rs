@@ -28,7 +28,6 @@ use controller::Controller;
 use serde::Serialize;
 use shared::process::Usage;
 use shared::scenario::{ControllerKind, RuntimeSpec};
-use shared::Scenario;
 
 use crate::clock::{IntervalLog, TimingSummary};
 use crate::rt::RtReport;
@@ -84,8 +83,7 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<ExitCode> {
-    shared::services::validate_prefix(&args.prefix).map_err(Usage)?;
-    let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
+    let scenario = shared::process::load_run(&args.prefix, &args.scenario)?;
     let kind = args.controller.unwrap_or(scenario.controller.kind);
     let ctrl = Controller::new(&scenario, kind).map_err(|e| Usage(e.to_string()))?;
     let rts: &RuntimeSpec = &scenario.runtime;

@@ -15,14 +15,9 @@ mod process;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use crate::process::{Outcome, PlantLoop, PlantStats, Ports};
 use anyhow::Result;
 use clap::Parser;
-use shared::process::Usage;
-use shared::Scenario;
-
-use shared::signal::exit_code;
-
-use crate::process::{Outcome, PlantLoop, PlantStats, Ports};
 
 /// Command line of the plant process.
 #[derive(Debug, Parser)]
@@ -53,8 +48,7 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<ExitCode> {
-    shared::services::validate_prefix(&args.prefix).map_err(Usage)?;
-    let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
+    let scenario = shared::process::load_run(&args.prefix, &args.scenario)?;
     let ports = Ports::open(
         &args.prefix,
         scenario
@@ -64,7 +58,7 @@ fn run(args: &Args) -> Result<ExitCode> {
     if let Some(sig) =
         ports.wait_for_controller(args.wait_subscribers, scenario.runtime.startup_timeout_ms)?
     {
-        return Ok(ExitCode::from(exit_code(sig)));
+        return Ok(Outcome::Interrupted(sig).exit_code());
     }
     eprintln!(
         "plant: {:?} mode, {} ticks of {} s under prefix `{}`",
@@ -94,8 +88,5 @@ fn run(args: &Args) -> Result<ExitCode> {
         "plant: {} states published, {} commands applied, {} rejected, {} ticks in safe mode",
         stats.published, stats.applied, stats.rejected, stats.safe_ticks
     );
-    Ok(match outcome {
-        Outcome::Completed => ExitCode::SUCCESS,
-        Outcome::Interrupted(sig) => ExitCode::from(exit_code(sig)),
-    })
+    Ok(outcome.exit_code())
 }

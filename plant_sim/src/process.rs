@@ -13,7 +13,8 @@ use nalgebra::Vector2;
 use plant_sim::{Plant, PlantSample};
 use shared::clock::{poll_until, sleep_until};
 use shared::msg::state_flags as sf;
-use shared::ports::{Handshake, PlantPorts};
+use shared::ports::PlantPorts;
+pub use shared::process::Outcome;
 use shared::safety::{CommandGuard, Refusal};
 use shared::scenario::RuntimeSpec;
 use shared::Mode;
@@ -44,15 +45,6 @@ impl PlantLoop {
     }
 }
 
-/// How the run ended.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Outcome {
-    /// All ticks done (or the controller sent its final command).
-    Completed,
-    /// SIGINT/SIGTERM.
-    Interrupted(i32),
-}
-
 pub use shared::clock::now_ns;
 pub use shared::signal::stop_signal;
 
@@ -73,24 +65,17 @@ impl Ports {
         Ok(Self(PlantPorts::open("plant", prefix, logger_buffer)?))
     }
 
-    /// The start-up handshake ([`PlantPorts::wait_for_controller`]): `None`
-    /// when the controller is there, or the stop signal that ended the wait.
-    /// The plant has no check of its own to give up on (`go_on` is always
-    /// true), so the handshake never ends `Abandoned`.
+    /// The start-up handshake ([`PlantPorts::wait_for_controller_or_stop`]:
+    /// the plant has no check of its own to give up on): `None` when the
+    /// controller is there, or the stop signal that ended the wait.
     pub fn wait_for_controller(&self, subscribers: usize, timeout_ms: u64) -> Result<Option<i32>> {
         let p = self.prefix();
         eprintln!(
             "plant: waiting for a controller on `{p}/command` (and {subscribers} subscriber(s) on `{p}/state`) ..."
         );
-        Ok(
-            match self
-                .0
-                .wait_for_controller(subscribers, timeout_ms, || true)?
-            {
-                Handshake::Stopped(sig) => Some(sig),
-                Handshake::Ready | Handshake::Abandoned => None,
-            },
-        )
+        Ok(self
+            .0
+            .wait_for_controller_or_stop(subscribers, timeout_ms)?)
     }
 
     /// Publishes `s`; returns its `stamp_ns` (for the command guard).

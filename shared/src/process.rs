@@ -1,9 +1,10 @@
 //! What every process of the bench does the same way, by name: the contract's
-//! clock ([`crate::clock`]), the stop request ([`crate::signal`]), the
-//! plant's real-time settings ([`realtime_settings`]) and, with the `cli`
-//! feature, the `main` of every process binary ([`main`]): exit code 0 done,
-//! 1 a run-time failure, 2 bad arguments or input ([`Usage`]), 128 + N
-//! stopped by signal N.
+//! clock ([`crate::clock`]), the stop request ([`crate::signal`]), the run's
+//! inputs checked first ([`load_run`]), the plant's real-time settings
+//! ([`realtime_settings`], [`lock_memory`]), how a plant's loop ended
+//! ([`Outcome`]) and, with the `cli` feature, the `main` of every process
+//! binary ([`main`]): exit code 0 done, 1 a run-time failure, 2 bad arguments
+//! or input ([`Usage`]), 128 + N stopped by signal N.
 
 pub use crate::clock::now_ns;
 pub use crate::signal::{install_stop_signals, stop_signal};
@@ -18,6 +19,38 @@ pub const SAFE_STOP_GRACE_MS: u64 = 500;
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 pub struct Usage(pub String);
+
+/// The inputs every process of a run checks before it opens anything: the run
+/// prefix (its rules: [`crate::services::validate_prefix`]) and the scenario
+/// file ([`crate::Scenario::load`]). Either wrong is a [`Usage`] error.
+pub fn load_run(
+    prefix: &str,
+    scenario: impl AsRef<std::path::Path>,
+) -> Result<crate::Scenario, Usage> {
+    crate::services::validate_prefix(prefix).map_err(Usage)?;
+    crate::Scenario::load(scenario).map_err(|e| Usage(e.to_string()))
+}
+
+/// How the loop of a plant's side (`plant_sim`, a hardware I/O process) ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// All ticks done (or the controller sent its final command).
+    Completed,
+    /// Stopped by this signal (SIGINT/SIGTERM).
+    Interrupted(i32),
+}
+
+impl Outcome {
+    /// The process's exit code: 0 completed, 128 + N stopped by signal N.
+    pub fn exit_code(self) -> std::process::ExitCode {
+        match self {
+            Outcome::Completed => std::process::ExitCode::SUCCESS,
+            Outcome::Interrupted(sig) => {
+                std::process::ExitCode::from(crate::signal::exit_code(sig))
+            }
+        }
+    }
+}
 
 /// The `main` of a process binary: parses `A` (after `--help` exit 0, on bad
 /// arguments clap's message and exit 2), installs the stop handler for

@@ -11,10 +11,9 @@ use std::process::ExitCode;
 use anyhow::{bail, Context, Result};
 use clap::Parser;
 use shared::msg::{state_flags as sf, PlantState};
-use shared::ports::{Handshake, PlantPorts};
+use shared::ports::PlantPorts;
 use shared::safety::CommandGuard;
 use shared::scenario::RuntimeSpec;
-use shared::services;
 use shared::Scenario;
 
 /// One reading of the device's sensors, in the contract's units and frame
@@ -108,8 +107,8 @@ enum Clock {
 // The contract's clock (CLOCK_MONOTONIC, ns), the absolute sleep and the
 // SIGINT/SIGTERM stop flag, as every peer uses them.
 pub use shared::clock::{now_ns, sleep_until};
-use shared::process::Usage;
-use shared::signal::{exit_code, stop_signal};
+use shared::process::Outcome;
+use shared::signal::stop_signal;
 use shared::Mode;
 
 /// Counters printed at the end.
@@ -122,12 +121,6 @@ struct Counters {
     rejected: u64,
     clamped: u64,
     late_cycles: u64,
-}
-
-/// How the loop ended.
-enum Outcome {
-    Completed,
-    Interrupted(i32),
 }
 
 fn state_msg(tick: u64, t: f64, s: &Sensors, safe: bool) -> PlantState {
@@ -276,8 +269,7 @@ fn run<D: Device>(args: &Args, make: impl FnOnce(&Scenario) -> D) -> Result<Exit
         Some(Mode::Lockstep) => Clock::Lockstep,
         Some(Mode::Realtime | Mode::Triggered) => Clock::Device,
     };
-    services::validate_prefix(&args.prefix).map_err(Usage)?;
-    let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
+    let scenario = shared::process::load_run(&args.prefix, &args.scenario)?;
     let mut dev = make(&scenario);
     let ports = PlantPorts::open(
         "hwio",
@@ -289,19 +281,11 @@ fn run<D: Device>(args: &Args, make: impl FnOnce(&Scenario) -> D) -> Result<Exit
         p = args.prefix,
         n = args.wait_subscribers
     );
-    let handshake = ports.wait_for_controller(
-        args.wait_subscribers,
-        scenario.runtime.startup_timeout_ms,
-        || true,
-    )?;
-    match handshake {
-        Handshake::Ready => {}
-        Handshake::Stopped(sig) => {
-            println!("hwio: stopping: signal before start");
-            return Ok(ExitCode::from(exit_code(sig)));
-        }
-        // `go_on` is always true here.
-        Handshake::Abandoned => unreachable!("the handshake has no caller check"),
+    if let Some(sig) = ports
+        .wait_for_controller_or_stop(args.wait_subscribers, scenario.runtime.startup_timeout_ms)?
+    {
+        println!("hwio: stopping: signal before start");
+        return Ok(Outcome::Interrupted(sig).exit_code());
     }
     println!(
         "hwio: ready: prefix {} clock {:?} period {} s ticks {}",
@@ -338,10 +322,7 @@ fn run<D: Device>(args: &Args, make: impl FnOnce(&Scenario) -> D) -> Result<Exit
         n.published, n.applied, n.held, n.safe, n.rejected, n.clamped, n.late_cycles
     );
     drop(ports);
-    Ok(match result? {
-        Outcome::Completed => ExitCode::SUCCESS,
-        Outcome::Interrupted(sig) => ExitCode::from(exit_code(sig)),
-    })
+    Ok(result?.exit_code())
 }
 
 /// The whole process: parses the command line, builds the device with `make`
