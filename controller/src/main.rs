@@ -99,13 +99,7 @@ fn run(args: &Args) -> Result<ExitCode> {
     // Real-time settings for this (the loop) thread, after the writer thread
     // started so that it does not inherit them.
     // The CPU-latency request is held until the loop ends (`_latency`).
-    let (report, _latency) = rt::apply(rt::RtRequest {
-        priority: rts.priority,
-        cpu: rts.cpu,
-        lock_memory: rts.lock_memory,
-        fifo: args.mode != Mode::Lockstep,
-        cpu_latency_us: rts.cpu_latency_for(args.mode == Mode::Lockstep),
-    });
+    let (report, _latency) = rt::apply(rts, args.mode);
     for d in &report.degraded {
         eprintln!("controller: degraded: {d}");
     }

@@ -7,6 +7,8 @@
 //! in `timing.json`, and the loop runs on with what it has.
 
 use serde::Serialize;
+use shared::scenario::RuntimeSpec;
+use shared::Mode;
 use thread_priority::unix::{
     set_thread_priority_and_policy, thread_native_id, thread_schedule_policy,
     thread_schedule_policy_param, RealtimeThreadSchedulePolicy, ThreadSchedulePolicy,
@@ -62,33 +64,19 @@ pub struct RtReport {
     pub degraded: Vec<String>,
 }
 
-/// What the loop asks for ([`apply`]).
-#[derive(Debug, Clone, Copy)]
-pub struct RtRequest {
-    /// SCHED_FIFO priority.
-    pub priority: u8,
-    /// CPU to pin to.
-    pub cpu: Option<usize>,
-    /// `mlockall` and a pre-faulted stack.
-    pub lock_memory: bool,
-    /// SCHED_FIFO at all: false keeps the normal scheduler (lockstep: a
-    /// busy-polling SCHED_FIFO thread would starve its peers on a small
-    /// machine).
-    pub fifo: bool,
-    /// CPU-latency request (µs), `None` for none.
-    pub cpu_latency_us: Option<u32>,
-}
-
-/// Applies the settings to the calling thread. The CPU-latency request is
-/// returned as a guard: hold it for as long as the loop runs.
-pub fn apply(req: RtRequest) -> (RtReport, Option<shared::pm_qos::CpuLatencyRequest>) {
-    let RtRequest {
-        priority,
-        cpu,
-        lock_memory,
-        fifo,
-        cpu_latency_us,
-    } = req;
+/// Applies the scenario's real-time settings (`runtime.priority`, `cpu`,
+/// `lock_memory`, `cpu_latency_us`) for a loop in `mode` to the calling
+/// thread. SCHED_FIFO only on a clock: in lockstep a busy-polling SCHED_FIFO
+/// thread would starve its peers on a small machine. The CPU-latency request
+/// is returned as a guard: hold it for as long as the loop runs.
+pub fn apply(
+    rt: &RuntimeSpec,
+    mode: Mode,
+) -> (RtReport, Option<shared::pm_qos::CpuLatencyRequest>) {
+    let lockstep = mode == Mode::Lockstep;
+    let (priority, cpu, lock_memory) = (rt.priority, rt.cpu, rt.lock_memory);
+    let fifo = !lockstep;
+    let cpu_latency_us = rt.cpu_latency_for(lockstep);
     let asked = RtAsked {
         policy: if fifo { "SCHED_FIFO" } else { "SCHED_OTHER" }.to_string(),
         priority: if fifo { priority } else { 0 },
@@ -126,16 +114,7 @@ pub fn apply(req: RtRequest) -> (RtReport, Option<shared::pm_qos::CpuLatencyRequ
     let mut locked = false;
     let mut prefaulted = 0;
     if lock_memory {
-        // SAFETY: mlockall has no memory-safety preconditions.
-        let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
-        if rc == 0 {
-            locked = true;
-        } else {
-            degraded.push(format!(
-                "mlockall refused: {} (raise `ulimit -l` or grant CAP_IPC_LOCK)",
-                std::io::Error::last_os_error()
-            ));
-        }
+        locked = shared::process::lock_memory(&mut degraded);
         prefault_stack();
         prefaulted = PREFAULT_STACK_BYTES;
     }
@@ -192,13 +171,15 @@ mod tests {
     #[test]
     fn never_fails_and_reports_what_it_asked() {
         // Runs in a test thread: ask only for harmless things.
-        let (r, latency) = apply(RtRequest {
+        let harmless = RuntimeSpec {
             priority: 10,
             cpu: None,
             lock_memory: false,
-            fifo: false,
             cpu_latency_us: None,
-        });
+            ..RuntimeSpec::default()
+        };
+        // Lockstep: SCHED_OTHER and no CPU-latency request.
+        let (r, latency) = apply(&harmless, Mode::Lockstep);
         assert!(latency.is_none());
         assert_eq!(r.granted.cpu_latency_us, None);
         assert_eq!(r.asked.policy, "SCHED_OTHER");

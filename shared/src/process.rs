@@ -108,30 +108,39 @@ pub struct RealtimeGrant {
 /// the CPU-latency request.
 pub fn realtime_settings(rt: &crate::scenario::RuntimeSpec) -> RealtimeGrant {
     let mut degraded = Vec::new();
-    // SAFETY: plain syscalls on the calling thread with a valid parameter struct.
-    unsafe {
-        let p = libc::sched_param {
-            sched_priority: i32::from(rt.priority),
-        };
-        if libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) != 0 {
-            degraded.push(format!(
-                "no real-time priority: SCHED_FIFO {} refused: {} (run as root or grant CAP_SYS_NICE / an rtprio limit)",
-                rt.priority,
-                std::io::Error::last_os_error()
-            ));
-        }
-        if rt.lock_memory && libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) != 0 {
-            degraded.push(format!(
-                "mlockall refused: {} (raise `ulimit -l` or grant CAP_IPC_LOCK)",
-                std::io::Error::last_os_error()
-            ));
-        }
+    let p = libc::sched_param {
+        sched_priority: i32::from(rt.priority),
+    };
+    // SAFETY: a plain syscall on the calling thread with a valid parameter struct.
+    if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) } != 0 {
+        degraded.push(format!(
+            "no real-time priority: SCHED_FIFO {} refused: {} (run as root or grant CAP_SYS_NICE / an rtprio limit)",
+            rt.priority,
+            std::io::Error::last_os_error()
+        ));
+    }
+    if rt.lock_memory {
+        lock_memory(&mut degraded);
     }
     let cpu_latency = cpu_latency_request(rt.cpu_latency_for(false), &mut degraded);
     RealtimeGrant {
         degraded,
         cpu_latency,
     }
+}
+
+/// `mlockall(MCL_CURRENT | MCL_FUTURE)`: true when memory is locked, else a
+/// `mlockall refused: …` line with how to grant it is pushed to `degraded`.
+pub fn lock_memory(degraded: &mut Vec<String>) -> bool {
+    // SAFETY: mlockall has no memory-safety preconditions.
+    if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0 {
+        return true;
+    }
+    degraded.push(format!(
+        "mlockall refused: {} (raise `ulimit -l` or grant CAP_IPC_LOCK)",
+        std::io::Error::last_os_error()
+    ));
+    false
 }
 
 /// Makes the CPU-latency request `us` (none when `None`); a refusal is
