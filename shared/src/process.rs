@@ -1,9 +1,10 @@
 //! What every process of the bench does the same way, by name: the contract's
-//! clock ([`crate::clock`]), the stop request ([`crate::signal`]), the
-//! plant's real-time settings ([`realtime_settings`]) and, with the `cli`
-//! feature, the `main` of every process binary ([`main`]): exit code 0 done,
-//! 1 a run-time failure, 2 bad arguments or input ([`Usage`]), 128 + N
-//! stopped by signal N.
+//! clock ([`crate::clock`]), the stop request ([`crate::signal`]), the run's
+//! inputs checked first ([`load_run`]), the plant's real-time settings
+//! ([`realtime_settings`], [`lock_memory`]), how a plant's loop ended
+//! ([`Outcome`]) and, with the `cli` feature, the `main` of every process
+//! binary ([`main`]): exit code 0 done, 1 a run-time failure, 2 bad arguments
+//! or input ([`Usage`]), 128 + N stopped by signal N.
 
 pub use crate::clock::now_ns;
 pub use crate::signal::{install_stop_signals, stop_signal};
@@ -18,6 +19,38 @@ pub const SAFE_STOP_GRACE_MS: u64 = 500;
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 pub struct Usage(pub String);
+
+/// The inputs every process of a run checks before it opens anything: the run
+/// prefix (its rules: [`crate::services::validate_prefix`]) and the scenario
+/// file ([`crate::Scenario::load`]). Either wrong is a [`Usage`] error.
+pub fn load_run(
+    prefix: &str,
+    scenario: impl AsRef<std::path::Path>,
+) -> Result<crate::Scenario, Usage> {
+    crate::services::validate_prefix(prefix).map_err(Usage)?;
+    crate::Scenario::load(scenario).map_err(|e| Usage(e.to_string()))
+}
+
+/// How the loop of a plant's side (`plant_sim`, a hardware I/O process) ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// All ticks done (or the controller sent its final command).
+    Completed,
+    /// Stopped by this signal (SIGINT/SIGTERM).
+    Interrupted(i32),
+}
+
+impl Outcome {
+    /// The process's exit code: 0 completed, 128 + N stopped by signal N.
+    pub fn exit_code(self) -> std::process::ExitCode {
+        match self {
+            Outcome::Completed => std::process::ExitCode::SUCCESS,
+            Outcome::Interrupted(sig) => {
+                std::process::ExitCode::from(crate::signal::exit_code(sig))
+            }
+        }
+    }
+}
 
 /// The `main` of a process binary: parses `A` (after `--help` exit 0, on bad
 /// arguments clap's message and exit 2), installs the stop handler for
@@ -75,30 +108,39 @@ pub struct RealtimeGrant {
 /// the CPU-latency request.
 pub fn realtime_settings(rt: &crate::scenario::RuntimeSpec) -> RealtimeGrant {
     let mut degraded = Vec::new();
-    // SAFETY: plain syscalls on the calling thread with a valid parameter struct.
-    unsafe {
-        let p = libc::sched_param {
-            sched_priority: i32::from(rt.priority),
-        };
-        if libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) != 0 {
-            degraded.push(format!(
-                "no real-time priority: SCHED_FIFO {} refused: {} (run as root or grant CAP_SYS_NICE / an rtprio limit)",
-                rt.priority,
-                std::io::Error::last_os_error()
-            ));
-        }
-        if rt.lock_memory && libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) != 0 {
-            degraded.push(format!(
-                "mlockall refused: {} (raise `ulimit -l` or grant CAP_IPC_LOCK)",
-                std::io::Error::last_os_error()
-            ));
-        }
+    let p = libc::sched_param {
+        sched_priority: i32::from(rt.priority),
+    };
+    // SAFETY: a plain syscall on the calling thread with a valid parameter struct.
+    if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) } != 0 {
+        degraded.push(format!(
+            "no real-time priority: SCHED_FIFO {} refused: {} (run as root or grant CAP_SYS_NICE / an rtprio limit)",
+            rt.priority,
+            std::io::Error::last_os_error()
+        ));
+    }
+    if rt.lock_memory {
+        lock_memory(&mut degraded);
     }
     let cpu_latency = cpu_latency_request(rt.cpu_latency_for(false), &mut degraded);
     RealtimeGrant {
         degraded,
         cpu_latency,
     }
+}
+
+/// `mlockall(MCL_CURRENT | MCL_FUTURE)`: true when memory is locked, else a
+/// `mlockall refused: …` line with how to grant it is pushed to `degraded`.
+pub fn lock_memory(degraded: &mut Vec<String>) -> bool {
+    // SAFETY: mlockall has no memory-safety preconditions.
+    if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0 {
+        return true;
+    }
+    degraded.push(format!(
+        "mlockall refused: {} (raise `ulimit -l` or grant CAP_IPC_LOCK)",
+        std::io::Error::last_os_error()
+    ));
+    false
 }
 
 /// Makes the CPU-latency request `us` (none when `None`); a refusal is
