@@ -1,5 +1,5 @@
 //! A source of one run's contract messages as they arrive, independent of the
-//! transport: [`Feed`] is what an observer (the monitor, a bridge, later the
+//! transport: [`Feed`] is what an observer (the monitor, a bridge, the
 //! logger) reads; [`IpcFeed`] is its iceoryx2 implementation, beside it.
 //!
 //! An observer never publishes and never creates a service: [`IpcFeed`] opens
@@ -89,7 +89,9 @@ pub trait Feed {
     fn describe(&self) -> String;
 }
 
-type Sub<T> = Subscriber<Ipc, T, ()>;
+/// An iceoryx2 subscriber of a contract payload, as [`services::subscriber`]
+/// makes it.
+pub type Sub<T> = Subscriber<Ipc, T, ()>;
 
 /// The services and subscriptions of a live run.
 struct Ports {
@@ -209,20 +211,50 @@ impl IpcFeed {
 
     /// Takes what the subscriptions hold, at most a few buffers' worth each.
     fn take(&self, ports: &Ports, out: &mut dyn FnMut(Message)) -> Result<usize, FeedError> {
-        let cap = self.buffer.saturating_mul(4);
+        let subs = RunSubs {
+            state: ports.state.as_ref().map(|(_, s)| s),
+            command: ports.command.as_ref(),
+            telemetry: ports.telemetry.as_ref(),
+        };
+        subs.take(&self.prefix, self.buffer.saturating_mul(4), out)
+    }
+}
+
+/// One run's subscriptions of `state`, `command` and `telemetry`, each if
+/// taken: what an iceoryx2 reader of a run takes its messages from.
+#[derive(Clone, Copy, Default)]
+pub struct RunSubs<'a> {
+    /// On `<prefix>/state`.
+    pub state: Option<&'a Sub<PlantState>>,
+    /// On `<prefix>/command`.
+    pub command: Option<&'a Sub<JointCommand>>,
+    /// On `<prefix>/telemetry`.
+    pub telemetry: Option<&'a Sub<Telemetry>>,
+}
+
+impl RunSubs<'_> {
+    /// Hands what each subscription holds to `out` (at most `cap` samples per
+    /// service; states, then commands, then telemetry, each oldest first) and
+    /// returns how many; never blocks. `prefix` names the services in errors.
+    pub fn take(
+        &self,
+        prefix: &str,
+        cap: usize,
+        out: &mut dyn FnMut(Message),
+    ) -> Result<usize, FeedError> {
         let mut n = 0;
-        if let Some((_, s)) = &ports.state {
-            n += take_from(s, &self.prefix, Service::State, cap, &mut |m| {
+        if let Some(s) = self.state {
+            n += take_from(s, prefix, Service::State, cap, &mut |m| {
                 out(Message::State(m))
             })?;
         }
-        if let Some(s) = &ports.command {
-            n += take_from(s, &self.prefix, Service::Command, cap, &mut |m| {
+        if let Some(s) = self.command {
+            n += take_from(s, prefix, Service::Command, cap, &mut |m| {
                 out(Message::Command(m))
             })?;
         }
-        if let Some(s) = &ports.telemetry {
-            n += take_from(s, &self.prefix, Service::Telemetry, cap, &mut |m| {
+        if let Some(s) = self.telemetry {
+            n += take_from(s, prefix, Service::Telemetry, cap, &mut |m| {
                 out(Message::Telemetry(m))
             })?;
         }
@@ -252,7 +284,12 @@ fn subscribe<T: std::fmt::Debug + ZeroCopySend + 'static>(
     })
 }
 
-fn take_from<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
+/// Hands the samples `sub` holds to `out`, oldest first, at most `cap` of
+/// them, and returns how many; never blocks. A failed receive is told as
+/// [`FeedError::Receive`] naming `<prefix>/<service>`. The one take loop of
+/// every iceoryx2 reader of a run ([`RunSubs::take`]: [`IpcFeed`], the
+/// logger).
+pub fn take_from<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
     sub: &Sub<T>,
     prefix: &str,
     service: Service,

@@ -15,7 +15,7 @@
 //! exits 0 in all four cases, 2 on bad input, 1 on an error.
 //!
 //! With `--zenoh ENDPOINT` it logs a run bridged by `fnnpid bridge` instead
-//! (`source::Remote`): the same files and the same accounting, ticks the
+//! (`source::Source::Remote`): the same files and the same accounting, ticks the
 //! bridge did not send (`--every N`) or lost written as gaps, and the
 //! bridge's end-of-run signal (its token withdrawn) ending it like a silent
 //! controller (`end = "controller-gone"`) unless the last tick or a safe stop
@@ -34,13 +34,11 @@ use anyhow::{Context, Result};
 use clap::Parser;
 use logger::{end_reason, Logger, SAFE_STOP_GRACE_MS};
 use shared::feed::Feed;
+use shared::process::Usage;
+use shared::{Mode, Scenario};
 use source::Source;
 
 mod source;
-use shared::msg::{JointCommand, PlantState, Telemetry};
-use shared::process::Usage;
-use shared::services::{self, Service};
-use shared::{Mode, Scenario};
 
 /// Writes the run folder of one run from its iceoryx2 services.
 #[derive(Debug, Parser)]
@@ -91,7 +89,7 @@ fn run(args: &Args) -> Result<()> {
     let ticks = scenario.ticks();
     let mut log = Logger::create(&args.out, ticks).map_err(|e| Usage(e.to_string()))?;
 
-    let mut source: Box<dyn Source> = match &args.zenoh {
+    let mut source = match &args.zenoh {
         Some(endpoint) => {
             let feed = bridge::ZenohFeed::new(std::slice::from_ref(endpoint), &args.prefix)
                 .map_err(|e| match e.is_input() {
@@ -103,9 +101,22 @@ fn run(args: &Args) -> Result<()> {
                 args.prefix,
                 feed.describe()
             );
-            Box::new(source::Remote(feed))
+            Source::Remote(feed)
         }
-        None => Box::new(ipc_source(args, &scenario, ticks)?),
+        None => {
+            // The services' size depends on the mode. Existing services are
+            // taken as they are; missing ones are created for `--mode`
+            // (default: on a clock).
+            let lockstep = args.mode == Some(Mode::Lockstep);
+            let ipc =
+                source::Ipc::open(&args.prefix, scenario.runtime.logger_buffer_for(lockstep))?;
+            println!(
+                "logger: ready: prefix {} ticks {ticks} buffer {}",
+                args.prefix,
+                ipc.buffer()
+            );
+            Source::Ipc(ipc)
+        }
     };
 
     let mut safe_stop_seen: Option<Instant> = None;
@@ -164,35 +175,4 @@ fn run(args: &Args) -> Result<()> {
             .unwrap_or_default()
     );
     Ok(())
-}
-
-/// Opens the run's services (created for `--mode` if missing) and subscribes
-/// to the three with their largest buffer.
-fn ipc_source(args: &Args, scenario: &Scenario, ticks: u64) -> Result<source::Ipc> {
-    let node = services::node("logger")?;
-    // The services' size depends on the mode. Existing services are taken as
-    // they are; missing ones are created for `--mode` (default: on a clock).
-    let lockstep = args.mode == Some(Mode::Lockstep);
-    let asked = scenario.runtime.logger_buffer_for(lockstep);
-    let prefix = args.prefix.as_str();
-    let state_service =
-        services::open_observer::<PlantState>(&node, prefix, Service::State, asked)?;
-    let command_service =
-        services::open_observer::<JointCommand>(&node, prefix, Service::Command, asked)?;
-    let telemetry_service =
-        services::open_observer::<Telemetry>(&node, prefix, Service::Telemetry, asked)?;
-    let buffer = services::max_buffer(&state_service)
-        .min(services::max_buffer(&command_service))
-        .min(services::max_buffer(&telemetry_service));
-    let source = source::Ipc {
-        state: services::subscriber(&state_service, prefix, Service::State, buffer)?,
-        command: services::subscriber(&command_service, prefix, Service::Command, buffer)?,
-        telemetry: services::subscriber(&telemetry_service, prefix, Service::Telemetry, buffer)?,
-        _node: node,
-    };
-    println!(
-        "logger: ready: prefix {} ticks {ticks} buffer {buffer}",
-        args.prefix
-    );
-    Ok(source)
 }

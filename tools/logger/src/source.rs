@@ -1,84 +1,40 @@
 //! Where the `logger` process takes a run's samples from: the run's iceoryx2
 //! services on this machine ([`Ipc`]), or a bridged run on Zenoh
-//! ([`Remote`], `--zenoh ENDPOINT`). Either hands what arrived to the
-//! [`Logger`] one pass at a time.
+//! ([`bridge::ZenohFeed`], `--zenoh ENDPOINT`). Both are a
+//! [`shared::feed::Feed`]; [`Source::pass`] hands what either delivered to the
+//! [`Logger`], so the accounting is the same code for both.
 
-use anyhow::{anyhow, Result};
-use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::ZeroCopySend;
+use anyhow::Result;
 use logger::{Logger, LoggerError};
-use shared::feed::{Feed, FeedStatus, Message};
+use shared::feed::{Feed, FeedError, FeedStatus, Message, RunSubs, Sub};
 use shared::msg::{JointCommand, PlantState, Telemetry};
-use shared::services::Ipc as IpcService;
+use shared::services::{self, Ipc as IpcService, Service};
 
 /// Samples taken from one stream per pass, so no stream starves the others.
 const BATCH: usize = 4096;
 
 /// A run's samples, one pass at a time.
-pub trait Source {
+pub enum Source {
+    /// The run's own iceoryx2 services.
+    Ipc(Ipc),
+    /// A bridged run read through Zenoh.
+    Remote(bridge::ZenohFeed),
+}
+
+impl Source {
+    fn feed(&mut self) -> &mut dyn Feed {
+        match self {
+            Self::Ipc(f) => f,
+            Self::Remote(f) => f,
+        }
+    }
+
     /// Hands every sample that arrived (up to a batch per stream) to `log`;
     /// returns how many in all, and how many of them were telemetry.
-    fn pass(&mut self, log: &mut Logger) -> Result<(usize, usize)>;
-    /// The source knows that nothing more will come.
-    fn ended(&mut self) -> bool;
-    /// Every how many ticks the run's samples were sent (1: all).
-    fn every(&self) -> u64 {
-        1
-    }
-}
-
-/// The run's own iceoryx2 subscriptions.
-pub struct Ipc {
-    /// On `state`.
-    pub state: Subscriber<IpcService, PlantState, ()>,
-    /// On `command`.
-    pub command: Subscriber<IpcService, JointCommand, ()>,
-    /// On `telemetry`.
-    pub telemetry: Subscriber<IpcService, Telemetry, ()>,
-    /// The node of the ports (dropped after them).
-    pub _node: iceoryx2::node::Node<IpcService>,
-}
-
-fn take<T: std::fmt::Debug + ZeroCopySend + 'static>(
-    sub: &Subscriber<IpcService, T, ()>,
-    what: &str,
-    log: &mut Logger,
-    on: fn(&mut Logger, &T) -> Result<(), LoggerError>,
-) -> Result<usize> {
-    let mut n = 0;
-    while n < BATCH {
-        match sub.receive().map_err(|e| anyhow!("{what}: {e:?}"))? {
-            Some(s) => on(log, &s)?,
-            None => break,
-        }
-        n += 1;
-    }
-    Ok(n)
-}
-
-impl Source for Ipc {
-    fn pass(&mut self, log: &mut Logger) -> Result<(usize, usize)> {
-        let n = take(&self.state, "state", log, Logger::on_state)?
-            + take(&self.command, "command", log, Logger::on_command)?;
-        let tele = take(&self.telemetry, "telemetry", log, Logger::on_telemetry)?;
-        Ok((n + tele, tele))
-    }
-
-    // The logger's own subscriptions outlive the run: it ends on what the
-    // samples say (last tick, safe stop, silence).
-    fn ended(&mut self) -> bool {
-        false
-    }
-}
-
-/// A bridged run read through Zenoh.
-pub struct Remote(pub bridge::ZenohFeed);
-
-impl Source for Remote {
-    fn pass(&mut self, log: &mut Logger) -> Result<(usize, usize)> {
+    pub fn pass(&mut self, log: &mut Logger) -> Result<(usize, usize)> {
         let mut failed: Option<LoggerError> = None;
         let mut tele = 0;
-        let n = self.0.drain(&mut |m| {
+        let n = self.feed().drain(&mut |m| {
             if failed.is_some() {
                 return;
             }
@@ -98,12 +54,89 @@ impl Source for Remote {
         }
     }
 
-    // The bridge's token is gone: the run ended, or its bridge did.
-    fn ended(&mut self) -> bool {
-        self.0.status() == FeedStatus::Ended
+    /// The source knows that nothing more will come: a bridged run whose
+    /// bridge withdrew its token (the run ended, or its bridge did). The
+    /// logger's own iceoryx2 subscriptions never end by themselves.
+    pub fn ended(&mut self) -> bool {
+        self.feed().status() == FeedStatus::Ended
     }
 
-    fn every(&self) -> u64 {
-        self.0.every().unwrap_or(1)
+    /// Every how many ticks the run's samples were sent (1: all).
+    pub fn every(&self) -> u64 {
+        match self {
+            Self::Ipc(_) => 1,
+            Self::Remote(f) => f.every().unwrap_or(1),
+        }
+    }
+}
+
+/// The logger's own iceoryx2 subscriptions of a run. Unlike an observer's
+/// [`shared::feed::IpcFeed`] they are taken at once (creating the services if need
+/// be, so a logger started first sees tick 0, and counting towards the
+/// plant's `--wait-subscribers`), hold the services' largest buffer, and
+/// outlive the run: the logger ends on what the samples say (last tick, safe
+/// stop, silence).
+pub struct Ipc {
+    prefix: String,
+    buffer: usize,
+    state: Sub<PlantState>,
+    command: Sub<JointCommand>,
+    telemetry: Sub<Telemetry>,
+    // Dropped last: the node must outlive its ports.
+    _node: iceoryx2::node::Node<IpcService>,
+}
+
+impl Ipc {
+    /// Opens the run's services under `prefix` (existing ones as they are,
+    /// missing ones created with buffers of `asked` samples) and subscribes to
+    /// the three with the largest buffer all of them allow.
+    pub fn open(prefix: &str, asked: usize) -> Result<Self> {
+        let node = services::node("logger")?;
+        let state_service =
+            services::open_observer::<PlantState>(&node, prefix, Service::State, asked)?;
+        let command_service =
+            services::open_observer::<JointCommand>(&node, prefix, Service::Command, asked)?;
+        let telemetry_service =
+            services::open_observer::<Telemetry>(&node, prefix, Service::Telemetry, asked)?;
+        let buffer = services::max_buffer(&state_service)
+            .min(services::max_buffer(&command_service))
+            .min(services::max_buffer(&telemetry_service));
+        Ok(Self {
+            prefix: prefix.to_string(),
+            buffer,
+            state: services::subscriber(&state_service, prefix, Service::State, buffer)?,
+            command: services::subscriber(&command_service, prefix, Service::Command, buffer)?,
+            telemetry: services::subscriber(
+                &telemetry_service,
+                prefix,
+                Service::Telemetry,
+                buffer,
+            )?,
+            _node: node,
+        })
+    }
+
+    /// The receive buffer of each subscription (samples).
+    pub fn buffer(&self) -> usize {
+        self.buffer
+    }
+}
+
+impl Feed for Ipc {
+    fn drain(&mut self, out: &mut dyn FnMut(Message)) -> Result<usize, FeedError> {
+        let subs = RunSubs {
+            state: Some(&self.state),
+            command: Some(&self.command),
+            telemetry: Some(&self.telemetry),
+        };
+        subs.take(&self.prefix, BATCH, out)
+    }
+
+    fn status(&mut self) -> FeedStatus {
+        FeedStatus::Live
+    }
+
+    fn describe(&self) -> String {
+        format!("iceoryx2 prefix {}", self.prefix)
     }
 }
