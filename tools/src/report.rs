@@ -231,14 +231,16 @@ pub fn render(runs: &[LoadedRun], out: &Path) -> Result<Rendered, ReportError> {
     } else {
         calm
     };
-    figures::steady_figures(&steady, out, &mut done.figures)?;
+    let mut figs = figures::Figures::new(out);
+    figs.steady(&steady)?;
     if disturbed.is_empty() {
         done.skipped.push(
             "Figures 11-12 (disturbance response): no run folder with a disturbance".to_string(),
         );
     } else {
-        figures::disturbance_figures(&disturbed, out, &mut done.figures)?;
+        figs.disturbance(&disturbed)?;
     }
+    done.figures = figs.written;
     let timed: Vec<(&str, &[(f64, f64)])> = runs
         .iter()
         .filter_map(|r| r.lateness.as_deref().map(|l| (r.label.as_str(), l)))
@@ -291,6 +293,12 @@ pub fn metrics_table(runs: &[LoadedRun]) -> table::Table {
     t
 }
 
+/// The runs that have timing data (`summary.json`'s `timing`), with it.
+fn timed(runs: &[LoadedRun]) -> impl Iterator<Item = (&LoadedRun, &serde_json::Value)> {
+    runs.iter()
+        .filter_map(|r| r.summary.timing.as_ref().map(|t| (r, t)))
+}
+
 fn timing_table(runs: &[LoadedRun]) -> Option<table::Table> {
     let mut t = table::Table::new([
         "run",
@@ -302,10 +310,7 @@ fn timing_table(runs: &[LoadedRun]) -> Option<table::Table> {
         "p99.99",
         "max",
     ]);
-    for r in runs {
-        let Some(timing) = &r.summary.timing else {
-            continue;
-        };
+    for (r, timing) in timed(runs) {
         for h in ["lateness_ns", "compute_ns", "cycle_ns", "state_age_ns"] {
             let Some(v) = timing.get(h) else { continue };
             let mut cells = vec![r.label.clone(), h.to_string()];
@@ -332,21 +337,26 @@ fn timing_markdown(runs: &[LoadedRun]) -> Option<String> {
         "logged",
         "lost",
     ]);
-    for r in runs {
-        let Some(timing) = &r.summary.timing else {
-            continue;
-        };
+    for (r, timing) in timed(runs) {
         let log = r.summary.log.as_ref();
-        misses.row([
-            r.label.clone(),
-            table::fmt_value(timing.get("ticks")),
-            table::fmt_value(timing.get("misses")),
-            table::fmt_value(timing.get("max_consecutive_misses")),
-            table::fmt_value(timing.get("stale")),
-            table::fmt_value(timing.get("rejected")),
-            table::fmt_value(log.and_then(|l| l.get("ticks_logged"))),
-            table::fmt_value(log.and_then(|l| l.get("ticks_lost"))),
-        ]);
+        let mut cells = vec![r.label.clone()];
+        cells.extend(
+            [
+                "ticks",
+                "misses",
+                "max_consecutive_misses",
+                "stale",
+                "rejected",
+            ]
+            .iter()
+            .map(|k| table::fmt_value(timing.get(*k))),
+        );
+        cells.extend(
+            ["ticks_logged", "ticks_lost"]
+                .iter()
+                .map(|k| table::fmt_value(log.and_then(|l| l.get(*k)))),
+        );
+        misses.row(cells);
     }
     Some(format!("{}\n{}", lat.to_markdown(), misses.to_markdown()))
 }

@@ -109,13 +109,19 @@ const PANEL_H: u32 = 420;
 
 /// Draws `panels` stacked vertically into the PNG `path`, under `title`.
 pub fn draw(path: &Path, title: &str, panels: &[Panel]) -> Result<(), ReportError> {
-    draw_inner(path, title, panels).map_err(|e| ReportError::Plot {
+    plotted(path, draw_inner(path, title, panels))
+}
+
+/// What drawing with plotters gives: its backend's error, boxed.
+pub type PlotResult = Result<(), Box<dyn std::error::Error + Send + Sync>>;
+
+/// The result of drawing the PNG `path`, as a [`ReportError::Plot`] naming it.
+pub fn plotted(path: &Path, drawn: PlotResult) -> Result<(), ReportError> {
+    drawn.map_err(|e| ReportError::Plot {
         path: path.to_path_buf(),
         message: e.to_string(),
     })
 }
-
-type PlotResult = Result<(), Box<dyn std::error::Error + Send + Sync>>;
 
 fn draw_inner(path: &Path, title: &str, panels: &[Panel]) -> PlotResult {
     let rows = panels.len().max(1);
@@ -234,8 +240,7 @@ where
         ))?;
         // Guides of one band share a legend entry: only labelled ones get one.
         if !g.label.is_empty() {
-            anno.label(&g.label)
-                .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], GUIDE.stroke_width(1)));
+            anno.label(&g.label).legend(legend_line(GUIDE, 1));
         }
     }
     for (m, label) in &p.markers {
@@ -245,7 +250,7 @@ where
                 MARKER.stroke_width(1),
             ))?
             .label(label)
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], MARKER.stroke_width(1)));
+            .legend(legend_line(MARKER, 1));
     }
     for (line, pts) in &lines {
         let color = line.color;
@@ -260,12 +265,28 @@ where
                 color.stroke_width(1),
             ))?,
         };
-        anno.label(&line.label)
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
+        anno.label(&line.label).legend(legend_line(color, 2));
     }
+    draw_legend(&mut chart, SeriesLabelPosition::UpperRight)
+}
+
+/// A legend entry: a short line in `color`, `width` pixels thick.
+pub fn legend_line(color: RGBColor, width: u32) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+    move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(width))
+}
+
+/// Draws the legend of `chart` at `position`, in the style of every report
+/// chart.
+pub fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+) -> PlotResult
+where
+    DB::ErrorType: 'static,
+{
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
+        .position(position)
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 15))

@@ -90,205 +90,202 @@ fn setpoint(run: &LoadedRun) -> f64 {
     run.ticks.last().map_or(0.0, |k| k.f_ref)
 }
 
-/// Figures 7-10 into `out`; appends the written paths to `written`.
-pub fn steady_figures(
-    runs: &[&LoadedRun],
-    out: &Path,
-    written: &mut Vec<PathBuf>,
-) -> Result<(), ReportError> {
-    let Some(first) = runs.first() else {
-        return Ok(());
-    };
-    let all = |_: &LoadedRun, _: &TickRecord| true;
-    let f_set = setpoint(first);
-
-    let mut force = series(runs, all, |_, k| k.f_n);
-    force.push(reference(first, "set-point f_ref", |_| true, |k| k.f_ref));
-    let path = out.join("fig07_force.png");
-    chart::draw(
-        &path,
-        "Figure 7 — contact force response",
-        &[Panel {
-            title: "measured normal force".into(),
-            x_label: "time t (s)".into(),
-            y_label: "normal force f_n (N)".into(),
-            lines: force,
-            guides: vec![
-                Guide {
-                    label: "set-point ±5 %".into(),
-                    y: 1.05 * f_set,
-                },
-                Guide {
-                    label: String::new(),
-                    y: 0.95 * f_set,
-                },
-            ],
-            markers: vec![],
-        }],
-    )?;
-    written.push(path);
-
-    let steady = |_: &LoadedRun, k: &TickRecord| k.t >= STEADY_FROM_S;
-    let path = out.join("fig08_force_error.png");
-    chart::draw(
-        &path,
-        "Figure 8 — steady-state force error",
-        &[Panel {
-            title: format!("f_n − f_ref for t ≥ {STEADY_FROM_S} s"),
-            x_label: "time t (s)".into(),
-            y_label: "force error (N)".into(),
-            lines: series(runs, steady, |_, k| k.f_n - k.f_ref),
-            guides: vec![
-                Guide {
-                    label: format!("paper max ±{PAPER_FORCE_ERR_N} N"),
-                    y: PAPER_FORCE_ERR_N,
-                },
-                Guide {
-                    label: String::new(),
-                    y: -PAPER_FORCE_ERR_N,
-                },
-            ],
-            markers: vec![],
-        }],
-    )?;
-    written.push(path);
-
-    let mut xs = series(runs, all, |_, k| k.x[0]);
-    xs.push(reference(
-        first,
-        "reference x_ref",
-        |_| true,
-        |k| k.x_ref[0],
-    ));
-    let mut ys = series(runs, all, |_, k| k.x[1]);
-    ys.push(reference(
-        first,
-        "reference y_ref",
-        |_| true,
-        |k| k.x_ref[1],
-    ));
-    let path = out.join("fig09_tracking.png");
-    chart::draw(
-        &path,
-        "Figure 9 — end-effector trajectory tracking",
-        &[
-            Panel {
-                title: "x position".into(),
-                x_label: "time t (s)".into(),
-                y_label: "x (m)".into(),
-                lines: xs,
-                ..Panel::default()
-            },
-            Panel {
-                title: "y position".into(),
-                x_label: "time t (s)".into(),
-                y_label: "y (m)".into(),
-                lines: ys,
-                ..Panel::default()
-            },
-        ],
-    )?;
-    written.push(path);
-
-    let after = |_: &LoadedRun, k: &TickRecord| k.t >= TRACK_FROM_S;
-    let band = || {
-        vec![
-            Guide {
-                label: format!("paper max ±{PAPER_TRACK_ERR_MM} mm"),
-                y: PAPER_TRACK_ERR_MM,
-            },
-            Guide {
-                label: String::new(),
-                y: -PAPER_TRACK_ERR_MM,
-            },
-        ]
-    };
-    let path = out.join("fig10_tracking_error.png");
-    chart::draw(
-        &path,
-        "Figure 10 — tracking error",
-        &[
-            Panel {
-                title: format!("tangential error (along the surface, vs. nominal reference), t ≥ {TRACK_FROM_S} s"),
-                x_label: "time t (s)".into(),
-                y_label: "tangential error (mm)".into(),
-                lines: series(runs, after, |r, k| tangential_err_mm(k, frame(r).1)),
-                guides: band(),
-                markers: vec![],
-            },
-            Panel {
-                title: format!("normal error (vs. force-adjusted reference), t ≥ {TRACK_FROM_S} s"),
-                x_label: "time t (s)".into(),
-                y_label: "normal error (mm)".into(),
-                lines: series(runs, after, |r, k| normal_err_mm(k, frame(r).0)),
-                guides: band(),
-                markers: vec![],
-            },
-        ],
-    )?;
-    written.push(path);
-    Ok(())
+/// Two guides, a band from `lo` to `hi`; the upper one carries the label.
+fn band(label: String, lo: f64, hi: f64) -> Vec<Guide> {
+    vec![
+        Guide { label, y: hi },
+        Guide {
+            label: String::new(),
+            y: lo,
+        },
+    ]
 }
 
-/// Figures 11-12 (runs with a disturbance) into `out`.
-pub fn disturbance_figures(
-    runs: &[&LoadedRun],
-    out: &Path,
-    written: &mut Vec<PathBuf>,
-) -> Result<(), ReportError> {
-    let Some(first) = runs.first() else {
-        return Ok(());
-    };
-    let t_d = first.disturbance_start().unwrap_or(0.0);
-    let (before, after) = DISTURBANCE_WINDOW_S;
-    let window = move |_: &LoadedRun, k: &TickRecord| k.t >= t_d - before && k.t <= t_d + after;
-    let marker = vec![(t_d, format!("disturbance at {t_d} s"))];
+/// The figures of a report: the folder they go into and the files written.
+pub struct Figures<'a> {
+    out: &'a Path,
+    /// The PNG files written so far, in order.
+    pub written: Vec<PathBuf>,
+}
 
-    let path = out.join("fig11_disturbance_xy.png");
-    chart::draw(
-        &path,
-        "Figure 11 — position response to the step disturbance",
-        &[
-            Panel {
-                title: "x error (x − x_cmd)".into(),
-                x_label: "time t (s)".into(),
-                y_label: "x error (mm)".into(),
-                lines: series(runs, window, |_, k| 1e3 * (k.x[0] - k.x_cmd[0])),
-                guides: vec![],
-                markers: marker.clone(),
-            },
-            Panel {
-                title: "y error (y − y_cmd)".into(),
-                x_label: "time t (s)".into(),
-                y_label: "y error (mm)".into(),
-                lines: series(runs, window, |_, k| 1e3 * (k.x[1] - k.x_cmd[1])),
-                guides: vec![],
-                markers: marker.clone(),
-            },
-        ],
-    )?;
-    written.push(path);
+impl<'a> Figures<'a> {
+    /// Figures to be written into `out`.
+    pub fn new(out: &'a Path) -> Self {
+        Self {
+            out,
+            written: Vec::new(),
+        }
+    }
 
-    let mut force = series(runs, window, |_, k| k.f_n);
-    force.push(reference(
-        first,
-        "set-point f_ref",
-        |k| window(first, k),
-        |k| k.f_ref,
-    ));
-    let path = out.join("fig12_disturbance_force.png");
-    chart::draw(
-        &path,
-        "Figure 12 — force response to the step disturbance",
-        &[Panel {
-            title: "measured normal force".into(),
-            x_label: "time t (s)".into(),
-            y_label: "normal force f_n (N)".into(),
-            lines: force,
-            guides: vec![],
-            markers: marker,
-        }],
-    )?;
-    written.push(path);
-    Ok(())
+    /// Draws `file` (a PNG in the folder) and notes it as written.
+    fn draw(&mut self, file: &str, title: &str, panels: &[Panel]) -> Result<(), ReportError> {
+        let path = self.out.join(file);
+        chart::draw(&path, title, panels)?;
+        self.written.push(path);
+        Ok(())
+    }
+
+    /// Figures 7-10 of `runs` (nothing for none).
+    pub fn steady(&mut self, runs: &[&LoadedRun]) -> Result<(), ReportError> {
+        let Some(first) = runs.first() else {
+            return Ok(());
+        };
+        let all = |_: &LoadedRun, _: &TickRecord| true;
+        let f_set = setpoint(first);
+
+        let mut force = series(runs, all, |_, k| k.f_n);
+        force.push(reference(first, "set-point f_ref", |_| true, |k| k.f_ref));
+        self.draw(
+            "fig07_force.png",
+            "Figure 7 — contact force response",
+            &[Panel {
+                title: "measured normal force".into(),
+                x_label: "time t (s)".into(),
+                y_label: "normal force f_n (N)".into(),
+                lines: force,
+                guides: band("set-point ±5 %".into(), 0.95 * f_set, 1.05 * f_set),
+                markers: vec![],
+            }],
+        )?;
+
+        let steady = |_: &LoadedRun, k: &TickRecord| k.t >= STEADY_FROM_S;
+        self.draw(
+            "fig08_force_error.png",
+            "Figure 8 — steady-state force error",
+            &[Panel {
+                title: format!("f_n − f_ref for t ≥ {STEADY_FROM_S} s"),
+                x_label: "time t (s)".into(),
+                y_label: "force error (N)".into(),
+                lines: series(runs, steady, |_, k| k.f_n - k.f_ref),
+                guides: band(
+                    format!("paper max ±{PAPER_FORCE_ERR_N} N"),
+                    -PAPER_FORCE_ERR_N,
+                    PAPER_FORCE_ERR_N,
+                ),
+                markers: vec![],
+            }],
+        )?;
+
+        let mut xs = series(runs, all, |_, k| k.x[0]);
+        xs.push(reference(
+            first,
+            "reference x_ref",
+            |_| true,
+            |k| k.x_ref[0],
+        ));
+        let mut ys = series(runs, all, |_, k| k.x[1]);
+        ys.push(reference(
+            first,
+            "reference y_ref",
+            |_| true,
+            |k| k.x_ref[1],
+        ));
+        self.draw(
+            "fig09_tracking.png",
+            "Figure 9 — end-effector trajectory tracking",
+            &[
+                Panel {
+                    title: "x position".into(),
+                    x_label: "time t (s)".into(),
+                    y_label: "x (m)".into(),
+                    lines: xs,
+                    ..Panel::default()
+                },
+                Panel {
+                    title: "y position".into(),
+                    x_label: "time t (s)".into(),
+                    y_label: "y (m)".into(),
+                    lines: ys,
+                    ..Panel::default()
+                },
+            ],
+        )?;
+
+        let after = |_: &LoadedRun, k: &TickRecord| k.t >= TRACK_FROM_S;
+        let paper_band = || {
+            band(
+                format!("paper max ±{PAPER_TRACK_ERR_MM} mm"),
+                -PAPER_TRACK_ERR_MM,
+                PAPER_TRACK_ERR_MM,
+            )
+        };
+        self.draw(
+            "fig10_tracking_error.png",
+            "Figure 10 — tracking error",
+            &[
+                Panel {
+                    title: format!("tangential error (along the surface, vs. nominal reference), t ≥ {TRACK_FROM_S} s"),
+                    x_label: "time t (s)".into(),
+                    y_label: "tangential error (mm)".into(),
+                    lines: series(runs, after, |r, k| tangential_err_mm(k, frame(r).1)),
+                    guides: paper_band(),
+                    markers: vec![],
+                },
+                Panel {
+                    title: format!("normal error (vs. force-adjusted reference), t ≥ {TRACK_FROM_S} s"),
+                    x_label: "time t (s)".into(),
+                    y_label: "normal error (mm)".into(),
+                    lines: series(runs, after, |r, k| normal_err_mm(k, frame(r).0)),
+                    guides: paper_band(),
+                    markers: vec![],
+                },
+            ],
+        )?;
+        Ok(())
+    }
+
+    /// Figures 11-12 of `runs`, the runs with a disturbance (nothing for none).
+    pub fn disturbance(&mut self, runs: &[&LoadedRun]) -> Result<(), ReportError> {
+        let Some(first) = runs.first() else {
+            return Ok(());
+        };
+        let t_d = first.disturbance_start().unwrap_or(0.0);
+        let (before, after) = DISTURBANCE_WINDOW_S;
+        let window = move |_: &LoadedRun, k: &TickRecord| k.t >= t_d - before && k.t <= t_d + after;
+        let marker = vec![(t_d, format!("disturbance at {t_d} s"))];
+
+        self.draw(
+            "fig11_disturbance_xy.png",
+            "Figure 11 — position response to the step disturbance",
+            &[
+                Panel {
+                    title: "x error (x − x_cmd)".into(),
+                    x_label: "time t (s)".into(),
+                    y_label: "x error (mm)".into(),
+                    lines: series(runs, window, |_, k| 1e3 * (k.x[0] - k.x_cmd[0])),
+                    guides: vec![],
+                    markers: marker.clone(),
+                },
+                Panel {
+                    title: "y error (y − y_cmd)".into(),
+                    x_label: "time t (s)".into(),
+                    y_label: "y error (mm)".into(),
+                    lines: series(runs, window, |_, k| 1e3 * (k.x[1] - k.x_cmd[1])),
+                    guides: vec![],
+                    markers: marker.clone(),
+                },
+            ],
+        )?;
+
+        let mut force = series(runs, window, |_, k| k.f_n);
+        force.push(reference(
+            first,
+            "set-point f_ref",
+            |k| window(first, k),
+            |k| k.f_ref,
+        ));
+        self.draw(
+            "fig12_disturbance_force.png",
+            "Figure 12 — force response to the step disturbance",
+            &[Panel {
+                title: "measured normal force".into(),
+                x_label: "time t (s)".into(),
+                y_label: "normal force f_n (N)".into(),
+                lines: force,
+                guides: vec![],
+                markers: marker,
+            }],
+        )?;
+        Ok(())
+    }
 }

@@ -11,7 +11,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::chart::{controller_color, padded_range};
+use super::chart::{controller_color, draw_legend, legend_line, padded_range, plotted, PlotResult};
 use super::ReportError;
 
 /// The percentile keys of a `timing` histogram in `summary.json`, in percent.
@@ -36,10 +36,7 @@ pub fn plot_percentiles_titled(
     title: &str,
     path: &Path,
 ) -> Result<(), ReportError> {
-    plot_inner(series, path, title).map_err(|e| ReportError::Plot {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })
+    plotted(path, plot_inner(series, path, title))
 }
 
 /// x coordinate of a percentile: 1 / (1 − p/100), capped at `cap`.
@@ -66,11 +63,7 @@ fn label_of(x: f64) -> String {
     }
 }
 
-fn plot_inner(
-    series: &[(&str, &[(f64, f64)])],
-    path: &Path,
-    title: &str,
-) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+fn plot_inner(series: &[(&str, &[(f64, f64)])], path: &Path, title: &str) -> PlotResult {
     // The axis reaches one decade past the highest finite percentile given.
     let top = series
         .iter()
@@ -124,19 +117,13 @@ fn plot_inner(
         chart
             .draw_series(LineSeries::new(line.iter().copied(), color.stroke_width(2)))?
             .label(*name)
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
+            .legend(legend_line(color, 2));
         chart.draw_series(
             line.iter()
                 .map(|&(x, y)| Circle::new((x, y), 3, color.filled())),
         )?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .draw()?;
+    draw_legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
     root.present()?;
     Ok(())
 }

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
-use super::chart::tick_label;
+use super::chart::{plotted, tick_label, PlotResult};
 use super::ReportError;
 
 /// Half-width of the fuzzy input universe.
@@ -115,23 +115,14 @@ pub fn write_all(grid: &Grid, out: &Path) -> Result<Vec<PathBuf>, ReportError> {
     })?;
     let mut paths = vec![csv];
     let heat = out.join("fig06_surfaces.png");
-    plot_err(&heat, heatmaps(grid, &heat))?;
+    plotted(&heat, heatmaps(grid, &heat))?;
     paths.push(heat);
     for (k, (name, title)) in OUTPUTS.iter().enumerate() {
         let p = out.join(format!("fig06_{name}_3d.png"));
-        plot_err(&p, wireframe(grid, k, title, &p))?;
+        plotted(&p, wireframe(grid, k, title, &p))?;
         paths.push(p);
     }
     Ok(paths)
-}
-
-type PlotResult = Result<(), Box<dyn std::error::Error + Send + Sync>>;
-
-fn plot_err(path: &Path, r: PlotResult) -> Result<(), ReportError> {
-    r.map_err(|e| ReportError::Plot {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })
 }
 
 fn heatmaps(grid: &Grid, path: &Path) -> PlotResult {
