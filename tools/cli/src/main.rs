@@ -318,13 +318,7 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
     }
     let rows = writer.finish()?;
     let metrics = Metrics::compute(&ticks, &scenario);
-    let name = if scenario.name.is_empty() {
-        a.scenario
-            .file_stem()
-            .map_or_else(String::new, |s| s.to_string_lossy().into_owned())
-    } else {
-        scenario.name.clone()
-    };
+    let name = runfolder::scenario_name(&scenario, &a.scenario);
     let summary = Summary {
         scenario: name,
         controller: kind.name().to_string(),

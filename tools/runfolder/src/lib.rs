@@ -104,6 +104,17 @@ impl RunFolderError {
     }
 }
 
+/// The name `summary.json` gives a run of `scenario`, read from `file`: the
+/// scenario's `name`, else the file's stem.
+pub fn scenario_name(scenario: &Scenario, file: &Path) -> String {
+    if scenario.name.is_empty() {
+        file.file_stem()
+            .map_or_else(String::new, |s| s.to_string_lossy().into_owned())
+    } else {
+        scenario.name.clone()
+    }
+}
+
 /// What `summary.json` holds. `M` is the metrics type: [`Metrics`] when a run
 /// writes it, `serde_json::Value` when a reader (report, scripts) reads it back
 /// without depending on every field.

@@ -138,13 +138,7 @@ pub fn plan(args: &RunArgs) -> Result<Plan, BadInput> {
     let scenario = Scenario::from_spec(spec, &shown).map_err(|e| BadInput(e.to_string()))?;
     controller::Controller::new(&scenario, kind)
         .map_err(|e| BadInput(format!("scenario `{shown}`: {e}")))?;
-    let name = if scenario.name.is_empty() {
-        args.scenario
-            .file_stem()
-            .map_or_else(String::new, |s| s.to_string_lossy().into_owned())
-    } else {
-        scenario.name.clone()
-    };
+    let name = runfolder::scenario_name(&scenario, &args.scenario);
     let prefix = match &args.prefix {
         Some(p) => p.clone(),
         None => unique_prefix(),
