@@ -279,35 +279,33 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
             break;
         }
         let el = loop_start.elapsed();
-        if first.is_none() && el >= Duration::from_secs(2) {
-            first = Some((
+        let sample = || {
+            (
                 Resources::sample(plant.pid()).unwrap_or_default(),
                 Resources::sample(controller.pid()).unwrap_or_default(),
-            ));
+            )
+        };
+        if first.is_none() && el >= Duration::from_secs(2) {
+            first = Some(sample());
         }
         if el + Duration::from_secs(1) <= run_len {
-            last = Some((
-                Resources::sample(plant.pid()).unwrap_or_default(),
-                Resources::sample(controller.pid()).unwrap_or_default(),
-            ));
+            last = Some(sample());
         }
         if controller.poll().is_some() && plant.poll().is_some() {
             break;
         }
-        if let Some(s) = controller.poll().filter(|s| !s.success()) {
-            failures.push(format!(
-                "controller failed ({}): {}",
-                describe(s),
-                controller.stderr_tail()
-            ));
-            break;
-        }
-        if let Some(s) = plant.poll().filter(|s| !s.success()) {
-            failures.push(format!(
-                "plant failed ({}): {}",
-                describe(s),
-                plant.stderr_tail()
-            ));
+        let failed = [("controller", &mut controller), ("plant", &mut plant)]
+            .into_iter()
+            .find_map(|(name, child)| {
+                let s = child.poll().filter(|s| !s.success())?;
+                Some(format!(
+                    "{name} failed ({}): {}",
+                    describe(s),
+                    child.stderr_tail()
+                ))
+            });
+        if let Some(f) = failed {
+            failures.push(f);
             break;
         }
         let restart_due = !args.logger_restart_every.is_zero()
