@@ -56,30 +56,30 @@ enum Role {
     },
     /// Unix-socket ping side.
     UdsPing {
-        /// Socket path the pong peer listens on.
-        #[arg(long)]
-        socket: PathBuf,
-        /// Non-blocking socket, busy-polled.
-        #[arg(long)]
-        spin: bool,
-        /// Ignored (accepted so both transports take the same flags).
-        #[arg(long)]
-        prefix: Option<String>,
+        #[command(flatten)]
+        uds: UdsArgs,
         #[command(flatten)]
         ping: PingArgs,
     },
     /// Unix-socket pong side.
     UdsPong {
-        /// Socket path to listen on.
-        #[arg(long)]
-        socket: PathBuf,
-        /// Non-blocking socket, busy-polled.
-        #[arg(long)]
-        spin: bool,
-        /// Ignored (accepted so both transports take the same flags).
-        #[arg(long)]
-        prefix: Option<String>,
+        #[command(flatten)]
+        uds: UdsArgs,
     },
+}
+
+/// The flags of both Unix-socket peers.
+#[derive(Debug, clap::Args)]
+struct UdsArgs {
+    /// Socket path the pong peer listens on.
+    #[arg(long)]
+    socket: PathBuf,
+    /// Non-blocking socket, busy-polled.
+    #[arg(long)]
+    spin: bool,
+    /// Ignored (accepted so both transports take the same flags).
+    #[arg(long)]
+    prefix: Option<String>,
 }
 
 fn write(h: &hdrhistogram::Histogram<u64>, out: Option<&PathBuf>) -> Result<()> {
@@ -100,13 +100,11 @@ fn run(cli: Cli) -> Result<()> {
             write(&h, ping.out.as_ref())
         }
         Role::IoxPong { prefix } => ipc::iox_pong(&prefix),
-        Role::UdsPing {
-            socket, spin, ping, ..
-        } => {
-            let h = uds::uds_ping(&socket, spin, ping.samples, ping.warmup)?;
+        Role::UdsPing { uds: sock, ping } => {
+            let h = uds::uds_ping(&sock.socket, sock.spin, ping.samples, ping.warmup)?;
             write(&h, ping.out.as_ref())
         }
-        Role::UdsPong { socket, spin, .. } => uds::uds_pong(&socket, spin),
+        Role::UdsPong { uds: sock } => uds::uds_pong(&sock.socket, sock.spin),
     }
 }
 
