@@ -74,43 +74,56 @@ pub fn inprocess_ticks_per_s(scenario: &Scenario, kind: ControllerKind) -> Resul
     Ok(n as f64 / start.elapsed().as_secs_f64().max(1e-9))
 }
 
-/// One `fnnpid run --mode lockstep` of `ticks` ticks.
-fn one_run(
-    bins: &Bins,
-    scenario_text: &str,
-    origin: &str,
+/// What the long and the short run of stage 4 share.
+struct Runs<'a> {
+    bins: &'a Bins,
+    scenario_text: &'a str,
+    origin: &'a str,
     kind: ControllerKind,
-    ticks: u64,
-    dir: &Path,
-    tick: &mut dyn FnMut(),
-) -> Result<(LoopRun, Scenario)> {
-    let base = Scenario::parse(scenario_text, origin).map_err(|e| anyhow::anyhow!("{e}"))?;
-    // The logger's buffer must hold a whole lockstep run (it never blocks the loop).
-    let buffer = (ticks as usize + 1024).max(base.runtime_logger_buffer_hint());
-    let variant = Variant {
-        duration_s: Some(ticks as f64 * base.timing.period_s),
-        runtime: vec![(
-            "logger_buffer".to_string(),
-            toml::Value::Integer(buffer as i64),
-        )],
-        ..Variant::default()
-    };
-    std::fs::create_dir_all(dir)?;
-    let scen_path = dir.join(format!("lockstep-{ticks}.toml"));
-    let text = variant.apply(scenario_text, origin)?;
-    std::fs::write(&scen_path, &text)
-        .with_context(|| format!("cannot write {}", scen_path.display()))?;
-    let scen = Scenario::parse(&text, "lockstep variant").map_err(|e| anyhow::anyhow!("{e}"))?;
-    let run = looprun::fnnpid_run(
-        bins,
-        &scen_path,
-        "lockstep",
-        &dir.join(format!("run-{ticks}")),
-        &["--controller".to_string(), kind.to_string()],
-        Duration::from_secs(300),
-        tick,
-    )?;
-    Ok((run, scen))
+    dir: &'a Path,
+}
+
+impl Runs<'_> {
+    /// One `fnnpid run --mode lockstep` of `ticks` ticks.
+    fn one(&self, ticks: u64, tick: &mut dyn FnMut()) -> Result<(LoopRun, Scenario)> {
+        let Runs {
+            bins,
+            scenario_text,
+            origin,
+            kind,
+            dir,
+        } = *self;
+        let base = Scenario::parse(scenario_text, origin).map_err(|e| anyhow::anyhow!("{e}"))?;
+        // The logger's buffer must hold a whole lockstep run (it never blocks the loop).
+        let buffer = (ticks as usize + 1024).max(base.runtime_logger_buffer_hint());
+        let variant = Variant {
+            duration_s: Some(ticks as f64 * base.timing.period_s),
+            runtime: vec![(
+                "logger_buffer".to_string(),
+                toml::Value::Integer(buffer as i64),
+            )],
+            ..Variant::default()
+        };
+        std::fs::create_dir_all(dir)?;
+        let scen_path = dir.join(format!("lockstep-{ticks}.toml"));
+        let text = variant.apply(scenario_text, origin)?;
+        std::fs::write(&scen_path, &text)
+            .with_context(|| format!("cannot write {}", scen_path.display()))?;
+        let scen =
+            Scenario::parse(&text, "lockstep variant").map_err(|e| anyhow::anyhow!("{e}"))?;
+        let run = looprun::fnnpid_run(
+            bins,
+            &looprun::RunSpec {
+                scenario: &scen_path,
+                mode: "lockstep",
+                dir: &dir.join(format!("run-{ticks}")),
+                extra: &["--controller".to_string(), kind.to_string()],
+                timeout: Duration::from_secs(300),
+            },
+            tick,
+        )?;
+        Ok((run, scen))
+    }
 }
 
 fn ticks_done(run: &LoopRun) -> u64 {
@@ -139,16 +152,15 @@ pub fn run(
     let short_ticks = (ticks / 10)
         .max((2.0 / period).ceil() as u64)
         .min(ticks / 2);
-    let (short, _) = one_run(
+    let runs = Runs {
         bins,
         scenario_text,
         origin,
         kind,
-        short_ticks,
         dir,
-        &mut tick,
-    )?;
-    let (long, scen) = one_run(bins, scenario_text, origin, kind, ticks, dir, &mut tick)?;
+    };
+    let (short, _) = runs.one(short_ticks, &mut tick)?;
+    let (long, scen) = runs.one(ticks, &mut tick)?;
     let inprocess = inprocess_ticks_per_s(&scen, kind)?;
     let (n_long, n_short) = (ticks_done(&long), ticks_done(&short));
     let per_s = ratio(

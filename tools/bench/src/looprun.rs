@@ -142,34 +142,43 @@ pub fn plant_and_controller(
     })
 }
 
-/// Runs `fnnpid run --scenario F --mode M --out DIR` (three processes,
-/// logger on) and reads its `summary.json`.
-pub fn fnnpid_run(
-    bins: &Bins,
-    scenario: &Path,
-    mode: &str,
-    dir: &Path,
-    extra: &[String],
-    timeout: Duration,
-    tick: impl FnMut(),
-) -> Result<LoopRun> {
-    fnnpid_run_with(bins, scenario, mode, dir, extra, timeout, tick, |_| Ok(())).map(|(r, ())| r)
+/// One `fnnpid run --scenario F --mode M --out DIR` of the bench.
+#[derive(Debug, Clone, Copy)]
+pub struct RunSpec<'a> {
+    /// The scenario file (`--scenario`).
+    pub scenario: &'a Path,
+    /// `--mode`.
+    pub mode: &'a str,
+    /// The run folder (`--out`); the launcher's output goes to
+    /// [`fnnpid_run_log`] of it.
+    pub dir: &'a Path,
+    /// More arguments of `fnnpid run` (e.g. `--controller KIND`).
+    pub extra: &'a [String],
+    /// How long the whole run may take.
+    pub timeout: Duration,
+}
+
+/// Runs `run` (three processes, logger on) and reads its `summary.json`.
+pub fn fnnpid_run(bins: &Bins, run: &RunSpec<'_>, tick: impl FnMut()) -> Result<LoopRun> {
+    fnnpid_run_with(bins, run, tick, |_| Ok(())).map(|(r, ())| r)
 }
 
 /// [`fnnpid_run`], calling `during` with the running launcher's guard once
 /// it is started (for a measurement taken beside the loop); the run is then
 /// waited for as usual. If `during` fails, the run is killed.
-#[allow(clippy::too_many_arguments)]
 pub fn fnnpid_run_with<T>(
     bins: &Bins,
-    scenario: &Path,
-    mode: &str,
-    dir: &Path,
-    extra: &[String],
-    timeout: Duration,
+    run: &RunSpec<'_>,
     tick: impl FnMut(),
     during: impl FnOnce(&mut Guard) -> Result<T>,
 ) -> Result<(LoopRun, T)> {
+    let RunSpec {
+        scenario,
+        mode,
+        dir,
+        extra,
+        timeout,
+    } = *run;
     if let Some(parent) = dir.parent() {
         std::fs::create_dir_all(parent)?;
     }

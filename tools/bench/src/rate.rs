@@ -285,15 +285,14 @@ pub fn run(
         let scen = dir.join(format!("{hz}hz.toml"));
         let timeout = Duration::from_secs_f64(s.seconds * 3.0 + 60.0);
         let result = variant.write(scenario_text, origin, &scen).and_then(|()| {
-            looprun::fnnpid_run(
-                bins,
-                &scen,
-                "realtime",
-                &dir.join(format!("{hz}hz")),
-                &s.controller_args,
+            let run = looprun::RunSpec {
+                scenario: &scen,
+                mode: "realtime",
+                dir: &dir.join(format!("{hz}hz")),
+                extra: &s.controller_args,
                 timeout,
-                &mut tick,
-            )
+            };
+            looprun::fnnpid_run(bins, &run, &mut tick)
         });
         let mut row = match result {
             Ok(run) => row_from(hz, &run, s.seconds, spin_us),

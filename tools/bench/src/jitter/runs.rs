@@ -107,30 +107,28 @@ impl Inputs<'_> {
         let scen = self.scenario(dir, seconds + LOADED_MARGIN_S, controller_cpu, 0, true)?;
         let ct_log = dir.join("cyclictest.log");
         let run_dir = dir.join("run");
-        let (run, ct) = looprun::fnnpid_run_with(
-            self.bins,
-            &scen,
-            "realtime",
-            &run_dir,
-            self.controller_args,
-            run_timeout(seconds),
-            tick,
-            |g| {
-                looprun::wait_for_process(g, "controller", Duration::from_secs(30))?;
-                // The controller announces its run once its real-time set-up is
-                // done and its ports are open (the launcher passes the line on);
-                // the plant's clock starts right after. Best effort: the loop runs
-                // LOADED_MARGIN_S longer than cyclictest in any case.
-                looprun::wait_for_line(
-                    g,
-                    &looprun::fnnpid_run_log(&run_dir),
-                    &["[controller]", " mode, "],
-                    Duration::from_secs(10),
-                );
-                std::thread::sleep(Duration::from_millis(300));
-                self.cyclictest(loops, false, &ct_log)
-            },
-        )?;
+        let spec = looprun::RunSpec {
+            scenario: &scen,
+            mode: "realtime",
+            dir: &run_dir,
+            extra: self.controller_args,
+            timeout: run_timeout(seconds),
+        };
+        let (run, ct) = looprun::fnnpid_run_with(self.bins, &spec, tick, |g| {
+            looprun::wait_for_process(g, "controller", Duration::from_secs(30))?;
+            // The controller announces its run once its real-time set-up is
+            // done and its ports are open (the launcher passes the line on);
+            // the plant's clock starts right after. Best effort: the loop runs
+            // LOADED_MARGIN_S longer than cyclictest in any case.
+            looprun::wait_for_line(
+                g,
+                &looprun::fnnpid_run_log(&run_dir),
+                &["[controller]", " mode, "],
+                Duration::from_secs(10),
+            );
+            std::thread::sleep(Duration::from_millis(300));
+            self.cyclictest(loops, false, &ct_log)
+        })?;
         let n = |k: &str| run.timing_f64(k).unwrap_or(0.0) as u64;
         Ok((ct, [n("misses"), n("ticks")]))
     }
