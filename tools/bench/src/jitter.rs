@@ -102,19 +102,12 @@ pub fn run(
         for c in round_order(r) {
             super::procs::check_interrupt()?;
             let (spin, request, side, name) = match c {
-                Cond::Cyclictest => {
-                    merge_ct(
-                        &mut ct,
-                        inputs.cyclictest(loops, false, &rd.join("cyclictest.log"))?,
-                    );
-                    tick();
-                    continue;
-                }
-                Cond::CyclictestLaptop => {
-                    merge_ct(
-                        &mut ct_laptop,
-                        inputs.cyclictest(loops, true, &rd.join("cyclictest-laptop.log"))?,
-                    );
+                Cond::Cyclictest | Cond::CyclictestLaptop => {
+                    let (into, laptop, log) = match c {
+                        Cond::CyclictestLaptop => (&mut ct_laptop, true, "cyclictest-laptop.log"),
+                        _ => (&mut ct, false, "cyclictest.log"),
+                    };
+                    merge_ct(into, inputs.cyclictest(loops, laptop, &rd.join(log))?);
                     tick();
                     continue;
                 }

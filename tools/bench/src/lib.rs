@@ -304,80 +304,78 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
 
     // 2 and 3 need cyclictest.
     let ct = cyclictest::ensure_installed(&out.join("apt-get.log"));
+    // Either stage fails with the same message when cyclictest is missing.
+    let cyclictest = || ct.as_ref().map_err(|e| anyhow::anyhow!("{e:#}"));
     progress.stage("wake-up lateness vs cyclictest", est[2]);
-    match &ct {
-        Ok(exe) => {
-            let s = jitter::JitterSettings {
-                interval_us: args.interval_us,
-                priority: args.priority,
-                cpu: plan.cpu,
-                seconds: plan.jitter_secs,
-                spin_us: args.spin_us.min(args.interval_us / 2),
-                rounds: plan.rounds,
-                loaded_controller_cpu: other_cpu(plan.cpu, report.machine.cores),
-            };
-            match jitter::run(
-                &bins,
-                exe,
-                &text,
-                &origin,
-                &ctrl_args,
-                s,
-                &out.join("jitter"),
-                || progress.tick(),
-            ) {
-                Ok(j) => {
-                    report.rt_granted = j.rt.clone();
-                    report.degraded = j.degraded.clone();
-                    if let Some(e) = &j.loaded_error {
-                        fail(&mut report, "jitter.loaded", anyhow::anyhow!("{e}"));
-                    }
-                    plot_jitter(&j, out);
-                    report.footprint.insert(
-                        format!(
-                            "realtime {} µs, plant_sim + controller",
-                            j.settings.interval_us
-                        ),
-                        j.usage.clone(),
-                    );
-                    report.jitter = Some(j);
-                }
-                Err(e) => fail(&mut report, "jitter", e),
+    let s = jitter::JitterSettings {
+        interval_us: args.interval_us,
+        priority: args.priority,
+        cpu: plan.cpu,
+        seconds: plan.jitter_secs,
+        spin_us: args.spin_us.min(args.interval_us / 2),
+        rounds: plan.rounds,
+        loaded_controller_cpu: other_cpu(plan.cpu, report.machine.cores),
+    };
+    let jitter = cyclictest().and_then(|exe| {
+        jitter::run(
+            &bins,
+            exe,
+            &text,
+            &origin,
+            &ctrl_args,
+            s,
+            &out.join("jitter"),
+            || progress.tick(),
+        )
+    });
+    match jitter {
+        Ok(j) => {
+            report.rt_granted = j.rt.clone();
+            report.degraded = j.degraded.clone();
+            if let Some(e) = &j.loaded_error {
+                fail(&mut report, "jitter.loaded", anyhow::anyhow!("{e}"));
             }
+            plot_jitter(&j, out);
+            report.footprint.insert(
+                format!(
+                    "realtime {} µs, plant_sim + controller",
+                    j.settings.interval_us
+                ),
+                j.usage.clone(),
+            );
+            report.jitter = Some(j);
         }
-        Err(e) => fail(&mut report, "jitter", anyhow::anyhow!("{e:#}")),
+        Err(e) => fail(&mut report, "jitter", e),
     }
     if checkpoint(&report, out) {
         return finish(report, out, started, progress);
     }
 
     progress.stage("rate sweep", est[3]);
-    match &ct {
-        Ok(exe) => {
-            let s = rate::RateSettings {
-                rates: args.rates.clone(),
-                seconds: plan.rate_secs,
-                priority: args.priority,
-                cpu: plan.cpu,
-                spin_us: args.rate_spin_us,
-                controller_args: ctrl_args.clone(),
-            };
-            match rate::run(&bins, exe, &text, &origin, &s, &out.join("rate"), || {
-                progress.tick()
-            }) {
-                Ok(r) => {
-                    if let Some(row) = r.rows.iter().find(|r| r.error.is_none()) {
-                        report.footprint.insert(
-                            format!("realtime {} Hz, fnnpid run", row.hz),
-                            row.usage.clone(),
-                        );
-                    }
-                    report.rate = Some(r);
-                }
-                Err(e) => fail(&mut report, "rate", e),
+    let s = rate::RateSettings {
+        rates: args.rates.clone(),
+        seconds: plan.rate_secs,
+        priority: args.priority,
+        cpu: plan.cpu,
+        spin_us: args.rate_spin_us,
+        controller_args: ctrl_args.clone(),
+    };
+    let rate = cyclictest().and_then(|exe| {
+        rate::run(&bins, exe, &text, &origin, &s, &out.join("rate"), || {
+            progress.tick()
+        })
+    });
+    match rate {
+        Ok(r) => {
+            if let Some(row) = r.rows.iter().find(|r| r.error.is_none()) {
+                report.footprint.insert(
+                    format!("realtime {} Hz, fnnpid run", row.hz),
+                    row.usage.clone(),
+                );
             }
+            report.rate = Some(r);
         }
-        Err(e) => fail(&mut report, "rate", anyhow::anyhow!("{e:#}")),
+        Err(e) => fail(&mut report, "rate", e),
     }
     if checkpoint(&report, out) {
         return finish(report, out, started, progress);
