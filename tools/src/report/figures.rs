@@ -90,6 +90,18 @@ fn setpoint(run: &LoadedRun) -> f64 {
     run.ticks.last().map_or(0.0, |k| k.f_ref)
 }
 
+/// A panel of `lines` over time t (s), titled `title`, its y axis labelled
+/// `y_label`; no guides, no markers.
+fn over_time(title: impl Into<String>, y_label: &str, lines: Vec<Line>) -> Panel {
+    Panel {
+        title: title.into(),
+        x_label: "time t (s)".into(),
+        y_label: y_label.into(),
+        lines,
+        ..Panel::default()
+    }
+}
+
 /// Two guides, a band from `lo` to `hi`; the upper one carries the label.
 fn band(label: String, lo: f64, hi: f64) -> Vec<Guide> {
     vec![
@@ -139,12 +151,8 @@ impl<'a> Figures<'a> {
             "fig07_force.png",
             "Figure 7 — contact force response",
             &[Panel {
-                title: "measured normal force".into(),
-                x_label: "time t (s)".into(),
-                y_label: "normal force f_n (N)".into(),
-                lines: force,
                 guides: band("set-point ±5 %".into(), 0.95 * f_set, 1.05 * f_set),
-                markers: vec![],
+                ..over_time("measured normal force", "normal force f_n (N)", force)
             }],
         )?;
 
@@ -153,52 +161,34 @@ impl<'a> Figures<'a> {
             "fig08_force_error.png",
             "Figure 8 — steady-state force error",
             &[Panel {
-                title: format!("f_n − f_ref for t ≥ {STEADY_FROM_S} s"),
-                x_label: "time t (s)".into(),
-                y_label: "force error (N)".into(),
-                lines: series(runs, steady, |_, k| k.f_n - k.f_ref),
                 guides: band(
                     format!("paper max ±{PAPER_FORCE_ERR_N} N"),
                     -PAPER_FORCE_ERR_N,
                     PAPER_FORCE_ERR_N,
                 ),
-                markers: vec![],
+                ..over_time(
+                    format!("f_n − f_ref for t ≥ {STEADY_FROM_S} s"),
+                    "force error (N)",
+                    series(runs, steady, |_, k| k.f_n - k.f_ref),
+                )
             }],
         )?;
 
-        let mut xs = series(runs, all, |_, k| k.x[0]);
-        xs.push(reference(
-            first,
-            "reference x_ref",
-            |_| true,
-            |k| k.x_ref[0],
-        ));
-        let mut ys = series(runs, all, |_, k| k.x[1]);
-        ys.push(reference(
-            first,
-            "reference y_ref",
-            |_| true,
-            |k| k.x_ref[1],
-        ));
+        // Coordinate `i` of the end-effector, named `name`, and its reference.
+        let position = |i: usize, name: &str| {
+            let mut lines = series(runs, all, |_, k| k.x[i]);
+            lines.push(reference(
+                first,
+                &format!("reference {name}_ref"),
+                |_| true,
+                |k| k.x_ref[i],
+            ));
+            over_time(format!("{name} position"), &format!("{name} (m)"), lines)
+        };
         self.draw(
             "fig09_tracking.png",
             "Figure 9 — end-effector trajectory tracking",
-            &[
-                Panel {
-                    title: "x position".into(),
-                    x_label: "time t (s)".into(),
-                    y_label: "x (m)".into(),
-                    lines: xs,
-                    ..Panel::default()
-                },
-                Panel {
-                    title: "y position".into(),
-                    x_label: "time t (s)".into(),
-                    y_label: "y (m)".into(),
-                    lines: ys,
-                    ..Panel::default()
-                },
-            ],
+            &[position(0, "x"), position(1, "y")],
         )?;
 
         let after = |_: &LoadedRun, k: &TickRecord| k.t >= TRACK_FROM_S;
@@ -214,20 +204,20 @@ impl<'a> Figures<'a> {
             "Figure 10 — tracking error",
             &[
                 Panel {
-                    title: format!("tangential error (along the surface, vs. nominal reference), t ≥ {TRACK_FROM_S} s"),
-                    x_label: "time t (s)".into(),
-                    y_label: "tangential error (mm)".into(),
-                    lines: series(runs, after, |r, k| tangential_err_mm(k, frame(r).1)),
                     guides: paper_band(),
-                    markers: vec![],
+                    ..over_time(
+                        format!("tangential error (along the surface, vs. nominal reference), t ≥ {TRACK_FROM_S} s"),
+                        "tangential error (mm)",
+                        series(runs, after, |r, k| tangential_err_mm(k, frame(r).1)),
+                    )
                 },
                 Panel {
-                    title: format!("normal error (vs. force-adjusted reference), t ≥ {TRACK_FROM_S} s"),
-                    x_label: "time t (s)".into(),
-                    y_label: "normal error (mm)".into(),
-                    lines: series(runs, after, |r, k| normal_err_mm(k, frame(r).0)),
                     guides: paper_band(),
-                    markers: vec![],
+                    ..over_time(
+                        format!("normal error (vs. force-adjusted reference), t ≥ {TRACK_FROM_S} s"),
+                        "normal error (mm)",
+                        series(runs, after, |r, k| normal_err_mm(k, frame(r).0)),
+                    )
                 },
             ],
         )?;
@@ -244,27 +234,19 @@ impl<'a> Figures<'a> {
         let window = move |_: &LoadedRun, k: &TickRecord| k.t >= t_d - before && k.t <= t_d + after;
         let marker = vec![(t_d, format!("disturbance at {t_d} s"))];
 
+        // The error of coordinate `i`, named `name`, against x_cmd.
+        let error = |i: usize, name: &str| Panel {
+            markers: marker.clone(),
+            ..over_time(
+                format!("{name} error ({name} − {name}_cmd)"),
+                &format!("{name} error (mm)"),
+                series(runs, window, |_, k| 1e3 * (k.x[i] - k.x_cmd[i])),
+            )
+        };
         self.draw(
             "fig11_disturbance_xy.png",
             "Figure 11 — position response to the step disturbance",
-            &[
-                Panel {
-                    title: "x error (x − x_cmd)".into(),
-                    x_label: "time t (s)".into(),
-                    y_label: "x error (mm)".into(),
-                    lines: series(runs, window, |_, k| 1e3 * (k.x[0] - k.x_cmd[0])),
-                    guides: vec![],
-                    markers: marker.clone(),
-                },
-                Panel {
-                    title: "y error (y − y_cmd)".into(),
-                    x_label: "time t (s)".into(),
-                    y_label: "y error (mm)".into(),
-                    lines: series(runs, window, |_, k| 1e3 * (k.x[1] - k.x_cmd[1])),
-                    guides: vec![],
-                    markers: marker.clone(),
-                },
-            ],
+            &[error(0, "x"), error(1, "y")],
         )?;
 
         let mut force = series(runs, window, |_, k| k.f_n);
@@ -278,12 +260,8 @@ impl<'a> Figures<'a> {
             "fig12_disturbance_force.png",
             "Figure 12 — force response to the step disturbance",
             &[Panel {
-                title: "measured normal force".into(),
-                x_label: "time t (s)".into(),
-                y_label: "normal force f_n (N)".into(),
-                lines: force,
-                guides: vec![],
                 markers: marker,
+                ..over_time("measured normal force", "normal force f_n (N)", force)
             }],
         )?;
         Ok(())
