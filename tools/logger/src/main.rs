@@ -35,7 +35,7 @@ use clap::Parser;
 use logger::{end_reason, Logger, SAFE_STOP_GRACE_MS};
 use shared::feed::Feed;
 use shared::process::Usage;
-use shared::{Mode, Scenario};
+use shared::Mode;
 use source::Source;
 
 mod source;
@@ -77,8 +77,7 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<()> {
-    shared::services::validate_prefix(&args.prefix).map_err(Usage)?;
-    let scenario = Scenario::load(&args.scenario).map_err(|e| Usage(e.to_string()))?;
+    let scenario = shared::process::load_run(&args.prefix, &args.scenario)?;
     if !args.out.is_dir() {
         return Err(Usage(format!(
             "run folder `{}` does not exist",
