@@ -141,31 +141,20 @@ pub fn load_run(dir: &Path) -> Result<LoadedRun, ReportError> {
 }
 
 /// Lateness percentiles of a run, from the richest source present: an
-/// HdrHistogram interval log (`timing.hlog`, tag `lateness`; or
-/// `lateness.hlog`), a percentile distribution (`lateness.hgrm`), or the
-/// percentiles of `timing.lateness_ns` in `summary.json`.
+/// HdrHistogram interval log (`timing.hlog`, tag `lateness`), a percentile
+/// distribution (`lateness.hgrm`), or the percentiles of `timing.lateness_ns`
+/// in `summary.json`.
 fn lateness_of(
     dir: &Path,
     summary: &SummaryValue,
     notes: &mut Vec<String>,
 ) -> Option<Vec<(f64, f64)>> {
-    for (file, tags) in [
-        (runfolder::TIMING_HLOG_FILE, &[Some("lateness")][..]),
-        ("lateness.hlog", &[Some("lateness"), None][..]),
-    ] {
-        let path = dir.join(file);
-        if !path.is_file() {
-            continue;
-        }
-        for tag in tags {
-            match hlog::read(&path, *tag) {
-                Ok(Some(h)) => return Some(hlog::percentile_points(&h)),
-                Ok(None) => {}
-                Err(e) => {
-                    notes.push(e);
-                    break;
-                }
-            }
+    let hlog_path = dir.join(runfolder::TIMING_HLOG_FILE);
+    if hlog_path.is_file() {
+        match hlog::read(&hlog_path, Some("lateness")) {
+            Ok(Some(h)) => return Some(hlog::percentile_points(&h)),
+            Ok(None) => {}
+            Err(e) => notes.push(e),
         }
     }
     if let Some(p) = std::fs::read_to_string(dir.join(runfolder::LATENESS_FILE))

@@ -59,7 +59,7 @@ pub struct RunArgs {
 
 /// Files a run writes into its folder; an earlier run's are replaced. The
 /// run folder's own names are `runfolder`'s constants; the logger's gap list
-/// and `log.json`, the controller's `timing.json` and the lateness log are
+/// and `log.json`, the controller's `timing.json` and its interval log are
 /// named by the processes that write them.
 pub const RUN_FILES: &[&str] = &[
     SCENARIO_FILE,
@@ -70,7 +70,6 @@ pub const RUN_FILES: &[&str] = &[
     "timing.json",
     SUMMARY_FILE,
     TIMING_HLOG_FILE,
-    "lateness.hlog",
 ];
 
 /// Bad input: reported with exit code 2, nothing started
