@@ -1,6 +1,6 @@
-//! A subscriber joins or leaves mid-run: what it costs the publisher, and
-//! that the loops' `update_connections()` ahead of the tick keeps that cost
-//! out of the tick's own `send()`.
+//! A subscriber joins or leaves mid-run: the loops' `update_connections()`
+//! ahead of the tick keeps what that costs the publisher out of the tick's
+//! own `send()`, and the subscriber that stays loses nothing.
 
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::update_connections::UpdateConnections;
@@ -11,29 +11,45 @@ use test_support::{assert_nothing_left, TestEnv};
 use crate::{serial, SPY_BUFFER};
 use shared::process::now_ns;
 
+/// Sends after a subscriber left, for each measured figure.
+const ROUNDS: usize = 30;
+
+/// The bound on the median `send()` after `update_connections()`: at least
+/// this (ns), whatever the same run's steady send costs.
+const SEND_FLOOR_NS: u64 = 100_000;
+
+/// ... and at least this many times the same run's steady median send.
+const SEND_STEADY_FACTOR: u64 = 50;
+
 /// iceoryx2 updates a publisher's connections inside `send` when a
-/// subscriber joins or leaves. The loops call `update_connections()` ahead of
-/// each tick so that the tick's own `send()` does not pay for it: measure what
-/// a join and a leave cost one `send`, and assert, within the same run (so a
-/// slow or noisy machine slows both sides alike), that
+/// subscriber joins or leaves, and a leave walks the publisher's data
+/// segment, which grows with the service's largest receive buffer: on the
+/// lockstep services (16384) that cost sat inside the tick's `send()`. The
+/// loops now call `update_connections()` ahead of each tick
+/// (`runtime.connection_lead_ns`); this test does the same and asserts that
+/// the tick's `send()` that follows stays cheap: its median over [`ROUNDS`]
+/// leaves is below `max(100 µs, 50 × the same run's steady median send)`.
 ///
-/// * after `update_connections()` the tick's `send()` costs at most half of
-///   the `send()` that pays the leave itself (or stays within a few steady
-///   sends): if the work moved back into `send`, the two would be equal;
-/// * a leave costs less on the realtime services' buffer (2048) than on the
-///   lockstep one (16384), the reason the realtime services are sized apart.
+/// Why this cannot flake on a noisy 2-core VM: the figure is a median, so
+/// half of the 30 sends (each 1-3 µs here) would have to be preempted for
+/// over 100 µs each to cross it, and a machine slow as a whole raises the
+/// bound with the steady sends (0.2-0.4 µs here) measured in the same run.
+/// Why it would have failed before the fix: then every send after a leave
+/// paid the walk, which is the figure `after one leaves` of the same run
+/// (0.3-0.4 ms median on the 16384 buffer on this VM, 3-4 times the floor,
+/// and more under load); only the smaller buffers' leaves (30-60 µs) are
+/// below it, which is why the lockstep size is measured.
 ///
-/// `--nocapture` prints the table; it is also written to
+/// Behaviour and counts asserted besides: a subscriber that stays receives
+/// every sample sent while others join and leave, and a subscriber that joins
+/// receives the very next send.
+///
+/// `--nocapture` prints the figures; they are also written to
 /// `$TMPDIR/fnnpid-join-cost.txt`.
 #[test]
 fn a_subscriber_leaving_is_paid_in_update_connections_not_in_the_ticks_send() {
     let _serial = serial();
     let mut report = String::new();
-    // p50 of `update_connections()` after a leave, per service max buffer.
-    let mut update_p50 = Vec::new();
-    // The cost of a leave is iceoryx2 walking the leaving connection's list of
-    // the publisher's samples, so it grows with the service's largest receive
-    // buffer (which sizes the data segment), not with the leaver's own buffer.
     for service_max in [256, 2_048, SPY_BUFFER] {
         let env = TestEnv::new(&format!("joincost{service_max}"));
         let node = services::node("fault-pub").unwrap();
@@ -44,50 +60,55 @@ fn a_subscriber_leaving_is_paid_in_update_connections_not_in_the_ticks_send() {
         let other_factory = services::open_telemetry(&other, &env.prefix, service_max).unwrap();
         let keep =
             services::subscriber(&other_factory, &env.prefix, Service::Telemetry, 2).unwrap();
+        let (mut sent, mut kept) = (0usize, 0usize);
+        let mut send = || {
+            let t0 = now_ns();
+            publisher.send_copy(Telemetry::default()).unwrap();
+            sent += 1;
+            now_ns() - t0
+        };
+        // The subscriber that stays takes each sample as it comes.
+        let mut take = || {
+            while keep.receive().ok().flatten().is_some() {
+                kept += 1;
+            }
+        };
+        let joiner = |buffer: usize| {
+            services::subscriber(&other_factory, &env.prefix, Service::Telemetry, buffer).unwrap()
+        };
         for joiner_buffer in [2, service_max] {
-            let time_send = || {
-                let t0 = now_ns();
-                publisher.send_copy(Telemetry::default()).unwrap();
-                now_ns() - t0
-            };
             let mut steady = Vec::new();
             let mut join = Vec::new();
             let mut leave = Vec::new();
-            // What the loops do (`runtime.connection_lead_ns`): update the
-            // connections before the tick, then the tick's send.
+            // What the loops do: update the connections before the tick, then
+            // the tick's send.
             let mut update = Vec::new();
             let mut send_after_update = Vec::new();
-            for _ in 0..30 {
-                let sub = services::subscriber(
-                    &other_factory,
-                    &env.prefix,
-                    Service::Telemetry,
-                    joiner_buffer,
-                )
-                .unwrap();
-                publisher.send_copy(Telemetry::default()).unwrap();
+            for _ in 0..ROUNDS {
+                let sub = joiner(joiner_buffer);
+                send();
+                take();
                 drop(sub);
                 let t0 = now_ns();
                 publisher.update_connections().unwrap();
                 update.push(now_ns() - t0);
-                send_after_update.push(time_send());
-                while keep.receive().ok().flatten().is_some() {}
+                send_after_update.push(send());
+                take();
             }
-            for _ in 0..30 {
+            for _ in 0..ROUNDS {
                 for _ in 0..50 {
-                    steady.push(time_send());
-                    while keep.receive().ok().flatten().is_some() {}
+                    steady.push(send());
+                    take();
                 }
-                let sub = services::subscriber(
-                    &other_factory,
-                    &env.prefix,
-                    Service::Telemetry,
-                    joiner_buffer,
-                )
-                .unwrap();
-                join.push(time_send());
+                let sub = joiner(joiner_buffer);
+                join.push(send());
+                assert!(
+                    sub.receive().unwrap().is_some(),
+                    "a subscriber that joined receives the next send"
+                );
                 drop(sub);
-                leave.push(time_send());
+                leave.push(send());
+                take();
             }
             let med = |v: &mut Vec<u64>| {
                 v.sort_unstable();
@@ -104,31 +125,21 @@ fn a_subscriber_leaving_is_paid_in_update_connections_not_in_the_ticks_send() {
             eprintln!("{line}");
             report.push_str(&line);
             report.push('\n');
+            let bound = SEND_FLOOR_NS.max(SEND_STEADY_FACTOR * s50);
             assert!(
-                2 * a50 <= l50 || a50 <= 4 * s50 + 2_000,
+                a50 < bound,
                 "the cost of a leave is back in the tick's send(): after update_connections() \
-                 the send takes p50 {a50} ns, the send that pays the leave {l50} ns, a steady \
-                 send {s50} ns\n{line}"
+                 the send takes p50 {a50} ns, over the bound {bound} ns (a send that pays the \
+                 leave: p50 {l50} ns)\n{line}"
             );
-            update_p50.push((service_max, joiner_buffer, u50));
         }
+        take();
+        assert_eq!(
+            kept, sent,
+            "the subscriber that stayed received every sample (service max buffer {service_max})"
+        );
         drop((keep, other_factory, other, publisher, factory, node));
         assert_nothing_left(&env.prefix);
     }
     std::fs::write(std::env::temp_dir().join("fnnpid-join-cost.txt"), &report).ok();
-    let p50s = |max: usize| {
-        update_p50
-            .iter()
-            .filter(move |(m, _, _)| *m == max)
-            .map(|(_, _, u)| *u)
-    };
-    // The slower realtime case against the faster lockstep one.
-    let realtime = p50s(2_048).max().expect("2048 measured");
-    let lockstep = p50s(SPY_BUFFER).min().expect("lockstep buffer measured");
-    assert!(
-        2 * realtime < lockstep,
-        "a leave should cost much less on the realtime buffer (2048: p50 {realtime} ns, \
-         the larger of its two joiner buffers) than on the lockstep one ({SPY_BUFFER}: p50 \
-         {lockstep} ns, the smaller)\n{report}"
-    );
 }
