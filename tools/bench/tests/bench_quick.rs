@@ -3,8 +3,9 @@
 //!
 //! The bench spawns `plant_sim`, `controller`, `fnnpid`, `logger` (other
 //! packages, so not built for this test by cargo) and `pingpong` from the
-//! target directory; the first four are built here with the same cargo and
-//! profile.
+//! target directory; the first four are built here, every time, with the
+//! same cargo and profile (a no-op when they are up to date), so the test
+//! never runs a binary older than its sources.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -30,11 +31,10 @@ fn bin_dir() -> PathBuf {
     deps.parent().expect("profile directory").to_path_buf()
 }
 
+/// Builds the binaries of the other packages the bench spawns into `dir` (the
+/// profile directory of this test), with the same cargo and profile.
 fn build_loop_binaries(dir: &Path) {
     const OTHERS: [&str; 4] = ["plant_sim", "controller", "fnnpid", "logger"];
-    if OTHERS.iter().all(|b| dir.join(b).is_file()) {
-        return;
-    }
     let mut cmd = Command::new(env!("CARGO"));
     cmd.current_dir(workspace())
         .args(["build", "--bins"])
@@ -45,17 +45,28 @@ fn build_loop_binaries(dir: &Path) {
     if let Some(target) = dir.parent() {
         cmd.env("CARGO_TARGET_DIR", target);
     }
-    let status = cmd.status().expect("cargo runs");
-    assert!(status.success(), "cannot build {OTHERS:?}");
+    let status = cmd
+        .status()
+        .unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e}"));
+    assert!(status.success(), "cannot build {OTHERS:?}: {cmd:?} failed");
+    for b in OTHERS {
+        assert!(
+            dir.join(b).is_file(),
+            "{b} not built into {}",
+            dir.display()
+        );
+    }
 }
 
+/// The scenario the bench runs: the paper's, which must be there.
 fn scenario() -> PathBuf {
     let paper = workspace().join("scenarios/paper.toml");
-    if paper.is_file() {
-        paper
-    } else {
-        workspace().join("scenarios/passive.toml")
-    }
+    assert!(
+        paper.is_file(),
+        "the bench's scenario {} is missing",
+        paper.display()
+    );
+    paper
 }
 
 fn get<'a>(v: &'a Value, path: &str) -> &'a Value {
