@@ -13,7 +13,7 @@ use plant_sim::Plant;
 use shared::msg::{state_flags, JointCommand, PlantState};
 use shared::services::{self, Service, LOOP_BUFFER};
 use shared::Scenario;
-use test_support::{ChildGuard, TestEnv};
+use test_support::{succeeded, ChildGuard, TestEnv};
 
 /// passive.toml with `duration_s` and extra `[runtime]` lines.
 fn scenario(dir: &Path, duration: f64, runtime: &str) -> (PathBuf, Scenario) {
@@ -93,13 +93,7 @@ fn lockstep_states_equal_the_in_process_plant() {
         .unwrap();
         reference.step(Vector2::new(tau[0], tau[1]));
     }
-    let out = child.wait_output(Duration::from_secs(20));
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stdout = succeeded("plant_sim", &child.wait_output(Duration::from_secs(20)));
     assert!(
         stdout.contains("500 states published, 500 commands applied"),
         "{stdout}"
@@ -126,15 +120,10 @@ fn realtime_plant_goes_safe_without_commands_and_ends() {
         }
         std::thread::sleep(Duration::from_millis(5));
     }
-    let out = child.wait_output(Duration::from_secs(20));
+    succeeded("plant_sim", &child.wait_output(Duration::from_secs(20)));
     while let Some(s) = sub.receive().unwrap() {
         states.push(*s.payload());
     }
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     // ticks + timeout states, consecutive ticks, safe from tick 6 on
     assert_eq!(states.len(), 205, "states received");
     for (i, s) in states.iter().enumerate() {
@@ -148,13 +137,6 @@ fn realtime_plant_goes_safe_without_commands_and_ends() {
 fn sigterm_while_waiting_stops_cleanly() {
     let (_env, _, child) = start_plant("pterm", 0.2, "", "lockstep");
     std::thread::sleep(Duration::from_millis(300));
-    child.signal(libc::SIGTERM);
-    let out = child.wait_output(Duration::from_secs(20));
-    assert_eq!(
-        out.status.code(),
-        Some(143),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = child.terminate(Duration::from_secs(20));
     assert!(String::from_utf8_lossy(&out.stderr).contains("waiting for a controller"));
 }

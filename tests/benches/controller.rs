@@ -13,6 +13,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use plant_sim::Plant;
 use shared::scenario::ControllerKind;
 use shared::Scenario;
+use tools::sim::observe;
 
 fn recorded(s: &Scenario) -> Vec<Observation> {
     let mut plant = Plant::new(s);
@@ -23,13 +24,7 @@ fn recorded(s: &Scenario) -> Vec<Observation> {
     let mut out = Vec::new();
     for k in 0..1500 {
         let p = plant.sample();
-        let o = Observation {
-            tick: p.tick,
-            t: p.t,
-            q: p.q,
-            dq: p.dq,
-            f_n: p.f_n,
-        };
+        let o = observe(&p);
         if k >= 500 {
             out.push(o);
         }

@@ -4,10 +4,11 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use controller::{Controller, Observation};
+use controller::Controller;
 use plant_sim::Plant;
 use shared::scenario::ControllerKind;
 use shared::Scenario;
+use tools::sim::observe;
 
 struct Counting;
 
@@ -60,13 +61,7 @@ fn step_allocates_nothing_for_any_law() {
         // 6 s: force build-up, the motion, and the disturbance at 5 s.
         for _ in 0..6000 {
             let p = plant.sample();
-            let obs = Observation {
-                tick: p.tick,
-                t: p.t,
-                q: p.q,
-                dq: p.dq,
-                f_n: p.f_n,
-            };
+            let obs = observe(&p);
             let before = allocations();
             let out = ctrl.step(&obs);
             let safe = ctrl.safe_output();

@@ -14,8 +14,8 @@ use std::time::Duration;
 use shared::msg::{JointCommand, PlantState, Telemetry};
 use shared::services::{self, Service};
 use test_support::{
-    assert_nothing_left, bin, json, leftover_services, missing_prerequisite, pid_alive, run,
-    short_scenario, wait_until, ChildGuard, TestEnv,
+    assert_nothing_left, bin, fnnpid_run, json, leftover_services, missing_prerequisite, pid_alive,
+    run, short_scenario, succeeded, wait_until, ChildGuard, TestEnv,
 };
 
 /// A private tmux server (its own socket), killed with all its sessions when
@@ -47,15 +47,20 @@ fn children_of(parent: u32) -> Vec<u32> {
 }
 
 impl Tmux {
-    fn start(socket: &str) -> Option<Self> {
+    /// A tmux server of the test `env`'s own (socket `<prefix>-tmux`); `None`
+    /// after [`missing_prerequisite`] when tmux is not installed.
+    fn for_test(env: &TestEnv) -> Option<Self> {
         let ok = Command::new("tmux")
             .arg("-V")
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .status()
             .is_ok_and(|s| s.success());
+        if !ok {
+            missing_prerequisite("tmux is not installed (apt-get install tmux)");
+        }
         ok.then(|| Self {
-            socket: socket.to_string(),
+            socket: format!("{}-tmux", env.prefix),
             monitors: RefCell::new(Vec::new()),
         })
     }
@@ -190,21 +195,14 @@ fn publishers(prefix: &str) -> [usize; 3] {
 fn start_run(scenario: &Path, dir: &Path, prefix: &str) -> ChildGuard {
     ChildGuard::spawn(
         "fnnpid run",
-        Command::new(bin("fnnpid"))
-            .arg("run")
-            .arg("--scenario")
-            .arg(scenario)
-            .args(["--mode", "realtime", "--no-report", "--prefix", prefix])
-            .arg("--out")
-            .arg(dir),
+        fnnpid_run("realtime", scenario, dir, prefix).arg("--no-report"),
     )
 }
 
 #[test]
 fn the_monitor_shows_a_live_run_and_its_end_and_the_lister_lists_it() {
     let env = TestEnv::new("monitor");
-    let Some(tmux) = Tmux::start(&format!("{}-tmux", env.prefix)) else {
-        missing_prerequisite("tmux is not installed (apt-get install tmux)");
+    let Some(tmux) = Tmux::for_test(&env) else {
         return;
     };
     let prefix = env.prefix.as_str();
@@ -297,11 +295,9 @@ fn the_monitor_shows_a_live_run_and_its_end_and_the_lister_lists_it() {
         "publishers of state, command, telemetry"
     );
 
-    let out = run_child.wait_output(Duration::from_secs(60));
-    assert!(
-        out.status.success(),
-        "fnnpid run failed: {}",
-        String::from_utf8_lossy(&out.stderr)
+    succeeded(
+        "fnnpid run",
+        &run_child.wait_output(Duration::from_secs(60)),
     );
     for session in ["view", "list"] {
         tmux.wait_for(
@@ -375,8 +371,7 @@ fn without_a_terminal_or_a_run_the_monitor_says_so() {
 #[test]
 fn a_monitor_whose_terminal_goes_away_exits() {
     let env = TestEnv::new("monitor-hup");
-    let Some(tmux) = Tmux::start(&format!("{}-tmux", env.prefix)) else {
-        missing_prerequisite("tmux is not installed (apt-get install tmux)");
+    let Some(tmux) = Tmux::for_test(&env) else {
         return;
     };
     // One waiting for a run, one listing: both block on their terminal.

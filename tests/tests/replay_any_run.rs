@@ -8,21 +8,10 @@ use std::path::Path;
 use std::process::{Command, Output};
 use std::time::Duration;
 
-use tests::{assert_nothing_left, bin, read_csv, run, scenario_with, short_scenario, TestEnv};
-
-fn fnnpid_run(scenario: &Path, mode: &str, out: &Path, prefix: &str) -> Output {
-    run(
-        "fnnpid run",
-        Command::new(bin("fnnpid"))
-            .args(["run", "--mode", mode, "--scenario"])
-            .arg(scenario)
-            .arg("--out")
-            .arg(out)
-            .arg("--prefix")
-            .arg(prefix),
-        Duration::from_secs(120),
-    )
-}
+use tests::{
+    assert_nothing_left, bin, completed_run, exited_with, json, read_csv, run, scenario_with,
+    shown, succeeded, TestEnv,
+};
 
 fn replay(run_dir: &Path, out: &Path, prefix: &str, extra: &[&str]) -> Output {
     run(
@@ -39,32 +28,11 @@ fn replay(run_dir: &Path, out: &Path, prefix: &str, extra: &[&str]) -> Output {
     )
 }
 
-fn text(out: &Output) -> String {
-    format!(
-        "status {}\n--- stdout\n{}\n--- stderr\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    )
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    let t = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    serde_json::from_str(&t).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-}
-
 #[test]
 fn a_realtime_run_replays_with_no_difference_and_a_gain_change_still_shows() {
-    let env = TestEnv::new("replayrt");
-    let scenario = env.path("scenario.toml");
-    let ticks = short_scenario(&scenario, 1.0, None);
+    let (env, scenario, ticks) = TestEnv::with_short_scenario("replayrt", 1.0);
     let rec = env.path("recorded");
-    let out = fnnpid_run(&scenario, "realtime", &rec, &env.prefix);
-    assert!(
-        out.status.success(),
-        "fnnpid run --mode realtime: {}",
-        text(&out)
-    );
+    completed_run("realtime", &scenario, &rec, &env.prefix);
     let (_, rows) = read_csv(&rec.join("telemetry.csv"));
     assert_eq!(
         rows.len() as u64,
@@ -77,11 +45,11 @@ fn a_realtime_run_replays_with_no_difference_and_a_gain_change_still_shows() {
     for (name, extra) in [("auto", &[][..]), ("inproc", &["--in-process"][..])] {
         let out_dir = env.path(&format!("replay-{name}"));
         let out = replay(&rec, &out_dir, &format!("{}{name}", env.prefix), extra);
-        assert!(out.status.success(), "replay {name}: {}", text(&out));
+        succeeded(&format!("replay {name}"), &out);
         assert!(
             String::from_utf8_lossy(&out.stdout).contains("no difference"),
             "{}",
-            text(&out)
+            shown(&out)
         );
         let s = json(&out_dir.join("replay.json"));
         assert_eq!(s["ticks"].as_u64(), Some(ticks), "{s}");
@@ -108,12 +76,7 @@ fn a_realtime_run_replays_with_no_difference_and_a_gain_change_still_shows() {
         &format!("{}g", env.prefix),
         &["--in-process", "--scenario", &scen],
     );
-    assert_eq!(
-        out.status.code(),
-        Some(1),
-        "differences exit 1: {}",
-        text(&out)
-    );
+    exited_with("replay of a changed gain (differences exit 1)", &out, 1);
     let s = json(&out_dir.join("replay.json"));
     let n = s["differences"].as_u64().expect("differences");
     assert!(n > 0 && n <= 2 * ticks, "{s}");
@@ -129,23 +92,16 @@ fn a_realtime_run_replays_with_no_difference_and_a_gain_change_still_shows() {
 
 #[test]
 fn a_lockstep_run_replays_the_same_in_process_as_through_the_controller() {
-    let env = TestEnv::new("replayls");
-    let scenario = env.path("scenario.toml");
-    let ticks = short_scenario(&scenario, 1.0, None);
+    let (env, scenario, ticks) = TestEnv::with_short_scenario("replayls", 1.0);
     let rec = env.path("recorded");
-    let out = fnnpid_run(&scenario, "lockstep", &rec, &env.prefix);
-    assert!(
-        out.status.success(),
-        "fnnpid run --mode lockstep: {}",
-        text(&out)
-    );
+    completed_run("lockstep", &scenario, &rec, &env.prefix);
     for (name, extra, engine) in [
         ("proc", &[][..], "controller-lockstep"),
         ("inproc", &["--in-process"][..], "in-process"),
     ] {
         let out_dir = env.path(&format!("replay-{name}"));
         let out = replay(&rec, &out_dir, &format!("{}{name}", env.prefix), extra);
-        assert!(out.status.success(), "replay {name}: {}", text(&out));
+        succeeded(&format!("replay {name}"), &out);
         let s = json(&out_dir.join("replay.json"));
         assert_eq!(s["engine"], engine, "{s}");
         assert_eq!(s["ticks"].as_u64(), Some(ticks), "{s}");

@@ -57,27 +57,34 @@ fn paper_scenario_really_moves_along_the_surface() {
     assert_eq!(s.timing.substeps, shared::scenario::DEFAULT_SUBSTEPS);
 }
 
-#[test]
-fn fnn_pid_meets_the_paper_targets_and_beats_pid() {
-    let s = load("paper.toml");
-    let fnn = metrics(&s, ControllerKind::FnnPid);
-    let pid = metrics(&s, ControllerKind::Pid);
-    let fuzzy = metrics(&s, ControllerKind::FuzzyPid);
-    eprintln!("paper.toml fnn-pid {fnn:?}\npaper.toml fuzzy-pid {fuzzy:?}\npaper.toml pid {pid:?}");
-    check_steady_targets(&fnn, "paper.toml");
-    assert!(fnn.reconv_x_s.is_none() && fnn.reconv_y_s.is_none() && fnn.reconv_force_s.is_none());
+/// The metrics of FNN-PID on scenario `s` (`name`), having asserted that its
+/// force and tracking IAE are below PID's (all three laws' metrics printed).
+fn fnn_pid_beating_pid(s: &Scenario, name: &str) -> Metrics {
+    let fnn = metrics(s, ControllerKind::FnnPid);
+    let pid = metrics(s, ControllerKind::Pid);
+    let fuzzy = metrics(s, ControllerKind::FuzzyPid);
+    eprintln!("{name} fnn-pid {fnn:?}\n{name} fuzzy-pid {fuzzy:?}\n{name} pid {pid:?}");
     assert!(
         fnn.force_iae < pid.force_iae,
-        "force IAE fnn {} >= pid {}",
+        "{name}: force IAE fnn {} >= pid {}",
         fnn.force_iae,
         pid.force_iae
     );
     assert!(
         fnn.track_iae < pid.track_iae,
-        "track IAE fnn {} >= pid {}",
+        "{name}: track IAE fnn {} >= pid {}",
         fnn.track_iae,
         pid.track_iae
     );
+    fnn
+}
+
+#[test]
+fn fnn_pid_meets_the_paper_targets_and_beats_pid() {
+    let s = load("paper.toml");
+    let fnn = fnn_pid_beating_pid(&s, "paper.toml");
+    check_steady_targets(&fnn, "paper.toml");
+    assert!(fnn.reconv_x_s.is_none() && fnn.reconv_y_s.is_none() && fnn.reconv_force_s.is_none());
 }
 
 #[test]
@@ -85,10 +92,7 @@ fn fnn_pid_reconverges_after_the_step_disturbance() {
     let s = load("paper-disturbance.toml");
     assert_eq!(s.disturbances.len(), 1);
     assert_eq!(s.disturbances[0].start_s, 5.0);
-    let fnn = metrics(&s, ControllerKind::FnnPid);
-    let pid = metrics(&s, ControllerKind::Pid);
-    let fuzzy = metrics(&s, ControllerKind::FuzzyPid);
-    eprintln!("paper-disturbance.toml fnn-pid {fnn:?}\npaper-disturbance.toml fuzzy-pid {fuzzy:?}\npaper-disturbance.toml pid {pid:?}");
+    let fnn = fnn_pid_beating_pid(&s, "paper-disturbance.toml");
     check_steady_targets(&fnn, "paper-disturbance.toml");
     let rx = fnn.reconv_x_s.unwrap_or(f64::INFINITY);
     let ry = fnn.reconv_y_s.unwrap_or(f64::INFINITY);
@@ -97,18 +101,6 @@ fn fnn_pid_reconverges_after_the_step_disturbance() {
     assert!(
         fnn.reconv_force_s.is_some(),
         "force must re-converge: {fnn:?}"
-    );
-    assert!(
-        fnn.force_iae < pid.force_iae,
-        "force IAE fnn {} >= pid {}",
-        fnn.force_iae,
-        pid.force_iae
-    );
-    assert!(
-        fnn.track_iae < pid.track_iae,
-        "track IAE fnn {} >= pid {}",
-        fnn.track_iae,
-        pid.track_iae
     );
 }
 

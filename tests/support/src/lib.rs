@@ -2,17 +2,25 @@
 //! in `tests/tests/` and the process tests of `plant_sim` and `controller`.
 //!
 //! * [`TestEnv`]: a fresh temporary directory and a unique iceoryx2 prefix per
-//!   test, so tests running in parallel never meet;
+//!   test, so tests running in parallel never meet ([`TestEnv::with_scenario`]:
+//!   with its scenario written in it);
 //! * [`bin`]: the path of a workspace binary (`fnnpid`, `plant_sim`,
 //!   `controller`, `logger`), found next to the test executable;
 //! * [`ChildGuard`]: a child process that is killed (SIGKILL) and reaped when the
 //!   guard is dropped, so a failing test leaves no process behind;
-//! * [`leftover_ipc_files`] and [`pid_alive`]: what the "nothing left behind"
-//!   assertions look at;
-//! * [`succeeded`]: a finished child exited well (its output shown if not);
-//! * [`missing_prerequisite`]: what a test does when something it needs (root,
-//!   Python's `iceoryx2`) is not there: a failure under CI, a "skipped: why"
-//!   line on a developer's machine;
+//! * [`leftover_ipc_files`], [`pid_alive`] and [`pid_state`]: what the
+//!   "nothing left behind" assertions look at;
+//! * [`succeeded`], [`exited_with`], [`shown`]: a finished child exited as it
+//!   should (its output shown if not);
+//! * [`process`], [`fnnpid_run`], [`run_fnnpid`], [`completed_run`]: the
+//!   command lines of the bench's processes under a test's prefix;
+//!   [`start_logger`], [`logged_run`]: a run started by hand, logger first;
+//!   [`launched_children`], [`kill_launcher`]: a launcher's children;
+//! * [`missing_prerequisite`] (and [`prerequisite`], [`is_root`]): what a test
+//!   does when something it needs (root, Python's `iceoryx2`) is not there: a
+//!   failure under CI, a "skipped: why" line on a developer's machine;
+//! * [`read_only_bind`]: a command run where a path is read-only, even to
+//!   root (a private mount namespace);
 //! * [`scenario`]: a minimal valid scenario's text to build test scenarios on.
 //!
 //! The binaries of the other workspace packages are not exposed to this crate
@@ -24,7 +32,7 @@ pub mod scenario;
 
 mod checks;
 
-pub use checks::succeeded;
+pub use checks::{exited_with, shown, succeeded};
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};
@@ -47,6 +55,49 @@ pub fn missing_prerequisite(why: &str) {
         "prerequisite missing under CI (CI=true), the test cannot run: {why}"
     );
     eprintln!("skipped: {why}");
+}
+
+/// `ok`, or [`missing_prerequisite`]`(why)`: a failure under CI, a skip
+/// elsewhere. Returns `ok` (the test returns when it is false).
+pub fn prerequisite(ok: bool, why: &str) -> bool {
+    if !ok {
+        missing_prerequisite(why);
+    }
+    ok
+}
+
+/// Does the test run as root?
+pub fn is_root() -> bool {
+    // SAFETY: geteuid has no preconditions.
+    unsafe { libc::geteuid() == 0 }
+}
+
+/// Can this test make a private mount namespace (`unshare --mount`, root and
+/// util-linux), for [`read_only_bind`]?
+pub fn can_unshare_mounts() -> bool {
+    is_root()
+        && Command::new("unshare")
+            .args(["--mount", "true"])
+            .status()
+            .is_ok_and(|s| s.success())
+}
+
+/// The command (program and arguments) that runs the program and arguments
+/// appended to it in a private mount namespace where `target` shows `source`
+/// read-only (`mount --bind`, then `remount,bind,ro`): opening it, or
+/// creating anything under it, for writing fails with EROFS even for root.
+/// The rest of the machine sees no change. Needs [`can_unshare_mounts`].
+pub fn read_only_bind(source: &Path, target: &Path) -> Command {
+    let script = format!(
+        "mount --bind '{s}' '{t}' && mount -o remount,bind,ro '{t}' && exec \"$@\"",
+        s = source.display(),
+        t = target.display()
+    );
+    let mut cmd = Command::new("unshare");
+    cmd.args(["--mount", "--propagation", "private", "sh", "-c"])
+        .arg(script)
+        .arg("sh");
+    cmd
 }
 
 /// The iceoryx2 config of the tests (the user's namespace, as every process
@@ -94,6 +145,135 @@ pub fn repo_file(rel: &str) -> PathBuf {
         .join(rel)
 }
 
+/// The command of the bench process `name` (`plant_sim`, `controller`,
+/// `logger`) with the arguments all three take: `--scenario`, `--prefix`,
+/// `--mode`.
+pub fn process(name: &str, scenario: &Path, prefix: &str, mode: &str) -> Command {
+    let mut cmd = Command::new(bin(name));
+    cmd.arg("--scenario")
+        .arg(scenario)
+        .args(["--prefix", prefix, "--mode", mode]);
+    cmd
+}
+
+/// The command `fnnpid run --mode mode --scenario scenario --out out --prefix
+/// prefix`.
+pub fn fnnpid_run(mode: &str, scenario: &Path, out: &Path, prefix: &str) -> Command {
+    let mut cmd = Command::new(bin("fnnpid"));
+    cmd.args(["run", "--mode", mode, "--scenario"])
+        .arg(scenario)
+        .arg("--out")
+        .arg(out)
+        .args(["--prefix", prefix]);
+    cmd
+}
+
+/// Runs [`fnnpid_run`] to completion (at most two minutes) and returns its
+/// output.
+pub fn run_fnnpid(mode: &str, scenario: &Path, out: &Path, prefix: &str) -> Output {
+    run(
+        "fnnpid run",
+        &mut fnnpid_run(mode, scenario, out, prefix),
+        Duration::from_secs(120),
+    )
+}
+
+/// [`run_fnnpid`], asserting that the run succeeded (its output shown if
+/// not); returns its output.
+pub fn completed_run(mode: &str, scenario: &Path, out: &Path, prefix: &str) -> Output {
+    let o = run_fnnpid(mode, scenario, out, prefix);
+    succeeded(&format!("fnnpid run --mode {mode}"), &o);
+    o
+}
+
+/// Pids of the processes of run `prefix` other than `launcher` (its
+/// children, which carry the prefix on their command lines).
+pub fn children_of(prefix: &str, launcher: u32) -> Vec<u32> {
+    pids_with_arg(prefix)
+        .into_iter()
+        .filter(|p| *p != launcher)
+        .collect()
+}
+
+/// Waits (30 s at the most) until the launcher `launcher` of run `prefix` has
+/// started its three children and returns their pids; fails the test if not.
+pub fn launched_children(prefix: &str, launcher: u32) -> Vec<u32> {
+    assert!(
+        wait_until(Duration::from_secs(30), || children_of(prefix, launcher)
+            .len()
+            == 3),
+        "the launcher did not start three children: {:?}",
+        children_of(prefix, launcher)
+    );
+    children_of(prefix, launcher)
+}
+
+/// Kills `launcher` with SIGKILL (it gets no chance to stop anything) and
+/// waits until it and its children `kids` are gone: the children go by
+/// themselves (`PR_SET_PDEATHSIG`). Fails the test if one survives.
+pub fn kill_launcher(launcher: &mut ChildGuard, kids: &[u32]) {
+    launcher.signal(libc::SIGKILL);
+    assert!(
+        wait_until(Duration::from_secs(5), || launcher.try_wait().is_some()),
+        "the killed launcher did not exit"
+    );
+    assert!(
+        wait_until(Duration::from_secs(20), || kids
+            .iter()
+            .all(|p| !pid_alive(*p))),
+        "children survived the launcher: {:?}",
+        kids.iter().filter(|p| pid_alive(**p)).collect::<Vec<_>>()
+    );
+}
+
+/// Starts the `logger` of run `prefix` in `mode` (which sizes the services it
+/// creates), writing into `dir` (created), and waits until it is subscribed
+/// to all three services (its `telemetry` subscription comes last), so a run
+/// started next cannot begin before the logger sees tick 0. The wait only
+/// looks: it never creates a service, which would size it for the logger.
+pub fn start_logger(prefix: &str, scenario: &Path, dir: &Path, mode: &str) -> ChildGuard {
+    use shared::services::{self, Service};
+    std::fs::create_dir_all(dir).expect("run folder");
+    let mut logger = ChildGuard::spawn(
+        "logger",
+        process("logger", scenario, prefix, mode)
+            .arg("--out")
+            .arg(dir),
+    );
+    let node = services::node("test-logger-ready").expect("test node");
+    let ready = wait_until(Duration::from_secs(30), || {
+        assert!(logger.try_wait().is_none(), "the logger exited early");
+        services::open_existing::<shared::msg::Telemetry>(&node, prefix, Service::Telemetry)
+            .is_ok_and(|f| services::peers(&f).1 >= 1)
+    });
+    assert!(ready, "the logger did not subscribe within 30 s");
+    logger
+}
+
+/// A run started by hand, as a user would in three terminals: [`start_logger`]
+/// into `dir`, then `plant_sim` (waiting for its two state subscribers, the
+/// controller and the logger) and the `controller` (writing into `dir` too),
+/// all in `mode`. Returns (logger, plant, controller).
+pub fn logged_run(
+    env: &TestEnv,
+    scenario: &Path,
+    dir: &Path,
+    mode: &str,
+) -> (ChildGuard, ChildGuard, ChildGuard) {
+    let logger = start_logger(&env.prefix, scenario, dir, mode);
+    let plant = ChildGuard::spawn(
+        "plant_sim",
+        process("plant_sim", scenario, &env.prefix, mode).args(["--wait-subscribers", "2"]),
+    );
+    let controller = ChildGuard::spawn(
+        "controller",
+        process("controller", scenario, &env.prefix, mode)
+            .arg("--out")
+            .arg(dir),
+    );
+    (logger, plant, controller)
+}
+
 /// One test's private directory and iceoryx2 prefix.
 pub struct TestEnv {
     /// The temporary directory (removed on drop).
@@ -118,6 +298,28 @@ impl TestEnv {
             .tempdir()
             .expect("temporary directory");
         Self { dir, prefix }
+    }
+
+    /// A fresh [`TestEnv`] (`name`) with its scenario, `scenarios/paper.toml`
+    /// changed by `edit` ([`scenario_with`]), written to `scenario.toml` in
+    /// its directory; returns the env, the scenario's path and its ticks.
+    pub fn with_scenario(
+        name: &str,
+        edit: impl FnOnce(&mut shared::scenario::ScenarioSpec),
+    ) -> (Self, PathBuf, u64) {
+        let env = Self::new(name);
+        let scenario = env.path("scenario.toml");
+        let ticks = scenario_with(&scenario, edit);
+        (env, scenario, ticks)
+    }
+
+    /// [`TestEnv::with_scenario`] with the [`short_scenario`] of
+    /// `duration_s` s.
+    pub fn with_short_scenario(name: &str, duration_s: f64) -> (Self, PathBuf, u64) {
+        let env = Self::new(name);
+        let scenario = env.path("scenario.toml");
+        let ticks = short_scenario(&scenario, duration_s, None);
+        (env, scenario, ticks)
     }
 
     /// A path inside the test's directory.
@@ -207,6 +409,17 @@ impl ChildGuard {
             out.status,
             String::from_utf8_lossy(&out.stderr).into_owned(),
         )
+    }
+
+    /// Sends SIGTERM and waits at most `timeout`; asserts that the child
+    /// stopped on it (exit code 128 + 15, its output shown if not) and
+    /// returns its output.
+    pub fn terminate(self, timeout: Duration) -> Output {
+        self.signal(libc::SIGTERM);
+        let name = self.name.clone();
+        let out = self.wait_output(timeout);
+        exited_with(&format!("{name} on SIGTERM"), &out, 128 + libc::SIGTERM);
+        out
     }
 
     /// Has the child exited (reaping it if so)?
@@ -342,18 +555,18 @@ pub fn assert_nothing_left(prefix: &str) {
     );
 }
 
+/// The state letter of process `pid` (`R`, `S`, `T` stopped, `Z` zombie, …),
+/// from `/proc/<pid>/stat`; `None` when there is no such process.
+pub fn pid_state(pid: u32) -> Option<char> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Field 3 is the state; the command name (field 2) is in parentheses.
+    let (_, rest) = stat.rsplit_once(')')?;
+    rest.split_whitespace().next()?.chars().next()
+}
+
 /// Is process `pid` alive (and not a zombie)?
 pub fn pid_alive(pid: u32) -> bool {
-    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
-        Ok(stat) => {
-            // Field 3 is the state; the command name (field 2) is in parentheses.
-            let state = stat
-                .rsplit_once(')')
-                .and_then(|(_, rest)| rest.split_whitespace().next());
-            !matches!(state, Some("Z") | Some("X") | None)
-        }
-        Err(_) => false,
-    }
+    !matches!(pid_state(pid), Some('Z') | Some('X') | None)
 }
 
 /// Pids of live processes whose command line contains `needle`.

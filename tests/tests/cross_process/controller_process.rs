@@ -8,14 +8,13 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use controller::{Controller, Observation};
 use nalgebra::Vector2;
 use plant_sim::Plant;
-use shared::msg::{command_flags, JointCommand, PlantState};
+use shared::msg::{command_flags, JointCommand};
 use shared::process::now_ns;
-use shared::services::{self, Service, LOOP_BUFFER};
+use shared::services::{self, Factory, Service, LOOP_BUFFER};
 use shared::Scenario;
-use test_support::{bin, ChildGuard, TestEnv};
+use test_support::{bin, exited_with, json, process, succeeded, wait_until, ChildGuard, TestEnv};
 
 const TICKS: u64 = 1200;
 
@@ -35,53 +34,30 @@ fn scenario(dir: &Path) -> (PathBuf, Scenario) {
     (path, sc)
 }
 
-fn spawn_controller(scenario: &Path, prefix: &str, out: &Path) -> ChildGuard {
+fn spawn_controller(scenario: &Path, prefix: &str, out: &Path, mode: &str) -> ChildGuard {
     ChildGuard::spawn(
         "controller",
-        Command::new(bin("controller"))
-            .args(["--scenario", scenario.to_str().unwrap()])
-            .args(["--prefix", prefix, "--mode", "lockstep"])
-            .args(["--out", out.to_str().unwrap()]),
+        process("controller", scenario, prefix, mode)
+            .arg("--out")
+            .arg(out),
     )
 }
 
-fn obs(s: &plant_sim::PlantSample) -> Observation {
-    Observation {
-        tick: s.tick,
-        t: s.t,
-        q: s.q,
-        dq: s.dq,
-        f_n: s.f_n,
-    }
+/// Waits until the controller's `command` publisher exists (its handshake's
+/// last step).
+fn wait_for_controller(commands: &Factory<JointCommand>) {
+    assert!(
+        wait_until(Duration::from_secs(20), || services::peers(commands).0 > 0),
+        "controller never came up"
+    );
 }
 
-/// The state message of plant sample `s`, stamped `stamp_ns`.
-fn state_of(s: &plant_sim::PlantSample, stamp_ns: u64) -> PlantState {
-    PlantState {
-        tick: s.tick,
-        stamp_ns,
-        t: s.t,
-        q: [s.q.x, s.q.y],
-        dq: [s.dq.x, s.dq.y],
-        ee: [s.ee.x, s.ee.y],
-        ee_vel: [s.ee_vel.x, s.ee_vel.y],
-        force: [s.force.x, s.force.y],
-        f_n: s.f_n,
-        penetration: s.penetration,
-        flags: 0,
-        reserved: 0,
-    }
-}
-
+/// The commands of the in-process loop (`fnnpid sim`'s), tick by tick.
 fn reference(sc: &Scenario) -> Vec<[f64; 2]> {
-    let mut plant = Plant::new(sc);
-    let mut ctrl = Controller::new(sc, sc.controller.kind).unwrap();
-    (0..sc.ticks())
-        .map(|_| {
-            let o = ctrl.step(&obs(&plant.sample()));
-            plant.step(o.tau);
-            [o.tau.x, o.tau.y]
-        })
+    tools::sim::run_collect(sc, sc.controller.kind)
+        .unwrap()
+        .iter()
+        .map(|r| r.tau)
         .collect()
 }
 
@@ -99,21 +75,13 @@ fn lockstep_loop_closes_and_equals_the_in_process_loop() {
     let cmd_sub = services::subscriber(&cmd_s, &prefix, Service::Command, LOOP_BUFFER).unwrap();
     let state_pub = services::publisher(&state_s, &prefix, Service::State).unwrap();
 
-    let child = spawn_controller(&path, &prefix, &dir);
-    let start = Instant::now();
-    while services::peers(&cmd_s).0 == 0 {
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "controller never came up"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    let child = spawn_controller(&path, &prefix, &dir, "lockstep");
+    wait_for_controller(&cmd_s);
 
     // A second controller on the same prefix is refused.
-    let second =
-        spawn_controller(&path, &prefix, &dir.join("second")).wait_output(Duration::from_secs(20));
-    let err = String::from_utf8_lossy(&second.stderr);
-    assert_eq!(second.status.code(), Some(1), "stderr: {err}");
+    let second = spawn_controller(&path, &prefix, &dir.join("second"), "lockstep")
+        .wait_output(Duration::from_secs(20));
+    let err = exited_with("a second controller", &second, 1);
     assert!(
         err.contains(&format!(
             "a controller is already running under prefix `{prefix}`"
@@ -128,7 +96,7 @@ fn lockstep_loop_closes_and_equals_the_in_process_loop() {
         let s = plant.sample();
         state_pub
             // Any past CLOCK_MONOTONIC value will do in lockstep.
-            .send_copy(state_of(&s, 1))
+            .send_copy(s.to_state(1, 0))
             .unwrap();
         let t0 = Instant::now();
         let c: JointCommand = loop {
@@ -151,12 +119,7 @@ fn lockstep_loop_closes_and_equals_the_in_process_loop() {
         0,
         "last command is FINAL"
     );
-    let out = child.wait_output(Duration::from_secs(20));
-    assert!(
-        out.status.success(),
-        "controller: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeeded("controller", &child.wait_output(Duration::from_secs(20)));
 
     let want = reference(&sc);
     assert_eq!(got.len(), want.len());
@@ -166,8 +129,7 @@ fn lockstep_loop_closes_and_equals_the_in_process_loop() {
             "tick {k}: process {g:?} != in-process {w:?}"
         );
     }
-    let timing: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("timing.json")).unwrap()).unwrap();
+    let timing = json(&dir.join("timing.json"));
     assert_eq!(timing["timing"]["ticks"], TICKS);
     assert_eq!(timing["timing"]["rejected"], 0);
     assert_eq!(timing["outcome"], "completed");
@@ -181,9 +143,9 @@ fn controller_without_a_plant_times_out_with_a_clear_message() {
     let (path, _) = scenario(&dir);
     let text = std::fs::read_to_string(&path).unwrap() + "\n[runtime]\nstartup_timeout_ms = 300\n";
     std::fs::write(&path, text).unwrap();
-    let out = spawn_controller(&path, &prefix, &dir).wait_output(Duration::from_secs(20));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "stderr: {err}");
+    let out =
+        spawn_controller(&path, &prefix, &dir, "lockstep").wait_output(Duration::from_secs(20));
+    let err = exited_with("a controller without a plant", &out, 1);
     assert!(err.contains("no valid state for tick 0"), "stderr: {err}");
 }
 
@@ -221,29 +183,11 @@ fn sigterm_stops_cleanly_and_still_writes_timing() {
     let env = TestEnv::new("term");
     let (prefix, dir) = (env.prefix.clone(), env.dir.path().to_path_buf());
     let (path, _) = scenario(&dir);
-    let child = spawn_controller(&path, &prefix, &dir);
+    let child = spawn_controller(&path, &prefix, &dir, "lockstep");
     std::thread::sleep(Duration::from_millis(300));
-    child.signal(libc::SIGTERM);
-    let out = child.wait_output(Duration::from_secs(20));
-    assert_eq!(
-        out.status.code(),
-        Some(143),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let timing: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("timing.json")).unwrap()).unwrap();
+    child.terminate(Duration::from_secs(20));
+    let timing = json(&dir.join("timing.json"));
     assert_eq!(timing["outcome"], "interrupted by signal 15");
-}
-
-fn spawn_mode(scenario: &Path, prefix: &str, out: &Path, mode: &str) -> ChildGuard {
-    ChildGuard::spawn(
-        "controller",
-        Command::new(bin("controller"))
-            .args(["--scenario", scenario.to_str().unwrap()])
-            .args(["--prefix", prefix, "--mode", mode])
-            .args(["--out", out.to_str().unwrap()]),
-    )
 }
 
 /// A plant peer on its own 1 kHz clock (the test thread) against the
@@ -269,15 +213,8 @@ fn realtime_run_has_telemetry_for_every_tick() {
     let tel_sub = services::subscriber(&tel_s, &prefix, Service::Telemetry, buf).unwrap();
     let state_pub = services::publisher(&state_s, &prefix, Service::State).unwrap();
 
-    let child = spawn_mode(&path, &prefix, &dir, "realtime");
-    let start = Instant::now();
-    while services::peers(&cmd_s).0 == 0 {
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "controller never came up"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    let child = spawn_controller(&path, &prefix, &dir, "realtime");
+    wait_for_controller(&cmd_s);
     let mut plant = Plant::new(&sc);
     let mut tau = Vector2::zeros();
     let t0 = Instant::now();
@@ -304,14 +241,9 @@ fn realtime_run_has_telemetry_for_every_tick() {
             plant.step(tau);
         }
         let s = plant.sample();
-        state_pub.send_copy(state_of(&s, now_ns())).unwrap();
+        state_pub.send_copy(s.to_state(now_ns(), 0)).unwrap();
     }
-    let out = child.wait_output(Duration::from_secs(20));
-    assert!(
-        out.status.success(),
-        "controller: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeeded("controller", &child.wait_output(Duration::from_secs(20)));
     assert!(final_seen, "the last command carries FINAL");
     // Samples still queued when the publisher has gone are delivered.
     while let Some(t) = tel_sub.receive().unwrap() {
@@ -324,8 +256,7 @@ fn realtime_run_has_telemetry_for_every_tick() {
         "one telemetry sample per tick"
     );
     assert_ne!(last_flags & telemetry_flags::FINAL, 0);
-    let timing: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("timing.json")).unwrap()).unwrap();
+    let timing = json(&dir.join("timing.json"));
     assert_eq!(timing["timing"]["ticks"], TICKS);
     assert_eq!(timing["rt"]["asked"]["policy"], "SCHED_FIFO");
 }

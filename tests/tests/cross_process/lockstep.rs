@@ -3,15 +3,15 @@
 use std::process::Command;
 use std::time::Duration;
 
-use test_support::{assert_nothing_left, bin, json, read_csv, run, short_scenario, TestEnv};
+use test_support::{
+    assert_nothing_left, bin, completed_run, json, read_csv, run, succeeded, TestEnv,
+};
 
-use crate::{assert_ok, check_accounting, fnnpid_run};
+use crate::check_accounting;
 
 #[test]
 fn lockstep_run_equals_in_process_sim_bit_for_bit() {
-    let env = TestEnv::new("lockstep");
-    let scenario = env.path("scenario.toml");
-    let ticks = short_scenario(&scenario, 1.0, None);
+    let (env, scenario, ticks) = TestEnv::with_short_scenario("lockstep", 1.0);
 
     let sim_dir = env.path("sim");
     let sim = run(
@@ -23,11 +23,10 @@ fn lockstep_run_equals_in_process_sim_bit_for_bit() {
             .arg(&sim_dir),
         Duration::from_secs(60),
     );
-    assert_ok("fnnpid sim", &sim);
+    succeeded("fnnpid sim", &sim);
 
     let run_dir = env.path("run");
-    let out = fnnpid_run(&scenario, "lockstep", &run_dir, &env.prefix);
-    assert_ok("fnnpid run --mode lockstep", &out);
+    completed_run("lockstep", &scenario, &run_dir, &env.prefix);
 
     let (logged, lost) = check_accounting(&run_dir, ticks);
     assert_eq!((logged, lost), (ticks, 0), "a lockstep run loses nothing");

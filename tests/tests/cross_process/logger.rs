@@ -1,62 +1,15 @@
 //! The logger accounts for every tick, also when it falls behind; the three
 //! binaries run alone (as a user would start them in three terminals).
 
-use std::process::Command;
 use std::time::Duration;
 
-use test_support::{
-    assert_nothing_left, bin, json, leftover_services, scenario_with, succeeded, wait_until,
-    ChildGuard, TestEnv,
-};
+use test_support::{assert_nothing_left, json, logged_run, succeeded, TestEnv};
 
 use crate::check_accounting;
 
-fn start(
-    name: &str,
-    env: &TestEnv,
-    scenario: &std::path::Path,
-    dir: &std::path::Path,
-    mode: &str,
-) -> ChildGuard {
-    let mut cmd = Command::new(bin(name));
-    cmd.arg("--scenario")
-        .arg(scenario)
-        .args(["--prefix", &env.prefix, "--mode", mode]);
-    if name == "plant_sim" {
-        // Start once the controller and the logger subscribe to the state.
-        cmd.args(["--wait-subscribers", "2"]);
-    } else {
-        cmd.arg("--out").arg(dir);
-    }
-    ChildGuard::spawn(name, &mut cmd)
-}
-
-/// A logger (once its three services exist), then plant and controller, all
-/// in `mode`, into the run folder `dir` (created).
-fn logged_run(
-    env: &TestEnv,
-    scenario: &std::path::Path,
-    dir: &std::path::Path,
-    mode: &str,
-) -> (ChildGuard, ChildGuard, ChildGuard) {
-    std::fs::create_dir_all(dir).unwrap();
-    let logger = start("logger", env, scenario, dir, mode);
-    assert!(
-        wait_until(Duration::from_secs(20), || leftover_services(&env.prefix)
-            .len()
-            == 3),
-        "the logger did not open its three services"
-    );
-    let plant = start("plant_sim", env, scenario, dir, mode);
-    let controller = start("controller", env, scenario, dir, mode);
-    (logger, plant, controller)
-}
-
 #[test]
 fn stalled_logger_writes_gaps_and_accounts_for_every_tick() {
-    let env = TestEnv::new("stalled");
-    let scenario = env.path("scenario.toml");
-    let ticks = scenario_with(&scenario, |s| {
+    let (env, scenario, ticks) = TestEnv::with_scenario("stalled", |s| {
         s.timing.duration_s = 2.0;
         s.runtime.realtime_logger_buffer = 64;
         // A stall of this shared machine must not end the run early.
@@ -93,11 +46,9 @@ fn stalled_logger_writes_gaps_and_accounts_for_every_tick() {
 
 #[test]
 fn standalone_logger_ends_by_itself_after_a_controller_safe_stop() {
-    let env = TestEnv::new("safestop");
-    let scenario = env.path("scenario.toml");
     // Long enough that the loop is still running when the plant goes; a
     // short lockstep timeout so the controller gives up quickly.
-    let ticks = scenario_with(&scenario, |s| {
+    let (env, scenario, ticks) = TestEnv::with_scenario("safestop", |s| {
         s.timing.duration_s = 600.0;
         s.runtime.lockstep_timeout_ms = 300;
     });
@@ -106,9 +57,7 @@ fn standalone_logger_ends_by_itself_after_a_controller_safe_stop() {
     std::thread::sleep(Duration::from_millis(800));
     // The plant goes away mid-run: the controller times out waiting for the
     // next state and ends with a safe stop (exit 1).
-    plant.signal(libc::SIGTERM);
-    let (p, _) = plant.wait_status(Duration::from_secs(20));
-    assert_eq!(p.code(), Some(143), "plant_sim stops on SIGTERM");
+    plant.terminate(Duration::from_secs(20));
     let (c, c_err) = controller.wait_status(Duration::from_secs(30));
     assert_eq!(c.code(), Some(1), "the controller gives up:\n{c_err}");
     // Nobody signals the logger: it must notice the safe stop and end.
@@ -142,11 +91,9 @@ fn standalone_logger_ends_by_itself_after_a_controller_safe_stop() {
 
 #[test]
 fn standalone_logger_ends_by_itself_after_the_controller_is_killed() {
-    let env = TestEnv::new("ctrlkill");
-    let scenario = env.path("scenario.toml");
     // A killed controller sends no safe stop: the logger goes by silence
     // (`lockstep_timeout_ms` + 1 s = 1.3 s here).
-    let ticks = scenario_with(&scenario, |s| {
+    let (env, scenario, ticks) = TestEnv::with_scenario("ctrlkill", |s| {
         s.timing.duration_s = 600.0;
         s.runtime.lockstep_timeout_ms = 300;
         s.runtime.max_consecutive_misses = Some(0);
@@ -165,8 +112,6 @@ fn standalone_logger_ends_by_itself_after_the_controller_is_killed() {
     let log = json(&dir.join("log.json"));
     assert_eq!(log["end"], "controller-gone", "{log}");
     // The plant goes safe and runs on until told to stop.
-    plant.signal(libc::SIGTERM);
-    let (p, _) = plant.wait_status(Duration::from_secs(20));
-    assert_eq!(p.code(), Some(143), "plant_sim stops on SIGTERM");
+    plant.terminate(Duration::from_secs(20));
     assert_nothing_left(&env.prefix);
 }

@@ -13,39 +13,8 @@ mod realtime;
 mod refusal;
 
 use std::path::Path;
-use std::process::{Command, Output};
-use std::time::Duration;
 
-use test_support::{bin, json, read_csv, run};
-
-/// Runs `fnnpid run` to completion.
-pub fn fnnpid_run(scenario: &Path, mode: &str, out: &Path, prefix: &str) -> Output {
-    run(
-        "fnnpid run",
-        Command::new(bin("fnnpid"))
-            .arg("run")
-            .arg("--scenario")
-            .arg(scenario)
-            .arg("--mode")
-            .arg(mode)
-            .arg("--out")
-            .arg(out)
-            .arg("--prefix")
-            .arg(prefix),
-        Duration::from_secs(120),
-    )
-}
-
-/// Panics with the output of a command that failed.
-pub fn assert_ok(what: &str, out: &Output) {
-    assert!(
-        out.status.success(),
-        "{what} failed ({}):\n--- stdout\n{}\n--- stderr\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
+use test_support::{json, read_csv};
 
 /// Checks the logger's accounting in run folder `dir` for a run of `ticks`
 /// ticks: logged + lost = ticks, the gaps add up to the lost ticks, one

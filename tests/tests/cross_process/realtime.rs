@@ -1,18 +1,15 @@
 //! A realtime run of a few seconds completes with telemetry for every tick.
 
-use test_support::{assert_nothing_left, json, short_scenario, TestEnv};
+use test_support::{assert_nothing_left, completed_run, json, TestEnv};
 
-use crate::{assert_ok, check_accounting, fnnpid_run};
+use crate::check_accounting;
 
 #[test]
 fn realtime_run_completes_with_telemetry_for_every_tick() {
-    let env = TestEnv::new("realtime");
-    let scenario = env.path("scenario.toml");
-    let ticks = short_scenario(&scenario, 2.0, None);
+    let (env, scenario, ticks) = TestEnv::with_short_scenario("realtime", 2.0);
 
     let dir = env.path("run");
-    let out = fnnpid_run(&scenario, "realtime", &dir, &env.prefix);
-    assert_ok("fnnpid run --mode realtime", &out);
+    completed_run("realtime", &scenario, &dir, &env.prefix);
 
     let (logged, lost) = check_accounting(&dir, ticks);
     // An overrun makes the controller skip releases forward (counted, never a

@@ -1,26 +1,19 @@
 //! At most one controller (and one plant) per prefix.
 
-use std::process::Command;
 use std::time::Duration;
 
 use test_support::{
-    assert_nothing_left, bin, leftover_services, run, scenario_with, wait_until, ChildGuard,
-    TestEnv,
+    assert_nothing_left, fnnpid_run, leftover_services, process, run, shown, wait_until,
+    ChildGuard, TestEnv,
 };
 
 fn start(name: &str, env: &TestEnv, scenario: &std::path::Path) -> ChildGuard {
-    let mut cmd = Command::new(bin(name));
-    cmd.arg("--scenario")
-        .arg(scenario)
-        .args(["--prefix", &env.prefix, "--mode", "realtime"]);
-    ChildGuard::spawn(name, &mut cmd)
+    ChildGuard::spawn(name, &mut process(name, scenario, &env.prefix, "realtime"))
 }
 
 #[test]
 fn second_controller_and_second_run_on_the_same_prefix_are_refused() {
-    let env = TestEnv::new("refusal");
-    let scenario = env.path("scenario.toml");
-    scenario_with(&scenario, |s| {
+    let (env, scenario, _) = TestEnv::with_scenario("refusal", |s| {
         s.timing.duration_s = 60.0;
         // A stall of this shared machine must not end the first run.
         s.runtime.max_consecutive_misses = Some(0);
@@ -37,10 +30,7 @@ fn second_controller_and_second_run_on_the_same_prefix_are_refused() {
 
     let second = run(
         "second controller",
-        Command::new(bin("controller"))
-            .arg("--scenario")
-            .arg(&scenario)
-            .args(["--prefix", &env.prefix, "--mode", "realtime"]),
+        &mut process("controller", &scenario, &env.prefix, "realtime"),
         Duration::from_secs(30),
     );
     let err = String::from_utf8_lossy(&second.stderr);
@@ -56,12 +46,7 @@ fn second_controller_and_second_run_on_the_same_prefix_are_refused() {
     let dir = env.path("run");
     let launcher = run(
         "fnnpid run",
-        Command::new(bin("fnnpid"))
-            .args(["run", "--mode", "realtime", "--scenario"])
-            .arg(&scenario)
-            .arg("--out")
-            .arg(&dir)
-            .args(["--prefix", &env.prefix]),
+        &mut fnnpid_run("realtime", &scenario, &dir, &env.prefix),
         Duration::from_secs(60),
     );
     let err = String::from_utf8_lossy(&launcher.stderr);
@@ -89,12 +74,7 @@ fn second_controller_and_second_run_on_the_same_prefix_are_refused() {
 fn undisturbed(name: &str, mut child: ChildGuard) -> ChildGuard {
     if child.try_wait().is_some() {
         let out = child.wait_output(Duration::from_secs(5));
-        panic!(
-            "the running {name} was disturbed ({}):\n{}\n{}",
-            out.status,
-            String::from_utf8_lossy(&out.stdout),
-            String::from_utf8_lossy(&out.stderr)
-        );
+        panic!("the running {name} was disturbed:\n{}", shown(&out));
     }
     child
 }

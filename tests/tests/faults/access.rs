@@ -14,8 +14,8 @@ use shared::msg::JointCommand;
 use shared::namespace::{self, CONFIG_ENV, ROOT_ENV};
 use shared::services::Service;
 use test_support::{
-    assert_nothing_left, bin, json, missing_prerequisite, pids_with_arg, run, scenario_with,
-    services_under, wait_until, ChildGuard, TestEnv,
+    assert_nothing_left, bin, json, missing_prerequisite, pids_with_arg, run, services_under,
+    wait_until, ChildGuard, TestEnv,
 };
 
 use crate::{launcher, serial, Spy};
@@ -146,9 +146,7 @@ fn another_users_run_beside_ours_completes_and_neither_can_open_the_others_servi
             return;
         }
     };
-    let env = TestEnv::new("access");
-    let scenario = env.path("scenario.toml");
-    let ticks = scenario_with(&scenario, |s| {
+    let (env, scenario, ticks) = TestEnv::with_scenario("access", |s| {
         s.timing.duration_s = 6.0;
         s.runtime.max_consecutive_misses = Some(0);
         // The intruder runs without real-time priority on a shared machine.

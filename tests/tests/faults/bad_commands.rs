@@ -5,25 +5,23 @@ use std::time::{Duration, Instant};
 
 use shared::msg::{state_flags as sf, JointCommand, PlantState};
 use shared::services::{self, Service};
-use test_support::{assert_nothing_left, scenario_with, TestEnv};
+use test_support::assert_nothing_left;
 
-use crate::{serial, start, SPY_BUFFER};
+use crate::{case, start, SPY_BUFFER};
 
 #[test]
 fn bad_commands_are_rejected_and_the_plant_goes_safe_with_finite_state() {
-    let _serial = serial();
-    let env = TestEnv::new("badcmds");
-    let scenario = env.path("scenario.toml");
-    scenario_with(&scenario, |s| {
+    let c = case("badcmds", |s| {
         s.timing.duration_s = 60.0;
         s.runtime.command_timeout_ticks = 20;
     });
+    let env = &c.env;
     let node = services::node("fake-controller").unwrap();
     let state_f = services::open_state(&node, &env.prefix, SPY_BUFFER).unwrap();
     let command_f = services::open_command(&node, &env.prefix, SPY_BUFFER).unwrap();
     let states = services::subscriber(&state_f, &env.prefix, Service::State, SPY_BUFFER).unwrap();
     let commands = services::publisher(&command_f, &env.prefix, Service::Command).unwrap();
-    let plant = start("plant_sim", &env, &scenario, "realtime", &[]);
+    let plant = start("plant_sim", env, &c.scenario, "realtime", &[]);
     let mut seen: Vec<PlantState> = Vec::new();
     let mut sent = 0u64;
     let start_t = Instant::now();
@@ -81,8 +79,7 @@ fn bad_commands_are_rejected_and_the_plant_goes_safe_with_finite_state() {
         }
         std::thread::sleep(Duration::from_millis(1));
     }
-    plant.signal(libc::SIGTERM);
-    let out = plant.wait_output(Duration::from_secs(20));
+    let out = plant.terminate(Duration::from_secs(20));
     let stdout = String::from_utf8_lossy(&out.stdout);
     eprintln!("sent {sent} commands; plant: {stdout}");
     assert!(

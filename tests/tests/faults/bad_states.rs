@@ -13,7 +13,7 @@ use shared::msg::{
     command_flags as cf, telemetry_flags as tf, JointCommand, PlantState, Telemetry,
 };
 use shared::services::{self, Factory, Ipc, Service};
-use test_support::{assert_nothing_left, json, scenario_with, wait_until, ChildGuard, TestEnv};
+use test_support::{assert_nothing_left, json, wait_until, ChildGuard, TestEnv};
 
 use crate::{serial, start, SPY_BUFFER};
 use shared::process::now_ns;
@@ -54,7 +54,24 @@ fn good_state(tick: u64, period: f64) -> PlantState {
     }
 }
 
+/// Every kind of bad sample, in the order the tests inject them.
+const BAD_KINDS: [fn(u64) -> Sample; 7] = [
+    Sample::Nan,
+    Sample::Inf,
+    Sample::Backwards,
+    Sample::Repeat,
+    Sample::Jump,
+    Sample::Future,
+    Sample::Force,
+];
+
 impl Sample {
+    /// The bad sample injected at tick `k`: every third tick from tick 6 on,
+    /// the kinds of [`BAD_KINDS`] in turn (each of them within 30 ticks).
+    fn bad_at(k: u64) -> Option<Sample> {
+        (k >= 5 && k % 3 == 0).then(|| BAD_KINDS[(k as usize / 3) % BAD_KINDS.len()](k))
+    }
+
     fn state(self, period: f64) -> PlantState {
         match self {
             Sample::Good(k) => good_state(k, period),
@@ -118,9 +135,7 @@ impl FakePlant {
         mode: &str,
         edit: impl FnOnce(&mut shared::scenario::ScenarioSpec),
     ) -> Self {
-        let env = TestEnv::new(name);
-        let scenario = env.path("scenario.toml");
-        let ticks = scenario_with(&scenario, |s| {
+        let (env, scenario, ticks) = TestEnv::with_scenario(name, |s| {
             s.timing.period_s = FAKE_PERIOD;
             s.timing.substeps = 50; // a stable RK4 step (scenario rule)
             s.timing.duration_s = 200.0 * FAKE_PERIOD;
@@ -275,19 +290,8 @@ fn bad_samples_are_rejected_counted_answered_safely_and_never_reach_the_law() {
     let n = 30;
     let clean: Vec<Sample> = (0..n).map(Sample::Good).collect();
     let mut dirty = Vec::new();
-    let bad_kinds: [fn(u64) -> Sample; 7] = [
-        Sample::Nan,
-        Sample::Inf,
-        Sample::Backwards,
-        Sample::Repeat,
-        Sample::Jump,
-        Sample::Future,
-        Sample::Force,
-    ];
     for k in 0..n {
-        if k >= 5 && k % 3 == 0 {
-            dirty.push(bad_kinds[(k as usize / 3) % bad_kinds.len()](k));
-        }
+        dirty.extend(Sample::bad_at(k));
         dirty.push(Sample::Good(k));
     }
     let bad = dirty.iter().filter(|s| !s.is_good()).count() as u64;
@@ -344,15 +348,6 @@ impl Sample {
 #[test]
 fn lockstep_bad_samples_are_answered_with_the_safe_command_for_their_tick_and_the_run_completes() {
     let _serial = serial();
-    let bad_kinds: [fn(u64) -> Sample; 7] = [
-        Sample::Nan,
-        Sample::Inf,
-        Sample::Backwards,
-        Sample::Repeat,
-        Sample::Jump,
-        Sample::Future,
-        Sample::Force,
-    ];
     let f = FakePlant::start("lockbad", "lockstep", |s| {
         s.timing.duration_s = 30.0 * FAKE_PERIOD;
     });
@@ -361,9 +356,7 @@ fn lockstep_bad_samples_are_answered_with_the_safe_command_for_their_tick_and_th
     assert!(n >= 28, "{n} ticks");
     // Per tick: a wrong-tick sample before the real one (rejected, not
     // answered), or state k with bad content (answered with SAFE), or good.
-    let plan: Vec<Option<Sample>> = (0..n)
-        .map(|k| (k >= 5 && k % 3 == 0).then(|| bad_kinds[(k as usize / 3) % 7](k)))
-        .collect();
+    let plan: Vec<Option<Sample>> = (0..n).map(Sample::bad_at).collect();
     let injected = plan.iter().flatten().count() as u64;
     let kinds: std::collections::BTreeSet<String> = plan
         .iter()

@@ -5,29 +5,22 @@ use std::time::Duration;
 
 use shared::msg::{state_flags as sf, PlantState};
 use shared::services::Service;
-use test_support::{assert_nothing_left, scenario_with, TestEnv};
+use test_support::assert_nothing_left;
 
-use crate::{serial, start, Spy};
+use crate::{case, lockstep_case, lockstep_loop_running, loop_running, start, Spy};
 
 #[test]
 fn controller_killed_plant_goes_safe_keeps_publishing_and_a_new_controller_takes_over() {
-    let _serial = serial();
-    let env = TestEnv::new("ctrlkill");
-    let scenario = env.path("scenario.toml");
     let timeout_ticks = 20u32;
-    scenario_with(&scenario, |s| {
+    let c = case("ctrlkill", |s| {
         s.timing.duration_s = 120.0;
         s.runtime.command_timeout_ticks = timeout_ticks;
         s.runtime.max_consecutive_misses = Some(0);
         s.runtime.plant_lost_ticks = 100_000;
     });
+    let (env, scenario) = (&c.env, &c.scenario);
     let mut spy = Spy::<PlantState>::new(&env.prefix, Service::State);
-    let plant = start("plant_sim", &env, &scenario, "realtime", &[]);
-    let first = start("controller", &env, &scenario, "realtime", &[]);
-    assert!(
-        spy.until(Duration::from_secs(30), |s| s.len() > 500),
-        "the loop did not start"
-    );
+    let (plant, first) = loop_running(env, scenario, "realtime", &[], &mut spy, 500);
     assert!(
         spy.seen
             .iter()
@@ -67,7 +60,7 @@ fn controller_killed_plant_goes_safe_keeps_publishing_and_a_new_controller_takes
     assert!(spy.seen.iter().all(PlantState::is_finite));
 
     // A restarted controller takes over: states leave safe mode.
-    let second = start("controller", &env, &scenario, "realtime", &[]);
+    let second = start("controller", env, scenario, "realtime", &[]);
     let mark = spy.seen.len();
     let took_over = spy.until(Duration::from_secs(30), |s| {
         s.len() > mark
@@ -85,9 +78,8 @@ fn controller_killed_plant_goes_safe_keeps_publishing_and_a_new_controller_takes
         "the restarted controller did not take over (alive: {})",
         second.try_wait().is_none()
     );
-    second.signal(libc::SIGTERM);
-    let (status, err) = second.wait_status(Duration::from_secs(20));
-    assert_eq!(status.code(), Some(143), "SIGTERM exit:\n{err}");
+    second.terminate(Duration::from_secs(20));
+    // The plant may end by itself on the stopped controller's safe stop.
     plant.signal(libc::SIGTERM);
     let out = plant.wait_output(Duration::from_secs(20));
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -99,20 +91,9 @@ fn controller_killed_plant_goes_safe_keeps_publishing_and_a_new_controller_takes
 
 #[test]
 fn controller_killed_in_lockstep_plant_stops_saying_when() {
-    let _serial = serial();
-    let env = TestEnv::new("ctrlkillls");
-    let scenario = env.path("scenario.toml");
-    scenario_with(&scenario, |s| {
-        s.timing.duration_s = 3600.0;
-        s.runtime.lockstep_timeout_ms = 300;
-    });
-    let mut spy = Spy::<PlantState>::new(&env.prefix, Service::State);
-    let plant = start("plant_sim", &env, &scenario, "lockstep", &[]);
-    let controller = start("controller", &env, &scenario, "lockstep", &[]);
-    assert!(
-        spy.until(Duration::from_secs(30), |s| s.len() > 2000),
-        "the loop did not start"
-    );
+    let c = lockstep_case("ctrlkillls", 300);
+    let (spy, plant, controller) =
+        lockstep_loop_running::<PlantState>(&c.env, &c.scenario, Service::State);
     controller.signal(libc::SIGKILL);
     drop(controller);
     let (status, err) = plant.wait_status(Duration::from_secs(30));
@@ -123,5 +104,5 @@ fn controller_killed_in_lockstep_plant_stops_saying_when() {
         "the message says what and when:\n{err}"
     );
     drop(spy);
-    assert_nothing_left(&env.prefix);
+    assert_nothing_left(&c.env.prefix);
 }

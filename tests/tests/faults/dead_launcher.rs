@@ -1,34 +1,24 @@
 //! The launcher is interrupted or killed: every child stops and is reaped,
 //! and the next run needs no clean-up.
 
-use std::process::Command;
 use std::time::Duration;
 
 use test_support::{
-    assert_nothing_left, bin, json, nodes_of_pid, pid_alive, run, scenario_with, short_scenario,
-    wait_until, TestEnv,
+    assert_nothing_left, fnnpid_run, json, kill_launcher, launched_children, nodes_of_pid,
+    pid_alive, run, short_scenario, succeeded, wait_until,
 };
 
-use crate::{children_of, launcher, serial};
+use crate::{case, launcher};
 
 #[test]
 fn interrupted_launcher_stops_reaps_and_flushes_every_child() {
-    let _serial = serial();
-    let env = TestEnv::new("sigint");
-    let scenario = env.path("scenario.toml");
-    let ticks = scenario_with(&scenario, |s| {
+    let c = case("sigint", |s| {
         s.timing.duration_s = 60.0;
         s.runtime.max_consecutive_misses = Some(0);
     });
-    let dir = env.path("run");
-    let mut l = launcher(&env, &scenario, "realtime", &dir);
-    let lpid = l.pid();
-    assert!(
-        wait_until(Duration::from_secs(30), || children_of(&env, lpid).len()
-            == 3),
-        "three children did not start"
-    );
-    let kids = children_of(&env, lpid);
+    let dir = c.env.path("run");
+    let mut l = launcher(&c.env, &c.scenario, "realtime", &dir);
+    let kids = launched_children(&c.env.prefix, l.pid());
     std::thread::sleep(Duration::from_millis(1000));
     l.signal(libc::SIGINT);
     assert!(wait_until(Duration::from_secs(30), || l
@@ -45,57 +35,31 @@ fn interrupted_launcher_stops_reaps_and_flushes_every_child() {
     assert_eq!(log["end"], "signal", "the logger drained and wrote: {log}");
     assert_eq!(
         log["ticks_logged"].as_u64().unwrap() + log["ticks_lost"].as_u64().unwrap(),
-        ticks
+        c.ticks
     );
     assert!(dir.join("summary.json").is_file());
-    assert_nothing_left(&env.prefix);
+    assert_nothing_left(&c.env.prefix);
 }
 
 #[test]
 fn killed_launcher_in_lockstep_leaves_no_child_and_the_next_run_needs_no_cleanup() {
-    let _serial = serial();
-    let env = TestEnv::new("sigkillls");
-    let scenario = env.path("scenario.toml");
-    scenario_with(&scenario, |s| s.timing.duration_s = 3600.0);
-    let dir = env.path("run");
-    let mut l = launcher(&env, &scenario, "lockstep", &dir);
+    let c = case("sigkillls", |s| s.timing.duration_s = 3600.0);
+    let dir = c.env.path("run");
+    let mut l = launcher(&c.env, &c.scenario, "lockstep", &dir);
     let lpid = l.pid();
-    assert!(
-        wait_until(Duration::from_secs(30), || children_of(&env, lpid).len()
-            == 3),
-        "three children did not start"
-    );
-    let kids = children_of(&env, lpid);
+    let kids = launched_children(&c.env.prefix, lpid);
     std::thread::sleep(Duration::from_millis(500));
-    l.signal(libc::SIGKILL);
-    assert!(wait_until(Duration::from_secs(5), || l
-        .try_wait()
-        .is_some()));
-    assert!(
-        wait_until(Duration::from_secs(20), || kids
-            .iter()
-            .all(|p| !pid_alive(*p))),
-        "children survived the launcher"
-    );
-    let next = env.path("next.toml");
+    kill_launcher(&mut l, &kids);
+    let next = c.env.path("next.toml");
     short_scenario(&next, 1.5, None);
     let out = run(
         "next run",
-        Command::new(bin("fnnpid"))
-            .args(["run", "--mode", "lockstep", "--scenario"])
-            .arg(&next)
-            .arg("--out")
-            .arg(&dir)
-            .args(["--prefix", &env.prefix]),
+        &mut fnnpid_run("lockstep", &next, &dir, &c.env.prefix),
         Duration::from_secs(120),
     );
-    assert!(
-        out.status.success(),
-        "the next run failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeeded("the next run", &out);
     for k in kids.iter().chain([&lpid]) {
         assert_eq!(nodes_of_pid(*k), 0, "node of dead process {k} not cleaned");
     }
-    assert_nothing_left(&env.prefix);
+    assert_nothing_left(&c.env.prefix);
 }

@@ -3,63 +3,26 @@
 
 use std::time::Duration;
 
-use test_support::{
-    assert_nothing_left, json, leftover_services, scenario_with, wait_until, TestEnv,
-};
+use test_support::{assert_nothing_left, json, logged_run, start_logger};
 
-use crate::{serial, start};
+use crate::case;
 
 #[test]
 fn logger_killed_loop_does_not_notice_and_a_restarted_logger_records_the_gap() {
-    let _serial = serial();
-    let env = TestEnv::new("loggerkill");
-    let scenario = env.path("scenario.toml");
-    let ticks = scenario_with(&scenario, |s| {
+    let c = case("loggerkill", |s| {
         s.timing.duration_s = 5.0;
         s.runtime.max_consecutive_misses = Some(0);
     });
-    let (a, b, c) = (env.path("logger-a"), env.path("logger-b"), env.path("ctrl"));
-    for d in [&a, &b, &c] {
-        std::fs::create_dir_all(d).unwrap();
-    }
-    let logger_a = start(
-        "logger",
-        &env,
-        &scenario,
-        "realtime",
-        &["--out", a.to_str().unwrap()],
-    );
-    assert!(
-        wait_until(Duration::from_secs(20), || leftover_services(&env.prefix)
-            .len()
-            == 3),
-        "the logger did not open its services"
-    );
-    let plant = start(
-        "plant_sim",
-        &env,
-        &scenario,
-        "realtime",
-        &["--wait-subscribers", "2"],
-    );
-    let controller = start(
-        "controller",
-        &env,
-        &scenario,
-        "realtime",
-        &["--out", c.to_str().unwrap()],
-    );
+    let (env, ticks) = (&c.env, c.ticks);
+    // The first logger and the controller write into `a`, the restarted
+    // logger into `b`.
+    let (a, b) = (env.path("logger-a"), env.path("logger-b"));
+    let (logger_a, plant, controller) = logged_run(env, &c.scenario, &a, "realtime");
     std::thread::sleep(Duration::from_millis(1500));
     logger_a.signal(libc::SIGKILL);
     drop(logger_a);
     std::thread::sleep(Duration::from_millis(500));
-    let logger_b = start(
-        "logger",
-        &env,
-        &scenario,
-        "realtime",
-        &["--out", b.to_str().unwrap()],
-    );
+    let logger_b = start_logger(&env.prefix, &c.scenario, &b, "realtime");
 
     let (cs, cerr) = controller.wait_status(Duration::from_secs(60));
     assert!(
@@ -71,7 +34,7 @@ fn logger_killed_loop_does_not_notice_and_a_restarted_logger_records_the_gap() {
     let (ls, lerr) = logger_b.wait_status(Duration::from_secs(30));
     assert!(ls.success(), "restarted logger ({ls}):\n{lerr}");
 
-    let timing = json(&c.join("timing.json"));
+    let timing = json(&a.join("timing.json"));
     let misses = timing["timing"]["misses"].as_u64().unwrap();
     eprintln!(
         "misses {misses} of {ticks}, lateness {}",

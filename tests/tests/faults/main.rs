@@ -25,16 +25,16 @@ mod overload;
 mod version;
 
 use std::fmt::Debug;
-use std::path::Path;
-use std::process::Command;
+use std::path::{Path, PathBuf};
 use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use shared::msg::{command_flags, JointCommand};
+use shared::scenario::ScenarioSpec;
 use shared::services::{self, Factory, Ipc, Service};
-use test_support::{bin, json, pids_with_arg, ChildGuard, TestEnv};
+use test_support::{fnnpid_run, json, process, ChildGuard, TestEnv};
 
 /// Receive buffer of the test's spies (the services' maximum).
 const SPY_BUFFER: usize = 16_384;
@@ -46,14 +46,43 @@ fn serial() -> MutexGuard<'static, ()> {
     LOCK.lock().unwrap_or_else(|e| e.into_inner())
 }
 
+/// One fault test: the [`serial`] lock, its own prefix and directory, and
+/// its scenario.
+struct Case {
+    env: TestEnv,
+    /// `scenarios/paper.toml` as the test changed it.
+    scenario: PathBuf,
+    /// Ticks of the scenario.
+    ticks: u64,
+    // Dropped last: the next test starts once this one's guards are gone.
+    _serial: MutexGuard<'static, ()>,
+}
+
+/// Takes the [`serial`] lock, then makes the test's [`TestEnv`] (`name`) and
+/// writes its scenario: `scenarios/paper.toml` changed by `edit`.
+fn case(name: &str, edit: impl FnOnce(&mut ScenarioSpec)) -> Case {
+    let serial = serial();
+    let (env, scenario, ticks) = TestEnv::with_scenario(name, edit);
+    Case {
+        env,
+        scenario,
+        ticks,
+        _serial: serial,
+    }
+}
+
+/// A [`case`] whose lockstep loop runs until the test ends it (an hour of
+/// ticks), each side giving up on its peer after `timeout_ms`.
+fn lockstep_case(name: &str, timeout_ms: u64) -> Case {
+    case(name, |s| {
+        s.timing.duration_s = 3600.0;
+        s.runtime.lockstep_timeout_ms = timeout_ms;
+    })
+}
+
 /// Starts one of the three processes under the test's prefix.
 fn start(name: &str, env: &TestEnv, scenario: &Path, mode: &str, extra: &[&str]) -> ChildGuard {
-    let mut cmd = Command::new(bin(name));
-    cmd.arg("--scenario")
-        .arg(scenario)
-        .args(["--prefix", &env.prefix, "--mode", mode])
-        .args(extra);
-    ChildGuard::spawn(name, &mut cmd)
+    ChildGuard::spawn(name, process(name, scenario, &env.prefix, mode).args(extra))
 }
 
 /// A node of the test with one subscriber on one service.
@@ -109,22 +138,34 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Spy<T> {
 }
 
 /// Starts `plant_sim` and the `controller` (with `controller_extra`) in
-/// `mode` and waits until `spy` has seen more than `commands` commands.
-fn loop_running(
+/// `mode` and waits until `spy` has seen more than `messages` messages.
+fn loop_running<T: Debug + ZeroCopySend + Copy + 'static>(
     env: &TestEnv,
     scenario: &Path,
     mode: &str,
     controller_extra: &[&str],
-    spy: &mut Spy<JointCommand>,
-    commands: usize,
+    spy: &mut Spy<T>,
+    messages: usize,
 ) -> (ChildGuard, ChildGuard) {
     let plant = start("plant_sim", env, scenario, mode, &[]);
     let controller = start("controller", env, scenario, mode, controller_extra);
     assert!(
-        spy.until(Duration::from_secs(30), |c| c.len() > commands),
+        spy.until(Duration::from_secs(30), |m| m.len() > messages),
         "the loop did not start"
     );
     (plant, controller)
+}
+
+/// A spy on `service`, then a lockstep plant and controller, once 2000
+/// messages went by.
+fn lockstep_loop_running<T: Debug + ZeroCopySend + Copy + 'static>(
+    env: &TestEnv,
+    scenario: &Path,
+    service: Service,
+) -> (Spy<T>, ChildGuard, ChildGuard) {
+    let mut spy = Spy::<T>::new(&env.prefix, service);
+    let (plant, controller) = loop_running(env, scenario, "lockstep", &[], &mut spy, 2000);
+    (spy, plant, controller)
 }
 
 /// The controller's `timing.json` in `dir`, whose `outcome` must say `want`.
@@ -149,19 +190,10 @@ fn ends_with_safe_stop(cmds: &[JointCommand]) -> &JointCommand {
     last
 }
 
+/// `fnnpid run` of `scenario` in `mode` into `dir`, under the test's prefix.
 fn launcher(env: &TestEnv, scenario: &Path, mode: &str, dir: &Path) -> ChildGuard {
-    let mut cmd = Command::new(bin("fnnpid"));
-    cmd.args(["run", "--mode", mode, "--scenario"])
-        .arg(scenario)
-        .arg("--out")
-        .arg(dir)
-        .args(["--prefix", &env.prefix]);
-    ChildGuard::spawn("fnnpid run", &mut cmd)
-}
-
-fn children_of(env: &TestEnv, launcher_pid: u32) -> Vec<u32> {
-    pids_with_arg(&env.prefix)
-        .into_iter()
-        .filter(|p| *p != launcher_pid)
-        .collect()
+    ChildGuard::spawn(
+        "fnnpid run",
+        &mut fnnpid_run(mode, scenario, dir, &env.prefix),
+    )
 }

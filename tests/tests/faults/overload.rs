@@ -2,11 +2,9 @@
 
 use std::time::Duration;
 
-use test_support::{
-    assert_nothing_left, json, missing_prerequisite, scenario_with, wait_until, TestEnv,
-};
+use test_support::{assert_nothing_left, json, launched_children, missing_prerequisite};
 
-use crate::{children_of, launcher, serial};
+use crate::{case, launcher};
 use shared::process::now_ns;
 
 /// Spins a SCHED_FIFO thread of priority `prio` on every CPU for `dur`.
@@ -48,24 +46,16 @@ fn cpu_hog(prio: i32, dur: Duration) -> bool {
 
 #[test]
 fn overload_on_both_cores_counts_misses_and_triggers_the_safe_stop() {
-    let _serial = serial();
-    let env = TestEnv::new("overload");
-    let scenario = env.path("scenario.toml");
     let limit = 10u32;
     let mut prio = 80;
-    scenario_with(&scenario, |s| {
+    let c = case("overload", |s| {
         s.timing.duration_s = 30.0;
         s.runtime.max_consecutive_misses = Some(limit);
         prio = i32::from(s.runtime.priority);
     });
-    let dir = env.path("run");
-    let l = launcher(&env, &scenario, "realtime", &dir);
-    let lpid = l.pid();
-    assert!(
-        wait_until(Duration::from_secs(30), || children_of(&env, lpid).len()
-            == 3),
-        "three children did not start"
-    );
+    let (env, dir) = (&c.env, c.env.path("run"));
+    let l = launcher(env, &c.scenario, "realtime", &dir);
+    launched_children(&env.prefix, l.pid());
     std::thread::sleep(Duration::from_millis(1500));
     let hog = Duration::from_millis(400);
     if !cpu_hog((prio + 10).min(99), hog) {

@@ -1,13 +1,12 @@
 //! A peer of another contract version or layout is refused, naming both.
 
-use std::process::Command;
 use std::time::Duration;
 
 use iceoryx2::prelude::*;
 use iceoryx2::service::attribute::{AttributeKey, AttributeValue};
 use shared::msg::PlantState;
 use shared::services::{self, Service};
-use test_support::{assert_nothing_left, bin, run, short_scenario, TestEnv};
+use test_support::{assert_nothing_left, exited_with, process, run, short_scenario, TestEnv};
 
 use crate::serial;
 
@@ -27,77 +26,60 @@ fn versioned(version: &str) -> AttributeSpecifier {
     AttributeSpecifier::new().define(&k, &v).unwrap()
 }
 
-fn refused_controller(env: &TestEnv) -> String {
+/// A state service of payload `T` whose attribute says contract version 2
+/// (made by a peer of that version) under a prefix of its own: a controller
+/// started there is refused (exit 1), and its refusal names every one of
+/// `wants`.
+fn refused_beside_a_v2_peer<T: std::fmt::Debug + ZeroCopySend + 'static>(
+    name: &str,
+    wants: &[&str],
+) {
+    let env = TestEnv::new(name);
+    let q = Service::State.qos(16_384);
+    let node = services::node("peer-v2").unwrap();
+    let service = ServiceName::new(&Service::State.name(&env.prefix)).unwrap();
+    let svc = node
+        .service_builder(&service)
+        .publish_subscribe::<T>()
+        .max_publishers(q.max_publishers)
+        .max_subscribers(q.max_subscribers)
+        .max_nodes(q.max_nodes)
+        .history_size(q.history)
+        .subscriber_max_buffer_size(q.subscriber_max_buffer)
+        .create_with_attributes(&versioned("2"))
+        .unwrap();
     let scenario = env.path("scenario.toml");
     short_scenario(&scenario, 1.0, None);
     let out = run(
         "controller",
-        Command::new(bin("controller"))
-            .arg("--scenario")
-            .arg(&scenario)
-            .args(["--prefix", &env.prefix, "--mode", "realtime"]),
+        &mut process("controller", &scenario, &env.prefix, "realtime"),
         Duration::from_secs(30),
     );
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert_eq!(out.status.code(), Some(1), "refused:\n{err}");
-    err
+    let err = exited_with("the controller beside a v2 peer", &out, 1);
+    eprintln!("{err}");
+    for want in wants {
+        assert!(err.contains(want), "the refusal must name `{want}`:\n{err}");
+    }
+    drop((svc, node));
+    assert_nothing_left(&env.prefix);
 }
 
 #[test]
 fn a_peer_of_another_contract_version_or_layout_is_refused_naming_both() {
     let _serial = serial();
-    let q = Service::State.qos(16_384);
     // Another layout and type name, contract version 2.
-    {
-        let env = TestEnv::new("contractv2");
-        let node = services::node("peer-v2").unwrap();
-        let name = ServiceName::new(&Service::State.name(&env.prefix)).unwrap();
-        let _svc = node
-            .service_builder(&name)
-            .publish_subscribe::<PlantStateV2>()
-            .max_publishers(q.max_publishers)
-            .max_subscribers(q.max_subscribers)
-            .max_nodes(q.max_nodes)
-            .history_size(q.history)
-            .subscriber_max_buffer_size(q.subscriber_max_buffer)
-            .create_with_attributes(&versioned("2"))
-            .unwrap();
-        let err = refused_controller(&env);
-        eprintln!("{err}");
-        for want in [
+    refused_beside_a_v2_peer::<PlantStateV2>(
+        "contractv2",
+        &[
             "fnnpid.PlantState.v1",
             "contract v1",
             "fnnpid.PlantState.v2",
             "attribute 2",
-        ] {
-            assert!(err.contains(want), "the refusal must name `{want}`:\n{err}");
-        }
-        drop(_svc);
-        drop(node);
-        assert_nothing_left(&env.prefix);
-    }
+        ],
+    );
     // The same type name, but the service says contract version 2.
-    {
-        let env = TestEnv::new("contractattr");
-        let node = services::node("peer-attr").unwrap();
-        let name = ServiceName::new(&Service::State.name(&env.prefix)).unwrap();
-        let _svc = node
-            .service_builder(&name)
-            .publish_subscribe::<PlantState>()
-            .max_publishers(q.max_publishers)
-            .max_subscribers(q.max_subscribers)
-            .max_nodes(q.max_nodes)
-            .history_size(q.history)
-            .subscriber_max_buffer_size(q.subscriber_max_buffer)
-            .create_with_attributes(&versioned("2"))
-            .unwrap();
-        let err = refused_controller(&env);
-        eprintln!("{err}");
-        for want in ["contract v1", "attribute 2", "another contract version"] {
-            assert!(err.contains(want), "the refusal must name `{want}`:\n{err}");
-        }
-        drop(_svc);
-        drop(node);
-        assert_nothing_left(&env.prefix);
-    }
+    refused_beside_a_v2_peer::<PlantState>(
+        "contractattr",
+        &["contract v1", "attribute 2", "another contract version"],
+    );
 }

@@ -19,24 +19,26 @@ mod replay;
 mod run_plant;
 mod template;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
 /// A finished child exited well; its stdout (`test_support::succeeded`).
 use test_support::succeeded as check_success;
 use test_support::{
-    assert_nothing_left, bin, json, missing_prerequisite, read_csv, repo_file, scenario_with,
-    wait_until, ChildGuard, TestEnv,
+    assert_nothing_left, bin, json, missing_prerequisite, process, read_csv, repo_file,
+    start_logger, ChildGuard, TestEnv,
 };
 
 const RUN_TIMEOUT: Duration = Duration::from_secs(120);
 
-/// The paper scenario cut to 1 s (1000 ticks): the force settles near 10 N in
-/// about 0.3 s. Realtime-type runs never safe-stop on misses here (the test
-/// machine is shared): `max_consecutive_misses = 0`.
-fn one_second(dest: &Path) -> u64 {
-    scenario_with(dest, |s| {
+/// A test's [`TestEnv`] (`name`) and its scenario: the paper's cut to 1 s
+/// (1000 ticks), in which the force settles near 10 N in about 0.3 s.
+/// Realtime-type runs never safe-stop on misses here (the test machine is
+/// shared): `max_consecutive_misses = 0`. Returns the env, the scenario's
+/// path and its ticks.
+fn one_second(name: &str) -> (TestEnv, PathBuf, u64) {
+    TestEnv::with_scenario(name, |s| {
         s.timing.duration_s = 1.0;
         s.runtime.max_consecutive_misses = Some(0);
         s.runtime.plant_lost_ticks = 100_000;
@@ -67,53 +69,10 @@ fn python_ready() -> bool {
     false
 }
 
-/// Waits until the logger's `telemetry` subscription exists (it is created
-/// last), so the run cannot start before the logger sees tick 0.
-fn wait_logger_ready(prefix: &str, logger: &mut ChildGuard) {
-    use shared::services;
-    let node = services::node("hwtest").expect("test node");
-    let tele = services::open_observer::<shared::msg::Telemetry>(
-        &node,
-        prefix,
-        services::Service::Telemetry,
-        16_384,
-    )
-    .expect("telemetry service");
-    let ready = wait_until(Duration::from_secs(30), || {
-        assert!(logger.try_wait().is_none(), "the logger exited early");
-        services::peers(&tele).1 >= 1
-    });
-    assert!(ready, "the logger did not subscribe within 30 s");
-}
-
-/// The logger of a run in `mode` (the mode sizes the services it creates).
-fn logger(env: &TestEnv, scenario: &Path, dir: &Path, mode: &str) -> ChildGuard {
-    std::fs::create_dir_all(dir).expect("run folder");
-    let mut g = ChildGuard::spawn(
-        "logger",
-        Command::new(bin("logger"))
-            .arg("--scenario")
-            .arg(scenario)
-            .arg("--prefix")
-            .arg(&env.prefix)
-            .arg("--out")
-            .arg(dir)
-            .args(["--mode", mode]),
-    );
-    wait_logger_ready(&env.prefix, &mut g);
-    g
-}
-
 fn controller(env: &TestEnv, scenario: &Path, mode: &str, dir: &Path) -> ChildGuard {
     ChildGuard::spawn(
         "controller",
-        Command::new(bin("controller"))
-            .arg("--scenario")
-            .arg(scenario)
-            .arg("--prefix")
-            .arg(&env.prefix)
-            .arg("--mode")
-            .arg(mode)
+        process("controller", scenario, &env.prefix, mode)
             .arg("--out")
             .arg(dir),
     )
@@ -158,42 +117,35 @@ fn assert_force_settles(dir: &Path) {
     );
 }
 
-/// Starts logger + I/O process + controller, waits for all three; returns the
+/// How a test starts an I/O process (`hwio`, `python_plant`) on a clock.
+type Io = fn(&TestEnv, &Path, &str) -> Command;
+
+/// On [`one_second`]`(name)`: starts the logger, the I/O process `io` on
+/// `clock` and the controller in `mode`, waits for all three, and checks that
+/// every tick was logged. Returns the env, the ticks, the run folder and the
 /// I/O process's stdout.
-fn close_the_loop(
-    env: &TestEnv,
-    scenario: &Path,
-    dir: &Path,
-    io: &mut Command,
-    mode: &str,
-) -> String {
-    let logger = logger(env, scenario, dir, mode);
-    let io_proc = ChildGuard::spawn("I/O process", io);
-    let ctrl = controller(env, scenario, mode, dir);
+fn close_the_loop(name: &str, io: Io, clock: &str, mode: &str) -> (TestEnv, u64, PathBuf, String) {
+    let (env, scenario, ticks) = one_second(name);
+    let dir = env.path("run");
+    let logger = start_logger(&env.prefix, &scenario, &dir, mode);
+    let io_proc = ChildGuard::spawn("I/O process", &mut io(&env, &scenario, clock));
+    let ctrl = controller(&env, &scenario, mode, &dir);
     let c = ctrl.wait_output(RUN_TIMEOUT);
     check_success("controller", &c);
     let io_out = io_proc.wait_output(RUN_TIMEOUT);
     let io_stdout = check_success("I/O process", &io_out);
     check_success("logger", &logger.wait_output(RUN_TIMEOUT));
-    io_stdout
+    assert_every_tick_logged(&dir, ticks);
+    (env, ticks, dir, io_stdout)
 }
-
-/// How a test starts an I/O process (`hwio`, `python_plant`) on a clock.
-type Io = fn(&TestEnv, &Path, &str) -> Command;
 
 /// The I/O process `io` in lockstep closes the loop with the controller and
 /// the logger: every tick published, applied and logged, the force settles,
 /// nothing left. Returns the I/O process's stdout.
 fn lockstep_loop_closes(name: &str, io: Io) -> String {
-    let env = TestEnv::new(name);
-    let scenario = env.path("scenario.toml");
-    let ticks = one_second(&scenario);
-    let dir = env.path("run");
-    let mut io = io(&env, &scenario, "lockstep");
-    let out = close_the_loop(&env, &scenario, &dir, &mut io, "lockstep");
+    let (env, ticks, dir, out) = close_the_loop(name, io, "lockstep", "lockstep");
     let counts = format!("{ticks} states published, {ticks} commands applied");
     assert!(out.contains(&counts), "{out}");
-    assert_every_tick_logged(&dir, ticks);
     assert_force_settles(&dir);
     assert_nothing_left(&env.prefix);
     out
@@ -206,13 +158,7 @@ fn device_clock_drives_a_triggered_controller(
     name: &str,
     io: Io,
 ) -> (String, serde_json::Value, u64) {
-    let env = TestEnv::new(name);
-    let scenario = env.path("scenario.toml");
-    let ticks = one_second(&scenario);
-    let dir = env.path("run");
-    let mut io = io(&env, &scenario, "device");
-    let out = close_the_loop(&env, &scenario, &dir, &mut io, "triggered");
-    assert_every_tick_logged(&dir, ticks);
+    let (env, ticks, dir, out) = close_the_loop(name, io, "device", "triggered");
     let timing = json(&dir.join("timing.json"));
     assert_eq!(timing["mode"], "triggered", "{timing}");
     assert_nothing_left(&env.prefix);
@@ -224,7 +170,30 @@ fn hwio(env: &TestEnv, scenario: &Path, clock: &str) -> Command {
 }
 
 fn hwio_waiting(env: &TestEnv, scenario: &Path, clock: &str, subscribers: u32) -> Command {
-    let mut cmd = Command::new(bin("hwio_template"));
+    io_process(
+        Command::new(bin("hwio_template")),
+        env,
+        scenario,
+        clock,
+        subscribers,
+    )
+}
+
+fn python_plant(env: &TestEnv, scenario: &Path, clock: &str) -> Command {
+    let mut cmd = Command::new(python());
+    cmd.arg(repo_file("python/plant.py"));
+    io_process(cmd, env, scenario, clock, 2)
+}
+
+/// `cmd` (an I/O process) with the arguments both take: the scenario, the
+/// prefix, the clock, and how many subscribers of its state it waits for.
+fn io_process(
+    mut cmd: Command,
+    env: &TestEnv,
+    scenario: &Path,
+    clock: &str,
+    subscribers: u32,
+) -> Command {
     cmd.arg("--scenario")
         .arg(scenario)
         .arg("--prefix")
@@ -233,19 +202,5 @@ fn hwio_waiting(env: &TestEnv, scenario: &Path, clock: &str, subscribers: u32) -
         .arg(clock)
         .arg("--wait-subscribers")
         .arg(subscribers.to_string());
-    cmd
-}
-
-fn python_plant(env: &TestEnv, scenario: &Path, clock: &str) -> Command {
-    let mut cmd = Command::new(python());
-    cmd.arg(repo_file("python/plant.py"))
-        .arg("--scenario")
-        .arg(scenario)
-        .arg("--prefix")
-        .arg(&env.prefix)
-        .arg("--clock")
-        .arg(clock)
-        .arg("--wait-subscribers")
-        .arg("2");
     cmd
 }

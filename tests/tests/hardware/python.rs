@@ -2,7 +2,7 @@
 //! drives a triggered controller, and its mirror of the contract
 //! (`python/fnnpid_contract.py`) and its pinned `iceoryx2` match the Rust side.
 
-use std::process::Command;
+use std::process::{Command, Output};
 
 use test_support::repo_file;
 
@@ -29,6 +29,20 @@ fn python_plant_with_its_own_clock_drives_a_triggered_controller() {
     assert!(out.contains("plant.py: stopping: run ended"), "{out}");
 }
 
+/// Runs the Python `script` after `import fnnpid_contract as c` (the
+/// repository's `python/`, which is `sys.argv[1]`; `args` follow it).
+fn contract_probe(script: &str, args: &[&str]) -> Output {
+    let script = format!(
+        "import sys\nsys.path.insert(0, sys.argv[1])\nimport fnnpid_contract as c\n{script}"
+    );
+    Command::new(python())
+        .args(["-c", &script])
+        .arg(repo_file("python"))
+        .args(args)
+        .output()
+        .expect("run python")
+}
+
 #[test]
 fn python_mirror_matches_the_rust_messages() {
     use shared::msg::{JointCommand, PlantState, Telemetry};
@@ -37,19 +51,12 @@ fn python_mirror_matches_the_rust_messages() {
         return;
     }
     let script = r#"
-import ctypes, sys
-sys.path.insert(0, sys.argv[1])
-import fnnpid_contract as c
+import ctypes
 for t in (c.PlantState, c.JointCommand, c.Telemetry):
     fields = ",".join(f"{n}@{getattr(t, n).offset}" for n, _ in t._fields_)
     print(t.type_name(), ctypes.sizeof(t), ctypes.alignment(t), fields)
 "#;
-    let out = Command::new(python())
-        .args(["-c", script])
-        .arg(repo_file("python"))
-        .output()
-        .expect("run python");
-    let stdout = check_success("python layout probe", &out);
+    let stdout = check_success("python layout probe", &contract_probe(script, &[]));
     // SAFETY: `type_name` is unsafe only because an impl could lie; these are derived.
     let names = unsafe {
         use iceoryx2::prelude::ZeroCopySend;
@@ -127,9 +134,6 @@ fn python_mirror_matches_the_rust_constants() {
         return;
     }
     let script = r#"
-import sys
-sys.path.insert(0, sys.argv[1])
-import fnnpid_contract as c
 print(c.CONTRACT_VERSION, c.LOOP_BUFFER, c.DEFAULT_LOGGER_BUFFER,
       c.DEFAULT_REALTIME_LOGGER_BUFFER, c.FUTURE_TOLERANCE_NS,
       c.logger_buffer_for({}, True), c.logger_buffer_for({}, False),
@@ -140,12 +144,7 @@ print(c.CONTRACT_VERSION, c.LOOP_BUFFER, c.DEFAULT_LOGGER_BUFFER,
       c.cpu_latency_for({"cpu_latency_us": "off"}, False),
       c.cpu_latency_for({"cpu_latency_us": 50}, True))
 "#;
-    let out = Command::new(python())
-        .args(["-c", script])
-        .arg(repo_file("python"))
-        .output()
-        .expect("run python");
-    let stdout = check_success("python constants probe", &out);
+    let stdout = check_success("python constants probe", &contract_probe(script, &[]));
     let rt = shared::scenario::RuntimeSpec::default();
     let lead = |period_s: f64| {
         rt.connection_lead_ns(&shared::scenario::Timing {
@@ -240,9 +239,7 @@ fn python_namespace_follows_the_rust_rule_root_prefix_and_refusals() {
         .map(|(env, uid)| (env.iter().cloned().collect(), *uid))
         .collect();
     let script = r#"
-import json, sys
-sys.path.insert(0, sys.argv[1])
-import fnnpid_contract as c
+import json
 for env, uid in json.loads(sys.argv[2]):
     try:
         g = c.iox2_config(env, uid).global_cfg
@@ -250,12 +247,7 @@ for env, uid in json.loads(sys.argv[2]):
     except c.NamespaceError as e:
         print(f"error: {e}")
 "#;
-    let out = Command::new(python())
-        .args(["-c", script])
-        .arg(repo_file("python"))
-        .arg(serde_json::to_string(&json).expect("json"))
-        .output()
-        .expect("run python");
+    let out = contract_probe(script, &[&serde_json::to_string(&json).expect("json")]);
     let _ = std::fs::remove_dir(format!("/tmp/iceoryx2-{other}"));
     let stdout = check_success("python namespace probe", &out);
     let got: Vec<&str> = stdout.lines().collect();

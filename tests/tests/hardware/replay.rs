@@ -4,24 +4,19 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use test_support::{assert_nothing_left, bin, json, read_csv, run, scenario_with, TestEnv};
+use test_support::{
+    assert_nothing_left, bin, completed_run, json, read_csv, run, scenario_with, TestEnv,
+};
 
 use crate::{check_success, one_second, RUN_TIMEOUT};
 
-/// Records a lockstep run of `scenario` with `fnnpid run` into `dir`.
-fn record_lockstep(env: &TestEnv, scenario: &Path, dir: &Path) {
-    let out = run(
-        "fnnpid run",
-        Command::new(bin("fnnpid"))
-            .args(["run", "--mode", "lockstep", "--scenario"])
-            .arg(scenario)
-            .arg("--out")
-            .arg(dir)
-            .arg("--prefix")
-            .arg(&env.prefix),
-        RUN_TIMEOUT,
-    );
-    check_success("fnnpid run --mode lockstep", &out);
+/// On [`one_second`]`(name)`: records a lockstep run with `fnnpid run` into
+/// the folder `recorded`; returns the env, the ticks and the folder.
+fn recorded(name: &str) -> (TestEnv, u64, PathBuf) {
+    let (env, scenario, ticks) = one_second(name);
+    let rec = env.path("recorded");
+    completed_run("lockstep", &scenario, &rec, &env.prefix);
+    (env, ticks, rec)
 }
 
 fn replay(env: &TestEnv, run_dir: &Path, out: &Path, scenario: Option<&PathBuf>) -> Output {
@@ -40,11 +35,7 @@ fn replay(env: &TestEnv, run_dir: &Path, out: &Path, scenario: Option<&PathBuf>)
 
 #[test]
 fn replay_of_a_lockstep_run_reports_no_difference() {
-    let env = TestEnv::new("replaysame");
-    let scenario = env.path("scenario.toml");
-    let ticks = one_second(&scenario);
-    let rec = env.path("recorded");
-    record_lockstep(&env, &scenario, &rec);
+    let (env, ticks, rec) = recorded("replaysame");
     let out_dir = env.path("replay");
     let out = replay(&env, &rec, &out_dir, None);
     let stdout = check_success("replay", &out);
@@ -65,11 +56,7 @@ fn replay_of_a_lockstep_run_reports_no_difference() {
 
 #[test]
 fn replay_after_changing_a_gain_reports_the_differences() {
-    let env = TestEnv::new("replaygain");
-    let scenario = env.path("scenario.toml");
-    let ticks = one_second(&scenario);
-    let rec = env.path("recorded");
-    record_lockstep(&env, &scenario, &rec);
+    let (env, ticks, rec) = recorded("replaygain");
     let edited = env.path("edited.toml");
     scenario_with(&edited, |s| {
         s.timing.duration_s = 1.0;

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use test_support::{assert_nothing_left, bin, json, repo_file, run, scenario_with, TestEnv};
+use test_support::{assert_nothing_left, bin, exited_with, json, repo_file, run, TestEnv};
 
 use crate::{
     assert_every_tick_logged, assert_force_settles, check_success, one_second, python,
@@ -36,20 +36,18 @@ fn fnnpid_run_plant(
     run("fnnpid run --plant", &mut cmd, RUN_TIMEOUT)
 }
 
+/// `fnnpid run --plant hwio_template --mode MODE` of [`one_second`]`(name)`;
+/// returns the env, the ticks, the run folder and the output.
+fn template_run(name: &str, mode: &str) -> (TestEnv, u64, PathBuf, Output) {
+    let (env, scenario, ticks) = one_second(name);
+    let dir = env.path("run");
+    let out = fnnpid_run_plant(&env, &scenario, &dir, mode, &bin("hwio_template"), &[]);
+    (env, ticks, dir, out)
+}
+
 #[test]
 fn fnnpid_run_with_the_template_as_plant_in_triggered_mode_completes_with_a_report() {
-    let env = TestEnv::new("runplanttrig");
-    let scenario = env.path("scenario.toml");
-    let ticks = one_second(&scenario);
-    let dir = env.path("run");
-    let out = fnnpid_run_plant(
-        &env,
-        &scenario,
-        &dir,
-        "triggered",
-        &bin("hwio_template"),
-        &[],
-    );
+    let (env, ticks, dir, out) = template_run("runplanttrig", "triggered");
     let stdout = check_success("fnnpid run --plant hwio_template --mode triggered", &out);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stdout.contains("report "), "{stdout}");
@@ -84,18 +82,7 @@ fn fnnpid_run_with_the_template_as_plant_in_triggered_mode_completes_with_a_repo
 
 #[test]
 fn fnnpid_run_with_the_template_as_plant_in_lockstep_logs_every_tick() {
-    let env = TestEnv::new("runplantlock");
-    let scenario = env.path("scenario.toml");
-    let ticks = one_second(&scenario);
-    let dir = env.path("run");
-    let out = fnnpid_run_plant(
-        &env,
-        &scenario,
-        &dir,
-        "lockstep",
-        &bin("hwio_template"),
-        &[],
-    );
+    let (env, ticks, dir, out) = template_run("runplantlock", "lockstep");
     check_success("fnnpid run --plant hwio_template --mode lockstep", &out);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -115,9 +102,7 @@ fn fnnpid_run_with_the_python_plant_through_plant_arg() {
     if !python_ready() {
         return;
     }
-    let env = TestEnv::new("runplantpy");
-    let scenario = env.path("scenario.toml");
-    let ticks = one_second(&scenario);
+    let (env, scenario, ticks) = one_second("runplantpy");
     let dir = env.path("run");
     let python = which(&python());
     let script = repo_file("python/plant.py");
@@ -148,9 +133,7 @@ fn which(prog: &str) -> PathBuf {
 #[test]
 fn fnnpid_run_with_a_plant_that_dies_early_keeps_partial_metrics_and_the_safe_stop() {
     use std::os::unix::fs::PermissionsExt;
-    let env = TestEnv::new("runplantdies");
-    let scenario = env.path("scenario.toml");
-    let ticks = scenario_with(&scenario, |s| {
+    let (env, scenario, ticks) = TestEnv::with_scenario("runplantdies", |s| {
         s.timing.duration_s = 30.0;
         s.runtime.max_consecutive_misses = Some(0);
     });
@@ -167,12 +150,7 @@ fn fnnpid_run_with_a_plant_that_dies_early_keeps_partial_metrics_and_the_safe_st
     std::fs::set_permissions(&plant, std::fs::Permissions::from_mode(0o755)).unwrap();
     let dir = env.path("run");
     let out = fnnpid_run_plant(&env, &scenario, &dir, "triggered", &plant, &[]);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(
-        out.status.code(),
-        Some(1),
-        "a failing plant fails the run:\n{stderr}"
-    );
+    let stderr = exited_with("a failing plant fails the run", &out, 1);
     assert!(stderr.contains("plant failed (exit code 124)"), "{stderr}");
     // The controller, told to stop, commanded the safe stop; the logger ended
     // on it by itself and accounted for every tick.
@@ -203,9 +181,7 @@ fn fnnpid_run_with_a_plant_that_dies_early_keeps_partial_metrics_and_the_safe_st
 
 #[test]
 fn fnnpid_run_refuses_a_bad_plant_before_anything_starts() {
-    let env = TestEnv::new("runplantbad");
-    let scenario = env.path("scenario.toml");
-    one_second(&scenario);
+    let (env, scenario, _) = one_second("runplantbad");
     let dir = env.path("run");
     for plant in [
         env.path("no-such-device"),
@@ -213,13 +189,7 @@ fn fnnpid_run_refuses_a_bad_plant_before_anything_starts() {
         env.dir.path().to_path_buf(), // a directory
     ] {
         let out = fnnpid_run_plant(&env, &scenario, &dir, "triggered", &plant, &[]);
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(
-            out.status.code(),
-            Some(2),
-            "{}: exit 2:\n{err}",
-            plant.display()
-        );
+        let err = exited_with(&format!("--plant {}", plant.display()), &out, 2);
         assert!(
             err.contains("--plant") && err.contains(&plant.display().to_string()),
             "the error names the program:\n{err}"

@@ -4,7 +4,7 @@
 
 use std::time::Duration;
 
-use test_support::{assert_nothing_left, scenario_with, ChildGuard, TestEnv};
+use test_support::{assert_nothing_left, exited_with, ChildGuard, TestEnv};
 
 use crate::{
     controller, device_clock_drives_a_triggered_controller, hwio, hwio_waiting,
@@ -31,9 +31,7 @@ fn template_device_clock_drives_a_triggered_controller() {
 
 #[test]
 fn template_stops_cleanly_on_sigterm() {
-    let env = TestEnv::new("hwterm");
-    let scenario = env.path("scenario.toml");
-    scenario_with(&scenario, |s| {
+    let (env, scenario, _) = TestEnv::with_scenario("hwterm", |s| {
         s.timing.duration_s = 30.0;
         s.runtime.max_consecutive_misses = Some(0);
         s.runtime.plant_lost_ticks = 200;
@@ -47,15 +45,11 @@ fn template_stops_cleanly_on_sigterm() {
     );
     let ctrl = controller(&env, &scenario, "triggered", &dir);
     std::thread::sleep(Duration::from_millis(1500));
-    io.signal(libc::SIGTERM);
-    let out = io.wait_output(Duration::from_secs(20));
+    let out = io.terminate(Duration::from_secs(20));
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert_eq!(out.status.code(), Some(143), "{stdout}");
     assert!(stdout.contains("hwio: stopping: signal 15"), "{stdout}");
     // The controller sees no more states: safe output, then "plant lost".
-    let c = ctrl.wait_output(Duration::from_secs(60));
-    let err = String::from_utf8_lossy(&c.stderr);
-    assert_eq!(c.status.code(), Some(1), "{err}");
+    let err = exited_with("controller", &ctrl.wait_output(Duration::from_secs(60)), 1);
     assert!(err.contains("plant lost"), "{err}");
     assert_nothing_left(&env.prefix);
 }

@@ -260,27 +260,19 @@ fn sim_writes_the_run_folder() {
         assert_eq!(k.tick, i as u64);
     }
 
-    // summary.json: identity and the metric keys scripts read.
+    // summary.json: identity and the metrics.
     let summary = runfolder::read_summary(&dir.join(runfolder::SUMMARY_FILE)).unwrap();
     assert_eq!(summary.controller, "pid");
     assert_eq!(summary.mode, "sim");
     assert_eq!(summary.ticks, original.ticks());
-    for key in [
-        "force_settling_s",
-        "force_max_err_n",
-        "track_tan_max_err_mm",
-        "track_norm_max_err_mm",
-        "reconv_x_s",
-        "reconv_y_s",
-        "reconv_force_s",
-        "force_iae",
-        "track_iae",
-    ] {
-        assert!(
-            summary.metrics.get(key).is_some(),
-            "metrics.{key} in summary.json"
-        );
-    }
+    // The metrics are the library's (`runfolder::metrics`, whose own test
+    // pins the keys scripts read) of the run's own ticks.csv, exactly.
+    let want = runfolder::metrics::Metrics::compute(&ticks, &as_run);
+    assert_eq!(
+        summary.metrics,
+        serde_json::to_value(&want).unwrap(),
+        "summary.json's metrics are those of its ticks.csv"
+    );
     assert!(
         summary.metrics["reconv_x_s"].is_null(),
         "no disturbance: null"

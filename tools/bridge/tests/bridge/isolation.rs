@@ -9,14 +9,11 @@ use shared::services::{self, Service};
 use test_support::{assert_nothing_left, json, wait_until, TestEnv};
 use zenoh::Wait;
 
-use crate::{
-    bridge, endpoint, free_port, loopback_hex, realtime_run, scenario, socket_inodes, sockets,
-};
+use crate::{bridge, endpoint, free_port, loopback_hex, realtime_run, socket_inodes, sockets};
 
 #[test]
 fn nothing_from_the_network_enters_the_run_and_the_bridge_binds_only_its_loopback_endpoint() {
-    let env = TestEnv::new("bridgeiso");
-    let (scenario, ticks) = scenario(&env, 1.5);
+    let (env, scenario, ticks) = TestEnv::with_short_scenario("bridgeiso", 1.5);
     let port = free_port();
     let bridge = bridge(&env, port, 1);
 

@@ -116,13 +116,7 @@ fn realtime_run(env: &TestEnv, scenario: &Path, out: &Path) {
     .arg(out)
     .args(["--prefix", &env.prefix]);
     let o = test_support::run("fnnpid run", &mut cmd, Duration::from_secs(180));
-    assert!(
-        o.status.success(),
-        "fnnpid run failed ({}):\n{}\n{}",
-        o.status,
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    test_support::succeeded("fnnpid run", &o);
 }
 
 /// The Python remote subscriber of `docs/CONTRACT.md` ("The run on Zenoh"),
@@ -170,14 +164,6 @@ fn printed_ticks(lines: &[String]) -> Vec<u64> {
                 .unwrap_or_else(|_| panic!("not a tick line: `{l}`"))
         })
         .collect()
-}
-
-/// A short paper-derived scenario (`seconds` of realtime at the paper's
-/// 1 kHz); returns its ticks.
-fn scenario(env: &TestEnv, seconds: f64) -> (PathBuf, u64) {
-    let path = env.path("scenario.toml");
-    let ticks = test_support::short_scenario(&path, seconds, None);
-    (path, ticks)
 }
 
 /// Socket inodes of process `pid`.

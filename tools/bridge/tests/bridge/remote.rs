@@ -8,7 +8,7 @@ use test_support::{assert_nothing_left, bin, json, ChildGuard, TestEnv};
 
 use crate::{
     bridge, contract_example, endpoint, free_port, printed_ticks, python_subscriber, realtime_run,
-    scenario, socket_inodes, sockets, Watched,
+    socket_inodes, sockets, Watched,
 };
 
 /// `logger --zenoh` of `env`'s run into `dir` (created).
@@ -58,8 +58,7 @@ fn finish(bridge: Watched, python: Watched, logger: ChildGuard) -> (Vec<String>,
 
 #[test]
 fn a_remote_subscriber_gets_every_tick_in_order_and_the_remote_folder_equals_the_local_one() {
-    let env = TestEnv::new("bridgeall");
-    let (scenario, ticks) = scenario(&env, 1.5);
+    let (env, scenario, ticks) = TestEnv::with_short_scenario("bridgeall", 1.5);
     let port = free_port();
     let bridge = bridge(&env, port, 1);
     let Some((python, logger)) = far_side(&env, &bridge, port, &scenario) else {
@@ -131,8 +130,7 @@ fn a_remote_subscriber_gets_every_tick_in_order_and_the_remote_folder_equals_the
 
 #[test]
 fn every_n_sends_every_n_th_tick_in_order_and_the_remote_logger_accounts_for_the_rest() {
-    let env = TestEnv::new("bridgeevery");
-    let (scenario, ticks) = scenario(&env, 1.0);
+    let (env, scenario, ticks) = TestEnv::with_short_scenario("bridgeevery", 1.0);
     let every = 7;
     let port = free_port();
     let bridge = bridge(&env, port, every);
