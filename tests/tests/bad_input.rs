@@ -8,7 +8,10 @@ use std::path::Path;
 use std::process::{Command, Output};
 use std::time::Duration;
 
-use test_support::{assert_nothing_left, bin, leftover_services, run, short_scenario, TestEnv};
+use test_support::{
+    assert_nothing_left, bin, can_unshare_mounts, exited_with, is_root, leftover_services,
+    prerequisite, read_only_bind, run, short_scenario, TestEnv,
+};
 
 /// Runs `name args…` and returns its output.
 fn call(name: &str, args: &[&str]) -> Output {
@@ -37,12 +40,7 @@ fn base<'a>(name: &str, scenario: &'a str, prefix: &'a str, out: &'a str) -> Vec
 
 /// Asserts exit code 2, an error naming `needle`, and nothing left behind.
 fn refused(what: &str, out: &Output, needle: &str, env: &TestEnv) {
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "{what}: exit code 2 expected:\n{err}"
-    );
+    let err = exited_with(what, out, 2);
     assert!(
         err.contains(needle),
         "{what}: the error must mention `{needle}`:\n{err}"
@@ -54,8 +52,13 @@ fn refused(what: &str, out: &Output, needle: &str, env: &TestEnv) {
     assert_nothing_left(&env.prefix);
 }
 
-/// `fnnpid run --scenario S --out O --prefix P extra…`.
-fn fnnpid_run(scenario: &str, out: &str, prefix: &str, extra: &[&str]) -> Output {
+/// The arguments `run --scenario S --out O --prefix P extra…` of `fnnpid`.
+fn run_args<'a>(
+    scenario: &'a str,
+    out: &'a str,
+    prefix: &'a str,
+    extra: &[&'a str],
+) -> Vec<&'a str> {
     let mut a = vec![
         "run",
         "--scenario",
@@ -66,14 +69,17 @@ fn fnnpid_run(scenario: &str, out: &str, prefix: &str, extra: &[&str]) -> Output
         prefix,
     ];
     a.extend_from_slice(extra);
-    call("fnnpid", &a)
+    a
+}
+
+/// `fnnpid run --scenario S --out O --prefix P extra…`.
+fn fnnpid_run(scenario: &str, out: &str, prefix: &str, extra: &[&str]) -> Output {
+    call("fnnpid", &run_args(scenario, out, prefix, extra))
 }
 
 #[test]
 fn unknown_flags_are_refused_by_every_binary() {
-    let env = TestEnv::new("unknownflag");
-    let scenario = env.path("s.toml");
-    short_scenario(&scenario, 1.5, None);
+    let (env, scenario, _) = TestEnv::with_short_scenario("unknownflag", 1.5);
     let (s, out) = (scenario.to_str().unwrap(), env.path("run"));
     let o = out.to_str().unwrap();
     for name in ["plant_sim", "controller", "logger"] {
@@ -88,9 +94,7 @@ fn unknown_flags_are_refused_by_every_binary() {
 
 #[test]
 fn conflicting_and_invalid_options_are_refused() {
-    let env = TestEnv::new("conflict");
-    let scenario = env.path("s.toml");
-    short_scenario(&scenario, 1.5, None);
+    let (env, scenario, _) = TestEnv::with_short_scenario("conflict", 1.5);
     let (s, out) = (scenario.to_str().unwrap(), env.path("run"));
     let o = out.to_str().unwrap();
     // The same option twice with different values.
@@ -149,9 +153,7 @@ fn a_bad_scenario_is_refused_by_every_binary_naming_the_key() {
 
 #[test]
 fn a_run_folder_that_cannot_be_written_is_refused_before_anything_starts() {
-    let env = TestEnv::new("unwritable");
-    let scenario = env.path("s.toml");
-    short_scenario(&scenario, 1.5, None);
+    let (env, scenario, _) = TestEnv::with_short_scenario("unwritable", 1.5);
     let s = scenario.to_str().unwrap();
     // Under a regular file, and under /proc (refused even to root).
     let file = env.path("a-file");
@@ -167,15 +169,34 @@ fn a_run_folder_that_cannot_be_written_is_refused_before_anything_starts() {
         let l = call("logger", &base("logger", s, &env.prefix, d));
         refused("logger", &l, "does not exist", &env);
     }
-    // A read-only directory (effective only for a user other than root).
-    // SAFETY: geteuid has no preconditions.
-    if unsafe { libc::geteuid() } != 0 {
-        use std::os::unix::fs::PermissionsExt;
-        let ro = env.path("read-only");
-        std::fs::create_dir_all(&ro).unwrap();
-        std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
-        let d = ro.join("run");
-        let r = fnnpid_run(s, d.to_str().unwrap(), &env.prefix, &[]);
-        refused("fnnpid run (read-only parent)", &r, "run", &env);
-    }
+    // A read-only directory: for a user other than root its mode (0555)
+    // refuses the write; root (as CI runs) ignores the mode, so there it is
+    // also mounted read-only, in a private mount namespace around `fnnpid
+    // run` (`read_only_bind`), where even root's write fails (EROFS).
+    use std::os::unix::fs::PermissionsExt;
+    let ro = env.path("read-only");
+    std::fs::create_dir_all(&ro).unwrap();
+    std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
+    let mut cmd = if is_root() {
+        if !prerequisite(
+            can_unshare_mounts(),
+            "as root, a read-only run folder needs a read-only bind mount: `unshare --mount` (util-linux)",
+        ) {
+            return;
+        }
+        let mut c = read_only_bind(&ro, &ro);
+        c.arg(bin("fnnpid"));
+        c
+    } else {
+        Command::new(bin("fnnpid"))
+    };
+    let d = ro.join("run");
+    let d = d.to_str().unwrap();
+    cmd.args(run_args(s, d, &env.prefix, &[]));
+    let r = run("fnnpid run", &mut cmd, Duration::from_secs(60));
+    refused("fnnpid run (read-only parent)", &r, d, &env);
+    assert!(
+        !Path::new(d).exists(),
+        "no run folder in a read-only directory"
+    );
 }

@@ -11,21 +11,9 @@ use std::process::Command;
 use std::time::Duration;
 
 use tests::{
-    bin, json, missing_prerequisite, pids_with_arg, scenario_with, wait_until, ChildGuard, TestEnv,
+    bin, can_unshare_mounts, is_root, json, pids_with_arg, prerequisite, read_only_bind,
+    scenario_with, shown, succeeded, wait_until, ChildGuard, TestEnv,
 };
-
-/// `ok`, or a missing prerequisite: a failure under `.ci/run`, a skip locally.
-fn prerequisite(ok: bool, why: &str) -> bool {
-    if !ok {
-        missing_prerequisite(why);
-    }
-    ok
-}
-
-fn is_root() -> bool {
-    // SAFETY: geteuid has no preconditions.
-    unsafe { libc::geteuid() == 0 }
-}
 
 /// Whether process `pid` holds a file descriptor on `/dev/cpu_dma_latency`.
 fn holds_request(pid: u32) -> bool {
@@ -46,15 +34,15 @@ fn comm(pid: u32) -> String {
 }
 
 /// Starts `fnnpid run` of a 3 s scenario with `cpu_latency` (TOML value, or
-/// none for the default) in `mode`, wrapped in `wrap` (a command and its
-/// arguments before ours, e.g. `unshare`); returns, for each of controller,
+/// none for the default) in `mode`, run by `wrap` (a command the program and
+/// its arguments are appended to, e.g. `unshare`) if given; returns, for each of controller,
 /// plant_sim and logger seen running, whether it held the request, plus the
 /// run's output and folder.
 fn run(
     env: &TestEnv,
     mode: &str,
     cpu_latency: Option<shared::scenario::CpuLatency>,
-    wrap: &[&str],
+    wrap: Option<Command>,
 ) -> (
     Vec<(String, bool)>,
     std::process::Output,
@@ -69,12 +57,12 @@ fn run(
         s.runtime.cpu_latency_us = cpu_latency;
     });
     let out_dir = env.path("run");
-    let mut cmd = if let Some((first, rest)) = wrap.split_first() {
-        let mut c = Command::new(first);
-        c.args(rest).arg(bin("fnnpid"));
-        c
-    } else {
-        Command::new(bin("fnnpid"))
+    let mut cmd = match wrap {
+        Some(mut c) => {
+            c.arg(bin("fnnpid"));
+            c
+        }
+        None => Command::new(bin("fnnpid")),
     };
     cmd.arg("run")
         .arg("--scenario")
@@ -112,13 +100,19 @@ fn run(
     (seen, out, out_dir)
 }
 
-fn show(out: &std::process::Output) -> String {
-    format!(
-        "status {}\nstdout:\n{}\nstderr:\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    )
+/// `what` held no request, and the loops `loops` were seen running (holding
+/// nothing proves something only if they were looked at).
+fn held_nothing(seen: &[(String, bool)], what: &str, loops: &[&str]) {
+    for name in loops {
+        assert!(
+            seen.iter().any(|(n, _)| n == name),
+            "{what}: {name} was not seen running: {seen:?}"
+        );
+    }
+    assert!(
+        seen.iter().all(|(_, h)| !h),
+        "{what} held a request: {seen:?}"
+    );
 }
 
 #[test]
@@ -127,8 +121,8 @@ fn realtime_processes_hold_the_request_and_report_it() {
         return;
     }
     let env = TestEnv::new("cpulat");
-    let (seen, out, dir) = run(&env, "realtime", None, &[]);
-    assert!(out.status.success(), "{}", show(&out));
+    let (seen, out, dir) = run(&env, "realtime", None, None);
+    succeeded("fnnpid run", &out);
     let held = |name: &str| seen.iter().any(|(n, h)| n == name && *h);
     assert!(held("controller"), "controller held no request: {seen:?}");
     assert!(held("plant_sim"), "plant_sim held no request: {seen:?}");
@@ -149,17 +143,9 @@ fn realtime_processes_hold_the_request_and_report_it() {
 #[test]
 fn lockstep_and_off_hold_nothing() {
     let env = TestEnv::new("cpulatoff");
-    let (seen, out, dir) = run(&env, "lockstep", None, &[]);
-    assert!(out.status.success(), "{}", show(&out));
-    // Holding nothing proves something only if the loops were looked at.
-    assert!(
-        seen.iter().any(|(n, _)| n == "controller") && seen.iter().any(|(n, _)| n == "plant_sim"),
-        "the lockstep loops were not seen running: {seen:?}"
-    );
-    assert!(
-        seen.iter().all(|(_, h)| !h),
-        "lockstep held a request: {seen:?}"
-    );
+    let (seen, out, dir) = run(&env, "lockstep", None, None);
+    succeeded("fnnpid run", &out);
+    held_nothing(&seen, "lockstep", &["controller", "plant_sim"]);
     let timing = json(&dir.join("timing.json"));
     assert!(
         timing["rt"]["asked"]["cpu_latency_us"].is_null(),
@@ -175,17 +161,10 @@ fn lockstep_and_off_hold_nothing() {
         &env,
         "realtime",
         Some(shared::scenario::CpuLatency::Off),
-        &[],
+        None,
     );
-    assert!(out.status.success(), "{}", show(&out));
-    assert!(
-        seen.iter().any(|(n, _)| n == "controller"),
-        "the controller was not seen running: {seen:?}"
-    );
-    assert!(
-        seen.iter().all(|(_, h)| !h),
-        "\"off\" held a request: {seen:?}"
-    );
+    succeeded("fnnpid run", &out);
+    held_nothing(&seen, "\"off\"", &["controller"]);
     let timing = json(&dir.join("timing.json"));
     assert!(
         timing["rt"]["asked"]["cpu_latency_us"].is_null(),
@@ -197,35 +176,19 @@ fn lockstep_and_off_hold_nothing() {
 fn a_refused_request_is_a_degraded_line_and_the_run_completes() {
     // A private mount namespace where /dev/cpu_dma_latency is a read-only
     // file: opening it for writing fails even for root (EROFS).
-    let unshare_ok = is_root()
-        && Command::new("unshare")
-            .args(["--mount", "true"])
-            .status()
-            .map(|s| s.success())
-            .unwrap_or(false);
-    if !prerequisite(unshare_ok, "needs root and `unshare --mount` (util-linux)") {
+    if !prerequisite(
+        can_unshare_mounts(),
+        "needs root and `unshare --mount` (util-linux)",
+    ) {
         return;
     }
     let env = TestEnv::new("cpulatrefused");
     let fake = env.path("fake_cpu_dma_latency");
     std::fs::write(&fake, [0u8; 4]).unwrap();
-    let script = format!(
-        "mount --bind {f} /dev/cpu_dma_latency && mount -o remount,bind,ro /dev/cpu_dma_latency && exec \"$@\"",
-        f = fake.display()
-    );
-    let wrap = [
-        "unshare",
-        "--mount",
-        "--propagation",
-        "private",
-        "sh",
-        "-c",
-        script.as_str(),
-        "sh",
-    ];
-    let (_seen, out, dir) = run(&env, "realtime", None, &wrap);
-    let text = show(&out);
-    assert!(out.status.success(), "{text}");
+    let wrap = read_only_bind(&fake, Path::new("/dev/cpu_dma_latency"));
+    let (_seen, out, dir) = run(&env, "realtime", None, Some(wrap));
+    succeeded("fnnpid run", &out);
+    let text = shown(&out);
     assert!(
         text.contains("degraded: cpu latency request refused"),
         "no degraded line for the refused request:\n{text}"
