@@ -1,31 +1,30 @@
 //! The plant dies or is replaced: in realtime and in lockstep the controller
 //! commands safe, ends with the safe stop and says why.
 
-use std::path::Path;
 use std::time::{Duration, Instant};
 
 use shared::msg::{command_flags as cf, state_flags as sf, JointCommand, PlantState};
 use shared::services::Service;
-use test_support::{assert_nothing_left, scenario_with, ChildGuard, TestEnv};
+use test_support::{assert_nothing_left, pid_state, wait_until};
 
-use crate::{ends_with_safe_stop, loop_running, outcome_says, serial, start, Spy};
+use crate::{
+    case, ends_with_safe_stop, lockstep_case, lockstep_loop_running, loop_running, outcome_says,
+    start, Spy,
+};
 
 #[test]
 fn plant_killed_in_realtime_controller_commands_safe_and_exits_saying_when() {
-    let _serial = serial();
-    let env = TestEnv::new("plantkillrt");
-    let scenario = env.path("scenario.toml");
     let (stale_ticks, lost_ticks) = (3u32, 200u32);
-    scenario_with(&scenario, |s| {
+    let c = case("plantkillrt", |s| {
         s.timing.duration_s = 60.0;
         s.runtime.stale_ticks = stale_ticks;
         s.runtime.plant_lost_ticks = lost_ticks;
         s.runtime.max_consecutive_misses = Some(0);
     });
-    let dir = env.path("run");
+    let (env, dir) = (&c.env, c.env.path("run"));
     let mut spy = Spy::<JointCommand>::new(&env.prefix, Service::Command);
     let out = ["--out", dir.to_str().unwrap()];
-    let (plant, controller) = loop_running(&env, &scenario, "realtime", &out, &mut spy, 500);
+    let (plant, controller) = loop_running(env, &c.scenario, "realtime", &out, &mut spy, 500);
     plant.signal(libc::SIGKILL);
     drop(plant); // reaps it
     let (status, err) = controller.wait_status(Duration::from_secs(30));
@@ -87,20 +86,18 @@ const GRACE: Duration = Duration::from_secs(3);
 
 #[test]
 fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_plant_appeared() {
-    let _serial = serial();
-    let env = TestEnv::new("plantrestart");
-    let scenario = env.path("scenario.toml");
-    scenario_with(&scenario, |s| {
-        s.timing.duration_s = 60.0;
-        // Long enough that "plant lost" cannot come first.
-        s.runtime.plant_lost_ticks = 20_000;
+    let c = case("plantrestart", |s| {
+        // Long enough that neither the end of the run nor "plant lost" can
+        // come first, however long the controller is held stopped below.
+        s.timing.duration_s = 600.0;
+        s.runtime.plant_lost_ticks = 1_000_000;
         s.runtime.max_consecutive_misses = Some(0);
     });
-    let dir = env.path("run");
+    let (env, scenario, dir) = (&c.env, &c.scenario, c.env.path("run"));
     let mut commands = Spy::<JointCommand>::new(&env.prefix, Service::Command);
     let mut states = Spy::<PlantState>::new(&env.prefix, Service::State);
     let out = ["--out", dir.to_str().unwrap()];
-    let (old, controller) = loop_running(&env, &scenario, "realtime", &out, &mut commands, 500);
+    let (old, mut controller) = loop_running(env, scenario, "realtime", &out, &mut commands, 500);
     old.signal(libc::SIGKILL);
     drop(old);
     // The controller notices the old plant is gone and commands safe.
@@ -110,12 +107,32 @@ fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_p
             .is_some_and(|c| c.flags & cf::SAFE != 0)),
         "no safe command after the plant died"
     );
+    // The race this test once lost: the spy must receive from the new
+    // plant's publisher while it exists (a subscriber that had not yet
+    // connected to a publisher loses what it sent once it is gone), and,
+    // left alone, the new plant lives a few milliseconds (its first state,
+    // the controller's safe stop, its exit), which a loaded machine can spend
+    // without running this test at all. So the controller is held stopped
+    // until the spy has seen a state of the new plant (a condition, with a
+    // generous deadline); let go, it finds the new plant's states waiting, as
+    // after any stall, and the run ends as it would have.
+    controller.signal(libc::SIGSTOP);
+    let cpid = controller.pid();
+    assert!(
+        wait_until(Duration::from_secs(10), || pid_state(cpid) == Some('T')),
+        "the controller did not stop: {:?}",
+        pid_state(cpid)
+    );
     states.drain();
     let before = states.seen.len();
-    let mut new = start("plant_sim", &env, &scenario, "realtime", &[]);
+    let mut new = start("plant_sim", env, scenario, "realtime", &[]);
+    assert!(
+        states.until(Duration::from_secs(60), |s| s.len() > before),
+        "the spy saw no state of the new plant"
+    );
+    controller.signal(libc::SIGCONT);
     let started = Instant::now();
-    let mut controller = controller;
-    // Drain while they run: a subscriber loses what a gone publisher sent.
+    // Drain while they run, so that nothing waits on a full buffer.
     let mut reacted = None;
     while started.elapsed() < Duration::from_secs(30) {
         states.drain();
@@ -129,7 +146,7 @@ fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_p
         std::thread::sleep(Duration::from_millis(1));
     }
     let (status, err) = controller.wait_status(Duration::from_secs(30));
-    eprintln!("controller stderr ({reacted:?} after the new plant was started):\n{err}");
+    eprintln!("controller stderr ({reacted:?} after it was let go):\n{err}");
     assert_eq!(status.code(), Some(1), "{err}");
     let want = format!("safe stop: a new plant appeared on `{}/state`", env.prefix);
     assert!(
@@ -147,9 +164,10 @@ fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_p
     outcome_says(&dir, "a new plant appeared");
 
     // The new plant took the SAFE_STOP (addressed to its own state, FINAL),
-    // went safe and ended by itself (or, had it missed it, went safe on the
+    // went safe and ended by itself (or, had it missed it, stayed safe on the
     // command timeout: then it is stopped here).
     let ended_by_itself = new.try_wait().is_some();
+    states.drain();
     if !ended_by_itself {
         new.signal(libc::SIGTERM);
     }
@@ -189,30 +207,15 @@ fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_p
     assert_nothing_left(&env.prefix);
 }
 
-/// A command spy, then a lockstep plant and controller, once 2000 commands
-/// went by.
-fn lockstep_loop_running(
-    env: &TestEnv,
-    scenario: &Path,
-) -> (Spy<JointCommand>, ChildGuard, ChildGuard) {
-    let mut spy = Spy::<JointCommand>::new(&env.prefix, Service::Command);
-    let (plant, controller) = loop_running(env, scenario, "lockstep", &[], &mut spy, 2000);
-    (spy, plant, controller)
-}
-
 #[test]
 fn plant_restarted_in_lockstep_both_stop_saying_a_new_plant_appeared() {
-    let _serial = serial();
-    let env = TestEnv::new("plantrestartls");
-    let scenario = env.path("scenario.toml");
-    scenario_with(&scenario, |s| {
-        s.timing.duration_s = 3600.0;
-        s.runtime.lockstep_timeout_ms = 20_000;
-    });
-    let (spy, old, controller) = lockstep_loop_running(&env, &scenario);
+    let c = lockstep_case("plantrestartls", 20_000);
+    let (env, scenario) = (&c.env, &c.scenario);
+    let (spy, old, controller) =
+        lockstep_loop_running::<JointCommand>(env, scenario, Service::Command);
     old.signal(libc::SIGKILL);
     drop(old);
-    let new = start("plant_sim", &env, &scenario, "lockstep", &[]);
+    let new = start("plant_sim", env, scenario, "lockstep", &[]);
     let (status, err) = controller.wait_status(Duration::from_secs(30));
     eprintln!("controller stderr:\n{err}");
     assert_eq!(status.code(), Some(1), "{err}");
@@ -231,19 +234,14 @@ fn plant_restarted_in_lockstep_both_stop_saying_a_new_plant_appeared() {
         "{new_err}"
     );
     drop(spy);
-    assert_nothing_left(&env.prefix);
+    assert_nothing_left(&c.env.prefix);
 }
 
 #[test]
 fn plant_killed_in_lockstep_controller_commands_safe_stop_and_exits_saying_when() {
-    let _serial = serial();
-    let env = TestEnv::new("plantkillls");
-    let scenario = env.path("scenario.toml");
-    scenario_with(&scenario, |s| {
-        s.timing.duration_s = 3600.0;
-        s.runtime.lockstep_timeout_ms = 300;
-    });
-    let (mut spy, plant, controller) = lockstep_loop_running(&env, &scenario);
+    let c = lockstep_case("plantkillls", 300);
+    let (mut spy, plant, controller) =
+        lockstep_loop_running::<JointCommand>(&c.env, &c.scenario, Service::Command);
     plant.signal(libc::SIGKILL);
     let killed = Instant::now();
     drop(plant);
@@ -262,5 +260,5 @@ fn plant_killed_in_lockstep_controller_commands_safe_stop_and_exits_saying_when(
         "no hang: {reacted:?} for a 300 ms timeout"
     );
     drop(spy);
-    assert_nothing_left(&env.prefix);
+    assert_nothing_left(&c.env.prefix);
 }
