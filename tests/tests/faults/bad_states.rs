@@ -69,7 +69,7 @@ impl Sample {
     /// The bad sample injected at tick `k`: every third tick from tick 6 on,
     /// the kinds of [`BAD_KINDS`] in turn (each of them within 30 ticks).
     fn bad_at(k: u64) -> Option<Sample> {
-        (k >= 5 && k % 3 == 0).then(|| BAD_KINDS[(k as usize / 3) % BAD_KINDS.len()](k))
+        (k >= 5 && k.is_multiple_of(3)).then(|| BAD_KINDS[(k as usize / 3) % BAD_KINDS.len()](k))
     }
 
     fn state(self, period: f64) -> PlantState {
