@@ -25,6 +25,7 @@ use shared::scenario::{ChannelSpec, ControllerKind, RbfSpec};
 
 use super::fuzzy::FuzzyTuner;
 use super::rbf::Rbf;
+use super::stiffness::gain_factors;
 
 /// What one channel sees at one tick, in its own physical units.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -115,12 +116,14 @@ impl GainTuner {
         self.scaled_gains(s, dt, 1.0)
     }
 
-    /// [`Self::gains`] multiplied by `scale` (the force channel's stiffness
-    /// scale, [`super::stiffness::gain_scale`]; 1 for the other channels; not
-    /// finite or not positive counts as 1). The network sees the plant
-    /// through the scaled gains: its |∂y/∂u| is multiplied by the same factor
-    /// before the cap, so the correction, which lives in the unscaled gain
-    /// units, learns at the rate it has at the reference stiffness.
+    /// [`Self::gains`] scaled by the force channel's stiffness scale `scale`
+    /// ([`super::stiffness::gain_scale`]; 1 for the other channels; not
+    /// finite or not positive counts as 1), per gain by
+    /// [`super::stiffness::gain_factors`]: Kp and Kd only lowered, Ki only
+    /// raised. The network sees the plant through the scaled gains: its
+    /// |∂y/∂u| is multiplied by `scale` before the cap, so the correction,
+    /// which lives in the unscaled gain units, learns at the rate it has at
+    /// the reference stiffness.
     pub fn scaled_gains(&mut self, s: &ChannelSignals, dt: f64, scale: f64) -> [f64; 3] {
         let scale = if scale.is_finite() && scale > 0.0 {
             scale
@@ -131,7 +134,8 @@ impl GainTuner {
         if scale == 1.0 {
             g
         } else {
-            [g[0] * scale, g[1] * scale, g[2] * scale]
+            let f = gain_factors(scale);
+            [g[0] * f[0], g[1] * f[1], g[2] * f[2]]
         }
     }
 

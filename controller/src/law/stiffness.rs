@@ -25,12 +25,16 @@
 //! N/m after 1.2 s with 0.05 N noise). A dead zone is the classic
 //! robustness modification of an adaptive law.
 //!
-//! The adaptive laws multiply every force-channel gain (base + fuzzy +
-//! network, after the clamp to the bounds) by the scale [`gain_scale`] gives
-//! at k̂, in three bands (docs/MODEL.md §21): below the reference stiffness r
-//! the gains rise as `r/k̂` (at most `max_scale`), on the plateau up to r_h
-//! they are the tuned ones, above it they fall as `r_h/k̂`, so the outer
-//! loop's gain per sample `k·K` stays within the one the scenario tuned.
+//! The adaptive laws scale the force-channel gains (base + fuzzy + network,
+//! after the clamp to the bounds) by the scale [`gain_scale`] gives at k̂,
+//! in three bands (docs/MODEL.md §21): below the reference stiffness r the
+//! scale rises as `r/k̂` (at most `max_scale`), on the plateau up to r_h it
+//! is 1, above it it falls as `r_h/k̂`. [`gain_factors`] splits it per gain:
+//! the proportional and derivative gains only ever fall with it (on stiff
+//! surfaces their loop gain per sample `k·Kp` is what limits stability), the
+//! integral gain only ever rises with it (on soft surfaces `k·Ki` sets the
+//! speed; on stiff ones the integral's loop gain has margin left, and
+//! lowering it only made the loop slower than the fixed PID's).
 //! Allocation-free, deterministic.
 
 use shared::scenario::StiffnessSpec;
@@ -46,6 +50,19 @@ const TILT_PRIOR: f64 = 0.1;
 pub fn gain_scale(spec: &StiffnessSpec, dt: f64, k: f64) -> f64 {
     let (r, rh) = per_period(spec, dt);
     banded(k, r, rh, spec.max_scale)
+}
+
+/// The factors `[Kp, Ki, Kd]` of the force gains at gain scale `scale`
+/// ([`gain_scale`]): `[min(s, 1), max(s, 1), min(s, 1)]`, so the schedule
+/// lowers Kp and Kd on stiff surfaces and raises Ki on soft ones, and never
+/// the other way round. Not finite or not positive counts as 1.
+pub fn gain_factors(scale: f64) -> [f64; 3] {
+    let s = if scale.is_finite() && scale > 0.0 {
+        scale
+    } else {
+        1.0
+    };
+    [s.min(1.0), s.max(1.0), s.min(1.0)]
 }
 
 /// The reference and the upper reference stiffness at period `dt`
@@ -238,6 +255,15 @@ mod tests {
             let want = gain_scale(&spec(), 1e-3, kh);
             assert_eq!(e.gain_scale(), want);
         }
+    }
+
+    #[test]
+    fn stiff_surfaces_lower_kp_and_kd_soft_ones_raise_ki() {
+        assert_eq!(gain_factors(0.25), [0.25, 1.0, 0.25]);
+        assert_eq!(gain_factors(2.0), [1.0, 2.0, 1.0]);
+        assert_eq!(gain_factors(1.0), [1.0; 3]);
+        assert_eq!(gain_factors(f64::NAN), [1.0; 3]);
+        assert_eq!(gain_factors(-1.0), [1.0; 3]);
     }
 
     #[test]

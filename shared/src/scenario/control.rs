@@ -106,7 +106,9 @@ pub struct ControllerSpec {
 /// force gains on its estimate k̂ (docs/MODEL.md §21). With r and r_h the
 /// references at the control period T (`reference · reference_period_s / T`,
 /// likewise `reference_high`), the scale is `min(r/k̂, max_scale)` below r, 1
-/// from r to r_h, `r_h/k̂` above r_h (`controller::law::stiffness::gain_scale`).
+/// from r to r_h, `r_h/k̂` above r_h (`controller::law::stiffness::gain_scale`);
+/// Kp and Kd take it only where it is below 1, Ki only where it is above
+/// (`controller::law::stiffness::gain_factors`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct StiffnessSpec {
@@ -118,14 +120,15 @@ pub struct StiffnessSpec {
     /// the first contact.
     pub reference: f64,
     /// Up to this stiffness (N/m, >= reference) the tuned gains are kept
-    /// (scale 1); above it they fall as `reference_high / k̂`.
+    /// (scale 1); above it Kp and Kd fall as `reference_high / k̂`. Default:
+    /// `reference` (no plateau).
     pub reference_high: f64,
     /// The control period (s) at which `reference` and `reference_high`
     /// hold: at period T both are multiplied by `reference_period_s / T`, so
     /// the loop gain per sample is kept.
     pub reference_period_s: f64,
-    /// Largest gain scale, below `reference` (on soft surfaces: travel and
-    /// normal tracking).
+    /// Largest gain scale, below `reference`: on soft surfaces Ki rises as
+    /// `reference / k̂` up to this factor (Kp and Kd keep the tuned values).
     pub max_scale: f64,
     /// Forgetting time constant of the least-squares fit (s); shorter than a
     /// period acts as one period.
@@ -149,9 +152,9 @@ impl Default for StiffnessSpec {
         Self {
             enabled: true,
             reference: 1e4,
-            reference_high: 2e4,
+            reference_high: 1e4,
             reference_period_s: 1e-3,
-            max_scale: 1.0,
+            max_scale: 1.25,
             time_constant_s: 0.1,
             prior_std: 1e6,
             min: 1e2,

@@ -75,7 +75,7 @@ pub fn effective_mass(arm: &shared::scenario::ArmParams, q: [f64; 2], n: [f64; 2
 /// on a surface of stiffness `k` (the stiffest material of the cell), with
 /// the force gains the law uses there (the fixed PID: the file's; the
 /// adaptive laws: scaled by [`controller::law::stiffness::gain_scale`] at a
-/// converged estimate; fuzzy and network corrections left out). State per
+/// converged estimate, per gain by `gain_factors`; fuzzy and network corrections left out). State per
 /// tick: penetration x and its rate v (mass m_n on the surface's spring and
 /// damper, integrated exactly over the period with the command held), the
 /// previous force error and the filtered error rate, the force and position
@@ -102,7 +102,8 @@ pub fn predict(scenario: &Scenario, kind: ControllerKind) -> Prediction {
     } else {
         1.0
     };
-    let gf = [c.force.kp * scale, c.force.ki * scale, c.force.kd * scale];
+    let f = controller::law::stiffness::gain_factors(scale);
+    let gf = [c.force.kp * f[0], c.force.ki * f[1], c.force.kd * f[2]];
     let gp = c.position.base();
     let tau_f = c.force.derivative_filter_s;
     let a_f = if tau_f > 0.0 { t / (tau_f + t) } else { 1.0 };
