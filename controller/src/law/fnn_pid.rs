@@ -96,16 +96,6 @@ impl GainTuner {
         self.nn
     }
 
-    /// |∂y/∂u| used at the last tick (FNN-PID only).
-    pub fn last_jacobian(&self) -> f64 {
-        self.last_jacobian
-    }
-
-    /// The network (FNN-PID only; untouched otherwise).
-    pub fn network(&self) -> &Rbf {
-        &self.rbf
-    }
-
     /// The fuzzy inputs on the universe.
     pub fn universe_inputs(&self, s: &ChannelSignals) -> (f64, f64) {
         (clamp3(self.e_scale * s.e), clamp3(self.ec_scale * s.ec))
