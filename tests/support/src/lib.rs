@@ -31,74 +31,17 @@
 pub mod scenario;
 
 mod checks;
+mod prereq;
 
 pub use checks::{exited_with, shown, succeeded};
+pub use prereq::{
+    can_unshare_mounts, is_root, missing_prerequisite, prerequisite, read_only_bind, under_ci,
+};
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
-
-/// Is this a CI run (`CI=true`, set by `.ci/run`)?
-pub fn under_ci() -> bool {
-    std::env::var("CI").as_deref() == Ok("true")
-}
-
-/// Called by a test whose prerequisite is missing, before it returns without
-/// testing anything. Under CI ([`under_ci`]) it fails the test: `.ci/run`
-/// provides every prerequisite, so a missing one is a broken CI machine, not a
-/// pass. Elsewhere it prints `skipped: <why>` (shown with `--nocapture`, and
-/// in the output of a failing run) and the test returns.
-pub fn missing_prerequisite(why: &str) {
-    assert!(
-        !under_ci(),
-        "prerequisite missing under CI (CI=true), the test cannot run: {why}"
-    );
-    eprintln!("skipped: {why}");
-}
-
-/// `ok`, or [`missing_prerequisite`]`(why)`: a failure under CI, a skip
-/// elsewhere. Returns `ok` (the test returns when it is false).
-pub fn prerequisite(ok: bool, why: &str) -> bool {
-    if !ok {
-        missing_prerequisite(why);
-    }
-    ok
-}
-
-/// Does the test run as root?
-pub fn is_root() -> bool {
-    // SAFETY: geteuid has no preconditions.
-    unsafe { libc::geteuid() == 0 }
-}
-
-/// Can this test make a private mount namespace (`unshare --mount`, root and
-/// util-linux), for [`read_only_bind`]?
-pub fn can_unshare_mounts() -> bool {
-    is_root()
-        && Command::new("unshare")
-            .args(["--mount", "true"])
-            .status()
-            .is_ok_and(|s| s.success())
-}
-
-/// The command (program and arguments) that runs the program and arguments
-/// appended to it in a private mount namespace where `target` shows `source`
-/// read-only (`mount --bind`, then `remount,bind,ro`): opening it, or
-/// creating anything under it, for writing fails with EROFS even for root.
-/// The rest of the machine sees no change. Needs [`can_unshare_mounts`].
-pub fn read_only_bind(source: &Path, target: &Path) -> Command {
-    let script = format!(
-        "mount --bind '{s}' '{t}' && mount -o remount,bind,ro '{t}' && exec \"$@\"",
-        s = source.display(),
-        t = target.display()
-    );
-    let mut cmd = Command::new("unshare");
-    cmd.args(["--mount", "--propagation", "private", "sh", "-c"])
-        .arg(script)
-        .arg("sh");
-    cmd
-}
 
 /// The iceoryx2 config of the tests (the user's namespace, as every process
 /// of the bench uses it: `shared::services::config`).
