@@ -110,10 +110,13 @@ impl GainTuner {
     /// ([`super::stiffness::gain_scale`]; 1 for the other channels; not
     /// finite or not positive counts as 1), per gain by
     /// [`super::stiffness::gain_factors`]: Kp and Kd only lowered, Ki only
-    /// raised. The network sees the plant through the scaled gains: its
-    /// |∂y/∂u| is multiplied by `scale` before the cap, so the correction,
-    /// which lives in the unscaled gain units, learns at the rate it has at
-    /// the reference stiffness.
+    /// raised. The network's |∂y/∂u| is multiplied by `scale` itself before
+    /// the cap, one factor for the three corrections (which live in the
+    /// unscaled gain units), not by the per-gain factors: a correction whose
+    /// gain has the factor `scale` (Ki on soft surfaces, Kp and Kd on stiff
+    /// ones) learns at the rate it has at the reference stiffness, the
+    /// others (factor 1) `scale` times faster or slower. The envelope sweep
+    /// of docs/RESULTS.md was run this way.
     pub fn scaled_gains(&mut self, s: &ChannelSignals, dt: f64, scale: f64) -> [f64; 3] {
         let scale = if scale.is_finite() && scale > 0.0 {
             scale
