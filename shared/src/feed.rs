@@ -289,7 +289,7 @@ fn subscribe<T: std::fmt::Debug + ZeroCopySend + 'static>(
 /// [`FeedError::Receive`] naming `<prefix>/<service>`. The one take loop of
 /// every iceoryx2 reader of a run ([`RunSubs::take`]: [`IpcFeed`], the
 /// logger).
-pub fn take_from<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
+fn take_from<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
     sub: &Sub<T>,
     prefix: &str,
     service: Service,

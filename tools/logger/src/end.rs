@@ -36,7 +36,7 @@ pub fn end_reason(
     safe_stop_for: Option<std::time::Duration>,
     controller_silent: bool,
 ) -> Option<EndReason> {
-    let grace = std::time::Duration::from_millis(super::SAFE_STOP_GRACE_MS);
+    let grace = std::time::Duration::from_millis(shared::process::SAFE_STOP_GRACE_MS);
     if last_tick {
         Some(EndReason::LastTick)
     } else if signal {

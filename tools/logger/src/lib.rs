@@ -18,7 +18,7 @@
 //!
 //! The logger ends on the telemetry of the last tick ([`EndReason::LastTick`]);
 //! on a command flagged `SAFE_STOP` (the controller gave up or was stopped: it
-//! publishes nothing after it) once [`SAFE_STOP_GRACE_MS`] have passed, to
+//! publishes nothing after it) once [`shared::process::SAFE_STOP_GRACE_MS`] have passed, to
 //! take what is still on its way ([`EndReason::SafeStop`]); or on SIGTERM /
 //! SIGINT ([`EndReason::Signal`], which wins over a safe stop seen during the
 //! grace: whoever stops the logger knows better). [`end_reason`] decides.
@@ -57,8 +57,6 @@ use store::{CsvFile, GapTracker, TickRing};
 /// Slots of the join rings (states and commands kept by tick), a power of two.
 pub const RING: usize = 1 << 13;
 const MASK: u64 = RING as u64 - 1;
-
-pub use shared::process::SAFE_STOP_GRACE_MS;
 
 /// Columns of `telemetry.csv`.
 pub const TELEMETRY_COLUMNS: &str = "tick,state_tick,lateness_ns,compute_ns,cycle_ns,state_age_ns,misses,stale,rejected,consecutive_misses,flags";

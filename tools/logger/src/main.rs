@@ -6,7 +6,7 @@
 //! overflow, so when it falls behind the oldest samples are overwritten, and the
 //! lost ticks show up as gaps. It ends on the telemetry of the last tick; on
 //! the controller's safe stop (a command flagged `SAFE_STOP`) after draining
-//! for `logger::SAFE_STOP_GRACE_MS`, the ticks never run being the final
+//! for `shared::process::SAFE_STOP_GRACE_MS`, the ticks never run being the final
 //! gap (`end = "safe-stop"` in `log.json`); when no telemetry came for
 //! `logger::controller_silence_limit` (the scenario's
 //! `runtime.lockstep_timeout_ms` plus 1 s) after some had arrived, the
@@ -32,9 +32,10 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use clap::Parser;
-use logger::{end_reason, Logger, SAFE_STOP_GRACE_MS};
+use logger::{end_reason, Logger};
 use shared::feed::Feed;
 use shared::process::Usage;
+use shared::process::SAFE_STOP_GRACE_MS;
 use shared::Mode;
 use source::Source;
 

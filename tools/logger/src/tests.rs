@@ -1,4 +1,5 @@
 use super::*;
+use shared::process::SAFE_STOP_GRACE_MS;
 
 fn state(tick: u64) -> PlantState {
     PlantState {
