@@ -92,6 +92,10 @@ fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_p
         s.timing.duration_s = 600.0;
         s.runtime.plant_lost_ticks = 1_000_000;
         s.runtime.max_consecutive_misses = Some(0);
+        // And the new plant never goes safe on its own command timeout while
+        // the controller is held: only the controller's SAFE_STOP can put it
+        // in safe mode, which the last assertion checks.
+        s.runtime.command_timeout_ticks = 1_000_000;
     });
     let (env, scenario, dir) = (&c.env, &c.scenario, c.env.path("run"));
     let mut commands = Spy::<JointCommand>::new(&env.prefix, Service::Command);
