@@ -33,8 +33,7 @@ pub fn prerequisite(ok: bool, why: &str) -> bool {
 
 /// Does the test run as root?
 pub fn is_root() -> bool {
-    // SAFETY: geteuid has no preconditions.
-    unsafe { libc::geteuid() == 0 }
+    shared::namespace::euid() == 0
 }
 
 /// Can this test make a private mount namespace (`unshare --mount`, root and

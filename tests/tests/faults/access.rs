@@ -14,8 +14,8 @@ use shared::msg::JointCommand;
 use shared::namespace::{self, CONFIG_ENV, ROOT_ENV};
 use shared::services::Service;
 use test_support::{
-    assert_nothing_left, bin, json, missing_prerequisite, pids_with_arg, run, services_under,
-    wait_until, ChildGuard, TestEnv,
+    assert_nothing_left, bin, is_root, json, missing_prerequisite, pids_with_arg, prerequisite,
+    run, services_under, wait_until, ChildGuard, TestEnv,
 };
 
 use crate::{launcher, serial, Spy};
@@ -134,9 +134,10 @@ fn services_in(root: &str, shm_prefix: &str, prefix: &str) -> Vec<String> {
 #[test]
 fn another_users_run_beside_ours_completes_and_neither_can_open_the_others_services() {
     let _serial = serial();
-    // SAFETY: geteuid has no preconditions.
-    if unsafe { libc::geteuid() } != 0 {
-        missing_prerequisite("creating a second user and running as it needs root");
+    if !prerequisite(
+        is_root(),
+        "creating a second user and running as it needs root",
+    ) {
         return;
     }
     let uid = match ensure_intruder() {
