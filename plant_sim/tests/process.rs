@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use nalgebra::Vector2;
 use plant_sim::Plant;
 use shared::msg::{state_flags, JointCommand, PlantState};
-use shared::services::{self, Service, LOOP_BUFFER};
+use shared::services::{self, LOOP_BUFFER};
 use shared::Scenario;
 use test_support::{succeeded, ChildGuard, TestEnv};
 
@@ -59,10 +59,10 @@ fn lockstep_states_equal_the_in_process_plant() {
     // The controller side, in handshake order: state subscriber, command publisher last.
     let node = services::node("test-ctrl").unwrap();
     let buf = sc.runtime.logger_buffer;
-    let state_s = services::open_state(&node, &prefix, buf).unwrap();
-    let cmd_s = services::open_command(&node, &prefix, buf).unwrap();
-    let sub = services::subscriber(&state_s, &prefix, Service::State, LOOP_BUFFER).unwrap();
-    let publ = services::publisher(&cmd_s, &prefix, Service::Command).unwrap();
+    let state_s = services::open::<PlantState>(&node, &prefix, buf).unwrap();
+    let cmd_s = services::open::<JointCommand>(&node, &prefix, buf).unwrap();
+    let sub = services::subscriber(&state_s, &prefix, LOOP_BUFFER).unwrap();
+    let publ = services::publisher(&cmd_s, &prefix).unwrap();
 
     let mut reference = Plant::new(&sc);
     for k in 0..sc.ticks() {
@@ -107,10 +107,10 @@ fn realtime_plant_goes_safe_without_commands_and_ends() {
     let prefix = env.prefix.clone();
     let node = services::node("test-silent").unwrap();
     let buf = sc.runtime.logger_buffer_for(false);
-    let state_s = services::open_state(&node, &prefix, buf).unwrap();
-    let cmd_s = services::open_command(&node, &prefix, buf).unwrap();
-    let sub = services::subscriber(&state_s, &prefix, Service::State, 1024).unwrap();
-    let _silent = services::publisher(&cmd_s, &prefix, Service::Command).unwrap();
+    let state_s = services::open::<PlantState>(&node, &prefix, buf).unwrap();
+    let cmd_s = services::open::<JointCommand>(&node, &prefix, buf).unwrap();
+    let sub = services::subscriber(&state_s, &prefix, 1024).unwrap();
+    let _silent = services::publisher(&cmd_s, &prefix).unwrap();
 
     let mut states = Vec::new();
     let t0 = Instant::now();

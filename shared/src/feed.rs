@@ -22,7 +22,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
 use crate::msg::{JointCommand, PlantState, Telemetry};
-use crate::services::{self, Factory, Ipc, Service, ServiceError};
+use crate::services::{self, Factory, Ipc, Payload, Service, ServiceError};
 
 /// One contract message of a run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -172,15 +172,13 @@ impl IpcFeed {
         if !exists(node, &Service::Command.name(prefix)) {
             return Ok(());
         }
-        let command_service =
-            services::open_existing::<JointCommand>(node, prefix, Service::Command)?;
+        let command_service = services::open_existing::<JointCommand>(node, prefix)?;
         if services::peers(&command_service).0 == 0 {
             // The handshake is not done: subscribing now would count as one of
             // the plant's awaited subscribers. Hold nothing, look again later.
             return Ok(());
         }
-        let telemetry_service =
-            services::open_existing::<Telemetry>(node, prefix, Service::Telemetry)?;
+        let telemetry_service = services::open_existing::<Telemetry>(node, prefix)?;
         let mut ports = Ports {
             command_service,
             telemetry_service,
@@ -191,16 +189,16 @@ impl IpcFeed {
         for s in self.wanted.clone() {
             match s {
                 Service::State => {
-                    let f = services::open_existing::<PlantState>(node, prefix, s)?;
-                    let sub = subscribe(&f, prefix, s, self.buffer)?;
+                    let f = services::open_existing::<PlantState>(node, prefix)?;
+                    let sub = subscribe(&f, prefix, self.buffer)?;
                     ports.state = Some((f, sub));
                 }
                 Service::Command => {
-                    let sub = subscribe(&ports.command_service, prefix, s, self.buffer)?;
+                    let sub = subscribe(&ports.command_service, prefix, self.buffer)?;
                     ports.command = Some(sub);
                 }
                 Service::Telemetry => {
-                    let sub = subscribe(&ports.telemetry_service, prefix, s, self.buffer)?;
+                    let sub = subscribe(&ports.telemetry_service, prefix, self.buffer)?;
                     ports.telemetry = Some(sub);
                 }
             }
@@ -244,19 +242,13 @@ impl RunSubs<'_> {
     ) -> Result<usize, FeedError> {
         let mut n = 0;
         if let Some(s) = self.state {
-            n += take_from(s, prefix, Service::State, cap, &mut |m| {
-                out(Message::State(m))
-            })?;
+            n += take_from(s, prefix, cap, &mut |m| out(Message::State(m)))?;
         }
         if let Some(s) = self.command {
-            n += take_from(s, prefix, Service::Command, cap, &mut |m| {
-                out(Message::Command(m))
-            })?;
+            n += take_from(s, prefix, cap, &mut |m| out(Message::Command(m)))?;
         }
         if let Some(s) = self.telemetry {
-            n += take_from(s, prefix, Service::Telemetry, cap, &mut |m| {
-                out(Message::Telemetry(m))
-            })?;
+            n += take_from(s, prefix, cap, &mut |m| out(Message::Telemetry(m)))?;
         }
         Ok(n)
     }
@@ -264,18 +256,13 @@ impl RunSubs<'_> {
 
 /// A subscriber of at most `buffer` samples (the service's largest at most);
 /// a full service is told as [`FeedError::NoSlot`].
-fn subscribe<T: std::fmt::Debug + ZeroCopySend + 'static>(
-    f: &Factory<T>,
-    prefix: &str,
-    service: Service,
-    buffer: usize,
-) -> Result<Sub<T>, FeedError> {
+fn subscribe<T: Payload>(f: &Factory<T>, prefix: &str, buffer: usize) -> Result<Sub<T>, FeedError> {
     let b = buffer.min(services::max_buffer(f));
-    services::subscriber(f, prefix, service, b).map_err(|e| {
+    services::subscriber(f, prefix, b).map_err(|e| {
         let max = f.static_config().max_subscribers();
         if services::peers(f).1 >= max {
             FeedError::NoSlot {
-                service: service.name(prefix),
+                service: T::SERVICE.name(prefix),
                 max,
             }
         } else {
@@ -289,10 +276,9 @@ fn subscribe<T: std::fmt::Debug + ZeroCopySend + 'static>(
 /// [`FeedError::Receive`] naming `<prefix>/<service>`. The one take loop of
 /// every iceoryx2 reader of a run ([`RunSubs::take`]: [`IpcFeed`], the
 /// logger).
-fn take_from<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
+fn take_from<T: Payload + Copy>(
     sub: &Sub<T>,
     prefix: &str,
-    service: Service,
     cap: usize,
     out: &mut dyn FnMut(T),
 ) -> Result<usize, FeedError> {
@@ -303,7 +289,7 @@ fn take_from<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
             Ok(None) => break,
             Err(e) => {
                 return Err(FeedError::Receive {
-                    service: service.name(prefix),
+                    service: T::SERVICE.name(prefix),
                     detail: format!("{e:?}"),
                 })
             }
@@ -401,7 +387,7 @@ pub fn live_run_prefixes(node: &Node<Ipc>) -> Result<Vec<String>, FeedError> {
     let mut live = run_prefixes(node)?;
     live.retain(|p| {
         exists(node, &Service::Command.name(p))
-            && services::open_existing::<JointCommand>(node, p, Service::Command)
+            && services::open_existing::<JointCommand>(node, p)
                 .is_ok_and(|f| services::peers(&f).0 > 0)
     });
     Ok(live)
@@ -441,9 +427,9 @@ mod tests {
     fn a_live_run_is_seen_drained_and_let_go_when_its_controller_goes() {
         let prefix = format!("feedlive-{}", std::process::id());
         let node = services::node("feedtest-run").expect("node");
-        let state = services::open_state(&node, &prefix, 64).expect("state");
-        let command = services::open_command(&node, &prefix, 64).expect("command");
-        let telemetry = services::open_telemetry(&node, &prefix, 64).expect("telemetry");
+        let state = services::open::<PlantState>(&node, &prefix, 64).expect("state");
+        let command = services::open::<JointCommand>(&node, &prefix, 64).expect("command");
+        let telemetry = services::open::<Telemetry>(&node, &prefix, 64).expect("telemetry");
         let mut feed = IpcFeed::new(
             "feedtest",
             &prefix,
@@ -452,7 +438,7 @@ mod tests {
         )
         .expect("node");
         // A plant without a controller: the feed waits and subscribes to nothing.
-        let plant = services::publisher(&state, &prefix, Service::State).expect("pub");
+        let plant = services::publisher(&state, &prefix).expect("pub");
         assert_eq!(feed.drain(&mut |_| {}).expect("drain"), 0);
         assert_eq!(feed.status(), FeedStatus::Waiting);
         assert_eq!(services::peers(&state), (1, 0));
@@ -461,8 +447,8 @@ mod tests {
             .expect("list")
             .contains(&prefix));
 
-        let tele = services::publisher(&telemetry, &prefix, Service::Telemetry).expect("pub");
-        let cmd = services::publisher(&command, &prefix, Service::Command).expect("pub");
+        let tele = services::publisher(&telemetry, &prefix).expect("pub");
+        let cmd = services::publisher(&command, &prefix).expect("pub");
         std::thread::sleep(IpcFeed::RETRY);
         assert_eq!(feed.drain(&mut |_| {}).expect("drain"), 0);
         assert_eq!(feed.status(), FeedStatus::Live);

@@ -118,11 +118,10 @@ impl PlantPorts {
     /// [`ServiceError::AlreadyRunning`]).
     pub fn open(node_name: &str, prefix: &str, logger_buffer: usize) -> Result<Self, ServiceError> {
         let node = services::node(node_name)?;
-        let state_service = services::open_state(&node, prefix, logger_buffer)?;
-        let command_service = services::open_command(&node, prefix, logger_buffer)?;
-        let command =
-            services::subscriber(&command_service, prefix, Service::Command, LOOP_BUFFER)?;
-        let state = services::publisher(&state_service, prefix, Service::State)?;
+        let state_service = services::open::<PlantState>(&node, prefix, logger_buffer)?;
+        let command_service = services::open::<JointCommand>(&node, prefix, logger_buffer)?;
+        let command = services::subscriber(&command_service, prefix, LOOP_BUFFER)?;
+        let state = services::publisher(&state_service, prefix)?;
         Ok(Self {
             prefix: prefix.to_string(),
             command_service,
@@ -239,12 +238,12 @@ impl ControllerPorts {
     /// order: `state` subscriber, `telemetry` publisher, `command` publisher.
     pub fn open(prefix: &str, logger_buffer: usize) -> Result<Self, ServiceError> {
         let node = services::node("controller")?;
-        let state_service = services::open_state(&node, prefix, logger_buffer)?;
-        let command_service = services::open_command(&node, prefix, logger_buffer)?;
-        let telemetry_service = services::open_telemetry(&node, prefix, logger_buffer)?;
-        let state = services::subscriber(&state_service, prefix, Service::State, LOOP_BUFFER)?;
-        let telemetry = services::publisher(&telemetry_service, prefix, Service::Telemetry)?;
-        let command = services::publisher(&command_service, prefix, Service::Command)?;
+        let state_service = services::open::<PlantState>(&node, prefix, logger_buffer)?;
+        let command_service = services::open::<JointCommand>(&node, prefix, logger_buffer)?;
+        let telemetry_service = services::open::<Telemetry>(&node, prefix, logger_buffer)?;
+        let state = services::subscriber(&state_service, prefix, LOOP_BUFFER)?;
+        let telemetry = services::publisher(&telemetry_service, prefix)?;
+        let command = services::publisher(&command_service, prefix)?;
         Ok(Self {
             prefix: prefix.to_string(),
             state,

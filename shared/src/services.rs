@@ -48,6 +48,25 @@ pub type Ipc = ipc::Service;
 /// A publish-subscribe service of this contract.
 pub type Factory<T> = PubSubFactory<Ipc, T, ()>;
 
+/// A payload of the contract, tied to the one service that carries it, so a
+/// port can never be opened on one service with another's payload.
+pub trait Payload: Debug + ZeroCopySend + 'static {
+    /// The service whose payload this is.
+    const SERVICE: Service;
+}
+
+impl Payload for PlantState {
+    const SERVICE: Service = Service::State;
+}
+
+impl Payload for JointCommand {
+    const SERVICE: Service = Service::Command;
+}
+
+impl Payload for Telemetry {
+    const SERVICE: Service = Service::Telemetry;
+}
+
 /// Receive buffer of the loop's own subscriptions (the controller's `state`,
 /// the plant's `command`): the loop reads the newest sample and drops older ones.
 pub const LOOP_BUFFER: usize = 2;
@@ -234,57 +253,52 @@ pub fn node(name: &str) -> Result<Node<Ipc>, ServiceError> {
         .map_err(|e| err(format!("{e:?} ({})", ns.describe())))
 }
 
-/// Opens (or creates) `service` of the run `prefix` with its [`Qos`].
-pub fn open<T: Debug + ZeroCopySend + 'static>(
+/// Opens (or creates) the service of `T` of the run `prefix` with its [`Qos`].
+pub fn open<T: Payload>(
     node: &Node<Ipc>,
     prefix: &str,
-    service: Service,
     logger_buffer: usize,
 ) -> Result<Factory<T>, ServiceError> {
-    build::<T>(node, prefix, service, Some(logger_buffer))
+    build::<T>(node, prefix, Some(logger_buffer))
 }
 
-/// Opens `service` for a process that only listens (a logger without a mode, a
+/// Opens the service of `T` for a process that only listens (a logger without a mode, a
 /// monitor, a test's spy): an existing service is taken as it is, whatever its
 /// largest receive buffer; a missing one is created with `buffer`. Subscribe
 /// with [`max_buffer`] to get the largest buffer the service allows.
-pub fn open_observer<T: Debug + ZeroCopySend + 'static>(
+pub fn open_observer<T: Payload>(
     node: &Node<Ipc>,
     prefix: &str,
-    service: Service,
     buffer: usize,
 ) -> Result<Factory<T>, ServiceError> {
-    open_existing::<T>(node, prefix, service).or_else(|_| {
-        match open::<T>(node, prefix, service, buffer) {
-            // Created by a peer with a smaller buffer between the two calls:
-            // take it as it is.
-            Err(ServiceError::BufferMismatch { .. }) => open_existing::<T>(node, prefix, service),
-            r => r,
-        }
+    open_existing::<T>(node, prefix).or_else(|_| match open::<T>(node, prefix, buffer) {
+        // Created by a peer with a smaller buffer between the two calls:
+        // take it as it is.
+        Err(ServiceError::BufferMismatch { .. }) => open_existing::<T>(node, prefix),
+        r => r,
     })
 }
 
-/// Opens an existing `service` as it is (any largest receive buffer) and never
+/// Opens the existing service of `T` as it is (any largest receive buffer) and never
 /// creates it: for an observer that must leave nothing behind when the run is
 /// not there (the monitor, [`crate::feed::IpcFeed`]).
-pub fn open_existing<T: Debug + ZeroCopySend + 'static>(
+pub fn open_existing<T: Payload>(
     node: &Node<Ipc>,
     prefix: &str,
-    service: Service,
 ) -> Result<Factory<T>, ServiceError> {
-    build::<T>(node, prefix, service, None)
+    build::<T>(node, prefix, None)
 }
 
-/// Opens `service`; with `create_buffer` creates it when missing (with that
+/// Opens the service of `T`; with `create_buffer` creates it when missing (with that
 /// largest receive buffer, which an existing service must then reach), without
 /// it only opens an existing one, of any buffer size.
-fn build<T: Debug + ZeroCopySend + 'static>(
+fn build<T: Payload>(
     node: &Node<Ipc>,
     prefix: &str,
-    service: Service,
     create_buffer: Option<usize>,
 ) -> Result<Factory<T>, ServiceError> {
     validate_prefix(prefix).map_err(ServiceError::Prefix)?;
+    let service = T::SERVICE;
     let full = service.name(prefix);
     let open_err = |detail: String| ServiceError::Open {
         service: full.clone(),
@@ -386,40 +400,13 @@ fn describe_existing(node: &Node<Ipc>, name: &ServiceName) -> String {
     }
 }
 
-/// Opens `state` (payload [`PlantState`]).
-pub fn open_state(
-    node: &Node<Ipc>,
-    prefix: &str,
-    logger_buffer: usize,
-) -> Result<Factory<PlantState>, ServiceError> {
-    open(node, prefix, Service::State, logger_buffer)
-}
-
-/// Opens `command` (payload [`JointCommand`]).
-pub fn open_command(
-    node: &Node<Ipc>,
-    prefix: &str,
-    logger_buffer: usize,
-) -> Result<Factory<JointCommand>, ServiceError> {
-    open(node, prefix, Service::Command, logger_buffer)
-}
-
-/// Opens `telemetry` (payload [`Telemetry`]).
-pub fn open_telemetry(
-    node: &Node<Ipc>,
-    prefix: &str,
-    logger_buffer: usize,
-) -> Result<Factory<Telemetry>, ServiceError> {
-    open(node, prefix, Service::Telemetry, logger_buffer)
-}
-
-/// Creates the one publisher of `service`; a second one is refused with
-/// [`ServiceError::AlreadyRunning`].
-pub fn publisher<T: Debug + ZeroCopySend + 'static>(
+/// Creates the one publisher of the service of `T`; a second one is refused
+/// with [`ServiceError::AlreadyRunning`].
+pub fn publisher<T: Payload>(
     factory: &Factory<T>,
     prefix: &str,
-    service: Service,
 ) -> Result<Publisher<Ipc, T, ()>, ServiceError> {
+    let service = T::SERVICE;
     factory.publisher_builder().create().map_err(|e| match e {
         PublisherCreateError::ExceedsMaxSupportedPublishers => ServiceError::AlreadyRunning {
             role: service.publisher_role(),
@@ -434,13 +421,14 @@ pub fn publisher<T: Debug + ZeroCopySend + 'static>(
     })
 }
 
-/// Creates a subscriber of `service` with a receive buffer of `buffer` samples.
-pub fn subscriber<T: Debug + ZeroCopySend + 'static>(
+/// Creates a subscriber of the service of `T` with a receive buffer of
+/// `buffer` samples.
+pub fn subscriber<T: Payload>(
     factory: &Factory<T>,
     prefix: &str,
-    service: Service,
     buffer: usize,
 ) -> Result<Subscriber<Ipc, T, ()>, ServiceError> {
+    let service = T::SERVICE;
     factory
         .subscriber_builder()
         .buffer_size(buffer)

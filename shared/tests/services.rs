@@ -4,7 +4,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 use shared::msg::{PlantState, CONTRACT_VERSION};
-use shared::services::{self, Service, ServiceError};
+use shared::services::{self, Payload, Service, ServiceError};
 
 fn prefix(tag: &str) -> String {
     let nanos = std::time::SystemTime::now()
@@ -18,9 +18,9 @@ fn prefix(tag: &str) -> String {
 fn second_publisher_is_refused_with_a_clear_message() {
     let p = prefix("dup");
     let node = services::node("test-dup").unwrap();
-    let f = services::open_state(&node, &p, 16).unwrap();
-    let _first = services::publisher(&f, &p, Service::State).unwrap();
-    let err = services::publisher(&f, &p, Service::State).unwrap_err();
+    let f = services::open::<PlantState>(&node, &p, 16).unwrap();
+    let _first = services::publisher(&f, &p).unwrap();
+    let err = services::publisher(&f, &p).unwrap_err();
     assert!(matches!(
         err,
         ServiceError::AlreadyRunning { role: "plant", .. }
@@ -40,12 +40,16 @@ struct OtherVersion {
     inner: [u8; std::mem::size_of::<PlantState>()],
 }
 
+impl Payload for OtherVersion {
+    const SERVICE: Service = Service::State;
+}
+
 #[test]
 fn another_contract_version_is_refused_naming_both() {
     let p = prefix("ver");
     let node = services::node("test-ver").unwrap();
-    let _theirs = services::open::<OtherVersion>(&node, &p, Service::State, 16).unwrap();
-    let err = services::open_state(&node, &p, 16).unwrap_err();
+    let _theirs = services::open::<OtherVersion>(&node, &p, 16).unwrap();
+    let err = services::open::<PlantState>(&node, &p, 16).unwrap_err();
     let msg = err.to_string();
     assert!(matches!(err, ServiceError::Incompatible { .. }), "{msg}");
     assert!(msg.contains("fnnpid.PlantState.v999"), "{msg}");
@@ -60,9 +64,9 @@ fn a_peer_asking_for_a_larger_buffer_than_the_service_has_is_refused_naming_both
     let p = prefix("buf");
     let node = services::node("test-buf").unwrap();
     // Created by a realtime peer (runtime.realtime_logger_buffer).
-    let _rt = services::open_state(&node, &p, 2_048).unwrap();
+    let _rt = services::open::<PlantState>(&node, &p, 2_048).unwrap();
     // A lockstep peer asks for runtime.logger_buffer.
-    let err = services::open_state(&node, &p, 16_384).unwrap_err();
+    let err = services::open::<PlantState>(&node, &p, 16_384).unwrap_err();
     let msg = err.to_string();
     assert!(
         matches!(
@@ -78,18 +82,18 @@ fn a_peer_asking_for_a_larger_buffer_than_the_service_has_is_refused_naming_both
     assert!(msg.contains("2048") && msg.contains("16384"), "{msg}");
     assert!(msg.contains("--mode"), "{msg}");
     // Asking for less than the service has is fine.
-    services::open_state(&node, &p, 64).unwrap();
+    services::open::<PlantState>(&node, &p, 64).unwrap();
 }
 
 #[test]
 fn an_observer_takes_an_existing_service_as_it_is_and_creates_a_missing_one() {
     let p = prefix("obs");
     let node = services::node("test-obs").unwrap();
-    let created = services::open_state(&node, &p, 2_048).unwrap();
-    let seen = services::open_observer::<PlantState>(&node, &p, Service::State, 16_384).unwrap();
+    let created = services::open::<PlantState>(&node, &p, 2_048).unwrap();
+    let seen = services::open_observer::<PlantState>(&node, &p, 16_384).unwrap();
     assert_eq!(services::max_buffer(&seen), 2_048);
     assert_eq!(services::max_buffer(&created), 2_048);
     let q = prefix("obs-new");
-    let made = services::open_observer::<PlantState>(&node, &q, Service::State, 512).unwrap();
+    let made = services::open_observer::<PlantState>(&node, &q, 512).unwrap();
     assert_eq!(services::max_buffer(&made), 512);
 }

@@ -12,7 +12,7 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use shared::msg::{JointCommand, PlantState, Telemetry};
-use shared::services::{self, Service};
+use shared::services::{self};
 use test_support::{
     assert_nothing_left, bin, fnnpid_run, json, leftover_services, missing_prerequisite, pid_alive,
     run, short_scenario, succeeded, wait_until, ChildGuard, TestEnv,
@@ -179,9 +179,9 @@ fn monitor_cmd(args: &str) -> String {
 /// test's own (a port factory only: no port).
 fn publishers(prefix: &str) -> [usize; 3] {
     let node = services::node("monitor-test").expect("node");
-    let state = services::open_existing::<PlantState>(&node, prefix, Service::State);
-    let command = services::open_existing::<JointCommand>(&node, prefix, Service::Command);
-    let telemetry = services::open_existing::<Telemetry>(&node, prefix, Service::Telemetry);
+    let state = services::open_existing::<PlantState>(&node, prefix);
+    let command = services::open_existing::<JointCommand>(&node, prefix);
+    let telemetry = services::open_existing::<Telemetry>(&node, prefix);
     match (state, command, telemetry) {
         (Ok(s), Ok(c), Ok(t)) => [
             services::peers(&s).0,

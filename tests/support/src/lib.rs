@@ -175,7 +175,7 @@ pub fn kill_launcher(launcher: &mut ChildGuard, kids: &[u32]) {
 /// started next cannot begin before the logger sees tick 0. The wait only
 /// looks: it never creates a service, which would size it for the logger.
 pub fn start_logger(prefix: &str, scenario: &Path, dir: &Path, mode: &str) -> ChildGuard {
-    use shared::services::{self, Service};
+    use shared::services;
     std::fs::create_dir_all(dir).expect("run folder");
     let mut logger = ChildGuard::spawn(
         "logger",
@@ -186,7 +186,7 @@ pub fn start_logger(prefix: &str, scenario: &Path, dir: &Path, mode: &str) -> Ch
     let node = services::node("test-logger-ready").expect("test node");
     let ready = wait_until(Duration::from_secs(30), || {
         assert!(logger.try_wait().is_none(), "the logger exited early");
-        services::open_existing::<shared::msg::Telemetry>(&node, prefix, Service::Telemetry)
+        services::open_existing::<shared::msg::Telemetry>(&node, prefix)
             .is_ok_and(|f| services::peers(&f).1 >= 1)
     });
     assert!(ready, "the logger did not subscribe within 30 s");

@@ -10,9 +10,9 @@ use std::time::{Duration, Instant};
 
 use nalgebra::Vector2;
 use plant_sim::Plant;
-use shared::msg::{command_flags, JointCommand};
+use shared::msg::{command_flags, JointCommand, PlantState, Telemetry};
 use shared::process::now_ns;
-use shared::services::{self, Factory, Service, LOOP_BUFFER};
+use shared::services::{self, Factory, LOOP_BUFFER};
 use shared::Scenario;
 use test_support::{bin, exited_with, json, process, succeeded, wait_until, ChildGuard, TestEnv};
 
@@ -70,10 +70,10 @@ fn lockstep_loop_closes_and_equals_the_in_process_loop() {
     // The plant side, as plant_sim does it: command subscriber, state publisher.
     let node = services::node("test-plant").unwrap();
     let buf = sc.runtime.logger_buffer;
-    let state_s = services::open_state(&node, &prefix, buf).unwrap();
-    let cmd_s = services::open_command(&node, &prefix, buf).unwrap();
-    let cmd_sub = services::subscriber(&cmd_s, &prefix, Service::Command, LOOP_BUFFER).unwrap();
-    let state_pub = services::publisher(&state_s, &prefix, Service::State).unwrap();
+    let state_s = services::open::<PlantState>(&node, &prefix, buf).unwrap();
+    let cmd_s = services::open::<JointCommand>(&node, &prefix, buf).unwrap();
+    let cmd_sub = services::subscriber(&cmd_s, &prefix, LOOP_BUFFER).unwrap();
+    let state_pub = services::publisher(&state_s, &prefix).unwrap();
 
     let child = spawn_controller(&path, &prefix, &dir, "lockstep");
     wait_for_controller(&cmd_s);
@@ -206,12 +206,12 @@ fn realtime_run_has_telemetry_for_every_tick() {
 
     let node = services::node("test-rt-plant").unwrap();
     let buf = sc.runtime.logger_buffer_for(false);
-    let state_s = services::open_state(&node, &prefix, buf).unwrap();
-    let cmd_s = services::open_command(&node, &prefix, buf).unwrap();
-    let tel_s = services::open_telemetry(&node, &prefix, buf).unwrap();
-    let cmd_sub = services::subscriber(&cmd_s, &prefix, Service::Command, LOOP_BUFFER).unwrap();
-    let tel_sub = services::subscriber(&tel_s, &prefix, Service::Telemetry, buf).unwrap();
-    let state_pub = services::publisher(&state_s, &prefix, Service::State).unwrap();
+    let state_s = services::open::<PlantState>(&node, &prefix, buf).unwrap();
+    let cmd_s = services::open::<JointCommand>(&node, &prefix, buf).unwrap();
+    let tel_s = services::open::<Telemetry>(&node, &prefix, buf).unwrap();
+    let cmd_sub = services::subscriber(&cmd_s, &prefix, LOOP_BUFFER).unwrap();
+    let tel_sub = services::subscriber(&tel_s, &prefix, buf).unwrap();
+    let state_pub = services::publisher(&state_s, &prefix).unwrap();
 
     let child = spawn_controller(&path, &prefix, &dir, "realtime");
     wait_for_controller(&cmd_s);

@@ -12,7 +12,6 @@ use std::time::Duration;
 
 use shared::msg::JointCommand;
 use shared::namespace::{self, CONFIG_ENV, ROOT_ENV};
-use shared::services::Service;
 use test_support::{
     assert_nothing_left, bin, is_root, json, missing_prerequisite, pids_with_arg, prerequisite,
     run, services_under, wait_until, ChildGuard, TestEnv,
@@ -173,7 +172,7 @@ fn another_users_run_beside_ours_completes_and_neither_can_open_the_others_servi
         "both controllers should run"
     );
     // Ours is alone in our namespace: one command publisher.
-    let mut spy = Spy::<JointCommand>::new(&env.prefix, Service::Command);
+    let mut spy = Spy::<JointCommand>::new(&env.prefix);
     assert!(spy.until(Duration::from_secs(10), |c| c.len() > 100));
     assert_eq!(
         spy.publishers(),

@@ -4,7 +4,7 @@
 use std::time::{Duration, Instant};
 
 use shared::msg::{state_flags as sf, JointCommand, PlantState};
-use shared::services::{self, Service};
+use shared::services::{self};
 use test_support::assert_nothing_left;
 
 use crate::{case, start, SPY_BUFFER};
@@ -17,10 +17,10 @@ fn bad_commands_are_rejected_and_the_plant_goes_safe_with_finite_state() {
     });
     let env = &c.env;
     let node = services::node("fake-controller").unwrap();
-    let state_f = services::open_state(&node, &env.prefix, SPY_BUFFER).unwrap();
-    let command_f = services::open_command(&node, &env.prefix, SPY_BUFFER).unwrap();
-    let states = services::subscriber(&state_f, &env.prefix, Service::State, SPY_BUFFER).unwrap();
-    let commands = services::publisher(&command_f, &env.prefix, Service::Command).unwrap();
+    let state_f = services::open::<PlantState>(&node, &env.prefix, SPY_BUFFER).unwrap();
+    let command_f = services::open::<JointCommand>(&node, &env.prefix, SPY_BUFFER).unwrap();
+    let states = services::subscriber(&state_f, &env.prefix, SPY_BUFFER).unwrap();
+    let commands = services::publisher(&command_f, &env.prefix).unwrap();
     let plant = start("plant_sim", env, &c.scenario, "realtime", &[]);
     let mut seen: Vec<PlantState> = Vec::new();
     let mut sent = 0u64;

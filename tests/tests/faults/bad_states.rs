@@ -12,7 +12,7 @@ use iceoryx2::prelude::*;
 use shared::msg::{
     command_flags as cf, telemetry_flags as tf, JointCommand, PlantState, Telemetry,
 };
-use shared::services::{self, Factory, Ipc, Service};
+use shared::services::{self, Factory, Ipc};
 use test_support::{assert_nothing_left, json, wait_until, ChildGuard, TestEnv};
 
 use crate::{serial, start, SPY_BUFFER};
@@ -144,14 +144,12 @@ impl FakePlant {
         });
         let node = services::node("fake-plant").unwrap();
         let buffer = SPY_BUFFER;
-        let command_f = services::open_command(&node, &env.prefix, buffer).unwrap();
-        let telemetry_f = services::open_telemetry(&node, &env.prefix, buffer).unwrap();
-        let state_f = services::open_state(&node, &env.prefix, buffer).unwrap();
-        let commands =
-            services::subscriber(&command_f, &env.prefix, Service::Command, buffer).unwrap();
-        let telemetry =
-            services::subscriber(&telemetry_f, &env.prefix, Service::Telemetry, buffer).unwrap();
-        let state = services::publisher(&state_f, &env.prefix, Service::State).unwrap();
+        let command_f = services::open::<JointCommand>(&node, &env.prefix, buffer).unwrap();
+        let telemetry_f = services::open::<Telemetry>(&node, &env.prefix, buffer).unwrap();
+        let state_f = services::open::<PlantState>(&node, &env.prefix, buffer).unwrap();
+        let commands = services::subscriber(&command_f, &env.prefix, buffer).unwrap();
+        let telemetry = services::subscriber(&telemetry_f, &env.prefix, buffer).unwrap();
+        let state = services::publisher(&state_f, &env.prefix).unwrap();
         let out = env.path("run");
         let controller = start(
             "controller",

@@ -5,7 +5,7 @@
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::update_connections::UpdateConnections;
 use shared::msg::Telemetry;
-use shared::services::{self, Ipc, Service};
+use shared::services::{self, Ipc};
 use test_support::{assert_nothing_left, TestEnv};
 
 use crate::{serial, SPY_BUFFER};
@@ -53,13 +53,12 @@ fn a_subscriber_leaving_is_paid_in_update_connections_not_in_the_ticks_send() {
     for service_max in [256, 2_048, SPY_BUFFER] {
         let env = TestEnv::new(&format!("joincost{service_max}"));
         let node = services::node("fault-pub").unwrap();
-        let factory = services::open_telemetry(&node, &env.prefix, service_max).unwrap();
+        let factory = services::open::<Telemetry>(&node, &env.prefix, service_max).unwrap();
         let publisher: Publisher<Ipc, Telemetry, ()> =
-            services::publisher(&factory, &env.prefix, Service::Telemetry).unwrap();
+            services::publisher(&factory, &env.prefix).unwrap();
         let other = services::node("fault-sub").unwrap();
-        let other_factory = services::open_telemetry(&other, &env.prefix, service_max).unwrap();
-        let keep =
-            services::subscriber(&other_factory, &env.prefix, Service::Telemetry, 2).unwrap();
+        let other_factory = services::open::<Telemetry>(&other, &env.prefix, service_max).unwrap();
+        let keep = services::subscriber(&other_factory, &env.prefix, 2).unwrap();
         let (mut sent, mut kept) = (0usize, 0usize);
         let mut send = || {
             let t0 = now_ns();
@@ -73,9 +72,8 @@ fn a_subscriber_leaving_is_paid_in_update_connections_not_in_the_ticks_send() {
                 kept += 1;
             }
         };
-        let joiner = |buffer: usize| {
-            services::subscriber(&other_factory, &env.prefix, Service::Telemetry, buffer).unwrap()
-        };
+        let joiner =
+            |buffer: usize| services::subscriber(&other_factory, &env.prefix, buffer).unwrap();
         for joiner_buffer in [2, service_max] {
             let mut steady = Vec::new();
             let mut join = Vec::new();

@@ -4,7 +4,6 @@
 use std::time::Duration;
 
 use shared::msg::{state_flags as sf, PlantState};
-use shared::services::Service;
 use test_support::assert_nothing_left;
 
 use crate::{case, lockstep_case, lockstep_loop_running, loop_running, start, Spy};
@@ -19,7 +18,7 @@ fn controller_killed_plant_goes_safe_keeps_publishing_and_a_new_controller_takes
         s.runtime.plant_lost_ticks = 100_000;
     });
     let (env, scenario) = (&c.env, &c.scenario);
-    let mut spy = Spy::<PlantState>::new(&env.prefix, Service::State);
+    let mut spy = Spy::<PlantState>::new(&env.prefix);
     let (plant, first) = loop_running(env, scenario, "realtime", &[], &mut spy, 500);
     assert!(
         spy.seen
@@ -92,8 +91,7 @@ fn controller_killed_plant_goes_safe_keeps_publishing_and_a_new_controller_takes
 #[test]
 fn controller_killed_in_lockstep_plant_stops_saying_when() {
     let c = lockstep_case("ctrlkillls", 300);
-    let (spy, plant, controller) =
-        lockstep_loop_running::<PlantState>(&c.env, &c.scenario, Service::State);
+    let (spy, plant, controller) = lockstep_loop_running::<PlantState>(&c.env, &c.scenario);
     controller.signal(libc::SIGKILL);
     drop(controller);
     let (status, err) = plant.wait_status(Duration::from_secs(30));

@@ -4,7 +4,6 @@
 use std::time::{Duration, Instant};
 
 use shared::msg::{command_flags as cf, state_flags as sf, JointCommand, PlantState};
-use shared::services::Service;
 use test_support::{assert_nothing_left, pid_state, wait_until};
 
 use crate::{
@@ -22,7 +21,7 @@ fn plant_killed_in_realtime_controller_commands_safe_and_exits_saying_when() {
         s.runtime.max_consecutive_misses = Some(0);
     });
     let (env, dir) = (&c.env, c.env.path("run"));
-    let mut spy = Spy::<JointCommand>::new(&env.prefix, Service::Command);
+    let mut spy = Spy::<JointCommand>::new(&env.prefix);
     let out = ["--out", dir.to_str().unwrap()];
     let (plant, controller) = loop_running(env, &c.scenario, "realtime", &out, &mut spy, 500);
     plant.signal(libc::SIGKILL);
@@ -98,8 +97,8 @@ fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_p
         s.runtime.command_timeout_ticks = 1_000_000;
     });
     let (env, scenario, dir) = (&c.env, &c.scenario, c.env.path("run"));
-    let mut commands = Spy::<JointCommand>::new(&env.prefix, Service::Command);
-    let mut states = Spy::<PlantState>::new(&env.prefix, Service::State);
+    let mut commands = Spy::<JointCommand>::new(&env.prefix);
+    let mut states = Spy::<PlantState>::new(&env.prefix);
     let out = ["--out", dir.to_str().unwrap()];
     let (old, mut controller) = loop_running(env, scenario, "realtime", &out, &mut commands, 500);
     old.signal(libc::SIGKILL);
@@ -215,8 +214,7 @@ fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_p
 fn plant_restarted_in_lockstep_both_stop_saying_a_new_plant_appeared() {
     let c = lockstep_case("plantrestartls", 20_000);
     let (env, scenario) = (&c.env, &c.scenario);
-    let (spy, old, controller) =
-        lockstep_loop_running::<JointCommand>(env, scenario, Service::Command);
+    let (spy, old, controller) = lockstep_loop_running::<JointCommand>(env, scenario);
     old.signal(libc::SIGKILL);
     drop(old);
     let new = start("plant_sim", env, scenario, "lockstep", &[]);
@@ -244,8 +242,7 @@ fn plant_restarted_in_lockstep_both_stop_saying_a_new_plant_appeared() {
 #[test]
 fn plant_killed_in_lockstep_controller_commands_safe_stop_and_exits_saying_when() {
     let c = lockstep_case("plantkillls", 300);
-    let (mut spy, plant, controller) =
-        lockstep_loop_running::<JointCommand>(&c.env, &c.scenario, Service::Command);
+    let (mut spy, plant, controller) = lockstep_loop_running::<JointCommand>(&c.env, &c.scenario);
     plant.signal(libc::SIGKILL);
     let killed = Instant::now();
     drop(plant);

@@ -24,7 +24,6 @@ mod dead_plant;
 mod overload;
 mod version;
 
-use std::fmt::Debug;
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
@@ -33,7 +32,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use shared::msg::{command_flags, JointCommand};
 use shared::scenario::ScenarioSpec;
-use shared::services::{self, Factory, Ipc, Service};
+use shared::services::{self, Factory, Ipc, Payload};
 use test_support::{fnnpid_run, json, process, ChildGuard, TestEnv};
 
 /// Receive buffer of the test's spies (the services' maximum).
@@ -86,20 +85,19 @@ fn start(name: &str, env: &TestEnv, scenario: &Path, mode: &str, extra: &[&str])
 }
 
 /// A node of the test with one subscriber on one service.
-struct Spy<T: Debug + ZeroCopySend + Copy + 'static> {
+struct Spy<T: Payload + Copy> {
     sub: Subscriber<Ipc, T, ()>,
     factory: Factory<T>,
     seen: Vec<T>,
     _node: Node<Ipc>,
 }
 
-impl<T: Debug + ZeroCopySend + Copy + 'static> Spy<T> {
-    fn new(prefix: &str, service: Service) -> Self {
+impl<T: Payload + Copy> Spy<T> {
+    fn new(prefix: &str) -> Self {
         let node = services::node("fault-spy").expect("spy node");
-        let factory =
-            services::open_observer::<T>(&node, prefix, service, SPY_BUFFER).expect("open");
+        let factory = services::open_observer::<T>(&node, prefix, SPY_BUFFER).expect("open");
         let buffer = services::max_buffer(&factory);
-        let sub = services::subscriber(&factory, prefix, service, buffer).expect("subscriber");
+        let sub = services::subscriber(&factory, prefix, buffer).expect("subscriber");
         Self {
             sub,
             factory,
@@ -139,7 +137,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Spy<T> {
 
 /// Starts `plant_sim` and the `controller` (with `controller_extra`) in
 /// `mode` and waits until `spy` has seen more than `messages` messages.
-fn loop_running<T: Debug + ZeroCopySend + Copy + 'static>(
+fn loop_running<T: Payload + Copy>(
     env: &TestEnv,
     scenario: &Path,
     mode: &str,
@@ -156,14 +154,13 @@ fn loop_running<T: Debug + ZeroCopySend + Copy + 'static>(
     (plant, controller)
 }
 
-/// A spy on `service`, then a lockstep plant and controller, once 2000
-/// messages went by.
-fn lockstep_loop_running<T: Debug + ZeroCopySend + Copy + 'static>(
+/// A spy on the service of `T`, then a lockstep plant and controller, once
+/// 2000 messages went by.
+fn lockstep_loop_running<T: Payload + Copy>(
     env: &TestEnv,
     scenario: &Path,
-    service: Service,
 ) -> (Spy<T>, ChildGuard, ChildGuard) {
-    let mut spy = Spy::<T>::new(&env.prefix, service);
+    let mut spy = Spy::<T>::new(&env.prefix);
     let (plant, controller) = loop_running(env, scenario, "lockstep", &[], &mut spy, 2000);
     (spy, plant, controller)
 }

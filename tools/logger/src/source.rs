@@ -8,7 +8,7 @@ use anyhow::Result;
 use logger::{Logger, LoggerError};
 use shared::feed::{Feed, FeedError, FeedStatus, Message, RunSubs, Sub};
 use shared::msg::{JointCommand, PlantState, Telemetry};
-use shared::services::{self, Ipc as IpcService, Service};
+use shared::services::{self, Ipc as IpcService};
 
 /// Samples taken from one stream per pass, so no stream starves the others.
 const BATCH: usize = 4096;
@@ -92,26 +92,18 @@ impl Ipc {
     /// the three with the largest buffer all of them allow.
     pub fn open(prefix: &str, asked: usize) -> Result<Self> {
         let node = services::node("logger")?;
-        let state_service =
-            services::open_observer::<PlantState>(&node, prefix, Service::State, asked)?;
-        let command_service =
-            services::open_observer::<JointCommand>(&node, prefix, Service::Command, asked)?;
-        let telemetry_service =
-            services::open_observer::<Telemetry>(&node, prefix, Service::Telemetry, asked)?;
+        let state_service = services::open_observer::<PlantState>(&node, prefix, asked)?;
+        let command_service = services::open_observer::<JointCommand>(&node, prefix, asked)?;
+        let telemetry_service = services::open_observer::<Telemetry>(&node, prefix, asked)?;
         let buffer = services::max_buffer(&state_service)
             .min(services::max_buffer(&command_service))
             .min(services::max_buffer(&telemetry_service));
         Ok(Self {
             prefix: prefix.to_string(),
             buffer,
-            state: services::subscriber(&state_service, prefix, Service::State, buffer)?,
-            command: services::subscriber(&command_service, prefix, Service::Command, buffer)?,
-            telemetry: services::subscriber(
-                &telemetry_service,
-                prefix,
-                Service::Telemetry,
-                buffer,
-            )?,
+            state: services::subscriber(&state_service, prefix, buffer)?,
+            command: services::subscriber(&command_service, prefix, buffer)?,
+            telemetry: services::subscriber(&telemetry_service, prefix, buffer)?,
             _node: node,
         })
     }

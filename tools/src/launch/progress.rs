@@ -4,7 +4,7 @@
 use iceoryx2::port::subscriber::Subscriber;
 use indicatif::{ProgressBar, ProgressStyle};
 use shared::msg::Telemetry;
-use shared::services::{self, Service};
+use shared::services;
 use shared::Mode;
 
 use super::plan::Plan;
@@ -31,16 +31,9 @@ impl Progress {
         // Progress is a nicety: a run goes on without it.
         let sub = services::node("fnnpid-run").ok().and_then(|node| {
             // The logger created the service already: take it as it is.
-            let factory =
-                services::open_observer::<Telemetry>(&node, &plan.prefix, Service::Telemetry, 64)
-                    .ok()?;
-            let sub = services::subscriber(
-                &factory,
-                &plan.prefix,
-                Service::Telemetry,
-                services::LOOP_BUFFER.max(64),
-            )
-            .ok()?;
+            let factory = services::open_observer::<Telemetry>(&node, &plan.prefix, 64).ok()?;
+            let sub =
+                services::subscriber(&factory, &plan.prefix, services::LOOP_BUFFER.max(64)).ok()?;
             Some((node, sub))
         });
         let (node, sub) = match sub {

@@ -90,9 +90,9 @@ fn nothing_from_the_network_enters_the_run_and_the_bridge_binds_only_its_loopbac
                 && start.elapsed() < Duration::from_secs(120)
             {
                 if let (Ok(st), Ok(cm), Ok(te)) = (
-                    services::open_existing::<PlantState>(&node, &env.prefix, Service::State),
-                    services::open_existing::<JointCommand>(&node, &env.prefix, Service::Command),
-                    services::open_existing::<Telemetry>(&node, &env.prefix, Service::Telemetry),
+                    services::open_existing::<PlantState>(&node, &env.prefix),
+                    services::open_existing::<JointCommand>(&node, &env.prefix),
+                    services::open_existing::<Telemetry>(&node, &env.prefix),
                 ) {
                     for (name, pubs) in [
                         ("state", services::peers(&st).0),
