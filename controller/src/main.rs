@@ -36,20 +36,13 @@ use shared::ports::ControllerPorts;
 use shared::signal::exit_code;
 use shared::Mode;
 
-/// Command line of the controller process.
+/// FNN-PID test bench: the controller process
 #[derive(Debug, Parser)]
-#[command(
-    name = "controller",
-    version,
-    about = "FNN-PID test bench: the controller process"
-)]
+#[command(version)]
 struct Args {
-    /// Scenario file (TOML).
-    #[arg(long)]
-    scenario: PathBuf,
-    /// Run prefix: every service name starts with it (1-64 of A-Z a-z 0-9 _ -).
-    #[arg(long)]
-    prefix: String,
+    /// The run's scenario file and prefix.
+    #[command(flatten)]
+    run: shared::process::RunArgs,
     /// Who owns the clock.
     #[arg(long, value_enum)]
     mode: Mode,
@@ -83,7 +76,7 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<ExitCode> {
-    let scenario = shared::process::load_run(&args.prefix, &args.scenario)?;
+    let scenario = args.run.load()?;
     let kind = args.controller.unwrap_or(scenario.controller.kind);
     let ctrl = Controller::new(&scenario, kind).map_err(|e| Usage(e.to_string()))?;
     let rts: &RuntimeSpec = &scenario.runtime;
@@ -106,7 +99,7 @@ fn run(args: &Args) -> Result<ExitCode> {
     // Ports last: the command publisher tells the plant to start, so the slow
     // set-up (mlockall, stack pre-fault) must be done by then.
     let ports = ControllerPorts::open(
-        &args.prefix,
+        &args.run.prefix,
         rts.logger_buffer_for(args.mode == Mode::Lockstep),
     )?;
     eprintln!(
@@ -115,7 +108,7 @@ fn run(args: &Args) -> Result<ExitCode> {
         kind,
         scenario.ticks(),
         scenario.timing.period_s,
-        args.prefix
+        args.run.prefix
     );
 
     let cfg = LoopConfig {
@@ -167,7 +160,7 @@ fn write_timing(
 ) -> Result<()> {
     let file = TimingFile {
         mode: args.mode,
-        prefix: &args.prefix,
+        prefix: &args.run.prefix,
         outcome: outcome.to_string(),
         timing,
         rt: RtPart {

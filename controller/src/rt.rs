@@ -1,5 +1,5 @@
-//! Real-time settings of the control thread: SCHED_FIFO at a priority (via the
-//! thread-priority crate), CPU affinity, `mlockall`, a pre-faulted stack and
+//! Real-time settings of the control thread: SCHED_FIFO at a priority
+//! ([`shared::process::sched_fifo`]), CPU affinity, `mlockall`, a pre-faulted stack and
 //! the CPU-latency request ([`shared::pm_qos`]).
 //!
 //! Every setting is asked for, and what the kernel granted is read back. A
@@ -10,10 +10,9 @@ use serde::Serialize;
 use shared::scenario::RuntimeSpec;
 use shared::Mode;
 use thread_priority::unix::{
-    set_thread_priority_and_policy, thread_native_id, thread_schedule_policy,
-    thread_schedule_policy_param, RealtimeThreadSchedulePolicy, ThreadSchedulePolicy,
+    thread_native_id, thread_schedule_policy, thread_schedule_policy_param,
+    RealtimeThreadSchedulePolicy, ThreadSchedulePolicy,
 };
-use thread_priority::{ThreadPriority, ThreadPriorityValue};
 
 /// Stack pre-faulted before the loop (bytes).
 pub const PREFAULT_STACK_BYTES: usize = 256 * 1024;
@@ -94,22 +93,7 @@ pub fn apply(
         }
     }
     if fifo {
-        let prio = ThreadPriorityValue::try_from(priority)
-            .map_err(|e| format!("{e:?}"))
-            .and_then(|v| {
-                set_thread_priority_and_policy(
-                    thread_native_id(),
-                    ThreadPriority::Crossplatform(v),
-                    ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
-                )
-                .map_err(|e| format!("{e:?}"))
-            });
-        if let Err(e) = prio {
-            degraded.push(format!(
-                "no real-time priority: SCHED_FIFO {priority} refused ({e}); running SCHED_OTHER \
-                 (run as root or grant CAP_SYS_NICE / an rtprio limit)"
-            ));
-        }
+        shared::process::sched_fifo(priority, &mut degraded);
     }
     let mut locked = false;
     let mut prefaulted = 0;

@@ -12,27 +12,19 @@
 
 mod process;
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 use crate::process::{Outcome, PlantLoop, PlantStats, Ports};
 use anyhow::Result;
 use clap::Parser;
 
-/// Command line of the plant process.
+/// FNN-PID test bench: the simulated plant process
 #[derive(Debug, Parser)]
-#[command(
-    name = "plant_sim",
-    version,
-    about = "FNN-PID test bench: the simulated plant process"
-)]
+#[command(version)]
 struct Args {
-    /// Scenario file (TOML).
-    #[arg(long)]
-    scenario: PathBuf,
-    /// Run prefix: every service name starts with it (1-64 of A-Z a-z 0-9 _ -).
-    #[arg(long)]
-    prefix: String,
+    /// The run's scenario file and prefix.
+    #[command(flatten)]
+    run: shared::process::RunArgs,
     /// Who owns the clock: lockstep or realtime (no triggered mode: a
     /// triggered controller follows the realtime loop).
     #[arg(long, value_parser = PlantLoop::parse)]
@@ -48,9 +40,9 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<ExitCode> {
-    let scenario = shared::process::load_run(&args.prefix, &args.scenario)?;
+    let scenario = args.run.load()?;
     let ports = Ports::open(
-        &args.prefix,
+        &args.run.prefix,
         scenario
             .runtime
             .logger_buffer_for(args.mode == PlantLoop::Lockstep),
@@ -65,7 +57,7 @@ fn run(args: &Args) -> Result<ExitCode> {
         args.mode,
         scenario.ticks(),
         scenario.timing.period_s,
-        args.prefix
+        args.run.prefix
     );
     let mut stats = PlantStats::default();
     let outcome = match args.mode {

@@ -1,6 +1,6 @@
 //! What every process of the bench does the same way, by name: the contract's
 //! clock ([`crate::clock`]), the stop request ([`crate::signal`]), the run's
-//! inputs checked first ([`load_run`]), the plant's real-time settings
+//! inputs checked first ([`RunArgs`]), the plant's real-time settings
 //! ([`realtime_settings`], [`lock_memory`]), how a plant's loop ended
 //! ([`Outcome`]) and, with the `cli` feature, the `main` of every process
 //! binary ([`main`]): exit code 0 done, 1 a run-time failure, 2 bad arguments
@@ -20,15 +20,29 @@ pub const SAFE_STOP_GRACE_MS: u64 = 500;
 #[error("{0}")]
 pub struct Usage(pub String);
 
-/// The inputs every process of a run checks before it opens anything: the run
-/// prefix (its rules: [`crate::services::validate_prefix`]) and the scenario
-/// file ([`crate::Scenario::load`]). Either wrong is a [`Usage`] error.
-pub fn load_run(
-    prefix: &str,
-    scenario: impl AsRef<std::path::Path>,
-) -> Result<crate::Scenario, Usage> {
-    crate::services::validate_prefix(prefix).map_err(Usage)?;
-    crate::Scenario::load(scenario).map_err(|e| Usage(e.to_string()))
+/// The two arguments every process of a run takes: `--scenario FILE` and
+/// `--prefix PREFIX` (each binary flattens them into its command line).
+#[cfg(feature = "cli")]
+#[derive(Debug, Clone, clap::Args)]
+pub struct RunArgs {
+    /// Scenario file (TOML); every process of a run reads the same one.
+    #[arg(long)]
+    pub scenario: std::path::PathBuf,
+    /// Run prefix: every service name starts with it (1-64 of A-Z a-z 0-9 _ -).
+    #[arg(long)]
+    pub prefix: String,
+}
+
+#[cfg(feature = "cli")]
+impl RunArgs {
+    /// The inputs every process of a run checks before it opens anything: the
+    /// run prefix (its rules: [`crate::services::validate_prefix`]) and the
+    /// scenario file ([`crate::Scenario::load`]). Either wrong is a [`Usage`]
+    /// error.
+    pub fn load(&self) -> Result<crate::Scenario, Usage> {
+        crate::services::validate_prefix(&self.prefix).map_err(Usage)?;
+        crate::Scenario::load(&self.scenario).map_err(|e| Usage(e.to_string()))
+    }
 }
 
 /// How the loop of a plant's side (`plant_sim`, a hardware I/O process) ended.
@@ -108,17 +122,7 @@ pub struct RealtimeGrant {
 /// the CPU-latency request.
 pub fn realtime_settings(rt: &crate::scenario::RuntimeSpec) -> RealtimeGrant {
     let mut degraded = Vec::new();
-    let p = libc::sched_param {
-        sched_priority: i32::from(rt.priority),
-    };
-    // SAFETY: a plain syscall on the calling thread with a valid parameter struct.
-    if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) } != 0 {
-        degraded.push(format!(
-            "no real-time priority: SCHED_FIFO {} refused: {} (run as root or grant CAP_SYS_NICE / an rtprio limit)",
-            rt.priority,
-            std::io::Error::last_os_error()
-        ));
-    }
+    sched_fifo(rt.priority, &mut degraded);
     if rt.lock_memory {
         lock_memory(&mut degraded);
     }
@@ -126,6 +130,38 @@ pub fn realtime_settings(rt: &crate::scenario::RuntimeSpec) -> RealtimeGrant {
     RealtimeGrant {
         degraded,
         cpu_latency,
+    }
+}
+
+/// SCHED_FIFO at `priority` for the calling thread (through the
+/// thread-priority crate): true when granted, else a `no real-time priority:
+/// …` line with how to grant it is pushed to `degraded` and the thread runs
+/// on under SCHED_OTHER.
+pub fn sched_fifo(priority: u8, degraded: &mut Vec<String>) -> bool {
+    use thread_priority::unix::{
+        set_thread_priority_and_policy, thread_native_id, RealtimeThreadSchedulePolicy,
+        ThreadSchedulePolicy,
+    };
+    use thread_priority::{ThreadPriority, ThreadPriorityValue};
+    let set = ThreadPriorityValue::try_from(priority)
+        .map_err(|e| format!("{e:?}"))
+        .and_then(|v| {
+            set_thread_priority_and_policy(
+                thread_native_id(),
+                ThreadPriority::Crossplatform(v),
+                ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
+            )
+            .map_err(|e| format!("{e:?}"))
+        });
+    match set {
+        Ok(()) => true,
+        Err(e) => {
+            degraded.push(format!(
+                "no real-time priority: SCHED_FIFO {priority} refused ({e}); running SCHED_OTHER \
+                 (run as root or grant CAP_SYS_NICE / an rtprio limit)"
+            ));
+            false
+        }
     }
 }
 

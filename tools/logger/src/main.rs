@@ -45,12 +45,9 @@ mod source;
 #[derive(Debug, Parser)]
 #[command(name = "logger", version)]
 struct Args {
-    /// Scenario file (TOML) of the run: gives the number of ticks and the buffers.
-    #[arg(long)]
-    scenario: PathBuf,
-    /// Service prefix of the run.
-    #[arg(long)]
-    prefix: String,
+    /// The run's scenario file and prefix.
+    #[command(flatten)]
+    run: shared::process::RunArgs,
     /// Run folder to write into (must exist).
     #[arg(long)]
     out: PathBuf,
@@ -78,7 +75,7 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<()> {
-    let scenario = shared::process::load_run(&args.prefix, &args.scenario)?;
+    let scenario = args.run.load()?;
     if !args.out.is_dir() {
         return Err(Usage(format!(
             "run folder `{}` does not exist",
@@ -91,14 +88,14 @@ fn run(args: &Args) -> Result<()> {
 
     let mut source = match &args.zenoh {
         Some(endpoint) => {
-            let feed = bridge::ZenohFeed::new(std::slice::from_ref(endpoint), &args.prefix)
+            let feed = bridge::ZenohFeed::new(std::slice::from_ref(endpoint), &args.run.prefix)
                 .map_err(|e| match e.is_input() {
                     true => anyhow::Error::from(Usage(e.to_string())),
                     false => e.into(),
                 })?;
             println!(
                 "logger: ready: prefix {} ticks {ticks} via {}",
-                args.prefix,
+                args.run.prefix,
                 feed.describe()
             );
             Source::Remote(feed)
@@ -108,11 +105,13 @@ fn run(args: &Args) -> Result<()> {
             // taken as they are; missing ones are created for `--mode`
             // (default: on a clock).
             let lockstep = args.mode == Some(Mode::Lockstep);
-            let ipc =
-                source::Ipc::open(&args.prefix, scenario.runtime.logger_buffer_for(lockstep))?;
+            let ipc = source::Ipc::open(
+                &args.run.prefix,
+                scenario.runtime.logger_buffer_for(lockstep),
+            )?;
             println!(
                 "logger: ready: prefix {} ticks {ticks} buffer {}",
-                args.prefix,
+                args.run.prefix,
                 ipc.buffer()
             );
             Source::Ipc(ipc)

@@ -13,13 +13,9 @@ use std::process::ExitCode;
 use clap::Parser;
 use tools::replay::{self, ReplayArgs};
 
-/// Command line of `replay`.
+/// Replay a recorded run folder into the controller and compare its commands
 #[derive(Debug, Parser)]
-#[command(
-    name = "replay",
-    version,
-    about = "Replay a recorded run folder into the controller and compare its commands"
-)]
+#[command(name = "replay", version)]
 struct Cli {
     #[command(flatten)]
     args: ReplayArgs,

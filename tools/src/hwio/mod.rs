@@ -5,7 +5,6 @@
 //! the actuators, optionally wait for the device's own cycle) and calls
 //! [`main`]; everything here works as it is.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{bail, Context, Result};
@@ -67,21 +66,13 @@ pub const COMMAND_WINDOW: f64 = 0.75;
 /// Sleep between polls for the command once the spin phase is over (ns).
 const POLL_SLEEP_NS: u64 = 20_000;
 
-/// Command line.
+/// Hardware I/O process template (loopback device built in)
 #[derive(Debug, Parser)]
-#[command(
-    name = "hwio_template",
-    version,
-    about = "Hardware I/O process template (loopback device built in)"
-)]
+#[command(name = "hwio_template", version)]
 struct Args {
-    /// Scenario file (TOML): period, timeouts, torque limit, safe damping; the
-    /// controller must run the same file.
-    #[arg(long)]
-    scenario: PathBuf,
-    /// Run prefix: every service name starts with it.
-    #[arg(long)]
-    prefix: String,
+    /// The run's scenario file and prefix.
+    #[command(flatten)]
+    run: shared::process::RunArgs,
     /// Who owns the clock.
     #[arg(long, value_enum, default_value = "device")]
     clock: Clock,
@@ -269,16 +260,16 @@ fn run<D: Device>(args: &Args, make: impl FnOnce(&Scenario) -> D) -> Result<Exit
         Some(Mode::Lockstep) => Clock::Lockstep,
         Some(Mode::Realtime | Mode::Triggered) => Clock::Device,
     };
-    let scenario = shared::process::load_run(&args.prefix, &args.scenario)?;
+    let scenario = args.run.load()?;
     let mut dev = make(&scenario);
     let ports = PlantPorts::open(
         "hwio",
-        &args.prefix,
+        &args.run.prefix,
         scenario.runtime.logger_buffer_for(clock == Clock::Lockstep),
     )?;
     eprintln!(
         "hwio: waiting for a controller on `{p}/command` and {n} subscriber(s) on `{p}/state` ...",
-        p = args.prefix,
+        p = args.run.prefix,
         n = args.wait_subscribers
     );
     if let Some(sig) = ports
@@ -289,7 +280,7 @@ fn run<D: Device>(args: &Args, make: impl FnOnce(&Scenario) -> D) -> Result<Exit
     }
     println!(
         "hwio: ready: prefix {} clock {:?} period {} s ticks {}",
-        args.prefix,
+        args.run.prefix,
         clock,
         scenario.timing.period_s,
         scenario.ticks()
