@@ -3,7 +3,7 @@ package from PyPI (its version must equal the Rust crate's: 0.10.0).
 
 * ctypes mirrors of the messages of ``shared/src/msg.rs``: same fields, same
   order, same sizes and alignment (``sizeof`` 128 / 48 / 192, alignment 8),
-  and a ``type_name()`` static method returning the Rust ``#[type_name]``, so
+  and a ``type_name()`` class method returning the Rust ``#[type_name]``, so
   iceoryx2 accepts a Python and a Rust peer on the same service;
 * service names under the run prefix and the settings of
   ``shared/src/services.rs`` (history, buffers, publishers, subscribers, nodes,
@@ -108,7 +108,16 @@ class TelemetryFlags:
     SKIPPED = 1 << 8
 
 
-class PlantState(ctypes.Structure):
+class _Message(ctypes.Structure):
+    """A message of the contract: its ``type_name()`` is the Rust
+    ``#[type_name]``, ``fnnpid.<Name>.v<CONTRACT_VERSION>``."""
+
+    @classmethod
+    def type_name(cls) -> str:
+        return f"fnnpid.{cls.__name__}.v{CONTRACT_VERSION}"
+
+
+class PlantState(_Message):
     """Plant (or hardware) state at the start of one tick; 128 bytes."""
 
     _fields_ = [
@@ -126,12 +135,8 @@ class PlantState(ctypes.Structure):
         ("reserved", ctypes.c_uint32),
     ]
 
-    @staticmethod
-    def type_name() -> str:
-        return "fnnpid.PlantState.v1"
 
-
-class JointCommand(ctypes.Structure):
+class JointCommand(_Message):
     """Joint torque command answering one state; 48 bytes."""
 
     _fields_ = [
@@ -143,12 +148,8 @@ class JointCommand(ctypes.Structure):
         ("reserved", ctypes.c_uint32),
     ]
 
-    @staticmethod
-    def type_name() -> str:
-        return "fnnpid.JointCommand.v1"
 
-
-class Telemetry(ctypes.Structure):
+class Telemetry(_Message):
     """Per-tick controller telemetry; 192 bytes."""
 
     _fields_ = [
@@ -171,10 +172,6 @@ class Telemetry(ctypes.Structure):
         ("consecutive_misses", ctypes.c_uint32),
         ("flags", ctypes.c_uint32),
     ]
-
-    @staticmethod
-    def type_name() -> str:
-        return "fnnpid.Telemetry.v1"
 
 
 #: service suffix -> (payload type, history)

@@ -17,6 +17,8 @@
 //!   the polling wait;
 //! * [`signal`]: how a process is asked to stop;
 //! * [`Mode`]: who keeps time in a run (`--mode`);
+//! * [`names`]: how [`Mode`] and [`scenario::ControllerKind`] are printed and
+//!   parsed by name;
 //! * [`process`]: the real-time settings of a plant's loop, and (feature
 //!   `cli`) the `main` every process binary shares;
 //! * [`pm_qos`]: the CPU-latency request every process on a clock holds;
@@ -24,7 +26,7 @@
 //! * [`safety`]: the plant's command guard and the controller's input policy,
 //!   pure state machines every peer and the fault simulation run.
 //!
-//! With the `cli` feature, [`Mode`] and [`scenario::ControllerKind`] are
+//! With the `cli` feature, [`Mode`] and [`scenario::ControllerKind`] are also
 //! `clap::ValueEnum`s, so every command line parses them the same way.
 //!
 //! Its I/O is what every peer must do the same way: reading the scenario
@@ -41,6 +43,7 @@ pub mod clock;
 pub mod feed;
 pub mod mode;
 pub mod msg;
+pub mod names;
 pub mod namespace;
 pub mod pm_qos;
 pub mod ports;

@@ -43,23 +43,7 @@ impl ControllerKind {
     }
 }
 
-impl std::fmt::Display for ControllerKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for ControllerKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        Self::ALL
-            .into_iter()
-            .find(|k| k.name() == s)
-            .ok_or_else(|| {
-                format!("unknown controller `{s}` (expected none, pid, fuzzy-pid or fnn-pid)")
-            })
-    }
-}
+crate::names::by_name!(ControllerKind, "controller", name);
 
 /// The control law and its parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
