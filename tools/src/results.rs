@@ -37,7 +37,7 @@ pub use self::envelope::{
     ENVELOPE_RATES, ENVELOPE_REACH_TARGETS, ENVELOPE_STIFFNESS, ENVELOPE_TILT_DEG, SURFACE_CASES,
 };
 pub use self::envelope_page::{draw_settling_plot, SETTLING_PLOT};
-pub use self::predict::{effective_mass, predict, Prediction, NOISE_PEAK_SIGMAS};
+pub use self::predict::{effective_mass, envelope_warning, predict, Prediction, NOISE_PEAK_SIGMAS};
 pub use self::runs::{run_case, run_parallel, Case, Outcome};
 pub use self::sweep::sweep_jobs;
 use crate::report::table::{fmt_value, Table, METRICS};
@@ -150,6 +150,13 @@ pub fn generate_with(inputs: &Inputs, full: bool) -> Result<Page, ResultsError> 
         paper.controller.force_setpoint,
         full,
     );
+    if full {
+        // The envelope's targets count like the paper's: `results --check`
+        // fails on a missed one.
+        let met = envelope_summary(&envelope).met();
+        pg.targets += met.len();
+        pg.missed += met.iter().filter(|m| !**m).count();
+    }
     pg.envelope = if full { envelope } else { Vec::new() };
     Ok(pg)
 }

@@ -266,6 +266,23 @@ pub struct EnvelopeSummary {
     pub reach: [Option<f64>; 2],
 }
 
+impl EnvelopeSummary {
+    /// Whether each of the envelope's four targets is met, in the page's
+    /// order: FNN-PID loses no cell the PID passes; the median force-IAE
+    /// ratio is at most [`ENVELOPE_IAE_RATIO_TARGET`]; FNN-PID reaches
+    /// [`ENVELOPE_REACH_TARGETS`] at each rate of [`ENVELOPE_RATES`].
+    pub fn met(&self) -> [bool; 4] {
+        let reached = |i: usize| self.reach[i].is_some_and(|k| k >= ENVELOPE_REACH_TARGETS[i]);
+        [
+            self.lost.is_empty(),
+            self.median_iae_ratio
+                .is_some_and(|m| m <= ENVELOPE_IAE_RATIO_TARGET),
+            reached(0),
+            reached(1),
+        ]
+    }
+}
+
 /// The envelope targets of `rows` ([`EnvelopeSummary`]).
 pub fn envelope_summary(rows: &[EnvelopeRow]) -> EnvelopeSummary {
     let lost = rows
@@ -351,4 +368,31 @@ pub fn envelope_rows(
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_envelope_target_can_be_missed() {
+        let all_met = EnvelopeSummary {
+            lost: Vec::new(),
+            both: 3,
+            median_iae_ratio: Some(ENVELOPE_IAE_RATIO_TARGET),
+            reach: ENVELOPE_REACH_TARGETS.map(Some),
+        };
+        assert_eq!(all_met.met(), [true; 4]);
+        let mut s = all_met.clone();
+        s.lost.push("a cell".into());
+        assert_eq!(s.met(), [false, true, true, true]);
+        let mut s = all_met.clone();
+        s.median_iae_ratio = Some(ENVELOPE_IAE_RATIO_TARGET * 1.01);
+        assert_eq!(s.met(), [true, false, true, true]);
+        s.median_iae_ratio = None;
+        assert_eq!(s.met(), [true, false, true, true]);
+        let mut s = all_met.clone();
+        s.reach = [Some(ENVELOPE_REACH_TARGETS[0] / 2.0), None];
+        assert_eq!(s.met(), [true, true, false, false]);
+    }
 }

@@ -103,6 +103,7 @@ pub(super) fn section(md: &mut String, paper: &Path, rows: &[EnvelopeRow], f_ref
 /// The envelope's targets, the per-law tally and the plot's caption.
 fn targets(md: &mut String, rows: &[EnvelopeRow], f_ref: f64) {
     let s = envelope_summary(rows);
+    let met = s.met();
     let pass = |i: usize| rows.iter().filter(|r| r.runs[i].pass()).count();
     let agree = |i: usize| {
         rows.iter()
@@ -113,7 +114,7 @@ fn targets(md: &mut String, rows: &[EnvelopeRow], f_ref: f64) {
     let _ = writeln!(
         md,
         "* FNN-PID passes every cell the PID passes: {} ({} cells where it does not{}{}).",
-        mark(s.lost.is_empty()),
+        mark(met[0]),
         s.lost.len(),
         if s.lost.is_empty() { "" } else { ": " },
         s.lost.join("; ")
@@ -124,7 +125,7 @@ fn targets(md: &mut String, rows: &[EnvelopeRow], f_ref: f64) {
         "* Median FNN-PID / PID force IAE over the {} cells both pass: {} (target ≤ {ENVELOPE_IAE_RATIO_TARGET}): {}.",
         s.both,
         med.map_or_else(|| "—".to_string(), fmt_num),
-        mark(med.is_some_and(|m| m <= ENVELOPE_IAE_RATIO_TARGET))
+        mark(met[1])
     );
     let show = |k: Option<f64>| k.map_or_else(|| "none".to_string(), |k| format!("{k} N/m"));
     let reached = |i: usize| {
@@ -133,7 +134,7 @@ fn targets(md: &mut String, rows: &[EnvelopeRow], f_ref: f64) {
             show(s.reach[i]),
             khz(ENVELOPE_RATES[i].0),
             ENVELOPE_REACH_TARGETS[i],
-            mark(s.reach[i].is_some_and(|k| k >= ENVELOPE_REACH_TARGETS[i]))
+            mark(met[2 + i])
         )
     };
     let _ = writeln!(
