@@ -69,6 +69,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         Ok(p) => p,
         Err(e) => return exit_on_usage("fnnpid run", Err(e.into())),
     };
+    if let Some(w) = crate::results::envelope_warning(&plan.scenario, plan.kind) {
+        eprintln!("fnnpid run: {w}");
+    }
     shared::signal::install(&shared::signal::TERMINAL_STOP_SIGNALS);
     if !args.verbose {
         iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);

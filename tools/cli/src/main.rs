@@ -276,6 +276,9 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
     // law cannot run with leaves nothing behind.
     controller::Controller::new(&scenario, kind)
         .map_err(|e| InputError(format!("scenario `{}`: {e}", a.scenario.display())))?;
+    if let Some(w) = tools::results::envelope_warning(&scenario, kind) {
+        eprintln!("fnnpid sim: {w}");
+    }
     let folder = RunFolder::create(&a.out)?;
     folder.write_scenario(&scenario)?;
     let mut writer = folder.ticks_writer()?;

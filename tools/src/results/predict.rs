@@ -52,6 +52,25 @@ impl Prediction {
     }
 }
 
+/// The warning `fnnpid sim` and `fnnpid run` print before they start when the
+/// linearised normal-axis model puts `kind` on `scenario` outside its
+/// envelope (unstable, out of travel, or too noisy to settle); `None` inside
+/// it, and for the `none` law (no force loop). A warning, not an error: the
+/// model is an approximation, and an unstable run is a valid experiment.
+pub fn envelope_warning(scenario: &Scenario, kind: ControllerKind) -> Option<String> {
+    if kind == ControllerKind::None {
+        return None;
+    }
+    let why = predict(scenario, kind).outside(
+        scenario.sensor.noise_std,
+        scenario.controller.force_setpoint,
+    )?;
+    Some(format!(
+        "warning: the linearised force loop (docs/MODEL.md §23) puts {kind} outside its \
+         envelope on this scenario: {why}; expect the force not to settle"
+    ))
+}
+
 /// The effective mass (kg) of the arm along unit direction `n` at joint
 /// angles `q`: 1 / (nᵀ J M⁻¹ Jᵀ n).
 pub fn effective_mass(arm: &shared::scenario::ArmParams, q: [f64; 2], n: [f64; 2]) -> f64 {
