@@ -124,7 +124,7 @@ pub struct Summary<M = Metrics> {
     pub scenario: String,
     /// Controller kind as on the command line (`pid`, `fuzzy-pid`, `fnn-pid`, `none`).
     pub controller: String,
-    /// `sim`, `lockstep` or `realtime`.
+    /// `sim`, `lockstep`, `realtime` or `triggered`.
     pub mode: String,
     /// Ticks run.
     pub ticks: u64,

@@ -118,10 +118,15 @@ fn a_remote_subscriber_gets_every_tick_in_order_and_the_remote_folder_equals_the
     for f in ["ticks.csv", "telemetry.csv", "gaps.csv"] {
         let a = std::fs::read_to_string(remote.join(f)).expect(f);
         let b = std::fs::read_to_string(local.join(f)).expect(f);
-        assert!(
-            a == b,
-            "{f} of the remote logger differs from the local one"
-        );
+        if a != b {
+            let first = a.lines().zip(b.lines()).position(|(x, y)| x != y);
+            panic!(
+                "{f} of the remote logger differs from the local one: {} against {} lines, \
+                 first difference at line {first:?}; local log.json {l}, remote {r}",
+                a.lines().count(),
+                b.lines().count(),
+            );
+        }
     }
     assert_eq!(r["state_samples"], l["state_samples"]);
     assert_eq!(r["command_samples"], l["command_samples"]);
