@@ -211,3 +211,33 @@ pub fn predict(scenario: &Scenario, kind: ControllerKind) -> Prediction {
         bound_m: c.force_bound,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scenario(name: &str) -> Scenario {
+        let path = format!("{}/../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        Scenario::load(&path).expect("a shipped scenario")
+    }
+
+    #[test]
+    fn warns_where_the_model_is_outside_and_only_there() {
+        let paper = scenario("paper");
+        for kind in ControllerKind::ALL {
+            assert_eq!(envelope_warning(&paper, kind), None, "{kind}");
+        }
+        let w = envelope_warning(&scenario("stiff-noisy"), ControllerKind::Pid)
+            .expect("the PID is unstable on the stiff surface");
+        assert!(
+            w.starts_with("warning: ") && w.contains("pid") && w.contains("unstable"),
+            "{w}"
+        );
+        let mut spec = paper.spec().clone();
+        spec.sensor.noise_std = 1.0;
+        let noisy = Scenario::from_spec(spec, "noisy paper").expect("valid");
+        let w = envelope_warning(&noisy, ControllerKind::FnnPid).expect("too noisy to settle");
+        assert!(w.contains("noise"), "{w}");
+        assert_eq!(envelope_warning(&noisy, ControllerKind::None), None);
+    }
+}
