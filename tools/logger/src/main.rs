@@ -158,8 +158,23 @@ fn run(args: &Args) -> Result<()> {
         }
     };
     // Drain what is still buffered (the last state and command, or everything
-    // that arrived before the stop request).
-    while source.pass(&mut log)?.0 > 0 {}
+    // that arrived before the stop request). Through a bridge the three
+    // streams travel apart, so the last tick's telemetry can overtake states
+    // and commands sent before it: drain until nothing has come for the grace.
+    let grace = match source {
+        Source::Ipc(_) => Duration::ZERO,
+        Source::Remote(_) => Duration::from_millis(SAFE_STOP_GRACE_MS),
+    };
+    let mut quiet_since = Instant::now();
+    loop {
+        if source.pass(&mut log)?.0 > 0 {
+            quiet_since = Instant::now();
+        } else if quiet_since.elapsed() >= grace {
+            break;
+        } else {
+            std::thread::sleep(IDLE);
+        }
+    }
     log.decimated_by(source.every());
     let summary = log.finish(end).context("writing the run folder")?;
     println!(
