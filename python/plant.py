@@ -262,12 +262,15 @@ def main(argv=None):
         if device:
             # Map or release the connections of peers that joined or left (a
             # logger restarting) before the cycle, not inside its send.
-            if lead > 0 and release - lead > c.now_ns():
-                time.sleep((release - lead - c.now_ns()) / 1e9)
+            # Each wait reads the clock once: a check and a second read could
+            # give a negative length, which time.sleep refuses.
+            ahead = release - lead - c.now_ns()
+            if lead > 0 and ahead > 0:
+                time.sleep(ahead / 1e9)
                 state.update_connections()
-            now = c.now_ns()
-            if release > now:
-                time.sleep((release - now) / 1e9)
+            ahead = release - c.now_ns()
+            if ahead > 0:
+                time.sleep(ahead / 1e9)
             woke = c.now_ns()
             if woke >= release + period:
                 behind = (woke - release) // period
