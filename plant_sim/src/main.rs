@@ -14,7 +14,7 @@ mod process;
 
 use std::process::ExitCode;
 
-use crate::process::{Outcome, PlantLoop, PlantStats, Ports};
+use crate::process::{Outcome, PlantLoop, PlantStats, Ports, Turnaround};
 use anyhow::Result;
 use clap::Parser;
 
@@ -60,8 +60,12 @@ fn run(args: &Args) -> Result<ExitCode> {
         args.run.prefix
     );
     let mut stats = PlantStats::default();
+    let mut turnaround = None;
     let outcome = match args.mode {
-        PlantLoop::Lockstep => process::run_lockstep(&ports, &scenario, &mut stats)?,
+        PlantLoop::Lockstep => {
+            let t = turnaround.insert(Turnaround::new()?);
+            process::run_lockstep(&ports, &scenario, &mut stats, t)?
+        }
         PlantLoop::Realtime => {
             // Held until the loop ends: dropping it ends the CPU-latency request.
             let grant = shared::process::realtime_settings(&scenario.runtime);
@@ -80,5 +84,8 @@ fn run(args: &Args) -> Result<ExitCode> {
         "plant: {} states published, {} commands applied, {} rejected, {} ticks in safe mode",
         stats.published, stats.applied, stats.rejected, stats.safe_ticks
     );
+    if let Some(t) = &turnaround {
+        println!("{}", t.line());
+    }
     Ok(outcome.exit_code())
 }

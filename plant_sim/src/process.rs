@@ -6,9 +6,11 @@
 //! `CLOCK_MONOTONIC` (absolute sleeps); at each period it applies the newest
 //! command, steps, and publishes. Which command is taken, the clamp, the hold,
 //! the command timeout and `SAFE_STOP` (zero torque plus joint damping, flagged
-//! `SAFE_MODE`) are [`shared::safety::CommandGuard`]'s, in both loops.
+//! `SAFE_MODE`) are [`shared::safety::CommandGuard`]'s, in both loops. The
+//! lockstep loop also measures its [`Turnaround`] per tick.
 
-use anyhow::{bail, Result};
+use anyhow::{bail, Context, Result};
+use hdrhistogram::Histogram;
 use nalgebra::Vector2;
 use plant_sim::{Plant, PlantSample};
 use shared::clock::{poll_until, sleep_until};
@@ -105,15 +107,57 @@ pub struct PlantStats {
     pub safe_ticks: u64,
 }
 
-/// Lockstep: state `k` out, command `k` in, step; `ticks` times.
-pub fn run_lockstep(ports: &Ports, scenario: &Scenario, stats: &mut PlantStats) -> Result<Outcome> {
+/// The plant's turnaround in lockstep: from the moment command `k` is
+/// accepted to the moment state `k + 1` is published (step, sample and
+/// publish; `CLOCK_MONOTONIC`, ns). The last command has no state after it,
+/// so a run of `n` applied commands measures `n - 1` turnarounds.
+pub struct Turnaround(Histogram<u64>);
+
+impl Turnaround {
+    /// An empty record, sized for turnarounds up to 60 s: recording into it
+    /// does not allocate.
+    pub fn new() -> Result<Self> {
+        let h = Histogram::new_with_bounds(1, 60_000_000_000, 3)
+            .context("cannot create the turnaround histogram")?;
+        Ok(Self(h))
+    }
+
+    /// The end-of-run line
+    /// `plant: turnaround_ns p50=… p90=… p99=… max=… count=…` (the bench
+    /// reads it from the plant's log).
+    pub fn line(&self) -> String {
+        let h = &self.0;
+        format!(
+            "plant: turnaround_ns p50={} p90={} p99={} max={} count={}",
+            h.value_at_quantile(0.5),
+            h.value_at_quantile(0.9),
+            h.value_at_quantile(0.99),
+            h.max(),
+            h.len()
+        )
+    }
+}
+
+/// Lockstep: state `k` out, command `k` in, step; `ticks` times. Each
+/// [`Turnaround`] is recorded into `turnaround`.
+pub fn run_lockstep(
+    ports: &Ports,
+    scenario: &Scenario,
+    stats: &mut PlantStats,
+    turnaround: &mut Turnaround,
+) -> Result<Outcome> {
     let mut plant = Plant::new(scenario);
     let rt = &scenario.runtime;
     let mut guard = CommandGuard::for_scenario(rt, scenario.controller.torque_limit);
     let timeout = rt.lockstep_timeout_ms * 1_000_000;
+    // When the previous tick's command was accepted.
+    let mut accepted: Option<u64> = None;
     for k in 0..scenario.ticks() {
         let s = plant.sample();
         let stamp = ports.publish(&s, 0)?;
+        if let Some(t) = accepted {
+            turnaround.0.saturating_record(now_ns().saturating_sub(t));
+        }
         guard.published(k, stamp);
         stats.published += 1;
         let deadline = now_ns() + timeout;
@@ -146,6 +190,7 @@ pub fn run_lockstep(ports: &Ports, scenario: &Scenario, stats: &mut PlantStats) 
             );
         };
         stats.clamped += u64::from(guard.accept(&c, k));
+        accepted = Some(now_ns());
         if guard.safe_stop() {
             bail!("the controller commanded a safe stop at tick {k}");
         }

@@ -98,6 +98,12 @@ fn lockstep_states_equal_the_in_process_plant() {
         stdout.contains("500 states published, 500 commands applied"),
         "{stdout}"
     );
+    // One turnaround per applied command that has a state after it.
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("plant: turnaround_ns p50="))
+        .unwrap_or_else(|| panic!("no turnaround line: {stdout}"));
+    assert!(line.ends_with(" count=499"), "{line}");
 }
 
 #[test]
