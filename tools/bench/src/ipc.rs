@@ -47,26 +47,28 @@ fn service<T: std::fmt::Debug + ZeroCopySend>(
         .map_err(|e| anyhow!("cannot open `{name}`: {e:?}"))
 }
 
-/// A publisher on `name`.
-fn publisher<T: std::fmt::Debug + ZeroCopySend>(
-    node: &Node<Ipc>,
-    name: &str,
-) -> Result<iceoryx2::port::publisher::Publisher<Ipc, T, ()>> {
-    service::<T>(node, name)?
+/// One peer's ports: a publisher of `Tx` on `send_on` and a subscriber of
+/// `Rx` on `receive_on`.
+type Ports<Tx, Rx> = (
+    iceoryx2::port::publisher::Publisher<Ipc, Tx, ()>,
+    iceoryx2::port::subscriber::Subscriber<Ipc, Rx, ()>,
+);
+
+/// Opens one peer's [`Ports`].
+fn ports<Tx, Rx>(node: &Node<Ipc>, send_on: &str, receive_on: &str) -> Result<Ports<Tx, Rx>>
+where
+    Tx: std::fmt::Debug + ZeroCopySend,
+    Rx: std::fmt::Debug + ZeroCopySend,
+{
+    let tx = service::<Tx>(node, send_on)?
         .publisher_builder()
         .create()
-        .map_err(|e| anyhow!("cannot publish on `{name}`: {e:?}"))
-}
-
-/// A subscriber on `name`.
-fn subscriber<T: std::fmt::Debug + ZeroCopySend>(
-    node: &Node<Ipc>,
-    name: &str,
-) -> Result<iceoryx2::port::subscriber::Subscriber<Ipc, T, ()>> {
-    service::<T>(node, name)?
+        .map_err(|e| anyhow!("cannot publish on `{send_on}`: {e:?}"))?;
+    let rx = service::<Rx>(node, receive_on)?
         .subscriber_builder()
         .create()
-        .map_err(|e| anyhow!("cannot subscribe to `{name}`: {e:?}"))
+        .map_err(|e| anyhow!("cannot subscribe to `{receive_on}`: {e:?}"))?;
+    Ok((tx, rx))
 }
 
 /// The pong peer: answers every command with a state of the same tick until
@@ -75,8 +77,7 @@ pub fn iox_pong(prefix: &str) -> Result<()> {
     set_log_level(LogLevel::Error);
     let (ping, pong) = names(prefix);
     let node = shared::services::node("bench-pong")?;
-    let rx = subscriber::<JointCommand>(&node, &ping)?;
-    let tx = publisher::<PlantState>(&node, &pong)?;
+    let (tx, rx) = ports::<PlantState, JointCommand>(&node, &pong, &ping)?;
     let mut last = Instant::now();
     let mut state = PlantState::default();
     loop {
@@ -107,8 +108,7 @@ pub fn iox_ping(prefix: &str, samples: u64, warmup: u64) -> Result<Histogram<u64
     set_log_level(LogLevel::Error);
     let (ping, pong) = names(prefix);
     let node = shared::services::node("bench-ping")?;
-    let tx = publisher::<JointCommand>(&node, &ping)?;
-    let rx = subscriber::<PlantState>(&node, &pong)?;
+    let (tx, rx) = ports::<JointCommand, PlantState>(&node, &ping, &pong)?;
 
     // Handshake: a sample published before the peer's subscriber exists is
     // lost (history 0), so resend the first one until it is answered.
