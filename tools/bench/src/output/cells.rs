@@ -47,16 +47,19 @@ pub(super) fn ratio_text(v: f64) -> String {
     }
 }
 
-/// A table row of ratios: p50, p99, p99.9, max.
-pub(super) fn row_ratio(m: &mut String, name: &str, r: &Ratios) -> fmt::Result {
-    writeln!(
-        m,
-        "| {name} | {} | {} | {} | {} |",
-        ratio_text(r.p50),
-        ratio_text(r.p99),
-        ratio_text(r.p999),
-        ratio_text(r.max)
-    )
+/// Table rows of ratios, one per (label, ratios): p50, p99, p99.9, max.
+pub(super) fn rows_ratio(m: &mut String, rows: &[(&str, &Ratios)]) -> fmt::Result {
+    for (name, r) in rows {
+        writeln!(
+            m,
+            "| {name} | {} | {} | {} | {} |",
+            ratio_text(r.p50),
+            ratio_text(r.p99),
+            ratio_text(r.p999),
+            ratio_text(r.max)
+        )?;
+    }
+    Ok(())
 }
 
 /// A small ratio in scientific notation ("0" for zero).
@@ -68,16 +71,20 @@ pub(super) fn sci(v: f64) -> String {
     }
 }
 
-/// A table row of percentiles given in ns, shown in µs: p50, p99, p99.9, max.
-pub(super) fn row_us(m: &mut String, name: &str, p: &Percentiles) -> fmt::Result {
-    writeln!(
-        m,
-        "| {name} | {} | {} | {} | {} |",
-        num(p.p50 / 1e3),
-        num(p.p99 / 1e3),
-        num(p.p999 / 1e3),
-        num(p.max / 1e3)
-    )
+/// Table rows of percentiles given in ns, one per (label, percentiles),
+/// shown in µs: p50, p99, p99.9, max.
+pub(super) fn rows_us(m: &mut String, rows: &[(&str, &Percentiles)]) -> fmt::Result {
+    for (name, p) in rows {
+        writeln!(
+            m,
+            "| {name} | {} | {} | {} | {} |",
+            num(p.p50 / 1e3),
+            num(p.p99 / 1e3),
+            num(p.p999 / 1e3),
+            num(p.max / 1e3)
+        )?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@
 
 use std::fmt::{self, Write as _};
 
-use super::cells::{compact, num, ratio_text, row_ratio, row_us, sci};
+use super::cells::{compact, num, ratio_text, rows_ratio, rows_us, sci};
 use crate::jitter::JitterReport;
 use crate::rate::{RateReport, CLEAN_CYCLICTEST_FACTOR, CLEAN_MISS_RATIO, PHASES};
 
@@ -27,59 +27,57 @@ pub(super) fn jitter(m: &mut String, j: &JitterReport) -> fmt::Result {
         m,
         "| µs | p50 | p99 | p99.9 | max |\n| --- | ---: | ---: | ---: | ---: |"
     )?;
-    row_us(m, "cyclictest, request (default)", &j.cyclictest_ns)?;
-    row_us(m, "controller, sleep only, request", &j.sleep_ns)?;
-    row_us(m, "controller, with spin, request", &j.spin_ns)?;
-    row_us(
+    rows_us(
         m,
-        "cyclictest --laptop, no request",
-        &j.cyclictest_laptop_ns,
+        &[
+            ("cyclictest, request (default)", &j.cyclictest_ns),
+            ("controller, sleep only, request", &j.sleep_ns),
+            ("controller, with spin, request", &j.spin_ns),
+            ("cyclictest --laptop, no request", &j.cyclictest_laptop_ns),
+            ("controller, sleep only, no request", &j.sleep_off_ns),
+            ("controller, with spin, no request", &j.spin_off_ns),
+        ],
     )?;
-    row_us(m, "controller, sleep only, no request", &j.sleep_off_ns)?;
-    row_us(m, "controller, with spin, no request", &j.spin_off_ns)?;
     if let Some(l) = &j.loaded {
-        row_us(
-            m,
-            "cyclictest, request, loaded (beside the loop)",
-            &l.cyclictest_ns,
-        )?;
+        let name = "cyclictest, request, loaded (beside the loop)";
+        rows_us(m, &[(name, &l.cyclictest_ns)])?;
     }
-    row_ratio(
+    rows_ratio(
         m,
-        "ratio sleep / cyclictest, request",
-        &j.sleep_over_cyclictest,
-    )?;
-    row_ratio(
-        m,
-        "ratio spin / cyclictest, request",
-        &j.spin_over_cyclictest,
-    )?;
-    row_ratio(
-        m,
-        "ratio sleep / cyclictest --laptop, no request",
-        &j.sleep_off_over_cyclictest_laptop,
-    )?;
-    row_ratio(
-        m,
-        "ratio spin / cyclictest --laptop, no request",
-        &j.spin_off_over_cyclictest_laptop,
-    )?;
-    row_ratio(
-        m,
-        "ratio cyclictest --laptop / default (the request's effect on the floor)",
-        &j.cyclictest_laptop_over_cyclictest,
-    )?;
-    row_ratio(
-        m,
-        "ratio sleep no request / request (its effect on the loop)",
-        &j.sleep_off_over_sleep,
+        &[
+            (
+                "ratio sleep / cyclictest, request",
+                &j.sleep_over_cyclictest,
+            ),
+            ("ratio spin / cyclictest, request", &j.spin_over_cyclictest),
+            (
+                "ratio sleep / cyclictest --laptop, no request",
+                &j.sleep_off_over_cyclictest_laptop,
+            ),
+            (
+                "ratio spin / cyclictest --laptop, no request",
+                &j.spin_off_over_cyclictest_laptop,
+            ),
+            (
+                "ratio cyclictest --laptop / default (the request's effect on the floor)",
+                &j.cyclictest_laptop_over_cyclictest,
+            ),
+            (
+                "ratio sleep no request / request (its effect on the loop)",
+                &j.sleep_off_over_sleep,
+            ),
+        ],
     )?;
     if let Some(l) = &j.loaded {
-        row_ratio(m, "ratio loaded / unloaded cyclictest", &l.over_unloaded)?;
-        row_ratio(
+        rows_ratio(
             m,
-            "ratio sleep, request / loaded cyclictest",
-            &l.sleep_over_loaded,
+            &[
+                ("ratio loaded / unloaded cyclictest", &l.over_unloaded),
+                (
+                    "ratio sleep, request / loaded cyclictest",
+                    &l.sleep_over_loaded,
+                ),
+            ],
         )?;
     }
     writeln!(

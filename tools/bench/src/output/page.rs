@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 use std::fmt::{self, Write as _};
 
-use super::cells::{compact, num, ratio_text, row_ratio, row_us, yes};
+use super::cells::{compact, num, ratio_text, rows_ratio, rows_us, yes};
 use super::{BenchReport, Target};
 use crate::compute::ComputeReport;
 use crate::lockstep::LockstepReport;
@@ -80,20 +80,25 @@ pub(super) fn ipc(m: &mut String, i: &RttReport) -> fmt::Result {
         m,
         "| µs | p50 | p99 | p99.9 | max |\n| --- | ---: | ---: | ---: | ---: |"
     )?;
-    row_us(
+    rows_us(
         m,
-        "lockstep loop (command → plant step → state)",
-        &i.loop_rtt_ns,
+        &[
+            (
+                "lockstep loop (command → plant step → state)",
+                &i.loop_rtt_ns,
+            ),
+            ("bare iceoryx2 ping-pong, busy-polled", &i.iceoryx2_rtt_ns),
+            ("Unix socket ping-pong, blocking", &i.uds_rtt_ns),
+            ("Unix socket ping-pong, busy-polled", &i.uds_spin_rtt_ns),
+        ],
     )?;
-    row_us(
+    rows_ratio(
         m,
-        "bare iceoryx2 ping-pong, busy-polled",
-        &i.iceoryx2_rtt_ns,
+        &[
+            ("ratio loop / iceoryx2", &i.loop_over_iceoryx2),
+            ("ratio Unix socket / loop", &i.uds_over_loop),
+        ],
     )?;
-    row_us(m, "Unix socket ping-pong, blocking", &i.uds_rtt_ns)?;
-    row_us(m, "Unix socket ping-pong, busy-polled", &i.uds_spin_rtt_ns)?;
-    row_ratio(m, "ratio loop / iceoryx2", &i.loop_over_iceoryx2)?;
-    row_ratio(m, "ratio Unix socket / loop", &i.uds_over_loop)?;
     writeln!(m, "\nLoop round trip source: {}.", i.loop_rtt_source)?;
     if let (Some(a), Some(r)) = (
         i.loop_minus_plant_step_p50_ns,
