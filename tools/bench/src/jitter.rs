@@ -29,7 +29,7 @@ pub use self::runs::LOADED_MARGIN_S;
 pub use self::side::lateness_from_hlog;
 pub(crate) use self::side::LoopSide;
 use super::cyclictest;
-use super::looprun::Bins;
+use super::looprun::Base;
 use super::stats::{self, Ratios};
 
 /// The conditions of one round, in their order.
@@ -69,24 +69,17 @@ fn merge_ct(into: &mut Option<cyclictest::Outcome>, o: cyclictest::Outcome) {
 }
 
 /// Runs stage 2.
-#[allow(clippy::too_many_arguments)]
 pub fn run(
-    bins: &Bins,
+    base: &Base<'_>,
     cyclictest_exe: &Path,
-    scenario_text: &str,
-    origin: &str,
-    controller_args: &[String],
     s: JitterSettings,
     dir: &Path,
     mut tick: impl FnMut(),
 ) -> Result<JitterReport> {
     std::fs::create_dir_all(dir)?;
     let inputs = Inputs {
-        bins,
+        base,
         cyclictest: cyclictest_exe,
-        scenario_text,
-        origin,
-        controller_args,
         s: &s,
     };
     let rounds = s.rounds.max(1);

@@ -40,6 +40,7 @@ pub mod uds;
 pub mod variant;
 pub mod zenoh_hop;
 
+use std::cell::OnceCell;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -50,7 +51,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use shared::scenario::ControllerKind;
 use shared::Scenario;
 
-use self::looprun::Bins;
+use self::looprun::{Base, Bins};
 use self::output::BenchReport;
 
 /// Arguments of `fnnpid bench`.
@@ -262,170 +263,190 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         targets: Vec::new(),
         errors: BTreeMap::new(),
     };
+    let base = Base {
+        bins: &bins,
+        scenario_text: &text,
+        origin: &origin,
+        controller: kind,
+    };
+    let stages = Stages {
+        args,
+        plan: &plan,
+        base: &base,
+        scenario: &scenario,
+        out,
+        cyclictest: OnceCell::new(),
+    };
     let mut progress = Progress::new(total);
-    let ctrl_args = vec!["--controller".to_string(), kind.to_string()];
-
-    // 5. Per-tick compute first: in this process, before any child loads the CPU.
-    progress.stage("per-tick compute", est[0]);
-    match compute::run(&scenario, plan.compute_ticks) {
-        Ok(c) => {
-            report.compute_ns = c.compute_ns.clone();
-            report.compute = Some(c);
+    for (stage, est) in Stage::ORDER.into_iter().zip(est) {
+        progress.stage(stage.title(), est);
+        if let Err(e) = stages.run(stage, &mut report, &progress) {
+            fail(&mut report, stage.key(), e);
         }
-        Err(e) => fail(&mut report, "compute", e),
-    }
-
-    // 1. IPC round trip.
-    progress.stage("IPC round trip", est[1]);
-    match rtt::run(
-        &bins,
-        &text,
-        &origin,
-        kind,
-        plan.samples,
-        plan.lockstep_ticks,
-        &out.join("ipc"),
-        || progress.tick(),
-    ) {
-        Ok(mut r) => {
-            if let Some(c) = &report.compute {
-                r.subtract_plant_step(c.plant_step_ns.p50);
-            }
-            report
-                .footprint
-                .insert("lockstep, plant_sim + controller".into(), r.usage.clone());
-            report.ipc = Some(r);
+        if checkpoint(&report, out) {
+            break;
         }
-        Err(e) => fail(&mut report, "ipc", e),
-    }
-    if checkpoint(&report, out) {
-        return finish(report, out, started, progress);
-    }
-
-    // 2 and 3 need cyclictest.
-    let ct = cyclictest::ensure_installed(&out.join("apt-get.log"));
-    // Either stage fails with the same message when cyclictest is missing.
-    let cyclictest = || ct.as_ref().map_err(|e| anyhow::anyhow!("{e:#}"));
-    progress.stage("wake-up lateness vs cyclictest", est[2]);
-    let s = jitter::JitterSettings {
-        interval_us: args.interval_us,
-        priority: args.priority,
-        cpu: plan.cpu,
-        seconds: plan.jitter_secs,
-        spin_us: args.spin_us.min(args.interval_us / 2),
-        rounds: plan.rounds,
-        loaded_controller_cpu: other_cpu(plan.cpu, report.machine.cores),
-    };
-    let jitter = cyclictest().and_then(|exe| {
-        jitter::run(
-            &bins,
-            exe,
-            &text,
-            &origin,
-            &ctrl_args,
-            s,
-            &out.join("jitter"),
-            || progress.tick(),
-        )
-    });
-    match jitter {
-        Ok(j) => {
-            report.rt_granted = j.rt.clone();
-            report.degraded = j.degraded.clone();
-            if let Some(e) = &j.loaded_error {
-                fail(&mut report, "jitter.loaded", anyhow::anyhow!("{e}"));
-            }
-            plot_jitter(&j, out);
-            report.footprint.insert(
-                format!(
-                    "realtime {} µs, plant_sim + controller",
-                    j.settings.interval_us
-                ),
-                j.usage.clone(),
-            );
-            report.jitter = Some(j);
-        }
-        Err(e) => fail(&mut report, "jitter", e),
-    }
-    if checkpoint(&report, out) {
-        return finish(report, out, started, progress);
-    }
-
-    progress.stage("rate sweep", est[3]);
-    let s = rate::RateSettings {
-        rates: args.rates.clone(),
-        seconds: plan.rate_secs,
-        priority: args.priority,
-        cpu: plan.cpu,
-        spin_us: args.rate_spin_us,
-        controller_args: ctrl_args.clone(),
-    };
-    let rate = cyclictest().and_then(|exe| {
-        rate::run(&bins, exe, &text, &origin, &s, &out.join("rate"), || {
-            progress.tick()
-        })
-    });
-    match rate {
-        Ok(r) => {
-            if let Some(row) = r.rows.iter().find(|r| r.error.is_none()) {
-                report.footprint.insert(
-                    format!("realtime {} Hz, fnnpid run", row.hz),
-                    row.usage.clone(),
-                );
-            }
-            report.rate = Some(r);
-        }
-        Err(e) => fail(&mut report, "rate", e),
-    }
-    if checkpoint(&report, out) {
-        return finish(report, out, started, progress);
-    }
-
-    // 4. Lockstep throughput.
-    progress.stage("lockstep throughput", est[4]);
-    match lockstep::run(
-        &bins,
-        &text,
-        &origin,
-        kind,
-        plan.lockstep_ticks,
-        &out.join("lockstep"),
-        || progress.tick(),
-    ) {
-        Ok(l) => {
-            report
-                .footprint
-                .insert("lockstep, fnnpid run".into(), l.usage.clone());
-            report.lockstep = Some(l);
-        }
-        Err(e) => fail(&mut report, "lockstep", e),
-    }
-    if checkpoint(&report, out) {
-        return finish(report, out, started, progress);
-    }
-
-    // 7. The Zenoh bridge: its hop, and the loop with and without it.
-    progress.stage("Zenoh bridge", est[5]);
-    let s = zenoh_hop::BridgeSettings {
-        interval_us: args.interval_us,
-        priority: args.priority,
-        cpu: plan.cpu,
-        seconds: plan.bridge_secs,
-        rounds: plan.rounds,
-    };
-    match zenoh_hop::run(
-        &bins,
-        &text,
-        &origin,
-        &ctrl_args,
-        s,
-        &out.join("bridge"),
-        || progress.tick(),
-    ) {
-        Ok(b) => report.bridge = Some(b),
-        Err(e) => fail(&mut report, "bridge", e),
     }
     finish(report, out, started, progress)
+}
+
+/// The stages, in the order they run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stage {
+    /// 5. Per-tick compute first: in this process, before any child loads the CPU.
+    Compute,
+    /// 1. IPC round trip.
+    Ipc,
+    /// 2. Wake-up lateness (needs cyclictest).
+    Jitter,
+    /// 3. The rate sweep (needs cyclictest).
+    Rate,
+    /// 4. Lockstep throughput.
+    Lockstep,
+    /// 7. The Zenoh bridge: its hop, and the loop with and without it.
+    Bridge,
+}
+
+impl Stage {
+    /// The order of the run, that of [`Plan::estimates`].
+    const ORDER: [Stage; 6] = [
+        Stage::Compute,
+        Stage::Ipc,
+        Stage::Jitter,
+        Stage::Rate,
+        Stage::Lockstep,
+        Stage::Bridge,
+    ];
+
+    /// What the progress bar shows.
+    fn title(self) -> &'static str {
+        match self {
+            Stage::Compute => "per-tick compute",
+            Stage::Ipc => "IPC round trip",
+            Stage::Jitter => "wake-up lateness vs cyclictest",
+            Stage::Rate => "rate sweep",
+            Stage::Lockstep => "lockstep throughput",
+            Stage::Bridge => "Zenoh bridge",
+        }
+    }
+
+    /// Its key in bench.json's `errors`.
+    fn key(self) -> &'static str {
+        match self {
+            Stage::Compute => "compute",
+            Stage::Ipc => "ipc",
+            Stage::Jitter => "jitter",
+            Stage::Rate => "rate",
+            Stage::Lockstep => "lockstep",
+            Stage::Bridge => "bridge",
+        }
+    }
+}
+
+/// What the stages of one bench run share.
+struct Stages<'a> {
+    args: &'a BenchArgs,
+    plan: &'a Plan,
+    base: &'a Base<'a>,
+    scenario: &'a Scenario,
+    out: &'a Path,
+    /// cyclictest, found or installed when a stage first needs it.
+    cyclictest: OnceCell<Result<PathBuf>>,
+}
+
+impl Stages<'_> {
+    /// cyclictest; the stages that need it fail with the same message when it
+    /// is missing.
+    fn cyclictest(&self) -> Result<&Path> {
+        self.cyclictest
+            .get_or_init(|| cyclictest::ensure_installed(&self.out.join("apt-get.log")))
+            .as_deref()
+            .map_err(|e| anyhow::anyhow!("{e:#}"))
+    }
+
+    /// Runs `stage` and records what it measured in `report`.
+    fn run(&self, stage: Stage, report: &mut BenchReport, progress: &Progress) -> Result<()> {
+        let (a, plan, base, out) = (self.args, self.plan, self.base, self.out);
+        let tick = || progress.tick();
+        match stage {
+            Stage::Compute => {
+                let c = compute::run(self.scenario, plan.compute_ticks)?;
+                report.compute_ns = c.compute_ns.clone();
+                report.compute = Some(c);
+            }
+            Stage::Ipc => {
+                let dir = out.join("ipc");
+                let mut r = rtt::run(base, plan.samples, plan.lockstep_ticks, &dir, tick)?;
+                if let Some(c) = &report.compute {
+                    r.subtract_plant_step(c.plant_step_ns.p50);
+                }
+                report
+                    .footprint
+                    .insert("lockstep, plant_sim + controller".into(), r.usage.clone());
+                report.ipc = Some(r);
+            }
+            Stage::Jitter => {
+                let s = jitter::JitterSettings {
+                    interval_us: a.interval_us,
+                    priority: a.priority,
+                    cpu: plan.cpu,
+                    seconds: plan.jitter_secs,
+                    spin_us: a.spin_us.min(a.interval_us / 2),
+                    rounds: plan.rounds,
+                    loaded_controller_cpu: other_cpu(plan.cpu, report.machine.cores),
+                };
+                let exe = self.cyclictest()?;
+                let j = jitter::run(base, exe, s, &out.join("jitter"), tick)?;
+                report.rt_granted = j.rt.clone();
+                report.degraded = j.degraded.clone();
+                if let Some(e) = &j.loaded_error {
+                    fail(report, "jitter.loaded", anyhow::anyhow!("{e}"));
+                }
+                plot_jitter(&j, out);
+                let run = format!(
+                    "realtime {} µs, plant_sim + controller",
+                    j.settings.interval_us
+                );
+                report.footprint.insert(run, j.usage.clone());
+                report.jitter = Some(j);
+            }
+            Stage::Rate => {
+                let s = rate::RateSettings {
+                    rates: a.rates.clone(),
+                    seconds: plan.rate_secs,
+                    priority: a.priority,
+                    cpu: plan.cpu,
+                    spin_us: a.rate_spin_us,
+                };
+                let exe = self.cyclictest()?;
+                let r = rate::run(base, exe, &s, &out.join("rate"), tick)?;
+                if let Some(row) = r.rows.iter().find(|r| r.error.is_none()) {
+                    let run = format!("realtime {} Hz, fnnpid run", row.hz);
+                    report.footprint.insert(run, row.usage.clone());
+                }
+                report.rate = Some(r);
+            }
+            Stage::Lockstep => {
+                let dir = out.join("lockstep");
+                let l = lockstep::run(base, plan.lockstep_ticks, &dir, tick)?;
+                report
+                    .footprint
+                    .insert("lockstep, fnnpid run".into(), l.usage.clone());
+                report.lockstep = Some(l);
+            }
+            Stage::Bridge => {
+                let s = zenoh_hop::BridgeSettings {
+                    interval_us: a.interval_us,
+                    priority: a.priority,
+                    cpu: plan.cpu,
+                    seconds: plan.bridge_secs,
+                    rounds: plan.rounds,
+                };
+                report.bridge = Some(zenoh_hop::run(base, s, &out.join("bridge"), tick)?);
+            }
+        }
+        Ok(())
+    }
 }
 
 fn finish(

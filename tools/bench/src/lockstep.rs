@@ -18,7 +18,7 @@ use serde::Serialize;
 use shared::scenario::ControllerKind;
 use shared::Scenario;
 
-use super::looprun::{self, Bins, LoopRun};
+use super::looprun::{self, Base, LoopRun};
 use super::procs::ProcUsage;
 use super::stats::ratio;
 use super::variant::Variant;
@@ -76,28 +76,19 @@ pub fn inprocess_ticks_per_s(scenario: &Scenario, kind: ControllerKind) -> Resul
 
 /// What the long and the short run of stage 4 share.
 struct Runs<'a> {
-    bins: &'a Bins,
-    scenario_text: &'a str,
-    origin: &'a str,
-    kind: ControllerKind,
+    base: &'a Base<'a>,
     dir: &'a Path,
 }
 
 impl Runs<'_> {
     /// One `fnnpid run --mode lockstep` of `ticks` ticks.
     fn one(&self, ticks: u64, tick: &mut dyn FnMut()) -> Result<(LoopRun, Scenario)> {
-        let Runs {
-            bins,
-            scenario_text,
-            origin,
-            kind,
-            dir,
-        } = *self;
-        let base = Scenario::parse(scenario_text, origin).map_err(|e| anyhow::anyhow!("{e}"))?;
+        let Runs { base, dir } = *self;
+        let given = base.scenario()?;
         // The logger's buffer must hold a whole lockstep run (it never blocks the loop).
-        let buffer = (ticks as usize + 1024).max(base.runtime_logger_buffer_hint());
+        let buffer = (ticks as usize + 1024).max(given.runtime_logger_buffer_hint());
         let variant = Variant {
-            duration_s: Some(ticks as f64 * base.timing.period_s),
+            duration_s: Some(ticks as f64 * given.timing.period_s),
             runtime: vec![(
                 "logger_buffer".to_string(),
                 toml::Value::Integer(buffer as i64),
@@ -106,18 +97,18 @@ impl Runs<'_> {
         };
         std::fs::create_dir_all(dir)?;
         let scen_path = dir.join(format!("lockstep-{ticks}.toml"));
-        let text = variant.apply(scenario_text, origin)?;
+        let text = base.apply(&variant)?;
         std::fs::write(&scen_path, &text)
             .with_context(|| format!("cannot write {}", scen_path.display()))?;
         let scen =
             Scenario::parse(&text, "lockstep variant").map_err(|e| anyhow::anyhow!("{e}"))?;
         let run = looprun::fnnpid_run(
-            bins,
+            base.bins,
             &looprun::RunSpec {
                 scenario: &scen_path,
                 mode: "lockstep",
                 dir: &dir.join(format!("run-{ticks}")),
-                extra: &["--controller".to_string(), kind.to_string()],
+                extra: &base.controller_args(),
                 timeout: Duration::from_secs(300),
             },
             tick,
@@ -135,33 +126,21 @@ fn ticks_done(run: &LoopRun) -> u64 {
 
 /// Runs stage 4.
 pub fn run(
-    bins: &Bins,
-    scenario_text: &str,
-    origin: &str,
-    kind: ControllerKind,
+    base: &Base<'_>,
     ticks: u64,
     dir: &Path,
     mut tick: impl FnMut(),
 ) -> Result<LockstepReport> {
     // The short run keeps two simulated seconds (a scenario's trajectory may
     // start at t = 1 s, and a shorter run would not validate).
-    let period = Scenario::parse(scenario_text, origin)
-        .map_err(|e| anyhow::anyhow!("{e}"))?
-        .timing
-        .period_s;
+    let period = base.scenario()?.timing.period_s;
     let short_ticks = (ticks / 10)
         .max((2.0 / period).ceil() as u64)
         .min(ticks / 2);
-    let runs = Runs {
-        bins,
-        scenario_text,
-        origin,
-        kind,
-        dir,
-    };
+    let runs = Runs { base, dir };
     let (short, _) = runs.one(short_ticks, &mut tick)?;
     let (long, scen) = runs.one(ticks, &mut tick)?;
-    let inprocess = inprocess_ticks_per_s(&scen, kind)?;
+    let inprocess = inprocess_ticks_per_s(&scen, base.controller)?;
     let (n_long, n_short) = (ticks_done(&long), ticks_done(&short));
     let per_s = ratio(
         n_long.saturating_sub(n_short) as f64,

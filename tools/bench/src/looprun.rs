@@ -9,8 +9,11 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use serde_json::Value;
+use shared::scenario::ControllerKind;
+use shared::Scenario;
 
 use super::procs::{self, Guard, ProcUsage};
+use super::variant::Variant;
 
 /// Where the bench finds the project's binaries.
 #[derive(Debug, Clone)]
@@ -43,6 +46,42 @@ impl Bins {
             dir.pop();
         }
         Self { dir }
+    }
+}
+
+/// What every stage that runs the loop starts from: the built binaries, the
+/// user's scenario and the control law of the process runs.
+#[derive(Debug, Clone, Copy)]
+pub struct Base<'a> {
+    /// The built binaries.
+    pub bins: &'a Bins,
+    /// The scenario file's text.
+    pub scenario_text: &'a str,
+    /// Where the scenario came from (for its errors).
+    pub origin: &'a str,
+    /// The control law (`--controller`).
+    pub controller: ControllerKind,
+}
+
+impl Base<'_> {
+    /// `--controller KIND`, for `controller` and `fnnpid run`.
+    pub fn controller_args(&self) -> Vec<String> {
+        vec!["--controller".to_string(), self.controller.to_string()]
+    }
+
+    /// The scenario as given.
+    pub fn scenario(&self) -> Result<Scenario> {
+        Scenario::parse(self.scenario_text, self.origin).map_err(|e| anyhow::anyhow!("{e}"))
+    }
+
+    /// The scenario with `variant` written over it, validated.
+    pub fn apply(&self, variant: &Variant) -> Result<String> {
+        variant.apply(self.scenario_text, self.origin)
+    }
+
+    /// Writes the scenario with `variant` written over it to `path`.
+    pub fn write(&self, variant: &Variant, path: &Path) -> Result<()> {
+        variant.write(self.scenario_text, self.origin, path)
     }
 }
 

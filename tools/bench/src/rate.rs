@@ -20,7 +20,7 @@ use anyhow::Result;
 use serde::Serialize;
 
 use super::cyclictest;
-use super::looprun::{self, Bins, LoopRun};
+use super::looprun::{self, Base, LoopRun};
 use super::procs::ProcUsage;
 use super::stats;
 use super::variant::Variant;
@@ -123,8 +123,6 @@ pub struct RateSettings {
     pub cpu: usize,
     /// Bounded spin (µs) at 1 kHz; at higher rates at most a quarter period.
     pub spin_us: u64,
-    /// Extra arguments of `fnnpid run` (the controller kind).
-    pub controller_args: Vec<String>,
 }
 
 fn row_from(hz: u64, run: &LoopRun, seconds: f64, spin_us: u64) -> RateRow {
@@ -261,15 +259,14 @@ pub fn max_clean_hz(rows: &[RateRow]) -> f64 {
 
 /// Runs stage 3; a rate that fails is recorded with its error, not fatal.
 pub fn run(
-    bins: &Bins,
+    base: &Base<'_>,
     cyclictest_exe: &Path,
-    scenario_text: &str,
-    origin: &str,
     s: &RateSettings,
     dir: &Path,
     mut tick: impl FnMut(),
 ) -> Result<RateReport> {
     std::fs::create_dir_all(dir)?;
+    let controller_args = base.controller_args();
     let mut rows = Vec::new();
     for &hz in &s.rates {
         super::procs::check_interrupt()?;
@@ -284,15 +281,15 @@ pub fn run(
         };
         let scen = dir.join(format!("{hz}hz.toml"));
         let timeout = Duration::from_secs_f64(s.seconds * 3.0 + 60.0);
-        let result = variant.write(scenario_text, origin, &scen).and_then(|()| {
+        let result = base.write(&variant, &scen).and_then(|()| {
             let run = looprun::RunSpec {
                 scenario: &scen,
                 mode: "realtime",
                 dir: &dir.join(format!("{hz}hz")),
-                extra: &s.controller_args,
+                extra: &controller_args,
                 timeout,
             };
-            looprun::fnnpid_run(bins, &run, &mut tick)
+            looprun::fnnpid_run(base.bins, &run, &mut tick)
         });
         let mut row = match result {
             Ok(run) => row_from(hz, &run, s.seconds, spin_us),

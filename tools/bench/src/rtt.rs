@@ -15,10 +15,9 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use serde::Serialize;
-use shared::scenario::ControllerKind;
 
 use super::ipc::{self, Transport};
-use super::looprun::{self, Bins, LoopRun};
+use super::looprun::{self, Base, LoopRun};
 use super::procs;
 use super::stats::{Percentiles, Ratios};
 use super::variant::Variant;
@@ -111,19 +110,15 @@ pub fn loop_rtt(run: &LoopRun) -> Result<(Percentiles, String)> {
 }
 
 /// Runs stage 1.
-#[allow(clippy::too_many_arguments)]
 pub fn run(
-    bins: &Bins,
-    scenario_text: &str,
-    scenario_origin: &str,
-    controller: ControllerKind,
+    base: &Base<'_>,
     samples: u64,
     loop_ticks: u64,
     dir: &Path,
     mut tick: impl FnMut(),
 ) -> Result<RttReport> {
     std::fs::create_dir_all(dir)?;
-    let pingpong = bins.get("pingpong")?;
+    let pingpong = base.bins.get("pingpong")?;
     let warmup = (samples / 10).clamp(100, 10_000);
     let iox = ipc::measure(&pingpong, Transport::Iceoryx2, samples, warmup, dir)?;
     tick();
@@ -136,9 +131,7 @@ pub fn run(
     // the round trip is the loop's alone. Like the bare ping-pong, each side
     // busy-polls before it yields (`poll_spin_ns`, RTT_POLL_SPIN_NS): two
     // processes on two cores, nothing else needs the CPU.
-    let base = shared::Scenario::parse(scenario_text, scenario_origin)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let period = base.timing.period_s;
+    let period = base.scenario()?.timing.period_s;
     let variant = Variant {
         duration_s: Some(loop_ticks as f64 * period),
         runtime: vec![(
@@ -148,12 +141,12 @@ pub fn run(
         ..Variant::default()
     };
     let scen = dir.join("lockstep-rtt.toml");
-    variant.write(scenario_text, scenario_origin, &scen)?;
+    base.write(&variant, &scen)?;
     let run = looprun::plant_and_controller(
-        bins,
+        base.bins,
         &scen,
         "lockstep",
-        &["--controller".to_string(), controller.to_string()],
+        &base.controller_args(),
         &dir.join("lockstep-rtt"),
         Duration::from_secs(120),
         &mut tick,

@@ -29,7 +29,7 @@ use shared::services::Service;
 use zenoh::Wait;
 
 use super::jitter::LoopSide;
-use super::looprun::{self, Bins, LoopRun};
+use super::looprun::{self, Base, Bins, LoopRun};
 use super::procs::{self, Guard};
 use super::stats::{self, Percentiles};
 use super::variant::{self, Variant};
@@ -128,14 +128,16 @@ fn zenoh_subscribers(
     Ok((session, subs))
 }
 
-/// The realtime scenario of this stage for `seconds`.
-fn write_scenario(
-    text: &str,
-    origin: &str,
+/// One realtime run of this stage (`plant_sim` + `controller`) for
+/// `seconds` under `prefix`, its scenario and files in `dir`.
+fn realtime_run(
+    base: &Base<'_>,
     s: &BridgeSettings,
     seconds: f64,
     dir: &Path,
-) -> Result<std::path::PathBuf> {
+    prefix: &str,
+    tick: &mut dyn FnMut(),
+) -> Result<LoopRun> {
     std::fs::create_dir_all(dir)?;
     let v = Variant {
         period_s: Some(s.interval_us as f64 * 1e-6),
@@ -144,30 +146,30 @@ fn write_scenario(
         cpu: Some(s.cpu),
         runtime: variant::timing_run_keys_with(0, true),
     };
-    let path = dir.join("scenario.toml");
-    v.write(text, origin, &path)?;
-    Ok(path)
+    let scen = dir.join("scenario.toml");
+    base.write(&v, &scen)?;
+    let timeout = Duration::from_secs_f64(seconds * 3.0 + 60.0);
+    let args = base.controller_args();
+    looprun::plant_and_controller(
+        base.bins, &scen, "realtime", &args, dir, timeout, tick, prefix,
+    )
 }
 
 /// One realtime loop under `prefix`, with a bridge (and a subscriber of all
 /// its keys) attached if `bridged`.
-#[allow(clippy::too_many_arguments)]
 fn ab_run(
-    bins: &Bins,
-    text: &str,
-    origin: &str,
-    ctrl_args: &[String],
+    base: &Base<'_>,
     s: &BridgeSettings,
     seconds: f64,
     bridged: bool,
     dir: &Path,
     tick: &mut dyn FnMut(),
 ) -> Result<LoopRun> {
-    let scen = write_scenario(text, origin, s, seconds, dir)?;
+    std::fs::create_dir_all(dir)?;
     let prefix = procs::unique_prefix(if bridged { "ab-bridge" } else { "ab-alone" });
     let attached = if bridged {
         let endpoint = format!("tcp/127.0.0.1:{}", free_port()?);
-        let g = start_bridge(bins, &prefix, &endpoint, &dir.join("bridge.log"))?;
+        let g = start_bridge(base.bins, &prefix, &endpoint, &dir.join("bridge.log"))?;
         let keys: Vec<String> = Service::ALL
             .iter()
             .map(|&x| bridge::keys::data(&prefix, x))
@@ -177,21 +179,14 @@ fn ab_run(
     } else {
         None
     };
-    let timeout = Duration::from_secs_f64(seconds * 3.0 + 60.0);
-    let run = looprun::plant_and_controller(
-        bins, &scen, "realtime", ctrl_args, dir, timeout, tick, &prefix,
-    )?;
+    let run = realtime_run(base, s, seconds, dir, &prefix, tick)?;
     drop(attached);
     Ok(run)
 }
 
 /// Runs the stage.
-#[allow(clippy::too_many_arguments)]
 pub fn run(
-    bins: &Bins,
-    text: &str,
-    origin: &str,
-    ctrl_args: &[String],
+    base: &Base<'_>,
     s: BridgeSettings,
     out: &Path,
     mut tick: impl FnMut(),
@@ -199,10 +194,10 @@ pub fn run(
     std::fs::create_dir_all(out)?;
     // 1. The hop.
     let dir = out.join("hop");
-    let scen = write_scenario(text, origin, &s, s.seconds, &dir)?;
+    std::fs::create_dir_all(&dir)?;
     let prefix = procs::unique_prefix("hop");
     let endpoint = format!("tcp/127.0.0.1:{}", free_port()?);
-    let bridge_guard = start_bridge(bins, &prefix, &endpoint, &dir.join("bridge.log"))?;
+    let bridge_guard = start_bridge(base.bins, &prefix, &endpoint, &dir.join("bridge.log"))?;
     let zenoh_hist = Arc::new(Mutex::new(stats::new_histogram()));
     let zh = Arc::clone(&zenoh_hist);
     let sink = zenoh_subscribers(
@@ -216,7 +211,6 @@ pub fn run(
     )?;
     // The iceoryx2 side polls in its own thread while the loop runs here.
     let stop = std::sync::atomic::AtomicBool::new(false);
-    let timeout = Duration::from_secs_f64(s.seconds * 3.0 + 60.0);
     let run = std::thread::scope(|scope| {
         let poller = scope.spawn(|| -> Result<Histogram<u64>> {
             // An iceoryx2 port stays on the thread that made it.
@@ -235,9 +229,7 @@ pub fn run(
             }
             Ok(ipc_hist)
         });
-        let r = looprun::plant_and_controller(
-            bins, &scen, "realtime", ctrl_args, &dir, timeout, &mut tick, &prefix,
-        );
+        let r = realtime_run(base, &s, s.seconds, &dir, &prefix, &mut tick);
         stop.store(true, std::sync::atomic::Ordering::Relaxed);
         let polled = poller
             .join()
@@ -276,17 +268,7 @@ pub fn run(
         };
         for bridged in order {
             let name = format!("ab-{}-{r}", if bridged { "bridge" } else { "alone" });
-            let run = ab_run(
-                bins,
-                text,
-                origin,
-                ctrl_args,
-                &s,
-                per_run,
-                bridged,
-                &out.join(name),
-                &mut tick,
-            )?;
+            let run = ab_run(base, &s, per_run, bridged, &out.join(name), &mut tick)?;
             if bridged {
                 with.runs.push(run)
             } else {

@@ -8,22 +8,16 @@ use anyhow::Result;
 
 use super::JitterSettings;
 use crate::cyclictest;
-use crate::looprun::{self, Bins, LoopRun};
+use crate::looprun::{self, Base, LoopRun};
 use crate::procs;
 use crate::variant::{self, Variant};
 
 /// What every run of stage 2 starts from.
 pub(super) struct Inputs<'a> {
-    /// The built binaries.
-    pub bins: &'a Bins,
+    /// The binaries, the scenario and the law.
+    pub base: &'a Base<'a>,
     /// The cyclictest executable.
     pub cyclictest: &'a Path,
-    /// The scenario file's text and where it came from.
-    pub scenario_text: &'a str,
-    /// Where the scenario came from (for its errors).
-    pub origin: &'a str,
-    /// Extra arguments of `fnnpid run` (the controller kind).
-    pub controller_args: &'a [String],
     /// The settings shared by cyclictest and the controller.
     pub s: &'a JitterSettings,
 }
@@ -64,7 +58,7 @@ impl Inputs<'_> {
             runtime: variant::timing_run_keys_with(spin_us, request),
         };
         let scen = dir.join("scenario.toml");
-        variant.write(self.scenario_text, self.origin, &scen)?;
+        self.base.write(&variant, &scen)?;
         Ok(scen)
     }
 
@@ -82,7 +76,7 @@ impl Inputs<'_> {
         let timeout = run_timeout(seconds);
         let prefix = procs::unique_prefix("loop");
         looprun::plant_and_controller(
-            self.bins,
+            self.base.bins,
             &scen,
             "realtime",
             &[],
@@ -111,10 +105,10 @@ impl Inputs<'_> {
             scenario: &scen,
             mode: "realtime",
             dir: &run_dir,
-            extra: self.controller_args,
+            extra: &self.base.controller_args(),
             timeout: run_timeout(seconds),
         };
-        let (run, ct) = looprun::fnnpid_run_with(self.bins, &spec, tick, |g| {
+        let (run, ct) = looprun::fnnpid_run_with(self.base.bins, &spec, tick, |g| {
             looprun::wait_for_process(g, "controller", Duration::from_secs(30))?;
             // The controller announces its run once its real-time set-up is
             // done and its ports are open (the launcher passes the line on);
