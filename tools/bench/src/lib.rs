@@ -377,9 +377,7 @@ impl Stages<'_> {
             Stage::Ipc => {
                 let dir = out.join("ipc");
                 let mut r = rtt::run(base, plan.samples, plan.lockstep_ticks, &dir, tick)?;
-                if let Some(c) = &report.compute {
-                    r.subtract_plant_step(c.plant_step_ns.p50);
-                }
+                r.subtract_plant_time(report.compute.as_ref().map(|c| c.plant_step_ns.p50));
                 report
                     .footprint
                     .insert("lockstep, plant_sim + controller".into(), r.usage.clone());

@@ -52,24 +52,96 @@ pub struct RttReport {
     pub samples: u64,
     /// Ticks of the lockstep run.
     pub loop_ticks: u64,
-    /// Loop round trip p50 minus one `Plant::step` p50 (stage 5): the part
-    /// of the round trip that is IPC and process overhead (ns).
+    /// The plant's turnaround in the lockstep run (command k taken → state
+    /// k+1 published: step, sample and publish), as `plant_sim` printed it at
+    /// the end of the run (ns); none when its log has no such line.
+    pub plant_turnaround_ns: Option<PlantTurnaround>,
+    /// Loop round trip p50 minus the plant's own time p50: the part of the
+    /// round trip that is IPC and process overhead (ns, 0 when the plant's
+    /// time is not below the round trip). The plant's time is its turnaround
+    /// in the same run, else (a fallback) one `Plant::step` p50 of stage 5.
     pub loop_minus_plant_step_p50_ns: Option<f64>,
-    /// `loop_minus_plant_step_p50_ns / iceoryx2_rtt_ns.p50`.
+    /// `loop_minus_plant_step_p50_ns / iceoryx2_rtt_ns.p50` (invalid when the
+    /// difference is not above 0).
     pub loop_minus_plant_step_over_iceoryx2_p50: Option<f64>,
+    /// Which plant time was subtracted.
+    pub loop_minus_plant_step_source: Option<PlantTime>,
     /// CPU and memory of plant_sim and controller in the lockstep run.
     #[serde(skip)]
     pub usage: std::collections::BTreeMap<String, super::procs::ProcUsage>,
 }
 
+/// The plant's own time subtracted from the loop's round trip
+/// (`ipc.loop_minus_plant_step_source` in bench.json).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum PlantTime {
+    /// The plant's turnaround p50 in the round trip's own run.
+    #[serde(rename = "plant_sim turnaround_ns p50 (same run)")]
+    Turnaround,
+    /// A fallback when `plant_sim.log` has no turnaround line: one in-process
+    /// `Plant::step` p50 of stage 5 (another stage, another time).
+    #[serde(rename = "compute.plant_step_ns.p50 (fallback)")]
+    PlantStep,
+}
+
 impl RttReport {
-    /// Records the loop's round trip without the plant's own compute.
-    pub fn subtract_plant_step(&mut self, plant_step_p50_ns: f64) {
-        let ipc_only = (self.loop_rtt_ns.p50 - plant_step_p50_ns).max(0.0);
+    /// Records the loop's round trip without the plant's own time: its
+    /// turnaround in the same run if `plant_sim` reported it, else
+    /// `plant_step_p50_ns` (stage 5's `Plant::step`, if it ran).
+    pub fn subtract_plant_time(&mut self, plant_step_p50_ns: Option<f64>) {
+        let (plant_ns, source) = match (&self.plant_turnaround_ns, plant_step_p50_ns) {
+            (Some(t), _) => (t.p50 as f64, PlantTime::Turnaround),
+            (None, Some(step)) => (step, PlantTime::PlantStep),
+            (None, None) => return,
+        };
+        let ipc_only = (self.loop_rtt_ns.p50 - plant_ns).max(0.0);
         self.loop_minus_plant_step_p50_ns = Some(ipc_only);
         self.loop_minus_plant_step_over_iceoryx2_p50 =
             Some(super::stats::ratio(ipc_only, self.iceoryx2_rtt_ns.p50));
+        self.loop_minus_plant_step_source = Some(source);
     }
+}
+
+/// The plant's turnaround percentiles of one lockstep run (ns).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct PlantTurnaround {
+    /// Median.
+    pub p50: u64,
+    /// 90th percentile.
+    pub p90: u64,
+    /// 99th percentile.
+    pub p99: u64,
+    /// Largest.
+    pub max: u64,
+    /// Turnarounds measured (the commands applied but the last, which has
+    /// no state after it).
+    pub count: u64,
+}
+
+/// The start of the line `plant_sim` prints at the end of a lockstep run.
+const TURNAROUND_LINE: &str = "plant: turnaround_ns ";
+
+/// Reads `plant: turnaround_ns p50=… p90=… p99=… max=… count=…` from a
+/// `plant_sim` log (the last such line); none when there is no such line,
+/// a figure is missing or not a whole number, or nothing was counted.
+pub fn plant_turnaround(log: &str) -> Option<PlantTurnaround> {
+    let line = log
+        .lines()
+        .rev()
+        .find_map(|l| l.strip_prefix(TURNAROUND_LINE))?;
+    let get = |name: &str| {
+        line.split_whitespace()
+            .find_map(|kv| kv.strip_prefix(name)?.strip_prefix('='))
+            .and_then(|v| v.parse::<u64>().ok())
+    };
+    let t = PlantTurnaround {
+        p50: get("p50")?,
+        p90: get("p90")?,
+        p99: get("p99")?,
+        max: get("max")?,
+        count: get("count")?,
+    };
+    (t.count > 0).then_some(t)
 }
 
 /// The loop's round trip from a lockstep controller's `timing.json`.
@@ -153,6 +225,8 @@ pub fn run(
         &procs::unique_prefix("loop"),
     )?;
     let (loop_rtt_ns, loop_rtt_source) = loop_rtt(&run)?;
+    // A missing log is a missing line: the figure falls back.
+    let plant_log = std::fs::read_to_string(run.dir.join("plant_sim.log")).unwrap_or_default();
     Ok(RttReport {
         loop_over_iceoryx2: Ratios::of(&loop_rtt_ns, &iox),
         uds_over_loop: Ratios::of(&uds, &loop_rtt_ns),
@@ -168,8 +242,10 @@ pub fn run(
         ],
         samples,
         loop_ticks,
+        plant_turnaround_ns: plant_turnaround(&plant_log),
         loop_minus_plant_step_p50_ns: None,
         loop_minus_plant_step_over_iceoryx2_p50: None,
+        loop_minus_plant_step_source: None,
         usage: run.usage.clone(),
     })
 }
@@ -211,5 +287,101 @@ mod tests {
         assert_eq!(rtt.p50, 4000.0);
         assert_eq!(rtt.p99, 9000.0);
         assert!(src.starts_with("estimated"));
+    }
+
+    const LOG: &str = "\
+plant: waiting for a controller on `p/command` (and 1 subscriber(s) on `p/state`) ...
+plant: Lockstep mode, 30000 ticks of 0.001 s under prefix `p`
+plant: 30000 states published, 30000 commands applied, 0 rejected, 0 ticks in safe mode
+plant: turnaround_ns p50=2310 p90=2950 p99=4100 max=61000 count=29999
+";
+
+    #[test]
+    fn reads_the_plants_turnaround_line() {
+        let t = plant_turnaround(LOG).expect("the line is there");
+        assert_eq!(
+            t,
+            PlantTurnaround {
+                p50: 2310,
+                p90: 2950,
+                p99: 4100,
+                max: 61000,
+                count: 29999
+            }
+        );
+    }
+
+    #[test]
+    fn a_log_without_the_line_has_no_turnaround() {
+        let without: String = LOG.lines().take(3).map(|l| format!("{l}\n")).collect();
+        assert_eq!(plant_turnaround(&without), None);
+        assert_eq!(plant_turnaround(""), None);
+        for bad in [
+            "plant: turnaround_ns p50=2310 p90=2950 p99=4100 max=61000",
+            "plant: turnaround_ns p50=2.3e3 p90=2950 p99=4100 max=61000 count=3",
+            "plant: turnaround_ns p50=0 p90=0 p99=0 max=0 count=0",
+        ] {
+            assert_eq!(plant_turnaround(bad), None, "{bad}");
+        }
+    }
+
+    fn report(loop_p50: f64, turnaround: Option<u64>) -> RttReport {
+        let at = |v: f64| Percentiles {
+            count: 10,
+            p50: v,
+            ..Percentiles::default()
+        };
+        RttReport {
+            loop_rtt_ns: at(loop_p50),
+            loop_rtt_source: String::new(),
+            iceoryx2_rtt_ns: at(1000.0),
+            uds_rtt_ns: at(4000.0),
+            uds_spin_rtt_ns: at(3000.0),
+            loop_over_iceoryx2: Ratios::default(),
+            uds_over_loop: Ratios::default(),
+            uds_spin_over_loop: Ratios::default(),
+            payload_bytes: [0, 0],
+            samples: 10,
+            loop_ticks: 10,
+            plant_turnaround_ns: turnaround.map(|p50| PlantTurnaround {
+                p50,
+                p90: p50,
+                p99: p50,
+                max: p50,
+                count: 10,
+            }),
+            loop_minus_plant_step_p50_ns: None,
+            loop_minus_plant_step_over_iceoryx2_p50: None,
+            loop_minus_plant_step_source: None,
+            usage: BTreeMap::new(),
+        }
+    }
+
+    #[test]
+    fn subtracts_the_same_runs_turnaround_before_the_fallback() {
+        let mut r = report(3500.0, Some(2300));
+        r.subtract_plant_time(Some(6500.0));
+        assert_eq!(r.loop_minus_plant_step_p50_ns, Some(1200.0));
+        assert_eq!(r.loop_minus_plant_step_over_iceoryx2_p50, Some(1.2));
+        assert_eq!(r.loop_minus_plant_step_source, Some(PlantTime::Turnaround));
+
+        let mut r = report(8000.0, None);
+        r.subtract_plant_time(Some(6500.0));
+        assert_eq!(r.loop_minus_plant_step_p50_ns, Some(1500.0));
+        assert_eq!(r.loop_minus_plant_step_source, Some(PlantTime::PlantStep));
+
+        let mut r = report(8000.0, None);
+        r.subtract_plant_time(None);
+        assert_eq!(r.loop_minus_plant_step_p50_ns, None);
+        assert_eq!(r.loop_minus_plant_step_source, None);
+    }
+
+    #[test]
+    fn a_plant_time_not_below_the_round_trip_gives_an_invalid_ratio() {
+        let mut r = report(3500.0, Some(6500));
+        r.subtract_plant_time(None);
+        assert_eq!(r.loop_minus_plant_step_p50_ns, Some(0.0));
+        let ratio = r.loop_minus_plant_step_over_iceoryx2_p50.unwrap_or(0.0);
+        assert!(ratio.is_nan(), "{ratio}");
     }
 }

@@ -145,10 +145,15 @@ fn bench_quick_writes_every_figure() {
     ] {
         finite(&v, f);
     }
-    // The round trip without the plant's step subtracts the compute stage's
-    // median step from the round-trip stage's median: on a noisy machine the
-    // difference can reach 0, and the ratio is then invalid (null), never a
-    // number that could meet the target.
+    // The round trip without the plant's own time subtracts the plant's
+    // median turnaround in the same run (plant_sim prints it) from the loop's
+    // median: on a noisy machine the difference can reach 0, and the ratio
+    // is then invalid (null), never a number that could meet the target.
+    assert_eq!(
+        get(&v, "ipc.loop_minus_plant_step_source"),
+        "plant_sim turnaround_ns p50 (same run)"
+    );
+    finite(&v, "ipc.plant_turnaround_ns.p50");
     let ipc_only = get(&v, "ipc.loop_minus_plant_step_p50_ns")
         .as_f64()
         .unwrap();

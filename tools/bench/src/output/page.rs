@@ -10,7 +10,7 @@ use super::{BenchReport, Target};
 use crate::compute::ComputeReport;
 use crate::lockstep::LockstepReport;
 use crate::procs::ProcUsage;
-use crate::rtt::RttReport;
+use crate::rtt::{PlantTime, RttReport};
 
 /// The command, the machine and its real-time settings.
 pub(super) fn header(m: &mut String, r: &BenchReport) -> fmt::Result {
@@ -100,16 +100,35 @@ pub(super) fn ipc(m: &mut String, i: &RttReport) -> fmt::Result {
         ],
     )?;
     writeln!(m, "\nLoop round trip source: {}.", i.loop_rtt_source)?;
-    if let (Some(a), Some(r)) = (
+    if let Some(t) = &i.plant_turnaround_ns {
+        writeln!(
+            m,
+            "Plant turnaround in the same run (command k taken → state k+1 published): \
+             p50 {} µs, p90 {} µs, p99 {} µs, max {} µs ({} ticks).",
+            num(t.p50 as f64 / 1e3),
+            num(t.p90 as f64 / 1e3),
+            num(t.p99 as f64 / 1e3),
+            num(t.max as f64 / 1e3),
+            t.count
+        )?;
+    }
+    if let (Some(a), Some(r), Some(src)) = (
         i.loop_minus_plant_step_p50_ns,
         i.loop_minus_plant_step_over_iceoryx2_p50,
+        i.loop_minus_plant_step_source,
     ) {
+        let what = match src {
+            PlantTime::Turnaround => "p50 of the plant's turnaround in this run subtracted",
+            PlantTime::PlantStep => {
+                "p50 of `Plant::step` subtracted: a fallback, plant_sim reported no turnaround"
+            }
+        };
         writeln!(
-                m,
-                "Without the plant's own step (p50 of `Plant::step` subtracted): {} µs, {} × the bare iceoryx2 round trip.",
-                num(a / 1e3),
-                ratio_text(r)
-            )?;
+            m,
+            "Without the plant's own time ({what}): {} µs, {} × the bare iceoryx2 round trip.",
+            num(a / 1e3),
+            ratio_text(r)
+        )?;
     }
     writeln!(m)?;
     Ok(())

@@ -59,7 +59,7 @@ type AtKey = (&'static str, &'static str, &'static str, Rule);
 #[rustfmt::skip]
 const BEFORE_RATE: [AtKey; 5] = [
     ("ipc", "loop RTT p50 / bare iceoryx2 RTT p50", "ipc.loop_over_iceoryx2.p50", Rule::Le(1.3)),
-    ("ipc", "loop RTT minus the plant step p50 / bare iceoryx2 RTT p50", "ipc.loop_minus_plant_step_over_iceoryx2_p50", Rule::Le(1.2)),
+    ("ipc", "loop RTT minus the plant's own time p50 / bare iceoryx2 RTT p50", "ipc.loop_minus_plant_step_over_iceoryx2_p50", Rule::Le(1.2)),
     ("ipc", "Unix-socket RTT p50 / loop RTT p50", "ipc.uds_over_loop.p50", Rule::Ge(5.0)),
     ("jitter", "lateness p99 sleep only, request held / cyclictest p99 (default)", "jitter.sleep_over_cyclictest.p99", Rule::Le(1.2)),
     ("jitter", "lateness p99 with spin, request held / cyclictest p99 (default)", "jitter.spin_over_cyclictest.p99", Rule::Le(0.2)),
