@@ -5,12 +5,12 @@
 use std::collections::BTreeMap;
 use std::fmt::{self, Write as _};
 
-use super::cells::{compact, num, ratio_text, row_ratio, row_us, yes};
+use super::cells::{compact, num, ratio_text, rows_ratio, rows_us, yes};
 use super::{BenchReport, Target};
 use crate::compute::ComputeReport;
 use crate::lockstep::LockstepReport;
 use crate::procs::ProcUsage;
-use crate::rtt::RttReport;
+use crate::rtt::{PlantTime, RttReport};
 
 /// The command, the machine and its real-time settings.
 pub(super) fn header(m: &mut String, r: &BenchReport) -> fmt::Result {
@@ -80,31 +80,55 @@ pub(super) fn ipc(m: &mut String, i: &RttReport) -> fmt::Result {
         m,
         "| µs | p50 | p99 | p99.9 | max |\n| --- | ---: | ---: | ---: | ---: |"
     )?;
-    row_us(
+    rows_us(
         m,
-        "lockstep loop (command → plant step → state)",
-        &i.loop_rtt_ns,
+        &[
+            (
+                "lockstep loop (command → plant step → state)",
+                &i.loop_rtt_ns,
+            ),
+            ("bare iceoryx2 ping-pong, busy-polled", &i.iceoryx2_rtt_ns),
+            ("Unix socket ping-pong, blocking", &i.uds_rtt_ns),
+            ("Unix socket ping-pong, busy-polled", &i.uds_spin_rtt_ns),
+        ],
     )?;
-    row_us(
+    rows_ratio(
         m,
-        "bare iceoryx2 ping-pong, busy-polled",
-        &i.iceoryx2_rtt_ns,
+        &[
+            ("ratio loop / iceoryx2", &i.loop_over_iceoryx2),
+            ("ratio Unix socket / loop", &i.uds_over_loop),
+        ],
     )?;
-    row_us(m, "Unix socket ping-pong, blocking", &i.uds_rtt_ns)?;
-    row_us(m, "Unix socket ping-pong, busy-polled", &i.uds_spin_rtt_ns)?;
-    row_ratio(m, "ratio loop / iceoryx2", &i.loop_over_iceoryx2)?;
-    row_ratio(m, "ratio Unix socket / loop", &i.uds_over_loop)?;
     writeln!(m, "\nLoop round trip source: {}.", i.loop_rtt_source)?;
-    if let (Some(a), Some(r)) = (
+    if let Some(t) = &i.plant_turnaround_ns {
+        writeln!(
+            m,
+            "Plant turnaround in the same run (command k taken → state k+1 published): \
+             p50 {} µs, p90 {} µs, p99 {} µs, max {} µs ({} ticks).",
+            num(t.p50 as f64 / 1e3),
+            num(t.p90 as f64 / 1e3),
+            num(t.p99 as f64 / 1e3),
+            num(t.max as f64 / 1e3),
+            t.count
+        )?;
+    }
+    if let (Some(a), Some(r), Some(src)) = (
         i.loop_minus_plant_step_p50_ns,
         i.loop_minus_plant_step_over_iceoryx2_p50,
+        i.loop_minus_plant_step_source,
     ) {
+        let what = match src {
+            PlantTime::Turnaround => "p50 of the plant's turnaround in this run subtracted",
+            PlantTime::PlantStep => {
+                "p50 of `Plant::step` subtracted: a fallback, plant_sim reported no turnaround"
+            }
+        };
         writeln!(
-                m,
-                "Without the plant's own step (p50 of `Plant::step` subtracted): {} µs, {} × the bare iceoryx2 round trip.",
-                num(a / 1e3),
-                ratio_text(r)
-            )?;
+            m,
+            "Without the plant's own time ({what}): {} µs, {} × the bare iceoryx2 round trip.",
+            num(a / 1e3),
+            ratio_text(r)
+        )?;
     }
     writeln!(m)?;
     Ok(())
