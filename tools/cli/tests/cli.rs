@@ -59,18 +59,29 @@ fn report(runs: &[&Path], rep: &Path) {
     assert_ok(&fnnpid(&args), "fnnpid report");
 }
 
-/// Runs `fnnpid sim` on the paper scenario into `dir`.
-fn sim(dir: &Path, controller: &str) {
-    let out = fnnpid(&[
-        "sim",
-        "--scenario",
-        &paper(),
-        "--controller",
-        controller,
-        "--out",
-        &dir.display().to_string(),
-    ]);
+/// Runs `fnnpid sim --scenario scenario --out dir`, then `extra`.
+fn sim_into(scenario: &str, dir: &Path, extra: &[&str]) -> Output {
+    let dir = dir.display().to_string();
+    let mut args = vec!["sim", "--scenario", scenario, "--out", &dir];
+    args.extend_from_slice(extra);
+    fnnpid(&args)
+}
+
+/// Runs `fnnpid sim` on the paper scenario into `tmp/name`; it must
+/// succeed. Returns the run folder.
+fn sim(tmp: &Path, name: &str, controller: &str) -> PathBuf {
+    let dir = tmp.join(name);
+    let out = sim_into(&paper(), &dir, &["--controller", controller]);
     assert_ok(&out, "fnnpid sim");
+    dir
+}
+
+/// `out` is a usage error (exit 2); returns its stderr. `what` names the
+/// command on failure.
+fn usage_error(out: &Output, what: &str) -> String {
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{what}: {err}");
+    err
 }
 
 #[test]
@@ -119,14 +130,8 @@ fn usage_errors_exit_2() {
         &["report"],
         &[],
     ] {
-        let out = fnnpid(args);
-        assert_eq!(
-            out.status.code(),
-            Some(2),
-            "{args:?}: {}",
-            text(&out.stderr)
-        );
-        assert!(!text(&out.stderr).is_empty(), "{args:?} says why");
+        let err = usage_error(&fnnpid(args), &format!("{args:?}"));
+        assert!(!err.is_empty(), "{args:?} says why");
     }
 }
 
@@ -139,39 +144,25 @@ fn run_refuses_a_bad_plant_program_before_anything_starts() {
     std::fs::write(&not_exec, "not a program").unwrap();
     let missing = tmp.path().join("no-such-device").display().to_string();
     let not_exec = not_exec.display().to_string();
+    let scenario = paper();
+    let run = |extra: &[&str]| {
+        let mut args = vec!["run", "--scenario", &scenario, "--out", &o];
+        args.extend_from_slice(extra);
+        fnnpid(&args)
+    };
     for (plant, why) in [
         (missing.as_str(), "No such file"),
         (not_exec.as_str(), "not executable"),
         ("fnnpid-no-such-program", "not found on PATH"),
     ] {
-        let out = fnnpid(&[
-            "run",
-            "--scenario",
-            &paper(),
-            "--mode",
-            "triggered",
-            "--out",
-            &o,
-            "--plant",
-            plant,
-        ]);
-        let err = text(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "--plant {plant}: {err}");
+        let out = run(&["--mode", "triggered", "--plant", plant]);
+        let err = usage_error(&out, &format!("--plant {plant}"));
         assert!(err.contains(plant) && err.contains(why), "{err}");
         assert!(!out_dir.exists(), "nothing written for --plant {plant}");
     }
     // --plant-arg needs --plant.
-    let out = fnnpid(&[
-        "run",
-        "--scenario",
-        &paper(),
-        "--out",
-        &o,
-        "--plant-arg",
-        "x",
-    ]);
-    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
-    assert!(text(&out.stderr).contains("--plant"));
+    let err = usage_error(&run(&["--plant-arg", "x"]), "--plant-arg alone");
+    assert!(err.contains("--plant"), "{err}");
     assert!(!out_dir.exists());
 }
 
@@ -193,15 +184,7 @@ fn bad_scenario_exits_2_and_writes_nothing() {
         let file = tmp.path().join(name);
         std::fs::write(&file, body).unwrap();
         let out_dir = tmp.path().join(format!("out-{name}"));
-        let out = fnnpid(&[
-            "sim",
-            "--scenario",
-            &file.display().to_string(),
-            "--out",
-            &out_dir.display().to_string(),
-        ]);
-        assert_eq!(out.status.code(), Some(2), "{name}: {}", text(&out.stderr));
-        let err = text(&out.stderr);
+        let err = usage_error(&sim_into(&file.display().to_string(), &out_dir, &[]), name);
         assert!(err.starts_with("error: "), "{name}: {err}");
         if name == "invalid-value.toml" {
             assert!(err.contains("surface.stiffness"), "names the key: {err}");
@@ -210,15 +193,9 @@ fn bad_scenario_exits_2_and_writes_nothing() {
     }
     let missing = tmp.path().join("missing.toml");
     let out_dir = tmp.path().join("out-missing");
-    let out = fnnpid(&[
-        "sim",
-        "--scenario",
-        &missing.display().to_string(),
-        "--out",
-        &out_dir.display().to_string(),
-    ]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(text(&out.stderr).contains("missing.toml"));
+    let out = sim_into(&missing.display().to_string(), &out_dir, &[]);
+    let err = usage_error(&out, "missing.toml");
+    assert!(err.contains("missing.toml"), "{err}");
     assert!(!out_dir.exists());
 }
 
@@ -231,8 +208,7 @@ fn toml_with(text: &str, edit: impl FnOnce(&mut toml::Value)) -> String {
 #[test]
 fn sim_writes_the_run_folder() {
     let tmp = tempfile::tempdir().unwrap();
-    let dir = tmp.path().join("run");
-    sim(&dir, "pid");
+    let dir = sim(tmp.path(), "run", "pid");
 
     // scenario.toml: the scenario as run, with the override applied.
     let as_run = shared::Scenario::load(dir.join(runfolder::SCENARIO_FILE)).unwrap();
@@ -282,9 +258,8 @@ fn sim_writes_the_run_folder() {
 #[test]
 fn sim_is_deterministic_and_ticks_round_trip_bit_for_bit() {
     let tmp = tempfile::tempdir().unwrap();
-    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
-    sim(&a, "fnn-pid");
-    sim(&b, "fnn-pid");
+    let a = sim(tmp.path(), "a", "fnn-pid");
+    let b = sim(tmp.path(), "b", "fnn-pid");
     let csv_a = std::fs::read(a.join(runfolder::TICKS_FILE)).unwrap();
     let csv_b = std::fs::read(b.join(runfolder::TICKS_FILE)).unwrap();
     assert!(
@@ -359,9 +334,8 @@ fn surface_writes_csv_and_png() {
 #[test]
 fn report_on_sim_folders_writes_figures_and_table() {
     let tmp = tempfile::tempdir().unwrap();
-    let (pid, fnn) = (tmp.path().join("pid"), tmp.path().join("fnn"));
-    sim(&pid, "pid");
-    sim(&fnn, "fnn-pid");
+    let pid = sim(tmp.path(), "pid", "pid");
+    let fnn = sim(tmp.path(), "fnn", "fnn-pid");
     let rep = tmp.path().join("report");
     report(&[&pid, &fnn], &rep);
     assert_pngs(
@@ -465,12 +439,8 @@ fn report_on_a_folder_that_is_not_a_run_exits_2() {
         "--out",
         &tmp.path().join("rep").display().to_string(),
     ]);
-    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
-    assert!(
-        text(&out.stderr).contains("summary.json"),
-        "{}",
-        text(&out.stderr)
-    );
+    let err = usage_error(&out, "report on no run folder");
+    assert!(err.contains("summary.json"), "{err}");
 }
 
 #[test]
@@ -478,19 +448,9 @@ fn sim_into_an_unwritable_place_exits_2() {
     let tmp = tempfile::tempdir().unwrap();
     let file = tmp.path().join("a-file");
     std::fs::write(&file, "x").unwrap();
-    let out = fnnpid(&[
-        "sim",
-        "--scenario",
-        &paper(),
-        "--out",
-        &file.join("run").display().to_string(),
-    ]);
-    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
-    assert!(
-        text(&out.stderr).contains("cannot create run folder"),
-        "{}",
-        text(&out.stderr)
-    );
+    let out = sim_into(&paper(), &file.join("run"), &[]);
+    let err = usage_error(&out, "sim --out below a file");
+    assert!(err.contains("cannot create run folder"), "{err}");
 }
 
 /// An HdrHistogram interval log as the controller writes it: one interval a
@@ -588,7 +548,7 @@ fn results_writes_the_page() {
         "--out",
         &tmp.path().join("x.md").display().to_string(),
     ]);
-    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    usage_error(&o, "results --paper no-such.toml");
     assert!(!tmp.path().join("x.md").exists());
 }
 
@@ -597,15 +557,7 @@ fn sim_with_faults_reproduces_a_realtime_stall_deterministically() {
     let tmp = tempfile::tempdir().unwrap();
     let run = |name: &str, faults: &str| {
         let dir = tmp.path().join(name);
-        let out = fnnpid(&[
-            "sim",
-            "--scenario",
-            &paper(),
-            "--out",
-            &dir.display().to_string(),
-            "--faults",
-            faults,
-        ]);
+        let out = sim_into(&paper(), &dir, &["--faults", faults]);
         assert_ok(&out, "fnnpid sim --faults");
         (
             text(&out.stderr),
@@ -621,8 +573,7 @@ fn sim_with_faults_reproduces_a_realtime_stall_deterministically() {
     let (_, again) = run("b", "stall:8@5194,stall:10@7283");
     assert_eq!(first, again);
     let (_, none) = run("c", "");
-    let plain = tmp.path().join("plain");
-    sim(&plain, "fnn-pid");
+    let plain = sim(tmp.path(), "plain", "fnn-pid");
     assert_eq!(
         none,
         std::fs::read(plain.join(runfolder::TICKS_FILE)).unwrap()
@@ -634,17 +585,8 @@ fn sim_with_faults_reproduces_a_realtime_stall_deterministically() {
 fn sim_with_a_bad_fault_schedule_exits_2_and_writes_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("run");
-    let out = fnnpid(&[
-        "sim",
-        "--scenario",
-        &paper(),
-        "--out",
-        &dir.display().to_string(),
-        "--faults",
-        "stall@x",
-    ]);
-    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
-    let err = text(&out.stderr);
+    let out = sim_into(&paper(), &dir, &["--faults", "stall@x"]);
+    let err = usage_error(&out, "sim --faults stall@x");
     assert!(
         err.contains("--faults") && err.contains("`stall@x`") && err.contains("KIND one of"),
         "{err}"
