@@ -318,12 +318,13 @@ pub fn read_summary(path: &Path) -> Result<SummaryValue, RunFolderError> {
 mod tests {
     use super::*;
 
-    /// Each header name labels the value of the field it names: a record with
-    /// a distinct value in every field, written and split by the header.
+    /// Each header name labels the value of the field it names: a record
+    /// whose every field holds its own column's number (the tick 100, none
+    /// the default), against the header and the line as they must read.
     #[test]
     fn every_column_holds_the_field_it_names() {
         let r = TickRecord {
-            tick: 7,
+            tick: 100,
             t: 1.0,
             q: [2.0, 3.0],
             dq: [4.0, 5.0],
@@ -337,43 +338,18 @@ mod tests {
             gains_force: [19.0, 20.0, 21.0],
             penetration: 22.0,
         };
+        assert_eq!(
+            TickRecord::header(),
+            "tick,t,q1,q2,dq1,dq2,x,y,x_ref,y_ref,x_cmd,y_cmd,f_n,f_ref,\
+             tau1,tau2,kp,ki,kd,kp_f,ki_f,kd_f,penetration"
+        );
         let mut line = String::new();
         r.write_csv(&mut line);
-        let header = TickRecord::header();
-        let row: std::collections::HashMap<&str, f64> = header
-            .split(',')
-            .zip(line.trim_end().split(','))
-            .map(|(h, v)| (h, v.parse().unwrap()))
-            .collect();
-        let named = [
-            ("tick", 7.0),
-            ("t", r.t),
-            ("q1", r.q[0]),
-            ("q2", r.q[1]),
-            ("dq1", r.dq[0]),
-            ("dq2", r.dq[1]),
-            ("x", r.x[0]),
-            ("y", r.x[1]),
-            ("x_ref", r.x_ref[0]),
-            ("y_ref", r.x_ref[1]),
-            ("x_cmd", r.x_cmd[0]),
-            ("y_cmd", r.x_cmd[1]),
-            ("f_n", r.f_n),
-            ("f_ref", r.f_ref),
-            ("tau1", r.tau[0]),
-            ("tau2", r.tau[1]),
-            ("kp", r.gains_position[0]),
-            ("ki", r.gains_position[1]),
-            ("kd", r.gains_position[2]),
-            ("kp_f", r.gains_force[0]),
-            ("ki_f", r.gains_force[1]),
-            ("kd_f", r.gains_force[2]),
-            ("penetration", r.penetration),
-        ];
-        assert_eq!(row.len(), COLUMNS.len(), "one value per column");
-        for (name, want) in named {
-            assert_eq!(row.get(name), Some(&want), "column `{name}`");
-        }
+        assert_eq!(
+            line,
+            "100,1,2.0,3.0,4.0,5.0,6.0,7.0,8.0,9.0,10.0,11.0,12.0,13.0,\
+             14.0,15.0,16.0,17.0,18.0,19.0,20.0,21.0,22.0\n"
+        );
     }
 
     #[test]
