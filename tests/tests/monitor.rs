@@ -14,8 +14,9 @@ use std::time::Duration;
 use shared::msg::{JointCommand, PlantState, Telemetry};
 use shared::services::{self};
 use test_support::{
-    assert_nothing_left, bin, fnnpid_run, json, leftover_services, missing_prerequisite, pid_alive,
-    run, short_scenario, succeeded, wait_until, ChildGuard, TestEnv,
+    assert_nothing_left, bin, child_pids, fnnpid_run, json, leftover_services,
+    missing_prerequisite, pid_alive, run, short_scenario, succeeded, wait_until, ChildGuard,
+    TestEnv,
 };
 
 /// A private tmux server (its own socket), killed with all its sessions when
@@ -25,25 +26,6 @@ use test_support::{
 struct Tmux {
     socket: String,
     monitors: RefCell<Vec<u32>>,
-}
-
-/// Pids of the live children of `parent`.
-fn children_of(parent: u32) -> Vec<u32> {
-    let Ok(dir) = std::fs::read_dir("/proc") else {
-        return Vec::new();
-    };
-    dir.flatten()
-        .filter_map(|e| e.file_name().to_str()?.parse::<u32>().ok())
-        .filter(|&pid| {
-            std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|stat| {
-                stat.rsplit_once(')')
-                    .and_then(|(_, rest)| rest.split_whitespace().nth(1))
-                    .and_then(|ppid| ppid.parse::<u32>().ok())
-                    == Some(parent)
-            })
-        })
-        .filter(|&pid| pid_alive(pid))
-        .collect()
 }
 
 impl Tmux {
@@ -97,7 +79,7 @@ impl Tmux {
             .expect("pane pid");
         let mut child = None;
         wait_until(Duration::from_secs(10), || {
-            child = children_of(shell).first().copied();
+            child = child_pids(shell).first().copied();
             child.is_some()
         });
         let pid = child.expect("the pane's command started");

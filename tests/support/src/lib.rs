@@ -9,7 +9,8 @@
 //! * [`ChildGuard`]: a child process that is killed (SIGKILL) and reaped when the
 //!   guard is dropped, so a failing test leaves no process behind;
 //! * [`leftover_ipc_files`], [`pid_alive`] and [`pid_state`]: what the
-//!   "nothing left behind" assertions look at;
+//!   "nothing left behind" assertions look at; [`pids_with_arg`],
+//!   [`child_pids`]: processes found in `/proc`;
 //! * [`succeeded`], [`exited_with`], [`shown`]: a finished child exited as it
 //!   should (its output shown if not);
 //! * [`process`], [`fnnpid_run`], [`run_fnnpid`], [`completed_run`]: the
@@ -32,11 +33,13 @@ pub mod scenario;
 
 mod checks;
 mod prereq;
+mod procfs;
 
 pub use checks::{exited_with, shown, succeeded};
 pub use prereq::{
     can_unshare_mounts, is_root, missing_prerequisite, prerequisite, read_only_bind, under_ci,
 };
+pub use procfs::{child_pids, pid_alive, pid_state, pids_with_arg};
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};
@@ -88,26 +91,31 @@ pub fn repo_file(rel: &str) -> PathBuf {
         .join(rel)
 }
 
-/// The command of the bench process `name` (`plant_sim`, `controller`,
-/// `logger`) with the arguments all three take: `--scenario`, `--prefix`,
-/// `--mode`.
-pub fn process(name: &str, scenario: &Path, prefix: &str, mode: &str) -> Command {
+/// The workspace binary `name` with the arguments that the bench processes
+/// and `fnnpid run` all take: `--scenario`, `--prefix`, `--mode` (as the
+/// launcher's `Spawner::standard_args` gives them to its children), after
+/// `first`.
+fn with_run_args(name: &str, first: &[&str], scenario: &Path, prefix: &str, mode: &str) -> Command {
     let mut cmd = Command::new(bin(name));
-    cmd.arg("--scenario")
+    cmd.args(first)
+        .arg("--scenario")
         .arg(scenario)
         .args(["--prefix", prefix, "--mode", mode]);
     cmd
 }
 
-/// The command `fnnpid run --mode mode --scenario scenario --out out --prefix
-/// prefix`.
+/// The command of the bench process `name` (`plant_sim`, `controller`,
+/// `logger`) with the arguments all three take: `--scenario`, `--prefix`,
+/// `--mode`.
+pub fn process(name: &str, scenario: &Path, prefix: &str, mode: &str) -> Command {
+    with_run_args(name, &[], scenario, prefix, mode)
+}
+
+/// The command `fnnpid run --scenario scenario --prefix prefix --mode mode
+/// --out out`.
 pub fn fnnpid_run(mode: &str, scenario: &Path, out: &Path, prefix: &str) -> Command {
-    let mut cmd = Command::new(bin("fnnpid"));
-    cmd.args(["run", "--mode", mode, "--scenario"])
-        .arg(scenario)
-        .arg("--out")
-        .arg(out)
-        .args(["--prefix", prefix]);
+    let mut cmd = with_run_args("fnnpid", &["run"], scenario, prefix, mode);
+    cmd.arg("--out").arg(out);
     cmd
 }
 
@@ -131,7 +139,7 @@ pub fn completed_run(mode: &str, scenario: &Path, out: &Path, prefix: &str) -> O
 
 /// Pids of the processes of run `prefix` other than `launcher` (its
 /// children, which carry the prefix on their command lines).
-pub fn children_of(prefix: &str, launcher: u32) -> Vec<u32> {
+fn run_pids_besides(prefix: &str, launcher: u32) -> Vec<u32> {
     pids_with_arg(prefix)
         .into_iter()
         .filter(|p| *p != launcher)
@@ -141,14 +149,15 @@ pub fn children_of(prefix: &str, launcher: u32) -> Vec<u32> {
 /// Waits (30 s at the most) until the launcher `launcher` of run `prefix` has
 /// started its three children and returns their pids; fails the test if not.
 pub fn launched_children(prefix: &str, launcher: u32) -> Vec<u32> {
+    let three = wait_until(Duration::from_secs(30), || {
+        run_pids_besides(prefix, launcher).len() == 3
+    });
     assert!(
-        wait_until(Duration::from_secs(30), || children_of(prefix, launcher)
-            .len()
-            == 3),
+        three,
         "the launcher did not start three children: {:?}",
-        children_of(prefix, launcher)
+        run_pids_besides(prefix, launcher)
     );
-    children_of(prefix, launcher)
+    run_pids_besides(prefix, launcher)
 }
 
 /// Kills `launcher` with SIGKILL (it gets no chance to stop anything) and
@@ -496,43 +505,6 @@ pub fn assert_nothing_left(prefix: &str) {
         files.is_empty(),
         "shared-memory files of prefix {prefix} left behind: {files:?}"
     );
-}
-
-/// The state letter of process `pid` (`R`, `S`, `T` stopped, `Z` zombie, …),
-/// from `/proc/<pid>/stat`; `None` when there is no such process.
-pub fn pid_state(pid: u32) -> Option<char> {
-    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-    // Field 3 is the state; the command name (field 2) is in parentheses.
-    let (_, rest) = stat.rsplit_once(')')?;
-    rest.split_whitespace().next()?.chars().next()
-}
-
-/// Is process `pid` alive (and not a zombie)?
-pub fn pid_alive(pid: u32) -> bool {
-    !matches!(pid_state(pid), Some('Z') | Some('X') | None)
-}
-
-/// Pids of live processes whose command line contains `needle`.
-pub fn pids_with_arg(needle: &str) -> Vec<u32> {
-    let mut out = Vec::new();
-    let Ok(entries) = std::fs::read_dir("/proc") else {
-        return out;
-    };
-    for e in entries.flatten() {
-        let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<u32>().ok()) else {
-            continue;
-        };
-        if pid == std::process::id() {
-            continue;
-        }
-        if let Ok(cmd) = std::fs::read(format!("/proc/{pid}/cmdline")) {
-            let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
-            if cmd.contains(needle) && pid_alive(pid) {
-                out.push(pid);
-            }
-        }
-    }
-    out
 }
 
 /// Waits up to `timeout` for `cond` to hold.
