@@ -173,7 +173,7 @@ fn another_users_run_beside_ours_completes_and_neither_can_open_the_others_servi
     );
     // Ours is alone in our namespace: one command publisher.
     let mut spy = Spy::<JointCommand>::new(&env.prefix);
-    assert!(spy.until(Duration::from_secs(10), |c| c.len() > 100));
+    spy.wait_for(Duration::from_secs(10), "no commands", |c| c.len() > 100);
     assert_eq!(
         spy.publishers(),
         1,

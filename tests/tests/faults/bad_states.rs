@@ -203,6 +203,16 @@ impl FakePlant {
         }
     }
 
+    /// Sends good states for `ticks`, each answered by a command for its tick
+    /// that is not the safe one.
+    fn answered_normally(&self, ticks: std::ops::Range<u64>) {
+        for k in ticks {
+            self.send(Sample::Good(k));
+            let c = self.command(Duration::from_secs(20)).expect("answer");
+            assert_eq!((c.tick, c.flags & cf::SAFE), (k, 0), "{c:?}");
+        }
+    }
+
     /// The telemetry sample of controller tick `tick` (or the last one seen).
     fn telemetry_of(&self, tick: u64) -> Telemetry {
         let deadline = Instant::now() + Duration::from_secs(5);
@@ -218,6 +228,22 @@ impl FakePlant {
             drop(seen);
             std::thread::sleep(Duration::from_millis(5));
         }
+    }
+
+    /// Waits for the controller to exit, which it must do by itself with a
+    /// safe stop (exit 1) whose message on stderr says each of `says`;
+    /// returns its `timing.json`, and checks nothing is left.
+    fn safe_stopped(self, says: &[&str]) -> serde_json::Value {
+        let (code, err, timing) = self.finish(false);
+        eprintln!("controller stderr:\n{err}");
+        assert_eq!(code, Some(1), "{err}");
+        for s in says {
+            assert!(
+                err.contains(s),
+                "the message says what and when (`{s}`):\n{err}"
+            );
+        }
+        timing
     }
 
     /// Waits for the controller to exit (SIGTERM first if `stop`); returns its
@@ -478,25 +504,17 @@ fn lockstep_bad_states_in_a_row_end_in_the_safe_stop_addressed_to_their_tick() {
         s.runtime.stale_ticks = lost;
         s.runtime.plant_lost_ticks = lost;
     });
-    for k in 0..5 {
-        f.send(Sample::Good(k));
-        let c = f.command(Duration::from_secs(20)).expect("answer");
-        assert_eq!((c.tick, c.flags & cf::SAFE), (k, 0), "{c:?}");
-    }
+    f.answered_normally(0..5);
     let mut cmds = Vec::new();
     for k in 5..5 + u64::from(lost) {
         f.send(Sample::Nan(k));
         cmds.push(f.command(Duration::from_secs(20)).expect("answer"));
     }
-    let (code, err, timing) = f.finish(false);
-    eprintln!("controller stderr:\n{err}");
-    assert_eq!(code, Some(1), "{err}");
-    assert!(
-        err.contains("safe stop: plant lost: no valid state for 3 ticks")
-            && err.contains("last valid state tick: 4")
-            && err.contains("non-finite"),
-        "the message says what and when:\n{err}"
-    );
+    let timing = f.safe_stopped(&[
+        "safe stop: plant lost: no valid state for 3 ticks",
+        "last valid state tick: 4",
+        "non-finite",
+    ]);
     assert!(timing["outcome"]
         .as_str()
         .unwrap_or("")
@@ -516,23 +534,15 @@ fn lockstep_bad_states_in_a_row_end_in_the_safe_stop_addressed_to_their_tick() {
 fn a_device_that_starts_its_ticks_over_ends_the_run_like_a_new_plant() {
     let _serial = serial();
     let f = FakePlant::start("tickreset", "lockstep", |_| {});
-    for k in 0..5 {
-        f.send(Sample::Good(k));
-        let c = f.command(Duration::from_secs(20)).expect("answer");
-        assert_eq!((c.tick, c.flags & cf::SAFE), (k, 0), "{c:?}");
-    }
+    f.answered_normally(0..5);
     // The same publisher, counting from 0 again (a device reset).
     f.send(Sample::Good(0));
     let stop = f.command(Duration::from_secs(20)).expect("the safe stop");
-    let (code, err, _) = f.finish(false);
-    eprintln!("controller stderr:\n{err}");
+    f.safe_stopped(&[
+        "started its ticks over (same publisher)",
+        "its first state: tick 0",
+        "start a new run",
+    ]);
     assert!(stop.flags & cf::SAFE_STOP != 0, "{stop:?}");
     assert_eq!(stop.tick, 0, "addressed to the restarted count: {stop:?}");
-    assert_eq!(code, Some(1), "{err}");
-    assert!(
-        err.contains("started its ticks over (same publisher)")
-            && err.contains("its first state: tick 0")
-            && err.contains("start a new run"),
-        "{err}"
-    );
 }

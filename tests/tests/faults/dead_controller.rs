@@ -33,11 +33,10 @@ fn controller_killed_plant_goes_safe_keeps_publishing_and_a_new_controller_takes
     let kill_tick = spy.seen.last().unwrap().tick;
     drop(first);
 
-    assert!(
-        spy.until(Duration::from_secs(10), |s| s
-            .iter()
-            .any(|x| x.flags & sf::SAFE_MODE != 0)),
-        "the plant did not enter its safe behaviour"
+    spy.wait_for(
+        Duration::from_secs(10),
+        "the plant did not enter its safe behaviour",
+        |s| s.iter().any(|x| x.flags & sf::SAFE_MODE != 0),
     );
     let safe_from = spy
         .seen
@@ -52,9 +51,10 @@ fn controller_killed_plant_goes_safe_keeps_publishing_and_a_new_controller_takes
     );
     // It keeps publishing, with finite values, damped.
     let n = spy.seen.len();
-    assert!(
-        spy.until(Duration::from_secs(10), |s| s.len() > n + 300),
-        "the plant stopped publishing"
+    spy.wait_for(
+        Duration::from_secs(10),
+        "the plant stopped publishing",
+        |s| s.len() > n + 300,
     );
     assert!(spy.seen.iter().all(PlantState::is_finite));
 

@@ -104,11 +104,10 @@ fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_p
     old.signal(libc::SIGKILL);
     drop(old);
     // The controller notices the old plant is gone and commands safe.
-    assert!(
-        commands.until(Duration::from_secs(10), |c| c
-            .last()
-            .is_some_and(|c| c.flags & cf::SAFE != 0)),
-        "no safe command after the plant died"
+    commands.wait_for(
+        Duration::from_secs(10),
+        "no safe command after the plant died",
+        |c| c.last().is_some_and(|c| c.flags & cf::SAFE != 0),
     );
     // The race this test once lost: the spy must receive from the new
     // plant's publisher while it exists (a subscriber that had not yet
@@ -129,9 +128,10 @@ fn plant_restarted_in_realtime_controller_ends_with_the_safe_stop_saying_a_new_p
     states.drain();
     let before = states.seen.len();
     let mut new = start("plant_sim", env, scenario, "realtime", &[]);
-    assert!(
-        states.until(Duration::from_secs(60), |s| s.len() > before),
-        "the spy saw no state of the new plant"
+    states.wait_for(
+        Duration::from_secs(60),
+        "the spy saw no state of the new plant",
+        |s| s.len() > before,
     );
     controller.signal(libc::SIGCONT);
     let started = Instant::now();

@@ -130,8 +130,19 @@ impl<T: Payload + Copy> Spy<T> {
         }
     }
 
+    /// [`Spy::until`], failing the test with `failure` if `cond` does not
+    /// come to hold.
+    fn wait_for(&mut self, timeout: Duration, failure: &str, cond: impl FnMut(&[T]) -> bool) {
+        assert!(self.until(timeout, cond), "{failure}");
+    }
+
     fn publishers(&self) -> usize {
         services::peers(&self.factory).0
+    }
+
+    /// The largest receive buffer of the service (what it was created with).
+    fn max_buffer(&self) -> usize {
+        services::max_buffer(&self.factory)
     }
 }
 
@@ -147,10 +158,9 @@ fn loop_running<T: Payload + Copy>(
 ) -> (ChildGuard, ChildGuard) {
     let plant = start("plant_sim", env, scenario, mode, &[]);
     let controller = start("controller", env, scenario, mode, controller_extra);
-    assert!(
-        spy.until(Duration::from_secs(30), |m| m.len() > messages),
-        "the loop did not start"
-    );
+    spy.wait_for(Duration::from_secs(30), "the loop did not start", |m| {
+        m.len() > messages
+    });
     (plant, controller)
 }
 
