@@ -1,14 +1,17 @@
 //! A subscriber joins or leaves mid-run: the loops' `update_connections()`
 //! ahead of the tick keeps what that costs the publisher out of the tick's
-//! own `send()`, and the subscriber that stays loses nothing.
+//! own `send()`, and the subscriber that stays loses nothing; a plant sizes
+//! its services for its mode, which is what makes a leave cheaper on a clock.
+
+use std::time::Duration;
 
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::update_connections::UpdateConnections;
-use shared::msg::Telemetry;
+use shared::msg::{JointCommand, PlantState, Telemetry};
 use shared::services::{self, Ipc};
-use test_support::{assert_nothing_left, TestEnv};
+use test_support::{assert_nothing_left, leftover_services, wait_until, TestEnv};
 
-use crate::{serial, SPY_BUFFER};
+use crate::{case, serial, start, Spy, SPY_BUFFER};
 use shared::process::now_ns;
 
 /// Sends after a subscriber left, for each measured figure.
@@ -140,4 +143,49 @@ fn a_subscriber_leaving_is_paid_in_update_connections_not_in_the_ticks_send() {
         assert_nothing_left(&env.prefix);
     }
     std::fs::write(std::env::temp_dir().join("fnnpid-join-cost.txt"), &report).ok();
+}
+
+/// Why a leave costs a run on a clock less than a lockstep run (the figures
+/// of the test above, `service max buffer 2048` against `16384`): a leave
+/// walks a data segment that grows with the service's largest receive
+/// buffer, and the services are sized per mode, `runtime.logger_buffer_for`:
+/// `realtime_logger_buffer` on a clock, the larger `logger_buffer` in
+/// lockstep. That cost ratio is a comparison of two noisy timings and is
+/// not asserted (it once was, and a loaded machine can flip it); the sizing
+/// that causes it is a count, asserted here on the services a plant creates
+/// before anyone else opens them.
+#[test]
+fn a_plant_sizes_its_services_for_its_mode_smaller_on_a_clock() {
+    let mut sizes = Vec::new();
+    for (mode, lockstep) in [("realtime", false), ("lockstep", true)] {
+        let c = case(&format!("size{mode}"), |_| {});
+        let want = shared::Scenario::load(&c.scenario)
+            .expect("the test's scenario")
+            .runtime
+            .logger_buffer_for(lockstep);
+        // The plant creates `state` and `command`, then waits for its
+        // controller (which never comes) until the test stops it.
+        let plant = start("plant_sim", &c.env, &c.scenario, mode, &[]);
+        let names = ["state", "command"].map(|s| format!("{}/{s}", c.env.prefix));
+        let created = wait_until(Duration::from_secs(30), || {
+            let there = leftover_services(&c.env.prefix);
+            names.iter().all(|n| there.contains(n))
+        });
+        assert!(created, "{mode}: the plant did not create {names:?}");
+        let states = Spy::<PlantState>::new(&c.env.prefix);
+        let commands = Spy::<JointCommand>::new(&c.env.prefix);
+        assert_eq!(
+            (states.max_buffer(), commands.max_buffer()),
+            (want, want),
+            "{mode}: the plant's services are sized by runtime.logger_buffer_for"
+        );
+        drop((states, commands));
+        plant.terminate(Duration::from_secs(20));
+        assert_nothing_left(&c.env.prefix);
+        sizes.push(want);
+    }
+    assert!(
+        sizes[0] < sizes[1],
+        "a run on a clock has smaller services than a lockstep one: {sizes:?}"
+    );
 }
