@@ -155,6 +155,11 @@ fn parse_err(text: &str) -> Option<ScenarioError> {
     Scenario::parse(text, "test.toml").err()
 }
 
+/// The error `text` must be refused with; `case` says what it is on failure.
+fn refused(text: &str, case: std::fmt::Arguments) -> ScenarioError {
+    parse_err(text).unwrap_or_else(|| panic!("{case} was accepted"))
+}
+
 /// Keys that accept any finite number (their meaning has no bound), with
 /// the direction in which they are unbounded.
 fn unbounded(key: &str, positive: bool) -> bool {
@@ -174,8 +179,7 @@ fn every_float_field_refuses_nan_and_infinity_naming_the_key() {
     for leaf in all_leaves(&doc).iter().filter(|l| l.value.is_float()) {
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             let text = with(&doc, &leaf.path, Value::Float(bad));
-            let err =
-                parse_err(&text).unwrap_or_else(|| panic!("`{}` = {bad} was accepted", leaf.key()));
+            let err = refused(&text, format_args!("`{}` = {bad}", leaf.key()));
             let msg = err.to_string();
             assert!(
                 matches!(err, ScenarioError::Invalid { .. }),
@@ -243,9 +247,7 @@ fn every_integer_field_refuses_negative_and_overflowing_values_naming_the_key() 
     for leaf in all_leaves(&doc).iter().filter(|l| l.value.is_integer()) {
         let key = leaf.key();
         let text = with(&doc, &leaf.path, Value::Integer(-1));
-        let msg = parse_err(&text)
-            .unwrap_or_else(|| panic!("`{key}` = -1 was accepted"))
-            .to_string();
+        let msg = refused(&text, format_args!("`{key}` = -1")).to_string();
         assert!(
             msg.contains(leaf.field()),
             "`{key}` = -1: the error must name the key:\n{msg}"
@@ -276,7 +278,7 @@ fn every_field_refuses_the_wrong_type_naming_the_key() {
         let key = leaf.key();
         // `name` and `description` are free text: an integer is still wrong.
         let text = with(&doc, &leaf.path, wrong.clone());
-        let err = parse_err(&text).unwrap_or_else(|| panic!("`{key}` = {wrong} was accepted"));
+        let err = refused(&text, format_args!("`{key}` = {wrong}"));
         let msg = err.to_string();
         assert!(matches!(err, ScenarioError::Parse { .. }), "`{key}`: {msg}");
         assert!(
@@ -320,9 +322,7 @@ fn every_unknown_key_is_refused_by_name() {
         };
         table.insert("stifness".into(), Value::Float(1.0));
         let text = toml::to_string(&d).expect("serializes");
-        let msg = parse_err(&text)
-            .unwrap_or_else(|| panic!("unknown key accepted in {t:?}"))
-            .to_string();
+        let msg = refused(&text, format_args!("an unknown key in {t:?}")).to_string();
         assert!(
             msg.contains("unknown field `stifness`"),
             "unknown key in {t:?}: the error must name it:\n{msg}"
@@ -386,9 +386,8 @@ fn every_missing_field_is_refused_by_name_or_takes_its_documented_default() {
     for section in ["initial", "surface", "timing", "trajectory", "controller"] {
         let mut d = doc.clone();
         d.remove(section);
-        let msg = parse_err(&toml::to_string(&d).unwrap())
-            .unwrap_or_else(|| panic!("[{section}] removed was accepted"))
-            .to_string();
+        let text = toml::to_string(&d).unwrap();
+        let msg = refused(&text, format_args!("[{section}] removed")).to_string();
         assert!(msg.contains(&format!("missing field `{section}`")), "{msg}");
     }
 }
@@ -400,9 +399,8 @@ fn several_broken_rules_are_all_reported_at_once() {
     d["arm"]["m1"] = Value::Float(-1.0);
     d["timing"]["substeps"] = Value::Integer(0);
     d["runtime"]["priority"] = Value::Integer(0);
-    let msg = parse_err(&toml::to_string(&d).unwrap())
-        .unwrap()
-        .to_string();
+    let text = toml::to_string(&d).unwrap();
+    let msg = refused(&text, format_args!("three broken rules")).to_string();
     for key in ["`arm.m1`", "`timing.substeps`", "`runtime.priority`"] {
         assert!(msg.contains(key), "missing {key}:\n{msg}");
     }

@@ -48,6 +48,15 @@ fn errors(text: &str) -> Vec<FieldError> {
     }
 }
 
+/// The message of the parse error (a key unknown or missing) `text` gives;
+/// `what` names the case on failure.
+fn parse_error(text: &str, what: &str) -> String {
+    match Scenario::parse(text, "<test>") {
+        Err(ScenarioError::Parse { message, .. }) => message,
+        other => panic!("expected a parse error for {what}, got {other:?}"),
+    }
+}
+
 /// Exactly one broken rule, on `key`, showing `value`, whose rule mentions `rule`.
 fn assert_one(text: &str, key: &str, value: &str, rule: &str) {
     let e = errors(text);
@@ -56,12 +65,12 @@ fn assert_one(text: &str, key: &str, value: &str, rule: &str) {
     assert_eq!(e.key, key, "{e}");
     assert!(
         e.value.contains(value),
-        "value `{}` should show `{value}`",
+        "{key}: value `{}` should show `{value}`",
         e.value
     );
     assert!(
         e.rule.contains(rule),
-        "rule `{}` should say `{rule}`",
+        "{key}: rule `{}` should say `{rule}`",
         e.rule
     );
     let shown = e.to_string();
@@ -105,50 +114,43 @@ fn passive_scenario_file_loads() {
     }
 }
 
+/// One bad `[table] key = value` each: refused with exactly one error,
+/// on `table.key`, showing the value and saying the rule.
 #[test]
-fn negative_mass_is_refused() {
-    assert_one(
-        &with("arm", "m1", "-0.1"),
-        "arm.m1",
-        "-0.1",
-        "must be > 0 kg",
-    );
+fn a_bad_value_is_refused_alone_naming_the_key_the_value_and_the_rule() {
+    for (table, key, value, shown, rule) in [
+        ("arm", "m1", "-0.1", "-0.1", "must be > 0 kg"),
+        ("arm", "p2", "0.5", "0.5", "must be <= arm.l2"),
+        ("arm", "g", "inf", "inf", "finite"),
+        ("surface", "stiffness", "nan", "NaN", "finite"),
+        ("surface", "normal", "[0.0, 0.0]", "[0.0, 0.0]", "non-zero"),
+        (
+            "timing",
+            "period_s",
+            "0.0",
+            "0",
+            "must be between 0.000001 and 1 s",
+        ),
+        ("timing", "substeps", "0", "0", "between 1 and 10000"),
+        ("sensor", "noise_std", "-1.0", "-1", "between 0 and 100"),
+        ("sensor", "range", "0.0", "0", "between 0.001 and 100000"),
+    ] {
+        assert_one(
+            &with(table, key, value),
+            &format!("{table}.{key}"),
+            shown,
+            rule,
+        );
+    }
 }
 
 #[test]
-fn zero_period_is_refused() {
-    assert_one(
-        &with("timing", "period_s", "0.0"),
-        "timing.period_s",
-        "0",
-        "must be between 0.000001 and 1 s",
-    );
-}
-
-#[test]
-fn nan_is_refused() {
-    assert_one(
-        &with("surface", "stiffness", "nan"),
-        "surface.stiffness",
-        "NaN",
-        "finite",
-    );
+fn nan_in_an_array_names_the_element() {
     assert_one(
         &with("initial", "dq", "[0.0, nan]"),
         "initial.dq[1]",
         "NaN",
         "finite",
-    );
-    assert_one(&with("arm", "g", "inf"), "arm.g", "inf", "finite");
-}
-
-#[test]
-fn zero_substeps_is_refused() {
-    assert_one(
-        &with("timing", "substeps", "0"),
-        "timing.substeps",
-        "0",
-        "between 1 and 10000",
     );
 }
 
@@ -196,35 +198,21 @@ fn unknown_key_is_refused_naming_the_key() {
         ("timing", "substep"),
         ("sensor", "sigma"),
     ] {
-        let text = with(table, key, "1.0");
-        match Scenario::parse(&text, "<test>") {
-            Err(ScenarioError::Parse { message, .. }) => {
-                assert!(
-                    message.contains(&format!("unknown field `{key}`")),
-                    "{message}"
-                );
-                assert!(message.contains("expected one of"), "{message}");
-            }
-            other => panic!("expected a parse error for `{table}.{key}`, got {other:?}"),
-        }
+        let message = parse_error(&with(table, key, "1.0"), &format!("`{table}.{key}`"));
+        assert!(
+            message.contains(&format!("unknown field `{key}`")),
+            "{message}"
+        );
+        assert!(message.contains("expected one of"), "{message}");
     }
-    match Scenario::parse(&format!("{BASE}\n[surfaces]\nx = 1\n"), "<test>") {
-        Err(ScenarioError::Parse { message, .. }) => {
-            assert!(message.contains("surfaces"), "{message}")
-        }
-        other => panic!("expected a parse error, got {other:?}"),
-    }
+    let message = parse_error(&format!("{BASE}\n[surfaces]\nx = 1\n"), "[surfaces]");
+    assert!(message.contains("surfaces"), "{message}");
 }
 
 #[test]
 fn missing_required_key_is_refused_naming_it() {
-    let text = BASE.replace("stiffness = 1e4\n", "");
-    match Scenario::parse(&text, "<test>") {
-        Err(ScenarioError::Parse { message, .. }) => {
-            assert!(message.contains("stiffness"), "{message}")
-        }
-        other => panic!("expected a parse error, got {other:?}"),
-    }
+    let message = parse_error(&BASE.replace("stiffness = 1e4\n", ""), "no stiffness");
+    assert!(message.contains("stiffness"), "{message}");
 }
 
 #[test]
@@ -234,26 +222,6 @@ fn singular_inertia_matrix_is_refused() {
     // Point masses with link 1's at the joint: a·b = c², singular at θ2 = 0.
     let text = with("arm", "i1", "0.0").replace("[arm]\n", "[arm]\ni2 = 0.0\np1 = 0.0\n");
     assert_one(&text, "arm.i1", "0", "positive definite");
-}
-
-#[test]
-fn centre_of_mass_off_the_link_is_refused() {
-    assert_one(
-        &with("arm", "p2", "0.5"),
-        "arm.p2",
-        "0.5",
-        "must be <= arm.l2",
-    );
-}
-
-#[test]
-fn zero_normal_is_refused() {
-    assert_one(
-        &with("surface", "normal", "[0.0, 0.0]"),
-        "surface.normal",
-        "[0.0, 0.0]",
-        "non-zero",
-    );
 }
 
 #[test]
@@ -291,29 +259,11 @@ fn disturbance_rules() {
         "11",
         "timing.duration_s",
     );
-    match Scenario::parse(
+    let message = parse_error(
         &d("kind = \"push\"\nvalue = [1.0, 0.0]\nstart_s = 1.0"),
-        "<t>",
-    ) {
-        Err(ScenarioError::Parse { message, .. }) => assert!(message.contains("push"), "{message}"),
-        other => panic!("expected a parse error, got {other:?}"),
-    }
-}
-
-#[test]
-fn sensor_rules() {
-    assert_one(
-        &with("sensor", "noise_std", "-1.0"),
-        "sensor.noise_std",
-        "-1",
-        "between 0 and 100",
+        "kind push",
     );
-    assert_one(
-        &with("sensor", "range", "0.0"),
-        "sensor.range",
-        "0",
-        "between 0.001 and 100000",
-    );
+    assert!(message.contains("push"), "{message}");
 }
 
 #[test]

@@ -29,6 +29,14 @@ fn errors(extra_surface: &str, extra: &str) -> String {
     }
 }
 
+/// The errors of [`errors`] name each of `wanted`.
+fn assert_refused(extra_surface: &str, extra: &str, wanted: &[&str]) {
+    let e = errors(extra_surface, extra);
+    for w in wanted {
+        assert!(e.contains(w), "{e}");
+    }
+}
+
 #[test]
 fn shipped_scenarios_load() {
     for f in [
@@ -55,19 +63,21 @@ fn good_segments_model_and_delay_are_accepted() {
 
 #[test]
 fn segments_out_of_order_or_out_of_range_are_named() {
-    let e = errors(
+    assert_refused(
         "[[surface.segment]]\nfrom = -0.7\nstiffness = 5e4\n[[surface.segment]]\nfrom = -0.75\nstiffness = 2e6\ndamping = -1.0\n",
         "",
+        &[
+            "`surface.segment[1].from`: -0.75",
+            "must be > surface.segment[0].from",
+            "`surface.segment[1].stiffness`: 2000000",
+            "`surface.segment[1].damping`: -1",
+        ],
     );
-    assert!(e.contains("`surface.segment[1].from`: -0.75"), "{e}");
-    assert!(e.contains("must be > surface.segment[0].from"), "{e}");
-    assert!(e.contains("`surface.segment[1].stiffness`: 2000000"), "{e}");
-    assert!(e.contains("`surface.segment[1].damping`: -1"), "{e}");
     let many = "[[surface.segment]]\nfrom = 0.0\nstiffness = 1e4\n".repeat(9);
-    let e = errors(&many, "");
-    assert!(
-        e.contains("`surface.segment`: 9 entries (at most 8 segments)"),
-        "{e}"
+    assert_refused(
+        &many,
+        "",
+        &["`surface.segment`: 9 entries (at most 8 segments)"],
     );
 }
 
@@ -89,31 +99,33 @@ fn a_stiff_segment_needs_its_substeps() {
 
 #[test]
 fn device_delay_beyond_the_limit_is_named() {
-    let e = errors("", "\n[device]\ncommand_delay_periods = 17\n");
-    assert!(
-        e.contains("`device.command_delay_periods`: 17 (must be between 0 and 16 periods)"),
-        "{e}"
+    assert_refused(
+        "",
+        "\n[device]\ncommand_delay_periods = 17\n",
+        &["`device.command_delay_periods`: 17 (must be between 0 and 16 periods)"],
     );
 }
 
 #[test]
 fn a_bad_controller_model_is_named() {
-    let e = errors(
+    assert_refused(
         "",
         "\n[controller.model]\nsurface_normal = [0.0, 0.0]\n[controller.model.arm]\nm1 = -0.2\n",
+        &[
+            "`controller.model.surface_normal`",
+            "`controller.model.arm.m1`: -0.2",
+        ],
     );
-    assert!(e.contains("`controller.model.surface_normal`"), "{e}");
-    assert!(e.contains("`controller.model.arm.m1`: -0.2"), "{e}");
 }
 
 #[test]
 fn a_believed_surface_offset_is_an_unknown_key() {
     // The controller uses no surface offset, so the key does not exist: a
     // file that sets one is told so by name rather than silently ignored.
-    let e = errors("", "\n[controller.model]\nsurface_offset = 0.4\n");
-    assert!(
-        e.contains("unknown field `surface_offset`") && e.contains("surface_normal"),
-        "{e}"
+    assert_refused(
+        "",
+        "\n[controller.model]\nsurface_offset = 0.4\n",
+        &["unknown field `surface_offset`", "surface_normal"],
     );
 }
 
@@ -129,24 +141,13 @@ fn a_time_constant_shorter_than_the_period_is_valid() {
 
 #[test]
 fn bad_stiffness_estimator_keys_are_named() {
-    let e = errors(
+    assert_refused(
         "",
         "\n[controller.stiffness]\nmin = 1e5\nmax = 1e3\nreference_high = 10.0\ntime_constant_s = -1.0\n",
-    );
-    assert!(
-        e.contains(
-            "`controller.stiffness.max`: 1000 (must be >= controller.stiffness.min = 100000)"
-        ),
-        "{e}"
-    );
-    assert!(
-        e.contains(
-            "`controller.stiffness.reference_high`: 10 (must be >= controller.stiffness.reference"
-        ),
-        "{e}"
-    );
-    assert!(
-        e.contains("`controller.stiffness.time_constant_s`: -1"),
-        "{e}"
+        &[
+            "`controller.stiffness.max`: 1000 (must be >= controller.stiffness.min = 100000)",
+            "`controller.stiffness.reference_high`: 10 (must be >= controller.stiffness.reference",
+            "`controller.stiffness.time_constant_s`: -1",
+        ],
     );
 }

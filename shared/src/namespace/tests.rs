@@ -119,12 +119,14 @@ fn an_unsafe_root_is_refused_naming_the_path_and_the_fix() {
     let e = resolve(env(&[(ROOT_ENV, path_str(&root))]), euid()).unwrap_err();
     let msg = e.to_string();
     assert!(matches!(e, NamespaceError::Unsafe { .. }), "{msg}");
-    assert!(msg.contains(&format!("`{}/`", root.display())), "{msg}");
-    assert!(msg.contains("mode 0777"), "{msg}");
-    assert!(
-        msg.contains("; set FNNPID_IOX2_ROOT to a directory of yours"),
-        "{msg}"
-    );
+    let path = format!("`{}/`", root.display());
+    for says in [
+        path.as_str(),
+        "mode 0777",
+        "; set FNNPID_IOX2_ROOT to a directory of yours",
+    ] {
+        assert!(msg.contains(says), "{msg}");
+    }
 }
 
 #[test]
