@@ -24,6 +24,16 @@ fn grid() -> Vec<Vector2<f64>> {
     v
 }
 
+/// The gradient of `f` at `x` by central differences of step `h`.
+fn gradient(f: impl Fn([f64; 2]) -> f64, x: [f64; 2], h: f64) -> Vector2<f64> {
+    Vector2::from([0, 1].map(|c| {
+        let (mut xp, mut xm) = (x, x);
+        xp[c] += h;
+        xm[c] -= h;
+        (f(xp) - f(xm)) / (2.0 * h)
+    }))
+}
+
 /// Kinetic energy written from scratch: centre-of-mass velocities by hand
 /// (θ1 from +x, θ2 relative), translational plus rotational terms.
 fn kinetic_energy_independent(p: &ArmParams, q: [f64; 2], dq: [f64; 2]) -> f64 {
@@ -77,21 +87,10 @@ fn mass_matrix_equals_hessian_of_independent_kinetic_energy() {
     for q in grid() {
         let qq = [q.x, q.y];
         let ke = |d: [f64; 2]| kinetic_energy_independent(&p, qq, d);
-        let mut hess = Matrix2::zeros();
-        for i in 0..2 {
-            for j in 0..2 {
-                let mut e = [[0.0; 2]; 4];
-                e[0][i] += h;
-                e[0][j] += h;
-                e[1][i] += h;
-                e[1][j] -= h;
-                e[2][i] -= h;
-                e[2][j] += h;
-                e[3][i] -= h;
-                e[3][j] -= h;
-                hess[(i, j)] = (ke(e[0]) - ke(e[1]) - ke(e[2]) + ke(e[3])) / (4.0 * h * h);
-            }
-        }
+        // Row i: the gradient of ∂T/∂q̇_i (at q̇ = 0; any q̇ would do).
+        let row = |i: usize| gradient(|d| gradient(ke, d, h)[i], [0.0; 2], h);
+        let (r0, r1) = (row(0), row(1));
+        let hess = Matrix2::new(r0[0], r0[1], r1[0], r1[1]);
         let err = (hess - a.mass(&q)).abs().max();
         assert!(err < 1e-9, "Hessian differs from M by {err:e} at {q:?}");
         // And the energies themselves agree.
@@ -147,14 +146,9 @@ fn gravity_is_gradient_of_independent_potential_energy() {
     let a = arm();
     let h = 1e-6;
     for q in grid() {
+        let g = gradient(|q| potential_energy_independent(&p, q), [q.x, q.y], h);
         for c in 0..2 {
-            let mut qp = [q.x, q.y];
-            let mut qm = qp;
-            qp[c] += h;
-            qm[c] -= h;
-            let g = (potential_energy_independent(&p, qp) - potential_energy_independent(&p, qm))
-                / (2.0 * h);
-            assert!((g - a.gravity(&q)[c]).abs() < 1e-8, "G[{c}] at {q:?}");
+            assert!((g[c] - a.gravity(&q)[c]).abs() < 1e-8, "G[{c}] at {q:?}");
         }
         let d = a.potential_energy(&q) - potential_energy_independent(&p, [q.x, q.y]);
         assert!(d.abs() < 1e-14);
@@ -179,26 +173,12 @@ fn coriolis_satisfies_lagrange_equations() {
         // ∂L/∂q̇ by central differences, at time t.
         let dl_ddq = |t: f64| {
             let (q, dq) = at(t);
-            let mut g = [0.0; 2];
-            for c in 0..2 {
-                let mut dp = [dq.x, dq.y];
-                let mut dm = dp;
-                dp[c] += h;
-                dm[c] -= h;
-                g[c] = (lag([q.x, q.y], dp) - lag([q.x, q.y], dm)) / (2.0 * h);
-            }
-            Vector2::from(g)
+            gradient(|dq| lag([q.x, q.y], dq), [dq.x, dq.y], h)
         };
         let ddt = (dl_ddq(h) - dl_ddq(-h)) / (2.0 * h);
-        let mut dl_dq = [0.0; 2];
-        for c in 0..2 {
-            let mut qp = [q0.x, q0.y];
-            let mut qm = qp;
-            qp[c] += h;
-            qm[c] -= h;
-            dl_dq[c] = (lag(qp, [dq0.x, dq0.y]) - lag(qm, [dq0.x, dq0.y])) / (2.0 * h);
-        }
-        let tau_lagrange = ddt - Vector2::from(dl_dq);
+        // ∂L/∂q at t = 0.
+        let dl_dq = gradient(|q| lag(q, [dq0.x, dq0.y]), [q0.x, q0.y], h);
+        let tau_lagrange = ddt - dl_dq;
         let tau_model = a.mass(&q0) * ddq0 + a.coriolis(&q0, &dq0) + a.gravity(&q0);
         let err = (tau_lagrange - tau_model).abs().max();
         assert!(err < 1e-4, "Lagrange residual {err:e} at {q0:?}");

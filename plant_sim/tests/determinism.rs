@@ -33,6 +33,13 @@ fn history(s: &shared::Scenario) -> Vec<Vec<u64>> {
     out
 }
 
+/// A plant with its tip at rest on the surface y = −0.5 of stiffness 1e4
+/// N/m: `surface` adds keys to that table, `extra` whole sections.
+fn on_the_surface(surface: &str, extra: &str) -> Plant {
+    let table = format!("normal = [0.0, 1.0]\noffset = -0.5\nstiffness = 1e4{surface}");
+    Plant::new(&scenario(common::on_surface(), &table, extra))
+}
+
 fn bits(s: &PlantSample) -> Vec<u64> {
     let mut v = vec![
         s.tick,
@@ -59,11 +66,7 @@ fn same_seed_gives_identical_history_bit_for_bit() {
     let mut plant = Plant::new(&s);
     let mut touched = 0;
     for _ in 0..1000 {
-        plant.step(
-            plant.dynamics().arm.gravity(&plant.state().q)
-                + plant.dynamics().arm.jacobian(&plant.state().q).transpose()
-                    * Vector2::new(0.0, -8.0),
-        );
+        common::press(&mut plant, Vector2::new(0.0, -8.0));
         touched += usize::from(plant.sample().penetration > 0.0);
     }
     assert!(touched > 900, "in contact for only {touched} ticks");
@@ -109,12 +112,7 @@ fn noise_is_drawn_once_per_sample_and_has_the_configured_spread() {
 
 #[test]
 fn noiseless_reading_equals_true_contact_force() {
-    let s = scenario(
-        common::on_surface(),
-        "normal = [0.0, 1.0]\noffset = -0.5\nstiffness = 1e4",
-        "",
-    );
-    let mut plant = Plant::new(&s);
+    let mut plant = on_the_surface("", "");
     for _ in 0..200 {
         common::press(&mut plant, Vector2::new(0.0, -5.0));
         let smp = plant.sample();
@@ -126,15 +124,8 @@ fn noiseless_reading_equals_true_contact_force() {
 
 #[test]
 fn reading_is_clipped_to_the_sensor_range() {
-    let s = scenario(
-        common::on_surface(),
-        "normal = [0.0, 1.0]\noffset = -0.5\nstiffness = 1e4\ndamping = 30.0",
-        "[sensor]\nrange = 5.0",
-    );
-    let mut plant = Plant::new(&s);
-    for _ in 0..3000 {
-        common::press(&mut plant, Vector2::new(0.0, -8.0));
-    }
+    let mut plant = on_the_surface("\ndamping = 30.0", "[sensor]\nrange = 5.0");
+    common::press_for(&mut plant, Vector2::new(0.0, -8.0), 3000);
     let smp = plant.sample();
     assert!(smp.force_clipped);
     assert_eq!(smp.f_n, 5.0);

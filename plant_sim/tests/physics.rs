@@ -79,9 +79,7 @@ fn static_contact_force_and_penetration() {
     );
     let mut plant = Plant::new(&s);
     assert!(plant.sample().penetration.abs() < 1e-12);
-    for _ in 0..10_000 {
-        common::press(&mut plant, f);
-    }
+    common::press_for(&mut plant, f, 10_000);
     let smp = plant.sample();
     assert!(
         (smp.f_n - f.norm()).abs() < 1e-6,

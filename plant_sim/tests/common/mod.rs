@@ -54,3 +54,10 @@ pub fn press(plant: &mut Plant, f: Vector2<f64>) {
     let q = plant.state().q;
     plant.step(arm.gravity(&q) + arm.jacobian(&q).transpose() * f);
 }
+
+/// [`press`] for `periods` periods in a row.
+pub fn press_for(plant: &mut Plant, f: Vector2<f64>, periods: u32) {
+    for _ in 0..periods {
+        press(plant, f);
+    }
+}
