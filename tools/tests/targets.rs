@@ -18,21 +18,31 @@ fn metrics(s: &Scenario, kind: ControllerKind) -> Metrics {
     Metrics::compute(&recs, s)
 }
 
+/// Each (name, value, bound, unit) of `targets` is met: the value is there
+/// (a missing one counts as infinite) and at most the bound.
+fn check_targets(m: &Metrics, file: &str, targets: &[(&str, Option<f64>, f64, &str)]) {
+    for &(name, value, bound, unit) in targets {
+        let v = value.unwrap_or(f64::INFINITY);
+        assert!(
+            v <= bound,
+            "{file}: {name} {v} {unit} > {bound} {unit}: {m:?}"
+        );
+    }
+}
+
+/// The paper's steady-state targets: force settling, force and tracking
+/// errors.
 fn check_steady_targets(m: &Metrics, file: &str) {
-    let settle = m.force_settling_s.unwrap_or(f64::INFINITY);
-    assert!(
-        settle <= 1.5,
-        "{file}: force settling {settle} s > 1.5 s: {m:?}"
+    check_targets(
+        m,
+        file,
+        &[
+            ("force settling", m.force_settling_s, 1.5, "s"),
+            ("max force error", m.force_max_err_n, 0.22, "N"),
+            ("tangential error", m.track_tan_max_err_mm, 0.03, "mm"),
+            ("normal error", m.track_norm_max_err_mm, 0.03, "mm"),
+        ],
     );
-    let f = m.force_max_err_n.unwrap_or(f64::INFINITY);
-    assert!(f <= 0.22, "{file}: max force error {f} N > 0.22 N: {m:?}");
-    let t = m.track_tan_max_err_mm.unwrap_or(f64::INFINITY);
-    assert!(
-        t <= 0.03,
-        "{file}: tangential error {t} mm > 0.03 mm: {m:?}"
-    );
-    let n = m.track_norm_max_err_mm.unwrap_or(f64::INFINITY);
-    assert!(n <= 0.03, "{file}: normal error {n} mm > 0.03 mm: {m:?}");
 }
 
 #[test]
@@ -94,10 +104,14 @@ fn fnn_pid_reconverges_after_the_step_disturbance() {
     assert_eq!(s.disturbances[0].start_s, 5.0);
     let fnn = fnn_pid_beating_pid(&s, "paper-disturbance.toml");
     check_steady_targets(&fnn, "paper-disturbance.toml");
-    let rx = fnn.reconv_x_s.unwrap_or(f64::INFINITY);
-    let ry = fnn.reconv_y_s.unwrap_or(f64::INFINITY);
-    assert!(rx <= 0.85, "x re-convergence {rx} s > 0.85 s");
-    assert!(ry <= 0.25, "y re-convergence {ry} s > 0.25 s");
+    check_targets(
+        &fnn,
+        "paper-disturbance.toml",
+        &[
+            ("x re-convergence", fnn.reconv_x_s, 0.85, "s"),
+            ("y re-convergence", fnn.reconv_y_s, 0.25, "s"),
+        ],
+    );
     assert!(
         fnn.reconv_force_s.is_some(),
         "force must re-converge: {fnn:?}"

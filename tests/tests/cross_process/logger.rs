@@ -1,9 +1,11 @@
 //! The logger accounts for every tick, also when it falls behind; the three
 //! binaries run alone (as a user would start them in three terminals).
 
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use test_support::{assert_nothing_left, json, logged_run, succeeded, TestEnv};
+use shared::scenario::ScenarioSpec;
+use test_support::{assert_nothing_left, json, logged_run, succeeded, ChildGuard, TestEnv};
 
 use crate::check_accounting;
 
@@ -44,14 +46,40 @@ fn stalled_logger_writes_gaps_and_accounts_for_every_tick() {
     assert_nothing_left(&env.prefix);
 }
 
-#[test]
-fn standalone_logger_ends_by_itself_after_a_controller_safe_stop() {
-    // Long enough that the loop is still running when the plant goes; a
-    // short lockstep timeout so the controller gives up quickly.
-    let (env, scenario, ticks) = TestEnv::with_scenario("safestop", |s| {
+/// A [`TestEnv`] (`name`) whose run lasts long enough (600 s) that the loop
+/// is still running when the test ends it, with a short lockstep timeout
+/// (300 ms) so that a side gives up on its peer quickly; `edit` changes the
+/// scenario further.
+fn long_run(name: &str, edit: impl FnOnce(&mut ScenarioSpec)) -> (TestEnv, PathBuf, u64) {
+    TestEnv::with_scenario(name, |s| {
         s.timing.duration_s = 600.0;
         s.runtime.lockstep_timeout_ms = 300;
-    });
+        edit(s);
+    })
+}
+
+/// Nobody signals the `logger` of run folder `dir` (`ticks` ticks): it must
+/// notice the end by itself, say `says` and `(end: END)`, account for every
+/// tick and write `end` in `log.json`. Returns (logged, lost, `log.json`).
+fn ends_by_itself(
+    logger: ChildGuard,
+    dir: &Path,
+    ticks: u64,
+    says: &str,
+    end: &str,
+) -> (u64, u64, serde_json::Value) {
+    let stdout = succeeded("logger", &logger.wait_output(Duration::from_secs(30)));
+    assert!(stdout.contains(says), "{stdout}");
+    assert!(stdout.contains(&format!("(end: {end})")), "{stdout}");
+    let (logged, lost) = check_accounting(dir, ticks);
+    let log = json(&dir.join("log.json"));
+    assert_eq!(log["end"], end, "{log}");
+    (logged, lost, log)
+}
+
+#[test]
+fn standalone_logger_ends_by_itself_after_a_controller_safe_stop() {
+    let (env, scenario, ticks) = long_run("safestop", |_| {});
     let dir = env.path("run");
     let (logger, plant, controller) = logged_run(&env, &scenario, &dir, "lockstep");
     std::thread::sleep(Duration::from_millis(800));
@@ -60,15 +88,9 @@ fn standalone_logger_ends_by_itself_after_a_controller_safe_stop() {
     plant.terminate(Duration::from_secs(20));
     let (c, c_err) = controller.wait_status(Duration::from_secs(30));
     assert_eq!(c.code(), Some(1), "the controller gives up:\n{c_err}");
-    // Nobody signals the logger: it must notice the safe stop and end.
-    let stdout = succeeded("logger", &logger.wait_output(Duration::from_secs(30)));
-    assert!(stdout.contains("safe-stopped after tick"), "{stdout}");
-    assert!(stdout.contains("(end: safe-stop)"), "{stdout}");
-
-    let (logged, lost) = check_accounting(&dir, ticks);
+    let (logged, lost, log) =
+        ends_by_itself(logger, &dir, ticks, "safe-stopped after tick", "safe-stop");
     assert!(logged > 0 && logged < ticks, "logged {logged}");
-    let log = json(&dir.join("log.json"));
-    assert_eq!(log["end"], "safe-stop", "{log}");
     // The safe stop repeats the controller's last tick.
     let stop_tick = log["safe_stop_tick"].as_u64().expect("safe_stop_tick");
     assert!(
@@ -93,9 +115,7 @@ fn standalone_logger_ends_by_itself_after_a_controller_safe_stop() {
 fn standalone_logger_ends_by_itself_after_the_controller_is_killed() {
     // A killed controller sends no safe stop: the logger goes by silence
     // (`lockstep_timeout_ms` + 1 s = 1.3 s here).
-    let (env, scenario, ticks) = TestEnv::with_scenario("ctrlkill", |s| {
-        s.timing.duration_s = 600.0;
-        s.runtime.lockstep_timeout_ms = 300;
+    let (env, scenario, ticks) = long_run("ctrlkill", |s| {
         s.runtime.max_consecutive_misses = Some(0);
     });
     let dir = env.path("run");
@@ -103,14 +123,14 @@ fn standalone_logger_ends_by_itself_after_the_controller_is_killed() {
     std::thread::sleep(Duration::from_millis(1000));
     controller.signal(libc::SIGKILL);
     drop(controller);
-    // Nobody signals the logger: it must notice the silence and end.
-    let stdout = succeeded("logger", &logger.wait_output(Duration::from_secs(30)));
-    assert!(stdout.contains("the controller is gone"), "{stdout}");
-    assert!(stdout.contains("(end: controller-gone)"), "{stdout}");
-    let (logged, lost) = check_accounting(&dir, ticks);
+    let (logged, lost, _) = ends_by_itself(
+        logger,
+        &dir,
+        ticks,
+        "the controller is gone",
+        "controller-gone",
+    );
     assert!(logged > 0 && lost > 0, "logged {logged} lost {lost}");
-    let log = json(&dir.join("log.json"));
-    assert_eq!(log["end"], "controller-gone", "{log}");
     // The plant goes safe and runs on until told to stop.
     plant.terminate(Duration::from_secs(20));
     assert_nothing_left(&env.prefix);

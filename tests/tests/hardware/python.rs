@@ -57,40 +57,23 @@ for t in (c.PlantState, c.JointCommand, c.Telemetry):
     print(t.type_name(), ctypes.sizeof(t), ctypes.alignment(t), fields)
 "#;
     let stdout = check_success("python layout probe", &contract_probe(script, &[]));
-    // SAFETY: `type_name` is unsafe only because an impl could lie; these are derived.
-    let names = unsafe {
-        use iceoryx2::prelude::ZeroCopySend;
-        [
-            <PlantState as ZeroCopySend>::type_name(),
-            <JointCommand as ZeroCopySend>::type_name(),
-            <Telemetry as ZeroCopySend>::type_name(),
-        ]
-    };
+    // What the probe prints of a type: its iceoryx2 type name, size,
+    // alignment and `field@offset` for each field, in declaration order.
+    macro_rules! layout {
+        ($t:ident: $($field:ident),+) => {{
+            // SAFETY: `type_name` is unsafe only because an impl could lie; these are derived.
+            let name = unsafe { <$t as iceoryx2::prelude::ZeroCopySend>::type_name() };
+            let fields = [$(format!("{}@{}", stringify!($field), offset_of!($t, $field))),+];
+            format!("{name} {} {} {}", size_of::<$t>(), align_of::<$t>(), fields.join(","))
+        }};
+    }
     let expected = [
-        format!(
-            "{} {} {} tick@{},stamp_ns@{},t@{},q@{},dq@{},ee@{},ee_vel@{},force@{},f_n@{},penetration@{},flags@{},reserved@{}",
-            names[0], size_of::<PlantState>(), align_of::<PlantState>(),
-            offset_of!(PlantState, tick), offset_of!(PlantState, stamp_ns), offset_of!(PlantState, t),
-            offset_of!(PlantState, q), offset_of!(PlantState, dq), offset_of!(PlantState, ee),
-            offset_of!(PlantState, ee_vel), offset_of!(PlantState, force), offset_of!(PlantState, f_n),
-            offset_of!(PlantState, penetration), offset_of!(PlantState, flags), offset_of!(PlantState, reserved)
-        ),
-        format!(
-            "{} {} {} tick@{},stamp_ns@{},tau@{},state_stamp_ns@{},flags@{},reserved@{}",
-            names[1], size_of::<JointCommand>(), align_of::<JointCommand>(),
-            offset_of!(JointCommand, tick), offset_of!(JointCommand, stamp_ns), offset_of!(JointCommand, tau),
-            offset_of!(JointCommand, state_stamp_ns), offset_of!(JointCommand, flags), offset_of!(JointCommand, reserved)
-        ),
-        format!(
-            "{} {} {} tick@{},state_tick@{},t@{},x_ref@{},x_cmd@{},f_ref@{},gains_position@{},gains_force@{},tau@{},lateness_ns@{},compute_ns@{},cycle_ns@{},state_age_ns@{},misses@{},stale@{},rejected@{},consecutive_misses@{},flags@{}",
-            names[2], size_of::<Telemetry>(), align_of::<Telemetry>(),
-            offset_of!(Telemetry, tick), offset_of!(Telemetry, state_tick), offset_of!(Telemetry, t),
-            offset_of!(Telemetry, x_ref), offset_of!(Telemetry, x_cmd), offset_of!(Telemetry, f_ref),
-            offset_of!(Telemetry, gains_position), offset_of!(Telemetry, gains_force), offset_of!(Telemetry, tau),
-            offset_of!(Telemetry, lateness_ns), offset_of!(Telemetry, compute_ns), offset_of!(Telemetry, cycle_ns),
-            offset_of!(Telemetry, state_age_ns), offset_of!(Telemetry, misses), offset_of!(Telemetry, stale),
-            offset_of!(Telemetry, rejected), offset_of!(Telemetry, consecutive_misses), offset_of!(Telemetry, flags)
-        ),
+        layout!(PlantState: tick, stamp_ns, t, q, dq, ee, ee_vel, force, f_n, penetration,
+            flags, reserved),
+        layout!(JointCommand: tick, stamp_ns, tau, state_stamp_ns, flags, reserved),
+        layout!(Telemetry: tick, state_tick, t, x_ref, x_cmd, f_ref, gains_position, gains_force, tau,
+            lateness_ns, compute_ns, cycle_ns, state_age_ns, misses, stale, rejected,
+            consecutive_misses, flags),
     ];
     let got: Vec<&str> = stdout.lines().collect();
     assert_eq!(

@@ -27,9 +27,27 @@ fn tel(tick: u64) -> Telemetry {
     }
 }
 
+/// Feeds each of `ticks` to `log` as the loop publishes it: state, command,
+/// telemetry.
+fn feed(log: &mut Logger, ticks: impl IntoIterator<Item = u64>) {
+    for k in ticks {
+        log.on_state(&state(k)).unwrap();
+        log.on_command(&cmd(k)).unwrap();
+        log.on_telemetry(&tel(k)).unwrap();
+    }
+}
+
 fn rows(dir: &Path) -> Vec<String> {
     let text = std::fs::read_to_string(dir.join("ticks.csv")).unwrap_or_default();
     text.lines().skip(1).map(str::to_string).collect()
+}
+
+fn gaps_csv(dir: &Path) -> String {
+    std::fs::read_to_string(dir.join("gaps.csv")).unwrap()
+}
+
+fn log_json(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("log.json")).unwrap()).unwrap()
 }
 
 #[test]
@@ -54,19 +72,17 @@ fn complete_run_logs_every_tick_in_order() {
         assert!(line.starts_with(&format!("{k},")), "row {k}: {line}");
         assert!(!line.contains("NaN"), "row {k}: {line}");
     }
-    let gaps = std::fs::read_to_string(dir.path().join("gaps.csv")).unwrap();
-    assert_eq!(gaps, "first_tick,last_tick,count\n");
+    assert_eq!(gaps_csv(dir.path()), "first_tick,last_tick,count\n");
 }
 
 #[test]
 fn lost_telemetry_is_written_as_gaps_and_accounts_for_every_tick() {
     let dir = tempfile::tempdir().unwrap();
     let mut log = Logger::create(dir.path(), 100).unwrap();
-    for k in (3..100).filter(|k| !(40..45).contains(k) && *k != 70) {
-        log.on_state(&state(k)).unwrap();
-        log.on_command(&cmd(k)).unwrap();
-        log.on_telemetry(&tel(k)).unwrap();
-    }
+    feed(
+        &mut log,
+        (3..100).filter(|k| !(40..45).contains(k) && *k != 70),
+    );
     let s = log.finish(EndReason::LastTick).unwrap();
     assert_eq!(s.ticks_logged + s.ticks_lost, 100);
     assert_eq!(s.ticks_lost, 3 + 5 + 1);
@@ -77,9 +93,8 @@ fn lost_telemetry_is_written_as_gaps_and_accounts_for_every_tick() {
         .map(|g| (g.first_tick, g.last_tick, g.count))
         .collect();
     assert_eq!(got, want);
-    let gaps = std::fs::read_to_string(dir.path().join("gaps.csv")).unwrap();
     assert_eq!(
-        gaps,
+        gaps_csv(dir.path()),
         "first_tick,last_tick,count\n0,2,3\n40,44,5\n70,70,1\n"
     );
     assert_eq!(rows(dir.path()).len() as u64, s.ticks_logged);
@@ -89,11 +104,7 @@ fn lost_telemetry_is_written_as_gaps_and_accounts_for_every_tick() {
 fn stopped_early_counts_the_unseen_tail_as_a_gap() {
     let dir = tempfile::tempdir().unwrap();
     let mut log = Logger::create(dir.path(), 10).unwrap();
-    for k in 0..4 {
-        log.on_state(&state(k)).unwrap();
-        log.on_command(&cmd(k)).unwrap();
-        log.on_telemetry(&tel(k)).unwrap();
-    }
+    feed(&mut log, 0..4);
     assert!(!log.saw_last_tick());
     let s = log.finish(EndReason::Signal).unwrap();
     assert_eq!((s.ticks_logged, s.ticks_lost), (4, 6));
@@ -105,9 +116,7 @@ fn stopped_early_counts_the_unseen_tail_as_a_gap() {
             count: 6
         }]
     );
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("log.json")).unwrap())
-            .unwrap();
+    let json = log_json(dir.path());
     assert_eq!(json["ticks_logged"], 4);
     assert_eq!(json["ticks_lost"], 6);
     assert_eq!(json["end"], "signal");
@@ -142,11 +151,7 @@ fn a_row_waits_for_its_state_and_is_written_incomplete_once_it_is_lost() {
 fn repeated_and_out_of_range_ticks_are_ignored_and_counted() {
     let dir = tempfile::tempdir().unwrap();
     let mut log = Logger::create(dir.path(), 3).unwrap();
-    for k in [0, 1, 1, 0, 2, 7] {
-        log.on_state(&state(k)).unwrap();
-        log.on_command(&cmd(k)).unwrap();
-        log.on_telemetry(&tel(k)).unwrap();
-    }
+    feed(&mut log, [0, 1, 1, 0, 2, 7]);
     let s = log.finish(EndReason::LastTick).unwrap();
     assert_eq!((s.ticks_logged, s.ticks_lost), (3, 0));
     assert_eq!(s.out_of_order, 2);
@@ -157,10 +162,8 @@ fn safe_stop_is_noted_and_ends_with_the_unrun_ticks_as_one_gap() {
     let dir = tempfile::tempdir().unwrap();
     let mut log = Logger::create(dir.path(), 100).unwrap();
     for k in 0..30 {
-        log.on_state(&state(k)).unwrap();
-        log.on_command(&cmd(k)).unwrap();
-        assert_eq!(log.safe_stop_tick(), None);
-        log.on_telemetry(&tel(k)).unwrap();
+        feed(&mut log, [k]);
+        assert_eq!(log.safe_stop_tick(), None, "tick {k}");
     }
     // The controller gives up after tick 29: its safe command repeats that tick.
     let last = JointCommand {
@@ -183,14 +186,12 @@ fn safe_stop_is_noted_and_ends_with_the_unrun_ticks_as_one_gap() {
             count: 70
         }]
     );
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("log.json")).unwrap())
-            .unwrap();
+    let json = log_json(dir.path());
     assert_eq!(json["end"], "safe-stop");
     assert_eq!(json["safe_stop_tick"], 29);
     assert_eq!(rows(dir.path()).len(), 30);
     assert_eq!(
-        std::fs::read_to_string(dir.path().join("gaps.csv")).unwrap(),
+        gaps_csv(dir.path()),
         "first_tick,last_tick,count\n30,99,70\n"
     );
 }

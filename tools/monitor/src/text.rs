@@ -275,25 +275,36 @@ pub fn table(head: &[&str], rows: &[Vec<String>]) -> String {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     fn view() -> View {
         crate::model::fixture(1500, 9.87654)
+    }
+
+    /// The screen of run `prefix` read from iceoryx2, in `status`, no other
+    /// runs, no error (for this module's tests and the ui's).
+    pub(crate) fn screen<'a>(
+        prefix: &'a str,
+        status: FeedStatus,
+        view: &'a View,
+        info: &'a RunInfo,
+    ) -> Screen<'a> {
+        Screen {
+            prefix,
+            source: format!("iceoryx2 prefix {prefix}"),
+            status,
+            view,
+            info,
+            others: &[],
+            error: None,
+        }
     }
 
     #[test]
     fn the_plain_snapshot_names_everything_and_says_what_is_unknown() {
         let v = view();
         let info = RunInfo::default();
-        let s = Screen {
-            prefix: "run-1",
-            source: "iceoryx2 prefix run-1".to_string(),
-            status: FeedStatus::Live,
-            view: &v,
-            info: &info,
-            others: &[],
-            error: None,
-        };
+        let s = screen("run-1", FeedStatus::Live, &v, &info);
         let text = s.plain();
         for want in [
             "prefix run-1  LIVE  mode unknown  law unknown",
@@ -323,13 +334,9 @@ mod tests {
         let info = RunInfo::default();
         let others = ["a".to_string(), "b".to_string()];
         let s = Screen {
-            prefix: "nope",
             source: String::new(),
-            status: FeedStatus::Waiting,
-            view: &v,
-            info: &info,
             others: &others,
-            error: None,
+            ..screen("nope", FeedStatus::Waiting, &v, &info)
         };
         assert_eq!(
             s.status_line(),

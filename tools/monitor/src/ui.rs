@@ -177,6 +177,7 @@ pub fn draw_runs(f: &mut Frame, rows: &[RunRow], selected: usize, note: &str) {
 mod tests {
     use super::*;
     use crate::procs::RunInfo;
+    use crate::text::tests::screen;
     use ratatui::backend::TestBackend;
     use ratatui::Terminal;
 
@@ -196,15 +197,7 @@ mod tests {
     fn the_run_view_draws_in_a_small_terminal_without_a_tty() {
         let v = crate::model::fixture(300, 5.0);
         let info = RunInfo::default();
-        let s = Screen {
-            prefix: "p-1",
-            source: "iceoryx2 prefix p-1".to_string(),
-            status: FeedStatus::Ended,
-            view: &v,
-            info: &info,
-            others: &[],
-            error: None,
-        };
+        let s = screen("p-1", FeedStatus::Ended, &v, &info);
         for (w, h) in [(120, 40), (60, 16), (20, 5)] {
             let mut t = Terminal::new(TestBackend::new(w, h)).expect("terminal");
             t.draw(|f| draw(f, &s)).expect("draw");
