@@ -11,9 +11,9 @@ use std::time::{Duration, Instant};
 use nalgebra::Vector2;
 use plant_sim::Plant;
 use shared::msg::{state_flags, JointCommand, PlantState};
-use shared::services::{self, LOOP_BUFFER};
+use shared::services::LOOP_BUFFER;
 use shared::Scenario;
-use test_support::{succeeded, ChildGuard, TestEnv};
+use test_support::{succeeded, ChildGuard, LoopPeer, TestEnv};
 
 /// passive.toml with `duration_s` and extra `[runtime]` lines.
 fn scenario(dir: &Path, duration: f64, runtime: &str) -> (PathBuf, Scenario) {
@@ -57,12 +57,8 @@ fn lockstep_states_equal_the_in_process_plant() {
     let prefix = env.prefix.clone();
 
     // The controller side, in handshake order: state subscriber, command publisher last.
-    let node = services::node("test-ctrl").unwrap();
-    let buf = sc.runtime.logger_buffer;
-    let state_s = services::open::<PlantState>(&node, &prefix, buf).unwrap();
-    let cmd_s = services::open::<JointCommand>(&node, &prefix, buf).unwrap();
-    let sub = services::subscriber(&state_s, &prefix, LOOP_BUFFER).unwrap();
-    let publ = services::publisher(&cmd_s, &prefix).unwrap();
+    let peer = LoopPeer::open("test-ctrl", &prefix, sc.runtime.logger_buffer);
+    let (sub, publ) = peer.controller_side(LOOP_BUFFER);
 
     let mut reference = Plant::new(&sc);
     for k in 0..sc.ticks() {
@@ -105,12 +101,8 @@ fn realtime_plant_goes_safe_without_commands_and_ends() {
     let runtime = "command_timeout_ticks = 5\nlock_memory = false\n";
     let (env, sc, child) = start_plant("psafe", 0.2, runtime, "realtime");
     let prefix = env.prefix.clone();
-    let node = services::node("test-silent").unwrap();
-    let buf = sc.runtime.logger_buffer_for(false);
-    let state_s = services::open::<PlantState>(&node, &prefix, buf).unwrap();
-    let cmd_s = services::open::<JointCommand>(&node, &prefix, buf).unwrap();
-    let sub = services::subscriber(&state_s, &prefix, 1024).unwrap();
-    let _silent = services::publisher(&cmd_s, &prefix).unwrap();
+    let peer = LoopPeer::open("test-silent", &prefix, sc.runtime.logger_buffer_for(false));
+    let (sub, _silent) = peer.controller_side(1024);
 
     let mut states = Vec::new();
     let t0 = Instant::now();

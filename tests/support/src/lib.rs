@@ -22,6 +22,8 @@
 //!   failure under CI, a "skipped: why" line on a developer's machine;
 //! * [`read_only_bind`]: a command run where a path is read-only, even to
 //!   root (a private mount namespace);
+//! * [`LoopPeer`]: the plant or the controller played by the test, its
+//!   services and ports opened in that side's handshake order;
 //! * [`scenario`]: a minimal valid scenario's text to build test scenarios on.
 //!
 //! The binaries of the other workspace packages are not exposed to this crate
@@ -32,10 +34,12 @@
 pub mod scenario;
 
 mod checks;
+mod peer;
 mod prereq;
 mod procfs;
 
 pub use checks::{exited_with, shown, succeeded};
+pub use peer::LoopPeer;
 pub use prereq::{
     can_unshare_mounts, is_root, missing_prerequisite, prerequisite, read_only_bind, under_ci,
 };

@@ -10,11 +10,13 @@ use std::time::{Duration, Instant};
 
 use nalgebra::Vector2;
 use plant_sim::Plant;
-use shared::msg::{command_flags, JointCommand, PlantState, Telemetry};
+use shared::msg::{command_flags, JointCommand, Telemetry};
 use shared::process::now_ns;
-use shared::services::{self, Factory, LOOP_BUFFER};
+use shared::services::{self, Factory};
 use shared::Scenario;
-use test_support::{bin, exited_with, json, process, succeeded, wait_until, ChildGuard, TestEnv};
+use test_support::{
+    bin, exited_with, json, process, succeeded, wait_until, ChildGuard, LoopPeer, TestEnv,
+};
 
 const TICKS: u64 = 1200;
 
@@ -68,15 +70,11 @@ fn lockstep_loop_closes_and_equals_the_in_process_loop() {
     let (path, sc) = scenario(&dir);
 
     // The plant side, as plant_sim does it: command subscriber, state publisher.
-    let node = services::node("test-plant").unwrap();
-    let buf = sc.runtime.logger_buffer;
-    let state_s = services::open::<PlantState>(&node, &prefix, buf).unwrap();
-    let cmd_s = services::open::<JointCommand>(&node, &prefix, buf).unwrap();
-    let cmd_sub = services::subscriber(&cmd_s, &prefix, LOOP_BUFFER).unwrap();
-    let state_pub = services::publisher(&state_s, &prefix).unwrap();
+    let peer = LoopPeer::open("test-plant", &prefix, sc.runtime.logger_buffer);
+    let (cmd_sub, state_pub) = peer.plant_side();
 
     let child = spawn_controller(&path, &prefix, &dir, "lockstep");
-    wait_for_controller(&cmd_s);
+    wait_for_controller(&peer.commands);
 
     // A second controller on the same prefix is refused.
     let second = spawn_controller(&path, &prefix, &dir.join("second"), "lockstep")
@@ -204,17 +202,13 @@ fn realtime_run_has_telemetry_for_every_tick() {
         + "\n[runtime]\nmax_consecutive_misses = 0\nlock_memory = false\n";
     std::fs::write(&path, text).unwrap();
 
-    let node = services::node("test-rt-plant").unwrap();
     let buf = sc.runtime.logger_buffer_for(false);
-    let state_s = services::open::<PlantState>(&node, &prefix, buf).unwrap();
-    let cmd_s = services::open::<JointCommand>(&node, &prefix, buf).unwrap();
-    let tel_s = services::open::<Telemetry>(&node, &prefix, buf).unwrap();
-    let cmd_sub = services::subscriber(&cmd_s, &prefix, LOOP_BUFFER).unwrap();
-    let tel_sub = services::subscriber(&tel_s, &prefix, buf).unwrap();
-    let state_pub = services::publisher(&state_s, &prefix).unwrap();
+    let peer = LoopPeer::open("test-rt-plant", &prefix, buf);
+    let tel_sub = peer.subscriber(&peer.service::<Telemetry>(buf), buf);
+    let (cmd_sub, state_pub) = peer.plant_side();
 
     let child = spawn_controller(&path, &prefix, &dir, "realtime");
-    wait_for_controller(&cmd_s);
+    wait_for_controller(&peer.commands);
     let mut plant = Plant::new(&sc);
     let mut tau = Vector2::zeros();
     let t0 = Instant::now();

@@ -4,8 +4,7 @@
 use std::time::{Duration, Instant};
 
 use shared::msg::{state_flags as sf, JointCommand, PlantState};
-use shared::services::{self};
-use test_support::assert_nothing_left;
+use test_support::{assert_nothing_left, LoopPeer};
 
 use crate::{case, start, SPY_BUFFER};
 
@@ -16,11 +15,8 @@ fn bad_commands_are_rejected_and_the_plant_goes_safe_with_finite_state() {
         s.runtime.command_timeout_ticks = 20;
     });
     let env = &c.env;
-    let node = services::node("fake-controller").unwrap();
-    let state_f = services::open::<PlantState>(&node, &env.prefix, SPY_BUFFER).unwrap();
-    let command_f = services::open::<JointCommand>(&node, &env.prefix, SPY_BUFFER).unwrap();
-    let states = services::subscriber(&state_f, &env.prefix, SPY_BUFFER).unwrap();
-    let commands = services::publisher(&command_f, &env.prefix).unwrap();
+    let peer = LoopPeer::open("fake-controller", &env.prefix, SPY_BUFFER);
+    let (states, commands) = peer.controller_side(SPY_BUFFER);
     let plant = start("plant_sim", env, &c.scenario, "realtime", &[]);
     let mut seen: Vec<PlantState> = Vec::new();
     let mut sent = 0u64;
@@ -111,6 +107,6 @@ fn bad_commands_are_rejected_and_the_plant_goes_safe_with_finite_state() {
         stdout.contains("1 commands applied"),
         "only the valid one: {stdout}"
     );
-    drop((commands, states, command_f, state_f, node));
+    drop((commands, states, peer));
     assert_nothing_left(&env.prefix);
 }

@@ -8,12 +8,11 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::*;
 use shared::msg::{
     command_flags as cf, telemetry_flags as tf, JointCommand, PlantState, Telemetry,
 };
 use shared::services::{self, Factory, Ipc};
-use test_support::{assert_nothing_left, json, wait_until, ChildGuard, TestEnv};
+use test_support::{assert_nothing_left, json, wait_until, ChildGuard, LoopPeer, TestEnv};
 
 use crate::{serial, start, SPY_BUFFER};
 use shared::process::now_ns;
@@ -115,10 +114,8 @@ struct FakePlant {
     commands: Subscriber<Ipc, JointCommand, ()>,
     telemetry: Subscriber<Ipc, Telemetry, ()>,
     controller: Option<ChildGuard>,
-    state_f: Factory<PlantState>,
     telemetry_f: Factory<Telemetry>,
-    command_f: Factory<JointCommand>,
-    node: Node<Ipc>,
+    peer: LoopPeer,
     env: TestEnv,
     /// Ticks of the scenario.
     ticks: u64,
@@ -142,14 +139,12 @@ impl FakePlant {
             s.runtime.plant_lost_ticks = 1000;
             edit(s);
         });
-        let node = services::node("fake-plant").unwrap();
         let buffer = SPY_BUFFER;
-        let command_f = services::open::<JointCommand>(&node, &env.prefix, buffer).unwrap();
-        let telemetry_f = services::open::<Telemetry>(&node, &env.prefix, buffer).unwrap();
-        let state_f = services::open::<PlantState>(&node, &env.prefix, buffer).unwrap();
-        let commands = services::subscriber(&command_f, &env.prefix, buffer).unwrap();
-        let telemetry = services::subscriber(&telemetry_f, &env.prefix, buffer).unwrap();
-        let state = services::publisher(&state_f, &env.prefix).unwrap();
+        let peer = LoopPeer::open("fake-plant", &env.prefix, buffer);
+        let telemetry_f = peer.service::<Telemetry>(buffer);
+        let commands = peer.subscriber(&peer.commands, buffer);
+        let telemetry = peer.subscriber(&telemetry_f, buffer);
+        let state = peer.publisher(&peer.states);
         let out = env.path("run");
         let controller = start(
             "controller",
@@ -159,7 +154,8 @@ impl FakePlant {
             &["--out", out.to_str().unwrap()],
         );
         assert!(
-            wait_until(Duration::from_secs(30), || services::peers(&command_f).0
+            wait_until(Duration::from_secs(30), || services::peers(&peer.commands)
+                .0
                 >= 1),
             "the controller did not come up"
         );
@@ -168,10 +164,8 @@ impl FakePlant {
             commands,
             telemetry,
             controller: Some(controller),
-            state_f,
             telemetry_f,
-            command_f,
-            node,
+            peer,
             env,
             ticks,
             telemetry_seen: Default::default(),
@@ -259,22 +253,12 @@ impl FakePlant {
             state,
             commands,
             telemetry,
-            state_f,
             telemetry_f,
-            command_f,
-            node,
+            peer,
             env,
             ..
         } = self;
-        drop((
-            state,
-            telemetry,
-            commands,
-            state_f,
-            telemetry_f,
-            command_f,
-            node,
-        ));
+        drop((state, telemetry, commands, telemetry_f, peer));
         assert_nothing_left(&env.prefix);
         (status.code(), err, timing)
     }
