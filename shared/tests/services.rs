@@ -2,22 +2,20 @@
 //! refused with a message naming both sides; a second publisher is refused
 //! with "already running under prefix". Each test uses its own prefix.
 
-use iceoryx2::prelude::ZeroCopySend;
+use iceoryx2::prelude::{Node, ZeroCopySend};
 use shared::msg::{PlantState, CONTRACT_VERSION};
-use shared::services::{self, Payload, Service, ServiceError};
+use shared::services::{self, Ipc, Payload, Service, ServiceError};
+use test_support::unique_prefix;
 
-fn prefix(tag: &str) -> String {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.subsec_nanos())
-        .unwrap_or(0);
-    format!("fnnpid-t-{tag}-{}-{nanos}", std::process::id())
+/// A prefix of the test's own and a node `test-<tag>`.
+fn fresh(tag: &str) -> (String, Node<Ipc>) {
+    let node = services::node(&format!("test-{tag}")).unwrap();
+    (unique_prefix(tag), node)
 }
 
 #[test]
 fn second_publisher_is_refused_with_a_clear_message() {
-    let p = prefix("dup");
-    let node = services::node("test-dup").unwrap();
+    let (p, node) = fresh("dup");
     let f = services::open::<PlantState>(&node, &p, 16).unwrap();
     let _first = services::publisher(&f, &p).unwrap();
     let err = services::publisher(&f, &p).unwrap_err();
@@ -46,8 +44,7 @@ impl Payload for OtherVersion {
 
 #[test]
 fn another_contract_version_is_refused_naming_both() {
-    let p = prefix("ver");
-    let node = services::node("test-ver").unwrap();
+    let (p, node) = fresh("ver");
     let _theirs = services::open::<OtherVersion>(&node, &p, 16).unwrap();
     let err = services::open::<PlantState>(&node, &p, 16).unwrap_err();
     let msg = err.to_string();
@@ -61,8 +58,7 @@ fn another_contract_version_is_refused_naming_both() {
 
 #[test]
 fn a_peer_asking_for_a_larger_buffer_than_the_service_has_is_refused_naming_both() {
-    let p = prefix("buf");
-    let node = services::node("test-buf").unwrap();
+    let (p, node) = fresh("buf");
     // Created by a realtime peer (runtime.realtime_logger_buffer).
     let _rt = services::open::<PlantState>(&node, &p, 2_048).unwrap();
     // A lockstep peer asks for runtime.logger_buffer.
@@ -87,13 +83,12 @@ fn a_peer_asking_for_a_larger_buffer_than_the_service_has_is_refused_naming_both
 
 #[test]
 fn an_observer_takes_an_existing_service_as_it_is_and_creates_a_missing_one() {
-    let p = prefix("obs");
-    let node = services::node("test-obs").unwrap();
+    let (p, node) = fresh("obs");
     let created = services::open::<PlantState>(&node, &p, 2_048).unwrap();
     let seen = services::open_observer::<PlantState>(&node, &p, 16_384).unwrap();
     assert_eq!(services::max_buffer(&seen), 2_048);
     assert_eq!(services::max_buffer(&created), 2_048);
-    let q = prefix("obs-new");
+    let q = unique_prefix("obsnew");
     let made = services::open_observer::<PlantState>(&node, &q, 512).unwrap();
     assert_eq!(services::max_buffer(&made), 512);
 }

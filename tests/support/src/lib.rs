@@ -3,7 +3,7 @@
 //!
 //! * [`TestEnv`]: a fresh temporary directory and a unique iceoryx2 prefix per
 //!   test, so tests running in parallel never meet ([`TestEnv::with_scenario`]:
-//!   with its scenario written in it);
+//!   with its scenario written in it; [`unique_prefix`]: the prefix alone);
 //! * [`bin`]: the path of a workspace binary (`fnnpid`, `plant_sim`,
 //!   `controller`, `logger`), found next to the test executable;
 //! * [`ChildGuard`]: a child process that is killed (SIGKILL) and reaped when the
@@ -230,6 +230,23 @@ pub fn logged_run(
     (logger, plant, controller)
 }
 
+/// `name` as a prefix or a directory name may hold it: its first 16 ASCII
+/// letters and digits.
+fn short_name(name: &str) -> String {
+    name.chars()
+        .filter(|c| c.is_ascii_alphanumeric())
+        .take(16)
+        .collect()
+}
+
+/// An iceoryx2 prefix no other test or run uses: `t<pid>x<n>x<name>`
+/// (`name` shortened, `n` counting the calls of this test process).
+pub fn unique_prefix(name: &str) -> String {
+    static N: AtomicU32 = AtomicU32::new(0);
+    let n = N.fetch_add(1, Ordering::Relaxed);
+    format!("t{}x{}x{}", std::process::id(), n, short_name(name))
+}
+
 /// One test's private directory and iceoryx2 prefix.
 pub struct TestEnv {
     /// The temporary directory (removed on drop).
@@ -239,21 +256,16 @@ pub struct TestEnv {
 }
 
 impl TestEnv {
-    /// A fresh directory and a prefix `t<pid>x<n>x<name>` (`name` shortened).
+    /// A fresh directory and a prefix of its own ([`unique_prefix`]).
     pub fn new(name: &str) -> Self {
-        static N: AtomicU32 = AtomicU32::new(0);
-        let n = N.fetch_add(1, Ordering::Relaxed);
-        let short: String = name
-            .chars()
-            .filter(|c| c.is_ascii_alphanumeric())
-            .take(16)
-            .collect();
-        let prefix = format!("t{}x{}x{}", std::process::id(), n, short);
         let dir = tempfile::Builder::new()
-            .prefix(&format!("fnnpid-{short}-"))
+            .prefix(&format!("fnnpid-{}-", short_name(name)))
             .tempdir()
             .expect("temporary directory");
-        Self { dir, prefix }
+        Self {
+            dir,
+            prefix: unique_prefix(name),
+        }
     }
 
     /// A fresh [`TestEnv`] (`name`) with its scenario, `scenarios/paper.toml`
