@@ -4,13 +4,29 @@
 
 use iceoryx2::prelude::{Node, ZeroCopySend};
 use shared::msg::{PlantState, CONTRACT_VERSION};
-use shared::services::{self, Ipc, Payload, Service, ServiceError};
+use shared::services::{self, Factory, Ipc, Payload, Service, ServiceError};
 use test_support::unique_prefix;
 
 /// A prefix of the test's own and a node `test-<tag>`.
 fn fresh(tag: &str) -> (String, Node<Ipc>) {
     let node = services::node(&format!("test-{tag}")).unwrap();
     (unique_prefix(tag), node)
+}
+
+/// A peer opens the state service of run `p` as `Theirs`, asking for
+/// `theirs`; ours, a `PlantState` asking for `ours`, must then be refused.
+/// Returns the peer's service (which keeps the service there while held) and
+/// the refusal with its message.
+fn refused_beside<Theirs: Payload>(
+    node: &Node<Ipc>,
+    p: &str,
+    theirs: usize,
+    ours: usize,
+) -> (Factory<Theirs>, ServiceError, String) {
+    let peer = services::open::<Theirs>(node, p, theirs).unwrap();
+    let err = services::open::<PlantState>(node, p, ours).unwrap_err();
+    let msg = err.to_string();
+    (peer, err, msg)
 }
 
 #[test]
@@ -45,9 +61,7 @@ impl Payload for OtherVersion {
 #[test]
 fn another_contract_version_is_refused_naming_both() {
     let (p, node) = fresh("ver");
-    let _theirs = services::open::<OtherVersion>(&node, &p, 16).unwrap();
-    let err = services::open::<PlantState>(&node, &p, 16).unwrap_err();
-    let msg = err.to_string();
+    let (_theirs, err, msg) = refused_beside::<OtherVersion>(&node, &p, 16, 16);
     assert!(matches!(err, ServiceError::Incompatible { .. }), "{msg}");
     assert!(msg.contains("fnnpid.PlantState.v999"), "{msg}");
     assert!(
@@ -59,11 +73,9 @@ fn another_contract_version_is_refused_naming_both() {
 #[test]
 fn a_peer_asking_for_a_larger_buffer_than_the_service_has_is_refused_naming_both() {
     let (p, node) = fresh("buf");
-    // Created by a realtime peer (runtime.realtime_logger_buffer).
-    let _rt = services::open::<PlantState>(&node, &p, 2_048).unwrap();
-    // A lockstep peer asks for runtime.logger_buffer.
-    let err = services::open::<PlantState>(&node, &p, 16_384).unwrap_err();
-    let msg = err.to_string();
+    // Created by a realtime peer (runtime.realtime_logger_buffer); a
+    // lockstep peer asks for runtime.logger_buffer.
+    let (_rt, err, msg) = refused_beside::<PlantState>(&node, &p, 2_048, 16_384);
     assert!(
         matches!(
             err,
