@@ -8,12 +8,11 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::*;
 use shared::msg::{
     command_flags as cf, telemetry_flags as tf, JointCommand, PlantState, Telemetry,
 };
 use shared::services::{self, Factory, Ipc};
-use test_support::{assert_nothing_left, json, wait_until, ChildGuard, TestEnv};
+use test_support::{assert_nothing_left, json, wait_until, ChildGuard, LoopPeer, TestEnv};
 
 use crate::{serial, start, SPY_BUFFER};
 use shared::process::now_ns;
@@ -115,10 +114,8 @@ struct FakePlant {
     commands: Subscriber<Ipc, JointCommand, ()>,
     telemetry: Subscriber<Ipc, Telemetry, ()>,
     controller: Option<ChildGuard>,
-    state_f: Factory<PlantState>,
     telemetry_f: Factory<Telemetry>,
-    command_f: Factory<JointCommand>,
-    node: Node<Ipc>,
+    peer: LoopPeer,
     env: TestEnv,
     /// Ticks of the scenario.
     ticks: u64,
@@ -142,14 +139,12 @@ impl FakePlant {
             s.runtime.plant_lost_ticks = 1000;
             edit(s);
         });
-        let node = services::node("fake-plant").unwrap();
         let buffer = SPY_BUFFER;
-        let command_f = services::open::<JointCommand>(&node, &env.prefix, buffer).unwrap();
-        let telemetry_f = services::open::<Telemetry>(&node, &env.prefix, buffer).unwrap();
-        let state_f = services::open::<PlantState>(&node, &env.prefix, buffer).unwrap();
-        let commands = services::subscriber(&command_f, &env.prefix, buffer).unwrap();
-        let telemetry = services::subscriber(&telemetry_f, &env.prefix, buffer).unwrap();
-        let state = services::publisher(&state_f, &env.prefix).unwrap();
+        let peer = LoopPeer::open("fake-plant", &env.prefix, buffer);
+        let telemetry_f = peer.service::<Telemetry>(buffer);
+        let commands = peer.subscriber(&peer.commands, buffer);
+        let telemetry = peer.subscriber(&telemetry_f, buffer);
+        let state = peer.publisher(&peer.states);
         let out = env.path("run");
         let controller = start(
             "controller",
@@ -159,7 +154,8 @@ impl FakePlant {
             &["--out", out.to_str().unwrap()],
         );
         assert!(
-            wait_until(Duration::from_secs(30), || services::peers(&command_f).0
+            wait_until(Duration::from_secs(30), || services::peers(&peer.commands)
+                .0
                 >= 1),
             "the controller did not come up"
         );
@@ -168,10 +164,8 @@ impl FakePlant {
             commands,
             telemetry,
             controller: Some(controller),
-            state_f,
             telemetry_f,
-            command_f,
-            node,
+            peer,
             env,
             ticks,
             telemetry_seen: Default::default(),
@@ -203,6 +197,16 @@ impl FakePlant {
         }
     }
 
+    /// Sends good states for `ticks`, each answered by a command for its tick
+    /// that is not the safe one.
+    fn answered_normally(&self, ticks: std::ops::Range<u64>) {
+        for k in ticks {
+            self.send(Sample::Good(k));
+            let c = self.command(Duration::from_secs(20)).expect("answer");
+            assert_eq!((c.tick, c.flags & cf::SAFE), (k, 0), "{c:?}");
+        }
+    }
+
     /// The telemetry sample of controller tick `tick` (or the last one seen).
     fn telemetry_of(&self, tick: u64) -> Telemetry {
         let deadline = Instant::now() + Duration::from_secs(5);
@@ -220,6 +224,22 @@ impl FakePlant {
         }
     }
 
+    /// Waits for the controller to exit, which it must do by itself with a
+    /// safe stop (exit 1) whose message on stderr says each of `says`;
+    /// returns its `timing.json`, and checks nothing is left.
+    fn safe_stopped(self, says: &[&str]) -> serde_json::Value {
+        let (code, err, timing) = self.finish(false);
+        eprintln!("controller stderr:\n{err}");
+        assert_eq!(code, Some(1), "{err}");
+        for s in says {
+            assert!(
+                err.contains(s),
+                "the message says what and when (`{s}`):\n{err}"
+            );
+        }
+        timing
+    }
+
     /// Waits for the controller to exit (SIGTERM first if `stop`); returns its
     /// exit code, stderr and `timing.json`, and checks nothing is left.
     fn finish(mut self, stop: bool) -> (Option<i32>, String, serde_json::Value) {
@@ -233,22 +253,12 @@ impl FakePlant {
             state,
             commands,
             telemetry,
-            state_f,
             telemetry_f,
-            command_f,
-            node,
+            peer,
             env,
             ..
         } = self;
-        drop((
-            state,
-            telemetry,
-            commands,
-            state_f,
-            telemetry_f,
-            command_f,
-            node,
-        ));
+        drop((state, telemetry, commands, telemetry_f, peer));
         assert_nothing_left(&env.prefix);
         (status.code(), err, timing)
     }
@@ -478,25 +488,17 @@ fn lockstep_bad_states_in_a_row_end_in_the_safe_stop_addressed_to_their_tick() {
         s.runtime.stale_ticks = lost;
         s.runtime.plant_lost_ticks = lost;
     });
-    for k in 0..5 {
-        f.send(Sample::Good(k));
-        let c = f.command(Duration::from_secs(20)).expect("answer");
-        assert_eq!((c.tick, c.flags & cf::SAFE), (k, 0), "{c:?}");
-    }
+    f.answered_normally(0..5);
     let mut cmds = Vec::new();
     for k in 5..5 + u64::from(lost) {
         f.send(Sample::Nan(k));
         cmds.push(f.command(Duration::from_secs(20)).expect("answer"));
     }
-    let (code, err, timing) = f.finish(false);
-    eprintln!("controller stderr:\n{err}");
-    assert_eq!(code, Some(1), "{err}");
-    assert!(
-        err.contains("safe stop: plant lost: no valid state for 3 ticks")
-            && err.contains("last valid state tick: 4")
-            && err.contains("non-finite"),
-        "the message says what and when:\n{err}"
-    );
+    let timing = f.safe_stopped(&[
+        "safe stop: plant lost: no valid state for 3 ticks",
+        "last valid state tick: 4",
+        "non-finite",
+    ]);
     assert!(timing["outcome"]
         .as_str()
         .unwrap_or("")
@@ -516,23 +518,15 @@ fn lockstep_bad_states_in_a_row_end_in_the_safe_stop_addressed_to_their_tick() {
 fn a_device_that_starts_its_ticks_over_ends_the_run_like_a_new_plant() {
     let _serial = serial();
     let f = FakePlant::start("tickreset", "lockstep", |_| {});
-    for k in 0..5 {
-        f.send(Sample::Good(k));
-        let c = f.command(Duration::from_secs(20)).expect("answer");
-        assert_eq!((c.tick, c.flags & cf::SAFE), (k, 0), "{c:?}");
-    }
+    f.answered_normally(0..5);
     // The same publisher, counting from 0 again (a device reset).
     f.send(Sample::Good(0));
     let stop = f.command(Duration::from_secs(20)).expect("the safe stop");
-    let (code, err, _) = f.finish(false);
-    eprintln!("controller stderr:\n{err}");
+    f.safe_stopped(&[
+        "started its ticks over (same publisher)",
+        "its first state: tick 0",
+        "start a new run",
+    ]);
     assert!(stop.flags & cf::SAFE_STOP != 0, "{stop:?}");
     assert_eq!(stop.tick, 0, "addressed to the restarted count: {stop:?}");
-    assert_eq!(code, Some(1), "{err}");
-    assert!(
-        err.contains("started its ticks over (same publisher)")
-            && err.contains("its first state: tick 0")
-            && err.contains("start a new run"),
-        "{err}"
-    );
 }
