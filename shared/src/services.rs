@@ -315,14 +315,7 @@ fn build<T: Payload>(
                 .require(&k, &v)
                 .map_err(|e| open_err(format!("{e:?}")))
         })?;
-    let builder = node
-        .service_builder(&name)
-        .publish_subscribe::<T>()
-        .max_publishers(qos.max_publishers)
-        .max_subscribers(qos.max_subscribers)
-        .max_nodes(qos.max_nodes)
-        .history_size(qos.history)
-        .enable_safe_overflow(qos.safe_overflow);
+    let builder = configured::<T>(node, &name, &qos);
     let open_error = |e: PublishSubscribeOpenError| match e {
         PublishSubscribeOpenError::IncompatibleTypes
         | PublishSubscribeOpenError::IncompatibleAttributes => ServiceError::Incompatible {
@@ -351,6 +344,25 @@ fn build<T: Payload>(
                 other => open_err(format!("{other:?}")),
             }),
     }
+}
+
+/// A builder of service `name` for payload `T` with the limits of `qos`
+/// (publishers, subscribers, nodes, history, safe overflow): the one place a
+/// service's quality of service is applied. The subscribers' buffer (set
+/// when creating) and the version attribute are the caller's; [`build`]
+/// adds both.
+pub fn configured<T: Debug + ZeroCopySend + 'static>(
+    node: &Node<Ipc>,
+    name: &ServiceName,
+    qos: &Qos,
+) -> iceoryx2::service::builder::publish_subscribe::Builder<T, (), Ipc> {
+    node.service_builder(name)
+        .publish_subscribe::<T>()
+        .max_publishers(qos.max_publishers)
+        .max_subscribers(qos.max_subscribers)
+        .max_nodes(qos.max_nodes)
+        .history_size(qos.history)
+        .enable_safe_overflow(qos.safe_overflow)
 }
 
 /// The largest receive buffer a subscriber of this service may ask for.

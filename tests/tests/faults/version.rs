@@ -38,13 +38,8 @@ fn refused_beside_a_v2_peer<T: std::fmt::Debug + ZeroCopySend + 'static>(
     let q = Service::State.qos(16_384);
     let node = services::node("peer-v2").unwrap();
     let service = ServiceName::new(&Service::State.name(&env.prefix)).unwrap();
-    let svc = node
-        .service_builder(&service)
-        .publish_subscribe::<T>()
-        .max_publishers(q.max_publishers)
-        .max_subscribers(q.max_subscribers)
-        .max_nodes(q.max_nodes)
-        .history_size(q.history)
+    // Our quality of service, another version: only the attribute differs.
+    let svc = services::configured::<T>(&node, &service, &q)
         .subscriber_max_buffer_size(q.subscriber_max_buffer)
         .create_with_attributes(&versioned("2"))
         .unwrap();
