@@ -9,23 +9,16 @@ use shared::process::now_ns;
 
 /// Spins a SCHED_FIFO thread of priority `prio` on every CPU for `dur`.
 /// Returns false when the scheduler refuses (not root).
-fn cpu_hog(prio: i32, dur: Duration) -> bool {
+fn cpu_hog(prio: u8, dur: Duration) -> bool {
     let cpus = std::thread::available_parallelism().map_or(2, |n| n.get());
     let (tx, rx) = std::sync::mpsc::channel();
     let mut hogs = Vec::new();
     for cpu in 0..cpus {
         let tx = tx.clone();
         hogs.push(std::thread::spawn(move || {
-            // SAFETY: plain syscalls on this thread with initialised arguments.
-            let ok = unsafe {
-                let mut set: libc::cpu_set_t = std::mem::zeroed();
-                libc::CPU_SET(cpu, &mut set);
-                libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
-                let p = libc::sched_param {
-                    sched_priority: prio,
-                };
-                libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) == 0
-            };
+            // The processes' own calls: pinned to `cpu`, then SCHED_FIFO.
+            let _ = shared::affinity::pin_to(&[cpu]);
+            let ok = shared::process::sched_fifo(prio, &mut Vec::new());
             let _ = tx.send(ok);
             if !ok {
                 return;
@@ -47,11 +40,11 @@ fn cpu_hog(prio: i32, dur: Duration) -> bool {
 #[test]
 fn overload_on_both_cores_counts_misses_and_triggers_the_safe_stop() {
     let limit = 10u32;
-    let mut prio = 80;
+    let mut prio: u8 = 80;
     let c = case("overload", |s| {
         s.timing.duration_s = 30.0;
         s.runtime.max_consecutive_misses = Some(limit);
-        prio = i32::from(s.runtime.priority);
+        prio = s.runtime.priority;
     });
     let (env, dir) = (&c.env, c.env.path("run"));
     let l = launcher(env, &c.scenario, "realtime", &dir);
