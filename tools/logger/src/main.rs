@@ -158,13 +158,9 @@ fn run(args: &Args) -> Result<()> {
         }
     };
     // Drain what is still buffered (the last state and command, or everything
-    // that arrived before the stop request). Through a bridge the three
-    // streams travel apart, so the last tick's telemetry can overtake states
-    // and commands sent before it: drain until nothing has come for the grace.
-    let grace = match source {
-        Source::Ipc(_) => Duration::ZERO,
-        Source::Remote(_) => Duration::from_millis(SAFE_STOP_GRACE_MS),
-    };
+    // that arrived before the stop request), until nothing has come for the
+    // source's settle time.
+    let grace = source.settle_time();
     let mut quiet_since = Instant::now();
     loop {
         if source.pass(&mut log)?.0 > 0 {

@@ -61,6 +61,20 @@ impl Source {
         self.feed().status() == FeedStatus::Ended
     }
 
+    /// How long the end-of-run drain waits for nothing more to come: 0 for
+    /// the logger's own iceoryx2 subscriptions (what was published is already
+    /// in shared memory); through a bridge the three streams travel apart, so
+    /// the last tick's telemetry can overtake states and commands sent before
+    /// it, and the drain waits the safe-stop grace.
+    pub fn settle_time(&self) -> std::time::Duration {
+        match self {
+            Self::Ipc(_) => std::time::Duration::ZERO,
+            Self::Remote(_) => {
+                std::time::Duration::from_millis(shared::process::SAFE_STOP_GRACE_MS)
+            }
+        }
+    }
+
     /// Every how many ticks the run's samples were sent (1: all).
     pub fn every(&self) -> u64 {
         match self {
