@@ -136,10 +136,11 @@ pub struct RuntimeSpec {
     /// update right after each tick's sends.
     pub connection_lead_ns: Option<u64>,
     /// Lockstep/triggered polling: busy-poll this long before yielding (ns).
-    /// Default 0: poll with `sched_yield` from the start, which measured
-    /// fastest here (3 processes on 2 cores: a spinning poller keeps its peer
-    /// off the CPU it needs).
-    pub poll_spin_ns: u64,
+    /// Default ([`RuntimeSpec::poll_spin_for`]): [`LOCKSTEP_POLL_SPIN_NS`] in
+    /// lockstep, where `fnnpid run` gives the plant and the controller a CPU
+    /// each and a hand-over is then a read of shared memory; 0 in triggered
+    /// mode (poll with `sched_yield` from the start).
+    pub poll_spin_ns: Option<u64>,
     /// CPU-latency (PM QoS) request held by every process on a clock while
     /// its loop runs, so idle CPUs stay in shallow idle states and wake fast
     /// (µs, or `"off"`). Default: 0 on a clock (idle CPUs poll: lowest wake-up
@@ -167,11 +168,17 @@ impl Default for RuntimeSpec {
             logger_buffer: 16_384,
             realtime_logger_buffer: 2_048,
             connection_lead_ns: None,
-            poll_spin_ns: 0,
+            poll_spin_ns: None,
             cpu_latency_us: None,
         }
     }
 }
+
+/// Default busy-poll of a lockstep wait (ns). The other side's step takes a
+/// few µs, so a hand-over is caught while spinning; a longer wait (the peer
+/// preempted) falls back to `sched_yield`, which lets the logger run. Measured
+/// against 0, 50 and 200 µs in docs/BENCHMARKS.md ("Lockstep placement").
+pub const LOCKSTEP_POLL_SPIN_NS: u64 = 20_000;
 
 /// Default time span of the consecutive-miss safe stop (ns).
 pub const MISS_STREAK_DEFAULT_NS: u64 = 50_000_000;
@@ -232,6 +239,17 @@ impl RuntimeSpec {
             Some(CpuLatency::Us(us)) => Some(us),
             None if lockstep => None,
             None => Some(0),
+        }
+    }
+
+    /// The busy-poll of a process's waits before it yields (ns):
+    /// `poll_spin_ns` when set, else [`LOCKSTEP_POLL_SPIN_NS`] in lockstep and
+    /// 0 otherwise.
+    pub fn poll_spin_for(&self, lockstep: bool) -> u64 {
+        match self.poll_spin_ns {
+            Some(ns) => ns,
+            None if lockstep => LOCKSTEP_POLL_SPIN_NS,
+            None => 0,
         }
     }
 
@@ -347,9 +365,9 @@ impl RuntimeSpec {
             &format!("must be between 2 and {MAX_LOGGER_BUFFER} samples"),
         );
         v.check(
-            self.poll_spin_ns <= 10_000_000,
+            self.poll_spin_ns.is_none_or(|ns| ns <= 10_000_000),
             "runtime.poll_spin_ns",
-            self.poll_spin_ns,
+            self.poll_spin_ns.unwrap_or(0),
             "must be at most 10000000 ns",
         );
     }
