@@ -117,6 +117,9 @@ pub struct RuntimeSpec {
     /// Lockstep: how long a process waits for its peer's next message before
     /// it stops with an error (ms).
     pub lockstep_timeout_ms: u64,
+    /// Busy-poll of a lockstep or triggered wait before it yields (ns); the
+    /// default is [`RuntimeSpec::poll_spin_for`]'s.
+    pub poll_spin_ns: Option<u64>,
     /// How long a process waits at start-up for its peer (ms).
     pub startup_timeout_ms: u64,
     /// Lockstep: receive buffer of the logger's subscriptions (samples per
@@ -135,12 +138,6 @@ pub struct RuntimeSpec {
     /// period, for periods of 1 ms or more; 0 below. Either way the loops also
     /// update right after each tick's sends.
     pub connection_lead_ns: Option<u64>,
-    /// Lockstep/triggered polling: busy-poll this long before yielding (ns).
-    /// Default ([`RuntimeSpec::poll_spin_for`]): [`LOCKSTEP_POLL_SPIN_NS`] in
-    /// lockstep, where `fnnpid run` gives the plant and the controller a CPU
-    /// each and a hand-over is then a read of shared memory; 0 in triggered
-    /// mode (poll with `sched_yield` from the start).
-    pub poll_spin_ns: Option<u64>,
     /// CPU-latency (PM QoS) request held by every process on a clock while
     /// its loop runs, so idle CPUs stay in shallow idle states and wake fast
     /// (µs, or `"off"`). Default: 0 on a clock (idle CPUs poll: lowest wake-up
@@ -164,11 +161,11 @@ impl Default for RuntimeSpec {
             command_timeout_ticks: 20,
             safe_damping: 2.0,
             lockstep_timeout_ms: 5_000,
+            poll_spin_ns: None,
             startup_timeout_ms: 30_000,
             logger_buffer: 16_384,
             realtime_logger_buffer: 2_048,
             connection_lead_ns: None,
-            poll_spin_ns: None,
             cpu_latency_us: None,
         }
     }
@@ -243,8 +240,10 @@ impl RuntimeSpec {
     }
 
     /// The busy-poll of a process's waits before it yields (ns):
-    /// `poll_spin_ns` when set, else [`LOCKSTEP_POLL_SPIN_NS`] in lockstep and
-    /// 0 otherwise.
+    /// `poll_spin_ns` when set, else [`LOCKSTEP_POLL_SPIN_NS`] in lockstep
+    /// (where `fnnpid run` gives the plant and the controller a CPU each, so a
+    /// hand-over is a read of shared memory) and 0 in triggered mode (poll
+    /// with `sched_yield` from the start).
     pub fn poll_spin_for(&self, lockstep: bool) -> u64 {
         match self.poll_spin_ns {
             Some(ns) => ns,
