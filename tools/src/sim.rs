@@ -38,22 +38,24 @@ pub fn observe(s: &PlantSample) -> Observation {
     }
 }
 
-/// The record of one tick.
+/// The record of one tick: the sample as the state message the plant would
+/// publish (one conversion, [`PlantSample::to_state`]) and the law's output.
 pub fn record(s: &PlantSample, o: &ControlOutput) -> TickRecord {
+    let st = s.to_state(0, 0);
     TickRecord {
-        tick: s.tick,
-        t: s.t,
-        q: [s.q.x, s.q.y],
-        dq: [s.dq.x, s.dq.y],
-        x: [s.ee.x, s.ee.y],
-        x_ref: [o.x_ref.x, o.x_ref.y],
-        x_cmd: [o.x_cmd.x, o.x_cmd.y],
-        f_n: s.f_n,
+        tick: st.tick,
+        t: st.t,
+        q: st.q,
+        dq: st.dq,
+        x: st.ee,
+        x_ref: o.x_ref.into(),
+        x_cmd: o.x_cmd.into(),
+        f_n: st.f_n,
         f_ref: o.f_ref,
-        tau: [o.tau.x, o.tau.y],
+        tau: o.tau.into(),
         gains_position: o.gains.position,
         gains_force: o.gains.force,
-        penetration: s.penetration,
+        penetration: st.penetration,
     }
 }
 

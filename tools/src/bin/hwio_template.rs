@@ -52,8 +52,9 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use nalgebra::Vector2;
+use shared::msg::PlantState;
 use shared::Scenario;
-use tools::hwio::{self, Device, Sensors};
+use tools::hwio::{self, Device};
 
 fn main() -> ExitCode {
     hwio::main(Loopback::new)
@@ -65,7 +66,10 @@ fn main() -> ExitCode {
 
 impl Device for Loopback {
     /// EDIT ME (1 of 2): read the device's sensors once, at the start of a
-    /// cycle, in the contract's units and frame ([`Sensors`]).
+    /// cycle, into the contract's state message ([`PlantState`], its units
+    /// and frame): `q`, `dq`, `ee`, `ee_vel`, `force`, `f_n`, and
+    /// `state_flags::FORCE_CLIPPED` in `flags` if the force sensor clipped.
+    /// Leave the other fields at their defaults: the loop sets them.
     ///
     /// Called once per cycle, on the loop thread, right after `wait_cycle`.
     /// Keep it short and non-allocating. Return an error only for a failure
@@ -73,7 +77,7 @@ impl Device for Loopback {
     ///
     /// The template's version reads the loopback model, which advances by one
     /// control period of its own time on each read.
-    fn read_sensors(&mut self) -> Result<Sensors> {
+    fn read_sensors(&mut self) -> Result<PlantState> {
         self.advance();
         Ok(self.sensors())
     }
@@ -154,18 +158,18 @@ impl Loopback {
         }
     }
 
-    fn sensors(&self) -> Sensors {
+    fn sensors(&self) -> PlantState {
         let ee = self.arm.fk(&self.q);
         let v = self.arm.ee_velocity(&self.q, &self.dq);
         let c = self.surface.force(&ee, &v);
-        Sensors {
-            q: [self.q.x, self.q.y],
-            dq: [self.dq.x, self.dq.y],
-            ee: [ee.x, ee.y],
-            ee_vel: [v.x, v.y],
-            force: [c.force.x, c.force.y],
+        PlantState {
+            q: self.q.into(),
+            dq: self.dq.into(),
+            ee: ee.into(),
+            ee_vel: v.into(),
+            force: c.force.into(),
             f_n: c.normal,
-            force_clipped: false,
+            ..PlantState::default()
         }
     }
 }

@@ -15,33 +15,17 @@ use shared::safety::CommandGuard;
 use shared::scenario::RuntimeSpec;
 use shared::Scenario;
 
-/// One reading of the device's sensors, in the contract's units and frame
-/// (docs/CONTRACT.md, `PlantState`).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Sensors {
-    /// Joint angles (rad): θ1 from +x, θ2 relative to link 1.
-    pub q: [f64; 2],
-    /// Joint velocities (rad/s).
-    pub dq: [f64; 2],
-    /// End-effector position (m), world frame (forward kinematics is fine).
-    pub ee: [f64; 2],
-    /// End-effector velocity (m/s), world frame.
-    pub ee_vel: [f64; 2],
-    /// Measured contact force on the end-effector (N), world frame.
-    pub force: [f64; 2],
-    /// Measured normal force (N), >= 0 when pressing.
-    pub f_n: f64,
-    /// The force reading hit the sensor's range.
-    pub force_clipped: bool,
-}
-
 /// The device behind the contract: the part a user writes.
 pub trait Device {
     /// Reads the device's sensors once, at the start of a cycle (right after
-    /// [`Device::wait_cycle`]). Keep it short and non-allocating; return an
-    /// error only for a failure the run cannot survive (the loop then writes
-    /// the safe torque and stops).
-    fn read_sensors(&mut self) -> Result<Sensors>;
+    /// [`Device::wait_cycle`]), into the contract's state message, in its
+    /// units and frame (docs/CONTRACT.md, `PlantState`): `q`, `dq`, `ee`,
+    /// `ee_vel`, `force`, `f_n`, and `state_flags::FORCE_CLIPPED` in `flags`
+    /// when the force reading hit the sensor's range. The loop sets the rest
+    /// (`tick`, `stamp_ns`, `t`, `penetration` 0, its own flags). Keep it
+    /// short and non-allocating; return an error only for a failure the run
+    /// cannot survive (the loop then writes the safe torque and stops).
+    fn read_sensors(&mut self) -> Result<PlantState>;
 
     /// Writes joint torques (N·m, counter-clockwise positive), already
     /// validated and clamped to `controller.torque_limit`. `safe` is true for
@@ -114,11 +98,10 @@ struct Counters {
     late_cycles: u64,
 }
 
-fn state_msg(tick: u64, t: f64, s: &Sensors, safe: bool) -> PlantState {
-    let mut flags = 0;
-    if s.force_clipped {
-        flags |= sf::FORCE_CLIPPED;
-    }
+/// The state message of cycle `tick`: the device's reading with the loop's
+/// fields set (of the device's flags only `FORCE_CLIPPED` is kept).
+fn state_msg(tick: u64, t: f64, reading: &PlantState, safe: bool) -> PlantState {
+    let mut flags = reading.flags & sf::FORCE_CLIPPED;
     if safe {
         flags |= sf::SAFE_MODE;
     }
@@ -126,15 +109,10 @@ fn state_msg(tick: u64, t: f64, s: &Sensors, safe: bool) -> PlantState {
         tick,
         stamp_ns: now_ns(),
         t,
-        q: s.q,
-        dq: s.dq,
-        ee: s.ee,
-        ee_vel: s.ee_vel,
-        force: s.force,
-        f_n: s.f_n,
         penetration: 0.0,
         flags,
         reserved: 0,
+        ..*reading
     }
 }
 
@@ -147,7 +125,7 @@ fn run_loop<D: Device>(
     clock: Clock,
     dev: &mut D,
     n: &mut Counters,
-    last: &mut Sensors,
+    last: &mut PlantState,
 ) -> Result<Outcome> {
     let rt = &scenario.runtime;
     let period = RuntimeSpec::period_ns(&scenario.timing);
@@ -296,7 +274,7 @@ fn run<D: Device>(args: &Args, make: impl FnOnce(&Scenario) -> D) -> Result<Exit
         _grant = Some(g);
     }
     let mut n = Counters::default();
-    let mut last = Sensors::default();
+    let mut last = PlantState::default();
     let result = run_loop(&ports, &scenario, clock, &mut dev, &mut n, &mut last);
     if result.is_err() || matches!(result, Ok(Outcome::Interrupted(_))) {
         // Best effort: the device must not keep the last command.
