@@ -175,11 +175,16 @@ mod tests {
 
     #[test]
     fn labels_name_the_percentile() {
-        assert_eq!(label_of(1.0), "0%");
-        assert_eq!(label_of(10.0), "90%");
-        assert_eq!(label_of(100.0), "99%");
-        assert_eq!(label_of(1000.0), "99.9%");
-        assert_eq!(label_of(1e4), "99.99%");
+        let cases = [
+            (1.0, "0%"),
+            (10.0, "90%"),
+            (100.0, "99%"),
+            (1e3, "99.9%"),
+            (1e4, "99.99%"),
+        ];
+        for (x, want) in cases {
+            assert_eq!(label_of(x), want, "label_of({x})");
+        }
     }
 
     #[test]

@@ -152,12 +152,11 @@ mod tests {
 
     #[test]
     fn numbers_have_four_significant_digits() {
-        assert_eq!(fmt_num(1.23456), "1.235");
-        assert_eq!(fmt_num(0.0123456), "0.01235");
-        assert_eq!(fmt_num(1234.5), "1234");
-        assert_eq!(fmt_num(7782399.0), "7782399");
-        assert_eq!(fmt_num(0.0), "0");
-        assert_eq!(fmt_num(1e-7), "1.000e-7");
+        let cases = [(1.23456, "1.235"), (0.0123456, "0.01235"), (1234.5, "1234")];
+        let ends = [(7782399.0, "7782399"), (0.0, "0"), (1e-7, "1.000e-7")];
+        for (x, want) in cases.into_iter().chain(ends) {
+            assert_eq!(fmt_num(x), want, "fmt_num({x})");
+        }
     }
 
     #[test]

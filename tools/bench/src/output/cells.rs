@@ -93,9 +93,14 @@ mod tests {
 
     #[test]
     fn numbers_are_short() {
-        assert_eq!(num(1234.5), "1234");
-        assert_eq!(num(12.34), "12.3");
-        assert_eq!(num(1.234), "1.23");
-        assert_eq!(num(f64::NAN), "–");
+        let cases = [
+            (1234.5, "1234"),
+            (12.34, "12.3"),
+            (1.234, "1.23"),
+            (f64::NAN, "–"),
+        ];
+        for (x, want) in cases {
+            assert_eq!(num(x), want, "num({x})");
+        }
     }
 }
