@@ -29,7 +29,7 @@ pub use self::runs::LOADED_MARGIN_S;
 pub use self::side::lateness_from_hlog;
 pub(crate) use self::side::LoopSide;
 use super::cyclictest;
-use super::looprun::Base;
+use super::looprun::{Base, LoopSettings};
 use super::stats::{self, Ratios};
 
 /// The conditions of one round, in their order.
@@ -82,9 +82,11 @@ pub fn run(
         cyclictest: cyclictest_exe,
         s: &s,
     };
-    let rounds = s.rounds.max(1);
-    let seconds = s.seconds / f64::from(rounds);
-    let loops = ((seconds * 1e6) / s.interval_us as f64).round().max(1.0) as u64;
+    let rounds = s.run.rounds.max(1);
+    let seconds = s.run.seconds / f64::from(rounds);
+    let loops = ((seconds * 1e6) / s.run.interval_us as f64)
+        .round()
+        .max(1.0) as u64;
     let (mut ct, mut ct_laptop, mut ct_loaded) = (None, None, None);
     let mut loaded_error = None;
     let mut loaded_loop = [0u64; 2];
@@ -152,18 +154,21 @@ pub fn run(
             over_unloaded: Ratios::of(&p, &cyclictest_ns),
             sleep_over_loaded: Ratios::of(&sleep_ns, &p),
             cyclictest_ns: p,
-            controller_cpu: s.loaded_controller_cpu.unwrap_or(s.cpu),
+            controller_cpu: s.loaded_controller_cpu.unwrap_or(s.run.cpu),
             command: o.command.clone(),
             beside: format!(
                 "`fnnpid run --mode realtime` (plant_sim, logger, controller pinned to CPU {})",
-                s.loaded_controller_cpu.unwrap_or(s.cpu)
+                s.loaded_controller_cpu.unwrap_or(s.run.cpu)
             ),
             loop_misses: loaded_loop[0],
             loop_ticks: loaded_loop[1],
         }
     });
     Ok(JitterReport {
-        settings: JitterSettings { rounds, ..s },
+        settings: JitterSettings {
+            run: LoopSettings { rounds, ..s.run },
+            ..s
+        },
         sleep_over_cyclictest: Ratios::of(&sleep_ns, &cyclictest_ns),
         spin_over_cyclictest: Ratios::of(&spin_ns, &cyclictest_ns),
         sleep_off_over_cyclictest_laptop: Ratios::of(&sleep_off_ns, &cyclictest_laptop_ns),

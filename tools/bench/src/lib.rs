@@ -368,6 +368,13 @@ impl Stages<'_> {
     fn run(&self, stage: Stage, report: &mut BenchReport, progress: &Progress) -> Result<()> {
         let (a, plan, base, out) = (self.args, self.plan, self.base, self.out);
         let tick = || progress.tick();
+        let loop_for = |seconds| looprun::LoopSettings {
+            interval_us: a.interval_us,
+            priority: a.priority,
+            cpu: plan.cpu,
+            seconds,
+            rounds: plan.rounds,
+        };
         match stage {
             Stage::Compute => {
                 let c = compute::run(self.scenario, plan.compute_ticks)?;
@@ -385,12 +392,8 @@ impl Stages<'_> {
             }
             Stage::Jitter => {
                 let s = jitter::JitterSettings {
-                    interval_us: a.interval_us,
-                    priority: a.priority,
-                    cpu: plan.cpu,
-                    seconds: plan.jitter_secs,
+                    run: loop_for(plan.jitter_secs),
                     spin_us: a.spin_us.min(a.interval_us / 2),
-                    rounds: plan.rounds,
                     loaded_controller_cpu: other_cpu(plan.cpu, report.machine.cores),
                 };
                 let exe = self.cyclictest()?;
@@ -403,7 +406,7 @@ impl Stages<'_> {
                 plot_jitter(&j, out);
                 let run = format!(
                     "realtime {} µs, plant_sim + controller",
-                    j.settings.interval_us
+                    j.settings.run.interval_us
                 );
                 report.footprint.insert(run, j.usage.clone());
                 report.jitter = Some(j);
@@ -433,13 +436,7 @@ impl Stages<'_> {
                 report.lockstep = Some(l);
             }
             Stage::Bridge => {
-                let s = zenoh_hop::BridgeSettings {
-                    interval_us: a.interval_us,
-                    priority: a.priority,
-                    cpu: plan.cpu,
-                    seconds: plan.bridge_secs,
-                    rounds: plan.rounds,
-                };
+                let s = loop_for(plan.bridge_secs);
                 report.bridge = Some(zenoh_hop::run(base, s, &out.join("bridge"), tick)?);
             }
         }

@@ -49,6 +49,36 @@ impl Bins {
     }
 }
 
+/// The realtime loop a stage runs: its rate, priority, CPU and length.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct LoopSettings {
+    /// Control period, and cyclictest's wake-up interval (µs).
+    pub interval_us: u64,
+    /// SCHED_FIFO priority of the controller (and of cyclictest).
+    pub priority: u8,
+    /// CPU of the controller (and of cyclictest).
+    pub cpu: usize,
+    /// Seconds of each of the stage's conditions, summed over the rounds.
+    pub seconds: f64,
+    /// Interleaved rounds; each run lasts `seconds / rounds`.
+    pub rounds: u32,
+}
+
+impl LoopSettings {
+    /// The scenario variant of one realtime run of `duration_s` on `cpu`,
+    /// spinning `spin_us` before each release, with or without the CPU
+    /// latency request.
+    pub fn variant(&self, duration_s: f64, cpu: usize, spin_us: u64, request: bool) -> Variant {
+        Variant {
+            period_s: Some(self.interval_us as f64 * 1e-6),
+            duration_s: Some(duration_s),
+            priority: Some(self.priority),
+            cpu: Some(cpu),
+            runtime: super::variant::timing_run_keys_with(spin_us, request),
+        }
+    }
+}
+
 /// What every stage that runs the loop starts from: the built binaries, the
 /// user's scenario and the control law of the process runs.
 #[derive(Debug, Clone, Copy)]

@@ -29,28 +29,16 @@ use shared::services::Service;
 use zenoh::Wait;
 
 use super::jitter::LoopSide;
-use super::looprun::{self, Base, Bins, LoopRun};
+use super::looprun::{self, Base, Bins, LoopRun, LoopSettings};
 use super::procs::{self, Guard};
 use super::stats::{self, Percentiles};
-use super::variant::{self, Variant};
 
 /// Poll period of this process's iceoryx2 subscription in the hop run.
 pub const POLL: Duration = Duration::from_micros(20);
 
-/// What the stage runs.
-#[derive(Debug, Clone, Serialize)]
-pub struct BridgeSettings {
-    /// Control period (µs).
-    pub interval_us: u64,
-    /// SCHED_FIFO priority of the controller.
-    pub priority: u8,
-    /// CPU of the controller.
-    pub cpu: usize,
-    /// Seconds of the hop run, and of each side of the A/B summed over the rounds.
-    pub seconds: f64,
-    /// Interleaved rounds of the A/B.
-    pub rounds: u32,
-}
+/// The stage's settings: the loop's rate, priority and CPU, the seconds of
+/// the hop run (and of each side of the A/B, summed over its rounds).
+pub type BridgeSettings = LoopSettings;
 
 /// One side of the A/B: the loop's figures over its rounds.
 #[derive(Debug, Clone, Serialize)]
@@ -139,13 +127,7 @@ fn realtime_run(
     tick: &mut dyn FnMut(),
 ) -> Result<LoopRun> {
     std::fs::create_dir_all(dir)?;
-    let v = Variant {
-        period_s: Some(s.interval_us as f64 * 1e-6),
-        duration_s: Some(seconds),
-        priority: Some(s.priority),
-        cpu: Some(s.cpu),
-        runtime: variant::timing_run_keys_with(0, true),
-    };
+    let v = s.variant(seconds, s.cpu, 0, true);
     let scen = dir.join("scenario.toml");
     base.write(&v, &scen)?;
     let timeout = Duration::from_secs_f64(seconds * 3.0 + 60.0);

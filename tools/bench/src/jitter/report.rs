@@ -4,24 +4,18 @@
 use serde::Serialize;
 use serde_json::Value;
 
+use crate::looprun::LoopSettings;
 use crate::procs::ProcUsage;
 use crate::stats::{Percentiles, Ratios};
 
 /// Settings shared by cyclictest and the controller.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct JitterSettings {
-    /// Wake-up interval (µs).
-    pub interval_us: u64,
-    /// SCHED_FIFO priority.
-    pub priority: u8,
-    /// CPU both are pinned to.
-    pub cpu: usize,
-    /// Seconds per condition, summed over the rounds.
-    pub seconds: f64,
+    /// The loop's rate, priority, CPU, seconds per condition and rounds.
+    #[serde(flatten)]
+    pub run: LoopSettings,
     /// Bounded spin before each release in the spin run (µs).
     pub spin_us: u64,
-    /// Interleaved rounds; each run lasts `seconds / rounds`.
-    pub rounds: u32,
     /// CPU of the loaded floor's controller (none: one CPU only, no loaded floor).
     pub loaded_controller_cpu: Option<usize>,
 }

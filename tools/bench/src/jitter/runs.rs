@@ -10,7 +10,6 @@ use super::JitterSettings;
 use crate::cyclictest;
 use crate::looprun::{self, Base, LoopRun};
 use crate::procs;
-use crate::variant::{self, Variant};
 
 /// What every run of stage 2 starts from.
 pub(super) struct Inputs<'a> {
@@ -29,10 +28,10 @@ impl Inputs<'_> {
         let s = self.s;
         cyclictest::run(
             self.cyclictest,
-            s.interval_us,
+            s.run.interval_us,
             loops,
-            s.priority,
-            s.cpu,
+            s.run.priority,
+            s.run.cpu,
             laptop,
             log,
         )
@@ -50,13 +49,7 @@ impl Inputs<'_> {
         request: bool,
     ) -> Result<PathBuf> {
         std::fs::create_dir_all(dir)?;
-        let variant = Variant {
-            period_s: Some(self.s.interval_us as f64 * 1e-6),
-            duration_s: Some(duration_s),
-            priority: Some(self.s.priority),
-            cpu: Some(cpu),
-            runtime: variant::timing_run_keys_with(spin_us, request),
-        };
+        let variant = self.s.run.variant(duration_s, cpu, spin_us, request);
         let scen = dir.join("scenario.toml");
         self.base.write(&variant, &scen)?;
         Ok(scen)
@@ -72,7 +65,7 @@ impl Inputs<'_> {
         dir: &Path,
         tick: &mut dyn FnMut(),
     ) -> Result<LoopRun> {
-        let scen = self.scenario(dir, seconds, self.s.cpu, spin_us, request)?;
+        let scen = self.scenario(dir, seconds, self.s.run.cpu, spin_us, request)?;
         let timeout = run_timeout(seconds);
         let prefix = procs::unique_prefix("loop");
         looprun::plant_and_controller(

@@ -14,7 +14,7 @@ pub(super) fn jitter(m: &mut String, j: &JitterReport) -> fmt::Result {
     writeln!(
             m,
             "### Wake-up lateness at {} µs, SCHED_FIFO {}, CPU {}, {} s per condition in {} interleaved round(s) (spin {} µs)\n",
-            s.interval_us, s.priority, s.cpu, s.seconds, s.rounds, s.spin_us
+            s.run.interval_us, s.run.priority, s.run.cpu, s.run.seconds, s.run.rounds, s.spin_us
         )?;
     writeln!(
         m,
