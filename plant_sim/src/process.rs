@@ -163,7 +163,7 @@ pub fn run_lockstep(
         let deadline = now_ns() + timeout;
         let mut rejected = 0;
         let mut last_reject = None;
-        let cmd = poll_until::<_, anyhow::Error>(rt.poll_spin_for(true), deadline, || {
+        let cmd = poll_until::<_, anyhow::Error>(rt.poll_spin_ns, deadline, || {
             while let Some(c) = ports.next_command()? {
                 // Another tick is no error in lockstep (a late answer to an
                 // earlier state); bad content is.

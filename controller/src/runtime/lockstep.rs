@@ -41,7 +41,7 @@ impl Loop {
                 let inbox = &mut self.inbox;
                 let check = &mut self.check;
                 let last_reject = &mut self.last_reject;
-                poll_until::<_, anyhow::Error>(self.cfg.rt.poll_spin_for(true), deadline, || {
+                poll_until::<_, anyhow::Error>(self.cfg.rt.poll_spin_ns, deadline, || {
                     while let Some(s) = inbox.next(&ports.state, &ports.prefix)? {
                         if inbox.new_plant.is_some() {
                             return Ok(Some(Arrival::NewPlant));

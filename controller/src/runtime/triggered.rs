@@ -46,11 +46,9 @@ impl Loop {
                     if wake > now_ns() {
                         sleep_until(wake);
                     }
-                    poll_until::<_, anyhow::Error>(
-                        self.cfg.rt.poll_spin_for(false),
-                        due + p / 2,
-                        || self.latest_state(),
-                    )?
+                    poll_until::<_, anyhow::Error>(self.cfg.rt.poll_spin_ns, due + p / 2, || {
+                        self.latest_state()
+                    })?
                 }
             };
             if let Some(o) = self.stopped() {

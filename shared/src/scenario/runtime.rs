@@ -117,9 +117,6 @@ pub struct RuntimeSpec {
     /// Lockstep: how long a process waits for its peer's next message before
     /// it stops with an error (ms).
     pub lockstep_timeout_ms: u64,
-    /// Busy-poll of a lockstep or triggered wait before it yields (ns); the
-    /// default is [`RuntimeSpec::poll_spin_for`]'s.
-    pub poll_spin_ns: Option<u64>,
     /// How long a process waits at start-up for its peer (ms).
     pub startup_timeout_ms: u64,
     /// Lockstep: receive buffer of the logger's subscriptions (samples per
@@ -138,6 +135,11 @@ pub struct RuntimeSpec {
     /// period, for periods of 1 ms or more; 0 below. Either way the loops also
     /// update right after each tick's sends.
     pub connection_lead_ns: Option<u64>,
+    /// Lockstep/triggered polling: busy-poll this long before yielding (ns).
+    /// Default 0: poll with `sched_yield` from the start, which measured
+    /// fastest here (3 processes on 2 cores: a spinning poller keeps its peer
+    /// off the CPU it needs).
+    pub poll_spin_ns: u64,
     /// CPU-latency (PM QoS) request held by every process on a clock while
     /// its loop runs, so idle CPUs stay in shallow idle states and wake fast
     /// (µs, or `"off"`). Default: 0 on a clock (idle CPUs poll: lowest wake-up
@@ -161,21 +163,15 @@ impl Default for RuntimeSpec {
             command_timeout_ticks: 20,
             safe_damping: 2.0,
             lockstep_timeout_ms: 5_000,
-            poll_spin_ns: None,
             startup_timeout_ms: 30_000,
             logger_buffer: 16_384,
             realtime_logger_buffer: 2_048,
             connection_lead_ns: None,
+            poll_spin_ns: 0,
             cpu_latency_us: None,
         }
     }
 }
-
-/// Default busy-poll of a lockstep wait (ns). The other side's step takes a
-/// few µs, so a hand-over is caught while spinning; a longer wait (the peer
-/// preempted) falls back to `sched_yield`, which lets the logger run. Measured
-/// against 0, 50 and 200 µs in docs/BENCHMARKS.md ("Lockstep placement").
-pub const LOCKSTEP_POLL_SPIN_NS: u64 = 20_000;
 
 /// Default time span of the consecutive-miss safe stop (ns).
 pub const MISS_STREAK_DEFAULT_NS: u64 = 50_000_000;
@@ -236,19 +232,6 @@ impl RuntimeSpec {
             Some(CpuLatency::Us(us)) => Some(us),
             None if lockstep => None,
             None => Some(0),
-        }
-    }
-
-    /// The busy-poll of a process's waits before it yields (ns):
-    /// `poll_spin_ns` when set, else [`LOCKSTEP_POLL_SPIN_NS`] in lockstep
-    /// (where `fnnpid run` gives the plant and the controller a CPU each, so a
-    /// hand-over is a read of shared memory) and 0 in triggered mode (poll
-    /// with `sched_yield` from the start).
-    pub fn poll_spin_for(&self, lockstep: bool) -> u64 {
-        match self.poll_spin_ns {
-            Some(ns) => ns,
-            None if lockstep => LOCKSTEP_POLL_SPIN_NS,
-            None => 0,
         }
     }
 
@@ -364,9 +347,9 @@ impl RuntimeSpec {
             &format!("must be between 2 and {MAX_LOGGER_BUFFER} samples"),
         );
         v.check(
-            self.poll_spin_ns.is_none_or(|ns| ns <= 10_000_000),
+            self.poll_spin_ns <= 10_000_000,
             "runtime.poll_spin_ns",
-            self.poll_spin_ns.unwrap_or(0),
+            self.poll_spin_ns,
             "must be at most 10000000 ns",
         );
     }

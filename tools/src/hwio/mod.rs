@@ -175,7 +175,6 @@ fn run_loop<D: Device>(
         };
         let mut answered = false;
         let wait_start = now_ns();
-        let spin_ns = rt.poll_spin_for(clock == Clock::Lockstep);
         loop {
             while let Some(c) = ports.next_command()? {
                 match guard.offer(&c, k, now_ns(), k) {
@@ -197,7 +196,7 @@ fn run_loop<D: Device>(
             // Spin briefly (the answer usually takes a few µs), then sleep in
             // short steps: yielding on a loaded machine can lose the CPU for
             // milliseconds, which a device cycle cannot afford.
-            if now - wait_start < spin_ns {
+            if now - wait_start < rt.poll_spin_ns {
                 std::hint::spin_loop();
             } else {
                 sleep_until((now + POLL_SLEEP_NS).min(wait_until));

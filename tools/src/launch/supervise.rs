@@ -120,15 +120,14 @@ pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) 
     let p = &plan.plant;
     let subscribers = 2 + usize::from(args.wait_observers);
     let wait = ["--wait-subscribers".to_string(), subscribers.to_string()];
+    let pair = place.pair.as_deref();
     let plant_args = (&p.args[..], p.mode(args.mode), &wait[..]);
-    let plant_cpus = place.plant.as_deref();
-    kids.plant = Some(spawner.spawn(p.name(), &p.exe, plant_args, plant_cpus)?);
+    kids.plant = Some(spawner.spawn(p.name(), &p.exe, plant_args, pair)?);
     let mut ctrl_args = out_arg.to_vec();
     ctrl_args.extend(["--controller".to_string(), plan.kind.name().to_string()]);
     let ctrl_exe = plan.bin_dir.join("controller");
     let ctrl = (&[][..], args.mode, &ctrl_args[..]);
-    let ctrl_cpus = place.controller.as_deref();
-    kids.controller = Some(spawner.spawn("controller", &ctrl_exe, ctrl, ctrl_cpus)?);
+    kids.controller = Some(spawner.spawn("controller", &ctrl_exe, ctrl, pair)?);
 
     // 3. Watch.
     let plant_name = plan.plant.name();
