@@ -11,9 +11,10 @@ VARIANT = name|rt=key:val;key:val|logger=WRAP|plant=WRAP|ctrl=WRAP|bin=DIR|nolog
   WRAP    a command prefix, e.g. 'taskset -c 0' or 'chrt -i 0'
   bin     another build's target/release (an A/B of two builds)
   nolog   no logger (the plant waits for one subscriber)
+Each row also gives the logger's CPU time (logger_cpu_s, user + system).
 Binaries: $BIN or target/release of this checkout. Runs with
 runtime.max_consecutive_misses = 0 (count misses, never stop)."""
-import json, os, subprocess, sys, re, statistics, time, signal
+import json, os, subprocess, sys, re, statistics, time, signal, threading
 if len(sys.argv) < 7:
     print(__doc__)
     sys.exit(2)
@@ -81,9 +82,16 @@ for r in range(reps):
         ct = subprocess.run(v["ctrl"] + [f"{v['bin']}/controller"] + common + ["--out", f"{d}/run"],
                             capture_output=True, text=True)
         pl.wait(timeout=60)
+        logger_cpu = None
         for p in procs:
-            try: p.communicate(timeout=30)
+            # The logger's own CPU time (user + system), from its rusage.
+            watchdog = threading.Timer(30, p.kill); watchdog.start()
+            try:
+                p.stdout.read()
+                _, _, ru = os.wait4(p.pid, 0)
+                logger_cpu = round(ru.ru_utime + ru.ru_stime, 3)
             except Exception: p.kill()
+            watchdog.cancel()
         try:
             t = json.load(open(f"{d}/run/timing.json"))
         except Exception as e:
@@ -94,7 +102,8 @@ for r in range(reps):
                    p999=tt["lateness_ns"]["p999"], mx=tt["lateness_ns"]["max"],
                    cyc50=tt["cycle_ns"]["p50"],
                    send99=ph.get("send", {}).get("p99"), drain99=ph.get("drain", {}).get("p99"),
-                   conn99=ph.get("connect", {}).get("p99"), comp99=tt["compute_ns"]["p99"])
+                   conn99=ph.get("connect", {}).get("p99"), comp99=tt["compute_ns"]["p99"],
+                   logger_cpu_s=logger_cpu)
         rows[name].append(row)
         print(name, r, row, flush=True)
 print("== medians")

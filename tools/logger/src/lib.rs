@@ -36,12 +36,12 @@
 //! row is counted as incomplete).
 
 use std::collections::VecDeque;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 use shared::msg::{command_flags, JointCommand, PlantState, Telemetry};
 
+use runfolder::csv::push_int;
 use runfolder::record::TickRecord;
 use runfolder::{RunFolder, RunFolderError, TicksWriter};
 
@@ -261,21 +261,28 @@ impl Logger {
             self.last_seen = true;
         }
         self.line.clear();
-        let _ = writeln!(
-            self.line,
-            "{},{},{},{},{},{},{},{},{},{},{}",
-            t.tick,
-            t.state_tick,
-            t.lateness_ns,
+        // The columns of docs/CONTRACT.md's telemetry.csv, in order.
+        let l = &mut self.line;
+        push_int(l, t.tick);
+        l.push(',');
+        push_int(l, t.state_tick);
+        l.push(',');
+        push_int(l, t.lateness_ns);
+        let rest = [
             t.compute_ns,
             t.cycle_ns,
             t.state_age_ns,
             t.misses,
             t.stale,
             t.rejected,
-            t.consecutive_misses,
-            t.flags
-        );
+            u64::from(t.consecutive_misses),
+            u64::from(t.flags),
+        ];
+        for v in rest {
+            l.push(',');
+            push_int(l, v);
+        }
+        l.push('\n');
         self.telemetry_csv.write(&self.line)?;
         if self.pending.len() >= RING / 2 {
             // Far behind on the join: write the oldest row as it is.

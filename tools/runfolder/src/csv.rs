@@ -3,6 +3,12 @@
 //! name, so a file with extra columns still reads; a missing column, a row
 //! whose field count is not the header's, or a value its parser refuses is an
 //! error naming the file and the line.
+//!
+//! And the writers of their cells: [`push_f64`] (shortest round-trip digits,
+//! by `ryu`) and [`push_int`] (`itoa`). The logger formats every row of a run
+//! as fast as the loop produces it, on the same two CPUs: with `format!` half
+//! of its time went to `core::fmt`'s float formatting
+//! (docs/log/2026-12-22-lockstep-placement.md).
 
 use std::fs::File;
 use std::io::{BufRead, BufReader};
@@ -63,8 +69,79 @@ pub fn read_rows<T>(
     Ok(out)
 }
 
+/// Appends `v` with the fewest digits that parse back to the same bits
+/// (`ryu`; `NaN`, `inf`, `-inf` for the non-finite). Allocation-free beyond
+/// `out`'s own growth.
+pub fn push_f64(out: &mut String, v: f64) {
+    out.push_str(ryu::Buffer::new().format(v));
+}
+
+/// Appends the decimal digits of `v`.
+pub fn push_int(out: &mut String, v: impl itoa::Integer) {
+    out.push_str(itoa::Buffer::new().format(v));
+}
+
 /// Parses `cell` of column `name` as a `T`, or says which column holds what.
 pub fn cell<T: std::str::FromStr>(name: &str, cell: &str, what: &str) -> Result<T, String> {
     cell.parse()
         .map_err(|_| format!("`{name}` is not {what}: `{cell}`"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every f64 written by [`push_f64`] parses back to its own bits: the
+    /// edge values and 200 000 bit patterns (a fixed xorshift sequence, so
+    /// subnormals, huge and tiny exponents all occur).
+    #[test]
+    fn floats_round_trip_bit_for_bit() {
+        let edges = [
+            0.0,
+            -0.0,
+            1.0,
+            1e-5,
+            9.99e-5,
+            1e16,
+            5e-324,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+        ];
+        let mut x = 0x9e37_79b9_7f4a_7c15_u64;
+        let patterns = (0..200_000).map(|_| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            f64::from_bits(x)
+        });
+        let mut out = String::new();
+        for v in edges.into_iter().chain(patterns) {
+            out.clear();
+            push_f64(&mut out, v);
+            let back: f64 = out.parse().unwrap_or_else(|e| panic!("`{out}`: {e}"));
+            if v.is_nan() {
+                assert!(back.is_nan(), "`{out}`");
+            } else {
+                assert_eq!(back.to_bits(), v.to_bits(), "`{out}`");
+            }
+        }
+        for (v, text) in [
+            (f64::NAN, "NaN"),
+            (f64::INFINITY, "inf"),
+            (-f64::INFINITY, "-inf"),
+        ] {
+            out.clear();
+            push_f64(&mut out, v);
+            assert_eq!(out, text);
+        }
+    }
+
+    #[test]
+    fn integers_are_their_decimal_digits() {
+        let mut out = String::new();
+        push_int(&mut out, u64::MAX);
+        out.push(',');
+        push_int(&mut out, i64::MIN);
+        assert_eq!(out, format!("{},{}", u64::MAX, i64::MIN));
+    }
 }

@@ -10,7 +10,7 @@
 //! | `timing.hlog` | optional (process runs): HdrHistogram interval log, one interval a second |
 //! | `lateness.hgrm` | optional: lateness percentile distribution (HdrHistogram text) |
 //!
-//! Every f64 in `ticks.csv` is written with Rust's shortest round-trip format, so
+//! Every f64 in `ticks.csv` is written with its shortest round-trip digits, so
 //! [`read_ticks`] gives back the same bits; that is what lets two runs be compared
 //! value by value.
 
@@ -347,7 +347,7 @@ mod tests {
         r.write_csv(&mut line);
         assert_eq!(
             line,
-            "100,1,2.0,3.0,4.0,5.0,6.0,7.0,8.0,9.0,10.0,11.0,12.0,13.0,\
+            "100,1.0,2.0,3.0,4.0,5.0,6.0,7.0,8.0,9.0,10.0,11.0,12.0,13.0,\
              14.0,15.0,16.0,17.0,18.0,19.0,20.0,21.0,22.0\n"
         );
     }

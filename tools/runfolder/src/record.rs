@@ -1,7 +1,7 @@
 //! One row of `ticks.csv`: what both the in-process simulation and the logger
 //! record for every tick, so the two run folders can be compared value by value.
 
-use std::fmt::Write as _;
+use crate::csv::{push_f64, push_int};
 
 /// The columns of `ticks.csv`, in order.
 pub const COLUMNS: &[&str] = &[
@@ -30,8 +30,9 @@ pub const COLUMNS: &[&str] = &[
     "penetration",
 ];
 
-/// Everything recorded of one tick. All f64 are written with Rust's shortest
-/// round-trip formatting, so parsing the CSV gives back the same bits.
+/// Everything recorded of one tick. Every f64 is written with its shortest
+/// round-trip digits ([`push_f64`]), so parsing the CSV gives back the same
+/// bits.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TickRecord {
     /// Tick number.
@@ -70,8 +71,9 @@ impl TickRecord {
 
     /// Appends this record as one CSV line (with newline) to `out`.
     pub fn write_csv(&self, out: &mut String) {
-        let _ = write!(out, "{},{}", self.tick, self.t);
+        push_int(out, self.tick);
         let fields = [
+            self.t,
             self.q[0],
             self.q[1],
             self.dq[0],
@@ -95,7 +97,8 @@ impl TickRecord {
             self.penetration,
         ];
         for v in fields {
-            let _ = write!(out, ",{v:?}");
+            out.push(',');
+            push_f64(out, v);
         }
         out.push('\n');
     }
