@@ -8,7 +8,7 @@
 //! by `ryu`) and [`push_int`] (`itoa`). The logger formats every row of a run
 //! as fast as the loop produces it, on the same two CPUs: with `format!` half
 //! of its time went to `core::fmt`'s float formatting
-//! (docs/log/2026-12-22-lockstep-placement.md).
+//! (docs/log/2026-12-22-placement-and-logger.md).
 
 use std::fs::File;
 use std::io::{BufRead, BufReader};

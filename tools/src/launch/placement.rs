@@ -13,9 +13,14 @@
 //! The CPU sets themselves are `shared::affinity`'s (what the launcher may
 //! use, the set a child is started on, pinning the launcher).
 //!
-//! On a clock nothing is pinned: the plant and the controller each sleep most
-//! of a period, and pinning them (together, or the controller alone) measured
-//! worse than leaving them to the scheduler.
+//! On a clock the plant and the controller are not pinned by the launcher:
+//! each sleeps most of a period, and pinning them (together, or the
+//! controller alone) measured worse than leaving them to the scheduler. But
+//! when the controller pins itself (`runtime.cpu`), the logger and the
+//! launcher go to the other CPUs: a FIFO wake-up on a CPU where the logger
+//! is inside a system call (its file writes) waits for that call to reach a
+//! preemption point. Measured at 10 kHz (docs/BENCHMARKS.md): lateness p99
+//! 12–17 µs against 16–19 µs, misses 64–113 against 63–254 per 100 000.
 
 use crate::launch::Mode;
 
@@ -43,7 +48,18 @@ impl Placement {
     /// The placement for `mode` on the usable CPUs `cpus` (ascending), with
     /// the controller's `runtime.cpu` when set.
     pub fn choose(mode: Mode, cpus: &[usize], controller_cpu: Option<usize>) -> Self {
-        if mode != Mode::Lockstep || cpus.len() < 2 || cpus.len() >= PAIR_BELOW_CPUS {
+        let others_than =
+            |c: usize| -> Vec<usize> { cpus.iter().copied().filter(|&x| x != c).collect() };
+        if mode != Mode::Lockstep {
+            return match controller_cpu {
+                Some(c) if cpus.contains(&c) && cpus.len() >= 2 => Self {
+                    pair: None,
+                    others: Some(others_than(c)),
+                },
+                _ => Self::none(),
+            };
+        }
+        if cpus.len() < 2 || cpus.len() >= PAIR_BELOW_CPUS {
             return Self::none();
         }
         let loop_cpu = match controller_cpu {
@@ -53,13 +69,19 @@ impl Placement {
         };
         Self {
             pair: Some(vec![loop_cpu]),
-            others: Some(cpus.iter().copied().filter(|&c| c != loop_cpu).collect()),
+            others: Some(others_than(loop_cpu)),
         }
     }
 
     /// One line for the launcher's output, when anything is pinned.
     pub fn describe(&self) -> Option<String> {
-        let (pair, others) = (self.pair.as_ref()?, self.others.as_ref()?);
+        let others = self.others.as_ref()?;
+        let Some(pair) = self.pair.as_ref() else {
+            return Some(format!(
+                "placement: logger and launcher on CPU {}, off the controller's `runtime.cpu`",
+                list(others)
+            ));
+        };
         Some(format!(
             "lockstep placement: plant and controller on CPU {}, logger and launcher on CPU {} \
              (fewer than {PAIR_BELOW_CPUS} CPUs: the three busy processes cannot each have one)",
@@ -98,6 +120,19 @@ mod tests {
             Placement::choose(Mode::Lockstep, &[0, 1], Some(7)),
             Placement::none()
         );
+    }
+
+    #[test]
+    fn on_a_clock_only_the_logger_moves_off_a_pinned_controller() {
+        for mode in [Mode::Realtime, Mode::Triggered] {
+            let p = Placement::choose(mode, &[0, 1, 2], Some(1));
+            assert_eq!(p.pair, None);
+            assert_eq!(p.others, Some(vec![0, 2]));
+            let line = p.describe().unwrap();
+            assert!(line.contains("CPU 0,2, off the controller's"), "{line}");
+            assert_eq!(Placement::choose(mode, &[1], Some(1)), Placement::none());
+            assert_eq!(Placement::choose(mode, &[0, 1], Some(7)), Placement::none());
+        }
     }
 
     #[test]
