@@ -85,13 +85,18 @@ for r in range(reps):
         logger_cpu = None
         for p in procs:
             # The logger's own CPU time (user + system), from its rusage.
-            watchdog = threading.Timer(30, p.kill); watchdog.start()
+            fired = threading.Event()
+            def kill(p=p):
+                fired.set(); p.kill()
+            watchdog = threading.Timer(30, kill); watchdog.start()
             try:
                 p.stdout.read()
                 _, _, ru = os.wait4(p.pid, 0)
                 logger_cpu = round(ru.ru_utime + ru.ru_stime, 3)
             except Exception: p.kill()
             watchdog.cancel()
+            if fired.is_set():
+                logger_cpu = None  # killed: its CPU time is not a run's
         try:
             t = json.load(open(f"{d}/run/timing.json"))
         except Exception as e:

@@ -106,7 +106,7 @@ pub(crate) fn foreign(r: &TickRecord, period_s: f64) -> bool {
 }
 
 /// Checks that the rows are ticks `0, 1, 2, …` with finite states; returns how
-/// many rows hold a state that is not their own tick's ([`foreign`]).
+/// many rows hold a state that is not their own tick's (`foreign`).
 pub fn check_rows(rows: &[TickRecord], period_s: f64) -> Result<u64, BadInput> {
     if rows.is_empty() {
         return Err(BadInput("ticks.csv has no rows".into()));

@@ -261,7 +261,7 @@ impl Logger {
             self.last_seen = true;
         }
         self.line.clear();
-        // The columns of docs/CONTRACT.md's telemetry.csv, in order.
+        // The columns of `TELEMETRY_COLUMNS`, in order.
         let l = &mut self.line;
         push_int(l, t.tick);
         l.push(',');

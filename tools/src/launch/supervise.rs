@@ -48,11 +48,8 @@ pub enum Outcome {
 /// the plant's start to the end of plant and controller.
 pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> Result<Outcome> {
     let (tx, rx) = mpsc::channel::<Line>();
-    let place = Placement::choose(
-        args.mode,
-        &shared::affinity::usable_cpus(),
-        plan.scenario.runtime.cpu,
-    );
+    let usable = shared::affinity::usable_cpus();
+    let place = Placement::choose(args.mode, &usable, plan.scenario.runtime.cpu);
     if let Some(line) = place.describe() {
         eprintln!("fnnpid run: {line}");
     }
@@ -120,7 +117,9 @@ pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) 
     let p = &plan.plant;
     let subscribers = 2 + usize::from(args.wait_observers);
     let wait = ["--wait-subscribers".to_string(), subscribers.to_string()];
-    let pair = place.pair.as_deref();
+    // Not pinned by the placement: started on every usable CPU, not on the
+    // launcher's own (pinned) set, which a child would otherwise inherit.
+    let pair = Some(place.pair.as_deref().unwrap_or(&usable));
     let plant_args = (&p.args[..], p.mode(args.mode), &wait[..]);
     kids.plant = Some(spawner.spawn(p.name(), &p.exe, plant_args, pair)?);
     let mut ctrl_args = out_arg.to_vec();

@@ -54,7 +54,7 @@ struct Rule {
 }
 
 impl FaultSchedule {
-    /// No fault: [`run_with_faults`] is then [`run`].
+    /// No fault: [`run_with_faults`] is then [`run`](super::run).
     pub fn none() -> Self {
         Self::default()
     }
@@ -232,7 +232,7 @@ impl RealtimePlant {
     }
 }
 
-/// [`run_collect`] with `faults` injected, the controller's input policy
+/// [`run_collect`](super::run_collect) with `faults` injected, the controller's input policy
 /// (`runtime.stale_ticks`, `runtime.safe_policy`, `runtime.plant_lost_ticks`:
 /// hold the last command, then the safe output, then the safe stop) and the
 /// realtime plant's command guard (hold, timeout, safe stop). Per period k:
