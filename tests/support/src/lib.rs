@@ -43,7 +43,7 @@ pub use peer::LoopPeer;
 pub use prereq::{
     can_unshare_mounts, is_root, missing_prerequisite, prerequisite, read_only_bind, under_ci,
 };
-pub use procfs::{child_pids, pid_alive, pid_state, pids_with_arg};
+pub use procfs::{child_pids, cpus_allowed, pid_alive, pid_state, pids_with_arg, program_of};
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};

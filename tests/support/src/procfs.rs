@@ -62,3 +62,28 @@ pub fn child_pids(parent: u32) -> Vec<u32> {
         .filter(|&pid| parent_pid(pid) == Some(parent) && pid_alive(pid))
         .collect()
 }
+
+/// The CPUs process `pid` may run on (`Cpus_allowed_list` of
+/// `/proc/<pid>/status`, e.g. `0-1,3`); `None` when there is no such process.
+pub fn cpus_allowed(pid: u32) -> Option<Vec<usize>> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let list = status
+        .lines()
+        .find_map(|l| l.strip_prefix("Cpus_allowed_list:"))?
+        .trim();
+    let mut cpus = Vec::new();
+    for part in list.split(',').filter(|p| !p.is_empty()) {
+        let (lo, hi) = part.split_once('-').unwrap_or((part, part));
+        cpus.extend(lo.parse::<usize>().ok()?..=hi.parse::<usize>().ok()?);
+    }
+    Some(cpus)
+}
+
+/// The file name of the program process `pid` runs (the first word of its
+/// command line, without its folder).
+pub fn program_of(pid: u32) -> Option<String> {
+    let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).ok()?;
+    let first = cmd.split(|&b| b == 0).next()?;
+    let path = String::from_utf8_lossy(first).into_owned();
+    Some(path.rsplit('/').next().unwrap_or(&path).to_string())
+}
