@@ -201,6 +201,19 @@ def now_ns() -> int:
     return time.monotonic_ns()
 
 
+def sleep_until(deadline_ns: int, now_ns=now_ns, sleep=time.sleep) -> bool:
+    """Sleeps until CLOCK_MONOTONIC reaches ``deadline_ns``, or returns at once
+    if it has passed; True when it slept. Reads the clock once: a check and a
+    second read could hand ``time.sleep`` a negative length, which it refuses
+    (a Python plant died of that under load). ``now_ns`` and ``sleep`` are
+    parameters for the tests."""
+    ahead = deadline_ns - now_ns()
+    if ahead <= 0:
+        return False
+    sleep(ahead / 1e9)
+    return True
+
+
 #: Environment variable naming an iceoryx2 config file used as it is.
 CONFIG_ENV = "FNNPID_IOX2_CONFIG"
 #: Environment variable naming the iceoryx2 root (the prefix stays per user).

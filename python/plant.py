@@ -262,15 +262,9 @@ def main(argv=None):
         if device:
             # Map or release the connections of peers that joined or left (a
             # logger restarting) before the cycle, not inside its send.
-            # Each wait reads the clock once: a check and a second read could
-            # give a negative length, which time.sleep refuses.
-            ahead = release - lead - c.now_ns()
-            if lead > 0 and ahead > 0:
-                time.sleep(ahead / 1e9)
+            if lead > 0 and c.sleep_until(release - lead):
                 state.update_connections()
-            ahead = release - c.now_ns()
-            if ahead > 0:
-                time.sleep(ahead / 1e9)
+            c.sleep_until(release)
             woke = c.now_ns()
             if woke >= release + period:
                 behind = (woke - release) // period

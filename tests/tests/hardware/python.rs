@@ -111,6 +111,28 @@ fn python_requirement_pins_the_iceoryx2_version_of_cargo_lock() {
     );
 }
 
+/// `fnnpid_contract.sleep_until` (the Python plant's waits) reads the clock
+/// once per wait: given a clock with one reading only, a future deadline
+/// sleeps the rest and a past one returns at once, never handing
+/// `time.sleep` a negative length (the plant died of that under load when it
+/// read the clock twice).
+#[test]
+fn python_sleep_until_reads_the_clock_once() {
+    if !python_ready() {
+        return;
+    }
+    let script = r#"
+slept = []
+def one_reading(v):
+    it = iter([v])
+    return lambda: next(it)
+print(c.sleep_until(100, now_ns=one_reading(40), sleep=slept.append),
+      c.sleep_until(100, now_ns=one_reading(150), sleep=slept.append), slept)
+"#;
+    let stdout = check_success("python sleep_until probe", &contract_probe(script, &[]));
+    assert_eq!(stdout.trim(), "True False [6e-08]");
+}
+
 #[test]
 fn python_mirror_matches_the_rust_constants() {
     if !python_ready() {
