@@ -48,14 +48,13 @@ pub enum Outcome {
 /// the plant's start to the end of plant and controller.
 pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> Result<Outcome> {
     let (tx, rx) = mpsc::channel::<Line>();
-    let usable = shared::affinity::usable_cpus();
-    let place = Placement::choose(args.mode, &usable, plan.scenario.runtime.cpu);
+    let place = Placement::choose(
+        args.mode,
+        &shared::affinity::usable_cpus(),
+        plan.scenario.runtime.cpu,
+    );
     if let Some(line) = place.describe() {
         eprintln!("fnnpid run: {line}");
-    }
-    if let Some(o) = &place.others {
-        // Best effort: an unpinned launcher only competes with the loop.
-        let _ = shared::affinity::pin_to(o);
     }
     let mut spawner = Spawner::new(&plan.scenario_file, &plan.prefix, tx.clone());
     let out_arg = ["--out".to_string(), plan.out.display().to_string()];
@@ -117,9 +116,7 @@ pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) 
     let p = &plan.plant;
     let subscribers = 2 + usize::from(args.wait_observers);
     let wait = ["--wait-subscribers".to_string(), subscribers.to_string()];
-    // Not pinned by the placement: started on every usable CPU, not on the
-    // launcher's own (pinned) set, which a child would otherwise inherit.
-    let pair = Some(place.pair.as_deref().unwrap_or(&usable));
+    let pair = place.pair.as_deref();
     let plant_args = (&p.args[..], p.mode(args.mode), &wait[..]);
     kids.plant = Some(spawner.spawn(p.name(), &p.exe, plant_args, pair)?);
     let mut ctrl_args = out_arg.to_vec();
@@ -127,6 +124,12 @@ pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) 
     let ctrl_exe = plan.bin_dir.join("controller");
     let ctrl = (&[][..], args.mode, &ctrl_args[..]);
     kids.controller = Some(spawner.spawn("controller", &ctrl_exe, ctrl, pair)?);
+    // The launcher pins itself only now: a child the placement leaves free
+    // inherits the launcher's CPU set, which is then still every usable CPU.
+    if let Some(o) = &place.others {
+        // Best effort: an unpinned launcher only competes with the loop.
+        let _ = shared::affinity::pin_to(o);
+    }
 
     // 3. Watch.
     let plant_name = plan.plant.name();
