@@ -5,7 +5,8 @@ use std::time::Duration;
 
 use test_support::{
     assert_nothing_left, completed_run, cpus_allowed, fnnpid_run, kill_launcher, launched_children,
-    nodes_of_pid, program_of, run_fnnpid, short_scenario, ChildGuard, TestEnv,
+    nodes_of_pid, prerequisite, program_of, run_fnnpid, short_scenario, wait_until, ChildGuard,
+    TestEnv,
 };
 
 use crate::check_accounting;
@@ -68,12 +69,19 @@ fn killed_launcher_leaves_no_child_and_the_next_run_needs_no_cleanup() {
 
 /// On a clock with `runtime.cpu` set, the launcher keeps the logger (and
 /// itself) off the controller's CPU and starts the plant on every usable CPU,
-/// not on the launcher's own pinned set (docs/ARCHITECTURE.md). On a one-CPU
-/// machine nothing can move: every child then has that CPU.
+/// not on the launcher's own pinned set (docs/ARCHITECTURE.md). Needs two
+/// usable CPUs (on one nothing can move).
 #[test]
 fn on_a_clock_the_logger_keeps_off_a_pinned_controller_and_the_plant_stays_free() {
     let usable = shared::affinity::usable_cpus();
-    let ctrl_cpu = *usable.last().expect("this process may run on some CPU");
+    if !prerequisite(
+        usable.len() >= 2,
+        "two usable CPUs (the placement pins nothing on one)",
+    ) {
+        return;
+    }
+    let ctrl_cpu = usable[usable.len() - 1];
+    let others: Vec<usize> = usable.iter().copied().filter(|&c| c != ctrl_cpu).collect();
     let (env, scenario, _) = TestEnv::with_scenario("placement", |s| {
         s.timing.duration_s = 60.0;
         s.runtime.cpu = Some(ctrl_cpu);
@@ -93,20 +101,15 @@ fn on_a_clock_the_logger_keeps_off_a_pinned_controller_and_the_plant_stays_free(
         cpus_allowed(pid).unwrap_or_else(|| panic!("{name} ({pid}) has no CPU list"))
     };
     let (logger, plant) = (of("logger"), of("plant_sim"));
-    let launcher_cpus = cpus_allowed(launcher.pid()).expect("the launcher's CPU list");
+    // The launcher pins itself once its last child is started.
+    let launcher_pinned = wait_until(Duration::from_secs(10), || {
+        cpus_allowed(launcher.pid()).as_ref() == Some(&others)
+    });
     launcher.signal(libc::SIGTERM);
     let (status, err) = launcher.wait_status(Duration::from_secs(30));
     assert_eq!(status.code(), Some(130), "interrupted run:\n{err}");
     assert_nothing_left(&env.prefix);
     assert_eq!(plant, usable, "the plant is started on every usable CPU");
-    if usable.len() >= 2 {
-        let others: Vec<usize> = usable.iter().copied().filter(|&c| c != ctrl_cpu).collect();
-        assert_eq!(logger, others, "the logger keeps off CPU {ctrl_cpu}");
-        assert_eq!(
-            launcher_cpus, others,
-            "the launcher keeps off CPU {ctrl_cpu}"
-        );
-    } else {
-        assert_eq!(logger, usable);
-    }
+    assert_eq!(logger, others, "the logger keeps off CPU {ctrl_cpu}");
+    assert!(launcher_pinned, "the launcher keeps off CPU {ctrl_cpu}");
 }

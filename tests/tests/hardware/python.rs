@@ -127,10 +127,11 @@ def one_reading(v):
     it = iter([v])
     return lambda: next(it)
 print(c.sleep_until(100, now_ns=one_reading(40), sleep=slept.append),
-      c.sleep_until(100, now_ns=one_reading(150), sleep=slept.append), slept)
+      c.sleep_until(100, now_ns=one_reading(150), sleep=slept.append),
+      c.sleep_until(100, now_ns=one_reading(100), sleep=slept.append), slept)
 "#;
     let stdout = check_success("python sleep_until probe", &contract_probe(script, &[]));
-    assert_eq!(stdout.trim(), "True False [6e-08]");
+    assert_eq!(stdout.trim(), "True False False [6e-08]");
 }
 
 #[test]
