@@ -36,10 +36,6 @@ use super::stats::{self, Percentiles};
 /// Poll period of this process's iceoryx2 subscription in the hop run.
 pub const POLL: Duration = Duration::from_micros(20);
 
-/// The stage's settings: the loop's rate, priority and CPU, the seconds of
-/// the hop run (and of each side of the A/B, summed over its rounds).
-pub type BridgeSettings = LoopSettings;
-
 /// One side of the A/B: the loop's figures over its rounds.
 #[derive(Debug, Clone, Serialize)]
 pub struct AbSide {
@@ -54,8 +50,9 @@ pub struct AbSide {
 /// The stage's figures.
 #[derive(Debug, Clone, Serialize)]
 pub struct BridgeReport {
-    /// What was run.
-    pub settings: BridgeSettings,
+    /// What was run: the loop's rate, priority and CPU, the seconds of the
+    /// hop run (and of each side of the A/B, summed over its rounds).
+    pub settings: LoopSettings,
     /// Controller publish → this process over iceoryx2 (polled), ns.
     pub iceoryx2_hop_ns: Percentiles,
     /// Controller publish → this process over Zenoh through the bridge, ns.
@@ -120,7 +117,7 @@ fn zenoh_subscribers(
 /// `seconds` under `prefix`, its scenario and files in `dir`.
 fn realtime_run(
     base: &Base<'_>,
-    s: &BridgeSettings,
+    s: &LoopSettings,
     seconds: f64,
     dir: &Path,
     prefix: &str,
@@ -141,7 +138,7 @@ fn realtime_run(
 /// its keys) attached if `bridged`.
 fn ab_run(
     base: &Base<'_>,
-    s: &BridgeSettings,
+    s: &LoopSettings,
     seconds: f64,
     bridged: bool,
     dir: &Path,
@@ -169,7 +166,7 @@ fn ab_run(
 /// Runs the stage.
 pub fn run(
     base: &Base<'_>,
-    s: BridgeSettings,
+    s: LoopSettings,
     out: &Path,
     mut tick: impl FnMut(),
 ) -> Result<BridgeReport> {
