@@ -26,7 +26,8 @@ pub struct RtAsked {
     pub priority: u8,
     /// CPU to pin to.
     pub cpu: Option<usize>,
-    /// `mlockall(MCL_CURRENT | MCL_FUTURE)`.
+    /// `mlockall(MCL_CURRENT | MCL_FUTURE)`, with `MCL_ONFAULT` in lockstep
+    /// (pages locked when first touched, not populated at start-up).
     pub mlockall: bool,
     /// Stack bytes pre-faulted.
     pub prefault_stack_bytes: usize,
@@ -98,7 +99,10 @@ pub fn apply(
     let mut locked = false;
     let mut prefaulted = 0;
     if lock_memory {
-        locked = shared::process::lock_memory(&mut degraded);
+        // In lockstep a page is locked when first touched: populating the
+        // data segments up front would cost start-up in proportion to the
+        // logger buffer, for no gain in simulated time.
+        locked = shared::process::lock_memory(lockstep, &mut degraded);
         prefault_stack();
         prefaulted = PREFAULT_STACK_BYTES;
     }

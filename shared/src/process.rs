@@ -124,7 +124,7 @@ pub fn realtime_settings(rt: &crate::scenario::RuntimeSpec) -> RealtimeGrant {
     let mut degraded = Vec::new();
     sched_fifo(rt.priority, &mut degraded);
     if rt.lock_memory {
-        lock_memory(&mut degraded);
+        lock_memory(false, &mut degraded);
     }
     let cpu_latency = cpu_latency_request(rt.cpu_latency_for(false), &mut degraded);
     RealtimeGrant {
@@ -165,11 +165,20 @@ pub fn sched_fifo(priority: u8, degraded: &mut Vec<String>) -> bool {
     }
 }
 
-/// `mlockall(MCL_CURRENT | MCL_FUTURE)`: true when memory is locked, else a
-/// `mlockall refused: …` line with how to grant it is pushed to `degraded`.
-pub fn lock_memory(degraded: &mut Vec<String>) -> bool {
+/// `mlockall(MCL_CURRENT | MCL_FUTURE)`, with `MCL_ONFAULT` when `on_fault`:
+/// true when memory is locked, else a `mlockall refused: …` line with how to
+/// grant it is pushed to `degraded`.
+///
+/// Without `MCL_ONFAULT` every mapping is populated when it is made, so a
+/// loop on a clock takes no page fault later; the price is paid at start-up
+/// for every page of every iceoryx2 data segment, in proportion to
+/// `runtime.logger_buffer`. With it, a page is locked when it is first
+/// touched: what a lockstep run wants, whose simulated time a fault cannot
+/// disturb (a 110 000-sample buffer cost 0.2 s of start-up populated).
+pub fn lock_memory(on_fault: bool, degraded: &mut Vec<String>) -> bool {
+    let flags = libc::MCL_CURRENT | libc::MCL_FUTURE | if on_fault { libc::MCL_ONFAULT } else { 0 };
     // SAFETY: mlockall has no memory-safety preconditions.
-    if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0 {
+    if unsafe { libc::mlockall(flags) } == 0 {
         return true;
     }
     degraded.push(format!(
