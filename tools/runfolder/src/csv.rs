@@ -10,34 +10,37 @@
 //! of its time went to `core::fmt`'s float formatting
 //! (docs/log/2026-12-22-placement-and-logger.md).
 
-use std::fs::File;
-use std::io::{BufRead, BufReader};
 use std::path::Path;
 
 use crate::RunFolderError;
 
 /// Reads `path` and parses each non-empty row with `parse`, which gets the
 /// row's cells of `columns`, in that order, and says what is wrong with them.
+///
+/// The file is read in one call and its rows are split in place, with no
+/// allocation per row: `fnnpid run` reads a whole `ticks.csv` back for its
+/// summary after every run (35 MB for 100 000 ticks; about 110 against 130
+/// ms with a `String` and two `Vec`s per row). Parsing the file in two
+/// pieces on two threads measured no faster on the 2-CPU VM.
 pub fn read_rows<T>(
     path: &Path,
     columns: &[&str],
     mut parse: impl FnMut(&[&str]) -> Result<T, String>,
 ) -> Result<Vec<T>, RunFolderError> {
-    let read_err = |source| RunFolderError::Read {
-        path: path.to_path_buf(),
-        source,
-    };
     let csv_err = |line: usize, message: String| RunFolderError::Csv {
         path: path.to_path_buf(),
         line,
         message,
     };
-    let file = File::open(path).map_err(read_err)?;
-    let mut lines = BufReader::new(file).lines();
-    let header = match lines.next() {
-        Some(h) => h.map_err(read_err)?,
-        None => return Err(csv_err(1, "empty file (a header row is expected)".into())),
-    };
+    let text = std::fs::read_to_string(path).map_err(|source| RunFolderError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    if text.is_empty() {
+        return Err(csv_err(1, "empty file (a header row is expected)".into()));
+    }
+    let mut lines = text.split('\n');
+    let header = lines.next().unwrap_or_default();
     let names: Vec<&str> = header.trim_end().split(',').collect();
     let index = columns
         .iter()
@@ -49,21 +52,24 @@ pub fn read_rows<T>(
         })
         .collect::<Result<Vec<usize>, _>>()?;
     let mut out = Vec::new();
+    let mut cells: Vec<&str> = Vec::with_capacity(names.len());
+    let mut picked: Vec<&str> = Vec::with_capacity(index.len());
     for (i, line) in lines.enumerate() {
         let lineno = i + 2;
-        let line = line.map_err(read_err)?;
         let line = line.trim_end();
         if line.is_empty() {
             continue;
         }
-        let cells: Vec<&str> = line.split(',').collect();
+        cells.clear();
+        cells.extend(line.split(','));
         if cells.len() != names.len() {
             return Err(csv_err(
                 lineno,
                 format!("{} fields, the header has {}", cells.len(), names.len()),
             ));
         }
-        let picked: Vec<&str> = index.iter().map(|&c| cells[c]).collect();
+        picked.clear();
+        picked.extend(index.iter().map(|&c| cells[c]));
         out.push(parse(&picked).map_err(|m| csv_err(lineno, m))?);
     }
     Ok(out)
@@ -143,5 +149,45 @@ mod tests {
         out.push(',');
         push_int(&mut out, i64::MIN);
         assert_eq!(out, format!("{},{}", u64::MAX, i64::MIN));
+    }
+
+    /// `b` and `a` of each row of a file with `text`, or the error's text.
+    fn read(text: &str) -> Result<Vec<(u32, u32)>, String> {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let path = dir.path().join("t.csv");
+        std::fs::write(&path, text).expect("write");
+        read_rows(&path, &["b", "a"], |c| {
+            Ok((cell("b", c[0], "a number")?, cell("a", c[1], "a number")?))
+        })
+        .map_err(|e| e.to_string().replace(&path.display().to_string(), "F"))
+    }
+
+    /// Rows read back in order, columns by name, blank lines and CRLF line
+    /// ends skipped, a last line without its line end kept; each error names
+    /// the line of the file (the header is line 1) and what is wrong.
+    #[test]
+    fn rows_and_the_line_of_each_error() {
+        let cases: [(&str, Result<Vec<(u32, u32)>, &str>); 8] = [
+            ("a,b\n1,2\n3,4\n", Ok(vec![(2, 1), (4, 3)])),
+            ("a,b\r\n1,2\r\n\r\n3,4", Ok(vec![(2, 1), (4, 3)])),
+            ("a,b,c\n", Ok(vec![])),
+            ("", Err("`F` line 1: empty file (a header row is expected)")),
+            ("a,c\n1,2\n", Err("`F` line 1: missing column `b`")),
+            (
+                "a,b\n1,2\n3\n",
+                Err("`F` line 3: 1 fields, the header has 2"),
+            ),
+            (
+                "a,b\n1,2\n\n5,x\n",
+                Err("`F` line 4: `b` is not a number: `x`"),
+            ),
+            (
+                "a,b\n1,2,3\n",
+                Err("`F` line 2: 3 fields, the header has 2"),
+            ),
+        ];
+        for (text, want) in cases {
+            assert_eq!(read(text), want.map_err(String::from), "{text:?}");
+        }
     }
 }
