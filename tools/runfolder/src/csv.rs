@@ -151,8 +151,11 @@ mod tests {
         assert_eq!(out, format!("{},{}", u64::MAX, i64::MIN));
     }
 
+    /// Columns `b` and `a` of each row.
+    type Pairs = Vec<(u32, u32)>;
+
     /// `b` and `a` of each row of a file with `text`, or the error's text.
-    fn read(text: &str) -> Result<Vec<(u32, u32)>, String> {
+    fn read(text: &str) -> Result<Pairs, String> {
         let dir = tempfile::tempdir().expect("temp dir");
         let path = dir.path().join("t.csv");
         std::fs::write(&path, text).expect("write");
@@ -167,7 +170,7 @@ mod tests {
     /// the line of the file (the header is line 1) and what is wrong.
     #[test]
     fn rows_and_the_line_of_each_error() {
-        let cases: [(&str, Result<Vec<(u32, u32)>, &str>); 8] = [
+        let cases: [(&str, Result<Pairs, &str>); 8] = [
             ("a,b\n1,2\n3,4\n", Ok(vec![(2, 1), (4, 3)])),
             ("a,b\r\n1,2\r\n\r\n3,4", Ok(vec![(2, 1), (4, 3)])),
             ("a,b,c\n", Ok(vec![])),
