@@ -6,6 +6,10 @@
 //! the lockstep loop exchanges. Both sides poll `receive()` without sleeping,
 //! which is the fastest way iceoryx2 can move a sample between two processes.
 //!
+//! With [`Poll::Yield`] (and both peers pinned to one CPU), each side yields
+//! the CPU between polls, as the lockstep loop does: the round trip is then
+//! two hand-overs on one CPU, the floor under a lockstep pair that shares it.
+//!
 //! [`measure`] spawns both peers of either transport (this one or
 //! [`super::uds`]) and reads the ping side's percentiles from its stdout.
 
@@ -71,9 +75,32 @@ where
     Ok((tx, rx))
 }
 
+/// What a peer does between two polls that found nothing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Poll {
+    /// A spin-loop hint: the fastest hand-over when each peer has a CPU.
+    Spin,
+    /// `sched_yield`, as the lockstep loop polls (`shared::clock::poll_until`
+    /// with `poll_spin_ns` 0): with both peers on one CPU, each poll that
+    /// finds nothing hands the CPU to the other.
+    Yield,
+}
+
+impl Poll {
+    fn idle(self) {
+        match self {
+            Poll::Spin => std::hint::spin_loop(),
+            // SAFETY: sched_yield has no preconditions.
+            Poll::Yield => unsafe {
+                libc::sched_yield();
+            },
+        }
+    }
+}
+
 /// The pong peer: answers every command with a state of the same tick until
 /// it receives [`STOP`] or hears nothing for [`PEER_TIMEOUT`].
-pub fn iox_pong(prefix: &str) -> Result<()> {
+pub fn iox_pong(prefix: &str, poll: Poll) -> Result<()> {
     set_log_level(LogLevel::Error);
     let (ping, pong) = names(prefix);
     let node = shared::services::node("bench-pong")?;
@@ -96,7 +123,7 @@ pub fn iox_pong(prefix: &str) -> Result<()> {
                 if last.elapsed() > PEER_TIMEOUT {
                     bail!("no ping for {} s", PEER_TIMEOUT.as_secs());
                 }
-                std::hint::spin_loop();
+                poll.idle();
             }
         }
     }
@@ -104,7 +131,7 @@ pub fn iox_pong(prefix: &str) -> Result<()> {
 
 /// The ping peer: `warmup` then `samples` round trips; returns the histogram
 /// of the measured ones (ns).
-pub fn iox_ping(prefix: &str, samples: u64, warmup: u64) -> Result<Histogram<u64>> {
+pub fn iox_ping(prefix: &str, samples: u64, warmup: u64, poll: Poll) -> Result<Histogram<u64>> {
     set_log_level(LogLevel::Error);
     let (ping, pong) = names(prefix);
     let node = shared::services::node("bench-ping")?;
@@ -126,6 +153,7 @@ pub fn iox_ping(prefix: &str, samples: u64, warmup: u64) -> Result<Histogram<u64
             {
                 break 'handshake;
             }
+            poll.idle();
         }
         if start.elapsed() > PEER_TIMEOUT {
             bail!(
@@ -159,7 +187,7 @@ pub fn iox_ping(prefix: &str, samples: u64, warmup: u64) -> Result<Histogram<u64
                     PEER_TIMEOUT.as_secs()
                 );
             } else {
-                std::hint::spin_loop();
+                poll.idle();
             }
         }
         if i > warmup {
@@ -194,13 +222,15 @@ impl Transport {
 }
 
 /// Runs one ping-pong between two `pingpong` processes and returns the ping
-/// side's round-trip percentiles.
+/// side's round-trip percentiles. `peer` is given to both (e.g. `--cpu 1
+/// --yield` for iceoryx2); it also names the run's log files.
 pub fn measure(
     pingpong: &Path,
     transport: Transport,
     samples: u64,
     warmup: u64,
     logs: &Path,
+    peer: &[String],
 ) -> Result<Percentiles> {
     let prefix = procs::unique_prefix("pp");
     let (ping_role, pong_role) = transport.roles();
@@ -213,13 +243,17 @@ pub fn measure(
     if transport == Transport::UdsSpin {
         extra.push("--spin".into());
     }
+    extra.extend(peer.iter().cloned());
     let tag = format!(
-        "{ping_role}{}",
+        "{ping_role}{}{}",
         if transport == Transport::UdsSpin {
             "-spin"
         } else {
             ""
-        }
+        },
+        peer.iter()
+            .map(|a| format!("-{}", a.trim_start_matches('-')))
+            .collect::<String>()
     );
     let mut pong = Command::new(pingpong);
     pong.arg(pong_role).args(["--prefix", &prefix]).args(&extra);

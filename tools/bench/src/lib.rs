@@ -13,7 +13,8 @@
 //!    on the controller's CPU while the rest of the loop runs (loaded floor);
 //! 3. [`rate`]: a realtime sweep of control rates with the logger on, each
 //!    rate beside cyclictest at its interval;
-//! 4. [`lockstep`]: three-process lockstep ticks/s against the in-process loop;
+//! 4. [`lockstep`]: three-process lockstep ticks/s against the in-process loop,
+//!    and the floor of a pair sharing one CPU (a yielding ping-pong there);
 //! 5. [`compute`]: per-tick compute of each law and of the plant;
 //! 6. footprint: peak RSS and shared memory of every process ([`procs`]);
 //! 7. [`zenoh_hop`]: the controller's publish to a Zenoh subscriber through
@@ -124,6 +125,12 @@ pub struct BenchArgs {
     /// (summed over the rounds); default 20, quick 2.
     #[arg(long, value_name = "S")]
     pub bridge_secs: Option<f64>,
+    /// Run only these stages (comma-separated; default: all, in the order
+    /// compute, ipc, jitter, rate, lockstep, bridge). The targets of the
+    /// stages left out are not evaluated; `ipc` subtracts the plant's step
+    /// only when `compute` runs too.
+    #[arg(long, value_enum, value_delimiter = ',', value_name = "STAGE")]
+    pub stages: Vec<Stage>,
 }
 
 /// The resolved amounts of one bench run.
@@ -230,8 +237,13 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
 
     let machine = machine::Machine::detect();
     let plan = Plan::of(args, machine.cores);
-    let est = plan.estimates(args.rates.len());
-    let total: f64 = est.iter().sum();
+    let chosen = |s: &Stage| args.stages.is_empty() || args.stages.contains(s);
+    let est: Vec<(Stage, f64)> = Stage::ORDER
+        .into_iter()
+        .zip(plan.estimates(args.rates.len()))
+        .filter(|(s, _)| chosen(s))
+        .collect();
+    let total: f64 = est.iter().map(|(_, e)| e).sum();
     eprintln!(
         "bench: {} run, about {:.0} s ({:.1} min); writing {}",
         if args.quick { "quick" } else { "full" },
@@ -278,7 +290,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         cyclictest: OnceCell::new(),
     };
     let mut progress = Progress::new(total);
-    for (stage, est) in Stage::ORDER.into_iter().zip(est) {
+    for (stage, est) in est {
         progress.stage(stage.title(), est);
         if let Err(e) = stages.run(stage, &mut report, &progress) {
             fail(&mut report, stage.key(), e);
@@ -290,20 +302,20 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     finish(report, out, started, progress)
 }
 
-/// The stages, in the order they run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Stage {
-    /// 5. Per-tick compute first: in this process, before any child loads the CPU.
+/// The stages, in the order they run (`--stages` names them by [`Stage::key`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Stage {
+    /// Per-tick compute of each law and the plant, in this process (run first, before any child loads the CPU).
     Compute,
-    /// 1. IPC round trip.
+    /// The loop's round trip against bare iceoryx2 and Unix sockets.
     Ipc,
-    /// 2. Wake-up lateness (needs cyclictest).
+    /// Wake-up lateness against cyclictest (needs cyclictest).
     Jitter,
-    /// 3. The rate sweep (needs cyclictest).
+    /// The rate sweep, each rate beside cyclictest (needs cyclictest).
     Rate,
-    /// 4. Lockstep throughput.
+    /// Lockstep throughput against the in-process loop, and the one-CPU floor.
     Lockstep,
-    /// 7. The Zenoh bridge: its hop, and the loop with and without it.
+    /// The Zenoh bridge: its hop, and the loop with and without it.
     Bridge,
 }
 

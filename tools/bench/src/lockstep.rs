@@ -6,7 +6,16 @@
 //! drain) cost a fixed time that would swamp a short run, so the headline
 //! figure is differential: a long and a short run, ticks over wall time of
 //! the difference. The whole-run and the controller's steady figures are
-//! reported beside it.
+//! reported beside it. The runs draw no plots (`--no-report`); they log
+//! every tick and write their summary as any run does.
+//!
+//! Beside them, the floor: where `fnnpid run` puts the pair on one CPU (two
+//! or three usable CPUs), a bare iceoryx2 ping-pong of the loop's payloads
+//! on that CPU, both peers yielding between polls as the loop does. Its
+//! round trip is the two hand-overs of every tick with nothing computed, so
+//! the in-process tick over (the in-process tick plus that round trip) is
+//! the best `ratio` a pair on one CPU can reach on this machine
+//! (`one_cpu_bound`).
 
 use std::collections::BTreeMap;
 use std::hint::black_box;
@@ -18,10 +27,13 @@ use serde::Serialize;
 use shared::scenario::ControllerKind;
 use shared::Scenario;
 
+use super::ipc::{self, Transport};
 use super::looprun::{self, Base, LoopRun};
 use super::procs::ProcUsage;
-use super::stats::ratio;
+use super::stats::{ratio, Percentiles};
 use super::variant::Variant;
+use tools::launch::placement::Placement;
+use tools::launch::Mode;
 
 /// What stage 4 measured.
 #[derive(Debug, Clone, Serialize)]
@@ -30,12 +42,13 @@ pub struct LockstepReport {
     pub ticks: u64,
     /// Ticks of the short run whose wall time is subtracted.
     pub short_ticks: u64,
-    /// `fnnpid run --mode lockstep` (plant, controller, logger), ticks per
+    /// `fnnpid run --mode lockstep --no-report` (plant, controller, logger), ticks per
     /// second with start-up and shut-down taken out: the difference in ticks
     /// over the difference in wall time of a long and a short run.
     pub ticks_per_s: f64,
     /// The long run's ticks over its whole wall time (start-up, handshake,
-    /// log flush included): what a user waits for.
+    /// log flush and summary included; no plots): what a user of
+    /// `fnnpid run --no-report` waits for.
     pub whole_run_ticks_per_s: f64,
     /// The long run's steady rate from the controller: 1 s / median cycle.
     pub steady_ticks_per_s: f64,
@@ -50,6 +63,16 @@ pub struct LockstepReport {
     pub steady_ratio: f64,
     /// Wall time of the long and the short run (s).
     pub wall_s: [f64; 2],
+    /// The CPU `fnnpid run` puts the plant and the controller on; `None`
+    /// when it does not pin them (one CPU, or four and more).
+    pub pair_cpu: Option<usize>,
+    /// Round trip of a bare iceoryx2 ping-pong on `pair_cpu`, both peers
+    /// yielding between polls (ns); `None` without a `pair_cpu`.
+    pub handover_rtt_ns: Option<Percentiles>,
+    /// The in-process tick over the in-process tick plus
+    /// `handover_rtt_ns.p50`: the best `ratio` a pair sharing one CPU can
+    /// reach here.
+    pub one_cpu_bound: Option<f64>,
     /// Samples the logger lost in the long run, if reported (must be 0 in lockstep).
     pub log_lost: Option<u64>,
     /// Peak memory and shared memory of each process of the long run.
@@ -102,13 +125,18 @@ impl Runs<'_> {
             .with_context(|| format!("cannot write {}", scen_path.display()))?;
         let scen =
             Scenario::parse(&text, "lockstep variant").map_err(|e| anyhow::anyhow!("{e}"))?;
+        // No plots (`--no-report`): drawing every tick is post-processing
+        // that grows with the run like the loop does, and the in-process
+        // figure it is compared with writes nothing at all.
+        let mut extra = base.controller_args();
+        extra.push("--no-report".to_string());
         let run = looprun::fnnpid_run(
             base.bins,
             &looprun::RunSpec {
                 scenario: &scen_path,
                 mode: "lockstep",
                 dir: &dir.join(format!("run-{ticks}")),
-                extra: &base.controller_args(),
+                extra: &extra,
                 timeout: Duration::from_secs(300),
             },
             tick,
@@ -153,6 +181,35 @@ pub fn run(
         .and_then(serde_json::Value::as_f64)
         .unwrap_or(0.0);
     let steady = ratio(1e9, cycle_p50);
+    let pair_cpu = Placement::choose(
+        Mode::Lockstep,
+        &shared::affinity::usable_cpus(),
+        scen.runtime.cpu,
+    )
+    .pair
+    .and_then(|p| p.first().copied());
+    let handover = match pair_cpu {
+        Some(c) => {
+            let pingpong = base.bins.get("pingpong")?;
+            let samples = (ticks / 2).clamp(1_000, 100_000);
+            let peer = ["--cpu".to_string(), c.to_string(), "--yield".to_string()];
+            let h = ipc::measure(
+                &pingpong,
+                Transport::Iceoryx2,
+                samples,
+                samples / 10,
+                dir,
+                &peer,
+            )?;
+            tick();
+            Some(h)
+        }
+        None => None,
+    };
+    let one_cpu_bound = handover.as_ref().map(|h| {
+        let t = ratio(1e9, inprocess);
+        ratio(t, t + h.p50)
+    });
     Ok(LockstepReport {
         ticks: n_long,
         short_ticks: n_short,
@@ -164,6 +221,9 @@ pub fn run(
         whole_run_ratio: ratio(whole, inprocess),
         steady_ratio: ratio(steady, inprocess),
         wall_s: [long.wall_s, short.wall_s],
+        pair_cpu,
+        handover_rtt_ns: handover,
+        one_cpu_bound,
         log_lost: long
             .summary
             .get("log")

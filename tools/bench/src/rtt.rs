@@ -192,11 +192,11 @@ pub fn run(
     std::fs::create_dir_all(dir)?;
     let pingpong = base.bins.get("pingpong")?;
     let warmup = (samples / 10).clamp(100, 10_000);
-    let iox = ipc::measure(&pingpong, Transport::Iceoryx2, samples, warmup, dir)?;
+    let iox = ipc::measure(&pingpong, Transport::Iceoryx2, samples, warmup, dir, &[])?;
     tick();
-    let uds = ipc::measure(&pingpong, Transport::Uds, samples, warmup, dir)?;
+    let uds = ipc::measure(&pingpong, Transport::Uds, samples, warmup, dir, &[])?;
     tick();
-    let uds_spin = ipc::measure(&pingpong, Transport::UdsSpin, samples, warmup, dir)?;
+    let uds_spin = ipc::measure(&pingpong, Transport::UdsSpin, samples, warmup, dir, &[])?;
     tick();
 
     // The lockstep loop: plant_sim and controller only (no logger), so that

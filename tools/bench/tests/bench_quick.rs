@@ -166,6 +166,18 @@ fn bench_quick_writes_every_figure() {
             "a zero difference gives an invalid ratio, not {r}"
         );
     }
+    // The one-CPU floor of the lockstep pair: measured exactly where the
+    // launcher pins the pair (two or three usable CPUs), and only there.
+    let cpus = shared::affinity::usable_cpus().len();
+    if (2..tools::launch::placement::PAIR_BELOW_CPUS).contains(&cpus) {
+        for p in ["p50", "p99", "max"] {
+            finite(&v, &format!("lockstep.handover_rtt_ns.{p}"));
+        }
+        finite(&v, "lockstep.one_cpu_bound");
+        finite(&v, "lockstep.pair_cpu");
+    } else {
+        assert!(get(&v, "lockstep.handover_rtt_ns").is_null());
+    }
     // The loaded floor: cyclictest beside the rest of the loop (two CPUs or more).
     if get(&v, "machine.cores").as_u64().unwrap_or(1) >= 2 {
         for p in ["p50", "p99", "p999", "max"] {
@@ -287,4 +299,43 @@ fn bench_quick_writes_every_figure() {
         .path()
         .join("lateness-percentiles-no-request.png")
         .is_file());
+}
+
+/// `--stages` runs only the stages it names: the others stay null in
+/// bench.json and their targets are not evaluated.
+#[test]
+fn only_the_stages_named_run() {
+    let out = tempfile::tempdir().expect("temp dir");
+    let w = Wrapper::parse_from([
+        "bench".as_ref(),
+        "--quick".as_ref(),
+        "--stages".as_ref(),
+        "compute".as_ref(),
+        "--out".as_ref(),
+        out.path().as_os_str(),
+        "--scenario".as_ref(),
+        scenario().as_os_str(),
+        "--bin-dir".as_ref(),
+        bin_dir().as_os_str(),
+    ]);
+    assert_eq!(w.bench.stages, [bench::Stage::Compute]);
+    let code = bench::run(&w.bench).expect("bench runs");
+    assert_eq!(code, ExitCode::SUCCESS);
+    let text = std::fs::read_to_string(out.path().join("bench.json")).expect("bench.json written");
+    let v: Value = serde_json::from_str(&text).expect("bench.json is JSON");
+    finite(&v, "compute.plant_step_ns.p50");
+    for stage in ["ipc", "jitter", "rate", "lockstep", "bridge"] {
+        assert!(
+            get(&v, stage).is_null(),
+            "`{stage}` ran: {}",
+            get(&v, stage)
+        );
+    }
+    let targets = get(&v, "targets").as_array().expect("targets is a list");
+    assert!(
+        targets
+            .iter()
+            .all(|t| t["key"].as_str().is_some_and(|k| k.starts_with("compute"))),
+        "only the compute targets: {targets:?}"
+    );
 }

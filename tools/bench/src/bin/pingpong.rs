@@ -42,17 +42,15 @@ struct PingArgs {
 enum Role {
     /// iceoryx2 ping side (busy-polls for the answer).
     IoxPing {
-        /// Service-name prefix shared with the pong peer.
-        #[arg(long)]
-        prefix: String,
+        #[command(flatten)]
+        iox: IoxArgs,
         #[command(flatten)]
         ping: PingArgs,
     },
     /// iceoryx2 pong side.
     IoxPong {
-        /// Service-name prefix shared with the ping peer.
-        #[arg(long)]
-        prefix: String,
+        #[command(flatten)]
+        iox: IoxArgs,
     },
     /// Unix-socket ping side.
     UdsPing {
@@ -66,6 +64,37 @@ enum Role {
         #[command(flatten)]
         uds: UdsArgs,
     },
+}
+
+/// The flags of both iceoryx2 peers.
+#[derive(Debug, clap::Args)]
+struct IoxArgs {
+    /// Service-name prefix shared with the other peer.
+    #[arg(long)]
+    prefix: String,
+    /// Pin this peer to CPU N (both on one CPU: where `fnnpid run` puts the
+    /// lockstep pair on a machine of two or three CPUs).
+    #[arg(long)]
+    cpu: Option<usize>,
+    /// Yield the CPU between polls instead of spinning, as the lockstep loop
+    /// polls: two peers on one CPU then hand over at each yield.
+    #[arg(long = "yield")]
+    yield_between: bool,
+}
+
+impl IoxArgs {
+    /// Pins this peer when asked; returns how it polls.
+    fn apply(&self) -> Result<ipc::Poll> {
+        if let Some(c) = self.cpu {
+            shared::affinity::pin_to(&[c])
+                .map_err(|e| anyhow::anyhow!("cannot pin to CPU {c}: {e}"))?;
+        }
+        Ok(if self.yield_between {
+            ipc::Poll::Yield
+        } else {
+            ipc::Poll::Spin
+        })
+    }
 }
 
 /// The flags of both Unix-socket peers.
@@ -95,11 +124,15 @@ fn write(h: &hdrhistogram::Histogram<u64>, out: Option<&PathBuf>) -> Result<()> 
 
 fn run(cli: Cli) -> Result<()> {
     match cli.role {
-        Role::IoxPing { prefix, ping } => {
-            let h = ipc::iox_ping(&prefix, ping.samples, ping.warmup)?;
+        Role::IoxPing { iox, ping } => {
+            let poll = iox.apply()?;
+            let h = ipc::iox_ping(&iox.prefix, ping.samples, ping.warmup, poll)?;
             write(&h, ping.out.as_ref())
         }
-        Role::IoxPong { prefix } => ipc::iox_pong(&prefix),
+        Role::IoxPong { iox } => {
+            let poll = iox.apply()?;
+            ipc::iox_pong(&iox.prefix, poll)
+        }
         Role::UdsPing { uds: sock, ping } => {
             let h = uds::uds_ping(&sock.socket, sock.spin, ping.samples, ping.warmup)?;
             write(&h, ping.out.as_ref())

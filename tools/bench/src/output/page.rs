@@ -168,6 +168,20 @@ pub(super) fn lockstep(m: &mut String, l: &LockstepReport) -> fmt::Result {
         "| in-process loop | {:.0} | 1 |",
         l.inprocess_ticks_per_s
     )?;
+    if let (Some(cpu), Some(h), Some(bound)) = (l.pair_cpu, &l.handover_rtt_ns, l.one_cpu_bound) {
+        writeln!(
+            m,
+            "| best a pair on one CPU can reach: in-process tick / (in-process tick + the floor below) | {:.0} | {} |",
+            bound * l.inprocess_ticks_per_s,
+            ratio_text(bound)
+        )?;
+        writeln!(
+            m,
+            "\nFloor: a bare iceoryx2 ping-pong of the loop's payloads on CPU {cpu} (where `fnnpid run` puts the pair), \
+             both peers yielding between polls as the loop does: round trip p50 {:.0} ns, p99 {:.0} ns.",
+            h.p50, h.p99
+        )?;
+    }
     writeln!(
         m,
         "\nLogger lost: {}.\n",
