@@ -283,6 +283,34 @@ pub fn read_ticks(path: &Path) -> Result<Vec<TickRecord>, RunFolderError> {
     })
 }
 
+/// Parses only the `wanted` columns of a `ticks.csv` (names of [`COLUMNS`],
+/// `tick` among them); every other value of the records is NaN. Float
+/// parsing is most of a read's cost, so a reader that needs few columns
+/// (the summary's metrics, [`metrics::Metrics::of_ticks_file`]) pays for few.
+pub(crate) fn read_ticks_columns(
+    path: &Path,
+    wanted: &[&str],
+) -> Result<Vec<TickRecord>, RunFolderError> {
+    let at: Vec<usize> = wanted
+        .iter()
+        .filter_map(|w| COLUMNS.iter().position(|c| c == w))
+        .collect();
+    debug_assert_eq!(
+        at.len(),
+        wanted.len(),
+        "every wanted column is a ticks.csv column"
+    );
+    debug_assert_eq!(at.first(), Some(&0), "`tick` comes first");
+    let mut vals = [f64::NAN; COLUMNS.len()];
+    csv::read_rows(path, wanted, |cells| {
+        let tick = csv::cell(COLUMNS[0], cells[0], "a tick number")?;
+        for (&i, c) in at.iter().zip(cells).skip(1) {
+            vals[i] = csv::cell(COLUMNS[i], c, "a number")?;
+        }
+        Ok(record_from(tick, &vals))
+    })
+}
+
 /// Builds a record from the values of one row, in [`COLUMNS`] order.
 fn record_from(tick: u64, v: &[f64; COLUMNS.len()]) -> TickRecord {
     TickRecord {

@@ -33,10 +33,13 @@
 //! every error fits in). [`Metrics::of_run`] also says how much of the
 //! scenario the metrics cover, and refuses when nothing usable is left.
 
+use std::path::Path;
+
 use serde::Serialize;
 use shared::Scenario;
 
 use crate::record::TickRecord;
+use crate::RunFolderError;
 
 /// Length of the window after each disturbance step that the steady-state
 /// maxima leave out (s).
@@ -138,6 +141,12 @@ pub struct RunMetrics {
     pub incomplete: Option<String>,
 }
 
+/// The columns of `ticks.csv` the metrics read: `tick` and the values
+/// [`usable`] checks.
+pub const METRIC_COLUMNS: [&str; 10] = [
+    "tick", "t", "x", "y", "x_ref", "y_ref", "x_cmd", "y_cmd", "f_n", "f_ref",
+];
+
 /// True when none of the values the metrics read is NaN.
 pub fn usable(r: &TickRecord) -> bool {
     ![
@@ -170,6 +179,18 @@ impl Metrics {
             coverage,
             incomplete: coverage.shortfall(),
         })
+    }
+
+    /// [`Metrics::of_run`] of the `ticks.csv` at `path`, with its number of
+    /// rows: only [`METRIC_COLUMNS`] are parsed (`fnnpid run`'s summary; the
+    /// file is read again whole for plots and replays). An unreadable or
+    /// malformed file is the outer error.
+    pub fn of_ticks_file(
+        path: &Path,
+        scenario: &Scenario,
+    ) -> Result<(u64, Result<RunMetrics, MetricsError>), RunFolderError> {
+        let records = crate::read_ticks_columns(path, &METRIC_COLUMNS)?;
+        Ok((records.len() as u64, Self::of_run(&records, scenario)))
     }
 
     /// Computes every metric of a run from its usable rows (the others are
@@ -535,5 +556,35 @@ force_setpoint = 10.0
         r[500].f_n = f64::INFINITY;
         let m = Metrics::of_run(&r, &s).unwrap().metrics;
         assert_eq!(m.force_max_err_n, Some(f64::INFINITY));
+    }
+
+    /// The summary's read of `ticks.csv` (only [`METRIC_COLUMNS`] parsed)
+    /// gives the metrics, coverage and row count of the whole records, NaN
+    /// rows and a disturbance included, and a broken file is an error.
+    #[test]
+    fn metrics_of_the_file_equal_those_of_its_records() {
+        let s =
+            scenario("[[disturbance]]\nkind = \"ee-force\"\nvalue = [1.0, 1.0]\nstart_s = 5.0\n");
+        let mut r = records(ramp, |t| 1e-4 * t.sin(), |t| 2e-4 * t.cos());
+        r.truncate(900);
+        r[300].x[1] = f64::NAN;
+        r[301].q = [1.5, -0.25];
+        let dir = tempfile::tempdir().expect("temp dir");
+        let folder = crate::RunFolder::create(dir.path()).expect("run folder");
+        let mut w = folder.ticks_writer().expect("writer");
+        for rec in &r {
+            w.push(rec).expect("row");
+        }
+        w.finish().expect("flushed");
+        let path = dir.path().join(crate::TICKS_FILE);
+        let (rows, m) = Metrics::of_ticks_file(&path, &s).expect("read");
+        assert_eq!(rows, 900);
+        assert_eq!(
+            m.expect("metrics"),
+            Metrics::of_run(&r, &s).expect("metrics")
+        );
+        std::fs::write(&path, "tick,t\n0,0.0\n").expect("write");
+        let e = Metrics::of_ticks_file(&path, &s).expect_err("columns missing");
+        assert!(e.to_string().contains("missing column `x`"), "{e}");
     }
 }

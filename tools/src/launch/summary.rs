@@ -28,11 +28,8 @@ pub fn write(out: &Path, name: &str, scenario: &Scenario, mode: Mode) -> Result<
     let folder = RunFolder::create(out)?;
     // The summary is written also when the metrics cannot be (a run stopped
     // early, a logger that failed), so the timing and the accounting are kept.
-    let (ticks, metrics) = match runfolder::read_ticks(&out.join(TICKS_FILE)) {
-        Ok(t) => {
-            let m = metrics_value(Metrics::of_run(&t, scenario));
-            (t.len() as u64, m)
-        }
+    let (ticks, metrics) = match Metrics::of_ticks_file(&out.join(TICKS_FILE), scenario) {
+        Ok((rows, m)) => (rows, metrics_value(m)),
         Err(e) => (0, incomplete(format!("ticks.csv: {e}"))),
     };
     let timing = read_json(&out.join("timing.json"));
