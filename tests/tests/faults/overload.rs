@@ -7,13 +7,13 @@ use test_support::{assert_nothing_left, json, launched_children, missing_prerequ
 use crate::{case, launcher};
 use shared::process::now_ns;
 
-/// Spins a SCHED_FIFO thread of priority `prio` on every CPU for `dur`.
+/// Spins a SCHED_FIFO thread of priority `prio` on every CPU this test may
+/// use (its affinity, the set the launcher's children inherit) for `dur`.
 /// Returns false when the scheduler refuses (not root).
 fn cpu_hog(prio: u8, dur: Duration) -> bool {
-    let cpus = std::thread::available_parallelism().map_or(2, |n| n.get());
     let (tx, rx) = std::sync::mpsc::channel();
     let mut hogs = Vec::new();
-    for cpu in 0..cpus {
+    for cpu in shared::affinity::usable_cpus() {
         let tx = tx.clone();
         hogs.push(std::thread::spawn(move || {
             // The processes' own calls: pinned to `cpu`, then SCHED_FIFO.
