@@ -58,8 +58,43 @@ use store::{CsvFile, GapTracker, TickRing};
 pub const RING: usize = 1 << 13;
 const MASK: u64 = RING as u64 - 1;
 
-/// Columns of `telemetry.csv`.
-pub const TELEMETRY_COLUMNS: &str = "tick,state_tick,lateness_ns,compute_ns,cycle_ns,state_age_ns,misses,stale,rejected,consecutive_misses,flags";
+/// The columns of `telemetry.csv`, each with its value in a [`Telemetry`]:
+/// the header ([`telemetry_header`]) and every row ([`push_telemetry_row`])
+/// come from this one list, so they cannot fall out of step.
+#[rustfmt::skip]
+pub const TELEMETRY_COLUMNS: [(&str, TelemetryField); 11] = [
+    ("tick", |t| t.tick.into()),
+    ("state_tick", |t| t.state_tick.into()),
+    ("lateness_ns", |t| t.lateness_ns.into()),
+    ("compute_ns", |t| t.compute_ns.into()),
+    ("cycle_ns", |t| t.cycle_ns.into()),
+    ("state_age_ns", |t| t.state_age_ns.into()),
+    ("misses", |t| t.misses.into()),
+    ("stale", |t| t.stale.into()),
+    ("rejected", |t| t.rejected.into()),
+    ("consecutive_misses", |t| t.consecutive_misses.into()),
+    ("flags", |t| t.flags.into()),
+];
+
+/// One column's value in a [`Telemetry`] (every column is an integer).
+pub type TelemetryField = fn(&Telemetry) -> i128;
+
+/// The header row of `telemetry.csv` (no line end).
+pub fn telemetry_header() -> String {
+    TELEMETRY_COLUMNS.map(|(name, _)| name).join(",")
+}
+
+/// Appends the row of `t` to `line`, with its line end; allocation-free
+/// beyond `line`'s own growth.
+pub fn push_telemetry_row(line: &mut String, t: &Telemetry) {
+    for (i, (_, value)) in TELEMETRY_COLUMNS.iter().enumerate() {
+        if i > 0 {
+            line.push(',');
+        }
+        push_int(line, value(t));
+    }
+    line.push('\n');
+}
 
 /// Why the logger could not write its files.
 #[derive(Debug, thiserror::Error)]
@@ -188,7 +223,7 @@ impl Logger {
             last_seen: false,
             safe_stop: None,
             ticks_csv: RunFolder::create(dir)?.ticks_writer()?,
-            telemetry_csv: CsvFile::create(dir.join("telemetry.csv"), TELEMETRY_COLUMNS)?,
+            telemetry_csv: CsvFile::create(dir.join("telemetry.csv"), &telemetry_header())?,
             line: String::with_capacity(1024),
             every: 1,
         })
@@ -261,28 +296,7 @@ impl Logger {
             self.last_seen = true;
         }
         self.line.clear();
-        // The columns of `TELEMETRY_COLUMNS`, in order.
-        let l = &mut self.line;
-        push_int(l, t.tick);
-        l.push(',');
-        push_int(l, t.state_tick);
-        l.push(',');
-        push_int(l, t.lateness_ns);
-        let rest = [
-            t.compute_ns,
-            t.cycle_ns,
-            t.state_age_ns,
-            t.misses,
-            t.stale,
-            t.rejected,
-            u64::from(t.consecutive_misses),
-            u64::from(t.flags),
-        ];
-        for v in rest {
-            l.push(',');
-            push_int(l, v);
-        }
-        l.push('\n');
+        push_telemetry_row(&mut self.line, t);
         self.telemetry_csv.write(&self.line)?;
         if self.pending.len() >= RING / 2 {
             // Far behind on the join: write the oldest row as it is.

@@ -284,3 +284,34 @@ fn a_decimated_run_tells_the_ticks_not_sent_from_the_ticks_lost() {
     }];
     assert_eq!(Decimation::of(10, 100, &gaps).ticks_not_sent, 9);
 }
+
+/// telemetry.csv's header is the one docs/CLI.md gives, and a row holds each
+/// field under its own column: negative lateness and the largest values
+/// included.
+#[test]
+fn telemetry_rows_match_their_header() {
+    assert_eq!(
+        telemetry_header(),
+        "tick,state_tick,lateness_ns,compute_ns,cycle_ns,state_age_ns,misses,stale,rejected,consecutive_misses,flags"
+    );
+    let t = Telemetry {
+        tick: 7,
+        state_tick: u64::MAX,
+        lateness_ns: -12,
+        compute_ns: 3,
+        cycle_ns: 4,
+        state_age_ns: 5,
+        misses: 6,
+        stale: 8,
+        rejected: 9,
+        consecutive_misses: u32::MAX,
+        flags: 0b101,
+        ..Default::default()
+    };
+    let mut line = String::new();
+    push_telemetry_row(&mut line, &t);
+    assert_eq!(
+        line,
+        format!("7,{},-12,3,4,5,6,8,9,{},5\n", u64::MAX, u32::MAX)
+    );
+}
