@@ -174,11 +174,18 @@ pub fn sched_fifo(priority: u8, degraded: &mut Vec<String>) -> bool {
 /// for every page of every iceoryx2 data segment, in proportion to
 /// `runtime.logger_buffer`. With it, a page is locked when it is first
 /// touched: what a lockstep run wants, whose simulated time a fault cannot
-/// disturb (a 110 000-sample buffer cost 0.2 s of start-up populated).
+/// disturb (a 110 000-sample buffer cost 0.2 s of start-up populated). A
+/// kernel without `MCL_ONFAULT` (before 4.4) gets the populating lock.
 pub fn lock_memory(on_fault: bool, degraded: &mut Vec<String>) -> bool {
-    let flags = libc::MCL_CURRENT | libc::MCL_FUTURE | if on_fault { libc::MCL_ONFAULT } else { 0 };
+    let populate = libc::MCL_CURRENT | libc::MCL_FUTURE;
     // SAFETY: mlockall has no memory-safety preconditions.
-    if unsafe { libc::mlockall(flags) } == 0 {
+    if on_fault && unsafe { libc::mlockall(populate | libc::MCL_ONFAULT) } == 0 {
+        return true;
+    }
+    // Without `on_fault`, or on a kernel without MCL_ONFAULT (before 4.4,
+    // EINVAL): every mapping populated.
+    // SAFETY: as above.
+    if unsafe { libc::mlockall(populate) } == 0 {
         return true;
     }
     degraded.push(format!(
