@@ -13,7 +13,12 @@ use shared::process::now_ns;
 fn cpu_hog(prio: u8, dur: Duration) -> bool {
     let (tx, rx) = std::sync::mpsc::channel();
     let mut hogs = Vec::new();
-    for cpu in shared::affinity::usable_cpus() {
+    let cpus = shared::affinity::usable_cpus();
+    assert!(
+        !cpus.is_empty(),
+        "no usable CPU read back (sched_getaffinity)"
+    );
+    for cpu in cpus {
         let tx = tx.clone();
         hogs.push(std::thread::spawn(move || {
             // The processes' own calls: pinned to `cpu`, then SCHED_FIFO.

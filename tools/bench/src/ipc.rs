@@ -232,6 +232,10 @@ pub fn measure(
     logs: &Path,
     peer: &[String],
 ) -> Result<Percentiles> {
+    anyhow::ensure!(
+        peer.is_empty() || transport == Transport::Iceoryx2,
+        "peer flags {peer:?} are for the iceoryx2 peers only"
+    );
     let prefix = procs::unique_prefix("pp");
     let (ping_role, pong_role) = transport.roles();
     let sock = std::env::temp_dir().join(format!("{prefix}.sock"));
