@@ -127,8 +127,8 @@ pub struct BenchArgs {
     pub bridge_secs: Option<f64>,
     /// Run only these stages (comma-separated; default: all, in the order
     /// compute, ipc, jitter, rate, lockstep, bridge). The targets of the
-    /// stages left out are not evaluated; `ipc` subtracts the plant's step
-    /// only when `compute` runs too.
+    /// stages left out are not evaluated. Without `compute`, `ipc` has no
+    /// fallback for the plant's step when `plant_sim` reports no turnaround.
     #[arg(long, value_enum, value_delimiter = ',', value_name = "STAGE")]
     pub stages: Vec<Stage>,
 }
@@ -175,7 +175,8 @@ impl Plan {
             // Seven conditions; each run's start-up, the loaded floor's more.
             7.0 * self.jitter_secs + f64::from(self.rounds) * (6.0 * 1.5 + 4.0),
             rates as f64 * (2.0 * self.rate_secs + 2.0),
-            2.0 + self.lockstep_ticks as f64 * 40e-6,
+            // Two runs, the in-process loop and the one-CPU ping-pong.
+            2.0 + self.lockstep_ticks as f64 * 40e-6 + 2.0,
             // The hop run and two runs per round, each with its start-up.
             2.0 * self.bridge_secs + f64::from(self.rounds) * 2.0 * 3.0 + 4.0,
         ]
@@ -293,7 +294,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     for (stage, est) in est {
         progress.stage(stage.title(), est);
         if let Err(e) = stages.run(stage, &mut report, &progress) {
-            fail(&mut report, stage.key(), e);
+            fail(&mut report, &stage.key(), e);
         }
         if checkpoint(&report, out) {
             break;
@@ -342,16 +343,10 @@ impl Stage {
         }
     }
 
-    /// Its key in bench.json's `errors`.
-    fn key(self) -> &'static str {
-        match self {
-            Stage::Compute => "compute",
-            Stage::Ipc => "ipc",
-            Stage::Jitter => "jitter",
-            Stage::Rate => "rate",
-            Stage::Lockstep => "lockstep",
-            Stage::Bridge => "bridge",
-        }
+    /// Its key in bench.json (and `errors`): the name `--stages` takes.
+    fn key(self) -> String {
+        clap::ValueEnum::to_possible_value(&self)
+            .map_or_else(|| format!("{self:?}"), |v| v.get_name().to_string())
     }
 }
 
@@ -442,6 +437,9 @@ impl Stages<'_> {
             Stage::Lockstep => {
                 let dir = out.join("lockstep");
                 let l = lockstep::run(base, plan.lockstep_ticks, &dir, tick)?;
+                if let Some(e) = &l.floor_error {
+                    fail(report, "lockstep.floor", anyhow::anyhow!("{e}"));
+                }
                 report
                     .footprint
                     .insert("lockstep, fnnpid run".into(), l.usage.clone());

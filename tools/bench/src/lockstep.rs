@@ -13,8 +13,8 @@
 //! or three usable CPUs), a bare iceoryx2 ping-pong of the loop's payloads
 //! on that CPU, both peers yielding between polls as the loop does. Its
 //! round trip is the two hand-overs of every tick with nothing computed, so
-//! the in-process tick over (the in-process tick plus that round trip) is
-//! the best `ratio` a pair on one CPU can reach on this machine
+//! the in-process tick over (the in-process tick plus that round trip)
+//! estimates the best `ratio` a pair on one CPU can reach on this machine
 //! (`one_cpu_bound`).
 
 use std::collections::BTreeMap;
@@ -70,9 +70,12 @@ pub struct LockstepReport {
     /// yielding between polls (ns); `None` without a `pair_cpu`.
     pub handover_rtt_ns: Option<Percentiles>,
     /// The in-process tick over the in-process tick plus
-    /// `handover_rtt_ns.p50`: the best `ratio` a pair sharing one CPU can
-    /// reach here.
+    /// `handover_rtt_ns.p50`: an estimate of the best `ratio` a pair sharing
+    /// one CPU can reach here (both operands are single measurements on a
+    /// noisy machine; the steady ratio can come out above it).
     pub one_cpu_bound: Option<f64>,
+    /// Why the floor could not be measured (the stage's other figures stand).
+    pub floor_error: Option<String>,
     /// Samples the logger lost in the long run, if reported (must be 0 in lockstep).
     pub log_lost: Option<u64>,
     /// Peak memory and shared memory of each process of the long run.
@@ -188,22 +191,20 @@ pub fn run(
     )
     .pair
     .and_then(|p| p.first().copied());
+    // The floor is measured after the runs; its failure is its own, and
+    // the throughput figures stand without it.
+    let mut floor_error = None;
     let handover = match pair_cpu {
-        Some(c) => {
-            let pingpong = base.bins.get("pingpong")?;
-            let samples = (ticks / 2).clamp(1_000, 100_000);
-            let peer = ["--cpu".to_string(), c.to_string(), "--yield".to_string()];
-            let h = ipc::measure(
-                &pingpong,
-                Transport::Iceoryx2,
-                samples,
-                samples / 10,
-                dir,
-                &peer,
-            )?;
-            tick();
-            Some(h)
-        }
+        Some(c) => match handover_floor(base, c, ticks, dir) {
+            Ok(h) => {
+                tick();
+                Some(h)
+            }
+            Err(e) => {
+                floor_error = Some(format!("{e:#}"));
+                None
+            }
+        },
         None => None,
     };
     let one_cpu_bound = handover.as_ref().map(|h| {
@@ -224,6 +225,7 @@ pub fn run(
         pair_cpu,
         handover_rtt_ns: handover,
         one_cpu_bound,
+        floor_error,
         log_lost: long
             .summary
             .get("log")
@@ -231,6 +233,22 @@ pub fn run(
             .and_then(serde_json::Value::as_u64),
         usage: long.usage,
     })
+}
+
+/// The hand-over floor on CPU `cpu`: `pingpong` iceoryx2 peers pinned there,
+/// yielding between polls; up to 100 000 round trips.
+fn handover_floor(base: &Base<'_>, cpu: usize, ticks: u64, dir: &Path) -> Result<Percentiles> {
+    let pingpong = base.bins.get("pingpong")?;
+    let samples = (ticks / 2).clamp(1_000, 100_000);
+    let peer = ["--cpu".to_string(), cpu.to_string(), "--yield".to_string()];
+    ipc::measure(
+        &pingpong,
+        Transport::Iceoryx2,
+        samples,
+        samples / 10,
+        dir,
+        &peer,
+    )
 }
 
 /// Logger buffer default, read from the scenario where the field exists.

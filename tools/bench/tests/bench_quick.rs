@@ -86,21 +86,23 @@ fn finite(v: &Value, path: &str) {
     assert!(x.is_finite(), "`{path}` is not finite: {x}");
 }
 
+/// `bench --quick --out OUT` on the paper's scenario with this profile's
+/// binaries, and `extra` flags.
+fn quick_args(out: &Path, extra: &[&str]) -> Wrapper {
+    let mut args: Vec<std::ffi::OsString> = ["bench", "--quick", "--out"].map(Into::into).into();
+    args.push(out.into());
+    args.extend(["--scenario".into(), scenario().into()]);
+    args.extend(["--bin-dir".into(), bin_dir().into()]);
+    args.extend(extra.iter().map(Into::into));
+    Wrapper::parse_from(args)
+}
+
 #[test]
 fn bench_quick_writes_every_figure() {
     let bins = bin_dir();
     build_loop_binaries(&bins);
     let out = tempfile::tempdir().expect("temp dir");
-    let w = Wrapper::parse_from([
-        "bench".as_ref(),
-        "--quick".as_ref(),
-        "--out".as_ref(),
-        out.path().as_os_str(),
-        "--scenario".as_ref(),
-        scenario().as_os_str(),
-        "--bin-dir".as_ref(),
-        bins.as_os_str(),
-    ]);
+    let w = quick_args(out.path(), &[]);
     let code = bench::run(&w.bench).expect("bench runs");
     let text = std::fs::read_to_string(out.path().join("bench.json")).expect("bench.json written");
     let v: Value = serde_json::from_str(&text).expect("bench.json is JSON");
@@ -306,18 +308,7 @@ fn bench_quick_writes_every_figure() {
 #[test]
 fn only_the_stages_named_run() {
     let out = tempfile::tempdir().expect("temp dir");
-    let w = Wrapper::parse_from([
-        "bench".as_ref(),
-        "--quick".as_ref(),
-        "--stages".as_ref(),
-        "compute".as_ref(),
-        "--out".as_ref(),
-        out.path().as_os_str(),
-        "--scenario".as_ref(),
-        scenario().as_os_str(),
-        "--bin-dir".as_ref(),
-        bin_dir().as_os_str(),
-    ]);
+    let w = quick_args(out.path(), &["--stages", "compute"]);
     assert_eq!(w.bench.stages, [bench::Stage::Compute]);
     let code = bench::run(&w.bench).expect("bench runs");
     assert_eq!(code, ExitCode::SUCCESS);
@@ -332,6 +323,10 @@ fn only_the_stages_named_run() {
         );
     }
     let targets = get(&v, "targets").as_array().expect("targets is a list");
+    assert!(
+        !targets.is_empty(),
+        "the compute stage's target is evaluated"
+    );
     assert!(
         targets
             .iter()

@@ -171,7 +171,7 @@ pub(super) fn lockstep(m: &mut String, l: &LockstepReport) -> fmt::Result {
     if let (Some(cpu), Some(h), Some(bound)) = (l.pair_cpu, &l.handover_rtt_ns, l.one_cpu_bound) {
         writeln!(
             m,
-            "| best a pair on one CPU can reach: in-process tick / (in-process tick + the floor below) | {:.0} | {} |",
+            "| estimated best of a pair on one CPU: in-process tick / (in-process tick + the floor below) | {:.0} | {} |",
             bound * l.inprocess_ticks_per_s,
             ratio_text(bound)
         )?;
