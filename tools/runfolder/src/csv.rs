@@ -18,10 +18,10 @@ use crate::RunFolderError;
 /// row's cells of `columns`, in that order, and says what is wrong with them.
 ///
 /// The file is read in one call and its rows are split in place, with no
-/// allocation per row: `fnnpid run` reads a whole `ticks.csv` back for its
-/// summary after every run (35 MB for 100 000 ticks; about 110 against 130
-/// ms with a `String` and two `Vec`s per row). Parsing the file in two
-/// pieces on two threads measured no faster on the 2-CPU VM.
+/// allocation per row: `fnnpid run` reads `ticks.csv` back for its summary
+/// after every run (35 MB for 100 000 ticks; `cargo run --release -p
+/// runfolder --example read_ticks -- RUN` times it). Parsing the file in
+/// two pieces on two threads measured no faster on the 2-CPU VM.
 pub fn read_rows<T>(
     path: &Path,
     columns: &[&str],

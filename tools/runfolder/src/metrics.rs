@@ -141,19 +141,27 @@ pub struct RunMetrics {
     pub incomplete: Option<String>,
 }
 
-/// The columns of `ticks.csv` the metrics read: `tick` and the values
-/// [`usable`] checks.
-pub const METRIC_COLUMNS: [&str; 10] = [
-    "tick", "t", "x", "y", "x_ref", "y_ref", "x_cmd", "y_cmd", "f_n", "f_ref",
+/// The values the metrics read, each with its `ticks.csv` column: the one
+/// list [`usable`] checks and [`Metrics::of_ticks_file`] parses.
+#[rustfmt::skip]
+pub const METRIC_FIELDS: [(&str, MetricField); 9] = [
+    ("t", |r| r.t),
+    ("x", |r| r.x[0]),
+    ("y", |r| r.x[1]),
+    ("x_ref", |r| r.x_ref[0]),
+    ("y_ref", |r| r.x_ref[1]),
+    ("x_cmd", |r| r.x_cmd[0]),
+    ("y_cmd", |r| r.x_cmd[1]),
+    ("f_n", |r| r.f_n),
+    ("f_ref", |r| r.f_ref),
 ];
+
+/// One value the metrics read from a record.
+pub type MetricField = fn(&TickRecord) -> f64;
 
 /// True when none of the values the metrics read is NaN.
 pub fn usable(r: &TickRecord) -> bool {
-    ![
-        r.t, r.x[0], r.x[1], r.x_ref[0], r.x_ref[1], r.x_cmd[0], r.x_cmd[1], r.f_n, r.f_ref,
-    ]
-    .iter()
-    .any(|v| v.is_nan())
+    !METRIC_FIELDS.iter().any(|(_, value)| value(r).is_nan())
 }
 
 impl Metrics {
@@ -182,14 +190,17 @@ impl Metrics {
     }
 
     /// [`Metrics::of_run`] of the `ticks.csv` at `path`, with its number of
-    /// rows: only [`METRIC_COLUMNS`] are parsed (`fnnpid run`'s summary; the
-    /// file is read again whole for plots and replays). An unreadable or
-    /// malformed file is the outer error.
+    /// rows: only `tick` and the columns of [`METRIC_FIELDS`] are parsed
+    /// (`fnnpid run`'s summary; plots and replays read the file whole, and
+    /// they refuse a bad value in another column, which this does not see).
+    /// An unreadable or malformed file is the outer error.
     pub fn of_ticks_file(
         path: &Path,
         scenario: &Scenario,
     ) -> Result<(u64, Result<RunMetrics, MetricsError>), RunFolderError> {
-        let records = crate::read_ticks_columns(path, &METRIC_COLUMNS)?;
+        let mut columns = vec!["tick"];
+        columns.extend(METRIC_FIELDS.map(|(name, _)| name));
+        let records = crate::read_ticks_columns(path, &columns)?;
         Ok((records.len() as u64, Self::of_run(&records, scenario)))
     }
 
@@ -558,7 +569,7 @@ force_setpoint = 10.0
         assert_eq!(m.force_max_err_n, Some(f64::INFINITY));
     }
 
-    /// The summary's read of `ticks.csv` (only [`METRIC_COLUMNS`] parsed)
+    /// The summary's read of `ticks.csv` (only [`METRIC_FIELDS`] parsed)
     /// gives the metrics, coverage and row count of the whole records, NaN
     /// rows and a disturbance included, and a broken file is an error.
     #[test]
