@@ -69,13 +69,14 @@ impl LoopSettings {
     /// spinning `spin_us` before each release, with or without the CPU
     /// latency request.
     pub fn variant(&self, duration_s: f64, cpu: usize, spin_us: u64, request: bool) -> Variant {
-        Variant {
-            period_s: Some(self.interval_us as f64 * 1e-6),
-            duration_s: Some(duration_s),
-            priority: Some(self.priority),
-            cpu: Some(cpu),
-            runtime: super::variant::timing_run_keys_with(spin_us, request),
-        }
+        Variant::timing_run(
+            self.interval_us as f64 * 1e-6,
+            duration_s,
+            self.priority,
+            cpu,
+            spin_us,
+            request,
+        )
     }
 }
 

@@ -272,13 +272,8 @@ pub fn run(
         super::procs::check_interrupt()?;
         let interval_us = (1e6 / hz as f64).round().max(1.0) as u64;
         let spin_us = s.spin_us.min(interval_us / 4);
-        let variant = Variant {
-            period_s: Some(1.0 / hz as f64),
-            duration_s: Some(s.seconds),
-            priority: Some(s.priority),
-            cpu: Some(s.cpu),
-            runtime: super::variant::timing_run_keys_with(spin_us, true),
-        };
+        let variant =
+            Variant::timing_run(1.0 / hz as f64, s.seconds, s.priority, s.cpu, spin_us, true);
         let scen = dir.join(format!("{hz}hz.toml"));
         let timeout = Duration::from_secs_f64(s.seconds * 3.0 + 60.0);
         let result = base.write(&variant, &scen).and_then(|()| {

@@ -70,6 +70,27 @@ pub fn timing_run_keys_with(spin_us: u64, request: bool) -> Vec<(String, Value)>
 }
 
 impl Variant {
+    /// One realtime timing run: `period_s` for `duration_s` at `priority`
+    /// on `cpu`, spinning `spin_us` before each release, with or without
+    /// the CPU latency request ([`timing_run_keys_with`]). Every stage that
+    /// times the loop on a clock builds its scenario here.
+    pub fn timing_run(
+        period_s: f64,
+        duration_s: f64,
+        priority: u8,
+        cpu: usize,
+        spin_us: u64,
+        request: bool,
+    ) -> Self {
+        Self {
+            period_s: Some(period_s),
+            duration_s: Some(duration_s),
+            priority: Some(priority),
+            cpu: Some(cpu),
+            runtime: timing_run_keys_with(spin_us, request),
+        }
+    }
+
     /// Applies the variant to scenario text; returns the new text, validated.
     pub fn apply(&self, base: &str, origin: &str) -> Result<String> {
         let mut t: Table = toml::from_str(base).with_context(|| format!("{origin} is not TOML"))?;
@@ -163,26 +184,22 @@ torque_limit = 10.0
 
     #[test]
     fn the_shipped_scenarios_accept_every_bench_variant() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
-        let Ok(files) = std::fs::read_dir(&dir) else {
-            return;
-        };
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
+        let files = std::fs::read_dir(&dir)
+            .unwrap_or_else(|e| panic!("the shipped scenarios, {}: {e}", dir.display()));
+        let mut checked = 0;
         for f in files.flatten() {
+            checked += 1;
             let text = std::fs::read_to_string(f.path()).unwrap();
             for hz in [1000u64, 2000, 5000, 10_000, 20_000] {
                 for request in [true, false] {
-                    let v = Variant {
-                        period_s: Some(1.0 / hz as f64),
-                        duration_s: Some(1.0),
-                        priority: Some(80),
-                        cpu: Some(1),
-                        runtime: timing_run_keys_with(10, request),
-                    };
+                    let v = Variant::timing_run(1.0 / hz as f64, 1.0, 80, 1, 10, request);
                     if let Err(e) = v.apply(&text, &f.path().display().to_string()) {
                         panic!("{hz} Hz, request {request}: {e:#}");
                     }
                 }
             }
         }
+        assert!(checked > 0, "no scenario in {}", dir.display());
     }
 }
