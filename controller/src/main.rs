@@ -94,7 +94,7 @@ fn run(args: &Args) -> Result<ExitCode> {
     // The CPU-latency request is held until the loop ends (`_latency`).
     let (report, _latency) = rt::apply(rts, args.mode);
     for d in &report.degraded {
-        eprintln!("controller: degraded: {d}");
+        shared::errln!("controller: degraded: {d}");
     }
     // Ports last: the command publisher tells the plant to start, so the slow
     // set-up (mlockall, stack pre-fault) must be done by then.
@@ -102,7 +102,7 @@ fn run(args: &Args) -> Result<ExitCode> {
         &args.run.prefix,
         rts.logger_buffer_for(args.mode == Mode::Lockstep),
     )?;
-    eprintln!(
+    shared::errln!(
         "controller: {:?} mode, {:?} law, {} ticks of {} s under prefix `{}`",
         args.mode,
         kind,
@@ -144,7 +144,7 @@ fn run(args: &Args) -> Result<ExitCode> {
     match result {
         Err(e) => Err(e),
         Ok(Outcome::SafeStop(why)) => {
-            eprintln!("controller: safe stop: {why}");
+            shared::errln!("controller: safe stop: {why}");
             Ok(code)
         }
         Ok(_) => Ok(code),
@@ -174,20 +174,22 @@ fn write_timing(
 }
 
 fn print_summary(s: &TimingSummary, outcome: &str) {
-    println!(
+    shared::outln!(
         "controller: {outcome}: {} ticks, {} misses (max {} consecutive, {} skipped), {} stale, {} rejected",
         s.ticks, s.misses, s.max_consecutive_misses, s.skipped, s.stale, s.rejected
     );
-    println!(
+    shared::outln!(
         "controller: loop {:.3} s, {:.0} ticks/s",
-        s.elapsed_s, s.ticks_per_s
+        s.elapsed_s,
+        s.ticks_per_s
     );
-    let row = |name: &str, p: &clock::Percentiles| {
-        println!(
+    let row =
+        |name: &str, p: &clock::Percentiles| {
+            shared::outln!(
             "controller: {name:<10} ns  p50 {:>8}  p99 {:>8}  p99.9 {:>8}  p99.99 {:>8}  max {:>9}",
             p.p50, p.p99, p.p999, p.p9999, p.max
         );
-    };
+        };
     row("lateness", &s.lateness_ns);
     row("compute", &s.compute_ns);
     row("cycle", &s.cycle_ns);

@@ -52,7 +52,7 @@ fn run(args: &Args) -> Result<ExitCode> {
     {
         return Ok(Outcome::Interrupted(sig).exit_code());
     }
-    eprintln!(
+    shared::errln!(
         "plant: {:?} mode, {} ticks of {} s under prefix `{}`",
         args.mode,
         scenario.ticks(),
@@ -70,7 +70,7 @@ fn run(args: &Args) -> Result<ExitCode> {
             // Held until the loop ends: dropping it ends the CPU-latency request.
             let grant = shared::process::realtime_settings(&scenario.runtime);
             for d in &grant.degraded {
-                eprintln!("plant: degraded: {d}");
+                shared::errln!("plant: degraded: {d}");
             }
             let o = process::run_realtime(&ports, &scenario, &mut stats)?;
             drop(grant);
@@ -78,14 +78,17 @@ fn run(args: &Args) -> Result<ExitCode> {
         }
     };
     if let Some(r) = stats.last_reject {
-        println!("plant: last rejected command: {r}");
+        shared::outln!("plant: last rejected command: {r}");
     }
-    println!(
+    shared::outln!(
         "plant: {} states published, {} commands applied, {} rejected, {} ticks in safe mode",
-        stats.published, stats.applied, stats.rejected, stats.safe_ticks
+        stats.published,
+        stats.applied,
+        stats.rejected,
+        stats.safe_ticks
     );
     if let Some(t) = &turnaround {
-        println!("{}", t.line());
+        shared::outln!("{}", t.line());
     }
     Ok(outcome.exit_code())
 }

@@ -72,7 +72,7 @@ impl Ports {
     /// controller is there, or the stop signal that ended the wait.
     pub fn wait_for_controller(&self, subscribers: usize, timeout_ms: u64) -> Result<Option<i32>> {
         let p = self.prefix();
-        eprintln!(
+        shared::errln!(
             "plant: waiting for a controller on `{p}/command` (and {subscribers} subscriber(s) on `{p}/state`) ..."
         );
         Ok(self

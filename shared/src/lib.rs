@@ -16,6 +16,8 @@
 //! * [`clock`]: the clock every `stamp_ns` is read from, absolute sleeps and
 //!   the polling wait;
 //! * [`signal`]: how a process is asked to stop;
+//! * [`say`]: `out!`, `outln!`, `errln!`: printing that a closed stream
+//!   cannot turn into a panic;
 //! * [`Mode`]: who keeps time in a run (`--mode`);
 //! * [`names`]: how [`Mode`] and [`scenario::ControllerKind`] are printed and
 //!   parsed by name;
@@ -49,6 +51,7 @@ pub mod pm_qos;
 pub mod ports;
 pub mod process;
 pub mod safety;
+pub mod say;
 pub mod scenario;
 pub mod services;
 pub mod signal;

@@ -94,7 +94,7 @@ pub fn main<A: clap::Parser>(
     match run(&args) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("{name}: error: {e:#}");
+            crate::errln!("{name}: error: {e:#}");
             if e.downcast_ref::<Usage>().is_some() {
                 ExitCode::from(2)
             } else {

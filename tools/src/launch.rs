@@ -54,7 +54,7 @@ use supervise::Outcome;
 pub fn exit_on_usage(name: &str, result: Result<ExitCode>) -> Result<ExitCode> {
     match result {
         Err(e) if e.downcast_ref::<shared::process::Usage>().is_some() => {
-            eprintln!("{name}: error: {e:#}");
+            shared::errln!("{name}: error: {e:#}");
             Ok(ExitCode::from(2))
         }
         other => other,
@@ -70,17 +70,17 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         Err(e) => return exit_on_usage("fnnpid run", Err(e.into())),
     };
     if let Some(w) = crate::results::envelope_warning(&plan.scenario, plan.kind) {
-        eprintln!("fnnpid run: {w}");
+        shared::errln!("fnnpid run: {w}");
     }
     shared::signal::install(&shared::signal::TERMINAL_STOP_SIGNALS);
     if !args.verbose {
         iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     }
     if args.verbose {
-        eprintln!("fnnpid run: {}", namespace.describe());
+        shared::errln!("fnnpid run: {}", namespace.describe());
     }
     match cleanup::remove_dead_nodes() {
-        Ok(c) if c.removed + c.failed > 0 => eprintln!(
+        Ok(c) if c.removed + c.failed > 0 => shared::errln!(
             "fnnpid run: removed the stale resources of {} dead iceoryx2 node(s){}",
             c.removed,
             if c.failed > 0 {
@@ -90,7 +90,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
             }
         ),
         Ok(_) => {}
-        Err(e) => eprintln!("fnnpid run: warning: {e}"),
+        Err(e) => shared::errln!("fnnpid run: warning: {e}"),
     }
     let mut loop_time = None;
     let outcome = supervise::supervise(args, &plan, &mut loop_time)?;
@@ -101,29 +101,29 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
             summary::print_table(s, &plan.out);
             if let Some(d) = loop_time {
                 let secs = d.as_secs_f64();
-                println!(
+                shared::outln!(
                     "wall time      {secs:.3} s for {} ticks: {:.0} ticks/s (process start-up included)",
                     s.ticks,
                     s.ticks as f64 / secs.max(1e-9)
                 );
             }
         }
-        Err(e) => eprintln!("fnnpid run: {e:#}"),
+        Err(e) => shared::errln!("fnnpid run: {e:#}"),
     }
     if !args.no_report && summary.is_ok() {
         if let Err(e) = render_report(&plan.out) {
-            eprintln!("fnnpid run: report not rendered: {e:#}");
+            shared::errln!("fnnpid run: report not rendered: {e:#}");
         }
     }
     Ok(match outcome {
         Outcome::Done if summary.is_ok() => ExitCode::SUCCESS,
         Outcome::Done => ExitCode::FAILURE,
         Outcome::Failed(msg) => {
-            eprintln!("fnnpid run: {msg}");
+            shared::errln!("fnnpid run: {msg}");
             ExitCode::FAILURE
         }
         Outcome::Interrupted => {
-            eprintln!("fnnpid run: interrupted; children stopped, logs flushed");
+            shared::errln!("fnnpid run: interrupted; children stopped, logs flushed");
             ExitCode::from(130)
         }
     })
@@ -136,7 +136,7 @@ fn render_report(out: &Path) -> Result<()> {
     let dir = out.join("report");
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let done = crate::report::render(&runs, &dir)?;
-    println!(
+    shared::outln!(
         "report         {} ({} figures)",
         done.markdown.display(),
         done.figures.len()

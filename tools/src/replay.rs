@@ -231,7 +231,7 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
     std::fs::write(&scenario_file, run_scenario.to_toml())
         .with_context(|| format!("cannot write {}", scenario_file.display()))?;
     if foreign > 0 {
-        eprintln!(
+        shared::errln!(
             "replay: warning: {foreign} rows hold a state that is not their tick's own (a realtime recording); \
              their commands differ in lockstep by design"
         );
@@ -256,7 +256,7 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
         (&[], Mode::Lockstep, &after),
         None,
     )?;
-    eprintln!(
+    shared::errln!(
         "replay: {} ticks of `{}` into `{}` ({} law) on prefix `{prefix}`",
         n,
         args.run.display(),

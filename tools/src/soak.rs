@@ -234,7 +234,7 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
     shared::signal::install(&shared::signal::TERMINAL_STOP_SIGNALS);
     shared::namespace::namespace()?;
     if let Err(e) = cleanup::remove_dead_nodes() {
-        eprintln!("fnnpid soak: warning: {e}");
+        shared::errln!("fnnpid soak: warning: {e}");
     }
     let ticks = scenario.ticks();
     let (tx, rx) = mpsc::channel();
@@ -248,7 +248,7 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
     let ctrl_dir = out.join("controller");
     std::fs::create_dir_all(&ctrl_dir)?;
     let began = Instant::now();
-    eprintln!(
+    shared::errln!(
         "fnnpid soak: {} s realtime at 1 kHz, logger restart every {:?}, prefix {}, folder {}",
         ticks / 1000,
         args.logger_restart_every,
@@ -432,20 +432,25 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
 }
 
 fn print_report(r: &SoakReport, out: &Path) {
-    println!("soak folder      {}", out.display());
-    println!(
+    shared::outln!("soak folder      {}", out.display());
+    shared::outln!(
         "verdict          {}",
         if r.passed { "PASSED" } else { "FAILED" }
     );
-    println!(
+    shared::outln!(
         "run              {} s requested, {:.1} s wall, {} ticks, controller ran {}",
-        r.duration_s, r.wall_s, r.ticks, r.controller_ticks
+        r.duration_s,
+        r.wall_s,
+        r.ticks,
+        r.controller_ticks
     );
-    println!(
+    shared::outln!(
         "timing           misses {} (max {} consecutive), lateness {}",
-        r.misses, r.max_consecutive_misses, r.lateness_ns
+        r.misses,
+        r.max_consecutive_misses,
+        r.lateness_ns
     );
-    println!(
+    shared::outln!(
         "logger           {} restarts, {} segments; {} ticks logged + {} lost = {} (logged twice: {})",
         r.logger_restarts,
         r.segments.len(),
@@ -455,7 +460,7 @@ fn print_report(r: &SoakReport, out: &Path) {
         r.ticks_logged_twice
     );
     for (who, [a, b]) in [("plant", r.plant), ("controller", r.controller)] {
-        println!(
+        shared::outln!(
             "{who:<16} rss {} -> {} kB, files {} -> {}, shm maps {} -> {} ({} -> {} kB)",
             a.rss_kb,
             b.rss_kb,
@@ -467,9 +472,9 @@ fn print_report(r: &SoakReport, out: &Path) {
             b.shm_mapped_kb
         );
     }
-    println!("nodes left       {}", r.nodes_left);
+    shared::outln!("nodes left       {}", r.nodes_left);
     for f in &r.failures {
-        println!("FAILED: {f}");
+        shared::outln!("FAILED: {f}");
     }
 }
 

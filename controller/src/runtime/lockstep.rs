@@ -24,7 +24,7 @@ enum Arrival {
 impl Loop {
     pub(super) fn run_lockstep(&mut self) -> Result<Outcome> {
         let timeout = self.cfg.rt.lockstep_timeout_ms * 1_000_000;
-        eprintln!(
+        shared::errln!(
             "controller: lockstep, waiting for state 0 on `{}/state` ...",
             self.ports.prefix
         );

@@ -196,7 +196,7 @@ impl Loop {
         who: &str,
         run: fn(&mut Self, PlantState) -> Result<Outcome>,
     ) -> Result<Outcome> {
-        eprintln!(
+        shared::errln!(
             "controller: waiting for the plant on `{}/state` ...",
             self.ports.prefix
         );

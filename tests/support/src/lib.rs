@@ -361,6 +361,12 @@ impl ChildGuard {
         self.child.as_mut().and_then(|c| c.stdout.take())
     }
 
+    /// The child's stderr (the output of [`ChildGuard::wait_output`] then
+    /// has no stderr); dropping it closes the pipe's reading end.
+    pub fn take_stderr(&mut self) -> Option<std::process::ChildStderr> {
+        self.child.as_mut().and_then(|c| c.stderr.take())
+    }
+
     /// Sends `sig` to the child.
     pub fn signal(&self, sig: i32) {
         // SAFETY: kill(2) with a pid we own and have not reaped yet.

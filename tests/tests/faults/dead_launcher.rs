@@ -1,5 +1,6 @@
-//! The launcher is interrupted or killed: every child stops and is reaped,
-//! and the next run needs no clean-up.
+//! The launcher is interrupted or killed, or its output goes away: every
+//! child stops and is reaped, writes what it writes at a stop, and the next
+//! run needs no clean-up.
 
 use std::time::Duration;
 
@@ -60,6 +61,51 @@ fn killed_launcher_in_lockstep_leaves_no_child_and_the_next_run_needs_no_cleanup
     succeeded("the next run", &out);
     for k in kids.iter().chain([&lpid]) {
         assert_eq!(nodes_of_pid(*k), 0, "node of dead process {k} not cleaned");
+    }
+    assert_nothing_left(&c.env.prefix);
+}
+
+#[test]
+fn killed_launcher_on_a_clock_leaves_every_child_writing_its_files() {
+    // The children's stderr is a pipe to the launcher: once it is dead a
+    // write fails (EPIPE), which must not turn their stop into a panic.
+    let c = case("sigkillrt", |s| {
+        s.timing.duration_s = 60.0;
+        s.runtime.max_consecutive_misses = Some(0);
+    });
+    let dir = c.env.path("run");
+    let mut l = launcher(&c.env, &c.scenario, "realtime", &dir);
+    let kids = launched_children(&c.env.prefix, l.pid());
+    std::thread::sleep(Duration::from_millis(1500));
+    kill_launcher(&mut l, &kids);
+    let log = json(&dir.join("log.json"));
+    assert_eq!(log["end"], "signal", "the logger drained and wrote: {log}");
+    let timing = json(&dir.join("timing.json"));
+    assert!(timing["timing"]["ticks"].as_u64().unwrap() > 0, "{timing}");
+    assert_nothing_left(&c.env.prefix);
+}
+
+#[test]
+fn a_launcher_whose_output_went_away_completes_the_run() {
+    // `fnnpid run … 2>&1 | head -3`: the reader is gone before the run ends.
+    let c = case("closedout", |s| s.timing.duration_s = 2.0);
+    let dir = c.env.path("run");
+    let mut cmd = test_support::fnnpid_run("realtime", &c.scenario, &dir, &c.env.prefix);
+    cmd.arg("--verbose").arg("--no-report");
+    let mut l = test_support::ChildGuard::spawn("fnnpid run", &mut cmd);
+    drop((l.take_stdout(), l.take_stderr()));
+    assert!(
+        wait_until(Duration::from_secs(120), || l.try_wait().is_some()),
+        "the run did not end"
+    );
+    let (status, _) = l.wait_status(Duration::from_secs(1));
+    assert_eq!(
+        status.code(),
+        Some(0),
+        "a closed output is no failure of the run"
+    );
+    for f in ["log.json", "timing.json", "summary.json"] {
+        assert!(dir.join(f).is_file(), "{f} written");
     }
     assert_nothing_left(&c.env.prefix);
 }

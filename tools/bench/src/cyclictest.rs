@@ -42,7 +42,7 @@ pub fn ensure_installed(log: &Path) -> Result<PathBuf> {
     if let Some(p) = find_on_path("cyclictest") {
         return Ok(p);
     }
-    eprintln!(
+    shared::errln!(
         "bench: cyclictest not found; installing rt-tests (apt-get install -y rt-tests, log in {})",
         log.display()
     );

@@ -245,7 +245,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         .filter(|(s, _)| chosen(s))
         .collect();
     let total: f64 = est.iter().map(|(_, e)| e).sum();
-    eprintln!(
+    shared::errln!(
         "bench: {} run, about {:.0} s ({:.1} min); writing {}",
         if args.quick { "quick" } else { "full" },
         total,
@@ -467,8 +467,8 @@ fn finish(
     report.elapsed_s = started.elapsed().as_secs_f64();
     report.evaluate();
     report.write(out)?;
-    print!("{}", report.markdown());
-    eprintln!(
+    shared::out!("{}", report.markdown());
+    shared::errln!(
         "bench: wrote {} and {}",
         out.join("bench.json").display(),
         out.join("bench.md").display()
@@ -476,7 +476,7 @@ fn finish(
     Ok(if report.errors.is_empty() {
         ExitCode::SUCCESS
     } else {
-        eprintln!(
+        shared::errln!(
             "bench: {} stage(s) failed: {}",
             report.errors.len(),
             report.errors.keys().cloned().collect::<Vec<_>>().join(", ")
@@ -491,7 +491,7 @@ fn other_cpu(cpu: usize, cores: usize) -> Option<usize> {
 }
 
 fn fail(report: &mut BenchReport, stage: &str, e: anyhow::Error) {
-    eprintln!("bench: {stage} failed: {e:#}");
+    shared::errln!("bench: {stage} failed: {e:#}");
     report.errors.insert(stage.to_string(), format!("{e:#}"));
 }
 
@@ -499,7 +499,7 @@ fn fail(report: &mut BenchReport, stage: &str, e: anyhow::Error) {
 /// `true` when the user asked the bench to stop.
 fn checkpoint(report: &BenchReport, out: &Path) -> bool {
     if let Err(e) = report.write(out) {
-        eprintln!("bench: cannot write a checkpoint: {e:#}");
+        shared::errln!("bench: cannot write a checkpoint: {e:#}");
     }
     procs::check_interrupt().is_err()
 }
@@ -530,7 +530,7 @@ fn plot_jitter(j: &jitter::JitterReport, out: &Path) {
             all.iter().copied().filter(|(_, d)| !d.is_empty()).collect();
         let path = out.join(name);
         if let Err(e) = tools::report::plot_percentiles(&series, &path) {
-            eprintln!("bench: cannot draw {}: {e}", path.display());
+            shared::errln!("bench: cannot draw {}: {e}", path.display());
         }
     }
 }

@@ -215,7 +215,7 @@ pub fn run(args: &BridgeArgs) -> Result<ExitCode, BridgeError> {
         session::endpoint(e)?;
     }
     let mut bridge = Bridge::open(&args.prefix, &args.listen, &args.connect, args.every)?;
-    println!(
+    shared::outln!(
         "bridge: prefix {p} listening on [{}] connecting to [{}] every {}; keys {}/{p}/{{state,command,telemetry}}; waiting for the run",
         args.listen.join(", "),
         args.connect.join(", "),
@@ -237,7 +237,7 @@ pub fn run(args: &BridgeArgs) -> Result<ExitCode, BridgeError> {
             {
                 if now[i] != subscribed[i] {
                     let what = if now[i] { "a" } else { "no" };
-                    println!(
+                    shared::outln!(
                         "bridge: {what} subscriber of {}",
                         keys::data(&args.prefix, s)
                     );
@@ -248,7 +248,7 @@ pub fn run(args: &BridgeArgs) -> Result<ExitCode, BridgeError> {
         match bridge.status() {
             FeedStatus::Live if !live => {
                 live = true;
-                println!("bridge: the run is live");
+                shared::outln!("bridge: the run is live");
             }
             FeedStatus::Ended => break,
             _ => {}
@@ -261,9 +261,14 @@ pub fn run(args: &BridgeArgs) -> Result<ExitCode, BridgeError> {
         }
     }
     let c = bridge.close()?;
-    println!(
+    shared::outln!(
         "bridge: forwarded {} state, {} command, {} telemetry samples (of {}, {}, {} read)",
-        c.forwarded[0], c.forwarded[1], c.forwarded[2], c.received[0], c.received[1], c.received[2]
+        c.forwarded[0],
+        c.forwarded[1],
+        c.forwarded[2],
+        c.received[0],
+        c.received[1],
+        c.received[2]
     );
     Ok(match shared::signal::stop_signal() {
         Some(sig) => ExitCode::from(shared::signal::exit_code(sig)),

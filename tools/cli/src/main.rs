@@ -20,22 +20,7 @@ use tools::report::table::{fmt_num, fmt_value, Table, METRICS};
 use tools::report::ReportError;
 use tools::results::ResultsError;
 
-/// `print!` that ignores a closed stdout (`fnnpid sim … | head`): the run
-/// folder is already written, so a reader that went away is not an error.
-macro_rules! out {
-    ($($t:tt)*) => {{
-        use std::io::Write as _;
-        let _ = write!(std::io::stdout().lock(), $($t)*);
-    }};
-}
-
-/// `println!` that ignores a closed stdout (see [`out!`]).
-macro_rules! outln {
-    ($($t:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stdout().lock(), $($t)*);
-    }};
-}
+use shared::{out, outln};
 
 const ABOUT: &str =
     "FNN-PID constant-force test bench: simulate, run, plot and check the controllers";
@@ -201,11 +186,11 @@ fn main() -> ExitCode {
             // Library errors carry their cause in their message; print a
             // cause only when it adds something.
             let mut shown = e.to_string();
-            eprintln!("error: {shown}");
+            shared::errln!("error: {shown}");
             for cause in e.chain().skip(1) {
                 let c = cause.to_string();
                 if !shown.contains(&c) {
-                    eprintln!("  caused by: {c}");
+                    shared::errln!("  caused by: {c}");
                 }
                 shown.push_str(&c);
             }
@@ -277,7 +262,7 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
     controller::Controller::new(&scenario, kind)
         .map_err(|e| InputError(format!("scenario `{}`: {e}", a.scenario.display())))?;
     if let Some(w) = tools::results::envelope_warning(&scenario, kind) {
-        eprintln!("fnnpid sim: {w}");
+        shared::errln!("fnnpid sim: {w}");
     }
     let folder = RunFolder::create(&a.out)?;
     folder.write_scenario(&scenario)?;
@@ -302,7 +287,7 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
                 }
             }
             ticks = records;
-            eprintln!(
+            shared::errln!(
                 "fnnpid sim: faults injected: {} fresh ({} on old states), {} stale ({} held, {} safe), {} missed releases, {} plant steps in safe mode, largest gap {} ticks",
                 counts.fresh,
                 counts.old_states,

@@ -93,7 +93,7 @@ fn run(args: &Args) -> Result<()> {
                     true => anyhow::Error::from(Usage(e.to_string())),
                     false => e.into(),
                 })?;
-            println!(
+            shared::outln!(
                 "logger: ready: prefix {} ticks {ticks} via {}",
                 args.run.prefix,
                 feed.describe()
@@ -109,7 +109,7 @@ fn run(args: &Args) -> Result<()> {
                 &args.run.prefix,
                 scenario.runtime.logger_buffer_for(lockstep),
             )?;
-            println!(
+            shared::outln!(
                 "logger: ready: prefix {} ticks {ticks} buffer {}",
                 args.run.prefix,
                 ipc.buffer()
@@ -130,13 +130,13 @@ fn run(args: &Args) -> Result<()> {
         }
         let silent = last_telemetry.is_some_and(|t| t.elapsed() >= silence_limit);
         if silent && log.safe_stop_tick().is_none() {
-            println!(
+            shared::outln!(
                 "logger: no telemetry for {} ms: the controller is gone (killed or hung)",
                 silence_limit.as_millis()
             );
         }
         if let (Some(tick), None) = (log.safe_stop_tick(), safe_stop_seen) {
-            println!(
+            shared::outln!(
                 "logger: the controller safe-stopped after tick {tick}; draining for {SAFE_STOP_GRACE_MS} ms"
             );
             safe_stop_seen = Some(Instant::now());
@@ -173,7 +173,7 @@ fn run(args: &Args) -> Result<()> {
     }
     log.decimated_by(source.every());
     let summary = log.finish(end).context("writing the run folder")?;
-    println!(
+    shared::outln!(
         "logger: {} ticks logged, {} lost in {} gaps, {} incomplete rows (end: {})",
         summary.ticks_logged,
         summary.ticks_lost,

@@ -107,7 +107,12 @@ impl Term {
 
 impl Drop for Term {
     fn drop(&mut self) {
-        ratatui::restore();
+        // Not `ratatui::restore()`: it reports a failure with `eprintln!`,
+        // which panics when the terminal went away (a hang-up: writes fail
+        // with EIO), and a panic while dropping aborts the monitor instead
+        // of ending it as a hang-up (exit 129). A terminal that is gone has
+        // nothing left to restore.
+        let _ = ratatui::try_restore();
     }
 }
 
@@ -142,7 +147,7 @@ pub fn run(a: &MonitorArgs) -> Result<ExitCode> {
     let node = services::node("monitor-list")?;
     if a.once {
         let Some(prefix) = &a.prefix else {
-            print!("{}", app::once_list(&mut app::Lister::new(&node)));
+            shared::out!("{}", app::once_list(&mut app::Lister::new(&node)));
             return Ok(ExitCode::SUCCESS);
         };
         let mut feed = ipc_feed(prefix)?;
@@ -182,7 +187,7 @@ fn remote(a: &MonitorArgs, endpoint: &str, prefix: &str) -> Result<ExitCode> {
 fn print_once(w: &mut Watch, a: &MonitorArgs) -> Result<ExitCode> {
     match app::once(w, a.wait, a.span) {
         Ok(text) => {
-            print!("{text}");
+            shared::out!("{text}");
             Ok(ExitCode::SUCCESS)
         }
         Err(msg) => Err(anyhow!(msg)),

@@ -245,7 +245,7 @@ fn run<D: Device>(args: &Args, make: impl FnOnce(&Scenario) -> D) -> Result<Exit
         &args.run.prefix,
         scenario.runtime.logger_buffer_for(clock == Clock::Lockstep),
     )?;
-    eprintln!(
+    shared::errln!(
         "hwio: waiting for a controller on `{p}/command` and {n} subscriber(s) on `{p}/state` ...",
         p = args.run.prefix,
         n = args.wait_subscribers
@@ -253,10 +253,10 @@ fn run<D: Device>(args: &Args, make: impl FnOnce(&Scenario) -> D) -> Result<Exit
     if let Some(sig) = ports
         .wait_for_controller_or_stop(args.wait_subscribers, scenario.runtime.startup_timeout_ms)?
     {
-        println!("hwio: stopping: signal before start");
+        shared::outln!("hwio: stopping: signal before start");
         return Ok(Outcome::Interrupted(sig).exit_code());
     }
-    println!(
+    shared::outln!(
         "hwio: ready: prefix {} clock {:?} period {} s ticks {}",
         args.run.prefix,
         clock,
@@ -268,7 +268,7 @@ fn run<D: Device>(args: &Args, make: impl FnOnce(&Scenario) -> D) -> Result<Exit
     if clock == Clock::Device {
         let g = shared::process::realtime_settings(&scenario.runtime);
         for d in &g.degraded {
-            eprintln!("hwio: degraded: {d}");
+            shared::errln!("hwio: degraded: {d}");
         }
         _grant = Some(g);
     }
@@ -285,8 +285,8 @@ fn run<D: Device>(args: &Args, make: impl FnOnce(&Scenario) -> D) -> Result<Exit
         Ok(Outcome::Interrupted(sig)) => format!("signal {sig}"),
         Err(e) => format!("error: {e:#}"),
     };
-    println!("hwio: stopping: {why}");
-    println!(
+    shared::outln!("hwio: stopping: {why}");
+    shared::outln!(
         "hwio: {} states published, {} commands applied, {} cycles held, {} cycles safe, {} rejected, {} clamped, {} late cycles",
         n.published, n.applied, n.held, n.safe, n.rejected, n.clamped, n.late_cycles
     );

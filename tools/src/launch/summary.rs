@@ -76,8 +76,8 @@ fn incomplete(why: String) -> Value {
 pub fn print_table(summary: &SummaryValue, out: &Path) {
     let s = serde_json::to_value(summary).unwrap_or(Value::Null);
     let num = |v: &Value| v.as_u64().map_or("-".to_string(), |n| n.to_string());
-    println!("run folder     {}", out.display());
-    println!(
+    shared::outln!("run folder     {}", out.display());
+    shared::outln!(
         "scenario       {}  controller {}  mode {}  ticks {}",
         s["scenario"].as_str().unwrap_or(""),
         s["controller"].as_str().unwrap_or(""),
@@ -86,7 +86,7 @@ pub fn print_table(summary: &SummaryValue, out: &Path) {
     );
     if let Some(m) = s["metrics"].as_object() {
         for (k, v) in m {
-            println!("{k:<26} {}", crate::report::table::fmt_value(Some(v)));
+            shared::outln!("{k:<26} {}", crate::report::table::fmt_value(Some(v)));
         }
     }
     let log = &s["log"];
@@ -97,28 +97,33 @@ pub fn print_table(summary: &SummaryValue, out: &Path) {
     if let Some(n) = log["lost_after_stop"].as_u64().filter(|n| *n > 0) {
         skipped.push_str(&format!(" ({n} after the stop)"));
     }
-    println!(
+    shared::outln!(
         "logger         {} logged, {} lost{skipped}",
         num(&log["ticks_logged"]),
         num(&log["ticks_lost"])
     );
     let t = &s["timing"];
     if !t.is_null() {
-        println!(
+        shared::outln!(
             "timing         misses {}  max consecutive {}  stale {}  rejected {}",
             num(&t["misses"]),
             num(&t["max_consecutive_misses"]),
             num(&t["stale"]),
             num(&t["rejected"])
         );
-        println!(
+        shared::outln!(
             "               {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
-            "p50", "p90", "p99", "p99.9", "p99.99", "max"
+            "p50",
+            "p90",
+            "p99",
+            "p99.9",
+            "p99.99",
+            "max"
         );
         for key in ["lateness_ns", "compute_ns", "cycle_ns", "state_age_ns"] {
             let h = &t[key];
             let cell = |k: &str| h[k].as_i64().map_or("-".to_string(), |n| n.to_string());
-            println!(
+            shared::outln!(
                 "{key:<14} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
                 cell("p50"),
                 cell("p90"),
@@ -131,7 +136,7 @@ pub fn print_table(summary: &SummaryValue, out: &Path) {
     }
     if let Some(d) = s["degraded"].as_array() {
         for d in d {
-            println!("degraded:      {}", d.as_str().unwrap_or(""));
+            shared::outln!("degraded:      {}", d.as_str().unwrap_or(""));
         }
     }
 }

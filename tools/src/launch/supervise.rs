@@ -54,11 +54,11 @@ pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) 
         plan.scenario.runtime.cpu,
     );
     if let Some(line) = place.describe() {
-        eprintln!("fnnpid run: {line}");
+        shared::errln!("fnnpid run: {line}");
     }
     let mut spawner = Spawner::new(&plan.scenario_file, &plan.prefix, tx.clone());
     let out_arg = ["--out".to_string(), plan.out.display().to_string()];
-    eprintln!(
+    shared::errln!(
         "fnnpid run: {} ({} mode, {} ticks, controller {}), prefix {}, folder {}",
         plan.scenario_file.display(),
         args.mode.as_str(),
@@ -68,7 +68,7 @@ pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) 
         plan.out.display()
     );
     if plan.plant.external {
-        eprintln!(
+        shared::errln!(
             "fnnpid run: plant {} --mode {}",
             plan.plant.exe.display(),
             plan.plant.mode(args.mode).as_str()
@@ -256,7 +256,7 @@ fn excused(child: &str, plant_told: Option<Instant>) -> bool {
 fn note(bar: Option<&ProgressBar>, text: &str) {
     match bar {
         Some(b) if !b.is_hidden() => b.println(text),
-        _ => eprintln!("{text}"),
+        _ => shared::errln!("{text}"),
     }
 }
 
@@ -267,6 +267,6 @@ fn show(bar: Option<&ProgressBar>, l: &Line, verbose: bool) {
     let text = format!("[{}] {}", l.child, l.text);
     match bar {
         Some(b) if !b.is_hidden() => b.println(text),
-        _ => eprintln!("{text}"),
+        _ => shared::errln!("{text}"),
     }
 }

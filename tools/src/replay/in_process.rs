@@ -157,7 +157,7 @@ pub(super) fn run(
         .with_context(|| format!("cannot write {}", scenario_file.display()))?;
     let period = scenario.timing.period_s;
     let foreign = rows.iter().filter(|r| foreign(r, period)).count() as u64;
-    eprintln!(
+    shared::errln!(
         "replay: {} ticks of `{}` in process ({} law): a recording that is not lockstep, replayed with its recorded inputs",
         rows.len().min(tel.len()),
         args.run.display(),

@@ -176,20 +176,22 @@ pub(super) fn write_outputs(
 
 pub(super) fn print_result(s: &ReplaySummary, diffs: &[Difference]) {
     if s.decisions_differing > 0 {
-        println!(
+        shared::outln!(
             "replay: {} ticks decided otherwise than recorded (step, hold, safe); first at tick {}",
             s.decisions_differing,
             s.first_decision_difference.unwrap_or(0)
         );
     }
     if s.differences == 0 {
-        println!(
+        shared::outln!(
             "replay: {} ticks, {} torques compared, no difference ({:.0} ticks/s)",
-            s.ticks, s.compared, s.ticks_per_s
+            s.ticks,
+            s.compared,
+            s.ticks_per_s
         );
         return;
     }
-    println!(
+    shared::outln!(
         "replay: {} ticks, {} of {} torques differ on {} ticks; first at tick {}, largest {:.3e} N·m",
         s.ticks,
         s.differences,
@@ -198,14 +200,17 @@ pub(super) fn print_result(s: &ReplaySummary, diffs: &[Difference]) {
         s.first_difference_tick.unwrap_or(0),
         s.max_abs_difference
     );
-    println!("replay:   tick joint              recorded              replayed");
+    shared::outln!("replay:   tick joint              recorded              replayed");
     for d in diffs.iter().take(10) {
-        println!(
+        shared::outln!(
             "replay: {:>6} {:>5} {:>21.15e} {:>21.15e}",
-            d.tick, d.joint, d.recorded, d.replayed
+            d.tick,
+            d.joint,
+            d.recorded,
+            d.replayed
         );
     }
     if diffs.len() > 10 {
-        println!("replay:   … {} more in replay.csv", diffs.len() - 10);
+        shared::outln!("replay:   … {} more in replay.csv", diffs.len() - 10);
     }
 }

@@ -116,7 +116,7 @@ fn write(h: &hdrhistogram::Histogram<u64>, out: Option<&PathBuf>) -> Result<()> 
     match out {
         Some(p) => std::fs::write(p, text).with_context(|| format!("cannot write {}", p.display())),
         None => {
-            println!("{text}");
+            shared::outln!("{text}");
             Ok(())
         }
     }
@@ -145,7 +145,7 @@ fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("pingpong: {e:#}");
+            shared::errln!("pingpong: {e:#}");
             ExitCode::FAILURE
         }
     }
