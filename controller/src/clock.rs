@@ -215,8 +215,9 @@ pub struct Stats {
     pub ticks: u64,
     /// Ticks whose command was late, plus skipped releases.
     pub misses: u64,
-    /// Releases skipped forward after overruns (realtime), or device cycles
-    /// missed (triggered).
+    /// Releases skipped: forward after overruns or at start-up (realtime),
+    /// device cycles jumped over or windows closed while off the CPU
+    /// (triggered).
     pub skipped: u64,
     /// Current run of consecutive misses.
     pub consecutive_misses: u32,
@@ -332,7 +333,7 @@ pub struct TimingSummary {
     pub miss_ratio: f64,
     /// Longest run of consecutive misses.
     pub max_consecutive_misses: u32,
-    /// Releases skipped after overruns / device cycles missed.
+    /// Releases skipped (overruns, start-up, device jumps); see [`Stats::skipped`].
     pub skipped: u64,
     /// Ticks without a new valid state.
     pub stale: u64,

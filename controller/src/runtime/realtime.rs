@@ -1,9 +1,10 @@
 //! The realtime loop: the controller owns the clock. Releases at absolute
 //! times on a grid aligned to the plant's first sample (`stamp +
-//! release_offset`); at each release it takes the newest state without
-//! blocking, computes and publishes. Overruns skip forward (each skipped
-//! release still has its telemetry); consecutive misses past the limit end in
-//! a safe stop.
+//! release_offset`), release k for the plant's tick k; at each release it
+//! takes the newest state without blocking, computes and publishes.
+//! Overruns skip forward, and so do releases already past when the first
+//! state is heard (each skipped release still has its telemetry);
+//! consecutive misses past the limit end in a safe stop.
 
 use anyhow::Result;
 use shared::msg::PlantState;
@@ -16,24 +17,33 @@ impl Loop {
     pub(super) fn run_realtime(&mut self, first: PlantState) -> Result<Outcome> {
         let p = self.cfg.period_ns;
         let now = now_ns();
-        // Align to the plant's sampling grid when its stamp is plausible.
-        let mut start = first.stamp_ns + self.cfg.release_offset_ns;
-        if first.stamp_ns > now || now - first.stamp_ns > 10 * p {
-            start = now + self.cfg.release_offset_ns;
-        }
-        if start < now {
-            start += (now - start).div_ceil(p) * p;
-        }
+        let start = Start::of(&first, now, p, self.cfg.release_offset_ns, self.cfg.ticks);
         let metro = Metronome {
-            schedule: Schedule {
-                start_ns: start,
-                period_ns: p,
-            },
+            schedule: start.schedule,
             spin_ns: self.cfg.rt.spin_ns,
         };
-        // The first state is used at release 0 if it is still the newest.
+        let mut k = start.tick;
+        if k > 0 {
+            let late = if now > start.first_release_ns {
+                let us = (now - start.first_release_ns) / 1000;
+                format!(", heard {us} µs after its release")
+            } else {
+                String::new()
+            };
+            shared::errln!(
+                "controller: the first state is tick {}{late}: releases 0..={} skipped",
+                first.tick,
+                k - 1
+            );
+        }
+        for j in 0..k {
+            self.skip(j, metro.schedule.release(j), true)?;
+            if let Some(o) = self.miss_limit() {
+                return Ok(o);
+            }
+        }
+        // The first state is used at its release if it is still the newest.
         let mut pending = Some(first);
-        let mut k = 0u64;
         while k < self.cfg.ticks {
             let woke = {
                 let (ports, stats) = (&self.ports, &mut self.stats);
@@ -62,7 +72,7 @@ impl Loop {
             // Never skip past the last tick: it carries FINAL.
             let next = next.min(self.cfg.ticks.saturating_sub(1)).max(k + 1);
             for j in k + 1..next {
-                self.skip(j, metro.schedule.release(j))?;
+                self.skip(j, metro.schedule.release(j), true)?;
                 if let Some(o) = self.miss_limit() {
                     return Ok(o);
                 }
@@ -70,5 +80,115 @@ impl Loop {
             k = next;
         }
         Ok(Outcome::Completed)
+    }
+}
+
+/// Where the realtime loop starts, from the plant's first state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Start {
+    /// Release k is due at `stamp_0 + offset + k·period`, on the plant's grid.
+    schedule: Schedule,
+    /// The release of the first state's own tick (ns).
+    first_release_ns: u64,
+    /// The first tick to release: releases before it are skipped.
+    tick: u64,
+}
+
+impl Start {
+    /// The plant's first state `first`, heard at `now`, places the grid when
+    /// its stamp is plausible (at most 10 periods old, not from the future);
+    /// otherwise its tick's release is `now + offset`. Release k uses state
+    /// k: the releases already past (the state was heard after its own
+    /// release, or is not tick 0) are skipped, as after an overrun; the last
+    /// tick (`ticks - 1`) never is.
+    fn of(first: &PlantState, now: u64, period: u64, offset: u64, ticks: u64) -> Self {
+        let last = ticks.saturating_sub(1);
+        let first_tick = first.tick.min(last);
+        let plausible = first.stamp_ns <= now && now - first.stamp_ns <= 10 * period;
+        let first_release_ns = if plausible { first.stamp_ns } else { now } + offset;
+        let schedule = Schedule {
+            start_ns: first_release_ns.saturating_sub(first_tick.saturating_mul(period)),
+            period_ns: period,
+        };
+        let tick = if now > first_release_ns {
+            (first_tick + (now - first_release_ns).div_ceil(period)).min(last)
+        } else {
+            first_tick
+        };
+        Self {
+            schedule,
+            first_release_ns,
+            tick,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const P: u64 = 100_000;
+    const OFFSET: u64 = 25_000;
+
+    fn state(tick: u64, stamp_ns: u64) -> PlantState {
+        PlantState {
+            tick,
+            stamp_ns,
+            ..PlantState::default()
+        }
+    }
+
+    #[test]
+    fn a_first_state_heard_before_its_release_starts_at_its_tick() {
+        let s = Start::of(&state(0, 1_000_000), 1_010_000, P, OFFSET, 100);
+        assert_eq!(s.tick, 0);
+        assert_eq!(s.schedule.release(0), 1_025_000);
+        assert_eq!(s.schedule.release(3), 1_325_000);
+    }
+
+    #[test]
+    fn releases_already_past_are_skipped_and_the_grid_stays_the_plants() {
+        // Heard 73 µs after state 0's stamp: release 0 (at +25 µs) is past,
+        // release 1 (+125 µs) is next, for state 1.
+        let s = Start::of(&state(0, 1_000_000), 1_073_000, P, OFFSET, 100);
+        assert_eq!(s.tick, 1);
+        assert_eq!(s.schedule.release(1), 1_125_000);
+        // Exactly at a release: that one is not past yet.
+        assert_eq!(
+            Start::of(&state(0, 1_000_000), 1_025_000, P, OFFSET, 100).tick,
+            0
+        );
+        // 3.2 periods late: releases 0..=3 are past.
+        assert_eq!(
+            Start::of(&state(0, 1_000_000), 1_345_000, P, OFFSET, 100).tick,
+            4
+        );
+    }
+
+    #[test]
+    fn a_plant_that_started_before_puts_its_tick_on_the_grid() {
+        let s = Start::of(&state(40, 5_000_000), 5_010_000, P, OFFSET, 100);
+        assert_eq!(s.tick, 40);
+        assert_eq!(s.schedule.release(40), 5_025_000);
+    }
+
+    #[test]
+    fn an_implausible_stamp_releases_its_tick_an_offset_from_now() {
+        for stamp in [9_000_000, 1] {
+            let s = Start::of(&state(0, stamp), 2_000_000, P, OFFSET, 100);
+            assert_eq!(
+                (s.tick, s.schedule.release(0)),
+                (0, 2_025_000),
+                "stamp {stamp}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_last_tick_is_never_skipped() {
+        let late = Start::of(&state(0, 1_000_000), 1_990_000, P, OFFSET, 5);
+        assert_eq!(late.tick, 4);
+        let beyond = Start::of(&state(70, 1_000_000), 1_010_000, P, OFFSET, 5);
+        assert_eq!(beyond.tick, 4);
     }
 }

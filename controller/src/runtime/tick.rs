@@ -183,17 +183,23 @@ impl Loop {
         }
     }
 
-    /// A release skipped after an overrun: no command, counted as a miss, and
-    /// a telemetry sample (flags MISS | SKIPPED) so every tick is accounted for.
-    pub(super) fn skip(&mut self, k: u64, planned_ns: u64) -> Result<()> {
+    /// A release skipped after an overrun (`miss`: counted as a miss, flags
+    /// MISS | SKIPPED), or a device cycle the device never published
+    /// (triggered; not a miss of this loop, flags SKIPPED): no command, and a
+    /// telemetry sample so every tick is accounted for.
+    pub(super) fn skip(&mut self, k: u64, planned_ns: u64, miss: bool) -> Result<()> {
         self.stats.ticks += 1;
         self.stats.skipped += 1;
-        self.stats.miss(1);
+        let mut flags = tf::SKIPPED;
+        if miss {
+            self.stats.miss(1);
+            flags |= tf::MISS;
+        }
         let timing = TickTiming {
             lateness_ns: now_ns() as i64 - planned_ns as i64,
             ..TickTiming::default()
         };
-        let sample = self.telemetry(k, &self.last_sent(), &timing, tf::MISS | tf::SKIPPED);
+        let sample = self.telemetry(k, &self.last_sent(), &timing, flags);
         self.ports.send_telemetry(sample)?;
         Ok(())
     }

@@ -295,13 +295,17 @@ fn play_plant_on(
 #[test]
 fn bad_samples_are_rejected_counted_answered_safely_and_never_reach_the_law() {
     let _serial = serial();
+    // A device sends one state per tick: in the dirty run a bad sample takes
+    // the place of its tick's state, and the clean run has the same ticks
+    // missing (jumps of the device's tick, which skip them).
     let n = 30;
-    let clean: Vec<Sample> = (0..n).map(Sample::Good).collect();
-    let mut dirty = Vec::new();
-    for k in 0..n {
-        dirty.extend(Sample::bad_at(k));
-        dirty.push(Sample::Good(k));
-    }
+    let dirty: Vec<Sample> = (0..n)
+        .map(|k| Sample::bad_at(k).unwrap_or(Sample::Good(k)))
+        .collect();
+    let clean: Vec<Sample> = (0..n)
+        .filter(|&k| Sample::bad_at(k).is_none())
+        .map(Sample::Good)
+        .collect();
     let bad = dirty.iter().filter(|s| !s.is_good()).count() as u64;
     assert!(bad >= 7, "every kind of bad sample is injected");
 
@@ -529,4 +533,65 @@ fn a_device_that_starts_its_ticks_over_ends_the_run_like_a_new_plant() {
     ]);
     assert!(stop.flags & cf::SAFE_STOP != 0, "{stop:?}");
     assert_eq!(stop.tick, 0, "addressed to the restarted count: {stop:?}");
+}
+
+#[test]
+fn a_triggered_controller_follows_the_devices_ticks_through_jumps_and_late_states() {
+    let _serial = serial();
+    let ticks = 16;
+    let f = FakePlant::start("devticks", "triggered", |s| {
+        s.timing.duration_s = ticks as f64 * FAKE_PERIOD;
+    });
+    assert_eq!(f.ticks, ticks);
+    f.answered_normally(0..5);
+    // The device jumps over its cycles 5, 6 and 7: tick 8 answers state 8,
+    // and 5–7 are skipped (telemetry SKIPPED), not misses of this loop.
+    f.send(Sample::Good(8));
+    let c = f
+        .command(Duration::from_secs(20))
+        .expect("an answer to state 8");
+    assert_eq!(c.tick, 8, "{c:?}");
+    for k in 5..8 {
+        let t = f.telemetry_of(k);
+        assert_eq!(t.tick, k, "a telemetry sample for skipped tick {k}");
+        assert_eq!(t.flags & (tf::SKIPPED | tf::MISS), tf::SKIPPED, "{t:?}");
+    }
+    assert_eq!(f.telemetry_of(8).state_tick, 8);
+    // No state 9 within half a period of its due time: tick 9 is released
+    // stale, holding the command that answered state 8.
+    let c = f
+        .command(Duration::from_secs(20))
+        .expect("the stale release of tick 9");
+    assert_eq!(c.tick, 8, "{c:?}");
+    let t9 = f.telemetry_of(9);
+    assert_eq!((t9.tick, t9.state_tick), (9, 8));
+    assert!(t9.flags & tf::STALE != 0, "{t9:?}");
+    // State 9 arriving after that is not released a second time: the next
+    // answer is state 10's, on tick 10 (before, it was tick 10 on state 9
+    // and every later tick one behind the device).
+    f.send(Sample::Good(9));
+    f.send(Sample::Good(10));
+    let c = f
+        .command(Duration::from_secs(20))
+        .expect("an answer to state 10");
+    assert_eq!(c.tick, 10, "{c:?}");
+    assert_eq!(f.telemetry_of(10).state_tick, 10);
+    f.answered_normally(11..ticks);
+    let last = f.telemetry_of(ticks - 1);
+    assert_eq!(last.tick, ticks - 1);
+    assert!(
+        last.flags & tf::FINAL != 0,
+        "the device's last tick ends the run: {last:?}"
+    );
+    let seen: Vec<u64> = f.telemetry_seen.borrow().iter().map(|t| t.tick).collect();
+    assert_eq!(
+        seen,
+        (0..ticks).collect::<Vec<_>>(),
+        "one sample per tick, in order"
+    );
+    let (code, err, timing) = f.finish(false);
+    assert_eq!(code, Some(0), "{err}");
+    let t = &timing["timing"];
+    assert_eq!(t["skipped"], 3, "{t}");
+    assert_eq!(t["stale"], 1, "{t}");
 }

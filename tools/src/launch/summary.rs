@@ -91,7 +91,7 @@ pub fn print_table(summary: &SummaryValue, out: &Path) {
     }
     let log = &s["log"];
     let mut skipped = match s["timing"]["skipped"].as_u64() {
-        Some(n) if n > 0 => format!(" ({n} skipped by the controller after overruns)"),
+        Some(n) if n > 0 => format!(" ({n} releases the controller skipped)"),
         _ => String::new(),
     };
     if let Some(n) = log["lost_after_stop"].as_u64().filter(|n| *n > 0) {
