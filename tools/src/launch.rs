@@ -8,9 +8,11 @@
 //!
 //! Order of events:
 //!
-//! 1. check the input (scenario, prefix, `--plant` program, binaries, run
-//!    folder; [`plan`]): bad input exits with code 2 before anything starts;
-//! 2. remove the stale iceoryx2 resources of dead nodes ([`cleanup`]);
+//! 1. remove the stale iceoryx2 resources of dead nodes ([`cleanup`]), and
+//!    refuse a `--prefix` a live run holds;
+//! 2. check the input (scenario, prefix, `--plant` program, binaries, run
+//!    folder, which it locks; [`plan`]): bad input exits with code 2 before
+//!    anything starts;
 //! 3. start the logger and wait until its subscriptions exist (so it sees
 //!    tick 0), then the plant and the controller, all in one process group with
 //!    `PR_SET_PDEATHSIG` ([`child`], [`procs`]): none outlives the launcher;
@@ -65,14 +67,6 @@ pub fn exit_on_usage(name: &str, result: Result<ExitCode>) -> Result<ExitCode> {
 pub fn run(args: &RunArgs) -> Result<ExitCode> {
     // The user's iceoryx2 namespace first: a refused root writes nothing.
     let namespace = shared::namespace::namespace()?;
-    let plan = match plan::plan(args) {
-        Ok(p) => p,
-        Err(e) => return exit_on_usage("fnnpid run", Err(e.into())),
-    };
-    if let Some(w) = crate::results::envelope_warning(&plan.scenario, plan.kind) {
-        shared::errln!("fnnpid run: {w}");
-    }
-    shared::signal::install(&shared::signal::TERMINAL_STOP_SIGNALS);
     if !args.verbose {
         iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     }
@@ -92,6 +86,30 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         Ok(_) => {}
         Err(e) => shared::errln!("fnnpid run: warning: {e}"),
     }
+    // A prefix a live run holds would mix the two runs (this run's logger
+    // would record the other's ticks): refused before the run folder is
+    // touched. A prefix of its own (`unique_prefix`) is never in use.
+    if let Some(p) = &args.prefix {
+        match cleanup::prefix_in_use(p) {
+            Ok(Some(held)) => {
+                let e = plan::BadInput(format!(
+                    "--prefix `{p}` is in use by a live run ({held}); give another prefix, \
+                     or none for one of this run's own"
+                ));
+                return exit_on_usage("fnnpid run", Err(e.into()));
+            }
+            Ok(None) => {}
+            Err(e) => shared::errln!("fnnpid run: warning: cannot check --prefix `{p}`: {e}"),
+        }
+    }
+    let plan = match plan::plan(args) {
+        Ok(p) => p,
+        Err(e) => return exit_on_usage("fnnpid run", Err(e.into())),
+    };
+    if let Some(w) = crate::results::envelope_warning(&plan.scenario, plan.kind) {
+        shared::errln!("fnnpid run: {w}");
+    }
+    shared::signal::install(&shared::signal::TERMINAL_STOP_SIGNALS);
     let mut loop_time = None;
     let outcome = supervise::supervise(args, &plan, &mut loop_time)?;
     let summary = summary::write(&plan.out, &plan.name, &plan.scenario, args.mode)

@@ -113,3 +113,50 @@ fn on_a_clock_the_logger_keeps_off_a_pinned_controller_and_the_plant_stays_free(
     assert_eq!(logger, others, "the logger keeps off CPU {ctrl_cpu}");
     assert!(launcher_pinned, "the launcher keeps off CPU {ctrl_cpu}");
 }
+
+/// A second `fnnpid run` on the folder or the prefix of a live run is
+/// refused (exit 2) before it changes anything: the two would otherwise
+/// write into each other's files, or its logger record the other's ticks.
+#[test]
+fn a_live_runs_folder_or_prefix_is_refused_and_left_as_it_is() {
+    let (env, scenario, _) = TestEnv::with_scenario("busy", |s| {
+        s.timing.duration_s = 60.0;
+        s.runtime.max_consecutive_misses = Some(0);
+    });
+    let dir = env.path("run");
+    let first = ChildGuard::spawn(
+        "fnnpid run",
+        &mut fnnpid_run("realtime", &scenario, &dir, &env.prefix),
+    );
+    let kids = launched_children(&env.prefix, first.pid());
+    assert!(!kids.is_empty());
+    // Its loop running: every service of the prefix has its peers.
+    std::thread::sleep(Duration::from_millis(1000));
+    let written = std::fs::read(dir.join("scenario.toml")).expect("the first run's scenario");
+
+    let other = env.path("other.toml");
+    short_scenario(&other, 1.0, None);
+    // The same folder, another prefix.
+    let out = run_fnnpid("realtime", &other, &dir, &format!("{}b", env.prefix));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("is being written by another run"), "{err}");
+    // The same prefix, another folder.
+    let dir2 = env.path("run2");
+    let out = run_fnnpid("realtime", &other, &dir2, &env.prefix);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("is in use by a live run"), "{err}");
+    assert!(!dir2.exists(), "nothing written for a refused prefix");
+
+    assert_eq!(std::fs::read(dir.join("scenario.toml")).unwrap(), written);
+    first.signal(libc::SIGINT);
+    let (status, err) = first.wait_status(Duration::from_secs(60));
+    assert_eq!(
+        status.code(),
+        Some(130),
+        "the first run went on undisturbed:\n{err}"
+    );
+    assert!(dir.join("summary.json").is_file());
+    assert_nothing_left(&env.prefix);
+}

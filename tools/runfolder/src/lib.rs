@@ -68,6 +68,15 @@ pub enum RunFolderError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// Another process holds the folder's lock ([`RunFolder::lock`]).
+    #[error(
+        "run folder `{path}` is being written by another run (it holds `{LOCK_FILE}` there); \
+         wait for that run to end, or give another folder"
+    )]
+    Busy {
+        /// The directory.
+        path: PathBuf,
+    },
     /// Reading a file failed (missing, unreadable).
     #[error("cannot read `{path}`: {source}")]
     Read {
@@ -153,7 +162,35 @@ pub struct RunFolder {
     dir: PathBuf,
 }
 
+/// The lock file of a run folder being written ([`RunFolder::lock`]).
+pub const LOCK_FILE: &str = ".fnnpid.lock";
+
+/// A run folder's lock: held until dropped (or the process ends, whatever
+/// ends it: the kernel releases an `flock`).
+#[derive(Debug)]
+pub struct FolderLock(#[allow(dead_code)] File);
+
 impl RunFolder {
+    /// Locks the folder for one writer: two runs given the same folder
+    /// would write into each other's files. Fails with
+    /// [`RunFolderError::Busy`] when another process holds it.
+    pub fn lock(&self) -> Result<FolderLock, RunFolderError> {
+        let path = self.dir.join(LOCK_FILE);
+        let f = File::create(&path).map_err(|source| RunFolderError::Write {
+            path: path.clone(),
+            source,
+        })?;
+        match f.try_lock() {
+            Ok(()) => Ok(FolderLock(f)),
+            Err(std::fs::TryLockError::WouldBlock) => Err(RunFolderError::Busy {
+                path: self.dir.clone(),
+            }),
+            Err(std::fs::TryLockError::Error(source)) => {
+                Err(RunFolderError::Write { path, source })
+            }
+        }
+    }
+
     /// Creates `dir` (and its parents) and checks that files can be written in it.
     pub fn create(dir: &Path) -> Result<RunFolder, RunFolderError> {
         std::fs::create_dir_all(dir).map_err(|source| RunFolderError::Create {

@@ -37,3 +37,38 @@ pub fn remove_dead_nodes() -> Result<Cleanup, String> {
     .map_err(|e| format!("cannot list iceoryx2 nodes: {e:?}"))?;
     Ok(c)
 }
+
+/// Who holds the services of run `prefix` (the state, command and telemetry
+/// services with a publisher or a subscriber), as `"state: 1 publisher(s),
+/// 2 subscriber(s); …"`, or `None` when no live process does. Called after
+/// [`remove_dead_nodes`], so what a dead run left does not count.
+pub fn prefix_in_use(prefix: &str) -> Result<Option<String>, String> {
+    use shared::msg::{JointCommand, PlantState, Telemetry};
+    use shared::services::{self, open_existing, peers};
+    let node = services::node("fnnpid-run-check").map_err(|e| e.to_string())?;
+    let mut held = Vec::new();
+    let mut note = |name: &str, p: Option<(usize, usize)>| {
+        if let Some((pubs, subs)) = p.filter(|&(p, s)| p + s > 0) {
+            held.push(format!("{name}: {pubs} publisher(s), {subs} subscriber(s)"));
+        }
+    };
+    note(
+        "state",
+        open_existing::<PlantState>(&node, prefix)
+            .ok()
+            .map(|f| peers(&f)),
+    );
+    note(
+        "command",
+        open_existing::<JointCommand>(&node, prefix)
+            .ok()
+            .map(|f| peers(&f)),
+    );
+    note(
+        "telemetry",
+        open_existing::<Telemetry>(&node, prefix)
+            .ok()
+            .map(|f| peers(&f)),
+    );
+    Ok((!held.is_empty()).then(|| held.join("; ")))
+}

@@ -124,6 +124,8 @@ pub struct Plan {
     pub bin_dir: PathBuf,
     /// The plant process.
     pub plant: PlantProgram,
+    /// The run folder's lock, held for the whole run.
+    pub lock: runfolder::FolderLock,
 }
 
 /// Checks the input of `fnnpid run` and prepares the run folder; nothing starts.
@@ -158,7 +160,7 @@ pub fn plan(args: &RunArgs) -> Result<Plan, BadInput> {
         &["logger", "plant_sim", "controller"]
     };
     let bin_dir = super::procs::bin_dir(needed).map_err(BadInput)?;
-    let out = prepare_out(&args.out)?;
+    let (out, lock) = prepare_out(&args.out)?;
     RunFolder::create(&out)
         .and_then(|f| f.write_scenario(&scenario))
         .map_err(|e| BadInput(e.to_string()))?;
@@ -184,6 +186,7 @@ pub fn plan(args: &RunArgs) -> Result<Plan, BadInput> {
         out,
         bin_dir,
         plant,
+        lock,
     })
 }
 
@@ -212,25 +215,28 @@ fn resolve_program(p: &Path) -> Result<PathBuf, String> {
 }
 
 /// Creates the run folder, or checks that an existing one is empty or an
-/// earlier run folder (whose run files are then removed).
-fn prepare_out(out: &Path) -> Result<PathBuf, BadInput> {
+/// earlier run folder (whose run files are then removed), and locks it: a
+/// folder another run is writing is refused before anything in it changes.
+fn prepare_out(out: &Path) -> Result<(PathBuf, runfolder::FolderLock), BadInput> {
     let shown = out.display();
     if out.exists() && !out.is_dir() {
         return Err(BadInput(format!(
             "run folder `{shown}` exists and is not a directory"
         )));
     }
-    RunFolder::create(out).map_err(|e| BadInput(e.to_string()))?;
+    let folder = RunFolder::create(out).map_err(|e| BadInput(e.to_string()))?;
     let entries: Vec<_> = std::fs::read_dir(out)
         .map_err(|e| BadInput(format!("cannot read run folder `{shown}`: {e}")))?
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|e| e != runfolder::LOCK_FILE)
         .collect();
     if !entries.is_empty() && !entries.iter().any(|e| e == SCENARIO_FILE) {
         return Err(BadInput(format!(
             "run folder `{shown}` is not empty and not a run folder; give an empty or new directory"
         )));
     }
+    let lock = folder.lock().map_err(|e| BadInput(e.to_string()))?;
     for f in RUN_FILES {
         let p = out.join(f);
         if p.is_file() {
@@ -238,7 +244,9 @@ fn prepare_out(out: &Path) -> Result<PathBuf, BadInput> {
                 .map_err(|e| BadInput(format!("cannot replace `{}`: {e}", p.display())))?;
         }
     }
-    std::fs::canonicalize(out).map_err(|e| BadInput(format!("run folder `{shown}`: {e}")))
+    let out =
+        std::fs::canonicalize(out).map_err(|e| BadInput(format!("run folder `{shown}`: {e}")))?;
+    Ok((out, lock))
 }
 
 /// `fnnpid-<pid>-<random>`: no two runs on a machine share it.
