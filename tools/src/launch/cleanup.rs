@@ -38,37 +38,38 @@ pub fn remove_dead_nodes() -> Result<Cleanup, String> {
     Ok(c)
 }
 
-/// Who holds the services of run `prefix` (the state, command and telemetry
-/// services with a publisher or a subscriber), as `"state: 1 publisher(s),
-/// 2 subscriber(s); …"`, or `None` when no live process does. Called after
-/// [`remove_dead_nodes`], so what a dead run left does not count.
+/// Who publishes on the services of run `prefix` (the state, command and
+/// telemetry services), as `"state: 1 publisher(s); …"`, or `None` when no
+/// live process does. Only publishers count: a bridge or a monitor started
+/// before the run subscribes and waits for it (`--wait-observers`). Called
+/// after [`remove_dead_nodes`], so what a dead run left does not count.
 pub fn prefix_in_use(prefix: &str) -> Result<Option<String>, String> {
     use shared::msg::{JointCommand, PlantState, Telemetry};
     use shared::services::{self, open_existing, peers};
     let node = services::node("fnnpid-run-check").map_err(|e| e.to_string())?;
     let mut held = Vec::new();
-    let mut note = |name: &str, p: Option<(usize, usize)>| {
-        if let Some((pubs, subs)) = p.filter(|&(p, s)| p + s > 0) {
-            held.push(format!("{name}: {pubs} publisher(s), {subs} subscriber(s)"));
+    let mut note = |name: &str, publishers: Option<usize>| {
+        if let Some(n) = publishers.filter(|&n| n > 0) {
+            held.push(format!("{name}: {n} publisher(s)"));
         }
     };
     note(
         "state",
         open_existing::<PlantState>(&node, prefix)
             .ok()
-            .map(|f| peers(&f)),
+            .map(|f| peers(&f).0),
     );
     note(
         "command",
         open_existing::<JointCommand>(&node, prefix)
             .ok()
-            .map(|f| peers(&f)),
+            .map(|f| peers(&f).0),
     );
     note(
         "telemetry",
         open_existing::<Telemetry>(&node, prefix)
             .ok()
-            .map(|f| peers(&f)),
+            .map(|f| peers(&f).0),
     );
     Ok((!held.is_empty()).then(|| held.join("; ")))
 }
