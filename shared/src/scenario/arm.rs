@@ -29,6 +29,7 @@ pub struct ArmParams {
     /// Gravity (m/s²), acting along −y.
     pub g: f64,
     /// Viscous joint friction (N·m·s/rad), one per joint. Not in the paper: 0 by default.
+    #[serde(deserialize_with = "super::fixed::exact")]
     pub joint_damping: [f64; 2],
 }
 

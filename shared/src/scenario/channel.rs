@@ -26,17 +26,20 @@ pub struct ChannelSpec {
     pub ec_scale: f64,
     /// Fuzzy output scaling: K = K0 + fuzzy_scale ⊙ (ΔKp, ΔKi, ΔKd), with ΔK on
     /// the paper's output universes ([−0.3, 0.3], [−0.06, 0.06], [−3, 3]).
+    #[serde(deserialize_with = "super::fixed::exact")]
     pub fuzzy_scale: [f64; 3],
     /// Online (RBF-gradient) correction rates of (Kp, Ki, Kd), per second, in
     /// units of the base gain (FNN-PID only).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::fixed::exact")]
     pub nn_rate: [f64; 3],
     /// Network input normalisation: u / nn_u_scale and y / nn_y_scale.
-    #[serde(default = "one_pair")]
+    #[serde(default = "one_pair", deserialize_with = "super::fixed::exact")]
     pub nn_scale: [f64; 2],
     /// Lowest gains ever used (Kp, Ki, Kd), >= 0.
+    #[serde(deserialize_with = "super::fixed::exact")]
     pub gain_min: [f64; 3],
     /// Highest gains ever used (Kp, Ki, Kd).
+    #[serde(deserialize_with = "super::fixed::exact")]
     pub gain_max: [f64; 3],
     /// Time constant (s) of the first-order filter on de/dt (0: no filter).
     #[serde(default)]
@@ -116,10 +119,13 @@ pub struct RbfSpec {
     /// Momentum factor α.
     pub alpha: f64,
     /// Initial output weights W (6 nodes).
+    #[serde(deserialize_with = "super::fixed::exact")]
     pub weights: [f64; 6],
     /// Initial widths B (6 nodes), > 0.
+    #[serde(deserialize_with = "super::fixed::exact")]
     pub widths: [f64; 6],
     /// Initial centres C: one row per node, 3 inputs.
+    #[serde(deserialize_with = "super::fixed::exact")]
     pub centres: [[f64; 3]; 6],
     /// Smallest width a node may shrink to (keeps 1/b² finite).
     pub min_width: f64,

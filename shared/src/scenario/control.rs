@@ -212,6 +212,7 @@ pub struct ModelSpec {
     /// Surface normal the controller believes (normalised on use). No
     /// offset: nothing the controller computes depends on where the surface
     /// lies (docs/MODEL.md §22).
+    #[serde(deserialize_with = "super::fixed::exact")]
     pub surface_normal: Option<[f64; 2]>,
 }
 

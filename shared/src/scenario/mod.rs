@@ -11,6 +11,8 @@
 mod arm;
 mod channel;
 mod control;
+mod fixed;
+mod locate;
 mod plant;
 mod runtime;
 mod surface;
@@ -149,6 +151,9 @@ impl ScenarioSpec {
     }
 
     /// Number of control ticks in the run: `round(duration / period)`.
+    /// Validation keeps `duration / period` within
+    /// [`WHOLE_PERIODS_TOLERANCE`] of a whole number, so the rounding only
+    /// removes floating-point noise.
     pub fn ticks(&self) -> u64 {
         (self.timing.duration_s / self.timing.period_s).round() as u64
     }
@@ -179,9 +184,20 @@ impl Scenario {
 
     /// Parses and validates TOML text; `origin` names it in errors.
     pub fn parse(text: &str, origin: &str) -> Result<Self, ScenarioError> {
-        let spec: ScenarioSpec = toml::from_str(text).map_err(|e| ScenarioError::Parse {
-            origin: origin.to_string(),
-            message: e.to_string(),
+        let spec: ScenarioSpec = toml::from_str(text).map_err(|e| {
+            // toml shows the line of the error but not the table it is in:
+            // name the dotted key too (`initial.q`, `controller.force.gain_max`).
+            let mut message = e.to_string();
+            if let Some(key) = e.span().and_then(|s| locate::key_at(text, s)) {
+                if !message.ends_with('\n') {
+                    message.push('\n');
+                }
+                message.push_str(&format!("in `{key}`"));
+            }
+            ScenarioError::Parse {
+                origin: origin.to_string(),
+                message,
+            }
         })?;
         Self::from_spec(spec, origin)
     }

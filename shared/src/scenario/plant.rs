@@ -12,9 +12,10 @@ use super::{Timing, Validator};
 #[serde(deny_unknown_fields)]
 pub struct InitialState {
     /// Joint angles (rad): θ1 from the +x axis, θ2 relative to link 1.
+    #[serde(deserialize_with = "super::fixed::exact")]
     pub q: [f64; 2],
     /// Joint velocities (rad/s).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::fixed::exact")]
     pub dq: [f64; 2],
 }
 
@@ -82,6 +83,7 @@ pub struct Disturbance {
     /// What is pushed.
     pub kind: DisturbanceKind,
     /// Force (N) or torques (N·m).
+    #[serde(deserialize_with = "super::fixed::exact")]
     pub value: [f64; 2],
     /// Start time (s).
     pub start_s: f64,

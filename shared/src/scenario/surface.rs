@@ -16,6 +16,7 @@ pub struct SurfaceParams {
     #[serde(default = "super::yes")]
     pub enabled: bool,
     /// Outward normal (normalised on load; must not be zero).
+    #[serde(deserialize_with = "super::fixed::exact")]
     pub normal: [f64; 2],
     /// Signed distance of the surface from the origin along `normal` (m).
     pub offset: f64,

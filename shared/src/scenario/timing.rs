@@ -19,6 +19,17 @@ pub struct Timing {
     pub duration_s: f64,
 }
 
+/// How far (relative) `timing.duration_s / timing.period_s` may lie from a
+/// whole number of periods: floating-point noise, not a fraction of a period.
+pub const WHOLE_PERIODS_TOLERANCE: f64 = 1e-9;
+
+/// `x` to 12 significant digits, shortest form (`10.001`, not
+/// `10.001000000000001`).
+fn shown(x: f64) -> String {
+    let rounded: f64 = format!("{x:.11e}").parse().unwrap_or(x);
+    format!("{rounded}")
+}
+
 /// Longest command delay a scenario may ask for (periods).
 pub const MAX_COMMAND_DELAY: u32 = 16;
 
@@ -65,13 +76,41 @@ impl Timing {
         );
         if v.positive("timing.duration_s", self.duration_s, "s") && self.period_s > 0.0 {
             let ticks = self.duration_s / self.period_s;
-            v.check(
+            if v.check(
                 (1.0..=1e10).contains(&ticks),
                 "timing.duration_s",
                 self.duration_s,
                 "must hold between 1 and 1e10 control periods",
-            );
+            ) {
+                self.validate_whole_periods(v, ticks);
+            }
         }
+    }
+
+    /// The run is a whole number of periods: `duration_s / period_s` within
+    /// [`WHOLE_PERIODS_TOLERANCE`] (relative) of an integer, so that
+    /// [`ScenarioSpec::ticks`](super::ScenarioSpec::ticks) only removes
+    /// floating-point noise (`10.0 / 0.001` is 10000.000000000002) and never
+    /// lengthens or shortens the run the file asks for.
+    fn validate_whole_periods(&self, v: &mut Validator, ticks: f64) {
+        let whole = ticks.round();
+        if (ticks - whole).abs() <= WHOLE_PERIODS_TOLERANCE * whole {
+            return;
+        }
+        let (lo, hi) = (ticks.floor().max(1.0), ticks.ceil());
+        v.fail(
+            "timing.duration_s",
+            self.duration_s,
+            &format!(
+                "must be a whole number of control periods: timing.duration_s / timing.period_s = {} / {} = {} periods; \
+                 the nearest valid durations are {} s ({lo} ticks) and {} s ({hi} ticks)",
+                self.duration_s,
+                self.period_s,
+                shown(ticks),
+                shown(lo * self.period_s),
+                shown(hi * self.period_s),
+            ),
+        );
     }
 
     /// Integration step (s).

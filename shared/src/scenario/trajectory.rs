@@ -26,10 +26,10 @@ pub struct TrajectorySpec {
     /// Shape of the reference.
     pub kind: TrajectoryKind,
     /// First point (m).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::fixed::exact")]
     pub start: [f64; 2],
     /// Last point (m), for `line`.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::fixed::exact")]
     pub end: [f64; 2],
     /// When the motion starts (s).
     #[serde(default)]

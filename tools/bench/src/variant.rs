@@ -82,6 +82,9 @@ impl Variant {
         spin_us: u64,
         request: bool,
     ) -> Self {
+        // A scenario's duration is a whole number of periods (the rule of
+        // `timing`): the stage's seconds, split into rounds, are rounded to one.
+        let duration_s = (duration_s / period_s).round().max(1.0) * period_s;
         Self {
             period_s: Some(period_s),
             duration_s: Some(duration_s),
