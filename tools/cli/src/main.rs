@@ -256,6 +256,12 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
         None => None,
     };
     let scenario = load_scenario(&a.scenario, a.controller)?;
+    if let Some(f) = &faults {
+        // A rule that can inject nothing into this run is refused, like a
+        // schedule that does not parse.
+        f.check_run(scenario.ticks())
+            .map_err(|e| InputError(format!("--faults: {e}")))?;
+    }
     let kind = scenario.controller.kind;
     // Build the controller once before touching the disk, so a scenario the
     // law cannot run with leaves nothing behind.
@@ -287,17 +293,7 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
                 }
             }
             ticks = records;
-            shared::errln!(
-                "fnnpid sim: faults injected: {} fresh ({} on old states), {} stale ({} held, {} safe), {} missed releases, {} plant steps in safe mode, largest gap {} ticks",
-                counts.fresh,
-                counts.old_states,
-                counts.stale,
-                counts.held,
-                counts.safe,
-                counts.missed,
-                counts.plant_safe,
-                counts.max_gap
-            );
+            shared::errln!("fnnpid sim: faults injected: {counts}");
         }
     }
     let elapsed = start.elapsed().as_secs_f64();

@@ -92,6 +92,97 @@ impl FaultSchedule {
     }
 }
 
+impl Fault {
+    /// The schedule's spelling of the fault: `lost`, `late:2`, `stall:8`, ...
+    fn spec(self) -> String {
+        match self {
+            Self::StateLost => "lost".into(),
+            Self::StateLate(d) => format!("late:{d}"),
+            Self::ReleaseMissed => "miss".into(),
+            Self::CommandLate(d) => format!("cmd-late:{d}"),
+            Self::PlantStall(d) => format!("stall:{d}"),
+        }
+    }
+
+    /// What the fault does, for messages.
+    fn what(self) -> &'static str {
+        match self {
+            Self::StateLost => "state lost",
+            Self::StateLate(_) => "state late",
+            Self::ReleaseMissed => "release missed",
+            Self::CommandLate(_) => "command late",
+            Self::PlantStall(_) => "plant stalled",
+        }
+    }
+}
+
+impl std::fmt::Display for Rule {
+    /// The rule in the schedule's grammar, `KIND[:N]@TICK[/EVERY[..UNTIL]]`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}@{}", self.fault.spec(), self.first)?;
+        if self.until == self.first.saturating_add(1) {
+            return Ok(());
+        }
+        write!(f, "/{}", self.every)?;
+        if self.until != u64::MAX {
+            write!(f, "..{}", self.until)?;
+        }
+        Ok(())
+    }
+}
+
+/// A fault schedule item that cannot inject anything into the run at hand.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("fault schedule item `{item}` ({what}) injects nothing: {why} (this run has ticks 0..={last}, {ticks} in all)")]
+pub struct FaultRangeError {
+    /// The item at fault, in the schedule's grammar.
+    pub item: String,
+    /// The fault, in words.
+    pub what: &'static str,
+    /// Why it injects nothing.
+    pub why: String,
+    /// The run's number of ticks (`scenario.ticks()`).
+    pub ticks: u64,
+    /// The run's last tick.
+    pub last: u64,
+}
+
+impl FaultSchedule {
+    /// Checks that every rule injects something into a run of `ticks` ticks
+    /// (0 .. ticks − 1): a TICK within the run, an UNTIL after the TICK, and
+    /// a delay N of at least 1 for `late`, `cmd-late` and `stall`. A rule
+    /// that could inject nothing is a mistake in the schedule (a typo in a
+    /// tick, a schedule meant for a longer run), not an experiment.
+    pub fn check_run(&self, ticks: u64) -> Result<(), FaultRangeError> {
+        for r in &self.rules {
+            let err = |why: String| FaultRangeError {
+                item: r.to_string(),
+                what: r.fault.what(),
+                why,
+                ticks,
+                last: ticks.saturating_sub(1),
+            };
+            if let Fault::StateLate(0) | Fault::CommandLate(0) | Fault::PlantStall(0) = r.fault {
+                return Err(err("N = 0 delays nothing".into()));
+            }
+            if r.until <= r.first {
+                return Err(err(format!(
+                    "UNTIL {} is not after TICK {}, so no tick is in the rule",
+                    r.until, r.first
+                )));
+            }
+            if r.first >= ticks {
+                return Err(err(format!(
+                    "TICK {} is past the run's last tick {}",
+                    r.first,
+                    ticks.saturating_sub(1)
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Why a fault schedule could not be read.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("fault schedule item `{item}`: {why} (expected KIND[:N]@TICK[/EVERY[..UNTIL]], KIND one of lost, late:N, miss, cmd-late:N, stall:N)")]
@@ -169,7 +260,49 @@ pub struct FaultCounts {
     pub max_gap: u64,
     /// The release at which the controller gave up (`runtime.plant_lost_ticks`
     /// releases without a state) and sent the safe stop; none after it.
+    /// That release is counted in `stale`, neither `held` nor `safe`.
     pub safe_stop_at: Option<u64>,
+    /// The last state the law stepped on before the safe stop.
+    pub last_state: Option<u64>,
+    /// Releases after the safe stop: the controller process has exited
+    /// (exit 1, "plant lost") and runs none of them.
+    pub after_stop: u64,
+    /// Releases of the run (`scenario.ticks()`): `fresh + stale + missed +
+    /// after_stop`.
+    pub releases: u64,
+}
+
+impl std::fmt::Display for FaultCounts {
+    /// The `fnnpid sim: faults injected: …` line: every release accounted
+    /// for, the safe stop (when the controller would have stopped) included.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} fresh ({} on old states), {} stale ({} held, {} safe",
+            self.fresh, self.old_states, self.stale, self.held, self.safe
+        )?;
+        if self.safe_stop_at.is_some() {
+            write!(f, ", 1 safe stop")?;
+        }
+        write!(f, "), {} missed releases", self.missed)?;
+        if let Some(k) = self.safe_stop_at {
+            let last = self
+                .last_state
+                .map_or_else(|| "none".to_string(), |s| s.to_string());
+            write!(
+                f,
+                ", then the controller's safe stop at release {k} (plant lost: no new state \
+                 for runtime.plant_lost_ticks releases; last state stepped on: {last}), where \
+                 the controller process exits 1: the {} releases after it ran nothing",
+                self.after_stop
+            )?;
+        }
+        write!(
+            f,
+            "; {} releases in all, {} plant steps in safe mode, largest gap {} ticks",
+            self.releases, self.plant_safe, self.max_gap
+        )
+    }
 }
 
 /// A command on its way to the plant.
@@ -295,7 +428,9 @@ pub fn run_with_faults(
         }
         let stopped = counts.safe_stop_at.is_some();
         if stopped || faults.at(k).any(|f| f == Fault::ReleaseMissed) {
-            if !stopped {
+            if stopped {
+                counts.after_stop += 1;
+            } else {
                 counts.missed += 1;
             }
             outs.push(policy.held().unwrap_or_else(|| ctrl.safe_output()));
@@ -336,6 +471,7 @@ pub fn run_with_faults(
                 // The controller stops: its last command is the safe stop.
                 counts.stale += 1;
                 counts.safe_stop_at = Some(k);
+                counts.last_state = consumed;
                 flags = cf::SAFE_STOP | cf::SAFE | cf::FINAL;
                 policy.safe().unwrap_or_else(|| ctrl.safe_output())
             }
@@ -366,6 +502,7 @@ pub fn run_with_faults(
     // The step after the last sample, so every record has its applied torque.
     plant.catch_up(n, n.max(stalled_until), &cmds, late_state);
     counts.plant_safe = plant.plant_safe;
+    counts.releases = n;
     let recs = outs
         .iter()
         .enumerate()
@@ -387,3 +524,6 @@ pub fn run_with_faults(
         .collect();
     Ok((recs, counts))
 }
+
+#[cfg(test)]
+mod tests;

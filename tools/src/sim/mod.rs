@@ -25,7 +25,9 @@ use runfolder::record::TickRecord;
 pub mod faults;
 pub mod sweep;
 
-pub use faults::{run_with_faults, Fault, FaultCounts, FaultParseError, FaultSchedule};
+pub use faults::{
+    run_with_faults, Fault, FaultCounts, FaultParseError, FaultRangeError, FaultSchedule,
+};
 pub use sweep::{
     bounded, passes, robustness_sweep, sweep_point, sweep_points, SweepError, SweepRow,
     SWEEP_MAX_DEVIATION_M, SWEEP_NOISE, SWEEP_SETPOINT, SWEEP_SETTLE_S, SWEEP_STIFFNESS,
