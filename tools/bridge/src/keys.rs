@@ -64,10 +64,138 @@ pub fn forwarded(m: &Message, every: u64) -> bool {
     }
 }
 
+/// States [`Thinning`] holds back, newest last: the state the run's last
+/// command answered is at most this many states behind the newest one read.
+const HELD: usize = 4;
+
+/// What a bridge with `--every N` forwards, message by message: what
+/// [`forwarded`] says, plus the state the run's last command answered (the
+/// end of the run is known only from the command or telemetry that follows
+/// it, so the few newest states not forwarded are held until then). Without
+/// it the far side's last row had no state when the last tick was not a
+/// multiple of N. No allocation: the held states are a fixed array.
+#[derive(Debug, Clone)]
+pub struct Thinning {
+    every: u64,
+    /// The state tick the run's last command or telemetry answered.
+    last: Option<u64>,
+    held: [Option<shared::msg::PlantState>; HELD],
+    next: usize,
+}
+
+impl Thinning {
+    /// Forwarding every `every`-th tick (0 is taken as 1).
+    pub fn new(every: u64) -> Self {
+        Self {
+            every: every.max(1),
+            last: None,
+            held: [None; HELD],
+            next: 0,
+        }
+    }
+
+    /// Calls `send` with each message to forward now that `m` was read: `m`
+    /// itself when it is forwarded, and before or after it the state `m`
+    /// shows the run ended on.
+    pub fn offer(&mut self, m: &Message, send: &mut dyn FnMut(&Message)) {
+        let pass = forwarded(m, self.every);
+        if pass {
+            send(m);
+        }
+        match m {
+            Message::State(s) if !pass => {
+                if self.last == Some(s.tick) {
+                    send(m);
+                } else {
+                    self.held[self.next] = Some(*s);
+                    self.next = (self.next + 1) % HELD;
+                }
+            }
+            Message::Command(c)
+                if c.flags & (command_flags::SAFE_STOP | command_flags::FINAL) != 0 =>
+            {
+                self.ended_on(c.tick, send)
+            }
+            Message::Telemetry(t) if t.flags & telemetry_flags::FINAL != 0 => {
+                self.ended_on(t.state_tick, send)
+            }
+            _ => {}
+        }
+    }
+
+    fn ended_on(&mut self, tick: u64, send: &mut dyn FnMut(&Message)) {
+        if self.last == Some(tick) {
+            return;
+        }
+        self.last = Some(tick);
+        for slot in &mut self.held {
+            if let Some(s) = slot.take_if(|s| s.tick == tick) {
+                send(&Message::State(s));
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use shared::msg::{JointCommand, PlantState, Telemetry};
+
+    #[test]
+    fn the_state_the_last_command_answered_is_forwarded_in_either_order() {
+        let state = |tick| {
+            Message::State(PlantState {
+                tick,
+                ..PlantState::default()
+            })
+        };
+        let last = Message::Telemetry(Telemetry {
+            tick: 2999,
+            state_tick: 2999,
+            flags: telemetry_flags::FINAL,
+            ..Telemetry::default()
+        });
+        let fin = Message::Command(JointCommand {
+            tick: 2999,
+            flags: command_flags::FINAL,
+            ..JointCommand::default()
+        });
+        let ticks = |msgs: &[Message]| {
+            let mut t = Thinning::new(10);
+            let mut out = Vec::new();
+            for m in msgs {
+                t.offer(m, &mut |m| {
+                    out.push(match m {
+                        Message::State(s) => format!("s{}", s.tick),
+                        Message::Command(c) => format!("c{}", c.tick),
+                        Message::Telemetry(t) => format!("t{}", t.tick),
+                    })
+                });
+            }
+            out
+        };
+        // The state before the end (and the one after the last step, 3000,
+        // a multiple of 10, forwarded as such).
+        let msgs = [
+            state(2990),
+            state(2998),
+            state(2999),
+            state(3000),
+            last,
+            fin,
+        ];
+        assert_eq!(ticks(&msgs), ["s2990", "s3000", "t2999", "s2999", "c2999"]);
+        // The end read first (the feed drains telemetry before states).
+        let msgs = [last, fin, state(2998), state(2999)];
+        assert_eq!(ticks(&msgs), ["t2999", "c2999", "s2999"]);
+        // Every tick: each once.
+        let mut t = Thinning::new(1);
+        let mut n = 0;
+        for m in [state(5), last, fin] {
+            t.offer(&m, &mut |_| n += 1);
+        }
+        assert_eq!(n, 3);
+    }
 
     #[test]
     fn keys_and_tokens() {

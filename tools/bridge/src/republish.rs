@@ -82,7 +82,7 @@ fn index(s: Service) -> usize {
 /// the token.
 pub struct Bridge {
     feed: IpcFeed,
-    every: u64,
+    thinning: keys::Thinning,
     publishers: [Publisher<'static>; 3],
     token: Option<LivelinessToken>,
     counts: Bridged,
@@ -129,7 +129,7 @@ impl Bridge {
         let feed = IpcFeed::new("bridge", prefix, &wanted, BUFFER)?;
         Ok(Self {
             feed,
-            every,
+            thinning: keys::Thinning::new(every),
             publishers,
             token: Some(token),
             counts: Bridged::default(),
@@ -140,23 +140,29 @@ impl Bridge {
     /// Moves what the run published since the last call onto Zenoh; returns
     /// how many messages were read.
     pub fn pass(&mut self) -> Result<usize, BridgeError> {
-        let (every, publishers, counts) = (self.every, &self.publishers, &mut self.counts);
+        let (thinning, publishers, counts) =
+            (&mut self.thinning, &self.publishers, &mut self.counts);
         let mut failed = None;
         let n = self.feed.drain(&mut |m: Message| {
-            let i = index(keys::service_of(&m));
-            counts.received[i] += 1;
-            if failed.is_some() || !keys::forwarded(&m, every) {
+            counts.received[index(keys::service_of(&m))] += 1;
+            if failed.is_some() {
                 return;
             }
-            let bytes = match &m {
-                Message::State(s) => s.as_bytes(),
-                Message::Command(c) => c.as_bytes(),
-                Message::Telemetry(t) => t.as_bytes(),
-            };
-            match publishers[i].put(bytes).wait() {
-                Ok(()) => counts.forwarded[i] += 1,
-                Err(e) => failed = Some(e.to_string()),
-            }
+            thinning.offer(&m, &mut |m: &Message| {
+                if failed.is_some() {
+                    return;
+                }
+                let i = index(keys::service_of(m));
+                let bytes = match m {
+                    Message::State(s) => s.as_bytes(),
+                    Message::Command(c) => c.as_bytes(),
+                    Message::Telemetry(t) => t.as_bytes(),
+                };
+                match publishers[i].put(bytes).wait() {
+                    Ok(()) => counts.forwarded[i] += 1,
+                    Err(e) => failed = Some(e.to_string()),
+                }
+            });
         })?;
         match failed {
             Some(e) => Err(BridgeError::zenoh("put", e)),
