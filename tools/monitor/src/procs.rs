@@ -53,6 +53,14 @@ fn arg_value<'a>(args: &'a [String], name: &str) -> Option<&'a str> {
     })
 }
 
+/// Programs that run another one with its arguments after their own
+/// (`timeout 60 fnnpid run …`, `taskset -c 1 plant.py …`): the process they
+/// start is the one with the role, so they have none.
+const WRAPPERS: &[&str] = &[
+    "timeout", "taskset", "chrt", "nice", "ionice", "numactl", "env", "stdbuf", "nohup", "setsid",
+    "sudo", "runuser", "su", "strace", "ltrace", "perf", "time", "gdb", "valgrind",
+];
+
 /// The role of a process started with `args` in the run `prefix`, if it is one.
 pub fn role_of(args: &[String], prefix: &str) -> Option<Role> {
     if arg_value(args, "prefix") != Some(prefix) {
@@ -63,6 +71,9 @@ pub fn role_of(args: &[String], prefix: &str) -> Option<Role> {
             .file_name()
             .map_or_else(String::new, |f| f.to_string_lossy().into_owned())
     })?;
+    if WRAPPERS.contains(&program.as_str()) {
+        return None;
+    }
     match program.as_str() {
         "controller" => Some(Role::Controller),
         "logger" => Some(Role::Logger),
@@ -303,6 +314,15 @@ mod tests {
             role_of(&args("logger --scenario s --prefix run-7 --out d"), p),
             Some(Role::Logger)
         );
+        // A wrapper is not the process it starts (it was taken for the plant,
+        // whose settings the monitor then showed: SCHED_OTHER, nothing locked).
+        for w in [
+            "timeout 120 fnnpid run --scenario s --mode realtime --prefix run-7",
+            "taskset -c 1 python3 plant.py --scenario s --mode realtime --prefix run-7",
+            "/usr/bin/chrt -f 80 /x/plant_sim --scenario s --mode realtime --prefix run-7",
+        ] {
+            assert_eq!(role_of(&args(w), p), None, "{w}");
+        }
     }
 
     #[test]
