@@ -41,6 +41,9 @@ use crate::launch::{cleanup, unique_prefix};
 use account::{account_segment, nodes_of};
 pub use resources::{Resources, RSS_SLACK_KB};
 pub use shared::clock::parse_duration;
+/// No logger restart this close to the end of the run (a restart every R
+/// otherwise: at 20 s and R = 10 s, one at 10 s).
+pub const LAST_RESTART_MARGIN: Duration = Duration::from_secs(2);
 
 /// The scenario the soak runs: `scenarios/paper.toml` at 1 kHz.
 const BASE_SCENARIO: &str = include_str!("../../scenarios/paper.toml");
@@ -308,9 +311,12 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
             failures.push(f);
             break;
         }
+        // Every R, as the command line says, but none in the run's last
+        // LAST_RESTART_MARGIN: a logger started then would have next to
+        // nothing left to log.
         let restart_due = !args.logger_restart_every.is_zero()
             && Instant::now() >= next_restart
-            && el + args.logger_restart_every < run_len;
+            && el + LAST_RESTART_MARGIN < run_len;
         if restart_due {
             let s = stop_logger(&mut logger, Duration::ZERO, LOGGER_DRAIN);
             logger.join_readers();
