@@ -151,7 +151,13 @@ pub fn sched_fifo(priority: u8, degraded: &mut Vec<String>) -> bool {
                 ThreadPriority::Crossplatform(v),
                 ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
             )
-            .map_err(|e| format!("{e:?}"))
+            .map_err(|e| match e {
+                // As `std::io::Error` says it: "Operation not permitted (os error 1)".
+                thread_priority::Error::OS(code) => {
+                    std::io::Error::from_raw_os_error(code).to_string()
+                }
+                e => e.to_string(),
+            })
         });
     match set {
         Ok(()) => true,
