@@ -52,13 +52,14 @@ fn second_controller_and_second_run_on_the_same_prefix_are_refused() {
     let err = String::from_utf8_lossy(&launcher.stderr);
     assert_eq!(
         launcher.status.code(),
-        Some(1),
-        "a run on a busy prefix fails:\n{err}"
+        Some(2),
+        "a run on a busy prefix is refused before it starts anything:\n{err}"
     );
     assert!(
-        err.contains("failed") && err.contains("already running"),
-        "the launcher must report the child's error:\n{err}"
+        err.contains("is in use by a live run") && err.contains(&env.prefix),
+        "the refusal says why and names the prefix:\n{err}"
     );
+    assert!(!dir.exists(), "nothing written for a refused prefix");
 
     // The first pair was not disturbed.
     let plant = undisturbed("plant", plant);
