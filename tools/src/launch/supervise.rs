@@ -234,16 +234,23 @@ pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) 
 
 fn failure(c: &ChildProc, status: ExitStatus) -> String {
     let tail = c.stderr_tail();
-    let first = tail
-        .lines()
-        .rev()
-        .find(|l| l.contains("error"))
-        .unwrap_or_else(|| tail.lines().last().unwrap_or("(no output)"));
-    format!(
-        "{} failed ({}): {first}\n--- last lines of its stderr ---\n{tail}",
-        c.name,
-        describe(status)
-    )
+    failure_line(c.name, &describe(status), &tail)
+}
+
+/// `NAME failed (HOW): ERROR` and the stderr tail; without an error line
+/// (a process killed by a signal says nothing) the tail alone, not its last
+/// line as if it were the reason.
+fn failure_line(name: &str, how: &str, tail: &str) -> String {
+    let error = tail.lines().rev().find(|l| l.contains("error"));
+    match (error, tail.trim().is_empty()) {
+        (Some(e), _) => {
+            format!("{name} failed ({how}): {e}\n--- last lines of its stderr ---\n{tail}")
+        }
+        (None, true) => format!("{name} failed ({how}), with nothing on its stderr"),
+        (None, false) => {
+            format!("{name} failed ({how})\n--- last lines of its stderr ---\n{tail}")
+        }
+    }
 }
 
 /// A plant that was still running when the controller had completed and was
@@ -268,5 +275,31 @@ fn show(bar: Option<&ProgressBar>, l: &Line, verbose: bool) {
     match bar {
         Some(b) if !b.is_hidden() => b.println(text),
         _ => shared::errln!("{text}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::failure_line;
+
+    #[test]
+    fn a_failure_quotes_its_error_line_and_never_an_unrelated_last_line() {
+        let tail = "plant: waiting for a controller\nplant: error: no controller within 30000 ms\n";
+        assert!(failure_line("plant", "exit code 1", tail).starts_with(
+            "plant failed (exit code 1): plant: error: no controller within 30000 ms\n"
+        ));
+        let killed = failure_line(
+            "plant",
+            "killed by signal 9",
+            "hwio: waiting for a controller\n",
+        );
+        assert!(
+            killed.starts_with("plant failed (killed by signal 9)\n---"),
+            "{killed}"
+        );
+        assert_eq!(
+            failure_line("plant", "killed by signal 9", ""),
+            "plant failed (killed by signal 9), with nothing on its stderr"
+        );
     }
 }
