@@ -119,10 +119,7 @@ fn on_a_clock_the_logger_keeps_off_a_pinned_controller_and_the_plant_stays_free(
 /// write into each other's files, or its logger record the other's ticks.
 #[test]
 fn a_live_runs_folder_or_prefix_is_refused_and_left_as_it_is() {
-    let (env, scenario, _) = TestEnv::with_scenario("busy", |s| {
-        s.timing.duration_s = 60.0;
-        s.runtime.max_consecutive_misses = Some(0);
-    });
+    let (env, scenario, _) = TestEnv::with_short_scenario("busy", 60.0);
     let dir = env.path("run");
     let first = ChildGuard::spawn(
         "fnnpid run",
@@ -137,16 +134,24 @@ fn a_live_runs_folder_or_prefix_is_refused_and_left_as_it_is() {
     let other = env.path("other.toml");
     short_scenario(&other, 1.0, None);
     // The same folder, another prefix.
-    let out = run_fnnpid("realtime", &other, &dir, &format!("{}b", env.prefix));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("is being written by another run"), "{err}");
+    let refused = |out: std::process::Output, says: &str| {
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            out.status.code() == Some(2) && err.contains(says),
+            "{says}:\n{err}"
+        );
+    };
+    let busy = format!("{}b", env.prefix);
+    refused(
+        run_fnnpid("realtime", &other, &dir, &busy),
+        "is being written by another run",
+    );
     // The same prefix, another folder.
     let dir2 = env.path("run2");
-    let out = run_fnnpid("realtime", &other, &dir2, &env.prefix);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("is in use by a live run"), "{err}");
+    refused(
+        run_fnnpid("realtime", &other, &dir2, &env.prefix),
+        "is in use by a live run",
+    );
     assert!(!dir2.exists(), "nothing written for a refused prefix");
 
     assert_eq!(std::fs::read(dir.join("scenario.toml")).unwrap(), written);

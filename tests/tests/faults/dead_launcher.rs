@@ -11,16 +11,32 @@ use test_support::{
 
 use crate::{case, launcher};
 
-#[test]
-fn interrupted_launcher_stops_reaps_and_flushes_every_child() {
-    let c = case("sigint", |s| {
+/// A minute's realtime run (misses counted, never a stop on them) started
+/// by `fnnpid run` into `run/` of its case and given a second to get going:
+/// what these tests stop or kill midway. Returns the case, the run folder,
+/// the launcher and its children.
+fn clocked_run(
+    name: &str,
+) -> (
+    crate::Case,
+    std::path::PathBuf,
+    test_support::ChildGuard,
+    Vec<u32>,
+) {
+    let c = case(name, |s| {
         s.timing.duration_s = 60.0;
         s.runtime.max_consecutive_misses = Some(0);
     });
     let dir = c.env.path("run");
-    let mut l = launcher(&c.env, &c.scenario, "realtime", &dir);
+    let l = launcher(&c.env, &c.scenario, "realtime", &dir);
     let kids = launched_children(&c.env.prefix, l.pid());
     std::thread::sleep(Duration::from_millis(1000));
+    (c, dir, l, kids)
+}
+
+#[test]
+fn interrupted_launcher_stops_reaps_and_flushes_every_child() {
+    let (c, dir, mut l, kids) = clocked_run("sigint");
     l.signal(libc::SIGINT);
     assert!(wait_until(Duration::from_secs(30), || l
         .try_wait()
@@ -69,14 +85,7 @@ fn killed_launcher_in_lockstep_leaves_no_child_and_the_next_run_needs_no_cleanup
 fn killed_launcher_on_a_clock_leaves_every_child_writing_its_files() {
     // The children's stderr is a pipe to the launcher: once it is dead a
     // write fails (EPIPE), which must not turn their stop into a panic.
-    let c = case("sigkillrt", |s| {
-        s.timing.duration_s = 60.0;
-        s.runtime.max_consecutive_misses = Some(0);
-    });
-    let dir = c.env.path("run");
-    let mut l = launcher(&c.env, &c.scenario, "realtime", &dir);
-    let kids = launched_children(&c.env.prefix, l.pid());
-    std::thread::sleep(Duration::from_millis(1500));
+    let (c, dir, mut l, kids) = clocked_run("sigkillrt");
     kill_launcher(&mut l, &kids);
     let log = json(&dir.join("log.json"));
     assert_eq!(log["end"], "signal", "the logger drained and wrote: {log}");

@@ -133,10 +133,7 @@ fn which(prog: &str) -> PathBuf {
 #[test]
 fn fnnpid_run_with_a_plant_that_dies_early_keeps_partial_metrics_and_the_safe_stop() {
     use std::os::unix::fs::PermissionsExt;
-    let (env, scenario, ticks) = TestEnv::with_scenario("runplantdies", |s| {
-        s.timing.duration_s = 30.0;
-        s.runtime.max_consecutive_misses = Some(0);
-    });
+    let (env, scenario, ticks) = TestEnv::with_short_scenario("runplantdies", 30.0);
     // A device that fails after 1.5 s (killed by `timeout`, exit 124).
     let plant = env.path("dying-plant.sh");
     std::fs::write(
