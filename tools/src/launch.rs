@@ -109,6 +109,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     if let Some(w) = crate::results::envelope_warning(&plan.scenario, plan.kind) {
         shared::errln!("fnnpid run: {w}");
     }
+    if let Some(n) = lockstep_buffer_note(args.mode, &plan.scenario) {
+        shared::errln!("fnnpid run: {n}");
+    }
     shared::signal::install(&shared::signal::TERMINAL_STOP_SIGNALS);
     let mut loop_time = None;
     let outcome = supervise::supervise(args, &plan, &mut loop_time)?;
@@ -147,6 +150,22 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     })
 }
 
+/// A note when a lockstep run has more ticks than the logger's buffer holds:
+/// lockstep never waits for the logger, so a logger that falls that far
+/// behind loses samples (counted in `log.json`, never silently).
+fn lockstep_buffer_note(mode: Mode, scenario: &shared::Scenario) -> Option<String> {
+    let buffer = scenario.runtime.logger_buffer_for(true) as u64;
+    let ticks = scenario.ticks();
+    (mode == Mode::Lockstep && buffer < ticks).then(|| {
+        format!(
+            "note: runtime.logger_buffer ({buffer}) holds fewer samples than this run's {ticks} \
+             ticks; lockstep never waits for the logger, so one that falls {buffer} samples \
+             behind loses them (log.json counts them): set runtime.logger_buffer to {ticks} or \
+             more to rule that out"
+        )
+    })
+}
+
 /// Renders the run's plots and `report.md` into `<out>/report/`, as
 /// `fnnpid report <out> --out <out>/report` does.
 fn render_report(out: &Path) -> Result<()> {
@@ -160,4 +179,26 @@ fn render_report(out: &Path) -> Result<()> {
         done.figures.len()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_lockstep_run_longer_than_the_loggers_buffer_gets_a_note_and_only_it() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper.toml");
+        let paper = shared::Scenario::load(path).expect("paper.toml");
+        assert!(paper.ticks() <= paper.runtime.logger_buffer as u64);
+        assert_eq!(lockstep_buffer_note(Mode::Lockstep, &paper), None);
+        let mut spec = paper.spec().clone();
+        spec.runtime.logger_buffer = 100;
+        let small = shared::Scenario::from_spec(spec, "small").expect("valid");
+        let note = lockstep_buffer_note(Mode::Lockstep, &small).expect("a note");
+        assert!(
+            note.contains("runtime.logger_buffer (100)") && note.contains("10000"),
+            "{note}"
+        );
+        assert_eq!(lockstep_buffer_note(Mode::Realtime, &small), None);
+    }
 }
