@@ -9,8 +9,8 @@
 //! there (see docs/CONTRACT.md, start-up handshake). Exit codes: 0 the
 //! scenario ran to its end; 1 a run-time failure (message on stderr); 2 bad
 //! arguments or scenario; 130/143 stopped by SIGINT/SIGTERM.
-// Printing goes through shared::say (out!, outln!, errln!): a closed stream must not end a run.
-#![deny(clippy::print_stdout, clippy::print_stderr)]
+#![deny(clippy::print_stdout)]
+#![deny(clippy::print_stderr)]
 
 mod process;
 

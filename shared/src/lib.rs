@@ -38,7 +38,6 @@
 //! deadlines and timeouts come from the scenario; the only timing constants
 //! here are the contract's defaults (`scenario::runtime`) and the polling
 //! wait's steps ([`clock`]).
-// Printing goes through shared::say (out!, outln!, errln!): a closed stream must not end a run.
 #![deny(clippy::print_stdout, clippy::print_stderr)]
 #![deny(missing_docs)]
 

@@ -25,7 +25,6 @@
 //! logger --scenario run/scenario.toml --prefix fnnpid-demo --out run [--mode lockstep|realtime|triggered]
 //! logger --scenario run/scenario.toml --prefix fnnpid-demo --out run --zenoh tcp/127.0.0.1:7447
 //! ```
-// Printing goes through shared::say (out!, outln!, errln!): a closed stream must not end a run.
 #![deny(clippy::print_stdout, clippy::print_stderr)]
 
 use std::path::PathBuf;

@@ -13,7 +13,6 @@
 //! Every f64 in `ticks.csv` is written with its shortest round-trip digits, so
 //! [`read_ticks`] gives back the same bits; that is what lets two runs be compared
 //! value by value.
-// Printing goes through shared::say (out!, outln!, errln!): a closed stream must not end a run.
 #![deny(clippy::print_stdout, clippy::print_stderr)]
 
 use std::fs::File;

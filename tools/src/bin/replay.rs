@@ -7,7 +7,6 @@
 //! ```
 //!
 //! Exit codes: 0 no difference, 1 differences found or the replay failed, 2 bad input.
-// Printing goes through shared::say (out!, outln!, errln!): a closed stream must not end a run.
 #![deny(clippy::print_stdout, clippy::print_stderr)]
 
 use std::process::ExitCode;
