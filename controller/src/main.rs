@@ -81,6 +81,9 @@ fn run(args: &Args) -> Result<ExitCode> {
     let kind = args.controller.unwrap_or(scenario.controller.kind);
     let ctrl = Controller::new(&scenario, kind).map_err(|e| Usage(e.to_string()))?;
     let rts: &RuntimeSpec = &scenario.runtime;
+    if let Some(cpu) = rts.cpu {
+        shared::affinity::check_cpu(cpu).map_err(|e| Usage(format!("runtime.cpu = {cpu}: {e}")))?;
+    }
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir)
             .map_err(|e| Usage(format!("cannot create --out `{}`: {e}", dir.display())))?;

@@ -16,6 +16,25 @@ pub fn usable_cpus() -> Vec<usize> {
     }
 }
 
+/// Checks that `cpu` is a CPU this process may use; the error names it and
+/// the CPUs allowed (the caller adds which setting gave it). Scenario
+/// validation cannot know the machine, so the launcher, the controller and
+/// the bench ask this before anything starts.
+pub fn check_cpu(cpu: usize) -> Result<(), String> {
+    let usable = usable_cpus();
+    if usable.is_empty() || usable.contains(&cpu) {
+        return Ok(());
+    }
+    Err(format!(
+        "CPU {cpu} is not one this process may use; allowed: {}",
+        usable
+            .iter()
+            .map(|c| c.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    ))
+}
+
 /// A CPU set of `cpus` (those at or beyond `CPU_SETSIZE` are left out).
 pub fn cpu_set(cpus: &[usize]) -> libc::cpu_set_t {
     // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET stays in bounds.
@@ -55,5 +74,15 @@ mod tests {
         assert!(pin_to(&[libc::CPU_SETSIZE as usize])
             .unwrap_err()
             .contains("CPU_SETSIZE"));
+    }
+
+    #[test]
+    fn a_cpu_outside_the_usable_set_is_named_with_the_allowed_ones() {
+        let cpus = usable_cpus();
+        assert!(check_cpu(cpus[0]).is_ok());
+        let beyond = cpus[cpus.len() - 1] + 1;
+        let e = check_cpu(beyond).unwrap_err();
+        assert!(e.starts_with(&format!("CPU {beyond} is not")), "{e}");
+        assert!(e.contains(&format!("allowed: {}", cpus[0])), "{e}");
     }
 }

@@ -200,3 +200,52 @@ fn a_run_folder_that_cannot_be_written_is_refused_before_anything_starts() {
         "no run folder in a read-only directory"
     );
 }
+
+#[test]
+fn a_cpu_this_machine_does_not_give_is_refused_before_anything_starts() {
+    // Scenario validation cannot know the machine: `runtime.cpu` one past
+    // the last usable CPU passes it, and must still be refused (not run
+    // degraded) by the launcher, the controller and the bench.
+    let env = TestEnv::new("badcpu");
+    let cpus = shared::affinity::usable_cpus();
+    let beyond = cpus[cpus.len() - 1] + 1;
+    let scenario = env.path("scenario.toml");
+    test_support::scenario_with(&scenario, |spec| {
+        spec.timing.duration_s = 1.5;
+        spec.runtime.cpu = Some(beyond);
+    });
+    let s = scenario.to_str().unwrap();
+    let out = env.path("run");
+    let o = out.to_str().unwrap();
+    let needle = format!("runtime.cpu = {beyond}");
+    let r = fnnpid_run(s, o, &env.prefix, &[]);
+    refused("fnnpid run", &r, &needle, &env);
+    assert!(
+        !out.exists(),
+        "no run folder for a CPU the machine does not give"
+    );
+    let c = call("controller", &base("controller", s, &env.prefix, o));
+    refused("controller", &c, &needle, &env);
+    let allowed = format!("allowed: {}", cpus[0]);
+    assert!(
+        String::from_utf8_lossy(&c.stderr).contains(&allowed),
+        "the refusal names the CPUs allowed"
+    );
+    let bench_out = env.path("bench");
+    let cpu = beyond.to_string();
+    let b = call(
+        "fnnpid",
+        &[
+            "bench",
+            "--quick",
+            "--scenario",
+            s,
+            "--cpu",
+            &cpu,
+            "--out",
+            bench_out.to_str().unwrap(),
+        ],
+    );
+    refused("fnnpid bench", &b, &format!("--cpu {beyond}"), &env);
+    assert!(!bench_out.exists(), "the bench writes nothing on bad input");
+}

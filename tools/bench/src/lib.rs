@@ -50,6 +50,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
+use shared::process::Usage;
 use shared::scenario::ControllerKind;
 use shared::Scenario;
 
@@ -231,9 +232,13 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         .clone()
         .map_or_else(Bins::beside_current_exe, |dir| Bins { dir });
     let origin = args.scenario.display().to_string();
+    // Bad input is a `Usage` error (exit 2), found before anything runs.
     let text = std::fs::read_to_string(&args.scenario)
-        .with_context(|| format!("cannot read scenario {origin}"))?;
-    let scenario = Scenario::parse(&text, &origin).map_err(|e| anyhow::anyhow!("{e}"))?;
+        .map_err(|e| Usage(format!("cannot read scenario {origin}: {e}")))?;
+    let scenario = Scenario::parse(&text, &origin).map_err(|e| Usage(e.to_string()))?;
+    if let Some(cpu) = args.cpu {
+        shared::affinity::check_cpu(cpu).map_err(|e| Usage(format!("--cpu {cpu}: {e}")))?;
+    }
     let out = &args.out;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
 

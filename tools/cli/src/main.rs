@@ -209,7 +209,7 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Results(a) => results(&a),
         Command::Replay(a) => tools::replay::run(&a),
         Command::Soak(a) => tools::soak::run(&a),
-        Command::Bench(a) => bench::run(&a),
+        Command::Bench(a) => tools::launch::exit_on_usage("fnnpid bench", bench::run(&a)),
         Command::Bridge(a) => Ok(bridge::run(&a)?),
         Command::Monitor(a) => monitor::run(&a),
     }
@@ -312,6 +312,7 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
         metrics,
         timing: None,
         rt: None,
+        outcome: None,
         log: None,
         degraded: Vec::new(),
     };
@@ -348,15 +349,15 @@ fn print_sim_summary(s: &Summary, out: &Path, elapsed_s: f64, simulated_s: f64) 
 }
 
 fn report(a: &ReportArgs) -> Result<ExitCode> {
-    let runs = tools::report::load_runs(&a.runs)?;
+    let loaded = tools::report::load_runs(&a.runs)?;
     std::fs::create_dir_all(&a.out).map_err(|e| {
         InputError(format!(
             "cannot create report directory `{}`: {e}",
             a.out.display()
         ))
     })?;
-    let done = tools::report::render(&runs, &a.out)?;
-    out!("{}", tools::report::metrics_table(&runs).to_text());
+    let done = tools::report::render(&loaded, &a.out)?;
+    out!("{}", tools::report::metrics_table(&loaded.runs).to_text());
     for f in &done.figures {
         outln!("wrote {}", f.display());
     }
