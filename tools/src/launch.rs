@@ -169,10 +169,10 @@ fn lockstep_buffer_note(mode: Mode, scenario: &shared::Scenario) -> Option<Strin
 /// Renders the run's plots and `report.md` into `<out>/report/`, as
 /// `fnnpid report <out> --out <out>/report` does.
 fn render_report(out: &Path) -> Result<()> {
-    let runs = crate::report::load_runs(&[out.to_path_buf()])?;
+    let loaded = crate::report::load_runs(&[out.to_path_buf()])?;
     let dir = out.join("report");
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    let done = crate::report::render(&runs, &dir)?;
+    let done = crate::report::render(&loaded, &dir)?;
     shared::outln!(
         "report         {} ({} figures)",
         done.markdown.display(),

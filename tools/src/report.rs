@@ -170,12 +170,34 @@ fn lateness_of(
         .and_then(percentiles::from_timing)
 }
 
+/// The run folders of a report, read back.
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    /// The runs with ticks, in the order given, each with a distinct label.
+    pub runs: Vec<LoadedRun>,
+    /// The folders left out because they hold no ticks, each with why.
+    pub left_out: Vec<String>,
+}
+
 /// Reads several run folders and gives each a distinct legend label.
-pub fn load_runs(dirs: &[PathBuf]) -> Result<Vec<LoadedRun>, ReportError> {
-    let mut runs = dirs
-        .iter()
-        .map(|d| load_run(d))
-        .collect::<Result<Vec<_>, _>>()?;
+///
+/// A folder without ticks (a run that stopped before its first tick) is
+/// left out and named in [`Loaded::left_out`] when another folder has ticks:
+/// one failed run must not cost the comparison of the others. Every other
+/// error, and a report whose every folder is empty, is an error.
+pub fn load_runs(dirs: &[PathBuf]) -> Result<Loaded, ReportError> {
+    let mut runs = Vec::new();
+    let mut empty = Vec::new();
+    for d in dirs {
+        match load_run(d) {
+            Ok(r) => runs.push(r),
+            Err(e @ ReportError::Empty { .. }) => empty.push(e),
+            Err(e) => return Err(e),
+        }
+    }
+    if runs.is_empty() && !empty.is_empty() {
+        return Err(empty.swap_remove(0));
+    }
     let labels: Vec<String> = runs.iter().map(|r| r.label.clone()).collect();
     for (i, r) in runs.iter_mut().enumerate() {
         if labels.iter().filter(|l| **l == labels[i]).count() > 1 {
@@ -186,7 +208,10 @@ pub fn load_runs(dirs: &[PathBuf]) -> Result<Vec<LoadedRun>, ReportError> {
             r.label = format!("{} ({name})", r.label);
         }
     }
-    Ok(runs)
+    Ok(Loaded {
+        runs,
+        left_out: empty.iter().map(|e| format!("{e}: left out")).collect(),
+    })
 }
 
 /// What [`render`] wrote.
@@ -205,7 +230,8 @@ pub struct Rendered {
 /// Figures 7-10 use the runs without a disturbance (all runs if every run has
 /// one); Figures 11-12 use the runs with a disturbance; the lateness plot uses
 /// the runs with timing data.
-pub fn render(runs: &[LoadedRun], out: &Path) -> Result<Rendered, ReportError> {
+pub fn render(loaded: &Loaded, out: &Path) -> Result<Rendered, ReportError> {
+    let runs = &loaded.runs[..];
     let mut done = Rendered::default();
     let calm: Vec<&LoadedRun> = runs
         .iter()
@@ -251,6 +277,7 @@ pub fn render(runs: &[LoadedRun], out: &Path) -> Result<Rendered, ReportError> {
         done.skipped
             .extend(r.notes.iter().map(|n| format!("{}: {n}", r.dir.display())));
     }
+    done.skipped.extend(loaded.left_out.iter().cloned());
     done.markdown = out.join("report.md");
     let md = markdown(runs, &done, out);
     std::fs::write(&done.markdown, md).map_err(|source| ReportError::Write {

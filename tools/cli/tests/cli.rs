@@ -403,6 +403,7 @@ fn report_draws_disturbance_and_lateness_when_present() {
             "lateness_ns": pct, "compute_ns": pct, "cycle_ns": pct, "state_age_ns": pct,
         })),
         rt: None,
+        outcome: Some("completed".into()),
         log: Some(serde_json::json!({"ticks_logged": 1000, "ticks_lost": 0})),
         degraded: vec!["SCHED_FIFO refused (EPERM)".into()],
     };
@@ -428,6 +429,46 @@ fn report_draws_disturbance_and_lateness_when_present() {
         "the interval log read cleanly: {md}"
     );
     assert!(md.contains("degraded: SCHED_FIFO refused"), "{md}");
+}
+
+#[test]
+fn a_run_without_ticks_is_left_out_of_a_report_of_several_and_refused_alone() {
+    let tmp = tempfile::tempdir().unwrap();
+    let pid = sim(tmp.path(), "pid", "pid");
+    let empty = sim(tmp.path(), "empty", "fnn-pid");
+    // A run that stopped before its first tick: the header alone.
+    let ticks = empty.join("ticks.csv");
+    let csv = std::fs::read_to_string(&ticks).unwrap();
+    let header = csv.lines().next().unwrap();
+    std::fs::write(&ticks, format!("{header}\n")).unwrap();
+    let rep = tmp.path().join("report");
+    let mut args = vec!["report".to_string(), pid.display().to_string()];
+    args.extend([
+        empty.display().to_string(),
+        "--out".into(),
+        rep.display().to_string(),
+    ]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = fnnpid(&args);
+    assert_ok(&out, "fnnpid report with one empty run");
+    let said = text(&out.stdout);
+    let why = format!("run folder `{}` has no ticks", empty.display());
+    assert!(said.contains(&why) && said.contains("left out"), "{said}");
+    let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
+    assert!(
+        md.contains(&why),
+        "report.md names the folder left out:\n{md}"
+    );
+    assert!(md.contains("| pid |"), "{md}");
+    // Alone, the empty run is an input error.
+    let out = fnnpid(&[
+        "report",
+        &empty.display().to_string(),
+        "--out",
+        &tmp.path().join("rep2").display().to_string(),
+    ]);
+    let err = usage_error(&out, "report on one empty run");
+    assert!(err.contains(&why), "{err}");
 }
 
 #[test]
