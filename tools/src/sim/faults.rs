@@ -239,6 +239,17 @@ impl FaultSchedule {
     }
 }
 
+/// Why the controller gave up in [`run_with_faults`], as the controller
+/// process would.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StopCause {
+    /// `runtime.plant_lost_ticks` releases without a new state.
+    PlantLost,
+    /// `runtime.max_consecutive_misses` missed releases in a row (the limit).
+    Misses(u32),
+}
+
 /// What the controller and the plant went through in [`run_with_faults`].
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 pub struct FaultCounts {
@@ -258,10 +269,13 @@ pub struct FaultCounts {
     pub plant_safe: u64,
     /// Largest tick gap between two states the law stepped on.
     pub max_gap: u64,
-    /// The release at which the controller gave up (`runtime.plant_lost_ticks`
-    /// releases without a state) and sent the safe stop; none after it.
-    /// That release is counted in `stale`, neither `held` nor `safe`.
+    /// The release at which the controller gave up and sent the safe stop;
+    /// none after it. For [`StopCause::PlantLost`] that release is counted
+    /// in `stale`, neither `held` nor `safe`; for [`StopCause::Misses`] in
+    /// `missed` (the miss that reached the limit).
     pub safe_stop_at: Option<u64>,
+    /// Why, when `safe_stop_at` is set.
+    pub stop_cause: Option<StopCause>,
     /// The last state the law stepped on before the safe stop.
     pub last_state: Option<u64>,
     /// Releases after the safe stop: the controller process has exited
@@ -289,11 +303,18 @@ impl std::fmt::Display for FaultCounts {
             let last = self
                 .last_state
                 .map_or_else(|| "none".to_string(), |s| s.to_string());
+            let why = match self.stop_cause {
+                Some(StopCause::Misses(limit)) => format!(
+                    "{limit} consecutive missed releases, the limit \
+                     runtime.max_consecutive_misses"
+                ),
+                _ => "plant lost: no new state for runtime.plant_lost_ticks releases".to_string(),
+            };
             write!(
                 f,
-                ", then the controller's safe stop at release {k} (plant lost: no new state \
-                 for runtime.plant_lost_ticks releases; last state stepped on: {last}), where \
-                 the controller process exits 1: the {} releases after it ran nothing",
+                ", then the controller's safe stop at release {k} ({why}; last state stepped \
+                 on: {last}), where the controller process exits 1: the {} releases after it \
+                 ran nothing",
                 self.after_stop
             )?;
         }
@@ -368,7 +389,9 @@ impl RealtimePlant {
 /// [`run_collect`](super::run_collect) with `faults` injected, the controller's input policy
 /// (`runtime.stale_ticks`, `runtime.safe_policy`, `runtime.plant_lost_ticks`:
 /// hold the last command, then the safe output, then the safe stop) and the
-/// realtime plant's command guard (hold, timeout, safe stop). Per period k:
+/// realtime plant's command guard (hold, timeout, safe stop), and the
+/// controller's miss limit (`runtime.max_consecutive_misses` missed releases
+/// in a row: the safe stop). Per period k:
 /// the plant steps to sample k (unless stalled), then the controller's
 /// release k takes the newest visible state. After a safe stop the
 /// controller sends nothing more (the process has ended).
@@ -417,6 +440,8 @@ pub fn run_with_faults(
     let mut stalled_until = 0u64;
     let mut consumed: Option<u64> = None;
     let mut policy = InputPolicy::<ControlOutput>::new(rt);
+    let miss_limit = rt.max_consecutive_misses(&scenario.timing);
+    let mut misses_in_a_row = 0u32;
     for k in 0..n {
         for f in faults.at(k) {
             if let Fault::PlantStall(d) = f {
@@ -430,13 +455,32 @@ pub fn run_with_faults(
         if stopped || faults.at(k).any(|f| f == Fault::ReleaseMissed) {
             if stopped {
                 counts.after_stop += 1;
+                outs.push(policy.held().unwrap_or_else(|| ctrl.safe_output()));
             } else {
                 counts.missed += 1;
+                misses_in_a_row = misses_in_a_row.saturating_add(1);
+                if miss_limit > 0 && misses_in_a_row >= miss_limit {
+                    // The controller's miss limit: no command for the missed
+                    // release, then the safe stop (the process exits 1).
+                    counts.safe_stop_at = Some(k);
+                    counts.stop_cause = Some(StopCause::Misses(miss_limit));
+                    counts.last_state = consumed;
+                    let out = policy.safe().unwrap_or_else(|| ctrl.safe_output());
+                    cmds.push(InFlight {
+                        release: k,
+                        tau: out.tau,
+                        flags: cf::SAFE_STOP | cf::SAFE | cf::FINAL,
+                        arrives: k + 1,
+                    });
+                    outs.push(out);
+                } else {
+                    outs.push(policy.held().unwrap_or_else(|| ctrl.safe_output()));
+                }
             }
-            outs.push(policy.held().unwrap_or_else(|| ctrl.safe_output()));
             fresh.push(false);
             continue;
         }
+        misses_in_a_row = 0;
         // The newest sample visible at release k.
         let produced = plant.samples.len() as u64;
         let newest = (0..produced)
@@ -471,6 +515,7 @@ pub fn run_with_faults(
                 // The controller stops: its last command is the safe stop.
                 counts.stale += 1;
                 counts.safe_stop_at = Some(k);
+                counts.stop_cause = Some(StopCause::PlantLost);
                 counts.last_state = consumed;
                 flags = cf::SAFE_STOP | cf::SAFE | cf::FINAL;
                 policy.safe().unwrap_or_else(|| ctrl.safe_output())

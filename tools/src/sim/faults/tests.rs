@@ -131,7 +131,7 @@ fn every_release_is_accounted_for_and_the_plant_lost_stop_is_reported() {
             n,
             "{text}: {c:?}"
         );
-        let stop = u64::from(c.safe_stop_at.is_some());
+        let stop = u64::from(c.stop_cause == Some(StopCause::PlantLost));
         assert_eq!(c.stale, c.held + c.safe + stop, "{text}: {c:?}");
         let line = c.to_string();
         assert!(line.contains(&format!("{n} releases in all")), "{line}");
@@ -159,6 +159,67 @@ fn every_release_is_accounted_for_and_the_plant_lost_stop_is_reported() {
     assert_eq!(c.held, stale_ticks - 1);
     assert_eq!(c.safe, lost - stale_ticks);
     assert_eq!(c.after_stop, n - lost);
+}
+
+#[test]
+fn missed_releases_in_a_row_reach_the_controllers_miss_limit_and_stop_the_run() {
+    // The controller process stops safely after runtime.max_consecutive_misses
+    // missed releases in a row; the fault sim must stop where it would.
+    let mut s = paper(2.0);
+    let n = s.ticks();
+    let limit = s.runtime.max_consecutive_misses(&s.timing);
+    assert!(limit > 1 && 100 + u64::from(limit) < n, "limit {limit}");
+    let run = |s: &Scenario, text: &str| {
+        let f = FaultSchedule::parse(text).expect("parses");
+        run_with_faults(s, ControllerKind::FnnPid, &f)
+            .expect("runs")
+            .1
+    };
+    // One short of the limit, twice, a fresh release between: no stop.
+    let short = u64::from(limit) - 1;
+    let text = format!(
+        "miss@100/1..{},miss@{}/1..{}",
+        100 + short,
+        101 + short,
+        101 + 2 * short
+    );
+    let c = run(&s, &text);
+    assert_eq!(
+        (c.safe_stop_at, c.missed),
+        (None, 2 * short),
+        "{text}: {c:?}"
+    );
+    // The limit reached: the stop at the limit-th miss, counted as missed.
+    let text = format!("miss@100/1..{}", 100 + 2 * u64::from(limit));
+    let c = run(&s, &text);
+    let at = 100 + u64::from(limit) - 1;
+    assert_eq!(c.safe_stop_at, Some(at), "{text}: {c:?}");
+    assert_eq!(c.stop_cause, Some(StopCause::Misses(limit)));
+    assert_eq!(c.missed, u64::from(limit));
+    assert_eq!(c.after_stop, n - 1 - at);
+    assert_eq!(c.fresh + c.stale + c.missed + c.after_stop, n);
+    assert_eq!(c.last_state, Some(99));
+    let line = c.to_string();
+    assert!(
+        line.contains(&format!("safe stop at release {at}"))
+            && line.contains(&format!("{limit} consecutive missed releases"))
+            && !line.contains("plant lost"),
+        "{line}"
+    );
+    // The plant gets the safe stop: it ends in its own safe behaviour.
+    assert!(c.plant_safe > 0, "{c:?}");
+    // No limit (0): the same schedule runs to the end.
+    s = {
+        let mut spec = s.spec().clone();
+        spec.runtime.max_consecutive_misses = Some(0);
+        Scenario::from_spec(spec, "no limit").expect("valid")
+    };
+    let c = run(&s, &text);
+    assert_eq!(
+        (c.safe_stop_at, c.missed),
+        (None, 2 * u64::from(limit)),
+        "{c:?}"
+    );
 }
 
 #[test]
