@@ -146,6 +146,11 @@ pub struct Summary<M = Metrics> {
     /// Real-time settings asked and granted (process runs).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rt: Option<serde_json::Value>,
+    /// How the controller's run ended (process runs): its `timing.json`
+    /// `outcome`, one of `completed`, `safe stop: …`, `error: …`,
+    /// `interrupted by signal N`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub outcome: Option<String>,
     /// Logger accounting: `ticks_logged`, `ticks_lost` (process runs).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub log: Option<serde_json::Value>,

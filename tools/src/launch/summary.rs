@@ -4,7 +4,7 @@
 //! `summary.json` holds the scenario name, controller, mode and tick count,
 //! the tracking/force metrics computed from `ticks.csv` (with `incomplete`
 //! saying why when they cover less than the run), and, merged in, the
-//! controller's `timing.json` (`timing`, `rt`, `degraded`) and the logger's
+//! controller's `timing.json` (`timing`, `rt`, `outcome`, `degraded`) and the logger's
 //! `log.json` (under `log`).
 
 use std::path::Path;
@@ -45,6 +45,7 @@ pub fn write(out: &Path, name: &str, scenario: &Scenario, mode: Mode) -> Result<
         metrics,
         timing: part("timing"),
         rt: part("rt"),
+        outcome: part("outcome").and_then(|o| o.as_str().map(str::to_string)),
         log: read_json(&out.join("log.json")),
         degraded,
     };
@@ -74,19 +75,30 @@ fn incomplete(why: String) -> Value {
 
 /// Prints the summary table.
 pub fn print_table(summary: &SummaryValue, out: &Path) {
+    for line in table(summary, out) {
+        shared::outln!("{line}");
+    }
+}
+
+/// The lines of the summary table.
+pub fn table(summary: &SummaryValue, out: &Path) -> Vec<String> {
+    let mut lines = Vec::new();
     let s = serde_json::to_value(summary).unwrap_or(Value::Null);
     let num = |v: &Value| v.as_u64().map_or("-".to_string(), |n| n.to_string());
-    shared::outln!("run folder     {}", out.display());
-    shared::outln!(
+    lines.push(format!("run folder     {}", out.display()));
+    lines.push(format!(
         "scenario       {}  controller {}  mode {}  ticks {}",
         s["scenario"].as_str().unwrap_or(""),
         s["controller"].as_str().unwrap_or(""),
         s["mode"].as_str().unwrap_or(""),
         num(&s["ticks"])
-    );
+    ));
     if let Some(m) = s["metrics"].as_object() {
         for (k, v) in m {
-            shared::outln!("{k:<26} {}", crate::report::table::fmt_value(Some(v)));
+            lines.push(format!(
+                "{k:<26} {}",
+                crate::report::table::fmt_value(Some(v))
+            ));
         }
     }
     let log = &s["log"];
@@ -95,35 +107,35 @@ pub fn print_table(summary: &SummaryValue, out: &Path) {
         _ => String::new(),
     };
     if let Some(n) = log["lost_after_stop"].as_u64().filter(|n| *n > 0) {
-        skipped.push_str(&format!(" ({n} after the stop)"));
+        skipped.push_str(&format!(" ({n} after the stop, never run)"));
     }
-    shared::outln!(
+    lines.push(format!(
         "logger         {} logged, {} lost{skipped}",
         num(&log["ticks_logged"]),
         num(&log["ticks_lost"])
-    );
+    ));
+    if let Some(o) = s["outcome"].as_str() {
+        lines.push(format!("outcome        {o}"));
+    }
     let t = &s["timing"];
-    if !t.is_null() {
-        shared::outln!(
+    if t["ticks"].as_u64() == Some(0) {
+        lines.push("timing         no tick ran: nothing timed".to_string());
+    } else if !t.is_null() {
+        lines.push(format!(
             "timing         misses {}  max consecutive {}  stale {}  rejected {}",
             num(&t["misses"]),
             num(&t["max_consecutive_misses"]),
             num(&t["stale"]),
             num(&t["rejected"])
-        );
-        shared::outln!(
+        ));
+        lines.push(format!(
             "               {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
-            "p50",
-            "p90",
-            "p99",
-            "p99.9",
-            "p99.99",
-            "max"
-        );
+            "p50", "p90", "p99", "p99.9", "p99.99", "max"
+        ));
         for key in ["lateness_ns", "compute_ns", "cycle_ns", "state_age_ns"] {
             let h = &t[key];
             let cell = |k: &str| h[k].as_i64().map_or("-".to_string(), |n| n.to_string());
-            shared::outln!(
+            lines.push(format!(
                 "{key:<14} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
                 cell("p50"),
                 cell("p90"),
@@ -131,14 +143,15 @@ pub fn print_table(summary: &SummaryValue, out: &Path) {
                 cell("p999"),
                 cell("p9999"),
                 cell("max")
-            );
+            ));
         }
     }
     if let Some(d) = s["degraded"].as_array() {
         for d in d {
-            shared::outln!("degraded:      {}", d.as_str().unwrap_or(""));
+            lines.push(format!("degraded:      {}", d.as_str().unwrap_or("")));
         }
     }
+    lines
 }
 
 #[cfg(test)]
@@ -210,5 +223,34 @@ mod tests {
         // Read back from disk the same.
         let back = runfolder::read_summary(&dir.path().join("summary.json")).unwrap();
         assert_eq!(back.metrics, s.metrics);
+    }
+
+    #[test]
+    fn a_run_that_never_ticked_says_how_it_ended_and_shows_no_zero_percentiles() {
+        // The controller gave up waiting for its plant: timing.json has its
+        // outcome and zero ticks, log.json every tick after the stop.
+        let dir = tempfile::tempdir().unwrap();
+        let why = "error: no state from a plant on `p/state` within 1500 ms";
+        let timing = serde_json::json!({
+            "outcome": why,
+            "timing": {"ticks": 0, "misses": 0, "lateness_ns": {"p50": 0, "max": 0}},
+            "degraded": [],
+        });
+        std::fs::write(dir.path().join("timing.json"), timing.to_string()).unwrap();
+        let log =
+            serde_json::json!({"ticks_logged": 0, "ticks_lost": 10000, "lost_after_stop": 10000});
+        std::fs::write(dir.path().join("log.json"), log.to_string()).unwrap();
+        let s = write(dir.path(), "x", &scenario(), Mode::Realtime).unwrap();
+        assert_eq!(s.outcome.as_deref(), Some(why));
+        let back = runfolder::read_summary(&dir.path().join("summary.json")).unwrap();
+        assert_eq!(back.outcome.as_deref(), Some(why));
+        let lines = table(&s, dir.path()).join("\n");
+        assert!(lines.contains(&format!("outcome        {why}")), "{lines}");
+        assert!(lines.contains("no tick ran"), "{lines}");
+        assert!(
+            !lines.contains("lateness_ns"),
+            "no table of zeros:\n{lines}"
+        );
+        assert!(lines.contains("10000 after the stop, never run"), "{lines}");
     }
 }
