@@ -42,6 +42,15 @@ fn full_doc() -> toml::Table {
     doc
 }
 
+/// Asserts `msg` names no Rust type (`expected u8`): a user writes TOML.
+fn says_no_rust_type(msg: &str, case: &str) {
+    for t in ["u8", "u16", "u32", "u64", "usize", "i32", "i64", "f32", "f64"] {
+        let bare = format!("expected {t}");
+        let at_end = msg.ends_with(&bare) || msg.contains(&format!("{bare}\n"));
+        assert!(!at_end, "{case}: the error names the Rust type `{t}`:\n{msg}");
+    }
+}
+
 /// One step of a path into the document.
 #[derive(Clone, Debug)]
 enum Step {
@@ -252,6 +261,7 @@ fn every_integer_field_refuses_negative_and_overflowing_values_naming_the_key() 
             msg.contains(leaf.field()),
             "`{key}` = -1: the error must name the key:\n{msg}"
         );
+        says_no_rust_type(&msg, &format!("`{key}` = -1"));
         let text = with(&doc, &leaf.path, Value::Integer(i64::MAX));
         match parse_err(&text) {
             None => assert_eq!(key, "sensor.seed", "`{key}` = i64::MAX was accepted"),
@@ -261,6 +271,7 @@ fn every_integer_field_refuses_negative_and_overflowing_values_naming_the_key() 
                     msg.contains(leaf.field()),
                     "`{key}` = i64::MAX: the error must name the key:\n{msg}"
                 );
+                says_no_rust_type(&msg, &format!("`{key}` = i64::MAX"));
             }
         }
     }
@@ -286,6 +297,7 @@ fn every_field_refuses_the_wrong_type_naming_the_key() {
                 && (msg.contains("invalid") || msg.contains("wanted") || msg.contains("expected")),
             "`{key}` = {wrong}: the error must name the key and say what is wrong:\n{msg}"
         );
+        says_no_rust_type(&msg, &format!("`{key}` = {wrong}"));
     }
 }
 

@@ -13,6 +13,7 @@ mod channel;
 mod control;
 mod fixed;
 mod locate;
+mod plain;
 mod plant;
 mod runtime;
 mod surface;
@@ -187,7 +188,7 @@ impl Scenario {
         let spec: ScenarioSpec = toml::from_str(text).map_err(|e| {
             // toml shows the line of the error but not the table it is in:
             // name the dotted key too (`initial.q`, `controller.force.gain_max`).
-            let mut message = e.to_string();
+            let mut message = plain::plain_types(&e.to_string());
             if let Some(key) = e.span().and_then(|s| locate::key_at(text, s)) {
                 if !message.ends_with('\n') {
                     message.push('\n');
