@@ -102,10 +102,22 @@ fn run(args: &Args) -> Result<ExitCode> {
     }
     // Ports last: the command publisher tells the plant to start, so the slow
     // set-up (mlockall, stack pre-fault) must be done by then.
-    let ports = ControllerPorts::open(
+    let ports = match ControllerPorts::open(
         &args.run.prefix,
         rts.logger_buffer_for(args.mode == Mode::Lockstep),
-    )?;
+    ) {
+        Ok(p) => p,
+        Err(e) => {
+            // Refused before its first tick (a peer of another contract
+            // version, a service it cannot open): no timing file of a loop
+            // that never ran is left in the run folder.
+            let _ = hlog.finish();
+            if let Some(p) = &hlog_path {
+                let _ = std::fs::remove_file(p);
+            }
+            return Err(e.into());
+        }
+    };
     shared::errln!(
         "controller: {:?} mode, {:?} law, {} ticks of {} s under prefix `{}`",
         args.mode,

@@ -44,10 +44,15 @@ fn full_doc() -> toml::Table {
 
 /// Asserts `msg` names no Rust type (`expected u8`): a user writes TOML.
 fn says_no_rust_type(msg: &str, case: &str) {
-    for t in ["u8", "u16", "u32", "u64", "usize", "i32", "i64", "f32", "f64"] {
+    for t in [
+        "u8", "u16", "u32", "u64", "usize", "i32", "i64", "f32", "f64",
+    ] {
         let bare = format!("expected {t}");
         let at_end = msg.ends_with(&bare) || msg.contains(&format!("{bare}\n"));
-        assert!(!at_end, "{case}: the error names the Rust type `{t}`:\n{msg}");
+        assert!(
+            !at_end,
+            "{case}: the error names the Rust type `{t}`:\n{msg}"
+        );
     }
 }
 

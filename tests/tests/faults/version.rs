@@ -45,12 +45,20 @@ fn refused_beside_a_v2_peer<T: std::fmt::Debug + ZeroCopySend + 'static>(
         .unwrap();
     let scenario = env.path("scenario.toml");
     short_scenario(&scenario, 1.0, None);
+    let folder = env.path("run");
     let out = run(
         "controller",
-        &mut process("controller", &scenario, &env.prefix, "realtime"),
+        process("controller", &scenario, &env.prefix, "realtime")
+            .arg("--out")
+            .arg(&folder),
         Duration::from_secs(30),
     );
     let err = exited_with("the controller beside a v2 peer", &out, 1);
+    // Refused before its first tick: no timing file of a loop that never ran.
+    let left: Vec<_> = std::fs::read_dir(&folder)
+        .map(|d| d.filter_map(|e| e.ok()).map(|e| e.file_name()).collect())
+        .unwrap_or_default();
+    assert!(left.is_empty(), "the refused controller left {left:?}");
     eprintln!("{err}");
     for want in wants {
         assert!(err.contains(want), "the refusal must name `{want}`:\n{err}");
