@@ -102,15 +102,18 @@ pub fn table(summary: &SummaryValue, out: &Path) -> Vec<String> {
         }
     }
     let log = &s["log"];
-    let mut skipped = match s["timing"]["skipped"].as_u64() {
-        Some(n) if n > 0 => format!(" ({n} releases the controller skipped)"),
-        _ => String::new(),
-    };
+    let mut notes = String::new();
     if let Some(n) = log["lost_after_stop"].as_u64().filter(|n| *n > 0) {
-        skipped.push_str(&format!(" ({n} after the stop, never run)"));
+        notes.push_str(&format!(" ({n} after the stop, never run)"));
+    }
+    if let Some(n) = s["timing"]["skipped"].as_u64().filter(|n| *n > 0) {
+        // Skipped releases are logged (rows flagged SKIPPED), not lost.
+        notes.push_str(&format!(
+            "; the controller skipped {n} releases (rows flagged SKIPPED)"
+        ));
     }
     lines.push(format!(
-        "logger         {} logged, {} lost{skipped}",
+        "logger         {} logged, {} lost{notes}",
         num(&log["ticks_logged"]),
         num(&log["ticks_lost"])
     ));
@@ -252,5 +255,22 @@ mod tests {
             "no table of zeros:\n{lines}"
         );
         assert!(lines.contains("10000 after the stop, never run"), "{lines}");
+    }
+
+    #[test]
+    fn skipped_releases_are_told_apart_from_lost_rows() {
+        let dir = tempfile::tempdir().unwrap();
+        let timing = serde_json::json!({"timing": {"ticks": 100, "skipped": 7}});
+        std::fs::write(dir.path().join("timing.json"), timing.to_string()).unwrap();
+        let log = serde_json::json!({"ticks_logged": 100, "ticks_lost": 0});
+        std::fs::write(dir.path().join("log.json"), log.to_string()).unwrap();
+        let s = write(dir.path(), "x", &scenario(), Mode::Realtime).unwrap();
+        let lines = table(&s, dir.path()).join("\n");
+        assert!(
+            lines.contains(
+                "logger         100 logged, 0 lost; the controller skipped 7 releases (rows flagged SKIPPED)"
+            ),
+            "{lines}"
+        );
     }
 }
