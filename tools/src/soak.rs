@@ -251,13 +251,24 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
     let ctrl_dir = out.join("controller");
     std::fs::create_dir_all(&ctrl_dir)?;
     let began = Instant::now();
+    let run_len = Duration::from_millis(ticks);
+    let planned = planned_restarts(run_len, args.logger_restart_every);
     shared::errln!(
-        "fnnpid soak: {} s realtime at 1 kHz, logger restart every {:?}, prefix {}, folder {}",
+        "fnnpid soak: {} s realtime at 1 kHz, logger restart every {:?} ({planned} restarts), prefix {}, folder {}",
         ticks / 1000,
         args.logger_restart_every,
         prefix,
         out.display()
     );
+    if planned == 0 && !args.logger_restart_every.is_zero() {
+        shared::errln!(
+            "fnnpid soak: note: no logger restart falls in this run (none in its last {:?}): \
+             restarts are not exercised; give --logger-restart-every below {:?}, or a longer \
+             --duration",
+            LAST_RESTART_MARGIN,
+            run_len.saturating_sub(LAST_RESTART_MARGIN)
+        );
+    }
 
     let mut seg_dirs = vec![segment_dir(&out, 0)];
     let mut logger = procs.logger(&seg_dirs[0])?;
@@ -267,7 +278,6 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
         &["--out".into(), ctrl_dir.display().to_string()],
     )?;
     let loop_start = Instant::now();
-    let run_len = Duration::from_millis(ticks);
     let mut exits = Vec::new();
     let mut failures = Vec::new();
     let (mut first, mut last) = (None, None);
@@ -316,7 +326,7 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
         // nothing left to log.
         let restart_due = !args.logger_restart_every.is_zero()
             && Instant::now() >= next_restart
-            && el + LAST_RESTART_MARGIN < run_len;
+            && restart_allowed(el, run_len);
         if restart_due {
             let s = stop_logger(&mut logger, Duration::ZERO, LOGGER_DRAIN);
             logger.join_readers();
@@ -482,6 +492,28 @@ fn print_report(r: &SoakReport, out: &Path) {
     for f in &r.failures {
         shared::outln!("FAILED: {f}");
     }
+}
+
+/// True when a logger restart at `el` into a run of `run_len` is made:
+/// more than [`LAST_RESTART_MARGIN`] of the run is left.
+fn restart_allowed(el: Duration, run_len: Duration) -> bool {
+    el + LAST_RESTART_MARGIN < run_len
+}
+
+/// How many logger restarts a run of `run_len` has with one every `every`:
+/// at `every`, `2·every`, … while more than [`LAST_RESTART_MARGIN`] of the
+/// run is left (0 when `every` is 0).
+pub fn planned_restarts(run_len: Duration, every: Duration) -> u64 {
+    if every.is_zero() {
+        return 0;
+    }
+    let mut n = 0;
+    let mut at = every;
+    while restart_allowed(at, run_len) {
+        n += 1;
+        at += every;
+    }
+    n
 }
 
 #[cfg(test)]

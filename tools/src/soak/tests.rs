@@ -13,6 +13,25 @@ fn durations_parse() {
 }
 
 #[test]
+fn restarts_are_planned_up_to_the_runs_last_margin() {
+    let s = Duration::from_secs;
+    for (run, every, n) in [
+        (60, 10, 5),
+        (20, 10, 1),
+        (12, 10, 0),
+        (5, 10, 0),
+        (60, 0, 0),
+        (7, 1, 4),
+    ] {
+        assert_eq!(
+            planned_restarts(s(run), s(every)),
+            n,
+            "{run} s run, every {every} s"
+        );
+    }
+}
+
+#[test]
 fn growth_is_reported_per_resource() {
     let a = Resources {
         rss_kb: 10_000,
