@@ -61,7 +61,8 @@ pub struct MonitorArgs {
     /// Watch a run bridged to Zenoh (`fnnpid bridge`) through the bridge at
     /// ENDPOINT (e.g. `tcp/127.0.0.1:7447`) instead of this machine's
     /// iceoryx2 services; needs --prefix. The mode, law and granted settings
-    /// (read from the run's processes) are not shown then.
+    /// (read from the run's processes in /proc) are shown only when those
+    /// processes are on this machine too.
     #[arg(long, value_name = "ENDPOINT", requires = "prefix")]
     pub zenoh: Option<String>,
     /// Time span of the charts, in run time (e.g. 5s, 500ms).
