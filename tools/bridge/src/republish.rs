@@ -68,6 +68,47 @@ pub struct Bridged {
     pub received: [u64; 3],
     /// Messages put on Zenoh.
     pub forwarded: [u64; 3],
+    /// The first and the newest tick read.
+    pub first: [Option<u64>; 3],
+    /// The newest tick read.
+    pub last: [Option<u64>; 3],
+    /// Ticks between two read ones that were not read (the bridge's buffer
+    /// overflowed while it was behind; for commands also the releases the
+    /// controller skipped, which send none).
+    pub gaps: [u64; 3],
+}
+
+impl Bridged {
+    /// Counts a message of stream `i` with tick `tick` as read.
+    fn read(&mut self, i: usize, tick: u64) {
+        self.received[i] += 1;
+        if let Some(prev) = self.last[i] {
+            self.gaps[i] += tick.saturating_sub(prev).saturating_sub(1);
+        }
+        self.first[i] = self.first[i].or(Some(tick));
+        self.last[i] = Some(self.last[i].map_or(tick, |p| p.max(tick)));
+    }
+
+    /// The line of what stream `i` (named `what`) read: its ticks, those
+    /// before the first one read (the bridge joined the run then), and those
+    /// not read in between.
+    pub fn describe_read(&self, i: usize, what: &str) -> String {
+        match (self.first[i], self.last[i]) {
+            (Some(f), Some(l)) => format!(
+                "{what} ticks {f}..={l}: {f} before the bridge joined, {} not read in between",
+                self.gaps[i]
+            ),
+            _ => format!("{what}: none read"),
+        }
+    }
+}
+
+fn tick_of(m: &Message) -> u64 {
+    match m {
+        Message::State(s) => s.tick,
+        Message::Command(c) => c.tick,
+        Message::Telemetry(t) => t.tick,
+    }
 }
 
 fn index(s: Service) -> usize {
@@ -144,7 +185,7 @@ impl Bridge {
             (&mut self.thinning, &self.publishers, &mut self.counts);
         let mut failed = None;
         let n = self.feed.drain(&mut |m: Message| {
-            counts.received[index(keys::service_of(&m))] += 1;
+            counts.read(index(keys::service_of(&m)), tick_of(&m));
             if failed.is_some() {
                 return;
             }
@@ -276,6 +317,11 @@ pub fn run(args: &BridgeArgs) -> Result<ExitCode, BridgeError> {
         c.received[1],
         c.received[2]
     );
+    shared::outln!(
+        "bridge: read {}; {}",
+        c.describe_read(0, "state"),
+        c.describe_read(2, "telemetry")
+    );
     Ok(match shared::signal::stop_signal() {
         Some(sig) => ExitCode::from(shared::signal::exit_code(sig)),
         None => ExitCode::SUCCESS,
@@ -286,5 +332,29 @@ impl BridgeError {
     /// Is it about what the user gave (exit code 2)?
     pub fn is_input(&self) -> bool {
         matches!(self, BridgeError::Input(_) | BridgeError::Endpoint { .. })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Bridged;
+
+    #[test]
+    fn ticks_before_the_first_read_and_between_reads_are_told_apart() {
+        let mut b = Bridged::default();
+        assert_eq!(b.describe_read(0, "state"), "state: none read");
+        for t in [5, 6, 7, 10, 11, 15] {
+            b.read(0, t);
+        }
+        assert_eq!(b.received[0], 6);
+        assert_eq!(
+            b.describe_read(0, "state"),
+            "state ticks 5..=15: 5 before the bridge joined, 5 not read in between"
+        );
+        // A repeated or older tick is not a gap, nor moves the newest back.
+        b.read(0, 15);
+        b.read(0, 3);
+        b.read(0, 16);
+        assert_eq!((b.gaps[0], b.last[0]), (5, Some(16)));
     }
 }

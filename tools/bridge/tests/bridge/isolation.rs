@@ -121,7 +121,22 @@ fn nothing_from_the_network_enters_the_run_and_the_bridge_binds_only_its_loopbac
     // the controller (two observers of the same service agree).
     drop(peer);
     let lines = bridge.finish(Duration::from_secs(60));
-    let last = lines.last().cloned().unwrap_or_default();
+    let last = lines
+        .iter()
+        .find(|l| l.starts_with("bridge: forwarded"))
+        .cloned()
+        .unwrap_or_default();
+    // It waited for the bridge: every state and telemetry sample was read.
+    let ticks_read = lines.last().cloned().unwrap_or_default();
+    assert!(
+        ticks_read.starts_with("bridge: read state ticks 0..=")
+            && ticks_read.contains("telemetry ticks 0..=")
+            && ticks_read
+                .matches("0 before the bridge joined, 0 not read in between")
+                .count()
+                == 2,
+        "{ticks_read}"
+    );
     let read: Vec<u64> = last
         .rsplit_once("(of ")
         .map(|(_, r)| {
