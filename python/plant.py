@@ -232,6 +232,13 @@ def main(argv=None):
         if STOP["signal"]:
             print("plant.py: stopping: signal before start")
             return 128 + STOP["signal"]
+        if c.now_ns() >= deadline and pubs >= 1:
+            print(f"plant.py: error: the controller is on `{args.prefix}/command`, but "
+                  f"`{args.prefix}/state` has {subs} of the {args.wait_subscribers} subscribers "
+                  "waited for (the controller, the logger and the observers of fnnpid run "
+                  "--wait-observers); start the observers, or wait for fewer",
+                  file=sys.stderr)
+            return 1
         if c.now_ns() >= deadline:
             g = node.config.global_cfg
             print(f"plant.py: error: no controller on `{args.prefix}/command` in the iceoryx2 "

@@ -64,6 +64,26 @@ pub enum PortError {
         /// `state` subscribers seen at the end.
         subscribers: usize,
     },
+    /// The controller is there, but `state` did not reach the subscribers
+    /// the plant was told to wait for (`--wait-subscribers`: the controller,
+    /// the logger and the observers of `fnnpid run --wait-observers`).
+    #[error(
+        "the controller is on `{prefix}/command`, but `{prefix}/state` has {subscribers} of the \
+         {wanted} subscribers waited for after {timeout_ms} ms (runtime.startup_timeout_ms): \
+         the controller, the logger and {} observer(s) (fnnpid run --wait-observers, \
+         --wait-subscribers of the plant); start the observers, or wait for fewer",
+        wanted.saturating_sub(2)
+    )]
+    TooFewSubscribers {
+        /// The run prefix.
+        prefix: String,
+        /// How long the plant waited (ms).
+        timeout_ms: u64,
+        /// `state` subscribers seen at the end.
+        subscribers: usize,
+        /// `state` subscribers waited for.
+        wanted: usize,
+    },
 }
 
 /// How the start-up handshake ended, short of a timeout.
@@ -168,11 +188,21 @@ impl PlantPorts {
                 return Ok(Handshake::Abandoned);
             }
             if now_ns() >= deadline {
-                return Err(PortError::NoController {
-                    prefix: self.prefix.clone(),
-                    timeout_ms,
-                    publishers: pubs,
-                    subscribers: subs,
+                let prefix = self.prefix.clone();
+                return Err(if pubs >= 1 {
+                    PortError::TooFewSubscribers {
+                        prefix,
+                        timeout_ms,
+                        subscribers: subs,
+                        wanted: subscribers,
+                    }
+                } else {
+                    PortError::NoController {
+                        prefix,
+                        timeout_ms,
+                        publishers: pubs,
+                        subscribers: subs,
+                    }
                 });
             }
             std::thread::sleep(std::time::Duration::from_millis(1));

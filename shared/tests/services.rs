@@ -104,3 +104,41 @@ fn an_observer_takes_an_existing_service_as_it_is_and_creates_a_missing_one() {
     let made = services::open_observer::<PlantState>(&node, &q, 512).unwrap();
     assert_eq!(services::max_buffer(&made), 512);
 }
+
+#[test]
+fn a_plant_that_times_out_says_whether_the_controller_or_an_observer_is_missing() {
+    use shared::ports::{ControllerPorts, PlantPorts, PortError};
+    let (p, _node) = fresh("handshake");
+    let plant = PlantPorts::open("test-plant", &p, 16).unwrap();
+    // Nobody there: the controller is missing.
+    let err = plant.wait_for_controller(1, 20, || true).unwrap_err();
+    assert!(matches!(err, PortError::NoController { .. }), "{err}");
+    assert!(err.to_string().contains("no controller on"), "{err}");
+    // The controller (one state subscriber), but three waited for: the
+    // controller, the logger and one observer; the observer never came.
+    let ctrl = ControllerPorts::open(&p, 16).unwrap();
+    let err = plant.wait_for_controller(3, 20, || true).unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        matches!(
+            err,
+            PortError::TooFewSubscribers {
+                subscribers: 1,
+                wanted: 3,
+                ..
+            }
+        ),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("has 1 of the 3 subscribers") && msg.contains("1 observer(s)"),
+        "{msg}"
+    );
+    assert!(!msg.contains("no controller"), "{msg}");
+    // Enough subscribers: the handshake is done.
+    assert_eq!(
+        plant.wait_for_controller(1, 20, || true).unwrap(),
+        shared::ports::Handshake::Ready
+    );
+    drop((ctrl, plant));
+}
