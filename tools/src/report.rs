@@ -188,7 +188,18 @@ pub struct Loaded {
 pub fn load_runs(dirs: &[PathBuf]) -> Result<Loaded, ReportError> {
     let mut runs = Vec::new();
     let mut empty = Vec::new();
+    let mut seen = Vec::new();
+    let mut twice = Vec::new();
     for d in dirs {
+        let key = std::fs::canonicalize(d).unwrap_or_else(|_| d.clone());
+        if seen.contains(&key) {
+            twice.push(format!(
+                "run folder `{}` given more than once: drawn once",
+                d.display()
+            ));
+            continue;
+        }
+        seen.push(key);
         match load_run(d) {
             Ok(r) => runs.push(r),
             Err(e @ ReportError::Empty { .. }) => empty.push(e),
@@ -198,20 +209,31 @@ pub fn load_runs(dirs: &[PathBuf]) -> Result<Loaded, ReportError> {
     if runs.is_empty() && !empty.is_empty() {
         return Err(empty.swap_remove(0));
     }
+    // Runs of one controller are told apart by folder name, and by the whole
+    // path where two folders share a name (`a/run`, `b/run`).
+    let named = |r: &LoadedRun| {
+        r.dir.file_name().map_or_else(
+            || r.dir.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        )
+    };
     let labels: Vec<String> = runs.iter().map(|r| r.label.clone()).collect();
+    let names: Vec<String> = runs.iter().map(named).collect();
     for (i, r) in runs.iter_mut().enumerate() {
-        if labels.iter().filter(|l| **l == labels[i]).count() > 1 {
-            let name = r.dir.file_name().map_or_else(
-                || r.dir.display().to_string(),
-                |n| n.to_string_lossy().into_owned(),
-            );
-            r.label = format!("{} ({name})", r.label);
+        let same = |j: usize| labels[j] == labels[i];
+        if (0..labels.len()).filter(|&j| same(j)).count() > 1 {
+            let name_shared = (0..labels.len()).any(|j| j != i && same(j) && names[j] == names[i]);
+            let shown = if name_shared {
+                r.dir.display().to_string()
+            } else {
+                names[i].clone()
+            };
+            r.label = format!("{} ({shown})", r.label);
         }
     }
-    Ok(Loaded {
-        runs,
-        left_out: empty.iter().map(|e| format!("{e}: left out")).collect(),
-    })
+    let mut left_out: Vec<String> = empty.iter().map(|e| format!("{e}: left out")).collect();
+    left_out.extend(twice);
+    Ok(Loaded { runs, left_out })
 }
 
 /// What [`render`] wrote.

@@ -432,6 +432,38 @@ fn report_draws_disturbance_and_lateness_when_present() {
 }
 
 #[test]
+fn a_folder_given_twice_is_drawn_once_and_namesakes_are_told_apart_by_path() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = sim(&tmp.path().join("a"), "run", "fnn-pid");
+    let b = sim(&tmp.path().join("b"), "run", "fnn-pid");
+    let rep = tmp.path().join("report");
+    let mut args = vec!["report".to_string()];
+    args.extend([&a, &a, &b].map(|d| d.display().to_string()));
+    args.extend(["--out".into(), rep.display().to_string()]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = fnnpid(&args);
+    assert_ok(&out, "fnnpid report a a b");
+    let said = text(&out.stdout);
+    assert!(
+        said.contains(&format!(
+            "run folder `{}` given more than once: drawn once",
+            a.display()
+        )),
+        "{said}"
+    );
+    let loaded = tools::report::load_runs(&[a.clone(), a.clone(), b.clone()]).unwrap();
+    let labels: Vec<&str> = loaded.runs.iter().map(|r| r.label.as_str()).collect();
+    assert_eq!(
+        labels,
+        [
+            format!("fnn-pid ({})", a.display()),
+            format!("fnn-pid ({})", b.display())
+        ],
+        "two folders named `run`: the legend names their paths"
+    );
+}
+
+#[test]
 fn a_run_without_ticks_is_left_out_of_a_report_of_several_and_refused_alone() {
     let tmp = tempfile::tempdir().unwrap();
     let pid = sim(tmp.path(), "pid", "pid");
