@@ -556,3 +556,26 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn a_value_that_does_not_fit_its_field_is_told_the_validators_rule() {
+    let paper = std::fs::read_to_string(paper_path()).unwrap();
+    let with_runtime = |line: &str| format!("{paper}\n[runtime]\n{line}\n");
+    for (line, rule) in [
+        ("priority = 300", "must be between 1 and 99"),
+        ("priority = 1.5", "must be between 1 and 99"),
+        ("priority = -4", "must be between 1 and 99"),
+        ("logger_buffer = -1", "must be between 2 and"),
+    ] {
+        let msg = refused(&with_runtime(line), format_args!("{line}")).to_string();
+        let key = format!("runtime.{}", line.split(' ').next().unwrap());
+        assert!(
+            msg.contains(&format!("the rule for `{key}`: {rule}")),
+            "{line}: the message must give the rule:\n{msg}"
+        );
+    }
+    // 0 is allowed there: the type's range alone is said.
+    let msg = refused(&with_runtime("cpu = -3"), format_args!("cpu = -3")).to_string();
+    assert!(msg.contains("expected a whole number from 0 to"), "{msg}");
+    assert!(!msg.contains("the rule for"), "{msg}");
+}

@@ -173,6 +173,18 @@ impl std::ops::Deref for Scenario {
     }
 }
 
+/// The validator's rule for `key`, whose value at `span` of `text` did not
+/// parse (a number too large for its field, a fraction where a whole number
+/// goes): the text is parsed once more with 0 there, and the rule 0 breaks,
+/// if any, is the one to give. The rule has one home, the validator; `None`
+/// when 0 parses and is allowed, or does not parse either.
+fn rule_of(text: &str, span: std::ops::Range<usize>, key: &str) -> Option<String> {
+    let probe = format!("{}0{}", text.get(..span.start)?, text.get(span.end..)?);
+    let spec: ScenarioSpec = toml::from_str(&probe).ok()?;
+    let errors = spec.validate().err()?;
+    errors.into_iter().find(|e| e.key == key).map(|e| e.rule)
+}
+
 impl Scenario {
     /// Validates a spec (for example one changed by a sweep).
     pub fn from_spec(spec: ScenarioSpec, origin: &str) -> Result<Self, ScenarioError> {
@@ -189,11 +201,17 @@ impl Scenario {
             // toml shows the line of the error but not the table it is in:
             // name the dotted key too (`initial.q`, `controller.force.gain_max`).
             let mut message = plain::plain_types(&e.to_string());
-            if let Some(key) = e.span().and_then(|s| locate::key_at(text, s)) {
+            if let Some((key, span)) = e
+                .span()
+                .and_then(|s| locate::key_at(text, s.clone()).map(|k| (k, s)))
+            {
                 if !message.ends_with('\n') {
                     message.push('\n');
                 }
                 message.push_str(&format!("in `{key}`"));
+                if let Some(rule) = rule_of(text, span, &key) {
+                    message.push_str(&format!("; the rule for `{key}`: {rule}"));
+                }
             }
             ScenarioError::Parse {
                 origin: origin.to_string(),

@@ -3,9 +3,9 @@
 //! serde reports a value of the wrong kind or size as ``invalid value:
 //! integer `300`, expected u8``: the field's Rust type, which a user editing
 //! TOML cannot know. [`plain_types`] replaces each `expected <type>` by what
-//! the type holds, e.g. `expected a whole number from 0 to 255`; the rule
-//! the validator then applies (`runtime.priority` 1..=99) is reported once
-//! the value parses.
+//! the type holds, e.g. `expected a whole number from 0 to 255`. The rule
+//! the validator applies to the key (`runtime.priority` 1..=99) is added by
+//! `Scenario::parse` (`rule_of`).
 
 /// Each Rust type serde names, and what it holds.
 const TYPES: &[(&str, &str)] = &[
