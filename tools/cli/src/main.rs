@@ -277,6 +277,7 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
     let mut ticks = Vec::with_capacity(usize::try_from(scenario.ticks()).unwrap_or(0));
     let mut write_error = None;
     let start = Instant::now();
+    let mut outcome = "completed".to_string();
     match &faults {
         None => tools::sim::run(&scenario, kind, |r| {
             ticks.push(*r);
@@ -295,6 +296,7 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
             }
             ticks = records;
             shared::errln!("fnnpid sim: faults injected: {counts}");
+            outcome = counts.outcome();
         }
     }
     let elapsed = start.elapsed().as_secs_f64();
@@ -312,7 +314,7 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
         metrics,
         timing: None,
         rt: None,
-        outcome: None,
+        outcome: Some(outcome),
         log: None,
         degraded: Vec::new(),
     };
@@ -327,6 +329,9 @@ fn print_sim_summary(s: &Summary, out: &Path, elapsed_s: f64, simulated_s: f64) 
     t.row(["scenario".to_string(), s.scenario.clone()]);
     t.row(["controller".to_string(), s.controller.clone()]);
     t.row(["ticks".to_string(), s.ticks.to_string()]);
+    if let Some(o) = &s.outcome {
+        t.row(["outcome".to_string(), o.clone()]);
+    }
     let rate = if elapsed_s > 0.0 {
         s.ticks as f64 / elapsed_s
     } else {

@@ -240,6 +240,7 @@ fn sim_writes_the_run_folder() {
     let summary = runfolder::read_summary(&dir.join(runfolder::SUMMARY_FILE)).unwrap();
     assert_eq!(summary.controller, "pid");
     assert_eq!(summary.mode, "sim");
+    assert_eq!(summary.outcome.as_deref(), Some("completed"));
     assert_eq!(summary.ticks, original.ticks());
     // The metrics are the library's (`runfolder::metrics`, whose own test
     // pins the keys scripts read) of the run's own ticks.csv, exactly.
@@ -652,6 +653,15 @@ fn sim_with_faults_reproduces_a_realtime_stall_deterministically() {
         std::fs::read(plain.join(runfolder::TICKS_FILE)).unwrap()
     );
     assert_ne!(first, none);
+    // A schedule the controller would not survive: its safe stop is the
+    // run's outcome in summary.json, as a process run's would be.
+    let (_, _) = run("d", "lost@100/1");
+    let s = runfolder::read_summary(&tmp.path().join("d").join(runfolder::SUMMARY_FILE)).unwrap();
+    let outcome = s.outcome.unwrap_or_default();
+    assert!(
+        outcome.starts_with("safe stop: plant lost") && outcome.contains("at release"),
+        "{outcome}"
+    );
 }
 
 #[test]

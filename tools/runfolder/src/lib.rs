@@ -146,9 +146,10 @@ pub struct Summary<M = Metrics> {
     /// Real-time settings asked and granted (process runs).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rt: Option<serde_json::Value>,
-    /// How the controller's run ended (process runs): its `timing.json`
+    /// How the controller's run ended: a process run's `timing.json`
     /// `outcome`, one of `completed`, `safe stop: …`, `error: …`,
-    /// `interrupted by signal N`.
+    /// `interrupted by signal N`; `sim`'s `completed`, or with `--faults`
+    /// the safe stop the controller process would have made.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub outcome: Option<String>,
     /// Logger accounting: `ticks_logged`, `ticks_lost` (process runs).

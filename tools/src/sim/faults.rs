@@ -286,6 +286,24 @@ pub struct FaultCounts {
     pub releases: u64,
 }
 
+impl FaultCounts {
+    /// How the controller process would have ended the run, in the words of
+    /// its `timing.json` `outcome`: `completed`, or `safe stop: …`.
+    pub fn outcome(&self) -> String {
+        match (self.safe_stop_at, self.stop_cause) {
+            (Some(k), Some(StopCause::Misses(limit))) => format!(
+                "safe stop: {limit} consecutive missed releases (limit \
+                 runtime.max_consecutive_misses = {limit}) at release {k}"
+            ),
+            (Some(k), _) => format!(
+                "safe stop: plant lost (no new state for runtime.plant_lost_ticks releases) \
+                 at release {k}"
+            ),
+            (None, _) => "completed".to_string(),
+        }
+    }
+}
+
 impl std::fmt::Display for FaultCounts {
     /// The `fnnpid sim: faults injected: …` line: every release accounted
     /// for, the safe stop (when the controller would have stopped) included.
