@@ -50,13 +50,20 @@ fn assert_pngs(dir: &Path, names: &[&str]) {
     }
 }
 
-/// Runs `fnnpid report` on the run folders `runs` into `rep`; it must succeed.
-fn report(runs: &[&Path], rep: &Path) {
+/// Runs `fnnpid report` on the run folders `runs` into `rep`.
+fn report_output(runs: &[&Path], rep: &Path) -> Output {
     let mut args = vec!["report".to_string()];
     args.extend(runs.iter().map(|r| r.display().to_string()));
     args.extend(["--out".to_string(), rep.display().to_string()]);
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    assert_ok(&fnnpid(&args), "fnnpid report");
+    fnnpid(&args)
+}
+
+/// [`report_output`], which must succeed; returns its stdout.
+fn report(runs: &[&Path], rep: &Path) -> String {
+    let out = report_output(runs, rep);
+    assert_ok(&out, "fnnpid report");
+    text(&out.stdout)
 }
 
 /// Runs `fnnpid sim --scenario scenario --out dir`, then `extra`.
@@ -437,14 +444,7 @@ fn a_folder_given_twice_is_drawn_once_and_namesakes_are_told_apart_by_path() {
     let tmp = tempfile::tempdir().unwrap();
     let a = sim(&tmp.path().join("a"), "run", "fnn-pid");
     let b = sim(&tmp.path().join("b"), "run", "fnn-pid");
-    let rep = tmp.path().join("report");
-    let mut args = vec!["report".to_string()];
-    args.extend([&a, &a, &b].map(|d| d.display().to_string()));
-    args.extend(["--out".into(), rep.display().to_string()]);
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    let out = fnnpid(&args);
-    assert_ok(&out, "fnnpid report a a b");
-    let said = text(&out.stdout);
+    let said = report(&[&a, &a, &b], &tmp.path().join("report"));
     assert!(
         said.contains(&format!(
             "run folder `{}` given more than once: drawn once",
@@ -475,16 +475,7 @@ fn a_run_without_ticks_is_left_out_of_a_report_of_several_and_refused_alone() {
     let header = csv.lines().next().unwrap();
     std::fs::write(&ticks, format!("{header}\n")).unwrap();
     let rep = tmp.path().join("report");
-    let mut args = vec!["report".to_string(), pid.display().to_string()];
-    args.extend([
-        empty.display().to_string(),
-        "--out".into(),
-        rep.display().to_string(),
-    ]);
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    let out = fnnpid(&args);
-    assert_ok(&out, "fnnpid report with one empty run");
-    let said = text(&out.stdout);
+    let said = report(&[&pid, &empty], &rep);
     let why = format!("run folder `{}` has no ticks", empty.display());
     assert!(said.contains(&why) && said.contains("left out"), "{said}");
     let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
@@ -494,12 +485,7 @@ fn a_run_without_ticks_is_left_out_of_a_report_of_several_and_refused_alone() {
     );
     assert!(md.contains("| pid |"), "{md}");
     // Alone, the empty run is an input error.
-    let out = fnnpid(&[
-        "report",
-        &empty.display().to_string(),
-        "--out",
-        &tmp.path().join("rep2").display().to_string(),
-    ]);
+    let out = report_output(&[&empty], &tmp.path().join("rep2"));
     let err = usage_error(&out, "report on one empty run");
     assert!(err.contains(&why), "{err}");
 }
