@@ -13,29 +13,48 @@ use super::{Loop, Outcome, Release};
 use crate::clock::{now_ns, Metronome, Schedule};
 
 impl Loop {
-    /// The loop from the plant's first state `first` on.
+    /// The loop from the plant's first state `first` on. When releases were
+    /// skipped at the start (the first state was late, or not tick 0), a
+    /// note says so once the loop has ended: nothing is formatted or
+    /// written between fixing the grid and the first release.
     pub(super) fn run_realtime(&mut self, first: PlantState) -> Result<Outcome> {
-        let p = self.cfg.period_ns;
         let now = now_ns();
-        let start = Start::of(&first, now, p, self.cfg.release_offset_ns, self.cfg.ticks);
+        let start = Start::of(
+            &first,
+            now,
+            self.cfg.period_ns,
+            self.cfg.release_offset_ns,
+            self.cfg.ticks,
+        );
+        let outcome = self.realtime_from(&start, first);
+        if start.tick > 0 {
+            let own = start
+                .schedule
+                .release(first.tick.min(self.cfg.ticks.saturating_sub(1)));
+            let skipped = start.tick - 1;
+            if now > own {
+                shared::errln!(
+                    "controller: the first state is tick {}, heard {} µs after its release: releases 0..={skipped} skipped",
+                    first.tick,
+                    (now - own) / 1000
+                );
+            } else {
+                shared::errln!(
+                    "controller: the first state is tick {}: releases 0..={skipped} skipped",
+                    first.tick
+                );
+            }
+        }
+        outcome
+    }
+
+    /// The releases of the run from `start` on.
+    fn realtime_from(&mut self, start: &Start, first: PlantState) -> Result<Outcome> {
         let metro = Metronome {
             schedule: start.schedule,
             spin_ns: self.cfg.rt.spin_ns,
         };
         let mut k = start.tick;
-        if k > 0 {
-            let late = if now > start.first_release_ns {
-                let us = (now - start.first_release_ns) / 1000;
-                format!(", heard {us} µs after its release")
-            } else {
-                String::new()
-            };
-            shared::errln!(
-                "controller: the first state is tick {}{late}: releases 0..={} skipped",
-                first.tick,
-                k - 1
-            );
-        }
         for j in 0..k {
             self.skip(j, metro.schedule.release(j), true)?;
             if let Some(o) = self.miss_limit() {
@@ -88,8 +107,6 @@ impl Loop {
 struct Start {
     /// Release k is due at `stamp_0 + offset + k·period`, on the plant's grid.
     schedule: Schedule,
-    /// The release of the first state's own tick (ns).
-    first_release_ns: u64,
     /// The first tick to release: releases before it are skipped.
     tick: u64,
 }
@@ -115,11 +132,7 @@ impl Start {
         } else {
             first_tick
         };
-        Self {
-            schedule,
-            first_release_ns,
-            tick,
-        }
+        Self { schedule, tick }
     }
 }
 
