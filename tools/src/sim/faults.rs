@@ -279,27 +279,37 @@ pub struct FaultCounts {
     /// The last state the law stepped on before the safe stop.
     pub last_state: Option<u64>,
     /// Releases after the safe stop: the controller process has exited
-    /// (exit 1, "plant lost") and runs none of them.
+    /// (exit 1, safe stop) and runs none of them.
     pub after_stop: u64,
     /// Releases of the run (`scenario.ticks()`): `fresh + stale + missed +
     /// after_stop`.
     pub releases: u64,
 }
 
+impl StopCause {
+    /// Why the controller stopped, the one wording of [`FaultCounts::outcome`]
+    /// and of the `faults injected` line.
+    fn describe(self) -> String {
+        match self {
+            StopCause::Misses(limit) => format!(
+                "{limit} consecutive missed releases (limit runtime.max_consecutive_misses = {limit})"
+            ),
+            StopCause::PlantLost => {
+                "plant lost (no new state for runtime.plant_lost_ticks releases)".to_string()
+            }
+        }
+    }
+}
+
 impl FaultCounts {
-    /// How the controller process would have ended the run, in the words of
-    /// its `timing.json` `outcome`: `completed`, or `safe stop: …`.
+    /// How the controller process would have ended the run, as a
+    /// `summary.json` `outcome`: `completed`, or `safe stop: <cause> at
+    /// release k` (the sim's words: the controller's own name the tick and
+    /// its counters differently).
     pub fn outcome(&self) -> String {
         match (self.safe_stop_at, self.stop_cause) {
-            (Some(k), Some(StopCause::Misses(limit))) => format!(
-                "safe stop: {limit} consecutive missed releases (limit \
-                 runtime.max_consecutive_misses = {limit}) at release {k}"
-            ),
-            (Some(k), _) => format!(
-                "safe stop: plant lost (no new state for runtime.plant_lost_ticks releases) \
-                 at release {k}"
-            ),
-            (None, _) => "completed".to_string(),
+            (Some(k), Some(cause)) => format!("safe stop: {} at release {k}", cause.describe()),
+            _ => "completed".to_string(),
         }
     }
 }
@@ -313,7 +323,8 @@ impl std::fmt::Display for FaultCounts {
             "{} fresh ({} on old states), {} stale ({} held, {} safe",
             self.fresh, self.old_states, self.stale, self.held, self.safe
         )?;
-        if self.safe_stop_at.is_some() {
+        // A plant-lost stop is a stale release; a miss-limit stop is missed.
+        if self.stop_cause == Some(StopCause::PlantLost) {
             write!(f, ", 1 safe stop")?;
         }
         write!(f, "), {} missed releases", self.missed)?;
@@ -321,13 +332,9 @@ impl std::fmt::Display for FaultCounts {
             let last = self
                 .last_state
                 .map_or_else(|| "none".to_string(), |s| s.to_string());
-            let why = match self.stop_cause {
-                Some(StopCause::Misses(limit)) => format!(
-                    "{limit} consecutive missed releases, the limit \
-                     runtime.max_consecutive_misses"
-                ),
-                _ => "plant lost: no new state for runtime.plant_lost_ticks releases".to_string(),
-            };
+            let why = self
+                .stop_cause
+                .map_or_else(String::new, StopCause::describe);
             write!(
                 f,
                 ", then the controller's safe stop at release {k} ({why}; last state stepped \

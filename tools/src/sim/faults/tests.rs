@@ -203,8 +203,9 @@ fn missed_releases_in_a_row_reach_the_controllers_miss_limit_and_stop_the_run() 
     assert!(
         line.contains(&format!("safe stop at release {at}"))
             && line.contains(&format!("{limit} consecutive missed releases"))
-            && !line.contains("plant lost"),
-        "{line}"
+            && !line.contains("plant lost")
+            && !line.contains("1 safe stop"),
+        "the stop release is missed, not stale: {line}"
     );
     // The plant gets the safe stop: it ends in its own safe behaviour.
     assert!(c.plant_safe > 0, "{c:?}");
