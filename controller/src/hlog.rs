@@ -33,6 +33,8 @@ pub struct IntervalLog {
     full_tx: Option<SyncSender<Box<Interval>>>,
     free_rx: Receiver<Box<Interval>>,
     writer: Option<JoinHandle<std::io::Result<()>>>,
+    /// The file being written, if any ([`IntervalLog::discard`] removes it).
+    path: Option<std::path::PathBuf>,
 }
 
 impl IntervalLog {
@@ -65,6 +67,7 @@ impl IntervalLog {
             })
         });
         Ok(Self {
+            path: path.map(Path::to_path_buf),
             current,
             interval_ns: interval.as_nanos() as u64,
             full_tx: Some(full_tx),
@@ -98,6 +101,17 @@ impl IntervalLog {
                 // Cannot be full: only INTERVAL_SLOTS sets exist.
                 let _ = tx.try_send(full);
             }
+        }
+    }
+
+    /// Stops the writer and removes its file: for a controller refused
+    /// before its first tick, whose folder must not hold the timing file of
+    /// a loop that never ran.
+    pub fn discard(mut self) {
+        let path = self.path.take();
+        let _ = self.finish();
+        if let Some(p) = path {
+            let _ = std::fs::remove_file(p);
         }
     }
 

@@ -81,9 +81,7 @@ fn run(args: &Args) -> Result<ExitCode> {
     let kind = args.controller.unwrap_or(scenario.controller.kind);
     let ctrl = Controller::new(&scenario, kind).map_err(|e| Usage(e.to_string()))?;
     let rts: &RuntimeSpec = &scenario.runtime;
-    if let Some(cpu) = rts.cpu {
-        shared::affinity::check_cpu(cpu).map_err(|e| Usage(format!("runtime.cpu = {cpu}: {e}")))?;
-    }
+    shared::affinity::check_runtime_cpu(rts.cpu).map_err(Usage)?;
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir)
             .map_err(|e| Usage(format!("cannot create --out `{}`: {e}", dir.display())))?;
@@ -109,12 +107,8 @@ fn run(args: &Args) -> Result<ExitCode> {
         Ok(p) => p,
         Err(e) => {
             // Refused before its first tick (a peer of another contract
-            // version, a service it cannot open): no timing file of a loop
-            // that never ran is left in the run folder.
-            let _ = hlog.finish();
-            if let Some(p) = &hlog_path {
-                let _ = std::fs::remove_file(p);
-            }
+            // version, a service it cannot open).
+            hlog.discard();
             return Err(e.into());
         }
     };

@@ -27,12 +27,25 @@ pub fn check_cpu(cpu: usize) -> Result<(), String> {
     }
     Err(format!(
         "CPU {cpu} is not one this process may use; allowed: {}",
-        usable
-            .iter()
-            .map(|c| c.to_string())
-            .collect::<Vec<_>>()
-            .join(", ")
+        cpu_list(&usable)
     ))
+}
+
+/// `runtime.cpu`, when set, checked with [`check_cpu`]; the error names the
+/// key. What the launcher and the controller ask before anything starts.
+pub fn check_runtime_cpu(cpu: Option<usize>) -> Result<(), String> {
+    match cpu {
+        Some(c) => check_cpu(c).map_err(|e| format!("runtime.cpu = {c}: {e}")),
+        None => Ok(()),
+    }
+}
+
+/// CPUs as a list for a message: `0,1,3`.
+pub fn cpu_list(cpus: &[usize]) -> String {
+    cpus.iter()
+        .map(|c| c.to_string())
+        .collect::<Vec<_>>()
+        .join(",")
 }
 
 /// A CPU set of `cpus` (those at or beyond `CPU_SETSIZE` are left out).
@@ -84,5 +97,11 @@ mod tests {
         let e = check_cpu(beyond).unwrap_err();
         assert!(e.starts_with(&format!("CPU {beyond} is not")), "{e}");
         assert!(e.contains(&format!("allowed: {}", cpus[0])), "{e}");
+        let e = check_runtime_cpu(Some(beyond)).unwrap_err();
+        assert!(
+            e.starts_with(&format!("runtime.cpu = {beyond}: CPU")),
+            "{e}"
+        );
+        assert!(check_runtime_cpu(None).is_ok());
     }
 }

@@ -47,10 +47,11 @@ pub enum PortError {
         /// iceoryx2's error.
         detail: String,
     },
-    /// The start-up handshake timed out.
+    /// The start-up handshake timed out with no controller (no `command`
+    /// publisher).
     #[error(
         "no controller on `{prefix}/command` within {timeout_ms} ms (runtime.startup_timeout_ms); \
-         seen {publishers} command publisher(s), {subscribers} state subscriber(s) in the {}: \
+         seen no command publisher, {subscribers} state subscriber(s) in the {}: \
          every process of a run must use the same (docs/CONTRACT.md, \"The iceoryx2 namespace\")",
         crate::namespace::namespace().map(|n| n.describe()).unwrap_or_default()
     )]
@@ -59,8 +60,6 @@ pub enum PortError {
         prefix: String,
         /// How long the plant waited (ms).
         timeout_ms: u64,
-        /// `command` publishers seen at the end.
-        publishers: usize,
         /// `state` subscribers seen at the end.
         subscribers: usize,
     },
@@ -200,7 +199,6 @@ impl PlantPorts {
                     PortError::NoController {
                         prefix,
                         timeout_ms,
-                        publishers: pubs,
                         subscribers: subs,
                     }
                 });

@@ -68,7 +68,7 @@ pub struct Bridged {
     pub received: [u64; 3],
     /// Messages put on Zenoh.
     pub forwarded: [u64; 3],
-    /// The first and the newest tick read.
+    /// The first tick read.
     pub first: [Option<u64>; 3],
     /// The newest tick read.
     pub last: [Option<u64>; 3],
@@ -89,10 +89,12 @@ impl Bridged {
         self.last[i] = Some(self.last[i].map_or(tick, |p| p.max(tick)));
     }
 
-    /// The line of what stream `i` (named `what`) read: its ticks, those
-    /// before the first one read (the bridge joined the run then), and those
-    /// not read in between.
-    pub fn describe_read(&self, i: usize, what: &str) -> String {
+    /// The line of what stream `s` read: its ticks, those before the first
+    /// one read (the bridge joined the run then), and those not read in
+    /// between. (Not for commands: a skipped release sends none, so their
+    /// gaps are not all losses.)
+    pub fn describe_read(&self, s: Service) -> String {
+        let (i, what) = (index(s), s.suffix());
         match (self.first[i], self.last[i]) {
             (Some(f), Some(l)) => format!(
                 "{what} ticks {f}..={l}: {f} before the bridge joined, {} not read in between",
@@ -319,8 +321,8 @@ pub fn run(args: &BridgeArgs) -> Result<ExitCode, BridgeError> {
     );
     shared::outln!(
         "bridge: read {}; {}",
-        c.describe_read(0, "state"),
-        c.describe_read(2, "telemetry")
+        c.describe_read(Service::State),
+        c.describe_read(Service::Telemetry)
     );
     Ok(match shared::signal::stop_signal() {
         Some(sig) => ExitCode::from(shared::signal::exit_code(sig)),
@@ -338,17 +340,18 @@ impl BridgeError {
 #[cfg(test)]
 mod tests {
     use super::Bridged;
+    use shared::services::Service;
 
     #[test]
     fn ticks_before_the_first_read_and_between_reads_are_told_apart() {
         let mut b = Bridged::default();
-        assert_eq!(b.describe_read(0, "state"), "state: none read");
+        assert_eq!(b.describe_read(Service::State), "state: none read");
         for t in [5, 6, 7, 10, 11, 15] {
             b.read(0, t);
         }
         assert_eq!(b.received[0], 6);
         assert_eq!(
-            b.describe_read(0, "state"),
+            b.describe_read(Service::State),
             "state ticks 5..=15: 5 before the bridge joined, 5 not read in between"
         );
         // A repeated or older tick is not a gap, nor moves the newest back.

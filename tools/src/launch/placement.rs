@@ -23,6 +23,7 @@
 //! 12–17 µs against 16–19 µs, misses 64–113 against 63–254 per 100 000.
 
 use crate::launch::Mode;
+use shared::affinity::cpu_list;
 
 /// CPUs for the loop's pair and for everything else; `None`: not pinned.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -79,23 +80,16 @@ impl Placement {
         let Some(pair) = self.pair.as_ref() else {
             return Some(format!(
                 "placement: logger and launcher on CPU {}, off the controller's `runtime.cpu`",
-                list(others)
+                cpu_list(others)
             ));
         };
         Some(format!(
             "lockstep placement: plant and controller on CPU {}, logger and launcher on CPU {} \
              (fewer than {PAIR_BELOW_CPUS} CPUs: the three busy processes cannot each have one)",
-            list(pair),
-            list(others)
+            cpu_list(pair),
+            cpu_list(others)
         ))
     }
-}
-
-fn list(c: &[usize]) -> String {
-    c.iter()
-        .map(|c| c.to_string())
-        .collect::<Vec<_>>()
-        .join(",")
 }
 
 #[cfg(test)]

@@ -139,10 +139,8 @@ pub fn plan(args: &RunArgs) -> Result<Plan, BadInput> {
     let scenario = Scenario::from_spec(spec, &shown).map_err(|e| BadInput(e.to_string()))?;
     controller::Controller::new(&scenario, kind)
         .map_err(|e| BadInput(format!("scenario `{shown}`: {e}")))?;
-    if let Some(cpu) = scenario.runtime.cpu {
-        shared::affinity::check_cpu(cpu)
-            .map_err(|e| BadInput(format!("scenario `{shown}`: runtime.cpu = {cpu}: {e}")))?;
-    }
+    shared::affinity::check_runtime_cpu(scenario.runtime.cpu)
+        .map_err(|e| BadInput(format!("scenario `{shown}`: {e}")))?;
     let name = runfolder::scenario_name(&scenario, &args.scenario);
     let prefix = match &args.prefix {
         Some(p) => p.clone(),
