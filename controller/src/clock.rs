@@ -213,7 +213,8 @@ pub struct Stats {
     pub hist: HistSet,
     /// Release slots elapsed (executed plus skipped).
     pub ticks: u64,
-    /// Ticks whose command was late, plus skipped releases.
+    /// Ticks whose command was late, plus the releases this loop skipped
+    /// for being late (not the device ticks a triggered run jumped over).
     pub misses: u64,
     /// Releases skipped: forward after overruns or at start-up (realtime),
     /// device cycles jumped over or windows closed while off the CPU

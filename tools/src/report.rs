@@ -175,7 +175,8 @@ fn lateness_of(
 pub struct Loaded {
     /// The runs with ticks, in the order given, each with a distinct label.
     pub runs: Vec<LoadedRun>,
-    /// The folders left out because they hold no ticks, each with why.
+    /// The folders left out, each with why: no ticks, or given more than
+    /// once (drawn once).
     pub left_out: Vec<String>,
 }
 

@@ -183,10 +183,11 @@ impl Loop {
         }
     }
 
-    /// A release skipped after an overrun (`miss`: counted as a miss, flags
-    /// MISS | SKIPPED), or a device cycle the device never published
-    /// (triggered; not a miss of this loop, flags SKIPPED): no command, and a
-    /// telemetry sample so every tick is accounted for.
+    /// A release skipped: with `miss`, one this loop was late for (after an
+    /// overrun, at a late start, a triggered window that closed while it was
+    /// off the CPU: counted as a miss, flags MISS | SKIPPED); without, a
+    /// device cycle the device never published (triggered; flags SKIPPED).
+    /// No command, and a telemetry sample so every tick is accounted for.
     pub(super) fn skip(&mut self, k: u64, planned_ns: u64, miss: bool) -> Result<()> {
         self.stats.ticks += 1;
         self.stats.skipped += 1;

@@ -21,8 +21,9 @@ impl Loop {
     /// is the device's tick `first.tick + k`: a state releases its own tick,
     /// the device ticks it jumped over are skipped (each with its telemetry,
     /// as after a realtime overrun), a tick whose state is not there half a
-    /// period after it was due is released stale, and a new state of a tick
-    /// released stale already is dropped.
+    /// period after it was due is released stale, a window that closed while
+    /// the loop was off the CPU is skipped as a miss, and a new state of a
+    /// tick released stale already is dropped.
     pub(super) fn run_triggered(&mut self, first: PlantState) -> Result<Outcome> {
         let p = self.cfg.period_ns;
         let last = self.cfg.ticks.saturating_sub(1);
