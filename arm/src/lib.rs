@@ -16,7 +16,6 @@
 //! types, so the integrator can call it at every RK4 stage. The public methods
 //! are `#[inline]`: they sit in the plant's inner loop in another crate, and
 //! the release profile has no LTO.
-#![deny(clippy::print_stdout, clippy::print_stderr)]
 #![deny(missing_docs)]
 
 use nalgebra::{Matrix2, Vector2};

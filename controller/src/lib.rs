@@ -19,7 +19,6 @@
 //! * joint torques `τ = Jᵀ(q)·F + G(q) − Jᵀ(q)·(f_n·n)` (gravity and measured
 //!   contact force compensated, the latter optional), each joint clamped to
 //!   ±torque_limit; while clamped, no integrator moves (anti-windup).
-#![deny(clippy::print_stdout, clippy::print_stderr)]
 #![deny(missing_docs)]
 
 pub mod law;

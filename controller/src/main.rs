@@ -10,7 +10,6 @@
 //! Exit codes: 0 the scenario ran to its end; 1 the run failed or ended in a
 //! safe stop (the message says why); 2 bad arguments or scenario; 130/143
 //! stopped by SIGINT/SIGTERM (timing files are still written).
-#![deny(clippy::print_stdout, clippy::print_stderr)]
 
 mod clock;
 mod hlog;

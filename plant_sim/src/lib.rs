@@ -10,7 +10,6 @@
 //! the origin; `M q̈ + C + G = τ − Jᵀ h_e + τ_dist − B q̇`, h_e the force the
 //! end-effector exerts on the surface. Every equation, the errata of the paper
 //! and the integrator's step choice are in docs/MODEL.md.
-#![deny(clippy::print_stdout, clippy::print_stderr)]
 #![deny(missing_docs)]
 
 pub mod contact;

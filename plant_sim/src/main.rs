@@ -9,8 +9,6 @@
 //! there (see docs/CONTRACT.md, start-up handshake). Exit codes: 0 the
 //! scenario ran to its end; 1 a run-time failure (message on stderr); 2 bad
 //! arguments or scenario; 130/143 stopped by SIGINT/SIGTERM.
-#![deny(clippy::print_stdout)]
-#![deny(clippy::print_stderr)]
 
 mod process;
 

@@ -38,7 +38,6 @@
 //! deadlines and timeouts come from the scenario; the only timing constants
 //! here are the contract's defaults (`scenario::runtime`) and the polling
 //! wait's steps ([`clock`]).
-#![deny(clippy::print_stdout, clippy::print_stderr)]
 #![deny(missing_docs)]
 
 pub mod affinity;

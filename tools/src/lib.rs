@@ -3,7 +3,6 @@
 //! template. The run folder's format and metrics are the `runfolder` crate; the
 //! logger process is the `logger` crate. The binaries in `src/bin/` and
 //! `src/main.rs` are thin wrappers around these modules.
-#![deny(clippy::print_stdout, clippy::print_stderr)]
 
 pub mod hwio;
 pub mod launch;

@@ -1,6 +1,8 @@
 //! Issue 3's targets on the default scenarios: the FNN-PID meets the paper's
 //! numbers, beats the fixed-gain PID on force and tracking IAE with the same
 //! file, and the robustness sweep stays bounded and settles within 3 s.
+// A test file: its helpers print the figures a failure is read with.
+#![allow(clippy::print_stderr)]
 
 use runfolder::metrics::Metrics;
 use shared::scenario::ControllerKind;

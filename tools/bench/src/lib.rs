@@ -24,7 +24,6 @@
 //! [`output`] writes `bench.json` and `bench.md`. A stage that fails is
 //! recorded in `errors` and the others still run; the exit code is then 1.
 //! Every child runs under a [`procs::Guard`] with a prefix of its own.
-#![deny(clippy::print_stdout, clippy::print_stderr)]
 
 pub mod compute;
 pub mod cyclictest;

@@ -16,7 +16,6 @@
 //! Zenoh runs on the tokio runtime it brings; this crate uses only its
 //! blocking API (`zenoh::Wait`), so no second runtime and no `async` here.
 //! `docs/CONTRACT.md` ("The run on Zenoh") is the normative description.
-#![deny(clippy::print_stdout, clippy::print_stderr)]
 
 pub mod keys;
 pub mod remote;

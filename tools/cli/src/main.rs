@@ -5,7 +5,6 @@
 //! prints a short summary. Exit codes: 0 success, 1 failure while running,
 //! 2 bad command line or bad input (scenario, run folder, output directory).
 //! A new subcommand is one variant of [`Command`] and one arm in [`dispatch`].
-#![deny(clippy::print_stdout, clippy::print_stderr)]
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;

@@ -34,7 +34,6 @@
 //! in-process simulation's. A row is written once its state is there, or once a
 //! later state proves it will not come (then the state's values are NaN and the
 //! row is counted as incomplete).
-#![deny(clippy::print_stdout, clippy::print_stderr)]
 
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};

@@ -25,7 +25,6 @@
 //! logger --scenario run/scenario.toml --prefix fnnpid-demo --out run [--mode lockstep|realtime|triggered]
 //! logger --scenario run/scenario.toml --prefix fnnpid-demo --out run --zenoh tcp/127.0.0.1:7447
 //! ```
-#![deny(clippy::print_stdout, clippy::print_stderr)]
 
 use std::path::PathBuf;
 use std::process::ExitCode;

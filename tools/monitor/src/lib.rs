@@ -13,7 +13,6 @@
 //! * `text.rs`: every word shown, as plain lines (also `--once`);
 //! * `ui.rs`: the ratatui layout; `app.rs`: the loops;
 //! * `keys.rs`: keys read from the tty itself (a terminal gone ends the monitor).
-#![deny(clippy::print_stdout, clippy::print_stderr)]
 
 use std::io::IsTerminal;
 use std::process::ExitCode;

@@ -6,6 +6,8 @@
 //! ```text
 //! cargo run --release -p runfolder --example read_ticks -- RUN_FOLDER
 //! ```
+// A measuring tool run by hand, not a process of a run: it may print.
+#![allow(clippy::print_stdout)]
 
 use std::error::Error;
 use std::path::PathBuf;

@@ -13,7 +13,6 @@
 //! Every f64 in `ticks.csv` is written with its shortest round-trip digits, so
 //! [`read_ticks`] gives back the same bits; that is what lets two runs be compared
 //! value by value.
-#![deny(clippy::print_stdout, clippy::print_stderr)]
 
 use std::fs::File;
 use std::io::{BufWriter, Write};

@@ -47,7 +47,6 @@
 //!
 //! Exit codes: 0 run ended (FINAL or all ticks), 1 run-time failure, 2 bad
 //! arguments or scenario, 130/143 stopped by SIGINT/SIGTERM.
-#![deny(clippy::print_stdout, clippy::print_stderr)]
 
 use std::process::ExitCode;
 

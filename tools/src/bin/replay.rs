@@ -7,7 +7,6 @@
 //! ```
 //!
 //! Exit codes: 0 no difference, 1 differences found or the replay failed, 2 bad input.
-#![deny(clippy::print_stdout, clippy::print_stderr)]
 
 use std::process::ExitCode;
 

@@ -10,7 +10,6 @@
 //! terminal 1: pingpong uds-pong --socket /tmp/pp.sock
 //! terminal 2: pingpong uds-ping --socket /tmp/pp.sock --samples 100000
 //! ```
-#![deny(clippy::print_stdout, clippy::print_stderr)]
 
 use std::path::PathBuf;
 use std::process::ExitCode;
