@@ -109,7 +109,24 @@ pub struct Guard {
     child: Option<Child>,
     /// Processes seen below the child, by pid: (comm, start time, usage).
     seen: BTreeMap<u32, (String, u64, ProcUsage)>,
+    /// When the child was started.
+    spawned: Instant,
+    /// When `smaps_rollup` was last read.
+    smaps_read: Option<Instant>,
 }
+
+/// `smaps_rollup` (for `Pss_Shmem`) walks the page tables of the process it
+/// reports on, a walk over every iceoryx2 segment the loop maps. Read every
+/// 20 ms it raised the 10 kHz loop's lateness p99 from 8–15 µs to 19–26 µs
+/// and its p99.9 from 14–46 to 39–61 µs; read once a second the loop is as
+/// without it (docs/BENCHMARKS.md, "The bench's own sampling"). So it is read
+/// [`SMAPS_FIRST`] after the start (the loops have mapped their segments by
+/// then) and every [`SMAPS_EVERY`] after that; `stat` and `status`, which
+/// walk nothing, are read at every sample.
+pub const SMAPS_EVERY: Duration = Duration::from_secs(1);
+
+/// The first `smaps_rollup` read, this long after the child's start.
+pub const SMAPS_FIRST: Duration = Duration::from_millis(250);
 
 impl Guard {
     /// Spawns `cmd` (stdout and stderr to `log` if given) in a new process group.
@@ -128,6 +145,8 @@ impl Guard {
             name: name.to_string(),
             child: Some(child),
             seen: BTreeMap::new(),
+            spawned: Instant::now(),
+            smaps_read: None,
         })
     }
 
@@ -145,6 +164,10 @@ impl Guard {
     pub fn sample(&mut self) {
         if self.child.is_none() {
             return;
+        }
+        let smaps = self.smaps_due(Instant::now());
+        if smaps {
+            self.smaps_read = Some(Instant::now());
         }
         for pid in descendants(self.pid()) {
             let Some((comm, cpu, start)) = read_stat(pid) else {
@@ -169,9 +192,20 @@ impl Guard {
             if let Some(v) = read_kb(&status, "RssShmem:") {
                 u.rss_shmem_kb = u.rss_shmem_kb.max(v);
             }
+            if !smaps {
+                continue;
+            }
             if let Some(v) = read_kb(&format!("/proc/{pid}/smaps_rollup"), "Pss_Shmem:") {
                 u.pss_shmem_kb = u.pss_shmem_kb.max(v);
             }
+        }
+    }
+
+    /// Is a `smaps_rollup` read due at `now` ([`SMAPS_FIRST`], [`SMAPS_EVERY`])?
+    fn smaps_due(&self, now: Instant) -> bool {
+        match self.smaps_read {
+            None => now.duration_since(self.spawned) >= SMAPS_FIRST,
+            Some(last) => now.duration_since(last) >= SMAPS_EVERY,
         }
     }
 
@@ -353,6 +387,28 @@ mod tests {
         let u = g.usage();
         assert!(u.contains_key("sh"));
         assert!(u["sh"].vm_hwm_kb > 0);
+    }
+
+    #[test]
+    fn smaps_is_read_after_the_start_and_then_once_a_second() {
+        let mut cmd = Command::new("sleep");
+        cmd.arg("30");
+        let mut g = Guard::spawn("sleep", &mut cmd, None).unwrap();
+        let t0 = g.spawned;
+        assert!(!g.smaps_due(t0));
+        assert!(g.smaps_due(t0 + SMAPS_FIRST));
+        g.smaps_read = Some(t0 + SMAPS_FIRST);
+        assert!(!g.smaps_due(t0 + SMAPS_FIRST + SMAPS_EVERY / 2));
+        assert!(g.smaps_due(t0 + SMAPS_FIRST + SMAPS_EVERY));
+        // A sample before the first read is due reads the rest, not smaps.
+        g.smaps_read = None;
+        g.spawned = Instant::now();
+        g.sample();
+        assert!(g.smaps_read.is_none());
+        assert!(g.usage()["sleep"].vm_hwm_kb > 0);
+        std::thread::sleep(SMAPS_FIRST);
+        g.sample();
+        assert!(g.smaps_read.is_some());
     }
 
     #[test]
