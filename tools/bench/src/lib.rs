@@ -96,9 +96,9 @@ pub struct BenchArgs {
     /// loaded floor), summed over the rounds; default 30, quick 2.
     #[arg(long, value_name = "S")]
     pub jitter_secs: Option<f64>,
-    /// Interleaved rounds of the lateness conditions (each run lasts
-    /// jitter-secs / rounds; the order is reversed every other round);
-    /// default 3, quick 1.
+    /// Interleaved rounds of the lateness conditions and of the rate sweep
+    /// (each run lasts jitter-secs / rounds, or rate-secs / rounds; the order
+    /// is reversed every other round); default 3, quick 1.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=100))]
     pub rounds: Option<u32>,
     /// Bounded spin before each release in the rate sweep (µs; at most a
@@ -106,7 +106,8 @@ pub struct BenchArgs {
     /// compared with at each rate.
     #[arg(long, default_value_t = 0)]
     pub rate_spin_us: u64,
-    /// Seconds of each rate of the sweep; default 10, quick 1.
+    /// Seconds of each rate of the sweep, the loop's and cyclictest's each,
+    /// summed over the rounds; default 10, quick 1.
     #[arg(long, value_name = "S")]
     pub rate_secs: Option<f64>,
     /// Rates of the sweep (Hz).
@@ -175,7 +176,8 @@ impl Plan {
             3.0 + self.samples as f64 * 15e-6 + self.lockstep_ticks as f64 * 20e-6,
             // Seven conditions; each run's start-up, the loaded floor's more.
             7.0 * self.jitter_secs + f64::from(self.rounds) * (6.0 * 1.5 + 4.0),
-            rates as f64 * (2.0 * self.rate_secs + 2.0),
+            // The loop and cyclictest at each rate, each run's start-up.
+            rates as f64 * (2.0 * self.rate_secs + f64::from(self.rounds) * 2.0),
             // Two runs, the in-process loop and the one-CPU ping-pong.
             2.0 + self.lockstep_ticks as f64 * 40e-6 + 2.0,
             // The hop run and two runs per round, each with its start-up.
@@ -430,6 +432,7 @@ impl Stages<'_> {
                     priority: a.priority,
                     cpu: plan.cpu,
                     spin_us: a.rate_spin_us,
+                    rounds: plan.rounds,
                 };
                 let exe = self.cyclictest()?;
                 let r = rate::run(base, exe, &s, &out.join("rate"), tick)?;

@@ -1,7 +1,12 @@
 //! Stage 3, highest clean rate: `fnnpid run --mode realtime` (plant,
 //! controller and logger, the CPU latency request held) at each rate of a
-//! sweep, then cyclictest (default: the request held too) at the same
-//! interval, CPU and priority for the same time.
+//! sweep, beside cyclictest (default: the request held too) at the same
+//! interval, CPU and priority for the same time. Each rate's time is split
+//! over interleaved rounds, as the lateness stage's is: a round visits every
+//! rate (in reverse order every other round), the loop and cyclictest of a
+//! rate side by side (cyclictest first every other round), and a row pools
+//! its rounds, so a drift of the shared machine falls on both sides of each
+//! rate and on every rate.
 //!
 //! A rate is clean when its run completed and its miss ratio is at most
 //! `max(1e-3, 2 × cyclictest's late-slot share)`: the machine's own floor at
@@ -20,9 +25,10 @@ use anyhow::Result;
 use serde::Serialize;
 
 use super::cyclictest;
-use super::looprun::{self, Base, LoopRun};
+use super::jitter::LoopSide;
+use super::looprun::{self, Base};
 use super::procs::ProcUsage;
-use super::stats;
+use super::stats::{self, Percentiles};
 use super::variant::Variant;
 
 /// Largest miss ratio of a "clean" rate, whatever cyclictest gives.
@@ -91,7 +97,10 @@ pub struct RateRow {
     /// p99 of each phase of the tick (`timing.phases.<phase>.p99`, ns), when
     /// the controller reports them.
     pub phases_p99_ns: BTreeMap<String, f64>,
-    /// Why the run failed, if it did (the row then counts as not clean).
+    /// Rounds the row pools (runs of the loop, and of cyclictest, at this rate).
+    pub rounds: u32,
+    /// Why a round's run failed, if one did (the row then counts as not
+    /// clean; its figures are the other rounds').
     pub error: Option<String>,
     /// Peak memory and shared memory of each process.
     #[serde(skip)]
@@ -106,8 +115,10 @@ pub struct RateReport {
     pub rows: Vec<RateRow>,
     /// Highest rate at which it and every lower rate are clean (0: none).
     pub max_clean_hz: f64,
-    /// Seconds per rate.
+    /// Seconds per rate (the loop's, and cyclictest's), summed over the rounds.
     pub seconds: f64,
+    /// Interleaved rounds each rate's seconds are split over.
+    pub rounds: u32,
 }
 
 /// Settings of the sweep.
@@ -115,8 +126,10 @@ pub struct RateReport {
 pub struct RateSettings {
     /// Rates (Hz).
     pub rates: Vec<u64>,
-    /// Seconds per rate.
+    /// Seconds per rate, summed over the rounds.
     pub seconds: f64,
+    /// Interleaved rounds (at least 1).
+    pub rounds: u32,
     /// SCHED_FIFO priority.
     pub priority: u8,
     /// Controller CPU.
@@ -125,37 +138,49 @@ pub struct RateSettings {
     pub spin_us: u64,
 }
 
-fn row_from(hz: u64, run: &LoopRun, seconds: f64, spin_us: u64) -> RateRow {
-    let ticks = run.timing_f64("ticks").unwrap_or(0.0) as u64;
-    let misses = run.timing_f64("misses").unwrap_or(0.0) as u64;
-    let late = |k: &str| {
-        run.timing("lateness_ns")
-            .and_then(|v| v.get(k))
-            .and_then(serde_json::Value::as_f64)
-            .unwrap_or(f64::NAN)
+/// The row of `hz` from the loop's runs of every round that completed (`seconds` in all).
+fn row_from(hz: u64, side: &LoopSide, seconds: f64, spin_us: u64) -> RateRow {
+    let ticks = side.ticks();
+    let misses = side.misses();
+    let lateness = if side.runs.is_empty() {
+        None
+    } else {
+        side.lateness().ok().map(|(p, _)| p)
     };
-    let cpu_pct = run
-        .usage
-        .iter()
-        .map(|(k, u)| (k.clone(), 100.0 * u.cpu_s / seconds.max(1e-9)))
-        .collect();
-    let phases_p99_ns = PHASES
-        .iter()
-        .filter_map(|ph| {
-            run.timing("phases")
-                .and_then(|p| p.get(*ph))
+    let late = |f: fn(&Percentiles) -> f64| lateness.as_ref().map_or(f64::NAN, f);
+    let mut cpu_pct: BTreeMap<String, f64> = BTreeMap::new();
+    for run in &side.runs {
+        for (k, u) in &run.usage {
+            *cpu_pct.entry(k.clone()).or_default() += 100.0 * u.cpu_s / seconds.max(1e-9);
+        }
+    }
+    // Per phase, the worst round's p99: the controller reports percentiles
+    // of each phase, not their histograms.
+    let mut phases_p99_ns: BTreeMap<String, f64> = BTreeMap::new();
+    for run in &side.runs {
+        for ph in PHASES {
+            let p99 = run
+                .timing("phases")
+                .and_then(|p| p.get(ph))
                 .and_then(|v| v.get("p99"))
-                .and_then(serde_json::Value::as_f64)
-                .map(|v| ((*ph).to_string(), v))
+                .and_then(serde_json::Value::as_f64);
+            if let Some(v) = p99 {
+                let e = phases_p99_ns.entry(ph.to_string()).or_insert(v);
+                *e = e.max(v);
+            }
+        }
+    }
+    let lost: Vec<u64> = side
+        .runs
+        .iter()
+        .filter_map(|run| {
+            run.summary
+                .get("log")
+                .and_then(|l| l.get("ticks_lost"))
+                .and_then(serde_json::Value::as_u64)
         })
         .collect();
-    let log_lost = run
-        .summary
-        .get("log")
-        .and_then(|l| l.get("ticks_lost"))
-        .and_then(serde_json::Value::as_u64);
     RateRow {
-        hz,
         ticks,
         misses,
         miss_ratio: if ticks == 0 {
@@ -163,14 +188,18 @@ fn row_from(hz: u64, run: &LoopRun, seconds: f64, spin_us: u64) -> RateRow {
         } else {
             misses as f64 / ticks as f64
         },
-        lateness_p99_ns: late("p99"),
-        lateness_p999_ns: late("p999"),
-        lateness_max_ns: late("max"),
-        spin_us,
+        lateness_p99_ns: late(|p| p.p99),
+        lateness_p999_ns: late(|p| p.p999),
+        lateness_max_ns: late(|p| p.max),
         cpu_pct,
-        log_lost,
-        usage: run.usage.clone(),
+        log_lost: (!lost.is_empty()).then(|| lost.iter().sum()),
+        usage: side
+            .runs
+            .first()
+            .map(|r| r.usage.clone())
+            .unwrap_or_default(),
         phases_p99_ns,
+        rounds: side.runs.len() as u32,
         ..RateRow::unmeasured(hz, spin_us)
     }
 }
@@ -212,16 +241,9 @@ impl RateRow {
             cyclictest_late_share: None,
             miss_ratio_limit: CLEAN_MISS_RATIO,
             phases_p99_ns: BTreeMap::new(),
+            rounds: 0,
             error: None,
             usage: BTreeMap::new(),
-        }
-    }
-
-    /// A row whose run failed with `error`.
-    fn failed(hz: u64, spin_us: u64, error: String) -> Self {
-        RateRow {
-            error: Some(error),
-            ..Self::unmeasured(hz, spin_us)
         }
     }
 
@@ -257,7 +279,30 @@ pub fn max_clean_hz(rows: &[RateRow]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Runs stage 3; a rate that fails is recorded with its error, not fatal.
+/// One rate's runs over the rounds.
+#[derive(Default)]
+struct RateRuns {
+    /// The loop's runs that completed.
+    side: LoopSide,
+    /// cyclictest's wake-ups, merged.
+    ct: Option<cyclictest::Outcome>,
+    /// The first failed round's error.
+    error: Option<String>,
+}
+
+/// The visits of round `r` (index into the rates, and whether cyclictest
+/// runs before the loop): every rate, ascending in even rounds and
+/// descending in odd ones, cyclictest first in odd ones.
+fn round_order(rates: usize, r: u32) -> Vec<(usize, bool)> {
+    let odd = r % 2 == 1;
+    let mut v: Vec<(usize, bool)> = (0..rates).map(|i| (i, odd)).collect();
+    if odd {
+        v.reverse();
+    }
+    v
+}
+
+/// Runs stage 3; a round that fails is recorded with its error, not fatal.
 pub fn run(
     base: &Base<'_>,
     cyclictest_exe: &Path,
@@ -267,50 +312,87 @@ pub fn run(
 ) -> Result<RateReport> {
     std::fs::create_dir_all(dir)?;
     let controller_args = base.controller_args();
-    let mut rows = Vec::new();
-    for &hz in &s.rates {
-        super::procs::check_interrupt()?;
-        let interval_us = (1e6 / hz as f64).round().max(1.0) as u64;
-        let spin_us = s.spin_us.min(interval_us / 4);
-        let variant =
-            Variant::timing_run(1.0 / hz as f64, s.seconds, s.priority, s.cpu, spin_us, true);
-        let scen = dir.join(format!("{hz}hz.toml"));
-        let timeout = Duration::from_secs_f64(s.seconds * 3.0 + 60.0);
-        let result = base.write(&variant, &scen).and_then(|()| {
-            let run = looprun::RunSpec {
-                scenario: &scen,
-                mode: "realtime",
-                dir: &dir.join(format!("{hz}hz")),
-                extra: &controller_args,
-                timeout,
-            };
-            looprun::fnnpid_run(base.bins, &run, &mut tick)
-        });
-        let mut row = match result {
-            Ok(run) => row_from(hz, &run, s.seconds, spin_us),
-            Err(e) => {
+    let rounds = s.rounds.max(1);
+    let seconds = s.seconds / f64::from(rounds);
+    let mut runs: Vec<RateRuns> = s.rates.iter().map(|_| RateRuns::default()).collect();
+    for r in 0..rounds {
+        let rd = dir.join(format!("round{}", r + 1));
+        std::fs::create_dir_all(&rd)?;
+        for (i, ct_first) in round_order(s.rates.len(), r) {
+            let hz = s.rates[i];
+            let at = &mut runs[i];
+            let interval_us = (1e6 / hz as f64).round().max(1.0) as u64;
+            let spin_us = s.spin_us.min(interval_us / 4);
+            let loops = ((seconds * 1e6) / interval_us as f64).round().max(1.0) as u64;
+            let cyclictest = || -> Result<cyclictest::Outcome> {
                 super::procs::check_interrupt()?;
-                RateRow::failed(hz, spin_us, format!("{e:#}"))
+                cyclictest::run(
+                    cyclictest_exe,
+                    interval_us,
+                    loops,
+                    s.priority,
+                    s.cpu,
+                    false,
+                    &rd.join(format!("cyclictest-{hz}hz.log")),
+                )
+            };
+            let merge = |into: &mut Option<cyclictest::Outcome>, ct: cyclictest::Outcome| match into
+            {
+                Some(all) => all.merge(&ct),
+                None => *into = Some(ct),
+            };
+            if ct_first {
+                merge(&mut at.ct, cyclictest()?);
             }
-        };
-        let loops = ((s.seconds * 1e6) / interval_us as f64).round().max(1.0) as u64;
-        let ct = cyclictest::run(
-            cyclictest_exe,
-            interval_us,
-            loops,
-            s.priority,
-            s.cpu,
-            false,
-            &dir.join(format!("cyclictest-{hz}hz.log")),
-        )?;
-        row.set_cyclictest(&ct);
-        tick();
-        rows.push(row);
+            super::procs::check_interrupt()?;
+            let variant =
+                Variant::timing_run(1.0 / hz as f64, seconds, s.priority, s.cpu, spin_us, true);
+            let scen = rd.join(format!("{hz}hz.toml"));
+            let timeout = Duration::from_secs_f64(seconds * 3.0 + 60.0);
+            let result = base.write(&variant, &scen).and_then(|()| {
+                let run = looprun::RunSpec {
+                    scenario: &scen,
+                    mode: "realtime",
+                    dir: &rd.join(format!("{hz}hz")),
+                    extra: &controller_args,
+                    timeout,
+                };
+                looprun::fnnpid_run(base.bins, &run, &mut tick)
+            });
+            match result {
+                Ok(run) => at.side.runs.push(run),
+                Err(e) => {
+                    super::procs::check_interrupt()?;
+                    at.error
+                        .get_or_insert_with(|| format!("round {}: {e:#}", r + 1));
+                }
+            }
+            if !ct_first {
+                merge(&mut at.ct, cyclictest()?);
+            }
+            tick();
+        }
     }
+    let rows: Vec<RateRow> = s
+        .rates
+        .iter()
+        .zip(&runs)
+        .map(|(&hz, at)| {
+            let interval_us = (1e6 / hz as f64).round().max(1.0) as u64;
+            let spin_us = s.spin_us.min(interval_us / 4);
+            let mut row = row_from(hz, &at.side, s.seconds, spin_us);
+            row.error.clone_from(&at.error);
+            if let Some(ct) = &at.ct {
+                row.set_cyclictest(ct);
+            }
+            row
+        })
+        .collect();
     Ok(RateReport {
         max_clean_hz: max_clean_hz(&rows),
         rows,
         seconds: s.seconds,
+        rounds,
     })
 }
 
@@ -348,11 +430,29 @@ mod tests {
     }
 
     #[test]
+    fn rounds_visit_every_rate_reversing_the_order_and_the_pair() {
+        assert_eq!(round_order(3, 0), vec![(0, false), (1, false), (2, false)]);
+        assert_eq!(round_order(3, 1), vec![(2, true), (1, true), (0, true)]);
+        assert_eq!(round_order(3, 2), round_order(3, 0));
+        assert!(round_order(0, 1).is_empty());
+    }
+
+    #[test]
+    fn a_row_without_runs_has_no_figures_and_is_not_clean() {
+        let r = row_from(1000, &LoopSide::default(), 10.0, 0);
+        assert_eq!((r.ticks, r.misses, r.rounds), (0, 0, 0));
+        assert!(r.lateness_p99_ns.is_nan());
+        assert_eq!(r.log_lost, None);
+        assert!(!r.clean());
+    }
+
+    #[test]
     fn bench_json_carries_each_rows_verdict() {
         let report = RateReport {
             rows: vec![row(1000, 10_000, 0), row(2000, 20_000, 100)],
             max_clean_hz: 1000.0,
             seconds: 1.0,
+            rounds: 1,
         };
         let v = serde_json::to_value(&report).unwrap();
         assert_eq!(v["rows"][0]["clean"], serde_json::json!(true));
@@ -390,7 +490,8 @@ mod tests {
         let q = r.lateness_over_cyclictest_p99.unwrap();
         assert!((q - 2.0).abs() < 2e-3, "{q}");
         // A failed run has no ratio and is never clean.
-        let mut f = RateRow::failed(1000, 0, "boom".into());
+        let mut f = RateRow::unmeasured(1000, 0);
+        f.error = Some("boom".into());
         f.set_cyclictest(&ct);
         assert_eq!(f.lateness_over_cyclictest_p99, None);
         assert!(!f.clean());

@@ -231,7 +231,7 @@ fn bench_quick_writes_every_figure() {
             }
             // The tick's phases, whenever the controller reports them.
             let hz = row["hz"].as_u64().unwrap_or(0);
-            let summary = out.path().join(format!("rate/{hz}hz/summary.json"));
+            let summary = out.path().join(format!("rate/round1/{hz}hz/summary.json"));
             let summary: Value = serde_json::from_str(
                 &std::fs::read_to_string(&summary).expect("the rate run's summary.json"),
             )

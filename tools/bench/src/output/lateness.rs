@@ -121,8 +121,8 @@ pub(super) fn jitter(m: &mut String, j: &JitterReport) -> fmt::Result {
 pub(super) fn rate(m: &mut String, r: &RateReport) -> fmt::Result {
     writeln!(
         m,
-        "### Rate sweep (realtime, plant + controller + logger, {} s per rate)\n",
-        r.seconds
+        "### Rate sweep (realtime, plant + controller + logger, {} s per rate in {} interleaved round(s))\n",
+        r.seconds, r.rounds
     )?;
     let phases = r.rows.iter().any(|row| !row.phases_p99_ns.is_empty());
     write!(
@@ -193,7 +193,9 @@ pub(super) fn rate(m: &mut String, r: &RateReport) -> fmt::Result {
     }
     writeln!(
         m,
-        "\nClean: the run completed and its miss ratio ≤ max({CLEAN_MISS_RATIO:e}, {CLEAN_CYCLICTEST_FACTOR} × \
+        "\nEach row pools its rounds: ticks and misses summed, lateness from the runs' merged histograms, \
+         each phase's p99 the worst round's. \
+         Clean: every round's run completed and the pooled miss ratio ≤ max({CLEAN_MISS_RATIO:e}, {CLEAN_CYCLICTEST_FACTOR} × \
          cyclictest's late-slot share) at that rate; the late-slot share counts the release slots its wake-ups \
          later than one period covered (⌊L / interval⌋ for a wake-up L late) over the slots of its run. \
          Highest rate at which it and every lower rate are clean: {} Hz.\n",
