@@ -128,10 +128,50 @@ pub const SMAPS_EVERY: Duration = Duration::from_secs(1);
 /// The first `smaps_rollup` read, this long after the child's start.
 pub const SMAPS_FIRST: Duration = Duration::from_millis(250);
 
+/// The CPUs every child starts on, once the bench has moved itself off the
+/// controller's CPU ([`keep_off`]); unset, a child inherits the bench's.
+static CHILD_CPUS: std::sync::OnceLock<Vec<usize>> = std::sync::OnceLock::new();
+
+/// Moves the bench (the calling thread, and every thread it starts after)
+/// off `cpu`, the controller's and cyclictest's, as `fnnpid run` moves
+/// itself off a pinned controller: its `/proc` sampling and its own work
+/// then never run where the loop or cyclictest wakes. Every child still
+/// starts on all of `usable` (what the bench could use before), so what the
+/// stages run is placed as it would be without the bench. Does nothing on
+/// one CPU, or when `cpu` is not one of `usable`; the error names the CPUs.
+pub fn keep_off(cpu: usize, usable: &[usize]) -> Result<Option<Vec<usize>>, String> {
+    let others: Vec<usize> = usable.iter().copied().filter(|&c| c != cpu).collect();
+    if others.is_empty() || others.len() == usable.len() {
+        return Ok(None);
+    }
+    let _ = CHILD_CPUS.set(usable.to_vec());
+    shared::affinity::pin_to(&others).map_err(|e| {
+        format!(
+            "cannot pin the bench to CPU {}: {e}",
+            shared::affinity::cpu_list(&others)
+        )
+    })?;
+    Ok(Some(others))
+}
+
 impl Guard {
-    /// Spawns `cmd` (stdout and stderr to `log` if given) in a new process group.
+    /// Spawns `cmd` (stdout and stderr to `log` if given) in a new process
+    /// group, on the CPUs of [`keep_off`] when the bench has moved itself.
     pub fn spawn(name: &str, cmd: &mut Command, log: Option<&Path>) -> Result<Self> {
         cmd.process_group(0).stdin(Stdio::null());
+        if let Some(cpus) = CHILD_CPUS.get() {
+            let set = shared::affinity::cpu_set(cpus);
+            // SAFETY: only sched_setaffinity, async-signal-safe, between fork and exec.
+            unsafe {
+                cmd.pre_exec(move || {
+                    if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0
+                    {
+                        return Err(std::io::Error::last_os_error());
+                    }
+                    Ok(())
+                });
+            }
+        }
         if let Some(log) = log {
             let f = std::fs::File::create(log)
                 .with_context(|| format!("cannot create {}", log.display()))?;
@@ -409,6 +449,44 @@ mod tests {
         std::thread::sleep(SMAPS_FIRST);
         g.sample();
         assert!(g.smaps_read.is_some());
+    }
+
+    #[test]
+    fn the_bench_moves_off_the_loops_cpu_and_its_children_start_on_every_cpu() {
+        // In a thread of its own: the pin is the calling thread's.
+        std::thread::spawn(|| {
+            let usable = shared::affinity::usable_cpus();
+            let last = *usable.last().expect("some CPU is usable");
+            assert_eq!(keep_off(last, &[last]), Ok(None), "one CPU: nothing moves");
+            assert_eq!(keep_off(usize::MAX, &usable), Ok(None), "not a usable CPU");
+            if usable.len() < 2 {
+                return;
+            }
+            let others = keep_off(last, &usable).unwrap().unwrap();
+            assert!(!others.contains(&last));
+            assert_eq!(shared::affinity::usable_cpus(), others);
+            let dir = tempfile::tempdir().unwrap();
+            let log = dir.path().join("status");
+            let mut cmd = Command::new("grep");
+            cmd.args(["Cpus_allowed_list", "/proc/self/status"]);
+            let mut g = Guard::spawn("grep", &mut cmd, Some(&log)).unwrap();
+            g.wait_ok(Duration::from_secs(30), || {}).unwrap();
+            let line = std::fs::read_to_string(&log).unwrap();
+            // The kernel's list: "0-1" or "0,2-3".
+            let allowed: Vec<usize> = line
+                .split_whitespace()
+                .last()
+                .unwrap_or("")
+                .split(',')
+                .flat_map(|r| {
+                    let (a, b) = r.split_once('-').unwrap_or((r, r));
+                    a.parse::<usize>().unwrap()..=b.parse::<usize>().unwrap()
+                })
+                .collect();
+            assert_eq!(allowed, usable, "{line}");
+        })
+        .join()
+        .unwrap();
     }
 
     #[test]
