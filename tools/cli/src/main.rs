@@ -271,6 +271,10 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
         shared::errln!("fnnpid sim: {w}");
     }
     let folder = RunFolder::create(&a.out)?;
+    // One writer per folder, as `fnnpid run` (launch::plan): a second sim,
+    // or a run, on the same folder would interleave their files. Held to
+    // the end of the sim; refused (exit 2) before anything is written.
+    let _lock = folder.lock()?;
     folder.write_scenario(&scenario)?;
     let mut writer = folder.ticks_writer()?;
     let mut ticks = Vec::with_capacity(usize::try_from(scenario.ticks()).unwrap_or(0));

@@ -513,6 +513,35 @@ fn sim_into_an_unwritable_place_exits_2() {
     assert!(err.contains("cannot create run folder"), "{err}");
 }
 
+/// A folder another writer holds (the lock `fnnpid run` and `fnnpid sim`
+/// take, here held by the test) is refused with exit 2 and left as it was;
+/// once the lock is dropped the same sim goes through.
+#[test]
+fn sim_into_a_folder_another_run_is_writing_exits_2_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("run");
+    let folder = RunFolder::create(&dir).unwrap();
+    let lock = folder.lock().unwrap();
+    let out = sim_into(&paper(), &dir, &[]);
+    let err = usage_error(&out, "sim --out a locked folder");
+    assert!(err.contains("is being written by another run"), "{err}");
+    let left: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        left,
+        [runfolder::LOCK_FILE],
+        "nothing written beside the lock"
+    );
+    drop(lock);
+    assert_ok(
+        &sim_into(&paper(), &dir, &[]),
+        "sim once the lock is dropped",
+    );
+    assert!(dir.join(runfolder::SUMMARY_FILE).is_file());
+}
+
 /// An HdrHistogram interval log as the controller writes it: one interval a
 /// second, tags `lateness` and `compute`, values in ns.
 fn write_timing_hlog(path: &Path) {
