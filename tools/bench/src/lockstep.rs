@@ -186,7 +186,7 @@ pub fn run(
     let steady = ratio(1e9, cycle_p50);
     let pair_cpu = Placement::choose(
         Mode::Lockstep,
-        &shared::affinity::usable_cpus(),
+        &super::procs::child_cpus(),
         scen.runtime.cpu,
     )
     .pair

@@ -154,6 +154,15 @@ pub fn keep_off(cpu: usize, usable: &[usize]) -> Result<Option<Vec<usize>>, Stri
     Ok(Some(others))
 }
 
+/// The CPUs a child of the bench starts on: what `fnnpid run` places its
+/// processes on (the bench's own set, until [`keep_off`] moved it).
+pub fn child_cpus() -> Vec<usize> {
+    CHILD_CPUS
+        .get()
+        .cloned()
+        .unwrap_or_else(shared::affinity::usable_cpus)
+}
+
 impl Guard {
     /// Spawns `cmd` (stdout and stderr to `log` if given) in a new process
     /// group, on the CPUs of [`keep_off`] when the bench has moved itself.
@@ -465,6 +474,11 @@ mod tests {
             let others = keep_off(last, &usable).unwrap().unwrap();
             assert!(!others.contains(&last));
             assert_eq!(shared::affinity::usable_cpus(), others);
+            assert_eq!(
+                child_cpus(),
+                usable,
+                "what the children get, not the bench's own"
+            );
             let dir = tempfile::tempdir().unwrap();
             let log = dir.path().join("status");
             let mut cmd = Command::new("grep");
