@@ -245,15 +245,22 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
 
     let machine = machine::Machine::detect();
     let plan = Plan::of(args, machine.cores);
-    match procs::keep_off(plan.cpu, &shared::affinity::usable_cpus()) {
-        Ok(Some(cpus)) => shared::errln!(
-            "bench: on CPU {}, off the controller's and cyclictest's CPU {} (its children start on every CPU)",
-            shared::affinity::cpu_list(&cpus),
-            plan.cpu
-        ),
-        Ok(None) => {}
-        Err(e) => shared::errln!("bench: {e}; sampling from any CPU"),
-    }
+    // Held to the end of the run: the caller's thread gets its CPUs back.
+    let _off = match procs::keep_off(plan.cpu, &shared::affinity::usable_cpus()) {
+        Ok(Some(off)) => {
+            shared::errln!(
+                "bench: on CPU {}, off the controller's and cyclictest's CPU {} (its children start on every CPU)",
+                shared::affinity::cpu_list(&off.others),
+                plan.cpu
+            );
+            Some(off)
+        }
+        Ok(None) => None,
+        Err(e) => {
+            shared::errln!("bench: {e}; sampling from any CPU");
+            None
+        }
+    };
     let chosen = |s: &Stage| args.stages.is_empty() || args.stages.contains(s);
     let est: Vec<(Stage, f64)> = Stage::ORDER
         .into_iter()

@@ -139,7 +139,8 @@ static CHILD_CPUS: std::sync::OnceLock<Vec<usize>> = std::sync::OnceLock::new();
 /// starts on all of `usable` (what the bench could use before), so what the
 /// stages run is placed as it would be without the bench. Does nothing on
 /// one CPU, or when `cpu` is not one of `usable`; the error names the CPUs.
-pub fn keep_off(cpu: usize, usable: &[usize]) -> Result<Option<Vec<usize>>, String> {
+/// The calling thread gets `usable` back when the returned [`OffCpu`] drops.
+pub fn keep_off(cpu: usize, usable: &[usize]) -> Result<Option<OffCpu>, String> {
     let others: Vec<usize> = usable.iter().copied().filter(|&c| c != cpu).collect();
     if others.is_empty() || others.len() == usable.len() {
         return Ok(None);
@@ -151,7 +152,25 @@ pub fn keep_off(cpu: usize, usable: &[usize]) -> Result<Option<Vec<usize>>, Stri
             shared::affinity::cpu_list(&others)
         )
     })?;
-    Ok(Some(others))
+    Ok(Some(OffCpu {
+        others,
+        before: usable.to_vec(),
+    }))
+}
+
+/// The bench moved off the loop's CPU ([`keep_off`]); dropping it pins the
+/// calling thread back to the CPUs it had.
+#[derive(Debug, PartialEq, Eq)]
+pub struct OffCpu {
+    /// The CPUs the bench runs on now.
+    pub others: Vec<usize>,
+    before: Vec<usize>,
+}
+
+impl Drop for OffCpu {
+    fn drop(&mut self) {
+        let _ = shared::affinity::pin_to(&self.before);
+    }
 }
 
 /// The CPUs a child of the bench starts on: what `fnnpid run` places its
@@ -471,7 +490,8 @@ mod tests {
             if usable.len() < 2 {
                 return;
             }
-            let others = keep_off(last, &usable).unwrap().unwrap();
+            let off = keep_off(last, &usable).unwrap().unwrap();
+            let others = off.others.clone();
             assert!(!others.contains(&last));
             assert_eq!(shared::affinity::usable_cpus(), others);
             assert_eq!(
@@ -498,6 +518,12 @@ mod tests {
                 })
                 .collect();
             assert_eq!(allowed, usable, "{line}");
+            drop(off);
+            assert_eq!(
+                shared::affinity::usable_cpus(),
+                usable,
+                "the CPUs given back"
+            );
         })
         .join()
         .unwrap();

@@ -103,7 +103,10 @@ fn bench_quick_writes_every_figure() {
     build_loop_binaries(&bins);
     let out = tempfile::tempdir().expect("temp dir");
     let w = quick_args(out.path(), &[]);
+    let before = shared::affinity::usable_cpus();
     let code = bench::run(&w.bench).expect("bench runs");
+    // The bench ran off the controller's CPU and gave this thread its CPUs back.
+    assert_eq!(shared::affinity::usable_cpus(), before);
     let text = std::fs::read_to_string(out.path().join("bench.json")).expect("bench.json written");
     let v: Value = serde_json::from_str(&text).expect("bench.json is JSON");
     assert_eq!(get(&v, "errors"), &serde_json::json!({}), "stages failed");
@@ -170,7 +173,8 @@ fn bench_quick_writes_every_figure() {
     }
     // The one-CPU floor of the lockstep pair: measured exactly where the
     // launcher pins the pair (two or three usable CPUs), and only there.
-    let cpus = shared::affinity::usable_cpus().len();
+    // The CPUs the bench's children get (the bench itself ran off one).
+    let cpus = bench::procs::child_cpus().len();
     if (2..tools::launch::placement::PAIR_BELOW_CPUS).contains(&cpus) {
         for p in ["p50", "p99", "max"] {
             finite(&v, &format!("lockstep.handover_rtt_ns.{p}"));
