@@ -29,11 +29,11 @@ use std::process::ExitCode;
 use std::sync::mpsc::{self, Receiver};
 use std::time::{Duration, Instant};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use serde::Serialize;
 use shared::{Mode, Scenario};
 
-use crate::launch::child::{describe, ChildProc, Line};
+use crate::launch::child::{describe, failure_line, ChildProc, Line};
 use crate::launch::procs::{
     bin_dir, stop_logger, wait_until_ready, Children, LoggerStart, Spawner, StopTimes, LOGGER_READY,
 };
@@ -210,11 +210,8 @@ impl Procs {
         let mut l = self.spawn("logger", &["--out".to_string(), dir.display().to_string()])?;
         match wait_until_ready(&mut l, &self.rx, LOGGER_READY, |_| {}) {
             LoggerStart::Ready => Ok(l),
-            LoggerStart::Exited(s) => bail!(
-                "the logger exited at start ({}): {}",
-                describe(s),
-                l.stderr_tail()
-            ),
+            LoggerStart::Exited(s) => Err(anyhow!(l.failure(s)))
+                .with_context(|| format!("starting a logger into {}", dir.display())),
             LoggerStart::Interrupted => bail!("interrupted while a logger started"),
             LoggerStart::TimedOut => {
                 bail!("the logger did not get ready within {LOGGER_READY:?}")
@@ -225,6 +222,16 @@ impl Procs {
     fn drain_lines(&self) {
         while self.rx.try_recv().is_ok() {}
     }
+}
+
+/// The first of `children` that has exited unsuccessfully, reported as
+/// `fnnpid run` reports a failed child ([`failure_line`]) under the soak's
+/// name for it.
+fn first_failure<const N: usize>(children: [(&str, &mut ChildProc); N]) -> Option<String> {
+    children.into_iter().find_map(|(name, child)| {
+        let s = child.poll().filter(|s| !s.success())?;
+        Some(failure_line(name, &describe(s), &child.stderr_tail()))
+    })
 }
 
 fn segment_dir(out: &Path, n: usize) -> PathBuf {
@@ -307,17 +314,7 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
         if controller.poll().is_some() && plant.poll().is_some() {
             break;
         }
-        let failed = [("controller", &mut controller), ("plant", &mut plant)]
-            .into_iter()
-            .find_map(|(name, child)| {
-                let s = child.poll().filter(|s| !s.success())?;
-                Some(format!(
-                    "{name} failed ({}): {}",
-                    describe(s),
-                    child.stderr_tail()
-                ))
-            });
-        if let Some(f) = failed {
+        if let Some(f) = first_failure([("controller", &mut controller), ("plant", &mut plant)]) {
             failures.push(f);
             break;
         }

@@ -150,6 +150,12 @@ impl ChildProc {
             .unwrap_or_default()
     }
 
+    /// The line that reports it failed with `status` ([`failure_line`]
+    /// under its own name and its stderr tail).
+    pub(crate) fn failure(&self, status: ExitStatus) -> String {
+        failure_line(self.name, &describe(status), &self.stderr_tail())
+    }
+
     /// Waits (briefly) for the output readers to reach the end of the pipes.
     pub fn join_readers(&mut self) {
         for r in self.readers.drain(..) {
@@ -201,5 +207,48 @@ pub fn describe(status: ExitStatus) -> String {
         (Some(c), _) => format!("exit code {c}"),
         (None, Some(s)) => format!("killed by signal {s}"),
         _ => "unknown exit".to_string(),
+    }
+}
+
+/// How a failed child is reported, by `fnnpid run` and `fnnpid soak` alike:
+/// `NAME failed (HOW): ERROR` and the stderr tail; without an error line (a
+/// process killed by a signal says nothing) the tail alone, not its last
+/// line as if it were the reason. `HOW` is [`describe`]'s.
+pub(crate) fn failure_line(name: &str, how: &str, tail: &str) -> String {
+    let error = tail.lines().rev().find(|l| l.contains("error"));
+    match (error, tail.trim().is_empty()) {
+        (Some(e), _) => {
+            format!("{name} failed ({how}): {e}\n--- last lines of its stderr ---\n{tail}")
+        }
+        (None, true) => format!("{name} failed ({how}), with nothing on its stderr"),
+        (None, false) => {
+            format!("{name} failed ({how})\n--- last lines of its stderr ---\n{tail}")
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::failure_line;
+
+    #[test]
+    fn a_failure_quotes_its_error_line_and_never_an_unrelated_last_line() {
+        let tail = "plant: waiting for a controller\nplant: error: no controller within 30000 ms\n";
+        assert!(failure_line("plant", "exit code 1", tail).starts_with(
+            "plant failed (exit code 1): plant: error: no controller within 30000 ms\n"
+        ));
+        let killed = failure_line(
+            "plant",
+            "killed by signal 9",
+            "hwio: waiting for a controller\n",
+        );
+        assert!(
+            killed.starts_with("plant failed (killed by signal 9)\n---"),
+            "{killed}"
+        );
+        assert_eq!(
+            failure_line("plant", "killed by signal 9", ""),
+            "plant failed (killed by signal 9), with nothing on its stderr"
+        );
     }
 }

@@ -2,14 +2,13 @@
 //! start the plant and the controller, watch them, and stop and reap all
 //! three (see [`super`] for the order of events).
 
-use std::process::ExitStatus;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use indicatif::ProgressBar;
 
-use super::child::{describe, ChildProc, Line};
+use super::child::{ChildProc, Line};
 use super::placement::Placement;
 use super::plan::{Plan, RunArgs};
 use super::procs::{wait_until_ready, Children, LoggerStart, Spawner, StopTimes, LOGGER_READY};
@@ -98,7 +97,7 @@ pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) 
             kids.stop_all(at_once);
             return Ok(Outcome::Interrupted);
         }
-        LoggerStart::Exited(status) => return Ok(Outcome::Failed(failure(&kids.logger, status))),
+        LoggerStart::Exited(status) => return Ok(Outcome::Failed(kids.logger.failure(status))),
         LoggerStart::TimedOut => {
             kids.stop_all(at_once);
             return Ok(Outcome::Failed(format!(
@@ -158,7 +157,7 @@ pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) 
             if let Some(c) = kids.all().find(|c| c.name == name) {
                 if let Some(status) = c.poll() {
                     c.join_readers();
-                    break Outcome::Failed(failure(c, status));
+                    break Outcome::Failed(c.failure(status));
                 }
             }
         }
@@ -224,33 +223,12 @@ pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) 
         for c in kids.all() {
             if let Some(status) = c.poll() {
                 if !status.success() && !excused(c.name, plant_told) {
-                    return Ok(Outcome::Failed(failure(c, status)));
+                    return Ok(Outcome::Failed(c.failure(status)));
                 }
             }
         }
     }
     Ok(outcome)
-}
-
-fn failure(c: &ChildProc, status: ExitStatus) -> String {
-    let tail = c.stderr_tail();
-    failure_line(c.name, &describe(status), &tail)
-}
-
-/// `NAME failed (HOW): ERROR` and the stderr tail; without an error line
-/// (a process killed by a signal says nothing) the tail alone, not its last
-/// line as if it were the reason.
-fn failure_line(name: &str, how: &str, tail: &str) -> String {
-    let error = tail.lines().rev().find(|l| l.contains("error"));
-    match (error, tail.trim().is_empty()) {
-        (Some(e), _) => {
-            format!("{name} failed ({how}): {e}\n--- last lines of its stderr ---\n{tail}")
-        }
-        (None, true) => format!("{name} failed ({how}), with nothing on its stderr"),
-        (None, false) => {
-            format!("{name} failed ({how})\n--- last lines of its stderr ---\n{tail}")
-        }
-    }
 }
 
 /// A plant that was still running when the controller had completed and was
@@ -275,31 +253,5 @@ fn show(bar: Option<&ProgressBar>, l: &Line, verbose: bool) {
     match bar {
         Some(b) if !b.is_hidden() => b.println(text),
         _ => shared::errln!("{text}"),
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::failure_line;
-
-    #[test]
-    fn a_failure_quotes_its_error_line_and_never_an_unrelated_last_line() {
-        let tail = "plant: waiting for a controller\nplant: error: no controller within 30000 ms\n";
-        assert!(failure_line("plant", "exit code 1", tail).starts_with(
-            "plant failed (exit code 1): plant: error: no controller within 30000 ms\n"
-        ));
-        let killed = failure_line(
-            "plant",
-            "killed by signal 9",
-            "hwio: waiting for a controller\n",
-        );
-        assert!(
-            killed.starts_with("plant failed (killed by signal 9)\n---"),
-            "{killed}"
-        );
-        assert_eq!(
-            failure_line("plant", "killed by signal 9", ""),
-            "plant failed (killed by signal 9), with nothing on its stderr"
-        );
     }
 }
