@@ -383,6 +383,13 @@ pub fn run_prefixes(node: &Node<Ipc>) -> Result<Vec<String>, FeedError> {
 /// The prefixes of [`run_prefixes`] whose controller is there now (a
 /// `command` publisher). Opens each run's `command` service for a moment,
 /// without a port: the run does not notice.
+///
+/// Not the launcher's check of a `--prefix` (`tools::launch::cleanup::prefix_in_use`)
+/// run over every prefix: this answers "which runs can an observer watch
+/// now", so a run counts from its controller on, and a plant still waiting
+/// for one does not. That check answers "would a new run on this prefix
+/// meet another run's process": a publisher of `state`, `command` or
+/// `telemetry` counts, a waiting plant's too, on a prefix it is given.
 pub fn live_run_prefixes(node: &Node<Ipc>) -> Result<Vec<String>, FeedError> {
     let mut live = run_prefixes(node)?;
     live.retain(|p| {

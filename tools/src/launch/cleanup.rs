@@ -43,6 +43,14 @@ pub fn remove_dead_nodes() -> Result<Cleanup, String> {
 /// live process does. Only publishers count: a bridge or a monitor started
 /// before the run subscribes and waits for it (`--wait-observers`). Called
 /// after [`remove_dead_nodes`], so what a dead run left does not count.
+///
+/// Not [`shared::feed::live_run_prefixes`] asked of one prefix: that one
+/// answers "which runs can an observer watch now" (runs found by their
+/// `telemetry` service, live once their controller publishes `command`), so
+/// a plant still waiting for its controller is not live there. This answers
+/// "would a new run on `prefix` meet another run's process": any publisher
+/// of the three services counts, a waiting plant's too, and the answer
+/// names them for the refusal.
 pub fn prefix_in_use(prefix: &str) -> Result<Option<String>, String> {
     use shared::msg::{JointCommand, PlantState, Telemetry};
     use shared::services::{self, open_existing, peers};
@@ -72,4 +80,39 @@ pub fn prefix_in_use(prefix: &str) -> Result<Option<String>, String> {
             .map(|f| peers(&f).0),
     );
     Ok((!held.is_empty()).then(|| held.join("; ")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::prefix_in_use;
+    use shared::msg::{JointCommand, PlantState, Telemetry};
+    use shared::services;
+
+    /// A plant waiting for its controller holds its prefix for a new run,
+    /// but is no live run for an observer yet; once a controller publishes,
+    /// both rules see the run.
+    #[test]
+    fn a_waiting_plant_holds_its_prefix_but_is_not_yet_a_live_run() {
+        let prefix = format!("inuse-{}", std::process::id());
+        let node = services::node("inuse-test").expect("node");
+        assert_eq!(prefix_in_use(&prefix), Ok(None), "nobody there");
+        let state = services::open::<PlantState>(&node, &prefix, 16).expect("state");
+        let command = services::open::<JointCommand>(&node, &prefix, 16).expect("command");
+        let _telemetry = services::open::<Telemetry>(&node, &prefix, 16).expect("telemetry");
+        let _plant = services::publisher(&state, &prefix).expect("plant");
+        let live = || shared::feed::live_run_prefixes(&node).expect("list");
+        assert_eq!(
+            prefix_in_use(&prefix),
+            Ok(Some("state: 1 publisher(s)".to_string()))
+        );
+        assert!(!live().contains(&prefix), "no controller: not live");
+        let _controller = services::publisher(&command, &prefix).expect("controller");
+        assert_eq!(
+            prefix_in_use(&prefix),
+            Ok(Some(
+                "state: 1 publisher(s); command: 1 publisher(s)".to_string()
+            ))
+        );
+        assert!(live().contains(&prefix), "its controller is there");
+    }
 }
