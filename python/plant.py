@@ -172,6 +172,18 @@ def realtime_settings(rt):
     return degraded, latency
 
 
+def waited_for(wanted):
+    """Who the `wanted` state subscribers are, as shared::ports words it: the
+    plant knows their number (--wait-subscribers), not whether a logger is
+    among them."""
+    others = max(wanted - 1, 0)
+    if others == 0:
+        return "the controller"
+    return (f"the controller plus {others} other(s): the logger and the observers of fnnpid "
+            "run --wait-observers, or what the plant's --wait-subscribers counts beyond the "
+            "controller")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="plant.py", description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", required=True)
@@ -235,8 +247,8 @@ def main(argv=None):
         if c.now_ns() >= deadline and pubs >= 1:
             print(f"plant.py: error: the controller is on `{args.prefix}/command`, but "
                   f"`{args.prefix}/state` has {subs} of the {args.wait_subscribers} subscribers "
-                  "waited for (the controller, the logger and the observers of fnnpid run "
-                  "--wait-observers); start the observers, or wait for fewer",
+                  f"waited for: {waited_for(args.wait_subscribers)}; start the missing ones, "
+                  "or wait for fewer",
                   file=sys.stderr)
             return 1
         if c.now_ns() >= deadline:

@@ -64,14 +64,14 @@ pub enum PortError {
         subscribers: usize,
     },
     /// The controller is there, but `state` did not reach the subscribers
-    /// the plant was told to wait for (`--wait-subscribers`: the controller,
-    /// the logger and the observers of `fnnpid run --wait-observers`).
+    /// the plant was told to wait for (`--wait-subscribers`: the controller
+    /// and, under `fnnpid run`, the logger and the observers of
+    /// `--wait-observers`; a plant started by hand may wait for no logger).
     #[error(
         "the controller is on `{prefix}/command`, but `{prefix}/state` has {subscribers} of the \
-         {wanted} subscribers waited for after {timeout_ms} ms (runtime.startup_timeout_ms): \
-         the controller, the logger and {} observer(s) (fnnpid run --wait-observers, \
-         --wait-subscribers of the plant); start the observers, or wait for fewer",
-        wanted.saturating_sub(2)
+         {wanted} subscribers waited for after {timeout_ms} ms (runtime.startup_timeout_ms): {}; \
+         start the missing ones, or wait for fewer",
+        waited_for(*wanted)
     )]
     TooFewSubscribers {
         /// The run prefix.
@@ -83,6 +83,20 @@ pub enum PortError {
         /// `state` subscribers waited for.
         wanted: usize,
     },
+}
+
+/// Who the `wanted` subscribers of [`PortError::TooFewSubscribers`] are.
+/// The plant knows only their number (`--wait-subscribers`), not whether a
+/// logger is among them: `fnnpid run` counts the logger and its
+/// `--wait-observers`, a plant started by hand whatever it was given.
+fn waited_for(wanted: usize) -> String {
+    match wanted.saturating_sub(1) {
+        0 => "the controller".to_string(),
+        others => format!(
+            "the controller plus {others} other(s): the logger and the observers of fnnpid run \
+             --wait-observers, or what the plant's --wait-subscribers counts beyond the controller"
+        ),
+    }
 }
 
 /// How the start-up handshake ended, short of a timeout.

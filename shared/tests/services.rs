@@ -114,8 +114,8 @@ fn a_plant_that_times_out_says_whether_the_controller_or_an_observer_is_missing(
     let err = plant.wait_for_controller(1, 20, || true).unwrap_err();
     assert!(matches!(err, PortError::NoController { .. }), "{err}");
     assert!(err.to_string().contains("no controller on"), "{err}");
-    // The controller (one state subscriber), but three waited for: the
-    // controller, the logger and one observer; the observer never came.
+    // The controller (one state subscriber), but three waited for (under
+    // fnnpid run: the controller, the logger and one observer); two never came.
     let ctrl = ControllerPorts::open(&p, 16).unwrap();
     let err = plant.wait_for_controller(3, 20, || true).unwrap_err();
     let msg = err.to_string();
@@ -131,10 +131,37 @@ fn a_plant_that_times_out_says_whether_the_controller_or_an_observer_is_missing(
         "{msg}"
     );
     assert!(
-        msg.contains("has 1 of the 3 subscribers") && msg.contains("1 observer(s)"),
+        msg.contains("has 1 of the 3 subscribers")
+            && msg.contains("the controller plus 2 other(s): the logger and the observers"),
         "{msg}"
     );
     assert!(!msg.contains("no controller"), "{msg}");
+    // A plant started by hand with `--wait-subscribers 2` and no logger in
+    // the run: the message counts the one missing subscriber and claims no
+    // logger or observer count it cannot know.
+    let err = plant.wait_for_controller(2, 20, || true).unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        matches!(
+            err,
+            PortError::TooFewSubscribers {
+                subscribers: 1,
+                wanted: 2,
+                ..
+            }
+        ),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("has 1 of the 2 subscribers")
+            && msg.contains("the controller plus 1 other(s)")
+            && msg.contains("--wait-subscribers"),
+        "{msg}"
+    );
+    assert!(
+        !msg.contains("observer(s)") && !msg.contains("the controller, the logger"),
+        "no count of observers it does not know: {msg}"
+    );
     // Enough subscribers: the handshake is done.
     assert_eq!(
         plant.wait_for_controller(1, 20, || true).unwrap(),
