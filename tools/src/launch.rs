@@ -43,7 +43,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 
-pub use plan::{unique_prefix, RunArgs, RUN_FILES};
+pub use plan::{prepare_out, unique_prefix, RunArgs, RUN_FILES};
 pub use shared::Mode;
 use supervise::Outcome;
 

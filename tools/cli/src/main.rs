@@ -270,11 +270,14 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
     if let Some(w) = tools::results::envelope_warning(&scenario, kind) {
         shared::errln!("fnnpid sim: {w}");
     }
+    // The folder is prepared as `fnnpid run` prepares it (launch::prepare_out):
+    // new, empty or an earlier run folder, whose run files are removed (an
+    // earlier process run's telemetry.csv or timing.json would otherwise sit
+    // beside this sim's ticks and be reported with them); locked, so a
+    // second sim, or a run, on it is refused (exit 2) before anything is
+    // written. The lock is held to the end of the sim.
+    let (_, _lock) = tools::launch::prepare_out(&a.out).map_err(|e| InputError(e.0))?;
     let folder = RunFolder::create(&a.out)?;
-    // One writer per folder, as `fnnpid run` (launch::plan): a second sim,
-    // or a run, on the same folder would interleave their files. Held to
-    // the end of the sim; refused (exit 2) before anything is written.
-    let _lock = folder.lock()?;
     folder.write_scenario(&scenario)?;
     let mut writer = folder.ticks_writer()?;
     let mut ticks = Vec::with_capacity(usize::try_from(scenario.ticks()).unwrap_or(0));

@@ -542,6 +542,38 @@ fn sim_into_a_folder_another_run_is_writing_exits_2_and_writes_nothing() {
     assert!(dir.join(runfolder::SUMMARY_FILE).is_file());
 }
 
+#[test]
+fn sim_into_an_earlier_process_run_folder_leaves_none_of_its_files() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("run");
+    std::fs::create_dir_all(&dir).unwrap();
+    // What an earlier `fnnpid run` left, and the sim does not write.
+    for f in ["scenario.toml", "telemetry.csv", "timing.json", "log.json"] {
+        std::fs::write(dir.join(f), "earlier run\n").unwrap();
+    }
+    assert_ok(
+        &sim_into(&paper(), &dir, &[]),
+        "sim over an earlier run folder",
+    );
+    for f in ["telemetry.csv", "timing.json", "log.json"] {
+        assert!(
+            !dir.join(f).exists(),
+            "{f} of the earlier run is still there"
+        );
+    }
+    assert!(dir.join(runfolder::SUMMARY_FILE).is_file());
+    // A folder that is not a run folder is refused, as `fnnpid run` refuses it.
+    let other = tmp.path().join("notes");
+    std::fs::create_dir_all(&other).unwrap();
+    std::fs::write(other.join("todo.txt"), "keep me\n").unwrap();
+    let err = usage_error(
+        &sim_into(&paper(), &other, &[]),
+        "sim --out a folder of other files",
+    );
+    assert!(err.contains("is not empty and not a run folder"), "{err}");
+    assert!(other.join("todo.txt").is_file());
+}
+
 /// An HdrHistogram interval log as the controller writes it: one interval a
 /// second, tags `lateness` and `compute`, values in ns.
 fn write_timing_hlog(path: &Path) {

@@ -219,7 +219,7 @@ fn resolve_program(p: &Path) -> Result<PathBuf, String> {
 /// Creates the run folder, or checks that an existing one is empty or an
 /// earlier run folder (whose run files are then removed), and locks it: a
 /// folder another run is writing is refused before anything in it changes.
-fn prepare_out(out: &Path) -> Result<(PathBuf, runfolder::FolderLock), BadInput> {
+pub fn prepare_out(out: &Path) -> Result<(PathBuf, runfolder::FolderLock), BadInput> {
     let shown = out.display();
     if out.exists() && !out.is_dir() {
         return Err(BadInput(format!(
