@@ -117,19 +117,18 @@ fn a_plant_that_times_out_says_whether_the_controller_or_an_observer_is_missing(
     // The controller (one state subscriber), but three waited for (under
     // fnnpid run: the controller, the logger and one observer); two never came.
     let ctrl = ControllerPorts::open(&p, 16).unwrap();
-    let err = plant.wait_for_controller(3, 20, || true).unwrap_err();
-    let msg = err.to_string();
-    assert!(
-        matches!(
-            err,
-            PortError::TooFewSubscribers {
-                subscribers: 1,
-                wanted: 3,
-                ..
-            }
-        ),
-        "{msg}"
-    );
+    // The message of a timeout waiting for `n` subscribers, the controller
+    // the only one there.
+    let too_few = |n: usize| {
+        let err = plant.wait_for_controller(n, 20, || true).unwrap_err();
+        let msg = err.to_string();
+        assert!(
+            matches!(err, PortError::TooFewSubscribers { subscribers: 1, wanted, .. } if wanted == n),
+            "{msg}"
+        );
+        msg
+    };
+    let msg = too_few(3);
     assert!(
         msg.contains("has 1 of the 3 subscribers")
             && msg.contains("the controller plus 2 other(s): the logger and the observers"),
@@ -139,19 +138,7 @@ fn a_plant_that_times_out_says_whether_the_controller_or_an_observer_is_missing(
     // A plant started by hand with `--wait-subscribers 2` and no logger in
     // the run: the message counts the one missing subscriber and claims no
     // logger or observer count it cannot know.
-    let err = plant.wait_for_controller(2, 20, || true).unwrap_err();
-    let msg = err.to_string();
-    assert!(
-        matches!(
-            err,
-            PortError::TooFewSubscribers {
-                subscribers: 1,
-                wanted: 2,
-                ..
-            }
-        ),
-        "{msg}"
-    );
+    let msg = too_few(2);
     assert!(
         msg.contains("has 1 of the 2 subscribers")
             && msg.contains("the controller plus 1 other(s)")
