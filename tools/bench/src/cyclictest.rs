@@ -140,6 +140,14 @@ pub fn run(
 }
 
 impl Outcome {
+    /// Adds `o` to the runs merged so far in `into` (none yet: `o` is the first).
+    pub fn merge_into(into: &mut Option<Outcome>, o: Outcome) {
+        match into {
+            Some(a) => a.merge(&o),
+            None => *into = Some(o),
+        }
+    }
+
     /// Adds another run's wake-ups (an interleaved repetition of the same run).
     pub fn merge(&mut self, other: &Outcome) {
         let _ = self.hist.add(&other.hist);

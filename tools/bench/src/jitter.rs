@@ -61,13 +61,6 @@ fn round_order(r: u32) -> Vec<Cond> {
     v
 }
 
-fn merge_ct(into: &mut Option<cyclictest::Outcome>, o: cyclictest::Outcome) {
-    match into {
-        Some(a) => a.merge(&o),
-        None => *into = Some(o),
-    }
-}
-
 /// Runs stage 2.
 pub fn run(
     base: &Base<'_>,
@@ -102,7 +95,10 @@ pub fn run(
                         Cond::CyclictestLaptop => (&mut ct_laptop, true, "cyclictest-laptop.log"),
                         _ => (&mut ct, false, "cyclictest.log"),
                     };
-                    merge_ct(into, inputs.cyclictest(loops, laptop, &rd.join(log))?);
+                    cyclictest::Outcome::merge_into(
+                        into,
+                        inputs.cyclictest(loops, laptop, &rd.join(log))?,
+                    );
                     tick();
                     continue;
                 }
@@ -118,7 +114,7 @@ pub fn run(
                     };
                     match inputs.loaded(cpu, seconds, loops, &rd.join("loaded"), &mut tick) {
                         Ok((o, l)) => {
-                            merge_ct(&mut ct_loaded, o);
+                            cyclictest::Outcome::merge_into(&mut ct_loaded, o);
                             loaded_loop[0] += l[0];
                             loaded_loop[1] += l[1];
                         }

@@ -116,6 +116,12 @@ impl Base<'_> {
     }
 }
 
+/// How long a timing run of `seconds` may take before it is stopped (its
+/// start-up and a machine several times slower than planned included).
+pub fn run_timeout(seconds: f64) -> Duration {
+    Duration::from_secs_f64(seconds * 3.0 + 60.0)
+}
+
 /// What a loop run left behind.
 #[derive(Debug, Clone)]
 pub struct LoopRun {

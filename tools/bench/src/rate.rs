@@ -19,7 +19,6 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::time::Duration;
 
 use anyhow::Result;
 use serde::Serialize;
@@ -97,7 +96,7 @@ pub struct RateRow {
     /// p99 of each phase of the tick (`timing.phases.<phase>.p99`, ns), when
     /// the controller reports them.
     pub phases_p99_ns: BTreeMap<String, f64>,
-    /// Rounds the row pools (runs of the loop, and of cyclictest, at this rate).
+    /// The loop's runs the row pools: the rounds whose run completed.
     pub rounds: u32,
     /// Why a round's run failed, if one did (the row then counts as not
     /// clean; its figures are the other rounds').
@@ -142,11 +141,7 @@ pub struct RateSettings {
 fn row_from(hz: u64, side: &LoopSide, seconds: f64, spin_us: u64) -> RateRow {
     let ticks = side.ticks();
     let misses = side.misses();
-    let lateness = if side.runs.is_empty() {
-        None
-    } else {
-        side.lateness().ok().map(|(p, _)| p)
-    };
+    let lateness = side.lateness().ok().map(|(p, _)| p);
     let late = |f: fn(&Percentiles) -> f64| lateness.as_ref().map_or(f64::NAN, f);
     let mut cpu_pct: BTreeMap<String, f64> = BTreeMap::new();
     for run in &side.runs {
@@ -279,6 +274,13 @@ pub fn max_clean_hz(rows: &[RateRow]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The wake-up interval (µs) of `hz`, and the spin of the sweep's
+/// `spin_us` at it (at most a quarter period).
+fn interval_and_spin(hz: u64, spin_us: u64) -> (u64, u64) {
+    let interval_us = (1e6 / hz as f64).round().max(1.0) as u64;
+    (interval_us, spin_us.min(interval_us / 4))
+}
+
 /// One rate's runs over the rounds.
 #[derive(Default)]
 struct RateRuns {
@@ -321,8 +323,7 @@ pub fn run(
         for (i, ct_first) in round_order(s.rates.len(), r) {
             let hz = s.rates[i];
             let at = &mut runs[i];
-            let interval_us = (1e6 / hz as f64).round().max(1.0) as u64;
-            let spin_us = s.spin_us.min(interval_us / 4);
+            let (interval_us, spin_us) = interval_and_spin(hz, s.spin_us);
             let loops = ((seconds * 1e6) / interval_us as f64).round().max(1.0) as u64;
             let cyclictest = || -> Result<cyclictest::Outcome> {
                 super::procs::check_interrupt()?;
@@ -336,19 +337,14 @@ pub fn run(
                     &rd.join(format!("cyclictest-{hz}hz.log")),
                 )
             };
-            let merge = |into: &mut Option<cyclictest::Outcome>, ct: cyclictest::Outcome| match into
-            {
-                Some(all) => all.merge(&ct),
-                None => *into = Some(ct),
-            };
             if ct_first {
-                merge(&mut at.ct, cyclictest()?);
+                cyclictest::Outcome::merge_into(&mut at.ct, cyclictest()?);
             }
             super::procs::check_interrupt()?;
             let variant =
                 Variant::timing_run(1.0 / hz as f64, seconds, s.priority, s.cpu, spin_us, true);
             let scen = rd.join(format!("{hz}hz.toml"));
-            let timeout = Duration::from_secs_f64(seconds * 3.0 + 60.0);
+            let timeout = looprun::run_timeout(seconds);
             let result = base.write(&variant, &scen).and_then(|()| {
                 let run = looprun::RunSpec {
                     scenario: &scen,
@@ -368,7 +364,7 @@ pub fn run(
                 }
             }
             if !ct_first {
-                merge(&mut at.ct, cyclictest()?);
+                cyclictest::Outcome::merge_into(&mut at.ct, cyclictest()?);
             }
             tick();
         }
@@ -378,8 +374,7 @@ pub fn run(
         .iter()
         .zip(&runs)
         .map(|(&hz, at)| {
-            let interval_us = (1e6 / hz as f64).round().max(1.0) as u64;
-            let spin_us = s.spin_us.min(interval_us / 4);
+            let (_, spin_us) = interval_and_spin(hz, s.spin_us);
             let mut row = row_from(hz, &at.side, s.seconds, spin_us);
             row.error.clone_from(&at.error);
             if let Some(ct) = &at.ct {

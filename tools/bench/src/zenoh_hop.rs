@@ -127,7 +127,7 @@ fn realtime_run(
     let v = s.variant(seconds, s.cpu, 0, true);
     let scen = dir.join("scenario.toml");
     base.write(&v, &scen)?;
-    let timeout = Duration::from_secs_f64(seconds * 3.0 + 60.0);
+    let timeout = looprun::run_timeout(seconds);
     let args = base.controller_args();
     looprun::plant_and_controller(
         base.bins, &scen, "realtime", &args, dir, timeout, tick, prefix,

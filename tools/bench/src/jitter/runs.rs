@@ -8,7 +8,7 @@ use anyhow::Result;
 
 use super::JitterSettings;
 use crate::cyclictest;
-use crate::looprun::{self, Base, LoopRun};
+use crate::looprun::{self, run_timeout, Base, LoopRun};
 use crate::procs;
 
 /// What every run of stage 2 starts from.
@@ -124,8 +124,3 @@ impl Inputs<'_> {
 /// Extra seconds the loop of the loaded floor runs beyond cyclictest (its
 /// start-up before cyclictest starts, and a margin at the end).
 pub const LOADED_MARGIN_S: f64 = 2.0;
-
-/// How long a run of `seconds` may take before it is stopped.
-fn run_timeout(seconds: f64) -> Duration {
-    Duration::from_secs_f64(seconds * 3.0 + 60.0)
-}

@@ -52,6 +52,8 @@ impl LoopSide {
     /// from their `timing.hlog` (or, if a log is missing, the worst of the
     /// rounds per percentile, a conservative stand-in).
     pub(crate) fn lateness(&self) -> Result<(Percentiles, Vec<(f64, f64)>)> {
+        // No run: no lateness (an empty merge would read as all zeros).
+        anyhow::ensure!(!self.runs.is_empty(), "no run completed");
         let mut from_json = Vec::new();
         for run in &self.runs {
             let ticks = run.timing_f64("ticks").unwrap_or(0.0) as u64;
