@@ -61,17 +61,23 @@ pub fn cpu_set(cpus: &[usize]) -> libc::cpu_set_t {
     }
 }
 
+/// Sets the calling thread's affinity to `set`. Async-signal-safe (one
+/// system call, no allocation), so a `pre_exec` between fork and exec may
+/// call it to start a child on `set`.
+pub fn apply(set: &libc::cpu_set_t) -> std::io::Result<()> {
+    // SAFETY: `set` is a valid cpu_set_t; pid 0 is this thread.
+    if unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), set) } != 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    Ok(())
+}
+
 /// Pins the calling thread to `cpus`; the error names the CPUs and the cause.
 pub fn pin_to(cpus: &[usize]) -> Result<(), String> {
     if let Some(c) = cpus.iter().find(|&&c| c >= libc::CPU_SETSIZE as usize) {
         return Err(format!("CPU {c} is beyond CPU_SETSIZE"));
     }
-    let set = cpu_set(cpus);
-    // SAFETY: `set` is a valid cpu_set_t; pid 0 is this thread.
-    if unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) } != 0 {
-        return Err(std::io::Error::last_os_error().to_string());
-    }
-    Ok(())
+    apply(&cpu_set(cpus)).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]

@@ -189,15 +189,10 @@ impl Guard {
         cmd.process_group(0).stdin(Stdio::null());
         if let Some(cpus) = CHILD_CPUS.get() {
             let set = shared::affinity::cpu_set(cpus);
-            // SAFETY: only sched_setaffinity, async-signal-safe, between fork and exec.
+            // SAFETY: affinity::apply is async-signal-safe (one system
+            // call), as a pre_exec between fork and exec must be.
             unsafe {
-                cmd.pre_exec(move || {
-                    if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0
-                    {
-                        return Err(std::io::Error::last_os_error());
-                    }
-                    Ok(())
-                });
+                cmd.pre_exec(move || shared::affinity::apply(&set));
             }
         }
         if let Some(log) = log {
@@ -468,13 +463,14 @@ mod tests {
         g.smaps_read = Some(t0 + SMAPS_FIRST);
         assert!(!g.smaps_due(t0 + SMAPS_FIRST + SMAPS_EVERY / 2));
         assert!(g.smaps_due(t0 + SMAPS_FIRST + SMAPS_EVERY));
-        // A sample before the first read is due reads the rest, not smaps.
+        // A sample before the first read is due reads the rest, not smaps
+        // (a start an hour ahead: never due, however slow this machine is).
         g.smaps_read = None;
-        g.spawned = Instant::now();
+        g.spawned = Instant::now() + Duration::from_secs(3600);
         g.sample();
         assert!(g.smaps_read.is_none());
         assert!(g.usage()["sleep"].vm_hwm_kb > 0);
-        std::thread::sleep(SMAPS_FIRST);
+        g.spawned = Instant::now() - SMAPS_FIRST;
         g.sample();
         assert!(g.smaps_read.is_some());
     }
@@ -487,7 +483,10 @@ mod tests {
             let last = *usable.last().expect("some CPU is usable");
             assert_eq!(keep_off(last, &[last]), Ok(None), "one CPU: nothing moves");
             assert_eq!(keep_off(usize::MAX, &usable), Ok(None), "not a usable CPU");
-            if usable.len() < 2 {
+            if !test_support::prerequisite(
+                usable.len() >= 2,
+                "two usable CPUs, to move the bench off one",
+            ) {
                 return;
             }
             let off = keep_off(last, &usable).unwrap().unwrap();
@@ -499,25 +498,11 @@ mod tests {
                 usable,
                 "what the children get, not the bench's own"
             );
-            let dir = tempfile::tempdir().unwrap();
-            let log = dir.path().join("status");
-            let mut cmd = Command::new("grep");
-            cmd.args(["Cpus_allowed_list", "/proc/self/status"]);
-            let mut g = Guard::spawn("grep", &mut cmd, Some(&log)).unwrap();
-            g.wait_ok(Duration::from_secs(30), || {}).unwrap();
-            let line = std::fs::read_to_string(&log).unwrap();
-            // The kernel's list: "0-1" or "0,2-3".
-            let allowed: Vec<usize> = line
-                .split_whitespace()
-                .last()
-                .unwrap_or("")
-                .split(',')
-                .flat_map(|r| {
-                    let (a, b) = r.split_once('-').unwrap_or((r, r));
-                    a.parse::<usize>().unwrap()..=b.parse::<usize>().unwrap()
-                })
-                .collect();
-            assert_eq!(allowed, usable, "{line}");
+            let mut cmd = Command::new("sleep");
+            cmd.arg("30");
+            let g = Guard::spawn("sleep", &mut cmd, None).unwrap();
+            assert_eq!(test_support::cpus_allowed(g.pid()), Some(usable.clone()));
+            drop(g);
             drop(off);
             assert_eq!(
                 shared::affinity::usable_cpus(),

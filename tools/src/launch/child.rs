@@ -58,14 +58,11 @@ impl ChildProc {
             .stderr(Stdio::piped())
             .process_group(pgid);
         // SAFETY: only async-signal-safe calls (prctl, getppid, _exit,
-        // sched_setaffinity) between fork and exec.
+        // sched_setaffinity through affinity::apply) between fork and exec.
         unsafe {
             cmd.pre_exec(move || {
                 if let Some(set) = &set {
-                    if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), set) != 0
-                    {
-                        return Err(std::io::Error::last_os_error());
-                    }
+                    shared::affinity::apply(set)?;
                 }
                 if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM as libc::c_ulong) != 0 {
                     return Err(std::io::Error::last_os_error());
