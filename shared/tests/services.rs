@@ -136,13 +136,16 @@ fn a_plant_that_times_out_says_whether_the_controller_or_an_observer_is_missing(
     );
     assert!(!msg.contains("no controller"), "{msg}");
     // A plant started by hand with `--wait-subscribers 2` and no logger in
-    // the run: the message counts the one missing subscriber and claims no
-    // logger or observer count it cannot know.
+    // the run: the message counts the one missing subscriber and names what
+    // it may be (a logger, an observer, whatever the flag counted) without
+    // claiming a count of either it cannot know.
     let msg = too_few(2);
     assert!(
         msg.contains("has 1 of the 2 subscribers")
-            && msg.contains("the controller plus 1 other(s)")
-            && msg.contains("--wait-subscribers"),
+            && msg.contains(
+                "the controller plus 1 other(s): the logger and the observers of fnnpid run \
+                 --wait-observers, or what the plant's --wait-subscribers counts beyond the controller"
+            ),
         "{msg}"
     );
     assert!(

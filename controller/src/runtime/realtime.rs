@@ -28,9 +28,7 @@ impl Loop {
         );
         let outcome = self.realtime_from(&start, first);
         if start.tick > 0 {
-            let own = start
-                .schedule
-                .release(first.tick.min(self.cfg.ticks.saturating_sub(1)));
+            let own = start.own_release_ns;
             let skipped = start.tick - 1;
             if now > own {
                 shared::errln!(
@@ -109,6 +107,9 @@ struct Start {
     schedule: Schedule,
     /// The first tick to release: releases before it are skipped.
     tick: u64,
+    /// The release of the first state's own tick (clamped to the last tick),
+    /// the anchor of the grid: the start-up note measures against it.
+    own_release_ns: u64,
 }
 
 impl Start {
@@ -132,7 +133,11 @@ impl Start {
         } else {
             first_tick
         };
-        Self { schedule, tick }
+        Self {
+            schedule,
+            tick,
+            own_release_ns: first_release_ns,
+        }
     }
 }
 
@@ -156,6 +161,7 @@ mod tests {
         let s = Start::of(&state(0, 1_000_000), 1_010_000, P, OFFSET, 100);
         assert_eq!(s.tick, 0);
         assert_eq!(s.schedule.release(0), 1_025_000);
+        assert_eq!(s.own_release_ns, s.schedule.release(0));
         assert_eq!(s.schedule.release(3), 1_325_000);
     }
 

@@ -283,15 +283,17 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
     let mut ticks = Vec::with_capacity(usize::try_from(scenario.ticks()).unwrap_or(0));
     let mut write_error = None;
     let start = Instant::now();
-    let mut outcome = "completed".to_string();
-    match &faults {
-        None => tools::sim::run(&scenario, kind, |r| {
-            ticks.push(*r);
-            if write_error.is_none() {
-                write_error = writer.push(r).err();
-            }
-        })
-        .context("the simulation stopped")?,
+    let outcome = match &faults {
+        None => {
+            tools::sim::run(&scenario, kind, |r| {
+                ticks.push(*r);
+                if write_error.is_none() {
+                    write_error = writer.push(r).err();
+                }
+            })
+            .context("the simulation stopped")?;
+            "completed".to_string()
+        }
         Some(f) => {
             let (records, counts) = tools::sim::run_with_faults(&scenario, kind, f)
                 .context("the simulation stopped")?;
@@ -302,9 +304,9 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
             }
             ticks = records;
             shared::errln!("fnnpid sim: faults injected: {counts}");
-            outcome = counts.outcome();
+            counts.outcome()
         }
-    }
+    };
     let elapsed = start.elapsed().as_secs_f64();
     if let Some(e) = write_error {
         return Err(e.into());
