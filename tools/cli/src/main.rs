@@ -13,7 +13,7 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use runfolder::metrics::Metrics;
-use runfolder::{RunFolder, RunFolderError, Summary};
+use runfolder::{RunFolderError, Summary};
 use shared::scenario::ControllerKind;
 use shared::{Scenario, ScenarioError};
 use tools::report::table::{fmt_num, fmt_value, Table, METRICS};
@@ -276,8 +276,7 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
     // beside this sim's ticks and be reported with them); locked, so a
     // second sim, or a run, on it is refused (exit 2) before anything is
     // written. The lock is held to the end of the sim.
-    let (_, _lock) = tools::launch::prepare_out(&a.out).map_err(|e| InputError(e.0))?;
-    let folder = RunFolder::create(&a.out)?;
+    let (_, folder, _lock) = tools::launch::prepare_out(&a.out).map_err(|e| InputError(e.0))?;
     folder.write_scenario(&scenario)?;
     let mut writer = folder.ticks_writer()?;
     let mut ticks = Vec::with_capacity(usize::try_from(scenario.ticks()).unwrap_or(0));

@@ -162,9 +162,9 @@ pub fn plan(args: &RunArgs) -> Result<Plan, BadInput> {
         &["logger", "plant_sim", "controller"]
     };
     let bin_dir = super::procs::bin_dir(needed).map_err(BadInput)?;
-    let (out, lock) = prepare_out(&args.out)?;
-    RunFolder::create(&out)
-        .and_then(|f| f.write_scenario(&scenario))
+    let (out, folder, lock) = prepare_out(&args.out)?;
+    folder
+        .write_scenario(&scenario)
         .map_err(|e| BadInput(e.to_string()))?;
     let scenario_file = out.join(runfolder::SCENARIO_FILE);
     let plant = match external {
@@ -219,7 +219,8 @@ fn resolve_program(p: &Path) -> Result<PathBuf, String> {
 /// Creates the run folder, or checks that an existing one is empty or an
 /// earlier run folder (whose run files are then removed), and locks it: a
 /// folder another run is writing is refused before anything in it changes.
-pub fn prepare_out(out: &Path) -> Result<(PathBuf, runfolder::FolderLock), BadInput> {
+/// Returns its canonical path, the folder to write and the lock to hold.
+pub fn prepare_out(out: &Path) -> Result<(PathBuf, RunFolder, runfolder::FolderLock), BadInput> {
     let shown = out.display();
     if out.exists() && !out.is_dir() {
         return Err(BadInput(format!(
@@ -248,7 +249,7 @@ pub fn prepare_out(out: &Path) -> Result<(PathBuf, runfolder::FolderLock), BadIn
     }
     let out =
         std::fs::canonicalize(out).map_err(|e| BadInput(format!("run folder `{shown}`: {e}")))?;
-    Ok((out, lock))
+    Ok((out, folder, lock))
 }
 
 /// `fnnpid-<pid>-<random>`: no two runs on a machine share it.
