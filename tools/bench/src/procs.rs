@@ -117,9 +117,9 @@ pub struct Guard {
 
 /// `smaps_rollup` (for `Pss_Shmem`) walks the page tables of the process it
 /// reports on, a walk over every iceoryx2 segment the loop maps. Read every
-/// 20 ms it raised the 10 kHz loop's lateness p99 from 8–15 µs to 19–26 µs
-/// and its p99.9 from 14–46 to 39–61 µs; read once a second the loop is as
-/// without it (docs/BENCHMARKS.md, "The bench's own sampling"). So it is read
+/// 20 ms it raised the 10 kHz loop's lateness p99 from 11–19 µs to 24–36 µs;
+/// read once a second from another CPU, 12–23 µs (docs/BENCHMARKS.md, "The
+/// bench's own sampling", `tools/scripts/ab.py` with `proc_sampler.py`). So it is read
 /// [`SMAPS_FIRST`] after the start (the loops have mapped their segments by
 /// then) and every [`SMAPS_EVERY`] after that; `stat` and `status`, which
 /// walk nothing, are read at every sample.
