@@ -4,7 +4,8 @@ No I/O, no clock (the caller passes the time), no iceoryx2: the case table
 ``shared/cases/safety.toml`` checks it (``python/test_safety_cases.py``).
 
 Per cycle: ``published(tick, stamp)`` for each state published, ``offer(...)``
-for each command received, then ``torque(cycle, dq)``.
+for each command received, then ``torque(cycle, dq, f_n)``, which says whose
+command's torque it returns (what the next state reports as ``applied_age``).
 
 * A command is refused when a torque is not finite, its tick is older than
   the last accepted one or beyond the newest state published, its stamp is
@@ -15,6 +16,9 @@ for each command received, then ``torque(cycle, dq)``.
 * More than ``timeout`` cycles after the last accepted command (the start
   counts as cycle 0), or once ``SAFE_STOP`` was accepted (it stays), the
   torque is the safe one, ``-safe_damping * dq``. ``FINAL`` ends the run.
+* The device force limit (``safety.device_force_limit_n``, 0: off): from the
+  first cycle whose measured normal force is above it (or not a number), the
+  torque is the safe one for the rest of the run (``force_trip`` says when).
 """
 
 import math
@@ -26,12 +30,19 @@ STAMP_RING = 64
 #: Bits of ``JointCommand.flags`` the guard reads.
 SAFE_STOP = 1 << 0
 FINAL = 1 << 3
+#: ``safety.device_force_limit_n`` default (``shared::scenario::SafetySpec``).
+DEVICE_FORCE_LIMIT_N = 150.0
+
+
+def _num(x):
+    """A limit as Rust's ``{}`` prints an f64: ``150``, ``150.5``."""
+    return str(int(x)) if float(x).is_integer() else repr(float(x))
 
 
 class CommandGuard:
     """The plant side of the safety rule; see the module documentation."""
 
-    def __init__(self, timeout, torque_limit, safe_damping):
+    def __init__(self, timeout, torque_limit, safe_damping, force_limit=0.0):
         self.stamps = [(None, 0)] * STAMP_RING
         self.last_applied = None
         self.tau = (0.0, 0.0)
@@ -39,12 +50,22 @@ class CommandGuard:
         self.timeout = timeout
         self.limit = torque_limit
         self.damping = safe_damping
+        self.force_limit = force_limit
+        #: (tick, f_n, limit) of the first cycle past the force limit, or None.
+        self.force_trip = None
         self.safe_stop = False
         self.final = False
 
     @classmethod
-    def for_scenario(cls, rt, torque_limit):
-        return cls(rt.get("command_timeout_ticks", 20), torque_limit, rt.get("safe_damping", 2.0))
+    def for_scenario(cls, sc):
+        """The guard of a scenario (the parsed TOML): ``runtime.command_timeout_ticks``,
+        ``controller.torque_limit``, ``runtime.safe_damping``, ``safety.device_force_limit_n``
+        (the Rust defaults where the file has none)."""
+        rt = sc.get("runtime", {})
+        return cls(rt.get("command_timeout_ticks", 20),
+                   sc.get("controller", {}).get("torque_limit", 20.0),
+                   rt.get("safe_damping", 2.0),
+                   sc.get("safety", {}).get("device_force_limit_n", DEVICE_FORCE_LIMIT_N))
 
     def published(self, tick, stamp):
         self.stamps[tick % STAMP_RING] = (tick, stamp)
@@ -81,11 +102,24 @@ class CommandGuard:
             return why, 0
         return None, self.accept(tick, tau, flags, cycle)
 
-    def torque(self, cycle, dq):
-        """(tau, safe) for ``cycle`` from joint velocities ``dq``."""
-        if self.safe_stop or cycle - self.last_fresh > self.timeout:
-            return self.safe_torque(dq), True
-        return self.tau, False
+    def torque(self, cycle, dq, f_n=0.0):
+        """(tau, safe, command_tick) for ``cycle`` from the joint velocities
+        ``dq`` and the measured normal force ``f_n`` of the state it starts
+        from; ``command_tick`` is the tick of the command whose torque it is,
+        None for the safe torque and before the first command."""
+        # A force that is not a number is not within the limit either.
+        beyond = f_n > self.force_limit or math.isnan(f_n)
+        if self.force_limit > 0.0 and self.force_trip is None and beyond:
+            self.force_trip = (cycle, f_n, self.force_limit)
+        if self.safe_stop or self.force_trip is not None or cycle - self.last_fresh > self.timeout:
+            return self.safe_torque(dq), True, None
+        return self.tau, False, self.last_applied
+
+    def describe_trip(self):
+        """The force trip as the Rust guard words it (``ForceTrip``'s Display)."""
+        tick, f_n, limit = self.force_trip
+        return (f"device force limit: f_n {f_n:.1f} N > {_num(limit)} N at tick {tick}, "
+                "safe torque from here on")
 
     def safe_torque(self, dq):
         return (-dq[0] * self.damping, -dq[1] * self.damping)

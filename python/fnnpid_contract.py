@@ -2,7 +2,7 @@
 package from PyPI (its version must equal the Rust crate's: 0.10.0).
 
 * ctypes mirrors of the messages of ``shared/src/msg.rs``: same fields, same
-  order, same sizes and alignment (``sizeof`` 128 / 48 / 192, alignment 8),
+  order, same sizes and alignment (``sizeof`` 128 / 48 / 200, alignment 8),
   and a ``type_name()`` class method returning the Rust ``#[type_name]``, so
   iceoryx2 accepts a Python and a Rust peer on the same service;
 * service names under the run prefix and the settings of
@@ -24,7 +24,13 @@ import time
 import iceoryx2 as iox
 
 #: Version of the contract; part of every type name and a service attribute.
-CONTRACT_VERSION = 1
+CONTRACT_VERSION = 2
+#: What contract v2 changed from v1 (``shared::msg::CHANGES_SINCE_V1``).
+CHANGES_SINCE_V1 = (
+    "a state reports the command the device applied over the period that produced it "
+    "(`PlantState.reserved` became `applied_age`, valid with state flag APPLIED_REPORTED = 1 << 2); "
+    "`Telemetry` grew from 192 to 200 bytes (`delay_measured`, `delay_used`, telemetry flag "
+    "DELAY_DECLARED = 1 << 9)")
 #: Attribute key carrying the contract version on every service.
 VERSION_ATTRIBUTE = "fnnpid.contract_version"
 #: Receive buffer of a loop's own subscription (it reads the newest sample).
@@ -83,6 +89,8 @@ class StateFlags:
 
     FORCE_CLIPPED = 1 << 0
     SAFE_MODE = 1 << 1
+    #: ``applied_age`` is set: the command applied over the period that produced the state.
+    APPLIED_REPORTED = 1 << 2
 
 
 class CommandFlags:
@@ -106,6 +114,8 @@ class TelemetryFlags:
     SAFE = 1 << 6
     FINAL = 1 << 7
     SKIPPED = 1 << 8
+    #: ``delay_used`` is the declared delay (the device reported none).
+    DELAY_DECLARED = 1 << 9
 
 
 class _Message(ctypes.Structure):
@@ -132,7 +142,9 @@ class PlantState(_Message):
         ("f_n", ctypes.c_double),
         ("penetration", ctypes.c_double),
         ("flags", ctypes.c_uint32),
-        ("reserved", ctypes.c_uint32),
+        # tick minus the tick of the command applied over the period that
+        # produced this state; with StateFlags.APPLIED_REPORTED only, else 0.
+        ("applied_age", ctypes.c_uint32),
     ]
 
 
@@ -150,7 +162,7 @@ class JointCommand(_Message):
 
 
 class Telemetry(_Message):
-    """Per-tick controller telemetry; 192 bytes."""
+    """Per-tick controller telemetry; 200 bytes."""
 
     _fields_ = [
         ("tick", ctypes.c_uint64),
@@ -171,6 +183,8 @@ class Telemetry(_Message):
         ("rejected", ctypes.c_uint64),
         ("consecutive_misses", ctypes.c_uint32),
         ("flags", ctypes.c_uint32),
+        ("delay_measured", ctypes.c_uint32),
+        ("delay_used", ctypes.c_uint32),
     ]
 
 
@@ -350,24 +364,58 @@ def create_node(name: str):
     )
 
 
+class ContractError(Exception):
+    """A service of the run exists with another contract version or layout."""
+
+
+def _describe_existing(name: str) -> str:
+    """What the existing service ``name`` was created with (payload type name,
+    contract version attribute), as far as the binding shows it: its details
+    are only printable, so they are read from that text."""
+    import re
+
+    try:
+        d = str(iox.Service.details(iox.ServiceName.new(name), iox2_config(),
+                                     iox.MessagingPattern.PublishSubscribe, iox.ServiceType.Ipc))
+    except Exception as e:  # the binding raises its own error types
+        return f"(cannot read: {e})"
+    payload = re.search(r'payload: TypeDetail \{.*?type_name: [^{]*\{[^}]*data: "([^"]*)"', d, re.S)
+    version = re.search(re.escape(VERSION_ATTRIBUTE) + r'".*?value: StaticString<\d+> \{[^}]*data: "([^"]*)"',
+                        d, re.S)
+    return (f"`{payload.group(1) if payload else '?'}`, contract version attribute "
+            f"{version.group(1) if version else 'none'}")
+
+
 def open_service(node, prefix: str, suffix: str, logger_buffer: int = DEFAULT_LOGGER_BUFFER):
-    """Opens (or creates) ``<prefix>/<suffix>`` with the settings every peer uses."""
+    """Opens (or creates) ``<prefix>/<suffix>`` with the settings every peer uses.
+    A service made by a peer of another contract version or layout raises
+    :class:`ContractError` naming this side's type name and version and what to do."""
     validate_prefix(prefix)
     payload, history = SERVICES[suffix]
     verifier = iox.AttributeVerifier.new().require(
         iox.AttributeKey.new(VERSION_ATTRIBUTE), iox.AttributeValue.new(str(CONTRACT_VERSION))
     )
-    return (
-        node.service_builder(iox.ServiceName.new(service_name(prefix, suffix)))
-        .publish_subscribe(payload)
-        .max_publishers(1)
-        .max_subscribers(4)
-        .max_nodes(8)
-        .history_size(history)
-        .subscriber_max_buffer_size(max(logger_buffer, LOOP_BUFFER))
-        .enable_safe_overflow(True)
-        .open_or_create_with_attributes(verifier)
-    )
+    try:
+        return (
+            node.service_builder(iox.ServiceName.new(service_name(prefix, suffix)))
+            .publish_subscribe(payload)
+            .max_publishers(1)
+            .max_subscribers(4)
+            .max_nodes(8)
+            .history_size(history)
+            .subscriber_max_buffer_size(max(logger_buffer, LOOP_BUFFER))
+            .enable_safe_overflow(True)
+            .open_or_create_with_attributes(verifier)
+        )
+    except Exception as e:  # the binding raises its own error types
+        if "Incompatible" not in repr(e) and "Incompatible" not in str(e):
+            raise
+        name = service_name(prefix, suffix)
+        raise ContractError(
+            f"service `{name}` exists with another payload type: a peer of another contract version "
+            f"or layout (this peer: `{payload.type_name()}`, contract v{CONTRACT_VERSION}; the service "
+            f"has: {_describe_existing(name)}); every process of a run must speak one contract "
+            f"version: update the older peer (v2: {CHANGES_SINCE_V1}), docs/CONTRACT.md") from e
 
 
 def peers(service):

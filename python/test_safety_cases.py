@@ -31,7 +31,8 @@ def main(argv):
         table = tomllib.load(f)
     steps = 0
     for case in table["guard"]:
-        g = cg.CommandGuard(case["timeout"], case["torque_limit"], case["safe_damping"])
+        g = cg.CommandGuard(case["timeout"], case["torque_limit"], case["safe_damping"],
+                            case.get("force_limit", 0.0))
         for i, s in enumerate(case["steps"]):
             at = f"case `{case['name']}`, step {i + 1}"
             op = s["op"]
@@ -52,16 +53,33 @@ def main(argv):
                     print(f"{at}: {clamped} clamped, table says {s['clamped']}")
                     return 1
             elif op == "torque":
-                tau, safe = g.torque(s["cycle"], tuple(s["dq"]))
-                if [bits(x) for x in tau] != [bits(x) for x in s["tau"]] or safe != s["safe"]:
-                    print(f"{at}: torque {tau} safe {safe}, table says {s['tau']} safe {s['safe']}")
+                tau, safe, tick = g.torque(s["cycle"], tuple(s["dq"]), s.get("f_n", 0.0))
+                want = None if s["command_tick"] < 0 else s["command_tick"]
+                if ([bits(x) for x in tau] != [bits(x) for x in s["tau"]] or safe != s["safe"]
+                        or tick != want):
+                    print(f"{at}: torque {tau} safe {safe} command {tick}, table says "
+                          f"{s['tau']} safe {s['safe']} command {want}")
+                    return 1
+            elif op == "trip":
+                want = (s["tick"], bits(s["f_n"]), case.get("force_limit", 0.0))
+                got = g.force_trip and (g.force_trip[0], bits(g.force_trip[1]), g.force_trip[2])
+                if got != want:
+                    print(f"{at}: force trip {g.force_trip}, table says {want}")
+                    return 1
+            elif op == "no-trip":
+                if g.force_trip is not None:
+                    print(f"{at}: force trip {g.force_trip}, table says none")
                     return 1
             else:
                 print(f"{at}: unknown op `{op}`")
                 return 1
             steps += 1
+    trip = cg.CommandGuard(20, 20.0, 2.0, 150.0)
+    trip.torque(1234, (0.0, 0.0), 163.25)
     print(f"constants: FUTURE_TOLERANCE_NS={cg.FUTURE_TOLERANCE_NS} STAMP_RING={cg.STAMP_RING} "
-          f"SAFE_STOP={cg.SAFE_STOP} FINAL={cg.FINAL}")
+          f"SAFE_STOP={cg.SAFE_STOP} FINAL={cg.FINAL} "
+          f"DEVICE_FORCE_LIMIT_N={cg._num(cg.DEVICE_FORCE_LIMIT_N)}")
+    print(f"trip: {trip.describe_trip()}")
     print(f"safety cases: {len(table['guard'])} guard cases, {steps} steps, all passed")
     return 0
 

@@ -15,6 +15,7 @@ use std::path::Path;
 
 use hdrhistogram::Histogram;
 use serde::Serialize;
+use shared::delay::DelayLog;
 
 pub use crate::hlog::IntervalLog;
 
@@ -243,6 +244,8 @@ pub struct Stats {
     /// The ports' connection updates, ns (see [`Phases::connect`]; empty in
     /// lockstep).
     pub connect: Histogram<u64>,
+    /// The loop delay the law measured, per step (`timing.json` `delay`).
+    pub delay: DelayLog,
 }
 
 impl Stats {
@@ -263,7 +266,15 @@ impl Stats {
             drain: ns_histogram(),
             send: ns_histogram(),
             connect: ns_histogram(),
+            delay: DelayLog::new(1),
         }
+    }
+
+    /// The same, for a run whose declared loop delay is `periods`
+    /// (`controller.delay.declared_periods`).
+    pub fn with_declared_delay(mut self, periods: u32) -> Self {
+        self.delay = DelayLog::new(periods);
+        self
     }
 
     /// Counts `n` missed release slots (skipped or late).

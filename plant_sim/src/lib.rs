@@ -55,12 +55,33 @@ pub struct PlantSample {
     pub penetration: f64,
     /// The sensor reading was clipped to its range.
     pub force_clipped: bool,
+    /// The tick of the command applied over the period that produced this
+    /// sample (`None`: no command: tick 0, the zero torque of a command
+    /// delay's first periods, or the device's safe torque).
+    pub applied_tick: Option<u64>,
 }
 
 impl PlantSample {
+    /// The age of the command applied over the period that produced this
+    /// sample (`tick` minus its tick, periods): the state's `applied_age`.
+    pub fn applied_age(&self) -> Option<u32> {
+        self.applied_tick
+            .map(|a| u32::try_from(self.tick.saturating_sub(a)).unwrap_or(u32::MAX))
+    }
+
     /// The contract's state message of this sample, stamped `stamp_ns`, with
-    /// `flags` and `FORCE_CLIPPED` when the reading was clipped.
+    /// `flags`, `FORCE_CLIPPED` when the reading was clipped and
+    /// `APPLIED_REPORTED` with `applied_age` when a command was applied.
     pub fn to_state(&self, stamp_ns: u64, flags: u32) -> PlantState {
+        let clipped = if self.force_clipped {
+            state_flags::FORCE_CLIPPED
+        } else {
+            0
+        };
+        let (reported, applied_age) = match self.applied_age() {
+            Some(age) => (state_flags::APPLIED_REPORTED, age),
+            None => (0, 0),
+        };
         PlantState {
             tick: self.tick,
             stamp_ns,
@@ -72,12 +93,8 @@ impl PlantSample {
             force: [self.force.x, self.force.y],
             f_n: self.f_n,
             penetration: self.penetration,
-            flags: if self.force_clipped {
-                flags | state_flags::FORCE_CLIPPED
-            } else {
-                flags
-            },
-            reserved: 0,
+            flags: flags | clipped | reported,
+            applied_age,
         }
     }
 }
@@ -93,9 +110,10 @@ pub struct Plant {
     substeps: u32,
     dt: f64,
     sample: PlantSample,
-    /// Commands waiting to be applied (`device.command_delay_periods`), oldest
-    /// at `delay_head`; a fixed ring, so `step` allocates nothing.
-    delayed: [Vector2<f64>; MAX_COMMAND_DELAY as usize],
+    /// Commands waiting to be applied (`device.command_delay_periods`), each
+    /// with the tick of the command it is, oldest at `delay_head`; a fixed
+    /// ring, so `step` allocates nothing.
+    delayed: [(Vector2<f64>, Option<u64>); MAX_COMMAND_DELAY as usize],
     delay: usize,
     delay_head: usize,
 }
@@ -133,8 +151,9 @@ impl Plant {
                 f_n: 0.0,
                 penetration: 0.0,
                 force_clipped: false,
+                applied_tick: None,
             },
-            delayed: [Vector2::zeros(); MAX_COMMAND_DELAY as usize],
+            delayed: [(Vector2::zeros(), None); MAX_COMMAND_DELAY as usize],
             delay: (scenario.device.command_delay_periods as usize).min(MAX_COMMAND_DELAY as usize),
             delay_head: 0,
         };
@@ -147,17 +166,27 @@ impl Plant {
         self.sample
     }
 
-    /// Integrates one control period with joint torques `tau` held constant,
-    /// then takes the next measurement. Allocates nothing. With
-    /// `device.command_delay_periods = d > 0` the torque held is the one
-    /// passed `d` steps earlier (zero for the first `d` steps) and `tau`
-    /// waits its turn.
+    /// [`step_command`](Self::step_command) with `tau` the command answering
+    /// the current tick (what a controller computes from this sample).
     pub fn step(&mut self, tau: Vector2<f64>) {
-        let tau = if self.delay == 0 {
-            tau
+        self.step_command(tau, Some(self.tick));
+    }
+
+    /// Integrates one control period with joint torques `tau` held constant,
+    /// then takes the next measurement. `command` is the tick of the command
+    /// `tau` is (`None`: no command, the device's own safe torque); the next
+    /// sample reports the command applied over the period
+    /// ([`PlantSample::applied_tick`]). Allocates nothing. With
+    /// `device.command_delay_periods = d > 0` the torque held is the one
+    /// passed `d` steps earlier (zero, and no command, for the first `d`
+    /// steps) and `tau` waits its turn: a command answering tick k is first
+    /// applied in the sample of tick k + 1 + d.
+    pub fn step_command(&mut self, tau: Vector2<f64>, command: Option<u64>) {
+        let (tau, applied) = if self.delay == 0 {
+            (tau, command)
         } else {
             let out = self.delayed[self.delay_head];
-            self.delayed[self.delay_head] = tau;
+            self.delayed[self.delay_head] = (tau, command);
             self.delay_head = (self.delay_head + 1) % self.delay;
             out
         };
@@ -170,6 +199,7 @@ impl Plant {
         self.state = x;
         self.tick += 1;
         self.sample = self.measure();
+        self.sample.applied_tick = applied;
     }
 
     /// The current control tick (0 before the first `step`).
@@ -190,8 +220,10 @@ impl Plant {
     /// Replaces the joint state at the current tick and re-measures (the new
     /// sample draws sensor noise like any other).
     pub fn set_state(&mut self, state: State) {
+        let applied = self.sample.applied_tick;
         self.state = state;
         self.sample = self.measure();
+        self.sample.applied_tick = applied;
     }
 
     /// The model the plant integrates.
@@ -238,6 +270,7 @@ impl Plant {
             f_n: reading.force.dot(&self.dynamics.surface.normal),
             penetration: self.dynamics.surface.penetration(&ee),
             force_clipped: reading.clipped,
+            applied_tick: None,
         }
     }
 }

@@ -5,9 +5,13 @@
 //! repeat; simulated time, no clock. Realtime: a fixed-rate loop on
 //! `CLOCK_MONOTONIC` (absolute sleeps); at each period it applies the newest
 //! command, steps, and publishes. Which command is taken, the clamp, the hold,
-//! the command timeout and `SAFE_STOP` (zero torque plus joint damping, flagged
-//! `SAFE_MODE`) are [`shared::safety::CommandGuard`]'s, in both loops. The
-//! lockstep loop also measures its [`Turnaround`] per tick.
+//! the command timeout, `SAFE_STOP` and the device force limit (zero torque
+//! plus joint damping, flagged `SAFE_MODE`) are
+//! [`shared::safety::CommandGuard`]'s, in both loops. Every state reports the
+//! command applied over the period that produced it (`applied_age`,
+//! `APPLIED_REPORTED`; [`Plant::step_command`] carries its tick through the
+//! device's command delay). The lockstep loop also measures its
+//! [`Turnaround`] per tick.
 
 use anyhow::{bail, Context, Result};
 use hdrhistogram::Histogram;
@@ -17,7 +21,7 @@ use shared::clock::{poll_until, sleep_until};
 use shared::msg::state_flags as sf;
 use shared::ports::PlantPorts;
 pub use shared::process::Outcome;
-use shared::safety::{CommandGuard, Refusal};
+use shared::safety::{Applied, CommandGuard, Refusal};
 use shared::scenario::RuntimeSpec;
 use shared::Mode;
 use shared::Scenario;
@@ -105,6 +109,22 @@ pub struct PlantStats {
     pub clamped: u64,
     /// Periods spent in the safe behaviour.
     pub safe_ticks: u64,
+    /// The device force limit's trip was printed.
+    trip_told: bool,
+}
+
+impl PlantStats {
+    /// Counts the torque of one period, and prints the device force limit's
+    /// trip the first time it happens (`plant: device force limit: …`).
+    fn applying(&mut self, a: &Applied, guard: &CommandGuard) {
+        if a.safe {
+            self.safe_ticks += 1;
+        }
+        if let (Some(trip), false) = (guard.force_trip(), self.trip_told) {
+            self.trip_told = true;
+            shared::errln!("plant: {trip}");
+        }
+    }
 }
 
 /// The plant's turnaround in lockstep: from the moment command `k` is
@@ -148,13 +168,14 @@ pub fn run_lockstep(
 ) -> Result<Outcome> {
     let mut plant = Plant::new(scenario);
     let rt = &scenario.runtime;
-    let mut guard = CommandGuard::for_scenario(rt, scenario.controller.torque_limit);
+    let mut guard = CommandGuard::for_scenario(scenario);
     let timeout = rt.lockstep_timeout_ms * 1_000_000;
     // When the previous tick's command was accepted.
     let mut accepted: Option<u64> = None;
+    let mut flags = 0u32;
     for k in 0..scenario.ticks() {
         let s = plant.sample();
-        let stamp = ports.publish(&s, 0)?;
+        let stamp = ports.publish(&s, flags)?;
         if let Some(t) = accepted {
             turnaround.0.saturating_record(now_ns().saturating_sub(t));
         }
@@ -194,8 +215,10 @@ pub fn run_lockstep(
         if guard.safe_stop() {
             bail!("the controller commanded a safe stop at tick {k}");
         }
-        let tau = guard.torque(k, [s.dq.x, s.dq.y]).tau;
-        plant.step(Vector2::new(tau[0], tau[1]));
+        let a = guard.torque(k, [s.dq.x, s.dq.y], s.f_n);
+        stats.applying(&a, &guard);
+        flags = if a.safe { sf::SAFE_MODE } else { 0 };
+        plant.step_command(Vector2::new(a.tau[0], a.tau[1]), a.command_tick);
         stats.applied += 1;
     }
     Ok(Outcome::Completed)
@@ -206,7 +229,7 @@ pub fn run_realtime(ports: &Ports, scenario: &Scenario, stats: &mut PlantStats) 
     let mut plant = Plant::new(scenario);
     let rt = &scenario.runtime;
     let period = RuntimeSpec::period_ns(&scenario.timing);
-    let mut guard = CommandGuard::for_scenario(rt, scenario.controller.torque_limit);
+    let mut guard = CommandGuard::for_scenario(scenario);
     let limit = scenario.ticks() + u64::from(rt.command_timeout_ticks);
     let start = now_ns() + period;
     let mut flags = 0u32;
@@ -240,14 +263,15 @@ pub fn run_realtime(ports: &Ports, scenario: &Scenario, stats: &mut PlantStats) 
             if fresh {
                 stats.applied += 1;
             }
-            let dq = plant.sample().dq;
-            let applied = guard.torque(k, [dq.x, dq.y]);
-            flags = 0;
-            if applied.safe {
-                flags |= sf::SAFE_MODE;
-                stats.safe_ticks += 1;
-            }
-            plant.step(Vector2::new(applied.tau[0], applied.tau[1]));
+            // The period from state k - 1 on: its velocities and force.
+            let last = plant.sample();
+            let applied = guard.torque(k, [last.dq.x, last.dq.y], last.f_n);
+            stats.applying(&applied, &guard);
+            flags = if applied.safe { sf::SAFE_MODE } else { 0 };
+            plant.step_command(
+                Vector2::new(applied.tau[0], applied.tau[1]),
+                applied.command_tick,
+            );
         }
         let stamp = ports.publish(&plant.sample(), flags)?;
         guard.published(k, stamp);

@@ -61,5 +61,12 @@ fn a_delayed_device_applies_each_command_one_period_late() {
             now.step(*tau);
         }
     }
-    assert_eq!(now.sample(), late.sample());
+    let (a, b) = (now.sample(), late.sample());
+    // The same physics; the late plant reports its command one period older.
+    let physics = |s: plant_sim::PlantSample| plant_sim::PlantSample {
+        applied_tick: None,
+        ..s
+    };
+    assert_eq!(physics(a), physics(b));
+    assert_eq!((a.applied_age(), b.applied_age()), (Some(1), Some(2)));
 }

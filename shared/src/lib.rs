@@ -15,6 +15,8 @@
 //!   order, and the start-up handshake;
 //! * [`clock`]: the clock every `stamp_ns` is read from, absolute sleeps and
 //!   the polling wait;
+//! * [`delay`]: the loop delay a run measured, as `timing.json` and
+//!   `summary.json` record it;
 //! * [`signal`]: how a process is asked to stop;
 //! * [`say`]: `out!`, `outln!`, `errln!`: printing that a closed stream
 //!   cannot turn into a panic;
@@ -42,6 +44,7 @@
 
 pub mod affinity;
 pub mod clock;
+pub mod delay;
 pub mod feed;
 pub mod mode;
 pub mod msg;

@@ -18,12 +18,19 @@ mod bytes;
 pub use bytes::DecodeError;
 
 /// Version of the contract; part of every type name.
-pub const CONTRACT_VERSION: u32 = 1;
+pub const CONTRACT_VERSION: u32 = 2;
+
+/// What contract v2 changed from v1, for the refusal an old peer meets
+/// (`services::version_fix`) and docs/CONTRACT.md.
+pub const CHANGES_SINCE_V1: &str = "a state reports the command the device applied over the \
+     period that produced it (`PlantState.reserved` became `applied_age`, valid with state flag \
+     APPLIED_REPORTED = 1 << 2); `Telemetry` grew from 192 to 200 bytes (`delay_measured`, \
+     `delay_used`, telemetry flag DELAY_DECLARED = 1 << 9)";
 
 /// Plant (or hardware) state at the start of one tick. Published by `plant_sim`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fnnpid.PlantState.v1")]
+#[type_name("fnnpid.PlantState.v2")]
 pub struct PlantState {
     /// Tick number (0 at t = 0), +1 per control period.
     pub tick: u64,
@@ -47,14 +54,18 @@ pub struct PlantState {
     pub penetration: f64,
     /// Bit flags, see `state_flags`.
     pub flags: u32,
-    /// Padding, always 0.
-    pub reserved: u32,
+    /// Periods from the command the device applied over the period that
+    /// produced this state to this state: `tick` minus that command's `tick`.
+    /// Meaningful only with `state_flags::APPLIED_REPORTED`; 0 without it
+    /// (no command was applied over that period: before the first one, or
+    /// the device's safe torque).
+    pub applied_age: u32,
 }
 
 /// Joint torque command answering one state. Published by `controller`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fnnpid.JointCommand.v1")]
+#[type_name("fnnpid.JointCommand.v2")]
 pub struct JointCommand {
     /// Tick of the state this command answers.
     pub tick: u64,
@@ -73,7 +84,7 @@ pub struct JointCommand {
 /// Per-tick controller telemetry. Published by `controller`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("fnnpid.Telemetry.v1")]
+#[type_name("fnnpid.Telemetry.v2")]
 pub struct Telemetry {
     /// Controller tick number.
     pub tick: u64,
@@ -112,14 +123,23 @@ pub struct Telemetry {
     pub consecutive_misses: u32,
     /// Bit flags, see `telemetry_flags`.
     pub flags: u32,
+    /// The last loop delay measured (periods): the `applied_age` of the
+    /// first state that carried a command; 0 before the first measurement.
+    pub delay_measured: u32,
+    /// The loop delay the law scheduled its gains on this tick (periods).
+    pub delay_used: u32,
 }
 
 /// Bits of [`PlantState::flags`].
 pub mod state_flags {
     /// The force reading was clipped to the sensor range.
     pub const FORCE_CLIPPED: u32 = 1 << 0;
-    /// The plant is applying its safe behaviour (command timed out).
+    /// The plant is applying its safe behaviour (command timed out, safe
+    /// stop, device force limit).
     pub const SAFE_MODE: u32 = 1 << 1;
+    /// `applied_age` is set: the device applied a command over the period
+    /// that produced this state, and says which.
+    pub const APPLIED_REPORTED: u32 = 1 << 2;
 }
 
 /// Bits of [`JointCommand::flags`].
@@ -155,9 +175,19 @@ pub mod telemetry_flags {
     pub const FINAL: u32 = 1 << 7;
     /// This release was skipped after an overrun: no command was computed.
     pub const SKIPPED: u32 = 1 << 8;
+    /// `delay_used` is the declared delay (`controller.delay.declared_periods`):
+    /// the device has not reported the command it applied.
+    pub const DELAY_DECLARED: u32 = 1 << 9;
 }
 
 impl PlantState {
+    /// The age of the command applied over the period that produced this
+    /// state (`applied_age`), when the state reports one
+    /// (`APPLIED_REPORTED`).
+    pub fn applied(&self) -> Option<u32> {
+        (self.flags & state_flags::APPLIED_REPORTED != 0).then_some(self.applied_age)
+    }
+
     /// Every floating-point field is finite.
     pub fn is_finite(&self) -> bool {
         let arrays = [self.q, self.dq, self.ee, self.ee_vel, self.force];

@@ -179,7 +179,7 @@ pub enum ServiceError {
     /// The service exists with another payload type or layout.
     #[error(
         "service `{service}` exists with another payload type: a peer of another contract \
-         version or layout (this build: `{ours}`, contract v{CONTRACT_VERSION}; the service has: {theirs})"
+         version or layout (this build: `{ours}`, contract v{CONTRACT_VERSION}; the service has: {theirs}); {fix}"
     )]
     Incompatible {
         /// Service name.
@@ -188,6 +188,8 @@ pub enum ServiceError {
         ours: &'static str,
         /// What the service was created with, as far as it can be read.
         theirs: String,
+        /// What the peers must change to meet ([`version_fix`]).
+        fix: String,
     },
     /// The service exists with a smaller largest receive buffer than this
     /// process needs: its peers were started for another mode or scenario.
@@ -318,13 +320,17 @@ fn build<T: Payload>(
     let builder = configured::<T>(node, &name, &qos);
     let open_error = |e: PublishSubscribeOpenError| match e {
         PublishSubscribeOpenError::IncompatibleTypes
-        | PublishSubscribeOpenError::IncompatibleAttributes => ServiceError::Incompatible {
-            service: full.clone(),
-            // SAFETY: `type_name` is an `unsafe fn` only because an
-            // implementation could lie about the layout; ours is derived.
-            ours: unsafe { <T as ZeroCopySend>::type_name() },
-            theirs: describe_existing(node, &name),
-        },
+        | PublishSubscribeOpenError::IncompatibleAttributes => {
+            let (theirs, version) = describe_existing(node, &name);
+            ServiceError::Incompatible {
+                service: full.clone(),
+                // SAFETY: `type_name` is an `unsafe fn` only because an
+                // implementation could lie about the layout; ours is derived.
+                ours: unsafe { <T as ZeroCopySend>::type_name() },
+                theirs,
+                fix: version_fix(version),
+            }
+        }
         PublishSubscribeOpenError::DoesNotSupportRequestedMinBufferSize => {
             ServiceError::BufferMismatch {
                 service: full.clone(),
@@ -386,8 +392,9 @@ fn existing_max_buffer(node: &Node<Ipc>, name: &ServiceName) -> usize {
 }
 
 /// What an existing service was created with (payload type name, size,
-/// contract version attribute), for the error message.
-fn describe_existing(node: &Node<Ipc>, name: &ServiceName) -> String {
+/// contract version attribute), for the error message, and the contract
+/// version its attribute names (when it names a number).
+fn describe_existing(node: &Node<Ipc>, name: &ServiceName) -> (String, Option<u32>) {
     match <Ipc as iceoryx2::service::Service>::details(
         name,
         node.config(),
@@ -396,19 +403,48 @@ fn describe_existing(node: &Node<Ipc>, name: &ServiceName) -> String {
         Ok(Some(details)) => {
             let cfg = &details.static_details;
             let payload = cfg.publish_subscribe().message_type_details().payload;
-            let version = AttributeKey::new(VERSION_ATTRIBUTE.as_bytes())
+            let attribute = AttributeKey::new(VERSION_ATTRIBUTE.as_bytes())
                 .ok()
-                .and_then(|k| cfg.attributes().key_value(&k, 0).map(|v| v.to_string()))
-                .unwrap_or_else(|| "none".to_string());
-            format!(
-                "`{}` ({} bytes, alignment {}), contract version attribute {version}",
+                .and_then(|k| cfg.attributes().key_value(&k, 0).map(|v| v.to_string()));
+            let version = attribute.as_deref().and_then(|v| v.parse().ok());
+            let text = format!(
+                "`{}` ({} bytes, alignment {}), contract version attribute {}",
                 payload.type_name(),
                 payload.size(),
-                payload.alignment()
+                payload.alignment(),
+                attribute.as_deref().unwrap_or("none")
+            );
+            (text, version)
+        }
+        Ok(None) => ("(it has gone)".to_string(), None),
+        Err(e) => (format!("(cannot read: {e:?})"), None),
+    }
+}
+
+/// What two peers of contract versions `CONTRACT_VERSION` (this build) and
+/// `theirs` (the service's attribute, when it has one) must do to meet: the
+/// older one is updated, and an update from v1 is told what v2 changed
+/// ([`crate::msg::CHANGES_SINCE_V1`]).
+pub fn version_fix(theirs: Option<u32>) -> String {
+    match theirs {
+        Some(v) if v < CONTRACT_VERSION => {
+            let changes = if v == 1 {
+                format!(" (v2: {})", crate::msg::CHANGES_SINCE_V1)
+            } else {
+                String::new()
+            };
+            format!(
+                "every process of a run must speak one contract version: update the contract-v{v} \
+                 peer to contract v{CONTRACT_VERSION}{changes}, docs/CONTRACT.md"
             )
         }
-        Ok(None) => "(it has gone)".to_string(),
-        Err(e) => format!("(cannot read: {e:?})"),
+        Some(v) if v > CONTRACT_VERSION => format!(
+            "every process of a run must speak one contract version: this build is older \
+             (v{CONTRACT_VERSION}); rebuild it from the sources of the contract-v{v} peer"
+        ),
+        _ => "every process of a run must speak one contract version and layout: build \
+              every peer from the same sources (docs/CONTRACT.md)"
+            .to_string(),
     }
 }
 
@@ -467,6 +503,23 @@ mod tests {
         assert_eq!(Service::State.name("run-1"), "run-1/state");
         assert_eq!(Service::Command.name("run-1"), "run-1/command");
         assert_eq!(Service::Telemetry.name("run-1"), "run-1/telemetry");
+    }
+
+    #[test]
+    fn an_older_peer_is_told_to_update_and_what_changed() {
+        let v1 = version_fix(Some(1));
+        assert!(
+            v1.contains("update the contract-v1 peer to contract v2")
+                && v1.contains(crate::msg::CHANGES_SINCE_V1),
+            "{v1}"
+        );
+        assert!(
+            v1.contains("APPLIED_REPORTED") && v1.contains("200 bytes"),
+            "{v1}"
+        );
+        let v3 = version_fix(Some(CONTRACT_VERSION + 1));
+        assert!(v3.contains("this build is older (v2)"), "{v3}");
+        assert!(version_fix(None).contains("same sources"));
     }
 
     #[test]

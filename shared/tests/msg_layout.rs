@@ -51,7 +51,7 @@ fn plant_state_layout() {
     assert_eq!(align_of::<PlantState>(), 8);
     check_fields!(PlantState, documented("PlantState"), [
         tick: u64, stamp_ns: u64, t: f64, q: [f64; 2], dq: [f64; 2], ee: [f64; 2],
-        ee_vel: [f64; 2], force: [f64; 2], f_n: f64, penetration: f64, flags: u32, reserved: u32,
+        ee_vel: [f64; 2], force: [f64; 2], f_n: f64, penetration: f64, flags: u32, applied_age: u32,
     ]);
 }
 
@@ -66,13 +66,13 @@ fn joint_command_layout() {
 
 #[test]
 fn telemetry_layout() {
-    assert_eq!(size_of::<Telemetry>(), 192);
+    assert_eq!(size_of::<Telemetry>(), 200);
     assert_eq!(align_of::<Telemetry>(), 8);
     check_fields!(Telemetry, documented("Telemetry"), [
         tick: u64, state_tick: u64, t: f64, x_ref: [f64; 2], x_cmd: [f64; 2], f_ref: f64,
         gains_position: [f64; 3], gains_force: [f64; 3], tau: [f64; 2], lateness_ns: i64,
         compute_ns: u64, cycle_ns: u64, state_age_ns: u64, misses: u64, stale: u64,
-        rejected: u64, consecutive_misses: u32, flags: u32,
+        rejected: u64, consecutive_misses: u32, flags: u32, delay_measured: u32, delay_used: u32,
     ]);
 }
 
@@ -99,4 +99,27 @@ fn type_names_carry_the_contract_version() {
     for n in names {
         assert!(page.contains(n), "docs/CONTRACT.md does not name `{n}`");
     }
+}
+
+#[test]
+fn the_flags_of_contract_2_are_where_the_page_says() {
+    use shared::msg::{state_flags, telemetry_flags};
+    assert_eq!(state_flags::APPLIED_REPORTED, 1 << 2);
+    assert_eq!(telemetry_flags::DELAY_DECLARED, 1 << 9);
+    let page = include_str!("../../docs/CONTRACT.md");
+    for bit in ["bit 2 APPLIED_REPORTED", "9 DELAY_DECLARED"] {
+        assert!(page.contains(bit), "docs/CONTRACT.md does not name `{bit}`");
+    }
+    // A state reports the command applied only with its flag.
+    let s = PlantState {
+        tick: 9,
+        applied_age: 3,
+        ..PlantState::default()
+    };
+    assert_eq!(s.applied(), None);
+    let s = PlantState {
+        flags: state_flags::APPLIED_REPORTED,
+        ..s
+    };
+    assert_eq!(s.applied(), Some(3));
 }

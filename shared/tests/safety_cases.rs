@@ -18,6 +18,8 @@ struct GuardCase {
     timeout: u64,
     torque_limit: f64,
     safe_damping: f64,
+    #[serde(default)]
+    force_limit: f64,
     steps: Vec<Step>,
 }
 
@@ -43,9 +45,13 @@ struct Step {
     cycle: u64,
     #[serde(default)]
     dq: [f64; 2],
+    #[serde(default)]
+    f_n: f64,
     expect: Option<String>,
     clamped: Option<u32>,
     safe: Option<bool>,
+    /// The command whose torque it is; -1 for none.
+    command_tick: Option<i64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -94,10 +100,11 @@ fn same(a: [f64; 2], b: [f64; 2]) -> bool {
 #[test]
 fn the_command_guard_follows_every_case_of_the_table() {
     let cases = cases();
-    assert!(cases.guard.len() >= 5, "the table lost its guard cases");
+    assert!(cases.guard.len() >= 9, "the table lost its guard cases");
     let mut steps = 0;
     for case in &cases.guard {
-        let mut g = CommandGuard::new(case.timeout, case.torque_limit, case.safe_damping);
+        let mut g = CommandGuard::new(case.timeout, case.torque_limit, case.safe_damping)
+            .with_force_limit(case.force_limit);
         for (i, s) in case.steps.iter().enumerate() {
             let at = format!("case `{}`, step {}", case.name, i + 1);
             match s.op.as_str() {
@@ -118,16 +125,31 @@ fn the_command_guard_follows_every_case_of_the_table() {
                     }
                 }
                 "torque" => {
-                    let Applied { tau, safe } = g.torque(s.cycle, s.dq);
+                    let Applied {
+                        tau,
+                        safe,
+                        command_tick,
+                    } = g.torque(s.cycle, s.dq, s.f_n);
                     assert!(same(tau, s.tau), "{at}: torque {tau:?}, table {:?}", s.tau);
                     assert_eq!(Some(safe), s.safe, "{at}: safe");
+                    let want = s
+                        .command_tick
+                        .expect("a torque step names its command_tick");
+                    let want = u64::try_from(want).ok();
+                    assert_eq!(command_tick, want, "{at}: command_tick");
                 }
+                "trip" => {
+                    let t = g.force_trip().unwrap_or_else(|| panic!("{at}: no trip"));
+                    assert_eq!((t.tick, t.f_n.to_bits()), (s.tick, s.f_n.to_bits()), "{at}");
+                    assert_eq!(t.limit, case.force_limit, "{at}");
+                }
+                "no-trip" => assert_eq!(g.force_trip(), None, "{at}"),
                 other => panic!("{at}: unknown op `{other}`"),
             }
             steps += 1;
         }
     }
-    assert!(steps >= 25, "{steps} steps");
+    assert!(steps >= 45, "{steps} steps");
 }
 
 #[test]

@@ -32,12 +32,18 @@ fn the_python_guard_follows_the_shared_case_table() {
         "{stdout}"
     );
     let constants = format!(
-        "constants: FUTURE_TOLERANCE_NS={FUTURE_TOLERANCE_NS} STAMP_RING={STAMP_RING} SAFE_STOP={} FINAL={}",
+        "constants: FUTURE_TOLERANCE_NS={FUTURE_TOLERANCE_NS} STAMP_RING={STAMP_RING} SAFE_STOP={} FINAL={} DEVICE_FORCE_LIMIT_N={}",
         cf::SAFE_STOP,
-        cf::FINAL
+        cf::FINAL,
+        shared::scenario::SafetySpec::default().device_force_limit_n
     );
     assert!(
         stdout.contains(&constants),
         "python/command_guard.py's constants have drifted from shared/: want `{constants}` in\n{stdout}"
     );
+    // The force limit's line, worded as the Rust guard words it.
+    let mut g = shared::safety::CommandGuard::new(20, 20.0, 2.0).with_force_limit(150.0);
+    g.torque(1234, [0.0; 2], 163.25);
+    let trip = format!("trip: {}", g.force_trip().expect("tripped"));
+    assert!(stdout.contains(&trip), "want `{trip}` in\n{stdout}");
 }

@@ -9,9 +9,11 @@
 //! `--scenario`), and for each row `k` of `ticks.csv` publishes a `PlantState`
 //! (tick `k`, the row's `t`, `q`, `dq`, end-effector position, `f_n`, the force
 //! `f_n·n` along the surface normal, penetration; `ee_vel` is not recorded and
-//! is sent as 0 — the controller does not read it), waits for command `k` and
+//! is sent as 0 — the controller does not read it; the row's `applied_age`,
+//! with `APPLIED_REPORTED`, when it has one), waits for command `k` and
 //! compares its torques with the row's `tau1`, `tau2` (bit for bit, or within
-//! `--tolerance`).
+//! `--tolerance`), and the loop delay of its telemetry `k` (`delay_measured`,
+//! `delay_used`) with the row's, when the row has them.
 //!
 //! Written into `--out`: `replay.csv` (`tick,joint,recorded,replayed,difference`,
 //! one line per differing torque), `replay.json` (counts, first difference,
@@ -39,7 +41,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use shared::clock::now_ns;
-use shared::msg::PlantState;
+use shared::msg::{state_flags, PlantState, Telemetry};
 use shared::ports::{Handshake, PlantPorts};
 use shared::scenario::ControllerKind;
 use shared::services;
@@ -88,6 +90,10 @@ pub struct ReplayArgs {
     pub in_process: bool,
 }
 
+/// Receive buffer of the replay's telemetry subscription: it reads telemetry
+/// `k` right after command `k`, so a few samples are plenty.
+const TELEMETRY_BUFFER: usize = 16;
+
 /// Bad input: exit code 2 ([`crate::launch::exit_on_usage`]).
 pub use shared::process::Usage as BadInput;
 
@@ -134,7 +140,10 @@ pub fn run(args: &ReplayArgs) -> Result<ExitCode> {
     shared::signal::install(&shared::signal::TERMINAL_STOP_SIGNALS);
     let done = replay(args).map(|(summary, diffs)| {
         print_result(&summary, &diffs);
-        if summary.differences == 0 && summary.decisions_differing == 0 {
+        if summary.differences == 0
+            && summary.decisions_differing == 0
+            && summary.delay_differing == 0
+        {
             ExitCode::SUCCESS
         } else {
             ExitCode::from(1)
@@ -148,6 +157,10 @@ pub(crate) fn bad(msg: String) -> anyhow::Error {
 }
 
 fn state_of(r: &TickRecord, normal: [f64; 2]) -> PlantState {
+    let (reported, applied_age) = match r.applied() {
+        Some(age) => (state_flags::APPLIED_REPORTED, age),
+        None => (0, 0),
+    };
     PlantState {
         tick: r.tick,
         stamp_ns: now_ns(),
@@ -163,8 +176,8 @@ fn state_of(r: &TickRecord, normal: [f64; 2]) -> PlantState {
         } else {
             0.0
         },
-        flags: 0,
-        reserved: 0,
+        flags: reported,
+        applied_age,
     }
 }
 
@@ -241,6 +254,11 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
     let _ = cleanup::remove_dead_nodes();
     let rt = &run_scenario.runtime;
     let ports = PlantPorts::open("replay", &prefix, rt.logger_buffer)?;
+    // The controller's telemetry, for its loop delay: subscribed before the
+    // handshake, so telemetry 0 is not missed (the service has no history).
+    let tel_node = services::node("replay-telemetry")?;
+    let tel_service = services::open::<Telemetry>(&tel_node, &prefix, rt.logger_buffer)?;
+    let telemetry = services::subscriber(&tel_service, &prefix, TELEMETRY_BUFFER)?;
     let (tx, _rx) = mpsc::channel();
     let mut after = vec![
         "--out".to_string(),
@@ -327,6 +345,30 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
             }
         };
         found.command(row, cmd.tau, args.tolerance);
+        // Telemetry k follows command k at once.
+        let tel = loop {
+            if let Some(t) = telemetry
+                .receive()
+                .map_err(|e| anyhow::anyhow!("telemetry of tick {}: {e:?}", row.tick))?
+            {
+                if t.tick == row.tick {
+                    break *t.payload();
+                }
+                continue;
+            }
+            if let Some(why) = dead(&mut child) {
+                bail!(why);
+            }
+            if Instant::now() >= wait_end {
+                bail!(
+                    "no telemetry for tick {} within {} ms",
+                    row.tick,
+                    rt.lockstep_timeout_ms
+                );
+            }
+            std::thread::yield_now();
+        };
+        found.delay(row, tel.delay_measured, tel.delay_used);
     }
     let elapsed = started.elapsed().as_secs_f64();
 
@@ -340,7 +382,8 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
             child.stderr_tail()
         );
     }
-    drop(ports);
+    drop((telemetry, tel_service, ports));
+    drop(tel_node);
 
     let summary = ReplaySummary::of(
         args,

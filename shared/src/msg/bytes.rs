@@ -6,7 +6,7 @@
 //! The bytes are the `#[repr(C)]` layout of `docs/CONTRACT.md`'s tables in the
 //! host's byte order (little-endian on x86_64 and aarch64): a peer in any
 //! language decodes them from those tables alone. The types hold only
-//! `u64`/`i64`/`f64`/`u32` fields and explicit `reserved` padding, so every
+//! `u64`/`i64`/`f64`/`u32` fields and no implicit padding, so every
 //! byte is initialised and every bit pattern is a valid value: viewing a
 //! message as bytes and reading one back from any byte slice of the right
 //! length are both sound. Decoding checks the length only; it does not judge
@@ -90,6 +90,8 @@ mod tests {
             rejected: 3,
             consecutive_misses: 4,
             flags: 0x80,
+            delay_measured: 3,
+            delay_used: 2,
         }
     }
 
@@ -97,10 +99,13 @@ mod tests {
     fn every_message_round_trips_bit_for_bit_at_any_alignment() {
         let t = telemetry();
         let b = t.as_bytes();
-        assert_eq!(b.len(), 192);
-        // Documented offsets: tick at 0, flags at 188 (little-endian host).
+        assert_eq!(b.len(), 200);
+        // Documented offsets: tick at 0, flags at 188, delay_measured at 192,
+        // delay_used at 196 (little-endian host).
         assert_eq!(&b[0..8], &7u64.to_ne_bytes());
         assert_eq!(&b[188..192], &0x80u32.to_ne_bytes());
+        assert_eq!(&b[192..196], &3u32.to_ne_bytes());
+        assert_eq!(&b[196..200], &2u32.to_ne_bytes());
         // Unaligned copy: one byte in.
         let mut shifted = vec![0u8; b.len() + 1];
         shifted[1..].copy_from_slice(b);
@@ -113,10 +118,12 @@ mod tests {
             stamp_ns: 99,
             q: [0.5, -0.5],
             f_n: 9.5,
-            flags: 2,
+            flags: 2 | crate::msg::state_flags::APPLIED_REPORTED,
+            applied_age: 1,
             ..PlantState::default()
         };
         assert_eq!(s.as_bytes().len(), 128);
+        assert_eq!(&s.as_bytes()[124..128], &1u32.to_ne_bytes());
         assert_eq!(PlantState::from_bytes(s.as_bytes()), Ok(s));
         let c = JointCommand {
             tick: 3,
@@ -133,16 +140,18 @@ mod tests {
     #[test]
     fn a_wrong_length_is_refused_naming_both_lengths() {
         let t = telemetry();
-        let e = Telemetry::from_bytes(&t.as_bytes()[..191]).expect_err("short");
+        let e = Telemetry::from_bytes(&t.as_bytes()[..199]).expect_err("short");
         assert_eq!(
             e,
             DecodeError {
                 message: "Telemetry",
-                expected: 192,
-                got: 191
+                expected: 200,
+                got: 199
             }
         );
-        assert_eq!(e.to_string(), "a Telemetry is 192 bytes, got 191");
+        assert_eq!(e.to_string(), "a Telemetry is 200 bytes, got 199");
+        // A contract-v1 telemetry (192 bytes) is not a message of this one.
+        assert!(Telemetry::from_bytes(&t.as_bytes()[..192]).is_err());
         let long = [0u8; 49];
         let e = JointCommand::from_bytes(&long).expect_err("long");
         assert!(

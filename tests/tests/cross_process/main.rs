@@ -6,6 +6,7 @@
 //! --workspace` builds them all.
 
 mod controller_process;
+mod delay;
 mod launcher;
 mod lockstep;
 mod logger;

@@ -69,11 +69,11 @@ for t in (c.PlantState, c.JointCommand, c.Telemetry):
     }
     let expected = [
         layout!(PlantState: tick, stamp_ns, t, q, dq, ee, ee_vel, force, f_n, penetration,
-            flags, reserved),
+            flags, applied_age),
         layout!(JointCommand: tick, stamp_ns, tau, state_stamp_ns, flags, reserved),
         layout!(Telemetry: tick, state_tick, t, x_ref, x_cmd, f_ref, gains_position, gains_force, tau,
             lateness_ns, compute_ns, cycle_ns, state_age_ns, misses, stale, rejected,
-            consecutive_misses, flags),
+            consecutive_misses, flags, delay_measured, delay_used),
     ];
     let got: Vec<&str> = stdout.lines().collect();
     assert_eq!(
@@ -132,6 +132,30 @@ print(c.sleep_until(100, now_ns=one_reading(40), sleep=slept.append),
 "#;
     let stdout = check_success("python sleep_until probe", &contract_probe(script, &[]));
     assert_eq!(stdout.trim(), "True False False [6e-08]");
+}
+
+#[test]
+fn python_mirror_has_the_flags_and_the_changes_of_contract_2() {
+    use shared::msg::{state_flags, telemetry_flags};
+    if !python_ready() {
+        return;
+    }
+    let script = r#"
+print(c.StateFlags.APPLIED_REPORTED, c.TelemetryFlags.DELAY_DECLARED)
+print(c.CHANGES_SINCE_V1)
+"#;
+    let stdout = check_success("python flags probe", &contract_probe(script, &[]));
+    let expected = format!(
+        "{} {}\n{}",
+        state_flags::APPLIED_REPORTED,
+        telemetry_flags::DELAY_DECLARED,
+        shared::msg::CHANGES_SINCE_V1
+    );
+    assert_eq!(
+        stdout.trim(),
+        expected,
+        "python/fnnpid_contract.py has drifted"
+    );
 }
 
 #[test]

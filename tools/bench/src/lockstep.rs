@@ -94,7 +94,7 @@ pub fn inprocess_ticks_per_s(scenario: &Scenario, kind: ControllerKind) -> Resul
     for _ in 0..n {
         let s = plant.sample();
         let o = ctrl.step(&tools::sim::observe(&s));
-        black_box(tools::sim::record(&s, &o));
+        black_box(tools::sim::record(&s, &o, o.delay.measured.unwrap_or(0)));
         plant.step(o.tau);
     }
     Ok(n as f64 / start.elapsed().as_secs_f64().max(1e-9))

@@ -19,7 +19,9 @@
 //! The logger ends on the telemetry of the last tick ([`EndReason::LastTick`]);
 //! on a command flagged `SAFE_STOP` (the controller gave up or was stopped: it
 //! publishes nothing after it) once [`shared::process::SAFE_STOP_GRACE_MS`] have passed, to
-//! take what is still on its way ([`EndReason::SafeStop`]); or on SIGTERM /
+//! take what is still on its way ([`EndReason::SafeStop`]; when the safety
+//! envelope made the controller stop, `log.json` says which limit, where and
+//! how much under `envelope`, see [`Logger::check_envelope`]); or on SIGTERM /
 //! SIGINT ([`EndReason::Signal`], which wins over a safe stop seen during the
 //! grace: whoever stops the logger knows better). [`end_reason`] decides.
 //!
@@ -30,8 +32,10 @@
 //! of tick `s`. The torque comes from the telemetry, which carries the command
 //! of that very tick (on a stale tick in realtime several commands answer the
 //! same state, so the command stream alone would be ambiguous); the command
-//! stream is counted. In lockstep `k == s` for every tick, so the rows equal the
-//! in-process simulation's. A row is written once its state is there, or once a
+//! stream is counted. The row's `applied_age` is the state's (−1 when it
+//! reported none), `delay_measured` and `delay_used` the telemetry's. In
+//! lockstep `k == s` for every tick, so the rows equal the in-process
+//! simulation's. A row is written once its state is there, or once a
 //! later state proves it will not come (then the state's values are NaN and the
 //! row is counted as incomplete).
 
@@ -39,7 +43,8 @@ use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
-use shared::msg::{command_flags, JointCommand, PlantState, Telemetry};
+use shared::msg::{command_flags, telemetry_flags, JointCommand, PlantState, Telemetry};
+use shared::safety::{envelope, Envelope, Reading, Violation};
 
 use runfolder::csv::push_int;
 use runfolder::record::TickRecord;
@@ -62,7 +67,7 @@ const MASK: u64 = RING as u64 - 1;
 /// the header ([`telemetry_header`]) and every row ([`push_telemetry_row`])
 /// come from this one list, so they cannot fall out of step.
 #[rustfmt::skip]
-pub const TELEMETRY_COLUMNS: [(&str, TelemetryField); 11] = [
+pub const TELEMETRY_COLUMNS: [(&str, TelemetryField); 13] = [
     ("tick", |t| t.tick.into()),
     ("state_tick", |t| t.state_tick.into()),
     ("lateness_ns", |t| t.lateness_ns.into()),
@@ -74,6 +79,8 @@ pub const TELEMETRY_COLUMNS: [(&str, TelemetryField); 11] = [
     ("rejected", |t| t.rejected.into()),
     ("consecutive_misses", |t| t.consecutive_misses.into()),
     ("flags", |t| t.flags.into()),
+    ("delay_measured", |t| t.delay_measured.into()),
+    ("delay_used", |t| t.delay_used.into()),
 ];
 
 /// One column's value in a [`Telemetry`] (every column is an integer).
@@ -143,6 +150,13 @@ pub struct LogSummary {
     pub safe_stop_tick: Option<u64>,
     /// How the run ended.
     pub end: EndReason,
+    /// The limit of the safety envelope the controller stopped on, in its
+    /// words (`safety envelope: force error 41.3 N beyond
+    /// safety.force_error_max_n = 30 N for 10 ticks (tick 2210)`), as the
+    /// logger's replay of the envelope over the rows it joined found it
+    /// ([`Logger::check_envelope`]). Absent when it found none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub envelope: Option<String>,
     /// Set when the run came through a bridge forwarding every N-th tick
     /// only (`fnnpid bridge --every N`, N > 1): how many of `ticks_lost` were
     /// never sent. Absent otherwise.
@@ -204,6 +218,8 @@ pub struct Logger {
     telemetry_csv: CsvFile,
     line: String,
     every: u64,
+    envelope: Option<Envelope>,
+    violation: Option<Violation>,
 }
 
 impl Logger {
@@ -226,7 +242,30 @@ impl Logger {
             telemetry_csv: CsvFile::create(dir.join("telemetry.csv"), &telemetry_header())?,
             line: String::with_capacity(1024),
             every: 1,
+            envelope: None,
+            violation: None,
         })
+    }
+
+    /// Replays the safety envelope `e` (the scenario's,
+    /// [`Envelope::for_scenario`]) over the rows as they are joined: the
+    /// messages say that the controller stopped (`SAFE_STOP`), not why, and
+    /// the envelope is a pure function of what each row holds (the state the
+    /// law stepped on, the telemetry's `f_ref`, `x_cmd` and `SATURATED`), so
+    /// the replay finds the controller's violation, the same limit, tick and
+    /// value, and `log.json` names it (`envelope`). Rows of ticks that did
+    /// not step the law (`STALE`, `REJECTED`, `SKIPPED`) and rows without
+    /// their state are not checked, as the controller checks none of them;
+    /// a logger that lost the rows where the limit was broken finds nothing,
+    /// and `log.json` then has `end = "safe-stop"` alone (the controller's
+    /// outcome, in `timing.json` and `summary.json`, names it still).
+    pub fn check_envelope(&mut self, e: Envelope) {
+        self.envelope = Some(e);
+    }
+
+    /// The first violation of the envelope replayed over the rows, if any.
+    pub fn envelope_violation(&self) -> Option<Violation> {
+        self.violation
     }
 
     /// The run comes through a bridge forwarding every `every`-th tick only:
@@ -343,8 +382,25 @@ impl Logger {
             gains_position: t.gains_position,
             gains_force: t.gains_force,
             penetration: state.map_or(f64::NAN, |s| s.penetration),
+            applied_age: state.map_or(f64::NAN, |s| TickRecord::applied_cell(s.applied())),
+            delay_measured: f64::from(t.delay_measured),
+            delay_used: f64::from(t.delay_used),
         };
         self.ticks_csv.push(&rec)?;
+        let not_stepped =
+            telemetry_flags::STALE | telemetry_flags::REJECTED | telemetry_flags::SKIPPED;
+        if let (Some(e), Some(s), None) = (self.envelope.as_mut(), state, self.violation) {
+            if t.flags & not_stepped == 0 {
+                self.violation = e.check(&Reading {
+                    tick: t.tick,
+                    f_n: s.f_n,
+                    f_ref: t.f_ref,
+                    tracking_error_m: envelope::tracking_error(s.ee, t.x_cmd),
+                    saturated: t.flags & telemetry_flags::SATURATED != 0,
+                    dq: s.dq,
+                });
+            }
+        }
         Ok(())
     }
 
@@ -376,6 +432,7 @@ impl Logger {
             },
             safe_stop_tick: self.safe_stop,
             end,
+            envelope: self.violation.map(|v| v.to_string()),
             decimation: (self.every > 1)
                 .then(|| Decimation::of(self.every, self.ticks, &self.telemetry.gaps)),
         };

@@ -85,6 +85,9 @@ fn run(args: &Args) -> Result<()> {
     }
     let ticks = scenario.ticks();
     let mut log = Logger::create(&args.out, ticks).map_err(|e| Usage(e.to_string()))?;
+    // The messages say that the controller safe-stopped, not why: the
+    // logger replays the scenario's envelope to name the limit in log.json.
+    log.check_envelope(shared::safety::Envelope::for_scenario(&scenario));
 
     let mut source = match &args.zenoh {
         Some(endpoint) => {
@@ -173,6 +176,9 @@ fn run(args: &Args) -> Result<()> {
     }
     log.decimated_by(source.every());
     let summary = log.finish(end).context("writing the run folder")?;
+    if let Some(e) = &summary.envelope {
+        shared::outln!("logger: the controller safe-stopped on the {e}");
+    }
     shared::outln!(
         "logger: {} ticks logged, {} lost in {} gaps, {} incomplete rows (end: {})",
         summary.ticks_logged,

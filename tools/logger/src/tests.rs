@@ -1,11 +1,19 @@
 use super::*;
 use shared::process::SAFE_STOP_GRACE_MS;
 
+/// A state as a device publishes it: from tick 1 on it reports the command
+/// answering the state before it applied (loop delay 1).
 fn state(tick: u64) -> PlantState {
     PlantState {
         tick,
         t: tick as f64 * 1e-3,
         q: [tick as f64, 0.5],
+        flags: if tick > 0 {
+            shared::msg::state_flags::APPLIED_REPORTED
+        } else {
+            0
+        },
+        applied_age: u32::from(tick > 0),
         ..Default::default()
     }
 }
@@ -143,7 +151,7 @@ fn a_row_waits_for_its_state_and_is_written_incomplete_once_it_is_lost() {
     assert_eq!(s.rows_incomplete, 1);
     let r = rows(dir.path());
     assert_eq!(r.len(), 2);
-    assert!(!r[0].contains("NaN"));
+    assert!(!r[0].contains("NaN"), "{}", r[0]);
     assert!(r[1].contains("NaN"));
 }
 
@@ -292,7 +300,7 @@ fn a_decimated_run_tells_the_ticks_not_sent_from_the_ticks_lost() {
 fn telemetry_rows_match_their_header() {
     assert_eq!(
         telemetry_header(),
-        "tick,state_tick,lateness_ns,compute_ns,cycle_ns,state_age_ns,misses,stale,rejected,consecutive_misses,flags"
+        "tick,state_tick,lateness_ns,compute_ns,cycle_ns,state_age_ns,misses,stale,rejected,consecutive_misses,flags,delay_measured,delay_used"
     );
     let t = Telemetry {
         tick: 7,
@@ -306,12 +314,110 @@ fn telemetry_rows_match_their_header() {
         rejected: 9,
         consecutive_misses: u32::MAX,
         flags: 0b101,
+        delay_measured: 3,
+        delay_used: 2,
         ..Default::default()
     };
     let mut line = String::new();
     push_telemetry_row(&mut line, &t);
     assert_eq!(
         line,
-        format!("7,{},-12,3,4,5,6,8,9,{},5\n", u64::MAX, u32::MAX)
+        format!("7,{},-12,3,4,5,6,8,9,{},5,3,2\n", u64::MAX, u32::MAX)
     );
+}
+
+/// A row of ticks.csv carries its state's applied_age (−1 when the state
+/// reported none, NaN when it was lost) and the telemetry's delay fields.
+#[test]
+fn rows_carry_the_states_applied_age_and_the_telemetrys_delay() {
+    use shared::msg::state_flags::APPLIED_REPORTED;
+    let dir = tempfile::tempdir().unwrap();
+    let mut log = Logger::create(dir.path(), 3).unwrap();
+    log.on_state(&state(0)).unwrap();
+    log.on_telemetry(&tel(0)).unwrap();
+    log.on_state(&PlantState {
+        flags: APPLIED_REPORTED,
+        applied_age: 2,
+        ..state(1)
+    })
+    .unwrap();
+    log.on_telemetry(&Telemetry {
+        delay_measured: 2,
+        delay_used: 2,
+        ..tel(1)
+    })
+    .unwrap();
+    // Tick 2's state is lost: its row's state values are NaN.
+    log.on_telemetry(&Telemetry {
+        delay_measured: 2,
+        delay_used: 1,
+        ..tel(2)
+    })
+    .unwrap();
+    log.finish(EndReason::LastTick).unwrap();
+    let back = runfolder::read_ticks(&dir.path().join("ticks.csv")).unwrap();
+    let got: Vec<_> = back
+        .iter()
+        .map(|r| (r.applied(), r.delay_measured, r.delay_used))
+        .collect();
+    assert_eq!(
+        got,
+        [(None, 0.0, 0.0), (Some(2), 2.0, 2.0), (None, 2.0, 1.0)]
+    );
+    assert_eq!(back[0].applied_age, -1.0, "reported none");
+    assert!(back[2].applied_age.is_nan(), "no state");
+    let tel = std::fs::read_to_string(dir.path().join("telemetry.csv")).unwrap();
+    assert!(tel.lines().nth(2).unwrap().ends_with(",0,2,2"), "{tel}");
+}
+
+/// The logger replays the safety envelope over the rows it joins: a joint
+/// speed beyond the default limit from tick 20 on stops the controller at
+/// tick 24 (hold 5 ms at 1 kHz), and `log.json` names it next to `end`; a
+/// row of a tick that did not step the law (`STALE`) is not checked, and a
+/// logger that is not told the envelope names nothing.
+#[test]
+fn log_json_names_the_envelope_limit_the_controller_stopped_on() {
+    for replay in [true, false] {
+        let dir = tempfile::tempdir().unwrap();
+        let mut log = Logger::create(dir.path(), 100).unwrap();
+        if replay {
+            log.check_envelope(Envelope::new(
+                &shared::scenario::SafetySpec::default(),
+                1e-3,
+            ));
+        }
+        for k in 0..=24 {
+            let mut s = state(k);
+            if k >= 20 {
+                s.dq = [0.5, -7.0];
+            }
+            let mut t = tel(k);
+            if k == 22 {
+                // A tick that did not step the law: not checked (checked,
+                // its calm state would end the run of broken ticks).
+                t.flags = telemetry_flags::STALE | telemetry_flags::HOLD;
+                s.dq = [0.0, 0.0];
+            }
+            log.on_state(&s).unwrap();
+            log.on_command(&cmd(k)).unwrap();
+            log.on_telemetry(&t).unwrap();
+        }
+        log.on_command(&JointCommand {
+            flags: command_flags::SAFE_STOP,
+            ..cmd(24)
+        })
+        .unwrap();
+        let s = log.finish(EndReason::SafeStop).unwrap();
+        let j = log_json(dir.path());
+        assert_eq!(j["end"], "safe-stop");
+        if replay {
+            let want = "safety envelope: joint speed 7.00 rad/s beyond \
+                        safety.joint_speed_max_rad_s = 5 rad/s for 5 ticks (tick 24)";
+            assert_eq!(s.envelope.as_deref(), Some(want));
+            assert_eq!(j["envelope"], want);
+        } else {
+            assert_eq!(s.envelope, None);
+            assert!(j.get("envelope").is_none(), "{j}");
+        }
+    }
 }

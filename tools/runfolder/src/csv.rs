@@ -75,6 +75,21 @@ pub fn read_rows<T>(
     Ok(out)
 }
 
+/// The column names of `path`'s header row (its first line only).
+pub fn header(path: &Path) -> Result<Vec<String>, RunFolderError> {
+    use std::io::BufRead;
+    let read_err = |source| RunFolderError::Read {
+        path: path.to_path_buf(),
+        source,
+    };
+    let file = std::fs::File::open(path).map_err(read_err)?;
+    let mut line = String::new();
+    std::io::BufReader::new(file)
+        .read_line(&mut line)
+        .map_err(read_err)?;
+    Ok(line.trim_end().split(',').map(str::to_string).collect())
+}
+
 /// Appends `v` with the fewest digits that parse back to the same bits
 /// (`ryu`; `NaN`, `inf`, `-inf` for the non-finite). Allocation-free beyond
 /// `out`'s own growth.

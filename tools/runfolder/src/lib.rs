@@ -5,7 +5,7 @@
 //! | --- | --- |
 //! | `scenario.toml` | the scenario exactly as run ([`Scenario::to_toml`]) |
 //! | `ticks.csv` | one [`TickRecord`] per tick, header [`TickRecord::header`] |
-//! | `summary.json` | a [`Summary`]: run identity, `metrics`, `timing`, `rt`, `log` |
+//! | `summary.json` | a [`Summary`]: run identity, `metrics`, `timing`, `delay`, `rt`, `log` |
 //! | `telemetry.csv` | optional (process runs): the controller's per-tick telemetry ([`telemetry`]) |
 //! | `timing.hlog` | optional (process runs): HdrHistogram interval log, one interval a second |
 //! | `lateness.hgrm` | optional: lateness percentile distribution (HdrHistogram text) |
@@ -142,6 +142,11 @@ pub struct Summary<M = Metrics> {
     /// Loop timing (process runs): lateness, compute, cycle, state age, misses.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub timing: Option<serde_json::Value>,
+    /// The loop delay the control law measured: measurements, min, p50,
+    /// p99, max, counts per value (periods), the steps that used the
+    /// declared delay (`shared::delay::DelaySummary`; `sim` and process runs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay: Option<serde_json::Value>,
     /// Real-time settings asked and granted (process runs).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rt: Option<serde_json::Value>,
@@ -314,16 +319,16 @@ impl TicksWriter {
 }
 
 /// Parses a `ticks.csv` back into records ([`csv::read_rows`]: columns found
-/// by name, errors naming the line).
+/// by name, errors naming the line). A file written before contract v2 has
+/// no [`DELAY_COLUMNS`](record::DELAY_COLUMNS): they read as NaN.
 pub fn read_ticks(path: &Path) -> Result<Vec<TickRecord>, RunFolderError> {
-    let mut vals = [0f64; COLUMNS.len()];
-    csv::read_rows(path, COLUMNS, |cells| {
-        let tick = csv::cell(COLUMNS[0], cells[0], "a tick number")?;
-        for ((v, c), name) in vals.iter_mut().zip(cells).zip(COLUMNS).skip(1) {
-            *v = csv::cell(name, c, "a number")?;
-        }
-        Ok(record_from(tick, &vals))
-    })
+    let header = csv::header(path)?;
+    let wanted: Vec<&str> = COLUMNS
+        .iter()
+        .copied()
+        .filter(|c| !record::DELAY_COLUMNS.contains(c) || header.iter().any(|h| h == c))
+        .collect();
+    read_ticks_columns(path, &wanted)
 }
 
 /// Parses only the `wanted` columns of a `ticks.csv` (names of [`COLUMNS`],
@@ -370,6 +375,9 @@ fn record_from(tick: u64, v: &[f64; COLUMNS.len()]) -> TickRecord {
         gains_position: [v[16], v[17], v[18]],
         gains_force: [v[19], v[20], v[21]],
         penetration: v[22],
+        applied_age: v[23],
+        delay_measured: v[24],
+        delay_used: v[25],
     }
 }
 
@@ -408,19 +416,41 @@ mod tests {
             gains_position: [16.0, 17.0, 18.0],
             gains_force: [19.0, 20.0, 21.0],
             penetration: 22.0,
+            applied_age: 23.0,
+            delay_measured: 24.0,
+            delay_used: 25.0,
         };
         assert_eq!(
             TickRecord::header(),
             "tick,t,q1,q2,dq1,dq2,x,y,x_ref,y_ref,x_cmd,y_cmd,f_n,f_ref,\
-             tau1,tau2,kp,ki,kd,kp_f,ki_f,kd_f,penetration"
+             tau1,tau2,kp,ki,kd,kp_f,ki_f,kd_f,penetration,applied_age,delay_measured,delay_used"
         );
         let mut line = String::new();
         r.write_csv(&mut line);
         assert_eq!(
             line,
             "100,1.0,2.0,3.0,4.0,5.0,6.0,7.0,8.0,9.0,10.0,11.0,12.0,13.0,\
-             14.0,15.0,16.0,17.0,18.0,19.0,20.0,21.0,22.0\n"
+             14.0,15.0,16.0,17.0,18.0,19.0,20.0,21.0,22.0,23.0,24.0,25.0\n"
         );
+    }
+
+    #[test]
+    fn a_ticks_csv_of_contract_v1_reads_with_its_delay_columns_nan() {
+        let tmp = tempfile::tempdir().unwrap();
+        let p = tmp.path().join(TICKS_FILE);
+        let old = TickRecord::header().replace(",applied_age,delay_measured,delay_used", "");
+        let row = "3,0.003,0.1,0.2,0,0,0.7,0.4,0.7,0.4,0.7,0.4,9.5,10,1.5,-1.5,1,2,3,4,5,6,0";
+        std::fs::write(&p, format!("{old}\n{row}\n")).unwrap();
+        let back = read_ticks(&p).unwrap();
+        assert_eq!(
+            (back[0].tick, back[0].f_n, back[0].tau),
+            (3, 9.5, [1.5, -1.5])
+        );
+        assert!(back[0].applied_age.is_nan() && back[0].delay_used.is_nan());
+        assert_eq!(back[0].applied(), None);
+        let mut r = back[0];
+        r.applied_age = 2.0;
+        assert_eq!(r.applied(), Some(2));
     }
 
     #[test]
@@ -447,6 +477,9 @@ mod tests {
                 gains_position: [v(12.0), 1e-300, 5e-324],
                 gains_force: [f64::MAX, v(13.0), 1.0 / 3.0],
                 penetration: v(14.0),
+                applied_age: if tick % 3 == 0 { -1.0 } else { 1.0 },
+                delay_measured: (tick % 4) as f64,
+                delay_used: 2.0,
             });
         }
         let mut w = rf.ticks_writer().unwrap();

@@ -28,12 +28,22 @@ pub const COLUMNS: &[&str] = &[
     "ki_f",
     "kd_f",
     "penetration",
+    "applied_age",
+    "delay_measured",
+    "delay_used",
 ];
+
+/// `applied_age` of a state that reported no command applied.
+pub const NOT_REPORTED: f64 = -1.0;
+
+/// The columns a `ticks.csv` written before contract v2 lacks: read as NaN
+/// when missing ([`crate::read_ticks`]).
+pub const DELAY_COLUMNS: &[&str] = &["applied_age", "delay_measured", "delay_used"];
 
 /// Everything recorded of one tick. Every f64 is written with its shortest
 /// round-trip digits ([`push_f64`]), so parsing the CSV gives back the same
 /// bits.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TickRecord {
     /// Tick number.
     pub tick: u64,
@@ -61,9 +71,56 @@ pub struct TickRecord {
     pub gains_force: [f64; 3],
     /// True penetration (m).
     pub penetration: f64,
+    /// The state's `applied_age` (periods): the age of the command the
+    /// device applied over the period that produced it; −1 when the state
+    /// reported none ([`NOT_REPORTED`]); NaN when there is no state (lost)
+    /// or the folder predates the column.
+    pub applied_age: f64,
+    /// The controller's telemetry `delay_measured` (periods; NaN in a
+    /// folder that predates it).
+    pub delay_measured: f64,
+    /// The controller's telemetry `delay_used` (periods; NaN in a folder
+    /// that predates it).
+    pub delay_used: f64,
+}
+
+impl Default for TickRecord {
+    /// Every value 0, but the delay columns NaN (unknown).
+    fn default() -> Self {
+        Self {
+            tick: 0,
+            t: 0.0,
+            q: [0.0; 2],
+            dq: [0.0; 2],
+            x: [0.0; 2],
+            x_ref: [0.0; 2],
+            x_cmd: [0.0; 2],
+            f_n: 0.0,
+            f_ref: 0.0,
+            tau: [0.0; 2],
+            gains_position: [0.0; 3],
+            gains_force: [0.0; 3],
+            penetration: 0.0,
+            applied_age: f64::NAN,
+            delay_measured: f64::NAN,
+            delay_used: f64::NAN,
+        }
+    }
 }
 
 impl TickRecord {
+    /// The `applied_age` cell of a state that reports `applied` (−1: none).
+    pub fn applied_cell(applied: Option<u32>) -> f64 {
+        applied.map_or(NOT_REPORTED, f64::from)
+    }
+
+    /// The state's `applied_age` as the state carried it: `None` when it
+    /// reported none (or is unknown).
+    pub fn applied(&self) -> Option<u32> {
+        (self.applied_age.is_finite() && self.applied_age >= 0.0)
+            .then(|| self.applied_age.min(f64::from(u32::MAX)) as u32)
+    }
+
     /// The header line (no newline).
     pub fn header() -> String {
         COLUMNS.join(",")
@@ -95,6 +152,9 @@ impl TickRecord {
             self.gains_force[1],
             self.gains_force[2],
             self.penetration,
+            self.applied_age,
+            self.delay_measured,
+            self.delay_used,
         ];
         for v in fields {
             out.push(',');

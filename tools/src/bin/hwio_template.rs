@@ -33,9 +33,14 @@
 //!   is older than the last one applied, or when its `state_stamp_ns` is not the
 //!   stamp this process published for that tick (a command of another run);
 //! * torques beyond `controller.torque_limit` are clamped (counted);
-//! * after `runtime.command_timeout_ticks` cycles without a fresh command, or
-//!   on a command flagged `SAFE_STOP`, the device gets the safe torque (zero
-//!   plus joint damping `runtime.safe_damping`) and the state carries `SAFE_MODE`;
+//! * after `runtime.command_timeout_ticks` cycles without a fresh command, on
+//!   a command flagged `SAFE_STOP`, or for good once the measured normal
+//!   force passes `safety.device_force_limit_n` (`hwio: device force limit:
+//!   …`), the device gets the safe torque (zero plus joint damping
+//!   `runtime.safe_damping`) and the state carries `SAFE_MODE`;
+//! * every state says which command was applied over the period that
+//!   produced it (`applied_age`, flag `APPLIED_REPORTED`), from
+//!   `Device::applied_command`;
 //! * SIGTERM/SIGINT: the safe torque is written once more, the process says
 //!   `hwio: stopping: …` and drops its ports (peers see the `state` publisher
 //!   go); a command flagged `FINAL` ends the run the same way after it is applied.
@@ -95,6 +100,14 @@ impl Device for Loopback {
         Ok(())
     }
 
+    // A device that applies a command later than the cycle it is written in
+    // (a drive that takes it one or more cycles after the write) also
+    // implements `fn applied_command(&mut self, written: Option<u64>) ->
+    // Option<u64>`: the tick of the command it applied over the period the
+    // last reading comes from. The default, `written`, is this loopback's
+    // (it applies each torque at once); every state reports it
+    // (`applied_age`), and the controller measures the loop delay from it.
+    //
     // On real hardware with its own cycle (EtherCAT distributed clocks, a
     // robot streaming at 1 kHz), also implement `fn wait_cycle(&mut self,
     // deadline_ns: u64) -> u64`: block until the device's next cycle and

@@ -33,6 +33,21 @@ pub trait Device {
     /// cycle and once more when the process stops.
     fn write_actuators(&mut self, tau: [f64; 2], safe: bool) -> Result<()>;
 
+    /// The command the device applied over the period that produced the
+    /// reading just taken ([`Device::read_sensors`]), by the tick it answers:
+    /// the state reports it (`applied_age`, `APPLIED_REPORTED`), which is
+    /// how the controller measures the loop delay. `written` is the command
+    /// the loop wrote for that period ([`Device::write_actuators`]; `None`
+    /// for the safe torque and before the first command). The default,
+    /// `written`, is right for a device that applies what it is written at
+    /// once and holds it; a device that applies a command later (a drive
+    /// that takes it one or more cycles after the write) keeps the ticks it
+    /// was written and returns the one it applied; `None` when it cannot
+    /// tell (the controller then assumes `controller.delay.declared_periods`).
+    fn applied_command(&mut self, written: Option<u64>) -> Option<u64> {
+        written
+    }
+
     /// Device clock: waits for the next cycle and returns `CLOCK_MONOTONIC`
     /// then. The default sleeps until `deadline_ns`; a device with its own
     /// cycle blocks on it instead (the deadline is then the fallback).
@@ -99,11 +114,25 @@ struct Counters {
 }
 
 /// The state message of cycle `tick`: the device's reading with the loop's
-/// fields set (of the device's flags only `FORCE_CLIPPED` is kept).
-fn state_msg(tick: u64, t: f64, reading: &PlantState, safe: bool) -> PlantState {
+/// fields set (of the device's flags only `FORCE_CLIPPED` is kept): `safe`
+/// when the period that produced it had the safe torque, `applied` the tick
+/// of the command written to the actuators for that period (reported as
+/// `applied_age` with `APPLIED_REPORTED`).
+fn state_msg(
+    tick: u64,
+    t: f64,
+    reading: &PlantState,
+    safe: bool,
+    applied: Option<u64>,
+) -> PlantState {
     let mut flags = reading.flags & sf::FORCE_CLIPPED;
     if safe {
         flags |= sf::SAFE_MODE;
+    }
+    let mut applied_age = 0;
+    if let Some(a) = applied {
+        flags |= sf::APPLIED_REPORTED;
+        applied_age = u32::try_from(tick.saturating_sub(a)).unwrap_or(u32::MAX);
     }
     PlantState {
         tick,
@@ -111,7 +140,7 @@ fn state_msg(tick: u64, t: f64, reading: &PlantState, safe: bool) -> PlantState 
         t,
         penetration: 0.0,
         flags,
-        reserved: 0,
+        applied_age,
         ..*reading
     }
 }
@@ -129,7 +158,7 @@ fn run_loop<D: Device>(
 ) -> Result<Outcome> {
     let rt = &scenario.runtime;
     let period = RuntimeSpec::period_ns(&scenario.timing);
-    let mut guard = CommandGuard::for_scenario(rt, scenario.controller.torque_limit);
+    let mut guard = CommandGuard::for_scenario(scenario);
     let cycles = match clock {
         Clock::Lockstep => scenario.ticks(),
         Clock::Device => scenario.ticks() + u64::from(rt.command_timeout_ticks),
@@ -137,6 +166,10 @@ fn run_loop<D: Device>(
     let start = now_ns() + period;
     let mut k = 0u64;
     let mut was_safe = false;
+    // The command written to the actuators for the last period (the tick
+    // it answers; none for the safe torque).
+    let mut applied_tick = None;
+    let mut trip_told = false;
     while k < cycles {
         let release = start + k * period;
         if clock == Clock::Device {
@@ -158,7 +191,8 @@ fn run_loop<D: Device>(
         }
         *last = dev.read_sensors().context("read_sensors failed")?;
         let t = k as f64 * scenario.timing.period_s;
-        let msg = state_msg(k, t, last, was_safe);
+        let applied = dev.applied_command(applied_tick);
+        let msg = state_msg(k, t, last, was_safe, applied);
         ports.publish(msg)?;
         guard.published(k, msg.stamp_ns);
         n.published += 1;
@@ -211,14 +245,19 @@ fn run_loop<D: Device>(
                 rt.lockstep_timeout_ms
             );
         }
-        let applied = guard.torque(k, last.dq);
+        let applied = guard.torque(k, last.dq, last.f_n);
         let (tau, safe) = (applied.tau, applied.safe);
+        if let (Some(trip), false) = (guard.force_trip(), trip_told) {
+            trip_told = true;
+            shared::errln!("hwio: {trip}");
+        }
         if safe {
             n.safe += 1;
         } else if !answered {
             n.held += 1;
         }
         was_safe = safe;
+        applied_tick = applied.command_tick;
         dev.write_actuators(tau, safe)
             .context("write_actuators failed")?;
         if guard.final_seen() {
@@ -277,7 +316,7 @@ fn run<D: Device>(args: &Args, make: impl FnOnce(&Scenario) -> D) -> Result<Exit
     let result = run_loop(&ports, &scenario, clock, &mut dev, &mut n, &mut last);
     if result.is_err() || matches!(result, Ok(Outcome::Interrupted(_))) {
         // Best effort: the device must not keep the last command.
-        let guard = CommandGuard::for_scenario(&scenario.runtime, scenario.controller.torque_limit);
+        let guard = CommandGuard::for_scenario(&scenario);
         let _ = dev.write_actuators(guard.safe_torque(last.dq), true);
     }
     let why = match &result {

@@ -4,7 +4,7 @@
 //! `summary.json` holds the scenario name, controller, mode and tick count,
 //! the tracking/force metrics computed from `ticks.csv` (with `incomplete`
 //! saying why when they cover less than the run), and, merged in, the
-//! controller's `timing.json` (`timing`, `rt`, `outcome`, `degraded`) and the logger's
+//! controller's `timing.json` (`timing`, `delay`, `rt`, `outcome`, `degraded`) and the logger's
 //! `log.json` (under `log`).
 
 use std::path::Path;
@@ -44,6 +44,7 @@ pub fn write(out: &Path, name: &str, scenario: &Scenario, mode: Mode) -> Result<
         ticks,
         metrics,
         timing: part("timing"),
+        delay: part("delay"),
         rt: part("rt"),
         outcome: part("outcome").and_then(|o| o.as_str().map(str::to_string)),
         log: read_json(&out.join("log.json")),
@@ -148,6 +149,18 @@ pub fn table(summary: &SummaryValue, out: &Path) -> Vec<String> {
                 cell("max")
             ));
         }
+    }
+    let d = &s["delay"];
+    if let Some(n) = d["measurements"].as_u64() {
+        lines.push(format!(
+            "loop delay     {n} measurements, p50 {} p99 {} max {} periods; declared ({}) on {} of {} steps",
+            num(&d["p50"]),
+            num(&d["p99"]),
+            num(&d["max"]),
+            num(&d["declared_periods"]),
+            num(&d["steps_declared"]),
+            num(&d["steps"])
+        ));
     }
     if let Some(d) = s["degraded"].as_array() {
         for d in d {
@@ -255,6 +268,29 @@ mod tests {
             "no table of zeros:\n{lines}"
         );
         assert!(lines.contains("10000 after the stop, never run"), "{lines}");
+    }
+
+    #[test]
+    fn the_loop_delay_of_timing_json_is_merged_and_shown() {
+        let dir = tempfile::tempdir().unwrap();
+        let timing = serde_json::json!({
+            "timing": {"ticks": 100},
+            "delay": {"measurements": 99, "min": 1, "p50": 1, "p99": 2, "max": 2,
+                      "counts": {"1": 97, "2": 2}, "steps": 100, "steps_declared": 1,
+                      "declared_periods": 1},
+        });
+        std::fs::write(dir.path().join("timing.json"), timing.to_string()).unwrap();
+        let s = write(dir.path(), "x", &scenario(), Mode::Realtime).unwrap();
+        let back = runfolder::read_summary(&dir.path().join("summary.json")).unwrap();
+        assert_eq!(back.delay, s.delay);
+        assert_eq!(s.delay.as_ref().unwrap()["counts"]["2"], 2);
+        let lines = table(&s, dir.path()).join("\n");
+        assert!(
+            lines.contains(
+                "loop delay     99 measurements, p50 1 p99 2 max 2 periods; declared (1) on 1 of 100 steps"
+            ),
+            "{lines}"
+        );
     }
 
     #[test]

@@ -11,8 +11,10 @@
 //! (the gap since the previous state, and with it the elapsed time the
 //! force-error rate is taken over, follows from the state ticks), a stale or
 //! rejected tick holds or sends the safe output, a skipped release sends
-//! nothing new. Every commanded torque is compared with the recorded one, and
-//! every decision with the recorded flags.
+//! nothing new. Every commanded torque is compared with the recorded one,
+//! every decision with the recorded flags, and the loop delay (the state's
+//! `applied_age` fed to the law, telemetry's `delay_measured`, `delay_used`
+//! recorded in `ticks.csv`) with the recorded one.
 
 use std::path::Path;
 use std::time::Instant;
@@ -21,6 +23,7 @@ use anyhow::{Context, Result};
 
 use controller::{ControlOutput, Controller, Observation};
 use nalgebra::Vector2;
+use shared::delay::DelayLog;
 use shared::msg::telemetry_flags as tf;
 use shared::safety::{self, Decision, InputPolicy};
 use shared::scenario::ControllerKind;
@@ -86,6 +89,8 @@ pub fn replay(
     let n = rows.len().min(tel.len());
     let mut ctrl = Controller::new(scenario, kind).map_err(|e| BadInput(e.to_string()))?;
     let mut policy = InputPolicy::<ControlOutput>::new(&scenario.runtime);
+    // Telemetry's `delay_measured`, as the loop keeps it.
+    let mut delay = DelayLog::new(scenario.controller.delay.declared_periods);
     let mut out = Replayed::default();
     for (i, (row, rec)) in rows.iter().zip(tel).take(n).enumerate() {
         if row.tick != i as u64 || rec.tick != i as u64 {
@@ -119,7 +124,9 @@ pub fn replay(
                             q: Vector2::new(row.q[0], row.q[1]),
                             dq: Vector2::new(row.dq[0], row.dq[1]),
                             f_n: row.f_n,
+                            applied_age: row.applied(),
                         });
+                        delay.step(o.delay.measured, o.delay.declared);
                         policy.stepped(o);
                         o
                     }
@@ -136,6 +143,7 @@ pub fn replay(
             }
         };
         out.command(row, [sent.tau.x, sent.tau.y], tol);
+        out.delay(row, delay.last_measured(), sent.delay.used);
     }
     out.ticks = n as u64;
     Ok(out)

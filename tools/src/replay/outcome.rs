@@ -58,6 +58,12 @@ pub struct ReplaySummary {
     pub decisions_differing: u64,
     /// The first of those.
     pub first_decision_difference: Option<u64>,
+    /// Ticks whose loop delay (telemetry's `delay_measured`, `delay_used`)
+    /// differs from the recorded one; rows without a recorded delay (a
+    /// folder older than contract v2) are not compared.
+    pub delay_differing: u64,
+    /// The first of those.
+    pub first_delay_difference: Option<u64>,
     /// Replay speed (ticks per wall-clock second).
     pub ticks_per_s: f64,
 }
@@ -95,9 +101,26 @@ pub struct Replayed {
     pub decisions_differing: u64,
     /// The first of those.
     pub first_decision_difference: Option<u64>,
+    /// Ticks whose loop delay differs from the recorded one ([`Replayed::delay`]).
+    pub delay_differing: u64,
+    /// The first of those.
+    pub first_delay_difference: Option<u64>,
 }
 
 impl Replayed {
+    /// Compares the loop delay of the tick of `row` as replayed
+    /// (`measured`, `used`: telemetry's `delay_measured`, `delay_used`) with
+    /// the recorded one, when the row has one.
+    pub fn delay(&mut self, row: &TickRecord, measured: u32, used: u32) {
+        if !(row.delay_measured.is_finite() && row.delay_used.is_finite()) {
+            return;
+        }
+        if row.delay_measured != f64::from(measured) || row.delay_used != f64::from(used) {
+            self.delay_differing += 1;
+            self.first_delay_difference.get_or_insert(row.tick);
+        }
+    }
+
     /// Compares the command `tau` replayed for `row` ([`compare`]) and counts
     /// the tick if it differs.
     pub fn command(&mut self, row: &TickRecord, tau: [f64; 2], tol: f64) {
@@ -141,6 +164,8 @@ impl ReplaySummary {
             engine,
             decisions_differing: r.decisions_differing,
             first_decision_difference: r.first_decision_difference,
+            delay_differing: r.delay_differing,
+            first_delay_difference: r.first_delay_difference,
             ticks_per_s: if elapsed_s > 0.0 {
                 r.ticks as f64 / elapsed_s
             } else {
@@ -175,6 +200,13 @@ pub(super) fn write_outputs(
 }
 
 pub(super) fn print_result(s: &ReplaySummary, diffs: &[Difference]) {
+    if s.delay_differing > 0 {
+        shared::outln!(
+            "replay: {} ticks measured or used another loop delay than recorded (delay_measured, delay_used); first at tick {}",
+            s.delay_differing,
+            s.first_delay_difference.unwrap_or(0)
+        );
+    }
     if s.decisions_differing > 0 {
         shared::outln!(
             "replay: {} ticks decided otherwise than recorded (step, hold, safe); first at tick {}",

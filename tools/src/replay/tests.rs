@@ -70,6 +70,7 @@ mod in_process_replay {
             q: Vector2::new(r.q[0], r.q[1]),
             dq: Vector2::new(r.dq[0], r.dq[1]),
             f_n: r.f_n,
+            applied_age: r.applied(),
         }
     }
 
@@ -104,6 +105,9 @@ mod in_process_replay {
             rows.push(TickRecord {
                 tick: k as u64,
                 tau,
+                // Not this plan's loop delay: not compared.
+                delay_measured: f64::NAN,
+                delay_used: f64::NAN,
                 ..state
             });
             tel.push(Recorded {
@@ -144,5 +148,42 @@ mod in_process_replay {
         tel[3].state_tick = 2;
         let r = replay(&s, s.controller.kind, &rows, &tel, 0.0).expect("replay");
         assert!(r.diffs.iter().any(|d| d.tick == 3), "{:?}", r.diffs);
+    }
+
+    /// The sim's own records (every tick stepped on its own state) replay
+    /// with the same loop delay; a recorded delay that is not the law's is
+    /// reported.
+    #[test]
+    fn the_recorded_loop_delay_is_compared() {
+        let mut s = scenario();
+        let mut spec = s.spec().clone();
+        spec.timing.duration_s = 1.2;
+        spec.device.command_delay_periods = 2;
+        s = Scenario::from_spec(spec, "test").expect("scenario");
+        let rows = crate::sim::run_collect(&s, s.controller.kind).expect("sim");
+        assert_eq!(rows[10].applied(), Some(3), "plant_sim's delay 1 + d");
+        let tel: Vec<Recorded> = rows
+            .iter()
+            .map(|r| Recorded {
+                tick: r.tick,
+                state_tick: r.tick,
+                flags: 0,
+            })
+            .collect();
+        let r = replay(&s, s.controller.kind, &rows, &tel, 0.0).expect("replay");
+        assert!(r.diffs.is_empty(), "{:?}", r.diffs.first());
+        assert_eq!((r.delay_differing, r.first_delay_difference), (0, None));
+        let mut wrong = rows.clone();
+        wrong[40].delay_used += 1.0;
+        let r = replay(&s, s.controller.kind, &wrong, &tel, 0.0).expect("replay");
+        assert_eq!((r.delay_differing, r.first_delay_difference), (1, Some(40)));
+        // A folder without the delay columns compares none.
+        let mut old = rows.clone();
+        for r in &mut old {
+            r.delay_measured = f64::NAN;
+            r.delay_used = f64::NAN;
+        }
+        let r = replay(&s, s.controller.kind, &old, &tel, 0.0).expect("replay");
+        assert_eq!(r.delay_differing, 0);
     }
 }
