@@ -21,12 +21,16 @@
 //!   ±torque_limit; while clamped, no integrator moves (anti-windup).
 #![deny(missing_docs)]
 
+mod channel;
 pub mod law;
 pub mod trajectory;
 
 use arm::Arm;
-use law::fnn_pid::{ChannelSignals, GainTuner};
-use law::pid::{self, Candidate, Derivative, Pid};
+use channel::{Channel, TickTuning};
+use law::delay::{adaptive_weight, delay_scale, smallest_tip_mass, DelayMeter};
+use law::fnn_pid::{GainTuner, Tuning};
+use law::pid::{Candidate, Derivative};
+use law::recovery::RecoveryWindow;
 use law::stiffness::StiffnessEstimator;
 use nalgebra::Vector2;
 use shared::scenario::ControllerKind;
@@ -46,6 +50,25 @@ pub struct Observation {
     pub dq: Vector2<f64>,
     /// Measured normal contact force (N).
     pub f_n: f64,
+    /// Periods from the tick of the command the device applied over the
+    /// period that produced this sample to the sample's tick
+    /// (`PlantState::applied_age` when the state carries
+    /// `APPLIED_REPORTED`); `None` when the device does not report it.
+    pub applied_age: Option<u32>,
+}
+
+/// The loop delay at one tick (periods; docs/MODEL.md, "Delay").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct DelayInfo {
+    /// This tick's measurement: the age of the command the state says was
+    /// applied, when the state reports one and it is a command not seen
+    /// applied before (`None` otherwise).
+    pub measured: Option<u32>,
+    /// The delay the law scheduled its gains on this tick.
+    pub used: u32,
+    /// `used` is the scenario's `controller.delay.declared_periods`: the
+    /// device has not reported a delay.
+    pub declared: bool,
 }
 
 /// The gains in use at one tick, per channel: `[kp, ki, kd]`.
@@ -75,6 +98,8 @@ pub struct ControlOutput {
     pub gains: Gains,
     /// The torque was saturated this tick.
     pub saturated: bool,
+    /// The loop delay measured and used this tick.
+    pub delay: DelayInfo,
 }
 
 /// Why a controller could not be built.
@@ -111,59 +136,19 @@ pub struct Controller {
     /// The force gains' stiffness schedule: the fuzzy PID and the FNN-PID
     /// with `controller.stiffness.enabled` only (nothing else reads it).
     stiffness: Option<StiffnessEstimator>,
+    /// The loop delay, measured or declared ([`law::delay`]).
+    delay: DelayMeter,
+    /// The recovery window after a disruption ([`law::recovery`]).
+    recovery: RecoveryWindow,
+    /// The trajectory channel's base Kd, on which the adaptive weight of
+    /// the delay schedule is taken.
+    base_kd: f64,
     delta: f64,
     u_t_prev: f64,
     u_n_prev: f64,
     prev_tick: Option<u64>,
     last_gap: u64,
     last: ControlOutput,
-}
-
-/// One PID channel or axis: how its gains are set and its integrals.
-#[derive(Debug, Clone)]
-struct Channel {
-    tuner: GainTuner,
-    pid: Pid,
-}
-
-/// What a [`Channel`] computes at one tick, before its integral is committed.
-#[derive(Debug, Clone, Copy)]
-struct ChannelStep {
-    /// The gains in use `[kp, ki, kd]`.
-    gains: [f64; 3],
-    /// The integrals if this tick's error is integrated.
-    integral: Candidate,
-    /// The output `Kp·e + ∫Ki·e + Kd·ė` with that integral.
-    u: f64,
-}
-
-impl Channel {
-    fn new(tuner: GainTuner) -> Self {
-        Self {
-            tuner,
-            pid: Pid::default(),
-        }
-    }
-
-    /// The tick of error `e`, its rate `de`, the previous output `u_prev` and
-    /// the measured output `y`, with the gains scaled by `scale`
-    /// ([`GainTuner::scaled_gains`]).
-    fn step(&mut self, e: f64, de: f64, u_prev: f64, y: f64, dt: f64, scale: f64) -> ChannelStep {
-        let sig = ChannelSignals {
-            e,
-            ec: de,
-            integral: self.pid.raw,
-            u_prev,
-            y,
-        };
-        let gains = self.tuner.scaled_gains(&sig, dt, scale);
-        let integral = self.pid.candidate(gains[1], e, dt);
-        ChannelStep {
-            gains,
-            integral,
-            u: pid::output(&gains, e, integral.integral, de),
-        }
-    }
 }
 
 /// Longest gap between two stepped states, in periods, that the force-error
@@ -199,6 +184,7 @@ impl Controller {
             f_ref: if force_active { c.force_setpoint } else { 0.0 },
             gains: Gains::default(),
             saturated: false,
+            delay: DelayInfo::default(),
         };
         Ok(Self {
             kind,
@@ -223,6 +209,9 @@ impl Controller {
             .then(|| {
                 StiffnessEstimator::new(&c.stiffness, scenario.timing.period_s, c.force_setpoint)
             }),
+            delay: DelayMeter::new(&c.delay, scenario.timing.period_s),
+            recovery: RecoveryWindow::new(scenario.timing.period_s),
+            base_kd: c.position.kd,
             delta: 0.0,
             u_t_prev: 0.0,
             u_n_prev: 0.0,
@@ -240,6 +229,13 @@ impl Controller {
     /// The current normal shift δ of the position reference (m).
     pub fn force_shift(&self) -> f64 {
         self.delta
+    }
+
+    /// Disruptions the law has recovered from (or is recovering from):
+    /// gaps, ticks that did not move forward, states under the device's
+    /// safe torque ([`law::recovery`]).
+    pub fn disruptions(&self) -> u64 {
+        self.recovery.count()
     }
 
     /// Periods between the last two states stepped on (1 when none was
@@ -282,20 +278,69 @@ impl Controller {
                 f_ref: self.last.f_ref,
                 gains: Gains::default(),
                 saturated: false,
+                delay: self.last.delay,
             };
             return self.last;
         }
         let dt = self.dt;
+        // Disruptions (law::recovery): a tick that does not move forward, a
+        // long gap, a state under the device's own safe torque.
+        let backwards = matches!(self.prev_tick, Some(p) if obs.tick <= p);
+        if backwards {
+            self.delay.restart();
+        }
+        // A device that has reported the commands it applied and reports
+        // none now applied its own (safe) torque over this period.
+        let lapsed = obs.applied_age.is_none() && self.delay.measured_once();
+        let delay_info = self.delay.observe(obs.tick, obs.applied_age);
+        let delay_used = self.delay.used();
+        let long_gap = matches!(self.prev_tick,
+            Some(p) if obs.tick > p && obs.tick - p > RecoveryWindow::gap_limit(delay_used));
+        if backwards || long_gap || lapsed {
+            self.recovery.disrupt();
+            self.d_force = Derivative::default();
+            self.tangential.tuner.restart();
+            self.normal_axis.tuner.restart();
+            self.force.tuner.restart();
+        }
+        // The delay schedule (law::delay): the trajectory channel's gains
+        // fall with the loop delay, on the tip's smallest effective mass
+        // here; beyond its knee the adaptive corrections fade too.
+        let kin = self.arm.terms(&obs.q, &obs.dq);
+        let (p, jac, v) = (kin.ee, kin.jacobian, kin.ee_vel);
+        let mass = if self.delay.schedules() {
+            smallest_tip_mass(&self.arm, &obs.q, &jac)
+        } else {
+            f64::INFINITY
+        };
+        let schedule = |kd: f64| delay_scale(delay_used, dt, kd, mass);
+        let adaptive = adaptive_weight(schedule(self.base_kd));
+        let recovering = self.recovery.active();
+        let weight = self.recovery.step();
+        let tick = TickTuning {
+            weight,
+            tuning: if recovering {
+                Tuning {
+                    fuzzy_weight: weight * adaptive,
+                    learn: false,
+                }
+            } else if adaptive < 1.0 {
+                Tuning {
+                    fuzzy_weight: adaptive,
+                    learn: true,
+                }
+            } else {
+                Tuning::FULL
+            },
+        };
         // The force-error rate is a difference quotient: over a gap it is
         // taken over the time that really elapsed (`docs/MODEL.md` §11a).
         let gap = self.gap_to(obs.tick);
         let dt_rate = if gap == 1 { dt } else { dt * gap as f64 };
 
-        // One `terms` call gives position, Jacobian and J·q̇ from a single set
-        // of sines and cosines (the same numbers `fk`, `jacobian` and
-        // `jacobian * dq` would give, with 3 `sin_cos` instead of 6).
-        let kin = self.arm.terms(&obs.q, &obs.dq);
-        let (p, jac, v) = (kin.ee, kin.jacobian, kin.ee_vel);
+        // The one `terms` call above gave position, Jacobian and J·q̇ from a
+        // single set of sines and cosines (the same numbers `fk`, `jacobian`
+        // and `jacobian * dq` would give, with 3 `sin_cos` instead of 6).
 
         // Force channel: normal shift δ of the reference, bounded. The
         // adaptive laws scale its gains by the stiffness schedule's three
@@ -303,8 +348,8 @@ impl Controller {
         // docs/MODEL.md §21).
         let scale = match &mut self.stiffness {
             Some(est) if self.force_active => {
-                let consecutive =
-                    matches!(self.prev_tick, Some(t) if obs.tick == t.wrapping_add(1));
+                let consecutive = !recovering
+                    && matches!(self.prev_tick, Some(t) if obs.tick == t.wrapping_add(1));
                 est.observe(
                     obs.f_n,
                     self.normal.dot(&p),
@@ -318,7 +363,9 @@ impl Controller {
         let (delta, delta_i, g_f, force_clamped, delta_rate) = if self.force_active {
             let e = self.f_ref - obs.f_n;
             let de = self.d_force.update(e, dt_rate, self.force_filter_s);
-            let f = self.force.step(e, de, self.delta, obs.f_n, dt, scale);
+            let f = self
+                .force
+                .step((e, de, self.delta, obs.f_n), dt, scale, &tick, |_| 1.0);
             let raw = f.u;
             let d = raw.clamp(-self.bound, self.bound);
             // Clamped and the error pushes further out: hold the integral.
@@ -335,12 +382,20 @@ impl Controller {
         let e = x_cmd - p;
         let de = r.v - self.normal * delta_rate - v;
         let (t, n) = (self.tangent, self.normal);
-        let st = self
-            .tangential
-            .step(t.dot(&e), t.dot(&de), self.u_t_prev, t.dot(&p), dt, 1.0);
-        let sn = self
-            .normal_axis
-            .step(n.dot(&e), n.dot(&de), self.u_n_prev, n.dot(&p), dt, 1.0);
+        let st = self.tangential.step(
+            (t.dot(&e), t.dot(&de), self.u_t_prev, t.dot(&p)),
+            dt,
+            1.0,
+            &tick,
+            schedule,
+        );
+        let sn = self.normal_axis.step(
+            (n.dot(&e), n.dot(&de), self.u_n_prev, n.dot(&p)),
+            dt,
+            1.0,
+            &tick,
+            schedule,
+        );
         let (f_t, f_n) = (st.u, sn.u);
         let mut force = self.tangent * f_t + self.normal * f_n;
         if self.contact_ff && self.force_active {
@@ -374,6 +429,7 @@ impl Controller {
                 force: g_f,
             },
             saturated,
+            delay: delay_info,
         };
         self.last
     }

@@ -20,6 +20,7 @@ fn at(s: &Scenario, tick: u64, f_n: f64) -> Observation {
         q: Vector2::from(s.initial.q),
         dq: Vector2::zeros(),
         f_n,
+        applied_age: None,
     }
 }
 

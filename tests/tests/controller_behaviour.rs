@@ -20,6 +20,7 @@ fn obs_of(p: &plant_sim::PlantSample) -> Observation {
         q: p.q,
         dq: p.dq,
         f_n: p.f_n,
+        applied_age: None,
     }
 }
 
@@ -31,6 +32,7 @@ fn hovering(s: &Scenario, t: f64) -> Observation {
         q: Vector2::from(s.initial.q),
         dq: Vector2::zeros(),
         f_n: 0.0,
+        applied_age: None,
     }
 }
 

@@ -52,25 +52,43 @@ fn step_allocates_nothing_for_any_law() {
         .spec()
         .clone();
     spec.sensor.noise_std = 0.02;
-    let s = Scenario::from_spec(spec, "noisy").unwrap_or_else(|e| panic!("{e}"));
+    let s = Scenario::from_spec(spec.clone(), "noisy").unwrap_or_else(|e| panic!("{e}"));
+    closed_loop_allocates_nothing(&s, 0);
+    // The delay schedule (a measured loop delay of 4) and the recovery
+    // window (a gap of 30 states every second) take their own branches.
+    spec.device.command_delay_periods = 3;
+    let s = Scenario::from_spec(spec, "noisy, delayed").unwrap_or_else(|e| panic!("{e}"));
+    closed_loop_allocates_nothing(&s, 1000);
+}
+
+/// Every law over 6 s of `s` in closed loop allocates nothing; with
+/// `gap_every` > 0 the law skips 30 states every `gap_every` ticks.
+fn closed_loop_allocates_nothing(s: &Scenario, gap_every: u64) {
     for kind in ControllerKind::ALL {
-        let mut plant = Plant::new(&s);
-        let mut ctrl = Controller::new(&s, kind).unwrap_or_else(|e| panic!("{e}"));
+        let mut plant = Plant::new(s);
+        let mut ctrl = Controller::new(s, kind).unwrap_or_else(|e| panic!("{e}"));
         let mut during = 0;
         let mut steps = 0u64;
         // 6 s: force build-up, the motion, and the disturbance at 5 s.
-        for _ in 0..6000 {
+        let mut tau = nalgebra::Vector2::zeros();
+        for k in 0..6000u64 {
             let p = plant.sample();
-            let obs = observe(&p);
-            let before = allocations();
-            let out = ctrl.step(&obs);
-            let safe = ctrl.safe_output();
-            during += allocations() - before;
-            steps += 1;
-            assert_eq!(safe.tau, nalgebra::Vector2::zeros());
-            plant.step(out.tau);
+            if gap_every == 0 || k % gap_every >= 30 || k < gap_every {
+                let obs = observe(&p);
+                let before = allocations();
+                let out = ctrl.step(&obs);
+                let safe = ctrl.safe_output();
+                during += allocations() - before;
+                steps += 1;
+                assert_eq!(safe.tau, nalgebra::Vector2::zeros());
+                tau = out.tau;
+            }
+            plant.step(tau);
         }
-        assert_eq!(steps, 6000);
+        if gap_every > 0 && kind != ControllerKind::None {
+            assert_eq!(ctrl.disruptions(), 5, "{kind}: the gaps were not seen");
+        }
+        assert!(steps >= 5850);
         assert_eq!(during, 0, "{kind}: {during} allocations in {steps} ticks");
     }
     // The counter works: a Vec allocates.

@@ -42,6 +42,25 @@ pub struct ChannelSignals {
     pub y: f64,
 }
 
+/// How far the adaptive parts take part this tick (recovery,
+/// [`super::recovery`]): the weight of the fuzzy correction (0 … 1) and
+/// whether the network learns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tuning {
+    /// Weight of the fuzzy correction.
+    pub fuzzy_weight: f64,
+    /// Whether the network (identifier and correction) learns.
+    pub learn: bool,
+}
+
+impl Tuning {
+    /// Every part at full weight: the law as the paper has it.
+    pub const FULL: Tuning = Tuning {
+        fuzzy_weight: 1.0,
+        learn: true,
+    };
+}
+
 /// Gain setting of one channel.
 #[derive(Debug, Clone)]
 pub struct GainTuner {
@@ -118,12 +137,24 @@ impl GainTuner {
     /// others (factor 1) `scale` times faster or slower. The envelope sweep
     /// of docs/RESULTS.md was run this way.
     pub fn scaled_gains(&mut self, s: &ChannelSignals, dt: f64, scale: f64) -> [f64; 3] {
+        self.tuned_gains(s, dt, scale, Tuning::FULL)
+    }
+
+    /// [`Self::scaled_gains`] with the adaptive parts weighted by `tuning`.
+    /// With [`Tuning::FULL`] the arithmetic is exactly `scaled_gains`'.
+    pub fn tuned_gains(
+        &mut self,
+        s: &ChannelSignals,
+        dt: f64,
+        scale: f64,
+        tuning: Tuning,
+    ) -> [f64; 3] {
         let scale = if scale.is_finite() && scale > 0.0 {
             scale
         } else {
             1.0
         };
-        let g = self.unscaled_gains(s, dt, scale);
+        let g = self.unscaled_gains(s, dt, scale, tuning);
         if scale == 1.0 {
             g
         } else {
@@ -134,11 +165,17 @@ impl GainTuner {
 
     /// The law's gains before the stiffness scale; `scale` only enters the
     /// network's plant sensitivity.
-    fn unscaled_gains(&mut self, s: &ChannelSignals, dt: f64, scale: f64) -> [f64; 3] {
+    fn unscaled_gains(
+        &mut self,
+        s: &ChannelSignals,
+        dt: f64,
+        scale: f64,
+        tuning: Tuning,
+    ) -> [f64; 3] {
         match self.kind {
             ControllerKind::None | ControllerKind::Pid => self.base,
             ControllerKind::FuzzyPid => {
-                let f = self.fuzzy_part(s);
+                let f = self.fuzzy_part(s, tuning.fuzzy_weight);
                 self.clamp([
                     self.base[0] + f[0],
                     self.base[1] + f[1],
@@ -146,8 +183,8 @@ impl GainTuner {
                 ])
             }
             ControllerKind::FnnPid => {
-                let f = self.fuzzy_part(s);
-                self.learn(s, dt, scale);
+                let f = self.fuzzy_part(s, tuning.fuzzy_weight);
+                self.learn(s, dt, scale, tuning.learn);
                 self.clamp([
                     self.base[0] + f[0] + self.nn[0],
                     self.base[1] + f[1] + self.nn[1],
@@ -157,20 +194,42 @@ impl GainTuner {
         }
     }
 
-    fn fuzzy_part(&self, s: &ChannelSignals) -> [f64; 3] {
+    fn fuzzy_part(&self, s: &ChannelSignals, weight: f64) -> [f64; 3] {
+        if weight <= 0.0 {
+            return [0.0; 3];
+        }
         let (e, ec) = self.universe_inputs(s);
         let d = self.fuzzy.infer(e, ec);
-        [
+        let f = [
             self.fuzzy_scale[0] * d[0],
             self.fuzzy_scale[1] * d[1],
             self.fuzzy_scale[2] * d[2],
-        ]
+        ];
+        if weight >= 1.0 {
+            f
+        } else {
+            [weight * f[0], weight * f[1], weight * f[2]]
+        }
     }
 
-    fn learn(&mut self, s: &ChannelSignals, dt: f64, plant_scale: f64) {
+    /// After a disruption: the identifier's input history restarts (its
+    /// next two states only fill it), so it never trains on a pair of
+    /// samples across the gap. Its weights and the correction are kept.
+    pub fn restart(&mut self) {
+        self.ticks = 0;
+    }
+
+    /// One tick of the network: the identifier's history always moves on;
+    /// with `enabled` the identifier trains and the correction integrates.
+    fn learn(&mut self, s: &ChannelSignals, dt: f64, plant_scale: f64, enabled: bool) {
         let u = s.u_prev / self.nn_scale[0];
         let y = s.y / self.nn_scale[1];
         if !(u.is_finite() && y.is_finite()) {
+            return;
+        }
+        if !enabled {
+            self.ticks = self.ticks.saturating_add(1);
+            self.y_hist = [y, self.y_hist[0]];
             return;
         }
         if self.ticks >= 2 {

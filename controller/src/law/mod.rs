@@ -8,13 +8,19 @@
 //!   refined online by the network — the only place where the three
 //!   controllers differ;
 //! * [`stiffness`]: the online stiffness estimate by which the adaptive laws
-//!   scale their force gains.
+//!   scale their force gains;
+//! * [`delay`]: the loop delay, measured online, and the schedule of the
+//!   trajectory channel's gains on it;
+//! * [`recovery`]: the window after a gap, a tick jump or the device's safe
+//!   torque in which the laws come back without a bump.
 
 // Numerical code over parallel fixed-size arrays reads best with indices.
 #![allow(clippy::needless_range_loop)]
 
+pub mod delay;
 pub mod fnn_pid;
 pub mod fuzzy;
 pub mod pid;
 pub mod rbf;
+pub mod recovery;
 pub mod stiffness;

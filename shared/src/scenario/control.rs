@@ -84,6 +84,51 @@ pub struct ControllerSpec {
     /// differs from the plant (default: the plant's own parameters).
     #[serde(default)]
     pub model: ModelSpec,
+    /// The loop delay the laws schedule their gains on (docs/MODEL.md,
+    /// "Delay").
+    #[serde(default)]
+    pub delay: DelaySpec,
+}
+
+/// The loop delay: periods from the state a command answers to the first
+/// state produced with that command applied (1 for a device that applies
+/// each command over the period after the state it answers). A device that
+/// reports the command it applied (`PlantState::applied_age`, flag
+/// `APPLIED_REPORTED`) is measured online; for one that does not, the laws
+/// use `declared_periods`, and the controller warns once.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DelaySpec {
+    /// The loop delay (periods, >= 1) assumed when the device does not
+    /// report which command it applied.
+    pub declared_periods: u32,
+    /// Whether the laws schedule their gains on the delay (off: the gains
+    /// are the tuned ones whatever the delay).
+    pub schedule: bool,
+}
+
+/// Largest loop delay the laws schedule for (periods): a longer measured
+/// delay counts as this many.
+pub const MAX_LOOP_DELAY: u32 = 64;
+
+impl Default for DelaySpec {
+    fn default() -> Self {
+        Self {
+            declared_periods: 1,
+            schedule: true,
+        }
+    }
+}
+
+impl DelaySpec {
+    fn validate(&self, v: &mut Validator) {
+        v.check(
+            (1..=MAX_LOOP_DELAY).contains(&self.declared_periods),
+            "controller.delay.declared_periods",
+            self.declared_periods,
+            &format!("must be between 1 and {MAX_LOOP_DELAY} periods"),
+        );
+    }
 }
 
 /// The stiffness estimator of the adaptive laws and the schedule of their
@@ -276,6 +321,7 @@ impl ControllerSpec {
         self.rbf.validate(v);
         self.stiffness.validate(v);
         self.model.validate(v);
+        self.delay.validate(v);
     }
 }
 
@@ -296,6 +342,7 @@ mod tests {
             rbf: RbfSpec::default(),
             stiffness: StiffnessSpec::default(),
             model: ModelSpec::default(),
+            delay: DelaySpec::default(),
         }
     }
 
