@@ -8,8 +8,10 @@
 //! ```
 //!
 //! Exit codes: 0 the scenario ran to its end; 1 the run failed or ended in a
-//! safe stop (the message says why); 2 bad arguments or scenario; 130/143
-//! stopped by SIGINT/SIGTERM (timing files are still written).
+//! safe stop (the message says why); 2 bad arguments or scenario; 3 the
+//! safety envelope stopped the run (`[safety]`; the outcome names the limit,
+//! the tick and the value); 130/143 stopped by SIGINT/SIGTERM (timing files
+//! are still written).
 
 mod clock;
 mod hlog;
@@ -32,6 +34,7 @@ use shared::scenario::{ControllerKind, RuntimeSpec};
 use crate::clock::{IntervalLog, TimingSummary};
 use crate::rt::RtReport;
 use crate::runtime::{Loop, LoopConfig, Outcome};
+use shared::delay::DelaySummary;
 use shared::ports::ControllerPorts;
 use shared::signal::exit_code;
 use shared::Mode;
@@ -61,6 +64,8 @@ struct TimingFile<'a> {
     prefix: &'a str,
     outcome: String,
     timing: TimingSummary,
+    /// The loop delay measured (docs/CONTRACT.md, "The loop delay").
+    delay: DelaySummary,
     rt: RtPart<'a>,
     degraded: &'a [String],
 }
@@ -128,7 +133,9 @@ fn run(args: &Args) -> Result<ExitCode> {
         release_offset_ns: rts.release_offset_ns(&scenario.timing),
         connection_lead_ns: rts.connection_lead_ns(&scenario.timing),
         max_consecutive_misses: rts.max_consecutive_misses(&scenario.timing),
+        declared_delay: scenario.controller.delay.declared_periods,
         rt: rts.clone(),
+        envelope: shared::safety::Envelope::for_law(&scenario, kind),
     };
     let mut lp = Loop::new(cfg, ports, ctrl, scenario.sensor.range, hlog);
     let result = lp.run();
@@ -142,18 +149,27 @@ fn run(args: &Args) -> Result<ExitCode> {
             ExitCode::from(exit_code(*sig)),
         ),
         Ok(Outcome::SafeStop(why)) => (format!("safe stop: {why}"), ExitCode::from(1)),
+        Ok(Outcome::Envelope(v)) => (
+            v.to_string(),
+            ExitCode::from(shared::safety::envelope::ENVELOPE_EXIT_CODE),
+        ),
         Err(e) => (format!("error: {e:#}"), ExitCode::from(1)),
     };
     let summary = stats.summary();
-    print_summary(&summary, &outcome_text);
+    let delay = stats.delay.summary();
+    print_summary(&summary, &delay, &outcome_text);
     if let Some(dir) = &args.out {
-        write_timing(dir, args, &outcome_text, summary, &report)?;
+        write_timing(dir, args, &outcome_text, summary, delay, &report)?;
         hlog_result.context("cannot write timing.hlog")?;
     }
     match result {
         Err(e) => Err(e),
         Ok(Outcome::SafeStop(why)) => {
             shared::errln!("controller: safe stop: {why}");
+            Ok(code)
+        }
+        Ok(Outcome::Envelope(_)) => {
+            shared::errln!("controller: {outcome_text}; safe stop sent");
             Ok(code)
         }
         Ok(_) => Ok(code),
@@ -165,6 +181,7 @@ fn write_timing(
     args: &Args,
     outcome: &str,
     timing: TimingSummary,
+    delay: DelaySummary,
     report: &RtReport,
 ) -> Result<()> {
     let file = TimingFile {
@@ -172,6 +189,7 @@ fn write_timing(
         prefix: &args.run.prefix,
         outcome: outcome.to_string(),
         timing,
+        delay,
         rt: RtPart {
             asked: &report.asked,
             granted: &report.granted,
@@ -182,10 +200,22 @@ fn write_timing(
     clock::write_json(&path, &file).with_context(|| format!("cannot write {}", path.display()))
 }
 
-fn print_summary(s: &TimingSummary, outcome: &str) {
+fn print_summary(s: &TimingSummary, d: &DelaySummary, outcome: &str) {
     shared::outln!(
         "controller: {outcome}: {} ticks, {} misses (max {} consecutive, {} skipped), {} stale, {} rejected",
         s.ticks, s.misses, s.max_consecutive_misses, s.skipped, s.stale, s.rejected
+    );
+    let p = |v: Option<u32>| v.map_or("-".to_string(), |v| v.to_string());
+    shared::outln!(
+        "controller: loop delay {} measurements, min {} p50 {} p99 {} max {} periods; declared ({}) on {} of {} steps",
+        d.measurements,
+        p(d.min),
+        p(d.p50),
+        p(d.p99),
+        p(d.max),
+        d.declared_periods,
+        d.steps_declared,
+        d.steps
     );
     shared::outln!(
         "controller: loop {:.3} s, {:.0} ticks/s",

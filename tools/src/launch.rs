@@ -27,7 +27,9 @@
 //!    into `summary.json` ([`summary`]) and print a table.
 //!
 //! Exit codes: 0 success, 1 a child failed (its error and stderr tail are
-//! shown), 2 bad input, 130 interrupted.
+//! shown), 2 bad input, 3 the safety envelope stopped the run (the
+//! controller's outcome, in `summary.json`, names the limit), 130
+//! interrupted.
 
 pub mod child;
 pub mod cleanup;
@@ -141,7 +143,14 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         Outcome::Done => ExitCode::FAILURE,
         Outcome::Failed(msg) => {
             shared::errln!("fnnpid run: {msg}");
-            ExitCode::FAILURE
+            match summary.as_ref().ok().and_then(|s| s.outcome.as_deref()) {
+                // The controller exited 3: the envelope stopped the run.
+                Some(o) if shared::safety::envelope::is_envelope_outcome(o) => {
+                    shared::errln!("fnnpid run: {o}");
+                    ExitCode::from(shared::safety::envelope::ENVELOPE_EXIT_CODE)
+                }
+                _ => ExitCode::FAILURE,
+            }
         }
         Outcome::Interrupted => {
             shared::errln!("fnnpid run: interrupted; children stopped, logs flushed");

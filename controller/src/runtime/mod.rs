@@ -8,7 +8,8 @@
 //!   state;
 //!
 //! and [`tick`], what every mode does once a tick's input is decided (the
-//! input policy, the command and telemetry, the measurements).
+//! input policy, the command and telemetry, the measurements, the safety
+//! envelope).
 //!
 //! In every mode a state of a new plant (another iceoryx2 publisher,
 //! [`crate::origin`]) ends the run with the safe stop: a run does not resume
@@ -26,7 +27,7 @@ use controller::{ControlOutput, Controller};
 use shared::clock::poll_until;
 use shared::msg::PlantState;
 use shared::ports::ControllerPorts as Ports;
-use shared::safety::InputPolicy;
+use shared::safety::{Envelope, InputPolicy, Violation};
 use shared::scenario::RuntimeSpec;
 
 use crate::clock::{now_ns, IntervalLog, Stats};
@@ -44,6 +45,10 @@ pub enum Outcome {
     Interrupted(i32),
     /// The loop gave up; the safe stop was commanded.
     SafeStop(String),
+    /// A limit of the safety envelope (`[safety]`) was broken for its hold
+    /// on a tick that stepped the law; the safe stop was commanded after
+    /// that tick's command.
+    Envelope(Violation),
 }
 
 /// Fixed settings of one run.
@@ -62,8 +67,13 @@ pub struct LoopConfig {
     pub connection_lead_ns: u64,
     /// Consecutive misses that trigger the safe stop (0: never).
     pub max_consecutive_misses: u32,
+    /// The loop delay the laws assume when the device does not report one
+    /// (`controller.delay.declared_periods`).
+    pub declared_delay: u32,
     /// Runtime settings.
     pub rt: RuntimeSpec,
+    /// The safety envelope, checked on every tick that steps the law.
+    pub envelope: Envelope,
 }
 
 /// What one tick acts on.
@@ -123,6 +133,13 @@ pub struct Loop {
     inbox: Inbox,
     /// Tick and stamp the final `SAFE_STOP` answers, when not the last sent.
     stop_answer: Option<(u64, u64)>,
+    /// The safety envelope ([`shared::safety::Envelope`]).
+    envelope: Envelope,
+    /// The state tick the first command answered.
+    first_command: Option<u64>,
+    /// Settled whether the device reports the command it applied (a state
+    /// did, or the warning that it does not was printed).
+    applied_seen: bool,
 }
 
 impl Loop {
@@ -136,12 +153,14 @@ impl Loop {
     ) -> Self {
         let period_ns = cfg.period_ns;
         let policy = InputPolicy::new(&cfg.rt);
+        let envelope = cfg.envelope;
+        let stats = Stats::new().with_declared_delay(cfg.declared_delay);
         Self {
             cfg,
             ports,
             ctrl,
             check: StateCheck::new(sensor_range).with_period(period_ns),
-            stats: Stats::new(),
+            stats,
             last_command_ns: None,
             hlog,
             policy,
@@ -150,6 +169,9 @@ impl Loop {
             loop_start: None,
             inbox: Inbox::default(),
             stop_answer: None,
+            envelope,
+            first_command: None,
+            applied_seen: false,
         }
     }
 

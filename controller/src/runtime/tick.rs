@@ -1,13 +1,19 @@
 //! One tick of every mode, once its input is decided: the input policy's
 //! choice (step the law, hold, safe output, plant lost), the command and the
-//! telemetry it publishes, and what it measures; the telemetry of a skipped
-//! release; the final `SAFE_STOP`.
+//! telemetry it publishes, and what it measures; on a tick that stepped the
+//! law, the safety envelope (checked once the command is out: a limit broken
+//! for its hold ends the run with the safe stop after this tick); the
+//! telemetry of a skipped release; the final `SAFE_STOP`.
 
 use anyhow::Result;
 use controller::Observation;
 use nalgebra::Vector2;
-use shared::msg::{command_flags as cf, telemetry_flags as tf, JointCommand, Telemetry};
-use shared::safety::{self, Decision};
+use shared::msg::{
+    command_flags as cf, state_flags as sf, telemetry_flags as tf, JointCommand, PlantState,
+    Telemetry,
+};
+use shared::safety::{self, envelope, Decision, Reading};
+use shared::scenario::MAX_LOOP_DELAY;
 
 use super::{Input, Loop, Mode, Outcome, Release, Sent};
 use crate::clock::{now_ns, TickTiming};
@@ -32,6 +38,8 @@ impl Loop {
         let mut tflags = 0u32;
         let mut cflags = 0u32;
         let mut compute_ns = 0u64;
+        // The state the law stepped on, for the safety envelope.
+        let mut stepped = None;
         let decision = self.policy.decide(match input {
             Input::Fresh(_) => safety::Input::Fresh,
             Input::Stale => safety::Input::Stale,
@@ -45,11 +53,17 @@ impl Loop {
                     q: Vector2::new(s.q[0], s.q[1]),
                     dq: Vector2::new(s.dq[0], s.dq[1]),
                     f_n: s.f_n,
+                    applied_age: s.applied(),
                 };
                 let t0 = now_ns();
                 let out = self.ctrl.step(&obs);
                 compute_ns = now_ns() - t0;
+                self.stats
+                    .delay
+                    .step(out.delay.measured, out.delay.declared);
+                self.applied_report(&s);
                 self.policy.stepped((out, s.tick, s.stamp_ns, s.t));
+                stepped = Some(s);
                 (out, s.tick, s.stamp_ns, s.t)
             }
             _ => {
@@ -103,6 +117,7 @@ impl Loop {
         }
         let published = now_ns();
         self.last_command_ns = Some(published);
+        self.first_command.get_or_insert(state_tick);
         self.ports.send_command(JointCommand {
             tick: state_tick,
             stamp_ns: published,
@@ -113,6 +128,18 @@ impl Loop {
         })?;
         let sent = (out, state_tick, state_stamp, t);
         self.policy.sent(sent);
+        // The envelope, on what the law stepped on and gave (the in-process
+        // simulation checks the same, `tools::sim::envelope_reading`).
+        let violation = stepped.and_then(|s| {
+            self.envelope.check(&Reading {
+                tick: k,
+                f_n: s.f_n,
+                f_ref: out.f_ref,
+                tracking_error_m: envelope::tracking_error(s.ee, [out.x_cmd.x, out.x_cmd.y]),
+                saturated: out.saturated,
+                dq: s.dq,
+            })
+        });
 
         self.stats.ticks += 1;
         let deadline = planned_ns + self.cfg.deadline_ns;
@@ -154,13 +181,44 @@ impl Loop {
         }
         self.stats.hist.record(&timing);
         self.hlog.record(published, &timing);
-        Ok(self.miss_limit())
+        Ok(violation
+            .map(Outcome::Envelope)
+            .or_else(|| self.miss_limit()))
+    }
+
+    /// Notes whether the device reports the command it applied: the first
+    /// fresh state that does settles it; a fresh state [`MAX_LOOP_DELAY`]
+    /// periods after the first command that still does not is a device
+    /// that never will (no law schedules a longer delay), and the one
+    /// warning says what the laws assume instead.
+    fn applied_report(&mut self, s: &PlantState) {
+        if self.applied_seen {
+            return;
+        }
+        if s.flags & sf::APPLIED_REPORTED != 0 {
+            self.applied_seen = true;
+        } else if self
+            .first_command
+            .is_some_and(|c| s.tick > c.saturating_add(u64::from(MAX_LOOP_DELAY)))
+        {
+            self.applied_seen = true;
+            shared::errln!(
+                "controller: warning: the device does not report the command it applied (state flag \
+                 APPLIED_REPORTED); the laws assume controller.delay.declared_periods = {}",
+                self.cfg.declared_delay
+            );
+        }
     }
 
     /// The telemetry of tick `k`: what `sent` commanded (and the state it
-    /// answered), the tick's timing and the running counters.
+    /// answered), the tick's timing, the running counters and the loop delay.
     fn telemetry(&self, k: u64, sent: &Sent, timing: &TickTiming, flags: u32) -> Telemetry {
         let (out, state_tick, _, t) = *sent;
+        let flags = if out.delay.declared {
+            flags | tf::DELAY_DECLARED
+        } else {
+            flags
+        };
         Telemetry {
             tick: k,
             state_tick,
@@ -180,6 +238,8 @@ impl Loop {
             rejected: self.stats.rejected,
             consecutive_misses: self.stats.consecutive_misses,
             flags,
+            delay_measured: self.stats.delay.last_measured(),
+            delay_used: out.delay.used,
         }
     }
 

@@ -16,6 +16,7 @@ mod locate;
 mod plain;
 mod plant;
 mod runtime;
+mod safety;
 mod surface;
 mod timing;
 mod trajectory;
@@ -30,6 +31,7 @@ pub use channel::*;
 pub use control::*;
 pub use plant::*;
 pub use runtime::*;
+pub use safety::*;
 pub use surface::*;
 pub use timing::*;
 pub use trajectory::*;
@@ -120,6 +122,9 @@ pub struct ScenarioSpec {
     /// How the simulated device applies commands (command delay).
     #[serde(default, skip_serializing_if = "is_default_device")]
     pub device: DeviceSpec,
+    /// The safety envelope the controller (and the device) enforce.
+    #[serde(default)]
+    pub safety: SafetySpec,
 }
 
 /// serde's default of the switches that are on unless the file says `false`.
@@ -148,6 +153,7 @@ impl ScenarioSpec {
         self.controller.validate(&mut v);
         self.runtime.validate(&mut v, &self.timing);
         self.device.validate(&mut v);
+        self.safety.validate(&mut v, self.controller.force_setpoint);
         v.finish()
     }
 

@@ -49,7 +49,7 @@ fn good_state(tick: u64, period: f64) -> PlantState {
         f_n,
         penetration: f_n / 1e4,
         flags: 0,
-        reserved: 0,
+        applied_age: 0,
     }
 }
 
@@ -137,6 +137,9 @@ impl FakePlant {
             s.timing.substeps = 50; // a stable RK4 step (scenario rule)
             s.timing.duration_s = 200.0 * FAKE_PERIOD;
             s.runtime.plant_lost_ticks = 1000;
+            // The crafted states do not answer the law's torque (its
+            // saturation would be held for 0.2 s periods): no envelope.
+            s.safety.enabled = false;
             edit(s);
         });
         let buffer = SPY_BUFFER;
@@ -478,6 +481,7 @@ fn law_alone(scenario: &shared::Scenario, samples: &[Sample]) -> Vec<[f64; 2]> {
                 q: nalgebra::Vector2::new(st.q[0], st.q[1]),
                 dq: nalgebra::Vector2::new(st.dq[0], st.dq[1]),
                 f_n: st.f_n,
+                applied_age: None,
             });
             [out.tau.x, out.tau.y]
         })

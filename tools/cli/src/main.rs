@@ -78,6 +78,8 @@ enum Command {
     Bridge(bridge::BridgeArgs),
     /// Watch a live run in the terminal (force, errors, lateness, misses); an observer only.
     Monitor(monitor::MonitorArgs),
+    /// Report what a run on this machine gets (real-time rights, kernel, iceoryx2, tools) and each fix.
+    Doctor(tools::doctor::DoctorArgs),
 }
 
 #[derive(Debug, Args)]
@@ -138,8 +140,9 @@ struct SurfaceArgs {
 Runs PID, fuzzy PID and FNN-PID on both default scenarios, the robustness sweep\n\
 (stiffness x set-point x sensor noise) and the stiffness envelope sweep (stiffness\n\
 x sensor noise x rate x surface x command delay, each cell beside the linearised\n\
-model's prediction), and writes one Markdown page with the envelope's settling-time\n\
-plot beside it (results_settling.png)."
+model's prediction) and the delay and stall sweep (command delay x stall x surface),\n\
+and writes one Markdown page with the envelope's settling-time plot and the delay\n\
+sweep's map beside it (results_settling.png, results_delay.png)."
 )]
 struct ResultsArgs {
     /// Markdown page to write.
@@ -211,6 +214,7 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Bench(a) => tools::launch::exit_on_usage("fnnpid bench", bench::run(&a)),
         Command::Bridge(a) => Ok(bridge::run(&a)?),
         Command::Monitor(a) => monitor::run(&a),
+        Command::Doctor(a) => tools::doctor::run(&a),
     }
 }
 
@@ -282,20 +286,26 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
     let mut ticks = Vec::with_capacity(usize::try_from(scenario.ticks()).unwrap_or(0));
     let mut write_error = None;
     let start = Instant::now();
-    let outcome = match &faults {
+    let (outcome, delay) = match &faults {
         None => {
-            tools::sim::run(&scenario, kind, |r| {
+            let (delay, envelope) = tools::sim::run_checked(&scenario, kind, |r| {
                 ticks.push(*r);
                 if write_error.is_none() {
                     write_error = writer.push(r).err();
                 }
             })
             .context("the simulation stopped")?;
-            "completed".to_string()
+            // A stop by the safety envelope ends the run at that tick, as
+            // the lockstep run ends; its outcome is the controller's.
+            let outcome = envelope
+                .stop
+                .map_or_else(|| "completed".to_string(), |v| v.to_string());
+            (outcome, delay)
         }
         Some(f) => {
-            let (records, counts) = tools::sim::run_with_faults(&scenario, kind, f)
-                .context("the simulation stopped")?;
+            let (records, counts, delay) =
+                tools::sim::run_with_faults_and_delay(&scenario, kind, f)
+                    .context("the simulation stopped")?;
             for r in &records {
                 if write_error.is_none() {
                     write_error = writer.push(r).err();
@@ -303,7 +313,7 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
             }
             ticks = records;
             shared::errln!("fnnpid sim: faults injected: {counts}");
-            counts.outcome()
+            (counts.outcome(), delay)
         }
     };
     let elapsed = start.elapsed().as_secs_f64();
@@ -320,6 +330,7 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
         ticks: rows,
         metrics,
         timing: None,
+        delay: serde_json::to_value(&delay).ok(),
         rt: None,
         outcome: Some(outcome),
         log: None,
@@ -327,7 +338,14 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
     };
     folder.write_summary(&summary)?;
     print_sim_summary(&summary, &a.out, elapsed, scenario.timing.duration_s);
-    Ok(ExitCode::SUCCESS)
+    match summary.outcome.as_deref() {
+        // Exit as the controller process and `fnnpid run` do on it.
+        Some(o) if shared::safety::envelope::is_envelope_outcome(o) => {
+            shared::errln!("fnnpid sim: {o}");
+            Ok(ExitCode::from(shared::safety::envelope::ENVELOPE_EXIT_CODE))
+        }
+        _ => Ok(ExitCode::SUCCESS),
+    }
 }
 
 fn print_sim_summary(s: &Summary, out: &Path, elapsed_s: f64, simulated_s: f64) {

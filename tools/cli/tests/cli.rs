@@ -410,6 +410,7 @@ fn report_draws_disturbance_and_lateness_when_present() {
             "ticks": 1000, "misses": 0, "max_consecutive_misses": 0, "stale": 0, "rejected": 0,
             "lateness_ns": pct, "compute_ns": pct, "cycle_ns": pct, "state_age_ns": pct,
         })),
+        delay: None,
         rt: None,
         outcome: Some("completed".into()),
         log: Some(serde_json::json!({"ticks_logged": 1000, "ticks_lost": 0})),

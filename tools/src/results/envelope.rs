@@ -2,6 +2,7 @@
 //! (stiffness × sensor noise × rate × surface × command delay), the scenario
 //! of each, each law's run on it, and the targets read from the rows.
 
+use shared::safety::Violation;
 use shared::scenario::ControllerKind;
 use shared::{Scenario, ScenarioError};
 
@@ -195,12 +196,15 @@ pub struct CellRun {
     pub settling_s: Option<f64>,
     /// Force IAE (N·s).
     pub force_iae: f64,
+    /// The safety envelope stopped the run (`[safety]`): a failed cell.
+    pub stopped: Option<Violation>,
 }
 
 impl CellRun {
-    /// Bounded and settled within [`SWEEP_SETTLE_S`](crate::sim::SWEEP_SETTLE_S) ([`sim::passes`]).
+    /// Not stopped by the safety envelope, bounded and settled within
+    /// [`SWEEP_SETTLE_S`](crate::sim::SWEEP_SETTLE_S) ([`sim::passes`]).
     pub fn pass(&self) -> bool {
-        sim::passes(self.bounded, self.settling_s)
+        self.stopped.is_none() && sim::passes(self.bounded, self.settling_s)
     }
 }
 
@@ -211,16 +215,18 @@ pub fn run_cell(
     kind: ControllerKind,
 ) -> Result<CellRun, ResultsError> {
     let s = cell_scenario(base, cell)?;
-    let recs = sim::run_collect(&s, kind).map_err(|source| ResultsError::Controller {
-        case: s.name.clone(),
-        source,
-    })?;
+    let (recs, end) =
+        sim::run_collect_checked(&s, kind).map_err(|source| ResultsError::Controller {
+            case: s.name.clone(),
+            source,
+        })?;
     let (bounded, _) = sim::bounded(&recs);
     let m = Metrics::compute(&recs, &s);
     Ok(CellRun {
         bounded,
         settling_s: m.force_settling_s,
         force_iae: m.force_iae,
+        stopped: end.stop,
     })
 }
 

@@ -72,6 +72,8 @@ pub(super) fn section(md: &mut String, paper: &Path, rows: &[EnvelopeRow], f_ref
         for run in &r.runs {
             row.push(if run.pass() {
                 run.settling_s.map_or_else(String::new, fmt_num)
+            } else if let Some(v) = &run.stopped {
+                format!("FAIL stopped ({})", v.key)
             } else if !run.bounded {
                 "FAIL unbounded".to_string()
             } else {

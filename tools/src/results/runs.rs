@@ -4,6 +4,7 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use serde_json::Value;
+use shared::safety::Violation;
 use shared::scenario::ControllerKind;
 use shared::Scenario;
 
@@ -24,15 +25,23 @@ pub struct Case {
 /// What one run gave.
 #[derive(Debug, Clone)]
 pub struct Outcome {
-    /// [`Metrics`] as JSON (keys of `summary.json` → `metrics`).
+    /// [`Metrics`] as JSON (keys of `summary.json` → `metrics`), over the
+    /// ticks run.
     pub metrics: Value,
     /// Ticks run.
     pub ticks: usize,
+    /// The safety envelope stopped the run (`[safety]`): it fails every
+    /// target ([`Outcome::get`]).
+    pub stopped: Option<Violation>,
 }
 
 impl Outcome {
-    /// A metric as a number (`None` when absent or null).
+    /// A metric as a number (`None` when absent or null, and for a run the
+    /// safety envelope stopped: a stopped run meets no target).
     pub fn get(&self, key: &str) -> Option<f64> {
+        if self.stopped.is_some() {
+            return None;
+        }
         self.metrics.get(key).and_then(Value::as_f64)
     }
 }
@@ -40,17 +49,18 @@ impl Outcome {
 /// Runs one case in process and computes its metrics.
 pub fn run_case(case: &Case) -> Result<Outcome, ResultsError> {
     let mut ticks = Vec::with_capacity(usize::try_from(case.scenario.ticks()).unwrap_or(0));
-    crate::sim::run(&case.scenario, case.kind, |r| ticks.push(*r)).map_err(|source| {
-        ResultsError::Controller {
+    let (_, end) = crate::sim::run_checked(&case.scenario, case.kind, |r| ticks.push(*r)).map_err(
+        |source| ResultsError::Controller {
             case: case.name.clone(),
             source,
-        }
-    })?;
+        },
+    )?;
     let metrics = Metrics::compute(&ticks, &case.scenario);
     Ok(Outcome {
         // Serializing a struct of numbers cannot fail; Null keeps the page going.
         metrics: serde_json::to_value(&metrics).unwrap_or(Value::Null),
         ticks: ticks.len(),
+        stopped: end.stop,
     })
 }
 

@@ -83,6 +83,9 @@ pub(super) fn section(md: &mut String, paper: &Path, sweep: &[SweepRow]) -> Tall
             if !r.bounded {
                 cell.push_str(" (unbounded)");
             }
+            if let Some(v) = &r.stopped {
+                cell.push_str(&format!(" (stopped: {})", v.key));
+            }
             row.push(cell);
         }
         let f = &point[law_index(ControllerKind::FnnPid).min(point.len() - 1)];

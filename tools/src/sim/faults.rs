@@ -6,14 +6,15 @@ use controller::{ControlOutput, Controller, ControllerError};
 use nalgebra::Vector2;
 use plant_sim::{Plant, PlantSample};
 use serde::Serialize;
+use shared::delay::{DelayLog, DelaySummary};
 use shared::msg::{command_flags as cf, JointCommand};
-use shared::safety::{self, CommandGuard, Decision, InputPolicy};
+use shared::safety::{self, CommandGuard, Decision, Envelope, InputPolicy, Violation};
 use shared::scenario::ControllerKind;
 use shared::Scenario;
 
 use runfolder::record::TickRecord;
 
-use super::{observe, record};
+use super::{envelope_reading, observe, record};
 
 /// A failure of the realtime loop, injected at one tick by [`run_with_faults`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -241,17 +242,19 @@ impl FaultSchedule {
 
 /// Why the controller gave up in [`run_with_faults`], as the controller
 /// process would.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum StopCause {
     /// `runtime.plant_lost_ticks` releases without a new state.
     PlantLost,
     /// `runtime.max_consecutive_misses` missed releases in a row (the limit).
     Misses(u32),
+    /// A limit of the safety envelope (`[safety]`) broken for its hold.
+    Envelope(Violation),
 }
 
 /// What the controller and the plant went through in [`run_with_faults`].
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct FaultCounts {
     /// Releases that stepped the law on a new state.
     pub fresh: u64,
@@ -272,14 +275,16 @@ pub struct FaultCounts {
     /// The release at which the controller gave up and sent the safe stop;
     /// none after it. For [`StopCause::PlantLost`] that release is counted
     /// in `stale`, neither `held` nor `safe`; for [`StopCause::Misses`] in
-    /// `missed` (the miss that reached the limit).
+    /// `missed` (the miss that reached the limit); for
+    /// [`StopCause::Envelope`] in `fresh` (it stepped the law and sent its
+    /// command, then the safe stop).
     pub safe_stop_at: Option<u64>,
     /// Why, when `safe_stop_at` is set.
     pub stop_cause: Option<StopCause>,
     /// The last state the law stepped on before the safe stop.
     pub last_state: Option<u64>,
     /// Releases after the safe stop: the controller process has exited
-    /// (exit 1, safe stop) and runs none of them.
+    /// (exit 1, safe stop; 3, the safety envelope) and runs none of them.
     pub after_stop: u64,
     /// Releases of the run (`scenario.ticks()`): `fresh + stale + missed +
     /// after_stop`.
@@ -297,6 +302,7 @@ impl StopCause {
             StopCause::PlantLost => {
                 "plant lost (no new state for runtime.plant_lost_ticks releases)".to_string()
             }
+            StopCause::Envelope(v) => v.to_string(),
         }
     }
 }
@@ -305,9 +311,11 @@ impl FaultCounts {
     /// How the controller process would have ended the run, as a
     /// `summary.json` `outcome`: `completed`, or `safe stop: <cause> at
     /// release k` (the sim's words: the controller's own name the tick and
-    /// its counters differently).
+    /// its counters differently); a stop by the safety envelope in the
+    /// controller's own words (`safety envelope: …`).
     pub fn outcome(&self) -> String {
         match (self.safe_stop_at, self.stop_cause) {
+            (Some(_), Some(StopCause::Envelope(v))) => v.to_string(),
             (Some(k), Some(cause)) => format!("safe stop: {} at release {k}", cause.describe()),
             _ => "completed".to_string(),
         }
@@ -335,11 +343,15 @@ impl std::fmt::Display for FaultCounts {
             let why = self
                 .stop_cause
                 .map_or_else(String::new, StopCause::describe);
+            let code = match self.stop_cause {
+                Some(StopCause::Envelope(_)) => shared::safety::envelope::ENVELOPE_EXIT_CODE,
+                _ => 1,
+            };
             write!(
                 f,
                 ", then the controller's safe stop at release {k} ({why}; last state stepped \
-                 on: {last}), where the controller process exits 1: the {} releases after it \
-                 ran nothing",
+                 on: {last}), where the controller process exits {code}: the {} releases \
+                 after it ran nothing",
                 self.after_stop
             )?;
         }
@@ -355,6 +367,9 @@ impl std::fmt::Display for FaultCounts {
 #[derive(Debug, Clone, Copy)]
 struct InFlight {
     release: u64,
+    /// The tick of the state it answers, as its `JointCommand::tick` would
+    /// be in a process run (a held or safe command repeats the last one's).
+    answers: u64,
     tau: Vector2<f64>,
     flags: u32,
     arrives: u64,
@@ -397,14 +412,21 @@ impl RealtimePlant {
                 let _ = self.guard.offer(&cmd, u64::MAX, 0, k);
             }
             self.delivered = self.delivered.max(now);
-            let dq = self.plant.sample().dq;
-            let a = self.guard.torque(k, [dq.x, dq.y]);
+            let last = self.plant.sample();
+            let a = self.guard.torque(k, [last.dq.x, last.dq.y], last.f_n);
             if a.safe {
                 self.plant_safe += 1;
             }
+            // The guard knows the command by its release; the state reports
+            // the tick that command answers.
+            let answers = a.command_tick.and_then(|r| {
+                cmds.binary_search_by_key(&r, |c| c.release)
+                    .ok()
+                    .map(|i| cmds[i].answers)
+            });
             let applied = Vector2::new(a.tau[0], a.tau[1]);
             self.applied.push(applied);
-            self.plant.step(applied);
+            self.plant.step_command(applied, answers);
             self.samples.push(self.plant.sample());
             self.visible_from.push(now.saturating_add(late(k)));
         }
@@ -431,6 +453,16 @@ pub fn run_with_faults(
     kind: ControllerKind,
     faults: &FaultSchedule,
 ) -> Result<(Vec<TickRecord>, FaultCounts), ControllerError> {
+    run_with_faults_and_delay(scenario, kind, faults).map(|(r, c, _)| (r, c))
+}
+
+/// [`run_with_faults`], with the loop delay the law measured
+/// (`summary.json` `delay`).
+pub fn run_with_faults_and_delay(
+    scenario: &Scenario,
+    kind: ControllerKind,
+    faults: &FaultSchedule,
+) -> Result<(Vec<TickRecord>, FaultCounts, DelaySummary), ControllerError> {
     let n = scenario.ticks();
     let cap = usize::try_from(n + 1).unwrap_or(0);
     let rt = &scenario.runtime;
@@ -451,7 +483,7 @@ pub fn run_with_faults(
         samples: Vec::with_capacity(cap),
         visible_from: Vec::with_capacity(cap),
         applied: Vec::with_capacity(cap),
-        guard: CommandGuard::for_scenario(rt, scenario.controller.torque_limit),
+        guard: CommandGuard::for_scenario(scenario),
         delivered: 0,
         plant_safe: 0,
         plant: first,
@@ -460,11 +492,17 @@ pub fn run_with_faults(
     plant.visible_from.push(late_state(0));
     let mut cmds: Vec<InFlight> = Vec::with_capacity(cap);
     let mut outs: Vec<ControlOutput> = Vec::with_capacity(cap);
+    // Telemetry's `delay_measured` at each release.
+    let mut measured: Vec<u32> = Vec::with_capacity(cap);
+    let mut delay = DelayLog::new(scenario.controller.delay.declared_periods);
+    // The tick a held or safe command repeats (0 before any: the process's).
+    let mut last_answer = 0u64;
     let mut fresh: Vec<bool> = Vec::with_capacity(cap);
     let mut counts = FaultCounts::default();
     let mut stalled_until = 0u64;
     let mut consumed: Option<u64> = None;
     let mut policy = InputPolicy::<ControlOutput>::new(rt);
+    let mut env = Envelope::for_law(scenario, kind);
     let miss_limit = rt.max_consecutive_misses(&scenario.timing);
     let mut misses_in_a_row = 0u32;
     for k in 0..n {
@@ -493,6 +531,7 @@ pub fn run_with_faults(
                     let out = policy.safe().unwrap_or_else(|| ctrl.safe_output());
                     cmds.push(InFlight {
                         release: k,
+                        answers: last_answer,
                         tau: out.tau,
                         flags: cf::SAFE_STOP | cf::SAFE | cf::FINAL,
                         arrives: k + 1,
@@ -502,6 +541,7 @@ pub fn run_with_faults(
                     outs.push(policy.held().unwrap_or_else(|| ctrl.safe_output()));
                 }
             }
+            measured.push(delay.last_measured());
             fresh.push(false);
             continue;
         }
@@ -517,6 +557,7 @@ pub fn run_with_faults(
             None => safety::Input::Stale,
         });
         let mut flags = 0;
+        let mut envelope_stop = false;
         let out = match (decision, newest) {
             (Decision::Step, Some(s)) => {
                 counts.fresh += 1;
@@ -527,8 +568,18 @@ pub fn run_with_faults(
                     counts.max_gap = counts.max_gap.max(s - c);
                 }
                 consumed = Some(s);
+                last_answer = s;
                 let o = ctrl.step(&observe(&plant.samples[s as usize]));
+                delay.step(o.delay.measured, o.delay.declared);
                 policy.stepped(o);
+                if let Some(v) = env.check(&envelope_reading(k, &plant.samples[s as usize], &o)) {
+                    // The controller process sends this tick's command,
+                    // then the safe stop, and exits.
+                    counts.safe_stop_at = Some(k);
+                    counts.stop_cause = Some(StopCause::Envelope(v));
+                    counts.last_state = consumed;
+                    envelope_stop = true;
+                }
                 o
             }
             (Decision::Hold, _) => {
@@ -551,7 +602,7 @@ pub fn run_with_faults(
                 policy.safe().unwrap_or_else(|| ctrl.safe_output())
             }
         };
-        let delay = faults
+        let late = faults
             .at(k)
             .map(|f| match f {
                 Fault::CommandLate(d) => u64::from(d),
@@ -561,12 +612,24 @@ pub fn run_with_faults(
             .unwrap_or(0);
         cmds.push(InFlight {
             release: k,
+            answers: last_answer,
             tau: out.tau,
             flags,
-            arrives: k + 1 + delay,
+            arrives: k + 1 + late,
         });
         policy.sent(out);
+        if envelope_stop {
+            let safe = policy.safe().unwrap_or_else(|| ctrl.safe_output());
+            cmds.push(InFlight {
+                release: k,
+                answers: last_answer,
+                tau: safe.tau,
+                flags: cf::SAFE_STOP | cf::SAFE | cf::FINAL,
+                arrives: k + 1 + late,
+            });
+        }
         outs.push(out);
+        measured.push(delay.last_measured());
         fresh.push(newest == Some(k));
     }
     // The step after the last sample, so every record has its applied torque.
@@ -578,7 +641,7 @@ pub fn run_with_faults(
         .enumerate()
         .map(|(k, o)| {
             let s = &plant.samples[k];
-            let mut r = record(s, o);
+            let mut r = record(s, o, measured[k]);
             r.tau = [plant.applied[k].x, plant.applied[k].y];
             if !fresh[k] {
                 // A held or missed release, or one on an older state: what it
@@ -592,7 +655,7 @@ pub fn run_with_faults(
             r
         })
         .collect();
-    Ok((recs, counts))
+    Ok((recs, counts, delay.summary()))
 }
 
 #[cfg(test)]

@@ -3,13 +3,14 @@
 
 use controller::ControllerError;
 use serde::Serialize;
+use shared::safety::Violation;
 use shared::scenario::ControllerKind;
 use shared::{Scenario, ScenarioError};
 
 use runfolder::metrics::Metrics;
 use runfolder::record::TickRecord;
 
-use super::run_collect;
+use super::run_collect_checked;
 
 /// Why a sweep could not run.
 #[derive(Debug, thiserror::Error)]
@@ -51,14 +52,17 @@ pub struct SweepRow {
     pub max_deviation_m: f64,
     /// Largest |f_n − f_ref| after 3 s (N).
     pub max_force_err_after_3s_n: f64,
-    /// The run's metrics.
+    /// The run's metrics (over the ticks run).
     pub metrics: Metrics,
+    /// The safety envelope stopped the run (`[safety]`): it fails.
+    pub stopped: Option<Violation>,
 }
 
 impl SweepRow {
-    /// Bounded and settled within `SWEEP_SETTLE_S` ([`passes`]).
+    /// Not stopped by the safety envelope, bounded and settled within
+    /// `SWEEP_SETTLE_S` ([`passes`]).
     pub fn ok(&self) -> bool {
-        passes(self.bounded, self.metrics.force_settling_s)
+        self.stopped.is_none() && passes(self.bounded, self.metrics.force_settling_s)
     }
 }
 
@@ -107,7 +111,7 @@ pub fn sweep_point(
             base.name
         ),
     )?;
-    let recs = run_collect(&s, kind)?;
+    let (recs, end) = run_collect_checked(&s, kind)?;
     let (bounded, max_dev) = bounded(&recs);
     let max_f = recs
         .iter()
@@ -122,6 +126,7 @@ pub fn sweep_point(
         max_deviation_m: max_dev,
         max_force_err_after_3s_n: max_f,
         metrics: Metrics::compute(&recs, &s),
+        stopped: end.stop,
     })
 }
 

@@ -1,0 +1,114 @@
+//! The `[safety]` table: the envelope a rig owner sets around a run. The
+//! controller checks it every tick (`shared::safety::envelope`); a limit
+//! broken for longer than its hold time sends `SAFE_STOP` and ends the run
+//! with an outcome that names the limit, the tick and the value. The device
+//! side keeps one limit of its own, `device_force_limit_n`, which it checks
+//! itself (`shared::safety::CommandGuard`): beyond it the device applies its
+//! safe torque whatever the controller commands.
+//!
+//! Every limit is on by default, generous enough that every shipped
+//! scenario passes with every law and strict enough to stop a run that lost
+//! control within 50 ms; the defaults and the measurements they were chosen
+//! from: docs/SAFETY.md, "The safety envelope".
+
+use serde::{Deserialize, Serialize};
+
+use super::Validator;
+
+/// The safety envelope (`[safety]`). A limit of 0 is off.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SafetySpec {
+    /// Whether the controller checks the envelope at all.
+    pub enabled: bool,
+    /// Largest |f_ref − f_n| (N), armed on the first tick whose error is
+    /// within it: the build-up to a set-point above it is no violation
+    /// (0: off).
+    pub force_error_max_n: f64,
+    /// Largest measured normal force (N) (0: off).
+    pub force_max_n: f64,
+    /// Largest distance (m) of the tip from the reference it tracks (0: off).
+    pub tracking_error_max_m: f64,
+    /// Largest joint speed (rad/s), either joint (0: off).
+    pub joint_speed_max_rad_s: f64,
+    /// Longest run of torque-saturated ticks allowed (s; 0: off).
+    pub saturation_max_s: f64,
+    /// How long (s) a force, force-error, tracking or speed limit may be
+    /// broken before the stop (whole ticks, at least one).
+    pub hold_s: f64,
+    /// Normal force (N) beyond which the device itself applies its safe
+    /// torque, whatever it is commanded (0: off).
+    pub device_force_limit_n: f64,
+}
+
+impl Default for SafetySpec {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            force_error_max_n: 40.0,
+            force_max_n: 100.0,
+            tracking_error_max_m: 0.05,
+            joint_speed_max_rad_s: 5.0,
+            saturation_max_s: 0.03,
+            hold_s: 0.005,
+            device_force_limit_n: 150.0,
+        }
+    }
+}
+
+impl SafetySpec {
+    /// Each limit within its range (0 turns it off); `force_max_n`, when on,
+    /// must lie above the force set-point `force_setpoint` (N), or every run
+    /// would stop as soon as it presses as asked.
+    pub(super) fn validate(&self, v: &mut Validator, force_setpoint: f64) {
+        for (key, x, hi, unit) in [
+            ("safety.force_error_max_n", self.force_error_max_n, 1e5, "N"),
+            ("safety.force_max_n", self.force_max_n, 1e5, "N"),
+            (
+                "safety.tracking_error_max_m",
+                self.tracking_error_max_m,
+                10.0,
+                "m",
+            ),
+            (
+                "safety.joint_speed_max_rad_s",
+                self.joint_speed_max_rad_s,
+                1e3,
+                "rad/s",
+            ),
+            (
+                "safety.saturation_max_s",
+                self.saturation_max_s,
+                3600.0,
+                "s",
+            ),
+            (
+                "safety.device_force_limit_n",
+                self.device_force_limit_n,
+                1e5,
+                "N",
+            ),
+        ] {
+            if v.finite(key, x) {
+                v.check(
+                    (0.0..=hi).contains(&x),
+                    key,
+                    x,
+                    &format!("must be between 0 and {hi} {unit} (0 turns the limit off)"),
+                );
+            }
+        }
+        v.in_range("safety.hold_s", self.hold_s, 0.0, 10.0, "s");
+        let f = self.force_max_n;
+        if f > 0.0 && f.is_finite() && force_setpoint.is_finite() {
+            v.check(
+                f > force_setpoint,
+                "safety.force_max_n",
+                f,
+                &format!(
+                    "must be above controller.force_setpoint = {force_setpoint} N, or 0 (off)"
+                ),
+            );
+        }
+    }
+}
