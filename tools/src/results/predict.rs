@@ -90,11 +90,33 @@ pub fn effective_mass(arm: &shared::scenario::ArmParams, q: [f64; 2], n: [f64; 2
     }
 }
 
+/// The factor the law's delay schedule puts on the trajectory channel's
+/// gains in `scenario` ([`controller::law::delay::delay_scale`]): at the loop
+/// delay of `plant_sim`, 1 + `[device] command_delay_periods` (the state
+/// reports the command it applied, so the controller measures that), on the
+/// base Kd and the smallest tip mass of the controller's arm model at the
+/// initial pose; 1 with `controller.delay.schedule = false`.
+pub fn trajectory_delay_scale(scenario: &Scenario) -> f64 {
+    use controller::law::delay::{delay_scale, smallest_tip_mass};
+    let c = &scenario.controller;
+    if !c.delay.schedule {
+        return 1.0;
+    }
+    let arm = plant_sim::model::Arm::new(c.model.arm.as_ref().unwrap_or(&scenario.arm));
+    let q = nalgebra::Vector2::new(scenario.initial.q[0], scenario.initial.q[1]);
+    let mass = smallest_tip_mass(&arm, &q, &arm.jacobian(&q));
+    let loop_delay = 1.0 + f64::from(scenario.device.command_delay_periods);
+    delay_scale(loop_delay, scenario.timing.period_s, c.position.kd, mass)
+}
+
 /// The sampled closed loop of the normal axis, linearised about the set-point
 /// on a surface of stiffness `k` (the stiffest material of the cell), with
 /// the force gains the law uses there (the fixed PID: the file's; the
 /// adaptive laws: scaled by [`controller::law::stiffness::gain_scale`] at a
-/// converged estimate, per gain by `gain_factors`; fuzzy and network corrections left out). State per
+/// converged estimate, per gain by `gain_factors`; fuzzy and network
+/// corrections left out) and the trajectory channel's gains under the delay
+/// schedule ([`controller::law::delay::delay_gains`] at
+/// [`trajectory_delay_scale`], every law). State per
 /// tick: penetration x and its rate v (mass m_n on the surface's spring and
 /// damper, integrated exactly over the period with the command held), the
 /// previous force error and the filtered error rate, the force and position
@@ -123,7 +145,8 @@ pub fn predict(scenario: &Scenario, kind: ControllerKind) -> Prediction {
     };
     let f = controller::law::stiffness::gain_factors(scale);
     let gf = [c.force.kp * f[0], c.force.ki * f[1], c.force.kd * f[2]];
-    let gp = c.position.base();
+    let gp =
+        controller::law::delay::delay_gains(c.position.base(), trajectory_delay_scale(scenario));
     let tau_f = c.force.derivative_filter_s;
     let a_f = if tau_f > 0.0 { t / (tau_f + t) } else { 1.0 };
     let ff = if c.contact_feedforward { 1.0 } else { 0.0 };
@@ -239,5 +262,37 @@ mod tests {
         let w = envelope_warning(&noisy, ControllerKind::FnnPid).expect("too noisy to settle");
         assert!(w.contains("noise"), "{w}");
         assert_eq!(envelope_warning(&noisy, ControllerKind::None), None);
+    }
+
+    /// The paper scenario with `d` periods of command delay, 1 s.
+    fn delayed(d: u32) -> Scenario {
+        let mut spec = scenario("paper").spec().clone();
+        spec.device.command_delay_periods = d;
+        spec.timing.duration_s = 1.0;
+        Scenario::from_spec(spec, "delayed paper").expect("valid")
+    }
+
+    #[test]
+    fn the_delay_factor_is_the_one_the_law_runs_with() {
+        assert_eq!(trajectory_delay_scale(&delayed(0)), 1.0);
+        // 8: beyond the knee of the schedule (its shape changes).
+        for d in [1, 2, 3, 8] {
+            let s = delayed(d);
+            let want = trajectory_delay_scale(&s);
+            assert!(want < 1.0, "delay {d}: {want}");
+            // The fixed PID's trajectory gains are the file's under the
+            // schedule: once the delay is measured, at the start pose, they
+            // are the model's.
+            let recs = crate::sim::run_collect(&s, ControllerKind::Pid).expect("runs");
+            let model = controller::law::delay::delay_gains(s.controller.position.base(), want);
+            let r = &recs[200];
+            for (g, m) in r.gains_position.iter().zip(model) {
+                assert!((g / m - 1.0).abs() < 0.01, "delay {d}: {g} vs {m}");
+            }
+        }
+        let mut spec = delayed(2).spec().clone();
+        spec.controller.delay.schedule = false;
+        let off = Scenario::from_spec(spec, "unscheduled").expect("valid");
+        assert_eq!(trajectory_delay_scale(&off), 1.0);
     }
 }
