@@ -21,13 +21,23 @@ q, dq, end-effector position and velocity, the contact force vector and f_n.
   CLOCK_MONOTONIC: publish the state, wait for the command answering it for up
   to 3/4 of the period, apply it (or hold the last one), step. Controller
   ``--mode triggered`` (it releases on each new state) or ``--mode realtime``.
+* ``--causal`` (device clock): a device that, at tick k, reads its commands,
+  samples and publishes state k, then applies over the next period the newest
+  command read, the answer to state k − 1 (loop delay 2; ``run_causal``). ``--stall-at S --stall-ms MS``
+  blocks its loop once, MS ms at S s; the arm moves under the torque held and
+  the ticks jump by the periods missed (``Stall``).
 
 Safety is ``command_guard.CommandGuard``, the Python twin of
 ``shared::safety::CommandGuard`` (both replay ``shared/cases/safety.toml``):
 bad commands are rejected; torques are clamped to ``controller.torque_limit``;
-after ``runtime.command_timeout_ticks`` cycles without a fresh command, or after
-``SAFE_STOP``, the safe torque (``-runtime.safe_damping·dq``) is applied and
-states carry SAFE_MODE; ``FINAL`` ends the run; SIGTERM/SIGINT stop it cleanly. It prints
+after ``runtime.command_timeout_ticks`` cycles without a fresh command, after
+``SAFE_STOP``, or for good once the normal force passes
+``safety.device_force_limit_n`` (``plant.py: device force limit: …``), the safe
+torque (``-runtime.safe_damping·dq``) is applied and states carry SAFE_MODE;
+``FINAL`` ends the run; SIGTERM/SIGINT stop it cleanly. Every state reports the
+command applied over the period that produced it (``applied_age`` with
+``APPLIED_REPORTED``): this plant applies the command answering state k from
+k to k + 1, a loop delay of 1. It prints
 ``plant.py: ready: …`` once the controller is there and ``plant.py: stopping: …``
 at the end. Exit codes: 0 done, 1 failure, 2 bad arguments, 128+signal when stopped.
 """
@@ -126,7 +136,14 @@ class Arm:
             q = [q[0] + dq[0] * dt, q[1] + dq[1] * dt]
         self.q, self.dq = q, dq
 
-    def sample(self, tick, t, flags):
+    def f_n(self):
+        """The normal force now."""
+        x, v, _ = self.kinematics(self.q, self.dq)
+        return self.contact(x, v)[1]
+
+    def sample(self, tick, t, flags, applied=None):
+        """The state of ``tick``; ``applied`` is the tick of the command applied
+        over the period that produced it (None: none, or the safe torque)."""
         x, v, _ = self.kinematics(self.q, self.dq)
         f, f_n, delta = self.contact(x, v)
         s = c.PlantState()
@@ -139,6 +156,9 @@ class Arm:
         s.f_n = f_n
         s.penetration = max(delta, 0.0)
         s.flags = flags
+        if applied is not None:
+            s.flags |= c.StateFlags.APPLIED_REPORTED
+            s.applied_age = min(tick - applied, 2**32 - 1)
         return s
 
 
@@ -184,6 +204,117 @@ def waited_for(wanted):
             "controller")
 
 
+class Stall:
+    """``--stall-at S --stall-ms MS`` (with ``--causal``): the device's loop
+    blocks once, for MS ms, at the first tick at or after S s (before it reads
+    its commands and samples). The arm meanwhile: a real device's arm keeps
+    moving under the torque last written to its drive, so on resuming the model
+    integrates the periods missed with that torque held (the guard does not run
+    while the loop is blocked), and the tick numbering jumps by those periods,
+    as a device clock does; the first state after the stall reports the held
+    command's age."""
+
+    def __init__(self, at_s, ms, period_s):
+        self.tick = max(0, round(at_s / period_s))
+        self.ms = ms
+        self.done = False
+
+    def block_if_due(self, k):
+        """Blocks at the stall's tick; True if it did."""
+        if self.done or k < self.tick:
+            return False
+        self.done = True
+        time.sleep(self.ms / 1000.0)
+        return True
+
+
+def causal_args_error(args):
+    """Why ``--causal``/``--stall-*`` do not go with the other arguments, or None."""
+    if args.causal and args.clock != "device":
+        return "--causal needs the device clock (--clock device, or --mode realtime/triggered)"
+    if (args.stall_at is None) != (args.stall_ms is None):
+        return "--stall-at and --stall-ms go together"
+    if args.stall_at is not None:
+        if not args.causal:
+            return "--stall-at needs --causal"
+        if not (args.stall_at >= 0.0 and args.stall_ms > 0.0):
+            return "--stall-at must be >= 0 s and --stall-ms > 0 ms"
+    return None
+
+
+def run_causal(arm, guard, state, command, period, period_s, substeps, cycles, lead, stall):
+    """``--causal`` (device clock): a device on its own clock that, per tick k,
+    reads the commands that came since its last tick, samples and publishes
+    state k, then applies over the next period the newest command it read: the
+    answer to state k − 1, one period late (the answer to state k is read at
+    tick k + 1). Its loop delay is 2: every state reports a command at least 2
+    periods old. Waking a period or more late (a stall, ``late cycles``) skips
+    the ticks missed, the arm moving meanwhile under the torque held (``Stall``).
+    ``FINAL`` is applied over one period, then the loop ends. Returns the exit
+    code; prints what the plain loop prints."""
+    dt = period_s / substeps
+    start = c.now_ns() + period
+    published = applied = held = safe_cycles = rejected = late = 0
+    tau, was_safe, applied_tick = (0.0, 0.0), False, None
+    newest = -1  # the newest state published
+    trip_told = False
+    k = 0
+    while k < cycles:
+        release = start + k * period
+        if lead > 0 and c.sleep_until(release - lead):
+            state.update_connections()
+        c.sleep_until(release)
+        stalled = stall is not None and stall.block_if_due(k)
+        behind = max(0, (c.now_ns() - release) // period)
+        if behind:
+            late += behind
+            for _ in range(behind):
+                arm.step(tau, dt, substeps)
+        if stalled:
+            print(f"plant.py: stalled {stall.ms:g} ms at tick {k}: {behind} periods missed, "
+                  "the arm moved under the torque held", flush=True)
+        k += behind
+        if STOP["signal"]:
+            break
+        fresh = False
+        while True:
+            sample = command.receive()
+            if sample is None:
+                break
+            cmd = sample.payload().contents
+            refused, _ = guard.offer(cmd.tick, (cmd.tau[0], cmd.tau[1]), cmd.stamp_ns,
+                                     cmd.state_stamp_ns, cmd.flags, newest, c.now_ns(), k)
+            if refused is None:
+                applied += 1
+                fresh = True
+            else:
+                rejected += 1
+        if guard.final:
+            arm.step(guard.torque(k, arm.dq, arm.f_n())[0], dt, substeps)
+            break
+        msg = arm.sample(k, k * period_s, c.StateFlags.SAFE_MODE if was_safe else 0, applied_tick)
+        state.send_copy(msg)
+        state.update_connections()
+        guard.published(k, msg.stamp_ns)
+        newest = k
+        published += 1
+        tau, was_safe, applied_tick = guard.torque(k, arm.dq, msg.f_n)
+        if guard.force_trip is not None and not trip_told:
+            trip_told = True
+            print(f"plant.py: {guard.describe_trip()}", file=sys.stderr, flush=True)
+        safe_cycles += was_safe
+        held += not (fresh or was_safe)
+        arm.step(tau, dt, substeps)
+        k += 1
+    why, code = "run ended", 0
+    if STOP["signal"]:
+        why, code = f"signal {STOP['signal']}", 128 + STOP["signal"]
+    print(f"plant.py: stopping: {why}")
+    print(f"plant.py: {published} states published, {applied} commands applied, {held} cycles held, "
+          f"{safe_cycles} cycles safe, {rejected} rejected, {late} late cycles", flush=True)
+    return code
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="plant.py", description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", required=True)
@@ -192,9 +323,17 @@ def main(argv=None):
     ap.add_argument("--mode", choices=["lockstep", "realtime", "triggered"],
                     help="as fnnpid run --plant passes it: lockstep = --clock lockstep, else device")
     ap.add_argument("--wait-subscribers", type=int, default=1)
+    ap.add_argument("--causal", action="store_true",
+                    help="device clock: apply the command read at the next tick (loop delay 2)")
+    ap.add_argument("--stall-at", type=float, metavar="SECONDS",
+                    help="with --causal: block the loop once, at this time ...")
+    ap.add_argument("--stall-ms", type=float, metavar="MS", help="... for this long")
     args = ap.parse_args(argv)
     if args.mode is not None:
         args.clock = "lockstep" if args.mode == "lockstep" else "device"
+    if causal_args_error(args):
+        print(f"plant.py: error: {causal_args_error(args)}", file=sys.stderr)
+        return 2
     try:
         c.validate_prefix(args.prefix)
         with open(args.scenario, "rb") as f:
@@ -216,7 +355,7 @@ def main(argv=None):
     lockstep_timeout = rt.get("lockstep_timeout_ms", 5000) * 1_000_000
     startup_timeout = rt.get("startup_timeout_ms", 30000) * 1_000_000
     arm = Arm(sc)
-    guard = CommandGuard.for_scenario(rt, sc.get("controller", {}).get("torque_limit", 20.0))
+    guard = CommandGuard.for_scenario(sc)
     applied = rejected = 0
 
     # Ports in handshake order: command subscriber first, then the state publisher.
@@ -225,8 +364,12 @@ def main(argv=None):
     except c.NamespaceError as e:
         print(f"plant.py: error: {e}", file=sys.stderr)
         return 1
-    state_service = c.open_service(node, args.prefix, "state", buffer)
-    command_service = c.open_service(node, args.prefix, "command", buffer)
+    try:
+        state_service = c.open_service(node, args.prefix, "state", buffer)
+        command_service = c.open_service(node, args.prefix, "command", buffer)
+    except c.ContractError as e:
+        print(f"plant.py: error: {e}", file=sys.stderr)
+        return 1
     command = command_service.subscriber_builder().buffer_size(c.LOOP_BUFFER).create()
     try:
         state = state_service.publisher_builder().create()
@@ -270,9 +413,15 @@ def main(argv=None):
         for d in degraded:
             print(f"plant.py: degraded: {d}", file=sys.stderr)
     cycles = ticks + (guard.timeout if device else 0)
+    if args.causal:
+        stall = None if args.stall_at is None else Stall(args.stall_at, args.stall_ms, period_s)
+        return run_causal(arm, guard, state, command, period, period_s, substeps, cycles, lead,
+                          stall)
     start = c.now_ns() + period
     published = held = safe_cycles = late = 0
     was_safe = False
+    applied_tick = None  # the command applied over the last period
+    trip_told = False
     k = 0
     why = "run ended"
     code = 0
@@ -292,10 +441,11 @@ def main(argv=None):
                 release = start + k * period
                 # the model still runs in simulated steps: catch up with the held torque
                 for _ in range(behind):
-                    arm.step(guard.torque(k, arm.dq)[0], period_s / substeps, substeps)
+                    tau, was_safe, applied_tick = guard.torque(k, arm.dq, arm.f_n())
+                    arm.step(tau, period_s / substeps, substeps)
         if STOP["signal"]:
             break
-        msg = arm.sample(k, k * period_s, c.StateFlags.SAFE_MODE if was_safe else 0)
+        msg = arm.sample(k, k * period_s, c.StateFlags.SAFE_MODE if was_safe else 0, applied_tick)
         state.send_copy(msg)
         if device:
             # After the sample is out, as the Rust plant does.
@@ -331,7 +481,10 @@ def main(argv=None):
             why = f"error: no valid command for tick {k} within {lockstep_timeout // 1_000_000} ms"
             code = 1
             break
-        tau, safe = guard.torque(k, arm.dq)
+        tau, safe, applied_tick = guard.torque(k, arm.dq, msg.f_n)
+        if guard.force_trip is not None and not trip_told:
+            trip_told = True
+            print(f"plant.py: {guard.describe_trip()}", file=sys.stderr, flush=True)
         safe_cycles += safe
         held += (not answered) and not safe
         was_safe = safe

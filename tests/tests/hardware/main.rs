@@ -4,7 +4,9 @@
 //! clock), `fnnpid run --plant` with the template and the Python plant in the
 //! simulator's place (a bad `--plant` starts nothing; a plant that dies early
 //! leaves partial metrics and the logger's safe-stop end), and replay of
-//! recorded run folders into the controller. One file per subject.
+//! recorded run folders into the controller. One file per subject. The
+//! causal Python device (`causal.rs`) is a test binary of its own,
+//! `causal_device`, so its 20 real-time runs share the machine with nothing.
 //!
 //! Every test has its own prefix and directory (`test_support::TestEnv`), guards its
 //! children (killed and reaped on failure) and ends with
@@ -139,14 +141,38 @@ fn close_the_loop(name: &str, io: Io, clock: &str, mode: &str) -> (TestEnv, u64,
     (env, ticks, dir, io_stdout)
 }
 
+/// The loop delay the controller measured on the I/O process, as
+/// `timing.json` holds it (docs/CONTRACT.md, "The loop delay"): every state
+/// but the first reported the command it was produced with.
+fn assert_delay_measured(dir: &Path, ticks: u64) -> serde_json::Value {
+    let delay = json(&dir.join("timing.json"))["delay"].clone();
+    let n = delay["measurements"].as_u64().expect("delay.measurements");
+    assert!(n > ticks / 2 && n < ticks, "{delay}");
+    assert!(delay["min"].as_u64() >= Some(1), "{delay}");
+    delay
+}
+
 /// The I/O process `io` in lockstep closes the loop with the controller and
 /// the logger: every tick published, applied and logged, the force settles,
-/// nothing left. Returns the I/O process's stdout.
+/// each state reports the command answering the one before it (loop delay
+/// 1), nothing left. Returns the I/O process's stdout.
 fn lockstep_loop_closes(name: &str, io: Io) -> String {
     let (env, ticks, dir, out) = close_the_loop(name, io, "lockstep", "lockstep");
     let counts = format!("{ticks} states published, {ticks} commands applied");
     assert!(out.contains(&counts), "{out}");
     assert_force_settles(&dir);
+    let (h, rows) = read_csv(&dir.join("ticks.csv"));
+    let c = h
+        .iter()
+        .position(|c| c == "applied_age")
+        .expect("applied_age");
+    for (k, r) in rows.iter().enumerate() {
+        let want = if k == 0 { "-1.0" } else { "1.0" };
+        assert_eq!(r[c], want, "ticks.csv applied_age of tick {k}");
+    }
+    let delay = assert_delay_measured(&dir, ticks);
+    assert_eq!(delay["measurements"].as_u64(), Some(ticks - 1), "{delay}");
+    assert_eq!(delay["max"].as_u64(), Some(1), "{delay}");
     assert_nothing_left(&env.prefix);
     out
 }
@@ -161,6 +187,7 @@ fn device_clock_drives_a_triggered_controller(
     let (env, ticks, dir, out) = close_the_loop(name, io, "device", "triggered");
     let timing = json(&dir.join("timing.json"));
     assert_eq!(timing["mode"], "triggered", "{timing}");
+    assert_delay_measured(&dir, ticks);
     assert_nothing_left(&env.prefix);
     (out, timing, ticks)
 }
