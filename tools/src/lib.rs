@@ -4,6 +4,7 @@
 //! logger process is the `logger` crate. The binaries in `src/bin/` and
 //! `src/main.rs` are thin wrappers around these modules.
 
+pub mod doctor;
 pub mod hwio;
 pub mod launch;
 pub mod replay;
