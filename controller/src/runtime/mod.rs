@@ -140,6 +140,9 @@ pub struct Loop {
     /// Settled whether the device reports the command it applied (a state
     /// did, or the warning that it does not was printed).
     applied_seen: bool,
+    /// The device was found not to report the command it applied: the
+    /// warning is printed after the loop.
+    unreported: bool,
 }
 
 impl Loop {
@@ -172,6 +175,7 @@ impl Loop {
             envelope,
             first_command: None,
             applied_seen: false,
+            unreported: false,
         }
     }
 
@@ -187,6 +191,13 @@ impl Loop {
             Mode::Realtime => self.run_on_first_state("plant", Self::run_realtime),
             Mode::Triggered => self.run_on_first_state("device", Self::run_triggered),
         };
+        if self.unreported {
+            shared::errln!(
+                "controller: warning: the device does not report the command it applied (state flag \
+                 APPLIED_REPORTED); the laws assume controller.delay.declared_periods = {}",
+                self.cfg.declared_delay
+            );
+        }
         match r {
             Ok(Outcome::Completed) => Ok(Outcome::Completed),
             Ok(other) => {

@@ -190,7 +190,7 @@ impl Loop {
     /// fresh state that does settles it; a fresh state [`MAX_LOOP_DELAY`]
     /// periods after the first command that still does not is a device
     /// that never will (no law schedules a longer delay), and the one
-    /// warning says what the laws assume instead.
+    /// warning, printed after the loop, says what the laws assume instead.
     fn applied_report(&mut self, s: &PlantState) {
         if self.applied_seen {
             return;
@@ -202,11 +202,9 @@ impl Loop {
             .is_some_and(|c| s.tick > c.saturating_add(u64::from(MAX_LOOP_DELAY)))
         {
             self.applied_seen = true;
-            shared::errln!(
-                "controller: warning: the device does not report the command it applied (state flag \
-                 APPLIED_REPORTED); the laws assume controller.delay.declared_periods = {}",
-                self.cfg.declared_delay
-            );
+            // Said once the loop has ended (`Loop::run`): a tick formats
+            // and writes nothing.
+            self.unreported = true;
         }
     }
 
