@@ -2,42 +2,13 @@
 //! counting global allocator counts this thread's allocations around checks
 //! that take every branch, the violation included.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use shared::safety::{Envelope, Reading};
 use shared::scenario::SafetySpec;
 
-struct Counting;
-
-thread_local! {
-    static COUNT: Cell<u64> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use test_support::allocations;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations() -> u64 {
-    COUNT.with(Cell::get)
-}
+static GLOBAL: test_support::CountingAlloc = test_support::CountingAlloc;
 
 #[test]
 fn check_allocates_nothing_on_any_branch() {
@@ -67,4 +38,9 @@ fn check_allocates_nothing_on_any_branch() {
         stops > 0 && peaks.ticks == 20_000,
         "{stops} stops, {peaks:?}"
     );
+    // The counter works: a Vec allocates.
+    let before = allocations();
+    let v: Vec<u8> = Vec::with_capacity(16);
+    assert!(allocations() > before, "counting allocator is not active");
+    drop(v);
 }

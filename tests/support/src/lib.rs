@@ -33,11 +33,13 @@
 
 pub mod scenario;
 
+mod alloc;
 mod checks;
 mod peer;
 mod prereq;
 mod procfs;
 
+pub use alloc::{allocations, CountingAlloc};
 pub use checks::{exited_with, shown, succeeded};
 pub use peer::LoopPeer;
 pub use prereq::{
