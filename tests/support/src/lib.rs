@@ -38,6 +38,7 @@ mod checks;
 mod peer;
 mod prereq;
 mod procfs;
+mod python;
 
 pub use alloc::{allocations, CountingAlloc};
 pub use checks::{exited_with, shown, succeeded};
@@ -46,6 +47,7 @@ pub use prereq::{
     can_unshare_mounts, is_root, missing_prerequisite, prerequisite, read_only_bind, under_ci,
 };
 pub use procfs::{child_pids, cpus_allowed, pid_alive, pid_state, pids_with_arg, program_of};
+pub use python::{python, python_ready, which};
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};

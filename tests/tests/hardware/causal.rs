@@ -18,7 +18,7 @@
 //! (tests/Cargo.toml), so its runs of a real-time Python device do not share
 //! the machine with the other hardware tests; its two tests take turns.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 use std::sync::Mutex;
 use std::time::Duration;
@@ -26,7 +26,7 @@ use std::time::Duration;
 use runfolder::{read_summary, read_ticks, SUMMARY_FILE, TICKS_FILE};
 use shared::safety::envelope::{is_envelope_outcome, ENVELOPE_EXIT_CODE};
 use test_support::{
-    assert_nothing_left, bin, missing_prerequisite, repo_file, run, shown, TestEnv,
+    assert_nothing_left, bin, python, python_ready, repo_file, run, shown, which, TestEnv,
 };
 
 /// Runs of each test; every other one stalls.
@@ -44,42 +44,6 @@ const RUN_TIMEOUT: Duration = Duration::from_secs(120);
 
 /// One run at a time, whichever test asks.
 static MACHINE: Mutex<()> = Mutex::new(());
-
-fn python() -> String {
-    std::env::var("FNNPID_PYTHON").unwrap_or_else(|_| "python3".to_string())
-}
-
-/// Whether `python()` imports `iceoryx2` (else [`missing_prerequisite`]:
-/// a failure under CI, "skipped" elsewhere).
-fn python_ready() -> bool {
-    let why = match Command::new(python())
-        .args(["-c", "import iceoryx2"])
-        .output()
-    {
-        Ok(o) if o.status.success() => return true,
-        Ok(o) => format!(
-            "python `iceoryx2` is not importable ({}); install it with \
-             `pip install -r python/requirements.txt`",
-            String::from_utf8_lossy(&o.stderr).trim()
-        ),
-        Err(e) => format!("cannot run `{}`: {e}", python()),
-    };
-    missing_prerequisite(&why);
-    false
-}
-
-/// The absolute path of `prog` (a path, or a name on PATH): `--plant` takes
-/// a file.
-fn which(prog: &str) -> PathBuf {
-    if prog.contains('/') {
-        return PathBuf::from(prog);
-    }
-    let path = std::env::var_os("PATH").unwrap_or_default();
-    std::env::split_paths(&path)
-        .map(|d| d.join(prog))
-        .find(|p| p.is_file())
-        .unwrap_or_else(|| panic!("`{prog}` not on PATH"))
-}
 
 /// What one run gave.
 struct Figures {

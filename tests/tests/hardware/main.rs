@@ -28,9 +28,9 @@ use std::time::Duration;
 /// A finished child exited well; its stdout (`test_support::succeeded`).
 use test_support::succeeded as check_success;
 use test_support::{
-    assert_nothing_left, bin, json, missing_prerequisite, process, read_csv, repo_file,
-    start_logger, ChildGuard, TestEnv,
+    assert_nothing_left, bin, json, process, read_csv, repo_file, start_logger, ChildGuard, TestEnv,
 };
+pub(crate) use test_support::{python, python_ready};
 
 const RUN_TIMEOUT: Duration = Duration::from_secs(120);
 
@@ -45,30 +45,6 @@ fn one_second(name: &str) -> (TestEnv, PathBuf, u64) {
         s.runtime.max_consecutive_misses = Some(0);
         s.runtime.plant_lost_ticks = 100_000;
     })
-}
-
-fn python() -> String {
-    std::env::var("FNNPID_PYTHON").unwrap_or_else(|_| "python3".to_string())
-}
-
-/// Whether the Python `iceoryx2` package can be imported. When it is not,
-/// [`missing_prerequisite`] fails the test under CI (`.ci/run` installs it)
-/// and prints "skipped: why" elsewhere.
-fn python_ready() -> bool {
-    let out = Command::new(python())
-        .args(["-c", "import iceoryx2"])
-        .output();
-    let why = match out {
-        Ok(o) if o.status.success() => return true,
-        Ok(o) => format!(
-            "python `iceoryx2` is not importable ({}); install it with \
-             `pip install -r python/requirements.txt`",
-            String::from_utf8_lossy(&o.stderr).trim()
-        ),
-        Err(e) => format!("cannot run `{}`: {e}", python()),
-    };
-    missing_prerequisite(&why);
-    false
 }
 
 fn controller(env: &TestEnv, scenario: &Path, mode: &str, dir: &Path) -> ChildGuard {

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use test_support::{assert_nothing_left, bin, exited_with, json, repo_file, run, TestEnv};
+use test_support::{assert_nothing_left, bin, exited_with, json, repo_file, run, which, TestEnv};
 
 use crate::{
     assert_every_tick_logged, assert_force_settles, check_success, one_second, python,
@@ -116,18 +116,6 @@ fn fnnpid_run_with_the_python_plant_through_plant_arg() {
     assert_every_tick_logged(&dir, ticks);
     assert_force_settles(&dir);
     assert_nothing_left(&env.prefix);
-}
-
-/// The absolute path of `prog` (a path, or a name on PATH).
-fn which(prog: &str) -> PathBuf {
-    if prog.contains('/') {
-        return PathBuf::from(prog);
-    }
-    let path = std::env::var_os("PATH").unwrap_or_default();
-    std::env::split_paths(&path)
-        .map(|d| d.join(prog))
-        .find(|p| p.is_file())
-        .unwrap_or_else(|| panic!("`{prog}` not on PATH"))
 }
 
 #[test]
