@@ -11,10 +11,9 @@
 //!   counters of `timing.json`; the interval log (`timing.hlog`) is
 //!   [`crate::hlog`].
 
-use std::path::Path;
-
+use controller::misses::{MissLog, MISS_CAPACITY};
 use hdrhistogram::Histogram;
-use serde::Serialize;
+use runfolder::{Percentiles, Phases, Timing};
 use shared::delay::DelayLog;
 
 pub use crate::hlog::IntervalLog;
@@ -169,37 +168,18 @@ pub struct TickTiming {
     pub fresh: bool,
 }
 
-/// Percentiles of one histogram, as in `timing.json`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
-pub struct Percentiles {
-    /// Median.
-    pub p50: u64,
-    /// 90th percentile.
-    pub p90: u64,
-    /// 99th percentile.
-    pub p99: u64,
-    /// 99.9th percentile.
-    pub p999: u64,
-    /// 99.99th percentile.
-    pub p9999: u64,
-    /// Largest value.
-    pub max: u64,
-}
-
-impl Percentiles {
-    /// Reads the percentiles of `h`.
-    pub fn of(h: &Histogram<u64>) -> Self {
-        if h.is_empty() {
-            return Self::default();
-        }
-        Self {
-            p50: h.value_at_quantile(0.5),
-            p90: h.value_at_quantile(0.9),
-            p99: h.value_at_quantile(0.99),
-            p999: h.value_at_quantile(0.999),
-            p9999: h.value_at_quantile(0.9999),
-            max: h.max(),
-        }
+/// The percentiles of `h` as `timing.json` holds them (all 0 when empty).
+pub fn percentiles(h: &Histogram<u64>) -> Percentiles {
+    if h.is_empty() {
+        return Percentiles::default();
+    }
+    Percentiles {
+        p50: h.value_at_quantile(0.5),
+        p90: h.value_at_quantile(0.9),
+        p99: h.value_at_quantile(0.99),
+        p999: h.value_at_quantile(0.999),
+        p9999: h.value_at_quantile(0.9999),
+        max: h.max(),
     }
 }
 
@@ -246,6 +226,15 @@ pub struct Stats {
     pub connect: Histogram<u64>,
     /// The loop delay the law measured, per step (`timing.json` `delay`).
     pub delay: DelayLog,
+    /// The late ticks (`misses.csv`), recording ticks later than the deadline
+    /// until [`Stats::with_miss_threshold`] says otherwise.
+    pub late: MissLog,
+    /// Lockstep only: state stamp to the state received by the loop (ns):
+    /// the state's one-way trip (docs/BENCHMARKS.md).
+    pub state_one_way: Histogram<u64>,
+    /// Lockstep only: command k published to state k+1 stamped (ns): the
+    /// command's one-way trip plus the plant's step.
+    pub command_to_state: Histogram<u64>,
 }
 
 impl Stats {
@@ -267,7 +256,17 @@ impl Stats {
             send: ns_histogram(),
             connect: ns_histogram(),
             delay: DelayLog::new(1),
+            late: MissLog::new(MISS_CAPACITY, u64::MAX),
+            state_one_way: ns_histogram(),
+            command_to_state: ns_histogram(),
         }
+    }
+
+    /// The same, recording in [`Stats::late`] every tick whose command is
+    /// more than `threshold_ns` after its release.
+    pub fn with_miss_threshold(mut self, threshold_ns: u64) -> Self {
+        self.late.threshold_ns = threshold_ns;
+        self
     }
 
     /// The same, for a run whose declared loop delay is `periods`
@@ -292,8 +291,8 @@ impl Stats {
     }
 
     /// The `timing` object of `timing.json` / `summary.json`.
-    pub fn summary(&self) -> TimingSummary {
-        TimingSummary {
+    pub fn summary(&self) -> Timing {
+        Timing {
             ticks: self.ticks,
             misses: self.misses,
             miss_ratio: if self.ticks == 0 {
@@ -312,17 +311,21 @@ impl Stats {
             } else {
                 self.ticks as f64 / (self.elapsed_ns as f64 * 1e-9)
             },
-            lateness_ns: Percentiles::of(&self.hist.lateness),
-            compute_ns: Percentiles::of(&self.hist.compute),
-            cycle_ns: Percentiles::of(&self.hist.cycle),
-            state_age_ns: Percentiles::of(&self.hist.state_age),
-            loop_rtt_ns: (!self.loop_rtt.is_empty()).then(|| Percentiles::of(&self.loop_rtt)),
+            lateness_ns: percentiles(&self.hist.lateness),
+            compute_ns: percentiles(&self.hist.compute),
+            cycle_ns: percentiles(&self.hist.cycle),
+            state_age_ns: percentiles(&self.hist.state_age),
+            loop_rtt_ns: (!self.loop_rtt.is_empty()).then(|| percentiles(&self.loop_rtt)),
+            state_one_way_ns: (!self.state_one_way.is_empty())
+                .then(|| percentiles(&self.state_one_way)),
+            command_to_state_ns: (!self.command_to_state.is_empty())
+                .then(|| percentiles(&self.command_to_state)),
             phases: Phases {
-                wake: Percentiles::of(&self.hist.lateness),
-                drain: Percentiles::of(&self.drain),
-                compute: Percentiles::of(&self.hist.compute),
-                send: Percentiles::of(&self.send),
-                connect: Percentiles::of(&self.connect),
+                wake: percentiles(&self.hist.lateness),
+                drain: percentiles(&self.drain),
+                compute: percentiles(&self.hist.compute),
+                send: percentiles(&self.send),
+                connect: percentiles(&self.connect),
             },
         }
     }
@@ -332,77 +335,6 @@ impl Default for Stats {
     fn default() -> Self {
         Self::new()
     }
-}
-
-/// The `timing` object written at the end of a run.
-#[derive(Debug, Clone, Serialize)]
-pub struct TimingSummary {
-    /// Release slots of the run.
-    pub ticks: u64,
-    /// Deadline misses (late commands plus skipped releases).
-    pub misses: u64,
-    /// `misses / ticks`.
-    pub miss_ratio: f64,
-    /// Longest run of consecutive misses.
-    pub max_consecutive_misses: u32,
-    /// Releases skipped (overruns, start-up, device jumps); see [`Stats::skipped`].
-    pub skipped: u64,
-    /// Ticks without a new valid state.
-    pub stale: u64,
-    /// Rejected samples.
-    pub rejected: u64,
-    /// Ticks that commanded the safe output.
-    pub safe: u64,
-    /// Wall time of the loop (s).
-    pub elapsed_s: f64,
-    /// Loop rate (ticks per wall-clock second): the lockstep speed.
-    pub ticks_per_s: f64,
-    /// Release lateness.
-    pub lateness_ns: Percentiles,
-    /// Compute time.
-    pub compute_ns: Percentiles,
-    /// Cycle time.
-    pub cycle_ns: Percentiles,
-    /// State age at command publish.
-    pub state_age_ns: Percentiles,
-    /// Lockstep round trip: command published → plant step → next state
-    /// received (absent outside lockstep).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub loop_rtt_ns: Option<Percentiles>,
-    /// One tick split into its phases, to find where a late command comes
-    /// from.
-    pub phases: Phases,
-}
-
-/// The phases of a tick (ns): wake-up lateness, drain, compute, send; and the
-/// ports' connection updates between ticks.
-#[derive(Debug, Clone, Serialize)]
-pub struct Phases {
-    /// Wake-up minus planned release: the same histogram as `lateness_ns`,
-    /// repeated so that the phases read as one list.
-    pub wake: Percentiles,
-    /// Wake-up to the input decided. Realtime: draining the state
-    /// subscription and checking the newest sample; triggered: checking the
-    /// state the loop woke on. Lockstep: 0, since the loop wakes on the
-    /// state itself (the wait drains and checks; it is part of the round
-    /// trip, `loop_rtt_ns`).
-    pub drain: Percentiles,
-    /// The control law's step (fresh ticks): the same histogram as
-    /// `compute_ns`.
-    pub compute: Percentiles,
-    /// Command publish to telemetry published.
-    pub send: Percentiles,
-    /// Realtime and triggered: every update of the ports' connections, both
-    /// the one right after each tick's sends and, when `connection_lead_ns`
-    /// is not 0, the one at the lead wake-up before a release (two samples
-    /// per tick then). Empty (all 0) in lockstep, which updates none.
-    pub connect: Percentiles,
-}
-
-/// Writes `timing.json`-style JSON to `path`.
-pub fn write_json(path: &Path, value: &impl Serialize) -> std::io::Result<()> {
-    let text = serde_json::to_string_pretty(value).map_err(std::io::Error::other)?;
-    std::fs::write(path, text + "\n")
 }
 
 #[cfg(test)]

@@ -23,6 +23,7 @@
 
 mod channel;
 pub mod law;
+pub mod misses;
 pub mod trajectory;
 
 use arm::Arm;

@@ -27,13 +27,13 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use clap::Parser;
 use controller::Controller;
-use serde::Serialize;
 use shared::process::Usage;
 use shared::scenario::{ControllerKind, RuntimeSpec};
 
-use crate::clock::{IntervalLog, TimingSummary};
+use crate::clock::IntervalLog;
 use crate::rt::RtReport;
 use crate::runtime::{Loop, LoopConfig, Outcome};
+use runfolder::{Rt, Timing, TimingFile};
 use shared::delay::DelaySummary;
 use shared::ports::ControllerPorts;
 use shared::signal::exit_code;
@@ -52,28 +52,13 @@ struct Args {
     /// Control law (default: the scenario's `controller.kind`).
     #[arg(long, value_enum)]
     controller: Option<ControllerKind>,
-    /// Directory for `timing.json` and `timing.hlog` (created if missing).
+    /// Directory for `timing.json`, `timing.hlog` and `misses.csv` (created if missing).
     #[arg(long)]
     out: Option<PathBuf>,
-}
-
-/// `timing.json`.
-#[derive(Serialize)]
-struct TimingFile<'a> {
-    mode: Mode,
-    prefix: &'a str,
-    outcome: String,
-    timing: TimingSummary,
-    /// The loop delay measured (docs/CONTRACT.md, "The loop delay").
-    delay: DelaySummary,
-    rt: RtPart<'a>,
-    degraded: &'a [String],
-}
-
-#[derive(Serialize)]
-struct RtPart<'a> {
-    asked: &'a rt::RtAsked,
-    granted: &'a rt::RtGranted,
+    /// A command published more than this after its release is a row of
+    /// `misses.csv` (µs; default: the deadline, so one row per miss).
+    #[arg(long, value_name = "US")]
+    misses_over_us: Option<u64>,
 }
 
 fn main() -> ExitCode {
@@ -91,7 +76,10 @@ fn run(args: &Args) -> Result<ExitCode> {
             .map_err(|e| Usage(format!("cannot create --out `{}`: {e}", dir.display())))?;
     }
 
-    let hlog_path = args.out.as_ref().map(|d| d.join("timing.hlog"));
+    let hlog_path = args
+        .out
+        .as_ref()
+        .map(|d| d.join(runfolder::TIMING_HLOG_FILE));
     let hlog = IntervalLog::start(hlog_path.as_deref(), Duration::from_secs(1))
         .context("cannot start the interval-log writer")?;
 
@@ -132,6 +120,11 @@ fn run(args: &Args) -> Result<ExitCode> {
         deadline_ns: rts.deadline_ns(&scenario.timing),
         release_offset_ns: rts.release_offset_ns(&scenario.timing),
         connection_lead_ns: rts.connection_lead_ns(&scenario.timing),
+        miss_threshold_ns: args
+            .misses_over_us
+            .map_or(rts.deadline_ns(&scenario.timing), |us| {
+                us.saturating_mul(1000)
+            }),
         max_consecutive_misses: rts.max_consecutive_misses(&scenario.timing),
         declared_delay: scenario.controller.delay.declared_periods,
         rt: rts.clone(),
@@ -161,6 +154,18 @@ fn run(args: &Args) -> Result<ExitCode> {
     if let Some(dir) = &args.out {
         write_timing(dir, args, &outcome_text, summary, delay, &report)?;
         hlog_result.context("cannot write timing.hlog")?;
+        if args.mode != Mode::Lockstep {
+            let path = dir.join(controller::misses::MISSES_FILE);
+            stats.late.write_csv(&path)?;
+            if stats.late.dropped > 0 {
+                shared::errln!(
+                    "controller: {} late ticks beyond the first {} not written to {}",
+                    stats.late.dropped,
+                    stats.late.rows().len(),
+                    path.display()
+                );
+            }
+        }
     }
     match result {
         Err(e) => Err(e),
@@ -180,50 +185,39 @@ fn write_timing(
     dir: &Path,
     args: &Args,
     outcome: &str,
-    timing: TimingSummary,
+    timing: Timing,
     delay: DelaySummary,
     report: &RtReport,
 ) -> Result<()> {
     let file = TimingFile {
         mode: args.mode,
-        prefix: &args.run.prefix,
+        prefix: args.run.prefix.clone(),
         outcome: outcome.to_string(),
         timing,
-        delay,
-        rt: RtPart {
-            asked: &report.asked,
-            granted: &report.granted,
+        delay: Some(delay),
+        rt: Rt {
+            asked: report.asked.clone(),
+            granted: report.granted.clone(),
         },
-        degraded: &report.degraded,
+        degraded: report.degraded.clone(),
     };
-    let path = dir.join("timing.json");
-    clock::write_json(&path, &file).with_context(|| format!("cannot write {}", path.display()))
+    runfolder::write_json(&dir.join(runfolder::TIMING_FILE), &file)?;
+    Ok(())
 }
 
-fn print_summary(s: &TimingSummary, d: &DelaySummary, outcome: &str) {
+fn print_summary(s: &Timing, d: &DelaySummary, outcome: &str) {
     shared::outln!(
         "controller: {outcome}: {} ticks, {} misses (max {} consecutive, {} skipped), {} stale, {} rejected",
         s.ticks, s.misses, s.max_consecutive_misses, s.skipped, s.stale, s.rejected
     );
-    let p = |v: Option<u32>| v.map_or("-".to_string(), |v| v.to_string());
-    shared::outln!(
-        "controller: loop delay {} measurements, min {} p50 {} p99 {} max {} periods; declared ({}) on {} of {} steps",
-        d.measurements,
-        p(d.min),
-        p(d.p50),
-        p(d.p99),
-        p(d.max),
-        d.declared_periods,
-        d.steps_declared,
-        d.steps
-    );
+    shared::outln!("controller: loop delay {}", runfolder::delay_line(d, true));
     shared::outln!(
         "controller: loop {:.3} s, {:.0} ticks/s",
         s.elapsed_s,
         s.ticks_per_s
     );
     let row =
-        |name: &str, p: &clock::Percentiles| {
+        |name: &str, p: &runfolder::Percentiles| {
             shared::outln!(
             "controller: {name:<10} ns  p50 {:>8}  p99 {:>8}  p99.9 {:>8}  p99.99 {:>8}  max {:>9}",
             p.p50, p.p99, p.p999, p.p9999, p.max

@@ -17,41 +17,7 @@ use thread_priority::unix::{
 /// Stack pre-faulted before the loop (bytes).
 pub const PREFAULT_STACK_BYTES: usize = 256 * 1024;
 
-/// What the process asks for.
-#[derive(Debug, Clone, Serialize, PartialEq)]
-pub struct RtAsked {
-    /// Scheduling policy (`SCHED_FIFO`, or `SCHED_OTHER` when none is asked).
-    pub policy: String,
-    /// SCHED_FIFO priority (0 when none).
-    pub priority: u8,
-    /// CPU to pin to.
-    pub cpu: Option<usize>,
-    /// `mlockall(MCL_CURRENT | MCL_FUTURE)`, with `MCL_ONFAULT` in lockstep
-    /// (pages locked when first touched, not populated at start-up).
-    pub mlockall: bool,
-    /// Stack bytes pre-faulted.
-    pub prefault_stack_bytes: usize,
-    /// CPU-latency request (µs; `None`: none asked).
-    pub cpu_latency_us: Option<u32>,
-}
-
-/// What the kernel granted, read back after asking.
-#[derive(Debug, Clone, Serialize, PartialEq)]
-pub struct RtGranted {
-    /// Policy in effect.
-    pub policy: String,
-    /// Priority in effect.
-    pub priority: i32,
-    /// CPUs the thread may run on.
-    pub cpus: Vec<usize>,
-    /// Memory locked.
-    pub mlockall: bool,
-    /// Stack bytes pre-faulted.
-    pub prefault_stack_bytes: usize,
-    /// The system's effective CPU-latency bound while the request is held,
-    /// read back from `/dev/cpu_dma_latency` (µs; `None`: no request held).
-    pub cpu_latency_us: Option<u32>,
-}
+pub use runfolder::{RtAsked, RtGranted};
 
 /// Asked vs granted, and what was refused.
 #[derive(Debug, Clone, Serialize, PartialEq)]

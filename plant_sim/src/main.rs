@@ -6,17 +6,19 @@
 //!
 //! It publishes `PlantState` on `<prefix>/state` and applies the newest
 //! `JointCommand` from `<prefix>/command`. It starts once a controller is
-//! there (see docs/CONTRACT.md, start-up handshake). Exit codes: 0 the
-//! scenario ran to its end; 1 a run-time failure (message on stderr); 2 bad
-//! arguments or scenario; 130/143 stopped by SIGINT/SIGTERM.
+//! there (see docs/CONTRACT.md, start-up handshake). The loops are the
+//! `device` crate's ([`device::serve`]). Exit codes: 0 the scenario ran to
+//! its end; 1 a run-time failure (message on stderr); 2 bad arguments or
+//! scenario; 130/143 stopped by SIGINT/SIGTERM.
 
 mod process;
 
 use std::process::ExitCode;
 
-use crate::process::{Outcome, PlantLoop, PlantStats, Ports, Turnaround};
-use anyhow::Result;
+use crate::process::{PlantLoop, SimulatedArm};
+use anyhow::{Context, Result};
 use clap::Parser;
+use plant_sim::Plant;
 
 /// FNN-PID test bench: the simulated plant process
 #[derive(Debug, Parser)]
@@ -41,54 +43,40 @@ fn main() -> ExitCode {
 
 fn run(args: &Args) -> Result<ExitCode> {
     let scenario = args.run.load()?;
-    let ports = Ports::open(
-        &args.run.prefix,
-        scenario
-            .runtime
-            .logger_buffer_for(args.mode == PlantLoop::Lockstep),
-    )?;
-    if let Some(sig) =
-        ports.wait_for_controller(args.wait_subscribers, scenario.runtime.startup_timeout_ms)?
-    {
-        return Ok(Outcome::Interrupted(sig).exit_code());
-    }
-    shared::errln!(
-        "plant: {:?} mode, {} ticks of {} s under prefix `{}`",
-        args.mode,
-        scenario.ticks(),
-        scenario.timing.period_s,
-        args.run.prefix
-    );
-    let mut stats = PlantStats::default();
-    let mut turnaround = None;
-    let outcome = match args.mode {
-        PlantLoop::Lockstep => {
-            let t = turnaround.insert(Turnaround::new()?);
-            process::run_lockstep(&ports, &scenario, &mut stats, t)?
-        }
-        PlantLoop::Realtime => {
-            // Held until the loop ends: dropping it ends the CPU-latency request.
-            let grant = shared::process::realtime_settings(&scenario.runtime);
-            for d in &grant.degraded {
-                shared::errln!("plant: degraded: {d}");
-            }
-            let o = process::run_realtime(&ports, &scenario, &mut stats)?;
-            drop(grant);
-            o
-        }
+    let mut arm = SimulatedArm(Plant::new(&scenario));
+    let session = device::Session {
+        name: "plant",
+        prefix: &args.run.prefix,
+        mode: args.mode.mode(),
+        wait_subscribers: args.wait_subscribers,
     };
-    if let Some(r) = stats.last_reject {
+    let served = device::serve(&mut arm, &scenario, &session, || {
+        shared::errln!(
+            "plant: {:?} mode, {} ticks of {} s under prefix `{}`",
+            args.mode,
+            scenario.ticks(),
+            scenario.timing.period_s,
+            args.run.prefix
+        );
+    })
+    .context("cannot start the plant")?;
+    if !served.started {
+        return Ok(served.result?.exit_code());
+    }
+    let outcome = served.result?;
+    let (n, turnaround) = (&served.run.counters, &served.run.turnaround);
+    if let Some(r) = n.last_reject {
         shared::outln!("plant: last rejected command: {r}");
     }
     shared::outln!(
         "plant: {} states published, {} commands applied, {} rejected, {} ticks in safe mode",
-        stats.published,
-        stats.applied,
-        stats.rejected,
-        stats.safe_ticks
+        n.published,
+        n.applied,
+        n.rejected,
+        n.safe
     );
-    if let Some(t) = &turnaround {
-        shared::outln!("{}", t.line());
+    if args.mode == PlantLoop::Lockstep {
+        shared::outln!("{}", turnaround.line("plant"));
     }
     Ok(outcome.exit_code())
 }

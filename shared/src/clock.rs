@@ -11,7 +11,8 @@
 //!   then yielding, then sleeping briefly: a fast hand-over without starving
 //!   the peers on a small machine.
 //!
-//! * [`parse_duration`] reads a duration a user typed (`500ms`, `90s`, `10m`).
+//! * [`parse_duration`] reads a duration a user typed (`500ms`, `90s`, `1h30m`)
+//!   with the `humantime` crate.
 //!
 //! Nothing but [`parse_duration`] allocates or locks: the loops call the rest
 //! on every tick.
@@ -93,28 +94,49 @@ pub fn poll_until<T, E>(
     }
 }
 
-/// Parses `500ms`, `90`, `90s`, `10m`, `1h`.
+/// The longest duration [`parse_duration`] accepts.
+pub const MAX_DURATION: Duration = Duration::from_secs(7 * 86_400);
+
+/// Parses a duration a user typed, up to [`MAX_DURATION`]: humantime's forms
+/// (`500ms`, `90s`, `10m`, `1h30m`, `1.5h`, `2d`, `250us`), or one decimal
+/// number with one such unit (`.5s`, `1e3ms`), or a bare number of seconds
+/// (`90`, `2.5`).
 pub fn parse_duration(s: &str) -> Result<Duration, String> {
     let s = s.trim();
-    let (num, scale) = if let Some(n) = s.strip_suffix("ms") {
-        (n, 1e-3)
-    } else if let Some(n) = s.strip_suffix('s') {
-        (n, 1.0)
-    } else if let Some(n) = s.strip_suffix('m') {
-        (n, 60.0)
-    } else if let Some(n) = s.strip_suffix('h') {
-        (n, 3600.0)
-    } else {
-        (s, 1.0)
+    let out_of_range = || format!("`{s}` must be between 0 and 7 days");
+    let d = match humantime::parse_duration(s) {
+        Ok(d) => d,
+        Err(e) => {
+            let secs = seconds_of_number(s).ok_or_else(|| {
+                format!(
+                    "`{s}` is not a duration ({e}): use a number and a unit (500ms, 90s, \
+                     10m, 1h30m, 2d) or a bare number of seconds"
+                )
+            })?;
+            if !(0.0..=MAX_DURATION.as_secs_f64()).contains(&secs) {
+                return Err(out_of_range());
+            }
+            Duration::from_secs_f64(secs)
+        }
     };
-    let x: f64 = num
-        .trim()
-        .parse()
-        .map_err(|_| format!("`{s}` is not a duration (examples: 90s, 10m, 1h)"))?;
-    if !(x.is_finite() && x >= 0.0 && x * scale <= 7.0 * 86_400.0) {
-        return Err(format!("`{s}` must be between 0 and 7 days"));
+    if d > MAX_DURATION {
+        return Err(out_of_range());
     }
-    Ok(Duration::from_secs_f64(x * scale))
+    Ok(d)
+}
+
+/// Seconds in a decimal number (any form `f64` reads) followed by one
+/// humantime unit, or by none (seconds); `None` if it is not that.
+fn seconds_of_number(s: &str) -> Option<f64> {
+    let (num, unit) = s.split_at(s.trim_end_matches(char::is_alphabetic).len());
+    let x: f64 = num.trim().parse().ok()?;
+    let unit = match unit {
+        "" => 1.0,
+        u => humantime::parse_duration(&format!("1{u}"))
+            .ok()?
+            .as_secs_f64(),
+    };
+    Some(x * unit)
 }
 
 #[cfg(test)]
@@ -129,6 +151,43 @@ mod tests {
         let before = now_ns();
         sleep_until(before.saturating_sub(1_000_000_000));
         assert!(now_ns() - before < 1_000_000_000);
+    }
+
+    #[test]
+    fn durations_take_humantime_forms_and_every_form_of_before() {
+        let ok = |s: &str| parse_duration(s).unwrap_or_else(|e| panic!("{s}: {e}"));
+        let ms = Duration::from_millis;
+        for (s, d) in [
+            ("90", ms(90_000)),
+            ("2.5", ms(2_500)),
+            ("90s", ms(90_000)),
+            (" 10 m ", ms(600_000)),
+            ("1h", ms(3_600_000)),
+            ("500ms", ms(500)),
+            ("1.5s", ms(1_500)),
+            (".5s", ms(500)),
+            ("1e3ms", ms(1_000)),
+            ("1h30m", ms(5_400_000)),
+            ("2d", ms(172_800_000)),
+            ("7d", MAX_DURATION),
+            ("0", Duration::ZERO),
+        ] {
+            assert_eq!(ok(s), d, "{s}");
+        }
+        let err = |s: &str| parse_duration(s).expect_err(s);
+        assert_eq!(err("30d"), "`30d` must be between 0 and 7 days");
+        assert_eq!(err("-1s"), "`-1s` must be between 0 and 7 days");
+        assert_eq!(err("1e9s"), "`1e9s` must be between 0 and 7 days");
+        let e = err("soon");
+        assert!(
+            e.starts_with("`soon` is not a duration") && e.contains("90s"),
+            "{e}"
+        );
+        assert!(
+            err("5 parsecs").contains("unknown time unit"),
+            "{}",
+            err("5 parsecs")
+        );
     }
 
     #[test]

@@ -11,7 +11,7 @@
 
 use std::collections::BTreeMap;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Largest delay counted by its own value (periods); a longer one is counted
 /// in [`DelaySummary::beyond`] (its value still enters `max`).
@@ -32,7 +32,7 @@ pub struct DelayLog {
 }
 
 /// The `delay` object of `timing.json` and `summary.json`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DelaySummary {
     /// Loop delays measured (periods): one per command first seen applied.
     pub measurements: u64,
@@ -48,7 +48,7 @@ pub struct DelaySummary {
     /// [`COUNTED_DELAY`].
     pub counts: BTreeMap<u32, u64>,
     /// Measurements longer than [`COUNTED_DELAY`] periods.
-    #[serde(skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "is_zero")]
     pub beyond: u64,
     /// Control-law steps of the run.
     pub steps: u64,

@@ -6,12 +6,15 @@
 //! Sizes and offsets are asserted in `shared/tests/msg_layout.rs` and documented
 //! in `docs/CONTRACT.md`; change one and the other must follow (and
 //! [`CONTRACT_VERSION`] must go up). Their exact bytes, for a transport
-//! other than iceoryx2, are `as_bytes` / `from_bytes` (`msg/bytes.rs`).
+//! other than iceoryx2, are `as_bytes` / `from_bytes` (`msg/bytes.rs`). The
+//! `Pod` derive proves at compile time that a type has no padding and only
+//! plain-number fields, so those bytes need no `unsafe`.
 //!
 //! Conventions: SI units, world frame (x right, y up, joint 1 at the origin),
 //! angles counter-clockwise positive, timestamps are `CLOCK_MONOTONIC`
 //! nanoseconds of the machine, `tick` counts control periods from 0.
 
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
 mod bytes;
@@ -28,7 +31,7 @@ pub const CHANGES_SINCE_V1: &str = "a state reports the command the device appli
      `delay_used`, telemetry flag DELAY_DECLARED = 1 << 9)";
 
 /// Plant (or hardware) state at the start of one tick. Published by `plant_sim`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[repr(C)]
 #[type_name("fnnpid.PlantState.v2")]
 pub struct PlantState {
@@ -63,7 +66,7 @@ pub struct PlantState {
 }
 
 /// Joint torque command answering one state. Published by `controller`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[repr(C)]
 #[type_name("fnnpid.JointCommand.v2")]
 pub struct JointCommand {
@@ -82,7 +85,7 @@ pub struct JointCommand {
 }
 
 /// Per-tick controller telemetry. Published by `controller`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[repr(C)]
 #[type_name("fnnpid.Telemetry.v2")]
 pub struct Telemetry {

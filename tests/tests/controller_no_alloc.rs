@@ -68,3 +68,28 @@ fn closed_loop_allocates_nothing(s: &Scenario, gap_every: u64) {
     assert!(allocations() > before, "counting allocator is not active");
     drop(v);
 }
+
+/// A run with misses: recording a late tick (`misses.csv`'s fixed-size
+/// array) allocates nothing, also once the array is full.
+#[test]
+fn recording_misses_allocates_nothing() {
+    use controller::misses::{MissLog, MissRow};
+    let mut log = MissLog::new(1000, 50_000);
+    let before = allocations();
+    for k in 0..5000u64 {
+        let lateness_ns = 60_000 + k as i64;
+        if log.is_late(lateness_ns) {
+            log.record(MissRow {
+                tick: k,
+                planned_ns: k * 1_000_000,
+                wake_ns: lateness_ns - 2_000,
+                compute_ns: 1_500,
+                lateness_ns,
+                ..MissRow::default()
+            });
+        }
+        std::hint::black_box(log.rows().last().map(MissRow::blamed));
+    }
+    assert_eq!(allocations() - before, 0);
+    assert_eq!((log.rows().len(), log.dropped), (1000, 4000));
+}

@@ -33,10 +33,12 @@
 
 pub mod child;
 pub mod cleanup;
+pub mod misses;
 pub mod placement;
 pub mod plan;
 pub mod procs;
 pub mod progress;
+pub mod sampler;
 pub mod summary;
 pub mod supervise;
 
@@ -116,9 +118,23 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     }
     shared::signal::install(&shared::signal::TERMINAL_STOP_SIGNALS);
     let mut loop_time = None;
-    let outcome = supervise::supervise(args, &plan, &mut loop_time)?;
-    let summary = summary::write(&plan.out, &plan.name, &plan.scenario, args.mode)
+    let mut sampled = None;
+    let outcome = supervise::supervise(args, &plan, &mut loop_time, &mut sampled)?;
+    let explained = sampled.and_then(|(samples, interval_us)| {
+        misses::explain(&plan.out, &samples, interval_us)
+            .map_err(|e| shared::errln!("fnnpid run: warning: {e}"))
+            .ok()
+            .flatten()
+    });
+    let mut summary = summary::write(&plan.out, &plan.name, &plan.scenario, args.mode)
         .context("writing summary.json");
+    if let (Ok(s), Some(m)) = (summary.as_mut(), explained) {
+        s.misses = Some(m);
+        let path = plan.out.join(runfolder::SUMMARY_FILE);
+        if let Err(e) = runfolder::write_json(&path, s) {
+            summary = Err(e).context("writing summary.json");
+        }
+    }
     match &summary {
         Ok(s) => {
             summary::print_table(s, &plan.out);

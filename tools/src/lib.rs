@@ -5,7 +5,6 @@
 //! `src/main.rs` are thin wrappers around these modules.
 
 pub mod doctor;
-pub mod hwio;
 pub mod launch;
 pub mod replay;
 pub mod report;

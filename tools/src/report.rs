@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 use shared::Scenario;
 
 use runfolder::record::TickRecord;
-use runfolder::{RunFolderError, SummaryValue};
+use runfolder::{RunFolderError, Summary, Timing};
 
 pub use percentiles::plot_percentiles;
 
@@ -82,8 +82,8 @@ pub struct LoadedRun {
     pub dir: PathBuf,
     /// Legend label: the controller, plus the folder name when two runs share it.
     pub label: String,
-    /// `summary.json`, metrics kept as JSON.
-    pub summary: SummaryValue,
+    /// `summary.json`.
+    pub summary: Summary,
     /// `scenario.toml`.
     pub scenario: Scenario,
     /// `ticks.csv`.
@@ -144,11 +144,7 @@ pub fn load_run(dir: &Path) -> Result<LoadedRun, ReportError> {
 /// HdrHistogram interval log (`timing.hlog`, tag `lateness`), a percentile
 /// distribution (`lateness.hgrm`), or the percentiles of `timing.lateness_ns`
 /// in `summary.json`.
-fn lateness_of(
-    dir: &Path,
-    summary: &SummaryValue,
-    notes: &mut Vec<String>,
-) -> Option<Vec<(f64, f64)>> {
+fn lateness_of(dir: &Path, summary: &Summary, notes: &mut Vec<String>) -> Option<Vec<(f64, f64)>> {
     let hlog_path = dir.join(runfolder::TIMING_HLOG_FILE);
     if hlog_path.is_file() {
         match hlog::read(&hlog_path, Some("lateness")) {
@@ -166,8 +162,7 @@ fn lateness_of(
     summary
         .timing
         .as_ref()
-        .and_then(|t| t.get("lateness_ns"))
-        .and_then(percentiles::from_timing)
+        .map(|t| percentiles::from_timing(&t.lateness_ns))
 }
 
 /// The run folders of a report, read back.
@@ -322,18 +317,14 @@ pub fn metrics_table(runs: &[LoadedRun]) -> table::Table {
             r.summary.mode.clone(),
             r.summary.ticks.to_string(),
         ];
-        cells.extend(
-            table::METRICS
-                .iter()
-                .map(|(k, _)| table::fmt_value(r.summary.metrics.get(*k))),
-        );
+        cells.extend(table::metric_cells(r.summary.metrics.values()));
         t.row(cells);
     }
     t
 }
 
 /// The runs that have timing data (`summary.json`'s `timing`), with it.
-fn timed(runs: &[LoadedRun]) -> impl Iterator<Item = (&LoadedRun, &serde_json::Value)> {
+fn timed(runs: &[LoadedRun]) -> impl Iterator<Item = (&LoadedRun, &Timing)> {
     runs.iter()
         .filter_map(|r| r.summary.timing.as_ref().map(|t| (r, t)))
 }
@@ -350,13 +341,10 @@ fn timing_table(runs: &[LoadedRun]) -> Option<table::Table> {
         "max",
     ]);
     for (r, timing) in timed(runs) {
-        for h in ["lateness_ns", "compute_ns", "cycle_ns", "state_age_ns"] {
-            let Some(v) = timing.get(h) else { continue };
+        for (h, v) in timing.histograms() {
             let mut cells = vec![r.label.clone(), h.to_string()];
             cells.extend(
-                ["p50", "p90", "p99", "p999", "p9999", "max"]
-                    .iter()
-                    .map(|k| table::fmt_value(v.get(*k))),
+                [v.p50, v.p90, v.p99, v.p999, v.p9999, v.max].map(|n| table::fmt_num(n as f64)),
             );
             t.row(cells);
         }
@@ -381,19 +369,17 @@ fn timing_markdown(runs: &[LoadedRun]) -> Option<String> {
         let mut cells = vec![r.label.clone()];
         cells.extend(
             [
-                "ticks",
-                "misses",
-                "max_consecutive_misses",
-                "stale",
-                "rejected",
+                timing.ticks,
+                timing.misses,
+                u64::from(timing.max_consecutive_misses),
+                timing.stale,
+                timing.rejected,
             ]
-            .iter()
-            .map(|k| table::fmt_value(timing.get(*k))),
+            .map(|n| table::fmt_num(n as f64)),
         );
         cells.extend(
-            ["ticks_logged", "ticks_lost"]
-                .iter()
-                .map(|k| table::fmt_value(log.and_then(|l| l.get(*k)))),
+            [log.map(|l| l.ticks_logged), log.map(|l| l.ticks_lost)]
+                .map(|n| table::fmt_opt(n.map(|n| n as f64))),
         );
         misses.row(cells);
     }

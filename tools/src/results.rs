@@ -55,7 +55,7 @@ pub use self::predict::{
 };
 pub use self::runs::{run_case, run_parallel, Case, Outcome};
 pub use self::sweep::sweep_jobs;
-use crate::report::table::{fmt_value, Table, METRICS};
+use crate::report::table::{metric_cells, Table, METRICS};
 use crate::sim::{self, SweepError};
 
 /// The controllers compared, in table order.
@@ -296,7 +296,7 @@ fn page(
                 None => kind.name().to_string(),
             };
             let mut row = vec![sc.name.clone(), law];
-            row.extend(METRICS.iter().map(|(k, _)| fmt_value(o.metrics.get(*k))));
+            row.extend(metric_cells(o.metrics.values()));
             t.row(row);
         }
     }

@@ -99,7 +99,7 @@ pub struct SoakReport {
     /// Longest run of consecutive misses.
     pub max_consecutive_misses: u64,
     /// Release lateness percentiles (ns), from `timing.json`.
-    pub lateness_ns: serde_json::Value,
+    pub lateness_ns: Option<runfolder::Percentiles>,
     /// Logger segments, in order.
     pub segments: Vec<Segment>,
     /// Logger restarts done.
@@ -369,12 +369,14 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
     }
 
     // Accounting.
-    let timing: serde_json::Value = std::fs::read_to_string(ctrl_dir.join("timing.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .unwrap_or(serde_json::Value::Null);
-    let t = &timing["timing"];
-    let controller_ticks = t["ticks"].as_u64().unwrap_or(0);
+    let t = match runfolder::read_timing(&ctrl_dir) {
+        Ok(t) => t.map(|t| t.timing),
+        Err(e) => {
+            failures.push(format!("{e}"));
+            None
+        }
+    };
+    let controller_ticks = t.as_ref().map_or(0, |t| t.ticks);
     if controller_ticks != ticks {
         failures.push(format!(
             "the controller ran {controller_ticks} of {ticks} ticks"
@@ -427,9 +429,11 @@ pub fn soak(args: &SoakArgs) -> Result<SoakReport> {
         wall_s: began.elapsed().as_secs_f64(),
         ticks,
         controller_ticks,
-        misses: t["misses"].as_u64().unwrap_or(0),
-        max_consecutive_misses: t["max_consecutive_misses"].as_u64().unwrap_or(0),
-        lateness_ns: t["lateness_ns"].clone(),
+        misses: t.as_ref().map_or(0, |t| t.misses),
+        max_consecutive_misses: t
+            .as_ref()
+            .map_or(0, |t| u64::from(t.max_consecutive_misses)),
+        lateness_ns: t.map(|t| t.lateness_ns),
         segments,
         logger_restarts: restarts,
         ticks_logged,
@@ -461,7 +465,13 @@ fn print_report(r: &SoakReport, out: &Path) {
         "timing           misses {} (max {} consecutive), lateness {}",
         r.misses,
         r.max_consecutive_misses,
-        r.lateness_ns
+        r.lateness_ns.map_or_else(
+            || "-".to_string(),
+            |p| format!(
+                "p50 {} p99 {} p99.99 {} max {} ns",
+                p.p50, p.p99, p.p9999, p.max
+            )
+        )
     );
     shared::outln!(
         "logger           {} restarts, {} segments; {} ticks logged + {} lost = {} (logged twice: {})",

@@ -31,6 +31,21 @@ const LAWS: [ControllerKind; 3] = [
 /// run for `saturation_max_s`).
 const MARGIN: f64 = 1.5;
 
+/// The force error's RMS over the runs `fnnpid results` passes is held to a
+/// smaller margin: its worst (7.91 N over 1 s, an impact on a stiff
+/// surface) and the slowest loss of control it must stop (the fixed PID
+/// bouncing on the stiff surface with 3 periods of delay, the torque never
+/// saturated: 11.8 N) are 1.49× apart, and the default (11 N) sits
+/// between, 1.39× above the first.
+const RMS_MARGIN: f64 = 1.35;
+
+/// The shipped runs that lose control: the fixed PID on the stiff, noisy
+/// surface diverges into a chatter, the tip bouncing off the surface (force
+/// held for the hold: 0.10 N; the torque saturated 78 % of the time over
+/// 0.2 s, in bursts of at most 9 ms: shorter than `saturation_max_s`). The
+/// saturation duty stops them; every other run passes with margin.
+const LOST: [(&str, &str); 1] = [("stiff-noisy", "pid")];
+
 fn scenarios_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios")
 }
@@ -100,7 +115,7 @@ fn raise(worst: &mut [f64], values: &[f64]) {
 
 /// One run's worst values: peaks, then the values held for the hold.
 struct Worst {
-    peak: [f64; 5],
+    peak: [f64; 7],
     held: [f64; 4],
 }
 
@@ -117,6 +132,8 @@ fn worst_of(s: &Scenario) -> (Worst, Option<shared::safety::Violation>) {
             p.tracking_error_m,
             p.joint_speed_rad_s,
             p.saturation_s,
+            p.force_error_rms_n,
+            p.saturation_duty,
         ],
         held: [
             held(&recs, n, |r| (r.f_ref - r.f_n).abs()),
@@ -144,10 +161,10 @@ fn every_shipped_scenario_and_law_passes_the_default_envelope_with_margin() {
     }
     let runs = tools::results::run_parallel(&cases, 2, |(_, _, s)| worst_of(s));
     eprintln!(
-        "| scenario | law | force error (N) | force (N) | tracking error (mm) | joint speed (rad/s) | longest saturation (ms) |"
+        "| scenario | law | force error (N) | force (N) | tracking error (mm) | joint speed (rad/s) | longest saturation (ms) | force error RMS (N) | saturation duty |"
     );
-    eprintln!("|---|---|---|---|---|---|---|");
-    let mut peak = [0.0f64; 5];
+    eprintln!("|---|---|---|---|---|---|---|---|---|");
+    let mut peak = [0.0f64; 7];
     let mut hold = [0.0f64; 4];
     let mut stopped = Vec::new();
     for ((file, law, _), (w, stop)) in cases.iter().zip(&runs) {
@@ -155,15 +172,21 @@ fn every_shipped_scenario_and_law_passes_the_default_envelope_with_margin() {
         let cell =
             |i: usize, scale: f64| format!("{:.2} ({:.2})", w.peak[i] * scale, w.held[i] * scale);
         eprintln!(
-            "| {file} | {law} | {} | {} | {} | {} | {:.0} |",
+            "| {file} | {law} | {} | {} | {} | {} | {:.0} | {:.2} | {:.3} |",
             cell(0, 1.0),
             cell(1, 1.0),
             cell(2, 1e3),
             cell(3, 1.0),
-            w.peak[4] * 1e3
+            w.peak[4] * 1e3,
+            w.peak[5],
+            w.peak[6]
         );
-        if let Some(v) = stop {
-            stopped.push(format!("{file} {law}: {v}"));
+        let lost = LOST.contains(&(file.as_str(), law.as_str()));
+        match stop {
+            Some(v) if lost && v.limit == Limit::SaturationDuty => continue,
+            Some(v) => stopped.push(format!("{file} {law}: {v}")),
+            None if lost => stopped.push(format!("{file} {law}: not stopped")),
+            None => {}
         }
         if law == ControllerKind::None.name() {
             // No law, no envelope (`Envelope::for_law`): not a worst case.
@@ -173,7 +196,7 @@ fn every_shipped_scenario_and_law_passes_the_default_envelope_with_margin() {
         raise(&mut hold, &w.held);
     }
     eprintln!(
-        "| **worst** | | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.0} |",
+        "| **worst** | | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.0} | {:.2} | {:.3} |",
         peak[0],
         hold[0],
         peak[1],
@@ -182,17 +205,21 @@ fn every_shipped_scenario_and_law_passes_the_default_envelope_with_margin() {
         hold[2] * 1e3,
         peak[3],
         hold[3],
-        peak[4] * 1e3
+        peak[4] * 1e3,
+        peak[5],
+        peak[6]
     );
     assert!(
         stopped.is_empty(),
-        "stopped by the default envelope: {stopped:#?}"
+        "stopped by the default envelope (or, of {LOST:?}, not by the saturation duty): {stopped:#?}"
     );
-    let against = [hold[0], hold[1], hold[2], hold[3], peak[4]];
+    let against = [
+        hold[0], hold[1], hold[2], hold[3], peak[4], peak[5], peak[6],
+    ];
     for (l, worst) in Limit::ALL.into_iter().zip(against) {
         let limit = l.threshold(&spec);
         assert!(
-            worst * MARGIN <= limit,
+            limit == 0.0 || worst * MARGIN <= limit,
             "{}: the worst value {worst} is more than 1/{MARGIN} of the default {limit}",
             l.key()
         );
@@ -256,7 +283,7 @@ fn lose(s: &Scenario) -> (Option<u64>, shared::safety::Violation) {
 #[test]
 fn a_run_that_loses_control_is_stopped_within_50_ms_of_its_force_error_passing_the_limit() {
     // Delay 3: a torque-saturated chatter whose force error stays below
-    // the limit (the saturation limit stops it); delay 6: the force error
+    // the limit (the force error's RMS stops it); delay 6: the force error
     // passes the limit 33 ms into the run.
     for delay in [3, 6] {
         let s = losing(delay, 3.0);
@@ -287,6 +314,8 @@ fn the_force_error_limit_alone_stops_a_run_within_its_hold_of_the_force_error_st
             tracking_error_max_m: 0.0,
             joint_speed_max_rad_s: 0.0,
             saturation_max_s: 0.0,
+            force_error_rms_max_n: 0.0,
+            saturation_duty_max: 0.0,
             device_force_limit_n: 0.0,
             ..spec.clone()
         },
@@ -409,7 +438,7 @@ fn every_run_that_passes_in_fnnpid_results_passes_the_default_envelope_with_marg
         let pass = sim::passes(sim::bounded(&recs).0, m.force_settling_s);
         (pass, worst_of(s))
     });
-    let mut peak = [0.0f64; 5];
+    let mut peak = [0.0f64; 7];
     let mut hold = [0.0f64; 4];
     let mut stopped = Vec::new();
     let (mut passing, mut failing_stopped, mut failing) = (0, 0, 0);
@@ -432,7 +461,7 @@ fn every_run_that_passes_in_fnnpid_results_passes_the_default_envelope_with_marg
     eprintln!(
         "worst over the passing runs, peak (held for the hold): force error {:.2} ({:.2}) N, \
          force {:.2} ({:.2}) N, tracking error {:.2} ({:.2}) mm, joint speed {:.2} ({:.2}) rad/s, \
-         longest saturation {:.0} ms",
+         longest saturation {:.0} ms, force error RMS {:.2} N, saturation duty {:.3}",
         peak[0],
         hold[0],
         peak[1],
@@ -441,7 +470,9 @@ fn every_run_that_passes_in_fnnpid_results_passes_the_default_envelope_with_marg
         hold[2] * 1e3,
         peak[3],
         hold[3],
-        peak[4] * 1e3
+        peak[4] * 1e3,
+        peak[5],
+        peak[6]
     );
     // The delay and stall sweep runs through the fault simulation: each run
     // that passes with the envelope off passes with the defaults.
@@ -515,12 +546,21 @@ fn every_run_that_passes_in_fnnpid_results_passes_the_default_envelope_with_marg
         peak[4] * 1e3
     );
     assert!(stopped.is_empty(), "passing runs stopped: {stopped:#?}");
-    let against = [hold[0], hold[1], hold[2], hold[3], peak[4]];
+    // The averaged limits are compared with the peaks of the sweeps' runs
+    // (the delay and stall sweep is judged by its outcome above).
+    let against = [
+        hold[0], hold[1], hold[2], hold[3], peak[4], peak[5], peak[6],
+    ];
     for (l, worst) in Limit::ALL.into_iter().zip(against) {
         let limit = l.threshold(&spec);
+        let margin = if l == Limit::ForceErrorRms {
+            RMS_MARGIN
+        } else {
+            MARGIN
+        };
         assert!(
-            worst * MARGIN <= limit,
-            "{}: the worst value {worst} is more than 1/{MARGIN} of the default {limit}",
+            limit == 0.0 || worst * margin <= limit,
+            "{}: the worst value {worst} is more than 1/{margin} of the default {limit}",
             l.key()
         );
     }

@@ -90,6 +90,17 @@ impl Loop {
                     .loop_rtt
                     .saturating_record(woke.saturating_sub(sent));
             }
+            if let Input::Fresh(s) = input {
+                // The one-way trips, from the stamps (one clock, one machine).
+                self.stats
+                    .state_one_way
+                    .saturating_record(woke.saturating_sub(s.stamp_ns));
+                if let Some(sent) = self.last_command_ns {
+                    self.stats
+                        .command_to_state
+                        .saturating_record(s.stamp_ns.saturating_sub(sent));
+                }
+            }
             // A rejected stamp may be from the future: no lateness for it.
             let planned = match input {
                 Input::Fresh(s) => s.stamp_ns,

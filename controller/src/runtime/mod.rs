@@ -65,6 +65,9 @@ pub struct LoopConfig {
     pub release_offset_ns: u64,
     /// Wake this long before each release to update the ports' connections (ns).
     pub connection_lead_ns: u64,
+    /// A command published more than this after its release is a row of
+    /// `misses.csv` (ns; `--misses-over-us`, default the deadline).
+    pub miss_threshold_ns: u64,
     /// Consecutive misses that trigger the safe stop (0: never).
     pub max_consecutive_misses: u32,
     /// The loop delay the laws assume when the device does not report one
@@ -157,7 +160,9 @@ impl Loop {
         let period_ns = cfg.period_ns;
         let policy = InputPolicy::new(&cfg.rt);
         let envelope = cfg.envelope;
-        let stats = Stats::new().with_declared_delay(cfg.declared_delay);
+        let stats = Stats::new()
+            .with_declared_delay(cfg.declared_delay)
+            .with_miss_threshold(cfg.miss_threshold_ns);
         Self {
             cfg,
             ports,

@@ -6,6 +6,7 @@
 //! telemetry of a skipped release; the final `SAFE_STOP`.
 
 use anyhow::Result;
+use controller::misses::MissRow;
 use controller::Observation;
 use nalgebra::Vector2;
 use shared::msg::{
@@ -38,6 +39,8 @@ impl Loop {
         let mut tflags = 0u32;
         let mut cflags = 0u32;
         let mut compute_ns = 0u64;
+        // When the law's step ended (the decision, when it did not step).
+        let mut computed_ns = woke_ns + drain_ns;
         // The state the law stepped on, for the safety envelope.
         let mut stepped = None;
         let decision = self.policy.decide(match input {
@@ -57,7 +60,8 @@ impl Loop {
                 };
                 let t0 = now_ns();
                 let out = self.ctrl.step(&obs);
-                compute_ns = now_ns() - t0;
+                computed_ns = now_ns();
+                compute_ns = computed_ns - t0;
                 self.stats
                     .delay
                     .step(out.delay.measured, out.delay.declared);
@@ -164,9 +168,22 @@ impl Loop {
         self.ports
             .send_telemetry(self.telemetry(k, &sent, &timing, tflags))?;
         self.stats.drain.saturating_record(drain_ns);
-        self.stats
-            .send
-            .saturating_record(now_ns().saturating_sub(published));
+        let send_ns = now_ns().saturating_sub(published);
+        self.stats.send.saturating_record(send_ns);
+        let lateness_ns = published as i64 - planned_ns as i64;
+        if self.cfg.mode != Mode::Lockstep && self.stats.late.is_late(lateness_ns) {
+            self.stats.late.record(MissRow {
+                tick: k,
+                planned_ns,
+                wake_ns: timing.lateness_ns,
+                drain_ns,
+                compute_ns,
+                publish_ns: published.saturating_sub(computed_ns.max(woke_ns + drain_ns)),
+                send_ns,
+                lateness_ns,
+                skipped: false,
+            });
+        }
         if self.cfg.mode != Mode::Lockstep {
             // The tick's command is out: a subscriber that joined or left
             // since the last update is paid here, with the period ahead,
@@ -258,6 +275,15 @@ impl Loop {
             lateness_ns: now_ns() as i64 - planned_ns as i64,
             ..TickTiming::default()
         };
+        if miss {
+            self.stats.late.record(MissRow {
+                tick: k,
+                planned_ns,
+                lateness_ns: timing.lateness_ns,
+                skipped: true,
+                ..MissRow::default()
+            });
+        }
         let sample = self.telemetry(k, &self.last_sent(), &timing, flags);
         self.ports.send_telemetry(sample)?;
         Ok(())

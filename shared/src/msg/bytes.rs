@@ -5,13 +5,12 @@
 //!
 //! The bytes are the `#[repr(C)]` layout of `docs/CONTRACT.md`'s tables in the
 //! host's byte order (little-endian on x86_64 and aarch64): a peer in any
-//! language decodes them from those tables alone. The types hold only
-//! `u64`/`i64`/`f64`/`u32` fields and no implicit padding, so every
-//! byte is initialised and every bit pattern is a valid value: viewing a
-//! message as bytes and reading one back from any byte slice of the right
-//! length are both sound. Decoding checks the length only; it does not judge
-//! the values (a non-finite sample is rejected by its consumer, as one
-//! arriving over iceoryx2 is).
+//! language decodes them from those tables alone. The types derive
+//! `bytemuck::Pod`, which refuses to compile a type with implicit padding or
+//! a field that is not a plain number: every byte is initialised and every bit
+//! pattern is a valid value, so both directions are safe code. Decoding checks
+//! the length only; it does not judge the values (a non-finite sample is
+//! rejected by its consumer, as one arriving over iceoryx2 is).
 
 use super::{JointCommand, PlantState, Telemetry};
 
@@ -27,8 +26,7 @@ pub struct DecodeError {
     pub got: usize,
 }
 
-/// Implements `as_bytes` / `from_bytes` for a message type whose every field is
-/// a plain number and whose padding is explicit (no byte is uninitialised).
+/// Implements `as_bytes` / `from_bytes` for a `Pod` message type.
 macro_rules! exact_bytes {
     ($($ty:ident),*) => {$(
         impl $ty {
@@ -37,28 +35,19 @@ macro_rules! exact_bytes {
 
             /// The message's bytes, exactly its `#[repr(C)]` layout (host byte order).
             pub fn as_bytes(&self) -> &[u8] {
-                // SAFETY: `Self` is `repr(C)` with only integer and float
-                // fields and explicit padding fields (layout asserted in
-                // `shared/tests/msg_layout.rs`), so all `SIZE` bytes behind
-                // `self` are initialised; the slice borrows `self`.
-                unsafe { std::slice::from_raw_parts((self as *const Self).cast::<u8>(), Self::SIZE) }
+                bytemuck::bytes_of(self)
             }
 
             /// The message whose bytes are `bytes` ([`Self::as_bytes`] of it);
             /// refused unless `bytes` is exactly [`Self::SIZE`] long. Any
             /// alignment. The values are not judged (NaN passes).
             pub fn from_bytes(bytes: &[u8]) -> Result<Self, DecodeError> {
-                if bytes.len() != Self::SIZE {
-                    return Err(DecodeError {
-                        message: stringify!($ty),
-                        expected: Self::SIZE,
-                        got: bytes.len(),
-                    });
-                }
-                // SAFETY: the length is checked; every bit pattern is a valid
-                // `Self` (only integer and float fields); `read_unaligned`
-                // needs no alignment.
-                Ok(unsafe { std::ptr::read_unaligned(bytes.as_ptr().cast::<Self>()) })
+                // A `Pod` read fails on the length alone.
+                bytemuck::try_pod_read_unaligned(bytes).map_err(|_| DecodeError {
+                    message: stringify!($ty),
+                    expected: Self::SIZE,
+                    got: bytes.len(),
+                })
             }
         }
     )*};

@@ -36,6 +36,17 @@ pub struct SafetySpec {
     /// How long (s) a force, force-error, tracking or speed limit may be
     /// broken before the stop (whole ticks, at least one).
     pub hold_s: f64,
+    /// Largest RMS (N) of f_ref − f_n over `force_error_rms_window_s`,
+    /// armed once the force has come within 5 % of its set-point (0: off).
+    pub force_error_rms_max_n: f64,
+    /// The RMS's window (s): the time constant of its exponentially
+    /// weighted average.
+    pub force_error_rms_window_s: f64,
+    /// Largest share (0–1) of torque-saturated ticks over
+    /// `saturation_duty_window_s` (0: off).
+    pub saturation_duty_max: f64,
+    /// The duty's window (s), as the RMS's.
+    pub saturation_duty_window_s: f64,
     /// Normal force (N) beyond which the device itself applies its safe
     /// torque, whatever it is commanded (0: off).
     pub device_force_limit_n: f64,
@@ -51,6 +62,10 @@ impl Default for SafetySpec {
             joint_speed_max_rad_s: 5.0,
             saturation_max_s: 0.03,
             hold_s: 0.005,
+            force_error_rms_max_n: 11.0,
+            force_error_rms_window_s: 1.0,
+            saturation_duty_max: 0.5,
+            saturation_duty_window_s: 0.2,
             device_force_limit_n: 150.0,
         }
     }
@@ -83,6 +98,18 @@ impl SafetySpec {
                 "s",
             ),
             (
+                "safety.force_error_rms_max_n",
+                self.force_error_rms_max_n,
+                1e5,
+                "N",
+            ),
+            (
+                "safety.saturation_duty_max",
+                self.saturation_duty_max,
+                1.0,
+                "",
+            ),
+            (
                 "safety.device_force_limit_n",
                 self.device_force_limit_n,
                 1e5,
@@ -94,11 +121,37 @@ impl SafetySpec {
                     (0.0..=hi).contains(&x),
                     key,
                     x,
-                    &format!("must be between 0 and {hi} {unit} (0 turns the limit off)"),
+                    &format!(
+                        "must be between 0 and {hi}{} (0 turns the limit off)",
+                        if unit.is_empty() {
+                            String::new()
+                        } else {
+                            format!(" {unit}")
+                        }
+                    ),
                 );
             }
         }
         v.in_range("safety.hold_s", self.hold_s, 0.0, 10.0, "s");
+        for (key, w) in [
+            (
+                "safety.force_error_rms_window_s",
+                self.force_error_rms_window_s,
+            ),
+            (
+                "safety.saturation_duty_window_s",
+                self.saturation_duty_window_s,
+            ),
+        ] {
+            if v.finite(key, w) {
+                v.check(
+                    w > 0.0 && w <= 60.0,
+                    key,
+                    w,
+                    "must be above 0 and at most 60 s",
+                );
+            }
+        }
         let f = self.force_max_n;
         if f > 0.0 && f.is_finite() && force_setpoint.is_finite() {
             v.check(

@@ -10,6 +10,7 @@ mod delay;
 mod launcher;
 mod lockstep;
 mod logger;
+mod misses;
 mod realtime;
 mod refusal;
 

@@ -13,8 +13,10 @@
 //! behind.
 //!
 //! The same 20 runs with `[controller.delay] schedule = false` are the
-//! `#[ignore]`d test (figures for docs/HARDWARE.md, "A causal device"); both
-//! print one line per run. This is a test binary of its own
+//! second test, with the same rule: there the loop loses control (a
+//! torque-saturated chatter, the force swinging between 0 and 3 times its
+//! set-point) and the envelope must stop every run that does (figures for
+//! docs/HARDWARE.md, "A causal device"); both print one line per run. This is a test binary of its own
 //! (tests/Cargo.toml), so its runs of a real-time Python device do not share
 //! the machine with the other hardware tests; its two tests take turns.
 
@@ -149,7 +151,9 @@ fn figures(dir: &Path, stall: bool, out: &Output) -> Figures {
         .filter(|d| d.is_finite() && *d > 0.0)
         .collect();
     let ages: Vec<u32> = rows.iter().filter_map(|r| r.applied()).collect();
-    let d = summary.delay.clone().unwrap_or_default();
+    let d = summary.delay.clone();
+    let at =
+        |f: fn(&shared::delay::DelaySummary) -> Option<u32>| d.as_ref().and_then(f).map(u64::from);
     Figures {
         stall,
         code: out.status.code(),
@@ -157,11 +161,14 @@ fn figures(dir: &Path, stall: bool, out: &Output) -> Figures {
         hold_err: window.iter().copied().fold(0.0, f64::max),
         hold_rows: window.len(),
         last_t: rows.last().map_or(f64::NAN, |r| r.t),
-        p50: d["p50"].as_u64(),
-        min: d["min"].as_u64(),
-        max: d["max"].as_u64(),
-        measurements: d["measurements"].as_u64().unwrap_or(0),
-        of_two: d["counts"]["2"].as_u64().unwrap_or(0),
+        p50: at(|d| d.p50),
+        min: at(|d| d.min),
+        max: at(|d| d.max),
+        measurements: d.as_ref().map_or(0, |d| d.measurements),
+        of_two: d
+            .as_ref()
+            .and_then(|d| d.counts.get(&2).copied())
+            .unwrap_or(0),
         measured_two: measured.iter().filter(|&&d| d == 2.0).count(),
         measured_rows: measured.len(),
         youngest: ages.iter().copied().min(),
@@ -271,7 +278,6 @@ fn a_causal_device_with_and_without_a_stall_holds_the_force_or_is_stopped_by_the
 }
 
 #[test]
-#[ignore = "figures for docs/HARDWARE.md (\"A causal device\"): the same runs without the delay schedule"]
 fn a_causal_device_without_the_delay_schedule_never_completes_with_the_force_lost() {
     if !python_ready() {
         return;

@@ -32,10 +32,13 @@ pub mod jitter;
 pub mod lockstep;
 pub mod looprun;
 pub mod machine;
+pub mod misses;
+pub mod oneway;
 pub mod output;
 pub mod procs;
 pub mod rate;
 pub mod rtt;
+pub mod runfiles;
 pub mod stats;
 pub mod uds;
 pub mod variant;
@@ -286,12 +289,13 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         controller: kind.to_string(),
         rt_probe: machine::RtProbe::probe(args.priority),
         machine,
-        rt_granted: serde_json::Value::Null,
-        degraded: serde_json::Value::Null,
+        rt_granted: None,
+        degraded: None,
         ipc: None,
         jitter: None,
         rate: None,
         lockstep: None,
+        misses: None,
         compute_ns: BTreeMap::new(),
         compute: None,
         bridge: None,
@@ -413,8 +417,14 @@ impl Stages<'_> {
             }
             Stage::Ipc => {
                 let dir = out.join("ipc");
-                let mut r = rtt::run(base, plan.samples, plan.lockstep_ticks, &dir, tick)?;
-                r.subtract_plant_time(report.compute.as_ref().map(|c| c.plant_step_ns.p50));
+                let r = rtt::run(
+                    base,
+                    plan.samples,
+                    plan.lockstep_ticks,
+                    plan.rounds,
+                    &dir,
+                    tick,
+                )?;
                 report
                     .footprint
                     .insert("lockstep, plant_sim + controller".into(), r.usage.clone());
@@ -456,6 +466,9 @@ impl Stages<'_> {
                     let run = format!("realtime {} Hz, fnnpid run", row.hz);
                     report.footprint.insert(run, row.usage.clone());
                 }
+                report.misses = misses::MissCauses::merge(
+                    r.rows.iter().filter_map(|x| x.misses_by_cause.as_ref()),
+                );
                 report.rate = Some(r);
             }
             Stage::Lockstep => {

@@ -149,9 +149,9 @@ impl Runs<'_> {
 }
 
 fn ticks_done(run: &LoopRun) -> u64 {
-    match run.summary.get("ticks").and_then(serde_json::Value::as_u64) {
-        Some(t) if t > 0 => t,
-        _ => run.timing_f64("ticks").unwrap_or(0.0) as u64,
+    match run.files.rows {
+        t if t > 0 => t,
+        _ => run.files.timing.ticks,
     }
 }
 
@@ -178,11 +178,7 @@ pub fn run(
         long.wall_s - short.wall_s,
     );
     let whole = ratio(n_long as f64, long.wall_s);
-    let cycle_p50 = long
-        .timing("cycle_ns")
-        .and_then(|c| c.get("p50"))
-        .and_then(serde_json::Value::as_f64)
-        .unwrap_or(0.0);
+    let cycle_p50 = long.files.timing.cycle_ns.p50 as f64;
     let steady = ratio(1e9, cycle_p50);
     let pair_cpu = Placement::choose(
         Mode::Lockstep,
@@ -226,11 +222,7 @@ pub fn run(
         handover_rtt_ns: handover,
         one_cpu_bound,
         floor_error,
-        log_lost: long
-            .summary
-            .get("log")
-            .and_then(|l| l.get("ticks_lost"))
-            .and_then(serde_json::Value::as_u64),
+        log_lost: long.files.ticks_lost(),
         usage: long.usage,
     })
 }

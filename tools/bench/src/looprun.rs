@@ -8,11 +8,11 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use serde_json::Value;
 use shared::scenario::ControllerKind;
 use shared::Scenario;
 
 use super::procs::{self, Guard, ProcUsage};
+use super::runfiles::RunFiles;
 use super::variant::Variant;
 
 /// Where the bench finds the project's binaries.
@@ -126,34 +126,13 @@ pub fn run_timeout(seconds: f64) -> Duration {
 #[derive(Debug, Clone)]
 pub struct LoopRun {
     /// The controller's `timing.json` (or `summary.json` of `fnnpid run`).
-    pub summary: Value,
+    pub files: RunFiles,
     /// CPU time and memory of each process, by command name.
     pub usage: BTreeMap<String, ProcUsage>,
     /// Wall-clock time from the first spawn to the last exit (s).
     pub wall_s: f64,
     /// The run folder.
     pub dir: PathBuf,
-}
-
-impl LoopRun {
-    /// `timing.<key>` of the summary (or `<key>` at its top level).
-    pub fn timing(&self, key: &str) -> Option<&Value> {
-        self.summary
-            .get("timing")
-            .and_then(|t| t.get(key))
-            .or_else(|| self.summary.get(key))
-    }
-
-    /// `timing.<key>` as a number.
-    pub fn timing_f64(&self, key: &str) -> Option<f64> {
-        self.timing(key).and_then(Value::as_f64)
-    }
-}
-
-fn read_json(path: &Path) -> Result<Value> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))
 }
 
 fn merge(into: &mut BTreeMap<String, ProcUsage>, g: &Guard) {
@@ -211,7 +190,7 @@ pub fn plant_and_controller(
     merge(&mut usage, &ctrl);
     drop(plant);
     Ok(LoopRun {
-        summary: read_json(&dir.join("timing.json"))?,
+        files: RunFiles::timing_json(&dir.join(runfolder::TIMING_FILE))?,
         usage,
         wall_s,
         dir: dir.to_path_buf(),
@@ -279,7 +258,7 @@ pub fn fnnpid_run_with<T>(
     merge(&mut usage, &g);
     Ok((
         LoopRun {
-            summary: read_json(&dir.join("summary.json"))?,
+            files: RunFiles::summary_json(&dir.join(runfolder::SUMMARY_FILE))?,
             usage,
             wall_s,
             dir: dir.to_path_buf(),

@@ -12,7 +12,6 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use serde::Serialize;
-use serde_json::Value;
 
 pub use self::targets::{target, Rule, Target};
 use super::compute::ComputeReport;
@@ -44,9 +43,9 @@ pub struct BenchReport {
     /// Real-time settings this user may take (probed by the bench itself).
     pub rt_probe: RtProbe,
     /// Real-time settings the controller asked for and was granted (jitter run).
-    pub rt_granted: Value,
+    pub rt_granted: Option<runfolder::Rt>,
     /// "degraded: …" notes of the controller.
-    pub degraded: Value,
+    pub degraded: Option<Vec<String>>,
     /// Stage 1.
     pub ipc: Option<RttReport>,
     /// Stage 2.
@@ -55,6 +54,8 @@ pub struct BenchReport {
     pub rate: Option<RateReport>,
     /// Stage 4.
     pub lockstep: Option<LockstepReport>,
+    /// The rate sweep's late ticks by cause (`misses.csv` of each run).
+    pub misses: Option<crate::misses::MissCauses>,
     /// Stage 5, per law (ns).
     pub compute_ns: BTreeMap<String, Percentiles>,
     /// Stage 5 in full.

@@ -26,6 +26,7 @@ use serde::Serialize;
 use super::cyclictest;
 use super::jitter::LoopSide;
 use super::looprun::{self, Base};
+use super::misses::MissCauses;
 use super::procs::ProcUsage;
 use super::stats::{self, Percentiles};
 use super::variant::Variant;
@@ -93,6 +94,9 @@ pub struct RateRow {
     pub cyclictest_late_share: Option<f64>,
     /// Largest clean miss ratio at this rate ([`miss_ratio_limit`]).
     pub miss_ratio_limit: f64,
+    /// The late ticks of the row's runs by cause (none: no run wrote
+    /// `misses.csv`).
+    pub misses_by_cause: Option<MissCauses>,
     /// p99 of each phase of the tick (`timing.phases.<phase>.p99`, ns), when
     /// the controller reports them.
     pub phases_p99_ns: BTreeMap<String, f64>,
@@ -153,27 +157,20 @@ fn row_from(hz: u64, side: &LoopSide, seconds: f64, spin_us: u64) -> RateRow {
     // of each phase, not their histograms.
     let mut phases_p99_ns: BTreeMap<String, f64> = BTreeMap::new();
     for run in &side.runs {
-        for ph in PHASES {
-            let p99 = run
-                .timing("phases")
-                .and_then(|p| p.get(ph))
-                .and_then(|v| v.get("p99"))
-                .and_then(serde_json::Value::as_f64);
-            if let Some(v) = p99 {
-                let e = phases_p99_ns.entry(ph.to_string()).or_insert(v);
-                *e = e.max(v);
-            }
+        let p = &run.files.timing.phases;
+        for (ph, v) in PHASES
+            .into_iter()
+            .zip([&p.wake, &p.drain, &p.compute, &p.send, &p.connect])
+        {
+            let v = v.p99 as f64;
+            let e = phases_p99_ns.entry(ph.to_string()).or_insert(v);
+            *e = e.max(v);
         }
     }
     let lost: Vec<u64> = side
         .runs
         .iter()
-        .filter_map(|run| {
-            run.summary
-                .get("log")
-                .and_then(|l| l.get("ticks_lost"))
-                .and_then(serde_json::Value::as_u64)
-        })
+        .filter_map(|run| run.files.ticks_lost())
         .collect();
     RateRow {
         ticks,
@@ -194,6 +191,7 @@ fn row_from(hz: u64, side: &LoopSide, seconds: f64, spin_us: u64) -> RateRow {
             .map(|r| r.usage.clone())
             .unwrap_or_default(),
         phases_p99_ns,
+        misses_by_cause: MissCauses::of(side.runs.iter().filter_map(|r| r.files.misses.as_ref())),
         rounds: side.runs.len() as u32,
         ..RateRow::unmeasured(hz, spin_us)
     }
@@ -236,6 +234,7 @@ impl RateRow {
             cyclictest_late_share: None,
             miss_ratio_limit: CLEAN_MISS_RATIO,
             phases_p99_ns: BTreeMap::new(),
+            misses_by_cause: None,
             rounds: 0,
             error: None,
             usage: BTreeMap::new(),

@@ -13,11 +13,12 @@
 use std::path::Path;
 use std::time::Duration;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use serde::Serialize;
 
 use super::ipc::{self, Transport};
 use super::looprun::{self, Base, LoopRun};
+use super::oneway::{self, OneWayReport};
 use super::procs;
 use super::stats::{Percentiles, Ratios};
 use super::variant::Variant;
@@ -56,50 +57,12 @@ pub struct RttReport {
     /// k+1 published: step, sample and publish), as `plant_sim` printed it at
     /// the end of the run (ns); none when its log has no such line.
     pub plant_turnaround_ns: Option<PlantTurnaround>,
-    /// Loop round trip p50 minus the plant's own time p50: the part of the
-    /// round trip that is IPC and process overhead (ns, 0 when the plant's
-    /// time is not below the round trip). The plant's time is its turnaround
-    /// in the same run, else (a fallback) one `Plant::step` p50 of stage 5.
-    pub loop_minus_plant_step_p50_ns: Option<f64>,
-    /// `loop_minus_plant_step_p50_ns / iceoryx2_rtt_ns.p50` (invalid when the
-    /// difference is not above 0).
-    pub loop_minus_plant_step_over_iceoryx2_p50: Option<f64>,
-    /// Which plant time was subtracted.
-    pub loop_minus_plant_step_source: Option<PlantTime>,
+    /// The loop's one-way hops against bare iceoryx2's, over the rounds
+    /// ([`crate::oneway`]).
+    pub one_way: OneWayReport,
     /// CPU and memory of plant_sim and controller in the lockstep run.
     #[serde(skip)]
     pub usage: std::collections::BTreeMap<String, super::procs::ProcUsage>,
-}
-
-/// The plant's own time subtracted from the loop's round trip
-/// (`ipc.loop_minus_plant_step_source` in bench.json).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub enum PlantTime {
-    /// The plant's turnaround p50 in the round trip's own run.
-    #[serde(rename = "plant_sim turnaround_ns p50 (same run)")]
-    Turnaround,
-    /// A fallback when `plant_sim.log` has no turnaround line: one in-process
-    /// `Plant::step` p50 of stage 5 (another stage, another time).
-    #[serde(rename = "compute.plant_step_ns.p50 (fallback)")]
-    PlantStep,
-}
-
-impl RttReport {
-    /// Records the loop's round trip without the plant's own time: its
-    /// turnaround in the same run if `plant_sim` reported it, else
-    /// `plant_step_p50_ns` (stage 5's `Plant::step`, if it ran).
-    pub fn subtract_plant_time(&mut self, plant_step_p50_ns: Option<f64>) {
-        let (plant_ns, source) = match (&self.plant_turnaround_ns, plant_step_p50_ns) {
-            (Some(t), _) => (t.p50 as f64, PlantTime::Turnaround),
-            (None, Some(step)) => (step, PlantTime::PlantStep),
-            (None, None) => return,
-        };
-        let ipc_only = (self.loop_rtt_ns.p50 - plant_ns).max(0.0);
-        self.loop_minus_plant_step_p50_ns = Some(ipc_only);
-        self.loop_minus_plant_step_over_iceoryx2_p50 =
-            Some(super::stats::ratio(ipc_only, self.iceoryx2_rtt_ns.p50));
-        self.loop_minus_plant_step_source = Some(source);
-    }
 }
 
 /// The plant's turnaround percentiles of one lockstep run (ns).
@@ -145,22 +108,15 @@ pub fn plant_turnaround(log: &str) -> Option<PlantTurnaround> {
 }
 
 /// The loop's round trip from a lockstep controller's `timing.json`.
-pub fn loop_rtt(run: &LoopRun) -> Result<(Percentiles, String)> {
-    let ticks = run.timing_f64("ticks").unwrap_or(0.0) as u64;
-    if let Some(p) = run
-        .timing("loop_rtt_ns")
-        .and_then(|v| Percentiles::from_json(v, ticks))
-    {
-        return Ok((p, "controller's loop_rtt_ns histogram".into()));
+pub fn loop_rtt(run: &LoopRun) -> (Percentiles, String) {
+    let t = &run.files.timing;
+    let of = |p: &runfolder::Percentiles| Percentiles::from_run(p, t.ticks);
+    if let Some(p) = &t.loop_rtt_ns {
+        return (of(p), "controller's loop_rtt_ns histogram".into());
     }
-    let get = |k: &str| {
-        run.timing(k)
-            .and_then(|v| Percentiles::from_json(v, ticks))
-            .with_context(|| format!("timing.json has no timing.{k}"))
-    };
-    let cycle = get("cycle_ns")?;
-    let age = get("state_age_ns")?;
-    let late = get("lateness_ns")?;
+    let cycle = of(&t.cycle_ns);
+    let age = of(&t.state_age_ns);
+    let late = of(&t.lateness_ns);
     let before_publish = (age.p50 - late.p50).max(0.0);
     let sub = |x: f64| (x - before_publish).max(0.0);
     let p = Percentiles {
@@ -172,20 +128,23 @@ pub fn loop_rtt(run: &LoopRun) -> Result<(Percentiles, String)> {
         p9999: sub(cycle.p9999),
         max: sub(cycle.max),
     };
-    Ok((
+    (
         p,
         format!(
             "estimated: lockstep cycle_ns minus the median release-to-publish time \
              (state_age p50 − lateness p50 = {before_publish:.0} ns)"
         ),
-    ))
+    )
 }
 
-/// Runs stage 1.
+/// Runs stage 1: the ping-pongs and the lockstep loop, then `rounds − 1`
+/// more rounds of the bare iceoryx2 ping-pong and the loop for the spread
+/// of the one-way figures.
 pub fn run(
     base: &Base<'_>,
     samples: u64,
     loop_ticks: u64,
+    rounds: u32,
     dir: &Path,
     mut tick: impl FnMut(),
 ) -> Result<RttReport> {
@@ -214,19 +173,32 @@ pub fn run(
     };
     let scen = dir.join("lockstep-rtt.toml");
     base.write(&variant, &scen)?;
-    let run = looprun::plant_and_controller(
-        base.bins,
-        &scen,
-        "lockstep",
-        &base.controller_args(),
-        &dir.join("lockstep-rtt"),
-        Duration::from_secs(120),
-        &mut tick,
-        &procs::unique_prefix("loop"),
-    )?;
-    let (loop_rtt_ns, loop_rtt_source) = loop_rtt(&run)?;
-    // A missing log is a missing line: the figure falls back.
-    let plant_log = std::fs::read_to_string(run.dir.join("plant_sim.log")).unwrap_or_default();
+    let lockstep = |name: &str, tick: &mut dyn FnMut()| {
+        let run = looprun::plant_and_controller(
+            base.bins,
+            &scen,
+            "lockstep",
+            &base.controller_args(),
+            &dir.join(name),
+            Duration::from_secs(120),
+            tick,
+            &procs::unique_prefix("loop"),
+        )?;
+        // A missing log is a missing line: the figure falls back.
+        let log = std::fs::read_to_string(run.dir.join("plant_sim.log")).unwrap_or_default();
+        anyhow::Ok((run, plant_turnaround(&log)))
+    };
+    let (run, turnaround) = lockstep("lockstep-rtt", &mut tick)?;
+    let (loop_rtt_ns, loop_rtt_source) = loop_rtt(&run);
+    let mut one_way = vec![oneway::round(&iox, &run, turnaround.as_ref())];
+    for r in 2..=rounds {
+        let rd = dir.join(format!("round{r}"));
+        std::fs::create_dir_all(&rd)?;
+        let iox_r = ipc::measure(&pingpong, Transport::Iceoryx2, samples, warmup, &rd, &[])?;
+        tick();
+        let (run_r, t_r) = lockstep(&format!("round{r}/lockstep-rtt"), &mut tick)?;
+        one_way.push(oneway::round(&iox_r, &run_r, t_r.as_ref()));
+    }
     Ok(RttReport {
         loop_over_iceoryx2: Ratios::of(&loop_rtt_ns, &iox),
         uds_over_loop: Ratios::of(&uds, &loop_rtt_ns),
@@ -242,10 +214,8 @@ pub fn run(
         ],
         samples,
         loop_ticks,
-        plant_turnaround_ns: plant_turnaround(&plant_log),
-        loop_minus_plant_step_p50_ns: None,
-        loop_minus_plant_step_over_iceoryx2_p50: None,
-        loop_minus_plant_step_source: None,
+        plant_turnaround_ns: turnaround,
+        one_way: OneWayReport::of(one_way),
         usage: run.usage.clone(),
     })
 }
@@ -255,13 +225,23 @@ mod tests {
     use super::*;
     use std::collections::BTreeMap;
 
-    fn p(v: f64) -> serde_json::Value {
-        serde_json::json!({"p50": v, "p90": v, "p99": v * 2.0, "p999": v * 3.0, "p9999": v * 4.0, "max": v * 5.0})
+    fn p(v: u64) -> runfolder::Percentiles {
+        runfolder::Percentiles {
+            p50: v,
+            p90: v,
+            p99: v * 2,
+            p999: v * 3,
+            p9999: v * 4,
+            max: v * 5,
+        }
     }
 
-    fn run_with(timing: serde_json::Value) -> LoopRun {
+    fn run_with(timing: runfolder::Timing) -> LoopRun {
         LoopRun {
-            summary: serde_json::json!({ "timing": timing }),
+            files: crate::runfiles::RunFiles {
+                timing,
+                ..Default::default()
+            },
             usage: BTreeMap::new(),
             wall_s: 1.0,
             dir: "/tmp".into(),
@@ -270,23 +250,48 @@ mod tests {
 
     #[test]
     fn prefers_the_controllers_own_histogram() {
-        let r = run_with(
-            serde_json::json!({"ticks": 10, "loop_rtt_ns": p(1000.0), "cycle_ns": p(9.0)}),
-        );
-        let (rtt, src) = loop_rtt(&r).unwrap();
+        let r = run_with(runfolder::Timing {
+            ticks: 10,
+            loop_rtt_ns: Some(p(1000)),
+            cycle_ns: p(9),
+            ..Default::default()
+        });
+        let (rtt, src) = loop_rtt(&r);
         assert_eq!(rtt.p50, 1000.0);
         assert!(src.contains("loop_rtt_ns"));
     }
 
     #[test]
     fn derives_from_cycle_minus_release_to_publish() {
-        let r = run_with(serde_json::json!({
-            "ticks": 10, "cycle_ns": p(5000.0), "state_age_ns": p(1500.0), "lateness_ns": p(500.0)
-        }));
-        let (rtt, src) = loop_rtt(&r).unwrap();
+        let r = run_with(runfolder::Timing {
+            ticks: 10,
+            cycle_ns: p(5000),
+            state_age_ns: p(1500),
+            lateness_ns: p(500),
+            ..Default::default()
+        });
+        let (rtt, src) = loop_rtt(&r);
         assert_eq!(rtt.p50, 4000.0);
         assert_eq!(rtt.p99, 9000.0);
         assert!(src.starts_with("estimated"));
+    }
+
+    #[test]
+    fn the_command_hop_is_less_the_plants_turnaround() {
+        let r = run_with(runfolder::Timing {
+            ticks: 10,
+            state_one_way_ns: Some(p(900)),
+            command_to_state_ns: Some(p(3000)),
+            ..Default::default()
+        });
+        let iox = crate::stats::Percentiles::from_run(&p(2000), 10);
+        let t = plant_turnaround(LOG).unwrap();
+        let w = oneway::round(&iox, &r, Some(&t));
+        assert_eq!(w.command_ns.unwrap().p50, 3000.0 - 2310.0);
+        assert_eq!(w.state_ns.unwrap().p50, 900.0);
+        assert_eq!(w.iceoryx2_ns.p50, 1000.0);
+        let w = oneway::round(&iox, &r, None);
+        assert_eq!(w.command_source, oneway::CommandSource::UpperBound);
     }
 
     const LOG: &str = "\
@@ -323,65 +328,5 @@ plant: turnaround_ns p50=2310 p90=2950 p99=4100 max=61000 count=29999
         ] {
             assert_eq!(plant_turnaround(bad), None, "{bad}");
         }
-    }
-
-    fn report(loop_p50: f64, turnaround: Option<u64>) -> RttReport {
-        let at = |v: f64| Percentiles {
-            count: 10,
-            p50: v,
-            ..Percentiles::default()
-        };
-        RttReport {
-            loop_rtt_ns: at(loop_p50),
-            loop_rtt_source: String::new(),
-            iceoryx2_rtt_ns: at(1000.0),
-            uds_rtt_ns: at(4000.0),
-            uds_spin_rtt_ns: at(3000.0),
-            loop_over_iceoryx2: Ratios::default(),
-            uds_over_loop: Ratios::default(),
-            uds_spin_over_loop: Ratios::default(),
-            payload_bytes: [0, 0],
-            samples: 10,
-            loop_ticks: 10,
-            plant_turnaround_ns: turnaround.map(|p50| PlantTurnaround {
-                p50,
-                p90: p50,
-                p99: p50,
-                max: p50,
-                count: 10,
-            }),
-            loop_minus_plant_step_p50_ns: None,
-            loop_minus_plant_step_over_iceoryx2_p50: None,
-            loop_minus_plant_step_source: None,
-            usage: BTreeMap::new(),
-        }
-    }
-
-    #[test]
-    fn subtracts_the_same_runs_turnaround_before_the_fallback() {
-        let mut r = report(3500.0, Some(2300));
-        r.subtract_plant_time(Some(6500.0));
-        assert_eq!(r.loop_minus_plant_step_p50_ns, Some(1200.0));
-        assert_eq!(r.loop_minus_plant_step_over_iceoryx2_p50, Some(1.2));
-        assert_eq!(r.loop_minus_plant_step_source, Some(PlantTime::Turnaround));
-
-        let mut r = report(8000.0, None);
-        r.subtract_plant_time(Some(6500.0));
-        assert_eq!(r.loop_minus_plant_step_p50_ns, Some(1500.0));
-        assert_eq!(r.loop_minus_plant_step_source, Some(PlantTime::PlantStep));
-
-        let mut r = report(8000.0, None);
-        r.subtract_plant_time(None);
-        assert_eq!(r.loop_minus_plant_step_p50_ns, None);
-        assert_eq!(r.loop_minus_plant_step_source, None);
-    }
-
-    #[test]
-    fn a_plant_time_not_below_the_round_trip_gives_an_invalid_ratio() {
-        let mut r = report(3500.0, Some(6500));
-        r.subtract_plant_time(None);
-        assert_eq!(r.loop_minus_plant_step_p50_ns, Some(0.0));
-        let ratio = r.loop_minus_plant_step_over_iceoryx2_p50.unwrap_or(0.0);
-        assert!(ratio.is_nan(), "{ratio}");
     }
 }

@@ -40,22 +40,18 @@ impl Percentiles {
         }
     }
 
-    /// Reads the percentiles from a JSON object with `p50`, `p90`, `p99`, `p999`,
-    /// `p9999` and `max` (the layout of the controller's `timing.json`). Missing
-    /// keys are `None`; `p90` and `p9999` default to NaN-free neighbours.
-    pub fn from_json(v: &serde_json::Value, count: u64) -> Option<Self> {
-        let f = |k: &str| v.get(k).and_then(serde_json::Value::as_f64);
-        let p99 = f("p99")?;
-        let p999 = f("p999")?;
-        Some(Self {
+    /// The percentiles of a run file (`timing.json`'s layout) over `count`
+    /// values.
+    pub fn from_run(p: &runfolder::Percentiles, count: u64) -> Self {
+        Self {
             count,
-            p50: f("p50")?,
-            p90: f("p90").unwrap_or(p99),
-            p99,
-            p999,
-            p9999: f("p9999").unwrap_or(p999),
-            max: f("max")?,
-        })
+            p50: p.p50 as f64,
+            p90: p.p90 as f64,
+            p99: p.p99 as f64,
+            p999: p.p999 as f64,
+            p9999: p.p9999 as f64,
+            max: p.max as f64,
+        }
     }
 
     /// The four figures every table shows: p50, p99, p99.9, max.
@@ -211,12 +207,18 @@ mod tests {
     }
 
     #[test]
-    fn from_json_reads_timing_layout() {
-        let v = serde_json::json!({"p50": 1.0, "p90": 2.0, "p99": 3.0, "p999": 4.0, "p9999": 5.0, "max": 6.0});
-        let p = Percentiles::from_json(&v, 7).unwrap();
+    fn from_run_reads_timing_layout() {
+        let v = runfolder::Percentiles {
+            p50: 1,
+            p90: 2,
+            p99: 3,
+            p999: 4,
+            p9999: 5,
+            max: 6,
+        };
+        let p = Percentiles::from_run(&v, 7);
         assert_eq!(p.headline(), [1.0, 3.0, 4.0, 6.0]);
         assert_eq!(p.count, 7);
-        assert!(Percentiles::from_json(&serde_json::json!({"p50": 1.0}), 0).is_none());
     }
 
     #[test]

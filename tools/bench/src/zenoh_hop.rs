@@ -220,7 +220,7 @@ pub fn run(
     let mut bridge_guard = bridge_guard;
     let _ = bridge_guard.wait(Duration::from_secs(10), Duration::from_millis(20), || {});
     drop(sink);
-    let published = run.timing_f64("ticks").unwrap_or(0.0) as u64;
+    let published = run.files.timing.ticks;
     let zenoh_hop_ns = Percentiles::of(
         &*zenoh_hist
             .lock()

@@ -140,7 +140,6 @@ fn bench_quick_writes_every_figure() {
         "jitter.spin_off_over_cyclictest_laptop.p99",
         "jitter.cyclictest_laptop_over_cyclictest.p99",
         "jitter.sleep_off_over_sleep.p99",
-        "ipc.loop_minus_plant_step_p50_ns",
         "rate.max_clean_hz",
         "lockstep.ticks_per_s",
         "lockstep.inprocess_ticks_per_s",
@@ -150,27 +149,22 @@ fn bench_quick_writes_every_figure() {
     ] {
         finite(&v, f);
     }
-    // The round trip without the plant's own time subtracts the plant's
-    // median turnaround in the same run (plant_sim prints it) from the loop's
-    // median: on a noisy machine the difference can reach 0, and the ratio
-    // is then invalid (null), never a number that could meet the target.
-    assert_eq!(
-        get(&v, "ipc.loop_minus_plant_step_source"),
-        "plant_sim turnaround_ns p50 (same run)"
-    );
+    // The one-way hops from the stamps, each over bare iceoryx2's one-way
+    // latency in the same round; the command's less the plant's turnaround
+    // (plant_sim prints it).
     finite(&v, "ipc.plant_turnaround_ns.p50");
-    let ipc_only = get(&v, "ipc.loop_minus_plant_step_p50_ns")
-        .as_f64()
-        .unwrap();
-    let r = get(&v, "ipc.loop_minus_plant_step_over_iceoryx2_p50");
-    if ipc_only > 0.0 {
-        finite(&v, "ipc.loop_minus_plant_step_over_iceoryx2_p50");
-    } else {
-        assert!(
-            r.is_null(),
-            "a zero difference gives an invalid ratio, not {r}"
-        );
+    for hop in ["command", "state"] {
+        for p in ["p50", "p99"] {
+            finite(&v, &format!("ipc.one_way.{hop}_over_iceoryx2.{p}"));
+        }
     }
+    assert_eq!(
+        get(&v, "ipc.one_way.rounds")[0]["command_source"],
+        "less_plant_turnaround"
+    );
+    // The rate sweep's misses, each put down to a cause or not.
+    let share = get(&v, "misses.attributed_share").as_f64();
+    assert!(share.is_some_and(|s| (0.0..=1.0).contains(&s)), "{share:?}");
     // The one-CPU floor of the lockstep pair: measured exactly where the
     // launcher pins the pair (two or three usable CPUs), and only there.
     // The CPUs the bench's children get (the bench itself ran off one).
@@ -286,7 +280,9 @@ fn bench_quick_writes_every_figure() {
     for k in [
         "jitter.sleep_over_cyclictest.p99",
         "rate.max_clean_hz",
-        "ipc.loop_minus_plant_step_over_iceoryx2_p50",
+        "ipc.one_way.command_over_iceoryx2.p50",
+        "ipc.one_way.state_over_iceoryx2.p99",
+        "misses.attributed_share",
         "lockstep.ratio",
         "rt_granted.granted.cpu_latency_us",
     ] {

@@ -13,10 +13,10 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use runfolder::metrics::Metrics;
-use runfolder::{RunFolderError, Summary};
+use runfolder::{RunFolderError, Summary, SummaryMetrics};
 use shared::scenario::ControllerKind;
 use shared::{Scenario, ScenarioError};
-use tools::report::table::{fmt_num, fmt_value, Table, METRICS};
+use tools::report::table::{fmt_num, metric_cells, Table, METRICS};
 use tools::report::ReportError;
 use tools::results::ResultsError;
 
@@ -328,13 +328,14 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
         controller: kind.name().to_string(),
         mode: "sim".to_string(),
         ticks: rows,
-        metrics,
+        metrics: SummaryMetrics::complete(metrics),
         timing: None,
-        delay: serde_json::to_value(&delay).ok(),
+        delay: Some(delay),
         rt: None,
         outcome: Some(outcome),
         log: None,
         degraded: Vec::new(),
+        misses: None,
     };
     folder.write_summary(&summary)?;
     print_sim_summary(&summary, &a.out, elapsed, scenario.timing.duration_s);
@@ -349,7 +350,6 @@ fn sim(a: &SimArgs) -> Result<ExitCode> {
 }
 
 fn print_sim_summary(s: &Summary, out: &Path, elapsed_s: f64, simulated_s: f64) {
-    let metrics = serde_json::to_value(&s.metrics).unwrap_or(serde_json::Value::Null);
     let mut t = Table::new(["", ""]);
     t.row(["scenario".to_string(), s.scenario.clone()]);
     t.row(["controller".to_string(), s.controller.clone()]);
@@ -371,8 +371,8 @@ fn print_sim_summary(s: &Summary, out: &Path, elapsed_s: f64, simulated_s: f64) 
             fmt_num(simulated_s / elapsed_s.max(1e-12))
         ),
     ]);
-    for (k, h) in METRICS {
-        t.row([h.to_string(), fmt_value(metrics.get(k))]);
+    for ((_, h), cell) in METRICS.iter().zip(metric_cells(s.metrics.values())) {
+        t.row([h.to_string(), cell]);
     }
     out!("{}", t.to_text_rows());
     outln!("run folder: {}", out.display());

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use runfolder::record::{TickRecord, COLUMNS};
-use runfolder::{self, read_ticks, RunFolder, Summary, SummaryValue};
+use runfolder::{self, read_ticks, Percentiles, RunFolder, Summary, SummaryMetrics, Timing};
 
 fn fnnpid(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_fnnpid"))
@@ -254,11 +254,17 @@ fn sim_writes_the_run_folder() {
     let want = runfolder::metrics::Metrics::compute(&ticks, &as_run);
     assert_eq!(
         summary.metrics,
-        serde_json::to_value(&want).unwrap(),
+        SummaryMetrics::complete(want),
         "summary.json's metrics are those of its ticks.csv"
     );
     assert!(
-        summary.metrics["reconv_x_s"].is_null(),
+        summary
+            .metrics
+            .values
+            .as_ref()
+            .unwrap()
+            .reconv_x_s
+            .is_none(),
         "no disturbance: null"
     );
 }
@@ -399,22 +405,48 @@ fn report_draws_disturbance_and_lateness_when_present() {
         .unwrap();
     }
     w.finish().unwrap();
-    let pct = serde_json::json!({"p50": 2000, "p90": 3000, "p99": 8000, "p999": 20000, "p9999": 40000, "max": 50000});
-    let summary: SummaryValue = Summary {
+    let pct = Percentiles {
+        p50: 2000,
+        p90: 3000,
+        p99: 8000,
+        p999: 20000,
+        p9999: 40000,
+        max: 50000,
+    };
+    let summary = Summary {
         scenario: "test".into(),
         controller: "fnn-pid".into(),
         mode: "realtime".into(),
         ticks: 1000,
-        metrics: serde_json::json!({"force_settling_s": 0.3, "reconv_x_s": 0.1}),
-        timing: Some(serde_json::json!({
-            "ticks": 1000, "misses": 0, "max_consecutive_misses": 0, "stale": 0, "rejected": 0,
-            "lateness_ns": pct, "compute_ns": pct, "cycle_ns": pct, "state_age_ns": pct,
-        })),
+        metrics: SummaryMetrics::complete(runfolder::metrics::Metrics {
+            force_settling_s: Some(0.3),
+            force_max_err_n: None,
+            track_tan_max_err_mm: None,
+            track_norm_max_err_mm: None,
+            reconv_x_s: Some(0.1),
+            reconv_y_s: None,
+            reconv_force_s: None,
+            force_iae: f64::NAN,
+            track_iae: f64::NAN,
+        }),
+        timing: Some(Timing {
+            ticks: 1000,
+            lateness_ns: pct,
+            compute_ns: pct,
+            cycle_ns: pct,
+            state_age_ns: pct,
+            ..Timing::default()
+        }),
         delay: None,
         rt: None,
         outcome: Some("completed".into()),
-        log: Some(serde_json::json!({"ticks_logged": 1000, "ticks_lost": 0})),
+        log: Some(runfolder::LogFile {
+            ticks: 1000,
+            ticks_logged: 1000,
+            ..runfolder::LogFile::default()
+        }),
         degraded: vec!["SCHED_FIFO refused (EPERM)".into()],
+        misses: None,
     };
     rf.write_summary(&summary).unwrap();
     assert_eq!(COLUMNS[0], "tick");

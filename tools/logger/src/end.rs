@@ -1,22 +1,6 @@
 //! When and why the logger's run ends (see the crate module's "Ending").
 
-use serde::Serialize;
-
-/// How the logger's run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum EndReason {
-    /// It saw the telemetry of the last tick.
-    LastTick,
-    /// It was asked to stop (SIGTERM / SIGINT) before that.
-    Signal,
-    /// The controller ended early with a safe stop (a command flagged
-    /// `SAFE_STOP`); the ticks it never ran are the final gap.
-    SafeStop,
-    /// The controller went silent before its last tick (killed, or hung):
-    /// no telemetry for [`controller_silence_limit`] after some had arrived.
-    ControllerGone,
-}
+pub use runfolder::EndReason;
 
 /// How long the logger waits for more telemetry, once some arrived, before it
 /// ends with [`EndReason::ControllerGone`]: the scenario's

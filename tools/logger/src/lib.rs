@@ -42,13 +42,12 @@
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 
-use serde::Serialize;
 use shared::msg::{command_flags, telemetry_flags, JointCommand, PlantState, Telemetry};
 use shared::safety::{envelope, Envelope, Reading, Violation};
 
 use runfolder::csv::push_int;
 use runfolder::record::TickRecord;
-use runfolder::{RunFolder, RunFolderError, TicksWriter};
+use runfolder::{Decimation, LogFile, RunFolder, RunFolderError, TicksWriter};
 
 mod end;
 mod store;
@@ -56,7 +55,7 @@ mod store;
 mod tests;
 
 pub use end::{controller_silence_limit, end_reason, EndReason};
-pub use store::Gap;
+pub use runfolder::Gap;
 use store::{CsvFile, GapTracker, TickRing};
 
 /// Slots of the join rings (states and commands kept by tick), a power of two.
@@ -119,87 +118,6 @@ pub enum LoggerError {
     },
 }
 
-/// The content of `log.json`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct LogSummary {
-    /// Ticks of the scenario.
-    pub ticks: u64,
-    /// Ticks whose telemetry was received (rows of `ticks.csv`).
-    pub ticks_logged: u64,
-    /// Ticks lost (sum of the gaps' counts).
-    pub ticks_lost: u64,
-    /// The lost runs of ticks.
-    pub gaps: Vec<Gap>,
-    /// Rows written without their state (NaN in its place).
-    pub rows_incomplete: u64,
-    /// State samples received.
-    pub state_samples: u64,
-    /// State samples lost (gaps in the plant's tick numbers).
-    pub state_lost: u64,
-    /// Command samples received.
-    pub command_samples: u64,
-    /// Telemetry samples that repeated or went back in tick (ignored).
-    pub out_of_order: u64,
-    /// Samples with a tick at or beyond `ticks` (ignored).
-    pub beyond_last_tick: u64,
-    /// Of `ticks_lost`, the ticks after the last one seen when the logger was
-    /// stopped early or the controller safe-stopped (most were never run).
-    pub lost_after_stop: u64,
-    /// Tick of the controller's command flagged `SAFE_STOP` (its last), if one
-    /// was seen.
-    pub safe_stop_tick: Option<u64>,
-    /// How the run ended.
-    pub end: EndReason,
-    /// The limit of the safety envelope the controller stopped on, in its
-    /// words (`safety envelope: force error 41.3 N beyond
-    /// safety.force_error_max_n = 30 N for 10 ticks (tick 2210)`), as the
-    /// logger's replay of the envelope over the rows it joined found it
-    /// ([`Logger::check_envelope`]). Absent when it found none.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub envelope: Option<String>,
-    /// Set when the run came through a bridge forwarding every N-th tick
-    /// only (`fnnpid bridge --every N`, N > 1): how many of `ticks_lost` were
-    /// never sent. Absent otherwise.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub decimation: Option<Decimation>,
-}
-
-/// The ticks a decimating bridge did not send (a part of `ticks_lost`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub struct Decimation {
-    /// The bridge's `--every`: it sent the ticks that are multiples of it, and
-    /// the last tick.
-    pub every: u64,
-    /// Lost ticks that the bridge did not send (not a multiple of `every`,
-    /// not the last tick); `ticks_lost - ticks_not_sent` were really lost.
-    pub ticks_not_sent: u64,
-}
-
-impl Decimation {
-    /// The ticks of `gaps` that a bridge with `--every every` did not send in
-    /// a run of `ticks` ticks.
-    pub fn of(every: u64, ticks: u64, gaps: &[Gap]) -> Self {
-        let every = every.max(1);
-        let last = ticks.checked_sub(1);
-        let not_sent = gaps
-            .iter()
-            .map(|g| {
-                // Multiples of `every` in [first, last]: all sent.
-                let upto = |t: u64| t / every + 1; // multiples in [0, t]
-                let below = g.first_tick.checked_sub(1).map_or(0, upto);
-                let multiples = upto(g.last_tick) - below;
-                let final_tick = last
-                    .is_some_and(|l| (g.first_tick..=g.last_tick).contains(&l) && l % every != 0);
-                g.count - multiples - u64::from(final_tick)
-            })
-            .sum();
-        Self {
-            every,
-            ticks_not_sent: not_sent,
-        }
-    }
-}
-
 /// Joins the three streams of one run and writes the logger's files.
 pub struct Logger {
     dir: PathBuf,
@@ -239,7 +157,10 @@ impl Logger {
             last_seen: false,
             safe_stop: None,
             ticks_csv: RunFolder::create(dir)?.ticks_writer()?,
-            telemetry_csv: CsvFile::create(dir.join("telemetry.csv"), &telemetry_header())?,
+            telemetry_csv: CsvFile::create(
+                dir.join(runfolder::TELEMETRY_FILE),
+                &telemetry_header(),
+            )?,
             line: String::with_capacity(1024),
             every: 1,
             envelope: None,
@@ -406,14 +327,14 @@ impl Logger {
 
     /// Writes the queued rows, `gaps.csv` and `log.json`, flushes everything
     /// and returns what `log.json` holds.
-    pub fn finish(mut self, end: EndReason) -> Result<LogSummary, LoggerError> {
+    pub fn finish(mut self, end: EndReason) -> Result<LogFile, LoggerError> {
         self.emit(true)?;
         self.ticks_csv.finish()?;
         self.telemetry_csv.flush()?;
         let last_seen_next = self.telemetry.next;
         self.telemetry.finish(self.ticks);
         self.state_gaps.finish(self.ticks);
-        let summary = LogSummary {
+        let summary = LogFile {
             ticks: self.ticks,
             ticks_logged: self.telemetry.seen,
             ticks_lost: self.telemetry.lost(),
@@ -436,14 +357,8 @@ impl Logger {
             decimation: (self.every > 1)
                 .then(|| Decimation::of(self.every, self.ticks, &self.telemetry.gaps)),
         };
-        let mut gaps = CsvFile::create(self.dir.join("gaps.csv"), "first_tick,last_tick,count")?;
-        for g in &summary.gaps {
-            gaps.write(&format!("{},{},{}\n", g.first_tick, g.last_tick, g.count))?;
-        }
-        gaps.flush()?;
-        let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
-        let path = self.dir.join("log.json");
-        std::fs::write(&path, json + "\n").map_err(|source| LoggerError::Io { path, source })?;
+        runfolder::write_gaps(&self.dir.join(runfolder::GAPS_FILE), &summary.gaps)?;
+        runfolder::write_json(&self.dir.join(runfolder::LOG_FILE), &summary)?;
         Ok(summary)
     }
 }

@@ -185,10 +185,7 @@ fn run(args: &Args) -> Result<()> {
         summary.ticks_lost,
         summary.gaps.len(),
         summary.rows_incomplete,
-        serde_json::to_value(summary.end)
-            .ok()
-            .and_then(|v| v.as_str().map(str::to_string))
-            .unwrap_or_default()
+        summary.end.as_str()
     );
     Ok(())
 }

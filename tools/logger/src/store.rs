@@ -5,20 +5,9 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 
-use serde::Serialize;
+use runfolder::Gap;
 
 use super::{LoggerError, MASK, RING};
-
-/// A run of consecutive ticks whose telemetry never reached the logger.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub struct Gap {
-    /// First lost tick.
-    pub first_tick: u64,
-    /// Last lost tick (inclusive).
-    pub last_tick: u64,
-    /// Number of ticks lost: `last_tick - first_tick + 1`.
-    pub count: u64,
-}
 
 /// Counts ticks seen in increasing order and records the ticks skipped.
 #[derive(Debug, Default)]

@@ -21,10 +21,10 @@ fn main() -> Result<(), Box<dyn Error>> {
             .nth(1)
             .ok_or("usage: read_ticks RUN_FOLDER (a folder with scenario.toml and ticks.csv)")?,
     );
-    let path = dir.join("scenario.toml");
+    let path = dir.join(runfolder::SCENARIO_FILE);
     let text = std::fs::read_to_string(&path)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let scenario = shared::Scenario::parse(&text, "scenario.toml")?;
+    let scenario = shared::Scenario::parse(&text, runfolder::SCENARIO_FILE)?;
     let ticks = dir.join(runfolder::TICKS_FILE);
     let (mut all, mut few) = (Vec::new(), Vec::new());
     for _ in 0..9 {

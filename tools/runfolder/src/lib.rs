@@ -6,6 +6,8 @@
 //! | `scenario.toml` | the scenario exactly as run ([`Scenario::to_toml`]) |
 //! | `ticks.csv` | one [`TickRecord`] per tick, header [`TickRecord::header`] |
 //! | `summary.json` | a [`Summary`]: run identity, `metrics`, `timing`, `delay`, `rt`, `log` |
+//! | `timing.json` | optional (process runs): the controller's [`TimingFile`] |
+//! | `log.json`, `gaps.csv` | optional (process runs): the logger's [`LogFile`] and its [`Gap`]s |
 //! | `telemetry.csv` | optional (process runs): the controller's per-tick telemetry ([`telemetry`]) |
 //! | `timing.hlog` | optional (process runs): HdrHistogram interval log, one interval a second |
 //! | `lateness.hgrm` | optional: lateness percentile distribution (HdrHistogram text) |
@@ -15,103 +17,61 @@
 //! value by value.
 
 use std::fs::File;
-use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use serde::{Deserialize, Serialize};
 use shared::Scenario;
 
-use crate::metrics::Metrics;
-use crate::record::{TickRecord, COLUMNS};
-
 pub mod csv;
+mod error;
+pub mod files;
 pub mod metrics;
 pub mod record;
 pub mod telemetry;
+mod ticks;
+
+pub use error::RunFolderError;
+pub use files::gaps::{read_gaps, write_gaps, Gap, GAPS_HEADER};
+pub use files::log::{Decimation, EndReason, LogFile};
+pub use files::misses::{Cause, MissSummary, MISSES_FILE};
+pub use files::summary::{Summary, SummaryMetrics};
+pub use files::timing::{
+    delay_line, Percentiles, Phases, Rt, RtAsked, RtGranted, Timing, TimingFile,
+};
+pub use files::{read_json, read_json_if_present, write_json};
+pub(crate) use ticks::read_ticks_columns;
+pub use ticks::{read_ticks, TicksWriter};
 
 /// File name of the scenario as run.
 pub const SCENARIO_FILE: &str = "scenario.toml";
 /// File name of the per-tick records.
 pub const TICKS_FILE: &str = "ticks.csv";
-/// File name of the run summary.
+/// File name of the run summary ([`Summary`]).
 pub const SUMMARY_FILE: &str = "summary.json";
+/// File name of the controller's end-of-run timing ([`TimingFile`]).
+pub const TIMING_FILE: &str = "timing.json";
+/// File name of the logger's account of the run ([`LogFile`]).
+pub const LOG_FILE: &str = "log.json";
+/// File name of the logger's lost runs of ticks ([`Gap`] rows).
+pub const GAPS_FILE: &str = "gaps.csv";
 /// File name of the optional lateness percentile distribution.
 pub const LATENESS_FILE: &str = "lateness.hgrm";
 /// File name of the controller's HdrHistogram interval log (process runs; tags
 /// `lateness`, `compute`, `cycle`, `state_age`, values in ns).
 pub const TIMING_HLOG_FILE: &str = "timing.hlog";
+pub use telemetry::TELEMETRY_FILE;
 
-/// Why a run folder could not be written or read.
-#[derive(Debug, thiserror::Error)]
-pub enum RunFolderError {
-    /// The directory could not be created.
-    #[error("cannot create run folder `{path}`: {source}")]
-    Create {
-        /// The directory.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
-    },
-    /// The directory exists but files cannot be written into it.
-    #[error("run folder `{path}` is not writable: {source}")]
-    NotWritable {
-        /// The directory.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
-    },
-    /// Writing a file failed.
-    #[error("cannot write `{path}`: {source}")]
-    Write {
-        /// The file.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
-    },
-    /// Another process holds the folder's lock ([`RunFolder::lock`]).
-    #[error(
-        "run folder `{path}` is being written by another run (it holds `{LOCK_FILE}` there); \
-         wait for that run to end, or give another folder"
-    )]
-    Busy {
-        /// The directory.
-        path: PathBuf,
-    },
-    /// Reading a file failed (missing, unreadable).
-    #[error("cannot read `{path}`: {source}")]
-    Read {
-        /// The file.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
-    },
-    /// `ticks.csv` is not what [`TickRecord::header`] describes.
-    #[error("`{path}` line {line}: {message}")]
-    Csv {
-        /// The file.
-        path: PathBuf,
-        /// 1-based line number.
-        line: usize,
-        /// What is wrong.
-        message: String,
-    },
-    /// `summary.json` could not be encoded or decoded.
-    #[error("`{path}` is not a valid run summary: {source}")]
-    Json {
-        /// The file.
-        path: PathBuf,
-        /// The underlying error.
-        source: serde_json::Error,
-    },
-}
-
-impl RunFolderError {
-    /// True when the error is about what the user gave (a missing or malformed
-    /// file, a directory that cannot be created) rather than a failure mid-run.
-    pub fn is_input(&self) -> bool {
-        !matches!(self, RunFolderError::Write { .. })
-    }
-}
+/// Files a run writes into its folder, the one list of their names; an
+/// earlier run's are replaced.
+pub const RUN_FILES: &[&str] = &[
+    SCENARIO_FILE,
+    TICKS_FILE,
+    TELEMETRY_FILE,
+    GAPS_FILE,
+    LOG_FILE,
+    TIMING_FILE,
+    SUMMARY_FILE,
+    TIMING_HLOG_FILE,
+];
 
 /// The name `summary.json` gives a run of `scenario`, read from `file`: the
 /// scenario's `name`, else the file's stem.
@@ -123,49 +83,6 @@ pub fn scenario_name(scenario: &Scenario, file: &Path) -> String {
         scenario.name.clone()
     }
 }
-
-/// What `summary.json` holds. `M` is the metrics type: [`Metrics`] when a run
-/// writes it, `serde_json::Value` when a reader (report, scripts) reads it back
-/// without depending on every field.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Summary<M = Metrics> {
-    /// Scenario name.
-    pub scenario: String,
-    /// Controller kind as on the command line (`pid`, `fuzzy-pid`, `fnn-pid`, `none`).
-    pub controller: String,
-    /// `sim`, `lockstep`, `realtime` or `triggered`.
-    pub mode: String,
-    /// Ticks run.
-    pub ticks: u64,
-    /// The run's metrics (see docs/MODEL.md).
-    pub metrics: M,
-    /// Loop timing (process runs): lateness, compute, cycle, state age, misses.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub timing: Option<serde_json::Value>,
-    /// The loop delay the control law measured: measurements, min, p50,
-    /// p99, max, counts per value (periods), the steps that used the
-    /// declared delay (`shared::delay::DelaySummary`; `sim` and process runs).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub delay: Option<serde_json::Value>,
-    /// Real-time settings asked and granted (process runs).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub rt: Option<serde_json::Value>,
-    /// How the controller's run ended: a process run's `timing.json`
-    /// `outcome`, one of `completed`, `safe stop: …`, `error: …`,
-    /// `interrupted by signal N`; `sim`'s `completed`, or with `--faults`
-    /// the safe stop the controller process would have made.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub outcome: Option<String>,
-    /// Logger accounting: `ticks_logged`, `ticks_lost` (process runs).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub log: Option<serde_json::Value>,
-    /// Real-time settings that were refused ("degraded: …"), empty when none.
-    #[serde(default)]
-    pub degraded: Vec<String>,
-}
-
-/// A summary read back with its metrics kept generic.
-pub type SummaryValue = Summary<serde_json::Value>;
 
 /// A run folder being written.
 #[derive(Debug, Clone)]
@@ -237,286 +154,28 @@ impl RunFolder {
 
     /// Writes `summary.json` (pretty-printed, via a temporary file and a rename so
     /// a reader never sees half a summary).
-    pub fn write_summary<M: Serialize>(&self, summary: &Summary<M>) -> Result<(), RunFolderError> {
-        let path = self.dir.join(SUMMARY_FILE);
-        let mut text =
-            serde_json::to_string_pretty(summary).map_err(|source| RunFolderError::Json {
-                path: path.clone(),
-                source,
-            })?;
-        text.push('\n');
-        let tmp = self.dir.join(".summary.json.tmp");
-        write_file(&tmp, text.as_bytes())?;
-        std::fs::rename(&tmp, &path).map_err(|source| RunFolderError::Write { path, source })
+    pub fn write_summary(&self, summary: &Summary) -> Result<(), RunFolderError> {
+        write_json(&self.dir.join(SUMMARY_FILE), summary)
     }
 }
 
-fn write_file(path: &Path, bytes: &[u8]) -> Result<(), RunFolderError> {
+pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<(), RunFolderError> {
     std::fs::write(path, bytes).map_err(|source| RunFolderError::Write {
         path: path.to_path_buf(),
         source,
     })
 }
-
-/// Buffered writer of `ticks.csv`. After the first row it allocates nothing
-/// per row (one reused line buffer), so a logger can call it at loop rate.
-#[derive(Debug)]
-pub struct TicksWriter {
-    path: PathBuf,
-    out: BufWriter<File>,
-    line: String,
-    rows: u64,
+/// Reads `summary.json`.
+pub fn read_summary(path: &Path) -> Result<Summary, RunFolderError> {
+    read_json(path)
 }
 
-impl TicksWriter {
-    fn create(path: &Path) -> Result<TicksWriter, RunFolderError> {
-        let werr = |source| RunFolderError::Write {
-            path: path.to_path_buf(),
-            source,
-        };
-        let file = File::create(path).map_err(werr)?;
-        let mut out = BufWriter::with_capacity(1 << 16, file);
-        out.write_all(TickRecord::header().as_bytes())
-            .and_then(|()| out.write_all(b"\n"))
-            .map_err(werr)?;
-        Ok(TicksWriter {
-            path: path.to_path_buf(),
-            out,
-            line: String::with_capacity(512),
-            rows: 0,
-        })
-    }
-
-    /// Appends one row.
-    pub fn push(&mut self, rec: &TickRecord) -> Result<(), RunFolderError> {
-        self.line.clear();
-        rec.write_csv(&mut self.line);
-        self.out
-            .write_all(self.line.as_bytes())
-            .map_err(|source| RunFolderError::Write {
-                path: self.path.clone(),
-                source,
-            })?;
-        self.rows += 1;
-        Ok(())
-    }
-
-    /// Rows written so far.
-    pub fn rows(&self) -> u64 {
-        self.rows
-    }
-
-    /// Flushes to disk and returns the number of rows written.
-    pub fn finish(mut self) -> Result<u64, RunFolderError> {
-        let werr = |source| RunFolderError::Write {
-            path: self.path.clone(),
-            source,
-        };
-        self.out.flush().map_err(werr)?;
-        self.out.get_ref().sync_all().map_err(werr)?;
-        Ok(self.rows)
-    }
+/// Reads a run folder's `timing.json`; `None` when it has none.
+pub fn read_timing(dir: &Path) -> Result<Option<TimingFile>, RunFolderError> {
+    read_json_if_present(&dir.join(TIMING_FILE))
 }
 
-/// Parses a `ticks.csv` back into records ([`csv::read_rows`]: columns found
-/// by name, errors naming the line). A file written before contract v2 has
-/// no [`DELAY_COLUMNS`](record::DELAY_COLUMNS): they read as NaN.
-pub fn read_ticks(path: &Path) -> Result<Vec<TickRecord>, RunFolderError> {
-    let header = csv::header(path)?;
-    let wanted: Vec<&str> = COLUMNS
-        .iter()
-        .copied()
-        .filter(|c| !record::DELAY_COLUMNS.contains(c) || header.iter().any(|h| h == c))
-        .collect();
-    read_ticks_columns(path, &wanted)
-}
-
-/// Parses only the `wanted` columns of a `ticks.csv` (names of [`COLUMNS`],
-/// `tick` among them); every other value of the records is NaN. Float
-/// parsing is most of a read's cost, so a reader that needs few columns
-/// (the summary's metrics, [`metrics::Metrics::of_ticks_file`]) pays for few.
-pub(crate) fn read_ticks_columns(
-    path: &Path,
-    wanted: &[&str],
-) -> Result<Vec<TickRecord>, RunFolderError> {
-    let at: Vec<usize> = wanted
-        .iter()
-        .filter_map(|w| COLUMNS.iter().position(|c| c == w))
-        .collect();
-    debug_assert_eq!(
-        at.len(),
-        wanted.len(),
-        "every wanted column is a ticks.csv column"
-    );
-    debug_assert_eq!(at.first(), Some(&0), "`tick` comes first");
-    let mut vals = [f64::NAN; COLUMNS.len()];
-    csv::read_rows(path, wanted, |cells| {
-        let tick = csv::cell(COLUMNS[0], cells[0], "a tick number")?;
-        for (&i, c) in at.iter().zip(cells).skip(1) {
-            vals[i] = csv::cell(COLUMNS[i], c, "a number")?;
-        }
-        Ok(record_from(tick, &vals))
-    })
-}
-
-/// Builds a record from the values of one row, in [`COLUMNS`] order.
-fn record_from(tick: u64, v: &[f64; COLUMNS.len()]) -> TickRecord {
-    TickRecord {
-        tick,
-        t: v[1],
-        q: [v[2], v[3]],
-        dq: [v[4], v[5]],
-        x: [v[6], v[7]],
-        x_ref: [v[8], v[9]],
-        x_cmd: [v[10], v[11]],
-        f_n: v[12],
-        f_ref: v[13],
-        tau: [v[14], v[15]],
-        gains_position: [v[16], v[17], v[18]],
-        gains_force: [v[19], v[20], v[21]],
-        penetration: v[22],
-        applied_age: v[23],
-        delay_measured: v[24],
-        delay_used: v[25],
-    }
-}
-
-/// Reads `summary.json` with its metrics kept as JSON.
-pub fn read_summary(path: &Path) -> Result<SummaryValue, RunFolderError> {
-    let text = std::fs::read_to_string(path).map_err(|source| RunFolderError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    serde_json::from_str(&text).map_err(|source| RunFolderError::Json {
-        path: path.to_path_buf(),
-        source,
-    })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Each header name labels the value of the field it names: a record
-    /// whose every field holds its own column's number (the tick 100, none
-    /// the default), against the header and the line as they must read.
-    #[test]
-    fn every_column_holds_the_field_it_names() {
-        let r = TickRecord {
-            tick: 100,
-            t: 1.0,
-            q: [2.0, 3.0],
-            dq: [4.0, 5.0],
-            x: [6.0, 7.0],
-            x_ref: [8.0, 9.0],
-            x_cmd: [10.0, 11.0],
-            f_n: 12.0,
-            f_ref: 13.0,
-            tau: [14.0, 15.0],
-            gains_position: [16.0, 17.0, 18.0],
-            gains_force: [19.0, 20.0, 21.0],
-            penetration: 22.0,
-            applied_age: 23.0,
-            delay_measured: 24.0,
-            delay_used: 25.0,
-        };
-        assert_eq!(
-            TickRecord::header(),
-            "tick,t,q1,q2,dq1,dq2,x,y,x_ref,y_ref,x_cmd,y_cmd,f_n,f_ref,\
-             tau1,tau2,kp,ki,kd,kp_f,ki_f,kd_f,penetration,applied_age,delay_measured,delay_used"
-        );
-        let mut line = String::new();
-        r.write_csv(&mut line);
-        assert_eq!(
-            line,
-            "100,1.0,2.0,3.0,4.0,5.0,6.0,7.0,8.0,9.0,10.0,11.0,12.0,13.0,\
-             14.0,15.0,16.0,17.0,18.0,19.0,20.0,21.0,22.0,23.0,24.0,25.0\n"
-        );
-    }
-
-    #[test]
-    fn a_ticks_csv_of_contract_v1_reads_with_its_delay_columns_nan() {
-        let tmp = tempfile::tempdir().unwrap();
-        let p = tmp.path().join(TICKS_FILE);
-        let old = TickRecord::header().replace(",applied_age,delay_measured,delay_used", "");
-        let row = "3,0.003,0.1,0.2,0,0,0.7,0.4,0.7,0.4,0.7,0.4,9.5,10,1.5,-1.5,1,2,3,4,5,6,0";
-        std::fs::write(&p, format!("{old}\n{row}\n")).unwrap();
-        let back = read_ticks(&p).unwrap();
-        assert_eq!(
-            (back[0].tick, back[0].f_n, back[0].tau),
-            (3, 9.5, [1.5, -1.5])
-        );
-        assert!(back[0].applied_age.is_nan() && back[0].delay_used.is_nan());
-        assert_eq!(back[0].applied(), None);
-        let mut r = back[0];
-        r.applied_age = 2.0;
-        assert_eq!(r.applied(), Some(2));
-    }
-
-    #[test]
-    fn ticks_round_trip_bit_for_bit() {
-        let tmp = tempfile::tempdir().unwrap();
-        let dir = tmp.path().join("run");
-        let rf = RunFolder::create(&dir).unwrap();
-        let mut recs = Vec::new();
-        let mut x = 0.1f64;
-        for tick in 0..200u64 {
-            x = (x * 3.999_999_7 * (1.0 - x)).abs();
-            let v = |k: f64| (x * k).sin() * 10f64.powi((tick % 17) as i32 - 8);
-            recs.push(TickRecord {
-                tick,
-                t: tick as f64 * 1e-3,
-                q: [v(1.0), v(2.0)],
-                dq: [v(3.0), -v(4.0)],
-                x: [v(5.0), v(6.0)],
-                x_ref: [v(7.0), v(8.0)],
-                x_cmd: [v(9.0), v(10.0)],
-                f_n: v(11.0),
-                f_ref: 10.0,
-                tau: [f64::MIN_POSITIVE, -0.0],
-                gains_position: [v(12.0), 1e-300, 5e-324],
-                gains_force: [f64::MAX, v(13.0), 1.0 / 3.0],
-                penetration: v(14.0),
-                applied_age: if tick % 3 == 0 { -1.0 } else { 1.0 },
-                delay_measured: (tick % 4) as f64,
-                delay_used: 2.0,
-            });
-        }
-        let mut w = rf.ticks_writer().unwrap();
-        for r in &recs {
-            w.push(r).unwrap();
-        }
-        assert_eq!(w.finish().unwrap(), 200);
-        let back = read_ticks(&dir.join(TICKS_FILE)).unwrap();
-        assert_eq!(back.len(), recs.len());
-        for (a, b) in recs.iter().zip(&back) {
-            assert_eq!(a.tick, b.tick);
-            let bits = |r: &TickRecord| {
-                let mut s = String::new();
-                r.write_csv(&mut s);
-                s
-            };
-            assert_eq!(bits(a), bits(b));
-            assert_eq!(a.tau[1].to_bits(), b.tau[1].to_bits());
-            assert_eq!(a.gains_position[2].to_bits(), b.gains_position[2].to_bits());
-        }
-    }
-
-    #[test]
-    fn bad_csv_names_the_line() {
-        let tmp = tempfile::tempdir().unwrap();
-        let dir = tmp.path();
-        let p = dir.join(TICKS_FILE);
-        std::fs::write(&p, "tick,t\n0,0\n").unwrap();
-        let e = read_ticks(&p).unwrap_err().to_string();
-        assert!(e.contains("missing column `q1`"), "{e}");
-        let mut text = TickRecord::header();
-        text.push('\n');
-        TickRecord::default().write_csv(&mut text);
-        text.push_str(&text.clone().lines().nth(1).unwrap().replace("0.0", "x"));
-        text.push('\n');
-        std::fs::write(&p, text).unwrap();
-        let e = read_ticks(&p).unwrap_err().to_string();
-        assert!(e.contains("line 3"), "{e}");
-    }
+/// Reads a run folder's `log.json`; `None` when it has none.
+pub fn read_log(dir: &Path) -> Result<Option<LogFile>, RunFolderError> {
+    read_json_if_present(&dir.join(LOG_FILE))
 }

@@ -35,7 +35,7 @@
 
 use std::path::Path;
 
-use serde::Serialize;
+use serde::{Deserialize, Deserializer, Serialize};
 use shared::Scenario;
 
 use crate::record::TickRecord;
@@ -55,8 +55,24 @@ pub const BAND_FROM_S: f64 = 2.0;
 /// Margin on that band: +10 %.
 pub const BAND_MARGIN: f64 = 1.1;
 
-/// The metrics of one run; the keys of `summary.json`'s `metrics`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// The keys of [`Metrics`] in `summary.json`, in display order
+/// ([`Metrics::values`]).
+pub const METRIC_KEYS: [&str; 9] = [
+    "force_settling_s",
+    "force_max_err_n",
+    "track_tan_max_err_mm",
+    "track_norm_max_err_mm",
+    "reconv_x_s",
+    "reconv_y_s",
+    "reconv_force_s",
+    "force_iae",
+    "track_iae",
+];
+
+/// The metrics of one run; the keys of `summary.json`'s `metrics`. A value
+/// that is not finite is written as `null` (JSON has no NaN) and an `f64`
+/// read back from `null` is NaN.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
     /// Force settling time (s).
     pub force_settling_s: Option<f64>,
@@ -73,9 +89,39 @@ pub struct Metrics {
     /// Re-convergence time of the force after the disturbance (s).
     pub reconv_force_s: Option<f64>,
     /// Integral of |force error| (N·s).
+    #[serde(deserialize_with = "nan_if_null")]
     pub force_iae: f64,
     /// Integral of the position error norm against x_cmd (m·s).
+    #[serde(deserialize_with = "nan_if_null")]
     pub track_iae: f64,
+}
+
+fn nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Option::<f64>::deserialize(d).map(|v| v.unwrap_or(f64::NAN))
+}
+
+impl Metrics {
+    /// Every metric with its key ([`METRIC_KEYS`]), in display order; a
+    /// value that is not finite is `None`, as `summary.json` holds it.
+    pub fn values(&self) -> [(&'static str, Option<f64>); 9] {
+        let v = [
+            self.force_settling_s,
+            self.force_max_err_n,
+            self.track_tan_max_err_mm,
+            self.track_norm_max_err_mm,
+            self.reconv_x_s,
+            self.reconv_y_s,
+            self.reconv_force_s,
+            Some(self.force_iae),
+            Some(self.track_iae),
+        ];
+        let mut i = 0;
+        METRIC_KEYS.map(|k| {
+            let x = v[i].filter(|x| x.is_finite());
+            i += 1;
+            (k, x)
+        })
+    }
 }
 
 /// Why a run has no metrics at all.

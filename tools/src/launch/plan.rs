@@ -7,8 +7,7 @@ use shared::scenario::ControllerKind;
 use shared::services;
 use shared::{Mode, Scenario};
 
-use runfolder::telemetry::TELEMETRY_FILE;
-use runfolder::{RunFolder, SCENARIO_FILE, SUMMARY_FILE, TICKS_FILE, TIMING_HLOG_FILE};
+use runfolder::{RunFolder, SCENARIO_FILE};
 
 /// Arguments of `fnnpid run`.
 #[derive(Debug, clap::Args)]
@@ -57,20 +56,8 @@ pub struct RunArgs {
     pub wait_observers: u8,
 }
 
-/// Files a run writes into its folder; an earlier run's are replaced. The
-/// run folder's own names are `runfolder`'s constants; the logger's gap list
-/// and `log.json`, the controller's `timing.json` and its interval log are
-/// named by the processes that write them.
-pub const RUN_FILES: &[&str] = &[
-    SCENARIO_FILE,
-    TICKS_FILE,
-    TELEMETRY_FILE,
-    "gaps.csv",
-    "log.json",
-    "timing.json",
-    SUMMARY_FILE,
-    TIMING_HLOG_FILE,
-];
+/// Files a run writes into its folder; an earlier run's are replaced.
+pub use runfolder::RUN_FILES;
 
 /// Bad input: reported with exit code 2, nothing started
 /// ([`super::exit_on_usage`]).

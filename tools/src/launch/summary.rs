@@ -10,104 +10,107 @@
 use std::path::Path;
 
 use anyhow::Result;
-use serde_json::Value;
 use shared::Scenario;
 
 use super::Mode;
+use crate::report::table::fmt_opt;
 use runfolder::metrics::{Metrics, MetricsError, RunMetrics};
-use runfolder::{RunFolder, Summary, SummaryValue, TICKS_FILE};
+use runfolder::{RunFolder, RunFolderError, Summary, SummaryMetrics, TICKS_FILE};
 
-fn read_json(path: &Path) -> Option<Value> {
-    let text = std::fs::read_to_string(path).ok()?;
-    serde_json::from_str(&text).ok()
+/// An optional file of the run folder: `None` when absent, and when it cannot
+/// be read (a process killed mid-write), with a warning: the summary is
+/// written all the same.
+fn optional<T>(read: Result<Option<T>, RunFolderError>) -> Option<T> {
+    read.unwrap_or_else(|e| {
+        shared::errln!("fnnpid run: warning: {e}");
+        None
+    })
 }
 
 /// Writes `summary.json` into `out` and returns it. `name` is the scenario's
 /// name for reports.
-pub fn write(out: &Path, name: &str, scenario: &Scenario, mode: Mode) -> Result<SummaryValue> {
+pub fn write(out: &Path, name: &str, scenario: &Scenario, mode: Mode) -> Result<Summary> {
     let folder = RunFolder::create(out)?;
     // The summary is written also when the metrics cannot be (a run stopped
     // early, a logger that failed), so the timing and the accounting are kept.
     let (ticks, metrics) = match Metrics::of_ticks_file(&out.join(TICKS_FILE), scenario) {
-        Ok((rows, m)) => (rows, metrics_value(m)),
-        Err(e) => (0, incomplete(format!("ticks.csv: {e}"))),
+        Ok((rows, m)) => (rows, summary_metrics(m)),
+        Err(e) => (0, SummaryMetrics::none(format!("{TICKS_FILE}: {e}"))),
     };
-    let timing = read_json(&out.join("timing.json"));
-    let part = |key: &str| timing.as_ref().and_then(|t| t.get(key)).cloned();
-    let degraded = part("degraded")
-        .and_then(|d| serde_json::from_value::<Vec<String>>(d).ok())
-        .unwrap_or_default();
+    let timing = optional(runfolder::read_timing(out));
     let summary = Summary {
         scenario: name.to_string(),
         controller: scenario.controller.kind.name().to_string(),
         mode: mode.as_str().to_string(),
         ticks,
         metrics,
-        timing: part("timing"),
-        delay: part("delay"),
-        rt: part("rt"),
-        outcome: part("outcome").and_then(|o| o.as_str().map(str::to_string)),
-        log: read_json(&out.join("log.json")),
-        degraded,
+        degraded: timing
+            .as_ref()
+            .map(|t| t.degraded.clone())
+            .unwrap_or_default(),
+        outcome: timing.as_ref().map(|t| t.outcome.clone()),
+        rt: timing.as_ref().map(|t| t.rt.clone()),
+        delay: timing.as_ref().and_then(|t| t.delay.clone()),
+        timing: timing.map(|t| t.timing),
+        log: optional(runfolder::read_log(out)),
+        misses: None,
     };
     folder.write_summary(&summary)?;
     Ok(summary)
 }
 
-/// `metrics` of `summary.json`: the metrics' keys, plus `incomplete` (why
-/// they cover less than the run) when they do; only `incomplete` when there
-/// are none.
-pub fn metrics_value(m: Result<RunMetrics, MetricsError>) -> Value {
+/// `metrics` of `summary.json`: the metrics, plus why they cover less than
+/// the run when they do; only why when there are none.
+pub fn summary_metrics(m: Result<RunMetrics, MetricsError>) -> SummaryMetrics {
     match m {
-        Ok(run) => {
-            let mut v = serde_json::to_value(&run.metrics).unwrap_or(Value::Null);
-            if let (Some(obj), Some(why)) = (v.as_object_mut(), run.incomplete) {
-                obj.insert("incomplete".to_string(), Value::String(why));
-            }
-            v
-        }
-        Err(e) => incomplete(format!("no metrics: {e}")),
+        Ok(run) => SummaryMetrics {
+            values: Some(run.metrics),
+            incomplete: run.incomplete,
+        },
+        Err(e) => SummaryMetrics::none(format!("no metrics: {e}")),
     }
 }
 
-fn incomplete(why: String) -> Value {
-    serde_json::json!({ "incomplete": why })
-}
-
 /// Prints the summary table.
-pub fn print_table(summary: &SummaryValue, out: &Path) {
+pub fn print_table(summary: &Summary, out: &Path) {
     for line in table(summary, out) {
         shared::outln!("{line}");
     }
 }
 
+/// The metrics' lines of the summary table, by key in alphabetical order,
+/// `incomplete` among them.
+fn metric_lines(m: &SummaryMetrics) -> Vec<String> {
+    let mut cells: Vec<(&str, String)> = match &m.values {
+        Some(v) => v.values().iter().map(|(k, v)| (*k, fmt_opt(*v))).collect(),
+        None => Vec::new(),
+    };
+    if let Some(why) = &m.incomplete {
+        cells.push(("incomplete", why.clone()));
+    }
+    cells.sort_by(|a, b| a.0.cmp(b.0));
+    cells
+        .into_iter()
+        .map(|(k, v)| format!("{k:<26} {v}"))
+        .collect()
+}
+
 /// The lines of the summary table.
-pub fn table(summary: &SummaryValue, out: &Path) -> Vec<String> {
+pub fn table(s: &Summary, out: &Path) -> Vec<String> {
     let mut lines = Vec::new();
-    let s = serde_json::to_value(summary).unwrap_or(Value::Null);
-    let num = |v: &Value| v.as_u64().map_or("-".to_string(), |n| n.to_string());
+    let num = |v: Option<u64>| v.map_or("-".to_string(), |n| n.to_string());
     lines.push(format!("run folder     {}", out.display()));
     lines.push(format!(
         "scenario       {}  controller {}  mode {}  ticks {}",
-        s["scenario"].as_str().unwrap_or(""),
-        s["controller"].as_str().unwrap_or(""),
-        s["mode"].as_str().unwrap_or(""),
-        num(&s["ticks"])
+        s.scenario, s.controller, s.mode, s.ticks
     ));
-    if let Some(m) = s["metrics"].as_object() {
-        for (k, v) in m {
-            lines.push(format!(
-                "{k:<26} {}",
-                crate::report::table::fmt_value(Some(v))
-            ));
-        }
-    }
-    let log = &s["log"];
+    lines.extend(metric_lines(&s.metrics));
+    let log = s.log.as_ref();
     let mut notes = String::new();
-    if let Some(n) = log["lost_after_stop"].as_u64().filter(|n| *n > 0) {
+    if let Some(n) = log.map(|l| l.lost_after_stop).filter(|n| *n > 0) {
         notes.push_str(&format!(" ({n} after the stop, never run)"));
     }
-    if let Some(n) = s["timing"]["skipped"].as_u64().filter(|n| *n > 0) {
+    if let Some(n) = s.timing.as_ref().map(|t| t.skipped).filter(|n| *n > 0) {
         // Skipped releases are logged (rows flagged SKIPPED), not lost.
         notes.push_str(&format!(
             "; the controller skipped {n} releases (rows flagged SKIPPED)"
@@ -115,57 +118,42 @@ pub fn table(summary: &SummaryValue, out: &Path) -> Vec<String> {
     }
     lines.push(format!(
         "logger         {} logged, {} lost{notes}",
-        num(&log["ticks_logged"]),
-        num(&log["ticks_lost"])
+        num(log.map(|l| l.ticks_logged)),
+        num(log.map(|l| l.ticks_lost))
     ));
-    if let Some(o) = s["outcome"].as_str() {
+    if let Some(o) = &s.outcome {
         lines.push(format!("outcome        {o}"));
     }
-    let t = &s["timing"];
-    if t["ticks"].as_u64() == Some(0) {
-        lines.push("timing         no tick ran: nothing timed".to_string());
-    } else if !t.is_null() {
-        lines.push(format!(
-            "timing         misses {}  max consecutive {}  stale {}  rejected {}",
-            num(&t["misses"]),
-            num(&t["max_consecutive_misses"]),
-            num(&t["stale"]),
-            num(&t["rejected"])
-        ));
-        lines.push(format!(
-            "               {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
-            "p50", "p90", "p99", "p99.9", "p99.99", "max"
-        ));
-        for key in ["lateness_ns", "compute_ns", "cycle_ns", "state_age_ns"] {
-            let h = &t[key];
-            let cell = |k: &str| h[k].as_i64().map_or("-".to_string(), |n| n.to_string());
+    match &s.timing {
+        Some(t) if t.ticks == 0 => {
+            lines.push("timing         no tick ran: nothing timed".to_string())
+        }
+        Some(t) => {
             lines.push(format!(
-                "{key:<14} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
-                cell("p50"),
-                cell("p90"),
-                cell("p99"),
-                cell("p999"),
-                cell("p9999"),
-                cell("max")
+                "timing         misses {}  max consecutive {}  stale {}  rejected {}",
+                t.misses, t.max_consecutive_misses, t.stale, t.rejected
             ));
+            lines.push(format!(
+                "               {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
+                "p50", "p90", "p99", "p99.9", "p99.99", "max"
+            ));
+            for (key, h) in t.histograms() {
+                lines.push(format!(
+                    "{key:<14} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
+                    h.p50, h.p90, h.p99, h.p999, h.p9999, h.max
+                ));
+            }
         }
+        None => {}
     }
-    let d = &s["delay"];
-    if let Some(n) = d["measurements"].as_u64() {
+    if let Some(d) = &s.delay {
         lines.push(format!(
-            "loop delay     {n} measurements, p50 {} p99 {} max {} periods; declared ({}) on {} of {} steps",
-            num(&d["p50"]),
-            num(&d["p99"]),
-            num(&d["max"]),
-            num(&d["declared_periods"]),
-            num(&d["steps_declared"]),
-            num(&d["steps"])
+            "loop delay     {}",
+            runfolder::delay_line(d, false)
         ));
     }
-    if let Some(d) = s["degraded"].as_array() {
-        for d in d {
-            lines.push(format!("degraded:      {}", d.as_str().unwrap_or("")));
-        }
+    for d in &s.degraded {
+        lines.push(format!("degraded:      {d}"));
     }
     lines
 }
@@ -174,6 +162,35 @@ pub fn table(summary: &SummaryValue, out: &Path) -> Vec<String> {
 mod tests {
     use super::*;
     use runfolder::record::TickRecord;
+    use runfolder::{LogFile, Timing, TimingFile};
+    use shared::delay::DelaySummary;
+
+    fn timing_file(timing: Timing) -> TimingFile {
+        TimingFile {
+            mode: Mode::Realtime,
+            prefix: "p".into(),
+            outcome: "completed".into(),
+            timing,
+            delay: None,
+            rt: Default::default(),
+            degraded: Vec::new(),
+        }
+    }
+
+    fn write_timing(dir: &Path, t: &TimingFile) {
+        runfolder::write_json(&dir.join(runfolder::TIMING_FILE), t).unwrap();
+    }
+
+    fn write_log(dir: &Path, logged: u64, lost: u64, after_stop: u64) {
+        let log = LogFile {
+            ticks: logged + lost,
+            ticks_logged: logged,
+            ticks_lost: lost,
+            lost_after_stop: after_stop,
+            ..LogFile::default()
+        };
+        runfolder::write_json(&dir.join(runfolder::LOG_FILE), &log).unwrap();
+    }
 
     fn scenario() -> Scenario {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/paper.toml");
@@ -207,9 +224,9 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let s = write(dir.path(), "x", &scenario(), Mode::Lockstep).unwrap();
         assert_eq!(s.ticks, 0);
-        let why = s.metrics["incomplete"].as_str().unwrap();
+        let why = s.metrics.incomplete.as_deref().unwrap();
         assert!(why.starts_with("ticks.csv"), "{why}");
-        assert!(dir.path().join("summary.json").is_file());
+        assert!(dir.path().join(runfolder::SUMMARY_FILE).is_file());
     }
 
     #[test]
@@ -217,11 +234,13 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         write_ticks(dir.path(), &[]);
         let s = write(dir.path(), "x", &scenario(), Mode::Realtime).unwrap();
-        assert_eq!(s.metrics["incomplete"], "no metrics: no tick was recorded");
-        assert!(s.metrics.get("force_iae").is_none());
+        assert_eq!(
+            s.metrics,
+            SummaryMetrics::none("no metrics: no tick was recorded".into())
+        );
         write_ticks(dir.path(), &[row(0, false), row(1, false)]);
         let s = write(dir.path(), "x", &scenario(), Mode::Realtime).unwrap();
-        let why = s.metrics["incomplete"].as_str().unwrap();
+        let why = s.metrics.incomplete.as_deref().unwrap();
         assert!(why.contains("none of the 2 recorded ticks"), "{why}");
     }
 
@@ -233,11 +252,11 @@ mod tests {
         let s = write(dir.path(), "x", &scenario(), Mode::Triggered).unwrap();
         assert_eq!(s.ticks, 300);
         assert_eq!(s.mode, "triggered");
-        assert!(s.metrics["force_iae"].is_number(), "{}", s.metrics);
-        let why = s.metrics["incomplete"].as_str().unwrap();
+        assert!(s.metrics.values.as_ref().unwrap().force_iae.is_finite());
+        let why = s.metrics.incomplete.as_deref().unwrap();
         assert!(why.contains("299 of 10000 ticks"), "{why}");
         // Read back from disk the same.
-        let back = runfolder::read_summary(&dir.path().join("summary.json")).unwrap();
+        let back = runfolder::read_summary(&dir.path().join(runfolder::SUMMARY_FILE)).unwrap();
         assert_eq!(back.metrics, s.metrics);
     }
 
@@ -247,18 +266,13 @@ mod tests {
         // outcome and zero ticks, log.json every tick after the stop.
         let dir = tempfile::tempdir().unwrap();
         let why = "error: no state from a plant on `p/state` within 1500 ms";
-        let timing = serde_json::json!({
-            "outcome": why,
-            "timing": {"ticks": 0, "misses": 0, "lateness_ns": {"p50": 0, "max": 0}},
-            "degraded": [],
-        });
-        std::fs::write(dir.path().join("timing.json"), timing.to_string()).unwrap();
-        let log =
-            serde_json::json!({"ticks_logged": 0, "ticks_lost": 10000, "lost_after_stop": 10000});
-        std::fs::write(dir.path().join("log.json"), log.to_string()).unwrap();
+        let mut timing = timing_file(Timing::default());
+        timing.outcome = why.into();
+        write_timing(dir.path(), &timing);
+        write_log(dir.path(), 0, 10000, 10000);
         let s = write(dir.path(), "x", &scenario(), Mode::Realtime).unwrap();
         assert_eq!(s.outcome.as_deref(), Some(why));
-        let back = runfolder::read_summary(&dir.path().join("summary.json")).unwrap();
+        let back = runfolder::read_summary(&dir.path().join(runfolder::SUMMARY_FILE)).unwrap();
         assert_eq!(back.outcome.as_deref(), Some(why));
         let lines = table(&s, dir.path()).join("\n");
         assert!(lines.contains(&format!("outcome        {why}")), "{lines}");
@@ -273,17 +287,27 @@ mod tests {
     #[test]
     fn the_loop_delay_of_timing_json_is_merged_and_shown() {
         let dir = tempfile::tempdir().unwrap();
-        let timing = serde_json::json!({
-            "timing": {"ticks": 100},
-            "delay": {"measurements": 99, "min": 1, "p50": 1, "p99": 2, "max": 2,
-                      "counts": {"1": 97, "2": 2}, "steps": 100, "steps_declared": 1,
-                      "declared_periods": 1},
+        let mut timing = timing_file(Timing {
+            ticks: 100,
+            ..Timing::default()
         });
-        std::fs::write(dir.path().join("timing.json"), timing.to_string()).unwrap();
+        timing.delay = Some(DelaySummary {
+            measurements: 99,
+            min: Some(1),
+            p50: Some(1),
+            p99: Some(2),
+            max: Some(2),
+            counts: [(1, 97), (2, 2)].into(),
+            beyond: 0,
+            steps: 100,
+            steps_declared: 1,
+            declared_periods: 1,
+        });
+        write_timing(dir.path(), &timing);
         let s = write(dir.path(), "x", &scenario(), Mode::Realtime).unwrap();
-        let back = runfolder::read_summary(&dir.path().join("summary.json")).unwrap();
+        let back = runfolder::read_summary(&dir.path().join(runfolder::SUMMARY_FILE)).unwrap();
         assert_eq!(back.delay, s.delay);
-        assert_eq!(s.delay.as_ref().unwrap()["counts"]["2"], 2);
+        assert_eq!(s.delay.as_ref().unwrap().counts[&2], 2);
         let lines = table(&s, dir.path()).join("\n");
         assert!(
             lines.contains(
@@ -296,10 +320,15 @@ mod tests {
     #[test]
     fn skipped_releases_are_told_apart_from_lost_rows() {
         let dir = tempfile::tempdir().unwrap();
-        let timing = serde_json::json!({"timing": {"ticks": 100, "skipped": 7}});
-        std::fs::write(dir.path().join("timing.json"), timing.to_string()).unwrap();
-        let log = serde_json::json!({"ticks_logged": 100, "ticks_lost": 0});
-        std::fs::write(dir.path().join("log.json"), log.to_string()).unwrap();
+        write_timing(
+            dir.path(),
+            &timing_file(Timing {
+                ticks: 100,
+                skipped: 7,
+                ..Timing::default()
+            }),
+        );
+        write_log(dir.path(), 100, 0, 0);
         let s = write(dir.path(), "x", &scenario(), Mode::Realtime).unwrap();
         let lines = table(&s, dir.path()).join("\n");
         assert!(

@@ -13,6 +13,8 @@ use super::placement::Placement;
 use super::plan::{Plan, RunArgs};
 use super::procs::{wait_until_ready, Children, LoggerStart, Spawner, StopTimes, LOGGER_READY};
 use super::progress::Progress;
+use super::sampler::{self, Sample, Sampler};
+use super::Mode;
 
 /// Grace period for a child to stop after SIGTERM.
 pub const STOP_GRACE: Duration = Duration::from_secs(5);
@@ -44,8 +46,15 @@ pub enum Outcome {
 }
 
 /// Starts, watches and stops the children; `loop_time` receives the time from
-/// the plant's start to the end of plant and controller.
-pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) -> Result<Outcome> {
+/// the plant's start to the end of plant and controller, `sampled` (on a
+/// clock) what the machine did meanwhile and the sampling interval (µs),
+/// for `misses.csv` ([`super::misses`]).
+pub fn supervise(
+    args: &RunArgs,
+    plan: &Plan,
+    loop_time: &mut Option<Duration>,
+    sampled: &mut Option<(Vec<Sample>, u64)>,
+) -> Result<Outcome> {
     let (tx, rx) = mpsc::channel::<Line>();
     let place = Placement::choose(
         args.mode,
@@ -123,6 +132,17 @@ pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) 
     let ctrl_exe = plan.bin_dir.join("controller");
     let ctrl = (&[][..], args.mode, &ctrl_args[..]);
     kids.controller = Some(spawner.spawn("controller", &ctrl_exe, ctrl, pair)?);
+    // What the machine does while the loop runs, from this process (never
+    // the loop's): joined with the controller's misses.csv at the end.
+    let sampler = match (args.mode, kids.controller.as_ref()) {
+        (Mode::Lockstep, _) | (_, None) => None,
+        (_, Some(c)) => {
+            let seconds = plan.scenario.timing.duration_s;
+            let every = sampler::interval_for(seconds);
+            let capacity = (seconds * 1.2 / every.as_secs_f64()) as usize + 10_000;
+            Sampler::start(c.pid(), every, capacity)
+        }
+    };
     // The launcher pins itself only now: a child the placement leaves free
     // inherits the launcher's CPU set, which is then still every usable CPU.
     if let Some(o) = &place.others {
@@ -205,6 +225,10 @@ pub fn supervise(args: &RunArgs, plan: &Plan, loop_time: &mut Option<Duration>) 
         std::thread::sleep(Duration::from_millis(5));
     };
     progress.finish();
+    *sampled = sampler.map(|s| {
+        let us = s.interval.as_micros() as u64;
+        (s.finish(), us)
+    });
     // Unless interrupted, the logger ends by itself (last tick, or the
     // controller's safe stop), so its log.json says how the run ended.
     kids.stop_all(match outcome {

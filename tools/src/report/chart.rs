@@ -4,10 +4,34 @@
 //! (disturbance onset). The figures of the paper are all built from it.
 
 use std::path::Path;
+use std::sync::Once;
 
+use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle};
 
 use super::ReportError;
+
+/// The plots' one font, embedded (licence beside it in `tools/assets/fonts/`).
+const SANS: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+
+/// A PNG canvas of `size` (px) at `path`, the embedded font registered: every
+/// plot starts here.
+pub fn canvas(path: &Path, size: (u32, u32)) -> DrawingArea<BitMapBackend<'_>, Shift> {
+    embed_font();
+    BitMapBackend::new(path, size).into_drawing_area()
+}
+
+/// Registers the embedded font as `sans-serif` (once per process), so text
+/// needs no system font and no fontconfig.
+pub fn embed_font() {
+    static FONT: Once = Once::new();
+    FONT.call_once(|| {
+        // Fixed bytes, tested to parse and draw (`the_embedded_font_draws_text`);
+        // were they refused, each plot would fail naming the missing font.
+        let _ = register_font("sans-serif", FontStyle::Normal, SANS);
+    });
+}
 
 /// How a line is drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -126,7 +150,7 @@ pub fn plotted(path: &Path, drawn: PlotResult) -> Result<(), ReportError> {
 fn draw_inner(path: &Path, title: &str, panels: &[Panel]) -> PlotResult {
     let rows = panels.len().max(1);
     let height = PANEL_H * rows as u32 + 50;
-    let root = BitMapBackend::new(path, (PANEL_W, height)).into_drawing_area();
+    let root = canvas(path, (PANEL_W, height));
     root.fill(&WHITE)?;
     let root = root.titled(title, ("sans-serif", 26))?;
     for (area, panel) in root.split_evenly((rows, 1)).iter().zip(panels) {
@@ -297,6 +321,21 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_embedded_font_draws_text() {
+        embed_font();
+        let (w, h) = (240u32, 40u32);
+        let mut buf = vec![255u8; (w * h * 3) as usize];
+        {
+            let area = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+            let text = Text::new("Force F (N) −0.5 µs θ", (4, 8), ("sans-serif", 20));
+            area.draw(&text).expect("text drawn with the embedded font");
+            area.present().expect("present");
+        }
+        let inked = buf.chunks(3).filter(|px| px[0] < 128).count();
+        assert!(inked > 200, "only {inked} dark pixels: no glyphs drawn");
+    }
 
     #[test]
     fn tick_labels_fit_the_span_and_never_say_minus_zero() {

@@ -4,6 +4,9 @@
 
 use std::path::Path;
 
+use base64::alphabet;
+use base64::engine::{DecodePaddingMode, GeneralPurpose, GeneralPurposeConfig};
+use base64::Engine;
 use hdrhistogram::serialization::interval_log::{IntervalLogIterator, LogEntry};
 use hdrhistogram::serialization::Deserializer;
 use hdrhistogram::Histogram;
@@ -22,7 +25,7 @@ pub fn merge_intervals(text: &[u8], tag: Option<&str>) -> Result<Option<Histogra
             continue;
         }
         let bytes = decode_base64(iv.encoded_histogram())
-            .ok_or_else(|| "an interval histogram is not base64".to_string())?;
+            .map_err(|e| format!("an interval histogram is not base64: {e}"))?;
         let h: Histogram<u64> = de
             .deserialize(&mut bytes.as_slice())
             .map_err(|e| format!("an interval histogram does not decode: {e:?}"))?;
@@ -46,59 +49,37 @@ pub fn read(path: &Path, tag: Option<&str>) -> Result<Option<Histogram<u64>>, St
     merge_intervals(&text, tag).map_err(|e| format!("`{}`: {e}", path.display()))
 }
 
-/// (percent, value) points of a histogram, four per decade of 1/(1 − q) up to
-/// the last quantile the sample count resolves, then the maximum at 100 %.
+/// Quantile steps per halving of the distance to 100 % in [`percentile_points`].
+pub const TICKS_PER_HALF_DISTANCE: u32 = 4;
+
+/// (percent, value) points of a histogram: HdrHistogram's own percentile
+/// distribution (the rows of a `.hgrm`), [`TICKS_PER_HALF_DISTANCE`] steps per
+/// halving of 1 − q, up to the last quantile the sample count resolves, then
+/// the maximum at 100 %.
 pub fn percentile_points(h: &Histogram<u64>) -> Vec<(f64, f64)> {
-    let n = h.len();
-    if n == 0 {
-        return Vec::new();
-    }
-    let mut out = Vec::new();
-    for step in 0..=40u32 {
-        let rest = 10f64.powf(-f64::from(step) / 4.0);
-        if rest * (n as f64) < 1.0 {
-            break;
-        }
-        let q = 1.0 - rest;
-        out.push((100.0 * q, h.value_at_quantile(q) as f64));
-    }
-    out.push((100.0, h.max() as f64));
-    out
+    h.iter_quantiles(TICKS_PER_HALF_DISTANCE)
+        .map(|v| {
+            (
+                100.0 * v.quantile_iterated_to(),
+                v.value_iterated_to() as f64,
+            )
+        })
+        .collect()
 }
 
-/// Decodes standard base64 (with or without padding); `None` on a bad character.
-pub fn decode_base64(s: &str) -> Option<Vec<u8>> {
-    fn val(c: u8) -> Option<u32> {
-        Some(u32::from(match c {
-            b'A'..=b'Z' => c - b'A',
-            b'a'..=b'z' => c - b'a' + 26,
-            b'0'..=b'9' => c - b'0' + 52,
-            b'+' => 62,
-            b'/' => 63,
-            _ => return None,
-        }))
-    }
-    let bytes: Vec<u8> = s.bytes().filter(|c| !c.is_ascii_whitespace()).collect();
-    let body = match bytes.iter().position(|&c| c == b'=') {
-        Some(p) if bytes[p..].iter().all(|&c| c == b'=') => &bytes[..p],
-        Some(_) => return None,
-        None => &bytes[..],
-    };
-    let mut out = Vec::with_capacity(body.len() * 3 / 4);
-    for chunk in body.chunks(4) {
-        let mut acc = 0u32;
-        for (i, &c) in chunk.iter().enumerate() {
-            acc |= val(c)? << (18 - 6 * i);
-        }
-        let b = acc.to_be_bytes();
-        match chunk.len() {
-            4 => out.extend_from_slice(&b[1..4]),
-            3 => out.extend_from_slice(&b[1..3]),
-            2 => out.push(b[1]),
-            _ => return None,
-        }
-    }
-    Some(out)
+/// Standard base64 as interval logs write it, padded or not, any trailing bits.
+const BASE64: GeneralPurpose = GeneralPurpose::new(
+    &alphabet::STANDARD,
+    GeneralPurposeConfig::new()
+        .with_decode_padding_mode(DecodePaddingMode::Indifferent)
+        .with_decode_allow_trailing_bits(true),
+);
+
+/// Decodes standard base64 (with or without padding, whitespace ignored);
+/// the error names the bad byte and its offset.
+pub fn decode_base64(s: &str) -> Result<Vec<u8>, base64::DecodeError> {
+    let compact: String = s.split_ascii_whitespace().collect();
+    BASE64.decode(compact)
 }
 
 #[cfg(test)]
@@ -113,10 +94,12 @@ mod tests {
         assert_eq!(decode_base64("TWFu").unwrap(), b"Man");
         assert_eq!(decode_base64("TWE=").unwrap(), b"Ma");
         assert_eq!(decode_base64("TQ==").unwrap(), b"M");
-        assert!(decode_base64("T!==").is_none());
+        let e = decode_base64("T!==").expect_err("bad byte");
+        assert_eq!(e.to_string(), "Invalid symbol 33, offset 1.");
         assert_eq!(decode_base64("aGVsbG8=").unwrap(), b"hello");
         assert_eq!(decode_base64("aGk=").unwrap(), b"hi");
-        assert!(decode_base64("a$==").is_none());
+        assert!(decode_base64("a$==").is_err());
+        assert_eq!(decode_base64("aGVs\nbG8").unwrap(), b"hello");
     }
 
     #[test]
@@ -150,5 +133,9 @@ mod tests {
         assert_eq!(pts.first().map(|p| p.0), Some(0.0));
         assert_eq!(pts.last().map(|p| p.0), Some(100.0));
         assert!(pts.windows(2).all(|w| w[0].0 < w[1].0 && w[0].1 <= w[1].1));
+        assert_eq!(pts.last().map(|p| p.1), Some(h.max() as f64));
+        // 2000 samples resolve 1 − q down to 1/2048 (q = 99.95 %): 11 halvings.
+        assert_eq!(pts.len(), 46, "{pts:?}");
+        assert!(percentile_points(&Histogram::new(3).unwrap()).is_empty());
     }
 }

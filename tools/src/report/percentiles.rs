@@ -13,15 +13,7 @@ use plotters::prelude::*;
 
 use super::chart::{controller_color, draw_legend, legend_line, padded_range, plotted, PlotResult};
 use super::ReportError;
-
-/// The percentile keys of a `timing` histogram in `summary.json`, in percent.
-pub const TIMING_KEYS: [(&str, f64); 5] = [
-    ("p50", 50.0),
-    ("p90", 90.0),
-    ("p99", 99.0),
-    ("p999", 99.9),
-    ("p9999", 99.99),
-];
+use runfolder::Percentiles;
 
 /// Draws one line per series of (percentile %, latency ns) points into `path`.
 /// The y axis is in microseconds (milliseconds when the tail reaches 10 ms). A point at 100 % (the maximum) is drawn at
@@ -89,7 +81,7 @@ fn plot_inner(series: &[(&str, &[(f64, f64)])], path: &Path, title: &str) -> Plo
             .flat_map(|(_, pts)| pts.iter().map(|q| q.1 / scale))
             .chain(std::iter::once(0.0)),
     );
-    let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
+    let root = super::chart::canvas(path, (1000, 600));
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 24))
@@ -152,21 +144,12 @@ pub fn parse_hgrm(text: &str) -> Option<Vec<(f64, f64)>> {
     (!out.is_empty()).then_some(out)
 }
 
-/// Points of one histogram of a `timing` section (`{p50, p90, p99, p999,
-/// p9999, max}` in ns). The maximum is placed at 100 % (right edge).
-pub fn from_timing(hist: &serde_json::Value) -> Option<Vec<(f64, f64)>> {
-    let mut out: Vec<(f64, f64)> = TIMING_KEYS
-        .iter()
-        .filter_map(|(k, p)| {
-            hist.get(k)
-                .and_then(serde_json::Value::as_f64)
-                .map(|v| (*p, v))
-        })
-        .collect();
-    if let Some(max) = hist.get("max").and_then(serde_json::Value::as_f64) {
-        out.push((100.0, max));
-    }
-    (!out.is_empty()).then_some(out)
+/// Points of one histogram of a `timing` section ([`Percentiles`], ns),
+/// the maximum placed at 100 % (right edge).
+pub fn from_timing(hist: &Percentiles) -> Vec<(f64, f64)> {
+    let mut out: Vec<(f64, f64)> = hist.points().iter().map(|&(p, v)| (p, v as f64)).collect();
+    out.push((100.0, hist.max as f64));
+    out
 }
 
 #[cfg(test)]
@@ -200,9 +183,16 @@ mod tests {
 
     #[test]
     fn timing_section_gives_six_points() {
-        let v = serde_json::json!({"p50": 1.0, "p90": 2.0, "p99": 3.0, "p999": 4.0, "p9999": 5.0, "max": 6.0});
-        let pts = from_timing(&v).unwrap();
+        let v = Percentiles {
+            p50: 1,
+            p90: 2,
+            p99: 3,
+            p999: 4,
+            p9999: 5,
+            max: 6,
+        };
+        let pts = from_timing(&v);
         assert_eq!(pts.len(), 6);
-        assert_eq!(pts[5], (100.0, 6.0));
+        assert_eq!((pts[3], pts[5]), ((99.9, 4.0), (100.0, 6.0)));
     }
 }

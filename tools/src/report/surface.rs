@@ -126,7 +126,7 @@ pub fn write_all(grid: &Grid, out: &Path) -> Result<Vec<PathBuf>, ReportError> {
 }
 
 fn heatmaps(grid: &Grid, path: &Path) -> PlotResult {
-    let root = BitMapBackend::new(path, (1500, 560)).into_drawing_area();
+    let root = super::chart::canvas(path, (1500, 560));
     root.fill(&WHITE)?;
     let root = root.titled(
         "Figure 6 — fuzzy gain corrections over (e, ec)",
@@ -196,7 +196,7 @@ fn heatmaps(grid: &Grid, path: &Path) -> PlotResult {
 }
 
 fn wireframe(grid: &Grid, k: usize, title: &str, path: &Path) -> PlotResult {
-    let root = BitMapBackend::new(path, (900, 750)).into_drawing_area();
+    let root = super::chart::canvas(path, (900, 750));
     root.fill(&WHITE)?;
     let (lo, hi) = grid.range(k);
     let mut chart = ChartBuilder::on(&root)

@@ -3,8 +3,9 @@
 
 use std::fmt::Write as _;
 
-/// The metric keys of `summary.json` → `metrics`, in display order, with a
-/// column title that carries the unit.
+/// The metric keys of `summary.json` → `metrics`, in display order (that of
+/// [`runfolder::metrics::Metrics::values`]), with a column title that carries
+/// the unit.
 pub const METRICS: [(&str, &str); 9] = [
     ("force_settling_s", "force settling (s)"),
     ("force_max_err_n", "max force err (N)"),
@@ -38,14 +39,15 @@ pub fn fmt_num(v: f64) -> String {
     format!("{v:.decimals$}")
 }
 
-/// A JSON value as a table cell: numbers via [`fmt_num`], null as "—".
-pub fn fmt_value(v: Option<&serde_json::Value>) -> String {
-    match v {
-        None | Some(serde_json::Value::Null) => "—".to_string(),
-        Some(serde_json::Value::Number(n)) => n.as_f64().map_or_else(|| n.to_string(), fmt_num),
-        Some(serde_json::Value::String(s)) => s.clone(),
-        Some(other) => other.to_string(),
-    }
+/// A value as a table cell: a number via [`fmt_num`], none as "—".
+pub fn fmt_opt(v: Option<f64>) -> String {
+    v.map_or_else(|| "—".to_string(), fmt_num)
+}
+
+/// The cells of [`METRICS`] for one run, from its metrics' values
+/// ([`runfolder::metrics::Metrics::values`], [`runfolder::SummaryMetrics::values`]).
+pub fn metric_cells<const N: usize>(values: [(&str, Option<f64>); N]) -> Vec<String> {
+    values.iter().map(|(_, v)| fmt_opt(*v)).collect()
 }
 
 /// A Markdown table built row by row.
@@ -149,6 +151,12 @@ impl Table {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_columns_are_the_metrics_in_their_order() {
+        let keys = METRICS.map(|(k, _)| k);
+        assert_eq!(keys, runfolder::metrics::METRIC_KEYS);
+    }
 
     #[test]
     fn numbers_have_four_significant_digits() {

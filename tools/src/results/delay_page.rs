@@ -257,7 +257,7 @@ fn draw_map(rows: &[DelayRow], path: &Path) -> crate::report::chart::PlotResult 
         + GROUP_GAP * (DelaySurface::ALL.len() as i32 - 1)
         + STALL_GAP * (DelaySurface::ALL.len() * (STALL_TICKS.len() - 1)) as i32
         + 70;
-    let root = BitMapBackend::new(path, (width as u32, height as u32)).into_drawing_area();
+    let root = crate::report::chart::canvas(path, (width as u32, height as u32));
     root.fill(&WHITE)?;
     let font = |size: f64| ("sans-serif", size).into_font();
     let centred = |size: f64| {

@@ -3,13 +3,15 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use serde_json::Value;
 use shared::safety::Violation;
 use shared::scenario::ControllerKind;
 use shared::Scenario;
 
 use super::ResultsError;
 use runfolder::metrics::Metrics;
+
+/// Picks one metric of a run ([`Outcome::get`]).
+pub type MetricOf = fn(&Metrics) -> Option<f64>;
 
 /// One closed-loop run to make.
 #[derive(Debug, Clone)]
@@ -25,9 +27,8 @@ pub struct Case {
 /// What one run gave.
 #[derive(Debug, Clone)]
 pub struct Outcome {
-    /// [`Metrics`] as JSON (keys of `summary.json` → `metrics`), over the
-    /// ticks run.
-    pub metrics: Value,
+    /// The [`Metrics`] over the ticks run.
+    pub metrics: Metrics,
     /// Ticks run.
     pub ticks: usize,
     /// The safety envelope stopped the run (`[safety]`): it fails every
@@ -36,13 +37,14 @@ pub struct Outcome {
 }
 
 impl Outcome {
-    /// A metric as a number (`None` when absent or null, and for a run the
-    /// safety envelope stopped: a stopped run meets no target).
-    pub fn get(&self, key: &str) -> Option<f64> {
+    /// The metric `metric` picks (`None` when it has none or it is not
+    /// finite, as `summary.json` has it null, and for a run the safety
+    /// envelope stopped: a stopped run meets no target).
+    pub fn get(&self, metric: impl Fn(&Metrics) -> Option<f64>) -> Option<f64> {
         if self.stopped.is_some() {
             return None;
         }
-        self.metrics.get(key).and_then(Value::as_f64)
+        metric(&self.metrics).filter(|v| v.is_finite())
     }
 }
 
@@ -57,8 +59,7 @@ pub fn run_case(case: &Case) -> Result<Outcome, ResultsError> {
     )?;
     let metrics = Metrics::compute(&ticks, &case.scenario);
     Ok(Outcome {
-        // Serializing a struct of numbers cannot fail; Null keeps the page going.
-        metrics: serde_json::to_value(&metrics).unwrap_or(Value::Null),
+        metrics,
         ticks: ticks.len(),
         stopped: end.stop,
     })

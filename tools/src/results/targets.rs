@@ -3,6 +3,7 @@
 
 use shared::scenario::ControllerKind;
 
+use super::runs::MetricOf;
 use super::{law_index, mark, percent, Outcome, CONTROLLERS};
 use crate::report::table::{fmt_num, Table};
 use runfolder::metrics::SETTLING_BAND;
@@ -61,7 +62,7 @@ pub(super) fn paper_targets(main: &[Outcome]) -> Vec<Target> {
             "paper",
             1.5,
             "s",
-            p_fnn.get("force_settling_s"),
+            p_fnn.get(|m| m.force_settling_s),
             1.5,
         ),
         le(
@@ -69,7 +70,7 @@ pub(super) fn paper_targets(main: &[Outcome]) -> Vec<Target> {
             "paper",
             0.22,
             "N",
-            p_fnn.get("force_max_err_n"),
+            p_fnn.get(|m| m.force_max_err_n),
             0.22,
         ),
         le(
@@ -77,7 +78,7 @@ pub(super) fn paper_targets(main: &[Outcome]) -> Vec<Target> {
             "paper",
             0.03,
             "mm",
-            p_fnn.get("track_tan_max_err_mm"),
+            p_fnn.get(|m| m.track_tan_max_err_mm),
             0.03,
         ),
         le(
@@ -85,7 +86,7 @@ pub(super) fn paper_targets(main: &[Outcome]) -> Vec<Target> {
             "paper",
             0.03,
             "mm",
-            p_fnn.get("track_norm_max_err_mm"),
+            p_fnn.get(|m| m.track_norm_max_err_mm),
             0.03,
         ),
         le(
@@ -93,7 +94,7 @@ pub(super) fn paper_targets(main: &[Outcome]) -> Vec<Target> {
             "disturbance",
             0.85,
             "s",
-            d_fnn.get("reconv_x_s"),
+            d_fnn.get(|m| m.reconv_x_s),
             0.85,
         ),
         le(
@@ -101,11 +102,11 @@ pub(super) fn paper_targets(main: &[Outcome]) -> Vec<Target> {
             "disturbance",
             0.25,
             "s",
-            d_fnn.get("reconv_y_s"),
+            d_fnn.get(|m| m.reconv_y_s),
             0.25,
         ),
     ];
-    let rf = d_fnn.get("reconv_force_s");
+    let rf = d_fnn.get(|m| m.reconv_force_s);
     targets.push(Target {
         metric: "force re-converges after the step".into(),
         scenario: "disturbance",
@@ -114,8 +115,12 @@ pub(super) fn paper_targets(main: &[Outcome]) -> Vec<Target> {
         measured: rf.map_or_else(|| "never".into(), |v| format!("{} s", fmt_num(v))),
         pass: rf.is_some_and(f64::is_finite),
     });
-    for (key, what) in [("force_iae", "force IAE"), ("track_iae", "tracking IAE")] {
-        let (a, b) = (p_fnn.get(key), p_pid.get(key));
+    let iae: [(MetricOf, &str); 2] = [
+        (|m| Some(m.force_iae), "force IAE"),
+        (|m| Some(m.track_iae), "tracking IAE"),
+    ];
+    for (metric, what) in iae {
+        let (a, b) = (p_fnn.get(metric), p_pid.get(metric));
         targets.push(Target {
             metric: format!("{what}: FNN-PID vs fixed-gain PID"),
             scenario: "paper",

@@ -9,24 +9,17 @@ use anyhow::{bail, Context, Result};
 
 /// Checks one logger segment and marks the ticks it logged in `covered`.
 pub fn account_segment(dir: &Path, ticks: u64, covered: &mut [u8]) -> Result<(u64, u64)> {
-    let log: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(dir.join("log.json")).context("reading log.json")?,
-    )
-    .context("log.json is not JSON")?;
-    let logged = log["ticks_logged"].as_u64().unwrap_or(0);
-    let lost = log["ticks_lost"].as_u64().unwrap_or(0);
-    if log["ticks"].as_u64() != Some(ticks) || logged + lost != ticks {
+    let log = runfolder::read_log(dir)?.with_context(|| format!("no {}", runfolder::LOG_FILE))?;
+    let (logged, lost) = (log.ticks_logged, log.ticks_lost);
+    if log.ticks != ticks || logged + lost != ticks {
         bail!("logged {logged} + lost {lost} != {ticks} ticks");
     }
     let mut in_gap = vec![false; ticks as usize];
     let mut gap_sum = 0;
-    for g in log["gaps"].as_array().cloned().unwrap_or_default() {
-        let (a, b) = (
-            g["first_tick"].as_u64().unwrap_or(0),
-            g["last_tick"].as_u64().unwrap_or(0),
-        );
+    for g in &log.gaps {
+        let (a, b) = (g.first_tick, g.last_tick);
         if a > b || b >= ticks {
-            bail!("bad gap {g}");
+            bail!("bad gap {g:?}");
         }
         for k in a..=b {
             in_gap[k as usize] = true;
@@ -36,7 +29,8 @@ pub fn account_segment(dir: &Path, ticks: u64, covered: &mut [u8]) -> Result<(u6
     if gap_sum != lost {
         bail!("gaps add up to {gap_sum}, ticks_lost is {lost}");
     }
-    let file = std::fs::File::open(dir.join("ticks.csv")).context("opening ticks.csv")?;
+    let file = std::fs::File::open(dir.join(runfolder::TICKS_FILE))
+        .with_context(|| format!("opening {}", runfolder::TICKS_FILE))?;
     let rows = std::io::BufReader::new(file)
         .lines()
         .skip(1)

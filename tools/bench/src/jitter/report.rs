@@ -2,7 +2,6 @@
 //! ratios like with like, the loaded floor and the percentile curves.
 
 use serde::Serialize;
-use serde_json::Value;
 
 use crate::looprun::LoopSettings;
 use crate::procs::ProcUsage;
@@ -86,13 +85,13 @@ pub struct JitterReport {
     pub cyclictest_laptop_command: String,
     /// Real-time settings the controller reported (asked and granted), sleep
     /// run with the request held (first round).
-    pub rt: Value,
+    pub rt: Option<runfolder::Rt>,
     /// The same, sleep run without the request.
-    pub rt_off: Value,
+    pub rt_off: Option<runfolder::Rt>,
     /// "degraded: …" notes of the controller, request held, if any.
-    pub degraded: Value,
+    pub degraded: Option<Vec<String>>,
     /// The same without the request.
-    pub degraded_off: Value,
+    pub degraded_off: Option<Vec<String>>,
     /// Percentile distributions `(percentile %, ns)` for the plot.
     pub distribution: Distributions,
     /// CPU and memory of plant_sim and controller in the sleep-only run.

@@ -116,8 +116,8 @@ impl Inputs<'_> {
             std::thread::sleep(Duration::from_millis(300));
             self.cyclictest(loops, false, &ct_log)
         })?;
-        let n = |k: &str| run.timing_f64(k).unwrap_or(0.0) as u64;
-        Ok((ct, [n("misses"), n("ticks")]))
+        let t = &run.files.timing;
+        Ok((ct, [t.misses, t.ticks]))
     }
 }
 

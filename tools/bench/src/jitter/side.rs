@@ -5,7 +5,6 @@ use std::path::Path;
 
 use anyhow::Result;
 use hdrhistogram::Histogram;
-use serde_json::Value;
 
 use crate::looprun::LoopRun;
 use crate::stats::{self, Percentiles};
@@ -27,24 +26,11 @@ pub(crate) struct LoopSide {
 
 impl LoopSide {
     pub(crate) fn ticks(&self) -> u64 {
-        self.runs
-            .iter()
-            .map(|r| r.timing_f64("ticks").unwrap_or(0.0) as u64)
-            .sum()
+        self.runs.iter().map(|r| r.files.timing.ticks).sum()
     }
 
     pub(crate) fn misses(&self) -> u64 {
-        self.runs
-            .iter()
-            .map(|r| r.timing_f64("misses").unwrap_or(0.0) as u64)
-            .sum()
-    }
-
-    pub(super) fn first(&self, key: &str) -> Value {
-        self.runs
-            .first()
-            .and_then(|r| r.summary.get(key).cloned())
-            .unwrap_or(Value::Null)
+        self.runs.iter().map(|r| r.files.timing.misses).sum()
     }
 
     /// Lateness percentiles and distribution over the rounds: one round's
@@ -56,17 +42,8 @@ impl LoopSide {
         anyhow::ensure!(!self.runs.is_empty(), "no run completed");
         let mut from_json = Vec::new();
         for run in &self.runs {
-            let ticks = run.timing_f64("ticks").unwrap_or(0.0) as u64;
-            let p = run
-                .timing("lateness_ns")
-                .and_then(|v| Percentiles::from_json(v, ticks))
-                .ok_or_else(|| {
-                    anyhow::anyhow!(
-                        "timing.json of {} has no timing.lateness_ns",
-                        run.dir.display()
-                    )
-                })?;
-            from_json.push(p);
+            let t = &run.files.timing;
+            from_json.push(Percentiles::from_run(&t.lateness_ns, t.ticks));
         }
         let hists: Option<Vec<Histogram<u64>>> = self
             .runs

@@ -1,7 +1,7 @@
 //! The cells of `bench.md`'s tables: numbers in three significant figures,
 //! ratios ("invalid" when not finite), and one row of percentiles or ratios.
 
-use serde_json::Value;
+use serde::Serialize;
 use std::fmt::{self, Write as _};
 
 use crate::stats::{Percentiles, Ratios};
@@ -15,13 +15,16 @@ pub(super) fn yes(b: bool) -> &'static str {
     }
 }
 
-/// A JSON value on one line ("–" for null, "none" for an empty list; `|` kept
-/// out of the table).
-pub(super) fn compact(v: &Value) -> String {
-    match v {
-        Value::Null => "–".into(),
-        Value::Array(a) if a.is_empty() => "none".into(),
-        other => other.to_string().replace('|', "/"),
+/// A value as JSON on one line ("–" for none, "none" for an empty list;
+/// `|` kept out of the table).
+pub(super) fn compact<T: Serialize>(v: &Option<T>) -> String {
+    let Some(v) = v else {
+        return "–".into();
+    };
+    match serde_json::to_string(v) {
+        Ok(s) if s == "[]" => "none".into(),
+        Ok(s) => s.replace('|', "/"),
+        Err(_) => "–".into(),
     }
 }
 

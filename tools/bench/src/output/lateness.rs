@@ -187,6 +187,27 @@ pub(super) fn rate(m: &mut String, r: &RateReport) -> fmt::Result {
             row.cyclictest_loops,
         )?;
     }
+    let causes: Vec<String> = r
+        .rows
+        .iter()
+        .filter_map(|row| {
+            let c = row.misses_by_cause.as_ref().filter(|c| c.rows > 0)?;
+            Some(format!(
+                "{} Hz: {} ({} of {} put down to a cause)",
+                row.hz,
+                c.text(),
+                c.attributed,
+                c.rows
+            ))
+        })
+        .collect();
+    if !causes.is_empty() {
+        writeln!(
+            m,
+            "\nMisses by cause (`misses.csv` of each run): {}.",
+            causes.join("; ")
+        )?;
+    }
     for row in r.rows.iter().filter(|r| r.error.is_some()) {
         let e = row.error.as_deref().unwrap_or("");
         writeln!(m, "\n{} Hz failed: {}", row.hz, e.replace('\n', " "))?;

@@ -10,7 +10,7 @@ use super::{BenchReport, Target};
 use crate::compute::ComputeReport;
 use crate::lockstep::LockstepReport;
 use crate::procs::ProcUsage;
-use crate::rtt::{PlantTime, RttReport};
+use crate::rtt::RttReport;
 
 /// The command, the machine and its real-time settings.
 pub(super) fn header(m: &mut String, r: &BenchReport) -> fmt::Result {
@@ -112,24 +112,24 @@ pub(super) fn ipc(m: &mut String, i: &RttReport) -> fmt::Result {
             t.count
         )?;
     }
-    if let (Some(a), Some(r), Some(src)) = (
-        i.loop_minus_plant_step_p50_ns,
-        i.loop_minus_plant_step_over_iceoryx2_p50,
-        i.loop_minus_plant_step_source,
-    ) {
-        let what = match src {
-            PlantTime::Turnaround => "p50 of the plant's turnaround in this run subtracted",
-            PlantTime::PlantStep => {
-                "p50 of `Plant::step` subtracted: a fallback, plant_sim reported no turnaround"
-            }
-        };
-        writeln!(
-            m,
-            "Without the plant's own time ({what}): {} µs, {} × the bare iceoryx2 round trip.",
-            num(a / 1e3),
-            ratio_text(r)
-        )?;
-    }
+    let w = &i.one_way;
+    let spread = |s: [f64; 2]| format!("{}–{}", ratio_text(s[0]), ratio_text(s[1]));
+    writeln!(
+        m,
+        "One-way, over bare iceoryx2's (half its round trip), median of {} round(s) \
+         (range): state publish → controller receive p50 {} ({}), p99 {} ({}); \
+         command publish → plant receive p50 {} ({}), p99 {} ({}); the command's \
+         from the stamps less the plant's turnaround (`ipc.one_way.rounds[].command_source`).",
+        w.rounds.len(),
+        ratio_text(w.state_over_iceoryx2.p50),
+        spread(w.state_over_iceoryx2.p50_spread),
+        ratio_text(w.state_over_iceoryx2.p99),
+        spread(w.state_over_iceoryx2.p99_spread),
+        ratio_text(w.command_over_iceoryx2.p50),
+        spread(w.command_over_iceoryx2.p50_spread),
+        ratio_text(w.command_over_iceoryx2.p99),
+        spread(w.command_over_iceoryx2.p99_spread),
+    )?;
     writeln!(m)?;
     Ok(())
 }

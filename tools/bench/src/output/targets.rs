@@ -2,7 +2,6 @@
 //! ([`BenchReport::evaluate`]).
 
 use serde::Serialize;
-use serde_json::Value;
 
 use super::BenchReport;
 use crate::compute::ComputeReport;
@@ -51,39 +50,57 @@ pub fn target(figure: &str, key: &str, value: f64, rule: Rule) -> Target {
     }
 }
 
-/// A target whose value stands in bench.json at its key: (the top-level key
-/// of the stage it needs, what is compared, the key, the rule).
-type AtKey = (&'static str, &'static str, &'static str, Rule);
+/// A target whose value stands in bench.json at its key: (whether the stage
+/// it needs ran, what is compared, the key, its value, the rule).
+type AtKey = (
+    fn(&BenchReport) -> bool,
+    &'static str,
+    &'static str,
+    fn(&BenchReport) -> Option<f64>,
+    Rule,
+);
+
+fn ipc(r: &BenchReport) -> bool {
+    r.ipc.is_some()
+}
+fn jitter(r: &BenchReport) -> bool {
+    r.jitter.is_some()
+}
+fn rate(r: &BenchReport) -> bool {
+    r.rate.is_some()
+}
+fn lockstep(r: &BenchReport) -> bool {
+    r.lockstep.is_some()
+}
 
 /// The [`AtKey`] targets before the rate sweep's in the targets table.
 #[rustfmt::skip]
-const BEFORE_RATE: [AtKey; 5] = [
-    ("ipc", "loop RTT p50 / bare iceoryx2 RTT p50", "ipc.loop_over_iceoryx2.p50", Rule::Le(1.3)),
-    ("ipc", "loop RTT minus the plant's own time p50 / bare iceoryx2 RTT p50", "ipc.loop_minus_plant_step_over_iceoryx2_p50", Rule::Le(1.2)),
-    ("ipc", "Unix-socket RTT p50 / loop RTT p50", "ipc.uds_over_loop.p50", Rule::Ge(5.0)),
-    ("jitter", "lateness p99 sleep only, request held / cyclictest p99 (default)", "jitter.sleep_over_cyclictest.p99", Rule::Le(1.2)),
-    ("jitter", "lateness p99 with spin, request held / cyclictest p99 (default)", "jitter.spin_over_cyclictest.p99", Rule::Le(0.2)),
+const BEFORE_RATE: [AtKey; 8] = [
+    (ipc, "loop RTT p50 / bare iceoryx2 RTT p50", "ipc.loop_over_iceoryx2.p50", |r| Some(r.ipc.as_ref()?.loop_over_iceoryx2.p50), Rule::Le(1.3)),
+    (ipc, "command publish → plant receive p50 / bare iceoryx2 one-way p50 (median of the rounds)", "ipc.one_way.command_over_iceoryx2.p50", |r| Some(r.ipc.as_ref()?.one_way.command_over_iceoryx2.p50), Rule::Le(1.2)),
+    (ipc, "command publish → plant receive p99 / bare iceoryx2 one-way p99 (median of the rounds)", "ipc.one_way.command_over_iceoryx2.p99", |r| Some(r.ipc.as_ref()?.one_way.command_over_iceoryx2.p99), Rule::Le(1.2)),
+    (ipc, "state publish → controller receive p50 / bare iceoryx2 one-way p50 (median of the rounds)", "ipc.one_way.state_over_iceoryx2.p50", |r| Some(r.ipc.as_ref()?.one_way.state_over_iceoryx2.p50), Rule::Le(1.2)),
+    (ipc, "state publish → controller receive p99 / bare iceoryx2 one-way p99 (median of the rounds)", "ipc.one_way.state_over_iceoryx2.p99", |r| Some(r.ipc.as_ref()?.one_way.state_over_iceoryx2.p99), Rule::Le(1.2)),
+    (ipc, "Unix-socket RTT p50 / loop RTT p50", "ipc.uds_over_loop.p50", |r| Some(r.ipc.as_ref()?.uds_over_loop.p50), Rule::Ge(5.0)),
+    (jitter, "lateness p99 sleep only, request held / cyclictest p99 (default)", "jitter.sleep_over_cyclictest.p99", |r| Some(r.jitter.as_ref()?.sleep_over_cyclictest.p99), Rule::Le(1.2)),
+    (jitter, "lateness p99 with spin, request held / cyclictest p99 (default)", "jitter.spin_over_cyclictest.p99", |r| Some(r.jitter.as_ref()?.spin_over_cyclictest.p99), Rule::Le(0.2)),
 ];
 
 /// The [`AtKey`] targets after the rate sweep's, before the compute share.
 #[rustfmt::skip]
-const AFTER_RATE: [AtKey; 2] = [
-    ("lockstep", "lockstep / in-process ticks/s", "lockstep.ratio", Rule::Ge(0.5)),
-    ("jitter", "CPU latency granted to the controller (µs)", "rt_granted.granted.cpu_latency_us", Rule::Eq(0.0)),
+const AFTER_RATE: [AtKey; 3] = [
+    (rate, "misses of the rate sweep put down to a cause (share)", "misses.attributed_share", |r| Some(r.misses.as_ref()?.attributed_share), Rule::Ge(0.95)),
+    (lockstep, "lockstep / in-process ticks/s", "lockstep.ratio", |r| Some(r.lockstep.as_ref()?.ratio), Rule::Ge(0.5)),
+    (jitter, "CPU latency granted to the controller (µs)", "rt_granted.granted.cpu_latency_us", |r| r.rt_granted.as_ref()?.granted.cpu_latency_us.map(f64::from), Rule::Eq(0.0)),
 ];
 
-/// The number at the dotted `key` of `json` (NaN when missing or null).
-fn at_key(json: &Value, key: &str) -> f64 {
-    json.pointer(&format!("/{}", key.replace('.', "/")))
-        .and_then(Value::as_f64)
-        .unwrap_or(f64::NAN)
-}
-
-/// The targets of `rows` whose stage ran, read from `json` (bench.json).
-fn targets_at_key(json: &Value, rows: &[AtKey]) -> Vec<Target> {
+/// The targets of `rows` whose stage ran.
+fn targets_at_key(report: &BenchReport, rows: &[AtKey]) -> Vec<Target> {
     rows.iter()
-        .filter(|(stage, ..)| json.get(stage).is_some_and(|v| !v.is_null()))
-        .map(|&(_, figure, key, rule)| target(figure, key, at_key(json, key), rule))
+        .filter(|(ran, ..)| ran(report))
+        .map(|&(_, figure, key, get, rule)| {
+            target(figure, key, get(report).unwrap_or(f64::NAN), rule)
+        })
         .collect()
 }
 
@@ -140,12 +157,11 @@ fn compute_target(c: &ComputeReport) -> Target {
 impl BenchReport {
     /// Fills [`BenchReport::targets`] from the figures present.
     pub fn evaluate(&mut self) {
-        let json = serde_json::to_value(&*self).unwrap_or(Value::Null);
-        let mut t = targets_at_key(&json, &BEFORE_RATE);
+        let mut t = targets_at_key(self, &BEFORE_RATE);
         if let Some(r) = &self.rate {
             t.extend(rate_targets(r));
         }
-        t.extend(targets_at_key(&json, &AFTER_RATE));
+        t.extend(targets_at_key(self, &AFTER_RATE));
         if let Some(c) = &self.compute {
             t.push(compute_target(c));
         }

@@ -17,6 +17,13 @@
 //! * `saturation_max_s`: more than `round(saturation_max_s / period)` (at
 //!   least 1) consecutive ticks with the torque saturated, counted the same
 //!   way.
+//! * `force_error_rms_max_n`, `saturation_duty_max`: the force error's RMS
+//!   and the share of saturated ticks, averaged over
+//!   `force_error_rms_window_s` and `saturation_duty_window_s`
+//!   (exponentially weighted; the RMS armed once the force has come within
+//!   5 % of its set-point): beyond the limit on a checked tick stops it, no hold (the
+//!   window is the hold). They catch a loop that chatters, which keeps every
+//!   value within its limit for less than its hold (`window`).
 //! * **The force-error limit arms** on the first checked tick whose force
 //!   error is within it, and stays armed: a force error beyond the limit
 //!   before then (the approach to the surface with a set-point above the
@@ -41,6 +48,10 @@ use serde::Serialize;
 
 use crate::scenario::{ControllerKind, SafetySpec};
 use crate::Scenario;
+
+mod window;
+
+use window::Window;
 
 /// The exit code of a process (`controller`, `fnnpid run`, `fnnpid sim`)
 /// whose run the safety envelope stopped.
@@ -71,17 +82,26 @@ pub enum Limit {
     JointSpeed,
     /// Consecutive torque-saturated ticks (`safety.saturation_max_s`).
     Saturation,
+    /// The force error's RMS over the window
+    /// (`safety.force_error_rms_max_n`), once the force has reached its
+    /// set-point.
+    ForceErrorRms,
+    /// The share of torque-saturated ticks over the window
+    /// (`safety.saturation_duty_max`).
+    SaturationDuty,
 }
 
 impl Limit {
     /// Every limit, in the order [`Envelope::check`] reports them when
     /// several are broken on one tick.
-    pub const ALL: [Limit; 5] = [
+    pub const ALL: [Limit; 7] = [
         Limit::ForceError,
         Limit::Force,
         Limit::TrackingError,
         Limit::JointSpeed,
         Limit::Saturation,
+        Limit::ForceErrorRms,
+        Limit::SaturationDuty,
     ];
 
     /// Its scenario key.
@@ -92,6 +112,8 @@ impl Limit {
             Limit::TrackingError => "safety.tracking_error_max_m",
             Limit::JointSpeed => "safety.joint_speed_max_rad_s",
             Limit::Saturation => "safety.saturation_max_s",
+            Limit::ForceErrorRms => "safety.force_error_rms_max_n",
+            Limit::SaturationDuty => "safety.saturation_duty_max",
         }
     }
 
@@ -103,17 +125,25 @@ impl Limit {
             Limit::TrackingError => "tracking error",
             Limit::JointSpeed => "joint speed",
             Limit::Saturation => "torque saturation",
+            Limit::ForceErrorRms => "force error RMS",
+            Limit::SaturationDuty => "torque saturation duty",
         }
     }
 
-    /// The unit of its value and threshold.
+    /// The unit of its value and threshold ("" for a share).
     pub fn unit(self) -> &'static str {
         match self {
-            Limit::ForceError | Limit::Force => "N",
+            Limit::ForceError | Limit::Force | Limit::ForceErrorRms => "N",
             Limit::TrackingError => "m",
             Limit::JointSpeed => "rad/s",
             Limit::Saturation => "s",
+            Limit::SaturationDuty => "",
         }
+    }
+
+    /// True for the limits averaged over a window (no hold).
+    pub fn windowed(self) -> bool {
+        matches!(self, Limit::ForceErrorRms | Limit::SaturationDuty)
     }
 
     fn index(self) -> usize {
@@ -128,6 +158,8 @@ impl Limit {
             Limit::TrackingError => spec.tracking_error_max_m,
             Limit::JointSpeed => spec.joint_speed_max_rad_s,
             Limit::Saturation => spec.saturation_max_s,
+            Limit::ForceErrorRms => spec.force_error_rms_max_n,
+            Limit::SaturationDuty => spec.saturation_duty_max,
         }
     }
 }
@@ -185,11 +217,12 @@ pub struct Violation {
     /// The tick at which the hold was reached (the run stops there).
     pub tick: u64,
     /// The value at that tick (for [`Limit::Saturation`] the length of the
-    /// saturated run, s).
+    /// saturated run, s; for a windowed limit its average).
     pub value: f64,
     /// The limit's threshold.
     pub threshold: f64,
-    /// For how many ticks it had been broken, that tick included.
+    /// For how many ticks it had been broken, that tick included (for a
+    /// windowed limit: the window, in ticks).
     pub ticks: u64,
 }
 
@@ -206,16 +239,25 @@ fn sig3(v: f64) -> String {
 
 impl fmt::Display for Violation {
     /// `safety envelope: force error 41.3 N beyond safety.force_error_max_n
-    /// = 30 N for 10 ticks (tick 2210)`: the run's outcome.
+    /// = 30 N for 10 ticks (tick 2210)`, or for a windowed limit `… over the
+    /// last 100 ticks (tick 2210)`: the run's outcome.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let unit = self.limit.unit();
+        let unit = match self.limit.unit() {
+            "" => String::new(),
+            u => format!(" {u}"),
+        };
         write!(
             f,
-            "{OUTCOME_PREFIX}{} {} {unit} beyond {} = {} {unit} for {} tick{} (tick {})",
+            "{OUTCOME_PREFIX}{} {}{unit} beyond {} = {}{unit} {} {} tick{} (tick {})",
             self.limit.what(),
             sig3(self.value),
             self.key,
             self.threshold,
+            if self.limit.windowed() {
+                "over the last"
+            } else {
+                "for"
+            },
             self.ticks,
             if self.ticks == 1 { "" } else { "s" },
             self.tick
@@ -237,6 +279,10 @@ pub struct Peaks {
     pub joint_speed_rad_s: f64,
     /// Longest run of saturated ticks (s).
     pub saturation_s: f64,
+    /// Largest RMS of the force error over the window, once armed (N).
+    pub force_error_rms_n: f64,
+    /// Largest share of saturated ticks over the window.
+    pub saturation_duty: f64,
     /// Ticks checked.
     pub ticks: u64,
 }
@@ -247,11 +293,13 @@ pub struct Envelope {
     enabled: bool,
     period_s: f64,
     /// Thresholds in [`Limit::ALL`] order (0: off).
-    threshold: [f64; 5],
+    threshold: [f64; 7],
     hold_ticks: u64,
     saturation_ticks: u64,
     /// First tick of the current run of broken ticks, per limit.
-    since: [Option<u64>; 5],
+    since: [Option<u64>; 7],
+    /// The windowed averages.
+    window: Window,
     armed: bool,
     peaks: Peaks,
 }
@@ -260,7 +308,7 @@ impl Envelope {
     /// The envelope of `spec` for a loop of period `period_s` (s).
     pub fn new(spec: &SafetySpec, period_s: f64) -> Self {
         let ticks_of = |s: f64| ((s / period_s).round() as u64).max(1);
-        let mut threshold = [0.0; 5];
+        let mut threshold = [0.0; 7];
         for l in Limit::ALL {
             threshold[l.index()] = l.threshold(spec);
         }
@@ -270,7 +318,12 @@ impl Envelope {
             threshold,
             hold_ticks: ticks_of(spec.hold_s),
             saturation_ticks: ticks_of(spec.saturation_max_s),
-            since: [None; 5],
+            since: [None; 7],
+            window: Window::new(
+                spec.force_error_rms_window_s,
+                spec.saturation_duty_window_s,
+                period_s,
+            ),
             armed: false,
             peaks: Peaks::default(),
         }
@@ -302,6 +355,12 @@ impl Envelope {
         self.saturation_ticks
     }
 
+    /// The windows of the averaged limits, in ticks (at least 1): the
+    /// force error's RMS, the saturation duty.
+    pub fn window_ticks(&self) -> (u64, u64) {
+        (self.window.rms_ticks(), self.window.duty_ticks())
+    }
+
     /// True once the force-error limit is armed (module documentation).
     pub fn armed(&self) -> bool {
         self.armed
@@ -323,6 +382,7 @@ impl Envelope {
             self.armed = true;
         }
         let speed = joint_speed(r.dq);
+        let avg = self.window.take(k, r.f_n, r.f_ref, r.saturated);
         let p = &mut self.peaks;
         p.ticks += 1;
         if self.armed {
@@ -331,7 +391,17 @@ impl Envelope {
         p.force_n = p.force_n.max(r.f_n);
         p.tracking_error_m = p.tracking_error_m.max(r.tracking_error_m);
         p.joint_speed_rad_s = p.joint_speed_rad_s.max(speed);
-        let values = [force_error, r.f_n, r.tracking_error_m, speed];
+        p.force_error_rms_n = p.force_error_rms_n.max(avg.rms);
+        p.saturation_duty = p.saturation_duty.max(avg.duty);
+        let values = [
+            force_error,
+            r.f_n,
+            r.tracking_error_m,
+            speed,
+            f64::NAN,
+            avg.rms,
+            avg.duty,
+        ];
         let mut found = None;
         for (i, l) in Limit::ALL.into_iter().enumerate() {
             let threshold = self.threshold[i];
@@ -354,6 +424,7 @@ impl Envelope {
             let on = self.enabled && threshold > 0.0;
             let held = match l {
                 Limit::Saturation => run > self.saturation_ticks,
+                l if l.windowed() => true,
                 _ => run >= self.hold_ticks,
             };
             if on && held && found.is_none() {
@@ -366,7 +437,11 @@ impl Envelope {
                         _ => values[i],
                     },
                     threshold,
-                    ticks: run,
+                    ticks: match l {
+                        Limit::ForceErrorRms => self.window.rms_ticks(),
+                        Limit::SaturationDuty => self.window.duty_ticks(),
+                        _ => run,
+                    },
                 });
             }
         }
@@ -375,328 +450,4 @@ impl Envelope {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// 1 kHz, every limit on, hold 10 ticks, saturation 20 ticks.
-    fn spec() -> SafetySpec {
-        SafetySpec {
-            enabled: true,
-            force_error_max_n: 30.0,
-            force_max_n: 100.0,
-            tracking_error_max_m: 0.05,
-            joint_speed_max_rad_s: 10.0,
-            saturation_max_s: 0.02,
-            hold_s: 0.01,
-            ..SafetySpec::default()
-        }
-    }
-
-    fn calm(tick: u64) -> Reading {
-        Reading {
-            tick,
-            f_n: 10.0,
-            f_ref: 10.0,
-            tracking_error_m: 0.001,
-            saturated: false,
-            dq: [0.1, -0.2],
-        }
-    }
-
-    /// Feeds `n` ticks from `first` made by `f`; the first violation.
-    fn feed(e: &mut Envelope, first: u64, n: u64, f: impl Fn(u64) -> Reading) -> Option<Violation> {
-        (first..first + n).find_map(|k| e.check(&f(k)))
-    }
-
-    #[test]
-    fn a_calm_run_passes_and_its_peaks_are_kept() {
-        let mut e = Envelope::new(&spec(), 1e-3);
-        assert_eq!(feed(&mut e, 0, 5000, calm), None);
-        let p = e.peaks();
-        assert_eq!(p.ticks, 5000);
-        assert_eq!(p.force_error_n, 0.0);
-        assert_eq!(p.force_n, 10.0);
-        assert_eq!(p.tracking_error_m, 0.001);
-        assert_eq!(p.joint_speed_rad_s, 0.2);
-        assert_eq!(p.saturation_s, 0.0);
-    }
-
-    /// A limit, how a reading breaks it, and the value it then has.
-    type Breach = (Limit, fn(&mut Reading), f64);
-
-    #[test]
-    fn each_limit_stops_exactly_at_its_hold_naming_key_tick_value_and_threshold() {
-        let cases: [Breach; 4] = [
-            (Limit::ForceError, |r| r.f_n = 41.5, 31.5),
-            (Limit::Force, |r| (r.f_n, r.f_ref) = (120.0, 120.0), 120.0),
-            (
-                Limit::TrackingError,
-                |r| r.tracking_error_m = 0.0731,
-                0.0731,
-            ),
-            (Limit::JointSpeed, |r| r.dq = [1.0, -12.5], 12.5),
-        ];
-        for (limit, breaks, value) in cases {
-            let mut e = Envelope::new(&spec(), 1e-3);
-            assert_eq!(feed(&mut e, 0, 100, calm), None);
-            let bad = |k| {
-                let mut r = calm(k);
-                breaks(&mut r);
-                r
-            };
-            // Broken from tick 100: ticks 100..=108 are within the hold.
-            assert_eq!(feed(&mut e, 100, 9, bad), None, "{limit:?}");
-            let v = e.check(&bad(109)).expect("the 10th broken tick stops");
-            assert_eq!(v.limit, limit);
-            assert_eq!(v.key, limit.key());
-            assert_eq!(v.tick, 109);
-            assert_eq!(v.ticks, 10);
-            assert_eq!(v.value, value);
-            assert_eq!(v.threshold, limit.threshold(&spec()));
-        }
-    }
-
-    #[test]
-    fn the_outcome_names_the_limit_its_key_the_value_the_threshold_and_the_tick() {
-        let v = Violation {
-            limit: Limit::ForceError,
-            key: Limit::ForceError.key(),
-            tick: 2210,
-            value: 41.3,
-            threshold: 30.0,
-            ticks: 10,
-        };
-        let text = v.to_string();
-        assert_eq!(
-            text,
-            "safety envelope: force error 41.3 N beyond safety.force_error_max_n = 30 N for 10 ticks (tick 2210)"
-        );
-        assert!(is_envelope_outcome(&text));
-        assert!(!is_envelope_outcome("completed"));
-        let v = Violation {
-            limit: Limit::TrackingError,
-            key: Limit::TrackingError.key(),
-            value: 0.67321,
-            threshold: 0.05,
-            ticks: 1,
-            ..v
-        };
-        assert_eq!(
-            v.to_string(),
-            "safety envelope: tracking error 0.673 m beyond safety.tracking_error_max_m = 0.05 m for 1 tick (tick 2210)"
-        );
-        assert_eq!(sig3(188.4), "188");
-        assert_eq!(sig3(0.0731), "0.0731");
-        assert_eq!(sig3(12.345), "12.3");
-    }
-
-    #[test]
-    fn a_tick_within_the_limit_starts_the_hold_over() {
-        let mut e = Envelope::new(&spec(), 1e-3);
-        let bad = |k| Reading {
-            f_n: 50.0,
-            ..calm(k)
-        };
-        for round in 0..5 {
-            let first = round * 10;
-            assert_eq!(feed(&mut e, first, 9, bad), None);
-            assert_eq!(e.check(&calm(first + 9)), None);
-        }
-        assert!(feed(&mut e, 50, 10, bad).is_some());
-    }
-
-    #[test]
-    fn ticks_that_did_not_step_the_law_count_as_time_within_a_hold() {
-        // Broken at ticks 100 and 109, nothing checked between (stale
-        // states): the hold of 10 ticks is reached at 109.
-        let mut e = Envelope::new(&spec(), 1e-3);
-        let bad = |k| Reading {
-            tracking_error_m: 1.0,
-            ..calm(k)
-        };
-        assert_eq!(e.check(&bad(100)), None);
-        let v = e.check(&bad(109)).expect("stops");
-        assert_eq!((v.tick, v.ticks), (109, 10));
-    }
-
-    #[test]
-    fn saturation_stops_on_the_first_tick_beyond_its_run_and_resets_when_it_ends() {
-        let mut e = Envelope::new(&spec(), 1e-3);
-        assert_eq!(e.saturation_ticks(), 20);
-        let sat = |k| Reading {
-            saturated: true,
-            ..calm(k)
-        };
-        assert_eq!(feed(&mut e, 0, 20, sat), None);
-        assert_eq!(e.check(&calm(20)), None);
-        assert_eq!(feed(&mut e, 21, 20, sat), None);
-        let v = e.check(&sat(41)).expect("the 21st saturated tick stops");
-        assert_eq!(v.limit, Limit::Saturation);
-        assert_eq!((v.tick, v.ticks), (41, 21));
-        assert!((v.value - 0.021).abs() < 1e-12, "{}", v.value);
-        assert!((e.peaks().saturation_s - 0.021).abs() < 1e-12);
-    }
-
-    #[test]
-    fn the_force_error_limit_arms_once_the_error_is_first_within_it() {
-        // A 50 N set-point above the 30 N limit: the build-up (error 50 → 20)
-        // is no violation, a fall back to 0 N once the force was there is.
-        let mut e = Envelope::new(&spec(), 1e-3);
-        let at = |k: u64, f: f64| Reading {
-            f_n: f,
-            f_ref: 50.0,
-            ..calm(k)
-        };
-        for k in 0..500 {
-            let f = k as f64 * 0.05; // 0 → 25 N: the error stays above 25 N
-            assert_eq!(e.check(&at(k, f)), None, "tick {k}");
-            assert_eq!(e.armed(), f >= 20.0, "tick {k}");
-        }
-        assert_eq!(e.peaks().force_error_n, 30.0);
-        assert_eq!(feed(&mut e, 500, 100, |k| at(k, 50.0)), None);
-        let v = feed(&mut e, 600, 100, |k| at(k, 0.0)).expect("stops");
-        assert_eq!((v.limit, v.tick, v.value), (Limit::ForceError, 609, 50.0));
-        // A set-point within the limit arms on the first tick.
-        let mut e = Envelope::new(&spec(), 1e-3);
-        assert_eq!(
-            e.check(&Reading {
-                f_n: 0.0,
-                ..calm(0)
-            }),
-            None
-        );
-        assert!(e.armed());
-    }
-
-    #[test]
-    fn nan_breaks_its_limit() {
-        let mut e = Envelope::new(&spec(), 1e-3);
-        let v = feed(&mut e, 0, 10, |k| Reading {
-            tracking_error_m: f64::NAN,
-            ..calm(k)
-        })
-        .expect("stops");
-        assert_eq!((v.limit, v.tick), (Limit::TrackingError, 9));
-        let v = feed(&mut e, 10, 10, |k| Reading {
-            dq: [f64::NAN, 0.0],
-            ..calm(k)
-        })
-        .expect("stops");
-        assert_eq!(v.limit, Limit::JointSpeed);
-    }
-
-    #[test]
-    fn a_limit_of_zero_or_a_disabled_envelope_stops_nothing_and_still_keeps_peaks() {
-        let wild = |k| Reading {
-            tick: k,
-            f_n: 500.0,
-            f_ref: 10.0,
-            tracking_error_m: 2.0,
-            saturated: true,
-            dq: [50.0, 0.0],
-        };
-        let off = SafetySpec {
-            enabled: false,
-            ..spec()
-        };
-        let mut e = Envelope::new(&off, 1e-3);
-        assert_eq!(feed(&mut e, 0, 1000, wild), None);
-        assert_eq!(e.peaks().force_n, 500.0);
-        assert_eq!(e.peaks().saturation_s, 1.0);
-        let zeros = SafetySpec {
-            force_error_max_n: 0.0,
-            force_max_n: 0.0,
-            tracking_error_max_m: 0.0,
-            joint_speed_max_rad_s: 0.0,
-            saturation_max_s: 0.0,
-            ..spec()
-        };
-        let mut e = Envelope::new(&zeros, 1e-3);
-        assert_eq!(feed(&mut e, 0, 1000, wild), None);
-        // One limit on: only it stops.
-        let mut e = Envelope::new(
-            &SafetySpec {
-                joint_speed_max_rad_s: 10.0,
-                ..zeros
-            },
-            1e-3,
-        );
-        let v = feed(&mut e, 0, 1000, wild).expect("stops");
-        assert_eq!((v.limit, v.tick), (Limit::JointSpeed, 9));
-    }
-
-    #[test]
-    fn several_limits_broken_together_report_in_key_order() {
-        let mut e = Envelope::new(&spec(), 1e-3);
-        assert_eq!(e.check(&calm(0)), None);
-        let v = feed(&mut e, 1, 10, |k| Reading {
-            f_n: 150.0,
-            tracking_error_m: 1.0,
-            ..calm(k)
-        })
-        .expect("stops");
-        assert_eq!((v.limit, v.tick), (Limit::ForceError, 10));
-        // Not armed (broken from the first tick): the force limit reports.
-        let mut e = Envelope::new(&spec(), 1e-3);
-        let v = feed(&mut e, 0, 10, |k| Reading {
-            f_n: 150.0,
-            tracking_error_m: 1.0,
-            ..calm(k)
-        })
-        .expect("stops");
-        assert_eq!((v.limit, v.tick), (Limit::Force, 9));
-    }
-
-    #[test]
-    fn a_scenarios_envelope_is_its_safety_table_at_its_period_and_off_for_no_law() {
-        let text = format!(
-            "{}\n[safety]\nhold_s = 0.004\nsaturation_max_s = 0.05\n",
-            test_support::scenario::AT_REST_ON_SURFACE
-        );
-        let s = Scenario::parse(&text, "<fixture>").unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(s.controller.kind, ControllerKind::None);
-        let ticks = |e: &Envelope| (e.hold_ticks(), e.saturation_ticks());
-        let want = (
-            (0.004 / s.timing.period_s).round() as u64,
-            (0.05 / s.timing.period_s).round() as u64,
-        );
-        let wild = Reading {
-            tick: 0,
-            f_n: 1e3,
-            f_ref: 0.0,
-            tracking_error_m: 1.0,
-            saturated: true,
-            dq: [100.0, 0.0],
-        };
-        for kind in [ControllerKind::None, ControllerKind::Pid] {
-            let mut e = Envelope::for_law(&s, kind);
-            assert_eq!(ticks(&e), want);
-            let stop = (0..1000).find_map(|k| e.check(&Reading { tick: k, ..wild }));
-            assert_eq!(stop.is_some(), kind != ControllerKind::None, "{kind:?}");
-        }
-        assert_eq!(
-            Envelope::for_scenario(&s),
-            Envelope::for_law(&s, ControllerKind::None)
-        );
-    }
-
-    #[test]
-    fn holds_are_whole_ticks_of_the_period_and_at_least_one() {
-        let e = Envelope::new(&spec(), 1e-4);
-        assert_eq!((e.hold_ticks(), e.saturation_ticks()), (100, 200));
-        let zero = SafetySpec {
-            hold_s: 0.0,
-            ..spec()
-        };
-        let mut e = Envelope::new(&zero, 1e-3);
-        assert_eq!(e.hold_ticks(), 1);
-        let v = e
-            .check(&Reading {
-                f_n: 101.0,
-                f_ref: 101.0,
-                ..calm(7)
-            })
-            .expect("the first broken tick stops");
-        assert_eq!((v.limit, v.tick, v.ticks), (Limit::Force, 7, 1));
-    }
-}
+mod tests;

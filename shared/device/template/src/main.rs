@@ -1,9 +1,9 @@
 //! `hwio_template`: a hardware I/O process for the fnnpid controller, complete
-//! but for two functions — `read_sensors` and `write_actuators` of the
-//! [`Device`] below — which talk to the device. Everything else (the
-//! contract's ports and start-up handshake, the clock, command validation, the
-//! command timeout with its safe torque, the stop on SIGTERM/SIGINT) is done
-//! in `tools::hwio` and works as it is: out of the box the two functions drive
+//! but for two functions — `read` and `write` of the [`Device`] below — which
+//! talk to the device. Everything else (the contract's ports and start-up
+//! handshake, the clock, command validation, the command timeout with its
+//! safe torque, the stop on SIGTERM/SIGINT) is the `device` crate's loop, the
+//! same `plant_sim` runs, and `cli.rs` around it; both work as they are: out of the box the two functions drive
 //! a built-in loopback "device" (a small two-link arm pressing on a spring
 //! surface, [`Loopback`]), so the real `controller` and `logger` close the
 //! loop with it before a line is changed.
@@ -20,11 +20,14 @@
 //!   control period on absolute `CLOCK_MONOTONIC` deadlines (on real hardware:
 //!   wait for the device's own cycle instead: `Device::wait_cycle`): read the
 //!   sensors, publish the state, wait for the command answering it until
-//!   `tools::hwio::COMMAND_WINDOW` of the period has passed, write the actuators. Run the
+//!   `device::COMMAND_WINDOW` of the period has passed, write the actuators
+//!   (the device loop's triggered mode). Run the
 //!   controller with `--mode triggered` (it releases on each new state) or
 //!   `--mode realtime` (it keeps its own clock).
 //! * `--clock lockstep`: no clock; publish state `k`, wait for command `k`
-//!   (up to `runtime.lockstep_timeout_ms`), apply it. Controller `--mode lockstep`.
+//!   (up to `runtime.lockstep_timeout_ms`; a valid answer to another tick is
+//!   rejected, a `SAFE_STOP` ends the run with exit 1), apply it. Controller
+//!   `--mode lockstep`.
 //!
 //! Safety, in every mode (docs/SAFETY.md, docs/CONTRACT.md), is
 //! [`shared::safety::CommandGuard`], the same guard `plant_sim` runs:
@@ -35,12 +38,12 @@
 //! * torques beyond `controller.torque_limit` are clamped (counted);
 //! * after `runtime.command_timeout_ticks` cycles without a fresh command, on
 //!   a command flagged `SAFE_STOP`, or for good once the measured normal
-//!   force passes `safety.device_force_limit_n` (`hwio: device force limit:
-//!   …`), the device gets the safe torque (zero plus joint damping
+//!   force passes `safety.device_force_limit_n`, the device gets the safe torque (zero plus joint damping
 //!   `runtime.safe_damping`) and the state carries `SAFE_MODE`;
 //! * every state says which command was applied over the period that
 //!   produced it (`applied_age`, flag `APPLIED_REPORTED`), from
 //!   `Device::applied_command`;
+//! * a device force limit trip is printed when the loop ends;
 //! * SIGTERM/SIGINT: the safe torque is written once more, the process says
 //!   `hwio: stopping: …` and drops its ports (peers see the `state` publisher
 //!   go); a command flagged `FINAL` ends the run the same way after it is applied.
@@ -53,16 +56,18 @@
 //! Exit codes: 0 run ended (FINAL or all ticks), 1 run-time failure, 2 bad
 //! arguments or scenario, 130/143 stopped by SIGINT/SIGTERM.
 
+mod cli;
+
 use std::process::ExitCode;
 
-use anyhow::Result;
+use device::{BoxError, Device};
 use nalgebra::Vector2;
 use shared::msg::PlantState;
+use shared::safety::Applied;
 use shared::Scenario;
-use tools::hwio::{self, Device};
 
 fn main() -> ExitCode {
-    hwio::main(Loopback::new)
+    cli::main(Loopback::new)
 }
 
 // ============================================================================
@@ -82,21 +87,21 @@ impl Device for Loopback {
     ///
     /// The template's version reads the loopback model, which advances by one
     /// control period of its own time on each read.
-    fn read_sensors(&mut self) -> Result<PlantState> {
+    fn read(&mut self) -> Result<PlantState, BoxError> {
         self.advance();
         Ok(self.sensors())
     }
 
     /// EDIT ME (2 of 2): write joint torques (N·m, counter-clockwise positive)
-    /// to the device's actuators. `safe` is true when this is the safe torque
-    /// (command timeout, safe stop, shutdown) rather than a controller
-    /// command: a real device may switch to its own brake or hold mode then.
+    /// to the device's actuators: `out.tau`. `out.safe` is true when this is
+    /// the safe torque (command timeout, safe stop, shutdown) rather than a
+    /// controller command: a real device may switch to its own brake or hold
+    /// mode then.
     ///
     /// Called once per cycle and once more when the process stops; the torque
     /// was already validated and clamped to `controller.torque_limit`.
-    fn write_actuators(&mut self, tau: [f64; 2], safe: bool) -> Result<()> {
-        let _ = safe;
-        self.tau = Vector2::new(tau[0], tau[1]);
+    fn write(&mut self, out: &Applied) -> Result<(), BoxError> {
+        self.tau = Vector2::new(out.tau[0], out.tau[1]);
         Ok(())
     }
 
@@ -111,9 +116,12 @@ impl Device for Loopback {
     // On real hardware with its own cycle (EtherCAT distributed clocks, a
     // robot streaming at 1 kHz), also implement `fn wait_cycle(&mut self,
     // deadline_ns: u64) -> u64`: block until the device's next cycle and
-    // return `CLOCK_MONOTONIC` (`hwio::now_ns()`) at that instant; the
+    // return `CLOCK_MONOTONIC` (`device::now_ns()`) at that instant; the
     // deadline is then only the fallback for a device that went silent. The
     // default sleeps until the deadline.
+    //
+    // The lifecycle hooks `configure`, `activate`, `deactivate` and
+    // `on_error` (enable the drives, disable them, …) do nothing by default.
 }
 
 // ============================================================================
@@ -130,7 +138,7 @@ pub struct Loopback {
     surface: plant_sim::contact::Surface,
     q: Vector2<f64>,
     dq: Vector2<f64>,
-    /// Torque last written by `write_actuators`.
+    /// Torque last written by `write`.
     pub tau: Vector2<f64>,
     dt: f64,
     substeps: u32,
