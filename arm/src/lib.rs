@@ -19,7 +19,7 @@
 #![deny(missing_docs)]
 
 use nalgebra::{Matrix2, Vector2};
-use shared::scenario::ArmParams;
+use scenario::ArmParams;
 
 /// The arm's parameters in the form the equations use: the link lengths,
 /// the joint damping and the constant groups of M(q) and G(q), computed once

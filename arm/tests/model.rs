@@ -5,7 +5,7 @@
 
 use arm::Arm;
 use nalgebra::{Matrix2, Vector2};
-use shared::scenario::ArmParams;
+use scenario::ArmParams;
 
 fn arm() -> Arm {
     Arm::new(&ArmParams::default())

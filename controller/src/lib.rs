@@ -22,12 +22,13 @@
 #![deny(missing_docs)]
 
 mod channel;
-pub mod law;
+pub use law;
 pub mod misses;
 pub mod trajectory;
 
 use arm::Arm;
 use channel::{Channel, TickTuning};
+pub use law::delay::DelayInfo;
 use law::delay::{adaptive_weight, delay_scale, smallest_tip_mass, DelayMeter};
 use law::fnn_pid::{GainTuner, Tuning};
 use law::pid::{Candidate, Derivative};
@@ -56,20 +57,6 @@ pub struct Observation {
     /// (`PlantState::applied_age` when the state carries
     /// `APPLIED_REPORTED`); `None` when the device does not report it.
     pub applied_age: Option<u32>,
-}
-
-/// The loop delay at one tick (periods; docs/MODEL.md, "Delay").
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct DelayInfo {
-    /// This tick's measurement: the age of the command the state says was
-    /// applied, when the state reports one and it is a command not seen
-    /// applied before (`None` otherwise).
-    pub measured: Option<u32>,
-    /// The delay the law scheduled its gains on this tick.
-    pub used: u32,
-    /// `used` is the scenario's `controller.delay.declared_periods`: the
-    /// device has not reported a delay.
-    pub declared: bool,
 }
 
 /// The gains in use at one tick, per channel: `[kp, ki, kd]`.

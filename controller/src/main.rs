@@ -59,6 +59,13 @@ struct Args {
     /// `misses.csv` (µs; default: the deadline, so one row per miss).
     #[arg(long, value_name = "US")]
     misses_over_us: Option<u64>,
+    /// Lockstep: one-cpu (yield to the plant) or split (own CPUs: spin
+    /// `--spin-us`, then block); docs/ARCHITECTURE.md.
+    #[arg(long, value_parser = device::Placement::parse, default_value = "one-cpu")]
+    lockstep_placement: device::Placement,
+    /// Lockstep split: poll this long before blocking (µs).
+    #[arg(long, value_name = "US", default_value_t = device::wait::DEFAULT_SPIN_US)]
+    spin_us: u64,
 }
 
 fn main() -> ExitCode {
@@ -130,7 +137,11 @@ fn run(args: &Args) -> Result<ExitCode> {
         rt: rts.clone(),
         envelope: shared::safety::Envelope::for_law(&scenario, kind),
     };
-    let mut lp = Loop::new(cfg, ports, ctrl, scenario.sensor.range, hlog);
+    let wait = device::LockstepWait {
+        placement: args.lockstep_placement,
+        spin_us: args.spin_us,
+    };
+    let mut lp = Loop::new(cfg, ports, ctrl, scenario.sensor.range, hlog).with_lockstep(wait);
     let result = lp.run();
     let (stats, hlog) = lp.into_parts();
     let hlog_result = hlog.finish();

@@ -15,8 +15,9 @@ use std::io::Write;
 use std::path::Path;
 use std::str::FromStr;
 
-/// File name of the controller's late ticks in the run folder.
-pub const MISSES_FILE: &str = "misses.csv";
+/// File name of the controller's late ticks in the run folder: the run
+/// folder's name for it (`runfolder`, which owns every run file's name).
+pub use runfolder::MISSES_FILE;
 
 /// Rows a [`MissLog`] keeps by default (about 300 kB).
 pub const MISS_CAPACITY: usize = 4096;

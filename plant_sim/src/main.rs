@@ -35,6 +35,13 @@ struct Args {
     /// controller counts as one; 2 also waits for a logger).
     #[arg(long, default_value_t = 1)]
     wait_subscribers: usize,
+    /// Lockstep: one-cpu (yield to the controller) or split (own CPUs:
+    /// spin `--spin-us`, then block); docs/ARCHITECTURE.md.
+    #[arg(long, value_parser = device::Placement::parse, default_value = "one-cpu")]
+    lockstep_placement: device::Placement,
+    /// Lockstep split: poll this long before blocking (µs).
+    #[arg(long, value_name = "US", default_value_t = device::wait::DEFAULT_SPIN_US)]
+    spin_us: u64,
 }
 
 fn main() -> ExitCode {
@@ -50,7 +57,11 @@ fn run(args: &Args) -> Result<ExitCode> {
         mode: args.mode.mode(),
         wait_subscribers: args.wait_subscribers,
     };
-    let served = device::serve(&mut arm, &scenario, &session, || {
+    let wait = device::LockstepWait {
+        placement: args.lockstep_placement,
+        spin_us: args.spin_us,
+    };
+    let served = device::serve_with(&mut arm, &scenario, &session, wait, || {
         shared::errln!(
             "plant: {:?} mode, {} ticks of {} s under prefix `{}`",
             args.mode,

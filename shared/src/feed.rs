@@ -22,7 +22,15 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
 use crate::msg::{JointCommand, PlantState, Telemetry};
-use crate::services::{self, Factory, Ipc, Payload, Service, ServiceError};
+use crate::services::{self, Factory, Ipc, Service, ServiceError};
+
+mod runs;
+mod subs;
+
+use runs::exists;
+pub use runs::{live_run_prefixes, run_prefixes};
+use subs::subscribe;
+pub use subs::RunSubs;
 
 /// One contract message of a run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -218,87 +226,6 @@ impl IpcFeed {
     }
 }
 
-/// One run's subscriptions of `state`, `command` and `telemetry`, each if
-/// taken: what an iceoryx2 reader of a run takes its messages from.
-#[derive(Clone, Copy, Default)]
-pub struct RunSubs<'a> {
-    /// On `<prefix>/state`.
-    pub state: Option<&'a Sub<PlantState>>,
-    /// On `<prefix>/command`.
-    pub command: Option<&'a Sub<JointCommand>>,
-    /// On `<prefix>/telemetry`.
-    pub telemetry: Option<&'a Sub<Telemetry>>,
-}
-
-impl RunSubs<'_> {
-    /// Hands what each subscription holds to `out` (at most `cap` samples per
-    /// service; states, then commands, then telemetry, each oldest first) and
-    /// returns how many; never blocks. `prefix` names the services in errors.
-    pub fn take(
-        &self,
-        prefix: &str,
-        cap: usize,
-        out: &mut dyn FnMut(Message),
-    ) -> Result<usize, FeedError> {
-        let mut n = 0;
-        if let Some(s) = self.state {
-            n += take_from(s, prefix, cap, &mut |m| out(Message::State(m)))?;
-        }
-        if let Some(s) = self.command {
-            n += take_from(s, prefix, cap, &mut |m| out(Message::Command(m)))?;
-        }
-        if let Some(s) = self.telemetry {
-            n += take_from(s, prefix, cap, &mut |m| out(Message::Telemetry(m)))?;
-        }
-        Ok(n)
-    }
-}
-
-/// A subscriber of at most `buffer` samples (the service's largest at most);
-/// a full service is told as [`FeedError::NoSlot`].
-fn subscribe<T: Payload>(f: &Factory<T>, prefix: &str, buffer: usize) -> Result<Sub<T>, FeedError> {
-    let b = buffer.min(services::max_buffer(f));
-    services::subscriber(f, prefix, b).map_err(|e| {
-        let max = f.static_config().max_subscribers();
-        if services::peers(f).1 >= max {
-            FeedError::NoSlot {
-                service: T::SERVICE.name(prefix),
-                max,
-            }
-        } else {
-            e.into()
-        }
-    })
-}
-
-/// Hands the samples `sub` holds to `out`, oldest first, at most `cap` of
-/// them, and returns how many; never blocks. A failed receive is told as
-/// [`FeedError::Receive`] naming `<prefix>/<service>`. The one take loop of
-/// every iceoryx2 reader of a run ([`RunSubs::take`]: [`IpcFeed`], the
-/// logger).
-fn take_from<T: Payload + Copy>(
-    sub: &Sub<T>,
-    prefix: &str,
-    cap: usize,
-    out: &mut dyn FnMut(T),
-) -> Result<usize, FeedError> {
-    let mut n = 0;
-    while n < cap {
-        match sub.receive() {
-            Ok(Some(s)) => out(*s.payload()),
-            Ok(None) => break,
-            Err(e) => {
-                return Err(FeedError::Receive {
-                    service: T::SERVICE.name(prefix),
-                    detail: format!("{e:?}"),
-                })
-            }
-        }
-        n += 1;
-    }
-    Ok(n)
-}
-
 impl Feed for IpcFeed {
     fn drain(&mut self, out: &mut dyn FnMut(Message)) -> Result<usize, FeedError> {
         if self.ended {
@@ -337,67 +264,6 @@ impl Feed for IpcFeed {
     fn describe(&self) -> String {
         format!("iceoryx2 prefix {}", self.prefix)
     }
-}
-
-fn exists(node: &Node<Ipc>, name: &str) -> bool {
-    let Ok(name) = ServiceName::new(name) else {
-        return false;
-    };
-    <Ipc as iceoryx2::service::Service>::does_exist(
-        &name,
-        node.config(),
-        MessagingPattern::PublishSubscribe,
-    )
-    .unwrap_or(false)
-}
-
-/// The prefixes of every run whose `telemetry` service of this contract exists
-/// under `node`'s iceoryx2 configuration (live or not: open it to know), sorted.
-pub fn run_prefixes(node: &Node<Ipc>) -> Result<Vec<String>, FeedError> {
-    let suffix = format!("/{}", Service::Telemetry.suffix());
-    // SAFETY: `type_name` is an `unsafe fn` only because an implementation
-    // could lie about the layout; ours is derived.
-    let ours = unsafe { <Telemetry as ZeroCopySend>::type_name() };
-    let mut found = Vec::new();
-    <Ipc as iceoryx2::service::Service>::list(node.config(), |d| {
-        let cfg = &d.static_details;
-        let name = cfg.name().as_str();
-        let is_ours = matches!(
-            cfg.messaging_pattern(),
-            iceoryx2::service::static_config::messaging_pattern::MessagingPattern::PublishSubscribe(p)
-                if *p.message_type_details().payload.type_name() == ours
-        );
-        if let (true, Some(prefix)) = (is_ours, name.strip_suffix(suffix.as_str())) {
-            if services::validate_prefix(prefix).is_ok() {
-                found.push(prefix.to_string());
-            }
-        }
-        CallbackProgression::Continue
-    })
-    .map_err(|e| FeedError::Transport(format!("cannot list the iceoryx2 services: {e:?}")))?;
-    found.sort();
-    found.dedup();
-    Ok(found)
-}
-
-/// The prefixes of [`run_prefixes`] whose controller is there now (a
-/// `command` publisher). Opens each run's `command` service for a moment,
-/// without a port: the run does not notice.
-///
-/// Not the launcher's check of a `--prefix` (`tools::launch::cleanup::prefix_in_use`)
-/// run over every prefix: this answers "which runs can an observer watch
-/// now", so a run counts from its controller on, and a plant still waiting
-/// for one does not. That check answers "would a new run on this prefix
-/// meet another run's process": a publisher of `state`, `command` or
-/// `telemetry` counts, a waiting plant's too, on a prefix it is given.
-pub fn live_run_prefixes(node: &Node<Ipc>) -> Result<Vec<String>, FeedError> {
-    let mut live = run_prefixes(node)?;
-    live.retain(|p| {
-        exists(node, &Service::Command.name(p))
-            && services::open_existing::<JointCommand>(node, p)
-                .is_ok_and(|f| services::peers(&f).0 > 0)
-    });
-    Ok(live)
 }
 
 #[cfg(test)]

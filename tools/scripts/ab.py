@@ -6,15 +6,18 @@ repetition runs every variant once, in order; the medians close the output.
 
   python3 tools/scripts/ab.py OUT REPS DURATION_S PERIOD_S MODE VARIANT...
 
-VARIANT = name|rt=key:val;key:val|logger=WRAP|plant=WRAP|ctrl=WRAP|bin=DIR|nolog|beside=CMD
+VARIANT = name|rt=key:val;key:val|logger=WRAP|logargs=ARGS|plant=WRAP|ctrl=WRAP|bin=DIR|nolog|beside=CMD
   rt      [runtime] keys (values in TOML: 0, 25000, "off")
   WRAP    a command prefix, e.g. 'taskset -c 0' or 'chrt -i 0'
   bin     another build's target/release (an A/B of two builds)
+  logargs arguments added to the logger's command line, e.g. '--no-mcap'
   nolog   no logger (the plant waits for one subscriber)
   beside  a command started before the plant and killed when the controller
           ends, e.g. 'python3 tools/scripts/proc_sampler.py 30 20 0' (the
           bench's /proc sampling) or 'chrt -i 0 taskset -c 1 sh -c "while :; do :; done"'
-          (split on spaces, so quote nothing but that last argument's shell text)
+          (split on spaces, so quote nothing but that last argument's shell text);
+          {prefix} is replaced by the run's prefix, e.g.
+          'target/release/fnnpid bridge --prefix {prefix} --ros2'
 Each row also gives the logger's CPU time (logger_cpu_s, user + system).
 Binaries: $BIN or target/release of this checkout. Runs with
 runtime.max_consecutive_misses = 0 (count misses, never stop)."""
@@ -28,7 +31,7 @@ B = os.environ.get("BIN", os.path.join(ROOT, "target", "release"))
 variants = []
 for v in sys.argv[6:]:
     parts = v.split("|")
-    d = {"name": parts[0], "rt": {}, "logger": [], "plant": [], "ctrl": [], "nolog": False, "bin": B, "beside": None}
+    d = {"name": parts[0], "rt": {}, "logger": [], "logargs": [], "plant": [], "ctrl": [], "nolog": False, "bin": B, "beside": None}
     for p in parts[1:]:
         k, _, val = p.partition("=")
         if k == "rt":
@@ -78,14 +81,14 @@ for r in range(reps):
         procs = []
         if not v["nolog"]:
             os.makedirs(f"{d}/run", exist_ok=True)
-            lg = subprocess.Popen(v["logger"] + [f"{v['bin']}/logger"] + common + ["--out", f"{d}/run"],
+            lg = subprocess.Popen(v["logger"] + [f"{v['bin']}/logger"] + common + ["--out", f"{d}/run"] + v["logargs"],
                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
             if not wait_line(lg, "logger: ready"):
                 print("logger not ready"); lg.kill(); continue
             procs.append(lg)
         beside = None
         if v["beside"]:
-            beside = subprocess.Popen(v["beside"], cwd=ROOT, stdout=subprocess.DEVNULL,
+            beside = subprocess.Popen([a.replace("{prefix}", prefix) for a in v["beside"]], cwd=ROOT, stdout=subprocess.DEVNULL,
                                       stderr=subprocess.DEVNULL, start_new_session=True)
         nsub = "1" if v["nolog"] else "2"
         pl = subprocess.Popen(v["plant"] + [f"{v['bin']}/plant_sim"] + common + ["--wait-subscribers", nsub],

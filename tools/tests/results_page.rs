@@ -21,13 +21,26 @@ fn committed_results_page_matches_a_regenerated_one() {
         false,
     )
     .expect("results");
-    let committed = std::fs::read_to_string("docs/RESULTS.md").expect("docs/RESULTS.md");
+    let mut files = vec![("RESULTS.md", page.markdown.as_str())];
+    files.extend(page.files.iter().map(|(n, t)| (*n, t.as_str())));
+    assert_eq!(files.len(), 3, "the page and its two cell tables");
+    for (name, text) in files {
+        let path = Path::new("docs").join(name);
+        let committed =
+            std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        in_order(&path, &committed, text);
+    }
+}
+
+/// Every line of `regenerated` stands in `committed`, in the same order.
+fn in_order(path: &Path, committed: &str, regenerated: &str) {
     let mut lines = committed.lines();
-    for (n, want) in page.markdown.lines().enumerate() {
+    for (n, want) in regenerated.lines().enumerate() {
         assert!(
             lines.any(|l| l == want),
-            "docs/RESULTS.md is stale: line {} of the regenerated page is not in it (in order):\n{want}\n\
+            "{} is stale: line {} of the regenerated file is not in it (in order):\n{want}\n\
              regenerate it with `cargo run --release -p fnnpid -- results`",
+            path.display(),
             n + 1
         );
     }

@@ -113,10 +113,51 @@ fn raise(worst: &mut [f64], values: &[f64]) {
     }
 }
 
-/// One run's worst values: peaks, then the values held for the hold.
+/// One run's worst values, or the worst of several: peaks, then the values
+/// held for the hold.
 struct Worst {
     peak: [f64; 7],
     held: [f64; 4],
+}
+
+impl Worst {
+    /// Before any run: every value 0.
+    const NONE: Worst = Worst {
+        peak: [0.0; 7],
+        held: [0.0; 4],
+    };
+
+    /// Each value raised to the matching one of `other`.
+    fn raise(&mut self, other: &Worst) {
+        raise(&mut self.peak, &other.peak);
+        raise(&mut self.held, &other.held);
+    }
+
+    /// The seven worst figures docs/SAFETY.md's "The defaults" quotes, in its units (mm, ms):
+    /// peak (held for the hold) of force error, force, tracking error and
+    /// joint speed, then the longest saturation, the force error RMS and the
+    /// saturation duty.
+    fn cells(&self) -> [String; 7] {
+        let both = |i: usize, scale: f64| {
+            format!("{:.2} ({:.2})", self.peak[i] * scale, self.held[i] * scale)
+        };
+        [
+            both(0, 1.0),
+            both(1, 1.0),
+            both(2, 1e3),
+            both(3, 1.0),
+            format!("{:.0}", self.peak[4] * 1e3),
+            format!("{:.2}", self.peak[5]),
+            format!("{:.3}", self.peak[6]),
+        ]
+    }
+
+    /// What each limit of [`Limit::ALL`] is compared with: the value held
+    /// for the hold for the four with a hold, the peak for the others.
+    fn against(&self) -> [f64; 7] {
+        let (h, p) = (self.held, self.peak);
+        [h[0], h[1], h[2], h[3], p[4], p[5], p[6]]
+    }
 }
 
 fn worst_of(s: &Scenario) -> (Worst, Option<shared::safety::Violation>) {
@@ -164,23 +205,10 @@ fn every_shipped_scenario_and_law_passes_the_default_envelope_with_margin() {
         "| scenario | law | force error (N) | force (N) | tracking error (mm) | joint speed (rad/s) | longest saturation (ms) | force error RMS (N) | saturation duty |"
     );
     eprintln!("|---|---|---|---|---|---|---|---|---|");
-    let mut peak = [0.0f64; 7];
-    let mut hold = [0.0f64; 4];
+    let mut worst = Worst::NONE;
     let mut stopped = Vec::new();
     for ((file, law, _), (w, stop)) in cases.iter().zip(&runs) {
-        // Peak (held for the hold).
-        let cell =
-            |i: usize, scale: f64| format!("{:.2} ({:.2})", w.peak[i] * scale, w.held[i] * scale);
-        eprintln!(
-            "| {file} | {law} | {} | {} | {} | {} | {:.0} | {:.2} | {:.3} |",
-            cell(0, 1.0),
-            cell(1, 1.0),
-            cell(2, 1e3),
-            cell(3, 1.0),
-            w.peak[4] * 1e3,
-            w.peak[5],
-            w.peak[6]
-        );
+        eprintln!("| {file} | {law} | {} |", w.cells().join(" | "));
         let lost = LOST.contains(&(file.as_str(), law.as_str()));
         match stop {
             Some(v) if lost && v.limit == Limit::SaturationDuty => continue,
@@ -192,35 +220,18 @@ fn every_shipped_scenario_and_law_passes_the_default_envelope_with_margin() {
             // No law, no envelope (`Envelope::for_law`): not a worst case.
             continue;
         }
-        raise(&mut peak, &w.peak);
-        raise(&mut hold, &w.held);
+        worst.raise(w);
     }
-    eprintln!(
-        "| **worst** | | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.2} ({:.2}) | {:.0} | {:.2} | {:.3} |",
-        peak[0],
-        hold[0],
-        peak[1],
-        hold[1],
-        peak[2] * 1e3,
-        hold[2] * 1e3,
-        peak[3],
-        hold[3],
-        peak[4] * 1e3,
-        peak[5],
-        peak[6]
-    );
+    eprintln!("| **worst** | | {} |", worst.cells().join(" | "));
     assert!(
         stopped.is_empty(),
         "stopped by the default envelope (or, of {LOST:?}, not by the saturation duty): {stopped:#?}"
     );
-    let against = [
-        hold[0], hold[1], hold[2], hold[3], peak[4], peak[5], peak[6],
-    ];
-    for (l, worst) in Limit::ALL.into_iter().zip(against) {
+    for (l, value) in Limit::ALL.into_iter().zip(worst.against()) {
         let limit = l.threshold(&spec);
         assert!(
-            limit == 0.0 || worst * MARGIN <= limit,
-            "{}: the worst value {worst} is more than 1/{MARGIN} of the default {limit}",
+            limit == 0.0 || value * MARGIN <= limit,
+            "{}: the worst value {value} is more than 1/{MARGIN} of the default {limit}",
             l.key()
         );
     }
@@ -438,8 +449,7 @@ fn every_run_that_passes_in_fnnpid_results_passes_the_default_envelope_with_marg
         let pass = sim::passes(sim::bounded(&recs).0, m.force_settling_s);
         (pass, worst_of(s))
     });
-    let mut peak = [0.0f64; 7];
-    let mut hold = [0.0f64; 4];
+    let mut worst = Worst::NONE;
     let mut stopped = Vec::new();
     let (mut passing, mut failing_stopped, mut failing) = (0, 0, 0);
     for ((name, _), (pass, (w, stop))) in cases.iter().zip(&runs) {
@@ -452,27 +462,16 @@ fn every_run_that_passes_in_fnnpid_results_passes_the_default_envelope_with_marg
         if let Some(v) = stop {
             stopped.push(format!("{name}: {v}"));
         }
-        raise(&mut peak, &w.peak);
-        raise(&mut hold, &w.held);
+        worst.raise(w);
     }
     eprintln!(
         "{passing} runs pass, {failing} fail ({failing_stopped} of them stopped by the envelope)"
     );
+    let [fe, f, te, js, sat, rms, duty] = worst.cells();
     eprintln!(
-        "worst over the passing runs, peak (held for the hold): force error {:.2} ({:.2}) N, \
-         force {:.2} ({:.2}) N, tracking error {:.2} ({:.2}) mm, joint speed {:.2} ({:.2}) rad/s, \
-         longest saturation {:.0} ms, force error RMS {:.2} N, saturation duty {:.3}",
-        peak[0],
-        hold[0],
-        peak[1],
-        hold[1],
-        peak[2] * 1e3,
-        hold[2] * 1e3,
-        peak[3],
-        hold[3],
-        peak[4] * 1e3,
-        peak[5],
-        peak[6]
+        "worst over the passing runs, peak (held for the hold): force error {fe} N, \
+         force {f} N, tracking error {te} mm, joint speed {js} rad/s, \
+         longest saturation {sat} ms, force error RMS {rms} N, saturation duty {duty}"
     );
     // The delay and stall sweep runs through the fault simulation: each run
     // that passes with the envelope off passes with the defaults.
@@ -532,26 +531,23 @@ fn every_run_that_passes_in_fnnpid_results_passes_the_default_envelope_with_marg
                 on.outcome
             ));
         }
-        raise(&mut hold, h);
-        peak[4] = peak[4].max(*sat);
+        raise(&mut worst.held, h);
+        worst.peak[4] = worst.peak[4].max(*sat);
     }
     eprintln!(
         "delay and stall sweep: {d_pass} runs pass, {d_fail} fail; with them, held for the hold: \
          force error {:.2} N, force {:.2} N, tracking error {:.2} mm, joint speed {:.2} rad/s, \
          longest saturation {:.0} ms",
-        hold[0],
-        hold[1],
-        hold[2] * 1e3,
-        hold[3],
-        peak[4] * 1e3
+        worst.held[0],
+        worst.held[1],
+        worst.held[2] * 1e3,
+        worst.held[3],
+        worst.peak[4] * 1e3
     );
     assert!(stopped.is_empty(), "passing runs stopped: {stopped:#?}");
     // The averaged limits are compared with the peaks of the sweeps' runs
     // (the delay and stall sweep is judged by its outcome above).
-    let against = [
-        hold[0], hold[1], hold[2], hold[3], peak[4], peak[5], peak[6],
-    ];
-    for (l, worst) in Limit::ALL.into_iter().zip(against) {
+    for (l, value) in Limit::ALL.into_iter().zip(worst.against()) {
         let limit = l.threshold(&spec);
         let margin = if l == Limit::ForceErrorRms {
             RMS_MARGIN
@@ -559,8 +555,8 @@ fn every_run_that_passes_in_fnnpid_results_passes_the_default_envelope_with_marg
             MARGIN
         };
         assert!(
-            limit == 0.0 || worst * margin <= limit,
-            "{}: the worst value {worst} is more than 1/{margin} of the default {limit}",
+            limit == 0.0 || value * margin <= limit,
+            "{}: the worst value {value} is more than 1/{margin} of the default {limit}",
             l.key()
         );
     }

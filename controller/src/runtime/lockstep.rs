@@ -5,7 +5,7 @@
 //! another tick is rejected while waiting.
 
 use anyhow::{bail, Result};
-use shared::clock::poll_until;
+use device::wait::{Side, Waiter};
 use shared::msg::PlantState;
 
 use super::{Input, Loop, Outcome, Release};
@@ -24,6 +24,14 @@ enum Arrival {
 impl Loop {
     pub(super) fn run_lockstep(&mut self) -> Result<Outcome> {
         let timeout = self.cfg.rt.lockstep_timeout_ms * 1_000_000;
+        let waiter = Waiter::open(
+            self.lockstep,
+            self.cfg.rt.poll_spin_ns,
+            Side::Controller,
+            &self.ports.prefix,
+        )?;
+        // The stamp of the state last answered: the plant waits from then on.
+        let mut peer_since = None;
         shared::errln!(
             "controller: lockstep, waiting for state 0 on `{}/state` ...",
             self.ports.prefix
@@ -41,7 +49,7 @@ impl Loop {
                 let inbox = &mut self.inbox;
                 let check = &mut self.check;
                 let last_reject = &mut self.last_reject;
-                poll_until::<_, anyhow::Error>(self.cfg.rt.poll_spin_ns, deadline, || {
+                waiter.wait::<_, anyhow::Error>(deadline, || {
                     while let Some(s) = inbox.next(&ports.state, &ports.prefix)? {
                         if inbox.new_plant.is_some() {
                             return Ok(Some(Arrival::NewPlant));
@@ -115,7 +123,14 @@ impl Loop {
                 drain_ns: 0,
                 final_tick: k + 1 == self.cfg.ticks,
             };
-            if let Some(o) = self.tick(release, input)? {
+            if let Input::Fresh(s) | Input::Rejected(Some(s)) = input {
+                peer_since = Some(s.stamp_ns);
+            }
+            let end = self.tick(release, input)?;
+            // The command is out (and the telemetry after it): wake the
+            // plant if it may be blocked.
+            waiter.ring(peer_since)?;
+            if let Some(o) = end {
                 return Ok(o);
             }
         }

@@ -146,6 +146,8 @@ pub struct Loop {
     /// The device was found not to report the command it applied: the
     /// warning is printed after the loop.
     unreported: bool,
+    /// How lockstep waits for the state ([`device::wait`]).
+    lockstep: device::LockstepWait,
 }
 
 impl Loop {
@@ -181,7 +183,14 @@ impl Loop {
             first_command: None,
             applied_seen: false,
             unreported: false,
+            lockstep: device::LockstepWait::default(),
         }
+    }
+
+    /// Lockstep waits as `wait` says (default: one CPU, yielding).
+    pub fn with_lockstep(mut self, wait: device::LockstepWait) -> Self {
+        self.lockstep = wait;
+        self
     }
 
     /// Hands back the interval log to finish it.

@@ -38,6 +38,9 @@ pub enum LoopError {
         /// The tick the command answered.
         tick: u64,
     },
+    /// The lockstep doorbell failed ([`crate::wait`]).
+    #[error(transparent)]
+    Wait(#[from] crate::wait::WaitError),
     /// The turnaround's histogram could not be created.
     #[error("cannot create the turnaround histogram: {0}")]
     Histogram(#[from] hdrhistogram::CreationError),

@@ -21,15 +21,17 @@ mod lockstep;
 mod realtime;
 mod serve;
 mod triggered;
+pub mod wait;
 
 pub use counters::{Counters, Turnaround};
 pub use error::{BoxError, LoopError, ServeError};
 pub use interface::Device;
-pub use serve::{serve, Served, Session};
+pub use serve::{serve, serve_with, Served, Session};
 pub use shared::clock::{now_ns, sleep_until};
 pub use shared::process::Outcome;
 pub use shared::Mode;
 pub use triggered::COMMAND_WINDOW;
+pub use wait::{LockstepWait, Placement};
 
 use shared::msg::{state_flags as sf, PlantState};
 use shared::ports::PlantPorts;
@@ -63,15 +65,17 @@ impl Run {
 /// then reads and publishes. Triggered: the device's cycle, reads and
 /// publishes, waits up to [`COMMAND_WINDOW`] of the period for the answer,
 /// writes. The caller writes the safe torque after it ([`serve`] does).
+/// `wait`: how lockstep waits for the command ([`wait`]).
 pub fn run<D: Device>(
     dev: &mut D,
     ports: &PlantPorts,
     scenario: &Scenario,
     mode: Mode,
     run: &mut Run,
+    wait: LockstepWait,
 ) -> Result<Outcome, LoopError> {
     match mode {
-        Mode::Lockstep => lockstep::run(dev, ports, scenario, run),
+        Mode::Lockstep => lockstep::run(dev, ports, scenario, run, wait),
         Mode::Realtime => realtime::run(dev, ports, scenario, run),
         Mode::Triggered => triggered::run(dev, ports, scenario, run),
     }

@@ -7,7 +7,7 @@ use shared::process::{realtime_settings, Outcome};
 use shared::safety::{Applied, CommandGuard};
 use shared::{Mode, Scenario};
 
-use crate::{Device, LoopError, Run, ServeError};
+use crate::{Device, LockstepWait, LoopError, Run, ServeError};
 
 /// Who serves the run and how.
 #[derive(Debug, Clone, Copy)]
@@ -49,6 +49,18 @@ pub fn serve<D: Device>(
     session: &Session,
     ready: impl FnOnce(),
 ) -> Result<Served, ServeError> {
+    serve_with(dev, scenario, session, LockstepWait::default(), ready)
+}
+
+/// [`serve`] with lockstep waiting as `wait` says ([`crate::wait`]:
+/// `--lockstep-placement`, `--spin-us`).
+pub fn serve_with<D: Device>(
+    dev: &mut D,
+    scenario: &Scenario,
+    session: &Session,
+    wait: LockstepWait,
+    ready: impl FnOnce(),
+) -> Result<Served, ServeError> {
     let Session {
         name,
         prefix,
@@ -83,7 +95,7 @@ pub fn serve<D: Device>(
     for d in grant.iter().flat_map(|g| &g.degraded) {
         shared::errln!("{name}: degraded: {d}");
     }
-    let mut result = crate::run(dev, &ports, scenario, mode, &mut run);
+    let mut result = crate::run(dev, &ports, scenario, mode, &mut run, wait);
     drop(grant);
     if let Err(e) = &result {
         dev.on_error(e);

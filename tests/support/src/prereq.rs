@@ -4,9 +4,17 @@
 use std::path::Path;
 use std::process::Command;
 
-/// Is this a CI run (`CI=true`, set by `.ci/run`)?
+/// Is this a CI run (`CI` set to anything but empty, `0` or `false`; `.ci/run`
+/// sets `CI=true`)?
 pub fn under_ci() -> bool {
-    std::env::var("CI").as_deref() == Ok("true")
+    ci_value_means_ci(std::env::var("CI").ok().as_deref())
+}
+
+/// `CI`'s value read as CI systems set it: any value but unset, empty, `0`
+/// or `false` (any case) means "under CI".
+pub fn ci_value_means_ci(v: Option<&str>) -> bool {
+    v.map(str::trim)
+        .is_some_and(|v| !v.is_empty() && v != "0" && !v.eq_ignore_ascii_case("false"))
 }
 
 /// Called by a test whose prerequisite is missing, before it returns without
@@ -17,7 +25,7 @@ pub fn under_ci() -> bool {
 pub fn missing_prerequisite(why: &str) {
     assert!(
         !under_ci(),
-        "prerequisite missing under CI (CI=true), the test cannot run: {why}"
+        "prerequisite missing under CI (CI is set), the test cannot run: {why}"
     );
     eprintln!("skipped: {why}");
 }
@@ -62,4 +70,26 @@ pub fn read_only_bind(source: &Path, target: &Path) -> Command {
         .arg(script)
         .arg("sh");
     cmd
+}
+
+#[cfg(test)]
+mod tests {
+    use super::ci_value_means_ci;
+
+    #[test]
+    fn ci_is_any_value_but_unset_empty_zero_or_false() {
+        for v in [
+            None,
+            Some(""),
+            Some(" "),
+            Some("0"),
+            Some("false"),
+            Some("FALSE"),
+        ] {
+            assert!(!ci_value_means_ci(v), "{v:?}");
+        }
+        for v in ["true", "1", "yes", "github", "True"] {
+            assert!(ci_value_means_ci(Some(v)), "{v}");
+        }
+    }
 }

@@ -3,15 +3,27 @@
 use std::process::Command;
 use std::time::Duration;
 
-use test_support::{
-    assert_nothing_left, bin, completed_run, json, read_csv, run, succeeded, TestEnv,
-};
+use test_support::{assert_nothing_left, bin, fnnpid_run, json, read_csv, run, succeeded, TestEnv};
 
 use crate::check_accounting;
 
 #[test]
 fn lockstep_run_equals_in_process_sim_bit_for_bit() {
-    let (env, scenario, ticks) = TestEnv::with_short_scenario("lockstep", 1.0);
+    lockstep_equals_sim("lockstep", &[]);
+}
+
+/// The split placement (a CPU each, spin then block on the doorbell) changes
+/// the hand-over only: the run is the same bit for bit.
+#[test]
+fn split_lockstep_run_equals_in_process_sim_bit_for_bit() {
+    // A short spin, so the blocking wait and its doorbell run too.
+    let extra = ["--lockstep-placement", "split", "--spin-us", "2"];
+    lockstep_equals_sim("lockstep-split", &extra);
+}
+
+/// `fnnpid run --mode lockstep` with `extra` equals `fnnpid sim` bit for bit.
+fn lockstep_equals_sim(name: &str, extra: &[&str]) {
+    let (env, scenario, ticks) = TestEnv::with_short_scenario(name, 1.0);
 
     let sim_dir = env.path("sim");
     let sim = run(
@@ -26,7 +38,12 @@ fn lockstep_run_equals_in_process_sim_bit_for_bit() {
     succeeded("fnnpid sim", &sim);
 
     let run_dir = env.path("run");
-    completed_run("lockstep", &scenario, &run_dir, &env.prefix);
+    let out = run(
+        "fnnpid run --mode lockstep",
+        fnnpid_run("lockstep", &scenario, &run_dir, &env.prefix).args(extra),
+        Duration::from_secs(120),
+    );
+    succeeded("fnnpid run --mode lockstep", &out);
 
     let (logged, lost) = check_accounting(&run_dir, ticks);
     assert_eq!((logged, lost), (ticks, 0), "a lockstep run loses nothing");

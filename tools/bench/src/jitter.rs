@@ -23,14 +23,60 @@ use std::path::Path;
 
 use anyhow::Result;
 
-pub use self::report::{Distributions, JitterReport, JitterSettings, LoadedFloor};
+pub use self::report::{Distributions, JitterReport, JitterRound, JitterSettings, LoadedFloor};
 use self::runs::Inputs;
 pub use self::runs::LOADED_MARGIN_S;
 pub use self::side::lateness_from_hlog;
 pub(crate) use self::side::LoopSide;
 use super::cyclictest;
 use super::looprun::{Base, LoopSettings};
-use super::stats::{self, Ratios};
+use super::stats::{Percentiles, Ratios};
+use hdrhistogram::Histogram;
+use runfolder::hist::{percentile_points, Column, CyclicHist};
+
+/// The bench folder's histograms in `cyclictest -h`'s format: the floor
+/// (cyclictest by default), the loop (sleep only, request held) and both as
+/// two columns, floor first, for cyclictest's plotting scripts.
+pub const HIST_FILES: [&str; 3] = ["cyclictest.hist", "loop.hist", "floor-and-loop.hist"];
+
+/// The files of [`HIST_FILES`]: the loop's only when its `timing.hlog`s
+/// were read.
+fn hist_files(
+    ct: &cyclictest::Outcome,
+    lp: Option<Histogram<u64>>,
+    rounds: u32,
+) -> Vec<(String, CyclicHist)> {
+    let floor = format!(
+        "fnnpid bench: cyclictest, CPU latency request held, {rounds} round(s) merged: {}",
+        ct.command
+    );
+    let lp = lp.map(|h| Column::of_histogram(&h, cyclictest::BUCKETS_US as usize));
+    let looped = format!("fnnpid bench: controller release lateness, sleep only, CPU latency request held, {rounds} round(s) merged (timing.hlog)");
+    let mut v = vec![(
+        HIST_FILES[0].to_string(),
+        CyclicHist {
+            columns: vec![ct.column.clone()],
+            notes: vec![floor.clone()],
+        },
+    )];
+    if let Some(c) = lp {
+        v.push((
+            HIST_FILES[1].to_string(),
+            CyclicHist {
+                columns: vec![c.clone()],
+                notes: vec![looped.clone()],
+            },
+        ));
+        v.push((
+            HIST_FILES[2].to_string(),
+            CyclicHist {
+                columns: vec![ct.column.clone(), c],
+                notes: vec![format!("column 1: {floor}"), format!("column 2: {looped}")],
+            },
+        ));
+    }
+    v
+}
 
 /// The conditions of one round, in their order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -84,6 +130,7 @@ pub fn run(
     let mut loaded_error = None;
     let mut loaded_loop = [0u64; 2];
     let mut sides: [LoopSide; 4] = Default::default();
+    let mut ct_rounds = Vec::new();
     for r in 0..rounds {
         let rd = dir.join(format!("round{}", r + 1));
         std::fs::create_dir_all(&rd)?;
@@ -95,10 +142,11 @@ pub fn run(
                         Cond::CyclictestLaptop => (&mut ct_laptop, true, "cyclictest-laptop.log"),
                         _ => (&mut ct, false, "cyclictest.log"),
                     };
-                    cyclictest::Outcome::merge_into(
-                        into,
-                        inputs.cyclictest(loops, laptop, &rd.join(log))?,
-                    );
+                    let o = inputs.cyclictest(loops, laptop, &rd.join(log))?;
+                    if !laptop {
+                        ct_rounds.push(o.percentiles());
+                    }
+                    cyclictest::Outcome::merge_into(into, o);
                     tick();
                     continue;
                 }
@@ -160,7 +208,26 @@ pub fn run(
             loop_ticks: loaded_loop[1],
         }
     });
+    let per_round = (0..sides[0].runs.len())
+        .filter_map(|r| {
+            let ct = ct_rounds.get(r)?;
+            let of = |k: usize| {
+                let t = &sides[k].runs.get(r)?.files.timing;
+                Some(Ratios::of(
+                    &Percentiles::from_run(&t.lateness_ns, t.ticks),
+                    ct,
+                ))
+            };
+            Some(JitterRound {
+                sleep_over_cyclictest: of(0)?,
+                spin_over_cyclictest: of(1)?,
+            })
+        })
+        .collect();
+    let hist = hist_files(&ct, sides[0].merged(), rounds);
     Ok(JitterReport {
+        rounds: per_round,
+        hist,
         settings: JitterSettings {
             run: LoopSettings { rounds, ..s.run },
             ..s
@@ -192,11 +259,11 @@ pub fn run(
             spin: spin_dist,
             sleep_off: sleep_off_dist,
             spin_off: spin_off_dist,
-            cyclictest: stats::distribution(&ct.hist),
-            cyclictest_laptop: stats::distribution(&ct_laptop.hist),
+            cyclictest: percentile_points(&ct.hist),
+            cyclictest_laptop: percentile_points(&ct_laptop.hist),
             cyclictest_loaded: ct_loaded
                 .as_ref()
-                .map(|o| stats::distribution(&o.hist))
+                .map(|o| percentile_points(&o.hist))
                 .unwrap_or_default(),
         },
         usage: sides[0]

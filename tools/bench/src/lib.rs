@@ -24,25 +24,25 @@
 //! [`output`] writes `bench.json` and `bench.md`. A stage that fails is
 //! recorded in `errors` and the others still run; the exit code is then 1.
 //! Every child runs under a [`procs::Guard`] with a prefix of its own.
+//!
+//! The measurements the stages are built from (stats, child processes, the
+//! floors, the loop run, stage 1's [`rtt`] and stage 5's [`compute`]) are the
+//! `probe` crate (`tools/bench/probe`), re-exported here under their old paths.
 
-pub mod compute;
-pub mod cyclictest;
-pub mod ipc;
+pub use probe::{
+    compute, cyclictest, ipc, looprun, machine, misses, nan, oneway, procs, rtt, runfiles, stats,
+    uds, variant,
+};
+
+pub mod gate;
 pub mod jitter;
 pub mod lockstep;
-pub mod looprun;
-pub mod machine;
-pub mod misses;
-pub mod oneway;
 pub mod output;
-pub mod procs;
 pub mod rate;
-pub mod rtt;
-pub mod runfiles;
-pub mod stats;
-pub mod uds;
-pub mod variant;
 pub mod zenoh_hop;
+
+mod plan;
+mod stages;
 
 use std::cell::OnceCell;
 use std::collections::BTreeMap;
@@ -51,13 +51,14 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
 use shared::process::Usage;
 use shared::scenario::ControllerKind;
 use shared::Scenario;
 
 use self::looprun::{Base, Bins};
 use self::output::BenchReport;
+use self::plan::{Plan, Progress};
+use self::stages::Stages;
 
 /// Arguments of `fnnpid bench`.
 #[derive(Debug, Clone, clap::Args)]
@@ -136,98 +137,31 @@ pub struct BenchArgs {
     /// fallback for the plant's step when `plant_sim` reports no turnaround.
     #[arg(long, value_enum, value_delimiter = ',', value_name = "STAGE")]
     pub stages: Vec<Stage>,
-}
-
-/// The resolved amounts of one bench run.
-#[derive(Debug, Clone)]
-struct Plan {
-    jitter_secs: f64,
-    rounds: u32,
-    rate_secs: f64,
-    samples: u64,
-    lockstep_ticks: u64,
-    compute_ticks: u64,
-    bridge_secs: f64,
-    cpu: usize,
-}
-
-impl Plan {
-    fn of(a: &BenchArgs, cores: usize) -> Self {
-        let q = a.quick;
-        Self {
-            jitter_secs: a.jitter_secs.unwrap_or(if q { 2.0 } else { 30.0 }).max(0.1),
-            rounds: a.rounds.unwrap_or(if q { 1 } else { 3 }).max(1),
-            rate_secs: a.rate_secs.unwrap_or(if q { 1.0 } else { 10.0 }).max(0.1),
-            samples: a
-                .samples
-                .unwrap_or(if q { 10_000 } else { 100_000 })
-                .max(100),
-            lockstep_ticks: a
-                .lockstep_ticks
-                .unwrap_or(if q { 30_000 } else { 100_000 })
-                .max(100),
-            compute_ticks: if q { 2_000 } else { 20_000 },
-            bridge_secs: a.bridge_secs.unwrap_or(if q { 2.0 } else { 20.0 }).max(0.5),
-            cpu: a.cpu.unwrap_or(cores.saturating_sub(1)),
-        }
-    }
-
-    /// Estimated seconds per stage: compute, ipc, jitter, rate, lockstep, bridge.
-    fn estimates(&self, rates: usize) -> [f64; 6] {
-        [
-            1.0 + self.compute_ticks as f64 * 4.0 * 20e-6,
-            3.0 + self.samples as f64 * 15e-6 + self.lockstep_ticks as f64 * 20e-6,
-            // Seven conditions; each run's start-up, the loaded floor's more.
-            7.0 * self.jitter_secs + f64::from(self.rounds) * (6.0 * 1.5 + 4.0),
-            // The loop and cyclictest at each rate, each run's start-up.
-            rates as f64 * (2.0 * self.rate_secs + f64::from(self.rounds) * 2.0),
-            // Two runs, the in-process loop and the one-CPU ping-pong.
-            2.0 + self.lockstep_ticks as f64 * 40e-6 + 2.0,
-            // The hop run and two runs per round, each with its start-up.
-            2.0 * self.bridge_secs + f64::from(self.rounds) * 2.0 * 3.0 + 4.0,
-        ]
-    }
-}
-
-/// Progress over the whole run, in estimated seconds.
-struct Progress {
-    bar: ProgressBar,
-    base: f64,
-    est: f64,
-    stage_start: Instant,
-}
-
-impl Progress {
-    fn new(total: f64) -> Self {
-        let bar = ProgressBar::new(total.ceil() as u64);
-        bar.set_style(
-            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} ~{eta} {msg}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        Self {
-            bar,
-            base: 0.0,
-            est: 0.0,
-            stage_start: Instant::now(),
-        }
-    }
-
-    fn stage(&mut self, name: &str, est: f64) {
-        self.base += self.est;
-        self.est = est;
-        self.stage_start = Instant::now();
-        self.bar.set_message(name.to_string());
-        self.bar.set_position(self.base as u64);
-    }
-
-    fn tick(&self) {
-        let done = self.stage_start.elapsed().as_secs_f64().min(self.est);
-        self.bar.set_position((self.base + done) as u64);
-    }
+    /// An earlier run's bench.json: every target figure of this run is set
+    /// beside it, as a ratio, and judged against the spread of its rounds
+    /// ([`gate`]); the table goes to stdout and DIR/baseline.md.
+    #[arg(long, value_name = "FILE")]
+    pub baseline: Option<PathBuf>,
+    /// With `--baseline`: exit 1 when a figure is worse than the baseline's
+    /// by more than its measured spread.
+    #[arg(long, requires = "baseline")]
+    pub check: bool,
+    /// With `--baseline`: compare this bench.json instead of running the
+    /// bench.
+    #[arg(long, value_name = "FILE", requires = "baseline")]
+    pub compare: Option<PathBuf>,
 }
 
 /// Runs `fnnpid bench`; writes DIR/bench.json and DIR/bench.md.
 pub fn run(args: &BenchArgs) -> Result<ExitCode> {
+    let baseline = match &args.baseline {
+        Some(p) => Some(BenchReport::read(p).map_err(|e| Usage(format!("--baseline: {e:#}")))?),
+        None => None,
+    };
+    if let (Some(old), Some(new)) = (&baseline, &args.compare) {
+        let new = BenchReport::read(new).map_err(|e| Usage(format!("--compare: {e:#}")))?;
+        return Ok(gate::verdict(old, &new, args, None));
+    }
     let started = Instant::now();
     procs::catch_interrupts();
     let kind = args.controller;
@@ -327,7 +261,11 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
             break;
         }
     }
-    finish(report, out, started, progress)
+    let code = finish(&mut report, out, started, progress)?;
+    Ok(match &baseline {
+        Some(old) => gate::verdict(old, &report, args, Some(code)),
+        None => code,
+    })
 }
 
 /// The stages, in the order they run (`--stages` names them by [`Stage::key`]).
@@ -377,122 +315,8 @@ impl Stage {
     }
 }
 
-/// What the stages of one bench run share.
-struct Stages<'a> {
-    args: &'a BenchArgs,
-    plan: &'a Plan,
-    base: &'a Base<'a>,
-    scenario: &'a Scenario,
-    out: &'a Path,
-    /// cyclictest, found or installed when a stage first needs it.
-    cyclictest: OnceCell<Result<PathBuf>>,
-}
-
-impl Stages<'_> {
-    /// cyclictest; the stages that need it fail with the same message when it
-    /// is missing.
-    fn cyclictest(&self) -> Result<&Path> {
-        self.cyclictest
-            .get_or_init(|| cyclictest::ensure_installed(&self.out.join("apt-get.log")))
-            .as_deref()
-            .map_err(|e| anyhow::anyhow!("{e:#}"))
-    }
-
-    /// Runs `stage` and records what it measured in `report`.
-    fn run(&self, stage: Stage, report: &mut BenchReport, progress: &Progress) -> Result<()> {
-        let (a, plan, base, out) = (self.args, self.plan, self.base, self.out);
-        let tick = || progress.tick();
-        let loop_for = |seconds| looprun::LoopSettings {
-            interval_us: a.interval_us,
-            priority: a.priority,
-            cpu: plan.cpu,
-            seconds,
-            rounds: plan.rounds,
-        };
-        match stage {
-            Stage::Compute => {
-                let c = compute::run(self.scenario, plan.compute_ticks)?;
-                report.compute_ns = c.compute_ns.clone();
-                report.compute = Some(c);
-            }
-            Stage::Ipc => {
-                let dir = out.join("ipc");
-                let r = rtt::run(
-                    base,
-                    plan.samples,
-                    plan.lockstep_ticks,
-                    plan.rounds,
-                    &dir,
-                    tick,
-                )?;
-                report
-                    .footprint
-                    .insert("lockstep, plant_sim + controller".into(), r.usage.clone());
-                report.ipc = Some(r);
-            }
-            Stage::Jitter => {
-                let s = jitter::JitterSettings {
-                    run: loop_for(plan.jitter_secs),
-                    spin_us: a.spin_us.min(a.interval_us / 2),
-                    loaded_controller_cpu: other_cpu(plan.cpu, report.machine.cores),
-                };
-                let exe = self.cyclictest()?;
-                let j = jitter::run(base, exe, s, &out.join("jitter"), tick)?;
-                report.rt_granted = j.rt.clone();
-                report.degraded = j.degraded.clone();
-                if let Some(e) = &j.loaded_error {
-                    fail(report, "jitter.loaded", anyhow::anyhow!("{e}"));
-                }
-                plot_jitter(&j, out);
-                let run = format!(
-                    "realtime {} µs, plant_sim + controller",
-                    j.settings.run.interval_us
-                );
-                report.footprint.insert(run, j.usage.clone());
-                report.jitter = Some(j);
-            }
-            Stage::Rate => {
-                let s = rate::RateSettings {
-                    rates: a.rates.clone(),
-                    seconds: plan.rate_secs,
-                    priority: a.priority,
-                    cpu: plan.cpu,
-                    spin_us: a.rate_spin_us,
-                    rounds: plan.rounds,
-                };
-                let exe = self.cyclictest()?;
-                let r = rate::run(base, exe, &s, &out.join("rate"), tick)?;
-                if let Some(row) = r.rows.iter().find(|r| r.error.is_none()) {
-                    let run = format!("realtime {} Hz, fnnpid run", row.hz);
-                    report.footprint.insert(run, row.usage.clone());
-                }
-                report.misses = misses::MissCauses::merge(
-                    r.rows.iter().filter_map(|x| x.misses_by_cause.as_ref()),
-                );
-                report.rate = Some(r);
-            }
-            Stage::Lockstep => {
-                let dir = out.join("lockstep");
-                let l = lockstep::run(base, plan.lockstep_ticks, &dir, tick)?;
-                if let Some(e) = &l.floor_error {
-                    fail(report, "lockstep.floor", anyhow::anyhow!("{e}"));
-                }
-                report
-                    .footprint
-                    .insert("lockstep, fnnpid run".into(), l.usage.clone());
-                report.lockstep = Some(l);
-            }
-            Stage::Bridge => {
-                let s = loop_for(plan.bridge_secs);
-                report.bridge = Some(zenoh_hop::run(base, s, &out.join("bridge"), tick)?);
-            }
-        }
-        Ok(())
-    }
-}
-
 fn finish(
-    mut report: BenchReport,
+    report: &mut BenchReport,
     out: &Path,
     started: Instant,
     progress: Progress,
@@ -522,11 +346,6 @@ fn finish(
     })
 }
 
-/// A CPU other than `cpu` for the loaded floor's controller (none on one core).
-fn other_cpu(cpu: usize, cores: usize) -> Option<usize> {
-    (0..cores.max(1)).find(|&c| c != cpu)
-}
-
 fn fail(report: &mut BenchReport, stage: &str, e: anyhow::Error) {
     shared::errln!("bench: {stage} failed: {e:#}");
     report.errors.insert(stage.to_string(), format!("{e:#}"));
@@ -539,35 +358,4 @@ fn checkpoint(report: &BenchReport, out: &Path) -> bool {
         shared::errln!("bench: cannot write a checkpoint: {e:#}");
     }
     procs::check_interrupt().is_err()
-}
-
-/// Draws the lateness percentile plots, like with like: the runs with the
-/// CPU latency request (and the loaded floor) into
-/// `DIR/lateness-percentiles.png`, those without it into
-/// `DIR/lateness-percentiles-no-request.png`; a failure to draw is reported,
-/// not fatal.
-fn plot_jitter(j: &jitter::JitterReport, out: &Path) {
-    let d = &j.distribution;
-    let with: [(&str, &[(f64, f64)]); 4] = [
-        ("cyclictest, request (default)", &d.cyclictest),
-        ("controller, sleep only, request", &d.sleep),
-        ("controller, with spin, request", &d.spin),
-        ("cyclictest, request, loaded", &d.cyclictest_loaded),
-    ];
-    let without: [(&str, &[(f64, f64)]); 3] = [
-        ("cyclictest --laptop", &d.cyclictest_laptop),
-        ("controller, sleep only, no request", &d.sleep_off),
-        ("controller, with spin, no request", &d.spin_off),
-    ];
-    for (name, all) in [
-        ("lateness-percentiles.png", &with[..]),
-        ("lateness-percentiles-no-request.png", &without[..]),
-    ] {
-        let series: Vec<(&str, &[(f64, f64)])> =
-            all.iter().copied().filter(|(_, d)| !d.is_empty()).collect();
-        let path = out.join(name);
-        if let Err(e) = tools::report::plot_percentiles(&series, &path) {
-            shared::errln!("bench: cannot draw {}: {e}", path.display());
-        }
-    }
 }

@@ -16,6 +16,11 @@
 //! the in-process tick over (the in-process tick plus that round trip)
 //! estimates the best `ratio` a pair on one CPU can reach on this machine
 //! (`one_cpu_bound`).
+//!
+//! Then the same long and short runs with `--lockstep-placement split`
+//! (plant and controller a CPU each, polling up to `--spin-us` before they
+//! block, docs/ARCHITECTURE.md): `split`, its ratio against the same
+//! in-process figure.
 
 use std::collections::BTreeMap;
 use std::hint::black_box;
@@ -23,7 +28,7 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use shared::scenario::ControllerKind;
 use shared::Scenario;
 
@@ -36,7 +41,7 @@ use tools::launch::placement::Placement;
 use tools::launch::Mode;
 
 /// What stage 4 measured.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct LockstepReport {
     /// Ticks of the long run.
     pub ticks: u64,
@@ -45,23 +50,31 @@ pub struct LockstepReport {
     /// `fnnpid run --mode lockstep --no-report` (plant, controller, logger), ticks per
     /// second with start-up and shut-down taken out: the difference in ticks
     /// over the difference in wall time of a long and a short run.
+    #[serde(deserialize_with = "crate::nan::f64")]
     pub ticks_per_s: f64,
     /// The long run's ticks over its whole wall time (start-up, handshake,
     /// log flush and summary included; no plots): what a user of
     /// `fnnpid run --no-report` waits for.
+    #[serde(deserialize_with = "crate::nan::f64")]
     pub whole_run_ticks_per_s: f64,
     /// The long run's steady rate from the controller: 1 s / median cycle.
+    #[serde(deserialize_with = "crate::nan::f64")]
     pub steady_ticks_per_s: f64,
     /// In-process closed loop (the same calls as `tools::sim::run`, no
     /// files, construction not timed), ticks per second.
+    #[serde(deserialize_with = "crate::nan::f64")]
     pub inprocess_ticks_per_s: f64,
     /// `ticks_per_s / inprocess_ticks_per_s`.
+    #[serde(deserialize_with = "crate::nan::f64")]
     pub ratio: f64,
     /// `whole_run_ticks_per_s / inprocess_ticks_per_s`.
+    #[serde(deserialize_with = "crate::nan::f64")]
     pub whole_run_ratio: f64,
     /// `steady_ticks_per_s / inprocess_ticks_per_s`.
+    #[serde(deserialize_with = "crate::nan::f64")]
     pub steady_ratio: f64,
     /// Wall time of the long and the short run (s).
+    #[serde(deserialize_with = "crate::nan::pair")]
     pub wall_s: [f64; 2],
     /// The CPU `fnnpid run` puts the plant and the controller on; `None`
     /// when it does not pin them (one CPU, or four and more).
@@ -78,9 +91,36 @@ pub struct LockstepReport {
     pub floor_error: Option<String>,
     /// Samples the logger lost in the long run, if reported (must be 0 in lockstep).
     pub log_lost: Option<u64>,
+    /// The same runs with `--lockstep-placement split --spin-us
+    /// SPLIT_SPIN_US`; `None` below two CPUs.
+    pub split: Option<SplitReport>,
     /// Peak memory and shared memory of each process of the long run.
     #[serde(skip)]
     pub usage: BTreeMap<String, ProcUsage>,
+}
+
+/// `--spin-us` of the split runs (µs).
+pub const SPLIT_SPIN_US: u64 = tools::launch::plan::DEFAULT_SPIN_US;
+
+/// Stage 4's runs under `--lockstep-placement split`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SplitReport {
+    /// `--spin-us` (µs).
+    pub spin_us: u64,
+    /// Ticks per second, long − short run (as `LockstepReport::ticks_per_s`).
+    #[serde(deserialize_with = "crate::nan::f64")]
+    pub ticks_per_s: f64,
+    /// `ticks_per_s` over the in-process ticks per second.
+    #[serde(deserialize_with = "crate::nan::f64")]
+    pub ratio: f64,
+    /// The long run's ticks over its whole wall time, over the in-process rate.
+    #[serde(deserialize_with = "crate::nan::f64")]
+    pub whole_run_ratio: f64,
+    /// The controller's median cycle as a rate, over the in-process rate.
+    #[serde(deserialize_with = "crate::nan::f64")]
+    pub steady_ratio: f64,
+    /// Samples the logger lost in the long run, if reported.
+    pub log_lost: Option<u64>,
 }
 
 /// Ticks per second of the in-process closed loop over `scenario`: the calls
@@ -104,12 +144,21 @@ pub fn inprocess_ticks_per_s(scenario: &Scenario, kind: ControllerKind) -> Resul
 struct Runs<'a> {
     base: &'a Base<'a>,
     dir: &'a Path,
+    /// `fnnpid run` arguments beyond the base's (the placement).
+    more: &'a [String],
+    /// Run folders' and scenario files' name tag.
+    tag: &'a str,
 }
 
 impl Runs<'_> {
     /// One `fnnpid run --mode lockstep` of `ticks` ticks.
     fn one(&self, ticks: u64, tick: &mut dyn FnMut()) -> Result<(LoopRun, Scenario)> {
-        let Runs { base, dir } = *self;
+        let Runs {
+            base,
+            dir,
+            more,
+            tag,
+        } = *self;
         let given = base.scenario()?;
         // The logger's buffer must hold a whole lockstep run (it never blocks the loop).
         let buffer = (ticks as usize + 1024).max(given.runtime_logger_buffer_hint());
@@ -122,7 +171,7 @@ impl Runs<'_> {
             ..Variant::default()
         };
         std::fs::create_dir_all(dir)?;
-        let scen_path = dir.join(format!("lockstep-{ticks}.toml"));
+        let scen_path = dir.join(format!("lockstep{tag}-{ticks}.toml"));
         let text = base.apply(&variant)?;
         std::fs::write(&scen_path, &text)
             .with_context(|| format!("cannot write {}", scen_path.display()))?;
@@ -133,12 +182,13 @@ impl Runs<'_> {
         // figure it is compared with writes nothing at all.
         let mut extra = base.controller_args();
         extra.push("--no-report".to_string());
+        extra.extend_from_slice(more);
         let run = looprun::fnnpid_run(
             base.bins,
             &looprun::RunSpec {
                 scenario: &scen_path,
                 mode: "lockstep",
-                dir: &dir.join(format!("run-{ticks}")),
+                dir: &dir.join(format!("run{tag}-{ticks}")),
                 extra: &extra,
                 timeout: Duration::from_secs(300),
             },
@@ -146,6 +196,14 @@ impl Runs<'_> {
         )?;
         Ok((run, scen))
     }
+}
+
+/// Ticks per second, long − short run.
+fn differential(long: &LoopRun, short: &LoopRun) -> f64 {
+    ratio(
+        ticks_done(long).saturating_sub(ticks_done(short)) as f64,
+        long.wall_s - short.wall_s,
+    )
 }
 
 fn ticks_done(run: &LoopRun) -> u64 {
@@ -168,15 +226,17 @@ pub fn run(
     let short_ticks = (ticks / 10)
         .max((2.0 / period).ceil() as u64)
         .min(ticks / 2);
-    let runs = Runs { base, dir };
+    let runs = Runs {
+        base,
+        dir,
+        more: &[],
+        tag: "",
+    };
     let (short, _) = runs.one(short_ticks, &mut tick)?;
     let (long, scen) = runs.one(ticks, &mut tick)?;
     let inprocess = inprocess_ticks_per_s(&scen, base.controller)?;
     let (n_long, n_short) = (ticks_done(&long), ticks_done(&short));
-    let per_s = ratio(
-        n_long.saturating_sub(n_short) as f64,
-        long.wall_s - short.wall_s,
-    );
+    let per_s = differential(&long, &short);
     let whole = ratio(n_long as f64, long.wall_s);
     let cycle_p50 = long.files.timing.cycle_ns.p50 as f64;
     let steady = ratio(1e9, cycle_p50);
@@ -207,7 +267,35 @@ pub fn run(
         let t = ratio(1e9, inprocess);
         ratio(t, t + h.p50)
     });
+    let split = if super::procs::child_cpus().len() >= 2 {
+        let more = [
+            "--lockstep-placement".to_string(),
+            "split".to_string(),
+            "--spin-us".to_string(),
+            SPLIT_SPIN_US.to_string(),
+        ];
+        let runs = Runs {
+            base,
+            dir,
+            more: &more,
+            tag: "-split",
+        };
+        let (short, _) = runs.one(short_ticks, &mut tick)?;
+        let (long, _) = runs.one(ticks, &mut tick)?;
+        let per_s = differential(&long, &short);
+        Some(SplitReport {
+            spin_us: SPLIT_SPIN_US,
+            ticks_per_s: per_s,
+            ratio: ratio(per_s, inprocess),
+            whole_run_ratio: ratio(ratio(ticks_done(&long) as f64, long.wall_s), inprocess),
+            steady_ratio: ratio(ratio(1e9, long.files.timing.cycle_ns.p50 as f64), inprocess),
+            log_lost: long.files.ticks_lost(),
+        })
+    } else {
+        None
+    };
     Ok(LockstepReport {
+        split,
         ticks: n_long,
         short_ticks: n_short,
         ticks_per_s: per_s,

@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 pub use self::targets::{target, Rule, Target};
 use super::compute::ComputeReport;
@@ -24,7 +24,7 @@ use super::rtt::RttReport;
 use super::stats::Percentiles;
 
 /// Everything one bench run measured.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct BenchReport {
     /// The command line, as typed.
     pub command: String,
@@ -33,6 +33,7 @@ pub struct BenchReport {
     /// Start time (Unix seconds).
     pub started_unix_s: u64,
     /// Duration of the whole bench (s).
+    #[serde(deserialize_with = "crate::nan::f64")]
     pub elapsed_s: f64,
     /// Scenario file the runs are based on.
     pub scenario: String,
@@ -71,6 +72,14 @@ pub struct BenchReport {
 }
 
 impl BenchReport {
+    /// Reads a `bench.json` written by [`BenchReport::write`].
+    pub fn read(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        serde_json::from_str(&text)
+            .with_context(|| format!("{} is not a bench.json of this version", path.display()))
+    }
+
     /// Writes `bench.json` and `bench.md` into `dir`.
     pub fn write(&self, dir: &Path) -> Result<()> {
         let json = serde_json::to_string_pretty(self).context("cannot serialize bench.json")?;

@@ -22,7 +22,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use hdrhistogram::Histogram;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use shared::feed::{Feed, IpcFeed, Message};
 use shared::msg::JointCommand;
 use shared::services::Service;
@@ -37,7 +37,7 @@ use super::stats::{self, Percentiles};
 pub const POLL: Duration = Duration::from_micros(20);
 
 /// One side of the A/B: the loop's figures over its rounds.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct AbSide {
     /// Controller release lateness (ns), merged over the rounds.
     pub lateness_ns: Percentiles,
@@ -48,7 +48,7 @@ pub struct AbSide {
 }
 
 /// The stage's figures.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct BridgeReport {
     /// What was run: the loop's rate, priority and CPU, the seconds of the
     /// hop run (and of each side of the A/B, summed over its rounds).

@@ -102,7 +102,10 @@ fn bench_quick_writes_every_figure() {
     let bins = bin_dir();
     build_loop_binaries(&bins);
     let out = tempfile::tempdir().expect("temp dir");
-    let w = quick_args(out.path(), &[]);
+    // Two rounds, so the lateness ratios have a spread for the gate below.
+    // (`--rate-secs 2`: each rate's run lasts rate-secs / rounds, and the
+    // paper's motion starts at 1 s.)
+    let w = quick_args(out.path(), &["--rounds", "2", "--rate-secs", "2"]);
     let before = shared::affinity::usable_cpus();
     let code = bench::run(&w.bench).expect("bench runs");
     // The bench ran off the controller's CPU and gave this thread its CPUs back.
@@ -111,6 +114,16 @@ fn bench_quick_writes_every_figure() {
     let v: Value = serde_json::from_str(&text).expect("bench.json is JSON");
     assert_eq!(get(&v, "errors"), &serde_json::json!({}), "stages failed");
     assert_eq!(code, ExitCode::SUCCESS);
+    gate_passes_a_run_against_itself_and_fails_a_worse_one(&out.path().join("bench.json"));
+    // The floor and the loop in cyclictest's `-h` format, side by side.
+    for name in bench::jitter::HIST_FILES {
+        let text = std::fs::read_to_string(out.path().join(name))
+            .unwrap_or_else(|e| panic!("{name} not written: {e}"));
+        let h = runfolder::hist::CyclicHist::parse(&text)
+            .unwrap_or_else(|e| panic!("{name} does not parse as cyclictest -h: {e}"));
+        let cols = if name == "floor-and-loop.hist" { 2 } else { 1 };
+        assert_eq!(h.columns.len(), cols, "{name}");
+    }
 
     for h in [
         "ipc.loop_rtt_ns",
@@ -333,4 +346,65 @@ fn only_the_stages_named_run() {
             .all(|t| t["key"].as_str().is_some_and(|k| k.starts_with("compute"))),
         "only the compute targets: {targets:?}"
     );
+}
+
+/// `bench --baseline B --compare N --check` on the quick run's bench.json:
+/// against itself nothing is worse; a copy whose sleep lateness ratio is
+/// raised by ten spreads (as a CPU hog on the controller's CPU would) fails.
+fn gate_passes_a_run_against_itself_and_fails_a_worse_one(json: &Path) {
+    const KEY: &str = "jitter.sleep_over_cyclictest.p99";
+    let old = bench::output::BenchReport::read(json).expect("bench.json reads back as its type");
+    let rows = bench::gate::compare(&old, &old);
+    assert!(
+        !bench::gate::failed(&rows),
+        "a run is worse than itself: {rows:?}"
+    );
+    let row = rows
+        .iter()
+        .find(|r| r.key == KEY)
+        .expect("the sleep ratio is a target");
+    assert!(row.spread.is_finite(), "two rounds give a spread: {row:?}");
+    assert_eq!(row.verdict, bench::gate::Verdict::Same);
+
+    let mut worse = old.clone();
+    let bump = 10.0 * row.spread.max(0.01);
+    let t = worse
+        .targets
+        .iter_mut()
+        .find(|t| t.key == KEY)
+        .expect("target");
+    t.value += bump;
+    let dir = json.parent().expect("bench folder");
+    let worse_path = dir.join("worse.json");
+    std::fs::write(
+        &worse_path,
+        serde_json::to_string(&worse).expect("serializes"),
+    )
+    .expect("write worse.json");
+    let check = |new: &Path| {
+        let w = quick_args(
+            dir,
+            &[
+                "--baseline",
+                json.to_str().expect("utf-8 path"),
+                "--compare",
+                new.to_str().expect("utf-8 path"),
+                "--check",
+            ],
+        );
+        bench::run(&w.bench).expect("the gate runs")
+    };
+    assert_eq!(
+        check(json),
+        ExitCode::SUCCESS,
+        "a run against itself passes"
+    );
+    assert_eq!(
+        check(&worse_path),
+        ExitCode::FAILURE,
+        "a worse run fails --check"
+    );
+    let rows = bench::gate::compare(&old, &worse);
+    let row = rows.iter().find(|r| r.key == KEY).expect("row");
+    assert_eq!(row.verdict, bench::gate::Verdict::Worse, "{row:?}");
 }

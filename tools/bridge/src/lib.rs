@@ -10,6 +10,8 @@
 //!   ([`shared::feed::IpcFeed`]) that puts each message's exact bytes
 //!   ([`shared::msg::Telemetry::as_bytes`]) on its key. Read-only: it has no
 //!   iceoryx2 publisher, and subscribes to nothing on Zenoh;
+//! * [`ros2`]: `--ros2`, the run as a ROS 2 node publishes it through
+//!   rmw_zenoh (its key expressions, liveliness tokens and attachments);
 //! * [`remote`]: [`ZenohFeed`], the [`shared::feed::Feed`] of a bridged run on
 //!   the far side, which the monitor and the logger consume like the local one.
 //!
@@ -20,6 +22,7 @@
 pub mod keys;
 pub mod remote;
 pub mod republish;
+pub mod ros2;
 pub mod session;
 
 pub use remote::ZenohFeed;

@@ -41,8 +41,11 @@ pub const BUFFER: usize = 2048;
 /// Arguments of `fnnpid bridge`.
 #[derive(Debug, Clone, clap::Args)]
 #[command(
-    after_help = "Example:\n  fnnpid bridge --prefix fnnpid-demo --every 10\n\n\
-Republishes fnnpid/<prefix>/{state,command,telemetry} (docs/CONTRACT.md, \"The run on Zenoh\").\n\
+    after_help = "Examples:\n  fnnpid bridge --prefix fnnpid-demo --every 10\n  \
+fnnpid bridge --prefix fnnpid-demo --ros2 --domain 0\n\n\
+Republishes fnnpid/<prefix>/{state,command,telemetry} (docs/CONTRACT.md, \"The run on Zenoh\"),\n\
+or with --ros2 the topics /joint_states, /contact_wrench and /fnnpid/{state,command,telemetry}\n\
+as rmw_zenoh does (docs/ROS2.md), connecting to the Zenoh router at tcp/127.0.0.1:7447.\n\
 Multicast scouting and gossip are off: it talks only to the endpoints named."
 )]
 pub struct BridgeArgs {
@@ -50,15 +53,44 @@ pub struct BridgeArgs {
     #[arg(long)]
     pub prefix: String,
     /// Endpoint to listen on (repeat for more); the far side connects here.
-    #[arg(long, value_name = "ENDPOINT", default_values_t = [session::DEFAULT_LISTEN.to_string()])]
+    /// Default `tcp/127.0.0.1:7447`, with --ros2 `tcp/127.0.0.1:0`.
+    #[arg(long, value_name = "ENDPOINT")]
     pub listen: Vec<String>,
     /// Endpoint to connect to (repeat for more), e.g. a far side listening.
+    /// Default none, with --ros2 the router `tcp/127.0.0.1:7447`.
     #[arg(long, value_name = "ENDPOINT")]
     pub connect: Vec<String>,
     /// Forward every N-th tick only (tick % N == 0; the run's last telemetry
     /// and a safe-stop command always), for slow links.
     #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     pub every: u64,
+    /// Publish as a ROS 2 node through rmw_zenoh's key expressions, tokens
+    /// and attachments (loopback endpoints only).
+    #[arg(long)]
+    pub ros2: bool,
+    /// ROS_DOMAIN_ID of the ROS 2 view (with --ros2).
+    #[arg(long, value_name = "N", default_value_t = 0, requires = "ros2", value_parser = clap::value_parser!(u32).range(0..=232))]
+    pub domain: u32,
+}
+
+impl BridgeArgs {
+    /// `--listen`, or `default` when none was given.
+    pub fn listen_or(&self, default: &str) -> Vec<String> {
+        if self.listen.is_empty() {
+            vec![default.to_string()]
+        } else {
+            self.listen.clone()
+        }
+    }
+
+    /// `--connect`, or `default` when none was given.
+    pub fn connect_or(&self, default: &str) -> Vec<String> {
+        if self.connect.is_empty() {
+            vec![default.to_string()]
+        } else {
+            self.connect.clone()
+        }
+    }
 }
 
 /// What one bridge did, per stream (`[state, command, telemetry]`).
@@ -80,7 +112,7 @@ pub struct Bridged {
 
 impl Bridged {
     /// Counts a message of stream `i` with tick `tick` as read.
-    fn read(&mut self, i: usize, tick: u64) {
+    pub(crate) fn read(&mut self, i: usize, tick: u64) {
         self.received[i] += 1;
         if let Some(prev) = self.last[i] {
             self.gaps[i] += tick.saturating_sub(prev).saturating_sub(1);
@@ -105,7 +137,7 @@ impl Bridged {
     }
 }
 
-fn tick_of(m: &Message) -> u64 {
+pub(crate) fn tick_of(m: &Message) -> u64 {
     match m {
         Message::State(s) => s.tick,
         Message::Command(c) => c.tick,
@@ -113,7 +145,7 @@ fn tick_of(m: &Message) -> u64 {
     }
 }
 
-fn index(s: Service) -> usize {
+pub(crate) fn index(s: Service) -> usize {
     match s {
         Service::State => 0,
         Service::Command => 1,
@@ -259,14 +291,18 @@ impl Bridge {
 /// (exit 128 + signal). Bad arguments are [`BridgeError::Input`] or
 /// [`BridgeError::Endpoint`] (exit 2 in the CLI).
 pub fn run(args: &BridgeArgs) -> Result<ExitCode, BridgeError> {
+    if args.ros2 {
+        return crate::ros2::run(args);
+    }
     shared::signal::install(&shared::signal::TERMINAL_STOP_SIGNALS);
-    for e in args.listen.iter().chain(&args.connect) {
+    let listen = args.listen_or(session::DEFAULT_LISTEN);
+    for e in listen.iter().chain(&args.connect) {
         session::endpoint(e)?;
     }
-    let mut bridge = Bridge::open(&args.prefix, &args.listen, &args.connect, args.every)?;
+    let mut bridge = Bridge::open(&args.prefix, &listen, &args.connect, args.every)?;
     shared::outln!(
         "bridge: prefix {p} listening on [{}] connecting to [{}] every {}; keys {}/{p}/{{state,command,telemetry}}; waiting for the run",
-        args.listen.join(", "),
+        listen.join(", "),
         args.connect.join(", "),
         args.every,
         keys::ROOT,

@@ -38,6 +38,13 @@
 //! simulation's. A row is written once its state is there, or once a
 //! later state proves it will not come (then the state's values are NaN and the
 //! row is counted as incomplete).
+//!
+//! # Recording
+//!
+//! With [`Logger::record`] (the process's default; `--no-mcap` turns it
+//! off) the same samples also go to `run.mcap`, with `metadata.yaml` beside
+//! it ([`recording`], docs/RECORDINGS.md): exactly the samples counted, so
+//! its telemetry channel holds `ticks_logged` messages.
 
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
@@ -50,11 +57,13 @@ use runfolder::record::TickRecord;
 use runfolder::{Decimation, LogFile, RunFolder, RunFolderError, TicksWriter};
 
 mod end;
+pub mod recording;
 mod store;
 #[cfg(test)]
 mod tests;
 
 pub use end::{controller_silence_limit, end_reason, EndReason};
+use recording::{Recording, RecordingInfo};
 pub use runfolder::Gap;
 use store::{CsvFile, GapTracker, TickRing};
 
@@ -116,6 +125,14 @@ pub enum LoggerError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// `run.mcap` could not be written.
+    #[error("cannot write `{path}`: {source}")]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: mcap::McapError,
+    },
 }
 
 /// Joins the three streams of one run and writes the logger's files.
@@ -138,6 +155,7 @@ pub struct Logger {
     every: u64,
     envelope: Option<Envelope>,
     violation: Option<Violation>,
+    recording: Option<Recording>,
 }
 
 impl Logger {
@@ -165,7 +183,20 @@ impl Logger {
             every: 1,
             envelope: None,
             violation: None,
+            recording: None,
         })
+    }
+
+    /// Also records the run in `run.mcap` (and `metadata.yaml` at the end),
+    /// with `info`'s metadata and attachments.
+    pub fn record(&mut self, info: &RecordingInfo) -> Result<(), LoggerError> {
+        self.recording = Some(Recording::create(&self.dir, info)?);
+        Ok(())
+    }
+
+    /// Messages written to `run.mcap` so far on `c` (0 when not recording).
+    pub fn recorded(&self, c: recording::Channel) -> u64 {
+        self.recording.as_ref().map_or(0, |r| r.count(c))
     }
 
     /// Replays the safety envelope `e` (the scenario's,
@@ -224,6 +255,9 @@ impl Logger {
         }
         self.state_gaps.see(s.tick);
         self.states.put(s.tick, *s);
+        if let Some(r) = self.recording.as_mut() {
+            r.state(s)?;
+        }
         self.emit(false)
     }
 
@@ -237,6 +271,9 @@ impl Logger {
             self.beyond += 1;
         } else {
             self.command_samples += 1;
+            if let Some(r) = self.recording.as_mut() {
+                r.command(c)?;
+            }
         }
         Ok(())
     }
@@ -254,6 +291,9 @@ impl Logger {
         }
         if t.tick + 1 == self.ticks {
             self.last_seen = true;
+        }
+        if let Some(r) = self.recording.as_mut() {
+            r.telemetry(t)?;
         }
         self.line.clear();
         push_telemetry_row(&mut self.line, t);
@@ -359,6 +399,35 @@ impl Logger {
         };
         runfolder::write_gaps(&self.dir.join(runfolder::GAPS_FILE), &summary.gaps)?;
         runfolder::write_json(&self.dir.join(runfolder::LOG_FILE), &summary)?;
+        if let Some(r) = self.recording.take() {
+            let log = std::fs::read(self.dir.join(runfolder::LOG_FILE)).unwrap_or_default();
+            r.finish(
+                accounting(&summary),
+                &[(runfolder::LOG_FILE, "application/json", &log)],
+            )?;
+        }
         Ok(summary)
     }
+}
+
+/// The `fnnpid.accounting` metadata record of `run.mcap`: `log.json`'s counts.
+fn accounting(l: &LogFile) -> std::collections::BTreeMap<String, String> {
+    let gaps = l.gaps.len() as u64;
+    [
+        ("ticks", l.ticks),
+        ("ticks_logged", l.ticks_logged),
+        ("ticks_lost", l.ticks_lost),
+        ("gaps", gaps),
+        ("rows_incomplete", l.rows_incomplete),
+        ("state_samples", l.state_samples),
+        ("state_lost", l.state_lost),
+        ("command_samples", l.command_samples),
+        ("out_of_order", l.out_of_order),
+        ("beyond_last_tick", l.beyond_last_tick),
+        ("lost_after_stop", l.lost_after_stop),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v.to_string()))
+    .chain([("end".to_string(), l.end.as_str().to_string())])
+    .collect()
 }

@@ -21,6 +21,9 @@
 //! controller (`end = "controller-gone"`) unless the last tick or a safe stop
 //! came first.
 //!
+//! It also writes `run.mcap` and `metadata.yaml` (the run folder as a
+//! rosbag2 directory, docs/RECORDINGS.md) unless `--no-mcap` is given.
+//!
 //! ```text
 //! logger --scenario run/scenario.toml --prefix fnnpid-demo --out run [--mode lockstep|realtime|triggered]
 //! logger --scenario run/scenario.toml --prefix fnnpid-demo --out run --zenoh tcp/127.0.0.1:7447
@@ -32,6 +35,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use clap::Parser;
+use logger::recording::RecordingInfo;
 use logger::{end_reason, Logger};
 use shared::feed::Feed;
 use shared::process::Usage;
@@ -61,10 +65,54 @@ struct Args {
     /// bridge at ENDPOINT (e.g. `tcp/127.0.0.1:7447`); `--mode` does not apply.
     #[arg(long, value_name = "ENDPOINT", conflicts_with = "mode")]
     zenoh: Option<String>,
+    /// Do not write `run.mcap` and `metadata.yaml` (the CSV files only).
+    #[arg(long)]
+    no_mcap: bool,
 }
 
 /// Sleep between passes that found nothing.
 const IDLE: Duration = Duration::from_micros(500);
+
+/// The `fnnpid.run` metadata and the attachments of `run.mcap`: the
+/// scenario file as given, the run's names and the real-time settings the
+/// scenario asks for (what the controller was granted is its `timing.json`
+/// `rt`, written after the logger's last sample: not known here).
+fn recording_info(args: &Args, scenario: &shared::Scenario) -> Result<RecordingInfo> {
+    let text = std::fs::read(&args.run.scenario)
+        .with_context(|| format!("reading `{}`", args.run.scenario.display()))?;
+    let mut info = RecordingInfo::new();
+    let rt = &scenario.runtime;
+    let mode = match (&args.zenoh, args.mode) {
+        (Some(_), _) => "bridged".to_string(),
+        (None, Some(m)) => m.as_str().to_string(),
+        (None, None) => "realtime or triggered".to_string(),
+    };
+    for (k, v) in [
+        ("scenario", scenario.name.clone()),
+        ("prefix", args.run.prefix.clone()),
+        ("mode", mode),
+        ("ticks", scenario.ticks().to_string()),
+        ("rt_requested_priority", rt.priority.to_string()),
+        (
+            "rt_requested_cpu",
+            rt.cpu.map_or("none".into(), |c| c.to_string()),
+        ),
+        ("rt_requested_lock_memory", rt.lock_memory.to_string()),
+        ("rt_requested_spin_ns", rt.spin_ns.to_string()),
+        (
+            "rt_granted",
+            "see timing.json `rt` / summary.json `rt`".to_string(),
+        ),
+    ] {
+        info.metadata.insert(k.to_string(), v);
+    }
+    info.attachments.push((
+        "scenario.toml".to_string(),
+        "application/toml".to_string(),
+        text,
+    ));
+    Ok(info)
+}
 
 /// Bad input (prefix, scenario, run folder) is a [`Usage`] error: exit code 2,
 /// nothing subscribed.
@@ -88,6 +136,10 @@ fn run(args: &Args) -> Result<()> {
     // The messages say that the controller safe-stopped, not why: the
     // logger replays the scenario's envelope to name the limit in log.json.
     log.check_envelope(shared::safety::Envelope::for_scenario(&scenario));
+    if !args.no_mcap {
+        log.record(&recording_info(args, &scenario)?)
+            .context("creating run.mcap")?;
+    }
 
     let mut source = match &args.zenoh {
         Some(endpoint) => {

@@ -8,7 +8,8 @@
 //! the run's processes in `/proc`; it writes nothing anywhere. Pieces:
 //!
 //! * `model.rs`: the view model, pure, fed [`shared::feed::Message`]s;
-//! * `series.rs`: its rolling windows, per-second lateness, tick rate;
+//! * `series.rs`: its rolling windows, per-second lateness (HdrHistogram
+//!   percentiles, as `timing.json`'s), tick rate;
 //! * `procs.rs`: mode, law, scenario and granted settings from `/proc`;
 //! * `text.rs`: every word shown, as plain lines (also `--once`);
 //! * `ui.rs`: the ratatui layout; `app.rs`: the loops;

@@ -376,7 +376,9 @@ mod tests {
         let s = v.lateness_stats();
         assert_eq!(s.len(), 3);
         assert_eq!((s[0].second, s[0].samples), (0, 1000));
-        assert_eq!((s[0].p50, s[0].p99, s[0].max), (49_000, 98_000, 99_000));
+        // Lateness 0, 1, …, 99 µs, ten of each: HdrHistogram's figures at 3
+        // significant digits (the highest value equivalent to 49, 98, 99 µs).
+        assert_eq!((s[0].p50, s[0].p99, s[0].max), (49_023, 98_047, 99_007));
         assert_eq!((s[2].second, s[2].samples), (2, 500));
     }
 

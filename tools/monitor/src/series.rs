@@ -1,15 +1,26 @@
 //! The rolling pieces of the view model: a time window of samples, lateness
 //! statistics per second of run time, and a tick-rate estimate from stamps.
 //! Pure data; no clock is read here (time comes in the samples).
+//!
+//! A second's lateness percentiles are HdrHistogram's, from a histogram made
+//! and filled as the controller's `lateness` one (`controller::clock`: 1 ns
+//! to [`HIST_MAX_NS`], [`HIST_SIGFIG`] significant digits, negative values
+//! as 0, larger ones saturated), so the monitor's p99 is the estimator's
+//! that `timing.json` reports.
 
 use std::collections::VecDeque;
+
+use hdrhistogram::Histogram;
 
 /// Most samples one [`Window`] keeps, whatever its span (10 kHz for 5 s).
 pub const WINDOW_CAP: usize = 50_000;
 /// Seconds of lateness statistics kept.
 pub const SECONDS_KEPT: usize = 10;
-/// Most lateness values one second holds (a faster run is sampled).
-pub const SECOND_CAP: usize = 100_000;
+/// Largest lateness a second's histogram holds (ns; larger values count as
+/// this): the controller's `controller::clock::HIST_MAX_NS`.
+pub const HIST_MAX_NS: u64 = 10_000_000_000;
+/// Significant digits of a second's histogram: the controller's.
+pub const HIST_SIGFIG: u8 = 3;
 
 /// Samples `(t, value)` over the last `span_s` seconds of `t`.
 #[derive(Debug, Clone)]
@@ -94,51 +105,87 @@ impl Window {
     }
 }
 
-/// Lateness statistics of one second of run time (ns).
+/// Lateness statistics of one second of run time (ns), as `timing.json`'s
+/// percentiles are computed (`controller::clock::percentiles`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SecondStats {
     /// The second: `floor(t)` of the telemetry's state time.
     pub second: i64,
     /// Samples received in it.
-    pub samples: usize,
-    /// Median (nearest rank).
-    pub p50: i64,
-    /// 99th percentile (nearest rank).
-    pub p99: i64,
-    /// Largest.
-    pub max: i64,
+    pub samples: u64,
+    /// Median: the histogram's `value_at_quantile(0.5)`.
+    pub p50: u64,
+    /// 99th percentile: `value_at_quantile(0.99)`.
+    pub p99: u64,
+    /// Largest: the histogram's `max()`.
+    pub max: u64,
 }
 
-/// Lateness values grouped by second of run time; the last [`SECONDS_KEPT`].
+impl SecondStats {
+    fn of(second: i64, h: &Histogram<u64>) -> Self {
+        let at = |q| {
+            if h.is_empty() {
+                0
+            } else {
+                h.value_at_quantile(q)
+            }
+        };
+        Self {
+            second,
+            samples: h.len(),
+            p50: at(0.5),
+            p99: at(0.99),
+            max: if h.is_empty() { 0 } else { h.max() },
+        }
+    }
+}
+
+/// A second's lateness histogram, made as the controller makes its own.
+fn lateness_histogram() -> Histogram<u64> {
+    Histogram::new_with_bounds(1, HIST_MAX_NS, HIST_SIGFIG)
+        .expect("constant histogram bounds satisfy hdrhistogram's rules")
+}
+
+/// Lateness values grouped by second of run time, one histogram a second;
+/// the last [`SECONDS_KEPT`]. A histogram's memory is fixed, so a fast run
+/// keeps every value.
 #[derive(Debug, Clone, Default)]
 pub struct PerSecond {
-    seconds: VecDeque<(i64, Vec<i64>)>,
+    seconds: VecDeque<(i64, Histogram<u64>)>,
 }
 
 impl PerSecond {
-    /// Adds one value at run time `t` (s). A second older than the newest one
-    /// kept starts over (a new run under the same name).
+    /// Adds one value at run time `t` (s), recorded as the controller
+    /// records lateness (negative as 0, beyond [`HIST_MAX_NS`] saturated). A
+    /// second older than the newest one kept starts over (a new run under
+    /// the same name).
     pub fn push(&mut self, t: f64, value: i64) {
         if !t.is_finite() {
             return;
         }
         let s = t.floor() as i64;
-        match self.seconds.back_mut() {
-            Some((last, v)) if *last == s => {
-                if v.len() < SECOND_CAP {
-                    v.push(value);
-                }
-            }
+        match self.seconds.back() {
+            Some((last, _)) if *last == s => {}
             Some((last, _)) if *last > s => {
                 self.seconds.clear();
-                self.seconds.push_back((s, vec![value]));
+                self.seconds.push_back((s, lateness_histogram()));
             }
             _ => {
-                self.seconds.push_back((s, vec![value]));
-                while self.seconds.len() > SECONDS_KEPT {
-                    self.seconds.pop_front();
-                }
+                // The oldest second's histogram is reused once all are kept.
+                let h = if self.seconds.len() >= SECONDS_KEPT {
+                    self.seconds.pop_front().map(|(_, mut h)| {
+                        h.reset();
+                        h
+                    })
+                } else {
+                    None
+                };
+                self.seconds
+                    .push_back((s, h.unwrap_or_else(lateness_histogram)));
             }
+        }
+        if let Some((_, h)) = self.seconds.back_mut() {
+            h.saturating_record(value.max(0) as u64);
         }
     }
 
@@ -147,28 +194,9 @@ impl PerSecond {
     pub fn stats(&self) -> Vec<SecondStats> {
         self.seconds
             .iter()
-            .map(|(s, v)| {
-                let mut sorted = v.clone();
-                sorted.sort_unstable();
-                SecondStats {
-                    second: *s,
-                    samples: sorted.len(),
-                    p50: nearest_rank(&sorted, 0.50),
-                    p99: nearest_rank(&sorted, 0.99),
-                    max: sorted.last().copied().unwrap_or(0),
-                }
-            })
+            .map(|(s, h)| SecondStats::of(*s, h))
             .collect()
     }
-}
-
-/// The nearest-rank `q` quantile of sorted values (0 when empty).
-pub fn nearest_rank(sorted: &[i64], q: f64) -> i64 {
-    if sorted.is_empty() {
-        return 0;
-    }
-    let rank = (q * sorted.len() as f64).ceil() as usize;
-    sorted[rank.clamp(1, sorted.len()) - 1]
 }
 
 /// Ticks per second from `(tick, stamp_ns)` pairs over the last second of stamps.
@@ -245,8 +273,56 @@ mod tests {
         assert_eq!(Window::new(1.0).sampled(10), Vec::new());
     }
 
+    /// A histogram filled as the controller fills its `lateness` one
+    /// (`controller::clock::HistSet`: `new_with_bounds(1, 10 s, 3)`, values
+    /// below 0 as 0, `saturating_record`).
+    fn controllers(values: &[i64]) -> Histogram<u64> {
+        let mut h = Histogram::<u64>::new_with_bounds(1, 10_000_000_000, 3).expect("bounds");
+        for &v in values {
+            h.saturating_record(v.max(0) as u64);
+        }
+        h
+    }
+
     #[test]
-    fn lateness_per_second_has_nearest_rank_percentiles() {
+    fn a_seconds_p99_is_hdrhistograms_value_at_quantile() {
+        // 1000 lateness values in one second: 20-60 µs, a tail to 2 ms, one
+        // early wake-up (negative) and one beyond the histogram's range.
+        let mut values: Vec<i64> = (0..990).map(|i| 20_000 + (i * 7919) % 40_000).collect();
+        values.extend((1..=8).map(|i| i * 250_000 + 123));
+        values.extend([-5_000, 12_000_000_000]);
+        let mut p = PerSecond::default();
+        for &v in &values {
+            p.push(3.25, v);
+        }
+        let h = controllers(&values);
+        let s = p.stats();
+        assert_eq!(s.len(), 1);
+        assert_eq!(
+            s[0],
+            SecondStats {
+                second: 3,
+                samples: 1000,
+                p50: h.value_at_quantile(0.5),
+                p99: h.value_at_quantile(0.99),
+                max: h.max(),
+            }
+        );
+        // The estimator, not the exact order statistic: 3 significant
+        // digits, reported as the highest value equivalent to the rank's.
+        let mut sorted = values.clone();
+        sorted.sort_unstable();
+        let exact_p99 = sorted[989] as u64;
+        assert_ne!(s[0].p99, exact_p99);
+        assert!(
+            s[0].p99.abs_diff(exact_p99) * 1000 <= exact_p99,
+            "{}",
+            s[0].p99
+        );
+    }
+
+    #[test]
+    fn lateness_is_kept_for_the_last_seconds_and_starts_over_when_time_goes_back() {
         let mut p = PerSecond::default();
         for i in 1..=100 {
             p.push(0.5, i);
@@ -267,10 +343,12 @@ mod tests {
         for k in 2..30 {
             p.push(f64::from(k), 1);
         }
-        assert_eq!(p.stats().len(), SECONDS_KEPT);
+        let s = p.stats();
+        assert_eq!(s.len(), SECONDS_KEPT);
+        // A reused histogram holds only its new second's values.
+        assert_eq!((s[0].second, s[0].samples, s[0].max), (20, 1, 1));
         p.push(0.0, 3);
         assert_eq!(p.stats().len(), 1);
-        assert_eq!(nearest_rank(&[], 0.5), 0);
     }
 
     #[test]

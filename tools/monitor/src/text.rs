@@ -174,7 +174,7 @@ impl Screen<'_> {
 
     /// The lateness table's header and rows (µs), newest first.
     pub fn lateness_rows(&self) -> (Vec<&'static str>, Vec<Vec<String>>) {
-        let us = |ns: i64| num(ns as f64 / 1e3);
+        let us = |ns: u64| num(ns as f64 / 1e3);
         let rows = self
             .view
             .lateness_stats()
@@ -313,7 +313,9 @@ pub(crate) mod tests {
             "rt granted: controller unknown; plant unknown",
             "force f_n 9.877 N vs set-point f_ref 10.00 N",
             "tangential e_t",
-            "1       500   20.00   20.00   20.00",
+            // 20 µs each: the HdrHistogram's highest equivalent value at 3
+            // significant digits (timing.json's estimator) is 20.02 µs.
+            "1       500   20.02   20.02   20.02",
             "live",
         ] {
             assert!(text.contains(want), "`{want}` missing from:\n{text}");

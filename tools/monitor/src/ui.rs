@@ -35,26 +35,30 @@ pub fn draw(f: &mut Frame, s: &Screen) {
         Layout::horizontal([Constraint::Percentage(68), Constraint::Percentage(32)]).areas(body);
     let [top, bottom] =
         Layout::vertical([Constraint::Percentage(55), Constraint::Percentage(45)]).areas(left);
-    chart(
-        f,
-        top,
-        &s.force_title(),
-        [
-            (&s.view.force, "f_n", Color::Cyan),
-            (&s.view.set_point, "f_ref", Color::Yellow),
-        ],
-        "N",
-    );
-    chart(
-        f,
-        bottom,
-        &s.errors_title(),
-        [
-            (&s.view.err_t, "e_t", Color::Green),
-            (&s.view.err_n, "e_n", Color::Magenta),
-        ],
-        "µm",
-    );
+    let v = s.view;
+    let charts = [
+        (
+            top,
+            s.force_title(),
+            [
+                (&v.force, "f_n", Color::Cyan),
+                (&v.set_point, "f_ref", Color::Yellow),
+            ],
+            "N",
+        ),
+        (
+            bottom,
+            s.errors_title(),
+            [
+                (&v.err_t, "e_t", Color::Green),
+                (&v.err_n, "e_n", Color::Magenta),
+            ],
+            "µm",
+        ),
+    ];
+    for (area, title, series, unit) in charts {
+        chart(f, area, &title, series, unit);
+    }
     lateness(f, right, s);
 
     let (style, help) = match s.status {

@@ -7,8 +7,7 @@
 //! And the writers of their cells: [`push_f64`] (shortest round-trip digits,
 //! by `ryu`) and [`push_int`] (`itoa`). The logger formats every row of a run
 //! as fast as the loop produces it, on the same two CPUs: with `format!` half
-//! of its time went to `core::fmt`'s float formatting
-//! (docs/log/2026-12-22-placement-and-logger.md).
+//! of its time went to `core::fmt`'s float formatting.
 
 use std::path::Path;
 

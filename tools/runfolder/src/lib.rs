@@ -11,6 +11,7 @@
 //! | `telemetry.csv` | optional (process runs): the controller's per-tick telemetry ([`telemetry`]) |
 //! | `timing.hlog` | optional (process runs): HdrHistogram interval log, one interval a second |
 //! | `lateness.hgrm` | optional: lateness percentile distribution (HdrHistogram text) |
+//! | `lateness.hist` | optional (`fnnpid run`): lateness in `cyclictest -h`'s format ([`hist`]) |
 //!
 //! Every f64 in `ticks.csv` is written with its shortest round-trip digits, so
 //! [`read_ticks`] gives back the same bits; that is what lets two runs be compared
@@ -24,6 +25,7 @@ use shared::Scenario;
 pub mod csv;
 mod error;
 pub mod files;
+pub mod hist;
 pub mod metrics;
 pub mod record;
 pub mod telemetry;
@@ -38,6 +40,7 @@ pub use files::timing::{
     delay_line, Percentiles, Phases, Rt, RtAsked, RtGranted, Timing, TimingFile,
 };
 pub use files::{read_json, read_json_if_present, write_json};
+pub use hist::LATENESS_HIST_FILE;
 pub(crate) use ticks::read_ticks_columns;
 pub use ticks::{read_ticks, TicksWriter};
 
@@ -58,6 +61,10 @@ pub const LATENESS_FILE: &str = "lateness.hgrm";
 /// File name of the controller's HdrHistogram interval log (process runs; tags
 /// `lateness`, `compute`, `cycle`, `state_age`, values in ns).
 pub const TIMING_HLOG_FILE: &str = "timing.hlog";
+/// File name of the logger's MCAP recording (docs/RECORDINGS.md).
+pub const MCAP_FILE: &str = "run.mcap";
+/// File name of the rosbag2 metadata beside [`MCAP_FILE`].
+pub const ROSBAG_METADATA_FILE: &str = "metadata.yaml";
 pub use telemetry::TELEMETRY_FILE;
 
 /// Files a run writes into its folder, the one list of their names; an
@@ -71,6 +78,10 @@ pub const RUN_FILES: &[&str] = &[
     TIMING_FILE,
     SUMMARY_FILE,
     TIMING_HLOG_FILE,
+    MISSES_FILE,
+    LATENESS_HIST_FILE,
+    MCAP_FILE,
+    ROSBAG_METADATA_FILE,
 ];
 
 /// The name `summary.json` gives a run of `scenario`, read from `file`: the

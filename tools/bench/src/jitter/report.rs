@@ -1,14 +1,14 @@
 //! What stage 2 reports: its settings, the lateness of each condition, the
 //! ratios like with like, the loaded floor and the percentile curves.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::looprun::LoopSettings;
 use crate::procs::ProcUsage;
 use crate::stats::{Percentiles, Ratios};
 
 /// Settings shared by cyclictest and the controller.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 pub struct JitterSettings {
     /// The loop's rate, priority, CPU, seconds per condition and rounds.
     #[serde(flatten)]
@@ -20,7 +20,7 @@ pub struct JitterSettings {
 }
 
 /// cyclictest on the controller's CPU while the rest of the loop runs.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct LoadedFloor {
     /// cyclictest wake-up latency, default (request held) (ns).
     pub cyclictest_ns: Percentiles,
@@ -41,7 +41,7 @@ pub struct LoadedFloor {
 }
 
 /// What stage 2 measured.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct JitterReport {
     /// The settings.
     pub settings: JitterSettings,
@@ -94,26 +94,50 @@ pub struct JitterReport {
     pub degraded_off: Option<Vec<String>>,
     /// Percentile distributions `(percentile %, ns)` for the plot.
     pub distribution: Distributions,
+    /// Each round's ratios, for the spread the regression gate allows
+    /// (absent in files written before it).
+    #[serde(default)]
+    pub rounds: Vec<JitterRound>,
+    /// The histograms the bench writes beside bench.json
+    /// ([`super::HIST_FILES`]).
+    #[serde(skip)]
+    pub hist: Vec<(String, runfolder::hist::CyclicHist)>,
     /// CPU and memory of plant_sim and controller in the sleep-only run.
     #[serde(skip)]
     pub usage: std::collections::BTreeMap<String, ProcUsage>,
 }
 
+/// One round's ratios against the same round's cyclictest (default).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct JitterRound {
+    /// Sleep only, request held / cyclictest, per percentile.
+    pub sleep_over_cyclictest: Ratios,
+    /// With spin, request held / cyclictest, per percentile.
+    pub spin_over_cyclictest: Ratios,
+}
+
 /// HdrHistogram-style percentile distributions of the runs.
-#[derive(Debug, Clone, Serialize, Default)]
+#[derive(Debug, Clone, Serialize, Deserialize, Default)]
 pub struct Distributions {
     /// Controller, sleep only, request held.
+    #[serde(deserialize_with = "crate::nan::points")]
     pub sleep: Vec<(f64, f64)>,
     /// Controller, with spin, request held.
+    #[serde(deserialize_with = "crate::nan::points")]
     pub spin: Vec<(f64, f64)>,
     /// Controller, sleep only, no request.
+    #[serde(deserialize_with = "crate::nan::points")]
     pub sleep_off: Vec<(f64, f64)>,
     /// Controller, with spin, no request.
+    #[serde(deserialize_with = "crate::nan::points")]
     pub spin_off: Vec<(f64, f64)>,
     /// cyclictest default.
+    #[serde(deserialize_with = "crate::nan::points")]
     pub cyclictest: Vec<(f64, f64)>,
     /// cyclictest `--laptop`.
+    #[serde(deserialize_with = "crate::nan::points")]
     pub cyclictest_laptop: Vec<(f64, f64)>,
     /// cyclictest beside the loop (loaded floor).
+    #[serde(deserialize_with = "crate::nan::points")]
     pub cyclictest_loaded: Vec<(f64, f64)>,
 }

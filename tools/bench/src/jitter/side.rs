@@ -5,6 +5,7 @@ use std::path::Path;
 
 use anyhow::Result;
 use hdrhistogram::Histogram;
+use runfolder::hist::percentile_points;
 
 use crate::looprun::LoopRun;
 use crate::stats::{self, Percentiles};
@@ -33,6 +34,23 @@ impl LoopSide {
         self.runs.iter().map(|r| r.files.timing.misses).sum()
     }
 
+    /// The lateness of every run, merged from their `timing.hlog` (none
+    /// when a run's log is missing).
+    pub(crate) fn merged(&self) -> Option<Histogram<u64>> {
+        let hists: Option<Vec<Histogram<u64>>> = self
+            .runs
+            .iter()
+            .map(|r| lateness_from_hlog(&r.dir.join(runfolder::TIMING_HLOG_FILE)))
+            .collect();
+        hists.map(|hs| {
+            let mut total = stats::new_histogram();
+            for h in &hs {
+                let _ = total.add(h);
+            }
+            total
+        })
+    }
+
     /// Lateness percentiles and distribution over the rounds: one round's
     /// `timing.lateness_ns` as the controller wrote it; several rounds merged
     /// from their `timing.hlog` (or, if a log is missing, the worst of the
@@ -45,25 +63,14 @@ impl LoopSide {
             let t = &run.files.timing;
             from_json.push(Percentiles::from_run(&t.lateness_ns, t.ticks));
         }
-        let hists: Option<Vec<Histogram<u64>>> = self
-            .runs
-            .iter()
-            .map(|r| lateness_from_hlog(&r.dir.join("timing.hlog")))
-            .collect();
-        let merged = hists.map(|hs| {
-            let mut total = stats::new_histogram();
-            for h in &hs {
-                let _ = total.add(h);
-            }
-            total
-        });
+        let merged = self.merged();
         let p = match (from_json.as_slice(), &merged) {
             ([one], _) => *one,
             (_, Some(h)) => Percentiles::of(h),
             (all, None) => worst_of(all),
         };
         let dist = match &merged {
-            Some(h) => stats::distribution(h),
+            Some(h) => percentile_points(h),
             None => vec![
                 (50.0, p.p50),
                 (90.0, p.p90),

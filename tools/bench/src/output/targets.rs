@@ -1,20 +1,21 @@
 //! The targets each figure of the bench is held against, and the verdicts
 //! ([`BenchReport::evaluate`]).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::BenchReport;
 use crate::compute::ComputeReport;
 use crate::rate::{RateReport, CLEAN_CYCLICTEST_FACTOR, CLEAN_MISS_RATIO};
 
 /// One target, and whether this run met it.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Target {
     /// What is compared.
     pub figure: String,
     /// Where the value is in bench.json.
     pub key: String,
     /// The value measured (null in bench.json when missing or invalid).
+    #[serde(deserialize_with = "crate::nan::f64")]
     pub value: f64,
     /// The rule, e.g. `≤ 1.3`.
     pub target: String,
