@@ -13,12 +13,10 @@
 //! `false`) a missing package fails the test.
 
 use std::collections::HashSet;
-use std::io::{BufRead, BufReader};
 use std::process::Command;
-use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use test_support::{assert_nothing_left, bin, repo_file, wait_until, ChildGuard, TestEnv};
+use test_support::{assert_nothing_left, bin, free_port, repo_file, TestEnv, Watched};
 
 /// A domain other than the default, so `--domain` is what puts it there.
 const DOMAIN: u32 = 7;
@@ -36,61 +34,6 @@ fn python_ready() -> Result<(), String> {
             String::from_utf8_lossy(&o.stderr).trim()
         )),
         Err(e) => Err(format!("cannot run {py}: {e}")),
-    }
-}
-
-fn free_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind 127.0.0.1:0");
-    l.local_addr().expect("local address").port()
-}
-
-/// A child whose stdout lines are collected while it runs.
-struct Watched {
-    name: String,
-    child: ChildGuard,
-    lines: Arc<Mutex<Vec<String>>>,
-    reader: std::thread::JoinHandle<()>,
-}
-
-impl Watched {
-    fn spawn(name: &str, cmd: &mut Command) -> Self {
-        let mut child = ChildGuard::spawn(name, cmd);
-        let out = child.take_stdout().expect("stdout");
-        let lines = Arc::new(Mutex::new(Vec::new()));
-        let sink = Arc::clone(&lines);
-        let reader = std::thread::spawn(move || {
-            for l in BufReader::new(out).lines().map_while(Result::ok) {
-                sink.lock().expect("lines").push(l);
-            }
-        });
-        Self {
-            name: name.to_string(),
-            child,
-            lines,
-            reader,
-        }
-    }
-
-    fn lines(&self) -> Vec<String> {
-        self.lines.lock().expect("lines").clone()
-    }
-
-    fn wait_for(&self, needle: &str, timeout: Duration) {
-        let seen = wait_until(timeout, || self.lines().iter().any(|l| l.contains(needle)));
-        assert!(
-            seen,
-            "{}: no line with `{needle}` within {timeout:?}; got:\n{}",
-            self.name,
-            self.lines().join("\n")
-        );
-    }
-
-    /// Waits for the exit; returns its code, stderr and stdout lines.
-    fn finish(self, timeout: Duration) -> (Option<i32>, String, Vec<String>) {
-        let (status, stderr) = self.child.wait_status(timeout);
-        let _ = self.reader.join();
-        let lines = self.lines.lock().expect("lines").clone();
-        (status.code(), stderr, lines)
     }
 }
 
@@ -171,7 +114,7 @@ fn a_ros2_subscriber_gets_every_joint_state_in_order_with_attachments_and_tokens
 
     // Loopback only: every TCP socket of the bridge on 127.0.0.1 or ::1 at
     // both ends, no UDP socket (no scouting).
-    let (tcp, udp) = sockets_of(bridge.child.pid());
+    let (tcp, udp) = sockets_of(bridge.pid());
     assert!(!tcp.is_empty(), "the bridge has no TCP socket");
     for (local, remote) in &tcp {
         assert!(
@@ -203,9 +146,9 @@ fn a_ros2_subscriber_gets_every_joint_state_in_order_with_attachments_and_tokens
     let o = test_support::run("fnnpid run", &mut cmd, Duration::from_secs(180));
     test_support::succeeded("fnnpid run", &o);
 
-    let (code, err, b) = bridge.finish(Duration::from_secs(60));
+    let (code, err, b) = bridge.finish_status(Duration::from_secs(60));
     assert_eq!(code, Some(0), "the bridge failed: {err}\n{}", b.join("\n"));
-    let (code, err, py) = listener.finish(Duration::from_secs(120));
+    let (code, err, py) = listener.finish_status(Duration::from_secs(120));
     let last = py.last().cloned().unwrap_or_default();
     let report: serde_json::Value = serde_json::from_str(&last)
         .unwrap_or_else(|e| panic!("listener's last line is not JSON ({e}): {last}\n{err}"));

@@ -39,6 +39,7 @@ mod peer;
 mod prereq;
 mod procfs;
 mod python;
+mod watched;
 
 pub use alloc::{allocations, CountingAlloc};
 pub use checks::{exited_with, shown, succeeded};
@@ -48,6 +49,7 @@ pub use prereq::{
 };
 pub use procfs::{child_pids, cpus_allowed, pid_alive, pid_state, pids_with_arg, program_of};
 pub use python::{python, python_ready, which};
+pub use watched::{free_port, Watched};
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};

@@ -330,19 +330,8 @@ pub fn run(args: &BridgeArgs) -> Result<ExitCode, BridgeError> {
             }
             subscribed = now;
         }
-        match bridge.status() {
-            FeedStatus::Live if !live => {
-                live = true;
-                shared::outln!("bridge: the run is live");
-            }
-            FeedStatus::Ended => break,
-            _ => {}
-        }
-        if shared::signal::stop_requested() {
+        if pass_done(bridge.status(), &mut live, n) {
             break;
-        }
-        if n == 0 {
-            std::thread::sleep(POLL);
         }
     }
     let c = bridge.close()?;
@@ -371,6 +360,27 @@ impl BridgeError {
     pub fn is_input(&self) -> bool {
         matches!(self, BridgeError::Input(_) | BridgeError::Endpoint { .. })
     }
+}
+
+/// The end of one pass of a bridge's loop (both modes): says once that the
+/// run is live, sleeps [`POLL`] when the pass forwarded nothing (`n`), and
+/// returns true when the loop must end (the run ended, or a stop was asked).
+pub(crate) fn pass_done(status: FeedStatus, live: &mut bool, n: usize) -> bool {
+    match status {
+        FeedStatus::Live if !*live => {
+            *live = true;
+            shared::outln!("bridge: the run is live");
+        }
+        FeedStatus::Ended => return true,
+        _ => {}
+    }
+    if shared::signal::stop_requested() {
+        return true;
+    }
+    if n == 0 {
+        std::thread::sleep(POLL);
+    }
+    false
 }
 
 #[cfg(test)]

@@ -16,9 +16,9 @@ pub mod publish;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use shared::feed::{FeedStatus, IpcFeed};
+use shared::feed::IpcFeed;
 
-use crate::republish::{BridgeArgs, POLL};
+use crate::republish::{pass_done, BridgeArgs};
 use crate::{session, BridgeError};
 pub use publish::{Ros2Bridge, NODE_NAME, TOPICS};
 
@@ -89,19 +89,8 @@ pub fn run(args: &BridgeArgs) -> Result<ExitCode, BridgeError> {
             }
             subscribed = now;
         }
-        match bridge.status() {
-            FeedStatus::Live if !live => {
-                live = true;
-                shared::outln!("bridge: the run is live");
-            }
-            FeedStatus::Ended => break,
-            _ => {}
-        }
-        if shared::signal::stop_requested() {
+        if pass_done(bridge.status(), &mut live, n) {
             break;
-        }
-        if n == 0 {
-            std::thread::sleep(POLL);
         }
     }
     let (c, p) = bridge.close()?;

@@ -19,7 +19,7 @@ fn nothing_from_the_network_enters_the_run_and_the_bridge_binds_only_its_loopbac
 
     // Sockets: one TCP listener, on 127.0.0.1:<port>; no UDP socket at all
     // (so no multicast scouting), on IPv4 or IPv6.
-    let pid = bridge.child.pid();
+    let pid = bridge.pid();
     let inodes = socket_inodes(pid);
     let tcp: Vec<_> = sockets("tcp", &inodes)
         .into_iter()

@@ -9,79 +9,14 @@
 //! under `CI=true` is a failure).
 
 use std::collections::HashSet;
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use test_support::{bin, missing_prerequisite, repo_file, wait_until, ChildGuard, TestEnv};
+use test_support::{bin, free_port, missing_prerequisite, repo_file, TestEnv, Watched};
 
 mod isolation;
 mod remote;
-
-/// A port of 127.0.0.1 free now (bound, then released).
-fn free_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind 127.0.0.1:0");
-    l.local_addr().expect("local address").port()
-}
-
-/// A child whose stdout lines are collected while it runs.
-struct Watched {
-    name: String,
-    child: ChildGuard,
-    lines: Arc<Mutex<Vec<String>>>,
-    reader: std::thread::JoinHandle<()>,
-}
-
-impl Watched {
-    fn spawn(name: &str, cmd: &mut Command) -> Self {
-        let mut child = ChildGuard::spawn(name, cmd);
-        let out = child.take_stdout().expect("stdout");
-        let lines = Arc::new(Mutex::new(Vec::new()));
-        let sink = Arc::clone(&lines);
-        let reader = std::thread::spawn(move || {
-            for l in BufReader::new(out).lines().map_while(Result::ok) {
-                sink.lock().expect("lines").push(l);
-            }
-        });
-        Self {
-            name: name.to_string(),
-            child,
-            lines,
-            reader,
-        }
-    }
-
-    /// Waits at most `timeout` for the child to exit; fails the test unless
-    /// it exited 0. Returns every line it printed.
-    fn finish(self, timeout: Duration) -> Vec<String> {
-        let name = self.name;
-        let (status, stderr) = self.child.wait_status(timeout);
-        let _ = self.reader.join();
-        let lines = self.lines.lock().expect("lines").clone();
-        assert!(
-            status.success(),
-            "{name} failed ({status}):\n{stderr}\nstdout:\n{}",
-            lines.join("\n")
-        );
-        lines
-    }
-
-    fn lines(&self) -> Vec<String> {
-        self.lines.lock().expect("lines").clone()
-    }
-
-    /// Waits for a line containing `needle`; fails the test after `timeout`.
-    fn wait_for(&self, needle: &str, timeout: Duration) {
-        let seen = wait_until(timeout, || self.lines().iter().any(|l| l.contains(needle)));
-        assert!(
-            seen,
-            "no line with `{needle}` within {timeout:?}; got:\n{}",
-            self.lines().join("\n")
-        );
-    }
-}
 
 /// `fnnpid bridge` of `env`'s run on `tcp/127.0.0.1:<port>`, once it listens.
 fn bridge(env: &TestEnv, port: u16, every: u64) -> Watched {
