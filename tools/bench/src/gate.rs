@@ -151,8 +151,26 @@ fn judge(t: &Target, old: Option<&Target>, spread: f64) -> Verdict {
     }
 }
 
-/// This run's targets against the baseline's, in this run's order.
+/// This run's targets against the baseline's, in this run's order, then
+/// the baseline's targets this run does not have (a stage not run): worse
+/// when the baseline measured them.
 pub fn compare(old: &BenchReport, new: &BenchReport) -> Vec<Row> {
+    let gone = old
+        .targets
+        .iter()
+        .filter(|o| !new.targets.iter().any(|t| t.key == o.key))
+        .map(|o| Row {
+            figure: o.figure.clone(),
+            key: o.key.clone(),
+            old: o.value,
+            new: f64::NAN,
+            spread: f64::NAN,
+            verdict: if o.value.is_finite() {
+                Verdict::Worse
+            } else {
+                Verdict::Same
+            },
+        });
     new.targets
         .iter()
         .map(|t| {
@@ -173,6 +191,7 @@ pub fn compare(old: &BenchReport, new: &BenchReport) -> Vec<Row> {
                 verdict: judge(t, o, s),
             }
         })
+        .chain(gone)
         .collect()
 }
 

@@ -103,9 +103,13 @@ fn bench_quick_writes_every_figure() {
     build_loop_binaries(&bins);
     let out = tempfile::tempdir().expect("temp dir");
     // Two rounds, so the lateness ratios have a spread for the gate below.
-    // (`--rate-secs 2`: each rate's run lasts rate-secs / rounds, and the
-    // paper's motion starts at 1 s.)
-    let w = quick_args(out.path(), &["--rounds", "2", "--rate-secs", "2"]);
+    // Each run lasts secs / rounds: `--jitter-secs 4 --rate-secs 2` keep
+    // them as long as the one-round quick bench's (the paper's motion
+    // starts at 1 s).
+    let w = quick_args(
+        out.path(),
+        &["--rounds", "2", "--jitter-secs", "4", "--rate-secs", "2"],
+    );
     let before = shared::affinity::usable_cpus();
     let code = bench::run(&w.bench).expect("bench runs");
     // The bench ran off the controller's CPU and gave this thread its CPUs back.
@@ -406,5 +410,15 @@ fn gate_passes_a_run_against_itself_and_fails_a_worse_one(json: &Path) {
     );
     let rows = bench::gate::compare(&old, &worse);
     let row = rows.iter().find(|r| r.key == KEY).expect("row");
+    assert_eq!(row.verdict, bench::gate::Verdict::Worse, "{row:?}");
+    // A figure the baseline measured and this run lacks (its stage not run)
+    // is worse too.
+    let mut fewer = old.clone();
+    fewer.targets.retain(|t| t.key != KEY);
+    let rows = bench::gate::compare(&old, &fewer);
+    let row = rows
+        .iter()
+        .find(|r| r.key == KEY)
+        .expect("the lost figure is listed");
     assert_eq!(row.verdict, bench::gate::Verdict::Worse, "{row:?}");
 }

@@ -61,17 +61,22 @@ type AtKey = (
     Rule,
 );
 
+/// The stage `key` failed (`errors` names it): its targets are listed, not
+/// met, rather than left out as those of a stage not asked for.
+fn failed(r: &BenchReport, key: &str) -> bool {
+    r.errors.contains_key(key)
+}
 fn ipc(r: &BenchReport) -> bool {
-    r.ipc.is_some()
+    r.ipc.is_some() || failed(r, "ipc")
 }
 fn jitter(r: &BenchReport) -> bool {
-    r.jitter.is_some()
+    r.jitter.is_some() || failed(r, "jitter")
 }
 fn rate(r: &BenchReport) -> bool {
-    r.rate.is_some()
+    r.rate.is_some() || failed(r, "rate")
 }
 fn lockstep(r: &BenchReport) -> bool {
-    r.lockstep.is_some()
+    r.lockstep.is_some() || failed(r, "lockstep")
 }
 
 /// The [`AtKey`] targets before the rate sweep's in the targets table.
@@ -106,13 +111,14 @@ fn targets_at_key(report: &BenchReport, rows: &[AtKey]) -> Vec<Target> {
 }
 
 /// The rate sweep's targets: lateness against cyclictest at 1 and 10 kHz,
-/// and the highest clean rate.
-fn rate_targets(r: &RateReport) -> Vec<Target> {
+/// and the highest clean rate (all not met when the sweep failed: `None`).
+fn rate_targets(r: Option<&RateReport>) -> Vec<Target> {
+    let rows = r.map_or(&[][..], |r| &r.rows);
     let mut t = Vec::new();
     for hz in [1000u64, 10_000] {
-        let i = r.rows.iter().position(|row| row.hz == hz);
+        let i = rows.iter().position(|row| row.hz == hz);
         let v = i
-            .and_then(|i| r.rows[i].lateness_over_cyclictest_p99)
+            .and_then(|i| rows[i].lateness_over_cyclictest_p99)
             .unwrap_or(f64::NAN);
         t.push(target(
             &format!(
@@ -133,17 +139,18 @@ fn rate_targets(r: &RateReport) -> Vec<Target> {
              max({CLEAN_MISS_RATIO:e}, {CLEAN_CYCLICTEST_FACTOR} × cyclictest's late-slot share) (Hz)"
         ),
         "rate.max_clean_hz",
-        r.max_clean_hz,
+        r.map_or(f64::NAN, |r| r.max_clean_hz),
         Rule::Ge(10_000.0),
     ));
     t
 }
 
-/// The worst law's compute p50 at 10 kHz, as a share of the period.
-fn compute_target(c: &ComputeReport) -> Target {
+/// The worst law's compute p50 at 10 kHz, as a share of the period (not
+/// met when the stage failed: `None`).
+fn compute_target(c: Option<&ComputeReport>) -> Target {
     let worst = c
-        .share_pct
-        .values()
+        .iter()
+        .flat_map(|c| c.share_pct.values())
         .filter_map(|m| m.get("10000"))
         .map(|s| s[0])
         .fold(f64::NAN, f64::max);
@@ -159,12 +166,12 @@ impl BenchReport {
     /// Fills [`BenchReport::targets`] from the figures present.
     pub fn evaluate(&mut self) {
         let mut t = targets_at_key(self, &BEFORE_RATE);
-        if let Some(r) = &self.rate {
-            t.extend(rate_targets(r));
+        if rate(self) {
+            t.extend(rate_targets(self.rate.as_ref()));
         }
         t.extend(targets_at_key(self, &AFTER_RATE));
-        if let Some(c) = &self.compute {
-            t.push(compute_target(c));
+        if self.compute.is_some() || failed(self, "compute") {
+            t.push(compute_target(self.compute.as_ref()));
         }
         self.targets = t;
     }
