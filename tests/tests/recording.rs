@@ -12,8 +12,8 @@ use std::process::Command;
 use std::time::Duration;
 
 use test_support::{
-    assert_nothing_left, completed_run, json, logged_run, missing_prerequisite, process, python,
-    repo_file, shown, ChildGuard, TestEnv,
+    assert_nothing_left, completed_run, json, logged_run, missing_prerequisite, python, repo_file,
+    shown, TestEnv,
 };
 
 /// Whether Python imports the reader's packages; a failure under CI.
@@ -139,42 +139,15 @@ fn a_stalled_logger_records_its_gaps_in_the_mcap_too() {
 
 #[test]
 fn no_mcap_writes_the_csv_files_only() {
+    // Through `fnnpid run --no-mcap`: the launcher passes it to the logger.
     let (env, scenario, ticks) = TestEnv::with_short_scenario("recnomcap", 1.5);
     let dir = env.path("run");
-    std::fs::create_dir_all(&dir).expect("run folder");
-    let logger = ChildGuard::spawn(
-        "logger",
-        process("logger", &scenario, &env.prefix, "lockstep")
-            .arg("--out")
-            .arg(&dir)
-            .arg("--no-mcap"),
+    let out = test_support::run(
+        "fnnpid run --no-mcap",
+        test_support::fnnpid_run("lockstep", &scenario, &dir, &env.prefix).arg("--no-mcap"),
+        Duration::from_secs(120),
     );
-    // The logger subscribes before the plant may start (as start_logger).
-    let node = shared::services::node("test-recording-ready").expect("test node");
-    let ready = (0..600).any(|_| {
-        std::thread::sleep(Duration::from_millis(50));
-        shared::services::open_existing::<shared::msg::Telemetry>(&node, &env.prefix)
-            .is_ok_and(|f| shared::services::peers(&f).1 >= 1)
-    });
-    assert!(ready, "the logger did not subscribe within 30 s");
-    let plant = ChildGuard::spawn(
-        "plant_sim",
-        process("plant_sim", &scenario, &env.prefix, "lockstep").args(["--wait-subscribers", "2"]),
-    );
-    let controller = ChildGuard::spawn(
-        "controller",
-        process("controller", &scenario, &env.prefix, "lockstep")
-            .arg("--out")
-            .arg(&dir),
-    );
-    for (name, p) in [
-        ("controller", controller),
-        ("plant_sim", plant),
-        ("logger", logger),
-    ] {
-        let (s, err) = p.wait_status(Duration::from_secs(60));
-        assert!(s.success(), "{name} failed ({s}):\n{err}");
-    }
+    test_support::succeeded("fnnpid run --no-mcap", &out);
     let log = json(&dir.join("log.json"));
     assert_eq!(log["ticks_logged"].as_u64(), Some(ticks), "{log}");
     assert!(dir.join("ticks.csv").is_file());
