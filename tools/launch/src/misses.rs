@@ -10,7 +10,9 @@
 //! nonvoluntary switch of the controller, or a run-queue wait of at least
 //! half the lateness, is preempted; interrupt or softirq time rising on its
 //! CPU is interrupts; else the phase blamed when it is not the wake-up
-//! (drain, compute, publish); else unexplained. `/proc/stat`'s times count
+//! (drain, compute, publish); else, the wake-up blamed, timer when the
+//! controller stayed on one CPU (nothing else seen there: the timer's
+//! interrupt came late), unexplained when it moved. `/proc/stat`'s times count
 //! in jiffies (10 ms), so those three are looked for a jiffy either side of
 //! the tick.
 
@@ -101,6 +103,9 @@ pub fn cause(row: &MissRow, machine: Option<&Machine>) -> Cause {
             Phase::Drain => Cause::Drain,
             Phase::Compute => Cause::Compute,
             Phase::Publish => Cause::Publish,
+            // The wake-up: the loop was not waiting to run (checked above),
+            // so it became runnable late. Only where its CPU was watched.
+            _ if m.cpu.is_some() => Cause::Timer,
             _ => Cause::Unexplained,
         }
     }
@@ -213,8 +218,14 @@ mod tests {
         // Steal rises by a jiffy at 45 ms; the miss is at 50 ms.
         let s = samples(|i, s| s.steal = u64::from(i >= 45));
         assert_eq!(cause_of(&row(50, 200_000, 2_000), &s), Cause::Steal);
-        // Far from it: the wake-up is unexplained.
-        assert_eq!(cause_of(&row(80, 200_000, 2_000), &s), Cause::Unexplained);
+        // Far from it, on a watched CPU: the timer came late.
+        assert_eq!(cause_of(&row(80, 200_000, 2_000), &s), Cause::Timer);
+        // The controller moved between CPUs around the tick: unexplained.
+        let moved = samples(|i, s| s.cpu = if i >= 79 { 0 } else { 1 });
+        assert_eq!(
+            cause_of(&row(80, 200_000, 2_000), &moved),
+            Cause::Unexplained
+        );
     }
 
     #[test]
@@ -262,7 +273,8 @@ mod tests {
         let s = samples(|i, s| s.steal = u64::from(i >= 45));
         let sum = explain(dir.path(), &s, 1000).unwrap().unwrap();
         assert_eq!(sum.rows, 3);
-        assert_eq!(sum.attributed, 2);
+        assert_eq!(sum.attributed, 3);
+        assert_eq!(sum.by_cause[&Cause::Timer], 1);
         assert_eq!(sum.by_cause[&Cause::Steal], 1);
         assert_eq!(sum.by_cause[&Cause::Compute], 1);
         let text = std::fs::read_to_string(dir.path().join(MISSES_FILE)).unwrap();

@@ -28,7 +28,14 @@ pub enum Cause {
     Compute,
     /// The output to the command's publish took most of the tick.
     Publish,
-    /// A late wake-up with nothing seen on the machine.
+    /// The wake-up came late while the loop was not waiting to run (its
+    /// run-queue wait is under half the lateness) and nothing else was seen
+    /// on its CPU: the timer's interrupt was taken late (interrupts off, an
+    /// idle exit, or the host not running the vCPU without reporting steal),
+    /// the machine's floor that cyclictest measures.
+    Timer,
+    /// A late wake-up on a CPU that could not be watched (the controller
+    /// moved between CPUs around it).
     Unexplained,
     /// No sample of the machine covers the tick.
     NotSampled,
@@ -50,6 +57,7 @@ impl Cause {
             Cause::Drain => "drain",
             Cause::Compute => "compute",
             Cause::Publish => "publish",
+            Cause::Timer => "timer",
             Cause::Unexplained => "unexplained",
             Cause::NotSampled => "not_sampled",
         }
