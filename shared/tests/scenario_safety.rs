@@ -107,6 +107,26 @@ fn every_bad_safety_value_is_refused_naming_the_key_and_the_rule() {
             "safety.saturation_max_s",
             "between 0 and 3600 s",
         ),
+        (
+            "force_error_growth_max = 1.0",
+            "safety.force_error_growth_max",
+            "0 (off) or above 1",
+        ),
+        (
+            "force_error_growth_max = 2000.0",
+            "safety.force_error_growth_max",
+            "between 0 and 1000",
+        ),
+        (
+            "force_error_growth_floor_n = 0.0",
+            "safety.force_error_growth_floor_n",
+            "above 0",
+        ),
+        (
+            "force_error_growth_floor_n = nan",
+            "safety.force_error_growth_floor_n",
+            "finite",
+        ),
         ("hold_s = -0.001", "safety.hold_s", "between 0 and 10 s"),
         ("hold_s = 11.0", "safety.hold_s", "between 0 and 10 s"),
         (

@@ -39,6 +39,20 @@ const MARGIN: f64 = 1.5;
 /// between, 1.39× above the first.
 const RMS_MARGIN: f64 = 1.35;
 
+/// The RMS's growth is a factor per quarter window whose calm value is
+/// about 1 (a decaying RMS: below 1): its worst judged over the shipped
+/// runs and the sweeps is held this far below the default (1.25).
+const GROWTH_MARGIN: f64 = 1.1;
+
+/// The margin of limit `l` (above).
+fn margin_of(l: Limit, sweeps: bool) -> f64 {
+    match l {
+        Limit::ForceErrorGrowth => GROWTH_MARGIN,
+        Limit::ForceErrorRms if sweeps => RMS_MARGIN,
+        _ => MARGIN,
+    }
+}
+
 /// The shipped runs that lose control: the fixed PID on the stiff, noisy
 /// surface diverges into a chatter, the tip bouncing off the surface (force
 /// held for the hold: 0.10 N; the torque saturated 78 % of the time over
@@ -116,14 +130,14 @@ fn raise(worst: &mut [f64], values: &[f64]) {
 /// One run's worst values, or the worst of several: peaks, then the values
 /// held for the hold.
 struct Worst {
-    peak: [f64; 7],
+    peak: [f64; 8],
     held: [f64; 4],
 }
 
 impl Worst {
     /// Before any run: every value 0.
     const NONE: Worst = Worst {
-        peak: [0.0; 7],
+        peak: [0.0; 8],
         held: [0.0; 4],
     };
 
@@ -133,11 +147,11 @@ impl Worst {
         raise(&mut self.held, &other.held);
     }
 
-    /// The seven worst figures docs/SAFETY.md's "The defaults" quotes, in its units (mm, ms):
+    /// The eight worst figures docs/SAFETY.md's "The defaults" quotes, in its units (mm, ms):
     /// peak (held for the hold) of force error, force, tracking error and
-    /// joint speed, then the longest saturation, the force error RMS and the
-    /// saturation duty.
-    fn cells(&self) -> [String; 7] {
+    /// joint speed, then the longest saturation, the force error RMS, the
+    /// saturation duty and the RMS's growth.
+    fn cells(&self) -> [String; 8] {
         let both = |i: usize, scale: f64| {
             format!("{:.2} ({:.2})", self.peak[i] * scale, self.held[i] * scale)
         };
@@ -149,14 +163,15 @@ impl Worst {
             format!("{:.0}", self.peak[4] * 1e3),
             format!("{:.2}", self.peak[5]),
             format!("{:.3}", self.peak[6]),
+            format!("{:.2}", self.peak[7]),
         ]
     }
 
     /// What each limit of [`Limit::ALL`] is compared with: the value held
     /// for the hold for the four with a hold, the peak for the others.
-    fn against(&self) -> [f64; 7] {
+    fn against(&self) -> [f64; 8] {
         let (h, p) = (self.held, self.peak);
-        [h[0], h[1], h[2], h[3], p[4], p[5], p[6]]
+        [h[0], h[1], h[2], h[3], p[4], p[5], p[6], p[7]]
     }
 }
 
@@ -175,6 +190,7 @@ fn worst_of(s: &Scenario) -> (Worst, Option<shared::safety::Violation>) {
             p.saturation_s,
             p.force_error_rms_n,
             p.saturation_duty,
+            p.force_error_growth,
         ],
         held: [
             held(&recs, n, |r| (r.f_ref - r.f_n).abs()),
@@ -202,9 +218,9 @@ fn every_shipped_scenario_and_law_passes_the_default_envelope_with_margin() {
     }
     let runs = tools::results::run_parallel(&cases, 2, |(_, _, s)| worst_of(s));
     eprintln!(
-        "| scenario | law | force error (N) | force (N) | tracking error (mm) | joint speed (rad/s) | longest saturation (ms) | force error RMS (N) | saturation duty |"
+        "| scenario | law | force error (N) | force (N) | tracking error (mm) | joint speed (rad/s) | longest saturation (ms) | force error RMS (N) | saturation duty | RMS growth |"
     );
-    eprintln!("|---|---|---|---|---|---|---|---|---|");
+    eprintln!("|---|---|---|---|---|---|---|---|---|---|");
     let mut worst = Worst::NONE;
     let mut stopped = Vec::new();
     for ((file, law, _), (w, stop)) in cases.iter().zip(&runs) {
@@ -229,9 +245,10 @@ fn every_shipped_scenario_and_law_passes_the_default_envelope_with_margin() {
     );
     for (l, value) in Limit::ALL.into_iter().zip(worst.against()) {
         let limit = l.threshold(&spec);
+        let margin = margin_of(l, false);
         assert!(
-            limit == 0.0 || value * MARGIN <= limit,
-            "{}: the worst value {value} is more than 1/{MARGIN} of the default {limit}",
+            limit == 0.0 || value * margin <= limit,
+            "{}: the worst value {value} is more than 1/{margin} of the default {limit}",
             l.key()
         );
     }
@@ -321,14 +338,8 @@ fn the_force_error_limit_alone_stops_a_run_within_its_hold_of_the_force_error_st
     let only = with_safety(
         &s,
         SafetySpec {
-            force_max_n: 0.0,
-            tracking_error_max_m: 0.0,
-            joint_speed_max_rad_s: 0.0,
-            saturation_max_s: 0.0,
-            force_error_rms_max_n: 0.0,
-            saturation_duty_max: 0.0,
             device_force_limit_n: 0.0,
-            ..spec.clone()
+            ..Limit::only(&[Limit::ForceError], &spec)
         },
     );
     let (recs, _) = sim::run_collect_checked(
@@ -467,11 +478,12 @@ fn every_run_that_passes_in_fnnpid_results_passes_the_default_envelope_with_marg
     eprintln!(
         "{passing} runs pass, {failing} fail ({failing_stopped} of them stopped by the envelope)"
     );
-    let [fe, f, te, js, sat, rms, duty] = worst.cells();
+    let [fe, f, te, js, sat, rms, duty, growth] = worst.cells();
     eprintln!(
         "worst over the passing runs, peak (held for the hold): force error {fe} N, \
          force {f} N, tracking error {te} mm, joint speed {js} rad/s, \
-         longest saturation {sat} ms, force error RMS {rms} N, saturation duty {duty}"
+         longest saturation {sat} ms, force error RMS {rms} N, saturation duty {duty}, \
+         RMS growth {growth}"
     );
     // The delay and stall sweep runs through the fault simulation: each run
     // that passes with the envelope off passes with the defaults.
@@ -549,15 +561,50 @@ fn every_run_that_passes_in_fnnpid_results_passes_the_default_envelope_with_marg
     // (the delay and stall sweep is judged by its outcome above).
     for (l, value) in Limit::ALL.into_iter().zip(worst.against()) {
         let limit = l.threshold(&spec);
-        let margin = if l == Limit::ForceErrorRms {
-            RMS_MARGIN
-        } else {
-            MARGIN
-        };
+        let margin = margin_of(l, true);
         assert!(
             limit == 0.0 || value * margin <= limit,
             "{}: the worst value {value} is more than 1/{margin} of the default {limit}",
             l.key()
         );
     }
+}
+
+/// A delay beyond the law's envelope whose oscillation grows slowly: the
+/// fuzzy PID with 10 periods of delay at 1 kHz (the gains scheduled for
+/// it, predicted unstable, ρ = 1.003) holds a force error RMS of about 2 N
+/// for 3 s, then the swing grows 4-fold in a second. Cut to 5 s, the run
+/// ended "completed" before the RMS or the duty limit was reached; the
+/// growth limit stops it.
+#[test]
+fn a_short_run_that_diverges_slowly_is_stopped_by_the_rms_growth_not_completed() {
+    let text = std::fs::read_to_string(scenarios_dir().join("paper.toml")).expect("paper.toml");
+    let text = format!(
+        "{}\n[device]\ncommand_delay_periods = 10\n",
+        text.replace("duration_s = 10.0", "duration_s = 5.0")
+    );
+    let s = Scenario::parse(&text, "diverging").unwrap_or_else(|e| panic!("{e}"));
+    let run = |spec: SafetySpec| {
+        let (_, end) = sim::run_collect_checked(&with_safety(&s, spec), ControllerKind::FuzzyPid)
+            .unwrap_or_else(|e| panic!("{e}"));
+        end
+    };
+    let without = run(SafetySpec {
+        force_error_growth_max: 0.0,
+        ..SafetySpec::default()
+    });
+    assert!(
+        without.stop.is_none(),
+        "the other limits alone stop it, so this test shows nothing: {:?}",
+        without.stop
+    );
+    let p = without.peaks;
+    assert!(
+        p.force_error_rms_n > 5.0 && p.force_error_growth > 1.25,
+        "it diverges at the end: {p:?}"
+    );
+    let end = run(SafetySpec::default());
+    let v = end.stop.expect("stopped");
+    assert_eq!(v.limit, Limit::ForceErrorGrowth, "{v}");
+    assert!(v.tick > 4000 && v.tick < 5000, "{v}");
 }

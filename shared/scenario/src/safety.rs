@@ -42,6 +42,16 @@ pub struct SafetySpec {
     /// The RMS's window (s): the time constant of its exponentially
     /// weighted average.
     pub force_error_rms_window_s: f64,
+    /// Largest factor by which that RMS may grow over each of three
+    /// quarters of its window in a row (the RMS at the end of a quarter
+    /// over the RMS at its start, judged when that start was at least
+    /// `force_error_growth_floor_n`; 0: off). It stops a loop whose
+    /// oscillation keeps growing before it grows past the RMS limit (a
+    /// delay beyond the law's envelope); at 1.25 the RMS has about doubled.
+    pub force_error_growth_max: f64,
+    /// The RMS (N) from which its growth is judged: below it, a disturbance
+    /// that decays (a stall, a step of the surface) is no growth.
+    pub force_error_growth_floor_n: f64,
     /// Largest share (0–1) of torque-saturated ticks over
     /// `saturation_duty_window_s` (0: off).
     pub saturation_duty_max: f64,
@@ -64,6 +74,8 @@ impl Default for SafetySpec {
             hold_s: 0.005,
             force_error_rms_max_n: 11.0,
             force_error_rms_window_s: 1.0,
+            force_error_growth_max: 1.25,
+            force_error_growth_floor_n: 1.0,
             saturation_duty_max: 0.5,
             saturation_duty_window_s: 0.2,
             device_force_limit_n: 150.0,
@@ -110,6 +122,12 @@ impl SafetySpec {
                 "",
             ),
             (
+                "safety.force_error_growth_max",
+                self.force_error_growth_max,
+                1e3,
+                "",
+            ),
+            (
                 "safety.device_force_limit_n",
                 self.device_force_limit_n,
                 1e5,
@@ -151,6 +169,22 @@ impl SafetySpec {
                     "must be above 0 and at most 60 s",
                 );
             }
+        }
+        let g = self.force_error_growth_max;
+        v.check(
+            !(g > 0.0 && g <= 1.0),
+            "safety.force_error_growth_max",
+            g,
+            "must be 0 (off) or above 1 (a factor of at most 1 stops every RMS that does not shrink)",
+        );
+        let floor = self.force_error_growth_floor_n;
+        if v.finite("safety.force_error_growth_floor_n", floor) {
+            v.check(
+                floor > 0.0 && floor <= 1e5,
+                "safety.force_error_growth_floor_n",
+                floor,
+                "must be above 0 and at most 100000 N",
+            );
         }
         let f = self.force_max_n;
         if f > 0.0 && f.is_finite() && force_setpoint.is_finite() {

@@ -31,12 +31,16 @@ pub enum Limit {
     /// The share of torque-saturated ticks over the window
     /// (`safety.saturation_duty_max`).
     SaturationDuty,
+    /// The force error's RMS over its value one to two windows before
+    /// (`safety.force_error_growth_max`), once that one was at least
+    /// `safety.force_error_growth_floor_n`.
+    ForceErrorGrowth,
 }
 
 impl Limit {
     /// Every limit, in the order [`Envelope::check`] reports them when
     /// several are broken on one tick.
-    pub const ALL: [Limit; 7] = [
+    pub const ALL: [Limit; 8] = [
         Limit::ForceError,
         Limit::Force,
         Limit::TrackingError,
@@ -44,6 +48,7 @@ impl Limit {
         Limit::Saturation,
         Limit::ForceErrorRms,
         Limit::SaturationDuty,
+        Limit::ForceErrorGrowth,
     ];
 
     /// Its scenario key.
@@ -56,6 +61,7 @@ impl Limit {
             Limit::Saturation => "safety.saturation_max_s",
             Limit::ForceErrorRms => "safety.force_error_rms_max_n",
             Limit::SaturationDuty => "safety.saturation_duty_max",
+            Limit::ForceErrorGrowth => "safety.force_error_growth_max",
         }
     }
 
@@ -69,6 +75,7 @@ impl Limit {
             Limit::Saturation => "torque saturation",
             Limit::ForceErrorRms => "force error RMS",
             Limit::SaturationDuty => "torque saturation duty",
+            Limit::ForceErrorGrowth => "force error RMS growth",
         }
     }
 
@@ -79,13 +86,16 @@ impl Limit {
             Limit::TrackingError => "m",
             Limit::JointSpeed => "rad/s",
             Limit::Saturation => "s",
-            Limit::SaturationDuty => "",
+            Limit::SaturationDuty | Limit::ForceErrorGrowth => "",
         }
     }
 
     /// True for the limits averaged over a window (no hold).
     pub fn windowed(self) -> bool {
-        matches!(self, Limit::ForceErrorRms | Limit::SaturationDuty)
+        matches!(
+            self,
+            Limit::ForceErrorRms | Limit::SaturationDuty | Limit::ForceErrorGrowth
+        )
     }
 
     pub(super) fn index(self) -> usize {
@@ -102,6 +112,30 @@ impl Limit {
             Limit::Saturation => spec.saturation_max_s,
             Limit::ForceErrorRms => spec.force_error_rms_max_n,
             Limit::SaturationDuty => spec.saturation_duty_max,
+            Limit::ForceErrorGrowth => spec.force_error_growth_max,
+        }
+    }
+
+    /// `spec` with the limits in `on` as it sets them and every other one
+    /// off (threshold 0); the rest of `spec` as it is.
+    pub fn only(on: &[Limit], spec: &SafetySpec) -> SafetySpec {
+        let t = |l: Limit| {
+            if on.contains(&l) {
+                l.threshold(spec)
+            } else {
+                0.0
+            }
+        };
+        SafetySpec {
+            force_error_max_n: t(Limit::ForceError),
+            force_max_n: t(Limit::Force),
+            tracking_error_max_m: t(Limit::TrackingError),
+            joint_speed_max_rad_s: t(Limit::JointSpeed),
+            saturation_max_s: t(Limit::Saturation),
+            force_error_rms_max_n: t(Limit::ForceErrorRms),
+            saturation_duty_max: t(Limit::SaturationDuty),
+            force_error_growth_max: t(Limit::ForceErrorGrowth),
+            ..spec.clone()
         }
     }
 }

@@ -24,6 +24,12 @@
 //!   5 % of its set-point): beyond the limit on a checked tick stops it, no hold (the
 //!   window is the hold). They catch a loop that chatters, which keeps every
 //!   value within its limit for less than its hold (`window`).
+//! * `force_error_growth_max`: that RMS over the RMS one to two windows
+//!   before, judged once the earlier one was at least
+//!   `force_error_growth_floor_n`; beyond the limit stops it, no hold. It
+//!   catches an oscillation that grows (a delay beyond the law's stable
+//!   envelope) before it is large enough for the RMS limit, so a run that
+//!   diverges does not end "completed" for being short (`window`).
 //! * **The force-error limit arms** on the first checked tick whose force
 //!   error is within it, and stays armed: a force error beyond the limit
 //!   before then (the approach to the surface with a set-point above the
@@ -128,6 +134,8 @@ pub struct Peaks {
     pub force_error_rms_n: f64,
     /// Largest share of saturated ticks over the window.
     pub saturation_duty: f64,
+    /// Largest growth of the force error's RMS judged (its floor reached).
+    pub force_error_growth: f64,
     /// Ticks checked.
     pub ticks: u64,
 }
@@ -138,11 +146,11 @@ pub struct Envelope {
     enabled: bool,
     period_s: f64,
     /// Thresholds in [`Limit::ALL`] order (0: off).
-    threshold: [f64; 7],
+    threshold: [f64; 8],
     hold_ticks: u64,
     saturation_ticks: u64,
     /// First tick of the current run of broken ticks, per limit.
-    since: [Option<u64>; 7],
+    since: [Option<u64>; 8],
     /// The windowed averages.
     window: Window,
     armed: bool,
@@ -153,7 +161,7 @@ impl Envelope {
     /// The envelope of `spec` for a loop of period `period_s` (s).
     pub fn new(spec: &SafetySpec, period_s: f64) -> Self {
         let ticks_of = |s: f64| ((s / period_s).round() as u64).max(1);
-        let mut threshold = [0.0; 7];
+        let mut threshold = [0.0; 8];
         for l in Limit::ALL {
             threshold[l.index()] = l.threshold(spec);
         }
@@ -163,10 +171,11 @@ impl Envelope {
             threshold,
             hold_ticks: ticks_of(spec.hold_s),
             saturation_ticks: ticks_of(spec.saturation_max_s),
-            since: [None; 7],
+            since: [None; 8],
             window: Window::new(
                 spec.force_error_rms_window_s,
                 spec.saturation_duty_window_s,
+                spec.force_error_growth_floor_n,
                 period_s,
             ),
             armed: false,
@@ -238,6 +247,7 @@ impl Envelope {
         p.joint_speed_rad_s = p.joint_speed_rad_s.max(speed);
         p.force_error_rms_n = p.force_error_rms_n.max(avg.rms);
         p.saturation_duty = p.saturation_duty.max(avg.duty);
+        p.force_error_growth = p.force_error_growth.max(avg.growth);
         let values = [
             force_error,
             r.f_n,
@@ -246,6 +256,7 @@ impl Envelope {
             f64::NAN,
             avg.rms,
             avg.duty,
+            avg.growth,
         ];
         let mut found = None;
         for (i, l) in Limit::ALL.into_iter().enumerate() {
@@ -284,6 +295,7 @@ impl Envelope {
                     threshold,
                     ticks: match l {
                         Limit::ForceErrorRms => self.window.rms_ticks(),
+                        Limit::ForceErrorGrowth => self.window.growth_ticks(),
                         Limit::SaturationDuty => self.window.duty_ticks(),
                         _ => run,
                     },

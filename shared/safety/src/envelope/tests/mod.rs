@@ -2,6 +2,7 @@
 
 use super::*;
 
+mod growth;
 mod windowed;
 
 /// The scenario of the tests' fixtures (`tests/support`, read here as a
@@ -253,49 +254,47 @@ fn a_limit_of_zero_or_a_disabled_envelope_stops_nothing_and_still_keeps_peaks() 
     assert_eq!(feed(&mut e, 0, 1000, wild), None);
     assert_eq!(e.peaks().force_n, 500.0);
     assert_eq!(e.peaks().saturation_s, 1.0);
-    let zeros = SafetySpec {
-        force_error_max_n: 0.0,
-        force_max_n: 0.0,
-        tracking_error_max_m: 0.0,
-        joint_speed_max_rad_s: 0.0,
-        saturation_max_s: 0.0,
-        force_error_rms_max_n: 0.0,
-        saturation_duty_max: 0.0,
-        ..spec()
-    };
-    let mut e = Envelope::new(&zeros, 1e-3);
+    let mut e = Envelope::new(&Limit::only(&[], &spec()), 1e-3);
     assert_eq!(feed(&mut e, 0, 1000, wild), None);
-    // One limit on: only it stops.
-    let mut e = Envelope::new(
-        &SafetySpec {
-            joint_speed_max_rad_s: 10.0,
-            ..zeros
-        },
-        1e-3,
-    );
+    // One limit on (10 rad/s): only it stops.
+    let mut e = Envelope::new(&Limit::only(&[Limit::JointSpeed], &spec()), 1e-3);
     let v = feed(&mut e, 0, 1000, wild).expect("stops");
     assert_eq!((v.limit, v.tick), (Limit::JointSpeed, 9));
 }
 
 #[test]
+fn only_keeps_the_limits_named_and_turns_every_other_one_off() {
+    let all = SafetySpec::default();
+    for l in Limit::ALL {
+        let one = Limit::only(&[l], &all);
+        for m in Limit::ALL {
+            let want = if m == l { m.threshold(&all) } else { 0.0 };
+            assert_eq!(m.threshold(&one), want, "only {l:?}: {m:?}");
+        }
+        assert_eq!(Limit::only(&Limit::ALL, &one), one, "all of them: as it is");
+    }
+    let none = Limit::only(&[], &all);
+    assert!(Limit::ALL.iter().all(|l| l.threshold(&none) == 0.0));
+    assert_eq!(
+        (none.enabled, none.hold_s, none.device_force_limit_n),
+        (all.enabled, all.hold_s, all.device_force_limit_n)
+    );
+}
+
+#[test]
 fn several_limits_broken_together_report_in_key_order() {
-    let mut e = Envelope::new(&spec(), 1e-3);
-    assert_eq!(e.check(&calm(0)), None);
-    let v = feed(&mut e, 1, 10, |k| Reading {
+    let broken = |k| Reading {
         f_n: 150.0,
         tracking_error_m: 1.0,
         ..calm(k)
-    })
-    .expect("stops");
+    };
+    let mut e = Envelope::new(&spec(), 1e-3);
+    assert_eq!(e.check(&calm(0)), None);
+    let v = feed(&mut e, 1, 10, broken).expect("stops");
     assert_eq!((v.limit, v.tick), (Limit::ForceError, 10));
     // Not armed (broken from the first tick): the force limit reports.
     let mut e = Envelope::new(&spec(), 1e-3);
-    let v = feed(&mut e, 0, 10, |k| Reading {
-        f_n: 150.0,
-        tracking_error_m: 1.0,
-        ..calm(k)
-    })
-    .expect("stops");
+    let v = feed(&mut e, 0, 10, broken).expect("stops");
     assert_eq!((v.limit, v.tick), (Limit::Force, 9));
 }
 
