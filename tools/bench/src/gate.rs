@@ -7,7 +7,9 @@
 //! the same stage). A figure with no per-round values in both runs has no
 //! spread: it is listed, marked "no spread", and never fails the check (one
 //! measurement on a noisy machine cannot tell a change from noise; run the
-//! bench with `--rounds`/`--jitter-rounds` ≥ 2 to gate it). A `=` target
+//! bench with `--rounds` ≥ 2 to gate it). Per-round values: the one-way IPC
+//! ratios, the lateness ratios, the lockstep ratios (`lockstep.rounds`) and
+//! the highest clean rate (`rate.round_max_clean_hz`). A `=` target
 //! (the CPU latency granted) is worse when it was met and is not any more.
 //! A figure measured in the baseline and missing or invalid now is worse.
 
@@ -105,7 +107,19 @@ pub fn spread(r: &BenchReport, key: &str) -> f64 {
             .as_ref()
             .map_or(f64::NAN, |j| range(j.rounds.iter().map(f)))
     };
+    let lock = |f: fn(&crate::lockstep::LockstepRound) -> Option<f64>| {
+        r.lockstep.as_ref().map_or(f64::NAN, |l| {
+            range(l.rounds.iter().map(|x| f(x).unwrap_or(f64::NAN)))
+        })
+    };
     match key {
+        "lockstep.ratio" => lock(|x| Some(x.ratio)),
+        "lockstep.ratio_over_bound" => lock(|x| x.ratio_over_bound),
+        "lockstep.split.ratio" => lock(|x| x.split_ratio),
+        "rate.max_clean_hz" => r
+            .rate
+            .as_ref()
+            .map_or(f64::NAN, |x| range(x.round_max_clean_hz.iter().copied())),
         "ipc.one_way.command_over_iceoryx2.p50" => {
             ow.map_or(f64::NAN, |o| width(o.command_over_iceoryx2.p50_spread))
         }

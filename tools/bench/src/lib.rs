@@ -100,9 +100,11 @@ pub struct BenchArgs {
     /// loaded floor), summed over the rounds; default 30, quick 2.
     #[arg(long, value_name = "S")]
     pub jitter_secs: Option<f64>,
-    /// Interleaved rounds of the lateness conditions and of the rate sweep
-    /// (each run lasts jitter-secs / rounds, or rate-secs / rounds; the order
-    /// is reversed every other round); default 3, quick 1.
+    /// Interleaved rounds of the lateness conditions, of the rate sweep and
+    /// of the lockstep stage (a lateness run lasts jitter-secs / rounds, a
+    /// rate run rate-secs / rounds but at least the scenario's motion start
+    /// plus one period of the slowest rate, a lockstep round repeats all its
+    /// runs; the order is reversed every other round); default 3, quick 1.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=100))]
     pub rounds: Option<u32>,
     /// Bounded spin before each release in the rate sweep (µs; at most a
@@ -111,7 +113,9 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 0)]
     pub rate_spin_us: u64,
     /// Seconds of each rate of the sweep, the loop's and cyclictest's each,
-    /// summed over the rounds; default 10, quick 1.
+    /// summed over the rounds; each run lasts at least the scenario's motion
+    /// start (`trajectory.t_start_s`) plus one period of the slowest rate,
+    /// however many rounds; default 10, quick 1.
     #[arg(long, value_name = "S")]
     pub rate_secs: Option<f64>,
     /// Rates of the sweep (Hz).

@@ -21,58 +21,76 @@
 //! (plant and controller a CPU each, polling up to `--spin-us` before they
 //! block, docs/ARCHITECTURE.md): `split`, its ratio against the same
 //! in-process figure.
+//!
+//! `--rounds` repeats all of it (odd rounds run the split placement first):
+//! each round's ratios against that round's in-process rate and bound are in
+//! `rounds`, and each headline figure is the median of its rounds', so the
+//! gate knows their spread.
 
 use std::collections::BTreeMap;
 use std::hint::black_box;
 use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use serde::{Deserialize, Serialize};
 use shared::scenario::ControllerKind;
 use shared::Scenario;
 
-use super::ipc::{self, Transport};
-use super::looprun::{self, Base, LoopRun};
+use super::looprun::Base;
 use super::procs::ProcUsage;
-use super::stats::{ratio, Percentiles};
-use super::variant::Variant;
+use super::stats::{median, ratio, valid_ratio, Percentiles};
 use tools::launch::placement::Placement;
 use tools::launch::Mode;
 
-/// What stage 4 measured.
+mod runs;
+
+use runs::{handover_floor, median_of, sum_of, ticks_done, Runs};
+
+/// One placement's long and short run against the in-process loop.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct Throughput {
+    /// Ticks per second with start-up and shut-down taken out: the
+    /// difference in ticks over the difference in wall time of a long and
+    /// a short run.
+    #[serde(deserialize_with = "crate::nan::f64")]
+    pub ticks_per_s: f64,
+    /// The long run's ticks over its whole wall time (start-up, handshake,
+    /// log flush and summary included; no plots): what a user of
+    /// `fnnpid run --no-report` waits for.
+    #[serde(default = "crate::nan::missing", deserialize_with = "crate::nan::f64")]
+    pub whole_run_ticks_per_s: f64,
+    /// The long run's steady rate from the controller: 1 s / median cycle.
+    #[serde(default = "crate::nan::missing", deserialize_with = "crate::nan::f64")]
+    pub steady_ticks_per_s: f64,
+    /// `ticks_per_s` over the in-process ticks per second.
+    #[serde(deserialize_with = "crate::nan::f64")]
+    pub ratio: f64,
+    /// `whole_run_ticks_per_s` over the in-process ticks per second.
+    #[serde(deserialize_with = "crate::nan::f64")]
+    pub whole_run_ratio: f64,
+    /// `steady_ticks_per_s` over the in-process ticks per second.
+    #[serde(deserialize_with = "crate::nan::f64")]
+    pub steady_ratio: f64,
+}
+
+/// What stage 4 measured; over several rounds each figure is the median of
+/// the rounds' (`rounds`), the runs' own figures (ticks, wall time, floor,
+/// usage) the last round's.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct LockstepReport {
     /// Ticks of the long run.
     pub ticks: u64,
     /// Ticks of the short run whose wall time is subtracted.
     pub short_ticks: u64,
-    /// `fnnpid run --mode lockstep --no-report` (plant, controller, logger), ticks per
-    /// second with start-up and shut-down taken out: the difference in ticks
-    /// over the difference in wall time of a long and a short run.
-    #[serde(deserialize_with = "crate::nan::f64")]
-    pub ticks_per_s: f64,
-    /// The long run's ticks over its whole wall time (start-up, handshake,
-    /// log flush and summary included; no plots): what a user of
-    /// `fnnpid run --no-report` waits for.
-    #[serde(deserialize_with = "crate::nan::f64")]
-    pub whole_run_ticks_per_s: f64,
-    /// The long run's steady rate from the controller: 1 s / median cycle.
-    #[serde(deserialize_with = "crate::nan::f64")]
-    pub steady_ticks_per_s: f64,
+    /// `fnnpid run --mode lockstep --no-report` (plant, controller, logger)
+    /// against the in-process loop.
+    #[serde(flatten)]
+    pub pair: Throughput,
     /// In-process closed loop (the same calls as `tools::sim::run`, no
     /// files, construction not timed), ticks per second.
     #[serde(deserialize_with = "crate::nan::f64")]
     pub inprocess_ticks_per_s: f64,
-    /// `ticks_per_s / inprocess_ticks_per_s`.
-    #[serde(deserialize_with = "crate::nan::f64")]
-    pub ratio: f64,
-    /// `whole_run_ticks_per_s / inprocess_ticks_per_s`.
-    #[serde(deserialize_with = "crate::nan::f64")]
-    pub whole_run_ratio: f64,
-    /// `steady_ticks_per_s / inprocess_ticks_per_s`.
-    #[serde(deserialize_with = "crate::nan::f64")]
-    pub steady_ratio: f64,
     /// Wall time of the long and the short run (s).
     #[serde(deserialize_with = "crate::nan::pair")]
     pub wall_s: [f64; 2],
@@ -84,16 +102,22 @@ pub struct LockstepReport {
     pub handover_rtt_ns: Option<Percentiles>,
     /// The in-process tick over the in-process tick plus
     /// `handover_rtt_ns.p50`: an estimate of the best `ratio` a pair sharing
-    /// one CPU can reach here (both operands are single measurements on a
-    /// noisy machine; the steady ratio can come out above it).
+    /// one CPU can reach here (both operands are measurements on a noisy
+    /// machine; the steady ratio can come out above it).
     pub one_cpu_bound: Option<f64>,
+    /// `ratio / one_cpu_bound`, each round's against its own bound.
+    #[serde(default)]
+    pub ratio_over_bound: Option<f64>,
     /// Why the floor could not be measured (the stage's other figures stand).
     pub floor_error: Option<String>,
-    /// Samples the logger lost in the long run, if reported (must be 0 in lockstep).
+    /// Samples the logger lost in the long runs, if reported (must be 0 in lockstep).
     pub log_lost: Option<u64>,
     /// The same runs with `--lockstep-placement split --spin-us
     /// SPLIT_SPIN_US`; `None` below two CPUs.
     pub split: Option<SplitReport>,
+    /// Each round's ratios (one entry per `--rounds`).
+    #[serde(default)]
+    pub rounds: Vec<LockstepRound>,
     /// Peak memory and shared memory of each process of the long run.
     #[serde(skip)]
     pub usage: BTreeMap<String, ProcUsage>,
@@ -107,20 +131,29 @@ pub const SPLIT_SPIN_US: u64 = tools::launch::plan::DEFAULT_SPIN_US;
 pub struct SplitReport {
     /// `--spin-us` (µs).
     pub spin_us: u64,
-    /// Ticks per second, long − short run (as `LockstepReport::ticks_per_s`).
+    /// The split pair against the same in-process figure.
+    #[serde(flatten)]
+    pub pair: Throughput,
+    /// Samples the logger lost in the long runs, if reported.
+    pub log_lost: Option<u64>,
+}
+
+/// One round of stage 4, each ratio against the same round's in-process
+/// rate (and bound).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct LockstepRound {
+    /// In-process ticks per second.
     #[serde(deserialize_with = "crate::nan::f64")]
-    pub ticks_per_s: f64,
-    /// `ticks_per_s` over the in-process ticks per second.
+    pub inprocess_ticks_per_s: f64,
+    /// Lockstep (long − short) over in-process ticks per second.
     #[serde(deserialize_with = "crate::nan::f64")]
     pub ratio: f64,
-    /// The long run's ticks over its whole wall time, over the in-process rate.
-    #[serde(deserialize_with = "crate::nan::f64")]
-    pub whole_run_ratio: f64,
-    /// The controller's median cycle as a rate, over the in-process rate.
-    #[serde(deserialize_with = "crate::nan::f64")]
-    pub steady_ratio: f64,
-    /// Samples the logger lost in the long run, if reported.
-    pub log_lost: Option<u64>,
+    /// The one-CPU bound of the round's floor.
+    pub one_cpu_bound: Option<f64>,
+    /// `ratio / one_cpu_bound`.
+    pub ratio_over_bound: Option<f64>,
+    /// The split placement's ratio.
+    pub split_ratio: Option<f64>,
 }
 
 /// Ticks per second of the in-process closed loop over `scenario`: the calls
@@ -140,207 +173,137 @@ pub fn inprocess_ticks_per_s(scenario: &Scenario, kind: ControllerKind) -> Resul
     Ok(n as f64 / start.elapsed().as_secs_f64().max(1e-9))
 }
 
-/// What the long and the short run of stage 4 share.
-struct Runs<'a> {
-    base: &'a Base<'a>,
-    dir: &'a Path,
-    /// `fnnpid run` arguments beyond the base's (the placement).
-    more: &'a [String],
-    /// Run folders' and scenario files' name tag.
-    tag: &'a str,
+/// What one round measured.
+struct Round {
+    pair: Throughput,
+    long: crate::looprun::LoopRun,
+    short_ticks: u64,
+    short_wall_s: f64,
+    inprocess: f64,
+    handover: Option<Percentiles>,
+    bound: Option<f64>,
+    floor_error: Option<String>,
+    split: Option<(Throughput, Option<u64>)>,
 }
 
-impl Runs<'_> {
-    /// One `fnnpid run --mode lockstep` of `ticks` ticks.
-    fn one(&self, ticks: u64, tick: &mut dyn FnMut()) -> Result<(LoopRun, Scenario)> {
-        let Runs {
-            base,
-            dir,
-            more,
-            tag,
-        } = *self;
-        let given = base.scenario()?;
-        // The logger's buffer must hold a whole lockstep run (it never blocks the loop).
-        let buffer = (ticks as usize + 1024).max(given.runtime_logger_buffer_hint());
-        let variant = Variant {
-            duration_s: Some(ticks as f64 * given.timing.period_s),
-            runtime: vec![(
-                "logger_buffer".to_string(),
-                toml::Value::Integer(buffer as i64),
-            )],
-            ..Variant::default()
-        };
-        std::fs::create_dir_all(dir)?;
-        let scen_path = dir.join(format!("lockstep{tag}-{ticks}.toml"));
-        let text = base.apply(&variant)?;
-        std::fs::write(&scen_path, &text)
-            .with_context(|| format!("cannot write {}", scen_path.display()))?;
-        let scen =
-            Scenario::parse(&text, "lockstep variant").map_err(|e| anyhow::anyhow!("{e}"))?;
-        // No plots (`--no-report`): drawing every tick is post-processing
-        // that grows with the run like the loop does, and the in-process
-        // figure it is compared with writes nothing at all.
-        let mut extra = base.controller_args();
-        extra.push("--no-report".to_string());
-        extra.extend_from_slice(more);
-        let run = looprun::fnnpid_run(
-            base.bins,
-            &looprun::RunSpec {
-                scenario: &scen_path,
-                mode: "lockstep",
-                dir: &dir.join(format!("run{tag}-{ticks}")),
-                extra: &extra,
-                timeout: Duration::from_secs(300),
-            },
-            tick,
-        )?;
-        Ok((run, scen))
-    }
-}
-
-/// Ticks per second, long − short run.
-fn differential(long: &LoopRun, short: &LoopRun) -> f64 {
-    ratio(
-        ticks_done(long).saturating_sub(ticks_done(short)) as f64,
-        long.wall_s - short.wall_s,
-    )
-}
-
-fn ticks_done(run: &LoopRun) -> u64 {
-    match run.files.rows {
-        t if t > 0 => t,
-        _ => run.files.timing.ticks,
-    }
-}
-
-/// Runs stage 4.
+/// Runs stage 4, `rounds` times.
 pub fn run(
     base: &Base<'_>,
     ticks: u64,
+    rounds: u32,
     dir: &Path,
     mut tick: impl FnMut(),
 ) -> Result<LockstepReport> {
     // The short run keeps two simulated seconds (a scenario's trajectory may
     // start at t = 1 s, and a shorter run would not validate).
-    let period = base.scenario()?.timing.period_s;
+    let given = base.scenario()?;
+    let period = given.timing.period_s;
     let short_ticks = (ticks / 10)
         .max((2.0 / period).ceil() as u64)
         .min(ticks / 2);
-    let runs = Runs {
-        base,
-        dir,
-        more: &[],
-        tag: "",
-    };
-    let (short, _) = runs.one(short_ticks, &mut tick)?;
-    let (long, scen) = runs.one(ticks, &mut tick)?;
-    let inprocess = inprocess_ticks_per_s(&scen, base.controller)?;
-    let (n_long, n_short) = (ticks_done(&long), ticks_done(&short));
-    let per_s = differential(&long, &short);
-    let whole = ratio(n_long as f64, long.wall_s);
-    let cycle_p50 = long.files.timing.cycle_ns.p50 as f64;
-    let steady = ratio(1e9, cycle_p50);
-    let pair_cpu = Placement::choose(
-        Mode::Lockstep,
-        &super::procs::child_cpus(),
-        scen.runtime.cpu,
-    )
-    .pair
-    .and_then(|p| p.first().copied());
-    // The floor is measured after the runs; its failure is its own, and
-    // the throughput figures stand without it.
-    let mut floor_error = None;
-    let handover = match pair_cpu {
-        Some(c) => match handover_floor(base, c, ticks, dir) {
-            Ok(h) => {
-                tick();
-                Some(h)
-            }
-            Err(e) => {
-                floor_error = Some(format!("{e:#}"));
-                None
-            }
-        },
-        None => None,
-    };
-    let one_cpu_bound = handover.as_ref().map(|h| {
-        let t = ratio(1e9, inprocess);
-        ratio(t, t + h.p50)
-    });
-    let split = if super::procs::child_cpus().len() >= 2 {
-        let more = [
-            "--lockstep-placement".to_string(),
-            "split".to_string(),
-            "--spin-us".to_string(),
-            SPLIT_SPIN_US.to_string(),
-        ];
-        let runs = Runs {
+    let cpus = super::procs::child_cpus();
+    let pair_cpu = Placement::choose(Mode::Lockstep, &cpus, given.runtime.cpu)
+        .pair
+        .and_then(|p| p.first().copied());
+    let split_more = [
+        "--lockstep-placement".to_string(),
+        "split".to_string(),
+        "--spin-us".to_string(),
+        SPLIT_SPIN_US.to_string(),
+    ];
+    let mut done: Vec<Round> = Vec::new();
+    for r in 0..rounds.max(1) {
+        let rd = dir.join(format!("round{}", r + 1));
+        let pair_runs = Runs {
             base,
-            dir,
-            more: &more,
-            tag: "-split",
+            dir: &rd,
+            more: &[],
+            tag: "",
         };
-        let (short, _) = runs.one(short_ticks, &mut tick)?;
-        let (long, _) = runs.one(ticks, &mut tick)?;
-        let per_s = differential(&long, &short);
-        Some(SplitReport {
-            spin_us: SPLIT_SPIN_US,
-            ticks_per_s: per_s,
-            ratio: ratio(per_s, inprocess),
-            whole_run_ratio: ratio(ratio(ticks_done(&long) as f64, long.wall_s), inprocess),
-            steady_ratio: ratio(ratio(1e9, long.files.timing.cycle_ns.p50 as f64), inprocess),
-            log_lost: long.files.ticks_lost(),
+        let split_runs = Runs {
+            more: &split_more,
+            tag: "-split",
+            ..pair_runs
+        };
+        let split_too = cpus.len() >= 2;
+        let split_first = r % 2 == 1;
+        let mut split = None;
+        if split_too && split_first {
+            split = Some(split_runs.pair(ticks, short_ticks, &mut tick)?);
+        }
+        let (long, short, scen) = pair_runs.pair(ticks, short_ticks, &mut tick)?;
+        if split_too && !split_first {
+            split = Some(split_runs.pair(ticks, short_ticks, &mut tick)?);
+        }
+        let inprocess = inprocess_ticks_per_s(&scen, base.controller)?;
+        // The floor is measured after the runs; its failure is its own, and
+        // the throughput figures stand without it.
+        let (handover, floor_error) = match pair_cpu.map(|c| handover_floor(base, c, ticks, &rd)) {
+            Some(Ok(h)) => {
+                tick();
+                (Some(h), None)
+            }
+            Some(Err(e)) => (None, Some(format!("round {}: {e:#}", r + 1))),
+            None => (None, None),
+        };
+        let bound = handover.as_ref().map(|h| {
+            let t = ratio(1e9, inprocess);
+            ratio(t, t + h.p50)
+        });
+        done.push(Round {
+            pair: Throughput::of(&long, &short, inprocess),
+            short_ticks: ticks_done(&short),
+            short_wall_s: short.wall_s,
+            long,
+            inprocess,
+            handover,
+            bound,
+            floor_error,
+            split: split.map(|(l, s, _)| (Throughput::of(&l, &s, inprocess), l.files.ticks_lost())),
+        });
+    }
+    Ok(summary(done, pair_cpu))
+}
+
+/// The report of the rounds (at least one).
+fn summary(done: Vec<Round>, pair_cpu: Option<usize>) -> LockstepReport {
+    let rounds: Vec<LockstepRound> = done
+        .iter()
+        .map(|d| LockstepRound {
+            inprocess_ticks_per_s: d.inprocess,
+            ratio: d.pair.ratio,
+            one_cpu_bound: d.bound,
+            ratio_over_bound: d.bound.and_then(|b| valid_ratio(d.pair.ratio, b)),
+            split_ratio: d.split.map(|(t, _)| t.ratio),
         })
-    } else {
-        None
-    };
-    Ok(LockstepReport {
-        split,
-        ticks: n_long,
-        short_ticks: n_short,
-        ticks_per_s: per_s,
-        whole_run_ticks_per_s: whole,
-        steady_ticks_per_s: steady,
-        inprocess_ticks_per_s: inprocess,
-        ratio: ratio(per_s, inprocess),
-        whole_run_ratio: ratio(whole, inprocess),
-        steady_ratio: ratio(steady, inprocess),
-        wall_s: [long.wall_s, short.wall_s],
+        .collect();
+    let splits: Vec<Throughput> = done.iter().filter_map(|d| d.split).map(|s| s.0).collect();
+    let split = (!splits.is_empty()).then(|| SplitReport {
+        spin_us: SPLIT_SPIN_US,
+        pair: Throughput::median(&splits),
+        log_lost: sum_of(done.iter().map(|d| d.split.and_then(|s| s.1))),
+    });
+    let pairs: Vec<Throughput> = done.iter().map(|d| d.pair).collect();
+    let log_lost = sum_of(done.iter().map(|d| d.long.files.ticks_lost()));
+    let floor_error = done.iter().find_map(|d| d.floor_error.clone());
+    let handover = done.iter().rev().find_map(|d| d.handover);
+    let last = done.into_iter().last();
+    LockstepReport {
+        ticks: last.as_ref().map_or(0, |d| ticks_done(&d.long)),
+        short_ticks: last.as_ref().map_or(0, |d| d.short_ticks),
+        pair: Throughput::median(&pairs),
+        inprocess_ticks_per_s: median(rounds.iter().map(|r| r.inprocess_ticks_per_s).collect()),
+        wall_s: last
+            .as_ref()
+            .map_or([f64::NAN; 2], |d| [d.long.wall_s, d.short_wall_s]),
         pair_cpu,
         handover_rtt_ns: handover,
-        one_cpu_bound,
+        one_cpu_bound: median_of(rounds.iter().map(|r| r.one_cpu_bound)),
+        ratio_over_bound: median_of(rounds.iter().map(|r| r.ratio_over_bound)),
         floor_error,
-        log_lost: long.files.ticks_lost(),
-        usage: long.usage,
-    })
-}
-
-/// The hand-over floor on CPU `cpu`: `pingpong` iceoryx2 peers pinned there,
-/// yielding between polls; up to 100 000 round trips.
-fn handover_floor(base: &Base<'_>, cpu: usize, ticks: u64, dir: &Path) -> Result<Percentiles> {
-    let pingpong = base.bins.get("pingpong")?;
-    let samples = (ticks / 2).clamp(1_000, 100_000);
-    let peer = ["--cpu".to_string(), cpu.to_string(), "--yield".to_string()];
-    ipc::measure(
-        &pingpong,
-        Transport::Iceoryx2,
-        samples,
-        samples / 10,
-        dir,
-        &peer,
-    )
-}
-
-/// Logger buffer default, read from the scenario where the field exists.
-trait LoggerBufferHint {
-    fn runtime_logger_buffer_hint(&self) -> usize;
-}
-
-impl LoggerBufferHint for Scenario {
-    fn runtime_logger_buffer_hint(&self) -> usize {
-        toml::Value::try_from(&self.runtime)
-            .ok()
-            .and_then(|v| v.get("logger_buffer").and_then(toml::Value::as_integer))
-            .map_or(0, |v| v as usize)
+        log_lost,
+        split,
+        rounds,
+        usage: last.map(|d| d.long.usage).unwrap_or_default(),
     }
 }

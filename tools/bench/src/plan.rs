@@ -50,8 +50,8 @@ impl Plan {
             7.0 * self.jitter_secs + f64::from(self.rounds) * (6.0 * 1.5 + 4.0),
             // The loop and cyclictest at each rate, each run's start-up.
             rates as f64 * (2.0 * self.rate_secs + f64::from(self.rounds) * 2.0),
-            // Two runs, the in-process loop and the one-CPU ping-pong.
-            2.0 + self.lockstep_ticks as f64 * 40e-6 + 2.0,
+            // Per round: two runs, the in-process loop and the one-CPU ping-pong.
+            f64::from(self.rounds) * (2.0 + self.lockstep_ticks as f64 * 40e-6 + 2.0),
             // The hop run and two runs per round, each with its start-up.
             2.0 * self.bridge_secs + f64::from(self.rounds) * 2.0 * 3.0 + 4.0,
         ]

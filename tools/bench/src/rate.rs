@@ -6,7 +6,9 @@
 //! rate (in reverse order every other round), the loop and cyclictest of a
 //! rate side by side (cyclictest first every other round), and a row pools
 //! its rounds, so a drift of the shared machine falls on both sides of each
-//! rate and on every rate.
+//! rate and on every rate. A run lasts `--rate-secs / --rounds`, or the
+//! scenario's motion start plus one period of the slowest rate when that is
+//! longer ([`run_s`]): a shorter run would not validate.
 //!
 //! A rate is clean when its run completed and its miss ratio is at most
 //! `max(1e-3, 2 × cyclictest's late-slot share)`: the machine's own floor at
@@ -131,11 +133,30 @@ pub struct RateReport {
     /// Highest rate at which it and every lower rate are clean (0: none).
     #[serde(deserialize_with = "crate::nan::f64")]
     pub max_clean_hz: f64,
-    /// Seconds per rate (the loop's, and cyclictest's), summed over the rounds.
+    /// Per round, the highest rate at which it and every lower rate are
+    /// clean in that round alone (its run against its cyclictest): the
+    /// spread the gate holds `max_clean_hz` against.
+    #[serde(default)]
+    pub round_max_clean_hz: Vec<f64>,
+    /// Seconds per rate (the loop's, and cyclictest's), summed over the
+    /// rounds, as asked (`--rate-secs`).
     #[serde(deserialize_with = "crate::nan::f64")]
     pub seconds: f64,
+    /// Seconds of each run, the loop's and cyclictest's ([`run_s`]; null in
+    /// a bench.json from before it was recorded).
+    #[serde(default = "crate::nan::missing", deserialize_with = "crate::nan::f64")]
+    pub run_s: f64,
     /// Interleaved rounds each rate's seconds are split over.
     pub rounds: u32,
+}
+
+/// Seconds of each run of the sweep: `seconds / rounds`, but never shorter
+/// than the scenario's motion start plus one period of the sweep's slowest
+/// rate ([`crate::variant::min_run_s`]), so that a run of any rate covers it.
+pub fn run_s(scenario: &shared::Scenario, s: &RateSettings) -> f64 {
+    let slowest = s.rates.iter().copied().min().unwrap_or(1).max(1);
+    let per_round = s.seconds / f64::from(s.rounds.max(1));
+    per_round.max(crate::variant::min_run_s(scenario, 1.0 / slowest as f64))
 }
 
 /// Settings of the sweep.
@@ -196,15 +217,19 @@ pub fn run(
     std::fs::create_dir_all(dir)?;
     let controller_args = base.controller_args();
     let rounds = s.rounds.max(1);
-    let seconds = s.seconds / f64::from(rounds);
+    let seconds = run_s(&base.scenario()?, s);
     let mut runs: Vec<RateRuns> = s.rates.iter().map(|_| RateRuns::default()).collect();
+    let mut round_max_clean_hz = Vec::new();
     for r in 0..rounds {
         let rd = dir.join(format!("round{}", r + 1));
         std::fs::create_dir_all(&rd)?;
+        // This round's own verdict of each rate: its run against its cyclictest.
+        let mut alone: Vec<RateRow> = Vec::new();
         for (i, ct_first) in round_order(s.rates.len(), r) {
             let hz = s.rates[i];
             let at = &mut runs[i];
             let (interval_us, spin_us) = interval_and_spin(hz, s.spin_us);
+            let mut own = RateRow::unmeasured(hz, spin_us);
             let loops = ((seconds * 1e6) / interval_us as f64).round().max(1.0) as u64;
             let cyclictest = || -> Result<cyclictest::Outcome> {
                 super::procs::check_interrupt()?;
@@ -218,8 +243,14 @@ pub fn run(
                     &rd.join(format!("cyclictest-{hz}hz.log")),
                 )
             };
+            let floor = |own: &mut RateRow, pooled: &mut Option<cyclictest::Outcome>| {
+                let ct = cyclictest()?;
+                own.miss_ratio_limit = miss_ratio_limit(ct.late_share());
+                cyclictest::Outcome::merge_into(pooled, ct);
+                anyhow::Ok(())
+            };
             if ct_first {
-                cyclictest::Outcome::merge_into(&mut at.ct, cyclictest()?);
+                floor(&mut own, &mut at.ct)?;
             }
             super::procs::check_interrupt()?;
             let variant =
@@ -237,18 +268,24 @@ pub fn run(
                 looprun::fnnpid_run(base.bins, &run, &mut tick)
             });
             match result {
-                Ok(run) => at.side.runs.push(run),
+                Ok(run) => {
+                    own.set_run(run.files.timing.ticks, run.files.timing.misses);
+                    at.side.runs.push(run);
+                }
                 Err(e) => {
                     super::procs::check_interrupt()?;
-                    at.error
-                        .get_or_insert_with(|| format!("round {}: {e:#}", r + 1));
+                    let e = format!("round {}: {e:#}", r + 1);
+                    at.error.get_or_insert_with(|| e.clone());
+                    own.error = Some(e);
                 }
             }
             if !ct_first {
-                cyclictest::Outcome::merge_into(&mut at.ct, cyclictest()?);
+                floor(&mut own, &mut at.ct)?;
             }
+            alone.push(own);
             tick();
         }
+        round_max_clean_hz.push(max_clean_hz(&alone));
     }
     let rows: Vec<RateRow> = s
         .rates
@@ -256,7 +293,7 @@ pub fn run(
         .zip(&runs)
         .map(|(&hz, at)| {
             let (_, spin_us) = interval_and_spin(hz, s.spin_us);
-            let mut row = row_from(hz, &at.side, s.seconds, spin_us);
+            let mut row = row_from(hz, &at.side, seconds * f64::from(rounds), spin_us);
             row.error.clone_from(&at.error);
             if let Some(ct) = &at.ct {
                 row.set_cyclictest(ct);
@@ -266,8 +303,10 @@ pub fn run(
         .collect();
     Ok(RateReport {
         max_clean_hz: max_clean_hz(&rows),
+        round_max_clean_hz,
         rows,
         seconds: s.seconds,
+        run_s: seconds,
         rounds,
     })
 }
@@ -306,6 +345,24 @@ mod tests {
     }
 
     #[test]
+    fn a_run_covers_the_motion_start_however_many_rounds() {
+        let text = include_str!("../../../scenarios/paper.toml");
+        let paper = shared::Scenario::parse(text, "paper.toml").unwrap();
+        let mut s = RateSettings {
+            rates: vec![2000, 1000, 5000],
+            seconds: 1.0,
+            rounds: 2,
+            priority: 80,
+            cpu: 0,
+            spin_us: 0,
+        };
+        // The paper's motion starts at 1 s; the slowest rate's period is 1 ms.
+        assert!((run_s(&paper, &s) - 1.001).abs() < 1e-12);
+        s.seconds = 10.0;
+        assert_eq!(run_s(&paper, &s), 5.0);
+    }
+
+    #[test]
     fn rounds_visit_every_rate_reversing_the_order_and_the_pair() {
         assert_eq!(round_order(3, 0), vec![(0, false), (1, false), (2, false)]);
         assert_eq!(round_order(3, 1), vec![(2, true), (1, true), (0, true)]);
@@ -327,7 +384,9 @@ mod tests {
         let report = RateReport {
             rows: vec![row(1000, 10_000, 0), row(2000, 20_000, 100)],
             max_clean_hz: 1000.0,
+            round_max_clean_hz: vec![1000.0],
             seconds: 1.0,
+            run_s: 1.0,
             rounds: 1,
         };
         let v = serde_json::to_value(&report).unwrap();

@@ -127,7 +127,7 @@ impl Stages<'_> {
             }
             Stage::Lockstep => {
                 let dir = out.join("lockstep");
-                let l = lockstep::run(base, plan.lockstep_ticks, &dir, tick)?;
+                let l = lockstep::run(base, plan.lockstep_ticks, plan.rounds, &dir, tick)?;
                 if let Some(e) = &l.floor_error {
                     fail(report, "lockstep.floor", anyhow::anyhow!("{e}"));
                 }

@@ -14,6 +14,9 @@ use bench::BenchArgs;
 use clap::Parser;
 use serde_json::Value;
 
+#[path = "bench_quick/gate.rs"]
+mod gate;
+
 #[derive(Debug, Parser)]
 struct Wrapper {
     #[command(flatten)]
@@ -102,14 +105,12 @@ fn bench_quick_writes_every_figure() {
     let bins = bin_dir();
     build_loop_binaries(&bins);
     let out = tempfile::tempdir().expect("temp dir");
-    // Two rounds, so the lateness ratios have a spread for the gate below.
-    // Each run lasts secs / rounds: `--jitter-secs 4 --rate-secs 2` keep
-    // them as long as the one-round quick bench's (the paper's motion
-    // starts at 1 s).
-    let w = quick_args(
-        out.path(),
-        &["--rounds", "2", "--jitter-secs", "4", "--rate-secs", "2"],
-    );
+    // Two rounds, so the gated figures have a spread for the gate below.
+    // A lateness run lasts jitter-secs / rounds: `--jitter-secs 4` keeps it
+    // as long as the one-round quick bench's. No `--rate-secs`: a rate run
+    // of quick's 1 s / 2 rounds would end before the paper's motion starts
+    // (1 s), so the bench stretches it to that plus a period.
+    let w = quick_args(out.path(), &["--rounds", "2", "--jitter-secs", "4"]);
     let before = shared::affinity::usable_cpus();
     let code = bench::run(&w.bench).expect("bench runs");
     // The bench ran off the controller's CPU and gave this thread its CPUs back.
@@ -118,7 +119,24 @@ fn bench_quick_writes_every_figure() {
     let v: Value = serde_json::from_str(&text).expect("bench.json is JSON");
     assert_eq!(get(&v, "errors"), &serde_json::json!({}), "stages failed");
     assert_eq!(code, ExitCode::SUCCESS);
-    gate_passes_a_run_against_itself_and_fails_a_worse_one(&out.path().join("bench.json"));
+    // Each round of the lockstep stage and of the rate sweep is recorded.
+    assert_eq!(get(&v, "lockstep.rounds").as_array().map(Vec::len), Some(2));
+    assert_eq!(
+        get(&v, "rate.round_max_clean_hz").as_array().map(Vec::len),
+        Some(2)
+    );
+    let run_s = get(&v, "rate.run_s").as_f64().unwrap_or(0.0);
+    assert!(run_s > 1.0, "a rate run covers the motion start: {run_s} s");
+    let json = out.path().join("bench.json");
+    gate::passes_a_run_against_itself_and_fails_a_worse_one(&json);
+    for key in [
+        "lockstep.ratio",
+        "lockstep.ratio_over_bound",
+        "lockstep.split.ratio",
+        "rate.max_clean_hz",
+    ] {
+        gate::a_higher_baseline_fails(&json, key);
+    }
     // The floor and the loop in cyclictest's `-h` format, side by side.
     for name in bench::jitter::HIST_FILES {
         let text = std::fs::read_to_string(out.path().join(name))
@@ -350,75 +368,4 @@ fn only_the_stages_named_run() {
             .all(|t| t["key"].as_str().is_some_and(|k| k.starts_with("compute"))),
         "only the compute targets: {targets:?}"
     );
-}
-
-/// `bench --baseline B --compare N --check` on the quick run's bench.json:
-/// against itself nothing is worse; a copy whose sleep lateness ratio is
-/// raised by ten spreads (as a CPU hog on the controller's CPU would) fails.
-fn gate_passes_a_run_against_itself_and_fails_a_worse_one(json: &Path) {
-    const KEY: &str = "jitter.sleep_over_cyclictest.p99";
-    let old = bench::output::BenchReport::read(json).expect("bench.json reads back as its type");
-    let rows = bench::gate::compare(&old, &old);
-    assert!(
-        !bench::gate::failed(&rows),
-        "a run is worse than itself: {rows:?}"
-    );
-    let row = rows
-        .iter()
-        .find(|r| r.key == KEY)
-        .expect("the sleep ratio is a target");
-    assert!(row.spread.is_finite(), "two rounds give a spread: {row:?}");
-    assert_eq!(row.verdict, bench::gate::Verdict::Same);
-
-    let mut worse = old.clone();
-    let bump = 10.0 * row.spread.max(0.01);
-    let t = worse
-        .targets
-        .iter_mut()
-        .find(|t| t.key == KEY)
-        .expect("target");
-    t.value += bump;
-    let dir = json.parent().expect("bench folder");
-    let worse_path = dir.join("worse.json");
-    std::fs::write(
-        &worse_path,
-        serde_json::to_string(&worse).expect("serializes"),
-    )
-    .expect("write worse.json");
-    let check = |new: &Path| {
-        let w = quick_args(
-            dir,
-            &[
-                "--baseline",
-                json.to_str().expect("utf-8 path"),
-                "--compare",
-                new.to_str().expect("utf-8 path"),
-                "--check",
-            ],
-        );
-        bench::run(&w.bench).expect("the gate runs")
-    };
-    assert_eq!(
-        check(json),
-        ExitCode::SUCCESS,
-        "a run against itself passes"
-    );
-    assert_eq!(
-        check(&worse_path),
-        ExitCode::FAILURE,
-        "a worse run fails --check"
-    );
-    let rows = bench::gate::compare(&old, &worse);
-    let row = rows.iter().find(|r| r.key == KEY).expect("row");
-    assert_eq!(row.verdict, bench::gate::Verdict::Worse, "{row:?}");
-    // A figure the baseline measured and this run lacks (its stage not run)
-    // is worse too.
-    let mut fewer = old.clone();
-    fewer.targets.retain(|t| t.key != KEY);
-    let rows = bench::gate::compare(&old, &fewer);
-    let row = rows
-        .iter()
-        .find(|r| r.key == KEY)
-        .expect("the lost figure is listed");
-    assert_eq!(row.verdict, bench::gate::Verdict::Worse, "{row:?}");
 }

@@ -11,6 +11,11 @@ fn or_nan(v: Option<f64>) -> f64 {
     v.unwrap_or(f64::NAN)
 }
 
+/// NaN: the default of a figure a bench.json of an earlier version lacks.
+pub fn missing() -> f64 {
+    f64::NAN
+}
+
 /// An `f64`, `null` read as NaN.
 pub fn f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Option::<f64>::deserialize(d).map(or_nan)

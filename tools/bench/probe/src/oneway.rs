@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use super::looprun::LoopRun;
 use super::rtt::PlantTurnaround;
-use super::stats::{ratio, Percentiles};
+use super::stats::{median, ratio, Percentiles};
 
 /// One round: the bare one-way latency and the loop's two hops (ns).
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -117,20 +117,6 @@ pub fn round(
         state_ns: t.state_one_way_ns.as_ref().map(of),
         command_ns,
         command_source,
-    }
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.retain(|x| x.is_finite());
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        (v[n / 2 - 1] + v[n / 2]) / 2.0
     }
 }
 

@@ -117,6 +117,21 @@ pub fn ratio(a: f64, b: f64) -> f64 {
     }
 }
 
+/// The median of the finite values of `v` (NaN: none).
+pub fn median(mut v: Vec<f64>) -> f64 {
+    v.retain(|x| x.is_finite());
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
+}
+
 /// [`ratio`] as an `Option`: `None` when invalid.
 pub fn valid_ratio(a: f64, b: f64) -> Option<f64> {
     Some(ratio(a, b)).filter(|r| r.is_finite())

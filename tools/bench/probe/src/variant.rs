@@ -35,6 +35,24 @@ fn section<'a>(t: &'a mut Table, name: &str) -> &'a mut Table {
     }
 }
 
+/// When `scenario`'s reference starts to move (s): `trajectory.t_start_s`
+/// of a `line`, else 0. A variant shorter than that does not validate (the
+/// motion must start within the run).
+pub fn motion_start_s(scenario: &Scenario) -> f64 {
+    let t = &scenario.trajectory;
+    if t.kind == shared::scenario::TrajectoryKind::Line {
+        t.t_start_s
+    } else {
+        0.0
+    }
+}
+
+/// The shortest timing run of `scenario` at `period_s` (s): through the
+/// motion start and one period of the moving reference beyond it.
+pub fn min_run_s(scenario: &Scenario, period_s: f64) -> f64 {
+    motion_start_s(scenario) + period_s
+}
+
 /// `runtime.*` keys of a timing run: the given bounded spin, and no fault
 /// handling that would end the run early: never safe-stop on a run of
 /// misses (the bench counts them) and never declare the plant lost (at the

@@ -148,26 +148,35 @@ pub(super) fn lockstep(m: &mut String, l: &LockstepReport) -> fmt::Result {
     writeln!(
         m,
         "| `fnnpid run --mode lockstep`, long − short run | {:.0} | {} |",
-        l.ticks_per_s,
-        ratio_text(l.ratio)
+        l.pair.ticks_per_s,
+        ratio_text(l.pair.ratio)
     )?;
     writeln!(
         m,
         "| same, whole long run (start-up and flush included) | {:.0} | {} |",
-        l.whole_run_ticks_per_s,
-        ratio_text(l.whole_run_ratio)
+        l.pair.whole_run_ticks_per_s,
+        ratio_text(l.pair.whole_run_ratio)
     )?;
     writeln!(
         m,
         "| same, controller's steady rate (1 / median cycle) | {:.0} | {} |",
-        l.steady_ticks_per_s,
-        ratio_text(l.steady_ratio)
+        l.pair.steady_ticks_per_s,
+        ratio_text(l.pair.steady_ratio)
     )?;
     writeln!(
         m,
         "| in-process loop | {:.0} | 1 |",
         l.inprocess_ticks_per_s
     )?;
+    if let Some(sp) = &l.split {
+        writeln!(
+            m,
+            "| `--lockstep-placement split --spin-us {}`, long − short run | {:.0} | {} |",
+            sp.spin_us,
+            sp.pair.ticks_per_s,
+            ratio_text(sp.pair.ratio)
+        )?;
+    }
     if let (Some(cpu), Some(h), Some(bound)) = (l.pair_cpu, &l.handover_rtt_ns, l.one_cpu_bound) {
         writeln!(
             m,
@@ -180,6 +189,23 @@ pub(super) fn lockstep(m: &mut String, l: &LockstepReport) -> fmt::Result {
             "\nFloor: a bare iceoryx2 ping-pong of the loop's payloads on CPU {cpu} (where `fnnpid run` puts the pair), \
              both peers yielding between polls as the loop does: round trip p50 {:.0} ns, p99 {:.0} ns.",
             h.p50, h.p99
+        )?;
+    }
+    if l.rounds.len() > 1 {
+        let each = |f: fn(&crate::lockstep::LockstepRound) -> Option<f64>| {
+            l.rounds
+                .iter()
+                .map(|r| f(r).map_or("–".into(), ratio_text))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        writeln!(
+            m,
+            "\nMedian of {} rounds; per round, ratio {}, over the bound {}, split {}.",
+            l.rounds.len(),
+            each(|r| Some(r.ratio)),
+            each(|r| r.ratio_over_bound),
+            each(|r| r.split_ratio)
         )?;
     }
     writeln!(

@@ -78,6 +78,15 @@ fn rate(r: &BenchReport) -> bool {
 fn lockstep(r: &BenchReport) -> bool {
     r.lockstep.is_some() || failed(r, "lockstep")
 }
+/// The lockstep pair is pinned to one CPU here (its bound is measured),
+/// or its floor failed.
+fn lockstep_bound(r: &BenchReport) -> bool {
+    r.lockstep.as_ref().is_some_and(|l| l.pair_cpu.is_some()) || failed(r, "lockstep.floor")
+}
+/// The split placement ran (two CPUs or more).
+fn lockstep_split(r: &BenchReport) -> bool {
+    r.lockstep.as_ref().is_some_and(|l| l.split.is_some())
+}
 
 /// The [`AtKey`] targets before the rate sweep's in the targets table.
 #[rustfmt::skip]
@@ -94,9 +103,11 @@ const BEFORE_RATE: [AtKey; 8] = [
 
 /// The [`AtKey`] targets after the rate sweep's, before the compute share.
 #[rustfmt::skip]
-const AFTER_RATE: [AtKey; 3] = [
+const AFTER_RATE: [AtKey; 5] = [
     (rate, "misses of the rate sweep put down to a cause (share)", "misses.attributed_share", |r| Some(r.misses.as_ref()?.attributed_share), Rule::Ge(0.95)),
-    (lockstep, "lockstep / in-process ticks/s", "lockstep.ratio", |r| Some(r.lockstep.as_ref()?.ratio), Rule::Ge(0.5)),
+    (lockstep, "lockstep / in-process ticks/s", "lockstep.ratio", |r| Some(r.lockstep.as_ref()?.pair.ratio), Rule::Ge(0.5)),
+    (lockstep_bound, "lockstep / in-process ticks/s over the one-CPU bound (each round's own)", "lockstep.ratio_over_bound", |r| r.lockstep.as_ref()?.ratio_over_bound, Rule::Ge(0.9)),
+    (lockstep_split, "lockstep / in-process ticks/s, `--lockstep-placement split`", "lockstep.split.ratio", |r| Some(r.lockstep.as_ref()?.split.as_ref()?.pair.ratio), Rule::Ge(0.7)),
     (jitter, "CPU latency granted to the controller (µs)", "rt_granted.granted.cpu_latency_us", |r| r.rt_granted.as_ref()?.granted.cpu_latency_us.map(f64::from), Rule::Eq(0.0)),
 ];
 

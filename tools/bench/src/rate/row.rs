@@ -43,14 +43,7 @@ pub(super) fn row_from(hz: u64, side: &LoopSide, seconds: f64, spin_us: u64) -> 
         .iter()
         .filter_map(|run| run.files.ticks_lost())
         .collect();
-    RateRow {
-        ticks,
-        misses,
-        miss_ratio: if ticks == 0 {
-            1.0
-        } else {
-            misses as f64 / ticks as f64
-        },
+    let mut row = RateRow {
         lateness_p99_ns: late(|p| p.p99),
         lateness_p999_ns: late(|p| p.p999),
         lateness_max_ns: late(|p| p.max),
@@ -65,7 +58,9 @@ pub(super) fn row_from(hz: u64, side: &LoopSide, seconds: f64, spin_us: u64) -> 
         misses_by_cause: MissCauses::of(side.runs.iter().filter_map(|r| r.files.misses.as_ref())),
         rounds: side.runs.len() as u32,
         ..RateRow::unmeasured(hz, spin_us)
-    }
+    };
+    row.set_run(ticks, misses);
+    row
 }
 
 /// Serializes each row with its verdict: `clean` is derived from the row, so
@@ -113,6 +108,17 @@ impl RateRow {
             error: None,
             usage: BTreeMap::new(),
         }
+    }
+
+    /// Sets the loop's ticks and misses of one run (`ticks` 0: ratio 1).
+    pub(super) fn set_run(&mut self, ticks: u64, misses: u64) {
+        self.ticks = ticks;
+        self.misses = misses;
+        self.miss_ratio = if ticks == 0 {
+            1.0
+        } else {
+            misses as f64 / ticks as f64
+        };
     }
 
     /// Fills in the cyclictest side of the row.
