@@ -242,6 +242,26 @@ def causal_args_error(args):
     return None
 
 
+def take_commands(command, guard, newest, k):
+    """Offers ``guard`` every command received since the last call (``newest``:
+    the newest state published; ``k``: the tick it would apply from). Returns
+    how many it took, how many it refused, and whether one taken answers ``k``."""
+    taken = refused = 0
+    answers = False
+    while True:
+        sample = command.receive()
+        if sample is None:
+            return taken, refused, answers
+        cmd = sample.payload().contents
+        why, _ = guard.offer(cmd.tick, (cmd.tau[0], cmd.tau[1]), cmd.stamp_ns,
+                             cmd.state_stamp_ns, cmd.flags, newest, c.now_ns(), k)
+        if why is None:
+            taken += 1
+            answers |= cmd.tick == k
+        else:
+            refused += 1
+
+
 def run_causal(arm, guard, state, command, period, period_s, substeps, cycles, lead, stall):
     """``--causal`` (device clock): a device on its own clock that, per tick k,
     reads the commands that came since its last tick, samples and publishes
@@ -276,19 +296,10 @@ def run_causal(arm, guard, state, command, period, period_s, substeps, cycles, l
         k += behind
         if STOP["signal"]:
             break
-        fresh = False
-        while True:
-            sample = command.receive()
-            if sample is None:
-                break
-            cmd = sample.payload().contents
-            refused, _ = guard.offer(cmd.tick, (cmd.tau[0], cmd.tau[1]), cmd.stamp_ns,
-                                     cmd.state_stamp_ns, cmd.flags, newest, c.now_ns(), k)
-            if refused is None:
-                applied += 1
-                fresh = True
-            else:
-                rejected += 1
+        taken, refused, _ = take_commands(command, guard, newest, k)
+        applied += taken
+        rejected += refused
+        fresh = taken > 0
         if guard.final:
             arm.step(guard.torque(k, arm.dq, arm.f_n())[0], dt, substeps)
             break
@@ -456,18 +467,10 @@ def main(argv=None):
         answered = False
         spin_start = c.now_ns()
         while True:
-            while True:
-                sample = command.receive()
-                if sample is None:
-                    break
-                cmd = sample.payload().contents
-                refused, _ = guard.offer(cmd.tick, (cmd.tau[0], cmd.tau[1]), cmd.stamp_ns,
-                                         cmd.state_stamp_ns, cmd.flags, k, c.now_ns(), k)
-                if refused is None:
-                    applied += 1
-                    answered |= cmd.tick == k
-                else:
-                    rejected += 1
+            taken, refused, answers = take_commands(command, guard, k, k)
+            applied += taken
+            rejected += refused
+            answered |= answers
             if answered or guard.safe_stop or STOP["signal"]:
                 break
             now = c.now_ns()

@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
+use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use nalgebra::Vector2;
 use plant_sim::Plant;
@@ -65,8 +66,17 @@ fn start_plant_with(
     (env, sc, child)
 }
 
-fn tau_for(k: u64) -> [f64; 2] {
-    [0.2 * (k as f64 * 0.01).sin(), -0.1]
+/// Answers state `k`: sends the command of tick `k` on `publ` and steps
+/// `reference` with its torque.
+fn answer(publ: &Publisher<Ipc, JointCommand, ()>, reference: &mut Plant, k: u64) {
+    let tau = [0.2 * (k as f64 * 0.01).sin(), -0.1];
+    publ.send_copy(JointCommand {
+        tick: k,
+        tau,
+        ..JointCommand::default()
+    })
+    .unwrap();
+    reference.step(Vector2::new(tau[0], tau[1]));
 }
 
 /// A state of the lockstep plant on `sub`, within 20 s.
@@ -106,14 +116,7 @@ fn lockstep_states_equal_the_in_process_plant() {
         // No command delay: the command answering state k - 1 produced state k.
         assert_eq!(s.applied(), (k > 0).then_some(1), "tick {k}");
         assert_eq!(r.applied_age(), s.applied(), "tick {k}");
-        let tau = tau_for(k);
-        publ.send_copy(JointCommand {
-            tick: k,
-            tau,
-            ..JointCommand::default()
-        })
-        .unwrap();
-        reference.step(Vector2::new(tau[0], tau[1]));
+        answer(&publ, &mut reference, k);
     }
     let stdout = succeeded("plant_sim", &child.wait_output(Duration::from_secs(20)));
     assert!(
@@ -148,14 +151,7 @@ fn lockstep_states_report_a_loop_delay_of_one_plus_the_command_delay() {
                 want,
                 "d = {d}, tick {k}"
             );
-            let tau = tau_for(k);
-            publ.send_copy(JointCommand {
-                tick: k,
-                tau,
-                ..JointCommand::default()
-            })
-            .unwrap();
-            reference.step(Vector2::new(tau[0], tau[1]));
+            answer(&publ, &mut reference, k);
         }
         succeeded("plant_sim", &child.wait_output(Duration::from_secs(20)));
     }

@@ -129,22 +129,7 @@ fn a_ros2_subscriber_gets_every_joint_state_in_order_with_attachments_and_tokens
     }
     assert_eq!(udp, 0, "the bridge has UDP sockets");
 
-    let mut cmd = Command::new(bin("fnnpid"));
-    cmd.args([
-        "run",
-        "--mode",
-        "realtime",
-        "--no-report",
-        "--wait-observers",
-        "1",
-    ])
-    .arg("--scenario")
-    .arg(&scenario)
-    .arg("--out")
-    .arg(env.path("run"))
-    .args(["--prefix", &env.prefix]);
-    let o = test_support::run("fnnpid run", &mut cmd, Duration::from_secs(180));
-    test_support::succeeded("fnnpid run", &o);
+    test_support::observed_run(&scenario, &env.path("run"), &env.prefix);
 
     let (code, err, b) = bridge.finish_status(Duration::from_secs(60));
     assert_eq!(code, Some(0), "the bridge failed: {err}\n{}", b.join("\n"));

@@ -35,6 +35,7 @@ pub use wait::{LockstepWait, Placement};
 
 use shared::msg::{state_flags as sf, PlantState};
 use shared::ports::PlantPorts;
+use shared::safety::CommandGuard;
 use shared::Scenario;
 
 /// What one loop keeps from start to end: the counts, the lockstep
@@ -136,18 +137,60 @@ impl Clocked {
     }
 }
 
-/// Reads the device and publishes state `k`; returns it.
-fn read_and_publish<D: Device>(
-    dev: &mut D,
-    ports: &PlantPorts,
+/// What every loop carries from one tick to the next: the command guard,
+/// and of the last write whether it was the safe torque and which command's
+/// torque it was (the next state reports both).
+struct Loop {
     period_s: f64,
-    k: u64,
+    guard: CommandGuard,
     safe: bool,
     written: Option<u64>,
-) -> Result<PlantState, LoopError> {
-    let reading = dev.read().map_err(LoopError::Read)?;
-    let applied = dev.applied_command(written);
-    let msg = state_msg(k, period_s, &reading, safe, applied);
-    ports.publish(msg)?;
-    Ok(msg)
+}
+
+impl Loop {
+    fn new(scenario: &Scenario) -> Self {
+        Self {
+            period_s: scenario.timing.period_s,
+            guard: CommandGuard::for_scenario(scenario),
+            safe: false,
+            written: None,
+        }
+    }
+
+    /// Reads the device and publishes state `k`; keeps it as `last`, tells
+    /// the guard and counts it; returns it.
+    fn publish<D: Device>(
+        &mut self,
+        dev: &mut D,
+        ports: &PlantPorts,
+        k: u64,
+        last: &mut PlantState,
+        n: &mut Counters,
+    ) -> Result<PlantState, LoopError> {
+        let reading = dev.read().map_err(LoopError::Read)?;
+        let applied = dev.applied_command(self.written);
+        let msg = state_msg(k, self.period_s, &reading, self.safe, applied);
+        ports.publish(msg)?;
+        *last = msg;
+        self.guard.published(k, msg.stamp_ns);
+        n.published += 1;
+        Ok(msg)
+    }
+
+    /// Writes the guard's torque for the period of tick `k`, from state
+    /// `from` on (its velocities and force), and counts the period (`fresh`:
+    /// a command came for it).
+    fn write<D: Device>(
+        &mut self,
+        dev: &mut D,
+        k: u64,
+        from: &PlantState,
+        fresh: bool,
+        n: &mut Counters,
+    ) -> Result<(), LoopError> {
+        let a = self.guard.torque(k, from.dq, from.f_n);
+        n.period(&a, fresh, self.guard.force_trip());
+        (self.safe, self.written) = (a.safe, a.command_tick);
+        dev.write(&a).map_err(LoopError::Write)
+    }
 }

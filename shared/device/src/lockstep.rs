@@ -3,12 +3,11 @@
 use shared::clock::now_ns;
 use shared::ports::PlantPorts;
 use shared::process::Outcome;
-use shared::safety::CommandGuard;
 use shared::signal::stop_signal;
 use shared::Scenario;
 
 use crate::wait::{LockstepWait, Side, Waiter};
-use crate::{read_and_publish, Device, LoopError, Run};
+use crate::{Device, Loop, LoopError, Run};
 
 /// The lockstep loop, `scenario.ticks()` times: read and publish state `k`,
 /// wait up to `runtime.lockstep_timeout_ms` for the valid command answering
@@ -27,28 +26,23 @@ pub(crate) fn run<D: Device>(
     let waiter = Waiter::open(wait, rt.poll_spin_ns, Side::Plant, ports.prefix())?;
     // The stamp of the last command: the controller waits from then on.
     let mut peer_since = None;
-    let period_s = scenario.timing.period_s;
-    let mut guard = CommandGuard::for_scenario(scenario);
+    let mut l = Loop::new(scenario);
     let timeout = rt.lockstep_timeout_ms * 1_000_000;
     // When the previous tick's command was accepted.
     let mut accepted: Option<u64> = None;
-    let (mut safe, mut written) = (false, None);
     let n = &mut r.counters;
     for k in 0..scenario.ticks() {
-        let s = read_and_publish(dev, ports, period_s, k, safe, written)?;
+        let s = l.publish(dev, ports, k, &mut r.last, n)?;
         waiter.ring(peer_since)?;
-        r.last = s;
         if let Some(t) = accepted {
             r.turnaround.0.saturating_record(now_ns().saturating_sub(t));
         }
-        guard.published(k, s.stamp_ns);
-        n.published += 1;
         let deadline = now_ns() + timeout;
         let cmd = waiter.wait::<_, LoopError>(deadline, || {
             while let Some(c) = ports.next_command()? {
                 // Another tick is no error in lockstep (a late answer to an
                 // earlier state); bad content is.
-                match guard.check(&c, k, now_ns()) {
+                match l.guard.check(&c, k, now_ns()) {
                     Ok(()) if c.tick == k => return Ok(Some(c)),
                     Ok(()) => n.reject(None),
                     Err(e) => n.reject(Some(e)),
@@ -66,17 +60,14 @@ pub(crate) fn run<D: Device>(
             });
         };
         peer_since = Some(c.stamp_ns);
-        n.clamped += u64::from(guard.accept(&c, k));
+        n.clamped += u64::from(l.guard.accept(&c, k));
         accepted = Some(now_ns());
-        if guard.safe_stop() {
+        if l.guard.safe_stop() {
             return Err(LoopError::SafeStop { tick: k });
         }
-        let a = guard.torque(k, s.dq, s.f_n);
-        n.period(&a, true, guard.force_trip());
-        (safe, written) = (a.safe, a.command_tick);
-        dev.write(&a).map_err(LoopError::Write)?;
+        l.write(dev, k, &s, true, n)?;
         n.applied += 1;
-        if guard.final_seen() {
+        if l.guard.final_seen() {
             break;
         }
     }

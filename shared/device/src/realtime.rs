@@ -4,11 +4,10 @@
 use shared::clock::{now_ns, sleep_until};
 use shared::ports::PlantPorts;
 use shared::process::Outcome;
-use shared::safety::CommandGuard;
 use shared::signal::stop_signal;
 use shared::Scenario;
 
-use crate::{read_and_publish, Clocked, Device, LoopError, Run};
+use crate::{Clocked, Device, Loop, LoopError, Run};
 
 /// The realtime loop: period `k` (released at [`Device::wait_cycle`]) takes
 /// every command that arrived (of several valid ones the newest is applied),
@@ -23,15 +22,13 @@ pub(crate) fn run<D: Device>(
     scenario: &Scenario,
     r: &mut Run,
 ) -> Result<Outcome, LoopError> {
-    let period_s = scenario.timing.period_s;
-    let mut guard = CommandGuard::for_scenario(scenario);
+    let mut l = Loop::new(scenario);
     let Clocked {
         period,
         cycles,
         lead,
         start,
     } = Clocked::new(scenario);
-    let (mut safe, mut written) = (false, None);
     let n = &mut r.counters;
     for k in 0..cycles {
         let due = start + k * period;
@@ -47,7 +44,7 @@ pub(crate) fn run<D: Device>(
             let mut fresh = false;
             while let Some(c) = ports.next_command()? {
                 // The newest state published so far is tick k - 1.
-                match guard.offer(&c, k - 1, now_ns(), k) {
+                match l.guard.offer(&c, k - 1, now_ns(), k) {
                     Ok(clamped) => {
                         fresh = true;
                         n.clamped += u64::from(clamped);
@@ -59,19 +56,13 @@ pub(crate) fn run<D: Device>(
                 n.applied += 1;
             }
             // The period from state k - 1 on: its velocities and force.
-            let a = guard.torque(k, r.last.dq, r.last.f_n);
-            n.period(&a, fresh, guard.force_trip());
-            (safe, written) = (a.safe, a.command_tick);
-            dev.write(&a).map_err(LoopError::Write)?;
+            l.write(dev, k, &r.last, fresh, n)?;
         }
-        let s = read_and_publish(dev, ports, period_s, k, safe, written)?;
-        r.last = s;
-        guard.published(k, s.stamp_ns);
-        n.published += 1;
+        l.publish(dev, ports, k, &mut r.last, n)?;
         // The sample is out: a peer that joined or left is paid here, not in
         // the next sample's publish.
         ports.update_connections();
-        if guard.final_seen() {
+        if l.guard.final_seen() {
             break;
         }
     }

@@ -4,11 +4,10 @@
 use shared::clock::{now_ns, sleep_until};
 use shared::ports::PlantPorts;
 use shared::process::Outcome;
-use shared::safety::CommandGuard;
 use shared::signal::stop_signal;
 use shared::Scenario;
 
-use crate::{read_and_publish, Clocked, Device, LoopError, Run};
+use crate::{Clocked, Device, Loop, LoopError, Run};
 
 /// How much of the period the loop waits for the command that answers this
 /// cycle's state before it falls back to the last one (hold) or, past the
@@ -31,15 +30,14 @@ pub(crate) fn run<D: Device>(
     r: &mut Run,
 ) -> Result<Outcome, LoopError> {
     let rt = &scenario.runtime;
-    let period_s = scenario.timing.period_s;
-    let mut guard = CommandGuard::for_scenario(scenario);
+    let mut l = Loop::new(scenario);
     let Clocked {
         period,
         cycles,
         lead,
         start,
     } = Clocked::new(scenario);
-    let (mut k, mut safe, mut written) = (0u64, false, None);
+    let mut k = 0u64;
     let n = &mut r.counters;
     while k < cycles {
         let release = start + k * period;
@@ -57,10 +55,7 @@ pub(crate) fn run<D: Device>(
         if let Some(sig) = stop_signal() {
             return Ok(Outcome::Interrupted(sig));
         }
-        let s = read_and_publish(dev, ports, period_s, k, safe, written)?;
-        r.last = s;
-        guard.published(k, s.stamp_ns);
-        n.published += 1;
+        let s = l.publish(dev, ports, k, &mut r.last, n)?;
         // After the state is out: a peer that joined or left is paid here,
         // not in the next cycle's publish.
         ports.update_connections();
@@ -70,7 +65,7 @@ pub(crate) fn run<D: Device>(
         let wait_start = now_ns();
         loop {
             while let Some(c) = ports.next_command()? {
-                match guard.offer(&c, k, now_ns(), k) {
+                match l.guard.offer(&c, k, now_ns(), k) {
                     Ok(clamped) => {
                         n.applied += 1;
                         n.clamped += u64::from(clamped);
@@ -79,7 +74,7 @@ pub(crate) fn run<D: Device>(
                     Err(e) => n.reject(Some(e)),
                 }
             }
-            if answered || guard.safe_stop() || stop_signal().is_some() {
+            if answered || l.guard.safe_stop() || stop_signal().is_some() {
                 break;
             }
             let now = now_ns();
@@ -98,11 +93,8 @@ pub(crate) fn run<D: Device>(
         if let Some(sig) = stop_signal() {
             return Ok(Outcome::Interrupted(sig));
         }
-        let a = guard.torque(k, s.dq, s.f_n);
-        n.period(&a, answered, guard.force_trip());
-        (safe, written) = (a.safe, a.command_tick);
-        dev.write(&a).map_err(LoopError::Write)?;
-        if guard.final_seen() {
+        l.write(dev, k, &s, answered, n)?;
+        if l.guard.final_seen() {
             break;
         }
         k += 1;

@@ -19,14 +19,14 @@
 //! blocked wait also wakes every [`BLOCK_SLICE`] to look again (and for the
 //! stop signal and the deadline).
 
+use std::ops::ControlFlow;
 use std::time::Duration;
 
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::{Node, ServiceName};
-use shared::clock::{now_ns, poll_until};
+use shared::clock::{now_ns, poll_between, poll_until};
 use shared::services::{self, Ipc, ServiceError};
-use shared::signal::stop_signal;
 
 /// Where a lockstep pair runs and so how it waits (`--lockstep-placement`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -218,33 +218,25 @@ impl Doorbell {
         mut f: impl FnMut() -> Result<Option<T>, E>,
     ) -> Result<Option<T>, E> {
         let start = now_ns();
-        loop {
-            if let Some(x) = f()? {
-                return Ok(Some(x));
+        let spun = poll_between(deadline_ns, &mut f, |now| {
+            let spin = now - start < self.spin_ns;
+            if spin {
+                std::hint::spin_loop();
             }
-            let now = now_ns();
-            if now >= deadline_ns || stop_signal().is_some() {
-                return Ok(None);
-            }
-            if now - start >= self.spin_ns {
-                break;
-            }
-            std::hint::spin_loop();
+            Ok(spin)
+        })?;
+        if let ControlFlow::Break(done) = spun {
+            return Ok(done);
         }
         let event = |e| WaitError::Event(format!("{e:?}"));
         // Rings sent while this side was still polling are stale.
         self.listener.try_wait(|_| {}).map_err(event)?;
-        loop {
-            if let Some(x) = f()? {
-                return Ok(Some(x));
-            }
-            let now = now_ns();
-            if now >= deadline_ns || stop_signal().is_some() {
-                return Ok(None);
-            }
+        let blocked = poll_between(deadline_ns, &mut f, |now| {
             let slice = BLOCK_SLICE.min(Duration::from_nanos(deadline_ns - now));
             self.listener.timed_wait(|_| {}, slice).map_err(event)?;
-        }
+            Ok(true)
+        })?;
+        Ok(blocked.break_value().flatten())
     }
 }
 

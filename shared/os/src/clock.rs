@@ -9,7 +9,8 @@
 //!   ([`crate::signal`]) ends the sleep early.
 //! * [`poll_until`] polls a receive function until it yields, spinning first,
 //!   then yielding, then sleeping briefly: a fast hand-over without starving
-//!   the peers on a small machine.
+//!   the peers on a small machine; [`poll_between`] is its loop, for a
+//!   wait that does something else between looks.
 //!
 //! * [`parse_duration`] reads a duration a user typed (`500ms`, `90s`, `1h30m`)
 //!   with the `humantime` crate.
@@ -17,6 +18,7 @@
 //! Nothing but [`parse_duration`] allocates or locks: the loops call the rest
 //! on every tick.
 
+use std::ops::ControlFlow;
 use std::time::Duration;
 
 use crate::signal::stop_signal;
@@ -74,14 +76,7 @@ pub fn poll_until<T, E>(
     mut f: impl FnMut() -> Result<Option<T>, E>,
 ) -> Result<Option<T>, E> {
     let start = now_ns();
-    loop {
-        if let Some(x) = f()? {
-            return Ok(Some(x));
-        }
-        let now = now_ns();
-        if now >= deadline_ns || stop_signal().is_some() {
-            return Ok(None);
-        }
+    let polled = poll_between(deadline_ns, &mut f, |now| {
         let waited = now - start;
         if waited < spin_ns {
             std::hint::spin_loop();
@@ -90,6 +85,32 @@ pub fn poll_until<T, E>(
             unsafe { libc::sched_yield() };
         } else {
             std::thread::sleep(std::time::Duration::from_micros(POLL_SLEEP_US));
+        }
+        Ok(true)
+    })?;
+    Ok(polled.break_value().flatten())
+}
+
+/// The loop of every poll: calls `f` until it yields a value, the clock
+/// reaches `deadline_ns`, or a stop is requested (`Break` of the value, or
+/// of `None`), calling `between` with the clock's reading between calls;
+/// `between` saying `false` ends the loop with `Continue`. An error of `f`
+/// or `between` ends it at once.
+pub fn poll_between<T, E>(
+    deadline_ns: u64,
+    f: &mut impl FnMut() -> Result<Option<T>, E>,
+    mut between: impl FnMut(u64) -> Result<bool, E>,
+) -> Result<ControlFlow<Option<T>>, E> {
+    loop {
+        if let Some(x) = f()? {
+            return Ok(ControlFlow::Break(Some(x)));
+        }
+        let now = now_ns();
+        if now >= deadline_ns || stop_signal().is_some() {
+            return Ok(ControlFlow::Break(None));
+        }
+        if !between(now)? {
+            return Ok(ControlFlow::Continue(()));
         }
     }
 }

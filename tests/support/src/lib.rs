@@ -49,7 +49,7 @@ pub use prereq::{
 };
 pub use procfs::{child_pids, cpus_allowed, pid_alive, pid_state, pids_with_arg, program_of};
 pub use python::{python, python_ready, which};
-pub use watched::{free_port, Watched};
+pub use watched::{free_port, observed_run, Watched};
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};

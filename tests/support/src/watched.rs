@@ -1,17 +1,28 @@
 //! A child whose stdout lines are collected while it runs ([`Watched`]),
-//! and a free loopback port ([`free_port`]): the bridge tests' helpers.
+//! a free loopback port ([`free_port`]) and a run that waits for a bridge
+//! ([`observed_run`]): the bridge tests' helpers.
 
 use std::io::{BufRead, BufReader};
+use std::path::Path;
 use std::process::Command;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use crate::{wait_until, ChildGuard};
+use crate::{fnnpid_run, run, succeeded, wait_until, ChildGuard};
 
 /// A port of 127.0.0.1 free now (bound, then released).
 pub fn free_port() -> u16 {
     let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind 127.0.0.1:0");
     l.local_addr().expect("local address").port()
+}
+
+/// `fnnpid run` of `scenario` in realtime into `out` under `prefix`, its
+/// plant waiting for one observer (a bridge); returns when it completed.
+pub fn observed_run(scenario: &Path, out: &Path, prefix: &str) {
+    let mut cmd = fnnpid_run("realtime", scenario, out, prefix);
+    cmd.args(["--no-report", "--wait-observers", "1"]);
+    let o = run("fnnpid run", &mut cmd, Duration::from_secs(180));
+    succeeded("fnnpid run", &o);
 }
 
 /// A child whose stdout lines are collected while it runs.

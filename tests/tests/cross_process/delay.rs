@@ -5,7 +5,6 @@
 //! in lockstep every number equals `fnnpid sim`'s. A device that does not
 //! report gets the declared delay and one warning.
 
-use std::process::Command;
 use std::time::{Duration, Instant};
 
 use nalgebra::Vector2;
@@ -13,11 +12,12 @@ use plant_sim::Plant;
 use shared::msg::{state_flags, telemetry_flags, JointCommand, Telemetry};
 use shared::Scenario;
 use test_support::{
-    assert_nothing_left, bin, completed_run, json, process, read_csv, run, succeeded, ChildGuard,
-    LoopPeer, TestEnv,
+    assert_nothing_left, completed_run, json, process, read_csv, succeeded, ChildGuard, LoopPeer,
+    TestEnv,
 };
 
 use crate::check_accounting;
+use crate::lockstep::{same_ticks_as_sim, sim};
 
 /// The column `name` of a CSV read by [`read_csv`].
 fn column(header: &[String], rows: &[Vec<String>], name: &str) -> Vec<f64> {
@@ -43,17 +43,7 @@ fn lockstep_measures_one_plus_the_command_delay_as_sim_does() {
         s.safety.enabled = false;
         s.safety.device_force_limit_n = 0.0;
     });
-    let sim_dir = env.path("sim");
-    let sim = run(
-        "fnnpid sim",
-        Command::new(bin("fnnpid"))
-            .args(["sim", "--scenario"])
-            .arg(&scenario)
-            .arg("--out")
-            .arg(&sim_dir),
-        Duration::from_secs(60),
-    );
-    succeeded("fnnpid sim", &sim);
+    let sim_dir = sim(&env, &scenario);
     let run_dir = env.path("run");
     let out = completed_run("lockstep", &scenario, &run_dir, &env.prefix);
     let said = String::from_utf8_lossy(&out.stderr) + String::from_utf8_lossy(&out.stdout);
@@ -63,20 +53,7 @@ fn lockstep_measures_one_plus_the_command_delay_as_sim_does() {
     );
     assert_eq!(check_accounting(&run_dir, ticks), (ticks, 0));
 
-    let (h_sim, rows_sim) = read_csv(&sim_dir.join("ticks.csv"));
-    let (h_run, rows_run) = read_csv(&run_dir.join("ticks.csv"));
-    assert_eq!(h_sim, h_run);
-    assert_eq!(rows_sim.len() as u64, ticks);
-    for (i, (a, b)) in rows_sim.iter().zip(&rows_run).enumerate() {
-        for (c, (x, y)) in a.iter().zip(b).enumerate() {
-            let (fx, fy): (f64, f64) = (x.parse().unwrap(), y.parse().unwrap());
-            assert!(
-                fx.to_bits() == fy.to_bits(),
-                "row {i} column `{}`: sim {x} vs lockstep {y}",
-                h_sim[c]
-            );
-        }
-    }
+    let (h_run, rows_run) = same_ticks_as_sim(&sim_dir, &run_dir, ticks);
     // No command before tick 1 + D; then each state carries the one
     // answering the state 1 + D ticks before it.
     let age = column(&h_run, &rows_run, "applied_age");

@@ -1,5 +1,6 @@
 //! Lockstep over three processes equals the in-process simulation bit for bit.
 
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
@@ -25,17 +26,7 @@ fn split_lockstep_run_equals_in_process_sim_bit_for_bit() {
 fn lockstep_equals_sim(name: &str, extra: &[&str]) {
     let (env, scenario, ticks) = TestEnv::with_short_scenario(name, 1.0);
 
-    let sim_dir = env.path("sim");
-    let sim = run(
-        "fnnpid sim",
-        Command::new(bin("fnnpid"))
-            .args(["sim", "--scenario"])
-            .arg(&scenario)
-            .arg("--out")
-            .arg(&sim_dir),
-        Duration::from_secs(60),
-    );
-    succeeded("fnnpid sim", &sim);
+    let sim_dir = sim(&env, &scenario);
 
     let run_dir = env.path("run");
     let out = run(
@@ -47,7 +38,40 @@ fn lockstep_equals_sim(name: &str, extra: &[&str]) {
 
     let (logged, lost) = check_accounting(&run_dir, ticks);
     assert_eq!((logged, lost), (ticks, 0), "a lockstep run loses nothing");
+    same_ticks_as_sim(&sim_dir, &run_dir, ticks);
 
+    let summary = json(&run_dir.join("summary.json"));
+    assert_eq!(summary["mode"], "lockstep");
+    assert_eq!(summary["ticks"].as_u64(), Some(ticks));
+    assert_eq!(summary["log"]["ticks_lost"].as_u64(), Some(0));
+    assert!(summary["timing"].is_object(), "timing merged: {summary}");
+    assert_nothing_left(&env.prefix);
+}
+
+/// Runs `fnnpid sim` on `scenario` into `env`'s folder `sim`, which it returns.
+pub(crate) fn sim(env: &TestEnv, scenario: &Path) -> PathBuf {
+    let dir = env.path("sim");
+    let out = run(
+        "fnnpid sim",
+        Command::new(bin("fnnpid"))
+            .args(["sim", "--scenario"])
+            .arg(scenario)
+            .arg("--out")
+            .arg(&dir),
+        Duration::from_secs(60),
+    );
+    succeeded("fnnpid sim", &out);
+    dir
+}
+
+/// Asserts that the lockstep run folder `run_dir` has the same `ticks.csv`
+/// as the sim folder `sim_dir`, `ticks` rows of the same bits; returns the
+/// run's header and rows.
+pub(crate) fn same_ticks_as_sim(
+    sim_dir: &Path,
+    run_dir: &Path,
+    ticks: u64,
+) -> (Vec<String>, Vec<Vec<String>>) {
     let (h_sim, rows_sim) = read_csv(&sim_dir.join("ticks.csv"));
     let (h_run, rows_run) = read_csv(&run_dir.join("ticks.csv"));
     assert_eq!(h_sim, h_run, "same columns");
@@ -63,11 +87,5 @@ fn lockstep_equals_sim(name: &str, extra: &[&str]) {
             );
         }
     }
-
-    let summary = json(&run_dir.join("summary.json"));
-    assert_eq!(summary["mode"], "lockstep");
-    assert_eq!(summary["ticks"].as_u64(), Some(ticks));
-    assert_eq!(summary["log"]["ticks_lost"].as_u64(), Some(0));
-    assert!(summary["timing"].is_object(), "timing merged: {summary}");
-    assert_nothing_left(&env.prefix);
+    (h_run, rows_run)
 }

@@ -26,7 +26,7 @@ pub mod ros2;
 pub mod session;
 
 pub use remote::ZenohFeed;
-pub use republish::{run, BridgeArgs, Bridged};
+pub use republish::{run, BridgeArgs, Bridged, Serve};
 
 /// Why the bridge or a Zenoh feed could not work.
 #[derive(Debug, thiserror::Error)]

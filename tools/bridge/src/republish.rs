@@ -179,15 +179,7 @@ impl Bridge {
             return Err(BridgeError::Input("--every must be 1 or more".into()));
         }
         let session = session::open(listen, connect)?;
-        let publisher = |s: Service| {
-            let key = keys::data(prefix, s);
-            session
-                .declare_publisher(key.clone())
-                .congestion_control(CongestionControl::Block)
-                .express(true)
-                .wait()
-                .map_err(|e| BridgeError::zenoh(format!("publisher on `{key}`"), e))
-        };
+        let publisher = |s: Service| publisher(&session, keys::data(prefix, s));
         let publishers = [
             publisher(Service::State)?,
             publisher(Service::Command)?,
@@ -212,9 +204,21 @@ impl Bridge {
         })
     }
 
-    /// Moves what the run published since the last call onto Zenoh; returns
-    /// how many messages were read.
-    pub fn pass(&mut self) -> Result<usize, BridgeError> {
+    /// What was bridged so far.
+    pub fn counts(&self) -> Bridged {
+        self.counts
+    }
+
+    /// Withdraws the token (the far side's end of the run) after [`LINGER`]
+    /// and closes the session; returns what was bridged.
+    pub fn close(mut self) -> Result<Bridged, BridgeError> {
+        withdraw_and_close(&self.session, self.token.take())?;
+        Ok(self.counts)
+    }
+}
+
+impl Serve for Bridge {
+    fn pass(&mut self) -> Result<usize, BridgeError> {
         let (thinning, publishers, counts) =
             (&mut self.thinning, &self.publishers, &mut self.counts);
         let mut failed = None;
@@ -239,52 +243,74 @@ impl Bridge {
                 }
             });
         })?;
-        match failed {
-            Some(e) => Err(BridgeError::zenoh("put", e)),
-            None => Ok(n),
-        }
+        failed.map_or(Ok(n), |e| Err(BridgeError::zenoh("put", e)))
     }
 
-    /// Where the run is.
-    pub fn status(&mut self) -> FeedStatus {
+    fn status(&mut self) -> FeedStatus {
         self.feed.status()
     }
 
-    /// Which streams (`[state, command, telemetry]`) have a Zenoh subscriber.
-    pub fn subscribed(&self) -> Result<[bool; 3], BridgeError> {
-        let mut out = [false; 3];
-        for (o, p) in out.iter_mut().zip(&self.publishers) {
-            *o = p
-                .matching_status()
+    /// `[state, command, telemetry]`.
+    fn subscribed(&self) -> Result<Vec<bool>, BridgeError> {
+        matching(&self.publishers)
+    }
+}
+
+/// A publisher of the bridge (both modes) on `key`: reliable, blocking when
+/// congested, express (see the module's doc).
+pub(crate) fn publisher(session: &Session, key: String) -> Result<Publisher<'static>, BridgeError> {
+    session
+        .declare_publisher(key.clone())
+        .congestion_control(CongestionControl::Block)
+        .express(true)
+        .wait()
+        .map_err(|e| BridgeError::zenoh(format!("publisher on `{key}`"), e))
+}
+
+/// Which of `publishers` have a Zenoh subscriber.
+pub(crate) fn matching<'a>(
+    publishers: impl IntoIterator<Item = &'a Publisher<'static>>,
+) -> Result<Vec<bool>, BridgeError> {
+    publishers
+        .into_iter()
+        .map(|p| {
+            p.matching_status()
                 .wait()
                 .map(|m| m.matching())
-                .map_err(|e| BridgeError::zenoh("matching status", e))?;
-        }
-        Ok(out)
-    }
+                .map_err(|e| BridgeError::zenoh("matching status", e))
+        })
+        .collect()
+}
 
-    /// What was bridged so far.
-    pub fn counts(&self) -> Bridged {
-        self.counts
-    }
-
-    /// Withdraws the token (the far side's end of the run) after [`LINGER`]
-    /// and closes the session; returns what was bridged.
-    pub fn close(mut self) -> Result<Bridged, BridgeError> {
-        std::thread::sleep(LINGER);
-        if let Some(t) = self.token.take() {
-            t.undeclare()
-                .wait()
-                .map_err(|e| BridgeError::zenoh("withdrawing the token", e))?;
-        }
-        // Let the withdrawal leave before the links close.
-        std::thread::sleep(LINGER);
-        self.session
-            .close()
+/// The end of a bridge (both modes): after [`LINGER`] withdraws `tokens`,
+/// and after [`LINGER`] more (the withdrawals leave before the links close)
+/// closes `session`.
+pub(crate) fn withdraw_and_close(
+    session: &Session,
+    tokens: impl IntoIterator<Item = LivelinessToken>,
+) -> Result<(), BridgeError> {
+    std::thread::sleep(LINGER);
+    for t in tokens {
+        t.undeclare()
             .wait()
-            .map_err(|e| BridgeError::zenoh("closing the session", e))?;
-        Ok(self.counts)
+            .map_err(|e| BridgeError::zenoh("withdrawing a token", e))?;
     }
+    std::thread::sleep(LINGER);
+    session
+        .close()
+        .wait()
+        .map_err(|e| BridgeError::zenoh("closing the session", e))
+}
+
+/// A bridge (both modes), as its loop drives it.
+pub trait Serve {
+    /// Moves what the run published since the last call onto Zenoh; returns
+    /// how many messages were read.
+    fn pass(&mut self) -> Result<usize, BridgeError>;
+    /// Where the run is.
+    fn status(&mut self) -> FeedStatus;
+    /// Which of its publishers have a Zenoh subscriber.
+    fn subscribed(&self) -> Result<Vec<bool>, BridgeError>;
 }
 
 /// `fnnpid bridge`: bridges the run until it ends (exit 0) or a stop signal
@@ -308,32 +334,9 @@ pub fn run(args: &BridgeArgs) -> Result<ExitCode, BridgeError> {
         keys::ROOT,
         p = args.prefix,
     );
-    let mut live = false;
-    let mut subscribed = [false; 3];
-    let mut looked = Instant::now();
-    loop {
-        let n = bridge.pass()?;
-        if looked.elapsed() >= IpcFeed::RETRY {
-            looked = Instant::now();
-            let now = bridge.subscribed()?;
-            for (i, s) in [Service::State, Service::Command, Service::Telemetry]
-                .into_iter()
-                .enumerate()
-            {
-                if now[i] != subscribed[i] {
-                    let what = if now[i] { "a" } else { "no" };
-                    shared::outln!(
-                        "bridge: {what} subscriber of {}",
-                        keys::data(&args.prefix, s)
-                    );
-                }
-            }
-            subscribed = now;
-        }
-        if pass_done(bridge.status(), &mut live, n) {
-            break;
-        }
-    }
+    let names =
+        [Service::State, Service::Command, Service::Telemetry].map(|s| keys::data(&args.prefix, s));
+    serve(&mut bridge, &names)?;
     let c = bridge.close()?;
     shared::outln!(
         "bridge: forwarded {} state, {} command, {} telemetry samples (of {}, {}, {} read)",
@@ -362,25 +365,42 @@ impl BridgeError {
     }
 }
 
-/// The end of one pass of a bridge's loop (both modes): says once that the
-/// run is live, sleeps [`POLL`] when the pass forwarded nothing (`n`), and
-/// returns true when the loop must end (the run ended, or a stop was asked).
-pub(crate) fn pass_done(status: FeedStatus, live: &mut bool, n: usize) -> bool {
-    match status {
-        FeedStatus::Live if !*live => {
-            *live = true;
-            shared::outln!("bridge: the run is live");
+/// The loop of a bridge (both modes) until the run ends or a stop is asked:
+/// passes, sleeping [`POLL`] after one that read nothing; says once that the
+/// run is live, and every [`IpcFeed::RETRY`] which of `names` (its
+/// publishers') gained or lost a subscriber.
+pub(crate) fn serve(bridge: &mut impl Serve, names: &[String]) -> Result<(), BridgeError> {
+    let mut live = false;
+    let mut subscribed = vec![false; names.len()];
+    let mut looked = Instant::now();
+    loop {
+        let n = bridge.pass()?;
+        if looked.elapsed() >= IpcFeed::RETRY {
+            looked = Instant::now();
+            let now = bridge.subscribed()?;
+            for ((name, was), is) in names.iter().zip(&subscribed).zip(&now) {
+                if was != is {
+                    let what = if *is { "a" } else { "no" };
+                    shared::outln!("bridge: {what} subscriber of {name}");
+                }
+            }
+            subscribed = now;
         }
-        FeedStatus::Ended => return true,
-        _ => {}
+        match bridge.status() {
+            FeedStatus::Live if !live => {
+                live = true;
+                shared::outln!("bridge: the run is live");
+            }
+            FeedStatus::Ended => return Ok(()),
+            _ => {}
+        }
+        if shared::signal::stop_requested() {
+            return Ok(());
+        }
+        if n == 0 {
+            std::thread::sleep(POLL);
+        }
     }
-    if shared::signal::stop_requested() {
-        return true;
-    }
-    if n == 0 {
-        std::thread::sleep(POLL);
-    }
-    false
 }
 
 #[cfg(test)]

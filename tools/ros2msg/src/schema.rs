@@ -30,26 +30,26 @@ macro_rules! dep {
     };
 }
 
+/// A type of package `fnnpid_msgs`, `msg/$type.msg`: it uses no other
+/// type, so its schema is its text.
+macro_rules! fnnpid_msg {
+    ($type:literal) => {
+        Schema {
+            name: concat!("fnnpid_msgs/msg/", $type),
+            msg: include_str!(concat!("../msg/", $type, ".msg")),
+            schema: include_str!(concat!("../msg/", $type, ".msg")),
+        }
+    };
+}
+
 /// `fnnpid_msgs/msg/PlantState`.
-pub const PLANT_STATE: Schema = Schema {
-    name: "fnnpid_msgs/msg/PlantState",
-    msg: include_str!("../msg/PlantState.msg"),
-    schema: include_str!("../msg/PlantState.msg"),
-};
+pub const PLANT_STATE: Schema = fnnpid_msg!("PlantState");
 
 /// `fnnpid_msgs/msg/JointCommand`.
-pub const JOINT_COMMAND: Schema = Schema {
-    name: "fnnpid_msgs/msg/JointCommand",
-    msg: include_str!("../msg/JointCommand.msg"),
-    schema: include_str!("../msg/JointCommand.msg"),
-};
+pub const JOINT_COMMAND: Schema = fnnpid_msg!("JointCommand");
 
 /// `fnnpid_msgs/msg/Telemetry`.
-pub const TELEMETRY: Schema = Schema {
-    name: "fnnpid_msgs/msg/Telemetry",
-    msg: include_str!("../msg/Telemetry.msg"),
-    schema: include_str!("../msg/Telemetry.msg"),
-};
+pub const TELEMETRY: Schema = fnnpid_msg!("Telemetry");
 
 /// `sensor_msgs/msg/JointState`.
 pub const JOINT_STATE: Schema = Schema {

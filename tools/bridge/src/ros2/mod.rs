@@ -14,11 +14,8 @@ pub mod names;
 pub mod publish;
 
 use std::process::ExitCode;
-use std::time::Instant;
 
-use shared::feed::IpcFeed;
-
-use crate::republish::{pass_done, BridgeArgs};
+use crate::republish::{serve, BridgeArgs};
 use crate::{session, BridgeError};
 pub use publish::{Ros2Bridge, NODE_NAME, TOPICS};
 
@@ -73,26 +70,7 @@ pub fn run(args: &BridgeArgs) -> Result<ExitCode, BridgeError> {
         shared::outln!("bridge: ros2 {topic} token {token}");
     }
     shared::outln!("bridge: waiting for the run");
-    let mut live = false;
-    let mut subscribed = [false; 5];
-    let mut looked = Instant::now();
-    loop {
-        let n = bridge.pass()?;
-        if looked.elapsed() >= IpcFeed::RETRY {
-            looked = Instant::now();
-            let now = bridge.subscribed()?;
-            for (i, topic) in TOPICS.iter().enumerate() {
-                if now[i] != subscribed[i] {
-                    let what = if now[i] { "a" } else { "no" };
-                    shared::outln!("bridge: {what} subscriber of {topic}");
-                }
-            }
-            subscribed = now;
-        }
-        if pass_done(bridge.status(), &mut live, n) {
-            break;
-        }
-    }
+    serve(&mut bridge, &TOPICS.map(String::from))?;
     let (c, p) = bridge.close()?;
     let line: Vec<String> = TOPICS
         .iter()

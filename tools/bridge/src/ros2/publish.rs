@@ -18,11 +18,12 @@ use shared::msg::PlantState;
 use shared::services::{self, Service};
 use zenoh::liveliness::LivelinessToken;
 use zenoh::pubsub::Publisher;
-use zenoh::qos::CongestionControl;
 use zenoh::{Session, Wait};
 
 use super::names::{self, Node, Qos, Topic};
-use crate::republish::{index, tick_of, Bridged, BUFFER, LINGER};
+use crate::republish::{
+    index, matching, publisher, tick_of, withdraw_and_close, Bridged, Serve, BUFFER,
+};
 use crate::{keys, session, BridgeError};
 
 /// The node's name.
@@ -128,12 +129,7 @@ impl Ros2Bridge {
         let mut outlets = Vec::with_capacity(topics.len());
         for (i, topic) in topics.into_iter().enumerate() {
             let key = topic.key(domain);
-            let publisher = session
-                .declare_publisher(key.clone())
-                .congestion_control(CongestionControl::Block)
-                .express(true)
-                .wait()
-                .map_err(|e| BridgeError::zenoh(format!("publisher on `{key}`"), e))?;
+            let publisher = publisher(&session, key.clone())?;
             let token_key = node.publisher_token(i as u64 + 1, &topic, &Qos::BRIDGE);
             let gid = names::gid(&token_key);
             let t = token(token_key.clone())?;
@@ -177,9 +173,33 @@ impl Ros2Bridge {
             .collect()
     }
 
-    /// Moves what the run published since the last call onto Zenoh; returns
-    /// how many messages were read.
-    pub fn pass(&mut self) -> Result<usize, BridgeError> {
+    /// What was read from the run.
+    pub fn counts(&self) -> Bridged {
+        self.counts
+    }
+
+    /// Samples published per topic ([`TOPICS`] order).
+    pub fn published(&self) -> [u64; 5] {
+        self.published
+    }
+
+    /// Withdraws the publishers' tokens, then the node's (after [`LINGER`],
+    /// so the last samples leave first), and closes the session.
+    ///
+    /// [`LINGER`]: crate::republish::LINGER
+    pub fn close(mut self) -> Result<(Bridged, [u64; 5]), BridgeError> {
+        let tokens = self
+            .outlets
+            .iter_mut()
+            .filter_map(|o| o.token.take())
+            .chain(self.node_token.take());
+        withdraw_and_close(&self.session, tokens)?;
+        Ok((self.counts, self.published))
+    }
+}
+
+impl Serve for Ros2Bridge {
+    fn pass(&mut self) -> Result<usize, BridgeError> {
         let Self {
             feed,
             thinning,
@@ -221,61 +241,16 @@ impl Ros2Bridge {
                 }
             });
         })?;
-        match failed {
-            Some(e) => Err(BridgeError::zenoh("put", e)),
-            None => Ok(n),
-        }
+        failed.map_or(Ok(n), |e| Err(BridgeError::zenoh("put", e)))
     }
 
-    /// Where the run is.
-    pub fn status(&mut self) -> FeedStatus {
+    fn status(&mut self) -> FeedStatus {
         self.feed.status()
     }
 
-    /// Which topics (in [`TOPICS`] order) have a Zenoh subscriber.
-    pub fn subscribed(&self) -> Result<[bool; 5], BridgeError> {
-        let mut out = [false; 5];
-        for (o, p) in out.iter_mut().zip(&self.outlets) {
-            *o = p
-                .publisher
-                .matching_status()
-                .wait()
-                .map(|m| m.matching())
-                .map_err(|e| BridgeError::zenoh("matching status", e))?;
-        }
-        Ok(out)
-    }
-
-    /// What was read from the run.
-    pub fn counts(&self) -> Bridged {
-        self.counts
-    }
-
-    /// Samples published per topic ([`TOPICS`] order).
-    pub fn published(&self) -> [u64; 5] {
-        self.published
-    }
-
-    /// Withdraws the publishers' tokens, then the node's (after
-    /// [`LINGER`], so the last samples leave first), and closes the session.
-    pub fn close(mut self) -> Result<(Bridged, [u64; 5]), BridgeError> {
-        std::thread::sleep(LINGER);
-        let tokens = self
-            .outlets
-            .iter_mut()
-            .filter_map(|o| o.token.take())
-            .chain(self.node_token.take());
-        for t in tokens {
-            t.undeclare()
-                .wait()
-                .map_err(|e| BridgeError::zenoh("withdrawing a token", e))?;
-        }
-        std::thread::sleep(LINGER);
-        self.session
-            .close()
-            .wait()
-            .map_err(|e| BridgeError::zenoh("closing the session", e))?;
-        Ok((self.counts, self.published))
+    /// In [`TOPICS`] order.
+    fn subscribed(&self) -> Result<Vec<bool>, BridgeError> {
+        matching(self.outlets.iter().map(|o| &o.publisher))
     }
 }
 

@@ -6,10 +6,10 @@ use std::time::{Duration, Instant};
 
 use shared::msg::{command_flags, JointCommand, PlantState, Telemetry};
 use shared::services::{self, Service};
-use test_support::{assert_nothing_left, json, wait_until, TestEnv};
+use test_support::{assert_nothing_left, json, observed_run, wait_until, TestEnv};
 use zenoh::Wait;
 
-use crate::{bridge, endpoint, free_port, loopback_hex, realtime_run, socket_inodes, sockets};
+use crate::{bridge, endpoint, free_port, loopback_hex, socket_inodes, sockets};
 
 #[test]
 fn nothing_from_the_network_enters_the_run_and_the_bridge_binds_only_its_loopback_endpoint() {
@@ -108,7 +108,7 @@ fn nothing_from_the_network_enters_the_run_and_the_bridge_binds_only_its_loopbac
             looked
         });
 
-        realtime_run(&env, &scenario, &env.path("run"));
+        observed_run(&scenario, &env.path("run"), &env.prefix);
         stop.store(true, std::sync::atomic::Ordering::Relaxed);
         let sent = injector.join().expect("injector");
         assert!(sent > 100, "the peer published {sent} samples");

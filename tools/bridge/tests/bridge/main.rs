@@ -33,27 +33,6 @@ fn endpoint(port: u16) -> String {
     format!("tcp/127.0.0.1:{port}")
 }
 
-/// `fnnpid run` of `scenario` in realtime into `out`, its plant waiting for
-/// the bridge as an observer; returns when it completed.
-fn realtime_run(env: &TestEnv, scenario: &Path, out: &Path) {
-    let mut cmd = Command::new(bin("fnnpid"));
-    cmd.args([
-        "run",
-        "--mode",
-        "realtime",
-        "--no-report",
-        "--wait-observers",
-        "1",
-    ])
-    .arg("--scenario")
-    .arg(scenario)
-    .arg("--out")
-    .arg(out)
-    .args(["--prefix", &env.prefix]);
-    let o = test_support::run("fnnpid run", &mut cmd, Duration::from_secs(180));
-    test_support::succeeded("fnnpid run", &o);
-}
-
 /// The Python remote subscriber of `docs/CONTRACT.md` ("The run on Zenoh"),
 /// exactly as the page shows it, written into `dir`; `None` (after
 /// [`missing_prerequisite`]) when Python has no `zenoh`.

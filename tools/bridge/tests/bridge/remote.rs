@@ -4,11 +4,11 @@
 use std::process::Command;
 use std::time::Duration;
 
-use test_support::{assert_nothing_left, bin, json, ChildGuard, TestEnv};
+use test_support::{assert_nothing_left, bin, json, observed_run, ChildGuard, TestEnv};
 
 use crate::{
-    bridge, contract_example, endpoint, free_port, printed_ticks, python_subscriber, realtime_run,
-    socket_inodes, sockets, Watched,
+    bridge, contract_example, endpoint, free_port, printed_ticks, python_subscriber, socket_inodes,
+    sockets, Watched,
 };
 
 /// `logger --zenoh` of `env`'s run into `dir` (created).
@@ -81,7 +81,7 @@ fn a_remote_subscriber_gets_every_tick_in_order_and_the_remote_folder_equals_the
         assert!(udp.is_empty(), "the remote logger has UDP sockets: {udp:?}");
     }
     let local = env.path("local");
-    realtime_run(&env, &scenario, &local);
+    observed_run(&scenario, &local, &env.prefix);
     let (py, bridge_lines) = finish(bridge, python, logger);
 
     // Every telemetry tick, in order, decoded by the page's example alone.
@@ -147,7 +147,7 @@ fn every_n_sends_every_n_th_tick_in_order_and_the_remote_logger_accounts_for_the
     cmd.args(["monitor", "--once", "--wait", "60s", "--for", "300ms"])
         .args(["--zenoh", &endpoint(port), "--prefix", &env.prefix]);
     let monitor = ChildGuard::spawn("fnnpid monitor --zenoh", &mut cmd);
-    realtime_run(&env, &scenario, &env.path("local"));
+    observed_run(&scenario, &env.path("local"), &env.prefix);
     let (py, _) = finish(bridge, python, logger);
     let m = monitor.wait_output(Duration::from_secs(60));
     let text = String::from_utf8_lossy(&m.stdout);
