@@ -118,6 +118,16 @@ fn every_bad_safety_value_is_refused_naming_the_key_and_the_rule() {
             "between 0 and 1000",
         ),
         (
+            "force_error_rms_sustained_n = -1.0",
+            "safety.force_error_rms_sustained_n",
+            "between 0 and",
+        ),
+        (
+            "force_error_rms_hold_s = 4000.0",
+            "safety.force_error_rms_hold_s",
+            "between 0 and 3600 s",
+        ),
+        (
             "force_error_growth_floor_n = 0.0",
             "safety.force_error_growth_floor_n",
             "above 0",

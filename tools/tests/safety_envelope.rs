@@ -115,9 +115,32 @@ fn with_safety(s: &Scenario, safety: SafetySpec) -> Scenario {
 /// hold of `n` ticks is compared with.
 fn held(recs: &[TickRecord], n: u64, f: impl Fn(&TickRecord) -> f64) -> f64 {
     let xs: Vec<f64> = recs.iter().map(f).collect();
+    held_of(&xs, n)
+}
+
+/// The largest value of `xs` kept for `n` values in a row.
+fn held_of(xs: &[f64], n: u64) -> f64 {
     xs.windows(usize::try_from(n).unwrap_or(1).max(1))
         .map(|w| w.iter().copied().fold(f64::INFINITY, f64::min))
         .fold(0.0, f64::max)
+}
+
+/// The force error's RMS per tick as the envelope averages it (armed once
+/// the force is within 5 % of its set-point; every tick steps the law in
+/// the simulation): what `force_error_rms_sustained_n` is compared with.
+fn rms_series(recs: &[TickRecord], s: &Scenario) -> Vec<f64> {
+    let decay = (-s.timing.period_s / s.safety.force_error_rms_window_s).exp();
+    let (mut armed, mut ms) = (false, 0.0);
+    recs.iter()
+        .map(|r| {
+            let e = r.f_ref - r.f_n;
+            armed |= e <= 0.05 * r.f_ref.abs();
+            if armed {
+                ms = e * e + (ms - e * e) * decay;
+            }
+            ms.sqrt()
+        })
+        .collect()
 }
 
 /// Each of `worst` raised to the matching one of `values`.
@@ -130,14 +153,14 @@ fn raise(worst: &mut [f64], values: &[f64]) {
 /// One run's worst values, or the worst of several: peaks, then the values
 /// held for the hold.
 struct Worst {
-    peak: [f64; 8],
+    peak: [f64; 9],
     held: [f64; 4],
 }
 
 impl Worst {
     /// Before any run: every value 0.
     const NONE: Worst = Worst {
-        peak: [0.0; 8],
+        peak: [0.0; 9],
         held: [0.0; 4],
     };
 
@@ -151,7 +174,7 @@ impl Worst {
     /// peak (held for the hold) of force error, force, tracking error and
     /// joint speed, then the longest saturation, the force error RMS, the
     /// saturation duty and the RMS's growth.
-    fn cells(&self) -> [String; 8] {
+    fn cells(&self) -> [String; 9] {
         let both = |i: usize, scale: f64| {
             format!("{:.2} ({:.2})", self.peak[i] * scale, self.held[i] * scale)
         };
@@ -164,14 +187,15 @@ impl Worst {
             format!("{:.2}", self.peak[5]),
             format!("{:.3}", self.peak[6]),
             format!("{:.2}", self.peak[7]),
+            format!("{:.2}", self.peak[8]),
         ]
     }
 
     /// What each limit of [`Limit::ALL`] is compared with: the value held
     /// for the hold for the four with a hold, the peak for the others.
-    fn against(&self) -> [f64; 8] {
+    fn against(&self) -> [f64; 9] {
         let (h, p) = (self.held, self.peak);
-        [h[0], h[1], h[2], h[3], p[4], p[5], p[6], p[7]]
+        [h[0], h[1], h[2], h[3], p[4], p[5], p[6], p[7], p[8]]
     }
 }
 
@@ -180,6 +204,7 @@ fn worst_of(s: &Scenario) -> (Worst, Option<shared::safety::Violation>) {
         sim::run_collect_checked(s, s.controller.kind).unwrap_or_else(|e| panic!("{e}"));
     let p = end.peaks;
     let n = Envelope::for_scenario(s).hold_ticks();
+    let rms_hold = ((s.safety.force_error_rms_hold_s / s.timing.period_s).round() as u64).max(1);
     let speed = |r: &TickRecord| r.dq[0].abs().max(r.dq[1].abs());
     let w = Worst {
         peak: [
@@ -191,6 +216,7 @@ fn worst_of(s: &Scenario) -> (Worst, Option<shared::safety::Violation>) {
             p.force_error_rms_n,
             p.saturation_duty,
             p.force_error_growth,
+            held_of(&rms_series(&recs, s), rms_hold),
         ],
         held: [
             held(&recs, n, |r| (r.f_ref - r.f_n).abs()),
@@ -218,9 +244,9 @@ fn every_shipped_scenario_and_law_passes_the_default_envelope_with_margin() {
     }
     let runs = tools::results::run_parallel(&cases, 2, |(_, _, s)| worst_of(s));
     eprintln!(
-        "| scenario | law | force error (N) | force (N) | tracking error (mm) | joint speed (rad/s) | longest saturation (ms) | force error RMS (N) | saturation duty | RMS growth |"
+        "| scenario | law | force error (N) | force (N) | tracking error (mm) | joint speed (rad/s) | longest saturation (ms) | force error RMS (N) | saturation duty | RMS growth | RMS held (N) |"
     );
-    eprintln!("|---|---|---|---|---|---|---|---|---|---|");
+    eprintln!("|---|---|---|---|---|---|---|---|---|---|---|");
     let mut worst = Worst::NONE;
     let mut stopped = Vec::new();
     for ((file, law, _), (w, stop)) in cases.iter().zip(&runs) {
@@ -478,12 +504,12 @@ fn every_run_that_passes_in_fnnpid_results_passes_the_default_envelope_with_marg
     eprintln!(
         "{passing} runs pass, {failing} fail ({failing_stopped} of them stopped by the envelope)"
     );
-    let [fe, f, te, js, sat, rms, duty, growth] = worst.cells();
+    let [fe, f, te, js, sat, rms, duty, growth, sustained] = worst.cells();
     eprintln!(
         "worst over the passing runs, peak (held for the hold): force error {fe} N, \
          force {f} N, tracking error {te} mm, joint speed {js} rad/s, \
          longest saturation {sat} ms, force error RMS {rms} N, saturation duty {duty}, \
-         RMS growth {growth}"
+         RMS growth {growth}, RMS held for its hold {sustained} N"
     );
     // The delay and stall sweep runs through the fault simulation: each run
     // that passes with the envelope off passes with the defaults.
@@ -607,4 +633,45 @@ fn a_short_run_that_diverges_slowly_is_stopped_by_the_rms_growth_not_completed()
     let v = end.stop.expect("stopped");
     assert_eq!(v.limit, Limit::ForceErrorGrowth, "{v}");
     assert!(v.tick > 4000 && v.tick < 5000, "{v}");
+}
+
+/// A steady bounce under the RMS limit: the fuzzy PID at 500 Hz with 4
+/// periods of delay (ρ = 1.000, on the edge of its envelope) swings at 6-8
+/// N RMS for the whole run, the force falling to 0 (the tip leaving the
+/// surface) and rising to 24 N. Neither growing nor beyond 11 N RMS, it
+/// ended "completed"; the sustained RMS stops it.
+#[test]
+fn a_steady_bounce_below_the_rms_limit_is_stopped_by_the_sustained_rms() {
+    let text = std::fs::read_to_string(scenarios_dir().join("paper.toml")).expect("paper.toml");
+    let text = format!(
+        "{}\n[device]\ncommand_delay_periods = 4\n",
+        text.replace("duration_s = 10.0", "duration_s = 6.0")
+            .replace("period_s = 0.001", "period_s = 0.002")
+    );
+    let s = Scenario::parse(&text, "bouncing").unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.timing.period_s, 0.002);
+    let run = |spec: SafetySpec| {
+        let (_, end) = sim::run_collect_checked(&with_safety(&s, spec), ControllerKind::FuzzyPid)
+            .unwrap_or_else(|e| panic!("{e}"));
+        end
+    };
+    let without = run(SafetySpec {
+        force_error_rms_sustained_n: 0.0,
+        ..SafetySpec::default()
+    });
+    assert!(
+        without.stop.is_none(),
+        "the other limits alone stop it, so this test shows nothing: {:?}",
+        without.stop
+    );
+    assert!(
+        without.peaks.force_error_rms_n > 6.0,
+        "it bounces: {:?}",
+        without.peaks
+    );
+    let v = run(SafetySpec::default()).stop.expect("stopped");
+    assert_eq!(v.limit, Limit::ForceErrorRmsSustained, "{v}");
+    // 2 s of 500 Hz ticks once the RMS passed 5 N, well before the end.
+    assert_eq!(v.ticks, 1000, "{v}");
+    assert!(v.tick < 2500, "{v}");
 }

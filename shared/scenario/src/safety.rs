@@ -52,6 +52,13 @@ pub struct SafetySpec {
     /// The RMS (N) from which its growth is judged: below it, a disturbance
     /// that decays (a stall, a step of the surface) is no growth.
     pub force_error_growth_floor_n: f64,
+    /// Largest RMS (N) of the force error that may last
+    /// `force_error_rms_hold_s` (0: off): a loop swinging steadily (the tip
+    /// bouncing on the surface) whose RMS stays below
+    /// `force_error_rms_max_n`, where an impact that decays does not stay.
+    pub force_error_rms_sustained_n: f64,
+    /// How long (s) the RMS may stay beyond `force_error_rms_sustained_n`.
+    pub force_error_rms_hold_s: f64,
     /// Largest share (0–1) of torque-saturated ticks over
     /// `saturation_duty_window_s` (0: off).
     pub saturation_duty_max: f64,
@@ -76,6 +83,8 @@ impl Default for SafetySpec {
             force_error_rms_window_s: 1.0,
             force_error_growth_max: 1.25,
             force_error_growth_floor_n: 1.0,
+            force_error_rms_sustained_n: 5.0,
+            force_error_rms_hold_s: 2.0,
             saturation_duty_max: 0.5,
             saturation_duty_window_s: 0.2,
             device_force_limit_n: 150.0,
@@ -122,6 +131,12 @@ impl SafetySpec {
                 "",
             ),
             (
+                "safety.force_error_rms_sustained_n",
+                self.force_error_rms_sustained_n,
+                1e5,
+                "N",
+            ),
+            (
                 "safety.force_error_growth_max",
                 self.force_error_growth_max,
                 1e3,
@@ -151,6 +166,13 @@ impl SafetySpec {
             }
         }
         v.in_range("safety.hold_s", self.hold_s, 0.0, 10.0, "s");
+        v.in_range(
+            "safety.force_error_rms_hold_s",
+            self.force_error_rms_hold_s,
+            0.0,
+            3600.0,
+            "s",
+        );
         for (key, w) in [
             (
                 "safety.force_error_rms_window_s",

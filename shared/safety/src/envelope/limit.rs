@@ -35,12 +35,15 @@ pub enum Limit {
     /// (`safety.force_error_growth_max`), once that one was at least
     /// `safety.force_error_growth_floor_n`.
     ForceErrorGrowth,
+    /// The force error's RMS over the window, for
+    /// `safety.force_error_rms_hold_s` (`safety.force_error_rms_sustained_n`).
+    ForceErrorRmsSustained,
 }
 
 impl Limit {
     /// Every limit, in the order [`Envelope::check`] reports them when
     /// several are broken on one tick.
-    pub const ALL: [Limit; 8] = [
+    pub const ALL: [Limit; 9] = [
         Limit::ForceError,
         Limit::Force,
         Limit::TrackingError,
@@ -49,6 +52,7 @@ impl Limit {
         Limit::ForceErrorRms,
         Limit::SaturationDuty,
         Limit::ForceErrorGrowth,
+        Limit::ForceErrorRmsSustained,
     ];
 
     /// Its scenario key.
@@ -62,6 +66,7 @@ impl Limit {
             Limit::ForceErrorRms => "safety.force_error_rms_max_n",
             Limit::SaturationDuty => "safety.saturation_duty_max",
             Limit::ForceErrorGrowth => "safety.force_error_growth_max",
+            Limit::ForceErrorRmsSustained => "safety.force_error_rms_sustained_n",
         }
     }
 
@@ -76,13 +81,17 @@ impl Limit {
             Limit::ForceErrorRms => "force error RMS",
             Limit::SaturationDuty => "torque saturation duty",
             Limit::ForceErrorGrowth => "force error RMS growth",
+            Limit::ForceErrorRmsSustained => "force error RMS",
         }
     }
 
     /// The unit of its value and threshold ("" for a share).
     pub fn unit(self) -> &'static str {
         match self {
-            Limit::ForceError | Limit::Force | Limit::ForceErrorRms => "N",
+            Limit::ForceError
+            | Limit::Force
+            | Limit::ForceErrorRms
+            | Limit::ForceErrorRmsSustained => "N",
             Limit::TrackingError => "m",
             Limit::JointSpeed => "rad/s",
             Limit::Saturation => "s",
@@ -113,6 +122,7 @@ impl Limit {
             Limit::ForceErrorRms => spec.force_error_rms_max_n,
             Limit::SaturationDuty => spec.saturation_duty_max,
             Limit::ForceErrorGrowth => spec.force_error_growth_max,
+            Limit::ForceErrorRmsSustained => spec.force_error_rms_sustained_n,
         }
     }
 
@@ -135,6 +145,7 @@ impl Limit {
             force_error_rms_max_n: t(Limit::ForceErrorRms),
             saturation_duty_max: t(Limit::SaturationDuty),
             force_error_growth_max: t(Limit::ForceErrorGrowth),
+            force_error_rms_sustained_n: t(Limit::ForceErrorRmsSustained),
             ..spec.clone()
         }
     }

@@ -30,6 +30,10 @@
 //!   catches an oscillation that grows (a delay beyond the law's stable
 //!   envelope) before it is large enough for the RMS limit, so a run that
 //!   diverges does not end "completed" for being short (`window`).
+//! * `force_error_rms_sustained_n`: that RMS beyond it on every checked
+//!   tick for `force_error_rms_hold_s` (its own hold, counted as the
+//!   others'). It stops a loop that swings steadily (the tip bouncing) with
+//!   an RMS below `force_error_rms_max_n`; an impact that decays passes.
 //! * **The force-error limit arms** on the first checked tick whose force
 //!   error is within it, and stays armed: a force error beyond the limit
 //!   before then (the approach to the surface with a set-point above the
@@ -146,11 +150,13 @@ pub struct Envelope {
     enabled: bool,
     period_s: f64,
     /// Thresholds in [`Limit::ALL`] order (0: off).
-    threshold: [f64; 8],
+    threshold: [f64; 9],
     hold_ticks: u64,
     saturation_ticks: u64,
+    /// Ticks the RMS may stay beyond `force_error_rms_sustained_n`.
+    rms_hold_ticks: u64,
     /// First tick of the current run of broken ticks, per limit.
-    since: [Option<u64>; 8],
+    since: [Option<u64>; 9],
     /// The windowed averages.
     window: Window,
     armed: bool,
@@ -161,7 +167,7 @@ impl Envelope {
     /// The envelope of `spec` for a loop of period `period_s` (s).
     pub fn new(spec: &SafetySpec, period_s: f64) -> Self {
         let ticks_of = |s: f64| ((s / period_s).round() as u64).max(1);
-        let mut threshold = [0.0; 8];
+        let mut threshold = [0.0; 9];
         for l in Limit::ALL {
             threshold[l.index()] = l.threshold(spec);
         }
@@ -171,7 +177,8 @@ impl Envelope {
             threshold,
             hold_ticks: ticks_of(spec.hold_s),
             saturation_ticks: ticks_of(spec.saturation_max_s),
-            since: [None; 8],
+            rms_hold_ticks: ticks_of(spec.force_error_rms_hold_s),
+            since: [None; 9],
             window: Window::new(
                 spec.force_error_rms_window_s,
                 spec.saturation_duty_window_s,
@@ -257,6 +264,7 @@ impl Envelope {
             avg.rms,
             avg.duty,
             avg.growth,
+            avg.rms,
         ];
         let mut found = None;
         for (i, l) in Limit::ALL.into_iter().enumerate() {
@@ -280,6 +288,7 @@ impl Envelope {
             let on = self.enabled && threshold > 0.0;
             let held = match l {
                 Limit::Saturation => run > self.saturation_ticks,
+                Limit::ForceErrorRmsSustained => run >= self.rms_hold_ticks,
                 l if l.windowed() => true,
                 _ => run >= self.hold_ticks,
             };

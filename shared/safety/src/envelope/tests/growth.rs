@@ -1,5 +1,6 @@
 //! The force error RMS's growth: a growing oscillation stops, a decaying
-//! disturbance and a steady swing do not.
+//! disturbance and a steady swing do not; and the RMS sustained beyond its
+//! own limit for its hold: a steady swing stops, an impact does not.
 
 use super::*;
 
@@ -71,4 +72,43 @@ fn a_steady_swing_is_no_growth_and_below_the_floor_nothing_is_judged() {
     let small = |k: u64| 0.01 * 10f64.powf(k as f64 / 10_000.0);
     assert_eq!(feed(&mut e, 0, 10_000, swing(small)), None);
     assert_eq!(e.peaks().force_error_growth, 0.0);
+}
+
+#[test]
+fn a_steady_swing_beyond_the_sustained_rms_for_its_hold_stops_an_impact_does_not() {
+    let spec = Limit::only(&[Limit::ForceErrorRmsSustained], &SafetySpec::default());
+    assert_eq!(
+        (
+            spec.force_error_rms_sustained_n,
+            spec.force_error_rms_hold_s
+        ),
+        (5.0, 2.0)
+    );
+    // A bounce: ±10 N about the set-point (RMS 7.1 N), for ever.
+    let mut e = Envelope::new(&spec, 1e-3);
+    let v = feed(&mut e, 0, 20_000, swing(|_| 10.0)).expect("stops");
+    assert_eq!(v.limit, Limit::ForceErrorRmsSustained);
+    assert_eq!(v.ticks, 2000);
+    // The RMS passes 5 N within about a second of filling its window.
+    assert!(v.tick > 2000 && v.tick < 4000, "{v}");
+    assert!(v
+        .to_string()
+        .starts_with("safety envelope: force error RMS "));
+    assert!(v
+        .to_string()
+        .contains("beyond safety.force_error_rms_sustained_n = 5 N for 2000 ticks"));
+    // An impact: 20 N off for 150 ms, then calm (an RMS peak of 7.5 N, as
+    // the worst run `fnnpid results` passes, 7.91 N): its RMS passes 5 N
+    // and falls back within the hold.
+    let mut e = Envelope::new(&spec, 1e-3);
+    let impact = |k: u64| Reading {
+        f_n: if (1000..1150).contains(&k) {
+            30.0
+        } else {
+            10.0
+        },
+        ..calm(k)
+    };
+    assert_eq!(feed(&mut e, 0, 10_000, impact), None);
+    assert!(e.peaks().force_error_rms_n > 5.0);
 }

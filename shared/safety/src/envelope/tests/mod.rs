@@ -23,6 +23,7 @@ fn spec() -> SafetySpec {
         hold_s: 0.01,
         force_error_rms_max_n: 0.0,
         saturation_duty_max: 0.0,
+        force_error_rms_sustained_n: 0.0,
         ..SafetySpec::default()
     }
 }
