@@ -2,10 +2,14 @@
 //! against an earlier run's, target by target, as ratios (new / old).
 //!
 //! A figure is *worse* when it moved the wrong way (up for a `≤` target,
-//! down for a `≥` one) by more than its measured spread: the widest range
-//! of its per-round values in either run (`max − min` over the rounds of
-//! the same stage). A figure with no per-round values in both runs has no
-//! spread: it is listed, marked "no spread", and never fails the check (one
+//! down for a `≥` one) by more than its measured spread: the range of its
+//! per-round values in the baseline (`max − min` over the rounds of the
+//! same stage), the reference's own noise; the new run's only when the
+//! baseline has none (an older bench.json). Not the wider of the two: a run
+//! beside a CPU hog widens its own rounds' range, and a gate that took it
+//! would pass the very run it should stop. A figure with no per-round
+//! values in either run has no spread: it is listed, marked "no spread",
+//! and never fails the check (one
 //! measurement on a noisy machine cannot tell a change from noise; run the
 //! bench with `--rounds` ≥ 2 to gate it). Per-round values: the one-way IPC
 //! ratios, the lateness ratios, the lockstep ratios (`lockstep.rounds`) and
@@ -189,13 +193,10 @@ pub fn compare(old: &BenchReport, new: &BenchReport) -> Vec<Row> {
         .iter()
         .map(|t| {
             let o = old.targets.iter().find(|o| o.key == t.key);
-            // NaN (no spread) unless both runs have one; then the wider.
+            // The baseline's spread; the new run's if it has none; NaN
+            // (no spread) if neither has one.
             let (a, b) = (spread(new, &t.key), spread(old, &t.key));
-            let s = if a.is_nan() || b.is_nan() {
-                f64::NAN
-            } else {
-                a.max(b)
-            };
+            let s = if b.is_nan() { a } else { b };
             Row {
                 figure: t.figure.clone(),
                 key: t.key.clone(),

@@ -69,6 +69,22 @@ pub(crate) fn passes_a_run_against_itself_and_fails_a_worse_one(json: &Path) {
     let rows = bench::gate::compare(&old, &worse);
     let row = rows.iter().find(|r| r.key == KEY).expect("row");
     assert_eq!(row.verdict, bench::gate::Verdict::Worse, "{row:?}");
+    // A run beside a hog is also noisier: its own rounds spread wider than
+    // the bump. The gate holds it to the baseline's spread, so it still
+    // fails.
+    let mut noisy = worse.clone();
+    if let Some(j) = noisy.jitter.as_mut() {
+        if let Some(r) = j.rounds.first_mut() {
+            r.sleep_over_cyclictest.p99 += 20.0 * bump;
+        }
+    }
+    assert!(
+        bench::gate::spread(&noisy, KEY) > bump,
+        "the noisy copy's own spread is wider than the bump"
+    );
+    let rows = bench::gate::compare(&old, &noisy);
+    let row = rows.iter().find(|r| r.key == KEY).expect("row");
+    assert_eq!(row.verdict, bench::gate::Verdict::Worse, "{row:?}");
     // A figure the baseline measured and this run lacks (its stage not run)
     // is worse too.
     let mut fewer = old.clone();
