@@ -52,8 +52,9 @@ fn read(dir: &Path) -> serde_json::Value {
         .unwrap_or_else(|e| panic!("not JSON ({e}):\n{}", shown(&out)))
 }
 
-/// The report agrees with `log.json`, and the channels' counts with it.
-fn check(dir: &Path, ticks: u64) -> serde_json::Value {
+/// The report agrees with `log.json`, and the channels' counts with it;
+/// the attachments are `attachments`.
+fn check(dir: &Path, ticks: u64, attachments: &[&str]) -> serde_json::Value {
     let r = read(dir);
     let log = json(&dir.join("log.json"));
     assert_eq!(r["failures"], serde_json::json!([]), "{r}");
@@ -71,10 +72,7 @@ fn check(dir: &Path, ticks: u64) -> serde_json::Value {
     for t in ["/joint_states", "/contact_wrench"] {
         assert_eq!(r["rosbags_counts"][t], counts["/fnnpid/state"], "{t}: {r}");
     }
-    assert_eq!(
-        r["attachments"],
-        serde_json::json!(["scenario.toml", "log.json"])
-    );
+    assert_eq!(r["attachments"], serde_json::json!(attachments), "{r}");
     assert_eq!(r["run"]["contract_version"], "2", "{r}");
     r
 }
@@ -87,7 +85,8 @@ fn a_realtime_run_is_a_recording_every_reader_opens() {
     let (env, scenario, ticks) = TestEnv::with_short_scenario("recording", 2.5);
     let dir = env.path("run");
     completed_run("realtime", &scenario, &dir, &env.prefix);
-    let r = check(&dir, ticks);
+    // `fnnpid run` attaches summary.json after the logger's two.
+    let r = check(&dir, ticks, &["scenario.toml", "log.json", "summary.json"]);
     assert_eq!(r["run"]["mode"], "realtime", "{r}");
     assert!(dir.join("metadata.yaml").is_file());
     // The loop's lateness in cyclictest's `-h` format, read by the reader the
@@ -129,7 +128,8 @@ fn a_stalled_logger_records_its_gaps_in_the_mcap_too() {
         let (s, err) = p.wait_status(Duration::from_secs(60));
         assert!(s.success(), "{name} failed ({s}):\n{err}");
     }
-    let r = check(&dir, ticks);
+    // Processes started by hand: no launcher, no summary.json.
+    let r = check(&dir, ticks, &["scenario.toml", "log.json"]);
     assert!(
         r["ticks_lost"].as_u64() >= Some(64),
         "a stalled logger loses ticks and the MCAP says so: {r}"

@@ -22,6 +22,9 @@ use tools::results::ResultsError;
 
 use shared::{out, outln};
 
+mod recover;
+mod surface;
+
 const ABOUT: &str =
     "FNN-PID constant-force test bench: simulate, run, plot and check the controllers";
 
@@ -65,7 +68,7 @@ enum Command {
     /// Plot run folders (paper Figures 7-12, lateness) and tabulate their metrics.
     Report(ReportArgs),
     /// Plot the fuzzy gain-correction surfaces ΔKp, ΔKi, ΔKd (paper Figure 6).
-    Surface(SurfaceArgs),
+    Surface(surface::SurfaceArgs),
     /// Check the paper's targets, the robustness sweep and the stiffness envelope; write docs/RESULTS.md.
     Results(ResultsArgs),
     /// Replay a recorded run's states into the controller; list differing commands.
@@ -78,6 +81,8 @@ enum Command {
     Bridge(bridge::BridgeArgs),
     /// Watch a live run in the terminal (force, errors, lateness, misses); an observer only.
     Monitor(monitor::MonitorArgs),
+    /// Recover a run folder's run.mcap that its logger did not finish; write metadata.yaml.
+    Recover(recover::RecoverArgs),
     /// Report what a run on this machine gets (real-time rights, kernel, iceoryx2, tools) and each fix.
     Doctor(tools::doctor::DoctorArgs),
 }
@@ -119,19 +124,9 @@ struct ReportArgs {
     /// Directory for the PNG figures and report.md.
     #[arg(long, value_name = "DIR", default_value = "report")]
     out: PathBuf,
-}
-
-#[derive(Debug, Args)]
-#[command(after_help = "Example:\n  fnnpid surface --out runs/surface\n\n\
-Writes DIR/surface.csv (columns e,ec,dkp,dki,dkd), DIR/fig06_surfaces.png (heat maps)\n\
-and DIR/fig06_{dkp,dki,dkd}_3d.png (wire frames).")]
-struct SurfaceArgs {
-    /// Directory for surface.csv and the PNG figures.
-    #[arg(long, value_name = "DIR")]
-    out: PathBuf,
-    /// Grid points per axis over [-3, 3] (61 gives a step of 0.1).
-    #[arg(long, value_name = "N", default_value_t = 61, value_parser = clap::value_parser!(u16).range(2..=1001))]
-    points: u16,
+    /// Read the ticks from ticks.csv, run.mcap (the same rows) or auto (ticks.csv if present).
+    #[arg(long, value_name = "auto|csv|mcap", default_value = "auto")]
+    from: tools::report::Source,
 }
 
 #[derive(Debug, Args)]
@@ -207,7 +202,7 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Sim(a) => sim(&a),
         Command::Run(a) => tools::launch::run(&a),
         Command::Report(a) => report(&a),
-        Command::Surface(a) => surface(&a),
+        Command::Surface(a) => surface::run(&a),
         Command::Results(a) => results(&a),
         Command::Replay(a) => tools::replay::run(&a),
         Command::Soak(a) => tools::soak::run(&a),
@@ -215,6 +210,7 @@ fn dispatch(command: Command) -> Result<ExitCode> {
         Command::Bridge(a) => Ok(bridge::run(&a)?),
         Command::Monitor(a) => monitor::run(&a),
         Command::Doctor(a) => tools::doctor::run(&a),
+        Command::Recover(a) => recover::run(&a),
     }
 }
 
@@ -379,7 +375,7 @@ fn print_sim_summary(s: &Summary, out: &Path, elapsed_s: f64, simulated_s: f64) 
 }
 
 fn report(a: &ReportArgs) -> Result<ExitCode> {
-    let loaded = tools::report::load_runs(&a.runs)?;
+    let loaded = tools::report::load_runs_from(&a.runs, a.from)?;
     std::fs::create_dir_all(&a.out).map_err(|e| {
         InputError(format!(
             "cannot create report directory `{}`: {e}",
@@ -394,22 +390,6 @@ fn report(a: &ReportArgs) -> Result<ExitCode> {
     outln!("wrote {}", done.markdown.display());
     for s in &done.skipped {
         outln!("skipped {s}");
-    }
-    Ok(ExitCode::SUCCESS)
-}
-
-fn surface(a: &SurfaceArgs) -> Result<ExitCode> {
-    std::fs::create_dir_all(&a.out).map_err(|e| {
-        InputError(format!(
-            "cannot create output directory `{}`: {e}",
-            a.out.display()
-        ))
-    })?;
-    let tuner = controller::law::fuzzy::FuzzyTuner::paper();
-    let grid =
-        tools::report::surface::Grid::sample(usize::from(a.points), |e, ec| tuner.infer(e, ec));
-    for p in tools::report::surface::write_all(&grid, &a.out)? {
-        outln!("wrote {}", p.display());
     }
     Ok(ExitCode::SUCCESS)
 }

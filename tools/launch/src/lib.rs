@@ -52,6 +52,8 @@ use std::process::ExitCode;
 use anyhow::{Context, Result};
 
 pub use plan::{prepare_out, unique_prefix, RunArgs, RUN_FILES};
+/// A run folder's unfinished `run.mcap` recovered (`fnnpid recover`).
+pub use runfolder::recording::{salvage, Salvaged};
 pub use shared::Mode;
 use supervise::Outcome;
 
@@ -124,6 +126,11 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let mut loop_time = None;
     let mut sampled = None;
     let outcome = supervise::supervise(args, &plan, &mut loop_time, &mut sampled)?;
+    if !matches!(outcome, Outcome::Done) {
+        // A logger killed mid-run leaves `run.mcap` unfinished: salvaged
+        // before `summary.json` is attached to it.
+        salvage_recording(&plan.out);
+    }
     let explained = sampled.and_then(|(samples, interval_us)| {
         misses::explain(&plan.out, &samples, interval_us)
             .map_err(|e| shared::errln!("fnnpid run: warning: {e}"))
@@ -136,15 +143,8 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
             runfolder::hist::LATENESS_HIST_FILE
         );
     }
-    let mut summary = summary::write(&plan.out, &plan.name, &plan.scenario, args.mode)
+    let summary = summary::write(&plan.out, &plan.name, &plan.scenario, args.mode, explained)
         .context("writing summary.json");
-    if let (Ok(s), Some(m)) = (summary.as_mut(), explained) {
-        s.misses = Some(m);
-        let path = plan.out.join(runfolder::SUMMARY_FILE);
-        if let Err(e) = runfolder::write_json(&path, s) {
-            summary = Err(e).context("writing summary.json");
-        }
-    }
     match &summary {
         Ok(s) => {
             summary::print_table(s, &plan.out);
@@ -183,6 +183,39 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
             ExitCode::from(130)
         }
     })
+}
+
+/// Recovers `out`'s `run.mcap` when the logger did not finish it and writes
+/// its `metadata.yaml` ([`runfolder::recording::salvage`]), saying so.
+fn salvage_recording(out: &Path) {
+    use runfolder::recording::{salvage, Salvaged};
+    match salvage(out) {
+        Ok(Salvaged::Recovered(s)) => shared::errln!(
+            "fnnpid run: {}: {}",
+            runfolder::MCAP_FILE,
+            recovered_line(&s)
+        ),
+        Ok(Salvaged::Complete(true)) => shared::errln!(
+            "fnnpid run: {} was missing: written from {}",
+            runfolder::ROSBAG_METADATA_FILE,
+            runfolder::MCAP_FILE
+        ),
+        Ok(_) => {}
+        Err(e) => shared::errln!("fnnpid run: warning: {e}"),
+    }
+}
+
+/// What a recovered recording kept, in a line (`fnnpid run`, `fnnpid
+/// recover`).
+pub fn recovered_line(s: &runfolder::recording::Salvage) -> String {
+    format!(
+        "recovered: {} messages kept, the tail after the logger died is lost ({} bytes \
+         read, stopped at {}); {} written",
+        s.messages,
+        s.file_bytes,
+        s.stopped,
+        runfolder::ROSBAG_METADATA_FILE
+    )
 }
 
 /// A note when a lockstep run has more ticks than the logger's buffer holds:

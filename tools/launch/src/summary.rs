@@ -15,7 +15,11 @@ use shared::Scenario;
 use super::Mode;
 use report::table::fmt_opt;
 use runfolder::metrics::{Metrics, MetricsError, RunMetrics};
-use runfolder::{RunFolder, RunFolderError, Summary, SummaryMetrics, TICKS_FILE};
+use runfolder::recording::{add_attachment, ReadError};
+use runfolder::{
+    MissSummary, RunFolder, RunFolderError, Summary, SummaryMetrics, MCAP_FILE, SUMMARY_FILE,
+    TICKS_FILE,
+};
 
 /// An optional file of the run folder: `None` when absent, and when it cannot
 /// be read (a process killed mid-write), with a warning: the summary is
@@ -27,9 +31,16 @@ fn optional<T>(read: Result<Option<T>, RunFolderError>) -> Option<T> {
     })
 }
 
-/// Writes `summary.json` into `out` and returns it. `name` is the scenario's
-/// name for reports.
-pub fn write(out: &Path, name: &str, scenario: &Scenario, mode: Mode) -> Result<Summary> {
+/// Writes `summary.json` into `out` (with `misses`, the misses explained,
+/// when there are) and returns it; then attaches it to `run.mcap` when the
+/// run has one ([`attach`]). `name` is the scenario's name for reports.
+pub fn write(
+    out: &Path,
+    name: &str,
+    scenario: &Scenario,
+    mode: Mode,
+    misses: Option<MissSummary>,
+) -> Result<Summary> {
     let folder = RunFolder::create(out)?;
     // The summary is written also when the metrics cannot be (a run stopped
     // early, a logger that failed), so the timing and the accounting are kept.
@@ -53,10 +64,29 @@ pub fn write(out: &Path, name: &str, scenario: &Scenario, mode: Mode) -> Result<
         delay: timing.as_ref().and_then(|t| t.delay.clone()),
         timing: timing.map(|t| t.timing),
         log: optional(runfolder::read_log(out)),
-        misses: None,
+        misses,
     };
     folder.write_summary(&summary)?;
+    if let Err(e) = attach(out) {
+        shared::errln!("fnnpid run: warning: {SUMMARY_FILE} not attached to {MCAP_FILE}: {e}");
+    }
     Ok(summary)
+}
+
+/// Adds `summary.json` to the run's `run.mcap` as an attachment (the logger
+/// wrote the recording and ended before the summary existed): the file is
+/// rewritten ([`runfolder::recording::add_attachment`]), after the run, never
+/// during it. Nothing to do without a recording (`--no-mcap`); returns
+/// whether it attached.
+pub fn attach(out: &Path) -> Result<bool, ReadError> {
+    let mcap = out.join(MCAP_FILE);
+    if !mcap.is_file() {
+        return Ok(false);
+    }
+    let path = out.join(SUMMARY_FILE);
+    let data = std::fs::read(&path).map_err(|source| ReadError::Io { path, source })?;
+    add_attachment(&mcap, SUMMARY_FILE, "application/json", &data)?;
+    Ok(true)
 }
 
 /// `metrics` of `summary.json`: the metrics, plus why they cover less than
@@ -244,24 +274,32 @@ mod tests {
     #[test]
     fn summary_of_a_run_without_ticks_csv_says_why_there_are_no_metrics() {
         let dir = tempfile::tempdir().unwrap();
-        let s = write(dir.path(), "x", &scenario(), Mode::Lockstep).unwrap();
+        let s = write(dir.path(), "x", &scenario(), Mode::Lockstep, None).unwrap();
         assert_eq!(s.ticks, 0);
         let why = s.metrics.incomplete.as_deref().unwrap();
         assert!(why.starts_with("ticks.csv"), "{why}");
         assert!(dir.path().join(runfolder::SUMMARY_FILE).is_file());
+        // No run.mcap (`--no-mcap`): nothing attached, none made.
+        assert!(!attach(dir.path()).unwrap());
+        assert!(!dir.path().join(MCAP_FILE).exists());
+        // A run.mcap that is not one: a warning, the summary written all the same.
+        std::fs::write(dir.path().join(MCAP_FILE), b"not an mcap").unwrap();
+        let e = attach(dir.path()).unwrap_err().to_string();
+        assert!(e.contains("run.mcap"), "{e}");
+        assert!(write(dir.path(), "x", &scenario(), Mode::Lockstep, None).is_ok());
     }
 
     #[test]
     fn summary_of_an_empty_or_stateless_run_has_no_metrics_and_says_why() {
         let dir = tempfile::tempdir().unwrap();
         write_ticks(dir.path(), &[]);
-        let s = write(dir.path(), "x", &scenario(), Mode::Realtime).unwrap();
+        let s = write(dir.path(), "x", &scenario(), Mode::Realtime, None).unwrap();
         assert_eq!(
             s.metrics,
             SummaryMetrics::none("no metrics: no tick was recorded".into())
         );
         write_ticks(dir.path(), &[row(0, false), row(1, false)]);
-        let s = write(dir.path(), "x", &scenario(), Mode::Realtime).unwrap();
+        let s = write(dir.path(), "x", &scenario(), Mode::Realtime, None).unwrap();
         let why = s.metrics.incomplete.as_deref().unwrap();
         assert!(why.contains("none of the 2 recorded ticks"), "{why}");
     }
@@ -271,7 +309,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let rows: Vec<_> = (0..300).map(|k| row(k, k != 7)).collect();
         write_ticks(dir.path(), &rows);
-        let s = write(dir.path(), "x", &scenario(), Mode::Triggered).unwrap();
+        let s = write(dir.path(), "x", &scenario(), Mode::Triggered, None).unwrap();
         assert_eq!(s.ticks, 300);
         assert_eq!(s.mode, "triggered");
         assert!(s.metrics.values.as_ref().unwrap().force_iae.is_finite());
@@ -292,7 +330,7 @@ mod tests {
         timing.outcome = why.into();
         write_timing(dir.path(), &timing);
         write_log(dir.path(), 0, 10000, 10000);
-        let s = write(dir.path(), "x", &scenario(), Mode::Realtime).unwrap();
+        let s = write(dir.path(), "x", &scenario(), Mode::Realtime, None).unwrap();
         assert_eq!(s.outcome.as_deref(), Some(why));
         let back = runfolder::read_summary(&dir.path().join(runfolder::SUMMARY_FILE)).unwrap();
         assert_eq!(back.outcome.as_deref(), Some(why));
@@ -326,7 +364,7 @@ mod tests {
             declared_periods: 1,
         });
         write_timing(dir.path(), &timing);
-        let s = write(dir.path(), "x", &scenario(), Mode::Realtime).unwrap();
+        let s = write(dir.path(), "x", &scenario(), Mode::Realtime, None).unwrap();
         let back = runfolder::read_summary(&dir.path().join(runfolder::SUMMARY_FILE)).unwrap();
         assert_eq!(back.delay, s.delay);
         assert_eq!(s.delay.as_ref().unwrap().counts[&2], 2);
@@ -351,7 +389,7 @@ mod tests {
             }),
         );
         write_log(dir.path(), 100, 0, 0);
-        let s = write(dir.path(), "x", &scenario(), Mode::Realtime).unwrap();
+        let s = write(dir.path(), "x", &scenario(), Mode::Realtime, None).unwrap();
         let lines = table(&s, dir.path()).join("\n");
         assert!(
             lines.contains(

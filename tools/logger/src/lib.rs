@@ -53,7 +53,6 @@ use shared::msg::{command_flags, telemetry_flags, JointCommand, PlantState, Tele
 use shared::safety::{envelope, Envelope, Reading, Violation};
 
 use runfolder::csv::push_int;
-use runfolder::record::TickRecord;
 use runfolder::{Decimation, LogFile, RunFolder, RunFolderError, TicksWriter};
 
 mod end;
@@ -328,25 +327,7 @@ impl Logger {
         if state.is_none() {
             self.rows_incomplete += 1;
         }
-        let nan2 = [f64::NAN; 2];
-        let rec = TickRecord {
-            tick: t.tick,
-            t: state.map_or(t.t, |s| s.t),
-            q: state.map_or(nan2, |s| s.q),
-            dq: state.map_or(nan2, |s| s.dq),
-            x: state.map_or(nan2, |s| s.ee),
-            x_ref: t.x_ref,
-            x_cmd: t.x_cmd,
-            f_n: state.map_or(f64::NAN, |s| s.f_n),
-            f_ref: t.f_ref,
-            tau: t.tau,
-            gains_position: t.gains_position,
-            gains_force: t.gains_force,
-            penetration: state.map_or(f64::NAN, |s| s.penetration),
-            applied_age: state.map_or(f64::NAN, |s| TickRecord::applied_cell(s.applied())),
-            delay_measured: f64::from(t.delay_measured),
-            delay_used: f64::from(t.delay_used),
-        };
+        let rec = runfolder::join::row(&t, state.as_ref());
         self.ticks_csv.push(&rec)?;
         let not_stepped =
             telemetry_flags::STALE | telemetry_flags::REJECTED | telemetry_flags::SKIPPED;

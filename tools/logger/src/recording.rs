@@ -28,15 +28,16 @@ use std::path::{Path, PathBuf};
 
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, WriteOptions, Writer};
-use ros2msg::{topics, Schema, Time, JOINT_NAMES, WORLD_FRAME};
+use ros2msg::{Time, JOINT_NAMES, WORLD_FRAME};
 use shared::msg::{JointCommand, PlantState, Telemetry};
 
 use crate::LoggerError;
 
-mod read;
 pub mod rosbag;
 
-pub use read::{read_recording, read_ticks, Read, ReadError};
+/// The reader of `run.mcap` (`fnnpid report` and `fnnpid replay` read a run
+/// from it): `runfolder`'s, which links no transport.
+pub use runfolder::recording::{read_recording, read_ticks, Read, ReadError};
 
 /// The MCAP file of a run folder, and the rosbag2 metadata file beside it
 /// (their names live in `runfolder`, with every run file's).
@@ -46,7 +47,7 @@ pub const RUN_METADATA: &str = "fnnpid.run";
 /// The MCAP metadata record of the accounting, written at the end.
 pub const ACCOUNTING_METADATA: &str = "fnnpid.accounting";
 /// Uncompressed bytes per chunk (about 1.7 s of a 1 kHz run).
-pub const CHUNK_SIZE: u64 = 1 << 20;
+pub use runfolder::recording::CHUNK_SIZE;
 /// The git revision the logger was built from (`FNNPID_GIT_REV` or `git
 /// rev-parse HEAD` at build time), or "unknown".
 pub const GIT_REVISION: &str = match option_env!("FNNPID_GIT_REV") {
@@ -69,14 +70,8 @@ pub enum Channel {
     ContactWrench = 4,
 }
 
-/// Each channel's topic and type.
-pub const CHANNELS: [(&str, Schema); 5] = [
-    (topics::STATE, ros2msg::PLANT_STATE),
-    (topics::COMMAND, ros2msg::JOINT_COMMAND),
-    (topics::TELEMETRY, ros2msg::TELEMETRY),
-    (topics::JOINT_STATES, ros2msg::JOINT_STATE),
-    (topics::CONTACT_WRENCH, ros2msg::WRENCH_STAMPED),
-];
+/// Each channel's topic and type: the one table, also `metadata.yaml`'s.
+pub use runfolder::recording::rosbag::CHANNELS;
 
 /// What the recording carries besides the samples.
 #[derive(Debug, Clone, Default)]

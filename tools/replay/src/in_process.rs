@@ -39,6 +39,18 @@ use runfolder::telemetry::TelemetryRow;
 /// One controller tick of `telemetry.csv` ([`runfolder::telemetry`]).
 pub type Recorded = TelemetryRow;
 
+/// What the law is fed of the state in `row`, the state of tick `tick`.
+pub(crate) fn observation(row: &TickRecord, tick: u64) -> Observation {
+    Observation {
+        tick,
+        t: row.t,
+        q: Vector2::new(row.q[0], row.q[1]),
+        dq: Vector2::new(row.dq[0], row.dq[1]),
+        f_n: row.f_n,
+        applied_age: row.applied(),
+    }
+}
+
 /// The decision the flags of `r` record (none: a skipped release).
 fn decision(r: &Recorded) -> Option<Decision> {
     if r.flags & tf::SKIPPED != 0 {
@@ -118,14 +130,7 @@ pub fn replay(
                                 row.tick, rec.state_tick
                             )));
                         }
-                        let o = ctrl.step(&Observation {
-                            tick: rec.state_tick,
-                            t: row.t,
-                            q: Vector2::new(row.q[0], row.q[1]),
-                            dq: Vector2::new(row.dq[0], row.dq[1]),
-                            f_n: row.f_n,
-                            applied_age: row.applied(),
-                        });
+                        let o = ctrl.step(&observation(row, rec.state_tick));
                         delay.step(o.delay.measured, o.delay.declared);
                         policy.stepped(o);
                         o

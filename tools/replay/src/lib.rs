@@ -28,6 +28,10 @@
 //! reproduced exactly too, and each tick's decision (step, hold, safe) is
 //! checked against the recorded one. `replay.json` `engine` says which ran.
 //!
+//! The rows and the telemetry come from `ticks.csv` and `telemetry.csv` or
+//! from `run.mcap` (`--from`, [`runfolder::recording::read_run`]): the same
+//! rows, the same verdict.
+//!
 //! Exit codes: 0 no difference, 1 differences found or the replay failed, 2 bad
 //! input.
 
@@ -54,15 +58,21 @@ use launch::child::{describe, ChildProc};
 use launch::procs::Spawner;
 use launch::{cleanup, unique_prefix};
 use runfolder::record::TickRecord;
-use runfolder::telemetry::{read_telemetry, TELEMETRY_FILE};
-use runfolder::{read_ticks, SCENARIO_FILE, TICKS_FILE};
+use runfolder::recording::{read_run, Source};
+use runfolder::telemetry::TELEMETRY_FILE;
+use runfolder::{MCAP_FILE, SCENARIO_FILE};
 
 /// Arguments of `fnnpid replay` (and of the `replay` binary).
 #[derive(Debug, Clone, clap::Args)]
 pub struct ReplayArgs {
-    /// Recorded run folder (its `scenario.toml` and `ticks.csv`).
+    /// Recorded run folder (its `scenario.toml` and `ticks.csv`, or `run.mcap`).
     #[arg(long)]
     pub run: PathBuf,
+    /// Where the recorded ticks are read from: `csv` (ticks.csv and
+    /// telemetry.csv), `mcap` (run.mcap, the same rows), `auto` (ticks.csv if
+    /// present, else run.mcap).
+    #[arg(long, value_name = "auto|csv|mcap", default_value = "auto")]
+    pub from: Source,
     /// Control law, overriding the scenario's `controller.kind`
     /// (none, pid, fuzzy-pid, fnn-pid).
     #[arg(long, value_enum)]
@@ -181,15 +191,74 @@ fn state_of(r: &TickRecord, normal: [f64; 2]) -> PlantState {
     }
 }
 
+/// The wait for the controller's answer to one tick.
+struct Wait {
+    tick: u64,
+    end: Instant,
+    timeout_ms: u64,
+}
+
+impl Wait {
+    /// Polls `poll` until it gives the `what` of this tick (samples of other
+    /// ticks skipped); every `every` empty polls, fails when the controller
+    /// died (`dead` says why), a signal asked to stop, or the time is up.
+    fn next<T>(
+        &self,
+        what: &str,
+        every: u32,
+        mut poll: impl FnMut() -> Result<Option<(u64, T)>>,
+        mut dead: impl FnMut() -> Option<String>,
+    ) -> Result<T> {
+        let mut polls = 0u32;
+        loop {
+            if let Some((tick, v)) = poll()? {
+                if tick == self.tick {
+                    return Ok(v);
+                }
+                continue;
+            }
+            polls += 1;
+            if polls.is_multiple_of(every) {
+                if let Some(why) = dead() {
+                    bail!(why);
+                }
+                if stop_requested() {
+                    bail!("stopped by a signal at tick {}", self.tick);
+                }
+                if Instant::now() >= self.end {
+                    bail!(
+                        "no {what} for tick {} within {} ms",
+                        self.tick,
+                        self.timeout_ms
+                    );
+                }
+                std::thread::yield_now();
+            }
+        }
+    }
+}
+
 fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
-    // 1. Input.
-    let scenario_in = args
-        .scenario
-        .clone()
-        .unwrap_or_else(|| args.run.join(SCENARIO_FILE));
-    let scenario = Scenario::load(&scenario_in).map_err(|e| bad(e.to_string()))?;
-    let ticks_csv = args.run.join(TICKS_FILE);
-    let rows = read_ticks(&ticks_csv).map_err(|e| bad(e.to_string()))?;
+    // 1. Input: the ticks, then the scenario (the run's, else the one
+    // attached to its recording).
+    let read = read_run(&args.run, args.from).map_err(|e| bad(e.to_string()))?;
+    let rows = read.rows;
+    let run_scenario_file = args.run.join(SCENARIO_FILE);
+    let attached = read.attachments.iter().find(|a| a.name == SCENARIO_FILE);
+    let (scenario_in, scenario) = match (&args.scenario, attached) {
+        (Some(p), _) => (p.clone(), Scenario::load(p)),
+        (None, Some(a)) if !run_scenario_file.is_file() => {
+            let from = args.run.join(MCAP_FILE);
+            let text = String::from_utf8_lossy(&a.data);
+            let origin = format!("{}: {SCENARIO_FILE}", from.display());
+            (from, Scenario::parse(&text, &origin))
+        }
+        (None, _) => (
+            run_scenario_file.clone(),
+            Scenario::load(&run_scenario_file),
+        ),
+    };
+    let scenario = scenario.map_err(|e| bad(e.to_string()))?;
     let period = scenario.timing.period_s;
     if !(args.tolerance >= 0.0 && args.tolerance.is_finite()) {
         return Err(bad(format!(
@@ -197,16 +266,14 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
             args.tolerance
         )));
     }
-    let telemetry_csv = args.run.join(TELEMETRY_FILE);
-    if telemetry_csv.is_file() {
-        let tel = read_telemetry(&telemetry_csv).map_err(|e| bad(e.to_string()))?;
-        if args.in_process || !in_process::is_lockstep(&tel) {
-            return in_process::run(args, &scenario, &scenario_in, &rows, &tel);
+    if let Some(tel) = &read.telemetry {
+        if args.in_process || !in_process::is_lockstep(tel) {
+            return in_process::run(args, &scenario, &scenario_in, &rows, tel);
         }
     } else if args.in_process {
         return Err(bad(format!(
             "{} not found: an in-process replay needs the run's telemetry",
-            telemetry_csv.display()
+            args.run.join(TELEMETRY_FILE).display()
         )));
     }
     let foreign = check_rows(&rows, period)?;
@@ -317,57 +384,22 @@ fn replay(args: &ReplayArgs) -> Result<(ReplaySummary, Vec<Difference>)> {
         ports
             .publish(state_of(row, normal))
             .with_context(|| format!("state {}", row.tick))?;
-        let wait_end = Instant::now() + timeout;
-        let mut polls = 0u32;
-        let cmd = loop {
-            if let Some(c) = ports.next_command()? {
-                if c.tick == row.tick {
-                    break c;
-                }
-                continue;
-            }
-            polls += 1;
-            if polls.is_multiple_of(1024) {
-                if let Some(why) = dead(&mut child) {
-                    bail!(why);
-                }
-                if stop_requested() {
-                    bail!("stopped by a signal at tick {}", row.tick);
-                }
-                if Instant::now() >= wait_end {
-                    bail!(
-                        "no command for tick {} within {} ms",
-                        row.tick,
-                        rt.lockstep_timeout_ms
-                    );
-                }
-                std::thread::yield_now();
-            }
+        let wait = Wait {
+            tick: row.tick,
+            end: Instant::now() + timeout,
+            timeout_ms: rt.lockstep_timeout_ms,
         };
+        let next_command = || Ok(ports.next_command()?.map(|c| (c.tick, c)));
+        let cmd = wait.next("command", 1024, next_command, || dead(&mut child))?;
         found.command(row, cmd.tau, args.tolerance);
         // Telemetry k follows command k at once.
-        let tel = loop {
-            if let Some(t) = telemetry
+        let next_telemetry = || {
+            let t = telemetry
                 .receive()
-                .map_err(|e| anyhow::anyhow!("telemetry of tick {}: {e:?}", row.tick))?
-            {
-                if t.tick == row.tick {
-                    break *t.payload();
-                }
-                continue;
-            }
-            if let Some(why) = dead(&mut child) {
-                bail!(why);
-            }
-            if Instant::now() >= wait_end {
-                bail!(
-                    "no telemetry for tick {} within {} ms",
-                    row.tick,
-                    rt.lockstep_timeout_ms
-                );
-            }
-            std::thread::yield_now();
+                .map_err(|e| anyhow::anyhow!("telemetry of tick {}: {e:?}", row.tick))?;
+            Ok(t.map(|t| (t.tick, *t.payload())))
         };
+        let tel = wait.next("telemetry", 1, next_telemetry, || dead(&mut child))?;
         found.delay(row, tel.delay_measured, tel.delay_used);
     }
     let elapsed = started.elapsed().as_secs_f64();

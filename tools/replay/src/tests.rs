@@ -51,7 +51,6 @@ fn rows_must_be_every_tick_with_a_state() {
 
 mod in_process_replay {
     use controller::{Controller, Observation};
-    use nalgebra::Vector2;
     use shared::msg::telemetry_flags as tf;
     use shared::Scenario;
 
@@ -64,14 +63,7 @@ mod in_process_replay {
     }
 
     fn obs(r: &TickRecord) -> Observation {
-        Observation {
-            tick: r.tick,
-            t: r.t,
-            q: Vector2::new(r.q[0], r.q[1]),
-            dq: Vector2::new(r.dq[0], r.dq[1]),
-            f_n: r.f_n,
-            applied_age: r.applied(),
-        }
+        crate::in_process::observation(r, r.tick)
     }
 
     /// A recording as a realtime loop would write it, with the torques

@@ -21,6 +21,8 @@ use std::path::{Path, PathBuf};
 use shared::Scenario;
 
 use runfolder::record::TickRecord;
+pub use runfolder::recording::Source;
+use runfolder::recording::{read_run, ReadError};
 use runfolder::{RunFolderError, Summary, Timing};
 
 pub use percentiles::plot_percentiles;
@@ -31,6 +33,9 @@ pub enum ReportError {
     /// A run folder could not be read.
     #[error(transparent)]
     RunFolder(#[from] RunFolderError),
+    /// A run's `run.mcap` could not be read (or the folder has no ticks file).
+    #[error(transparent)]
+    Recording(#[from] ReadError),
     /// The scenario of a run folder is missing or invalid.
     #[error("run folder `{dir}`: {source}")]
     Scenario {
@@ -40,7 +45,7 @@ pub enum ReportError {
         source: shared::ScenarioError,
     },
     /// A run folder has no ticks.
-    #[error("run folder `{dir}` has no ticks in ticks.csv")]
+    #[error("run folder `{dir}` has no ticks")]
     Empty {
         /// The run folder.
         dir: PathBuf,
@@ -69,6 +74,7 @@ impl ReportError {
     pub fn is_input(&self) -> bool {
         match self {
             ReportError::RunFolder(e) => e.is_input(),
+            ReportError::Recording(e) => e.is_input(),
             ReportError::Scenario { .. } | ReportError::Empty { .. } => true,
             ReportError::Plot { .. } | ReportError::Write { .. } => false,
         }
@@ -86,8 +92,10 @@ pub struct LoadedRun {
     pub summary: Summary,
     /// `scenario.toml`.
     pub scenario: Scenario,
-    /// `ticks.csv`.
+    /// `ticks.csv`'s rows (read from it, or from `run.mcap`).
     pub ticks: Vec<TickRecord>,
+    /// The file they were read from.
+    pub ticks_file: PathBuf,
     /// Lateness percentiles (percent, ns): from `timing.hlog`, `lateness.hgrm`
     /// or `timing.lateness_ns`, whichever is richest.
     pub lateness: Option<Vec<(f64, f64)>>,
@@ -111,9 +119,15 @@ impl LoadedRun {
     }
 }
 
-/// Reads a run folder: `summary.json`, `scenario.toml`, `ticks.csv` and, if
-/// present, the lateness distribution (see [`LoadedRun::lateness`]).
+/// Reads a run folder: `summary.json`, `scenario.toml`, the ticks (`ticks.csv`,
+/// else `run.mcap`) and, if present, the lateness distribution (see
+/// [`LoadedRun::lateness`]).
 pub fn load_run(dir: &Path) -> Result<LoadedRun, ReportError> {
+    load_run_from(dir, Source::Auto)
+}
+
+/// [`load_run`], the ticks read from `source`: the same rows either way.
+pub fn load_run_from(dir: &Path, source: Source) -> Result<LoadedRun, ReportError> {
     let summary = runfolder::read_summary(&dir.join(runfolder::SUMMARY_FILE))?;
     let scenario = Scenario::load(dir.join(runfolder::SCENARIO_FILE)).map_err(|source| {
         ReportError::Scenario {
@@ -121,48 +135,25 @@ pub fn load_run(dir: &Path) -> Result<LoadedRun, ReportError> {
             source,
         }
     })?;
-    let ticks = runfolder::read_ticks(&dir.join(runfolder::TICKS_FILE))?;
+    let read = read_run(dir, source)?;
+    let ticks = read.rows;
     if ticks.is_empty() {
         return Err(ReportError::Empty {
             dir: dir.to_path_buf(),
         });
     }
     let mut notes = Vec::new();
-    let lateness = lateness_of(dir, &summary, &mut notes);
+    let lateness = percentiles::of_run(dir, &summary, &mut notes);
     Ok(LoadedRun {
         dir: dir.to_path_buf(),
         label: summary.controller.clone(),
         summary,
         scenario,
         ticks,
+        ticks_file: read.file,
         lateness,
         notes,
     })
-}
-
-/// Lateness percentiles of a run, from the richest source present: an
-/// HdrHistogram interval log (`timing.hlog`, tag `lateness`), a percentile
-/// distribution (`lateness.hgrm`), or the percentiles of `timing.lateness_ns`
-/// in `summary.json`.
-fn lateness_of(dir: &Path, summary: &Summary, notes: &mut Vec<String>) -> Option<Vec<(f64, f64)>> {
-    let hlog_path = dir.join(runfolder::TIMING_HLOG_FILE);
-    if hlog_path.is_file() {
-        match hlog::read(&hlog_path, Some("lateness")) {
-            Ok(Some(h)) => return Some(hlog::percentile_points(&h)),
-            Ok(None) => {}
-            Err(e) => notes.push(e),
-        }
-    }
-    if let Some(p) = std::fs::read_to_string(dir.join(runfolder::LATENESS_FILE))
-        .ok()
-        .and_then(|t| percentiles::parse_hgrm(&t))
-    {
-        return Some(p);
-    }
-    summary
-        .timing
-        .as_ref()
-        .map(|t| percentiles::from_timing(&t.lateness_ns))
 }
 
 /// The run folders of a report, read back.
@@ -182,6 +173,11 @@ pub struct Loaded {
 /// one failed run must not cost the comparison of the others. Every other
 /// error, and a report whose every folder is empty, is an error.
 pub fn load_runs(dirs: &[PathBuf]) -> Result<Loaded, ReportError> {
+    load_runs_from(dirs, Source::Auto)
+}
+
+/// [`load_runs`], each run's ticks read from `source`.
+pub fn load_runs_from(dirs: &[PathBuf], source: Source) -> Result<Loaded, ReportError> {
     let mut runs = Vec::new();
     let mut empty = Vec::new();
     let mut seen = Vec::new();
@@ -196,7 +192,7 @@ pub fn load_runs(dirs: &[PathBuf]) -> Result<Loaded, ReportError> {
             continue;
         }
         seen.push(key);
-        match load_run(d) {
+        match load_run_from(d, source) {
             Ok(r) => runs.push(r),
             Err(e @ ReportError::Empty { .. }) => empty.push(e),
             Err(e) => return Err(e),

@@ -152,6 +152,32 @@ pub fn from_timing(hist: &Percentiles) -> Vec<(f64, f64)> {
     out
 }
 
+/// Lateness percentiles of a run, from the richest source present: an
+/// HdrHistogram interval log (`timing.hlog`, tag `lateness`), a percentile
+/// distribution (`lateness.hgrm`), or the percentiles of `timing.lateness_ns`
+/// in `summary.json`.
+pub(crate) fn of_run(
+    dir: &Path,
+    summary: &runfolder::Summary,
+    notes: &mut Vec<String>,
+) -> Option<Vec<(f64, f64)>> {
+    let hlog_path = dir.join(runfolder::TIMING_HLOG_FILE);
+    if hlog_path.is_file() {
+        match crate::hlog::read(&hlog_path, Some("lateness")) {
+            Ok(Some(h)) => return Some(crate::hlog::percentile_points(&h)),
+            Ok(None) => {}
+            Err(e) => notes.push(e),
+        }
+    }
+    if let Some(p) = std::fs::read_to_string(dir.join(runfolder::LATENESS_FILE))
+        .ok()
+        .and_then(|t| parse_hgrm(&t))
+    {
+        return Some(p);
+    }
+    summary.timing.as_ref().map(|t| from_timing(&t.lateness_ns))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

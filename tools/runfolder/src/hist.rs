@@ -57,22 +57,10 @@ pub enum HistError {
         /// Columns of this line.
         found: usize,
     },
-    /// Reading the file failed.
-    #[error("cannot read `{path}`: {source}")]
-    Read {
-        /// The file.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
-    },
-    /// Writing the file failed.
-    #[error("cannot write `{path}`: {source}")]
-    Write {
-        /// The file.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
-    },
+    /// Reading or writing the file failed ([`RunFolderError::Read`],
+    /// [`RunFolderError::Write`]).
+    #[error(transparent)]
+    File(#[from] crate::RunFolderError),
     /// The file does not parse.
     #[error("`{path}`: {source}")]
     Parse {
@@ -335,15 +323,16 @@ impl CyclicHist {
 
     /// Writes [`CyclicHist::to_text`] to `path`.
     pub fn write(&self, path: &Path) -> Result<(), HistError> {
-        std::fs::write(path, self.to_text()).map_err(|source| HistError::Write {
+        std::fs::write(path, self.to_text()).map_err(|source| crate::RunFolderError::Write {
             path: path.to_path_buf(),
             source,
-        })
+        })?;
+        Ok(())
     }
 
     /// Reads and parses `path`.
     pub fn read(path: &Path) -> Result<Self, HistError> {
-        let text = std::fs::read_to_string(path).map_err(|source| HistError::Read {
+        let text = std::fs::read_to_string(path).map_err(|source| crate::RunFolderError::Read {
             path: path.to_path_buf(),
             source,
         })?;

@@ -12,6 +12,7 @@
 //! | `timing.hlog` | optional (process runs): HdrHistogram interval log, one interval a second |
 //! | `lateness.hgrm` | optional: lateness percentile distribution (HdrHistogram text) |
 //! | `lateness.hist` | optional (`fnnpid run`): lateness in `cyclictest -h`'s format ([`hist`]) |
+//! | `run.mcap`, `metadata.yaml` | optional (process runs): the logger's recording, read back by `recording` (feature `mcap`), its rows joined as `ticks.csv`'s ([`join`]) |
 //!
 //! Every f64 in `ticks.csv` is written with its shortest round-trip digits, so
 //! [`read_ticks`] gives back the same bits; that is what lets two runs be compared
@@ -26,8 +27,11 @@ pub mod csv;
 mod error;
 pub mod files;
 pub mod hist;
+pub mod join;
 pub mod metrics;
 pub mod record;
+#[cfg(feature = "mcap")]
+pub mod recording;
 pub mod telemetry;
 mod ticks;
 

@@ -1,4 +1,5 @@
 use super::*;
+use ros2msg::topics;
 use crate::{EndReason, Logger};
 
 fn state(tick: u64) -> PlantState {
@@ -65,8 +66,8 @@ fn the_recording_holds_exactly_the_ticks_logged_and_the_accounting() {
     let seen: Vec<u64> = (0..10).chain(15..20).collect();
     let log = run(dir.path(), 30, seen.clone());
     let r = read_recording(&dir.path().join(MCAP_FILE)).unwrap();
-    assert_eq!(r.ticks, seen, "one telemetry message per tick logged");
-    assert_eq!(log.ticks_logged, r.ticks.len() as u64);
+    assert_eq!(r.ticks(), seen, "one telemetry message per tick logged");
+    assert_eq!(log.ticks_logged, r.telemetry.len() as u64);
     for (topic, _) in CHANNELS {
         assert_eq!(count(&r, topic), seen.len() as u64, "{topic}");
     }
@@ -86,7 +87,7 @@ fn the_recording_holds_exactly_the_ticks_logged_and_the_accounting() {
     );
     assert!(!run_md["git_revision"].is_empty());
     assert_eq!(run_md["scenario"], "test");
-    assert_eq!(r.attachments, ["scenario.toml", "log.json"]);
+    assert_eq!(r.attachment_names(), ["scenario.toml", "log.json"]);
     let bag = &r.metadata["rosbag2"]["serialized_metadata"];
     assert!(
         bag.starts_with("version: 8\nstorage_identifier: mcap\n"),
@@ -198,4 +199,64 @@ fn a_recording_that_cannot_be_read_says_why() {
     assert!(matches!(read_ticks(&path), Err(ReadError::Io { .. })));
     std::fs::write(&path, b"not an mcap").unwrap();
     assert!(matches!(read_ticks(&path), Err(ReadError::Mcap { .. })));
+}
+
+/// The rows and telemetry read from `run.mcap` are `ticks.csv`'s and
+/// `telemetry.csv`'s, also for a messy stream: telemetry before its state,
+/// states lost, late or overwritten in the ring, stale ticks, samples out of
+/// order or beyond the last tick, a run longer than the join's ring.
+#[test]
+fn the_rows_read_from_the_mcap_are_ticks_csv_bit_for_bit() {
+    assert_eq!(crate::RING, runfolder::join::RING, "one join rule");
+    let dir = tempfile::tempdir().unwrap();
+    let ticks = 3 * crate::RING as u64;
+    let mut log = Logger::create(dir.path(), ticks).unwrap();
+    log.record(&info()).unwrap();
+    let stale = |k: u64| if k % 97 == 5 { k - 1 } else { k };
+    for k in 0..ticks {
+        let t = Telemetry {
+            state_tick: stale(k),
+            tau: [k as f64 * 0.25, -1.0 / (k + 1) as f64],
+            delay_measured: (k % 3) as u32,
+            ..tel(k)
+        };
+        if k % 7 == 0 {
+            // Telemetry before its state.
+            log.on_telemetry(&t).unwrap();
+            log.on_state(&state(k)).unwrap();
+        } else {
+            if k % 11 != 3 && k % 13 != 4 {
+                log.on_state(&state(k)).unwrap();
+            }
+            if k % 13 == 4 && k > 1 {
+                // A state arriving after the next one: its row was written NaN.
+                log.on_state(&state(k - 1)).unwrap();
+            }
+            if k % 29 != 1 {
+                log.on_telemetry(&t).unwrap();
+            }
+        }
+        log.on_command(&cmd(k)).unwrap();
+        if k == 2 * crate::RING as u64 {
+            // A state far behind: overwrites a slot of the ring.
+            log.on_state(&state(k - crate::RING as u64 + 9)).unwrap();
+            log.on_telemetry(&tel(k - 1)).unwrap();
+        }
+    }
+    log.on_telemetry(&tel(ticks + 1)).unwrap();
+    let summary = log.finish(EndReason::LastTick).unwrap();
+    let csv_rows = runfolder::read_ticks(&dir.path().join(runfolder::TICKS_FILE)).unwrap();
+    let r = read_recording(&dir.path().join(MCAP_FILE)).unwrap();
+    let text = |rows: &[runfolder::record::TickRecord]| {
+        let mut s = String::new();
+        rows.iter().for_each(|x| x.write_csv(&mut s));
+        s
+    };
+    assert_eq!(r.rows.len(), csv_rows.len());
+    assert!(text(&r.rows) == text(&csv_rows), "rows differ");
+    assert_eq!(r.rows_incomplete, summary.rows_incomplete);
+    assert!(summary.rows_incomplete > 0, "the stream lost states");
+    let tel_csv =
+        runfolder::telemetry::read_telemetry(&dir.path().join(runfolder::TELEMETRY_FILE)).unwrap();
+    assert_eq!(r.telemetry, tel_csv);
 }

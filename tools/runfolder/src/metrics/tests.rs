@@ -111,17 +111,8 @@ fn disturbance_window_is_excluded_and_reconvergence_measured() {
     assert!((m.reconv_y_s.unwrap() - 0.2).abs() < 1e-6, "{m:?}");
     assert!((m.track_tan_max_err_mm.unwrap() - 0.01).abs() < 1e-9);
     let json = serde_json::to_value(&m).unwrap();
-    for key in [
-        "force_settling_s",
-        "force_max_err_n",
-        "track_tan_max_err_mm",
-        "track_norm_max_err_mm",
-        "reconv_x_s",
-        "reconv_y_s",
-        "reconv_force_s",
-        "force_iae",
-        "track_iae",
-    ] {
+    assert_eq!(json.as_object().map(|o| o.len()), Some(METRIC_KEYS.len()));
+    for key in METRIC_KEYS {
         assert!(json.get(key).is_some(), "missing {key}");
     }
 }
