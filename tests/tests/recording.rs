@@ -12,26 +12,12 @@ use std::process::Command;
 use std::time::Duration;
 
 use test_support::{
-    assert_nothing_left, completed_run, json, logged_run, missing_prerequisite, python, repo_file,
-    shown, TestEnv,
+    assert_nothing_left, completed_run, json, logged_run, python, repo_file, shown, TestEnv,
 };
 
-/// Whether Python imports the reader's packages; a failure under CI.
+/// Whether Python imports the readers' packages; a failure under CI.
 fn reader_ready() -> bool {
-    let out = Command::new(python())
-        .args(["-c", "import mcap, mcap_ros2, rosbags"])
-        .output();
-    let why = match out {
-        Ok(o) if o.status.success() => return true,
-        Ok(o) => format!(
-            "python `mcap`, `mcap_ros2` or `rosbags` is not importable ({}); install them \
-             with `pip install -r python/requirements.txt`",
-            String::from_utf8_lossy(&o.stderr).trim()
-        ),
-        Err(e) => format!("cannot run `{}`: {e}", python()),
-    };
-    missing_prerequisite(&why);
-    false
+    test_support::python_imports(&["mcap", "mcap_ros2", "rosbags"])
 }
 
 /// `read_recording.py --json` on `dir`: its report; the test fails with the

@@ -11,27 +11,13 @@ use std::time::Duration;
 
 use runfolder::recording::{read_recording, RECOVERED_METADATA};
 use test_support::{
-    assert_nothing_left, bin, exited_with, fnnpid_run, launched_children, missing_prerequisite,
-    program_of, python, succeeded, wait_until, ChildGuard, TestEnv,
+    assert_nothing_left, bin, exited_with, fnnpid_run, launched_children, program_of, python,
+    succeeded, wait_until, ChildGuard, TestEnv,
 };
 
-/// Whether Python imports `mcap`, `mcap_ros2` and `rosbags`; a failure
-/// under CI.
+/// Whether Python imports the readers' packages; a failure under CI.
 fn readers_ready() -> bool {
-    let out = Command::new(python())
-        .args(["-c", "import mcap, mcap_ros2, rosbags"])
-        .output();
-    let why = match out {
-        Ok(o) if o.status.success() => return true,
-        Ok(o) => format!(
-            "python `mcap`, `mcap_ros2` or `rosbags` is not importable ({}); install them \
-             with `pip install -r python/requirements.txt`",
-            String::from_utf8_lossy(&o.stderr).trim()
-        ),
-        Err(e) => format!("cannot run `{}`: {e}", python()),
-    };
-    missing_prerequisite(&why);
-    false
+    test_support::python_imports(&["mcap", "mcap_ros2", "rosbags"])
 }
 
 /// Decodes every message with `mcap` + `mcap_ros2`, and counts the bag's

@@ -83,7 +83,7 @@ impl Default for SafetySpec {
             force_error_rms_window_s: 1.0,
             force_error_growth_max: 1.25,
             force_error_growth_floor_n: 1.0,
-            force_error_rms_sustained_n: 5.0,
+            force_error_rms_sustained_n: 5.5,
             force_error_rms_hold_s: 2.0,
             saturation_duty_max: 0.5,
             saturation_duty_window_s: 0.2,

@@ -48,7 +48,7 @@ pub use prereq::{
     can_unshare_mounts, is_root, missing_prerequisite, prerequisite, read_only_bind, under_ci,
 };
 pub use procfs::{child_pids, cpus_allowed, pid_alive, pid_state, pids_with_arg, program_of};
-pub use python::{python, python_ready, which};
+pub use python::{python, python_imports, python_ready, which};
 pub use watched::{free_port, observed_run, Watched};
 
 use std::path::{Path, PathBuf};

@@ -10,18 +10,24 @@ pub fn python() -> String {
     std::env::var("FNNPID_PYTHON").unwrap_or_else(|_| "python3".to_string())
 }
 
-/// Whether [`python`] imports the `iceoryx2` package. When it does not,
-/// [`missing_prerequisite`] fails the test under CI (`.ci/run` installs it)
-/// and prints "skipped: why" elsewhere.
+/// Whether [`python`] imports the `iceoryx2` package: [`python_imports`].
 pub fn python_ready() -> bool {
+    python_imports(&["iceoryx2"])
+}
+
+/// Whether [`python`] imports every one of `modules`. When it does not,
+/// [`missing_prerequisite`] fails the test under CI (`.ci/run` installs
+/// them) and prints "skipped: why" elsewhere.
+pub fn python_imports(modules: &[&str]) -> bool {
     let out = Command::new(python())
-        .args(["-c", "import iceoryx2"])
+        .args(["-c", &format!("import {}", modules.join(", "))])
         .output();
     let why = match out {
         Ok(o) if o.status.success() => return true,
         Ok(o) => format!(
-            "python `iceoryx2` is not importable ({}); install it with \
+            "python cannot import {} ({}); install them with \
              `pip install -r python/requirements.txt`",
+            modules.join(", "),
             String::from_utf8_lossy(&o.stderr).trim()
         ),
         Err(e) => format!("cannot run `{}`: {e}", python()),

@@ -1,6 +1,6 @@
 use super::*;
-use ros2msg::topics;
 use crate::{EndReason, Logger};
+use ros2msg::topics;
 
 fn state(tick: u64) -> PlantState {
     PlantState {

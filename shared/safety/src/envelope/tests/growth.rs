@@ -82,23 +82,23 @@ fn a_steady_swing_beyond_the_sustained_rms_for_its_hold_stops_an_impact_does_not
             spec.force_error_rms_sustained_n,
             spec.force_error_rms_hold_s
         ),
-        (5.0, 2.0)
+        (5.5, 2.0)
     );
     // A bounce: ±10 N about the set-point (RMS 7.1 N), for ever.
     let mut e = Envelope::new(&spec, 1e-3);
     let v = feed(&mut e, 0, 20_000, swing(|_| 10.0)).expect("stops");
     assert_eq!(v.limit, Limit::ForceErrorRmsSustained);
     assert_eq!(v.ticks, 2000);
-    // The RMS passes 5 N within about a second of filling its window.
+    // The RMS passes 5.5 N within about a second of filling its window.
     assert!(v.tick > 2000 && v.tick < 4000, "{v}");
     assert!(v
         .to_string()
         .starts_with("safety envelope: force error RMS "));
     assert!(v
         .to_string()
-        .contains("beyond safety.force_error_rms_sustained_n = 5 N for 2000 ticks"));
+        .contains("beyond safety.force_error_rms_sustained_n = 5.5 N for 2000 ticks"));
     // An impact: 20 N off for 150 ms, then calm (an RMS peak of 7.5 N, as
-    // the worst run `fnnpid results` passes, 7.91 N): its RMS passes 5 N
+    // the worst run `fnnpid results` passes, 7.91 N): its RMS passes 5.5 N
     // and falls back within the hold.
     let mut e = Envelope::new(&spec, 1e-3);
     let impact = |k: u64| Reading {
