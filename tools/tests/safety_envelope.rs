@@ -110,6 +110,27 @@ fn with_safety(s: &Scenario, safety: SafetySpec) -> Scenario {
     Scenario::from_spec(spec, &s.name).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// The paper's scenario with its delay schedule on, `delay` periods of
+/// command delay, cut to `secs` at a period of `period_s`.
+fn delayed(delay: u32, secs: f64, period_s: f64) -> Scenario {
+    let text = std::fs::read_to_string(scenarios_dir().join("paper.toml")).expect("paper.toml");
+    let text = format!(
+        "{}\n[device]\ncommand_delay_periods = {delay}\n",
+        text.replace("duration_s = 10.0", &format!("duration_s = {secs:?}"))
+            .replace("period_s = 0.001", &format!("period_s = {period_s:?}"))
+    );
+    let s = Scenario::parse(&text, "delayed").unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!((s.timing.duration_s, s.timing.period_s), (secs, period_s));
+    s
+}
+
+/// How the fuzzy PID's simulated run of `s` under `spec` ends.
+fn fuzzy_end(s: &Scenario, spec: SafetySpec) -> sim::EnvelopeEnd {
+    let (_, end) = sim::run_collect_checked(&with_safety(s, spec), ControllerKind::FuzzyPid)
+        .unwrap_or_else(|e| panic!("{e}"));
+    end
+}
+
 /// The largest value `f` of the records keeps for `n` ticks in a row (the
 /// largest minimum over every window of `n` records): what a limit with a
 /// hold of `n` ticks is compared with.
@@ -604,17 +625,8 @@ fn every_run_that_passes_in_fnnpid_results_passes_the_default_envelope_with_marg
 /// growth limit stops it.
 #[test]
 fn a_short_run_that_diverges_slowly_is_stopped_by_the_rms_growth_not_completed() {
-    let text = std::fs::read_to_string(scenarios_dir().join("paper.toml")).expect("paper.toml");
-    let text = format!(
-        "{}\n[device]\ncommand_delay_periods = 10\n",
-        text.replace("duration_s = 10.0", "duration_s = 5.0")
-    );
-    let s = Scenario::parse(&text, "diverging").unwrap_or_else(|e| panic!("{e}"));
-    let run = |spec: SafetySpec| {
-        let (_, end) = sim::run_collect_checked(&with_safety(&s, spec), ControllerKind::FuzzyPid)
-            .unwrap_or_else(|e| panic!("{e}"));
-        end
-    };
+    let s = delayed(10, 5.0, 0.001);
+    let run = |spec| fuzzy_end(&s, spec);
     let without = run(SafetySpec {
         force_error_growth_max: 0.0,
         ..SafetySpec::default()
@@ -642,19 +654,8 @@ fn a_short_run_that_diverges_slowly_is_stopped_by_the_rms_growth_not_completed()
 /// ended "completed"; the sustained RMS stops it.
 #[test]
 fn a_steady_bounce_below_the_rms_limit_is_stopped_by_the_sustained_rms() {
-    let text = std::fs::read_to_string(scenarios_dir().join("paper.toml")).expect("paper.toml");
-    let text = format!(
-        "{}\n[device]\ncommand_delay_periods = 4\n",
-        text.replace("duration_s = 10.0", "duration_s = 6.0")
-            .replace("period_s = 0.001", "period_s = 0.002")
-    );
-    let s = Scenario::parse(&text, "bouncing").unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(s.timing.period_s, 0.002);
-    let run = |spec: SafetySpec| {
-        let (_, end) = sim::run_collect_checked(&with_safety(&s, spec), ControllerKind::FuzzyPid)
-            .unwrap_or_else(|e| panic!("{e}"));
-        end
-    };
+    let s = delayed(4, 6.0, 0.002);
+    let run = |spec| fuzzy_end(&s, spec);
     let without = run(SafetySpec {
         force_error_rms_sustained_n: 0.0,
         ..SafetySpec::default()
